@@ -1,0 +1,58 @@
+"""The ``regenopt`` command line. No physics here: every command calls the library.
+
+Each subcommand lives in its own module of this package with two functions,
+``register(subparsers)`` and ``run(args) -> int``; :data:`COMMANDS` lists them.
+Errors in the input print one line on stderr and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+from ..errors import RegenoptError
+
+__all__ = ["main", "COMMANDS"]
+
+#: Subcommand modules, in the order ``regenopt --help`` lists them.
+COMMANDS: tuple[str, ...] = ("evaluate",)
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line: ``regenopt: error: ...``."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full parser with every subcommand registered."""
+    parser = _OneLineParser(
+        prog="regenopt",
+        description="Design regenerative (energy-harvesting) vehicle suspension dampers.",
+    )
+    from .. import __version__
+
+    parser.add_argument("--version", action="version", version=f"regenopt {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_OneLineParser)
+    sub.required = True
+    for name in COMMANDS:
+        module = importlib.import_module(f".{name}", __name__)
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``regenopt`` with ``argv`` (default: ``sys.argv[1:]``); return the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except RegenoptError as exc:
+        print(f"regenopt {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # pragma: no cover - interactive
+        print("regenopt: interrupted", file=sys.stderr)
+        return 130

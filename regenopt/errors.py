@@ -1,0 +1,47 @@
+"""Exceptions raised by regenopt.
+
+Every error the library raises on purpose derives from :class:`RegenoptError`, so a caller
+(or the command line) can tell a bad input or a failed solve from a bug.
+"""
+
+from __future__ import annotations
+
+__all__ = ["RegenoptError", "ParameterError", "ModelError", "SolverError"]
+
+
+class RegenoptError(Exception):
+    """Base class of every error raised on purpose by regenopt."""
+
+
+class ParameterError(RegenoptError, ValueError):
+    """An input value is out of its allowed range or of the wrong kind.
+
+    The message names the parameter, the value given and what is allowed.
+    """
+
+
+class ModelError(RegenoptError, ValueError):
+    """A model cannot be assembled or is ill-posed (e.g. unstable)."""
+
+
+class SolverError(RegenoptError, RuntimeError):
+    """A numerical solver did not succeed.
+
+    Parameters
+    ----------
+    solver : str
+        Name of the solver (``"ipopt"``, ``"clarabel"`` ...).
+    status : str
+        The status the solver returned.
+    hint : str, optional
+        What the user can try next.
+    """
+
+    def __init__(self, solver: str, status: str, hint: str = "") -> None:
+        self.solver = solver
+        self.status = status
+        self.hint = hint
+        msg = f"{solver} failed with status {status!r}"
+        if hint:
+            msg += f"; {hint}"
+        super().__init__(msg)

@@ -1,0 +1,405 @@
+"""Parameters of a quarter car and of its suspension element, in SI units.
+
+All parameter objects are frozen, keyword-only dataclasses, validated at construction. Changed
+copies are made with :func:`dataclasses.replace`, which validates again.
+
+Presets
+-------
+``zuo2013-midsize``
+    The nominal mid-size passenger car of Zuo & Zhang (2013), section 3 (values taken there
+    from Zuo & Nayfeh 2003): m1 = 40 kg, m2 = 362.7 kg, k1 = 182 087 N/m, k2 = 20 053 N/m,
+    with the viscous damper c2 = 1388 N s/m (:data:`DAMPER_PRESETS`).
+``ref-ballscrew``
+    The reference ball-screw electromagnetic transducer of the regenopt reference problem;
+    see :data:`TRANSDUCER_PRESETS` for where each number comes from.
+
+TOML files
+----------
+A vehicle file holds a ``[vehicle]`` table with keys ``m1, m2, k1, k2`` and optional ``c1`` and
+``name``; a transducer file holds a ``[transducer]`` table with ``k_e, k_t, R`` and exactly one
+of ``M`` or ``lead``, optional ``R_e, L, J, c_p, c_0, name``. Unknown keys are errors.
+
+Examples
+--------
+>>> from regenopt.params import QuarterCar, Transducer
+>>> car = QuarterCar(m1=40.0, m2=362.7, k1=182087.0, k2=20053.0)
+>>> round(car.static_tyre_load, 1)
+3949.0
+>>> t = Transducer.from_lead(lead=0.010, k_e=0.1, k_t=0.1, R=0.5, R_e=2.0)
+>>> round(t.M, 2), round(t.equivalent_damping, 1)
+(628.32, 1579.1)
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import MISSING, dataclass, fields, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+from .errors import ParameterError
+from .units import STANDARD_GRAVITY
+
+__all__ = [
+    "QuarterCar",
+    "ViscousDamper",
+    "Transducer",
+    "VEHICLE_PRESETS",
+    "DAMPER_PRESETS",
+    "TRANSDUCER_PRESETS",
+    "get_vehicle",
+    "get_transducer",
+    "load_vehicle",
+    "load_transducer",
+    "check_number",
+]
+
+
+def check_number(
+    name: str,
+    value: Any,
+    *,
+    unit: str,
+    description: str = "",
+    positive: bool = False,
+    nonnegative: bool = False,
+) -> float:
+    """Return ``value`` as a finite float, or raise :class:`ParameterError` naming it.
+
+    Parameters
+    ----------
+    name : str
+        Symbol of the parameter as the user knows it (``"k1"``).
+    value : object
+        The value to check.
+    unit : str
+        SI unit shown in the message (``"N/m"``).
+    description : str, optional
+        Plain-words meaning (``"tyre stiffness"``).
+    positive, nonnegative : bool
+        The rule to enforce.
+
+    Examples
+    --------
+    >>> check_number("k1", -1.2e5, unit="N/m", description="tyre stiffness", positive=True)
+    Traceback (most recent call last):
+    ...
+    regenopt.errors.ParameterError: k1 (tyre stiffness) must be > 0 [N/m]; got -120000.0
+    """
+    label = f"{name} ({description})" if description else name
+    if isinstance(value, bool):
+        raise ParameterError(f"{label} must be a number [{unit}]; got {value!r}")
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{label} must be a number [{unit}]; got {value!r}") from None
+    if not math.isfinite(number):
+        raise ParameterError(f"{label} must be finite [{unit}]; got {value!r}")
+    if positive and not number > 0:
+        raise ParameterError(f"{label} must be > 0 [{unit}]; got {number!r}")
+    if nonnegative and not number >= 0:
+        raise ParameterError(f"{label} must be >= 0 [{unit}]; got {number!r}")
+    return number
+
+
+def _validate(obj: Any, rules: Mapping[str, tuple[str, str, str]]) -> None:
+    """Check and normalise the float fields of a frozen dataclass in place.
+
+    ``rules`` maps a field name to ``(unit, description, rule)`` with rule one of
+    ``"positive"``, ``"nonnegative"``, ``"any"``.
+    """
+    for name, (unit, description, rule) in rules.items():
+        value = getattr(obj, name)
+        if value is None:
+            continue
+        number = check_number(
+            name,
+            value,
+            unit=unit,
+            description=description,
+            positive=rule == "positive",
+            nonnegative=rule == "nonnegative",
+        )
+        object.__setattr__(obj, name, number)
+
+
+_VEHICLE_RULES = {
+    "m1": ("kg", "wheel (unsprung) mass", "positive"),
+    "m2": ("kg", "body (sprung) mass", "positive"),
+    "k1": ("N/m", "tyre stiffness", "positive"),
+    "k2": ("N/m", "suspension spring stiffness", "positive"),
+    "c1": ("N s/m", "tyre damping", "nonnegative"),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class QuarterCar:
+    """One corner of a vehicle: wheel and body masses, tyre and suspension springs.
+
+    Parameters
+    ----------
+    m1 : float
+        Wheel (unsprung) mass [kg].
+    m2 : float
+        Body (sprung) mass carried by this corner [kg].
+    k1 : float
+        Tyre vertical stiffness [N/m].
+    k2 : float
+        Suspension spring stiffness [N/m].
+    c1 : float, optional
+        Tyre damping [N s/m], default 0. With ``c1 > 0`` the tyre force has a direct
+        feed-through of the white road velocity.
+    name : str, optional
+        Label used in reports.
+    """
+
+    m1: float
+    m2: float
+    k1: float
+    k2: float
+    c1: float = 0.0
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        _validate(self, _VEHICLE_RULES)
+
+    @property
+    def static_tyre_load(self) -> float:
+        """Static tyre-ground contact force (m1 + m2)·g [N]."""
+        return (self.m1 + self.m2) * STANDARD_GRAVITY
+
+
+@dataclass(frozen=True, kw_only=True)
+class ViscousDamper:
+    """A passive linear viscous damper between body and wheel.
+
+    Parameters
+    ----------
+    c : float
+        Damping coefficient [N s/m], >= 0.
+    name : str, optional
+        Label used in reports.
+    """
+
+    c: float
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        _validate(self, {"c": ("N s/m", "damping coefficient", "nonnegative")})
+
+
+_TRANSDUCER_RULES = {
+    "k_e": ("V s/rad", "back-EMF constant", "positive"),
+    "k_t": ("N m/A", "torque constant", "positive"),
+    "M": ("rad/m", "motion amplification", "positive"),
+    "R": ("Ohm", "coil resistance", "positive"),
+    "R_e": ("Ohm", "external load resistance", "nonnegative"),
+    "L": ("H", "coil inductance", "nonnegative"),
+    "J": ("kg m^2", "rotor and screw inertia", "nonnegative"),
+    "c_p": ("N s/m", "parasitic damping", "nonnegative"),
+    "c_0": ("N s/m", "parallel passive damping", "nonnegative"),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Transducer:
+    """A rotary electromagnetic transducer driven through a motion amplifier.
+
+    Parameters
+    ----------
+    k_e : float
+        Back-EMF constant [V s/rad].
+    k_t : float
+        Torque constant [N m/A] (equal to ``k_e`` in SI units for an ideal machine).
+    M : float
+        Motion amplification [rad/m]: 2π/lead for a ball screw, 1/r for a rack and pinion.
+    R : float
+        Coil (internal) resistance [Ohm], > 0.
+    R_e : float or None, optional
+        External load resistance emulated by the power converter [Ohm]. ``None`` (default)
+        means not chosen yet; the model builder then refuses to build.
+    L : float, optional
+        Coil inductance [H], default 0 (ideal-damper limit, no current state).
+    J : float, optional
+        Rotor plus screw inertia [kg m^2], default 0. Acts as an inerter of inertance J·M².
+    c_p : float, optional
+        Parasitic (friction, viscous) damping in parallel [N s/m], default 0.
+    c_0 : float, optional
+        Parallel passive damper [N s/m], default 0.
+    name : str, optional
+        Label used in reports.
+
+    Notes
+    -----
+    With L = 0 the transducer acts as a viscous damper of coefficient
+    ``c_eq = M² k_e k_t / (R + R_e)`` (seed Eq. 2, with k_e k_t in place of its k_e²).
+    """
+
+    k_e: float
+    k_t: float
+    M: float
+    R: float
+    R_e: float | None = None
+    L: float = 0.0
+    J: float = 0.0
+    c_p: float = 0.0
+    c_0: float = 0.0
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        _validate(self, _TRANSDUCER_RULES)
+
+    @classmethod
+    def from_lead(cls, *, lead: float, **kwargs: Any) -> "Transducer":
+        """Build a ball-screw transducer from its lead [m/rev]: M = 2π/lead."""
+        lead = check_number("lead", lead, unit="m", description="ball-screw lead", positive=True)
+        return cls(M=2.0 * math.pi / lead, **kwargs)
+
+    @property
+    def lead(self) -> float:
+        """Equivalent ball-screw lead 2π/M [m]."""
+        return 2.0 * math.pi / self.M
+
+    @property
+    def inertance(self) -> float:
+        """Inertance of the rotating parts seen between body and wheel, J·M² [kg]."""
+        return self.J * self.M**2
+
+    @property
+    def equivalent_damping(self) -> float:
+        """Electrical damping with L = 0, M² k_e k_t / (R + R_e) [N s/m]."""
+        return self.M**2 * self.k_e * self.k_t / (self.R + self._load())
+
+    def with_load(self, R_e: float) -> "Transducer":
+        """A copy with the external load resistance set to ``R_e`` [Ohm]."""
+        return replace(self, R_e=R_e)
+
+    def _load(self) -> float:
+        if self.R_e is None:
+            raise ParameterError(
+                "R_e (external load resistance) is not set [Ohm]; give it, e.g. "
+                "transducer.with_load(5.0) or --load-resistance 5"
+            )
+        return self.R_e
+
+
+VEHICLE_PRESETS: dict[str, QuarterCar] = {
+    "zuo2013-midsize": QuarterCar(
+        m1=40.0, m2=362.7, k1=182087.0, k2=20053.0, name="zuo2013-midsize"
+    ),
+}
+"""Vehicle presets by name. ``zuo2013-midsize``: Zuo & Zhang (2013) section 3."""
+
+DAMPER_PRESETS: dict[str, ViscousDamper] = {
+    "zuo2013-midsize": ViscousDamper(c=1388.0, name="zuo2013-midsize"),
+}
+"""Nominal passive dampers of the vehicle presets (same names)."""
+
+TRANSDUCER_PRESETS: dict[str, Transducer] = {
+    # Numbers and their origin (see docs/theory.md, "Reference transducer"):
+    #  k_e = k_t = 0.1: issue #4 reference problem; a PM machine of this class (≈0.1 N m/A,
+    #    e.g. 200-400 W servo motors) has k_e [V s/rad] = k_t [N m/A] in SI by energy balance.
+    #  R = 0.5 Ohm, L = 2 mH: issue #4; electrical time constant L/(R+R_e) ≈ 0.4-4 ms, well
+    #    above the 0-20 Hz suspension band, as for the motors of ball-screw harvesters.
+    #  J = 3e-5 kg m^2: issue #4; inertance J·M² = 11.8 kg at 10 mm lead, the 10-20 kg order
+    #    reported for ball-screw regenerative dampers.
+    #  c_p = 150 N s/m: issue #4 (friction of screw and bearings, linearised).
+    #  lead = 10 mm: issue #4; M = 2π/0.010 = 628.3 rad/m.
+    "ref-ballscrew": Transducer.from_lead(
+        lead=0.010, k_e=0.1, k_t=0.1, R=0.5, L=2e-3, J=3e-5, c_p=150.0, c_0=0.0,
+        name="ref-ballscrew",
+    ),
+}
+"""Transducer presets by name (load resistance not set)."""
+
+
+def _preset(kind: str, name: str, table: Mapping[str, Any]) -> Any:
+    try:
+        return table[name]
+    except KeyError:
+        allowed = ", ".join(sorted(table))
+        raise ParameterError(
+            f"{kind} preset {name!r} is unknown; allowed: {allowed} (or a path to a .toml file)"
+        ) from None
+
+
+def _read_table(path: str | Path, table: str, allowed: tuple[str, ...]) -> dict[str, Any]:
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ParameterError(f"{table} file {str(path)!r} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{table} file {str(path)!r} is not valid TOML: {exc}") from None
+    extra_tables = sorted(set(data) - {table})
+    if table not in data or not isinstance(data[table], dict):
+        raise ParameterError(f"{table} file {str(path)!r} has no [{table}] table")
+    if extra_tables:
+        raise ParameterError(
+            f"{table} file {str(path)!r}: unknown table or key {extra_tables[0]!r}; "
+            f"only [{table}] is allowed"
+        )
+    values = dict(data[table])
+    for key in values:
+        if key not in allowed:
+            raise ParameterError(
+                f"{table} file {str(path)!r}: unknown key {key!r} in [{table}]; "
+                f"allowed: {', '.join(allowed)}"
+            )
+    return values
+
+
+def _construct(cls: type, path: str | Path, values: dict[str, Any]) -> Any:
+    required = [f.name for f in fields(cls) if f.default is MISSING]
+    missing = [k for k in required if k not in values]
+    if missing:
+        raise ParameterError(f"file {str(path)!r}: missing key {missing[0]!r}")
+    try:
+        return cls(**values)
+    except ParameterError as exc:
+        raise ParameterError(f"file {str(path)!r}: {exc}") from None
+
+
+def load_vehicle(path: str | Path) -> QuarterCar:
+    """Load a :class:`QuarterCar` from the ``[vehicle]`` table of a TOML file."""
+    values = _read_table(path, "vehicle", ("m1", "m2", "k1", "k2", "c1", "name"))
+    values.setdefault("name", Path(path).stem)
+    return _construct(QuarterCar, path, values)
+
+
+def load_transducer(path: str | Path) -> Transducer:
+    """Load a :class:`Transducer` from the ``[transducer]`` table of a TOML file.
+
+    Exactly one of ``M`` [rad/m] or ``lead`` [m] must be given.
+    """
+    allowed = ("k_e", "k_t", "M", "lead", "R", "R_e", "L", "J", "c_p", "c_0", "name")
+    values = _read_table(path, "transducer", allowed)
+    values.setdefault("name", Path(path).stem)
+    if ("M" in values) == ("lead" in values):
+        raise ParameterError(
+            f"transducer file {str(path)!r}: give exactly one of 'M' [rad/m] or 'lead' [m]"
+        )
+    if "lead" in values:
+        try:
+            lead = check_number("lead", values.pop("lead"), unit="m",
+                                description="ball-screw lead", positive=True)
+        except ParameterError as exc:
+            raise ParameterError(f"file {str(path)!r}: {exc}") from None
+        values["M"] = 2.0 * math.pi / lead
+    return _construct(Transducer, path, values)
+
+
+def get_vehicle(name_or_path: str | Path) -> QuarterCar:
+    """A vehicle preset by name, or a vehicle loaded from a ``.toml`` file."""
+    if str(name_or_path).endswith(".toml"):
+        return load_vehicle(name_or_path)
+    return _preset("vehicle", str(name_or_path), VEHICLE_PRESETS)
+
+
+def get_transducer(name_or_path: str | Path) -> Transducer:
+    """A transducer preset by name, or a transducer loaded from a ``.toml`` file."""
+    if str(name_or_path).endswith(".toml"):
+        return load_transducer(name_or_path)
+    return _preset("transducer", str(name_or_path), TRANSDUCER_PRESETS)
