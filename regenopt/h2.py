@@ -112,7 +112,8 @@ def covariance(system: LinearSystem) -> np.ndarray:
             f"model is not asymptotically stable (largest eigenvalue real part {worst:.3g} "
             "1/s): mean-square responses are unbounded; check for zero damping"
         )
-    X = scipy.linalg.solve_continuous_lyapunov(A, -float(system.q) * (B @ B.T))
+    Bw = B[:, :1]  # the white road input; an actuator input, if any, is not noise
+    X = scipy.linalg.solve_continuous_lyapunov(A, -float(system.q) * (Bw @ Bw.T))
     return 0.5 * (X + X.T)
 
 

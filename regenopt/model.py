@@ -100,6 +100,9 @@ class ModelStructure:
         A road displacement state with cutoff ω0 > 0.
     weighting : str or None
         Comfort weighting filter (``"iso2631"``, ``"zuo-nayfeh"``) or None.
+    actuator : bool
+        A second input ``actuator_force`` [N]: an ideal force actuator between body and wheel
+        (positive pushes the body up and the wheel down). Default False.
     """
 
     transducer: bool
@@ -108,6 +111,7 @@ class ModelStructure:
     tyre_damping: bool = False
     road_cutoff: bool = False
     weighting: str | None = "iso2631"
+    actuator: bool = False
 
     def parameter_names(self) -> tuple[str, ...]:
         """Names of the values :func:`assemble` needs for this structure."""
@@ -134,7 +138,8 @@ class LinearSystem:
     Attributes
     ----------
     A, B, C, D : numpy.ndarray or casadi.SX/MX
-        System matrices; B and D have one column (the white input w).
+        System matrices; the columns of B and D are :attr:`inputs`: first the white input w,
+        then ``actuator_force`` [N] if the structure has an actuator.
     q : float or casadi expression
         Intensity of w [m^2/s].
     states, outputs : tuple of str
@@ -157,6 +162,7 @@ class LinearSystem:
     structure: ModelStructure
     parameters: Mapping[str, Any]
     metadata: Mapping[str, Any] = field(default_factory=dict)
+    inputs: tuple[str, ...] = ("w",)
 
     def output_index(self, name: str) -> int:
         """Row of output ``name`` in C and D."""
@@ -176,6 +182,7 @@ class LinearSystem:
             "D": np.array(self.D, dtype=float),
             "q": float(self.q),
             "states": list(self.states),
+            "inputs": list(self.inputs),
             "outputs": list(self.outputs),
             "output_units": [OUTPUT_UNITS[o] for o in self.outputs],
         }
@@ -191,9 +198,27 @@ class LinearSystem:
         except ImportError as exc:  # pragma: no cover - depends on the environment
             raise ImportError("to_statespace() needs python-control: pip install control") from exc
         arr = self.to_arrays()
-        root_q = np.sqrt(arr["q"])
-        return control.ss(arr["A"], arr["B"] * root_q, arr["C"], arr["D"] * root_q,
-                          states=arr["states"], inputs=["w"], outputs=arr["outputs"])
+        scale = np.ones(len(self.inputs))
+        scale[0] = np.sqrt(arr["q"])
+        return control.ss(arr["A"], arr["B"] * scale, arr["C"], arr["D"] * scale,
+                          states=arr["states"], inputs=arr["inputs"], outputs=arr["outputs"])
+
+    def frequency_response(self, output: str, frequency_hz: Any, input: str = "w") -> np.ndarray:
+        """Complex gain from ``input`` to ``output`` at ``frequency_hz`` [Hz] (numeric model).
+
+        The gain from ``w`` is per unit road velocity (e.g. [(m/s)/(m/s)] for the suspension
+        velocity); multiply its squared magnitude by q for a two-sided PSD.
+        """
+        arr = self.to_arrays()
+        k = self.output_index(output)
+        j = self.inputs.index(input)
+        f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+        n = arr["A"].shape[0]
+        out = np.empty(f.shape, dtype=complex)
+        for idx, fk in enumerate(f):
+            x = np.linalg.solve(2j * np.pi * fk * np.eye(n) - arr["A"], arr["B"][:, j])
+            out[idx] = arr["C"][k] @ x + arr["D"][k, j]
+        return out
 
 
 def model_structure(
@@ -332,6 +357,8 @@ def assemble(
         b = 0.0
         outputs["transducer_force"] = _combine((p["c"], rel_velocity))
     susp_force = _combine((-p["k2"], z2), (-c_par, rel_velocity), (-1.0, em_force))
+    if structure.actuator:
+        susp_force = _combine((1.0, susp_force), (1.0, _var("actuator_force")))
 
     # mass matrix [m1 + b, -b; -b, m2 + b] inverted in closed form
     if structure.inerter:
@@ -374,13 +401,12 @@ def assemble(
             (float(flt.D[0, 0]), body_acc),
         )
 
-    columns = states + ["w"]
+    inputs = ["w", "actuator_force"] if structure.actuator else ["w"]
     A_rows = [[derivatives[s].get(c, 0.0) for c in states] for s in states]
-    B_rows = [[derivatives[s].get("w", 0.0)] for s in states]
+    B_rows = [[derivatives[s].get(u, 0.0) for u in inputs] for s in states]
     out_names = list(outputs)
     C_rows = [[outputs[o].get(c, 0.0) for c in states] for o in out_names]
-    D_rows = [[outputs[o].get("w", 0.0)] for o in out_names]
-    del columns
+    D_rows = [[outputs[o].get(u, 0.0) for u in inputs] for o in out_names]
 
     if backend == "numpy":
         to_matrix = lambda rows: np.array(rows, dtype=float)  # noqa: E731
@@ -402,6 +428,7 @@ def assemble(
         structure=structure,
         parameters=dict(values),
         metadata=dict(metadata or {}),
+        inputs=tuple(inputs),
     )
 
 
