@@ -1,0 +1,761 @@
+"""Convex bounds by linear matrix inequalities (cvxpy): H2 analysis and the H2-optimal active suspension.
+
+Two semidefinite programs on the models of :mod:`regenopt.model`:
+
+* :func:`covariance_sdp` — the stationary covariance (and so every H2 index) of a stable model as
+  the smallest X with A X + X Aᵀ + q B Bᵀ ⪯ 0; a cross-check of the Lyapunov solution of
+  :func:`regenopt.h2.covariance`.
+* :func:`h2_state_feedback` — the full-state feedback u = K x of an ideal force actuator
+  between body and wheel (the ``actuator_force`` input of a model built with
+  ``ModelStructure(..., actuator=True)``) that minimises a weighted sum of mean squares of
+  comfort, handling, stroke and actuator force; :func:`active_front` sweeps the weights.
+
+Because full-state H2 feedback is optimal among *all* causal linear controllers that measure
+the state, the front it traces bounds every passive, semi-active (linear) or regenerative
+design of the same car on the same axes: a passive damper c and spring change Δk are the
+gain u = -c (v2 - v1) - Δk z2, a transducer with coil inductance is a dynamic controller.
+
+Formulation (the standard change of variables, Y = K X)
+--------------------------------------------------------
+Plant ẋ = A x + B_w w + B_u u with E[w w'] = q δ(τ), performance output z = C_z x + D_z u
+(:func:`performance_matrices`: the model's C rows of ``comfort_weighted``,
+``tyre_load_ratio`` and ``stroke`` and the force u, each weighted by √(weight)/scale)::
+
+    minimise    q · trace(W)
+    over        X = Xᵀ (n×n), Y (1×n), W = Wᵀ
+    subject to  A X + X Aᵀ + B_u Y + Yᵀ B_uᵀ + B_w B_wᵀ ⪯ 0
+                [ W                 C_z X + D_z Y ]
+                [ (C_z X + D_z Y)ᵀ  X             ] ⪰ 0
+    optional    [ F²/q  Y ; Yᵀ  X ] ⪰ 0          (RMS force ≤ F)
+                c_s X c_sᵀ ≤ s²/q                 (RMS stroke ≤ s)
+
+and K = Y X⁻¹. At the optimum X is the closed-loop covariance per unit intensity and
+q·trace(W) = E[zᵀz] (Schur complement). The result is checked by recomputing the closed loop
+with the core engine (:func:`regenopt.h2.covariance`).
+
+Numerics
+--------
+Solver: CLARABEL, cvxpy's default conic solver for SDPs when MOSEK is absent and a required
+dependency of cvxpy, so it is always there; it is an interior-point method (accurate to the
+tolerances asked, here 1e-10), where SCS, the other SDP solver cvxpy installs, is first-order
+(gains off by tens of percent on this problem even when it reports ``optimal``).
+
+Scaling: in SI units the states span five decades (tyre deflection ~1e-3 m, filter states
+~1), q ~ 1e-3 m²/s and gains ~1e5 N/m; CLARABEL then fails outright and SCS returns
+``optimal_inaccurate`` with an objective 60 % too low. The default ``scaling="self"`` solves
+in the coordinates x = T x̃, u = σ_u ũ, with T = diag(√diag X_k), σ_u the RMS force and the
+objective divided by J_k, where X_k, J_k belong to a stabilising gain K_k: first a reference
+gain (the actuator as a viscous damper √(k2 m2)), then the gain of the previous pass; a
+solve is accepted only with status ``optimal`` *and* a closed-loop objective recomputed by the
+core engine within 1e-6 of the SDP value. ``studies/benchmarks/lmi_scaling.py`` measures the
+three scalings against the Riccati solution.
+
+Well-posedness (checked before solving, :class:`~regenopt.errors.ModelError`):
+
+* D_z must have full column rank: the exact ISO 2631-1 Wk (like the tyre load and the stroke)
+  is strictly proper in the force, so without a force weight or an RMS-force limit the
+  infimum is reached only with infinite gains (a singular problem).
+* every mode of A on or right of the imaginary axis must be seen by the objective
+  (detectability). Without a stroke weight or travel limit the stroke mode is invisible when
+  the plant has no spring (k2 = 0: the body may sit anywhere above the wheel). With k2 > 0 the
+  quarter car in relative coordinates stays detectable without a stroke weight.
+
+Examples
+--------
+>>> import regenopt as ro
+>>> from regenopt.lmi import active_plant, h2_state_feedback, ActiveWeights
+>>> plant = active_plant(ro.get_vehicle("zuo2013-midsize"), ro.Road.iso8608_class("C"),
+...                      ro.mph(60))
+>>> design = h2_state_feedback(plant, ActiveWeights(comfort=1, handling=1, stroke=1, force=1))
+>>> design.status
+'optimal'
+>>> round(-design.actuator_power_W / (plant.parameters["k1"] * plant.q / 2), 6)   # Karnopp
+1.0
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Literal, Mapping, Sequence
+
+import numpy as np
+import scipy.linalg
+
+from .errors import ModelError, ParameterError, SolverError
+from .h2 import covariance, indices_from_covariance
+from .model import LinearSystem, assemble, model_parameters, model_structure
+from .params import QuarterCar, ViscousDamper, check_number
+from .road import Road
+
+__all__ = [
+    "ActiveWeights",
+    "ObjectiveScales",
+    "ActiveDesign",
+    "SdpCovariance",
+    "active_plant",
+    "performance_matrices",
+    "closed_loop",
+    "covariance_sdp",
+    "h2_state_feedback",
+    "active_front",
+    "weight_sweep",
+    "DEFAULT_SOLVER",
+    "SOLVER_TOLERANCE",
+]
+
+#: SDP solver used unless told otherwise (interior point, installed with cvxpy).
+DEFAULT_SOLVER = "CLARABEL"
+
+#: Feasibility and duality-gap tolerance asked of CLARABEL.
+SOLVER_TOLERANCE = 1e-10
+
+#: Largest relative gap accepted between the SDP objective and the objective recomputed by
+#: the core engine on the closed loop.
+_RECHECK_TOLERANCE = 1e-6
+
+#: Relative size below which a mode counts as unseen by the objective (detectability test).
+_DETECT_TOLERANCE = 1e-9
+
+#: Performance outputs of the model and the weight that multiplies each.
+_OUTPUT_OF = {"comfort": "comfort_weighted", "handling": "tyre_load_ratio", "stroke": "stroke"}
+
+
+@dataclass(frozen=True, kw_only=True)
+class ActiveWeights:
+    """Dimensionless weights of the H2 objective E[zᵀz].
+
+    J = comfort·(a_w/s_c)² + handling·(η/s_h)² + stroke·(z2/s_s)² + force·(u/s_u)² in mean
+    square, with the scales s of :class:`ObjectiveScales`.
+
+    Attributes
+    ----------
+    comfort, handling, stroke, force : float
+        Weights [-], finite and >= 0.
+    """
+
+    comfort: float = 1.0
+    handling: float = 0.0
+    stroke: float = 0.0
+    force: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("comfort", "handling", "stroke", "force"):
+            value = check_number(f"weights.{name}", getattr(self, name), nonnegative=True,
+                                 unit="-")
+            object.__setattr__(self, name, value)
+
+    def as_dict(self) -> dict[str, float]:
+        """The weights as a plain dictionary."""
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObjectiveScales:
+    """RMS values that make the objective terms dimensionless (typical magnitudes of a
+    passenger car on an ISO 8608 class C road at highway speed).
+
+    Attributes
+    ----------
+    comfort : float
+        Weighted RMS body acceleration scale [m/s^2].
+    handling : float
+        RMS dynamic tyre load ratio scale [-].
+    stroke : float
+        RMS stroke scale [m].
+    force : float
+        RMS actuator force scale [N].
+    """
+
+    comfort: float = 1.0
+    handling: float = 0.1
+    stroke: float = 0.01
+    force: float = 1000.0
+
+    def __post_init__(self) -> None:
+        units = {"comfort": "m/s^2", "handling": "-", "stroke": "m", "force": "N"}
+        for name, unit in units.items():
+            value = check_number(f"scales.{name}", getattr(self, name), positive=True,
+                                 unit=unit)
+            object.__setattr__(self, name, value)
+
+
+@dataclass(frozen=True)
+class SdpCovariance:
+    """Stationary covariance of a model computed by semidefinite programming.
+
+    Attributes
+    ----------
+    X : numpy.ndarray
+        State covariance [state units squared], (n, n).
+    indices : dict
+        The core engine's indices (:func:`regenopt.h2.indices_from_covariance`) of X.
+    status, solver : str
+        cvxpy status and solver name.
+    """
+
+    X: np.ndarray
+    indices: Mapping[str, float]
+    status: str
+    solver: str
+
+
+@dataclass(frozen=True)
+class ActiveDesign:
+    """One H2-optimal full-state feedback and its closed-loop performance (per corner, SI).
+
+    Attributes
+    ----------
+    gain : numpy.ndarray
+        K, shape (n,), actuator force u = K x [N per state unit], in the order of ``states``.
+    states : tuple of str
+        State names of the plant.
+    weights : ActiveWeights
+    scales : ObjectiveScales
+    objective : float
+        E[zᵀz] of the SDP [-] (dimensionless weighted mean square).
+    objective_closed_loop : float
+        The same objective recomputed from the core engine's closed-loop covariance [-].
+    indices : dict
+        Core-engine indices of the closed loop (:func:`regenopt.h2.indices_from_covariance`):
+        comfort_weighted_rms_m_s2, handling_rms, stroke_rms_m ... ``power_mechanical_W`` and
+        ``force_rms_N`` there belong to the passive damper c of the plant (0 if c = 0).
+    actuator_force_rms_N : float
+        RMS actuator force [N].
+    actuator_power_W : float
+        Mean mechanical power the actuator delivers to the masses, E[u (v2 - v1)] [W]
+        (u > 0 pushes body up and wheel down); negative means the actuator absorbs power.
+    force_rms_max, stroke_rms_max : float or None
+        Limits the design was solved with [N], [m].
+    status, solver : str
+        Status of the accepted solve and the solver's name.
+    passes : int
+        Number of rescaled solves.
+    accurate : bool
+        False only when an inaccurate solve was let through with ``on_inaccurate="warn"``.
+    """
+
+    gain: np.ndarray
+    states: tuple[str, ...]
+    weights: ActiveWeights
+    scales: ObjectiveScales
+    objective: float
+    objective_closed_loop: float
+    indices: Mapping[str, float]
+    actuator_force_rms_N: float
+    actuator_power_W: float
+    force_rms_max: float | None
+    stroke_rms_max: float | None
+    status: str
+    solver: str
+    passes: int
+    accurate: bool = True
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def actuator_power_absorbed_W(self) -> float:
+        """Mean power the actuator absorbs, -E[u (v2 - v1)] [W]."""
+        return -self.actuator_power_W
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary of the point."""
+        return {
+            "weights": self.weights.as_dict(),
+            "scales": dataclasses.asdict(self.scales),
+            "objective": self.objective,
+            "objective_closed_loop": self.objective_closed_loop,
+            **{k: float(v) for k, v in self.indices.items()},
+            "actuator_force_rms_N": self.actuator_force_rms_N,
+            "actuator_power_W": self.actuator_power_W,
+            "actuator_power_absorbed_W": self.actuator_power_absorbed_W,
+            "force_rms_max_N": self.force_rms_max,
+            "stroke_rms_max_m": self.stroke_rms_max,
+            "gain": dict(zip(self.states, (float(g) for g in self.gain))),
+            "status": self.status,
+            "solver": self.solver,
+            "passes": self.passes,
+            "accurate": self.accurate,
+        }
+
+
+# ---------------------------------------------------------------------------------------------
+# Plant and performance output
+
+
+def active_plant(
+    vehicle: QuarterCar,
+    road: Road,
+    speed: float,
+    *,
+    damping: float = 0.0,
+    weighting: str | None = "iso2631",
+) -> LinearSystem:
+    """Quarter car with an ideal force actuator between body and wheel (the core builder).
+
+    Parameters
+    ----------
+    vehicle : QuarterCar
+    road : Road
+    speed : float
+        Vehicle speed [m/s].
+    damping : float
+        Passive damper c in parallel with the actuator [N s/m], >= 0 (0: all damping comes
+        from the controller).
+    weighting : {"iso2631", "zuo-nayfeh", None}
+        Comfort weighting filter.
+
+    Returns
+    -------
+    LinearSystem
+        Inputs ``("w", "actuator_force")``.
+    """
+    damper = ViscousDamper(c=damping, name="passive damper in parallel with the actuator")
+    structure = dataclasses.replace(model_structure(vehicle, damper, road, weighting),
+                                    actuator=True)
+    values = model_parameters(vehicle, damper, road, speed)
+    metadata = {"road": road.describe(), "road_convention": road.convention,
+                "road_intensity_q": values["q"], "speed_m_s": float(speed),
+                "weighting": weighting, "vehicle": vehicle.name,
+                "suspension": damper.name}
+    return assemble(structure, values, metadata=metadata)
+
+
+def _actuator_columns(plant: LinearSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                    np.ndarray]:
+    if "actuator_force" not in plant.inputs:
+        raise ModelError(
+            "the plant has no 'actuator_force' input: build it with "
+            "ModelStructure(..., actuator=True) or regenopt.lmi.active_plant()"
+        )
+    j = plant.inputs.index("actuator_force")
+    A = np.asarray(plant.A, dtype=float)
+    B = np.asarray(plant.B, dtype=float)
+    return A, B[:, :1], B[:, j:j + 1], np.asarray(plant.D, dtype=float)[:, j:j + 1]
+
+
+def performance_matrices(
+    plant: LinearSystem,
+    weights: ActiveWeights,
+    scales: ObjectiveScales = ObjectiveScales(),
+) -> tuple[np.ndarray, np.ndarray]:
+    """C_z, D_z of the weighted performance output z = C_z x + D_z u.
+
+    Rows: comfort (``comfort_weighted``), handling (``tyre_load_ratio``), stroke, force, each
+    scaled by √(weight)/scale; rows of zero weight are kept (they are zero).
+
+    Returns
+    -------
+    C_z : numpy.ndarray
+        (4, n) [1/state unit].
+    D_z : numpy.ndarray
+        (4, 1) [1/N].
+    """
+    _, _, _, Du = _actuator_columns(plant)
+    C = np.asarray(plant.C, dtype=float)
+    D = np.asarray(plant.D, dtype=float)
+    n = C.shape[1]
+    rows_c, rows_d = [], []
+    for name, output in _OUTPUT_OF.items():
+        w = getattr(weights, name)
+        if output == "comfort_weighted" and plant.structure.weighting is None:
+            if w > 0:
+                raise ModelError("weights.comfort > 0 needs a plant with a comfort weighting "
+                                 "(weighting='iso2631' or 'zuo-nayfeh'); got weighting=None")
+            rows_c.append(np.zeros(n))
+            rows_d.append(0.0)
+            continue
+        k = plant.output_index(output)
+        if D[k, 0] != 0.0:
+            raise ModelError(f"output {output!r} has a direct feed-through of the white road "
+                             "velocity: its mean square is infinite")
+        factor = math.sqrt(w) / getattr(scales, name)
+        rows_c.append(factor * C[k])
+        rows_d.append(factor * Du[k, 0])
+    rows_c.append(np.zeros(n))
+    rows_d.append(math.sqrt(weights.force) / scales.force)
+    return np.vstack(rows_c), np.array(rows_d).reshape(-1, 1)
+
+
+def closed_loop(plant: LinearSystem, gain: np.ndarray) -> LinearSystem:
+    """The plant with u = K x + r: A + B_u K, C + D_u K (r, the ``actuator_force`` input, is an
+    extra force on top of the feedback)."""
+    A, _, Bu, Du = _actuator_columns(plant)
+    K = np.asarray(gain, dtype=float).reshape(1, -1)
+    if K.shape[1] != A.shape[0]:
+        raise ParameterError(f"gain must have {A.shape[0]} entries (one per state); "
+                             f"got {K.shape[1]}")
+    C = np.asarray(plant.C, dtype=float)
+    return dataclasses.replace(
+        plant, A=A + Bu @ K, C=C + Du @ K,
+        metadata={**plant.metadata, "feedback": "u = K x (full state)"},
+    )
+
+
+def _check_well_posed(A: np.ndarray, Bu: np.ndarray, Cz: np.ndarray, Dz: np.ndarray,
+                      states: Sequence[str], weights: ActiveWeights,
+                      force_limit: bool, stroke_row: np.ndarray | None) -> None:
+    """Raise ModelError for a singular or undetectable H2 problem."""
+    if not force_limit and weights.force == 0.0:
+        raise ModelError(
+            "singular H2 problem: weights.force = 0 and no force_rms_max; the comfort "
+            "weighting (exact Wk), tyre load and stroke are strictly proper in the actuator "
+            "force, so the optimum needs infinite gains. Give weights.force > 0 or "
+            "force_rms_max [N]"
+        )
+    R = Dz.T @ Dz
+    N = Cz.T @ Dz
+    if R[0, 0] > 0:
+        A_t = A - Bu @ np.linalg.solve(R, N.T)
+        Q_t = Cz.T @ Cz - N @ np.linalg.solve(R, N.T)
+    else:  # a force limit only: the multiplier weighs the force, no cross term
+        A_t, Q_t = A, Cz.T @ Cz
+    q_norm = float(np.linalg.norm(Q_t, 2))
+    if stroke_row is not None:  # a travel limit weighs the stroke through its multiplier
+        unit_row = stroke_row / np.linalg.norm(stroke_row)
+        Q_t = Q_t + max(q_norm, 1.0) * np.outer(unit_row, unit_row)
+        q_norm = float(np.linalg.norm(Q_t, 2))
+    q_norm = max(q_norm, 1e-300)
+    eig, vec = np.linalg.eig(A_t)
+    scale = max(1.0, float(np.max(np.abs(eig))))
+    for lam, v in zip(eig, vec.T):
+        if lam.real < -_DETECT_TOLERANCE * scale:
+            continue
+        v = v / np.linalg.norm(v)
+        seen = float(np.real(np.conj(v) @ Q_t @ v)) / q_norm
+        if seen < _DETECT_TOLERANCE:
+            main = states[int(np.argmax(np.abs(v)))]
+            hint = ("give weights.stroke > 0 or stroke_rms_max [m]" if weights.stroke == 0
+                    and stroke_row is None else "weight an output that sees this mode")
+            raise ModelError(
+                f"undetectable H2 problem: the mode at s = {lam.real:.3g}{lam.imag:+.3g}j "
+                f"(mostly {main!r}) does not reach the objective, so no feedback is "
+                f"needed to keep it bounded yet the cost cannot stabilise it; "
+                f"{hint}"
+            )
+
+
+# ---------------------------------------------------------------------------------------------
+# SDP solves
+
+
+def _solve(problem: Any, solver: str) -> str:
+    import cvxpy as cp
+
+    options: dict[str, Any] = {}
+    if solver.upper() == "CLARABEL":
+        options = {"tol_gap_abs": SOLVER_TOLERANCE, "tol_gap_rel": SOLVER_TOLERANCE,
+                   "tol_feas": SOLVER_TOLERANCE}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # cvxpy's "may be inaccurate"
+            problem.solve(solver=solver, **options)
+    except cp.error.SolverError:
+        return "solver_error"
+    return str(problem.status)
+
+
+def covariance_sdp(system: LinearSystem, *, solver: str = DEFAULT_SOLVER) -> SdpCovariance:
+    """Stationary covariance of a stable model by SDP: min trace(T⁻¹ X T⁻¹) subject to
+    A X + X Aᵀ + q B Bᵀ ⪯ 0.
+
+    Every feasible X satisfies X ⪰ X_L (the Lyapunov solution), so the minimum is X_L. Solved
+    per unit intensity in coordinates scaled by a first SDP pass (see module notes).
+
+    Parameters
+    ----------
+    system : LinearSystem
+        Numeric, asymptotically stable model (the white input is the first column of B).
+    solver : str
+        cvxpy solver name.
+
+    Returns
+    -------
+    SdpCovariance
+
+    Raises
+    ------
+    SolverError
+        If the solver does not return ``optimal``.
+    """
+    import cvxpy as cp
+
+    A = np.asarray(system.A, dtype=float)
+    Bw = np.asarray(system.B, dtype=float)[:, :1]
+    n = A.shape[0]
+    T = np.eye(n)
+    status = ""
+    for _ in range(2):
+        Ti = np.diag(1.0 / np.diag(T))
+        As, Bs = Ti @ A @ T, Ti @ Bw
+        Xs = cp.Variable((n, n), symmetric=True)
+        lyap = As @ Xs + Xs @ As.T + Bs @ Bs.T
+        prob = cp.Problem(cp.Minimize(cp.trace(Xs)), [0.5 * (lyap + lyap.T) << 0, Xs >> 0])
+        status = _solve(prob, solver)
+        if status != "optimal" or Xs.value is None:
+            raise SolverError(solver, status, "the model may be unstable or badly scaled; "
+                                              "compare regenopt.h2.covariance()")
+        X1 = T @ Xs.value @ T
+        T = np.diag(np.sqrt(np.maximum(np.diag(X1), 1e-300)))
+    X = float(system.q) * 0.5 * (X1 + X1.T)
+    idx = {k: float(v) for k, v in indices_from_covariance(system, X).items()}
+    return SdpCovariance(X=X, indices=idx, status=status, solver=solver)
+
+
+def _reference_gain(plant: LinearSystem) -> np.ndarray:
+    """A stabilising gain for the first scaling: the actuator as a damper √(k2 m2)."""
+    p = plant.parameters
+    c_ref = math.sqrt(float(p["m2"]) * max(float(p["k2"]), float(p["k1"]) * 1e-3))
+    row = np.asarray(plant.C, dtype=float)[plant.output_index("suspension_velocity")]
+    return -c_ref * row
+
+
+def _objective_of(Cz: np.ndarray, Dz: np.ndarray, K: np.ndarray, X: np.ndarray) -> float:
+    Ccl = Cz + Dz @ K.reshape(1, -1)
+    return float(np.trace(Ccl @ X @ Ccl.T))
+
+
+def h2_state_feedback(
+    plant: LinearSystem,
+    weights: ActiveWeights,
+    scales: ObjectiveScales = ObjectiveScales(),
+    *,
+    force_rms_max: float | None = None,
+    stroke_rms_max: float | None = None,
+    solver: str = DEFAULT_SOLVER,
+    scaling: Literal["self", "reference", "none"] = "self",
+    initial_gain: np.ndarray | None = None,
+    max_passes: int = 3,
+    on_inaccurate: Literal["raise", "warn"] = "raise",
+) -> ActiveDesign:
+    """H2-optimal full-state feedback of the ideal actuator, by LMIs (see module notes).
+
+    Parameters
+    ----------
+    plant : LinearSystem
+        Numeric model with an ``actuator_force`` input (:func:`active_plant`).
+    weights : ActiveWeights
+    scales : ObjectiveScales
+    force_rms_max : float, optional
+        Upper limit on the RMS actuator force [N], > 0.
+    stroke_rms_max : float, optional
+        Upper limit on the RMS stroke [m], > 0 (e.g. available travel / 3).
+    solver : str
+        cvxpy SDP solver (default CLARABEL).
+    scaling : {"self", "reference", "none"}
+        ``"self"``: rescale from the previous pass until accepted (default); ``"reference"``:
+        one pass scaled by the reference gain; ``"none"``: one pass in SI units and the
+        physical q (for measurements only: it fails on this model).
+    initial_gain : array, optional
+        A stabilising gain whose closed loop scales the first pass (e.g. a neighbour on a
+        front) [N per state unit].
+    max_passes : int
+        Solves allowed with ``scaling="self"``.
+    on_inaccurate : {"raise", "warn"}
+        What to do if no pass is accepted: raise :class:`SolverError` (default), or warn and
+        return the last design flagged ``accurate=False`` (never to be plotted as a bound).
+
+    Returns
+    -------
+    ActiveDesign
+
+    Raises
+    ------
+    ModelError
+        For a singular (no force weight or limit) or undetectable problem, or a plant without
+        actuator.
+    SolverError
+        If the SDP is infeasible (limits too tight) or no solve is accurate.
+    """
+    import cvxpy as cp
+
+    if scaling not in ("self", "reference", "none"):
+        raise ParameterError(f"scaling must be 'self', 'reference' or 'none'; got {scaling!r}")
+    if on_inaccurate not in ("raise", "warn"):
+        raise ParameterError(f"on_inaccurate must be 'raise' or 'warn'; got {on_inaccurate!r}")
+    if force_rms_max is not None:
+        force_rms_max = check_number("force_rms_max", force_rms_max, positive=True, unit="N")
+    if stroke_rms_max is not None:
+        stroke_rms_max = check_number("stroke_rms_max", stroke_rms_max, positive=True,
+                                      unit="m")
+    A, Bw, Bu, _ = _actuator_columns(plant)
+    n = A.shape[0]
+    q = float(plant.q)
+    Cz, Dz = performance_matrices(plant, weights, scales)
+    stroke_row = np.asarray(plant.C, dtype=float)[plant.output_index("stroke")]
+    _check_well_posed(A, Bu, Cz, Dz, plant.states, weights, force_rms_max is not None,
+                      stroke_row if stroke_rms_max is not None else None)
+
+    K_prev = (_reference_gain(plant) if initial_gain is None
+              else np.asarray(initial_gain, dtype=float).reshape(-1))
+    passes = 1 if scaling != "self" else max(1, int(max_passes))
+    last: tuple[str, np.ndarray, float] | None = None
+    for k in range(passes):
+        if scaling == "none":
+            T, sigma_u, J_norm, intensity = np.eye(n), 1.0, 1.0, q
+        else:
+            X0 = _unit_covariance(A, Bw, Bu, K_prev)
+            if X0 is None:
+                raise SolverError(solver, last[0] if last else "unstable_scaling_gain",
+                                  "the gain used for scaling is not stabilising; give "
+                                  "initial_gain or relax the weights")
+            T = np.diag(np.sqrt(np.maximum(np.diag(X0), 1e-300)))
+            sigma_u = max(math.sqrt(max(float(K_prev @ X0 @ K_prev), 0.0)), 1e-12)
+            J_norm = max(_objective_of(Cz, Dz, K_prev, X0), 1e-300)
+            intensity = 1.0
+        Ti = np.diag(1.0 / np.diag(T))
+        As, Bws, Bus = Ti @ A @ T, Ti @ Bw, Ti @ Bu * sigma_u
+        Cs, Ds = Cz @ T / math.sqrt(J_norm), Dz * sigma_u / math.sqrt(J_norm)
+        Xs = cp.Variable((n, n), symmetric=True)
+        Ys = cp.Variable((1, n))
+        Ws = cp.Variable((Cz.shape[0], Cz.shape[0]), symmetric=True)
+        lyap = As @ Xs + Xs @ As.T + Bus @ Ys + Ys.T @ Bus.T + intensity * (Bws @ Bws.T)
+        Zs = Cs @ Xs + Ds @ Ys
+        schur = cp.bmat([[Ws, Zs], [Zs.T, Xs]])
+        cons = [0.5 * (lyap + lyap.T) << 0, 0.5 * (schur + schur.T) >> 0]
+        if force_rms_max is not None:
+            lim = force_rms_max ** 2 / (q / intensity) / sigma_u ** 2
+            fmat = cp.bmat([[np.array([[lim]]), Ys], [Ys.T, Xs]])
+            cons.append(0.5 * (fmat + fmat.T) >> 0)
+        if stroke_rms_max is not None:
+            cs = (stroke_row @ T).reshape(1, -1)
+            cons.append(cs @ Xs @ cs.T <= stroke_rms_max ** 2 / (q / intensity))
+        prob = cp.Problem(cp.Minimize(cp.trace(Ws)), cons)
+        status = _solve(prob, solver)
+        if status in ("infeasible", "infeasible_inaccurate"):
+            raise SolverError(solver, status, "no stabilising feedback meets the limits; "
+                                              "relax force_rms_max or stroke_rms_max")
+        if Xs.value is None or Ys.value is None:
+            last = (status, K_prev, math.nan)
+            break
+        K = sigma_u * (Ys.value @ np.linalg.inv(Xs.value) @ Ti).reshape(-1)
+        J_sdp = float(prob.value) * J_norm * (q / intensity)
+        last = (status, K, J_sdp)
+        X_cl = _unit_covariance(A, Bw, Bu, K)
+        if X_cl is not None:
+            J_cl = q * _objective_of(Cz, Dz, K, X_cl)
+            if status == "optimal" and abs(J_cl - J_sdp) <= _RECHECK_TOLERANCE * abs(J_cl):
+                return _design(plant, K, weights, scales, J_sdp, force_rms_max,
+                               stroke_rms_max, status, solver, k + 1, True)
+            K_prev = K
+        elif scaling == "self":
+            break
+
+    status, K, J_sdp = last if last is not None else ("not_solved", K_prev, math.nan)
+    hint = ("status 'optimal' but the closed-loop objective recomputed by Lyapunov disagrees "
+            if status == "optimal" else "")
+    hint += (f"after {passes} pass(es) with scaling={scaling!r}; try scaling='self', more "
+             "max_passes, or weights closer to 1 (the solution is not returned as a bound)")
+    if on_inaccurate == "raise" or not np.all(np.isfinite(K)):
+        raise SolverError(solver, status, hint)
+    warnings.warn(f"{solver} status {status!r}: {hint}", RuntimeWarning, stacklevel=2)
+    return _design(plant, K, weights, scales, J_sdp, force_rms_max, stroke_rms_max, status,
+                   solver, passes, False)
+
+
+def _unit_covariance(A: np.ndarray, Bw: np.ndarray, Bu: np.ndarray,
+                     K: np.ndarray) -> np.ndarray | None:
+    """Closed-loop covariance per unit intensity, or None if A + B_u K is not stable."""
+    Acl = A + Bu @ K.reshape(1, -1)
+    if not np.all(np.isfinite(Acl)) or np.max(np.linalg.eigvals(Acl).real) >= 0:
+        return None
+    X = scipy.linalg.solve_continuous_lyapunov(Acl, -(Bw @ Bw.T))
+    return 0.5 * (X + X.T)
+
+
+def _design(plant: LinearSystem, K: np.ndarray, weights: ActiveWeights,
+            scales: ObjectiveScales, J_sdp: float, force_rms_max: float | None,
+            stroke_rms_max: float | None, status: str, solver: str, passes: int,
+            accurate: bool) -> ActiveDesign:
+    """Closed-loop indices by the core engine."""
+    cl = closed_loop(plant, K)
+    try:
+        X = covariance(cl)
+    except ModelError as exc:
+        raise SolverError(solver, status, f"the feedback does not stabilise the plant ({exc})"
+                          ) from None
+    idx = {k: float(v) for k, v in indices_from_covariance(cl, X).items()}
+    Cz, Dz = performance_matrices(plant, weights, scales)
+    v_rel = np.asarray(cl.C, dtype=float)[cl.output_index("suspension_velocity")]
+    return ActiveDesign(
+        gain=np.array(K, dtype=float),
+        states=tuple(plant.states),
+        weights=weights,
+        scales=scales,
+        objective=J_sdp,
+        objective_closed_loop=_objective_of(Cz, Dz, K, X),
+        indices=idx,
+        actuator_force_rms_N=math.sqrt(max(float(K @ X @ K), 0.0)),
+        actuator_power_W=float(K @ X @ v_rel),
+        force_rms_max=force_rms_max,
+        stroke_rms_max=stroke_rms_max,
+        status=status,
+        solver=solver,
+        passes=passes,
+        accurate=accurate,
+        metadata=dict(plant.metadata),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Fronts
+
+
+def weight_sweep(
+    n: int,
+    *,
+    handling_ratio: tuple[float, float] = (1e-2, 1e2),
+    stroke: float = 0.1,
+    force: float = 0.01,
+) -> tuple[ActiveWeights, ...]:
+    """``n`` weights from comfort-heavy to handling-heavy at fixed stroke and force weights.
+
+    Comfort and handling weights are 1/(1 + r) and r/(1 + r) with r log-spaced over
+    ``handling_ratio`` [-].
+    """
+    if int(n) < 1:
+        raise ParameterError(f"n (number of front points) must be >= 1; got {n!r}")
+    lo = check_number("handling_ratio[0]", handling_ratio[0], positive=True, unit="-")
+    hi = check_number("handling_ratio[1]", handling_ratio[1], positive=True, unit="-")
+    ratios = np.geomspace(lo, hi, int(n)) if n > 1 else np.array([math.sqrt(lo * hi)])
+    return tuple(ActiveWeights(comfort=1.0 / (1.0 + r), handling=r / (1.0 + r), stroke=stroke,
+                               force=force) for r in ratios)
+
+
+def active_front(
+    plant: LinearSystem,
+    weights: Sequence[ActiveWeights],
+    scales: ObjectiveScales = ObjectiveScales(),
+    *,
+    progress: Any = None,
+    **kwargs: Any,
+) -> tuple[ActiveDesign, ...]:
+    """H2-optimal designs for each of ``weights``, each solve scaled by its neighbour's gain.
+
+    Parameters
+    ----------
+    plant : LinearSystem
+    weights : sequence of ActiveWeights
+    scales : ObjectiveScales
+    progress : callable, optional
+        Called as ``progress(k, n, design)`` after each point (e.g. to print to stderr).
+    **kwargs
+        Passed to :func:`h2_state_feedback` (limits, solver, scaling, on_inaccurate).
+
+    Returns
+    -------
+    tuple of ActiveDesign
+        In the order of ``weights``. With ``on_inaccurate="warn"`` inaccurate points are
+        included flagged ``accurate=False``; plot only the accurate ones.
+    """
+    out: list[ActiveDesign] = []
+    gain = kwargs.pop("initial_gain", None)
+    for k, w in enumerate(weights):
+        design = h2_state_feedback(plant, w, scales, initial_gain=gain, **kwargs)
+        if design.accurate:
+            gain = design.gain
+        out.append(design)
+        if progress is not None:
+            progress(k + 1, len(weights), design)
+    return tuple(out)
