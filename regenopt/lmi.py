@@ -504,11 +504,14 @@ def covariance_sdp(system: LinearSystem, *, solver: str = DEFAULT_SOLVER) -> Sdp
 
 
 def _reference_gain(plant: LinearSystem) -> np.ndarray:
-    """A stabilising gain for the first scaling: the actuator as a damper √(k2 m2)."""
+    """A stabilising gain for the first scaling: the actuator as a damper √(k2 m2), plus a
+    spring 0.1 k1 if the plant has none (k2 = 0 leaves the stroke free)."""
     p = plant.parameters
-    c_ref = math.sqrt(float(p["m2"]) * max(float(p["k2"]), float(p["k1"]) * 1e-3))
-    row = np.asarray(plant.C, dtype=float)[plant.output_index("suspension_velocity")]
-    return -c_ref * row
+    C = np.asarray(plant.C, dtype=float)
+    k_add = 0.0 if float(p["k2"]) > 0 else 0.1 * float(p["k1"])
+    c_ref = math.sqrt(float(p["m2"]) * (float(p["k2"]) + k_add))
+    return (-c_ref * C[plant.output_index("suspension_velocity")]
+            - k_add * C[plant.output_index("stroke")])
 
 
 def _objective_of(Cz: np.ndarray, Dz: np.ndarray, K: np.ndarray, X: np.ndarray) -> float:
@@ -645,8 +648,10 @@ def h2_state_feedback(
     status, K, J_sdp = last if last is not None else ("not_solved", K_prev, math.nan)
     hint = ("status 'optimal' but the closed-loop objective recomputed by Lyapunov disagrees "
             if status == "optimal" else "")
-    hint += (f"after {passes} pass(es) with scaling={scaling!r}; try scaling='self', more "
-             "max_passes, or weights closer to 1 (the solution is not returned as a bound)")
+    hint += (f"after {passes} pass(es) with scaling={scaling!r}; "
+             + ("use scaling='self'" if scaling != "self" else "raise max_passes")
+             + ", give initial_gain (a neighbour's gain) or weights closer to 1; the "
+             "solution is not returned as a bound")
     if on_inaccurate == "raise" or not np.all(np.isfinite(K)):
         raise SolverError(solver, status, hint)
     warnings.warn(f"{solver} status {status!r}: {hint}", RuntimeWarning, stacklevel=2)

@@ -1,0 +1,207 @@
+"""Tests of regenopt.lmi: SDP covariance and H2-optimal active suspension by LMIs.
+
+Reference values and where they come from:
+
+* covariance: the Lyapunov solution (scipy's Bartels-Stewart, regenopt.h2.covariance);
+* state feedback: the LQR of the same weighted problem, solved here independently with
+  scipy.linalg.solve_continuous_are (Q = C_zᵀC_z, R = D_zᵀD_z, cross term N = C_zᵀD_z),
+  built from the model's C rows and the weights/scales of the docstring, not from
+  regenopt.lmi.performance_matrices; K = -R⁻¹(B_uᵀP + Nᵀ), cost q·B_wᵀ P B_w;
+* power balance: Karnopp's result, mean power into the suspension = k1 q / 2 with a white
+  road velocity of intensity q and no tyre damping, for *any* stabilising feedback.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+import regenopt as ro
+from regenopt import lmi
+from regenopt.errors import ModelError, SolverError
+
+CAR = ro.get_vehicle("zuo2013-midsize")
+ROAD = ro.Road.iso8608_class("C")
+SPEED = ro.mph(60)
+
+
+@pytest.fixture(scope="module")
+def plant0() -> ro.LinearSystem:
+    """No passive damping in the plant: all damping comes from the controller."""
+    return lmi.active_plant(CAR, ROAD, SPEED, damping=0.0)
+
+
+def riccati(plant: ro.LinearSystem, w: lmi.ActiveWeights, sc: lmi.ObjectiveScales):
+    """Independent LQR oracle of the weighted H2 problem."""
+    A = np.asarray(plant.A)
+    Bw, Bu = np.asarray(plant.B)[:, :1], np.asarray(plant.B)[:, 1:2]
+    C, D = np.asarray(plant.C), np.asarray(plant.D)
+    rows = [("comfort_weighted", w.comfort, sc.comfort),
+            ("tyre_load_ratio", w.handling, sc.handling), ("stroke", w.stroke, sc.stroke)]
+    Cz = np.vstack([np.sqrt(a) / s * C[plant.outputs.index(o)] for o, a, s in rows]
+                   + [np.zeros(A.shape[0])])
+    Dz = np.array([[np.sqrt(a) / s * D[plant.outputs.index(o), 1]] for o, a, s in rows]
+                  + [[np.sqrt(w.force) / sc.force]])
+    Q, R, N = Cz.T @ Cz, Dz.T @ Dz, Cz.T @ Dz
+    P = scipy.linalg.solve_continuous_are(A, Bu, Q, R, s=N)
+    K = -np.linalg.solve(R, Bu.T @ P + N.T).ravel()
+    return K, float(plant.q * (Bw.T @ P @ Bw)[0, 0])
+
+
+def test_covariance_sdp_matches_lyapunov():
+    system = ro.build_model(CAR, ro.ViscousDamper(c=1388.0), ROAD, SPEED)
+    sdp = lmi.covariance_sdp(system)
+    X = ro.covariance(system)
+    assert sdp.status == "optimal" and sdp.solver == "CLARABEL"
+    assert np.max(np.abs(sdp.X - X)) <= 1e-7 * np.max(np.abs(X))
+    ref = ro.indices_from_covariance(system, X)
+    for key in ("comfort_weighted_rms_m_s2", "handling_rms", "stroke_rms_m",
+                "power_mechanical_W"):
+        assert sdp.indices[key] == pytest.approx(ref[key], rel=1e-6)
+
+
+WEIGHTS = [
+    lmi.ActiveWeights(comfort=1.0, handling=1.0, stroke=1.0, force=1.0),
+    lmi.ActiveWeights(comfort=0.99, handling=0.01, stroke=0.1, force=1e-2),
+    lmi.ActiveWeights(comfort=0.01, handling=0.99, stroke=1e-3, force=1e-3),
+    # no stroke weight: well-posed with a spring k2 > 0 (measured, see regenopt.lmi notes)
+    lmi.ActiveWeights(comfort=1.0, handling=1.0, stroke=0.0, force=1.0),
+]
+
+
+@pytest.mark.parametrize("damping", [0.0, 1388.0])
+@pytest.mark.parametrize("weights", WEIGHTS, ids=lambda w: f"{w.handling:g}-{w.stroke:g}")
+def test_state_feedback_matches_riccati(weights, damping):
+    plant = lmi.active_plant(CAR, ROAD, SPEED, damping=damping)
+    sc = lmi.ObjectiveScales()
+    design = lmi.h2_state_feedback(plant, weights, sc)
+    K_ref, J_ref = riccati(plant, weights, sc)
+    assert design.status == "optimal" and design.accurate
+    # objective: tolerance from the solver's 1e-10 gap, rechecked by Lyapunov to 1e-6
+    assert design.objective == pytest.approx(J_ref, rel=1e-6)
+    assert design.objective_closed_loop == pytest.approx(J_ref, rel=1e-6)
+    # gains: the objective is flat (quadratic) in K, so K is only ~sqrt(gap) accurate;
+    # measured relative errors 1e-6 .. 3e-4
+    assert np.max(np.abs(design.gain - K_ref)) <= 2e-3 * np.max(np.abs(K_ref))
+
+
+def test_closed_loop_indices_recomputed_by_core_match_objective(plant0):
+    w = lmi.ActiveWeights(comfort=0.7, handling=0.3, stroke=0.05, force=0.02)
+    sc = lmi.ObjectiveScales(comfort=1.2, handling=0.2, stroke=0.02, force=500.0)
+    design = lmi.h2_state_feedback(plant0, w, sc)
+    cl = lmi.closed_loop(plant0, design.gain)
+    idx = ro.indices_from_covariance(cl, ro.covariance(cl))
+    J = (w.comfort * (idx["comfort_weighted_rms_m_s2"] / sc.comfort) ** 2
+         + w.handling * (idx["handling_rms"] / sc.handling) ** 2
+         + w.stroke * (idx["stroke_rms_m"] / sc.stroke) ** 2
+         + w.force * (design.actuator_force_rms_N / sc.force) ** 2)
+    assert J == pytest.approx(design.objective, rel=1e-6)
+    assert idx["comfort_weighted_rms_m_s2"] == pytest.approx(
+        design.indices["comfort_weighted_rms_m_s2"], rel=1e-12)
+
+
+@pytest.mark.parametrize("weights", WEIGHTS[:3], ids=["balanced", "comfort", "handling"])
+def test_actuator_absorbs_road_power_karnopp(plant0, weights):
+    design = lmi.h2_state_feedback(plant0, weights)
+    road_power = CAR.k1 * plant0.q / 2  # Karnopp: mean road power input, white ẋ0, c1 = 0
+    assert design.actuator_power_absorbed_W == pytest.approx(road_power, rel=1e-8)
+    assert design.actuator_power_W < 0  # the actuator absorbs: E[u (v2 - v1)] < 0
+
+
+def test_power_balance_with_passive_damper():
+    plant = lmi.active_plant(CAR, ROAD, SPEED, damping=800.0)
+    design = lmi.h2_state_feedback(plant, WEIGHTS[0])
+    total = design.actuator_power_absorbed_W + design.indices["power_mechanical_W"]
+    assert total == pytest.approx(CAR.k1 * plant.q / 2, rel=1e-8)
+    assert design.indices["power_mechanical_W"] > 0
+
+
+def _passive_front(n_c: int = 9, n_k: int = 6):
+    """Brute-force passive designs (c, k2) and their non-dominated (comfort, handling)."""
+    pts = []
+    for c in np.geomspace(150.0, 4000.0, n_c):
+        for k2 in np.geomspace(6e3, 4e4, n_k):
+            p = ro.evaluate(dataclasses.replace(CAR, k2=k2), ro.ViscousDamper(c=c), ROAD, SPEED)
+            pts.append((p.comfort_weighted_rms_m_s2, p.handling_rms, c, k2))
+    pts.sort()
+    front, best = [], np.inf
+    for p in pts:
+        if p[1] < best:
+            best = p[1]
+            front.append(p)
+    return front
+
+
+def test_active_front_dominates_passive_front(plant0):
+    passive = _passive_front()
+    weights = lmi.weight_sweep(24, handling_ratio=(1e-2, 30.0), stroke=1e-3, force=1e-3)
+    active = lmi.active_front(plant0, weights)
+    assert all(d.accurate for d in active)
+    # 1. a passive design is one particular gain u = -c (v2 - v1) - (k2' - k2) z2 of the
+    #    same plant, so its weighted objective is never below the H2 optimum
+    C = np.asarray(plant0.C)
+    sv, st = C[plant0.outputs.index("suspension_velocity")], C[plant0.outputs.index("stroke")]
+    for d in active[::3]:
+        for comfort, handling, c, k2 in passive:
+            K = -c * sv - (k2 - CAR.k2) * st
+            cl = lmi.closed_loop(plant0, K)
+            X = ro.covariance(cl)
+            idx = ro.indices_from_covariance(cl, X)
+            assert idx["handling_rms"] == pytest.approx(handling, rel=1e-9)
+            w, sc = d.weights, d.scales
+            J = (w.comfort * (comfort / sc.comfort) ** 2 + w.handling * (handling / sc.handling)
+                 ** 2 + w.stroke * (idx["stroke_rms_m"] / sc.stroke) ** 2
+                 + w.force * float(K @ X @ K) / sc.force ** 2)
+            assert d.objective <= J * (1 + 1e-9)
+    # 2. on the comfort-handling axes every passive front point is dominated by a bound point
+    pts = [(d.indices["comfort_weighted_rms_m_s2"], d.indices["handling_rms"]) for d in active]
+    for comfort, handling, *_ in passive:
+        assert any(a <= comfort and b <= handling for a, b in pts), (comfort, handling)
+
+
+def test_force_limit_instead_of_force_weight(plant0):
+    w = lmi.ActiveWeights(comfort=1.0, handling=1.0, stroke=0.1, force=0.0)
+    design = lmi.h2_state_feedback(plant0, w, force_rms_max=600.0)
+    assert design.status == "optimal"
+    assert design.actuator_force_rms_N <= 600.0 * (1 + 1e-6)
+    assert design.actuator_force_rms_N >= 600.0 * (1 - 1e-4)  # the limit is active
+
+
+def test_no_force_weight_is_singular(plant0):
+    w = lmi.ActiveWeights(comfort=1.0, handling=1.0, stroke=1.0, force=0.0)
+    with pytest.raises(ModelError, match=r"singular H2 problem: weights.force = 0"):
+        lmi.h2_state_feedback(plant0, w)
+
+
+def test_no_stroke_weight_without_spring_is_undetectable():
+    plant = lmi.active_plant(dataclasses.replace(CAR, k2=1.0), ROAD, SPEED)  # placeholder k2
+    values = dict(plant.parameters, k2=0.0)  # fully active: the actuator replaces the spring
+    plant = ro.assemble(plant.structure, values)
+    w = lmi.ActiveWeights(comfort=1.0, handling=1.0, stroke=0.0, force=1.0)
+    with pytest.raises(ModelError, match=r"undetectable H2 problem: the mode at s = .*'stroke'"
+                                         r".*give weights.stroke > 0 or stroke_rms_max"):
+        lmi.h2_state_feedback(plant, w)
+    ok = lmi.h2_state_feedback(plant, dataclasses.replace(w, stroke=0.1))
+    assert ok.status == "optimal"
+
+
+def test_plant_without_actuator_rejected():
+    system = ro.build_model(CAR, ro.ViscousDamper(c=1388.0), ROAD, SPEED)
+    with pytest.raises(ModelError, match="no 'actuator_force' input"):
+        lmi.h2_state_feedback(system, WEIGHTS[0])
+
+
+def test_unscaled_formulation_is_rejected_not_returned(plant0):
+    with pytest.raises(SolverError, match=r"CLARABEL failed with status '(solver_error|"
+                                          r"optimal_inaccurate)'.*scaling='none'"):
+        lmi.h2_state_feedback(plant0, WEIGHTS[0], scaling="none")
+
+
+def test_bad_weights_named():
+    with pytest.raises(ro.ParameterError, match=r"weights.force must be >= 0 \[-\]; got -1.0"):
+        lmi.ActiveWeights(force=-1.0)
+    with pytest.raises(ro.ParameterError, match=r"force_rms_max must be > 0 \[N\]; got 0.0"):
+        lmi.h2_state_feedback(lmi.active_plant(CAR, ROAD, SPEED), WEIGHTS[0], force_rms_max=0)
