@@ -17,7 +17,7 @@ Indices (per corner, SI units)
 ``liftoff_probability``                   P(|η| >= 1) for Gaussian η (two-sided exceedance)
 ``stroke_rms_m``                          RMS suspension stroke x2 - x1
 ``suspension_velocity_rms_m_s``           RMS suspension velocity
-``power_mechanical_W``                    mean power absorbed by the suspension element
+``power_mechanical_W``                    mean power absorbed by the suspension element E[F v]
 ``power_electrical_W``                    mean power delivered to the load R_e E[i²]
 ``power_coil_loss_W``                     R E[i²]
 ``power_parasitic_W``                     c_p E[v²]
@@ -192,6 +192,15 @@ def indices_from_covariance(
             return float((c @ X @ c.T)[0, 0])
         return (c @ X @ c.T)[0, 0] if hasattr(c, "T") else c @ X @ c.T
 
+    def mean_product(a: str, b: str) -> Any:
+        """E[y_a y_b] for two outputs without feed-through."""
+        ca_, cb_ = system.C[system.output_index(a), :], system.C[system.output_index(b), :]
+        if backend == "numpy":
+            ca_ = np.asarray(ca_, dtype=float).reshape(1, -1)
+            cb_ = np.asarray(cb_, dtype=float).reshape(1, -1)
+            return float((ca_ @ X @ cb_.T)[0, 0])
+        return (ca_ @ X @ cb_.T)[0, 0]
+
     ms_v = mean_square("suspension_velocity")
     ms_eta = mean_square("tyre_load_ratio")
     handling = ops.sqrt(ms_eta)
@@ -211,7 +220,10 @@ def indices_from_covariance(
         p_coil = p["R"] * ms_i
         p_par = p["c_p"] * ms_v
         p_pas = p["c_0"] * ms_v
-        p_mech = p_elec + p_coil + p_par + p_pas
+        # mechanical power in = E[F v]: the transducer's share is E[F_em v], which equals the
+        # electrical dissipation (R + R_e) E[i²] when k_e = k_t (energy-conserving machine)
+        p_mech = (p["c_p"] + p["c_0"]) * ms_v + mean_product("transducer_force",
+                                                            "suspension_velocity")
         out.update(
             power_mechanical_W=p_mech,
             power_electrical_W=p_elec,

@@ -1,0 +1,31 @@
+"""Shared fixtures: the seed's nominal car and a few random valid designs."""
+
+from __future__ import annotations
+
+import matplotlib
+import numpy as np
+import pytest
+
+matplotlib.use("Agg")
+
+from regenopt.params import QuarterCar  # noqa: E402
+
+#: Seed §3 nominal car (Zuo & Zhang 2013).
+SEED_CAR = dict(m1=40.0, m2=362.7, k1=182087.0, k2=20053.0)
+SEED_DAMPING = 1388.0
+
+
+@pytest.fixture
+def seed_car() -> QuarterCar:
+    return QuarterCar(**SEED_CAR)
+
+
+def random_vehicles(n: int, seed: int) -> list[QuarterCar]:
+    """``n`` random but physically plausible quarter cars (log-uniform around the seed's)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        f = np.exp(rng.uniform(np.log(0.3), np.log(3.0), size=4))
+        out.append(QuarterCar(m1=SEED_CAR["m1"] * f[0], m2=SEED_CAR["m2"] * f[1],
+                              k1=SEED_CAR["k1"] * f[2], k2=SEED_CAR["k2"] * f[3]))
+    return out
