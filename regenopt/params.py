@@ -24,7 +24,7 @@ Examples
 >>> from regenopt.params import QuarterCar, Transducer
 >>> car = QuarterCar(m1=40.0, m2=362.7, k1=182087.0, k2=20053.0)
 >>> round(car.static_tyre_load, 1)
-3949.0
+3949.1
 >>> t = Transducer.from_lead(lead=0.010, k_e=0.1, k_t=0.1, R=0.5, R_e=2.0)
 >>> round(t.M, 2), round(t.equivalent_damping, 1)
 (628.32, 1579.1)

@@ -24,7 +24,7 @@ Examples
 >>> road.Gd_n0
 0.000256
 >>> round(road.intensity(20.0), 9)          # 2 pi^2 * 256e-6 * 0.01 * 20
-0.001010628
+0.001010647
 >>> round(Road.zuo2013(64e-7).intensity(20.0), 9)   # 2 pi * 64e-7 * 20
 0.000804248
 """
