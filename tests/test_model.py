@@ -149,3 +149,22 @@ def test_unset_load_is_refused(seed_car):
     t = Transducer(k_e=0.1, k_t=0.1, M=600.0, R=0.5)
     with pytest.raises(ParameterError, match=r"R_e \(external load resistance\) is not set"):
         build_model(seed_car, t, Road.iso8608_class("C"), 20.0)
+
+
+def test_frequency_response_matches_seed_eq11_14_15(seed_car):
+    """Seed Eq. (11), (14), (15): ground velocity to suspension velocity, body acceleration and
+    tyre deflection, written out as printed (these three are correct)."""
+    m1, m2, k1, k2, c2 = 40.0, 362.7, 182087.0, 20053.0, 1388.0
+    sys = build_model(seed_car, ViscousDamper(c=c2), Road.zuo2013(64e-7), 20.0, weighting=None)
+    f = np.logspace(-1, 2, 40)
+    w = 2 * np.pi * f
+    den = ((k1 - m1 * w**2) * (k2 - m2 * w**2) - m2 * k2 * w**2) + 1j * w * c2 * (
+        k1 - m1 * w**2 - m2 * w**2)
+    eq11 = k1 * m2 * w**2 / den
+    eq14 = (k1 * k2 * 1j * w - k1 * c2 * w**2) / den
+    eq15 = (-k2 * (m1 + m2) * 1j * w + c2 * (m1 + m2) * w**2 + m1 * m2 * 1j * w**3) / den
+    # Eq. (11) is printed without the sign convention of the response; compare magnitudes there
+    np.testing.assert_allclose(np.abs(sys.frequency_response("suspension_velocity", f)),
+                               np.abs(eq11), rtol=1e-10)
+    np.testing.assert_allclose(sys.frequency_response("body_acceleration", f), eq14, rtol=1e-10)
+    np.testing.assert_allclose(sys.frequency_response("tyre_deflection", f), eq15, rtol=1e-10)
