@@ -135,13 +135,13 @@ class _CasadiOps:
 
         self.ca = ca
         self.sqrt = ca.sqrt
-
-    def erfc(self, x: Any) -> Any:
-        return self.ca.erfc(x) if hasattr(self.ca, "erfc") else 1 - self.ca.erf(x)
+        self.erfc = lambda x: 1 - ca.erf(x)
 
     def is_zero(self, x: Any) -> bool:
-        return bool(self.ca.DM(x).is_zero()) if not isinstance(x, self.ca.SX | self.ca.MX) \
-            else bool(x.is_zero())
+        ca = self.ca
+        if not isinstance(x, (ca.SX, ca.MX, ca.DM)):
+            x = ca.DM(x)
+        return bool(x.is_zero())
 
 
 def indices_from_covariance(
@@ -190,7 +190,7 @@ def indices_from_covariance(
         if backend == "numpy":
             c = np.asarray(c, dtype=float).reshape(1, -1)
             return float((c @ X @ c.T)[0, 0])
-        return (c @ X @ c.T)[0, 0] if hasattr(c, "T") else c @ X @ c.T
+        return (c @ X @ c.T)[0, 0]
 
     def mean_product(a: str, b: str) -> Any:
         """E[y_a y_b] for two outputs without feed-through."""

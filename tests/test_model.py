@@ -168,3 +168,25 @@ def test_frequency_response_matches_seed_eq11_14_15(seed_car):
                                np.abs(eq11), rtol=1e-10)
     np.testing.assert_allclose(sys.frequency_response("body_acceleration", f), eq14, rtol=1e-10)
     np.testing.assert_allclose(sys.frequency_response("tyre_deflection", f), eq15, rtol=1e-10)
+
+
+def test_casadi_index_formulas_equal_numpy_ones(seed_car):
+    """indices_from_covariance is one code path: CasADi (MX) and numpy give the same numbers."""
+    ca = pytest.importorskip("casadi")
+    from regenopt.h2 import indices_from_covariance
+
+    t = Transducer(k_e=0.1, k_t=0.1, M=628.3, R=0.5, R_e=4.0, L=2e-3, J=3e-5, c_p=150.0)
+    road = Road.iso8608_class("C")
+    st = model_structure(seed_car, t, road, "iso2631")
+    values = model_parameters(seed_car, t, road, 26.8)
+    R_e = ca.MX.sym("R_e")
+    sym = assemble(st, {**values, "R_e": R_e}, backend="casadi")
+    X = ca.MX.sym("X", *sym.A.shape)
+    sym_idx = indices_from_covariance(sym, X, backend="casadi")
+    f = ca.Function("idx", [R_e, X], list(sym_idx.values()))
+    num = assemble(st, values)
+    num_idx = indices_from_covariance(num, covariance(num))
+    got = f(4.0, covariance(num))
+    assert list(sym_idx) == list(num_idx)
+    for (name, want), value in zip(num_idx.items(), got):
+        assert float(value) == pytest.approx(want, rel=1e-12), name
