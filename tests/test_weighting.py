@@ -10,12 +10,11 @@ import pytest
 from regenopt.errors import ParameterError
 from regenopt.weighting import comfort_filter
 
-TABLE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "iso2631-1-wk-table.csv"
+#: ISO 2631-1:1997 Table 3 (copied from shared/reference/ with its notes)
+TABLE = Path(__file__).resolve().parent / "data" / "iso2631-1-wk-table.csv"
 
 
 def _table():
-    if not TABLE.exists():
-        pytest.skip(f"ISO 2631-1 reference table not found at {TABLE}")
     data = np.loadtxt(TABLE, delimiter=",", comments="#", skiprows=5)
     # evaluate at the exact one-third-octave centres 10^(k/10) Hz, as the table notes say
     exact = 10 ** (np.round(10 * np.log10(data[:, 0])) / 10)
