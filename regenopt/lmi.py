@@ -37,7 +37,7 @@ Numerics
 --------
 Solver: CLARABEL, cvxpy's default conic solver for SDPs when MOSEK is absent and a required
 dependency of cvxpy, so it is always there; it is an interior-point method (accurate to the
-tolerances asked, here 1e-10), where SCS, the other SDP solver cvxpy installs, is first-order
+tolerances asked, here 1e-9), where SCS, the other SDP solver cvxpy installs, is first-order
 (gains off by tens of percent on this problem even when it reports ``optimal``).
 
 Scaling: in SI units the states span five decades (tyre deflection ~1e-3 m, filter states
@@ -102,6 +102,8 @@ __all__ = [
     "h2_state_feedback",
     "active_front",
     "weight_sweep",
+    "bound_figure",
+    "front_record",
     "DEFAULT_SOLVER",
     "SOLVER_TOLERANCE",
 ]
@@ -110,7 +112,7 @@ __all__ = [
 DEFAULT_SOLVER = "CLARABEL"
 
 #: Feasibility and duality-gap tolerance asked of CLARABEL.
-SOLVER_TOLERANCE = 1e-10
+SOLVER_TOLERANCE = 1e-9
 
 #: Largest relative gap accepted between the SDP objective and the objective recomputed by
 #: the core engine on the closed loop.
@@ -764,3 +766,109 @@ def active_front(
         if progress is not None:
             progress(k + 1, len(weights), design)
     return tuple(out)
+
+
+# ---------------------------------------------------------------------------------------------
+# Figure
+
+
+def bound_figure(
+    designs: Sequence[ActiveDesign],
+    *,
+    fronts: Mapping[str, Sequence[tuple[float, float]]] | None = None,
+    markers: Mapping[str, tuple[float, float]] | None = None,
+    annotate_every: int = 3,
+    title: str = "",
+) -> Any:
+    """Comfort-handling figure of the active bound, with other fronts on the same axes.
+
+    Left: weighted RMS body acceleration vs RMS dynamic tyre load for the bound (points
+    annotated with RMS actuator force and mean actuator power) and each of ``fronts``.
+    Right: RMS actuator force and mean power absorbed by the actuator along the bound.
+
+    Parameters
+    ----------
+    designs : sequence of ActiveDesign
+        Accurate designs only (raises ParameterError otherwise: an inaccurate solve is never
+        drawn as a bound).
+    fronts : mapping, optional
+        Label -> (comfort [m/s^2], handling [-]) points, drawn as lines in the given order.
+    markers : mapping, optional
+        Label -> one (comfort, handling) point, e.g. the nominal passive car.
+    annotate_every : int
+        Annotate every k-th bound point.
+    title : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .plotting import label_axis, new_figure
+
+    bad = [d.status for d in designs if not d.accurate]
+    if bad:
+        raise ParameterError(f"bound_figure() draws accurate designs only; got status {bad}")
+    if not designs:
+        raise ParameterError("bound_figure() needs at least one design")
+    pts = sorted(designs, key=lambda d: d.indices["comfort_weighted_rms_m_s2"])
+    comfort = np.array([d.indices["comfort_weighted_rms_m_s2"] for d in pts])
+    handling = np.array([d.indices["handling_rms"] for d in pts])
+    force = np.array([d.actuator_force_rms_N for d in pts])
+    absorbed = np.array([d.actuator_power_absorbed_W for d in pts])
+
+    fig, (ax, ax2) = new_figure(1, 2, width=5.6, height=4.4)
+    for k, (label, points) in enumerate((fronts or {}).items()):
+        xy = np.array(sorted(points))
+        ax.plot(xy[:, 0], xy[:, 1], ["-", "--", ":", "-."][k % 4], color=f"C{k}", label=label)
+    for label, (x, y) in (markers or {}).items():
+        ax.plot([x], [y], "o", color="0.3", ms=5, label=label)
+    ax.plot(comfort, handling, "-", color="C3", marker="D", ms=3.5, lw=2.0,
+            label="H2-optimal active bound (full state)")
+    step = max(1, int(annotate_every))
+    for k in range(0, len(pts), step):
+        ax.annotate(f"{force[k]:.0f} N\n{-absorbed[k]:+.0f} W", (comfort[k], handling[k]),
+                    textcoords="offset points", xytext=(8, 2) if k == 0 else (-8, -22),
+                    fontsize=7, color="C3", ha="left" if k == 0 else "center")
+    label_axis(ax, x=("ride comfort: weighted RMS body acceleration", "m/s^2"),
+               y=("road handling: RMS dynamic tyre load", "-"))
+    ax.legend(fontsize=8, loc="upper right",
+              title="bound labels: RMS actuator force,\nmean actuator power E[u (v2 - v1)]",
+              title_fontsize=7)
+    ax.set_ylim(0.0, None)
+    if title:
+        fig.suptitle(title, fontsize=9)
+
+    ax2.plot(comfort, force, "-", marker="D", ms=3.5, color="C3", label="RMS actuator force")
+    label_axis(ax2, x=("ride comfort: weighted RMS body acceleration", "m/s^2"),
+               y=("RMS actuator force", "N"))
+    twin = ax2.twinx()
+    twin.plot(comfort, absorbed, "--", color="k", label="mean power absorbed by the actuator")
+    label_axis(twin, y=("mean power absorbed, -E[u (v2 - v1)]", "W"))
+    top = max(float(np.max(absorbed)) * 1.3, 1.0)
+    twin.set_ylim(min(0.0, float(np.min(absorbed)) * 1.3), top)
+    lines = ax2.get_lines() + twin.get_lines()
+    ax2.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper left")
+    ax2.set_title("along the bound", fontsize=9)
+    return fig
+
+
+def front_record(designs: Sequence[ActiveDesign], plant: LinearSystem) -> dict[str, Any]:
+    """JSON-ready record of a bound: points, plant parameters, convention and q."""
+    from .io import provenance
+
+    return provenance(
+        kind="h2_optimal_active_bound",
+        per="corner",
+        feedback="full-state u = K x, ideal force actuator between body and wheel",
+        solver=designs[0].solver if designs else DEFAULT_SOLVER,
+        solver_tolerance=SOLVER_TOLERANCE,
+        road=plant.metadata.get("road"),
+        road_convention=plant.metadata.get("road_convention"),
+        road_intensity_q=float(plant.q),
+        speed_m_s=plant.metadata.get("speed_m_s"),
+        weighting=plant.structure.weighting,
+        parameters={k: float(v) for k, v in plant.parameters.items()},
+        actuator_power_sign="actuator_power_W = E[u (v2 - v1)] > 0: the actuator supplies "
+                            "power; < 0: it absorbs",
+        points=[d.as_dict() for d in designs],
+    )
