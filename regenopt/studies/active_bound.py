@@ -23,6 +23,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..analytic import ideal_quarter_car
 from ..h2 import evaluate
 from ..io import provenance, save_figure, write_json
 from ..lmi import active_front, active_plant, bound_figure, front_record, weight_sweep
@@ -144,7 +145,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     js = write_json(f"{args.out}/active_bound.json", record)
 
-    road_power = car.k1 * road.intensity(speed) / 2
+    # Karnopp: the road's mean power input is k1 q / 2 whatever the suspension
+    road_power = ideal_quarter_car(car, DAMPER_PRESETS[VEHICLE].c,
+                                   road.intensity(speed))["power_mechanical_W"]
     print(f"road power input k1 q / 2 = {road_power:.2f} W per corner "
           f"(q = {road.intensity(speed):.4e} m^2/s)")
     print(f"{'comfort [m/s^2]':>16} {'handling [-]':>13} {'stroke [mm]':>12} "

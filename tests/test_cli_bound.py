@@ -1,0 +1,59 @@
+"""``regenopt bound``: JSON points, files, and one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import regenopt as ro
+from regenopt.cli import main
+
+
+def test_bound_json_points(capsys):
+    assert main(["bound", "--road", "C", "--speed-mph", "60", "--points", "3", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["solver"] == "CLARABEL" and res["road_convention"] == "iso8608"
+    assert len(res["points"]) == 3 and res["rejected"] == []
+    car = ro.get_vehicle("zuo2013-midsize")
+    for point in res["points"]:
+        assert point["status"] == "optimal" and point["accurate"] is True
+        # Karnopp: no passive damper, so the actuator absorbs k1 q / 2
+        assert point["actuator_power_absorbed_W"] == pytest.approx(
+            car.k1 * res["road_intensity_q"] / 2, rel=1e-8)
+    comfort = [p["comfort_weighted_rms_m_s2"] for p in res["points"]]
+    handling = [p["handling_rms"] for p in res["points"]]
+    assert comfort == sorted(comfort) and handling == sorted(handling, reverse=True)
+
+
+def test_bound_out_writes_figure_and_json(tmp_path, capsys):
+    assert main(["bound", "--road", "C", "--speed-mph", "60", "--points", "2", "--damping",
+                 "500", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "passive damper c = 500 N s/m" in out
+    data = json.loads((tmp_path / "bound.json").read_text())
+    assert data["parameters"]["c"] == 500.0
+    assert (tmp_path / "bound.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--force-weight", "0"], r"singular H2 problem: weights.force = 0"),
+    (["--transducer", "ref-ballscrew"], r"--transducer is not supported"),
+    (["--points", "0"], r"--points must be >= 1; got 0"),
+])
+def test_bound_errors_one_line(argv, message, capsys):
+    assert main(["bound", "--road", "C", "--speed-mph", "60", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    import re
+
+    assert re.search(message, err[-1]) and err[-1].startswith("regenopt bound: error:")
+
+
+def test_bound_parser_error_subprocess():
+    proc = subprocess.run([sys.executable, "-m", "regenopt", "bound", "--road", "C",
+                           "--speed-mph", "60", "--stroke-weight", "-1"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "must be >= 0 [-]" in proc.stderr

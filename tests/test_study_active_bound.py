@@ -1,0 +1,18 @@
+"""Smoke test of the active-bound study on a small grid (the real run: 36 x 24 grids)."""
+
+from __future__ import annotations
+
+import json
+
+from regenopt.studies import active_bound
+
+
+def test_active_bound_study_small(tmp_path, capsys):
+    assert active_bound.main(["--out", str(tmp_path), "--grid", "6", "--points", "4"]) == 0
+    data = json.loads((tmp_path / "active_bound.json").read_text())
+    assert (tmp_path / "active_bound.png").stat().st_size > 10_000
+    bound = data["active_bound"]["points"]
+    assert len(bound) == 4 and all(p["accurate"] for p in bound)
+    assert data["passive_front"] and data["regenerative_front"]
+    assert data["road"]["label"] == "ISO 8608 class C"
+    assert "road power input k1 q / 2 = 123.40 W" in capsys.readouterr().out
