@@ -632,7 +632,7 @@ def h2_state_feedback(
             raise SolverError(solver, status, "no stabilising feedback meets the limits; "
                                               "relax force_rms_max or stroke_rms_max")
         if Xs.value is None or Ys.value is None:
-            last = (status, K_prev, math.nan)
+            last = (status, np.full(n, math.nan), math.nan)
             break
         K = sigma_u * (Ys.value @ np.linalg.inv(Xs.value) @ Ti).reshape(-1)
         J_sdp = float(prob.value) * J_norm * (q / intensity)
@@ -650,12 +650,16 @@ def h2_state_feedback(
     status, K, J_sdp = last if last is not None else ("not_solved", K_prev, math.nan)
     hint = ("status 'optimal' but the closed-loop objective recomputed by Lyapunov disagrees "
             if status == "optimal" else "")
-    hint += (f"after {passes} pass(es) with scaling={scaling!r}; "
+    hint += (f"after {passes} pass(es) with scaling={scaling!r} (SDP objective "
+             f"{J_sdp:.4g}); "
              + ("use scaling='self'" if scaling != "self" else "raise max_passes")
              + ", give initial_gain (a neighbour's gain) or weights closer to 1; the "
              "solution is not returned as a bound")
     if on_inaccurate == "raise" or not np.all(np.isfinite(K)):
         raise SolverError(solver, status, hint)
+    if _unit_covariance(A, Bw, Bu, K) is None:
+        raise SolverError(solver, status, "the returned gain does not stabilise the plant; "
+                          + hint)
     warnings.warn(f"{solver} status {status!r}: {hint}", RuntimeWarning, stacklevel=2)
     return _design(plant, K, weights, scales, J_sdp, force_rms_max, stroke_rms_max, status,
                    solver, passes, False)
