@@ -164,6 +164,6 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{regen[0]['comfort_weighted_rms_m_s2']:.4f}..{regen[-1]['comfort_weighted_rms_m_s2']:.4f}"
           f" m/s^2, handling {regen[-1]['handling_rms']:.4f}..{regen[0]['handling_rms']:.4f}")
     print(f"nominal passive: comfort {nominal.comfort_weighted_rms_m_s2:.4f} m/s^2, handling "
-          f"{nominal.handling_rms:.4f}")
+          f"{nominal.handling_rms:.4f}, stroke {1e3 * nominal.stroke_rms_m:.2f} mm")
     print(f"wrote {png} and {js} in {time.perf_counter() - start:.1f} s")
     return 0
