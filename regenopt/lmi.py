@@ -18,8 +18,9 @@ gain u = -c (v2 - v1) - Δk z2, a transducer with coil inductance is a dynamic c
 Formulation (the standard change of variables, Y = K X)
 --------------------------------------------------------
 Plant ẋ = A x + B_w w + B_u u with E[w w'] = q δ(τ), performance output z = C_z x + D_z u
-(:func:`performance_matrices`: the model's C rows of ``comfort_weighted``,
-``tyre_load_ratio`` and ``stroke`` and the force u, each weighted by √(weight)/scale)::
+(:func:`performance_matrices`: the model's C and D rows of ``comfort_weighted``,
+``tyre_load_ratio``, ``stroke``, optionally the unweighted ``body_acceleration``, and the
+force u, each weighted by √(weight)/scale)::
 
     minimise    q · trace(W)
     over        X = Xᵀ (n×n), Y (1×n), W = Wᵀ
@@ -38,7 +39,8 @@ Numerics
 Solver: CLARABEL, cvxpy's default conic solver for SDPs when MOSEK is absent and a required
 dependency of cvxpy, so it is always there; it is an interior-point method (accurate to the
 tolerances asked, here 1e-9), where SCS, the other SDP solver cvxpy installs, is first-order
-(gains off by tens of percent on this problem even when it reports ``optimal``).
+(self-scaled, it reports ``optimal`` with a gain that does not even stabilise the plant:
+``studies/benchmarks/lmi_scaling.py``).
 
 Scaling: in SI units the states span five decades (tyre deflection ~1e-3 m, filter states
 ~1), q ~ 1e-3 m²/s and gains ~1e5 N/m; CLARABEL then fails outright and SCS returns
@@ -104,6 +106,7 @@ __all__ = [
     "weight_sweep",
     "bound_figure",
     "front_record",
+    "bound_table",
     "DEFAULT_SOLVER",
     "SOLVER_TOLERANCE",
 ]
@@ -122,29 +125,35 @@ _RECHECK_TOLERANCE = 1e-6
 _DETECT_TOLERANCE = 1e-9
 
 #: Performance outputs of the model and the weight that multiplies each.
-_OUTPUT_OF = {"comfort": "comfort_weighted", "handling": "tyre_load_ratio", "stroke": "stroke"}
+_OUTPUT_OF = {"comfort": "comfort_weighted", "handling": "tyre_load_ratio", "stroke": "stroke",
+              "body_acceleration": "body_acceleration"}
 
 
 @dataclass(frozen=True, kw_only=True)
 class ActiveWeights:
     """Dimensionless weights of the H2 objective E[zᵀz].
 
-    J = comfort·(a_w/s_c)² + handling·(η/s_h)² + stroke·(z2/s_s)² + force·(u/s_u)² in mean
-    square, with the scales s of :class:`ObjectiveScales`.
+    J = comfort·(a_w/s_c)² + handling·(η/s_h)² + stroke·(z2/s_s)² + force·(u/s_u)²
+    + body_acceleration·(a2/s_a)² in mean square, with the scales s of :class:`ObjectiveScales`.
 
     Attributes
     ----------
     comfort, handling, stroke, force : float
         Weights [-], finite and >= 0.
+    body_acceleration : float
+        Weight of the *unweighted* body acceleration [-] (default 0). Unlike the Wk-weighted
+        one it feeds the force through (a2 = ... + u/m2), so it makes cross terms C_zᵀD_z
+        and by itself keeps the problem regular.
     """
 
     comfort: float = 1.0
     handling: float = 0.0
     stroke: float = 0.0
     force: float = 0.0
+    body_acceleration: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("comfort", "handling", "stroke", "force"):
+        for name in ("comfort", "handling", "stroke", "force", "body_acceleration"):
             value = check_number(f"weights.{name}", getattr(self, name), nonnegative=True,
                                  unit="-")
             object.__setattr__(self, name, value)
@@ -169,15 +178,19 @@ class ObjectiveScales:
         RMS stroke scale [m].
     force : float
         RMS actuator force scale [N].
+    body_acceleration : float
+        Unweighted RMS body acceleration scale [m/s^2].
     """
 
     comfort: float = 1.0
     handling: float = 0.1
     stroke: float = 0.01
     force: float = 1000.0
+    body_acceleration: float = 1.0
 
     def __post_init__(self) -> None:
-        units = {"comfort": "m/s^2", "handling": "-", "stroke": "m", "force": "N"}
+        units = {"comfort": "m/s^2", "handling": "-", "stroke": "m", "force": "N",
+                 "body_acceleration": "m/s^2"}
         for name, unit in units.items():
             value = check_number(f"scales.{name}", getattr(self, name), positive=True,
                                  unit=unit)
@@ -344,15 +357,16 @@ def performance_matrices(
 ) -> tuple[np.ndarray, np.ndarray]:
     """C_z, D_z of the weighted performance output z = C_z x + D_z u.
 
-    Rows: comfort (``comfort_weighted``), handling (``tyre_load_ratio``), stroke, force, each
-    scaled by √(weight)/scale; rows of zero weight are kept (they are zero).
+    Rows: comfort (``comfort_weighted``), handling (``tyre_load_ratio``), stroke,
+    unweighted ``body_acceleration``, force, each scaled by √(weight)/scale; rows of zero
+    weight are kept (they are zero).
 
     Returns
     -------
     C_z : numpy.ndarray
-        (4, n) [1/state unit].
+        (5, n) [1/state unit].
     D_z : numpy.ndarray
-        (4, 1) [1/N].
+        (5, 1) [1/N].
     """
     _, _, _, Du = _actuator_columns(plant)
     C = np.asarray(plant.C, dtype=float)
@@ -365,6 +379,10 @@ def performance_matrices(
             if w > 0:
                 raise ModelError("weights.comfort > 0 needs a plant with a comfort weighting "
                                  "(weighting='iso2631' or 'zuo-nayfeh'); got weighting=None")
+            rows_c.append(np.zeros(n))
+            rows_d.append(0.0)
+            continue
+        if w == 0.0:
             rows_c.append(np.zeros(n))
             rows_d.append(0.0)
             continue
@@ -399,15 +417,15 @@ def _check_well_posed(A: np.ndarray, Bu: np.ndarray, Cz: np.ndarray, Dz: np.ndar
                       states: Sequence[str], weights: ActiveWeights,
                       force_limit: bool, stroke_row: np.ndarray | None) -> None:
     """Raise ModelError for a singular or undetectable H2 problem."""
-    if not force_limit and weights.force == 0.0:
+    R = Dz.T @ Dz
+    N = Cz.T @ Dz
+    if not force_limit and not R[0, 0] > 0:
         raise ModelError(
             "singular H2 problem: weights.force = 0 and no force_rms_max; the comfort "
             "weighting (exact Wk), tyre load and stroke are strictly proper in the actuator "
-            "force, so the optimum needs infinite gains. Give weights.force > 0 or "
+            "force (D_z = 0), so the optimum needs infinite gains. Give weights.force > 0 or "
             "force_rms_max [N]"
         )
-    R = Dz.T @ Dz
-    N = Cz.T @ Dz
     if R[0, 0] > 0:
         A_t = A - Bu @ np.linalg.solve(R, N.T)
         Q_t = Cz.T @ Cz - N @ np.linalg.solve(R, N.T)
@@ -854,6 +872,18 @@ def bound_figure(
     ax2.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper left")
     ax2.set_title("along the bound", fontsize=9)
     return fig
+
+
+def bound_table(designs: Sequence[ActiveDesign]) -> list[str]:
+    """Text table of a bound: comfort, handling, stroke, RMS force and mean actuator power."""
+    lines = [f"{'comfort [m/s^2]':>16} {'handling [-]':>13} {'stroke [mm]':>12} "
+             f"{'force RMS [N]':>14} {'E[u(v2-v1)] [W]':>16}"]
+    for d in designs:
+        i = d.indices
+        lines.append(f"{i['comfort_weighted_rms_m_s2']:16.4f} {i['handling_rms']:13.4f} "
+                     f"{1e3 * i['stroke_rms_m']:12.2f} {d.actuator_force_rms_N:14.1f} "
+                     f"{d.actuator_power_W:16.3f}")
+    return lines
 
 
 def front_record(designs: Sequence[ActiveDesign], plant: LinearSystem) -> dict[str, Any]:

@@ -18,6 +18,7 @@ import dataclasses
 import numpy as np
 import pytest
 import scipy.linalg
+import scipy.optimize
 
 import regenopt as ro
 from regenopt import lmi
@@ -34,18 +35,22 @@ def plant0() -> ro.LinearSystem:
     return lmi.active_plant(CAR, ROAD, SPEED, damping=0.0)
 
 
-def riccati(plant: ro.LinearSystem, w: lmi.ActiveWeights, sc: lmi.ObjectiveScales):
-    """Independent LQR oracle of the weighted H2 problem."""
+def riccati(plant: ro.LinearSystem, w: lmi.ActiveWeights, sc: lmi.ObjectiveScales,
+            cross: list | None = None):
+    """Independent LQR oracle of the weighted H2 problem (``cross`` receives N)."""
     A = np.asarray(plant.A)
     Bw, Bu = np.asarray(plant.B)[:, :1], np.asarray(plant.B)[:, 1:2]
     C, D = np.asarray(plant.C), np.asarray(plant.D)
     rows = [("comfort_weighted", w.comfort, sc.comfort),
-            ("tyre_load_ratio", w.handling, sc.handling), ("stroke", w.stroke, sc.stroke)]
+            ("tyre_load_ratio", w.handling, sc.handling), ("stroke", w.stroke, sc.stroke),
+            ("body_acceleration", w.body_acceleration, sc.body_acceleration)]
     Cz = np.vstack([np.sqrt(a) / s * C[plant.outputs.index(o)] for o, a, s in rows]
                    + [np.zeros(A.shape[0])])
     Dz = np.array([[np.sqrt(a) / s * D[plant.outputs.index(o), 1]] for o, a, s in rows]
                   + [[np.sqrt(w.force) / sc.force]])
     Q, R, N = Cz.T @ Cz, Dz.T @ Dz, Cz.T @ Dz
+    if cross is not None:
+        cross.append(N)
     P = scipy.linalg.solve_continuous_are(A, Bu, Q, R, s=N)
     K = -np.linalg.solve(R, Bu.T @ P + N.T).ravel()
     return K, float(plant.q * (Bw.T @ P @ Bw)[0, 0])
@@ -69,16 +74,23 @@ WEIGHTS = [
     lmi.ActiveWeights(comfort=0.01, handling=0.99, stroke=1e-3, force=1e-3),
     # no stroke weight: well-posed with a spring k2 > 0 (measured, see regenopt.lmi notes)
     lmi.ActiveWeights(comfort=1.0, handling=1.0, stroke=0.0, force=1.0),
+    # unweighted body acceleration: D_z ≠ 0 in a state row, genuine cross terms N = C_zᵀD_z;
+    # it also keeps the problem regular without a force weight
+    lmi.ActiveWeights(comfort=0.0, handling=1.0, stroke=0.1, force=0.1, body_acceleration=1.0),
+    lmi.ActiveWeights(comfort=0.5, handling=0.5, stroke=0.1, force=0.0, body_acceleration=0.3),
 ]
 
 
 @pytest.mark.parametrize("damping", [0.0, 1388.0])
-@pytest.mark.parametrize("weights", WEIGHTS, ids=lambda w: f"{w.handling:g}-{w.stroke:g}")
+@pytest.mark.parametrize("weights", WEIGHTS, ids=["balanced", "comfort", "handling", "no-stroke",
+                                                  "body-acc", "body-acc-no-force"])
 def test_state_feedback_matches_riccati(weights, damping):
     plant = lmi.active_plant(CAR, ROAD, SPEED, damping=damping)
     sc = lmi.ObjectiveScales()
     design = lmi.h2_state_feedback(plant, weights, sc)
-    K_ref, J_ref = riccati(plant, weights, sc)
+    cross: list = []
+    K_ref, J_ref = riccati(plant, weights, sc, cross)
+    assert (np.max(np.abs(cross[0])) > 0) == (weights.body_acceleration > 0)
     assert design.status == "optimal" and design.accurate
     # objective: tolerance from the solver's 1e-10 gap, rechecked by Lyapunov to 1e-6
     assert design.objective == pytest.approx(J_ref, rel=1e-6)
@@ -89,15 +101,18 @@ def test_state_feedback_matches_riccati(weights, damping):
 
 
 def test_closed_loop_indices_recomputed_by_core_match_objective(plant0):
-    w = lmi.ActiveWeights(comfort=0.7, handling=0.3, stroke=0.05, force=0.02)
-    sc = lmi.ObjectiveScales(comfort=1.2, handling=0.2, stroke=0.02, force=500.0)
+    w = lmi.ActiveWeights(comfort=0.7, handling=0.3, stroke=0.05, force=0.02,
+                          body_acceleration=0.1)
+    sc = lmi.ObjectiveScales(comfort=1.2, handling=0.2, stroke=0.02, force=500.0,
+                             body_acceleration=2.0)
     design = lmi.h2_state_feedback(plant0, w, sc)
     cl = lmi.closed_loop(plant0, design.gain)
     idx = ro.indices_from_covariance(cl, ro.covariance(cl))
     J = (w.comfort * (idx["comfort_weighted_rms_m_s2"] / sc.comfort) ** 2
          + w.handling * (idx["handling_rms"] / sc.handling) ** 2
          + w.stroke * (idx["stroke_rms_m"] / sc.stroke) ** 2
-         + w.force * (design.actuator_force_rms_N / sc.force) ** 2)
+         + w.force * (design.actuator_force_rms_N / sc.force) ** 2
+         + w.body_acceleration * (idx["body_accel_rms_m_s2"] / sc.body_acceleration) ** 2)
     assert J == pytest.approx(design.objective, rel=1e-6)
     assert idx["comfort_weighted_rms_m_s2"] == pytest.approx(
         design.indices["comfort_weighted_rms_m_s2"], rel=1e-12)
@@ -162,12 +177,58 @@ def test_active_front_dominates_passive_front(plant0):
         assert any(a <= comfort and b <= handling for a, b in pts), (comfort, handling)
 
 
+def _lqr_with_limit(plant, w, field, rms_of, limit):
+    """LQR whose weight ``field`` is tuned (brentq on its log) until ``rms_of`` == ``limit``:
+    the multiplier of an active limit acts as that weight."""
+    sc = lmi.ObjectiveScales()
+    A, Bw, Bu = np.asarray(plant.A), np.asarray(plant.B)[:, :1], np.asarray(plant.B)[:, 1:2]
+
+    def excess(log_weight):
+        K, _ = riccati(plant, dataclasses.replace(w, **{field: getattr(w, field)
+                                                         + np.exp(log_weight)}), sc)
+        X = plant.q * scipy.linalg.solve_continuous_lyapunov(A + Bu @ K[None, :], -Bw @ Bw.T)
+        return np.sqrt(rms_of(K, X)) - limit
+
+    log_w = scipy.optimize.brentq(excess, -25.0, 10.0, xtol=1e-12)
+    return riccati(plant, dataclasses.replace(w, **{field: getattr(w, field)
+                                                     + np.exp(log_w)}), sc)[0]
+
+
 def test_force_limit_instead_of_force_weight(plant0):
     w = lmi.ActiveWeights(comfort=1.0, handling=1.0, stroke=0.1, force=0.0)
     design = lmi.h2_state_feedback(plant0, w, force_rms_max=600.0)
     assert design.status == "optimal"
-    assert design.actuator_force_rms_N <= 600.0 * (1 + 1e-6)
-    assert design.actuator_force_rms_N >= 600.0 * (1 - 1e-4)  # the limit is active
+    assert design.actuator_force_rms_N == pytest.approx(600.0, rel=1e-5)  # the limit is active
+    K_ref = _lqr_with_limit(plant0, w, "force", lambda K, X: K @ X @ K, 600.0)
+    assert np.max(np.abs(design.gain - K_ref)) <= 2e-3 * np.max(np.abs(K_ref))
+
+
+def test_stroke_limit_matches_tuned_riccati(plant0):
+    w = lmi.ActiveWeights(comfort=1.0, handling=0.2, stroke=0.0, force=1e-2)
+    limit = 0.012  # [m]; the unconstrained optimum has a larger RMS stroke
+    free = lmi.h2_state_feedback(plant0, w)
+    assert free.indices["stroke_rms_m"] > limit
+    design = lmi.h2_state_feedback(plant0, w, stroke_rms_max=limit)
+    assert design.indices["stroke_rms_m"] == pytest.approx(limit, rel=1e-5)
+    assert design.objective >= free.objective
+    row = np.asarray(plant0.C)[plant0.outputs.index("stroke")]
+    K_ref = _lqr_with_limit(plant0, w, "stroke", lambda K, X: row @ X @ row, limit)
+    assert np.max(np.abs(design.gain - K_ref)) <= 2e-3 * np.max(np.abs(K_ref))
+
+
+def test_active_plant_matches_hand_written_quarter_car():
+    """Oracle written independently of regenopt.model: the actuator's sign convention."""
+    c = 900.0
+    plant = lmi.active_plant(CAR, ROAD, SPEED, damping=c, weighting=None)
+    m1, m2, k1, k2 = CAR.m1, CAR.m2, CAR.k1, CAR.k2
+    # x = (z1 = x1 - x0, z2 = x2 - x1, v1, v2), inputs (w = road velocity, u)
+    A = np.array([[0, 0, 1, 0], [0, 0, -1, 1],
+                  [-k1 / m1, k2 / m1, -c / m1, c / m1], [0, -k2 / m2, c / m2, -c / m2]])
+    B = np.array([[-1, 0], [0, 0], [0, -1 / m1], [0, 1 / m2]])
+    assert plant.states == ("tyre_deflection", "stroke", "wheel_velocity", "body_velocity")
+    assert plant.inputs == ("w", "actuator_force")
+    np.testing.assert_allclose(plant.A, A, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(plant.B, B, rtol=1e-14, atol=0)
 
 
 def test_no_force_weight_is_singular(plant0):

@@ -9,8 +9,8 @@ from pathlib import Path
 
 from ..errors import ParameterError, SolverError
 from ..io import save_figure, write_json
-from ..lmi import (ObjectiveScales, active_front, active_plant, bound_figure, front_record,
-                   weight_sweep)
+from ..lmi import (ObjectiveScales, active_front, active_plant, bound_figure, bound_table,
+                   front_record, weight_sweep)
 from ..units import to_mph
 from ._common import add_model_options, number, print_json, resolve_model_inputs
 
@@ -101,13 +101,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"H2-optimal active bound, {args.vehicle}, {inputs.road.label}, "
           f"{to_mph(inputs.speed):.1f} mph, q = {float(plant.q):.4e} m^2/s, passive damper "
           f"c = {damping:g} N s/m, per corner")
-    print(f"{'comfort [m/s^2]':>16} {'handling [-]':>13} {'stroke [mm]':>12} "
-          f"{'force RMS [N]':>14} {'E[u(v2-v1)] [W]':>16}")
-    for d in designs:
-        i = d.indices
-        print(f"{i['comfort_weighted_rms_m_s2']:16.4f} {i['handling_rms']:13.4f} "
-              f"{1e3 * i['stroke_rms_m']:12.2f} {d.actuator_force_rms_N:14.1f} "
-              f"{d.actuator_power_W:16.3f}")
+    print("\n".join(bound_table(designs)))
     for r in rejected:
         print(f"rejected (not accurate, status {r['status']!r}): weights {r['weights']}")
     print("E[u (v2 - v1)] < 0: the actuator absorbs power (u > 0 pushes body up, wheel down)")

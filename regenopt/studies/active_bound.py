@@ -26,7 +26,8 @@ import numpy as np
 from ..analytic import ideal_quarter_car
 from ..h2 import evaluate
 from ..io import provenance, save_figure, write_json
-from ..lmi import active_front, active_plant, bound_figure, front_record, weight_sweep
+from ..lmi import (active_front, active_plant, bound_figure, bound_table, front_record,
+                   weight_sweep)
 from ..params import DAMPER_PRESETS, get_transducer, get_vehicle
 from ..road import Road
 from ..units import mph
@@ -150,13 +151,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                    road.intensity(speed))["power_mechanical_W"]
     print(f"road power input k1 q / 2 = {road_power:.2f} W per corner "
           f"(q = {road.intensity(speed):.4e} m^2/s)")
-    print(f"{'comfort [m/s^2]':>16} {'handling [-]':>13} {'stroke [mm]':>12} "
-          f"{'force RMS [N]':>14} {'P absorbed [W]':>15}")
-    for d in bound:
-        i = d.indices
-        print(f"{i['comfort_weighted_rms_m_s2']:16.4f} {i['handling_rms']:13.4f} "
-              f"{1e3 * i['stroke_rms_m']:12.2f} {d.actuator_force_rms_N:14.1f} "
-              f"{d.actuator_power_absorbed_W:15.3f}")
+    print("\n".join(bound_table(bound)))
     print(f"passive front: {len(passive)} points, comfort {passive[0]['comfort_weighted_rms_m_s2']:.4f}"
           f"..{passive[-1]['comfort_weighted_rms_m_s2']:.4f} m/s^2, handling "
           f"{passive[-1]['handling_rms']:.4f}..{passive[0]['handling_rms']:.4f}")
