@@ -36,16 +36,17 @@ with the core engine (:func:`regenopt.h2.covariance`).
 
 Numerics
 --------
-Solver: CLARABEL, cvxpy's default conic solver for SDPs when MOSEK is absent and a required
-dependency of cvxpy, so it is always there; it is an interior-point method (accurate to the
-tolerances asked, here 1e-9), where SCS, the other SDP solver cvxpy installs, is first-order
-(self-scaled, it reports ``optimal`` with a gain that does not even stabilise the plant:
-``studies/benchmarks/lmi_scaling.py``).
+Solver: CLARABEL, named explicitly. cvxpy installs two SDP-capable solvers as required
+dependencies, SCS and CLARABEL, and left to itself (``solve()`` without ``solver``) cvxpy 1.9
+picks SCS for an SDP. SCS is a first-order method: on this problem, even self-scaled, it
+reports ``optimal`` with a gain far from the Riccati gain (rejected by the recheck below). CLARABEL is an
+interior-point method that reaches the tolerances asked (here 1e-9 on gap and feasibility);
+``studies/benchmarks/lmi_scaling.py`` measures both.
 
 Scaling: in SI units the states span five decades (tyre deflection ~1e-3 m, filter states
-~1), q ~ 1e-3 m²/s and gains ~1e5 N/m; CLARABEL then fails outright and SCS returns
-``optimal_inaccurate`` with an objective 60 % too low. The default ``scaling="self"`` solves
-in the coordinates x = T x̃, u = σ_u ũ, with T = diag(√diag X_k), σ_u the RMS force and the
+~1), q ~ 1e-3 m²/s and gains ~1e5 N/m; CLARABEL then fails outright (``solver_error``) and
+SCS returns ``optimal_inaccurate`` with an objective 58 % too low and a destabilising gain.
+The default ``scaling="self"`` solves in the coordinates x = T x̃, u = σ_u ũ, with T = diag(√diag X_k), σ_u the RMS force and the
 objective divided by J_k, where X_k, J_k belong to a stabilising gain K_k: first a reference
 gain (the actuator as a viscous damper √(k2 m2)), then the gain of the previous pass; a
 solve is accepted only with status ``optimal`` *and* a closed-loop objective recomputed by the
@@ -111,7 +112,8 @@ __all__ = [
     "SOLVER_TOLERANCE",
 ]
 
-#: SDP solver used unless told otherwise (interior point, installed with cvxpy).
+#: SDP solver used unless told otherwise (interior point, a required dependency of cvxpy;
+#: cvxpy's own default for SDPs is SCS, which is not accurate enough here).
 DEFAULT_SOLVER = "CLARABEL"
 
 #: Feasibility and duality-gap tolerance asked of CLARABEL.

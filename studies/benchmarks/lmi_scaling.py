@@ -45,6 +45,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      description=main.__doc__)
     parser.add_argument("--points", type=int, default=4)
     args = parser.parse_args(argv)
+    import cvxpy as cp
+
+    probe = cp.Variable((2, 2), symmetric=True)
+    sdp = cp.Problem(cp.Minimize(cp.trace(probe)), [probe >> np.eye(2)])
+    sdp.solve()
+    print(f"cvxpy {cp.__version__}: installed solvers {cp.installed_solvers()}; "
+          f"solve() without solver= picks {sdp.solver_stats.solver_name} for an SDP; "
+          f"regenopt.lmi uses {lmi.DEFAULT_SOLVER}")
     car = ro.get_vehicle("zuo2013-midsize")
     plant = lmi.active_plant(car, ro.Road.iso8608_class("C"), ro.mph(60))
     weights = (lmi.ActiveWeights(comfort=1, handling=1, stroke=1, force=1),
