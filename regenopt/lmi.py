@@ -46,8 +46,8 @@ interior-point method that reaches the tolerances asked (here 1e-9 on gap and fe
 Scaling: in SI units the states span five decades (tyre deflection ~1e-3 m, filter states
 ~1), q ~ 1e-3 m²/s and gains ~1e5 N/m; CLARABEL then fails outright (``solver_error``) and
 SCS returns ``optimal_inaccurate`` with an objective 58 % too low and a destabilising gain.
-The default ``scaling="self"`` solves in the coordinates x = T x̃, u = σ_u ũ, with T = diag(√diag X_k), σ_u the RMS force and the
-objective divided by J_k, where X_k, J_k belong to a stabilising gain K_k: first a reference
+The default ``scaling="self"`` solves in the coordinates x = T x̃, u = σ_u ũ, with
+T = diag(√diag X_k), σ_u the RMS force and the objective divided by J_k, where X_k, J_k belong to a stabilising gain K_k: first a reference
 gain (the actuator as a viscous damper √(k2 m2)), then the gain of the previous pass; a
 solve is accepted only with status ``optimal`` *and* a closed-loop objective recomputed by the
 core engine within 1e-6 of the SDP value. ``studies/benchmarks/lmi_scaling.py`` measures the
@@ -452,9 +452,8 @@ def _check_well_posed(A: np.ndarray, Bu: np.ndarray, Cz: np.ndarray, Dz: np.ndar
                     and stroke_row is None else "weight an output that sees this mode")
             raise ModelError(
                 f"undetectable H2 problem: the mode at s = {lam.real:.3g}{lam.imag:+.3g}j "
-                f"(mostly {main!r}) does not reach the objective, so no feedback is "
-                f"needed to keep it bounded yet the cost cannot stabilise it; "
-                f"{hint}"
+                f"(mostly {main!r}) is seen by no weighted output, so the objective cannot "
+                f"make the feedback stabilise it and no stabilising optimum exists; {hint}"
             )
 
 
@@ -616,6 +615,7 @@ def h2_state_feedback(
               else np.asarray(initial_gain, dtype=float).reshape(-1))
     passes = 1 if scaling != "self" else max(1, int(max_passes))
     last: tuple[str, np.ndarray, float] | None = None
+    done = 0
     for k in range(passes):
         if scaling == "none":
             T, sigma_u, J_norm, intensity = np.eye(n), 1.0, 1.0, q
@@ -657,20 +657,26 @@ def h2_state_feedback(
         K = sigma_u * (Ys.value @ np.linalg.inv(Xs.value) @ Ti).reshape(-1)
         J_sdp = float(prob.value) * J_norm * (q / intensity)
         last = (status, K, J_sdp)
+        done = k + 1
         X_cl = _unit_covariance(A, Bw, Bu, K)
         if X_cl is not None:
             J_cl = q * _objective_of(Cz, Dz, K, X_cl)
-            if status == "optimal" and abs(J_cl - J_sdp) <= _RECHECK_TOLERANCE * abs(J_cl):
+            within = (force_rms_max is None
+                      or q * float(K @ X_cl @ K) <= force_rms_max ** 2 * (1 + _RECHECK_TOLERANCE))
+            within &= (stroke_rms_max is None or q * float(stroke_row @ X_cl @ stroke_row)
+                       <= stroke_rms_max ** 2 * (1 + _RECHECK_TOLERANCE))
+            if (status == "optimal" and within
+                    and abs(J_cl - J_sdp) <= _RECHECK_TOLERANCE * abs(J_cl)):
                 return _design(plant, K, weights, scales, J_sdp, force_rms_max,
-                               stroke_rms_max, status, solver, k + 1, True)
+                               stroke_rms_max, status, solver, done, True)
             K_prev = K
         elif scaling == "self":
             break
 
     status, K, J_sdp = last if last is not None else ("not_solved", K_prev, math.nan)
-    hint = ("status 'optimal' but the closed-loop objective recomputed by Lyapunov disagrees "
-            if status == "optimal" else "")
-    hint += (f"after {passes} pass(es) with scaling={scaling!r} (SDP objective "
+    hint = ("status 'optimal' but the closed loop recomputed by Lyapunov disagrees (objective "
+            "or limits) " if status == "optimal" else "")
+    hint += (f"after {done} pass(es) with scaling={scaling!r} (SDP objective "
              f"{J_sdp:.4g}); "
              + ("use scaling='self'" if scaling != "self" else "raise max_passes")
              + ", give initial_gain (a neighbour's gain) or weights closer to 1; the "
@@ -682,7 +688,7 @@ def h2_state_feedback(
                           + hint)
     warnings.warn(f"{solver} status {status!r}: {hint}", RuntimeWarning, stacklevel=2)
     return _design(plant, K, weights, scales, J_sdp, force_rms_max, stroke_rms_max, status,
-                   solver, passes, False)
+                   solver, done, False)
 
 
 def _unit_covariance(A: np.ndarray, Bw: np.ndarray, Bu: np.ndarray,
