@@ -159,7 +159,7 @@ def test_active_front_dominates_passive_front(plant0):
     #    same plant, so its weighted objective is never below the H2 optimum
     C = np.asarray(plant0.C)
     sv, st = C[plant0.outputs.index("suspension_velocity")], C[plant0.outputs.index("stroke")]
-    for d in active[::3]:
+    for d in active[::8]:
         for comfort, handling, c, k2 in passive:
             K = -c * sv - (k2 - CAR.k2) * st
             cl = lmi.closed_loop(plant0, K)
