@@ -90,7 +90,7 @@ import scipy.linalg
 from .errors import ModelError, ParameterError, SolverError
 from .h2 import covariance, indices_from_covariance
 from .model import LinearSystem, assemble, model_parameters, model_structure
-from .params import QuarterCar, ViscousDamper, check_number
+from .params import QuarterCar, ViscousDamper, _validate, check_number
 from .road import Road
 
 __all__ = [
@@ -126,6 +126,11 @@ _RECHECK_TOLERANCE = 1e-6
 #: Relative size below which a mode counts as unseen by the objective (detectability test).
 _DETECT_TOLERANCE = 1e-9
 
+#: Terms of the objective, in words (for messages).
+_TERMS = {"comfort": "Wk-weighted body acceleration", "handling": "dynamic tyre load",
+          "stroke": "stroke", "force": "actuator force",
+          "body_acceleration": "unweighted body acceleration"}
+
 #: Performance outputs of the model and the weight that multiplies each.
 _OUTPUT_OF = {"comfort": "comfort_weighted", "handling": "tyre_load_ratio", "stroke": "stroke",
               "body_acceleration": "body_acceleration"}
@@ -155,10 +160,8 @@ class ActiveWeights:
     body_acceleration: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("comfort", "handling", "stroke", "force", "body_acceleration"):
-            value = check_number(f"weights.{name}", getattr(self, name), nonnegative=True,
-                                 unit="-")
-            object.__setattr__(self, name, value)
+        _validate(self, {name: ("-", f"weight of the {what}", "nonnegative")
+                         for name, what in _TERMS.items()})
 
     def as_dict(self) -> dict[str, float]:
         """The weights as a plain dictionary."""
@@ -193,10 +196,8 @@ class ObjectiveScales:
     def __post_init__(self) -> None:
         units = {"comfort": "m/s^2", "handling": "-", "stroke": "m", "force": "N",
                  "body_acceleration": "m/s^2"}
-        for name, unit in units.items():
-            value = check_number(f"scales.{name}", getattr(self, name), positive=True,
-                                 unit=unit)
-            object.__setattr__(self, name, value)
+        _validate(self, {name: (units[name], f"RMS scale of the {what}", "positive")
+                         for name, what in _TERMS.items()})
 
 
 @dataclass(frozen=True)

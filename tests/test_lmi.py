@@ -150,6 +150,7 @@ def _passive_front(n_c: int = 9, n_k: int = 6):
     return front
 
 
+@pytest.mark.slow  # 24 SDP solves: 3-7 s
 def test_active_front_dominates_passive_front(plant0):
     passive = _passive_front()
     weights = lmi.weight_sweep(24, handling_ratio=(1e-2, 30.0), stroke=1e-3, force=1e-3)
@@ -262,8 +263,12 @@ def test_unscaled_formulation_is_rejected_not_returned(plant0):
 
 
 def test_bad_weights_named():
-    with pytest.raises(ro.ParameterError, match=r"weights.force must be >= 0 \[-\]; got -1.0"):
+    with pytest.raises(ro.ParameterError, match=r"force \(weight of the actuator force\) "
+                                                r"must be >= 0 \[-\]; got -1.0"):
         lmi.ActiveWeights(force=-1.0)
+    with pytest.raises(ro.ParameterError, match=r"stroke \(RMS scale of the stroke\) "
+                                                r"must be > 0 \[m\]; got 0.0"):
+        lmi.ObjectiveScales(stroke=0.0)
     with pytest.raises(ro.ParameterError, match=r"force_rms_max must be > 0 \[N\]; got 0.0"):
         lmi.h2_state_feedback(lmi.active_plant(CAR, ROAD, SPEED), WEIGHTS[0], force_rms_max=0)
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 from regenopt.studies import active_bound
 
@@ -16,3 +18,9 @@ def test_active_bound_study_small(tmp_path, capsys):
     assert data["passive_front"] and data["regenerative_front"]
     assert data["road"]["label"] == "ISO 8608 class C"
     assert "road power input k1 q / 2 = 123.40 W" in capsys.readouterr().out
+
+
+def test_thin_entry_point_help():
+    proc = subprocess.run([sys.executable, "-m", "studies.active_bound", "--help"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0 and "--points" in proc.stdout
