@@ -25,10 +25,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "an inaccurate solve is an error, never a point of the bound.",
     )
     add_model_options(p)
-    for action in p._actions:  # the plant's passive damper defaults to none here
+    for action in p._actions:  # the plant's passive element is a damper, default none
         if action.dest == "damping":
             action.help = ("passive damper in parallel with the actuator [N s/m] (default 0: "
                            "all damping comes from the controller)")
+        elif action.dest in ("transducer", "load_resistance"):
+            action.help = argparse.SUPPRESS
     w = p.add_argument_group("weights of the H2 objective (dimensionless, on (RMS/scale)^2)")
     w.add_argument("--points", type=int, default=12, help="points on the bound (default 12)")
     w.add_argument("--handling-ratio", type=number("-", "positive"), nargs=2,
