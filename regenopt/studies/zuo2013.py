@@ -27,7 +27,9 @@ Examples
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
+import functools
 import math
 import sys
 from dataclasses import dataclass, field
@@ -530,8 +532,14 @@ def validation() -> dict[str, Any]:
     dict
         ``numbers`` (the computed values, keyed by statement) and ``rows`` / ``misprints``
         (one dict per table row: statement, seed, regenopt, verdict). Independent of the
-        figure options, so :func:`validation_markdown` gives the same tables every run.
+        figure options, so :func:`validation_markdown` gives the same tables every run
+        (computed once per process; each call returns a fresh copy).
     """
+    return copy.deepcopy(_validation())
+
+
+@functools.lru_cache(maxsize=1)
+def _validation() -> dict[str, Any]:
     zuo = study_roads("zuo2013")
     n: dict[str, Any] = {}
     v30, v60, v70 = mph(30.0), mph(60.0), mph(70.0)
@@ -833,13 +841,12 @@ def _conventions_figure(stem: str, sweeps: Mapping[str, SpeedSweep], v: Mapping[
     if base == "fig18_power_one_absorber":
         index, name, unit, factor = "power_mechanical_W", "mean power, one shock absorber", \
             "W", 1.0
-        title = "Fig. 18 theory: seed convention vs ISO 8608"
+        title = "Fig. 18 theory: seed convention (black) vs ISO 8608 (blue)"
     else:
         index, name, unit, four, title = _SWEEP_FIGURES[base]
         factor = 4.0 if four else 1.0
-        title = title.split(":")[0] + ": seed convention vs ISO 8608"
-        if index == "comfort_weighted_rms_m_s2":
-            name += " (Zuo-Nayfeh)"
+        title = title.split(":")[0] + (", Eq. 7 weighting" if index.startswith("comfort")
+                                       else "") + ": seed convention (black) vs ISO 8608 (blue)"
     series: list[rp.Series] = []
     for conv in CONVENTIONS:
         series += _sweep_series(sweeps[conv], index, factor, color=_CONVENTION_COLOR[conv],
@@ -847,10 +854,10 @@ def _conventions_figure(stem: str, sweeps: Mapping[str, SpeedSweep], v: Mapping[
     zuo, iso = sweeps["zuo2013"], sweeps["iso8608"]
     ratio_q = float(np.mean(iso.q["average"] / zuo.q["average"]))
     ratio_y = float(np.mean(iso.values["average"][index] / zuo.values["average"][index]))
-    note = (f"same class, q_iso / q_zuo = {ratio_q:.4f} (B and C); this index: "
-            f"iso8608 / zuo2013 = {ratio_y:.4f}")
+    title += (f"\nsame class: q_iso / q_zuo = {ratio_q:.4f} (B and C); "
+              f"this index ×{ratio_y:.4f}")
     fig, ax = rp.speed_sweep_figure(zuo.speed_m_s, series, quantity=(name, unit), title=title,
-                                    note=note)
+                                    xlim=(0.0, to_mph(float(zuo.speed_m_s[-1]))))
     return fig
 
 
@@ -897,7 +904,7 @@ def _fig18(sweep: SpeedSweep, v: Mapping[str, Any]) -> Any:
     fig, ax = rp.speed_sweep_figure(
         sweep.speed_m_s, series, quantity=("mean power, one shock absorber", "W"),
         title="Fig. 18: theory for the mid-size car vs the road test",
-        note=_note(sweep.convention), xlim=(0.0, 25.0))
+        note=_note(sweep.convention), xlim=(0.0, 25.6))
     sc = v["numbers"]["super_compact"]
     ax.plot([25], [ROAD_TEST["power_one_absorber_W"]], marker="o", mfc="none", color=_CLAIM,
             linestyle="none", label="seed road test, 14.6 W at 25 mph (§4.2)")

@@ -1,0 +1,226 @@
+"""Smoke and validation tests of the Zuo & Zhang (2013) study (regenopt.studies.zuo2013).
+
+Reference values and where they come from:
+
+* the seed's statements (section 3.1): RMS suspension velocity 0.1-0.15 m/s (B) and 0.2-0.3 m/s
+  (C) at 30-70 mph, 100-400 W at 60 mph for four wheels. The seed states them at a resolution of
+  0.05 m/s and 100 W, so each computed end, rounded to that resolution, must equal the stated
+  bound;
+* Eq. 13, P = π Gr V k1: exact under the seed's convention, so 1e-9 relative (linear algebra);
+* optimal damping 0.4 c2 (comfort) and 1.6 c2 (handling), read off the seed's Fig. 12. Its
+  damping axis resolves 0.2 c2 (both values are multiples of 0.2), so the band is half a step,
+  ±0.1 c2, and the minimum over a 0.2-step grid must be exactly 0.4 and 1.6;
+* the convention factor q_iso / q_zuo for classes B and C at their geometric means:
+  2π²·64e-6·0.1² / (2π·16e-7) = 0.4 π, by hand;
+* misprints: the corrected closed forms of regenopt.analytic agree with the Lyapunov values
+  to 1e-9; the printed ones do not (by more than 10 %).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from regenopt.cli import main as cli_main
+from regenopt.errors import ParameterError
+from regenopt.studies import zuo2013 as z
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run_cli(argv: list[str]) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = cli_main(argv)
+        except SystemExit as exc:  # argparse errors
+            code = int(exc.code)
+    return code, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def cli_run(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """One run of `regenopt reproduce zuo2013` on a coarse grid (3 speeds, 3 ratios)."""
+    out = tmp_path_factory.mktemp("zuo2013")
+    code, stdout, stderr = _run_cli(["reproduce", "zuo2013", "--out", str(out),
+                                     "--points", "3"])
+    summary = json.loads((out / "summary.json").read_text()) if code == 0 else {}
+    return {"out": out, "code": code, "stdout": stdout, "stderr": stderr, "summary": summary}
+
+
+@pytest.mark.slow
+def test_cli_writes_every_figure_and_reports(cli_run: dict) -> None:
+    assert cli_run["code"] == 0, cli_run["stderr"]
+    out: Path = cli_run["out"]
+    for stem in z.FIGURES:
+        path = out / f"{stem}.png"
+        assert path.is_file(), stem
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", stem
+        assert path.stat().st_size > 10_000, stem  # an empty axes alone is ~8 kB
+    for name in ("summary.json", "validation.md", "speed_sweep_zuo2013.csv",
+                 "speed_sweep_iso8608.csv", "sensitivity.csv"):
+        assert (out / name).stat().st_size > 0, name
+    assert not list(out.glob(".*.tmp")) and not list(out.glob(".*.png"))
+    # progress on stderr, one line per figure; where it wrote on stdout
+    assert cli_run["stderr"].count("reproduce zuo2013: [") == len(z.FIGURES)
+    assert f"wrote {len(z.FIGURES)} figures" in cli_run["stdout"]
+    assert str(out) in cli_run["stdout"]
+
+
+@pytest.mark.slow
+def test_summary_provenance(cli_run: dict) -> None:
+    s = cli_run["summary"]
+    prov = s["provenance"]
+    assert prov["regenopt_version"]
+    assert prov["convention"] == "zuo2013" and s["figures_convention"] == "zuo2013"
+    assert prov["q_formula"]["zuo2013"].startswith("q = 2 pi Gr V")
+    assert prov["roads"]["zuo2013"]["good"]["coefficient"] == 16e-7
+    assert prov["roads"]["iso8608"]["average"]["coefficient"] == 256e-6
+    assert prov["vehicle"]["k1"] == 182087.0 and prov["damper"]["c"] == 1388.0
+    assert len(prov["speed_grid_mph"]) == 3
+    assert sorted(s["figures"]) == sorted(f"{stem}.png" for stem in z.FIGURES)
+
+
+@pytest.mark.slow
+def test_summary_headline_against_seed(cli_run: dict) -> None:
+    h = cli_run["summary"]["headline"]["zuo2013"]
+    # seed §3.1: 100-400 W at 60 mph (four wheels, B..C), stated at a 100 W resolution
+    p_good = h["good"]["60_mph"]["power_four_wheels_W"]
+    p_avg = h["average"]["60_mph"]["power_four_wheels_W"]
+    assert round(p_good, -2) == 100 and round(p_avg, -2) == 400
+    # Eq. 13, P = pi Gr V k1 per corner (exact)
+    v60 = 60 * 0.44704
+    for road, gr in (("good", 16e-7), ("average", 64e-7)):
+        p = h[road]["60_mph"]["power_one_corner_W"]
+        assert p == pytest.approx(math.pi * gr * v60 * 182087.0, rel=1e-9)
+        q = h[road]["60_mph"]["q_m2_s"]
+        assert q == pytest.approx(2 * math.pi * gr * v60, rel=1e-12)
+    # seed §3.1: 0.1-0.15 (B) and 0.2-0.3 m/s (C) at 30-70 mph, 0.05 m/s resolution
+    for road, (lo, hi) in (("good", (0.10, 0.15)), ("average", (0.20, 0.30))):
+        v30 = h[road]["30_mph"]["suspension_velocity_rms_m_s"]
+        v70 = h[road]["70_mph"]["suspension_velocity_rms_m_s"]
+        assert round(v30 / 0.05) * 0.05 == pytest.approx(lo)
+        assert round(v70 / 0.05) * 0.05 == pytest.approx(hi)
+    # the factor between conventions, by hand: 0.4 pi for both classes
+    f = cli_run["summary"]["convention_factor_q_iso_over_q_zuo"]
+    assert f["good"] == pytest.approx(0.4 * math.pi, rel=1e-12)
+    assert f["average"] == pytest.approx(0.4 * math.pi, rel=1e-12)
+    hi = cli_run["summary"]["headline"]["iso8608"]
+    assert hi["good"]["60_mph"]["power_four_wheels_W"] == pytest.approx(0.4 * math.pi * p_good,
+                                                                        rel=1e-9)
+
+
+def test_validation_numbers_against_seed() -> None:
+    n = z.validation()["numbers"]
+    assert n["eq13_max_rel_dev"] < 1e-9
+    assert n["power_k1_linearity_max_rel_dev"] < 1e-9
+    for parameter, dev in n["power_insensitivity_max_rel_dev"].items():
+        assert dev < 1e-9, parameter
+    o = n["optimal_damping_ratio"]
+    # seed Fig. 12: 0.4 c2 and 1.6 c2, read at a 0.2 c2 resolution -> band of half a step
+    assert abs(o["comfort_zuo_nayfeh"] - 0.4) <= 0.1
+    assert abs(o["comfort_iso2631"] - 0.4) <= 0.1
+    assert abs(o["handling"] - 1.6) <= 0.1
+    assert o["comfort_zuo_nayfeh_on_seed_grid"] == pytest.approx(0.4)
+    assert o["handling_on_seed_grid"] == pytest.approx(1.6)
+    # second method for the handling optimum: the closed form (brent tolerance 1e-9 in log c)
+    assert o["handling"] == pytest.approx(o["handling_closed_form"], rel=1e-6)
+    # Fig. 11: heavier body -> lower body-mode frequency and damping ratio, same RMS velocity
+    (f0, z0), (f1, z1) = n["fig11"]["nominal_mode_Hz_zeta"], n["fig11"]["heavy_mode_Hz_zeta"]
+    assert f1 < f0 and z1 < z0
+    assert n["fig11"]["rms_velocity_rel_change"] < 1e-9
+    # §4.3: the road test x 2.2 lies between the mid-size theory on B and C at 25 mph
+    sc = n["super_compact"]
+    assert sc["four_wheels_W"] == pytest.approx(58.4)
+    assert sc["theory_one_absorber_W"]["good"] < sc["scaled_one_absorber_W"] \
+        < sc["theory_one_absorber_W"]["average"]
+
+
+def test_misprint_evidence() -> None:
+    m = z.validation()["numbers"]["misprints"]
+    assert m["eq6"]["q_literal_over_q_eq6"] == pytest.approx(math.pi, rel=1e-12)
+    assert m["table1"]["factor_used_over_table"] == pytest.approx(4 * math.pi**2 / 10, rel=1e-12)
+    assert m["table1"]["iso_class_of_equivalent"] == {"good": "B", "average": "C"}
+    for key in ("body_accel_rms_m_s2", "handling_rms"):
+        a = m["appendix"][key]
+        assert a["corrected_closed_form"] == pytest.approx(a["lyapunov"], rel=1e-9), key
+        assert abs(a["printed"] / a["lyapunov"] - 1) > 0.1, key
+    acc, eta = m["appendix"]["body_accel_rms_m_s2"], m["appendix"]["handling_rms"]
+    # dimensional check: the same inputs in g-mm-s give the same acceleration (consistent
+    # formula) but another dimensionless tyre-load ratio (inconsistent formula)
+    assert acc["printed_in_g_mm_s"] == pytest.approx(acc["printed"], rel=1e-12)
+    assert abs(eta["printed_in_g_mm_s"] / eta["printed"] - 1) > 1.0
+    for eq, diff in m["transfer_functions_max_rel_diff"].items():
+        assert diff < 1e-9, eq
+    assert m["eq2"]["max_rel_diff_transducer_vs_damper"] < 1e-12
+    assert m["eq2"]["rel_diff_velocity_ke_kt"] < 1e-12
+    assert m["eq2"]["rel_diff_velocity_ke2"] > 0.05
+
+
+def test_docs_validation_tables_are_the_generated_ones() -> None:
+    doc = (ROOT / "docs" / "validation.md").read_text(encoding="utf-8")
+    assert z.validation_markdown(z.validation()) in doc
+
+
+def test_sensitivity_is_independent_of_road_and_speed() -> None:
+    ratios = [0.5, 2.0]
+    a = z.sensitivity("k2", ratios, road=z.study_roads("zuo2013")["good"], speed=5.0)
+    b = z.sensitivity("k2", ratios, road=z.study_roads("iso8608")["average"], speed=30.0)
+    for key in a.normalised:
+        assert a.normalised[key] == pytest.approx(b.normalised[key], rel=1e-9), key
+
+
+def test_bad_points_is_one_line_exit_2(tmp_path: Path) -> None:
+    code, stdout, stderr = _run_cli(["reproduce", "zuo2013", "--out", str(tmp_path),
+                                     "--points", "1"])
+    assert code == 2 and stdout == ""
+    assert len(stderr.strip().splitlines()) == 1
+    assert "--points" in stderr and "'1'" in stderr
+
+
+def test_out_is_a_file_is_one_line_exit_2(tmp_path: Path) -> None:
+    target = tmp_path / "taken"
+    target.write_text("x")
+    code, _, stderr = _run_cli(["reproduce", "zuo2013", "--out", str(target)])
+    assert code == 2
+    assert stderr.strip().splitlines() == [
+        f"regenopt reproduce: error: --out must be a folder; {str(target)!r} is a file"]
+
+
+def test_unknown_study_and_thin_entry_point(tmp_path: Path) -> None:
+    code, _, stderr = _run_cli(["reproduce", "nosuchpaper", "--out", str(tmp_path)])
+    assert code == 2 and len(stderr.strip().splitlines()) == 1 and "nosuchpaper" in stderr
+    from studies.zuo2013 import main
+
+    target = tmp_path / "file"
+    target.write_text("x")
+    with contextlib.redirect_stderr(io.StringIO()) as err:
+        assert main(["--out", str(target)]) == 2
+    assert "is a file" in err.getvalue()
+
+
+def test_run_study_rejects_bad_options(tmp_path: Path) -> None:
+    with pytest.raises(ParameterError, match="format must be png, svg or pdf; got 'jpg'"):
+        z.run_study(tmp_path, fmt="jpg", progress=None)
+    with pytest.raises(ParameterError, match="convention must be one of"):
+        z.run_study(tmp_path, convention="iso", progress=None)
+    with pytest.raises(ParameterError, match="points .* must be an integer >= 2; got 1"):
+        z.run_study(tmp_path, points=1, progress=None)
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.slow
+def test_iso8608_convention_svg(tmp_path: Path) -> None:
+    """The other convention and format: every figure written, headline per convention."""
+    result = z.run_study(tmp_path, fmt="svg", convention="iso8608", points=2, progress=None)
+    assert [p.name for p in result.figures] == [f"{stem}.svg" for stem in z.FIGURES]
+    for path in result.figures:
+        assert path.read_text(encoding="utf-8").lstrip().startswith("<?xml"), path.name
+    summary = json.loads(result.summary.read_text())
+    assert summary["provenance"]["convention"] == "iso8608"
+    assert result.headline["q_formula"].startswith("q = 2 pi^2 Gd(n0)")
