@@ -369,9 +369,12 @@ def _seed_appendix_as_printed(m1: float, m2: float, k1: float, k2: float, c2: fl
     pgv = math.pi * Gr * V
     mt = m1 + m2
     sigma_a = math.sqrt(pgv * k1 / m2**2 * (c2 + k1 * mt / c2))
-    sigma_eta_sq = (pgv * m1 * k1 / (mt * g * c2)
-                    + pgv / (k1 * m2**2 * g) * (mt + mt**2 * k2**2 / c2 - 2 * m1 * m2 * k2 / c2**2))
-    return sigma_a, math.sqrt(sigma_eta_sq) if sigma_eta_sq >= 0 else math.nan
+    bracket = mt + mt**2 * k2**2 / c2 - 2 * m1 * m2 * k2 / c2**2
+    sigma_eta_sq = pgv * m1 * k1 / (mt * g * c2) + pgv / (k1 * m2**2 * g) * bracket
+    if sigma_eta_sq < 0:
+        raise RegenoptError("the seed's printed tyre-load formula gives a negative mean square "
+                            f"({sigma_eta_sq:.3g}) for these inputs")
+    return sigma_a, math.sqrt(sigma_eta_sq)
 
 
 def _seed_transfer_functions(vehicle: QuarterCar, c2: float, omega: np.ndarray
@@ -450,7 +453,6 @@ def _misprints(zuo: Mapping[str, Road]) -> dict[str, Any]:
     }
 
     # Eq. 6 vs Eq. 3: the PSD Gr nu^-2 read as a one-sided displacement PSD gives 2 pi^2 Gr V
-    Gr = SEED_GR["good"]
     literal = {r: Road.iso8608(SEED_GR[r] / ISO8608_N0**2) for r in ROADS}
     out["eq6"] = {
         "q_literal_over_q_eq6": literal["good"].intensity(v) / zuo["good"].intensity(v),
@@ -502,7 +504,6 @@ def _misprints(zuo: Mapping[str, Road]) -> dict[str, Any]:
         k: float(np.max(np.abs(printed_tf[k] / sys_.frequency_response(k, f) - 1)))
         for k in printed_tf
     }
-    out["eq13_gr"] = Gr
     return out
 
 
@@ -596,6 +597,12 @@ def _validation() -> dict[str, Any]:
     return {"numbers": n, "rows": _rows(n), "misprints": _misprint_rows(n["misprints"])}
 
 
+def _tiny(x: float) -> str:
+    """A rounding-level difference as text: below 1e-11 it is reported as a bound only, so the
+    tables do not depend on the platform's last bits."""
+    return "< 1e-11" if abs(x) < 1e-11 else f"{x:.1e}"
+
+
 def _rows(n: Mapping[str, Any]) -> list[dict[str, str]]:
     rows: list[dict[str, str]] = []
 
@@ -605,25 +612,28 @@ def _rows(n: Mapping[str, Any]) -> list[dict[str, str]]:
     rv = n["rms_velocity_30_70mph_m_s"]
     for r, claim in (("good", (0.10, 0.15)), ("average", (0.20, 0.30))):
         lo, hi = rv[r]
-        worst = max(abs(lo / claim[0] - 1), abs(hi / claim[1] - 1))
+        ends = (round(lo / 0.05) * 0.05, round(hi / 0.05) * 0.05)
+        same = all(math.isclose(a, b) for a, b in zip(ends, claim))
         row(f"RMS suspension velocity, {r} road ({ISO_CLASS[r]}), 30-70 mph (§3.1, Fig. 4)",
             f"{claim[0]:.2f}-{claim[1]:.2f} m/s", f"{lo:.3f}-{hi:.3f} m/s",
-            f"agrees: ends within {100 * worst:.0f} % of the seed's one-digit bounds")
+            f"{'agrees' if same else 'disagrees'}: at the seed's 0.05 m/s resolution "
+            f"{ends[0]:.2f}-{ends[1]:.2f} m/s")
     p4 = n["power_four_wheels_60mph_W"]
-    worst = max(abs(p4["good"] / 100 - 1), abs(p4["average"] / 400 - 1))
+    ends = (round(p4["good"], -2), round(p4["average"], -2))
     row("Mean power of four absorbers at 60 mph, B to C (§3.1, Fig. 5, Abstract)",
         "100-400 W", f"{p4['good']:.1f}-{p4['average']:.1f} W",
-        f"agrees ({100 * worst:.1f} % below the rounded bounds)")
+        f"{'agrees' if ends == (100, 400) else 'disagrees'}: at the seed's 100 W resolution "
+        f"{ends[0]:.0f}-{ends[1]:.0f} W")
     row("Mean power per corner P = π Gr V k1 (Eq. 13)", "exact for white road velocity",
-        f"max relative deviation {n['eq13_max_rel_dev']:.1e} (5-100 mph, both roads)",
+        f"max relative deviation (5-100 mph, both roads): {_tiny(n['eq13_max_rel_dev'])}",
         "agrees (exact: Karnopp's k1 q / 2 with q = 2π Gr V)")
     names = {"k2": "spring stiffness k2 (Fig. 13)", "c2": "damping c2 (Fig. 12)",
              "m1": "wheel mass m1 (Fig. 9)", "m2": "body mass m2 (Fig. 10)"}
     for p, dev in n["power_insensitivity_max_rel_dev"].items():
         row(f"Power insensitive to {names[p]}", "no influence",
-            f"max |P/P0 - 1| = {dev:.1e} over 0.2-3× nominal", "agrees (exact)")
+            f"max |P/P0 - 1| over 0.2-3× nominal: {_tiny(dev)}", "agrees (exact)")
     row("Power linear in tyre stiffness k1 (Fig. 8)", "linear",
-        f"max |P/(r P0) - 1| = {n['power_k1_linearity_max_rel_dev']:.1e} over r = 0.2-3",
+        f"max |P/(r P0) - 1| over r = 0.2-3: {_tiny(n['power_k1_linearity_max_rel_dev'])}",
         "agrees (exact)")
     o = n["optimal_damping_ratio"]
     row("Comfort-optimal damping (Fig. 12), seed weighting Eq. 7", "≈ 0.4 c2",
@@ -641,7 +651,7 @@ def _rows(n: Mapping[str, Any]) -> list[dict[str, str]]:
     row(f"Heavier body ({f11['body_mass_ratio']:g}× m2): lower first natural frequency and "
         "damping, same area (Fig. 11)", "qualitative",
         f"body mode {f0:.3f} Hz, ζ = {z0:.3f} -> {f1:.3f} Hz, ζ = {z1:.3f}; RMS suspension "
-        f"velocity changes by {f11['rms_velocity_rel_change']:.1e}",
+        f"velocity, relative change: {_tiny(f11['rms_velocity_rel_change'])}",
         "agrees" if f1 < f0 and z1 < z0 else "disagrees")
     t = n["at_twice_nominal"]
 
@@ -669,7 +679,8 @@ def _rows(n: Mapping[str, Any]) -> list[dict[str, str]]:
         "(only the 25 mph value is printed)")
     row("Scaling 2.2 = 1.48², curb weights 1088 kg (2398 lb) and 1610.8 kg (3551 lb) (§4.3)",
         "2.2", f"{sc['mass_ratio']:.4f}² = {sc['mass_ratio_squared']:.3f}; lb -> kg: "
-               f"{sc['curb_weights_from_lb_kg'][0]:.1f}, {sc['curb_weights_from_lb_kg'][1]:.1f} kg",
+               f"{sc['curb_weights_from_lb_kg'][0]:.1f}, "
+               f"{sc['curb_weights_from_lb_kg'][1]:.1f} kg",
         "agrees (arithmetic); assumes equal natural frequencies and damping ratios")
     row("Vertical RMS suspension velocity at 25 mph: 0.086/cos 30° (§4.2)", "0.099 m/s",
         f"{sc['vertical_velocity_m_s']:.4f} m/s; mid-size theory {tv['good']:.3f} (B) - "
@@ -687,12 +698,13 @@ def _misprint_rows(m: Mapping[str, Any]) -> list[dict[str, str]]:
          "printed": "c_eq = M² k_e² / (R + R_e)",
          "corrected": "c_eq = M² k_e k_t / (R + R_e) (force M k_t i, current M k_e v/(R + R_e))",
          "evidence": f"ref-ballscrew with L = J = c_p = 0, R_e = 2 Ω (c_eq = "
-                     f"{e2['c_eq_N_s_m']:.1f} N s/m) and the viscous damper c_eq: indices "
-                     f"equal to {e2['max_rel_diff_transducer_vs_damper']:.1e}. The printed form "
+                     f"{e2['c_eq_N_s_m']:.1f} N s/m) vs the viscous damper c_eq, largest relative "
+                     f"difference of the indices: "
+                     f"{_tiny(e2['max_rel_diff_transducer_vs_damper'])}. The printed form "
                      f"holds only because k_e = k_t in SI units; with k_t = "
                      f"{e2['kt_over_ke']:g} k_e the RMS suspension velocity differs by "
-                     f"{100 * e2['rel_diff_velocity_ke2']:.1f} % with k_e² and "
-                     f"{e2['rel_diff_velocity_ke_kt']:.1e} with k_e k_t"},
+                     f"{100 * e2['rel_diff_velocity_ke2']:.1f} % with k_e², relative "
+                     f"difference with k_e k_t: {_tiny(e2['rel_diff_velocity_ke_kt'])}"},
         {"item": "Eq. 6 vs Eqs. 3-4, road intensity",
          "printed": "E[ẋ0 ẋ0] = 2π Gr V δ(τ)",
          "corrected": "2π² Gr V δ(τ) for the one-sided PSD Gr ν⁻² of Eq. 3 (Eq. 4 is "
@@ -731,16 +743,17 @@ def _misprint_rows(m: Mapping[str, Any]) -> list[dict[str, str]]:
                     "[(m1 + m2) + (m1 + m2)² k2² / c2 - 2 m1 m2 k2 / c2²]",
          "corrected": "σ² = π Gr V / (c2 g² (m1 + m2)² m2²) · [c2² k1 (m1 + m2)² + k1² m1 m2² "
                       "- 2 k1 k2 m1 m2 (m1 + m2) + k2² (m1 + m2)³]",
-         "evidence": f"{ap['at']}: printed {h['printed']:.4f} in SI but {h['printed_in_g_mm_s']:.4f} "
-                     "in g-mm-s: a dimensionless index that depends on the units (its first term "
-                     "has the unit m; the bracket adds kg to kg³/s³); corrected "
+         "evidence": f"{ap['at']}: printed {h['printed']:.4f} in SI but "
+                     f"{h['printed_in_g_mm_s']:.4f} in g-mm-s: a dimensionless index that "
+                     "depends on the units (its first term has the unit m; the bracket adds kg "
+                     "to kg³/s³); corrected "
                      f"{h['corrected_closed_form']:.6f}, Lyapunov {h['lyapunov']:.6f}"},
         {"item": "Eqs. 11, 14, 15, transfer functions (correct)",
          "printed": "as printed", "corrected": "no change",
          "evidence": "max relative difference from LinearSystem.frequency_response over "
-                     f"0.1-30 Hz: {tf['suspension_velocity']:.1e} (Eq. 11), "
-                     f"{tf['body_acceleration']:.1e} (Eq. 14), {tf['tyre_deflection']:.1e} "
-                     "(Eq. 15)"},
+                     f"0.1-30 Hz: Eq. 11 {_tiny(tf['suspension_velocity'])}, "
+                     f"Eq. 14 {_tiny(tf['body_acceleration'])}, "
+                     f"Eq. 15 {_tiny(tf['tyre_deflection'])}"},
         {"item": "Cross-references and terms",
          "printed": "'From Eqs. (8) and (10)' (§3.1); 'Figures 10 and 11 indicate ... mass' "
                     "(§3.3); 'RMS power ... 14.6 W' (§4.2, Fig. 17)",
