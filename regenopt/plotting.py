@@ -42,6 +42,7 @@ if matplotlib.get_backend().lower() not in {"agg", "pdf", "svg", "ps", "cairo"}:
         pass
 
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 import numpy as np
 
 from .errors import ParameterError
@@ -185,9 +186,10 @@ def _finish(fig: Any, ax: Any, title: str | None, note: str | None, legend_loc: 
         ax.set_title(title, fontsize=10)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc=legend_loc, fontsize=8.5)
-    if note:
-        ax.text(0.99, 0.01, note, transform=ax.transAxes, ha="right", va="bottom",
-                fontsize=7.5, color="0.35")
+    if note:  # below the x label, so it never hides a curve
+        ax.annotate(note, xy=(1.0, 0.0), xycoords="axes fraction", xytext=(0, -34),
+                    textcoords="offset points", ha="right", va="top", fontsize=7.5,
+                    color="0.35", annotation_clip=False)
 
 
 def speed_sweep_figure(
@@ -303,10 +305,12 @@ def frequency_response_figure(
     _plot_all(ax, f, series, magnitude=True)
     if logx:
         ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
     if logy:
         ax.set_yscale("log")
-    else:
-        ax.set_ylim(bottom=0.0)
+    else:  # room above the peaks for the legend
+        top = max(float(np.max(np.abs(np.asarray(s.y)))) for s in series) if series else 1.0
+        ax.set_ylim(0.0, 1.3 * top)
     ax.set_xlim(float(f.min()), float(f.max()))
     label_axis(ax, x=("frequency", "Hz"), y=quantity)
     _finish(fig, ax, title, note, legend_loc)

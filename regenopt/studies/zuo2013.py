@@ -902,7 +902,8 @@ def _frequency_figure(data: Mapping[str, Any]) -> Any:
     series = [rp.Series(fr["nominal"], f"nominal, m2 = {VEHICLE.m2:g} kg "
                                        f"(RMS {fr['rms']['nominal']:.4f} m/s)"),
               rp.Series(fr["heavy"], f"perturbed, m2 = {VEHICLE.m2 * FIG11_BODY_MASS_RATIO:g} "
-                                     f"kg (RMS {fr['rms']['heavy']:.4f} m/s)",
+                                     f"kg = {FIG11_BODY_MASS_RATIO:g}× nominal "
+                                     f"(RMS {fr['rms']['heavy']:.4f} m/s)",
                         linestyle="--", color="tab:red")]
     return rp.frequency_response_figure(
         fr["frequency_hz"], series,
