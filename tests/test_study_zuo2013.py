@@ -13,7 +13,9 @@ Reference values and where they come from:
 * the convention factor q_iso / q_zuo for classes B and C at their geometric means:
   2π²·64e-6·0.1² / (2π·16e-7) = 0.4 π, by hand;
 * misprints: the corrected closed forms of regenopt.analytic agree with the Lyapunov values
-  to 1e-9; the printed ones do not (by more than 10 %).
+  to 1e-9; the printed ones do not (by more than 10 %); the seed's Eq. 10 integral over
+  0..inf, by quadrature of the frequency response, is 1/2 of the Lyapunov mean square (1e-8,
+  quadrature tolerance 1e-11).
 """
 
 from __future__ import annotations
@@ -155,6 +157,8 @@ def test_misprint_evidence() -> None:
     # formula) but another dimensionless tyre-load ratio (inconsistent formula)
     assert acc["printed_in_g_mm_s"] == pytest.approx(acc["printed"], rel=1e-12)
     assert abs(eta["printed_in_g_mm_s"] / eta["printed"] - 1) > 1.0
+    # Eq. 10 printed over 0..inf: half the H2 norm (quadrature vs Lyapunov, error bound ~1e-11)
+    assert m["eq10"]["one_sided_over_lyapunov"] == pytest.approx(0.5, rel=1e-8)
     for eq, diff in m["transfer_functions_max_rel_diff"].items():
         assert diff < 1e-9, eq
     assert m["eq2"]["max_rel_diff_transducer_vs_damper"] < 1e-12

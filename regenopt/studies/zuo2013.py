@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
+from scipy.integrate import quad
 from scipy.optimize import minimize_scalar
 
 from .. import io as rio
@@ -44,7 +45,7 @@ from .. import plotting as rp
 from ..analytic import ideal_quarter_car
 from ..errors import ParameterError, RegenoptError
 from ..h2 import INDEX_UNITS, Performance, evaluate
-from ..model import build_model
+from ..model import Suspension, build_model
 from ..params import DAMPER_PRESETS, TRANSDUCER_PRESETS, VEHICLE_PRESETS, QuarterCar, ViscousDamper
 from ..road import ISO8608_CLASSES, ISO8608_N0, Road
 from ..units import STANDARD_GRAVITY, mph, to_mph
@@ -207,7 +208,7 @@ def perturbed(parameter: str, ratio: float, vehicle: QuarterCar = VEHICLE,
     return dataclasses.replace(vehicle, **{parameter: getattr(vehicle, parameter) * ratio}), damper
 
 
-def _evaluate(vehicle: QuarterCar = VEHICLE, damper: ViscousDamper = DAMPER, *,
+def _evaluate(vehicle: QuarterCar = VEHICLE, damper: Suspension = DAMPER, *,
               road: Road, speed: float, weighting: str | None = WEIGHTING) -> Performance:
     return evaluate(vehicle, damper, road, speed, weighting=weighting)
 
@@ -358,6 +359,11 @@ def body_mode(vehicle: QuarterCar = VEHICLE, damper: ViscousDamper = DAMPER
 # The seed's printed formulas, the objects under test (never used to produce a result)
 
 
+def _seed_eq2_as_printed(M: float, k_e: float, R: float, R_e: float) -> float:
+    """Seed Eq. 2 as printed: c_eq = M² k_e² / (R + R_e) [N s/m]."""
+    return M**2 * k_e**2 / (R + R_e)
+
+
 def _seed_eq13_power(Gr: float, V: float, k1: float) -> float:
     """Seed Eq. 13 as printed: P_ave = π Gr V k1 [W]."""
     return math.pi * Gr * V * k1
@@ -433,12 +439,12 @@ def _misprints(zuo: Mapping[str, Road]) -> dict[str, Any]:
                                R_e=2.0)
     keys = ("stroke_rms_m", "suspension_velocity_rms_m_s", "body_accel_rms_m_s2",
             "handling_rms", "comfort_weighted_rms_m_s2", "power_mechanical_W")
-    t_perf = _evaluate(damper=base, road=road, speed=v)  # type: ignore[arg-type]
+    t_perf = _evaluate(damper=base, road=road, speed=v)
     d_perf = _evaluate(damper=ViscousDamper(c=base.equivalent_damping), road=road, speed=v)
     odd = dataclasses.replace(base, k_t=1.2 * base.k_e)
-    k_et = odd.M**2 * odd.k_e * odd.k_t / (odd.R + odd.R_e)
-    k_ee = odd.M**2 * odd.k_e**2 / (odd.R + odd.R_e)
-    o_perf = _evaluate(damper=odd, road=road, speed=v)  # type: ignore[arg-type]
+    k_et = odd.equivalent_damping
+    k_ee = _seed_eq2_as_printed(odd.M, odd.k_e, odd.R, odd.R_e)
+    o_perf = _evaluate(damper=odd, road=road, speed=v)
     out["eq2"] = {
         "c_eq_N_s_m": base.equivalent_damping,
         "max_rel_diff_transducer_vs_damper": max(
@@ -503,6 +509,20 @@ def _misprints(zuo: Mapping[str, Road]) -> dict[str, Any]:
     out["transfer_functions_max_rel_diff"] = {
         k: float(np.max(np.abs(printed_tf[k] / sys_.frequency_response(k, f) - 1)))
         for k in printed_tf
+    }
+
+    # Eq. 10 (and the integrals of Eq. 12 and the Appendix): (1/2π) ∫_0^∞ is half the H2 norm
+    def gain_sq(w: float) -> float:
+        return float(abs(sys_.frequency_response("suspension_velocity", w / (2 * math.pi))[0]) ** 2)
+
+    modes = sorted({float(abs(e)) for e in np.linalg.eigvals(np.asarray(sys_.A, dtype=float))})
+    split = 20.0 * modes[-1]
+    low = quad(gain_sq, 0.0, split, points=modes, limit=400, epsabs=0.0, epsrel=1e-11)
+    high = quad(gain_sq, split, math.inf, limit=400, epsabs=0.0, epsrel=1e-11)
+    one_sided = road.intensity(v) / (2 * math.pi) * (low[0] + high[0])
+    out["eq10"] = {
+        "one_sided_over_lyapunov": one_sided / perf.suspension_velocity_rms_m_s**2,
+        "quadrature_error_bound": (low[1] + high[1]) / (low[0] + high[0]),
     }
     return out
 
@@ -748,6 +768,15 @@ def _misprint_rows(m: Mapping[str, Any]) -> list[dict[str, str]]:
                      "depends on the units (its first term has the unit m; the bracket adds kg "
                      "to kg³/s³); corrected "
                      f"{h['corrected_closed_form']:.6f}, Lyapunov {h['lyapunov']:.6f}"},
+        {"item": "Eq. 10 and the integrals of Eq. 12 and the Appendix",
+         "printed": "σ² = (1/2π) ∫_0^∞ trace(H* H) dω",
+         "corrected": "σ² = (1/2π) ∫_-∞^∞ trace(H* H) dω = (1/π) ∫_0^∞ trace(H* H) dω "
+                      "(Eqs. 12-13 and the Appendix results are right: they use the corrected "
+                      "integral)",
+         "evidence": "the printed integral for the suspension velocity, by quadrature of "
+                     "LinearSystem.frequency_response (average road, 60 mph), is "
+                     f"{m['eq10']['one_sided_over_lyapunov']:.6f} × the Lyapunov mean square "
+                     "(= Eq. 12's right-hand side)"},
         {"item": "Eqs. 11, 14, 15, transfer functions (correct)",
          "printed": "as printed", "corrected": "no change",
          "evidence": "max relative difference from LinearSystem.frequency_response over "
