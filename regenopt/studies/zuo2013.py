@@ -596,6 +596,8 @@ def _validation() -> dict[str, Any]:
                                                        q60)["handling_rms"],
                           bounds=(math.log(0.05), math.log(10.0)), method="bounded",
                           options={"xatol": 1e-9})
+    if not res.success:
+        raise RegenoptError(f"minimize_scalar on the closed form failed: {res.message}")
     n["optimal_damping_ratio"]["handling_closed_form"] = math.exp(float(res.x))
     # Fig. 11: heavier body -> lower body frequency and damping ratio, same RMS velocity
     heavy = perturbed("m2", FIG11_BODY_MASS_RATIO)[0]
