@@ -24,3 +24,11 @@ def test_thin_entry_point_help():
     proc = subprocess.run([sys.executable, "-m", "studies.active_bound", "--help"],
                           capture_output=True, text=True)
     assert proc.returncode == 0 and "--points" in proc.stdout
+
+
+def test_ill_posed_bound_is_one_line_error(tmp_path, capsys):
+    assert active_bound.main(["--out", str(tmp_path), "--grid", "2", "--points", "2",
+                              "--force-weight", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("active_bound: error: singular H2 problem")
+    assert not (tmp_path / "active_bound.json").exists()

@@ -19,11 +19,13 @@ import argparse
 import dataclasses
 import sys
 import time
+from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
 from ..analytic import ideal_quarter_car
+from ..errors import RegenoptError
 from ..h2 import evaluate
 from ..io import provenance, save_figure, write_json
 from ..lmi import (active_front, active_plant, bound_figure, bound_table, front_record,
@@ -32,7 +34,8 @@ from ..params import DAMPER_PRESETS, get_transducer, get_vehicle
 from ..road import Road
 from ..units import mph
 
-__all__ = ["main", "passive_front", "regenerative_front"]
+__all__ = ["main", "add_arguments", "run_study", "run_from_args", "passive_front",
+           "regenerative_front"]
 
 VEHICLE = "zuo2013-midsize"
 TRANSDUCER = "ref-ballscrew"
@@ -93,34 +96,59 @@ def regenerative_front(n: int, speed: float, road: Road) -> list[dict[str, Any]]
                                 "regenerative"))
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Passive and regenerative fronts and the active bound of the reference problem."""
-    parser = argparse.ArgumentParser(prog="python -m studies.active_bound",
-                                     description=main.__doc__)
-    parser.add_argument("--out", default="results/active_bound", help="output folder")
-    parser.add_argument("--grid", type=int, default=36,
-                        help="grid points per design variable of the brute-force fronts")
-    parser.add_argument("--points", type=int, default=16, help="points on the active bound")
-    parser.add_argument("--handling-ratio", type=float, nargs=2, default=(3e-3, 5.0),
-                        metavar=("LO", "HI"), help="range of handling/comfort weight ratios")
-    parser.add_argument("--stroke-weight", type=float, default=1e-3)
-    parser.add_argument("--force-weight", type=float, default=1e-3)
-    args = parser.parse_args(argv)
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Declare the study's options."""
+    from ..cli._common import number
 
-    start = time.perf_counter()
+    parser.add_argument("--out", default="results/active_bound", metavar="DIR",
+                        help="output folder (default results/active_bound)")
+    parser.add_argument("--grid", type=_count, default=36, metavar="N",
+                        help="grid points per design variable of the brute-force fronts "
+                             "(default 36; k2 gets 2/3 of them)")
+    parser.add_argument("--points", type=_count, default=16, metavar="N",
+                        help="points on the active bound (default 16)")
+    parser.add_argument("--handling-ratio", type=number("-", "positive"), nargs=2,
+                        default=(3e-3, 5.0), metavar=("LO", "HI"),
+                        help="handling/comfort weight ratios swept (default 3e-3 5)")
+    parser.add_argument("--stroke-weight", type=number("-", "nonnegative"), default=1e-3,
+                        help="stroke weight of the bound (default 1e-3)")
+    parser.add_argument("--force-weight", type=number("-", "nonnegative"), default=1e-3,
+                        help="actuator force weight of the bound (default 1e-3)")
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 2; got {text!r}") from None
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 2; got {text!r}")
+    return value
+
+
+def run_study(out: str | Path, *, grid: int = 36, points: int = 16,
+              handling_ratio: tuple[float, float] = (3e-3, 5.0), stroke_weight: float = 1e-3,
+              force_weight: float = 1e-3) -> dict[str, Any]:
+    """Compute the fronts and the bound, write ``active_bound.png`` and ``.json`` in ``out``.
+
+    Returns
+    -------
+    dict
+        ``figure`` and ``json`` paths, ``bound`` (ActiveDesign tuple), ``passive`` and
+        ``regenerative`` front rows, ``nominal`` (Performance) and ``road_power_W`` [W].
+    """
     road = Road.iso8608_class(ROAD_CLASS)
     speed = mph(SPEED_MPH)
     car = get_vehicle(VEHICLE)
-    passive = passive_front(args.grid, speed, road)
-    regen = regenerative_front(args.grid, speed, road)
-    nominal = evaluate(car, DAMPER_PRESETS[VEHICLE], road, speed)
-
     plant = active_plant(car, road, speed, damping=0.0)
-    weights = weight_sweep(args.points, handling_ratio=tuple(args.handling_ratio), stroke=args.stroke_weight,
-                           force=args.force_weight)
+    weights = weight_sweep(points, handling_ratio=tuple(handling_ratio), stroke=stroke_weight,
+                           force=force_weight)
     bound = active_front(plant, weights, progress=lambda k, n, d: print(
         f"  active bound: {k}/{n} ({d.status}, {d.passes} pass)", file=sys.stderr)
         if k % 4 == 0 or k == n else None)
+    passive = passive_front(grid, speed, road)
+    regen = regenerative_front(grid, speed, road)
+    nominal = evaluate(car, DAMPER_PRESETS[VEHICLE], road, speed)
 
     xy = lambda rows: [(r["comfort_weighted_rms_m_s2"], r["handling_rms"]) for r in rows]  # noqa: E731
     fig = bound_figure(
@@ -129,36 +157,64 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"regenerative front ({TRANSDUCER}: R_e, k2 grid)": xy(regen)},
         markers={"nominal passive car (c = 1388 N s/m)":
                  (nominal.comfort_weighted_rms_m_s2, nominal.handling_rms)},
-        title=f"{VEHICLE} quarter car, ISO 8608 class {ROAD_CLASS}, {SPEED_MPH:g} mph, exact Wk, "
-              f"per corner; bound: no passive damper, weights stroke {args.stroke_weight:g}, "
-              f"force {args.force_weight:g}",
+        title=f"{VEHICLE} quarter car, ISO 8608 class {ROAD_CLASS}, {SPEED_MPH:g} mph, "
+              f"exact Wk, per corner; bound: no passive damper, weights stroke "
+              f"{stroke_weight:g}, force {force_weight:g}",
     )
-    png = save_figure(fig, f"{args.out}/active_bound.png")
+    png = save_figure(fig, Path(out) / "active_bound.png")
     record = provenance(
         study="active_bound",
         vehicle=dataclasses.asdict(car),
         transducer=dataclasses.asdict(get_transducer(TRANSDUCER)),
         road=road.describe(), road_intensity_q=road.intensity(speed), speed_m_s=speed,
-        weighting="iso2631", grid=args.grid,
+        weighting="iso2631", grid=grid,
         passive_front=passive, regenerative_front=regen,
         nominal_passive=nominal.as_dict(),
         active_bound=front_record(bound, plant),
     )
-    js = write_json(f"{args.out}/active_bound.json", record)
-
+    js = write_json(Path(out) / "active_bound.json", record)
     # Karnopp: the road's mean power input is k1 q / 2 whatever the suspension
     road_power = ideal_quarter_car(car, DAMPER_PRESETS[VEHICLE].c,
                                    road.intensity(speed))["power_mechanical_W"]
-    print(f"road power input k1 q / 2 = {road_power:.2f} W per corner "
-          f"(q = {road.intensity(speed):.4e} m^2/s)")
-    print("\n".join(bound_table(bound)))
-    print(f"passive front: {len(passive)} points, comfort {passive[0]['comfort_weighted_rms_m_s2']:.4f}"
-          f"..{passive[-1]['comfort_weighted_rms_m_s2']:.4f} m/s^2, handling "
-          f"{passive[-1]['handling_rms']:.4f}..{passive[0]['handling_rms']:.4f}")
-    print(f"regenerative front: {len(regen)} points, comfort "
-          f"{regen[0]['comfort_weighted_rms_m_s2']:.4f}..{regen[-1]['comfort_weighted_rms_m_s2']:.4f}"
-          f" m/s^2, handling {regen[-1]['handling_rms']:.4f}..{regen[0]['handling_rms']:.4f}")
+    return {"figure": png, "json": js, "bound": bound, "passive": passive,
+            "regenerative": regen, "nominal": nominal, "road_power_W": road_power,
+            "road_intensity_q": road.intensity(speed)}
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run the study with parsed arguments and print its numbers."""
+    start = time.perf_counter()
+    res = run_study(args.out, grid=args.grid, points=args.points,
+                    handling_ratio=tuple(args.handling_ratio),
+                    stroke_weight=args.stroke_weight, force_weight=args.force_weight)
+    passive, regen, nominal = res["passive"], res["regenerative"], res["nominal"]
+    print(f"road power input k1 q / 2 = {res['road_power_W']:.2f} W per corner "
+          f"(q = {res['road_intensity_q']:.4e} m^2/s)")
+    print("\n".join(bound_table(res["bound"])))
+    for label, rows in (("passive", passive), ("regenerative", regen)):
+        print(f"{label} front: {len(rows)} points, comfort "
+              f"{rows[0]['comfort_weighted_rms_m_s2']:.4f}.."
+              f"{rows[-1]['comfort_weighted_rms_m_s2']:.4f} m/s^2, handling "
+              f"{rows[-1]['handling_rms']:.4f}..{rows[0]['handling_rms']:.4f}")
     print(f"nominal passive: comfort {nominal.comfort_weighted_rms_m_s2:.4f} m/s^2, handling "
           f"{nominal.handling_rms:.4f}, stroke {1e3 * nominal.stroke_rms_m:.2f} mm")
-    print(f"wrote {png} and {js} in {time.perf_counter() - start:.1f} s")
+    print(f"wrote {res['figure']} and {res['json']} in {time.perf_counter() - start:.1f} s")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Passive and regenerative fronts and the active bound of the reference problem.
+
+    Returns the exit status (2 with a one-line message for bad input or a failed solve).
+    """
+    from ..cli import _OneLineParser
+
+    parser = _OneLineParser(prog="python -m studies.active_bound",
+                            description=main.__doc__.split("\n")[0])
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return run_from_args(args)
+    except RegenoptError as exc:
+        print(f"active_bound: error: {exc}", file=sys.stderr)
+        return 2
