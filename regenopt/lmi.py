@@ -10,10 +10,11 @@ Two semidefinite programs on the models of :mod:`regenopt.model`:
   ``ModelStructure(..., actuator=True)``) that minimises a weighted sum of mean squares of
   comfort, handling, stroke and actuator force; :func:`active_front` sweeps the weights.
 
-Because full-state H2 feedback is optimal among *all* causal linear controllers that measure
-the state, the front it traces bounds every passive, semi-active (linear) or regenerative
-design of the same car on the same axes: a passive damper c and spring change Δk are the
-gain u = -c (v2 - v1) - Δk z2, a transducer with coil inductance is a dynamic controller.
+Because full-state H2 feedback minimises the weighted mean square among *all* causal policies
+that measure the state (stochastic LQR: dynamic and nonlinear ones included), it bounds the
+weighted objective of every passive, semi-active or regenerative design of the same car: a
+passive damper c and spring change Δk are the gain u = -c (v2 - v1) - Δk z2, a transducer
+with coil inductance is a dynamic controller, a clipped semi-active damper a nonlinear one.
 
 Formulation (the standard change of variables, Y = K X)
 --------------------------------------------------------

@@ -105,8 +105,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--grid", type=_count, default=36, metavar="N",
                         help="grid points per design variable of the brute-force fronts "
                              "(default 36; k2 gets 2/3 of them)")
-    parser.add_argument("--points", type=_count, default=16, metavar="N",
-                        help="points on the active bound (default 16)")
+    parser.add_argument("--points", type=_count, default=40, metavar="N",
+                        help="points on the active bound (default 40)")
     parser.add_argument("--handling-ratio", type=number("-", "positive"), nargs=2,
                         default=(3e-3, 5.0), metavar=("LO", "HI"),
                         help="handling/comfort weight ratios swept (default 3e-3 5)")
@@ -126,7 +126,7 @@ def _count(text: str) -> int:
     return value
 
 
-def run_study(out: str | Path, *, grid: int = 36, points: int = 16,
+def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
               handling_ratio: tuple[float, float] = (3e-3, 5.0), stroke_weight: float = 1e-3,
               force_weight: float = 1e-3) -> dict[str, Any]:
     """Compute the fronts and the bound, write ``active_bound.png`` and ``.json`` in ``out``.
@@ -152,7 +152,7 @@ def run_study(out: str | Path, *, grid: int = 36, points: int = 16,
 
     xy = lambda rows: [(r["comfort_weighted_rms_m_s2"], r["handling_rms"]) for r in rows]  # noqa: E731
     fig = bound_figure(
-        bound,
+        bound, annotate_every=max(1, len(bound) // 6),
         fronts={"passive front (c, k2 grid)": xy(passive),
                 f"regenerative front ({TRANSDUCER}: R_e, k2 grid)": xy(regen)},
         markers={"nominal passive car (c = 1388 N s/m)":
@@ -196,6 +196,12 @@ def run_from_args(args: argparse.Namespace) -> int:
               f"{rows[0]['comfort_weighted_rms_m_s2']:.4f}.."
               f"{rows[-1]['comfort_weighted_rms_m_s2']:.4f} m/s^2, handling "
               f"{rows[-1]['handling_rms']:.4f}..{rows[0]['handling_rms']:.4f}")
+    pts = [(d.indices["comfort_weighted_rms_m_s2"], d.indices["handling_rms"])
+           for d in res["bound"]]
+    for label, rows in (("passive", passive), ("regenerative", regen)):
+        hit = sum(any(a <= r["comfort_weighted_rms_m_s2"] and b <= r["handling_rms"]
+                      for a, b in pts) for r in rows)
+        print(f"{label} front points dominated by a computed bound point: {hit}/{len(rows)}")
     print(f"nominal passive: comfort {nominal.comfort_weighted_rms_m_s2:.4f} m/s^2, handling "
           f"{nominal.handling_rms:.4f}, stroke {1e3 * nominal.stroke_rms_m:.2f} mm")
     print(f"wrote {res['figure']} and {res['json']} in {time.perf_counter() - start:.1f} s")
