@@ -83,7 +83,7 @@ import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Literal, Mapping, Sequence
+from typing import Any, Callable, Literal, Mapping, Sequence
 
 import numpy as np
 import scipy.linalg
@@ -522,6 +522,7 @@ def covariance_sdp(system: LinearSystem, *, solver: str = DEFAULT_SOLVER) -> Sdp
         X1 = T @ Xs.value @ T
         T = np.diag(np.sqrt(np.maximum(np.diag(X1), 1e-300)))
     X = float(system.q) * 0.5 * (X1 + X1.T)
+    X.setflags(write=False)
     idx = {k: float(v) for k, v in indices_from_covariance(system, X).items()}
     return SdpCovariance(X=X, indices=idx, status=status, solver=solver)
 
@@ -596,6 +597,9 @@ def h2_state_feedback(
     """
     import cvxpy as cp
 
+    if not isinstance(weights, ActiveWeights) or not isinstance(scales, ObjectiveScales):
+        raise ParameterError("weights must be an ActiveWeights and scales an ObjectiveScales; "
+                             f"got {type(weights).__name__} and {type(scales).__name__}")
     if scaling not in ("self", "reference", "none"):
         raise ParameterError(f"scaling must be 'self', 'reference' or 'none'; got {scaling!r}")
     if on_inaccurate not in ("raise", "warn"):
@@ -717,8 +721,10 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: ActiveWeights,
     idx = {k: float(v) for k, v in indices_from_covariance(cl, X).items()}
     Cz, Dz = performance_matrices(plant, weights, scales)
     v_rel = np.asarray(cl.C, dtype=float)[cl.output_index("suspension_velocity")]
+    gain = np.array(K, dtype=float)
+    gain.setflags(write=False)
     return ActiveDesign(
-        gain=np.array(K, dtype=float),
+        gain=gain,
         states=tuple(plant.states),
         weights=weights,
         scales=scales,
@@ -767,7 +773,7 @@ def active_front(
     weights: Sequence[ActiveWeights],
     scales: ObjectiveScales = ObjectiveScales(),
     *,
-    progress: Any = None,
+    progress: Callable[[int, int, ActiveDesign], Any] | None = None,
     **kwargs: Any,
 ) -> tuple[ActiveDesign, ...]:
     """H2-optimal designs for each of ``weights``, each solve scaled by its neighbour's gain.
