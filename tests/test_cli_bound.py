@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -51,9 +49,10 @@ def test_bound_errors_one_line(argv, message, capsys):
     assert re.search(message, err[-1]) and err[-1].startswith("regenopt bound: error:")
 
 
-def test_bound_parser_error_subprocess():
-    proc = subprocess.run([sys.executable, "-m", "regenopt", "bound", "--road", "C",
-                           "--speed-mph", "60", "--stroke-weight", "-1"],
-                          capture_output=True, text=True)
-    assert proc.returncode == 2
-    assert proc.stderr.count("\n") == 1 and "must be >= 0 [-]" in proc.stderr
+def test_bound_parser_error_one_line(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["bound", "--road", "C", "--speed-mph", "60", "--stroke-weight", "-1"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--stroke-weight: must be >= 0 [-]; got '-1'" in err
+

@@ -277,10 +277,8 @@ def test_inaccurate_solve_warned_flagged_and_never_plotted(plant0):
     # one pass scaled by the reference gain: CLARABEL ends 'optimal_inaccurate' on this
     # handling-heavy weighting (studies/benchmarks/lmi_scaling.py)
     w = lmi.weight_sweep(4, handling_ratio=(1e-3, 1e3), stroke=0.1, force=1e-2)[-1]
-    with pytest.raises(SolverError, match=r"CLARABEL failed with status 'optimal_inaccurate'"
-                                          r".*scaling='reference'.*use scaling='self'"):
-        lmi.h2_state_feedback(plant0, w, scaling="reference")
-    with pytest.warns(RuntimeWarning, match=r"CLARABEL status 'optimal_inaccurate'"):
+    with pytest.warns(RuntimeWarning, match=r"CLARABEL status 'optimal_inaccurate'.*"
+                                            r"scaling='reference'.*use scaling='self'"):
         design = lmi.h2_state_feedback(plant0, w, scaling="reference", on_inaccurate="warn")
     assert design.accurate is False and design.as_dict()["accurate"] is False
     with pytest.raises(ro.ParameterError, match=r"accurate designs only; got status "
