@@ -40,7 +40,7 @@ Numerics
 Solver: CLARABEL, named explicitly. cvxpy installs two SDP-capable solvers as required
 dependencies, SCS and CLARABEL, and left to itself (``solve()`` without ``solver``) cvxpy 1.9
 picks SCS for an SDP. SCS is a first-order method: on this problem, even self-scaled, it
-reports ``optimal`` with a gain far from the Riccati gain (rejected by the recheck below). CLARABEL is an
+stops at ``optimal_inaccurate`` with a gain 5 % off the Riccati gain. CLARABEL is an
 interior-point method that reaches the tolerances asked (here 1e-9 on gap and feasibility);
 ``studies/benchmarks/lmi_scaling.py`` measures both.
 
@@ -80,6 +80,7 @@ Examples
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -473,7 +474,7 @@ def _solve(problem: Any, solver: str) -> str:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # cvxpy's "may be inaccurate"
-            problem.solve(solver=solver, **options)
+            problem.solve(solver=solver, warm_start=False, **options)  # history-free
     except cp.error.SolverError:
         return "solver_error"
     return str(problem.status)
@@ -525,6 +526,58 @@ def covariance_sdp(system: LinearSystem, *, solver: str = DEFAULT_SOLVER) -> Sdp
     X.setflags(write=False)
     idx = {k: float(v) for k, v in indices_from_covariance(system, X).items()}
     return SdpCovariance(X=X, indices=idx, status=status, solver=solver)
+
+
+@dataclass(frozen=True)
+class _FeedbackProgram:
+    """The state-feedback SDP in scaled coordinates, with its data as cvxpy Parameters."""
+
+    problem: Any
+    X: Any
+    Y: Any
+    A: Any
+    Bu: Any
+    Mw: Any
+    C: Any
+    D: Any
+    force_limit: Any
+    stroke_form: Any
+    stroke_limit: Any
+
+
+@functools.lru_cache(maxsize=16)
+def _feedback_program(n: int, p: int, force_limit: bool, stroke_limit: bool
+                      ) -> _FeedbackProgram:
+    """Build (once per shape) the DPP program; a solve only sets its Parameters.
+
+    cvxpy then canonicalises each shape once instead of at every solve (about half the time
+    of a solve of the 12-state plant). Not safe to share between threads.
+    """
+    import cvxpy as cp
+
+    A = cp.Parameter((n, n))
+    Bu = cp.Parameter((n, 1))
+    Mw = cp.Parameter((n, n))
+    C = cp.Parameter((p, n))
+    D = cp.Parameter((p, 1))
+    X = cp.Variable((n, n), symmetric=True)
+    Y = cp.Variable((1, n))
+    W = cp.Variable((p, p), symmetric=True)
+    lyap = A @ X + X @ A.T + Bu @ Y + Y.T @ Bu.T + Mw
+    Z = C @ X + D @ Y
+    schur = cp.bmat([[W, Z], [Z.T, X]])
+    cons = [0.5 * (lyap + lyap.T) << 0, 0.5 * (schur + schur.T) >> 0]
+    f_lim = s_form = s_lim = None
+    if force_limit:
+        f_lim = cp.Parameter((1, 1))
+        fmat = cp.bmat([[f_lim, Y], [Y.T, X]])
+        cons.append(0.5 * (fmat + fmat.T) >> 0)
+    if stroke_limit:
+        s_form = cp.Parameter((n, n))
+        s_lim = cp.Parameter()
+        cons.append(cp.trace(s_form @ X) <= s_lim)
+    problem = cp.Problem(cp.Minimize(cp.trace(W)), cons)
+    return _FeedbackProgram(problem, X, Y, A, Bu, Mw, C, D, f_lim, s_form, s_lim)
 
 
 def _reference_gain(plant: LinearSystem) -> np.ndarray:
@@ -595,8 +648,6 @@ def h2_state_feedback(
     SolverError
         If the SDP is infeasible (limits too tight) or no solve is accurate.
     """
-    import cvxpy as cp
-
     if not isinstance(weights, ActiveWeights) or not isinstance(scales, ObjectiveScales):
         raise ParameterError("weights must be an ActiveWeights and scales an ObjectiveScales; "
                              f"got {type(weights).__name__} and {type(scales).__name__}")
@@ -636,34 +687,35 @@ def h2_state_feedback(
             J_norm = max(_objective_of(Cz, Dz, K_prev, X0), 1e-300)
             intensity = 1.0
         Ti = np.diag(1.0 / np.diag(T))
-        As, Bws, Bus = Ti @ A @ T, Ti @ Bw, Ti @ Bu * sigma_u
-        Cs, Ds = Cz @ T / math.sqrt(J_norm), Dz * sigma_u / math.sqrt(J_norm)
-        Xs = cp.Variable((n, n), symmetric=True)
-        Ys = cp.Variable((1, n))
-        Ws = cp.Variable((Cz.shape[0], Cz.shape[0]), symmetric=True)
-        lyap = As @ Xs + Xs @ As.T + Bus @ Ys + Ys.T @ Bus.T + intensity * (Bws @ Bws.T)
-        Zs = Cs @ Xs + Ds @ Ys
-        schur = cp.bmat([[Ws, Zs], [Zs.T, Xs]])
-        cons = [0.5 * (lyap + lyap.T) << 0, 0.5 * (schur + schur.T) >> 0]
+        prog = _feedback_program(n, Cz.shape[0], force_rms_max is not None,
+                                 stroke_rms_max is not None)
+        Bws = Ti @ Bw
+        prog.A.value = Ti @ A @ T
+        prog.Bu.value = Ti @ Bu * sigma_u
+        prog.Mw.value = intensity * (Bws @ Bws.T)
+        prog.C.value = Cz @ T / math.sqrt(J_norm)
+        prog.D.value = Dz * sigma_u / math.sqrt(J_norm)
         if force_rms_max is not None:
-            lim = force_rms_max ** 2 / (q / intensity) / sigma_u ** 2
-            fmat = cp.bmat([[np.array([[lim]]), Ys], [Ys.T, Xs]])
-            cons.append(0.5 * (fmat + fmat.T) >> 0)
+            prog.force_limit.value = np.array([[force_rms_max ** 2 / (q / intensity)
+                                                / sigma_u ** 2]])
         if stroke_rms_max is not None:
-            cs = (stroke_row @ T).reshape(1, -1)
-            cons.append(cs @ Xs @ cs.T <= stroke_rms_max ** 2 / (q / intensity))
-        prob = cp.Problem(cp.Minimize(cp.trace(Ws)), cons)
+            cs = stroke_row @ T
+            prog.stroke_form.value = np.outer(cs, cs)
+            prog.stroke_limit.value = stroke_rms_max ** 2 / (q / intensity)
+        prob, Xs, Ys = prog.problem, prog.X, prog.Y
+        Xs.value = Ys.value = None  # the program is reused: never read a previous solve
         status = _solve(prob, solver)
+        done = k + 1
         if status in ("infeasible", "infeasible_inaccurate"):
             raise SolverError(solver, status, "no stabilising feedback meets the limits; "
                                               "relax force_rms_max or stroke_rms_max")
-        if Xs.value is None or Ys.value is None:
+        if status not in ("optimal", "optimal_inaccurate") or Xs.value is None \
+                or Ys.value is None:
             last = (status, np.full(n, math.nan), math.nan)
             break
         K = sigma_u * (Ys.value @ np.linalg.inv(Xs.value) @ Ti).reshape(-1)
         J_sdp = float(prob.value) * J_norm * (q / intensity)
         last = (status, K, J_sdp)
-        done = k + 1
         X_cl = _unit_covariance(A, Bw, Bu, K)
         if X_cl is not None:
             J_cl = q * _objective_of(Cz, Dz, K, X_cl)
