@@ -39,7 +39,6 @@ def test_bound_out_writes_figure_and_json(tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--force-weight", "0"], r"singular H2 problem: weights.force = 0"),
     (["--transducer", "ref-ballscrew"], r"--transducer is not supported"),
-    (["--points", "0"], r"--points must be >= 1; got 0"),
 ])
 def test_bound_errors_one_line(argv, message, capsys):
     assert main(["bound", "--road", "C", "--speed-mph", "60", *argv]) == 2
@@ -49,10 +48,15 @@ def test_bound_errors_one_line(argv, message, capsys):
     assert re.search(message, err[-1]) and err[-1].startswith("regenopt bound: error:")
 
 
-def test_bound_parser_error_one_line(capsys):
+@pytest.mark.parametrize("argv, message", [
+    (["--stroke-weight", "-1"], "--stroke-weight: must be >= 0 [-]; got '-1'"),
+    (["--points", "0"], "--points: must be an integer >= 1; got '0'"),
+    (["--points", "x"], "--points: must be an integer >= 1; got 'x'"),
+])
+def test_bound_parser_error_one_line(argv, message, capsys):
     with pytest.raises(SystemExit) as exc:
-        main(["bound", "--road", "C", "--speed-mph", "60", "--stroke-weight", "-1"])
+        main(["bound", "--road", "C", "--speed-mph", "60", *argv])
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--stroke-weight: must be >= 0 [-]; got '-1'" in err
+    assert err.count("\n") == 1 and message in err
 

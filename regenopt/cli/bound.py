@@ -6,6 +6,7 @@ import argparse
 import sys
 import warnings
 from pathlib import Path
+from typing import Any, Callable
 
 from ..errors import ParameterError, SolverError
 from ..io import save_figure, write_json
@@ -13,6 +14,38 @@ from ..lmi import (ObjectiveScales, active_front, active_plant, bound_figure, bo
                    front_record, weight_sweep)
 from ..units import to_mph
 from ._common import add_model_options, number, print_json, resolve_model_inputs
+
+
+def integer(minimum: int) -> Callable[[str], int]:
+    """An argparse ``type`` for an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = minimum - 1
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}; got {text!r}")
+        return value
+
+    parse.__name__ = f"integer >= {minimum}"
+    return parse
+
+
+def add_sweep_options(parser: argparse.ArgumentParser, *, points: int) -> Any:
+    """Declare the weight-sweep options of a bound (shared with the active-bound study)."""
+    w = parser.add_argument_group("weights of the H2 objective (dimensionless, on "
+                                  "(RMS/scale)^2)")
+    w.add_argument("--points", type=integer(1), default=points, metavar="N",
+                   help=f"points on the bound (default {points})")
+    w.add_argument("--handling-ratio", type=number("-", "positive"), nargs=2,
+                   default=(3e-3, 5.0), metavar=("LO", "HI"),
+                   help="handling/comfort weight ratios swept (log-spaced; default 3e-3 5)")
+    w.add_argument("--stroke-weight", type=number("-", "nonnegative"), default=1e-3,
+                   help="stroke weight (default 1e-3)")
+    w.add_argument("--force-weight", type=number("-", "nonnegative"), default=1e-3,
+                   help="actuator force weight (default 1e-3; 0 needs --force-rms-max)")
+    return w
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -31,15 +64,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                            "all damping comes from the controller)")
         elif action.dest in ("transducer", "load_resistance"):
             action.help = argparse.SUPPRESS
-    w = p.add_argument_group("weights of the H2 objective (dimensionless, on (RMS/scale)^2)")
-    w.add_argument("--points", type=int, default=12, help="points on the bound (default 12)")
-    w.add_argument("--handling-ratio", type=number("-", "positive"), nargs=2,
-                   default=(3e-3, 5.0), metavar=("LO", "HI"),
-                   help="handling/comfort weight ratios swept (log-spaced; default 3e-3 5)")
-    w.add_argument("--stroke-weight", type=number("-", "nonnegative"), default=1e-3,
-                   help="stroke weight (default 1e-3)")
-    w.add_argument("--force-weight", type=number("-", "nonnegative"), default=1e-3,
-                   help="actuator force weight (default 1e-3; 0 needs --force-rms-max)")
+    w = add_sweep_options(p, points=12)
     w.add_argument("--force-rms-max", type=number("N", "positive"), metavar="N",
                    help="upper limit on the RMS actuator force [N]")
     w.add_argument("--stroke-rms-max", type=number("m", "positive"), metavar="M",
@@ -62,8 +87,6 @@ def run(args: argparse.Namespace) -> int:
     if getattr(args, "transducer", None):
         raise ParameterError("bound: the plant's passive element is a viscous damper "
                              "(--damping); --transducer is not supported")
-    if args.points < 1:
-        raise ParameterError(f"--points must be >= 1; got {args.points}")
     damping = args.damping if args.damping is not None else 0.0
     inputs = resolve_model_inputs(args, suspension=False)
     plant = active_plant(inputs.vehicle, inputs.road, inputs.speed, damping=damping,
@@ -110,4 +133,4 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "add_sweep_options", "integer"]

@@ -97,33 +97,15 @@ def regenerative_front(n: int, speed: float, road: Road) -> list[dict[str, Any]]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Declare the study's options."""
-    from ..cli._common import number
+    """Declare the study's options (the sweep options are those of ``regenopt bound``)."""
+    from ..cli.bound import add_sweep_options, integer
 
     parser.add_argument("--out", default="results/active_bound", metavar="DIR",
                         help="output folder (default results/active_bound)")
-    parser.add_argument("--grid", type=_count, default=36, metavar="N",
+    parser.add_argument("--grid", type=integer(2), default=36, metavar="N",
                         help="grid points per design variable of the brute-force fronts "
                              "(default 36; k2 gets 2/3 of them)")
-    parser.add_argument("--points", type=_count, default=40, metavar="N",
-                        help="points on the active bound (default 40)")
-    parser.add_argument("--handling-ratio", type=number("-", "positive"), nargs=2,
-                        default=(3e-3, 5.0), metavar=("LO", "HI"),
-                        help="handling/comfort weight ratios swept (default 3e-3 5)")
-    parser.add_argument("--stroke-weight", type=number("-", "nonnegative"), default=1e-3,
-                        help="stroke weight of the bound (default 1e-3)")
-    parser.add_argument("--force-weight", type=number("-", "nonnegative"), default=1e-3,
-                        help="actuator force weight of the bound (default 1e-3)")
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 2; got {text!r}") from None
-    if value < 2:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 2; got {text!r}")
-    return value
+    add_sweep_options(parser, points=40)
 
 
 def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
