@@ -44,7 +44,8 @@ def add_sweep_options(parser: argparse.ArgumentParser, *, points: int) -> Any:
     w.add_argument("--stroke-weight", type=number("-", "nonnegative"), default=1e-3,
                    help="stroke weight (default 1e-3)")
     w.add_argument("--force-weight", type=number("-", "nonnegative"), default=1e-3,
-                   help="actuator force weight (default 1e-3; 0 needs --force-rms-max)")
+                   help="actuator force weight (default 1e-3; 0 is singular without a force "
+                        "limit)")
     return w
 
 
