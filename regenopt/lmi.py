@@ -1,10 +1,10 @@
-"""Convex bounds by linear matrix inequalities (cvxpy): H2 analysis and the H2-optimal active suspension.
+"""Convex bounds by LMIs (cvxpy): H2 analysis and the H2-optimal active suspension.
 
 Two semidefinite programs on the models of :mod:`regenopt.model`:
 
-* :func:`covariance_sdp` — the stationary covariance (and so every H2 index) of a stable model as
-  the smallest X with A X + X Aᵀ + q B Bᵀ ⪯ 0; a cross-check of the Lyapunov solution of
-  :func:`regenopt.h2.covariance`.
+* :func:`covariance_sdp` — the stationary covariance (and so every H2 index) of a stable
+  model as the smallest X with A X + X Aᵀ + q B Bᵀ ⪯ 0; a cross-check of the Lyapunov
+  solution of :func:`regenopt.h2.covariance`.
 * :func:`h2_state_feedback` — the full-state feedback u = K x of an ideal force actuator
   between body and wheel (the ``actuator_force`` input of a model built with
   ``ModelStructure(..., actuator=True)``) that minimises a weighted sum of mean squares of
@@ -48,21 +48,25 @@ Scaling: in SI units the states span five decades (tyre deflection ~1e-3 m, filt
 ~1), q ~ 1e-3 m²/s and gains ~1e5 N/m; CLARABEL then fails outright (``solver_error``) and
 SCS returns ``optimal_inaccurate`` with an objective 58 % too low and a destabilising gain.
 The default ``scaling="self"`` solves in the coordinates x = T x̃, u = σ_u ũ, with
-T = diag(√diag X_k), σ_u the RMS force and the objective divided by J_k, where X_k, J_k belong to a stabilising gain K_k: first a reference
-gain (the actuator as a viscous damper √(k2 m2)), then the gain of the previous pass; a
-solve is accepted only with status ``optimal`` *and* a closed-loop objective recomputed by the
-core engine within 1e-6 of the SDP value. ``studies/benchmarks/lmi_scaling.py`` measures the
-three scalings against the Riccati solution.
+T = diag(√diag X_k), σ_u the RMS force and the objective divided by J_k, where X_k, J_k
+belong to a stabilising gain K_k: first a reference gain (the actuator as a viscous damper
+√(k2 m2)), then the gain of the previous pass; a solve is accepted only with status
+``optimal`` *and* a closed loop recomputed by the core engine that agrees with the SDP
+(objective within 1e-6, limits met). ``studies/benchmarks/lmi_scaling.py`` measures the
+three scalings against the Riccati solution. The program is built once per shape with cvxpy
+Parameters (canonicalised once) and solved without warm start, so a result does not depend
+on what was solved before.
 
 Well-posedness (checked before solving, :class:`~regenopt.errors.ModelError`):
 
 * D_z must have full column rank: the exact ISO 2631-1 Wk (like the tyre load and the stroke)
   is strictly proper in the force, so without a force weight or an RMS-force limit the
   infimum is reached only with infinite gains (a singular problem).
-* every mode of A on or right of the imaginary axis must be seen by the objective
-  (detectability). Without a stroke weight or travel limit the stroke mode is invisible when
-  the plant has no spring (k2 = 0: the body may sit anywhere above the wheel). With k2 > 0 the
-  quarter car in relative coordinates stays detectable without a stroke weight.
+* every mode of A - B_u R⁻¹Nᵀ on or right of the imaginary axis must be seen by the
+  objective (detectability, PBH test). Without a stroke weight or travel limit the stroke
+  mode is invisible when the plant has no spring (k2 = 0: the body may sit anywhere above
+  the wheel). With k2 > 0 the quarter car in relative coordinates stays detectable without
+  a stroke weight (measured: tests solve and cross-check that case).
 
 Examples
 --------

@@ -132,7 +132,9 @@ def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
     regen = regenerative_front(grid, speed, road)
     nominal = evaluate(car, DAMPER_PRESETS[VEHICLE], road, speed)
 
-    xy = lambda rows: [(r["comfort_weighted_rms_m_s2"], r["handling_rms"]) for r in rows]  # noqa: E731
+    def xy(rows: list[dict[str, Any]]) -> list[tuple[float, float]]:
+        return [(r["comfort_weighted_rms_m_s2"], r["handling_rms"]) for r in rows]
+
     fig = bound_figure(
         bound, annotate_every=max(1, len(bound) // 6),
         fronts={"passive front (c, k2 grid)": xy(passive),
