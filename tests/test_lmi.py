@@ -66,6 +66,11 @@ def test_covariance_sdp_matches_lyapunov():
     for key in ("comfort_weighted_rms_m_s2", "handling_rms", "stroke_rms_m",
                 "power_mechanical_W"):
         assert sdp.indices[key] == pytest.approx(ref[key], rel=1e-6)
+    # a third method: python-control's H2 norm of the comfort channel (unit-intensity input)
+    control = pytest.importorskip("control")
+    k = system.output_index("comfort_weighted")
+    h2 = control.norm(system.to_statespace()[k, 0], 2)
+    assert sdp.indices["comfort_weighted_rms_m_s2"] == pytest.approx(h2, rel=1e-6)
 
 
 WEIGHTS = [
