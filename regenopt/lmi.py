@@ -976,5 +976,8 @@ def front_record(designs: Sequence[ActiveDesign], plant: LinearSystem) -> dict[s
         parameters={k: float(v) for k, v in plant.parameters.items()},
         actuator_power_sign="actuator_power_W = E[u (v2 - v1)] > 0: the actuator supplies "
                             "power; < 0: it absorbs",
+        note="force_rms_N and power_mechanical_W are those of the passive damper c in "
+             "parallel with the actuator (0 when c = 0); the actuator's are "
+             "actuator_force_rms_N and actuator_power_W",
         points=[d.as_dict() for d in designs],
     )
