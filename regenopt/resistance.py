@@ -1,0 +1,1230 @@
+"""Load-resistance selection for an electromagnetic harvester.
+
+The power converter of a regenerative damper emulates an external load resistance R_e [Ohm].
+This module chooses it from the exact model (:func:`regenopt.h2.evaluate`, with L, J, c_p and
+c_0): the power-optimal R_e at one operating condition, the best R_e under limits on comfort,
+handling, 3σ stroke, RMS current and RMS voltage (naming the binding limit, or the limits that
+conflict when none is feasible), one fixed R_e for an operating mix of roads and speeds, and a
+scheduled R_e per condition with the energy it gains over the best fixed one.
+
+Method
+------
+Everything is a one-dimensional problem in u = ln R_e over a range ``bounds`` [Ohm]:
+
+1. a coarse sweep of ``n_grid`` points, equally spaced in u;
+2. every sign change of a limit margin (value/limit - 1, worst checked condition) between two
+   sweep points is refined with Brent's root finder to |Δu| <= 1e-12, so the feasible set is a
+   union of intervals whose ends are exact limit crossings or the ends of the range;
+3. on each feasible interval the electrical power is maximised by a bounded Brent search
+   started from the best sweep point; an optimum on an interval end made by a limit crossing
+   names that limit as the binding constraint.
+
+Two crossings closer together than one sweep step (1/``n_grid`` of the range in u) would be
+missed; the tests compare the answer with a brute-force sweep 30 times denser.
+
+Conventions
+-----------
+Indices are per corner and come from :func:`regenopt.h2.evaluate` (names of
+:data:`regenopt.h2.INDEX_UNITS`). The limits are on ``comfort_weighted_rms_m_s2``
+(``comfort``), ``handling_rms`` (``handling``), 3·``stroke_rms_m`` (``stroke_3sigma``),
+``current_rms_A`` (``current_rms``) and ``voltage_rms_V`` (``voltage_rms``). An operating mix
+weighs its conditions by time shares (``share="time"``) or distance shares
+(``share="distance"``; time share ∝ distance share / speed). Expected power is the time-weighted
+mean of the electrical power [W]; energy per km [Wh/km] is expected power over the
+time-weighted mean speed, so both have the same maximiser.
+
+Notes
+-----
+With L = 0 the transducer is a viscous damper c_eq = M² k_e k_t / (R + R_e) in parallel with
+c_p + c_0, every dissipated power is a damping times E[(v2 - v1)²], and the share that reaches
+the load, [c_eq/(c_eq + c_p + c_0)]·[R_e/(R + R_e)], is maximised by
+
+    R_e* = √(R² + R M² k_e k_t / (c_p + c_0))
+
+whatever the vehicle, the inerter J M², the road or the speed (:func:`closed_form_resistance`;
+with k_e = k_t and c_0 = 0 it is :func:`regenopt.analytic.optimal_load_resistance`). With L > 0
+the current lags the back-EMF and the optimum moves (:func:`inductance_departure`).
+
+For a fixed road cutoff the model is linear in the road input, so at fixed R_e every mean
+square scales with the road intensity q: the power-optimal R_e is the same in every condition,
+and limits bind first in the condition of largest q. Scheduling R_e therefore pays only where
+a limit binds.
+
+Examples
+--------
+>>> import regenopt as ro
+>>> from regenopt.resistance import select_load_resistance, Limits
+>>> car = ro.get_vehicle("zuo2013-midsize")
+>>> t = ro.TRANSDUCER_PRESETS["ref-ballscrew"]
+>>> best = select_load_resistance(car, t, ro.Road.iso8608_class("C"), ro.mph(60),
+...                               weighting=None)
+>>> round(best.load_resistance_ohm, 2), best.binding_constraint
+(3.66, None)
+>>> capped = select_load_resistance(car, t, ro.Road.iso8608_class("C"), ro.mph(60),
+...                                 limits=Limits(max_stroke_3sigma=0.040), weighting=None)
+>>> round(capped.load_resistance_ohm, 2), capped.binding_constraint
+(2.35, 'stroke_3sigma')
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import tomllib
+import warnings
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any, Callable, Iterable, Literal, Mapping, Sequence
+
+import numpy as np
+import scipy.optimize
+
+from .analytic import optimal_load_resistance
+from .errors import ParameterError
+from .h2 import Performance, evaluate
+from .params import QuarterCar, Transducer, check_number
+from .road import Road
+from .units import kmh, mph, to_mph
+
+__all__ = [
+    "LIMITS",
+    "Limits",
+    "OperatingCondition",
+    "OperatingMix",
+    "load_mix",
+    "closed_form_resistance",
+    "select_load_resistance",
+    "select_for_mix",
+    "power_optimal_resistance",
+    "ResistanceChoice",
+    "resistance_sweep",
+    "ResistanceSweep",
+    "schedule_resistance",
+    "ResistanceSchedule",
+    "inductance_departure",
+    "InductanceDeparture",
+]
+
+#: Limit name -> (Limits field, index of :data:`regenopt.h2.INDEX_UNITS`, factor, meaning, unit).
+LIMITS: dict[str, tuple[str, str, float, str, str]] = {
+    "comfort": ("max_comfort", "comfort_weighted_rms_m_s2", 1.0,
+                "weighted RMS body acceleration", "m/s^2"),
+    "handling": ("max_handling", "handling_rms", 1.0,
+                 "RMS dynamic/static tyre load", "-"),
+    "stroke_3sigma": ("max_stroke_3sigma", "stroke_rms_m", 3.0,
+                      "3 sigma suspension stroke", "m"),
+    "current_rms": ("max_current_rms", "current_rms_A", 1.0, "RMS coil current", "A"),
+    "voltage_rms": ("max_voltage_rms", "voltage_rms_V", 1.0, "RMS load voltage", "V"),
+}
+
+_XTOL_ROOT = 1e-12   # limit crossings, in u = ln R_e
+_XTOL_MAX = 1e-10    # bounded maximisation, in u
+_SNAP = 1e-7         # an optimum this close (in u) to a limit crossing is on it
+
+
+# ---------------------------------------------------------------------------------------------
+# inputs
+
+
+@dataclass(frozen=True, kw_only=True)
+class Limits:
+    """Upper limits on performance indices (per corner); ``None`` means no limit.
+
+    Parameters
+    ----------
+    max_comfort : float, optional
+        Weighted RMS body acceleration [m/s^2] (needs a comfort weighting).
+    max_handling : float, optional
+        RMS dynamic/static tyre load [-] (1/3 keeps lift-off a 3σ event).
+    max_stroke_3sigma : float, optional
+        Three times the RMS suspension stroke [m] (the available travel).
+    max_current_rms : float, optional
+        RMS coil current [A] (the machine's continuous rating).
+    max_voltage_rms : float, optional
+        RMS voltage across the load [V] (the converter's input rating).
+    """
+
+    max_comfort: float | None = None
+    max_handling: float | None = None
+    max_stroke_3sigma: float | None = None
+    max_current_rms: float | None = None
+    max_voltage_rms: float | None = None
+
+    def __post_init__(self) -> None:
+        for name, (fld, _, _, meaning, unit) in LIMITS.items():
+            value = getattr(self, fld)
+            if value is not None:
+                object.__setattr__(self, fld, check_number(
+                    fld, value, unit=unit, description=f"limit on the {meaning}", positive=True))
+
+    def active(self) -> dict[str, float]:
+        """The limits that are set: ``{limit name: value}`` in the order of :data:`LIMITS`."""
+        return {name: getattr(self, spec[0]) for name, spec in LIMITS.items()
+                if getattr(self, spec[0]) is not None}
+
+    def describe(self) -> dict[str, Any]:
+        """Plain description: every field with its unit."""
+        return {spec[0]: {"value": getattr(self, spec[0]), "unit": spec[4],
+                          "index": spec[1], "factor": spec[2]} for spec in LIMITS.values()}
+
+
+def limit_value(name: str, performance: Performance) -> float:
+    """The quantity limit ``name`` bounds, read from ``performance`` [unit of the limit]."""
+    _, index, factor, meaning, _ = LIMITS[name]
+    value = getattr(performance, index)
+    if value is None:
+        raise ParameterError(
+            f"limit {name!r} ({meaning}) needs index {index!r}, which this evaluation lacks "
+            "(a comfort limit needs a comfort weighting)"
+        )
+    return factor * float(value)
+
+
+@dataclass(frozen=True, kw_only=True)
+class OperatingCondition:
+    """One road at one speed, with its weight in a mix.
+
+    Parameters
+    ----------
+    road : Road
+    speed : float
+        Vehicle speed [m/s], > 0.
+    weight : float, optional
+        Share of time or distance (see :class:`OperatingMix`), >= 0; normalised by the mix.
+    label : str, optional
+        Name in tables; default "<road label>, <speed> mph".
+    """
+
+    road: Road
+    speed: float
+    weight: float = 1.0
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.road, Road):
+            raise ParameterError(f"road must be a Road; got {type(self.road).__name__}")
+        object.__setattr__(self, "speed", check_number(
+            "speed", self.speed, unit="m/s", description="vehicle speed", positive=True))
+        object.__setattr__(self, "weight", check_number(
+            "weight", self.weight, unit="-", description="share of the condition",
+            nonnegative=True))
+        if not self.label:
+            object.__setattr__(self, "label", f"{self.road.label}, {to_mph(self.speed):.4g} mph")
+
+    @property
+    def intensity(self) -> float:
+        """Road intensity q at this speed [m^2/s] (:meth:`regenopt.road.Road.intensity`)."""
+        return self.road.intensity(self.speed)
+
+    def describe(self) -> dict[str, Any]:
+        """Plain description for result files."""
+        return {"label": self.label, "road": self.road.describe(), "speed_m_s": self.speed,
+                "speed_mph": to_mph(self.speed), "road_intensity_q": self.intensity,
+                "weight": self.weight}
+
+
+_SHARES = ("time", "distance")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OperatingMix:
+    """Where a car is driven: conditions weighted by shares of time or of distance.
+
+    Parameters
+    ----------
+    conditions : tuple of OperatingCondition
+        At least one; weights need not sum to one but must not all be zero.
+    share : {"time", "distance"}
+        What the weights are shares of.
+    name : str, optional
+
+    Examples
+    --------
+    >>> mix = OperatingMix.grid(["B", "C"], [mph(30), mph(60)], speed_weights=[1, 1],
+    ...                         share="distance")
+    >>> [round(float(t), 3) for t in mix.time_shares()]      # 2/3 of the time at 30 mph
+    [0.333, 0.167, 0.333, 0.167]
+    """
+
+    conditions: tuple[OperatingCondition, ...]
+    share: Literal["time", "distance"] = "time"
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        conds = tuple(self.conditions)
+        if not conds:
+            raise ParameterError("an operating mix needs at least one condition")
+        for c in conds:
+            if not isinstance(c, OperatingCondition):
+                raise ParameterError(
+                    f"mix conditions must be OperatingCondition; got {type(c).__name__}")
+        if self.share not in _SHARES:
+            raise ParameterError(f"share must be 'time' or 'distance'; got {self.share!r}")
+        if not sum(c.weight for c in conds) > 0:
+            raise ParameterError("the weights of an operating mix must not all be zero")
+        object.__setattr__(self, "conditions", conds)
+
+    @classmethod
+    def single(cls, road: Road, speed: float) -> "OperatingMix":
+        """A mix of one condition."""
+        return cls(conditions=(OperatingCondition(road=road, speed=speed),))
+
+    @classmethod
+    def grid(cls, roads: Sequence[Road | str], speeds: Sequence[float], *,
+             road_weights: Sequence[float] | None = None,
+             speed_weights: Sequence[float] | None = None,
+             share: Literal["time", "distance"] = "time", name: str = "") -> "OperatingMix":
+        """Every road at every speed [m/s]; weight = road weight × speed weight.
+
+        ``roads`` are :class:`Road` objects or ISO 8608 class letters; weights default to 1.
+        """
+        roads = [Road.iso8608_class(r) if isinstance(r, str) else r for r in roads]
+        rw = _weights("road_weights", road_weights, len(roads))
+        sw = _weights("speed_weights", speed_weights, len(speeds))
+        conds = tuple(OperatingCondition(road=r, speed=v, weight=a * b)
+                      for r, a in zip(roads, rw) for v, b in zip(speeds, sw))
+        return cls(conditions=conds, share=share, name=name)
+
+    @classmethod
+    def speed_histogram(cls, road: Road | str, speeds: Sequence[float],
+                        weights: Sequence[float], *,
+                        share: Literal["time", "distance"] = "time",
+                        name: str = "") -> "OperatingMix":
+        """One road, a histogram of speeds [m/s] with ``weights`` (time or distance shares)."""
+        return cls.grid([road], speeds, speed_weights=weights, share=share, name=name)
+
+    def time_shares(self) -> np.ndarray:
+        """Share of time in each condition (sums to 1) [-]."""
+        w = np.array([c.weight for c in self.conditions], dtype=float)
+        if self.share == "distance":
+            w = w / np.array([c.speed for c in self.conditions])
+        return w / w.sum()
+
+    def distance_shares(self) -> np.ndarray:
+        """Share of distance in each condition (sums to 1) [-]."""
+        d = self.time_shares() * np.array([c.speed for c in self.conditions])
+        return d / d.sum()
+
+    def mean_speed(self) -> float:
+        """Time-weighted mean speed = distance / time [m/s]."""
+        return float(self.time_shares() @ np.array([c.speed for c in self.conditions]))
+
+    def describe(self) -> dict[str, Any]:
+        """Plain description for result files (with both kinds of share)."""
+        t, d = self.time_shares(), self.distance_shares()
+        return {"name": self.name, "share": self.share,
+                "conditions": [{**c.describe(), "time_share": float(a), "distance_share": float(b)}
+                               for c, a, b in zip(self.conditions, t, d)]}
+
+
+def _weights(name: str, values: Sequence[float] | None, n: int) -> list[float]:
+    if values is None:
+        return [1.0] * n
+    values = list(values)
+    if len(values) != n:
+        raise ParameterError(f"{name} must have {n} entries (one per item); got {len(values)}")
+    return [check_number(name, v, unit="-", description="weight", nonnegative=True)
+            for v in values]
+
+
+# --- TOML mixes -------------------------------------------------------------------------------
+
+_MIX_KEYS = ("name", "share", "condition", "roads", "road_weights", "speeds_mph", "speeds_kmh",
+             "speeds_m_s", "speed_weights", "cutoff")
+_CONDITION_KEYS = ("road", "gd", "zuo2013_gr", "cutoff", "speed_mph", "speed_kmh", "speed_m_s",
+                   "weight", "label")
+
+
+def _road_from(entry: Mapping[str, Any], where: str, cutoff: float) -> Road:
+    given = [k for k in ("road", "gd", "zuo2013_gr") if k in entry]
+    if len(given) != 1:
+        raise ParameterError(f"{where}: give exactly one of 'road' (ISO class), 'gd' [m^3] or "
+                             f"'zuo2013_gr'; got {given or 'none'}")
+    cutoff = entry.get("cutoff", cutoff)
+    if "road" in entry:
+        return Road.iso8608_class(str(entry["road"]), cutoff=cutoff)
+    if "gd" in entry:
+        return Road.iso8608(entry["gd"], cutoff=cutoff)
+    return Road.zuo2013(entry["zuo2013_gr"], cutoff=cutoff)
+
+
+def _speed_from(entry: Mapping[str, Any], where: str, keys: tuple[str, str, str]) -> Any:
+    given = [k for k in keys if k in entry]
+    if len(given) != 1:
+        raise ParameterError(f"{where}: give exactly one of {', '.join(map(repr, keys))}; "
+                             f"got {given or 'none'}")
+    key = given[0]
+    convert = {keys[0]: mph, keys[1]: kmh, keys[2]: float}[key]
+    value = entry[key]
+    if isinstance(value, list):
+        return [convert(check_number(key, v, unit=key.rsplit("_", 1)[-1], positive=True))
+                for v in value]
+    return convert(check_number(key, value, unit=key.rsplit("_", 1)[-1], positive=True))
+
+
+def load_mix(path: str | Path) -> OperatingMix:
+    """Load an :class:`OperatingMix` from the ``[mix]`` table of a TOML file.
+
+    Either explicit conditions::
+
+        [mix]
+        share = "time"                 # or "distance"
+        [[mix.condition]]
+        road = "C"                     # or gd = 2.56e-4 [m^3], or zuo2013_gr = 64e-7
+        speed_mph = 60                 # or speed_kmh, speed_m_s
+        weight = 0.3
+        label = "motorway"             # optional; also optional: cutoff [rad/s]
+
+    or a grid of ISO classes × speeds (a speed histogram is a grid with one road)::
+
+        [mix]
+        share = "distance"
+        roads = ["B", "C"]
+        road_weights = [0.7, 0.3]      # optional, default equal
+        speeds_mph = [30, 50, 70]      # or speeds_kmh, speeds_m_s
+        speed_weights = [0.2, 0.5, 0.3]
+
+    Unknown tables or keys are errors naming the key and what is allowed.
+    """
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ParameterError(f"mix file {str(path)!r} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"mix file {str(path)!r} is not valid TOML: {exc}") from None
+    where = f"mix file {str(path)!r}"
+    if set(data) != {"mix"} or not isinstance(data.get("mix"), dict):
+        extra = sorted(set(data) - {"mix"})
+        raise ParameterError(f"{where}: needs exactly one [mix] table"
+                             + (f"; unknown table or key {extra[0]!r}" if extra else ""))
+    mix = data["mix"]
+    for key in mix:
+        if key not in _MIX_KEYS:
+            raise ParameterError(f"{where}: unknown key {key!r} in [mix]; allowed: "
+                                 f"{', '.join(_MIX_KEYS)}")
+    share = mix.get("share", "time")
+    name = str(mix.get("name", path.stem))
+    cutoff = mix.get("cutoff", 0.0)
+    try:
+        if "condition" in mix:
+            if "roads" in mix or any(k.startswith("speed") for k in mix):
+                raise ParameterError(f"{where}: give either [[mix.condition]] tables or a grid "
+                                     "(roads, speeds_*), not both")
+            conds = []
+            for k, entry in enumerate(mix["condition"]):
+                here = f"{where}, condition {k + 1}"
+                for key in entry:
+                    if key not in _CONDITION_KEYS:
+                        raise ParameterError(f"{here}: unknown key {key!r}; allowed: "
+                                             f"{', '.join(_CONDITION_KEYS)}")
+                conds.append(OperatingCondition(
+                    road=_road_from(entry, here, cutoff),
+                    speed=_speed_from(entry, here, ("speed_mph", "speed_kmh", "speed_m_s")),
+                    weight=entry.get("weight", 1.0), label=str(entry.get("label", ""))))
+            return OperatingMix(conditions=tuple(conds), share=share, name=name)
+        if "roads" not in mix:
+            raise ParameterError(f"{where}: give [[mix.condition]] tables or 'roads' with "
+                                 "'speeds_mph' (or speeds_kmh, speeds_m_s)")
+        roads = [Road.iso8608_class(str(r), cutoff=cutoff) for r in mix["roads"]]
+        speeds = _speed_from(mix, where, ("speeds_mph", "speeds_kmh", "speeds_m_s"))
+        if not isinstance(speeds, list):
+            speeds = [speeds]
+        return OperatingMix.grid(roads, speeds, road_weights=mix.get("road_weights"),
+                                 speed_weights=mix.get("speed_weights"), share=share, name=name)
+    except ParameterError as exc:
+        if str(exc).startswith(where):
+            raise
+        raise ParameterError(f"{where}: {exc}") from None
+
+
+# ---------------------------------------------------------------------------------------------
+# the one-dimensional problem
+
+
+def closed_form_resistance(transducer: Transducer) -> float:
+    """Power-optimal load resistance of the ideal-damper limit L = 0 [Ohm].
+
+    R_e* = √(R² + R M² k_e k_t / (c_p + c_0)); exact for L = 0 whatever the vehicle, J, road
+    and speed (see module notes); ``inf`` when c_p + c_0 = 0.
+
+    Examples
+    --------
+    >>> from regenopt import TRANSDUCER_PRESETS
+    >>> round(closed_form_resistance(TRANSDUCER_PRESETS["ref-ballscrew"]), 4)
+    3.6619
+    """
+    return optimal_load_resistance(M=transducer.M, k_t=math.sqrt(transducer.k_e * transducer.k_t),
+                                   R=transducer.R, c_p=transducer.c_p + transducer.c_0)
+
+
+def default_bounds(transducer: Transducer) -> tuple[float, float]:
+    """Default search range of R_e [Ohm]: R/100 to 100·max(R, R_e*(L = 0)) (10⁴ R if c_p = 0)."""
+    r_cf = closed_form_resistance(transducer)
+    top = 100.0 * max(transducer.R, r_cf) if math.isfinite(r_cf) else 1e4 * transducer.R
+    return (transducer.R / 100.0, top)
+
+
+def _check_bounds(bounds: tuple[float, float] | None, transducer: Transducer
+                  ) -> tuple[float, float]:
+    if bounds is None:
+        return default_bounds(transducer)
+    try:
+        lo, hi = bounds
+    except (TypeError, ValueError):
+        raise ParameterError(f"bounds must be (R_e_min, R_e_max) [Ohm]; got {bounds!r}") from None
+    lo = check_number("R_e_min", lo, unit="Ohm", description="lower end of the search range",
+                      positive=True)
+    hi = check_number("R_e_max", hi, unit="Ohm", description="upper end of the search range",
+                      positive=True)
+    if not hi > lo:
+        raise ParameterError(f"R_e_max must be > R_e_min [Ohm]; got {lo!r} to {hi!r}")
+    return (lo, hi)
+
+
+class _Problem:
+    """Objective and limit margins of R_e for a mix (internal; cached evaluations)."""
+
+    def __init__(self, vehicle: QuarterCar, transducer: Transducer, mix: OperatingMix,
+                 limits: Limits, limits_in: str, weighting: str | None) -> None:
+        if not isinstance(transducer, Transducer):
+            raise ParameterError(
+                f"the load resistance is chosen for a Transducer; got {type(transducer).__name__}")
+        if limits_in not in ("every", "worst"):
+            raise ParameterError(f"limits_in must be 'every' or 'worst'; got {limits_in!r}")
+        if limits.max_comfort is not None and weighting is None:
+            raise ParameterError("a comfort limit (max_comfort) needs a comfort weighting; "
+                                 "got weighting=None")
+        self.vehicle, self.transducer, self.mix = vehicle, transducer, mix
+        self.weighting = weighting
+        self.limits_in = limits_in
+        self.limits = limits.active()
+        self.shares = mix.time_shares()
+        q = [c.intensity for c in mix.conditions]
+        self.checked = (tuple(range(len(q))) if limits_in == "every"
+                        else (int(np.argmax(q)),))
+        self._cache: dict[float, tuple[Performance, ...]] = {}
+        self.evaluations = 0
+
+    def performances(self, u: float) -> tuple[Performance, ...]:
+        key = float(u)
+        if key not in self._cache:
+            load = self.transducer.with_load(math.exp(key))
+            self._cache[key] = tuple(
+                evaluate(self.vehicle, load, c.road, c.speed, weighting=self.weighting)
+                for c in self.mix.conditions)
+            self.evaluations += 1
+        return self._cache[key]
+
+    def power(self, u: float) -> float:
+        """Expected (time-weighted) electrical power [W]."""
+        return float(self.shares @ [p.power_electrical_W for p in self.performances(u)])
+
+    def worst(self, name: str, u: float) -> tuple[float, int]:
+        """Largest value of limit ``name`` over the checked conditions, and where."""
+        perfs = self.performances(u)
+        values = [limit_value(name, perfs[k]) for k in self.checked]
+        j = int(np.argmax(values))
+        return values[j], self.checked[j]
+
+    def margin(self, name: str, u: float) -> float:
+        return self.worst(name, u)[0] / self.limits[name] - 1.0
+
+    def feasible(self, u: float) -> dict[str, bool]:
+        return {n: self.margin(n, u) <= 0.0 for n in self.limits}
+
+
+@dataclass(frozen=True)
+class _Piece:
+    lo: float
+    hi: float
+    lo_limit: str | None
+    hi_limit: str | None
+    ok: dict[str, bool]
+
+
+def _pieces(problem: _Problem, grid: np.ndarray) -> list[_Piece]:
+    """Split the range at every refined limit crossing; feasibility of each piece per limit."""
+    crossings: list[tuple[float, str]] = []
+    for name in problem.limits:
+        m = [problem.margin(name, u) for u in grid]
+        for k in range(len(grid) - 1):
+            if (m[k] <= 0.0) != (m[k + 1] <= 0.0):
+                root = scipy.optimize.brentq(lambda u: problem.margin(name, u), grid[k],
+                                             grid[k + 1], xtol=_XTOL_ROOT)
+                crossings.append((float(root), name))
+    crossings.sort()
+    ends = [(float(grid[0]), None)] + crossings + [(float(grid[-1]), None)]
+    pieces = []
+    for (a, na), (b, nb) in zip(ends[:-1], ends[1:]):
+        if b > a:
+            pieces.append(_Piece(a, b, na, nb, problem.feasible(0.5 * (a + b))))
+    return pieces
+
+
+def _intervals(pieces: Sequence[_Piece], names: Iterable[str]) -> list[tuple[float, float,
+                                                                               str | None,
+                                                                               str | None]]:
+    """Merged pieces where every limit of ``names`` holds: (lo, hi, lo limit, hi limit) in u."""
+    names = list(names)
+    out: list[list[Any]] = []
+    for p in pieces:
+        if all(p.ok[n] for n in names):
+            if out and out[-1][1] == p.lo:
+                out[-1][1], out[-1][3] = p.hi, p.hi_limit
+            else:
+                out.append([p.lo, p.hi, p.lo_limit, p.hi_limit])
+    return [tuple(x) for x in out]  # type: ignore[misc]
+
+
+def _maximise_on(problem: _Problem, grid: np.ndarray, lo: float, hi: float) -> float:
+    """Bounded maximisation of the power on [lo, hi] (in u), from the best sweep point."""
+    inside = [u for u in grid if lo < u < hi]
+    candidates = [lo, hi] + inside
+    best = max(candidates, key=problem.power)
+    pts = sorted(set([lo, hi] + inside))
+    k = pts.index(best)
+    a, b = pts[max(k - 1, 0)], pts[min(k + 1, len(pts) - 1)]
+    if b > a:
+        res = scipy.optimize.minimize_scalar(lambda u: -problem.power(u), bounds=(a, b),
+                                             method="bounded", options={"xatol": _XTOL_MAX})
+        if res.success and -res.fun > problem.power(best):
+            best = float(res.x)
+    return best
+
+
+def _conflicts(pieces: Sequence[_Piece], names: Sequence[str]) -> tuple[tuple[str, ...], ...]:
+    """Smallest sets of limits that no R_e of the range satisfies together."""
+    found: list[tuple[str, ...]] = []
+    for size in range(1, len(names) + 1):
+        for subset in itertools.combinations(names, size):
+            if any(set(f) <= set(subset) for f in found):
+                continue
+            if not any(all(p.ok[n] for n in subset) for p in pieces):
+                found.append(subset)
+        if found:
+            break
+    return tuple(found)
+
+
+# ---------------------------------------------------------------------------------------------
+# results
+
+
+@dataclass(frozen=True)
+class ResistanceChoice:
+    """The chosen load resistance and everything needed to trust and reproduce it.
+
+    Attributes
+    ----------
+    load_resistance_ohm : float or None
+        Chosen R_e [Ohm]; None when no R_e of the range meets the limits.
+    feasible : bool
+    binding_constraint : str or None
+        Name (key of :data:`LIMITS`) of the limit the answer sits on; None when the power
+        optimum is inside the feasible set.
+    binding_condition : str or None
+        Label of the condition where that limit binds (mixes).
+    power_electrical_W : float or None
+        Expected (time-weighted) electrical power at the load [W] per corner.
+    efficiency : float or None
+        Expected electrical power / expected mechanical power [-].
+    energy_per_km_Wh : float or None
+        Electrical energy per km driven [Wh/km] per corner.
+    performances : tuple of Performance
+        Every index in every condition of the mix at the chosen R_e (empty if infeasible).
+    limit_values : tuple of (name, worst value, limit, condition label)
+        Each active limit at the chosen R_e (worst checked condition).
+    feasible_intervals : tuple of (lo, hi)
+        Ranges of R_e [Ohm] meeting every limit.
+    limit_intervals : tuple of (name, ((lo, hi), ...))
+        Ranges of R_e [Ohm] meeting each limit alone.
+    conflicting_limits : tuple of tuple of str
+        When infeasible: the smallest sets of limits no R_e satisfies together.
+    best_attainable : tuple of (name, smallest worst value on the sweep, at R_e [Ohm])
+        How far each limit could be met, to see how much to relax.
+    unconstrained_ohm, unconstrained_power_W : float
+        Power optimum over the range without limits [Ohm], [W].
+    closed_form_ohm : float
+        :func:`closed_form_resistance` of the transducer (exact when L = 0) [Ohm].
+    at_range_bound : bool
+        The answer is an end of the search range, where the power still grows outward: widen
+        ``bounds``.
+    bounds : (float, float)
+        Search range [Ohm]; ``n_grid`` sweep points; ``evaluations``: model evaluations.
+    vehicle, transducer, mix, limits, limits_in, weighting
+        The inputs (transducer without load).
+    """
+
+    load_resistance_ohm: float | None
+    feasible: bool
+    binding_constraint: str | None
+    binding_condition: str | None
+    power_electrical_W: float | None
+    efficiency: float | None
+    energy_per_km_Wh: float | None
+    performances: tuple[Performance, ...]
+    limit_values: tuple[tuple[str, float, float, str], ...]
+    feasible_intervals: tuple[tuple[float, float], ...]
+    limit_intervals: tuple[tuple[str, tuple[tuple[float, float], ...]], ...]
+    conflicting_limits: tuple[tuple[str, ...], ...]
+    best_attainable: tuple[tuple[str, float, float], ...]
+    unconstrained_ohm: float
+    unconstrained_power_W: float
+    closed_form_ohm: float
+    at_range_bound: bool
+    bounds: tuple[float, float]
+    n_grid: int
+    evaluations: int
+    vehicle: QuarterCar
+    transducer: Transducer
+    mix: OperatingMix
+    limits: Limits
+    limits_in: str
+    weighting: str | None
+
+    @property
+    def performance(self) -> Performance | None:
+        """The performance of a single-condition choice (first condition of a mix)."""
+        return self.performances[0] if self.performances else None
+
+    def summary(self) -> str:
+        """A few lines for a terminal."""
+        lines = []
+        if self.feasible:
+            lines.append(f"load resistance R_e = {self.load_resistance_ohm:.6g} Ohm: "
+                         f"electrical power {self.power_electrical_W:.5g} W per corner, "
+                         f"efficiency {self.efficiency:.4f}")
+            if self.binding_constraint:
+                where = (f" in {self.binding_condition}" if len(self.mix.conditions) > 1
+                         else "")
+                lines.append(f"binding constraint: {self.binding_constraint} "
+                             f"({LIMITS[self.binding_constraint][3]}){where}")
+            elif self.limits.active():
+                lines.append("binding constraint: none (the power optimum meets every limit)")
+        else:
+            lines.append(f"no load resistance in {self.bounds[0]:.4g}-{self.bounds[1]:.4g} Ohm "
+                         "meets the limits")
+            lines.append("conflicting limits: " + "; ".join(
+                " + ".join(s) for s in self.conflicting_limits))
+            intervals = dict(self.limit_intervals)
+            for name, value in self.limits.active().items():
+                spans = ", ".join(f"{a:.4g}-{b:.4g}" for a, b in intervals[name]) or "none"
+                lines.append(f"  {name} <= {value:g} {LIMITS[name][4]} holds for R_e in "
+                             f"[{spans}] Ohm")
+        if self.at_range_bound:
+            lines.append("warning: the answer is at the end of the search range; widen bounds")
+        lines.append(f"unconstrained power optimum: R_e = {self.unconstrained_ohm:.6g} Ohm, "
+                     f"{self.unconstrained_power_W:.5g} W; closed form (L = 0): "
+                     f"{self.closed_form_ohm:.6g} Ohm")
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready record with the inputs, the convention and q of every condition."""
+        perf = self.performance
+        return {
+            "load_resistance_ohm": self.load_resistance_ohm,
+            "power_electrical_W": self.power_electrical_W,
+            "efficiency": self.efficiency,
+            "binding_constraint": self.binding_constraint,
+            "binding_condition": self.binding_condition,
+            "feasible": self.feasible,
+            "energy_per_km_Wh": self.energy_per_km_Wh,
+            "indices": perf.indices() if perf is not None and len(self.performances) == 1
+            else None,
+            "per_condition": [
+                {"label": c.label, **p.as_dict()}
+                for c, p in zip(self.mix.conditions, self.performances)],
+            "limit_values": [{"limit": n, "value": v, "max": m, "condition": c,
+                              "unit": LIMITS[n][4]} for n, v, m, c in self.limit_values],
+            "feasible_intervals_ohm": [list(x) for x in self.feasible_intervals],
+            "limit_intervals_ohm": {n: [list(x) for x in iv] for n, iv in self.limit_intervals},
+            "conflicting_limits": [list(s) for s in self.conflicting_limits],
+            "best_attainable": [{"limit": n, "value": v, "at_load_resistance_ohm": r}
+                                for n, v, r in self.best_attainable],
+            "unconstrained": {"load_resistance_ohm": self.unconstrained_ohm,
+                              "power_electrical_W": self.unconstrained_power_W},
+            "closed_form_load_resistance_ohm": self.closed_form_ohm,
+            "closed_form_note": "sqrt(R^2 + R M^2 k_e k_t/(c_p + c_0)), exact for L = 0",
+            "departure_from_closed_form": (self.unconstrained_ohm / self.closed_form_ohm - 1.0
+                                           if math.isfinite(self.closed_form_ohm) else None),
+            "at_range_bound": self.at_range_bound,
+            "search": {"bounds_ohm": list(self.bounds), "n_grid": self.n_grid,
+                       "evaluations": self.evaluations, "variable": "ln R_e"},
+            "limits": self.limits.describe(),
+            "limits_in": self.limits_in,
+            "weighting": self.weighting,
+            "mix": self.mix.describe(),
+            "vehicle": asdict(self.vehicle),
+            "transducer": asdict(self.transducer),
+            "per": "corner",
+        }
+
+
+def _check_grid(n_grid: int) -> int:
+    if isinstance(n_grid, bool) or not isinstance(n_grid, (int, np.integer)) or n_grid < 5:
+        raise ParameterError(f"n_grid (sweep points) must be an integer >= 5; got {n_grid!r}")
+    return int(n_grid)
+
+
+def _solve(problem: _Problem, bounds: tuple[float, float], n_grid: int) -> ResistanceChoice:
+    grid = np.linspace(math.log(bounds[0]), math.log(bounds[1]), n_grid)
+    names = list(problem.limits)
+    # unconstrained optimum over the range
+    u_free = _maximise_on(problem, grid, float(grid[0]), float(grid[-1]))
+    pieces = _pieces(problem, grid)
+    feasible = _intervals(pieces, names)
+    best_u, best_end = None, None
+    for lo, hi, lo_lim, hi_lim in feasible:
+        u = _maximise_on(problem, grid, lo, hi)
+        end = None
+        if lo_lim is not None and u - lo <= _SNAP:
+            u, end = lo, lo_lim
+        elif hi_lim is not None and hi - u <= _SNAP:
+            u, end = hi, hi_lim
+        if best_u is None or problem.power(u) > problem.power(best_u):
+            best_u, best_end = u, end
+    mix = problem.mix
+    speeds = np.array([c.speed for c in mix.conditions])
+    best_att = []
+    for n in names:
+        vals = [problem.worst(n, u)[0] for u in grid]
+        k = int(np.argmin(vals))
+        best_att.append((n, float(vals[k]), float(math.exp(grid[k]))))
+    common = dict(
+        feasible_intervals=tuple((math.exp(a), math.exp(b)) for a, b, _, _ in feasible),
+        limit_intervals=tuple((n, tuple((math.exp(a), math.exp(b))
+                                        for a, b, _, _ in _intervals(pieces, [n])))
+                              for n in names),
+        best_attainable=tuple(best_att),
+        unconstrained_ohm=math.exp(u_free), unconstrained_power_W=problem.power(u_free),
+        closed_form_ohm=closed_form_resistance(problem.transducer),
+        bounds=bounds, n_grid=n_grid, vehicle=problem.vehicle,
+        transducer=problem.transducer.with_load(None) if problem.transducer.R_e is not None
+        else problem.transducer,
+        mix=mix, limits=Limits(**{LIMITS[n][0]: v for n, v in problem.limits.items()}),
+        weighting=problem.weighting,
+    )
+    if best_u is None:
+        return ResistanceChoice(
+            load_resistance_ohm=None, feasible=False, binding_constraint=None,
+            binding_condition=None, power_electrical_W=None, efficiency=None,
+            energy_per_km_Wh=None, performances=(), limit_values=(),
+            conflicting_limits=_conflicts(pieces, names), at_range_bound=False,
+            evaluations=problem.evaluations, limits_in=problem.limits_in, **common)
+    perfs = problem.performances(best_u)
+    shares = problem.shares
+    p_e = problem.power(best_u)
+    p_m = float(shares @ [p.power_mechanical_W for p in perfs])
+    limit_values = []
+    for n in names:
+        v, k = problem.worst(n, best_u)
+        limit_values.append((n, v, problem.limits[n], mix.conditions[k].label))
+    binding_condition = None
+    if best_end is not None:
+        binding_condition = mix.conditions[problem.worst(best_end, best_u)[1]].label
+    at_bound = False
+    for edge, step in ((float(grid[0]), -1e-3), (float(grid[-1]), 1e-3)):
+        if best_end is None and abs(best_u - edge) <= _SNAP:
+            at_bound = problem.power(edge + step) > problem.power(edge)
+    if at_bound:
+        warnings.warn(f"the chosen load resistance {math.exp(best_u):.4g} Ohm is at the end of "
+                      f"the search range {bounds[0]:.4g}-{bounds[1]:.4g} Ohm and the power still "
+                      "grows beyond it: widen bounds", RuntimeWarning, stacklevel=3)
+    return ResistanceChoice(
+        load_resistance_ohm=math.exp(best_u), feasible=True, binding_constraint=best_end,
+        binding_condition=binding_condition, power_electrical_W=p_e,
+        efficiency=p_e / p_m, energy_per_km_Wh=p_e / float(shares @ speeds) * 1000.0 / 3600.0,
+        performances=perfs, limit_values=tuple(limit_values), conflicting_limits=(),
+        at_range_bound=at_bound, evaluations=problem.evaluations,
+        limits_in=problem.limits_in, **common)
+
+
+# ---------------------------------------------------------------------------------------------
+# public selection functions
+
+
+def select_for_mix(
+    vehicle: QuarterCar,
+    transducer: Transducer,
+    mix: OperatingMix,
+    *,
+    limits: Limits | None = None,
+    limits_in: Literal["every", "worst"] = "every",
+    weighting: str | None = "iso2631",
+    bounds: tuple[float, float] | None = None,
+    n_grid: int = 61,
+) -> ResistanceChoice:
+    """One fixed R_e maximising the expected electrical power of an operating mix.
+
+    Parameters
+    ----------
+    vehicle : QuarterCar
+    transducer : Transducer
+        Its ``R_e``, if set, is ignored.
+    mix : OperatingMix
+    limits : Limits, optional
+        Upper limits on indices; default none.
+    limits_in : {"every", "worst"}
+        Limits must hold in every condition of the mix, or only in the worst one (the
+        condition of largest road intensity q). With one road cutoff throughout the mix
+        every index scales with √q at fixed R_e, so both give the same answer; they differ
+        when the conditions have different cutoffs.
+    weighting : {"iso2631", "zuo-nayfeh", None}
+        Comfort weighting (needed for a comfort limit).
+    bounds : (float, float), optional
+        Search range of R_e [Ohm]; default :func:`default_bounds`.
+    n_grid : int
+        Points of the coarse sweep (log spaced), >= 5.
+
+    Returns
+    -------
+    ResistanceChoice
+        With ``feasible=False`` and the conflicting limits named when no R_e meets them.
+
+    Notes
+    -----
+    The objective is Σ t_i P_e,i (time shares t_i); energy per km is that over Σ t_i V_i, a
+    constant of the mix, so it has the same maximiser and is reported alongside.
+    """
+    limits = Limits() if limits is None else limits
+    if not isinstance(limits, Limits):
+        raise ParameterError(f"limits must be a Limits; got {type(limits).__name__}")
+    if not isinstance(mix, OperatingMix):
+        raise ParameterError(f"mix must be an OperatingMix; got {type(mix).__name__}")
+    problem = _Problem(vehicle, transducer, mix, limits, limits_in, weighting)
+    return _solve(problem, _check_bounds(bounds, transducer), _check_grid(n_grid))
+
+
+def select_load_resistance(
+    vehicle: QuarterCar,
+    transducer: Transducer,
+    road: Road,
+    speed: float,
+    *,
+    limits: Limits | None = None,
+    weighting: str | None = "iso2631",
+    bounds: tuple[float, float] | None = None,
+    n_grid: int = 61,
+) -> ResistanceChoice:
+    """The R_e maximising electrical power at one condition, under optional limits.
+
+    Parameters
+    ----------
+    vehicle : QuarterCar
+    transducer : Transducer
+        Its ``R_e``, if set, is ignored.
+    road : Road
+    speed : float
+        Vehicle speed [m/s].
+    limits : Limits, optional
+        Upper limits on comfort, handling, 3σ stroke, RMS current, RMS voltage.
+    weighting, bounds, n_grid
+        As in :func:`select_for_mix`.
+
+    Returns
+    -------
+    ResistanceChoice
+        ``binding_constraint`` names the limit the answer sits on; ``feasible=False`` with
+        ``conflicting_limits`` when no R_e of the range meets the limits.
+    """
+    return select_for_mix(vehicle, transducer, OperatingMix.single(road, speed), limits=limits,
+                          weighting=weighting, bounds=bounds, n_grid=n_grid)
+
+
+def power_optimal_resistance(vehicle: QuarterCar, transducer: Transducer, road: Road,
+                             speed: float, *, weighting: str | None = None,
+                             bounds: tuple[float, float] | None = None,
+                             n_grid: int = 61) -> ResistanceChoice:
+    """The unconstrained power-optimal R_e of the exact model at one condition.
+
+    Equal to :func:`closed_form_resistance` when L = 0 (to the search tolerance, about 1e-6
+    relative, since the power is flat at its maximum). ``weighting=None`` by default: the
+    power does not depend on it.
+    """
+    return select_load_resistance(vehicle, transducer, road, speed, weighting=weighting,
+                                  bounds=bounds, n_grid=n_grid)
+
+
+# ---------------------------------------------------------------------------------------------
+# sweeps
+
+
+#: Curves a sweep holds: index key -> (label, unit).
+SWEEP_CURVES: dict[str, tuple[str, str]] = {
+    "power_electrical_W": ("electrical power", "W"),
+    "efficiency": ("efficiency", "-"),
+    "comfort_weighted_rms_m_s2": ("weighted RMS body acceleration", "m/s^2"),
+    "handling_rms": ("RMS dynamic/static tyre load", "-"),
+    "stroke_3sigma_m": ("3 sigma stroke", "m"),
+    "current_rms_A": ("RMS coil current", "A"),
+    "voltage_rms_V": ("RMS load voltage", "V"),
+}
+
+
+def _readonly(x: Any) -> np.ndarray:
+    a = np.array(x, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class ResistanceSweep:
+    """Indices along a log sweep of R_e, for one condition or the worst of a mix.
+
+    Attributes
+    ----------
+    load_resistance_ohm : numpy.ndarray
+        Sweep points [Ohm] (read-only arrays throughout).
+    curves : tuple of (key, array)
+        ``power_electrical_W`` and ``efficiency`` are mix expectations; comfort, handling,
+        ``stroke_3sigma_m``, current and voltage are the worst over the checked conditions
+        (keys and units in :data:`SWEEP_CURVES`).
+    feasible : numpy.ndarray of bool
+        Every limit holds at the sweep point.
+    limits : Limits
+    choice : ResistanceChoice
+        The selection on the same inputs (feasible band, chosen and unconstrained R_e).
+    """
+
+    load_resistance_ohm: np.ndarray
+    curves: tuple[tuple[str, np.ndarray], ...]
+    feasible: np.ndarray
+    limits: Limits
+    choice: ResistanceChoice
+
+    def curve(self, key: str) -> np.ndarray:
+        """The curve of ``key`` (see :data:`SWEEP_CURVES`)."""
+        for k, v in self.curves:
+            if k == key:
+                return v
+        raise ParameterError(f"sweep has no curve {key!r}; curves: "
+                             f"{', '.join(k for k, _ in self.curves)}")
+
+    def table(self) -> tuple[list[str], list[list[float]]]:
+        """Header and rows (R_e first, then every curve, then feasible 0/1)."""
+        keys = [k for k, _ in self.curves]
+        header = ["load_resistance_ohm", *keys, "feasible"]
+        rows = [[float(r), *[float(self.curve(k)[i]) for k in keys], int(self.feasible[i])]
+                for i, r in enumerate(self.load_resistance_ohm)]
+        return header, rows
+
+
+def resistance_sweep(vehicle: QuarterCar, transducer: Transducer, mix: OperatingMix, *,
+                     limits: Limits | None = None, limits_in: Literal["every", "worst"] = "every",
+                     weighting: str | None = "iso2631",
+                     bounds: tuple[float, float] | None = None, n: int = 121,
+                     n_grid: int = 61) -> ResistanceSweep:
+    """Sweep R_e over ``bounds`` (``n`` log-spaced points [Ohm]) and select on the same inputs.
+
+    A single condition is ``OperatingMix.single(road, speed)``.
+    """
+    limits = Limits() if limits is None else limits
+    choice = select_for_mix(vehicle, transducer, mix, limits=limits, limits_in=limits_in,
+                            weighting=weighting, bounds=bounds, n_grid=n_grid)
+    problem = _Problem(vehicle, transducer, mix, limits, limits_in, weighting)
+    r = np.geomspace(choice.bounds[0], choice.bounds[1], _check_grid(n))
+    rows: dict[str, list[float]] = {k: [] for k in SWEEP_CURVES}
+    feasible = []
+    for u in np.log(r):
+        perfs = problem.performances(u)
+        p_e = problem.power(u)
+        p_m = float(problem.shares @ [p.power_mechanical_W for p in perfs])
+        rows["power_electrical_W"].append(p_e)
+        rows["efficiency"].append(p_e / p_m)
+        for key, attr, factor in (("comfort_weighted_rms_m_s2", "comfort_weighted_rms_m_s2", 1.0),
+                                  ("handling_rms", "handling_rms", 1.0),
+                                  ("stroke_3sigma_m", "stroke_rms_m", 3.0),
+                                  ("current_rms_A", "current_rms_A", 1.0),
+                                  ("voltage_rms_V", "voltage_rms_V", 1.0)):
+            values = [getattr(perfs[k], attr) for k in problem.checked]
+            rows[key].append(math.nan if values[0] is None else factor * max(values))
+        feasible.append(all(problem.feasible(u).values()))
+    curves = tuple((k, _readonly(v)) for k, v in rows.items()
+                   if not all(math.isnan(x) for x in v))
+    flags = np.array(feasible, dtype=bool)
+    flags.setflags(write=False)
+    return ResistanceSweep(load_resistance_ohm=_readonly(r), curves=curves, feasible=flags,
+                           limits=limits, choice=choice)
+
+
+# ---------------------------------------------------------------------------------------------
+# schedules
+
+
+@dataclass(frozen=True)
+class ResistanceSchedule:
+    """The best R_e per condition (what a converter could switch), against one fixed R_e.
+
+    Attributes
+    ----------
+    per_condition : tuple of ResistanceChoice
+        One single-condition choice per condition of the mix, in its order.
+    fixed : ResistanceChoice
+        The best single R_e for the whole mix (limits in every condition).
+    time_shares : numpy.ndarray
+        Time share of each condition [-].
+    feasible : bool
+        Every condition has a feasible R_e.
+    scheduled_power_W, fixed_power_W : float or None
+        Expected electrical power per corner [W]; None where infeasible.
+    gain_W, gain_fraction : float or None
+        Scheduled minus fixed [W], and that over fixed [-].
+    scheduled_energy_per_km_Wh, fixed_energy_per_km_Wh : float or None
+        Energy per km driven per corner [Wh/km].
+    """
+
+    per_condition: tuple[ResistanceChoice, ...]
+    fixed: ResistanceChoice
+    time_shares: np.ndarray
+    feasible: bool
+    scheduled_power_W: float | None
+    fixed_power_W: float | None
+    gain_W: float | None
+    gain_fraction: float | None
+    scheduled_energy_per_km_Wh: float | None
+    fixed_energy_per_km_Wh: float | None
+
+    HEADER = ("condition", "road", "road_intensity_q_m2_s", "speed_mph", "time_share",
+              "distance_share", "load_resistance_ohm", "power_electrical_W", "efficiency",
+              "binding_constraint", "feasible", "fixed_load_power_W")
+
+    def table(self) -> tuple[list[str], list[list[Any]]]:
+        """Header and one row per condition (the table a converter would apply)."""
+        mix = self.fixed.mix
+        d = mix.distance_shares()
+        fixed = self.fixed.performances
+        rows = []
+        for k, (c, ch) in enumerate(zip(mix.conditions, self.per_condition)):
+            rows.append([c.label, c.road.label, c.intensity, to_mph(c.speed),
+                         float(self.time_shares[k]), float(d[k]),
+                         ch.load_resistance_ohm, ch.power_electrical_W, ch.efficiency,
+                         ch.binding_constraint or "", int(ch.feasible),
+                         fixed[k].power_electrical_W if fixed else None])
+        return list(self.HEADER), rows
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (rows of :meth:`table`, the fixed choice's key numbers)."""
+        header, rows = self.table()
+        return {"table": [dict(zip(header, r)) for r in rows], "feasible": self.feasible,
+                "fixed_load_resistance_ohm": self.fixed.load_resistance_ohm,
+                "fixed_binding_constraint": self.fixed.binding_constraint,
+                "fixed_binding_condition": self.fixed.binding_condition,
+                "scheduled_power_W": self.scheduled_power_W, "fixed_power_W": self.fixed_power_W,
+                "gain_W": self.gain_W, "gain_fraction": self.gain_fraction,
+                "scheduled_energy_per_km_Wh": self.scheduled_energy_per_km_Wh,
+                "fixed_energy_per_km_Wh": self.fixed_energy_per_km_Wh, "per": "corner"}
+
+
+def schedule_resistance(vehicle: QuarterCar, transducer: Transducer, mix: OperatingMix, *,
+                        limits: Limits | None = None, weighting: str | None = "iso2631",
+                        bounds: tuple[float, float] | None = None, n_grid: int = 61,
+                        progress: Callable[[int, int, str], None] | None = None
+                        ) -> ResistanceSchedule:
+    """Best R_e for each condition of ``mix`` and the energy gained over the best fixed R_e.
+
+    Parameters
+    ----------
+    vehicle, transducer, mix, limits, weighting, bounds, n_grid
+        As in :func:`select_for_mix`; limits hold in every condition.
+    progress : callable, optional
+        Called as ``progress(k, n, label)`` before condition k of n (e.g. to print to stderr).
+
+    Returns
+    -------
+    ResistanceSchedule
+    """
+    per = []
+    n = len(mix.conditions)
+    for k, c in enumerate(mix.conditions):
+        if progress is not None:
+            progress(k + 1, n, c.label)
+        per.append(select_load_resistance(vehicle, transducer, c.road, c.speed, limits=limits,
+                                          weighting=weighting, bounds=bounds, n_grid=n_grid))
+    fixed = select_for_mix(vehicle, transducer, mix, limits=limits, weighting=weighting,
+                           bounds=bounds, n_grid=n_grid)
+    t = mix.time_shares()
+    ok = all(ch.feasible for ch in per)
+    sched = float(t @ [ch.power_electrical_W for ch in per]) if ok else None
+    mean_v = mix.mean_speed()
+    fixed_p = fixed.power_electrical_W
+    gain = sched - fixed_p if (sched is not None and fixed_p is not None) else None
+    return ResistanceSchedule(
+        per_condition=tuple(per), fixed=fixed, time_shares=_readonly(t), feasible=ok,
+        scheduled_power_W=sched, fixed_power_W=fixed_p, gain_W=gain,
+        gain_fraction=gain / fixed_p if gain is not None and fixed_p > 0 else None,
+        scheduled_energy_per_km_Wh=sched / mean_v / 3.6 if sched is not None else None,
+        fixed_energy_per_km_Wh=fixed.energy_per_km_Wh)
+
+
+# ---------------------------------------------------------------------------------------------
+# inductance
+
+
+@dataclass(frozen=True)
+class InductanceDeparture:
+    """How the power-optimal R_e moves with the coil inductance L.
+
+    Attributes
+    ----------
+    inductance_H : numpy.ndarray
+        Coil inductances [H].
+    optimal_ohm : numpy.ndarray
+        Power-optimal R_e of the exact model at each L [Ohm].
+    optimal_power_W : numpy.ndarray
+        Electrical power there [W].
+    closed_form_ohm : float
+        The L = 0 closed form [Ohm].
+    power_at_closed_form_W : numpy.ndarray
+        Electrical power if R_e is set to the closed form instead [W].
+    relative_shift, power_loss_fraction : numpy.ndarray
+        optimal_ohm / closed_form_ohm - 1 [-] and 1 - power_at_closed_form / optimal_power [-].
+    condition : OperatingCondition
+    transducer : Transducer
+        The transducer whose L was varied.
+    """
+
+    inductance_H: np.ndarray
+    optimal_ohm: np.ndarray
+    optimal_power_W: np.ndarray
+    closed_form_ohm: float
+    power_at_closed_form_W: np.ndarray
+    relative_shift: np.ndarray
+    power_loss_fraction: np.ndarray
+    condition: OperatingCondition
+    transducer: Transducer
+
+
+def inductance_departure(vehicle: QuarterCar, transducer: Transducer, road: Road, speed: float,
+                         inductances: Sequence[float], *,
+                         bounds: tuple[float, float] | None = None,
+                         n_grid: int = 41) -> InductanceDeparture:
+    """Power-optimal R_e of the exact model for each coil inductance [H] in ``inductances``.
+
+    Examples
+    --------
+    >>> import regenopt as ro
+    >>> d = inductance_departure(ro.get_vehicle("zuo2013-midsize"),
+    ...                          ro.TRANSDUCER_PRESETS["ref-ballscrew"],
+    ...                          ro.Road.iso8608_class("C"), ro.mph(60), [0.0, 2e-3])
+    >>> abs(d.relative_shift[0]) < 1e-6, round(float(d.relative_shift[1]), 5)  # +0.05 % at 2 mH
+    (True, 0.00052)
+    """
+    r_cf = closed_form_resistance(transducer)
+    opt, p_opt, p_cf = [], [], []
+    for L in inductances:
+        t = replace(transducer, L=L, R_e=None)
+        ch = power_optimal_resistance(vehicle, t, road, speed, bounds=bounds, n_grid=n_grid)
+        opt.append(ch.load_resistance_ohm)
+        p_opt.append(ch.power_electrical_W)
+        p_cf.append(evaluate(vehicle, t.with_load(r_cf), road, speed,
+                             weighting=None).power_electrical_W)
+    opt_a, p_a, cf_a = np.array(opt), np.array(p_opt), np.array(p_cf)
+    return InductanceDeparture(
+        inductance_H=_readonly(inductances), optimal_ohm=_readonly(opt_a),
+        optimal_power_W=_readonly(p_a), closed_form_ohm=r_cf,
+        power_at_closed_form_W=_readonly(cf_a), relative_shift=_readonly(opt_a / r_cf - 1.0),
+        power_loss_fraction=_readonly(1.0 - cf_a / p_a),
+        condition=OperatingCondition(road=road, speed=speed), transducer=transducer)
+
