@@ -1208,7 +1208,7 @@ def inductance_departure(vehicle: QuarterCar, transducer: Transducer, road: Road
     >>> d = inductance_departure(ro.get_vehicle("zuo2013-midsize"),
     ...                          ro.TRANSDUCER_PRESETS["ref-ballscrew"],
     ...                          ro.Road.iso8608_class("C"), ro.mph(60), [0.0, 2e-3])
-    >>> abs(d.relative_shift[0]) < 1e-6, round(float(d.relative_shift[1]), 5)  # +0.05 % at 2 mH
+    >>> bool(abs(d.relative_shift[0]) < 1e-6), round(float(d.relative_shift[1]), 5)  # +0.05 % at 2 mH
     (True, 0.00052)
     """
     r_cf = closed_form_resistance(transducer)

@@ -1,0 +1,198 @@
+"""``regenopt resistance``: choose the load resistance R_e of an electromagnetic transducer.
+
+One condition (``--road``/``--gd``/``--zuo2013-gr`` with ``--speed*``) or an operating mix
+(``--mix FILE.toml``, see :func:`regenopt.resistance.load_mix`); optional limits. Prints the
+chosen R_e, its indices and the binding constraint; ``--json`` prints one object; ``--out DIR``
+writes the sweep curves, the schedule table and their figures. Exit status 1 when no R_e meets
+the limits (the report names the limits that conflict), 2 for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..errors import ParameterError
+from ..h2 import INDEX_UNITS
+from ..io import provenance, write_csv, write_json
+from ..params import Transducer
+from ..resistance import (
+    LIMITS,
+    Limits,
+    OperatingMix,
+    ResistanceChoice,
+    load_mix,
+    resistance_sweep,
+    schedule_resistance,
+)
+from ._common import add_model_options, print_json, resolve_model_inputs
+from .evaluate import _LABELS
+
+_LIMIT_OPTIONS = {
+    "comfort": ("--max-comfort", "m/s^2", "weighted RMS body acceleration"),
+    "handling": ("--max-handling", "-", "RMS dynamic/static tyre load"),
+    "stroke_3sigma": ("--max-stroke-3sigma", "m", "three times the RMS suspension stroke"),
+    "current_rms": ("--max-current-rms", "A", "RMS coil current"),
+    "voltage_rms": ("--max-voltage-rms", "V", "RMS load voltage"),
+}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from ._common import number
+
+    p = sub.add_parser(
+        "resistance",
+        help="power-optimal or constrained load resistance of a transducer",
+        description="Choose the external load resistance R_e [Ohm] of an electromagnetic "
+                    "transducer: maximise the electrical power (per corner) from the exact "
+                    "model, under optional limits, at one condition or over an operating mix. "
+                    "Exit status 1 if no R_e meets the limits.",
+    )
+    add_model_options(p, require_road=False, require_speed=False)
+    p.add_argument("--mix", metavar="FILE.toml",
+                   help="operating mix (roads x speeds with time or distance shares) instead "
+                        "of one --road/--speed condition")
+    lim = p.add_argument_group("limits (per corner; none by default)")
+    for name, (flag, unit, meaning) in _LIMIT_OPTIONS.items():
+        lim.add_argument(flag, dest=LIMITS[name][0], type=number(unit, "positive"),
+                         metavar="VALUE", help=f"upper limit on the {meaning} [{unit}]")
+    lim.add_argument("--limits-in", choices=("every", "worst"), default="every",
+                     help="with --mix: limits hold in every condition or only in the worst "
+                          "(largest road intensity) one (default: every)")
+    s = p.add_argument_group("search")
+    s.add_argument("--r-min", type=number("Ohm", "positive"), metavar="OHMS",
+                   help="lower end of the R_e search range [Ohm] (default R/100)")
+    s.add_argument("--r-max", type=number("Ohm", "positive"), metavar="OHMS",
+                   help="upper end of the R_e search range [Ohm] (default 100 max(R, R_e*))")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--out", metavar="DIR",
+                   help="write the sweep curves, the schedule table and figures to DIR")
+    p.set_defaults(run=run)
+
+
+def _inputs(args: argparse.Namespace) -> tuple[Any, Transducer, OperatingMix, Limits, Any]:
+    if args.damping is not None:
+        raise ParameterError("--damping does not apply: resistance chooses the load of a "
+                             "--transducer")
+    if args.load_resistance is not None:
+        raise ParameterError("--load-resistance does not apply: resistance chooses R_e")
+    if not args.transducer:
+        raise ParameterError("resistance needs --transducer NAME|FILE.toml (e.g. ref-ballscrew)")
+    inputs = resolve_model_inputs(args, require_load=False)
+    if args.mix is not None:
+        if inputs.road is not None or inputs.speed is not None:
+            raise ParameterError("give either --mix or one --road/--speed condition, not both")
+        mix = load_mix(args.mix)
+    else:
+        if inputs.road is None or inputs.speed is None:
+            raise ParameterError("give a road (--road, --gd or --zuo2013-gr) and a speed "
+                                 "(--speed, --speed-kmh or --speed-mph), or --mix FILE.toml")
+        mix = OperatingMix.single(inputs.road, inputs.speed)
+    limits = Limits(**{LIMITS[n][0]: getattr(args, LIMITS[n][0]) for n in LIMITS})
+    bounds = None
+    if args.r_min is not None or args.r_max is not None:
+        from ..resistance import default_bounds
+
+        lo, hi = default_bounds(inputs.suspension)
+        bounds = (args.r_min or lo, args.r_max or hi)
+    return inputs, inputs.suspension, mix, limits, bounds
+
+
+def _progress(k: int, n: int, label: str) -> None:
+    print(f"[{k}/{n}] {label}", file=sys.stderr, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    inputs, transducer, mix, limits, bounds = _inputs(args)
+    single = len(mix.conditions) == 1
+    sweep = resistance_sweep(inputs.vehicle, transducer, mix, limits=limits,
+                             limits_in=args.limits_in, weighting=inputs.weighting,
+                             bounds=bounds)
+    choice = sweep.choice
+    schedule = None
+    if not single or args.out:
+        schedule = schedule_resistance(inputs.vehicle, transducer, mix, limits=limits,
+                                       weighting=inputs.weighting, bounds=choice.bounds,
+                                       progress=None if single or args.json else _progress)
+    result = {**choice.as_dict(), "regenopt_version": __version__, "units": INDEX_UNITS}
+    if schedule is not None and not single:
+        result["schedule"] = schedule.as_dict()
+    if args.out:
+        _write(Path(args.out), sweep, schedule, result)
+    if args.json:
+        print_json(result)
+    else:
+        _print(choice, schedule if not single else None)
+    return 0 if choice.feasible else 1
+
+
+def _write(out: Path, sweep: Any, schedule: Any, result: dict) -> None:
+    from ..io import save_figure
+    from ..resistance_plots import plot_schedule, plot_sweep
+
+    choice: ResistanceChoice = sweep.choice
+    record = provenance(command="regenopt resistance", convention=[
+        c.road.convention for c in choice.mix.conditions],
+        road_intensity_q=[c.intensity for c in choice.mix.conditions])
+    comments = [f"regenopt {__version__} resistance; per corner, SI units",
+                f"transducer {choice.transducer.name}; vehicle {choice.vehicle.name}",
+                "conditions: " + "; ".join(f"{c.label} (q = {c.intensity:.4e} m^2/s, "
+                                           f"{c.road.convention})" for c in choice.mix.conditions),
+                "worst over the checked conditions for limit curves; mix expectation for "
+                "power and efficiency"]
+    header, rows = sweep.table()
+    write_csv(out / "resistance_sweep.csv", header, rows, comments=comments)
+    save_figure(plot_sweep(sweep), out / "resistance_sweep.png")
+    if schedule is not None:
+        header, rows = schedule.table()
+        write_csv(out / "resistance_schedule.csv", header, rows, comments=comments)
+        if len(choice.mix.conditions) > 1:
+            save_figure(plot_schedule(schedule), out / "resistance_schedule.png")
+    write_json(out / "resistance.json", {**result, "provenance": record})
+    print(f"wrote {out}/resistance_sweep.csv, resistance_sweep.png, resistance_schedule.csv, "
+          "resistance.json", file=sys.stderr)
+
+
+def _print(choice: ResistanceChoice, schedule: Any) -> None:
+    t = choice.transducer
+    print(f"vehicle {choice.vehicle.name}; transducer {t.name}: k_e = {t.k_e:g} V s/rad, "
+          f"k_t = {t.k_t:g} N m/A, M = {t.M:.4g} rad/m, R = {t.R:g} Ohm, L = {t.L:g} H, "
+          f"J M^2 = {t.inertance:.3g} kg, c_p = {t.c_p:g} N s/m, c_0 = {t.c_0:g} N s/m")
+    for c in choice.mix.conditions:
+        print(f"condition: {c.label} (convention {c.road.convention}, q = {c.intensity:.4e} "
+              f"m^2/s)")
+    print()
+    print(choice.summary())
+    if choice.feasible and len(choice.performances) == 1:
+        perf = choice.performance
+        print()
+        width = max(len(s) for s in _LABELS.values())
+        for key, label in _LABELS.items():
+            value = getattr(perf, key)
+            if value is not None:
+                print(f"{label:<{width}}  {value:>12.5g}  {INDEX_UNITS[key]}")
+    for name, value, limit, cond in choice.limit_values:
+        print(f"limit {name}: {value:.5g} <= {limit:g} {LIMITS[name][4]}"
+              + (f" (worst: {cond})" if len(choice.mix.conditions) > 1 else ""))
+    if schedule is not None:
+        print()
+        print(f"{'condition':<34} {'share':>6} {'R_e [Ohm]':>10} {'P_e [W]':>9} "
+              f"{'fixed P_e':>9}  binding")
+        header, rows = schedule.table()
+        for r in rows:
+            rv = f"{r[6]:10.4g}" if r[6] is not None else f"{'-':>10}"
+            pv = f"{r[7]:9.4g}" if r[7] is not None else f"{'-':>9}"
+            fv = f"{r[11]:9.4g}" if r[11] is not None else f"{'-':>9}"
+            print(f"{r[0]:<34} {r[4]:6.3f} {rv} {pv} {fv}  {r[9] or '-'}")
+        if schedule.gain_W is not None:
+            print(f"scheduled: {schedule.scheduled_power_W:.5g} W, fixed: "
+                  f"{schedule.fixed_power_W:.5g} W, gain {schedule.gain_W:.4g} W "
+                  f"({100 * schedule.gain_fraction:.3g} %) per corner; energy "
+                  f"{schedule.scheduled_energy_per_km_Wh:.4g} vs "
+                  f"{schedule.fixed_energy_per_km_Wh:.4g} Wh/km")
+
+
+__all__ = ["register", "run"]

@@ -1,0 +1,157 @@
+"""Figures of the load-resistance selection (:mod:`regenopt.resistance`).
+
+No ``plt.show()``: each function returns a matplotlib figure; write it with
+:func:`regenopt.io.save_figure`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .plotting import label_axis, new_figure
+from .resistance import InductanceDeparture, ResistanceSchedule, ResistanceSweep
+
+__all__ = ["plot_sweep", "plot_schedule", "plot_inductance"]
+
+_BAND = dict(color="tab:green", alpha=0.12, lw=0)
+_LIMIT_STYLE = dict(color="tab:red", ls="--", lw=1.2)
+
+# panel: (curve key, label, unit, scale, limit name)
+_PANELS = (
+    ("power_electrical_W", "electrical power P_e", "W", 1.0, None),
+    ("efficiency", "efficiency P_e / P_mech", "-", 1.0, None),
+    ("comfort_weighted_rms_m_s2", "weighted RMS body accel.", "m/s²", 1.0, "comfort"),
+    ("handling_rms", "RMS dynamic/static tyre load", "-", 1.0, "handling"),
+    ("stroke_3sigma_m", "3σ suspension stroke", "mm", 1e3, "stroke_3sigma"),
+    ("current_rms_A", "RMS coil current", "A", 1.0, "current_rms"),
+    ("voltage_rms_V", "RMS load voltage", "V", 1.0, "voltage_rms"),
+)
+
+
+def plot_sweep(sweep: ResistanceSweep, *, title: str | None = None) -> Any:
+    """P_e, efficiency, comfort, handling, 3σ stroke, current and voltage against R_e.
+
+    Log R_e axis; the feasible band (every limit met) shaded green, limits dashed red, the
+    chosen R_e solid black, the unconstrained power optimum dotted grey.
+    """
+    choice = sweep.choice
+    r = sweep.load_resistance_ohm
+    keys = {k for k, _ in sweep.curves}
+    panels = [p for p in _PANELS if p[0] in keys]
+    ncols = 2
+    nrows = (len(panels) + 1 + ncols - 1) // ncols
+    fig, axes = new_figure(nrows, ncols, width=4.6, height=2.5, sharex=True)
+    flat = list(axes.flat)
+    active = choice.limits.active()
+    for ax, (key, label, unit, scale, lim) in zip(flat, panels):
+        for lo, hi in choice.feasible_intervals:
+            ax.axvspan(lo, hi, **_BAND)
+        ax.plot(r, scale * sweep.curve(key), color="tab:blue")
+        if lim is not None and lim in active:
+            ax.axhline(scale * active[lim], **_LIMIT_STYLE)
+        ax.axvline(choice.unconstrained_ohm, color="0.45", ls=":", lw=1.4)
+        if choice.feasible:
+            ax.axvline(choice.load_resistance_ohm, color="k", lw=1.2)
+        ax.set_xscale("log")
+        label_axis(ax, y=(label, unit))
+    for ax in flat[len(panels) - ncols:len(panels)]:
+        label_axis(ax, x=("load resistance R_e", "Ω"))
+        ax.tick_params(labelbottom=True)
+    # the spare panel holds the legend and the answer
+    spare = flat[len(panels)]
+    spare.axis("off")
+    for ax in flat[len(panels) + 1:]:
+        ax.axis("off")
+    handles = [
+        spare.plot([], [], color="tab:blue", label="index (worst condition)"
+                   if len(choice.mix.conditions) > 1 else "index")[0],
+        spare.fill_between([], [], [], label="feasible band (all limits met)", **_BAND),
+        spare.plot([], [], label="limit", **_LIMIT_STYLE)[0],
+        spare.plot([], [], color="0.45", ls=":", lw=1.4, label="unconstrained optimum")[0],
+    ]
+    if choice.feasible:
+        handles.append(spare.plot([], [], color="k", lw=1.2, label="chosen R_e")[0])
+    spare.legend(handles=handles, loc="upper left", fontsize=9)
+    if choice.feasible:
+        text = (f"chosen R_e = {choice.load_resistance_ohm:.4g} Ω\n"
+                f"P_e = {choice.power_electrical_W:.4g} W per corner\n"
+                f"binding: {choice.binding_constraint or 'none'}")
+    else:
+        text = "no feasible R_e\nconflict: " + "; ".join(
+            " + ".join(s) for s in choice.conflicting_limits)
+    spare.text(0.02, 0.05, text, transform=spare.transAxes, fontsize=9, va="bottom")
+    mix = choice.mix
+    fig.suptitle(title or (mix.conditions[0].label if len(mix.conditions) == 1
+                           else f"operating mix {mix.name or ''} ({len(mix.conditions)} "
+                                "conditions)"), fontsize=11)
+    return fig
+
+
+def plot_schedule(schedule: ResistanceSchedule, *, title: str | None = None) -> Any:
+    """Scheduled R_e and electrical power per condition against speed, one line per road."""
+    from .units import to_mph
+
+    mix = schedule.fixed.mix
+    fig, (ax_r, ax_p) = new_figure(1, 2, width=4.8, height=3.6)
+    roads: dict[str, list[int]] = {}
+    for k, c in enumerate(mix.conditions):
+        roads.setdefault(c.road.label, []).append(k)
+    colors = iter(["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple",
+                   "tab:brown", "tab:pink", "tab:olive"] * 4)
+    fixed_perf = schedule.fixed.performances
+    for label, idx in roads.items():
+        color = next(colors)
+        idx = sorted(idx, key=lambda k: mix.conditions[k].speed)
+        v = [to_mph(mix.conditions[k].speed) for k in idx]
+        rr = [schedule.per_condition[k].load_resistance_ohm for k in idx]
+        pp = [schedule.per_condition[k].power_electrical_W for k in idx]
+        rr = [np.nan if x is None else x for x in rr]
+        pp = [np.nan if x is None else x for x in pp]
+        short = label.replace("ISO 8608 ", "")
+        ax_r.plot(v, rr, "o-", color=color, label=short, ms=4)
+        bad = [vk for vk, x in zip(v, rr) if np.isnan(x)]
+        if bad:
+            ax_r.plot(bad, [schedule.fixed.unconstrained_ohm] * len(bad), "x", color=color,
+                      ms=8, mew=2)
+        ax_p.plot(v, pp, "o-", color=color, label=f"{short} scheduled", ms=4)
+        if fixed_perf:
+            ax_p.plot(v, [fixed_perf[k].power_electrical_W for k in idx], "--", color=color,
+                      label=f"{short} fixed R_e")
+    if schedule.fixed.feasible:
+        ax_r.axhline(schedule.fixed.load_resistance_ohm, color="k", ls="--", lw=1.2,
+                     label=f"best fixed R_e = {schedule.fixed.load_resistance_ohm:.3g} Ω")
+    ax_r.axhline(schedule.fixed.unconstrained_ohm, color="0.45", ls=":", lw=1.4,
+                 label="unconstrained optimum")
+    label_axis(ax_r, x=("speed", "mph"), y=("scheduled load resistance R_e", "Ω"))
+    label_axis(ax_p, x=("speed", "mph"), y=("electrical power per corner", "W"))
+    ax_p.set_yscale("log")
+    ax_r.legend(fontsize=8)
+    ax_p.legend(fontsize=7, ncol=2)
+    if schedule.gain_W is not None:
+        sub = (f"schedule gains {schedule.gain_W:.3g} W ({100 * schedule.gain_fraction:.2g} %) "
+               f"per corner over the best fixed R_e")
+    else:
+        sub = "x: no feasible R_e in that condition"
+    fig.suptitle(title or f"scheduled load resistance: {sub}", fontsize=10)
+    return fig
+
+
+def plot_inductance(dep: InductanceDeparture, *, title: str | None = None) -> Any:
+    """Shift of the power-optimal R_e and power lost by using the L = 0 closed form, vs L."""
+    fig, (ax_r, ax_p) = new_figure(1, 2, width=4.4, height=3.4)
+    L_mH = 1e3 * dep.inductance_H
+    ax_r.plot(L_mH, dep.optimal_ohm, "o-", label="exact model optimum")
+    ax_r.axhline(dep.closed_form_ohm, color="k", ls="--", lw=1.2,
+                 label=f"closed form (L = 0) = {dep.closed_form_ohm:.4g} Ω")
+    label_axis(ax_r, x=("coil inductance L", "mH"), y=("power-optimal R_e", "Ω"))
+    ax_r.legend(fontsize=8)
+    ax_p.plot(L_mH, 100 * dep.relative_shift, "o-", label="shift of R_e*")
+    ax_p.plot(L_mH, 100 * dep.power_loss_fraction, "s--", label="power lost using closed form")
+    ax_p.set_yscale("symlog", linthresh=1e-4)
+    label_axis(ax_p, x=("coil inductance L", "mH"), y=("relative change", "%"))
+    ax_p.legend(fontsize=8)
+    fig.suptitle(title or f"inductance: {dep.transducer.name}, {dep.condition.label}",
+                 fontsize=10)
+    return fig
