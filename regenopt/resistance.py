@@ -101,6 +101,8 @@ __all__ = [
     "ResistanceSweep",
     "schedule_resistance",
     "ResistanceSchedule",
+    "analyse_resistance",
+    "ResistanceAnalysis",
     "inductance_departure",
     "InductanceDeparture",
 ]
@@ -120,6 +122,7 @@ LIMITS: dict[str, tuple[str, str, float, str, str]] = {
 _XTOL_ROOT = 1e-12   # limit crossings, in u = ln R_e
 _XTOL_MAX = 1e-10    # bounded maximisation, in u
 _SNAP = 1e-7         # an optimum this close (in u) to a limit crossing is on it
+_FD_STEP = 1e-4      # central-difference step (in u) of the final Newton steps
 
 
 # ---------------------------------------------------------------------------------------------
@@ -483,48 +486,118 @@ def _check_bounds(bounds: tuple[float, float] | None, transducer: Transducer
     return (lo, hi)
 
 
-class _Problem:
-    """Objective and limit margins of R_e for a mix (internal; cached evaluations)."""
+#: How an index scales with the road intensity q at fixed R_e and road cutoff: the model is
+#: linear in the road input, so every mean square is proportional to q.
+_Q_EXPONENT = {"power_electrical_W": 1.0, "power_mechanical_W": 1.0,
+               "comfort_weighted_rms_m_s2": 0.5, "handling_rms": 0.5, "stroke_rms_m": 0.5,
+               "current_rms_A": 0.5, "voltage_rms_V": 0.5}
 
-    def __init__(self, vehicle: QuarterCar, transducer: Transducer, mix: OperatingMix,
-                 limits: Limits, limits_in: str, weighting: str | None) -> None:
+
+class _Evaluator:
+    """Indices of the transducer with load e^u in a condition, cached (internal).
+
+    The search itself needs the power and the limited indices only. The model is linear in the
+    road input, so for a given road cutoff one evaluation at a reference intensity q_ref gives
+    them in every condition exactly, as q/q_ref (powers) or √(q/q_ref) (RMS values)
+    (:data:`_Q_EXPONENT`; checked against full evaluations in the tests). The full
+    :class:`~regenopt.h2.Performance` of a condition (:meth:`performance`) is evaluated
+    directly. Selections over a mix, its conditions and a sweep share one evaluator.
+    """
+
+    _REFERENCE_SPEED = 1.0  # [m/s]
+
+    def __init__(self, vehicle: QuarterCar, transducer: Transducer,
+                 weighting: str | None) -> None:
         if not isinstance(transducer, Transducer):
             raise ParameterError(
                 f"the load resistance is chosen for a Transducer; got {type(transducer).__name__}")
+        if not isinstance(vehicle, QuarterCar):
+            raise ParameterError(f"vehicle must be a QuarterCar; got {type(vehicle).__name__}")
+        self.vehicle = vehicle
+        self.transducer = transducer if transducer.R_e is None else transducer.with_load(None)
+        self.weighting = weighting
+        self._base: dict[tuple[float, float], Performance] = {}
+        self._full: dict[tuple[float, OperatingCondition], Performance] = {}
+        self.evaluations = 0
+
+    def _evaluate(self, u: float, road: Road, speed: float) -> Performance:
+        self.evaluations += 1
+        return evaluate(self.vehicle, self.transducer.with_load(math.exp(u)), road, speed,
+                        weighting=self.weighting)
+
+    def value(self, u: float, condition: OperatingCondition, index: str) -> float | None:
+        """Index ``index`` (a key of :data:`_Q_EXPONENT`) in ``condition`` at R_e = e^u."""
+        cutoff = condition.road.cutoff
+        key = (round(float(u), 13), cutoff)
+        if key not in self._base:
+            self._base[key] = self._evaluate(u, Road.iso8608(1e-4, cutoff=cutoff),
+                                             self._REFERENCE_SPEED)
+        base = self._base[key]
+        v = getattr(base, index)
+        if v is None:
+            return None
+        ratio = condition.intensity / base.road_intensity_q
+        return float(v) * ratio ** _Q_EXPONENT[index]
+
+    def performance(self, u: float, condition: OperatingCondition) -> Performance:
+        """Every index of ``condition`` at R_e = e^u, from its own model evaluation."""
+        key = (round(float(u), 13), condition)
+        if key not in self._full:
+            self._full[key] = self._evaluate(u, condition.road, condition.speed)
+        return self._full[key]
+
+
+class _Problem:
+    """Objective and limit margins of R_e for a mix (internal)."""
+
+    def __init__(self, evaluator: _Evaluator, mix: OperatingMix, limits: Limits,
+                 limits_in: str) -> None:
         if limits_in not in ("every", "worst"):
             raise ParameterError(f"limits_in must be 'every' or 'worst'; got {limits_in!r}")
-        if limits.max_comfort is not None and weighting is None:
+        if not isinstance(limits, Limits):
+            raise ParameterError(f"limits must be a Limits; got {type(limits).__name__}")
+        if not isinstance(mix, OperatingMix):
+            raise ParameterError(f"mix must be an OperatingMix; got {type(mix).__name__}")
+        if limits.max_comfort is not None and evaluator.weighting is None:
             raise ParameterError("a comfort limit (max_comfort) needs a comfort weighting; "
                                  "got weighting=None")
-        self.vehicle, self.transducer, self.mix = vehicle, transducer, mix
-        self.weighting = weighting
+        self.evaluator = evaluator
+        self.vehicle, self.transducer = evaluator.vehicle, evaluator.transducer
+        self.weighting = evaluator.weighting
+        self.mix = mix
         self.limits_in = limits_in
         self.limits = limits.active()
         self.shares = mix.time_shares()
         q = [c.intensity for c in mix.conditions]
         self.checked = (tuple(range(len(q))) if limits_in == "every"
                         else (int(np.argmax(q)),))
-        self._cache: dict[float, tuple[Performance, ...]] = {}
-        self.evaluations = 0
+
+    @property
+    def evaluations(self) -> int:
+        return self.evaluator.evaluations
 
     def performances(self, u: float) -> tuple[Performance, ...]:
-        key = float(u)
-        if key not in self._cache:
-            load = self.transducer.with_load(math.exp(key))
-            self._cache[key] = tuple(
-                evaluate(self.vehicle, load, c.road, c.speed, weighting=self.weighting)
-                for c in self.mix.conditions)
-            self.evaluations += 1
-        return self._cache[key]
+        return tuple(self.evaluator.performance(u, c) for c in self.mix.conditions)
+
+    def expected(self, index: str, u: float) -> float:
+        """Time-weighted mean of ``index`` (a power) over the mix [W]."""
+        return float(self.shares @ [self.evaluator.value(u, c, index)
+                                    for c in self.mix.conditions])
 
     def power(self, u: float) -> float:
         """Expected (time-weighted) electrical power [W]."""
-        return float(self.shares @ [p.power_electrical_W for p in self.performances(u)])
+        return self.expected("power_electrical_W", u)
 
     def worst(self, name: str, u: float) -> tuple[float, int]:
         """Largest value of limit ``name`` over the checked conditions, and where."""
-        perfs = self.performances(u)
-        values = [limit_value(name, perfs[k]) for k in self.checked]
+        _, index, factor, meaning, _ = LIMITS[name]
+        values = []
+        for k in self.checked:
+            v = self.evaluator.value(u, self.mix.conditions[k], index)
+            if v is None:
+                raise ParameterError(f"limit {name!r} ({meaning}) needs index {index!r}, "
+                                     "which this evaluation lacks")
+            values.append(factor * v)
         j = int(np.argmax(values))
         return values[j], self.checked[j]
 
@@ -591,6 +664,23 @@ def _maximise_on(problem: _Problem, grid: np.ndarray, lo: float, hi: float) -> f
                                              method="bounded", options={"xatol": _XTOL_MAX})
         if res.success and -res.fun > problem.power(best):
             best = float(res.x)
+    # The power is flat at an interior maximum, so comparing values pins u only to about
+    # sqrt(rounding) ~ 1e-6. Newton steps on central differences of the power (step h) find
+    # the zero of its slope instead, to about h² = 1e-8 relative in R_e.
+    h = _FD_STEP
+    for _ in range(3):
+        if not (lo + 2 * h < best < hi - 2 * h):
+            break
+        p_minus, p_0, p_plus = (problem.power(best + d) for d in (-h, 0.0, h))
+        curvature = p_plus - 2.0 * p_0 + p_minus
+        if not curvature < 0.0:
+            break
+        step = -h * (p_plus - p_minus) / (2.0 * curvature)
+        if abs(step) > h:
+            break
+        best += step
+        if abs(step) < 1e-12:
+            break
     return best
 
 
@@ -801,8 +891,7 @@ def _solve(problem: _Problem, bounds: tuple[float, float], n_grid: int) -> Resis
         unconstrained_ohm=math.exp(u_free), unconstrained_power_W=problem.power(u_free),
         closed_form_ohm=closed_form_resistance(problem.transducer),
         bounds=bounds, n_grid=n_grid, vehicle=problem.vehicle,
-        transducer=problem.transducer.with_load(None) if problem.transducer.R_e is not None
-        else problem.transducer,
+        transducer=problem.transducer,
         mix=mix, limits=Limits(**{LIMITS[n][0]: v for n, v in problem.limits.items()}),
         weighting=problem.weighting,
     )
@@ -815,12 +904,14 @@ def _solve(problem: _Problem, bounds: tuple[float, float], n_grid: int) -> Resis
             evaluations=problem.evaluations, limits_in=problem.limits_in, **common)
     perfs = problem.performances(best_u)
     shares = problem.shares
-    p_e = problem.power(best_u)
+    p_e = float(shares @ [p.power_electrical_W for p in perfs])
     p_m = float(shares @ [p.power_mechanical_W for p in perfs])
     limit_values = []
     for n in names:
-        v, k = problem.worst(n, best_u)
-        limit_values.append((n, v, problem.limits[n], mix.conditions[k].label))
+        values = [limit_value(n, perfs[k]) for k in problem.checked]
+        j = int(np.argmax(values))
+        limit_values.append((n, values[j], problem.limits[n],
+                             mix.conditions[problem.checked[j]].label))
     binding_condition = None
     if best_end is not None:
         binding_condition = mix.conditions[problem.worst(best_end, best_u)[1]].label
@@ -888,13 +979,14 @@ def select_for_mix(
     The objective is Σ t_i P_e,i (time shares t_i); energy per km is that over Σ t_i V_i, a
     constant of the mix, so it has the same maximiser and is reported alongside.
     """
-    limits = Limits() if limits is None else limits
-    if not isinstance(limits, Limits):
-        raise ParameterError(f"limits must be a Limits; got {type(limits).__name__}")
-    if not isinstance(mix, OperatingMix):
-        raise ParameterError(f"mix must be an OperatingMix; got {type(mix).__name__}")
-    problem = _Problem(vehicle, transducer, mix, limits, limits_in, weighting)
-    return _solve(problem, _check_bounds(bounds, transducer), _check_grid(n_grid))
+    return _select(_Evaluator(vehicle, transducer, weighting), mix, limits, limits_in, bounds,
+                   n_grid)
+
+
+def _select(evaluator: _Evaluator, mix: OperatingMix, limits: Limits | None, limits_in: str,
+            bounds: tuple[float, float] | None, n_grid: int) -> ResistanceChoice:
+    problem = _Problem(evaluator, mix, Limits() if limits is None else limits, limits_in)
+    return _solve(problem, _check_bounds(bounds, evaluator.transducer), _check_grid(n_grid))
 
 
 def select_load_resistance(
@@ -939,8 +1031,8 @@ def power_optimal_resistance(vehicle: QuarterCar, transducer: Transducer, road: 
                              n_grid: int = 61) -> ResistanceChoice:
     """The unconstrained power-optimal R_e of the exact model at one condition.
 
-    Equal to :func:`closed_form_resistance` when L = 0 (to the search tolerance, about 1e-6
-    relative, since the power is flat at its maximum). ``weighting=None`` by default: the
+    Equal to :func:`closed_form_resistance` when L = 0 (measured to about 1e-8 relative; with
+    L > 0 the Lyapunov solve is less well conditioned and R_e* repeats to about 1e-6). ``weighting=None`` by default: the
     power does not depend on it.
     """
     return select_load_resistance(vehicle, transducer, road, speed, weighting=weighting,
@@ -1018,35 +1110,39 @@ def resistance_sweep(vehicle: QuarterCar, transducer: Transducer, mix: Operating
                      n_grid: int = 61) -> ResistanceSweep:
     """Sweep R_e over ``bounds`` (``n`` log-spaced points [Ohm]) and select on the same inputs.
 
-    A single condition is ``OperatingMix.single(road, speed)``.
+    A single condition is ``OperatingMix.single(road, speed)``. With ``n - 1`` a multiple of
+    ``n_grid - 1`` the sweep reuses the selection's evaluations.
     """
+    return _sweep(_Evaluator(vehicle, transducer, weighting), mix, limits, limits_in, bounds,
+                  n, n_grid)
+
+
+def _sweep(evaluator: _Evaluator, mix: OperatingMix, limits: Limits | None, limits_in: str,
+           bounds: tuple[float, float] | None, n: int, n_grid: int) -> ResistanceSweep:
     limits = Limits() if limits is None else limits
-    choice = select_for_mix(vehicle, transducer, mix, limits=limits, limits_in=limits_in,
-                            weighting=weighting, bounds=bounds, n_grid=n_grid)
-    problem = _Problem(vehicle, transducer, mix, limits, limits_in, weighting)
-    r = np.geomspace(choice.bounds[0], choice.bounds[1], _check_grid(n))
+    choice = _select(evaluator, mix, limits, limits_in, bounds, n_grid)
+    problem = _Problem(evaluator, mix, limits, limits_in)
+    us = np.linspace(math.log(choice.bounds[0]), math.log(choice.bounds[1]), _check_grid(n))
     rows: dict[str, list[float]] = {k: [] for k in SWEEP_CURVES}
     feasible = []
-    for u in np.log(r):
-        perfs = problem.performances(u)
+    for u in us:
         p_e = problem.power(u)
-        p_m = float(problem.shares @ [p.power_mechanical_W for p in perfs])
         rows["power_electrical_W"].append(p_e)
-        rows["efficiency"].append(p_e / p_m)
-        for key, attr, factor in (("comfort_weighted_rms_m_s2", "comfort_weighted_rms_m_s2", 1.0),
-                                  ("handling_rms", "handling_rms", 1.0),
-                                  ("stroke_3sigma_m", "stroke_rms_m", 3.0),
-                                  ("current_rms_A", "current_rms_A", 1.0),
-                                  ("voltage_rms_V", "voltage_rms_V", 1.0)):
-            values = [getattr(perfs[k], attr) for k in problem.checked]
+        rows["efficiency"].append(p_e / problem.expected("power_mechanical_W", u))
+        for key, index, factor in (("comfort_weighted_rms_m_s2", "comfort_weighted_rms_m_s2", 1.0),
+                                   ("handling_rms", "handling_rms", 1.0),
+                                   ("stroke_3sigma_m", "stroke_rms_m", 3.0),
+                                   ("current_rms_A", "current_rms_A", 1.0),
+                                   ("voltage_rms_V", "voltage_rms_V", 1.0)):
+            values = [evaluator.value(u, mix.conditions[k], index) for k in problem.checked]
             rows[key].append(math.nan if values[0] is None else factor * max(values))
         feasible.append(all(problem.feasible(u).values()))
     curves = tuple((k, _readonly(v)) for k, v in rows.items()
                    if not all(math.isnan(x) for x in v))
     flags = np.array(feasible, dtype=bool)
     flags.setflags(write=False)
-    return ResistanceSweep(load_resistance_ohm=_readonly(r), curves=curves, feasible=flags,
-                           limits=limits, choice=choice)
+    return ResistanceSweep(load_resistance_ohm=_readonly(np.exp(us)), curves=curves,
+                           feasible=flags, limits=limits, choice=choice)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1135,15 +1231,23 @@ def schedule_resistance(vehicle: QuarterCar, transducer: Transducer, mix: Operat
     -------
     ResistanceSchedule
     """
+    return _schedule(_Evaluator(vehicle, transducer, weighting), mix, limits, bounds, n_grid,
+                     progress)
+
+
+def _schedule(evaluator: _Evaluator, mix: OperatingMix, limits: Limits | None,
+              bounds: tuple[float, float] | None, n_grid: int,
+              progress: Callable[[int, int, str], None] | None,
+              fixed: ResistanceChoice | None = None) -> ResistanceSchedule:
+    if fixed is None:  # first: its sweep evaluates every condition on the common grid
+        fixed = _select(evaluator, mix, limits, "every", bounds, n_grid)
     per = []
     n = len(mix.conditions)
     for k, c in enumerate(mix.conditions):
         if progress is not None:
             progress(k + 1, n, c.label)
-        per.append(select_load_resistance(vehicle, transducer, c.road, c.speed, limits=limits,
-                                          weighting=weighting, bounds=bounds, n_grid=n_grid))
-    fixed = select_for_mix(vehicle, transducer, mix, limits=limits, weighting=weighting,
-                           bounds=bounds, n_grid=n_grid)
+        per.append(_select(evaluator, OperatingMix(conditions=(c,)), limits, "every",
+                           fixed.bounds, n_grid))
     t = mix.time_shares()
     ok = all(ch.feasible for ch in per)
     sched = float(t @ [ch.power_electrical_W for ch in per]) if ok else None
@@ -1156,6 +1260,46 @@ def schedule_resistance(vehicle: QuarterCar, transducer: Transducer, mix: Operat
         gain_fraction=gain / fixed_p if gain is not None and fixed_p > 0 else None,
         scheduled_energy_per_km_Wh=sched / mean_v / 3.6 if sched is not None else None,
         fixed_energy_per_km_Wh=fixed.energy_per_km_Wh)
+
+
+@dataclass(frozen=True)
+class ResistanceAnalysis:
+    """A sweep and a schedule computed together (one set of model evaluations).
+
+    Attributes
+    ----------
+    sweep : ResistanceSweep
+        Curves against R_e and the fixed choice (``sweep.choice``).
+    schedule : ResistanceSchedule
+        Best R_e per condition against that fixed choice.
+    """
+
+    sweep: ResistanceSweep
+    schedule: ResistanceSchedule
+
+    @property
+    def choice(self) -> ResistanceChoice:
+        """The fixed choice for the whole mix."""
+        return self.sweep.choice
+
+
+def analyse_resistance(vehicle: QuarterCar, transducer: Transducer, mix: OperatingMix, *,
+                       limits: Limits | None = None,
+                       limits_in: Literal["every", "worst"] = "every",
+                       weighting: str | None = "iso2631",
+                       bounds: tuple[float, float] | None = None, n: int = 121,
+                       n_grid: int = 61,
+                       progress: Callable[[int, int, str], None] | None = None
+                       ) -> ResistanceAnalysis:
+    """:func:`resistance_sweep` and :func:`schedule_resistance` sharing their evaluations.
+
+    The schedule's fixed R_e is the sweep's choice (with ``limits_in``).
+    """
+    evaluator = _Evaluator(vehicle, transducer, weighting)
+    sweep = _sweep(evaluator, mix, limits, limits_in, bounds, n, n_grid)
+    schedule = _schedule(evaluator, mix, limits, sweep.choice.bounds, n_grid, progress,
+                         fixed=sweep.choice)
+    return ResistanceAnalysis(sweep=sweep, schedule=schedule)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1208,8 +1352,10 @@ def inductance_departure(vehicle: QuarterCar, transducer: Transducer, road: Road
     >>> d = inductance_departure(ro.get_vehicle("zuo2013-midsize"),
     ...                          ro.TRANSDUCER_PRESETS["ref-ballscrew"],
     ...                          ro.Road.iso8608_class("C"), ro.mph(60), [0.0, 2e-3])
-    >>> bool(abs(d.relative_shift[0]) < 1e-6), round(float(d.relative_shift[1]), 5)  # +0.05 % at 2 mH
-    (True, 0.00052)
+    >>> bool(abs(d.relative_shift[0]) < 1e-6)         # L = 0: the closed form
+    True
+    >>> round(100 * float(d.relative_shift[1]), 3)     # L = 2 mH moves R_e* up by [%]
+    0.053
     """
     r_cf = closed_form_resistance(transducer)
     opt, p_opt, p_cf = [], [], []

@@ -24,9 +24,8 @@ from ..resistance import (
     Limits,
     OperatingMix,
     ResistanceChoice,
+    analyse_resistance,
     load_mix,
-    resistance_sweep,
-    schedule_resistance,
 )
 from ._common import add_model_options, print_json, resolve_model_inputs
 from .evaluate import _LABELS
@@ -108,17 +107,12 @@ def _progress(k: int, n: int, label: str) -> None:
 def run(args: argparse.Namespace) -> int:
     inputs, transducer, mix, limits, bounds = _inputs(args)
     single = len(mix.conditions) == 1
-    sweep = resistance_sweep(inputs.vehicle, transducer, mix, limits=limits,
-                             limits_in=args.limits_in, weighting=inputs.weighting,
-                             bounds=bounds)
-    choice = sweep.choice
-    schedule = None
-    if not single or args.out:
-        schedule = schedule_resistance(inputs.vehicle, transducer, mix, limits=limits,
-                                       weighting=inputs.weighting, bounds=choice.bounds,
-                                       progress=None if single or args.json else _progress)
+    analysis = analyse_resistance(inputs.vehicle, transducer, mix, limits=limits,
+                                  limits_in=args.limits_in, weighting=inputs.weighting,
+                                  bounds=bounds, progress=None if single else _progress)
+    sweep, schedule, choice = analysis.sweep, analysis.schedule, analysis.choice
     result = {**choice.as_dict(), "regenopt_version": __version__, "units": INDEX_UNITS}
-    if schedule is not None and not single:
+    if not single:
         result["schedule"] = schedule.as_dict()
     if args.out:
         _write(Path(args.out), sweep, schedule, result)
@@ -146,11 +140,10 @@ def _write(out: Path, sweep: Any, schedule: Any, result: dict) -> None:
     header, rows = sweep.table()
     write_csv(out / "resistance_sweep.csv", header, rows, comments=comments)
     save_figure(plot_sweep(sweep), out / "resistance_sweep.png")
-    if schedule is not None:
-        header, rows = schedule.table()
-        write_csv(out / "resistance_schedule.csv", header, rows, comments=comments)
-        if len(choice.mix.conditions) > 1:
-            save_figure(plot_schedule(schedule), out / "resistance_schedule.png")
+    header, rows = schedule.table()
+    write_csv(out / "resistance_schedule.csv", header, rows, comments=comments)
+    if len(choice.mix.conditions) > 1:
+        save_figure(plot_schedule(schedule), out / "resistance_schedule.png")
     write_json(out / "resistance.json", {**result, "provenance": record})
     print(f"wrote {out}/resistance_sweep.csv, resistance_sweep.png, resistance_schedule.csv, "
           "resistance.json", file=sys.stderr)
