@@ -45,7 +45,11 @@ def plot_sweep(sweep: ResistanceSweep, *, title: str | None = None) -> Any:
     fig, axes = new_figure(nrows, ncols, width=4.6, height=2.5, sharex=True)
     flat = list(axes.flat)
     active = choice.limits.active()
+    is_mix = len(choice.mix.conditions) > 1
     for ax, (key, label, unit, scale, lim) in zip(flat, panels):
+        if is_mix:
+            label = (f"expected {label.replace('electrical ', '')}" if lim is None
+                     else f"worst {label}")
         for lo, hi in choice.feasible_intervals:
             ax.axvspan(lo, hi, **_BAND)
         ax.plot(r, scale * sweep.curve(key), color="tab:blue")
@@ -65,8 +69,8 @@ def plot_sweep(sweep: ResistanceSweep, *, title: str | None = None) -> Any:
     for ax in flat[len(panels) + 1:]:
         ax.axis("off")
     handles = [
-        spare.plot([], [], color="tab:blue", label="index (worst condition)"
-                   if len(choice.mix.conditions) > 1 else "index")[0],
+        spare.plot([], [], color="tab:blue", label="time-weighted mean (power, efficiency) or "
+                   "worst condition (limited indices)" if is_mix else "index")[0],
         spare.fill_between([], [], [], label="feasible band (all limits met)", **_BAND),
         spare.plot([], [], label="limit", **_LIMIT_STYLE)[0],
         spare.plot([], [], color="0.45", ls=":", lw=1.4, label="unconstrained optimum")[0],
@@ -90,7 +94,11 @@ def plot_sweep(sweep: ResistanceSweep, *, title: str | None = None) -> Any:
 
 
 def plot_schedule(schedule: ResistanceSchedule, *, title: str | None = None) -> Any:
-    """Scheduled R_e and electrical power per condition against speed, one line per road."""
+    """Scheduled R_e per condition and the power it gains over the best fixed R_e, vs speed.
+
+    One line per road; markers shrink from road to road so that coinciding lines stay visible.
+    A cross marks a condition with no feasible R_e.
+    """
     from .units import to_mph
 
     mix = schedule.fixed.mix
@@ -98,40 +106,43 @@ def plot_schedule(schedule: ResistanceSchedule, *, title: str | None = None) -> 
     roads: dict[str, list[int]] = {}
     for k, c in enumerate(mix.conditions):
         roads.setdefault(c.road.label, []).append(k)
-    colors = iter(["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple",
-                   "tab:brown", "tab:pink", "tab:olive"] * 4)
+    colors = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+              "tab:pink", "tab:olive"]
+    markers = ["o", "s", "^", "D", "v", "P", "X", "*"]
     fixed_perf = schedule.fixed.performances
-    for label, idx in roads.items():
-        color = next(colors)
+    for j, (label, idx) in enumerate(roads.items()):
+        color, marker = colors[j % len(colors)], markers[j % len(markers)]
+        size = max(9.0 - 1.6 * j, 3.0)
         idx = sorted(idx, key=lambda k: mix.conditions[k].speed)
-        v = [to_mph(mix.conditions[k].speed) for k in idx]
-        rr = [schedule.per_condition[k].load_resistance_ohm for k in idx]
-        pp = [schedule.per_condition[k].power_electrical_W for k in idx]
-        rr = [np.nan if x is None else x for x in rr]
-        pp = [np.nan if x is None else x for x in pp]
+        v = np.array([to_mph(mix.conditions[k].speed) for k in idx])
+        rr = np.array([np.nan if schedule.per_condition[k].load_resistance_ohm is None
+                       else schedule.per_condition[k].load_resistance_ohm for k in idx])
         short = label.replace("ISO 8608 ", "")
-        ax_r.plot(v, rr, "o-", color=color, label=short, ms=4)
-        bad = [vk for vk, x in zip(v, rr) if np.isnan(x)]
-        if bad:
-            ax_r.plot(bad, [schedule.fixed.unconstrained_ohm] * len(bad), "x", color=color,
-                      ms=8, mew=2)
-        ax_p.plot(v, pp, "o-", color=color, label=f"{short} scheduled", ms=4)
+        ax_r.plot(v, rr, marker=marker, ms=size, mfc="none", color=color, label=short)
+        bad = np.isnan(rr)
+        if bad.any():
+            ax_r.plot(v[bad], [schedule.fixed.unconstrained_ohm] * int(bad.sum()), "x",
+                      color=color, ms=9, mew=2)
         if fixed_perf:
-            ax_p.plot(v, [fixed_perf[k].power_electrical_W for k in idx], "--", color=color,
-                      label=f"{short} fixed R_e")
+            gain = [100.0 * (schedule.per_condition[k].power_electrical_W
+                             / fixed_perf[k].power_electrical_W - 1.0)
+                    if schedule.per_condition[k].feasible else np.nan for k in idx]
+            ax_p.plot(v, gain, marker=marker, ms=size, mfc="none", color=color, label=short)
     if schedule.fixed.feasible:
         ax_r.axhline(schedule.fixed.load_resistance_ohm, color="k", ls="--", lw=1.2,
                      label=f"best fixed R_e = {schedule.fixed.load_resistance_ohm:.3g} Ω")
     ax_r.axhline(schedule.fixed.unconstrained_ohm, color="0.45", ls=":", lw=1.4,
-                 label="unconstrained optimum")
+                 label=f"unconstrained optimum {schedule.fixed.unconstrained_ohm:.3g} Ω")
     label_axis(ax_r, x=("speed", "mph"), y=("scheduled load resistance R_e", "Ω"))
-    label_axis(ax_p, x=("speed", "mph"), y=("electrical power per corner", "W"))
-    ax_p.set_yscale("log")
+    label_axis(ax_p, x=("speed", "mph"), y=("power gained over the fixed R_e", "%"))
     ax_r.legend(fontsize=8)
-    ax_p.legend(fontsize=7, ncol=2)
+    if fixed_perf:
+        ax_p.legend(fontsize=8, title="road", title_fontsize=8)
+    else:
+        ax_p.text(0.5, 0.5, "no feasible fixed R_e", transform=ax_p.transAxes, ha="center")
     if schedule.gain_W is not None:
-        sub = (f"schedule gains {schedule.gain_W:.3g} W ({100 * schedule.gain_fraction:.2g} %) "
-               f"per corner over the best fixed R_e")
+        sub = (f"the schedule gains {schedule.gain_W:.3g} W ({100 * schedule.gain_fraction:.2g} %)"
+               " per corner over the best fixed R_e")
     else:
         sub = "x: no feasible R_e in that condition"
     fig.suptitle(title or f"scheduled load resistance: {sub}", fontsize=10)
@@ -147,11 +158,17 @@ def plot_inductance(dep: InductanceDeparture, *, title: str | None = None) -> An
                  label=f"closed form (L = 0) = {dep.closed_form_ohm:.4g} Ω")
     label_axis(ax_r, x=("coil inductance L", "mH"), y=("power-optimal R_e", "Ω"))
     ax_r.legend(fontsize=8)
-    ax_p.plot(L_mH, 100 * dep.relative_shift, "o-", label="shift of R_e*")
-    ax_p.plot(L_mH, 100 * dep.power_loss_fraction, "s--", label="power lost using closed form")
-    ax_p.set_yscale("symlog", linthresh=1e-4)
-    label_axis(ax_p, x=("coil inductance L", "mH"), y=("relative change", "%"))
+    pos = L_mH > 0  # log axes: the L = 0 point is the closed form itself (zero change)
+    ax_p.loglog(L_mH[pos], 100 * np.abs(dep.relative_shift[pos]), "o-",
+                label="shift of the optimal R_e")
+    ax_p.loglog(L_mH[pos], 100 * np.abs(dep.power_loss_fraction[pos]), "s--",
+                label="power lost by using the closed form")
+    label_axis(ax_p, x=("coil inductance L (log)", "mH"), y=("relative change", "%"))
     ax_p.legend(fontsize=8)
+    for ax in (ax_r, ax_p):
+        ax.axvline(1e3 * dep.transducer.L, color="0.6", lw=1, ls=":")
+    ax_r.text(1e3 * dep.transducer.L, ax_r.get_ylim()[1], f" {dep.transducer.name}",
+              fontsize=8, va="top", color="0.4")
     fig.suptitle(title or f"inductance: {dep.transducer.name}, {dep.condition.label}",
                  fontsize=10)
     return fig

@@ -1,0 +1,1 @@
+"""Design studies and reproductions; each module has ``main(argv=None)``."""
