@@ -16,11 +16,17 @@ Everything is a one-dimensional problem in u = ln R_e over a range ``bounds`` [O
    sweep points is refined with Brent's root finder to |Δu| <= 1e-12, so the feasible set is a
    union of intervals whose ends are exact limit crossings or the ends of the range;
 3. on each feasible interval the electrical power is maximised by a bounded Brent search
-   started from the best sweep point; an optimum on an interval end made by a limit crossing
-   names that limit as the binding constraint.
+   started from the best sweep point, then polished by Newton steps on central differences of
+   the power (its slope is zero there; comparing values alone pins a flat maximum only to
+   about 1e-6); an optimum on an interval end made by a limit crossing names that limit as
+   the binding constraint.
 
 Two crossings closer together than one sweep step (1/``n_grid`` of the range in u) would be
-missed; the tests compare the answer with a brute-force sweep 30 times denser.
+missed; the tests compare the answers with a brute-force sweep 30 times denser. The search
+needs the power and the limited indices only: for each road cutoff they come from one model
+evaluation at a reference intensity, scaled exactly to every condition (mean squares are
+proportional to q in a linear model); the reported :class:`~regenopt.h2.Performance` of each
+condition at the answer is a direct :func:`regenopt.h2.evaluate`.
 
 Conventions
 -----------
@@ -70,7 +76,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 import warnings
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -82,7 +87,7 @@ import scipy.optimize
 from .analytic import optimal_load_resistance
 from .errors import ParameterError
 from .h2 import Performance, evaluate
-from .params import QuarterCar, Transducer, check_number
+from .params import QuarterCar, Transducer, _read_table, check_number
 from .road import Road
 from .units import kmh, mph, to_mph
 
@@ -390,23 +395,8 @@ def load_mix(path: str | Path) -> OperatingMix:
     Unknown tables or keys are errors naming the key and what is allowed.
     """
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ParameterError(f"mix file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"mix file {str(path)!r} is not valid TOML: {exc}") from None
+    mix = _read_table(path, "mix", _MIX_KEYS)  # the one TOML reader: unknown keys are errors
     where = f"mix file {str(path)!r}"
-    if set(data) != {"mix"} or not isinstance(data.get("mix"), dict):
-        extra = sorted(set(data) - {"mix"})
-        raise ParameterError(f"{where}: needs exactly one [mix] table"
-                             + (f"; unknown table or key {extra[0]!r}" if extra else ""))
-    mix = data["mix"]
-    for key in mix:
-        if key not in _MIX_KEYS:
-            raise ParameterError(f"{where}: unknown key {key!r} in [mix]; allowed: "
-                                 f"{', '.join(_MIX_KEYS)}")
     share = mix.get("share", "time")
     name = str(mix.get("name", path.stem))
     cutoff = mix.get("cutoff", 0.0)
@@ -1004,16 +994,12 @@ def select_load_resistance(
 
     Parameters
     ----------
-    vehicle : QuarterCar
-    transducer : Transducer
-        Its ``R_e``, if set, is ignored.
     road : Road
     speed : float
         Vehicle speed [m/s].
-    limits : Limits, optional
-        Upper limits on comfort, handling, 3σ stroke, RMS current, RMS voltage.
-    weighting, bounds, n_grid
-        As in :func:`select_for_mix`.
+    vehicle, transducer, limits, weighting, bounds, n_grid
+        As in :func:`select_for_mix` (limits on comfort, handling, 3σ stroke, RMS current and
+        RMS voltage; the transducer's own ``R_e`` is ignored).
 
     Returns
     -------
@@ -1032,8 +1018,8 @@ def power_optimal_resistance(vehicle: QuarterCar, transducer: Transducer, road: 
     """The unconstrained power-optimal R_e of the exact model at one condition.
 
     Equal to :func:`closed_form_resistance` when L = 0 (measured to about 1e-8 relative; with
-    L > 0 the Lyapunov solve is less well conditioned and R_e* repeats to about 1e-6). ``weighting=None`` by default: the
-    power does not depend on it.
+    L > 0 the Lyapunov solve is less well conditioned and R_e* repeats to about 1e-6).
+    ``weighting=None`` by default: the power does not depend on it.
     """
     return select_load_resistance(vehicle, transducer, road, speed, weighting=weighting,
                                   bounds=bounds, n_grid=n_grid)

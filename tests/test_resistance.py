@@ -349,7 +349,7 @@ def test_load_mix_forms_and_errors(tmp_path):
     with pytest.raises(ParameterError, match="speed_mph"):
         load_mix(bad)
     bad.write_text('[road]\nx = 1\n')
-    with pytest.raises(ParameterError, match="needs exactly one \\[mix\\] table"):
+    with pytest.raises(ParameterError, match="has no \\[mix\\] table"):
         load_mix(bad)
 
 
