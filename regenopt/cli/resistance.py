@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,7 @@ from .evaluate import _LABELS
 _LIMIT_OPTIONS = {
     "comfort": ("--max-comfort", "m/s^2", "weighted RMS body acceleration"),
     "handling": ("--max-handling", "-", "RMS dynamic/static tyre load"),
-    "stroke_3sigma": ("--max-stroke-3sigma", "m", "three times the RMS suspension stroke"),
+    "stroke_3sigma": ("--max-stroke-3sigma", "m", "3 sigma suspension stroke (3 x RMS)"),
     "current_rms": ("--max-current-rms", "A", "RMS coil current"),
     "voltage_rms": ("--max-voltage-rms", "V", "RMS load voltage"),
 }
@@ -51,6 +52,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "Exit status 1 if no R_e meets the limits.",
     )
     add_model_options(p, require_road=False, require_speed=False)
+    for action in p._actions:  # shared options that do not apply: hidden, and refused in run
+        if action.dest in ("damping", "load_resistance"):
+            action.help = argparse.SUPPRESS
     p.add_argument("--mix", metavar="FILE.toml",
                    help="operating mix (roads x speeds with time or distance shares) instead "
                         "of one --road/--speed condition")
@@ -107,11 +111,16 @@ def _progress(k: int, n: int, label: str) -> None:
 def run(args: argparse.Namespace) -> int:
     inputs, transducer, mix, limits, bounds = _inputs(args)
     single = len(mix.conditions) == 1
-    analysis = analyse_resistance(inputs.vehicle, transducer, mix, limits=limits,
-                                  limits_in=args.limits_in, weighting=inputs.weighting,
-                                  bounds=bounds, progress=None if single else _progress)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        analysis = analyse_resistance(inputs.vehicle, transducer, mix, limits=limits,
+                                      limits_in=args.limits_in, weighting=inputs.weighting,
+                                      bounds=bounds, progress=None if single else _progress)
+    notes = list(dict.fromkeys(str(w.message) for w in caught))
     sweep, schedule, choice = analysis.sweep, analysis.schedule, analysis.choice
     result = {**choice.as_dict(), "regenopt_version": __version__, "units": INDEX_UNITS}
+    if notes:
+        result["warnings"] = notes
     if not single:
         result["schedule"] = schedule.as_dict()
     if args.out:
@@ -120,6 +129,8 @@ def run(args: argparse.Namespace) -> int:
         print_json(result)
     else:
         _print(choice, schedule if not single else None)
+        for note in notes:
+            print(f"warning: {note}")
     return 0 if choice.feasible else 1
 
 
