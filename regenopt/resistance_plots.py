@@ -18,38 +18,42 @@ __all__ = ["plot_sweep", "plot_schedule", "plot_inductance"]
 _BAND = dict(color="tab:green", alpha=0.12, lw=0)
 _LIMIT_STYLE = dict(color="tab:red", ls="--", lw=1.2)
 
-# panel: (curve key, label, unit, scale, limit name)
+# panel: (curve key, title, y label, unit, scale, limit name)
 _PANELS = (
-    ("power_electrical_W", "electrical power P_e", "W", 1.0, None),
-    ("efficiency", "efficiency P_e / P_mech", "-", 1.0, None),
-    ("comfort_weighted_rms_m_s2", "weighted RMS body accel.", "m/s²", 1.0, "comfort"),
-    ("handling_rms", "RMS dynamic/static tyre load", "-", 1.0, "handling"),
-    ("stroke_3sigma_m", "3σ suspension stroke", "mm", 1e3, "stroke_3sigma"),
-    ("current_rms_A", "RMS coil current", "A", 1.0, "current_rms"),
-    ("voltage_rms_V", "RMS load voltage", "V", 1.0, "voltage_rms"),
+    ("power_electrical_W", "electrical power", "P_e", "W", 1.0, None),
+    ("efficiency", "efficiency", "P_e / P_mech", "-", 1.0, None),
+    ("comfort_weighted_rms_m_s2", "ride comfort (ISO 2631 weighted)", "RMS accel.", "m/s²",
+     1.0, "comfort"),
+    ("handling_rms", "road handling", "RMS tyre load ratio", "-", 1.0, "handling"),
+    ("stroke_3sigma_m", "suspension travel", "3σ stroke", "mm", 1e3, "stroke_3sigma"),
+    ("current_rms_A", "coil current", "RMS current", "A", 1.0, "current_rms"),
+    ("voltage_rms_V", "load voltage", "RMS voltage", "V", 1.0, "voltage_rms"),
 )
 
 
 def plot_sweep(sweep: ResistanceSweep, *, title: str | None = None) -> Any:
-    """P_e, efficiency, comfort, handling, 3σ stroke, current and voltage against R_e.
+    """P_e, efficiency, comfort, handling, 3σ stroke and current (and voltage) against R_e.
 
     Log R_e axis; the feasible band (every limit met) shaded green, limits dashed red, the
-    chosen R_e solid black, the unconstrained power optimum dotted grey.
+    chosen R_e solid black, the unconstrained power optimum dotted grey. The voltage panel is
+    drawn when a voltage limit is set.
     """
     choice = sweep.choice
     r = sweep.load_resistance_ohm
+    active = choice.limits.active()
     keys = {k for k, _ in sweep.curves}
-    panels = [p for p in _PANELS if p[0] in keys]
+    panels = [p for p in _PANELS if p[0] in keys
+              and (p[0] != "voltage_rms_V" or "voltage_rms" in active)]
     ncols = 2
-    nrows = (len(panels) + 1 + ncols - 1) // ncols
+    nrows = (len(panels) + ncols - 1) // ncols
     fig, axes = new_figure(nrows, ncols, width=4.6, height=2.5, sharex=True)
     flat = list(axes.flat)
-    active = choice.limits.active()
     is_mix = len(choice.mix.conditions) > 1
-    for ax, (key, label, unit, scale, lim) in zip(flat, panels):
+    for ax, (key, heading, label, unit, scale, lim) in zip(flat, panels):
         if is_mix:
-            label = (f"expected {label.replace('electrical ', '')}" if lim is None
-                     else f"worst {label}")
+            heading = (f"{heading}: time-weighted mean" if lim is None
+                       else f"{heading}: worst condition")
+        ax.set_title(heading, fontsize=9)
         for lo, hi in choice.feasible_intervals:
             ax.axvspan(lo, hi, **_BAND)
         ax.plot(r, scale * sweep.curve(key), color="tab:blue")
@@ -60,36 +64,32 @@ def plot_sweep(sweep: ResistanceSweep, *, title: str | None = None) -> Any:
             ax.axvline(choice.load_resistance_ohm, color="k", lw=1.2)
         ax.set_xscale("log")
         label_axis(ax, y=(label, unit))
-    for ax in flat[len(panels) - ncols:len(panels)]:
+    for ax in flat[len(panels):]:
+        ax.axis("off")
+    for ax in flat[max(len(panels) - ncols, 0):len(panels)]:
         label_axis(ax, x=("load resistance R_e", "Ω"))
         ax.tick_params(labelbottom=True)
-    # the spare panel holds the legend and the answer
-    spare = flat[len(panels)]
-    spare.axis("off")
-    for ax in flat[len(panels) + 1:]:
-        ax.axis("off")
+    ax0 = flat[0]
     handles = [
-        spare.plot([], [], color="tab:blue", label="time-weighted mean (power, efficiency) or "
-                   "worst condition (limited indices)" if is_mix else "index")[0],
-        spare.fill_between([], [], [], label="feasible band (all limits met)", **_BAND),
-        spare.plot([], [], label="limit", **_LIMIT_STYLE)[0],
-        spare.plot([], [], color="0.45", ls=":", lw=1.4, label="unconstrained optimum")[0],
+        ax0.plot([], [], color="tab:blue", label="index")[0],
+        ax0.fill_between([], [], [], label="feasible band (all limits met)", **_BAND),
+        ax0.plot([], [], label="limit", **_LIMIT_STYLE)[0],
+        ax0.plot([], [], color="0.45", ls=":", lw=1.4, label="unconstrained optimum")[0],
     ]
     if choice.feasible:
-        handles.append(spare.plot([], [], color="k", lw=1.2, label="chosen R_e")[0])
-    spare.legend(handles=handles, loc="upper left", fontsize=9)
+        handles.append(ax0.plot([], [], color="k", lw=1.2, label="chosen R_e")[0])
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=9)
     if choice.feasible:
-        text = (f"chosen R_e = {choice.load_resistance_ohm:.4g} Ω\n"
-                f"P_e = {choice.power_electrical_W:.4g} W per corner\n"
-                f"binding: {choice.binding_constraint or 'none'}")
+        answer = (f"chosen R_e = {choice.load_resistance_ohm:.4g} Ω, "
+                  f"P_e = {choice.power_electrical_W:.4g} W per corner, "
+                  f"binding: {choice.binding_constraint or 'none'}")
     else:
-        text = "no feasible R_e\nconflict: " + "; ".join(
+        answer = "no feasible R_e; conflicting limits: " + "; ".join(
             " + ".join(s) for s in choice.conflicting_limits)
-    spare.text(0.02, 0.05, text, transform=spare.transAxes, fontsize=9, va="bottom")
     mix = choice.mix
-    fig.suptitle(title or (mix.conditions[0].label if len(mix.conditions) == 1
-                           else f"operating mix {mix.name or ''} ({len(mix.conditions)} "
-                                "conditions)"), fontsize=11)
+    head = title or (mix.conditions[0].label if len(mix.conditions) == 1
+                     else f"operating mix {mix.name or ''} ({len(mix.conditions)} conditions)")
+    fig.suptitle(f"{head}\n{answer}", fontsize=10)
     return fig
 
 
