@@ -398,6 +398,14 @@ def test_cli_json_preset(capsys):
     assert d["closed_form_load_resistance_ohm"] == pytest.approx(3.6618946646, rel=1e-9)
 
 
+def test_shipped_example_files_load():
+    here = ROOT / "studies" / "load_resistance"
+    t = ro.get_transducer(str(here / "ref-ballscrew-L0.toml"))
+    assert t == dataclasses.replace(REF, L=0.0, name="ref-ballscrew-L0")
+    mix = load_mix(here / "mix-commute.toml")
+    assert len(mix.conditions) == 24 and mix.share == "distance"
+
+
 def test_cli_json_toml_transducer_l0_matches_closed_form(capsys, tmp_path):
     path = tmp_path / "l0.toml"
     path.write_text(L0_TOML)
