@@ -56,6 +56,14 @@ square scales with the road intensity q: the power-optimal R_e is the same in ev
 and limits bind first in the condition of largest q. Scheduling R_e therefore pays only where
 a limit binds.
 
+References
+----------
+.. [1] L. Zuo and P.-S. Zhang, "Energy harvesting, ride comfort, and road handling of
+   regenerative vehicle suspensions", ASME J. Vib. Acoust. 135 (2013) 011002 (Eq. 2: the
+   transducer as a damper; §3: the power available from the road).
+.. [2] D. Karnopp, "Power requirements for vehicle suspension systems", Vehicle System
+   Dynamics 21 (1992) 65-71 (mean dissipated power k1 q / 2 for a white road velocity).
+
 Examples
 --------
 >>> import regenopt as ro
