@@ -161,8 +161,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"closed form (L = 0): R_e* = {r_cf:.6g} Ohm")
     for L, ro_, sh, loss in zip(dep.inductance_H, dep.optimal_ohm, dep.relative_shift,
                                 dep.power_loss_fraction):
+        lost = f"{100 * loss:.2e} %" if abs(loss) > 1e-12 else "0 (to rounding)"
         print(f"  L = {1e3 * L:5.1f} mH: exact R_e* = {ro_:.6g} Ohm ({100 * sh:+.3f} %), "
-              f"power lost using the closed form {100 * loss:.2e} %")
+              f"power lost using the closed form {lost}")
     print(fixed.summary())
     if schedule.gain_W is not None:
         print(f"schedule over {len(mix.conditions)} conditions: {schedule.scheduled_power_W:.4g} W "
