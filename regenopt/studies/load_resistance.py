@@ -122,7 +122,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     save_figure(plot_schedule(schedule), out / "schedule.png")
     h, r = sweep.table()
     write_csv(out / "sweep_worst.csv", h, r, comments=comments)
-    save_figure(plot_sweep(sweep, title=f"ISO classes {classes}, {speeds[0]:g}-{speeds[-1]:g} "
+    save_figure(plot_sweep(sweep, title=f"ISO 8608 classes {', '.join(classes)}, "
+                                        f"{speeds[0]:g}-{speeds[-1]:g} "
                                         "mph: mean power, worst-condition limits"),
                 out / "sweep_worst.png")
 
