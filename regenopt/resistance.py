@@ -22,7 +22,7 @@ Everything is a one-dimensional problem in u = ln R_e over a range ``bounds`` [O
    the binding constraint.
 
 Two crossings closer together than one sweep step (1/``n_grid`` of the range in u) would be
-missed; the tests compare the answers with a brute-force sweep 30 times denser. The search
+missed; the tests compare the answers with a brute-force sweep 20 times denser. The search
 needs the power and the limited indices only: for each road cutoff they come from one model
 evaluation at a reference intensity, scaled exactly to every condition (mean squares are
 proportional to q in a linear model); the reported :class:`~regenopt.h2.Performance` of each

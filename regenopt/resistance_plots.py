@@ -9,12 +9,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from matplotlib.ticker import LogLocator
 
 from .plotting import label_axis, new_figure
 from .resistance import InductanceDeparture, ResistanceSchedule, ResistanceSweep
 
 __all__ = ["plot_sweep", "plot_schedule", "plot_inductance"]
 
+_MINOR = LogLocator(subs=(2.0, 5.0))
 _BAND = dict(color="tab:green", alpha=0.12, lw=0)
 _LIMIT_STYLE = dict(color="tab:red", ls="--", lw=1.2)
 
@@ -63,6 +65,7 @@ def plot_sweep(sweep: ResistanceSweep, *, title: str | None = None) -> Any:
         if choice.feasible:
             ax.axvline(choice.load_resistance_ohm, color="k", lw=1.2)
         ax.set_xscale("log")
+        ax.xaxis.set_minor_locator(_MINOR)  # fewer minor ticks: they dominate the draw time
         label_axis(ax, y=(label, unit))
     for ax in flat[len(panels):]:
         ax.axis("off")

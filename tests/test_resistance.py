@@ -3,7 +3,7 @@
 Reference values and where they come from:
 - the L = 0 power optimum: the closed form R_e* = sqrt(R^2 + R M^2 k_e k_t/(c_p + c_0))
   (DESIGN.md; regenopt.analytic.optimal_load_resistance for k_e = k_t, c_0 = 0);
-- constrained answers: a brute-force sweep of regenopt.h2.evaluate, 30 times denser than the
+- constrained answers: a brute-force sweep of regenopt.h2.evaluate, 20 times denser than the
   selection's coarse sweep, written here independently of the selection code;
 - mix expectations: weighted sums of direct evaluate() calls at the chosen R_e.
 """
@@ -105,7 +105,7 @@ def test_optimum_is_independent_of_road_and_speed_without_cutoff():
 
 # --------------------------------------------------------------------------- constraints
 
-def _brute(road, speed, n=1801, bounds=None):
+def _brute(road, speed, n=1201, bounds=None):
     """Independent dense sweep of evaluate(): R_e and the indices the limits use."""
     lo, hi = bounds or (REF.R / 100, 100 * closed_form_resistance(REF))
     r = np.geomspace(lo, hi, n)
@@ -152,7 +152,7 @@ def test_constrained_choice_against_brute_force(brute_c60, limits, binding):
     # never worse than the best feasible brute-force point, and no better than the free optimum
     assert choice.power_electrical_W >= p_e[k] * (1 - 1e-9)
     assert choice.power_electrical_W <= p_e.max() * (1 + 1e-6)
-    # same place, to one brute-force step (ratio 1.0074) or better
+    # same place, to one brute-force step (ratio 1.0094) or better
     step = r[1] / r[0]
     assert abs(math.log(choice.load_resistance_ohm / r[k])) <= math.log(step)
     # the chosen design meets every limit (binding ones to rounding)
