@@ -45,7 +45,7 @@ from ..resistance_plots import plot_inductance, plot_schedule, plot_sweep
 from ..road import Road
 from ..units import mph
 
-__all__ = ["main", "DEFAULT_LIMITS"]
+__all__ = ["main", "add_arguments", "run_from_args", "DEFAULT_LIMITS"]
 
 #: The study's design limits (see module notes).
 DEFAULT_LIMITS = Limits(max_stroke_3sigma=0.080, max_current_rms=25.0, max_voltage_rms=48.0)
@@ -57,10 +57,8 @@ def _log(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the study; return 0."""
-    parser = argparse.ArgumentParser(prog="python -m studies.load_resistance",
-                                     description=__doc__.splitlines()[0])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Declare the study's options on ``parser``."""
     parser.add_argument("--out", default="out/load_resistance", help="output folder")
     parser.add_argument("--classes", default="ABCD", help="ISO 8608 classes (default ABCD)")
     parser.add_argument("--speeds-mph", type=float, nargs="+",
@@ -73,7 +71,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="[V]")
     parser.add_argument("--quick", action="store_true",
                         help="small grid (classes B, D; 30 and 80 mph; fewer L) for smoke tests")
-    args = parser.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the study from the command line; return 0."""
+    parser = argparse.ArgumentParser(prog="python -m studies.load_resistance",
+                                     description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return run_from_args(parser.parse_args(argv))
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run the study from parsed :func:`add_arguments` options; return 0."""
     out = Path(args.out)
     classes = "BD" if args.quick else args.classes.upper()
     speeds = [30.0, 80.0] if args.quick else args.speeds_mph
