@@ -1,0 +1,618 @@
+"""All H2 indices for a batch of designs of one model structure, evaluated at once.
+
+A design optimiser, a Monte Carlo tolerance study or a grid sweep evaluates thousands of designs
+of the *same* :class:`~regenopt.model.ModelStructure` that differ only in a few parameter values
+(``R_e``, ``M``, ``k2``, ``c_0``, ``q`` ...). :class:`BatchEvaluator` builds the model once in
+CasADi form from THE model builder (:func:`regenopt.model.assemble`) with the varying values as
+symbols, and the indices once from THE index formulas
+(:func:`regenopt.h2.indices_from_covariance`, CasADi backend); per batch it evaluates both for
+all designs in one call and solves the Lyapunov equation vectorised over the designs, exploiting
+the block-triangular structure of the model instead of one dense Kronecker system.
+
+Notes
+-----
+With the states ordered as the builder orders them, the model is block lower triangular::
+
+    A = [[A11, 0  ],     x = [x1; x2],  x1 = road (if ω0 > 0), vehicle, current (n1 <= 6)
+         [A21, A22]]                    x2 = comfort filter states (n2 = 8 or 3, A22 constant)
+
+and the stationary covariance X = [[X11, X21ᵀ], [X21, X22]] of A X + X Aᵀ + q B Bᵀ = 0 follows
+block by block:
+
+1. vehicle block, A11 X11 + X11 A11ᵀ + q B1 B1ᵀ = 0: the n1 (n1 + 1)/2 unknowns of the
+   symmetric X11 (at most 21) from one linear system per design, solved by Gaussian elimination
+   with partial pivoting vectorised over the designs;
+2. cross block, A22 X21 + X21 A11ᵀ + (A21 X11 + q B2 B1ᵀ) = 0: with the constant
+   eigendecomposition A22 = V Λ V⁻¹ and X21 = V Y, row i of Y solves
+   (λ_i I + A11) Y_iᵀ = -(V⁻¹ R)_iᵀ, an n1 x n1 complex system per design and filter pole;
+3. filter block, A22 X22 + X22 A22ᵀ + Q22 = 0 with Q22 = A21 X21ᵀ + X21 A21ᵀ + q B2 B2ᵀ:
+   X22 = V Z Vᵀ with Z_ij = -(V⁻¹ Q22 V⁻ᵀ)_ij / (λ_i + λ_j), elementwise.
+
+Stability (the full A is Hurwitz iff A11 is, A22 being a fixed stable filter) is decided by
+Lyapunov's theorem, at the cost of one more right-hand side in step 1: A11 is Hurwitz iff the
+solution P of A11 P + P A11ᵀ + I = 0 exists and is positive definite (tested by a vectorised
+LDLᵀ factorisation). Unstable designs get ``stable = False`` and ``inf`` indices, with a
+:class:`RuntimeWarning`. Near the stability margin this test and the eigenvalue test of
+:func:`regenopt.h2.covariance` (margin 1e-12 relative) may disagree.
+
+The indices are :func:`regenopt.h2.indices_from_covariance` itself: its CasADi form with the
+varying parameters and the entries of X as symbols is wrapped in one ``casadi.Function`` and
+evaluated for all designs at once, so the quadratic forms (through the model's C rows) and the
+power formulas are the library's, not a copy. One consequence: CasADi has no ``erfc``, so that
+path computes the lift-off probability as 1 - erf(...), accurate to about 1e-16 *absolutely*
+(a probability below ~1e-16 comes out as 0).
+
+Not supported: structures whose indices have white-noise feed-through (tyre damping c1 > 0
+together with an inerter J > 0); :class:`~regenopt.errors.ModelError` says so.
+
+Examples
+--------
+>>> import numpy as np
+>>> import regenopt as ro
+>>> from regenopt.batch import batch_evaluate
+>>> car = ro.get_vehicle("zuo2013-midsize")
+>>> tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+>>> road = ro.Road.iso8608_class("C")
+>>> structure = ro.model_structure(car, tr, road, "iso2631")
+>>> values = ro.model_parameters(car, tr, road, ro.mph(60))
+>>> res = batch_evaluate(structure, values, {"R_e": np.array([2.0, 5.0, 20.0])})
+>>> res.stable.tolist()
+[True, True, True]
+>>> one = ro.evaluate(car, tr, road, ro.mph(60))
+>>> bool(np.isclose(res.indices["power_electrical_W"][1], one.power_electrical_W, rtol=1e-9))
+True
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import scipy.sparse
+
+from .errors import ModelError, ParameterError
+from .h2 import INDEX_UNITS, indices_from_covariance
+from .model import ModelStructure, Suspension, assemble, model_parameters, model_structure
+from .params import QuarterCar
+from .road import Road
+
+__all__ = ["BatchResult", "BatchEvaluator", "batch_evaluate", "batch_evaluate_objects"]
+
+_FILTER_PREFIX = "comfort_filter_"
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Indices of N designs of one model structure (per corner, SI units).
+
+    Attributes
+    ----------
+    designs : dict of str to numpy.ndarray
+        The varying parameter values, each of shape (N,), keyed by the model's parameter names
+        (``R_e`` [Ohm], ``M`` [rad/m], ``k2`` [N/m], ``c_0`` [N s/m], ``q`` [m^2/s] ...).
+    indices : dict of str to numpy.ndarray
+        Every index :func:`regenopt.h2.indices_from_covariance` gives for this structure, keyed
+        as in :data:`regenopt.h2.INDEX_UNITS`, each of shape (N,); ``inf`` for unstable designs.
+    stable : numpy.ndarray of bool
+        Shape (N,): whether design j is asymptotically stable.
+    structure : ModelStructure
+        The structure all designs share.
+    fixed : dict of str to float
+        The parameter values common to all designs.
+
+    Notes
+    -----
+    All arrays are read-only.
+    """
+
+    designs: Mapping[str, np.ndarray]
+    indices: Mapping[str, np.ndarray]
+    stable: np.ndarray
+    structure: ModelStructure
+    fixed: Mapping[str, float] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.stable.shape[0])
+
+    @property
+    def units(self) -> dict[str, str]:
+        """Unit of each index in :attr:`indices`."""
+        return {k: INDEX_UNITS[k] for k in self.indices}
+
+    def index(self, name: str) -> np.ndarray:
+        """Values of index ``name`` for all designs, shape (N,)."""
+        try:
+            return self.indices[name]
+        except KeyError:
+            raise ParameterError(
+                f"index {name!r} is not in this result; indices: {', '.join(self.indices)}"
+            ) from None
+
+    def design(self, j: int) -> dict[str, float]:
+        """Parameter values and indices of design ``j`` as a plain dictionary."""
+        row = {k: float(v[j]) for k, v in self.designs.items()}
+        row.update({k: float(v[j]) for k, v in self.indices.items()})
+        row["stable"] = bool(self.stable[j])
+        return row
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a)
+    a.setflags(write=False)
+    return a
+
+
+def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve M x = b for a batch: M (m, m, K), b (m, r, K) -> x (m, r, K).
+
+    Gaussian elimination with partial pivoting, vectorised over the last axis (numpy's batched
+    ``solve`` costs a LAPACK call per small matrix, which dominates for m <= 21). A singular
+    matrix gives non-finite entries of x, not an error.
+    """
+    M = np.array(M)
+    b = np.array(b)
+    m = M.shape[0]
+    cols = np.arange(M.shape[-1])
+    for k in range(m):
+        if k < m - 1:
+            piv = k + np.argmax(np.abs(M[k:, k, :]), axis=0)
+            move = piv != k
+            if move.any():
+                j = cols[move]
+                pj = piv[move]
+                top_m = M[k][:, j].copy()
+                top_b = b[k][:, j].copy()
+                M[k][:, j] = M[pj, :, j].T
+                b[k][:, j] = b[pj, :, j].T
+                M[pj, :, j] = top_m.T
+                b[pj, :, j] = top_b.T
+        lower = M[k + 1:, k, :] / M[k, k, :]
+        M[k + 1:, k + 1:, :] -= lower[:, None, :] * M[k, None, k + 1:, :]
+        b[k + 1:] -= lower[:, None, :] * b[k, None]
+    x = np.empty_like(b)
+    for k in range(m - 1, -1, -1):
+        acc = b[k] - np.einsum("jk,jrk->rk", M[k, k + 1:], x[k + 1:])
+        x[k] = acc / M[k, k]
+    return x
+
+
+def _op_tables() -> tuple[dict[int, Any], dict[int, Any]]:
+    import casadi as ca
+    import scipy.special
+
+    unary = {
+        ca.OP_ASSIGN: lambda x: x, ca.OP_NEG: np.negative, ca.OP_SQRT: np.sqrt,
+        ca.OP_SQ: np.square, ca.OP_TWICE: lambda x: 2.0 * x, ca.OP_INV: lambda x: 1.0 / x,
+        ca.OP_EXP: np.exp, ca.OP_LOG: np.log, ca.OP_FABS: np.abs, ca.OP_SIGN: np.sign,
+        ca.OP_ERF: scipy.special.erf, ca.OP_SIN: np.sin, ca.OP_COS: np.cos, ca.OP_TAN: np.tan,
+        ca.OP_TANH: np.tanh, ca.OP_EXPM1: np.expm1, ca.OP_LOG1P: np.log1p,
+    }
+    binary = {
+        ca.OP_ADD: np.add, ca.OP_SUB: np.subtract, ca.OP_MUL: np.multiply,
+        ca.OP_DIV: np.divide, ca.OP_POW: np.power, ca.OP_CONSTPOW: np.power,
+        ca.OP_FMIN: np.minimum, ca.OP_FMAX: np.maximum, ca.OP_ATAN2: np.arctan2,
+        ca.OP_HYPOT: np.hypot, ca.OP_COPYSIGN: np.copysign,
+        ca.OP_IF_ELSE_ZERO: lambda c, x: np.where(c != 0, x, 0.0),
+    }
+    return unary, binary
+
+
+class _Replay:
+    """A CasADi SX function evaluated for N points at once, one numpy operation per instruction.
+
+    CasADi's own ``map`` runs its virtual machine once per point and converts every number
+    between numpy and CasADi; replaying the instruction list on arrays of N values evaluates
+    exactly the same expression graph (same operations, same order) at numpy speed.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        An SX function with dense column-vector inputs and outputs.
+
+    Raises
+    ------
+    ModelError
+        If the function uses an operation this replay does not implement.
+    """
+
+    def __init__(self, function: Any) -> None:
+        import casadi as ca
+
+        unary, binary = _op_tables()
+        self.n_out = [function.nnz_out(i) for i in range(function.n_out())]
+        self.size_w = function.sz_w()
+        program = []
+        for k in range(function.n_instructions()):
+            op = function.instruction_id(k)
+            args = function.instruction_input(k)
+            res = function.instruction_output(k)
+            if op == ca.OP_INPUT:
+                program.append(("in", res[0], args[0], args[1]))
+            elif op == ca.OP_OUTPUT:
+                program.append(("out", args[0], res[0], res[1]))
+            elif op == ca.OP_CONST:
+                program.append(("const", res[0], float(function.instruction_constant(k)), None))
+            elif op in unary:
+                program.append(("un", res[0], unary[op], args[0]))
+            elif op in binary:
+                program.append(("bin", res[0], binary[op], tuple(args)))
+            else:
+                raise ModelError(f"batch evaluation cannot replay CasADi operation {op} of "
+                                 f"{function.name()!r}")
+        self.program = program
+
+    def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
+        """Evaluate for N points: ``inputs[i]`` has shape (nnz_in(i), N)."""
+        N = inputs[0].shape[-1]
+        work: list[Any] = [0.0] * max(self.size_w, 1)
+        outs = [np.zeros((n, N)) for n in self.n_out]
+        for kind, a, b, c in self.program:
+            if kind == "bin":
+                work[a] = b(work[c[0]], work[c[1]])
+            elif kind == "un":
+                work[a] = b(work[c])
+            elif kind == "in":
+                work[a] = inputs[b][c]
+            elif kind == "const":
+                work[a] = b
+            else:
+                outs[b][c] = work[a]
+        return outs
+
+
+def _positive_definite(P: np.ndarray) -> np.ndarray:
+    """Whether each symmetric P[:, :, j] (n, n, N) is positive definite (LDLᵀ pivots > 0)."""
+    n = P.shape[0]
+    L = np.zeros_like(P)
+    d = np.zeros((n, P.shape[-1]))
+    ok = np.all(np.isfinite(P), axis=(0, 1))
+    for k in range(n):
+        d[k] = P[k, k] - np.sum(L[k, :k] ** 2 * d[:k], axis=0)
+        ok &= d[k] > 0
+        dk = np.where(d[k] > 0, d[k], 1.0)
+        for i in range(k + 1, n):
+            L[i, k] = (P[i, k] - np.sum(L[i, :k] * L[k, :k] * d[:k], axis=0)) / dk
+    return ok
+
+
+class BatchEvaluator:
+    """Evaluates every index for batches of designs of one model structure.
+
+    Built once (CasADi functions, index maps, the filter's eigendecomposition), then called
+    with arrays of the varying parameter values.
+
+    Parameters
+    ----------
+    structure : ModelStructure
+        The structure all designs share (:func:`regenopt.model.model_structure`).
+    values : mapping of str to float
+        Values of every parameter the structure needs (:func:`regenopt.model.model_parameters`)
+        in SI units; those named in ``varying`` are replaced per design.
+    varying : sequence of str
+        Names of the parameters that vary across designs, from
+        ``structure.parameter_names()`` (e.g. ``("R_e", "M", "k2")``).
+
+    Raises
+    ------
+    ParameterError
+        For an empty or unknown ``varying`` name, or a missing or non-finite fixed value.
+    ModelError
+        If the structure is not block triangular as expected, or has white-noise feed-through
+        into an index (tyre damping with an inerter).
+
+    See Also
+    --------
+    batch_evaluate : build and call in one go.
+    """
+
+    def __init__(self, structure: ModelStructure, values: Mapping[str, float],
+                 varying: Sequence[str]) -> None:
+        import casadi as ca
+
+        allowed = structure.parameter_names()
+        varying = tuple(varying)
+        if not varying:
+            raise ParameterError(
+                f"varying must name at least one parameter; allowed: {', '.join(allowed)}")
+        for name in varying:
+            if name not in allowed:
+                raise ParameterError(
+                    f"unknown design parameter {name!r} for this model structure; "
+                    f"allowed: {', '.join(allowed)}")
+        if len(set(varying)) != len(varying):
+            raise ParameterError(f"varying names a parameter twice: {', '.join(varying)}")
+        fixed: dict[str, float] = {}
+        for name in allowed:
+            if name in varying:
+                continue
+            if name not in values:
+                raise ParameterError(f"values has no entry for {name!r} (needed by the model)")
+            v = float(values[name])
+            if not np.isfinite(v):
+                raise ParameterError(f"{name} must be finite; got {v!r}")
+            fixed[name] = v
+        self.structure = structure
+        self.varying = varying
+        self.fixed = fixed
+
+        p = ca.SX.sym("p", len(varying))
+        sym_values: dict[str, Any] = dict(fixed)
+        sym_values.update({name: p[i] for i, name in enumerate(varying)})
+        system = assemble(structure, sym_values, backend="casadi")
+        states = system.states
+        n = len(states)
+        filt = [i for i, s in enumerate(states) if s.startswith(_FILTER_PREFIX)]
+        n2 = len(filt)
+        n1 = n - n2
+        if filt != list(range(n1, n)):
+            raise ModelError("batch evaluation expects the comfort filter states last")
+        A = system.A
+        Bw = system.B[:, 0]
+        if n2:
+            upper = A[:n1, n1:]
+            if not all(upper[i, j].is_zero() for i in range(n1) for j in range(n2)):
+                raise ModelError("batch evaluation expects no coupling from the comfort filter "
+                                 "back into the vehicle (block-triangular A)")
+            A22 = A[n1:, n1:]
+            if not A22.is_constant():
+                raise ModelError("batch evaluation expects a constant comfort filter block")
+            A22 = np.array(ca.evalf(A22), dtype=float)
+            lam, V = np.linalg.eig(A22)
+            if not np.all(lam.real < 0):
+                raise ModelError("the comfort filter is not asymptotically stable")
+            # conjugate eigenpairs give conjugate rows of the cross block: solve one of each
+            # pair and weight it by 2 (dgeev returns exactly conjugate eigenvectors)
+            reps, weights = [], []
+            for i, li in enumerate(lam):
+                if li.imag < 0:
+                    continue
+                if li.imag > 0:
+                    partner = [j for j, lj in enumerate(lam) if lj == np.conj(li)
+                               and np.array_equal(V[:, j], np.conj(V[:, i]))]
+                    if not partner:
+                        reps, weights = list(range(n2)), [1.0] * n2
+                        break
+                reps.append(i)
+                weights.append(2.0 if li.imag > 0 else 1.0)
+            self._lam = lam
+            self._V = V
+            self._Vinv = np.linalg.inv(V)
+            self._reps = np.array(reps)
+            self._rep_V = V[:, reps] * np.array(weights)
+        self.n1, self.n2 = n1, n2
+
+        # the model's design-dependent entries: A11, A21 (structural nonzeros only), B, q
+        def entries(block: Any) -> tuple[list[tuple[int, int]], Any]:
+            where = [(i, j) for i in range(block.shape[0]) for j in range(block.shape[1])
+                     if not block[i, j].is_zero()]
+            return where, ca.vertcat(*[block[i, j] for i, j in where]) if where else ca.SX(0, 1)
+
+        a11_at, a11 = entries(A[:n1, :n1])
+        outs = [a11, ca.densify(Bw[:n1]), ca.densify(ca.SX(system.q))]
+        self._a11_at = tuple(np.array(a11_at).T)
+        if n2:
+            a21_at, a21 = entries(A[n1:, :n1])
+            self._a21_at = tuple(np.array(a21_at).T) if a21_at else None
+            outs += [a21, ca.densify(Bw[n1:])]
+        self._model = _Replay(ca.Function("batch_model", [p], outs))
+
+        X = ca.SX.sym("X", n, n)
+        try:
+            idx = indices_from_covariance(system, X, backend="casadi")
+        except ModelError as exc:
+            raise ModelError(f"batch evaluation is not available for this structure: {exc}; "
+                             "use regenopt.h2.evaluate per design") from None
+        self.index_names = tuple(idx)
+        expr = ca.vertcat(*idx.values())
+        used = sorted(set(ca.jacobian(expr, ca.vec(X)).sparsity().get_col()))
+        self._x_at = (np.array([c % n for c in used]), np.array([c // n for c in used]))
+        self._indices = _Replay(ca.Function("batch_indices", [p, ca.vec(X)[used]], [expr]))
+
+        # symmetric vectorisation of X11 -> A11 X11 + X11 A11ᵀ, as a sparse map from the
+        # structurally nonzero entries of A11 to the (ne x ne) operator matrix
+        pairs = [(i, j) for i in range(n1) for j in range(i, n1)]
+        ne = len(pairs)
+        number = np.empty((n1, n1), dtype=int)
+        for e, (i, j) in enumerate(pairs):
+            number[i, j] = number[j, i] = e
+        column = {at: c for c, at in enumerate(a11_at)}
+        rows, cols = [], []
+        for e, (k, l) in enumerate(pairs):
+            for m in range(n1):
+                if (k, m) in column:  # A[k, m] X[m, l]
+                    rows.append(e * ne + number[m, l])
+                    cols.append(column[k, m])
+                if (l, m) in column:  # X[k, m] A[l, m]
+                    rows.append(e * ne + number[k, m])
+                    cols.append(column[l, m])
+        self._lyap = scipy.sparse.csr_matrix(
+            (np.ones(len(rows)), (rows, cols)), shape=(ne * ne, len(a11_at)))
+        self._pairs = np.array(pairs)
+        self._number = number
+
+    def _covariance(self, out: list[np.ndarray], N: int) -> tuple[np.ndarray, np.ndarray]:
+        """State covariances X (n, n, N) block by block, and the stability flags (N,)."""
+        n1, n2 = self.n1, self.n2
+        A11 = np.zeros((n1, n1, N))
+        A11[self._a11_at] = out[0]
+        B1 = out[1]
+        q = out[2][0]
+        ne = len(self._pairs)
+        op = (self._lyap @ out[0]).reshape(ne, ne, N)
+        k_idx, l_idx = self._pairs[:, 0], self._pairs[:, 1]
+        rhs = np.empty((ne, 2, N))
+        rhs[:, 0] = -q * B1[k_idx] * B1[l_idx]
+        rhs[:, 1] = -(k_idx == l_idx).astype(float)[:, None]
+        sol = _solve(op, rhs)
+        X11 = sol[self._number, 0]
+        stable = _positive_definite(sol[self._number, 1]) & np.all(np.isfinite(X11), axis=(0, 1))
+        X11[:, :, ~stable] = 0.0
+        X = np.empty((n1 + n2, n1 + n2, N))
+        X[:n1, :n1] = X11
+        if not n2:
+            return X, stable
+        A21 = np.zeros((n2, n1, N))
+        if self._a21_at is not None:
+            A21[self._a21_at] = out[3]
+        B2 = out[4]
+        A11[:, :, ~stable] = -np.eye(n1)[:, :, None]  # keeps the cross solves regular
+        lam, V, Vinv, reps = self._lam, self._V, self._Vinv, self._reps
+        # cross block: (λ_i I + A11) Y_iᵀ = S_iᵀ with S = -V⁻¹ (A21 X11 + q B2 B1ᵀ)
+        R = np.einsum("ikN,kjN->ijN", A21, X11) + q * B2[:, None] * B1[None, :]
+        S = -(Vinv[reps] @ R.reshape(n2, n1 * N)).reshape(len(reps), n1, N)
+        M = A11[:, :, None, :] + lam[reps][None, None, :, None] * np.eye(n1)[:, :, None, None]
+        Y = _solve(M.reshape(n1, n1, -1), np.transpose(S, (1, 0, 2)).reshape(n1, 1, -1))
+        Y = np.transpose(Y.reshape(n1, len(reps), N), (1, 0, 2))
+        X21 = (self._rep_V @ Y.reshape(len(reps), n1 * N)).real.reshape(n2, n1, N)
+        # filter block: X22 = V Z Vᵀ, Z_ij = -(V⁻¹ Q22 V⁻ᵀ)_ij / (λ_i + λ_j)
+        AX = np.einsum("ikN,jkN->ijN", A21, X21)
+        Q22 = AX + np.transpose(AX, (1, 0, 2)) + q * B2[:, None] * B2[None, :]
+        G = (Vinv @ Q22.reshape(n2, n2 * N)).reshape(n2, n2, N)
+        G = np.einsum("aiN,bi->abN", G, Vinv)
+        Z = G / -(lam[:, None] + lam[None, :])[:, :, None]
+        X22 = (V @ Z.reshape(n2, n2 * N)).reshape(n2, n2, N)
+        X22 = np.einsum("aiN,bi->abN", X22, V).real
+        X[n1:, :n1] = X21
+        X[:n1, n1:] = np.transpose(X21, (1, 0, 2))
+        X[n1:, n1:] = 0.5 * (X22 + np.transpose(X22, (1, 0, 2)))
+        stable &= np.all(np.isfinite(X), axis=(0, 1))
+        return X, stable
+
+    def __call__(self, designs: Mapping[str, Any]) -> BatchResult:
+        """Evaluate all indices for the designs.
+
+        Parameters
+        ----------
+        designs : mapping of str to array_like
+            One 1-D array of N values per name in :attr:`varying` [SI units].
+
+        Returns
+        -------
+        BatchResult
+
+        Raises
+        ------
+        ParameterError
+            For a missing or unknown name, arrays of different lengths or dimensions, or
+            non-finite values (also in the assembled model, e.g. a zero mass).
+        """
+        import casadi as ca
+
+        unknown = [k for k in designs if k not in self.varying]
+        if unknown:
+            raise ParameterError(
+                f"unknown design parameter {unknown[0]!r}; this evaluator varies: "
+                f"{', '.join(self.varying)}")
+        missing = [k for k in self.varying if k not in designs]
+        if missing:
+            raise ParameterError(f"designs has no values for {', '.join(missing)}")
+        arrays: dict[str, np.ndarray] = {}
+        for name in self.varying:
+            a = np.asarray(designs[name], dtype=float)
+            if a.ndim != 1 or a.size == 0:
+                raise ParameterError(
+                    f"design values of {name} must be a non-empty 1-D array; got shape {a.shape}")
+            if not np.all(np.isfinite(a)):
+                bad = int(np.flatnonzero(~np.isfinite(a))[0])
+                raise ParameterError(f"design values of {name} must be finite; got {a[bad]!r} "
+                                     f"at design {bad}")
+            arrays[name] = a
+        lengths = {k: v.size for k, v in arrays.items()}
+        if len(set(lengths.values())) != 1:
+            raise ParameterError(
+                "design arrays must have equal lengths; got "
+                + ", ".join(f"{k}: {v}" for k, v in lengths.items()))
+        N = next(iter(lengths.values()))
+        P = np.vstack([arrays[k] for k in self.varying])
+        n1, n2 = self.n1, self.n2
+        with np.errstate(all="ignore"):
+            out = self._model(P)
+        finite = np.all(np.isfinite(np.vstack(out)), axis=0)
+        if not finite.all():
+            j = int(np.flatnonzero(~finite)[0])
+            desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
+            raise ParameterError(f"design {j} ({desc}) gives a non-finite model (a zero mass, "
+                                 "inductance or resistance?)")
+        with np.errstate(all="ignore"):
+            X, stable = self._covariance(out, N)
+            X[:, :, ~stable] = np.eye(n1 + n2)[:, :, None]  # harmless; overwritten by inf
+            values = self._indices(P, X[self._x_at])[0]
+        values[:, ~stable] = np.inf
+        if np.isnan(values).any():
+            j = int(np.flatnonzero(np.isnan(values).any(axis=0))[0])
+            bad = [k for k, v in zip(self.index_names, values[:, j]) if np.isnan(v)]
+            raise ModelError(f"design {j} gives NaN for {', '.join(bad)} (e.g. zero mechanical "
+                             "power makes the efficiency 0/0)")
+        if not stable.all():
+            j = int(np.flatnonzero(~stable)[0])
+            desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
+            warnings.warn(
+                f"{int((~stable).sum())} of {N} designs are not asymptotically stable (first: "
+                f"design {j}, {desc}); their indices are inf", RuntimeWarning, stacklevel=2)
+        return BatchResult(
+            designs={k: _readonly(v) for k, v in arrays.items()},
+            indices={k: _readonly(values[i]) for i, k in enumerate(self.index_names)},
+            stable=_readonly(stable),
+            structure=self.structure,
+            fixed=dict(self.fixed),
+        )
+
+
+def batch_evaluate(structure: ModelStructure, values: Mapping[str, float],
+                   designs: Mapping[str, Any]) -> BatchResult:
+    """Every index for N designs of one structure; the names in ``designs`` vary.
+
+    Parameters
+    ----------
+    structure : ModelStructure
+        The structure all designs share.
+    values : mapping of str to float
+        Values of every parameter of the structure [SI units]
+        (:func:`regenopt.model.model_parameters`); those in ``designs`` are overridden.
+    designs : mapping of str to array_like
+        One 1-D array of N values per varying parameter [SI units].
+
+    Returns
+    -------
+    BatchResult
+
+    Raises
+    ------
+    ParameterError
+        See :class:`BatchEvaluator` and :meth:`BatchEvaluator.__call__`.
+
+    Notes
+    -----
+    Building the evaluator costs some milliseconds; for repeated batches of the same varying
+    parameters keep a :class:`BatchEvaluator` and call it.
+    """
+    return BatchEvaluator(structure, values, tuple(designs))(designs)
+
+
+def batch_evaluate_objects(vehicle: QuarterCar, suspension: Suspension, road: Road,
+                           speed: float, designs: Mapping[str, Any], *,
+                           weighting: str | None = "iso2631") -> BatchResult:
+    """:func:`batch_evaluate` with the fixed values taken from parameter objects.
+
+    Parameters
+    ----------
+    vehicle : QuarterCar
+    suspension : ViscousDamper or Transducer
+        A transducer must have ``R_e`` set even if ``R_e`` varies.
+    road : Road
+    speed : float
+        Vehicle speed [m/s].
+    designs : mapping of str to array_like
+        One 1-D array of N values per varying parameter [SI units].
+    weighting : {"iso2631", "zuo-nayfeh", None}
+        Comfort weighting.
+
+    Returns
+    -------
+    BatchResult
+    """
+    structure = model_structure(vehicle, suspension, road, weighting)
+    values = model_parameters(vehicle, suspension, road, speed)
+    return batch_evaluate(structure, values, designs)
