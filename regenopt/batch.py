@@ -516,7 +516,7 @@ class BatchEvaluator:
                     f"design values of {name} must be a non-empty 1-D array; got shape {a.shape}")
             if not np.all(np.isfinite(a)):
                 bad = int(np.flatnonzero(~np.isfinite(a))[0])
-                raise ParameterError(f"design values of {name} must be finite; got {a[bad]!r} "
+                raise ParameterError(f"design values of {name} must be finite; got {float(a[bad])!r} "
                                      f"at design {bad}")
             arrays[name] = a
         lengths = {k: v.size for k, v in arrays.items()}

@@ -1,0 +1,219 @@
+"""Tests of regenopt.batch: batch evaluation against the per-design H2 analysis.
+
+Reference values: ``regenopt.h2.evaluate`` per design (scipy Bartels-Stewart on the full model,
+a second method for the covariance), Karnopp's closed form for the mean absorbed power
+(k1 q / 2, DESIGN.md), and the eigenvalues of the numeric A for stability.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import regenopt as ro
+from regenopt.batch import BatchEvaluator, batch_evaluate, batch_evaluate_objects
+from regenopt.errors import ParameterError
+from regenopt.model import assemble, model_parameters, model_structure
+
+SPEED = ro.mph(60)
+RNG_SEED = 20261214
+
+
+def _car(**changes: float) -> ro.QuarterCar:
+    return dataclasses.replace(ro.get_vehicle("zuo2013-midsize"), **changes)
+
+
+def _check_against_evaluate(result, vehicle, suspension, road, speed, weighting, rtol=1e-9):
+    """Compare every index of every design with ``regenopt.h2.evaluate``."""
+    names = list(result.designs)
+    for j in range(len(result)):
+        d = {k: float(result.designs[k][j]) for k in names}
+        car = dataclasses.replace(vehicle, **{k: v for k, v in d.items() if k in ("k2", "c1")})
+        susp = dataclasses.replace(
+            suspension, **{k: v for k, v in d.items() if k not in ("k2", "c1", "q")})
+        ref = ro.evaluate(car, susp, road, speed, weighting=weighting).indices()
+        for k, v in result.indices.items():
+            # the CasADi form of the lift-off probability is 1 - erf(.): absolute 1e-16
+            atol = 1e-15 if k == "liftoff_probability" else 0.0
+            assert v[j] == pytest.approx(ref[k], rel=rtol, abs=atol), (k, j, d)
+        assert set(result.indices) == {k for k, v in ref.items() if v is not None}
+
+
+@pytest.mark.parametrize("weighting", ["iso2631", "zuo-nayfeh", None])
+def test_transducer_with_L_J_cutoff_matches_evaluate(weighting):
+    rng = np.random.default_rng(RNG_SEED)
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)   # L = 2 mH, J = 3e-5 kg m^2
+    road = ro.Road.iso8608_class("C", cutoff=0.6)
+    n = 6
+    designs = {
+        "R_e": 10 ** rng.uniform(-1, 2, n),
+        "M": 2 * np.pi / rng.uniform(5e-3, 20e-3, n),
+        "k2": rng.uniform(1e4, 4e4, n),
+        "c_0": rng.uniform(0, 800, n),
+    }
+    res = batch_evaluate_objects(car, tr, road, SPEED, designs, weighting=weighting)
+    assert res.structure.inductance and res.structure.inerter and res.structure.road_cutoff
+    assert res.stable.all()
+    _check_against_evaluate(res, car, tr, road, SPEED, weighting)
+
+
+@pytest.mark.parametrize("weighting", ["iso2631", "zuo-nayfeh", None])
+def test_passive_damper_with_tyre_damping_cutoff_matches_evaluate(weighting):
+    rng = np.random.default_rng(RNG_SEED + 1)
+    car = _car(c1=150.0)
+    road = ro.Road.iso8608_class("D", cutoff=1.2)
+    n = 6
+    designs = {"c": rng.uniform(300, 4000, n), "k2": rng.uniform(1e4, 4e4, n),
+               "c1": rng.uniform(50, 400, n)}
+    res = batch_evaluate_objects(car, ro.ViscousDamper(c=1388.0), road, SPEED, designs,
+                                 weighting=weighting)
+    assert res.structure.tyre_damping and res.structure.road_cutoff
+    _check_against_evaluate(res, car, ro.ViscousDamper(c=1388.0), road, SPEED, weighting)
+
+
+def test_varying_road_intensity_matches_evaluate_at_each_speed():
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(3.0)
+    road = ro.Road.iso8608_class("C")
+    speeds = np.array([5.0, 17.0, 26.8224, 40.0])
+    q = np.array([road.intensity(v) for v in speeds])
+    res = batch_evaluate_objects(car, tr, road, SPEED, {"q": q, "R_e": np.full(4, 3.0)})
+    for j, v in enumerate(speeds):
+        ref = ro.evaluate(car, tr, road, float(v)).indices()
+        for k, val in res.indices.items():
+            assert val[j] == pytest.approx(ref[k], rel=1e-9, abs=1e-15), (k, j)
+
+
+def test_karnopp_mean_power_over_the_batch():
+    # Karnopp: with white road velocity, c1 = 0 and omega0 = 0 the mean power absorbed by
+    # the suspension is k1 q / 2 whatever the damping, spring, inductance and inertance.
+    rng = np.random.default_rng(RNG_SEED + 2)
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    n = 200
+    designs = {"R_e": 10 ** rng.uniform(-1, 2, n), "M": 2 * np.pi / rng.uniform(5e-3, 20e-3, n),
+               "k2": rng.uniform(1e4, 4e4, n), "c_0": rng.uniform(0, 800, n),
+               "L": rng.uniform(1e-4, 5e-3, n), "J": rng.uniform(0, 1e-4, n)}
+    res = batch_evaluate_objects(car, tr, road, SPEED, designs)
+    expected = car.k1 * road.intensity(SPEED) / 2.0
+    np.testing.assert_allclose(res.indices["power_mechanical_W"], expected, rtol=1e-9)
+    parts = sum(res.indices[k] for k in ("power_electrical_W", "power_coil_loss_W",
+                                         "power_parasitic_W", "power_passive_W"))
+    np.testing.assert_allclose(parts, expected, rtol=1e-9)
+
+
+def test_unstable_designs_are_flagged_with_inf_and_a_warning():
+    car = _car()
+    road = ro.Road.iso8608_class("C")
+    structure = model_structure(car, ro.ViscousDamper(c=1388.0), road, "iso2631")
+    values = model_parameters(car, ro.ViscousDamper(c=1388.0), road, SPEED)
+    c = np.array([1388.0, -50.0, 900.0, 2000.0])
+    k2 = np.array([20053.0, 20053.0, -30000.0, 15000.0])
+    with pytest.warns(RuntimeWarning, match=r"2 of 4 designs are not asymptotically stable "
+                                            r"\(first: design 1, c=-50"):
+        res = batch_evaluate(structure, values, {"c": c, "k2": k2})
+    assert res.stable.tolist() == [True, False, False, True]
+    for k, v in res.indices.items():
+        assert np.all(np.isinf(v[~res.stable])), k
+        assert np.all(np.isfinite(v[res.stable])), k
+    ref = ro.evaluate(dataclasses.replace(car, k2=15000.0), ro.ViscousDamper(c=2000.0), road,
+                      SPEED).indices()
+    for k, v in res.indices.items():
+        assert v[3] == pytest.approx(ref[k], rel=1e-9, abs=1e-15)
+
+
+def test_stability_flag_agrees_with_eigenvalues():
+    rng = np.random.default_rng(RNG_SEED + 3)
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    structure = model_structure(car, tr, road, "iso2631")
+    values = model_parameters(car, tr, road, SPEED)
+    n = 40
+    designs = {"c_0": rng.uniform(-2500, 500, n), "k2": rng.uniform(-2e4, 4e4, n)}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = batch_evaluate(structure, values, designs)
+    expected = []
+    for j in range(n):
+        v = dict(values, c_0=designs["c_0"][j], k2=designs["k2"][j])
+        eig = np.linalg.eigvals(assemble(structure, v).A)
+        expected.append(bool(eig.real.max() < 0))
+    assert 5 < sum(expected) < n - 5          # the sample has both kinds
+    assert res.stable.tolist() == expected
+
+
+def test_result_is_read_only_and_labelled():
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    res = batch_evaluate_objects(car, tr, road, SPEED, {"R_e": [1.0, 10.0]})
+    assert len(res) == 2
+    with pytest.raises(ValueError):
+        res.indices["power_electrical_W"][0] = 0.0
+    with pytest.raises(ValueError):
+        res.designs["R_e"][0] = 0.0
+    assert res.units["power_electrical_W"] == "W"
+    assert res.design(1)["R_e"] == 10.0 and res.design(1)["stable"] is True
+    assert res.fixed["M"] == pytest.approx(2 * math.pi / 0.010)
+    with pytest.raises(ParameterError, match="index 'power' is not in this result"):
+        res.index("power")
+
+
+def test_evaluator_is_reusable_across_batch_sizes():
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    ev = BatchEvaluator(model_structure(car, tr, road, "iso2631"),
+                        model_parameters(car, tr, road, SPEED), ("R_e",))
+    one = ev({"R_e": [4.0]})
+    many = ev({"R_e": np.linspace(1.0, 10.0, 7)})
+    assert many.indices["power_electrical_W"][2] == pytest.approx(
+        one.indices["power_electrical_W"][0], rel=1e-12)
+
+
+@pytest.fixture()
+def transducer_setup():
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    return model_structure(car, tr, road, "iso2631"), model_parameters(car, tr, road, SPEED)
+
+
+def test_mismatched_lengths_are_an_error(transducer_setup):
+    structure, values = transducer_setup
+    with pytest.raises(ParameterError, match=r"equal lengths; got R_e: 3, M: 2"):
+        batch_evaluate(structure, values, {"R_e": [1.0, 2.0, 3.0], "M": [600.0, 700.0]})
+
+
+def test_unknown_parameter_is_an_error(transducer_setup):
+    structure, values = transducer_setup
+    with pytest.raises(ParameterError, match=r"unknown design parameter 'lead'.*allowed: .*R_e"):
+        batch_evaluate(structure, values, {"lead": [0.01]})
+    with pytest.raises(ParameterError, match=r"unknown design parameter 'c'"):
+        batch_evaluate(structure, values, {"c": [1000.0]})   # a damper's, not a transducer's
+    ev = BatchEvaluator(structure, values, ("R_e",))
+    with pytest.raises(ParameterError, match=r"unknown design parameter 'k2'; this evaluator "
+                                             r"varies: R_e"):
+        ev({"R_e": [1.0], "k2": [2e4]})
+    with pytest.raises(ParameterError, match=r"designs has no values for R_e"):
+        ev({})
+
+
+def test_bad_values_are_errors(transducer_setup):
+    structure, values = transducer_setup
+    with pytest.raises(ParameterError, match=r"design values of R_e must be finite; got nan at "
+                                             r"design 1"):
+        batch_evaluate(structure, values, {"R_e": [1.0, math.nan]})
+    with pytest.raises(ParameterError, match=r"non-empty 1-D array; got shape \(2, 2\)"):
+        batch_evaluate(structure, values, {"R_e": [[1.0, 2.0], [3.0, 4.0]]})
+    with pytest.raises(ParameterError, match=r"design 0 \(L=0\) gives a non-finite model"):
+        batch_evaluate(structure, values, {"L": [0.0]})
+    with pytest.raises(ParameterError, match="at least one parameter"):
+        batch_evaluate(structure, values, {})
