@@ -77,6 +77,7 @@ from .h2 import INDEX_UNITS, indices_from_covariance
 from .model import ModelStructure, Suspension, assemble, model_parameters, model_structure
 from .params import QuarterCar
 from .road import Road
+from .weighting import comfort_filter
 
 __all__ = ["BatchResult", "BatchEvaluator", "batch_evaluate", "batch_evaluate_objects"]
 
@@ -144,6 +145,76 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]]) -> list[list[Any]]:
+    """Solve L x = rhs symbolically (CasADi SX scalars) by sparse Gaussian elimination.
+
+    The elimination order is fixed once, by threshold Markowitz pivoting on the sparsity of
+    ``L`` and the magnitudes of a representative numeric matrix ``L0`` (a pivot must be at least
+    0.1 of the largest entry of its column in ``L0``; among those the least fill is chosen).
+    Only structurally nonzero entries are operated on, so the expression graph stays small.
+    A design far from the representative can meet a poor pivot: callers check the residual.
+
+    Parameters
+    ----------
+    L : list of list of casadi.SX
+        Square matrix, (m, m) scalars.
+    L0 : numpy.ndarray
+        Numeric values of L at a representative design, (m, m).
+    rhs : list of list of casadi.SX
+        Right-hand sides, (m, r) scalars.
+
+    Returns
+    -------
+    list of list of casadi.SX
+        The solution, (m, r) scalars.
+    """
+    m = len(L)
+    L = [row[:] for row in L]
+    rhs = [row[:] for row in rhs]
+    L0 = np.array(L0, dtype=float)
+    rows, cols = list(range(m)), list(range(m))
+    nonzero = [[not L[i][j].is_zero() for j in range(m)] for i in range(m)]
+    order = []
+    for _ in range(m):
+        best = None
+        for j in cols:
+            colmax = max(abs(L0[i, j]) for i in rows)
+            count_j = sum(nonzero[i][j] for i in rows) - 1
+            for i in rows:
+                if not nonzero[i][j] or abs(L0[i, j]) < 0.1 * colmax:
+                    continue
+                fill = (sum(nonzero[i][c] for c in cols) - 1) * count_j
+                key = (fill, -abs(L0[i, j]) / colmax if colmax > 0 else 0.0)
+                if best is None or key < best[0]:
+                    best = (key, i, j)
+        if best is None:
+            raise ModelError("batch evaluation: structurally singular linear system")
+        _, pi, pj = best
+        rows.remove(pi)
+        cols.remove(pj)
+        order.append((pi, pj))
+        for i in rows:
+            if not nonzero[i][pj]:
+                continue
+            f = L[i][pj] / L[pi][pj]
+            f0 = L0[i, pj] / L0[pi, pj] if L0[pi, pj] != 0 else 0.0
+            for c in cols:
+                if nonzero[pi][c]:
+                    L[i][c] = L[i][c] - f * L[pi][c]
+                    L0[i, c] -= f0 * L0[pi, c]
+                    nonzero[i][c] = True
+            rhs[i] = [a - f * b for a, b in zip(rhs[i], rhs[pi])]
+            nonzero[i][pj] = False
+    x: list[Any] = [None] * m
+    for pi, pj in reversed(order):
+        acc = rhs[pi]
+        for c in range(m):
+            if c != pj and x[c] is not None and nonzero[pi][c]:
+                acc = [a - L[pi][c] * b for a, b in zip(acc, x[c])]
+        x[pj] = [a / L[pi][pj] for a in acc]
+    return x
+
+
 def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Solve M x = b for a batch: M (m, m, K), b (m, r, K) -> x (m, r, K).
 
@@ -179,12 +250,27 @@ def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _op_tables() -> tuple[dict[int, Any], dict[int, Any]]:
+    """numpy ufuncs (all taking ``out=``) for the CasADi SX operations the models use."""
     import casadi as ca
     import scipy.special
 
+    def assign(x: Any, out: np.ndarray) -> np.ndarray:
+        np.copyto(out, x)
+        return out
+
+    def twice(x: Any, out: np.ndarray) -> np.ndarray:
+        return np.multiply(x, 2.0, out=out)
+
+    def inverse(x: Any, out: np.ndarray) -> np.ndarray:
+        return np.divide(1.0, x, out=out)
+
+    def if_else_zero(c: Any, x: Any, out: np.ndarray) -> np.ndarray:
+        np.copyto(out, np.where(np.asarray(c) != 0, x, 0.0))
+        return out
+
     unary = {
-        ca.OP_ASSIGN: lambda x: x, ca.OP_NEG: np.negative, ca.OP_SQRT: np.sqrt,
-        ca.OP_SQ: np.square, ca.OP_TWICE: lambda x: 2.0 * x, ca.OP_INV: lambda x: 1.0 / x,
+        ca.OP_ASSIGN: assign, ca.OP_NEG: np.negative, ca.OP_SQRT: np.sqrt,
+        ca.OP_SQ: np.square, ca.OP_TWICE: twice, ca.OP_INV: inverse,
         ca.OP_EXP: np.exp, ca.OP_LOG: np.log, ca.OP_FABS: np.abs, ca.OP_SIGN: np.sign,
         ca.OP_ERF: scipy.special.erf, ca.OP_SIN: np.sin, ca.OP_COS: np.cos, ca.OP_TAN: np.tan,
         ca.OP_TANH: np.tanh, ca.OP_EXPM1: np.expm1, ca.OP_LOG1P: np.log1p,
@@ -193,8 +279,7 @@ def _op_tables() -> tuple[dict[int, Any], dict[int, Any]]:
         ca.OP_ADD: np.add, ca.OP_SUB: np.subtract, ca.OP_MUL: np.multiply,
         ca.OP_DIV: np.divide, ca.OP_POW: np.power, ca.OP_CONSTPOW: np.power,
         ca.OP_FMIN: np.minimum, ca.OP_FMAX: np.maximum, ca.OP_ATAN2: np.arctan2,
-        ca.OP_HYPOT: np.hypot, ca.OP_COPYSIGN: np.copysign,
-        ca.OP_IF_ELSE_ZERO: lambda c, x: np.where(c != 0, x, 0.0),
+        ca.OP_HYPOT: np.hypot, ca.OP_COPYSIGN: np.copysign, ca.OP_IF_ELSE_ZERO: if_else_zero,
     }
     return unary, binary
 
@@ -243,22 +328,32 @@ class _Replay:
                                  f"{function.name()!r}")
         self.program = program
 
+    #: Points evaluated per pass: the work arrays of one pass stay in the processor's cache.
+    CHUNK = 16384
+
     def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
         """Evaluate for N points: ``inputs[i]`` has shape (nnz_in(i), N)."""
         N = inputs[0].shape[-1]
-        work: list[Any] = [0.0] * max(self.size_w, 1)
         outs = [np.zeros((n, N)) for n in self.n_out]
-        for kind, a, b, c in self.program:
-            if kind == "bin":
-                work[a] = b(work[c[0]], work[c[1]])
-            elif kind == "un":
-                work[a] = b(work[c])
-            elif kind == "in":
-                work[a] = inputs[b][c]
-            elif kind == "const":
-                work[a] = b
-            else:
-                outs[b][c] = work[a]
+        size = min(N, self.CHUNK)
+        bufs = [np.empty(size) for _ in range(max(self.size_w, 1))]
+        for start in range(0, N, size):
+            stop = min(start + size, N)
+            if stop - start != size:
+                bufs = [np.empty(stop - start) for _ in bufs]
+            chunk = [x[:, start:stop] for x in inputs]
+            work: list[Any] = [0.0] * len(bufs)
+            for kind, a, b, c in self.program:
+                if kind == "bin":
+                    work[a] = b(work[c[0]], work[c[1]], out=bufs[a])
+                elif kind == "un":
+                    work[a] = b(work[c], out=bufs[a])
+                elif kind == "in":
+                    work[a] = chunk[b][c]
+                elif kind == "const":
+                    work[a] = b
+                else:
+                    outs[b][c, start:stop] = work[a]
         return outs
 
 
@@ -277,11 +372,40 @@ def _positive_definite(P: np.ndarray) -> np.ndarray:
     return ok
 
 
+def _rank_one_input(system: Any, A21: Any, B2: Any, n1: int) -> tuple[Any, Any, Any] | None:
+    """(b_f, c_a, d_a) if the filter block is driven by the body acceleration only.
+
+    True for the builder's comfort weighting (A21 = b_f c_a, B2 = b_f d_a with c_a, d_a the
+    body-acceleration row of C and D); checked entry by entry on the expression graph, None if
+    it does not hold.
+    """
+    import casadi as ca
+
+    k = system.output_index("body_acceleration")
+    c_a = system.C[k, :n1]
+    d_a = system.D[k, 0]
+    b_f = np.asarray(comfort_filter(system.structure.weighting).B, dtype=float)[:, 0]
+
+    def same(entry: Any, coef: float, value: Any) -> bool:
+        if coef == 0.0 or value.is_zero():
+            return bool(entry.is_zero())
+        return bool(ca.is_equal(entry, coef * value, 2))
+
+    for r in range(len(b_f)):
+        if not same(B2[r], b_f[r], d_a):
+            return None
+        for c in range(n1):
+            if not same(A21[r, c], b_f[r], c_a[c]):
+                return None
+    return b_f, c_a, d_a
+
+
 class BatchEvaluator:
     """Evaluates every index for batches of designs of one model structure.
 
-    Built once (CasADi functions, index maps, the filter's eigendecomposition), then called
-    with arrays of the varying parameter values.
+    Built once (the CasADi expression graph from parameters to indices, the filter's
+    eigendecomposition, the elimination orders), then called with arrays of the varying
+    parameter values.
 
     Parameters
     ----------
@@ -289,7 +413,9 @@ class BatchEvaluator:
         The structure all designs share (:func:`regenopt.model.model_structure`).
     values : mapping of str to float
         Values of every parameter the structure needs (:func:`regenopt.model.model_parameters`)
-        in SI units; those named in ``varying`` are replaced per design.
+        in SI units. Those named in ``varying`` are replaced per design; their values here
+        make the representative design that fixes the elimination order (any stable design;
+        the result does not depend on it beyond round-off).
     varying : sequence of str
         Names of the parameters that vary across designs, from
         ``structure.parameter_names()`` (e.g. ``("R_e", "M", "k2")``).
@@ -297,7 +423,7 @@ class BatchEvaluator:
     Raises
     ------
     ParameterError
-        For an empty or unknown ``varying`` name, or a missing or non-finite fixed value.
+        For an empty or unknown ``varying`` name, or a missing or non-finite value.
     ModelError
         If the structure is not block triangular as expected, or has white-noise feed-through
         into an index (tyre damping with an inerter).
@@ -305,7 +431,21 @@ class BatchEvaluator:
     See Also
     --------
     batch_evaluate : build and call in one go.
+
+    Notes
+    -----
+    Fast path: the three blocks of the covariance (module Notes) are written as CasADi SX
+    expressions of the design parameters, the linear systems solved by a sparse elimination
+    in a fixed order (:func:`_sparse_solve`), X substituted into
+    :func:`regenopt.h2.indices_from_covariance`, and the resulting graph replayed for all
+    designs at once (:class:`_Replay`). Every design's vehicle and cross blocks are then
+    checked by their residuals; a design whose relative residual exceeds 1e-10 (a poor pivot
+    far from the representative design) is recomputed by the robust path, Gaussian
+    elimination with partial pivoting per design (:func:`_solve`), vectorised as well.
     """
+
+    #: Relative residual of the vehicle or cross block above which a design is recomputed.
+    RESIDUAL_TOLERANCE = 1e-10
 
     def __init__(self, structure: ModelStructure, values: Mapping[str, float],
                  varying: Sequence[str]) -> None:
@@ -323,22 +463,20 @@ class BatchEvaluator:
                     f"allowed: {', '.join(allowed)}")
         if len(set(varying)) != len(varying):
             raise ParameterError(f"varying names a parameter twice: {', '.join(varying)}")
-        fixed: dict[str, float] = {}
+        numeric: dict[str, float] = {}
         for name in allowed:
-            if name in varying:
-                continue
             if name not in values:
                 raise ParameterError(f"values has no entry for {name!r} (needed by the model)")
             v = float(values[name])
             if not np.isfinite(v):
                 raise ParameterError(f"{name} must be finite; got {v!r}")
-            fixed[name] = v
+            numeric[name] = v
         self.structure = structure
         self.varying = varying
-        self.fixed = fixed
+        self.fixed = {k: v for k, v in numeric.items() if k not in varying}
 
         p = ca.SX.sym("p", len(varying))
-        sym_values: dict[str, Any] = dict(fixed)
+        sym_values: dict[str, Any] = dict(self.fixed)
         sym_values.update({name: p[i] for i, name in enumerate(varying)})
         system = assemble(structure, sym_values, backend="casadi")
         states = system.states
@@ -350,15 +488,26 @@ class BatchEvaluator:
             raise ModelError("batch evaluation expects the comfort filter states last")
         A = system.A
         Bw = system.B[:, 0]
+        self.n1, self.n2 = n1, n2
+
+        # --- the model's design-dependent entries (structural nonzeros), numeric at p0 -----
+        def entries(block: Any) -> tuple[list[tuple[int, int]], Any]:
+            where = [(i, j) for i in range(block.shape[0]) for j in range(block.shape[1])
+                     if not block[i, j].is_zero()]
+            return where, ca.vertcat(*[block[i, j] for i, j in where]) if where else ca.SX(0, 1)
+
+        a11_at, a11 = entries(A[:n1, :n1])
+        model_out = [a11, ca.densify(Bw[:n1]), ca.densify(ca.SX(system.q))]
+        self._a11_at = tuple(np.array(a11_at).T)
+        self._a21_at = None
         if n2:
             upper = A[:n1, n1:]
             if not all(upper[i, j].is_zero() for i in range(n1) for j in range(n2)):
                 raise ModelError("batch evaluation expects no coupling from the comfort filter "
                                  "back into the vehicle (block-triangular A)")
-            A22 = A[n1:, n1:]
-            if not A22.is_constant():
+            if not A[n1:, n1:].is_constant():
                 raise ModelError("batch evaluation expects a constant comfort filter block")
-            A22 = np.array(ca.evalf(A22), dtype=float)
+            A22 = np.array(ca.evalf(A[n1:, n1:]), dtype=float)
             lam, V = np.linalg.eig(A22)
             if not np.all(lam.real < 0):
                 raise ModelError("the comfort filter is not asymptotically stable")
@@ -368,50 +517,38 @@ class BatchEvaluator:
             for i, li in enumerate(lam):
                 if li.imag < 0:
                     continue
-                if li.imag > 0:
-                    partner = [j for j, lj in enumerate(lam) if lj == np.conj(li)
-                               and np.array_equal(V[:, j], np.conj(V[:, i]))]
-                    if not partner:
-                        reps, weights = list(range(n2)), [1.0] * n2
-                        break
+                if li.imag > 0 and not any(
+                        lj == np.conj(li) and np.array_equal(V[:, j], np.conj(V[:, i]))
+                        for j, lj in enumerate(lam)):
+                    reps, weights = list(range(n2)), [1.0] * n2
+                    break
                 reps.append(i)
                 weights.append(2.0 if li.imag > 0 else 1.0)
-            self._lam = lam
-            self._V = V
+            self._A22, self._lam, self._V = A22, lam, V
             self._Vinv = np.linalg.inv(V)
             self._reps = np.array(reps)
             self._rep_V = V[:, reps] * np.array(weights)
-        self.n1, self.n2 = n1, n2
-
-        # the model's design-dependent entries: A11, A21 (structural nonzeros only), B, q
-        def entries(block: Any) -> tuple[list[tuple[int, int]], Any]:
-            where = [(i, j) for i in range(block.shape[0]) for j in range(block.shape[1])
-                     if not block[i, j].is_zero()]
-            return where, ca.vertcat(*[block[i, j] for i, j in where]) if where else ca.SX(0, 1)
-
-        a11_at, a11 = entries(A[:n1, :n1])
-        outs = [a11, ca.densify(Bw[:n1]), ca.densify(ca.SX(system.q))]
-        self._a11_at = tuple(np.array(a11_at).T)
-        if n2:
             a21_at, a21 = entries(A[n1:, :n1])
             self._a21_at = tuple(np.array(a21_at).T) if a21_at else None
-            outs += [a21, ca.densify(Bw[n1:])]
-        self._model = _Replay(ca.Function("batch_model", [p], outs))
+            model_out += [a21, ca.densify(Bw[n1:])]
+        model = ca.Function("batch_model", [p], model_out)
+        self._model = _Replay(model)
+        p0 = np.array([[numeric[k]] for k in varying])
+        out0 = self._model(p0)
 
-        X = ca.SX.sym("X", n, n)
+        # --- robust path: indices of X (used entries only), pivoted numeric solves ---------
+        Xs = ca.SX.sym("X", n, n)
         try:
-            idx = indices_from_covariance(system, X, backend="casadi")
+            idx = indices_from_covariance(system, Xs, backend="casadi")
         except ModelError as exc:
             raise ModelError(f"batch evaluation is not available for this structure: {exc}; "
                              "use regenopt.h2.evaluate per design") from None
         self.index_names = tuple(idx)
         expr = ca.vertcat(*idx.values())
-        used = sorted(set(ca.jacobian(expr, ca.vec(X)).sparsity().get_col()))
+        used = sorted(set(ca.jacobian(expr, ca.vec(Xs)).sparsity().get_col()))
         self._x_at = (np.array([c % n for c in used]), np.array([c // n for c in used]))
-        self._indices = _Replay(ca.Function("batch_indices", [p, ca.vec(X)[used]], [expr]))
+        self._indices = _Replay(ca.Function("batch_indices", [p, ca.vec(Xs)[used]], [expr]))
 
-        # symmetric vectorisation of X11 -> A11 X11 + X11 A11ᵀ, as a sparse map from the
-        # structurally nonzero entries of A11 to the (ne x ne) operator matrix
         pairs = [(i, j) for i in range(n1) for j in range(i, n1)]
         ne = len(pairs)
         number = np.empty((n1, n1), dtype=int)
@@ -431,6 +568,141 @@ class BatchEvaluator:
             (np.ones(len(rows)), (rows, cols)), shape=(ne * ne, len(a11_at)))
         self._pairs = np.array(pairs)
         self._number = number
+
+        # --- fast path: the whole chain p -> X -> indices as one SX graph --------------------
+        op0 = (self._lyap @ out0[0]).reshape(ne, ne)
+        A11s = A[:n1, :n1]
+        q = system.q
+        op = [[ca.SX(0) for _ in range(ne)] for _ in range(ne)]
+        coo = self._lyap.tocoo()
+        for r, c, times in zip(coo.row, coo.col, coo.data):
+            e, u = divmod(int(r), ne)
+            k, m = a11_at[int(c)]
+            op[e][u] = op[e][u] + float(times) * A11s[k, m]
+        rhs = [[-q * Bw[k] * Bw[l], ca.SX(-1.0 if k == l else 0.0)] for k, l in pairs]
+        sol = _sparse_solve(op, op0, rhs)
+        X11 = ca.SX(n1, n1)
+        P11 = ca.SX(n1, n1)
+        for i in range(n1):
+            for j in range(n1):
+                X11[i, j] = sol[number[i, j]][0]
+                P11[i, j] = sol[number[i, j]][1]
+        X = ca.SX(n, n)
+        X[:n1, :n1] = X11
+        fast_out = [ca.vertcat(*[P11[i, j] for i, j in pairs]),
+                    ca.vertcat(*[X11[i, j] for i, j in pairs])]
+        if n2:
+            A21 = A[n1:, :n1]
+            B1, B2 = Bw[:n1], Bw[n1:]
+            A11_0 = np.zeros((n1, n1))
+            A11_0[self._a11_at] = out0[0][:, 0]
+            # the constant linear map Q22 -> X22 of the filter block, X22 = K(Q22)
+            K = np.real(np.einsum("ai,bj,ij,ic,jd->abcd", V, V,
+                                  -1.0 / (lam[:, None] + lam[None, :]), self._Vinv,
+                                  self._Vinv, optimize=True))
+
+            def shifted_solve(i: int, rhs_re: Any, rhs_im: Any) -> tuple[Any, Any]:
+                """(λ_i I + A11)⁻¹ (rhs_re + j rhs_im), real form when λ_i is complex."""
+                a, b = lam[i].real, lam[i].imag
+                shifted = [[A11s[r, c] + (a if r == c else 0.0) for c in range(n1)]
+                           for r in range(n1)]
+                if b == 0.0:
+                    y = _sparse_solve(shifted, A11_0 + a * np.eye(n1),
+                                      [[rhs_re[r]] for r in range(n1)])
+                    return ca.vertcat(*[v[0] for v in y]), ca.SX.zeros(n1, 1)
+                Msx = [[ca.SX(0) for _ in range(2 * n1)] for _ in range(2 * n1)]
+                for r in range(n1):
+                    for c in range(n1):
+                        Msx[r][c] = Msx[r + n1][c + n1] = shifted[r][c]
+                    Msx[r][r + n1] = ca.SX(-b)
+                    Msx[r + n1][r] = ca.SX(b)
+                M0 = np.block([[A11_0 + a * np.eye(n1), -b * np.eye(n1)],
+                               [b * np.eye(n1), A11_0 + a * np.eye(n1)]])
+                y = _sparse_solve(Msx, M0, [[rhs_re[r]] for r in range(n1)]
+                                  + [[rhs_im[r] if rhs_im is not None else ca.SX(0)]
+                                     for r in range(n1)])
+                return (ca.vertcat(*[v[0] for v in y[:n1]]),
+                        ca.vertcat(*[v[0] for v in y[n1:]]))
+
+            X21 = ca.SX(n2, n1)
+            factor = _rank_one_input(system, A21, B2, n1)
+            if factor is not None:
+                # the filter is driven by one signal a = c_a x1 + d_a w: A21 = b_f c_a and
+                # B2 = b_f d_a, so R = b_f hᵀ with h = X11 c_aᵀ + q d_a B1 (one real
+                # right-hand side per filter pole) and Q22 = b_f gᵀ + g b_fᵀ + q d_a² b_f b_fᵀ
+                # with g = X21 c_aᵀ
+                b_f, c_a, d_a = factor
+                h = ca.mtimes(X11, c_a.T) + q * d_a * B1
+                R = ca.mtimes(ca.DM(b_f), h.T)
+                beta = self._Vinv @ b_f
+                for i, wV in zip(self._reps, self._rep_V.T):
+                    z_re, z_im = shifted_solve(int(i), h, None)
+                    u = -beta[i] * wV
+                    X21 = X21 + ca.mtimes(ca.DM(u.real), z_re.T) - ca.mtimes(ca.DM(u.imag),
+                                                                            z_im.T)
+                g = ca.mtimes(X21, c_a.T)
+                G = np.einsum("abck,c->abk", K, b_f) + np.einsum("abkd,d->abk", K, b_f)
+                kappa = np.einsum("abcd,c,d->ab", K, b_f, b_f)
+                for a in range(n2):
+                    for b in range(a, n2):
+                        X[n1 + a, n1 + b] = X[n1 + b, n1 + a] = (
+                            ca.mtimes(ca.DM(G[a, b]).T, g) + q * d_a * d_a * kappa[a, b])
+            else:
+                R = ca.mtimes(A21, X11) + q * ca.mtimes(B2, B1.T)
+                for i, wV in zip(self._reps, self._rep_V.T):
+                    s = -self._Vinv[i]  # S = -V⁻¹ R, row i
+                    y_re, y_im = shifted_solve(int(i), ca.mtimes(ca.DM(s.real).T, R).T,
+                                               ca.mtimes(ca.DM(s.imag).T, R).T)
+                    X21 = X21 + ca.mtimes(ca.DM(wV.real), y_re.T) - ca.mtimes(ca.DM(wV.imag),
+                                                                              y_im.T)
+                Q22 = ca.mtimes(A21, X21.T)
+                Q22 = Q22 + Q22.T + q * ca.mtimes(B2, B2.T)
+                q_at = [(c, d) for c in range(n2) for d in range(c, n2)
+                        if not Q22[c, d].is_zero()]
+                for a in range(n2):
+                    for b in range(a, n2):
+                        # X22[a, b] over the nonzero Q22[c, d], c <= d (Q22 symmetric)
+                        terms = [(K[a, b, c, d] + (K[a, b, d, c] if c != d else 0.0))
+                                 * Q22[c, d] for c, d in q_at]
+                        X[n1 + a, n1 + b] = X[n1 + b, n1 + a] = (
+                            ca.sum1(ca.vertcat(*terms)) if terms else 0.0)
+            X[n1:, :n1] = X21
+            X[:n1, n1:] = X21.T
+            cross = ca.mtimes(ca.DM(self._A22), X21) + ca.mtimes(X21, A11s.T) + R
+            fast_out += [ca.vec(cross), ca.vec(X21), ca.vec(R)]
+        # residuals of the vehicle block (X11 and the stability certificate P)
+        res_x = [sum((op[e][u] * sol[u][0] for u in range(ne) if not op[e][u].is_zero()),
+                     ca.SX(0)) - rhs[e][0] for e in range(ne)]
+        res_p = [sum((op[e][u] * sol[u][1] for u in range(ne) if not op[e][u].is_zero()),
+                     ca.SX(0)) - rhs[e][1] for e in range(ne)]
+        fast_out += [ca.vertcat(*res_x), ca.vertcat(*res_p)]
+        fast_idx = indices_from_covariance(system, X, backend="casadi")
+        fast = ca.Function("batch_fast", [p], model_out + fast_out
+                           + [ca.vertcat(*fast_idx.values())])
+        self._fast = _Replay(fast)
+        self._n_model = len(model_out)
+
+    def _check(self, out: list[np.ndarray], fast: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Stability flags of the fast path, and the designs to recompute (large residual).
+
+        A residual is measured against the size of the terms of its equation,
+        max|A| max|X| + max|right-hand side| (per design).
+        """
+        def peak(a: np.ndarray) -> np.ndarray:
+            return np.max(np.abs(a), axis=0)
+
+        P, X11 = fast[0], fast[1]
+        res_x, res_p = fast[-2], fast[-1]
+        a11 = peak(out[0])
+        stable = _positive_definite(P[self._number])
+        worst = np.maximum(peak(res_x) / (2 * a11 * peak(X11) + out[2][0] * peak(out[1]) ** 2),
+                           peak(res_p) / (2 * a11 * peak(P) + 1.0))
+        if self.n2:
+            cross, X21, R = fast[2], fast[3], fast[4]
+            scale = (np.max(np.abs(self._A22)) + a11) * peak(X21) + peak(R)
+            worst = np.maximum(worst, peak(cross) / scale)
+        redo = ~(worst <= self.RESIDUAL_TOLERANCE)
+        return stable & ~redo, redo
 
     def _covariance(self, out: list[np.ndarray], N: int) -> tuple[np.ndarray, np.ndarray]:
         """State covariances X (n, n, N) block by block, and the stability flags (N,)."""
@@ -526,19 +798,24 @@ class BatchEvaluator:
                 + ", ".join(f"{k}: {v}" for k, v in lengths.items()))
         N = next(iter(lengths.values()))
         P = np.vstack([arrays[k] for k in self.varying])
-        n1, n2 = self.n1, self.n2
         with np.errstate(all="ignore"):
-            out = self._model(P)
+            outs = self._fast(P)
+        out = outs[:self._n_model]
         finite = np.all(np.isfinite(np.vstack(out)), axis=0)
         if not finite.all():
             j = int(np.flatnonzero(~finite)[0])
             desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
             raise ParameterError(f"design {j} ({desc}) gives a non-finite model (a zero mass, "
                                  "inductance or resistance?)")
+        values = outs[-1]
         with np.errstate(all="ignore"):
-            X, stable = self._covariance(out, N)
-            X[:, :, ~stable] = np.eye(n1 + n2)[:, :, None]  # harmless; overwritten by inf
-            values = self._indices(P, X[self._x_at])[0]
+            stable, redo = self._check(out, outs[self._n_model:-1])
+            if redo.any():
+                sub = [o[:, redo] for o in out]
+                X, stable_r = self._covariance(sub, int(redo.sum()))
+                X[:, :, ~stable_r] = np.eye(self.n1 + self.n2)[:, :, None]
+                values[:, redo] = self._indices(P[:, redo], X[self._x_at])[0]
+                stable[redo] = stable_r
         values[:, ~stable] = np.inf
         if np.isnan(values).any():
             j = int(np.flatnonzero(np.isnan(values).any(axis=0))[0])
