@@ -372,6 +372,35 @@ def _positive_definite(P: np.ndarray) -> np.ndarray:
     return ok
 
 
+def _design_arrays(designs: Mapping[str, Any], varying: Sequence[str]) -> dict[str, np.ndarray]:
+    """The design values as validated 1-D float arrays of equal length, keyed as ``varying``."""
+    unknown = [k for k in designs if k not in varying]
+    if unknown:
+        raise ParameterError(
+            f"unknown design parameter {unknown[0]!r}; this evaluator varies: "
+            f"{', '.join(varying)}")
+    missing = [k for k in varying if k not in designs]
+    if missing:
+        raise ParameterError(f"designs has no values for {', '.join(missing)}")
+    arrays: dict[str, np.ndarray] = {}
+    for name in varying:
+        a = np.asarray(designs[name], dtype=float)
+        if a.ndim != 1 or a.size == 0:
+            raise ParameterError(
+                f"design values of {name} must be a non-empty 1-D array; got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            bad = int(np.flatnonzero(~np.isfinite(a))[0])
+            raise ParameterError(f"design values of {name} must be finite; got {float(a[bad])!r} "
+                                 f"at design {bad}")
+        arrays[name] = a
+    lengths = {k: v.size for k, v in arrays.items()}
+    if len(set(lengths.values())) != 1:
+        raise ParameterError(
+            "design arrays must have equal lengths; got "
+            + ", ".join(f"{k}: {v}" for k, v in lengths.items()))
+    return arrays
+
+
 def _rank_one_input(system: Any, A21: Any, B2: Any, n1: int) -> tuple[Any, Any, Any] | None:
     """(b_f, c_a, d_a) if the filter block is driven by the body acceleration only.
 
@@ -772,31 +801,8 @@ class BatchEvaluator:
         """
         import casadi as ca
 
-        unknown = [k for k in designs if k not in self.varying]
-        if unknown:
-            raise ParameterError(
-                f"unknown design parameter {unknown[0]!r}; this evaluator varies: "
-                f"{', '.join(self.varying)}")
-        missing = [k for k in self.varying if k not in designs]
-        if missing:
-            raise ParameterError(f"designs has no values for {', '.join(missing)}")
-        arrays: dict[str, np.ndarray] = {}
-        for name in self.varying:
-            a = np.asarray(designs[name], dtype=float)
-            if a.ndim != 1 or a.size == 0:
-                raise ParameterError(
-                    f"design values of {name} must be a non-empty 1-D array; got shape {a.shape}")
-            if not np.all(np.isfinite(a)):
-                bad = int(np.flatnonzero(~np.isfinite(a))[0])
-                raise ParameterError(f"design values of {name} must be finite; got {float(a[bad])!r} "
-                                     f"at design {bad}")
-            arrays[name] = a
-        lengths = {k: v.size for k, v in arrays.items()}
-        if len(set(lengths.values())) != 1:
-            raise ParameterError(
-                "design arrays must have equal lengths; got "
-                + ", ".join(f"{k}: {v}" for k, v in lengths.items()))
-        N = next(iter(lengths.values()))
+        arrays = _design_arrays(designs, self.varying)
+        N = next(iter(arrays.values())).size
         P = np.vstack([arrays[k] for k in self.varying])
         with np.errstate(all="ignore"):
             outs = self._fast(P)
@@ -865,7 +871,13 @@ def batch_evaluate(structure: ModelStructure, values: Mapping[str, float],
     Building the evaluator costs some milliseconds; for repeated batches of the same varying
     parameters keep a :class:`BatchEvaluator` and call it.
     """
-    return BatchEvaluator(structure, values, tuple(designs))(designs)
+    names = tuple(designs)
+    allowed = structure.parameter_names()
+    unknown = [k for k in names if k not in allowed]
+    if unknown or not names:
+        BatchEvaluator(structure, values, names)  # raises the error naming the parameter
+    _design_arrays(designs, names)  # input errors before the (costlier) build
+    return BatchEvaluator(structure, values, names)(designs)
 
 
 def batch_evaluate_objects(vehicle: QuarterCar, suspension: Suspension, road: Road,

@@ -149,11 +149,22 @@ def test_stability_flag_agrees_with_eigenvalues():
     assert res.stable.tolist() == expected
 
 
-def test_result_is_read_only_and_labelled():
+@pytest.fixture(scope="module")
+def transducer_setup():
     car = _car()
     tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
     road = ro.Road.iso8608_class("C")
-    res = batch_evaluate_objects(car, tr, road, SPEED, {"R_e": [1.0, 10.0]})
+    return model_structure(car, tr, road, "iso2631"), model_parameters(car, tr, road, SPEED)
+
+
+@pytest.fixture(scope="module")
+def load_evaluator(transducer_setup):
+    """The reference transducer model with the load resistance R_e varying."""
+    return BatchEvaluator(*transducer_setup, ("R_e",))
+
+
+def test_result_is_read_only_and_labelled(load_evaluator):
+    res = load_evaluator({"R_e": [1.0, 10.0]})
     assert len(res) == 2
     with pytest.raises(ValueError):
         res.indices["power_electrical_W"][0] = 0.0
@@ -166,24 +177,25 @@ def test_result_is_read_only_and_labelled():
         res.index("power")
 
 
-def test_evaluator_is_reusable_across_batch_sizes():
-    car = _car()
-    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
-    road = ro.Road.iso8608_class("C")
-    ev = BatchEvaluator(model_structure(car, tr, road, "iso2631"),
-                        model_parameters(car, tr, road, SPEED), ("R_e",))
+def test_fallback_path_agrees_with_fast_path(load_evaluator, monkeypatch):
+    # the robust path (pivoted elimination per design) is what a design with a large residual
+    # gets; force it for all designs and compare with the fast path (a second method)
+    designs = {"R_e": np.geomspace(0.1, 100.0, 9)}
+    fast = load_evaluator(designs)
+    monkeypatch.setattr(load_evaluator, "RESIDUAL_TOLERANCE", -1.0)
+    robust = load_evaluator(designs)
+    for k in fast.indices:
+        np.testing.assert_allclose(robust.indices[k], fast.indices[k], rtol=1e-10, atol=1e-16)
+
+
+def test_evaluator_is_reusable_across_batch_sizes(load_evaluator):
+    ev = load_evaluator
     one = ev({"R_e": [4.0]})
     many = ev({"R_e": np.linspace(1.0, 10.0, 7)})
     assert many.indices["power_electrical_W"][2] == pytest.approx(
         one.indices["power_electrical_W"][0], rel=1e-12)
 
 
-@pytest.fixture()
-def transducer_setup():
-    car = _car()
-    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
-    road = ro.Road.iso8608_class("C")
-    return model_structure(car, tr, road, "iso2631"), model_parameters(car, tr, road, SPEED)
 
 
 def test_mismatched_lengths_are_an_error(transducer_setup):
@@ -192,13 +204,13 @@ def test_mismatched_lengths_are_an_error(transducer_setup):
         batch_evaluate(structure, values, {"R_e": [1.0, 2.0, 3.0], "M": [600.0, 700.0]})
 
 
-def test_unknown_parameter_is_an_error(transducer_setup):
+def test_unknown_parameter_is_an_error(transducer_setup, load_evaluator):
     structure, values = transducer_setup
     with pytest.raises(ParameterError, match=r"unknown design parameter 'lead'.*allowed: .*R_e"):
         batch_evaluate(structure, values, {"lead": [0.01]})
     with pytest.raises(ParameterError, match=r"unknown design parameter 'c'"):
         batch_evaluate(structure, values, {"c": [1000.0]})   # a damper's, not a transducer's
-    ev = BatchEvaluator(structure, values, ("R_e",))
+    ev = load_evaluator
     with pytest.raises(ParameterError, match=r"unknown design parameter 'k2'; this evaluator "
                                              r"varies: R_e"):
         ev({"R_e": [1.0], "k2": [2e4]})
