@@ -173,43 +173,41 @@ def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]]) -> l
     rhs = [row[:] for row in rhs]
     L0 = np.array(L0, dtype=float)
     rows, cols = list(range(m)), list(range(m))
-    nonzero = [[not L[i][j].is_zero() for j in range(m)] for i in range(m)]
+    nonzero = np.array([[not L[i][j].is_zero() for j in range(m)] for i in range(m)])
     order = []
     for _ in range(m):
-        best = None
-        for j in cols:
-            colmax = max(abs(L0[i, j]) for i in rows)
-            count_j = sum(nonzero[i][j] for i in rows) - 1
-            for i in rows:
-                if not nonzero[i][j] or abs(L0[i, j]) < 0.1 * colmax:
-                    continue
-                fill = (sum(nonzero[i][c] for c in cols) - 1) * count_j
-                key = (fill, -abs(L0[i, j]) / colmax if colmax > 0 else 0.0)
-                if best is None or key < best[0]:
-                    best = (key, i, j)
-        if best is None:
+        sub = nonzero[np.ix_(rows, cols)]
+        mag = np.abs(L0[np.ix_(rows, cols)])
+        colmax = mag.max(axis=0)
+        fill = np.outer(sub.sum(axis=1) - 1, sub.sum(axis=0) - 1)
+        allowed = sub & (mag >= 0.1 * colmax)
+        if not allowed.any():
             raise ModelError("batch evaluation: structurally singular linear system")
-        _, pi, pj = best
+        rel = np.where(colmax > 0, mag / np.where(colmax > 0, colmax, 1.0), 0.0)
+        # least fill first, then the largest pivot relative to its column
+        key = np.where(allowed, fill - rel / 2.0, np.inf)
+        r_best, c_best = np.unravel_index(int(np.argmin(key)), key.shape)
+        pi, pj = rows[r_best], cols[c_best]
         rows.remove(pi)
         cols.remove(pj)
         order.append((pi, pj))
         for i in rows:
-            if not nonzero[i][pj]:
+            if not nonzero[i, pj]:
                 continue
             f = L[i][pj] / L[pi][pj]
             f0 = L0[i, pj] / L0[pi, pj] if L0[pi, pj] != 0 else 0.0
             for c in cols:
-                if nonzero[pi][c]:
+                if nonzero[pi, c]:
                     L[i][c] = L[i][c] - f * L[pi][c]
                     L0[i, c] -= f0 * L0[pi, c]
-                    nonzero[i][c] = True
+                    nonzero[i, c] = True
             rhs[i] = [a - f * b for a, b in zip(rhs[i], rhs[pi])]
-            nonzero[i][pj] = False
+            nonzero[i, pj] = False
     x: list[Any] = [None] * m
     for pi, pj in reversed(order):
         acc = rhs[pi]
         for c in range(m):
-            if c != pj and x[c] is not None and nonzero[pi][c]:
+            if c != pj and x[c] is not None and nonzero[pi, c]:
                 acc = [a - L[pi][c] * b for a, b in zip(acc, x[c])]
         x[pj] = [a / L[pi][pj] for a in acc]
     return x
@@ -250,7 +248,7 @@ def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _op_tables() -> tuple[dict[int, Any], dict[int, Any]]:
-    """numpy ufuncs (all taking ``out=``) for the CasADi SX operations the models use."""
+    """numpy ufuncs (output array as last positional argument) for the CasADi SX operations."""
     import casadi as ca
     import scipy.special
 
@@ -259,10 +257,10 @@ def _op_tables() -> tuple[dict[int, Any], dict[int, Any]]:
         return out
 
     def twice(x: Any, out: np.ndarray) -> np.ndarray:
-        return np.multiply(x, 2.0, out=out)
+        return np.multiply(x, 2.0, out)
 
     def inverse(x: Any, out: np.ndarray) -> np.ndarray:
-        return np.divide(1.0, x, out=out)
+        return np.divide(1.0, x, out)
 
     def if_else_zero(c: Any, x: Any, out: np.ndarray) -> np.ndarray:
         np.copyto(out, np.where(np.asarray(c) != 0, x, 0.0))
@@ -328,7 +326,7 @@ class _Replay:
                                  f"{function.name()!r}")
         self.program = program
 
-    #: Points evaluated per pass: the work arrays of one pass stay in the processor's cache.
+    #: Points evaluated per pass (bounds the memory of the work arrays).
     CHUNK = 16384
 
     def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
@@ -345,9 +343,9 @@ class _Replay:
             work: list[Any] = [0.0] * len(bufs)
             for kind, a, b, c in self.program:
                 if kind == "bin":
-                    work[a] = b(work[c[0]], work[c[1]], out=bufs[a])
+                    work[a] = b(work[c[0]], work[c[1]], bufs[a])
                 elif kind == "un":
-                    work[a] = b(work[c], out=bufs[a])
+                    work[a] = b(work[c], bufs[a])
                 elif kind == "in":
                     work[a] = chunk[b][c]
                 elif kind == "const":

@@ -229,3 +229,16 @@ def test_bad_values_are_errors(transducer_setup):
         batch_evaluate(structure, values, {"L": [0.0]})
     with pytest.raises(ParameterError, match="at least one parameter"):
         batch_evaluate(structure, values, {})
+
+
+def test_benchmark_script_smoke(tmp_path, capsys):
+    from studies.benchmarks import batch_vs_control
+
+    out = tmp_path / "benchmarks.md"
+    assert batch_vs_control.main(["--sizes", "30", "--control-designs", "2", "--repeats", "1",
+                                  "--out", str(out)]) == 0
+    text = out.read_text()
+    assert text.startswith("## Batch evaluation vs python-control")
+    assert "| `BatchEvaluator`, N = 30 |" in text and "control.norm" in text
+    agreement = float(text.split("on the timed designs: ")[1].rstrip().rstrip("."))
+    assert agreement < 1e-8          # batch comfort index vs python-control's H2 norm
