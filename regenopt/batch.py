@@ -2,12 +2,12 @@
 
 A design optimiser, a Monte Carlo tolerance study or a grid sweep evaluates thousands of designs
 of the *same* :class:`~regenopt.model.ModelStructure` that differ only in a few parameter values
-(``R_e``, ``M``, ``k2``, ``c_0``, ``q`` ...). :class:`BatchEvaluator` builds the model once in
-CasADi form from THE model builder (:func:`regenopt.model.assemble`) with the varying values as
-symbols, and the indices once from THE index formulas
-(:func:`regenopt.h2.indices_from_covariance`, CasADi backend); per batch it evaluates both for
-all designs in one call and solves the Lyapunov equation vectorised over the designs, exploiting
-the block-triangular structure of the model instead of one dense Kronecker system.
+(``R_e``, ``M``, ``k2``, ``c_0``, ``q`` ...). :class:`BatchEvaluator` assembles the model once
+in CasADi form from THE model builder (:func:`regenopt.model.assemble`) with the varying values
+as symbols, writes the stationary covariance as an expression of them, exploiting the
+block-triangular structure of the model instead of one dense Kronecker system, substitutes it
+into THE index formulas (:func:`regenopt.h2.indices_from_covariance`, CasADi backend) and
+evaluates the resulting expression graph for all designs at once.
 
 Notes
 -----
@@ -20,13 +20,30 @@ and the stationary covariance X = [[X11, X21ᵀ], [X21, X22]] of A X + X Aᵀ + 
 block by block:
 
 1. vehicle block, A11 X11 + X11 A11ᵀ + q B1 B1ᵀ = 0: the n1 (n1 + 1)/2 unknowns of the
-   symmetric X11 (at most 21) from one linear system per design, solved by Gaussian elimination
-   with partial pivoting vectorised over the designs;
-2. cross block, A22 X21 + X21 A11ᵀ + (A21 X11 + q B2 B1ᵀ) = 0: with the constant
+   symmetric X11 (at most 21) from one sparse linear system (the symmetric vectorisation of
+   the Lyapunov operator);
+2. cross block, A22 X21 + X21 A11ᵀ + R = 0, R = A21 X11 + q B2 B1ᵀ: with the constant
    eigendecomposition A22 = V Λ V⁻¹ and X21 = V Y, row i of Y solves
-   (λ_i I + A11) Y_iᵀ = -(V⁻¹ R)_iᵀ, an n1 x n1 complex system per design and filter pole;
+   (λ_i I + A11) Y_iᵀ = -(V⁻¹ R)_iᵀ, one n1 x n1 complex system per filter pole (one per
+   conjugate pair; in real form). The builder drives the filter by the body acceleration
+   a = c_a x1 + d_a w only, so A21 = b_f c_a and B2 = b_f d_a (checked on the expression
+   graph); then R = b_f hᵀ with h = X11 c_aᵀ + q d_a B1 and each pole needs one solve with the
+   real right-hand side h;
 3. filter block, A22 X22 + X22 A22ᵀ + Q22 = 0 with Q22 = A21 X21ᵀ + X21 A21ᵀ + q B2 B2ᵀ:
-   X22 = V Z Vᵀ with Z_ij = -(V⁻¹ Q22 V⁻ᵀ)_ij / (λ_i + λ_j), elementwise.
+   X22 = V Z Vᵀ with Z_ij = -(V⁻¹ Q22 V⁻ᵀ)_ij / (λ_i + λ_j), elementwise; a constant linear
+   map of Q22, applied to the few vectors Q22 is made of.
+
+The linear systems of steps 1 and 2 are solved symbolically, by sparse Gaussian elimination in
+an order fixed once (threshold Markowitz pivoting at the representative design given to the
+evaluator), so the graph from parameters to indices has a few thousand scalar operations. It
+is evaluated for N designs by :class:`_Replay`: one numpy operation over the N designs per
+instruction of the CasADi function, the same operations in the same order as CasADi's own
+virtual machine, without its per-point conversions (``casadi.Function.map`` costs about
+100 ns per number converted). Every design's vehicle and cross blocks are then checked by
+their residuals; a design with a relative residual above
+:attr:`BatchEvaluator.RESIDUAL_TOLERANCE` (a poor pivot far from the representative design)
+is recomputed by the robust path: numeric blocks with Gaussian elimination with partial
+pivoting per design, vectorised over the designs (:func:`_solve`), and the index graph of X.
 
 Stability (the full A is Hurwitz iff A11 is, A22 being a fixed stable filter) is decided by
 Lyapunov's theorem, at the cost of one more right-hand side in step 1: A11 is Hurwitz iff the
@@ -35,12 +52,11 @@ LDLᵀ factorisation). Unstable designs get ``stable = False`` and ``inf`` indic
 :class:`RuntimeWarning`. Near the stability margin this test and the eigenvalue test of
 :func:`regenopt.h2.covariance` (margin 1e-12 relative) may disagree.
 
-The indices are :func:`regenopt.h2.indices_from_covariance` itself: its CasADi form with the
-varying parameters and the entries of X as symbols is wrapped in one ``casadi.Function`` and
-evaluated for all designs at once, so the quadratic forms (through the model's C rows) and the
-power formulas are the library's, not a copy. One consequence: CasADi has no ``erfc``, so that
-path computes the lift-off probability as 1 - erf(...), accurate to about 1e-16 *absolutely*
-(a probability below ~1e-16 comes out as 0).
+The indices are :func:`regenopt.h2.indices_from_covariance` itself, evaluated on the CasADi
+expression of X, so the quadratic forms (through the model's C rows) and the power formulas
+are the library's, not a copy. One consequence: CasADi has no ``erfc``, so that path computes
+the lift-off probability as 1 - erf(...), accurate to about 1e-16 *absolutely* (a probability
+below ~1e-16 comes out as 0 where :func:`regenopt.h2.evaluate` gives the tiny value).
 
 Not supported: structures whose indices have white-noise feed-through (tyre damping c1 > 0
 together with an inerter J > 0); :class:`~regenopt.errors.ModelError` says so.
