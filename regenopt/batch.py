@@ -30,8 +30,8 @@ block by block:
    graph); then R = b_f hᵀ with h = X11 c_aᵀ + q d_a B1 and each pole needs one solve with the
    real right-hand side h;
 3. filter block, A22 X22 + X22 A22ᵀ + Q22 = 0 with Q22 = A21 X21ᵀ + X21 A21ᵀ + q B2 B2ᵀ:
-   X22 = V Z Vᵀ with Z_ij = -(V⁻¹ Q22 V⁻ᵀ)_ij / (λ_i + λ_j), elementwise; a constant linear
-   map of Q22, applied to the few vectors Q22 is made of.
+   X22 = V Z Vᵀ with Z_ij = -(V⁻¹ Q22 V⁻ᵀ)_ij / (λ_i + λ_j), elementwise; a constant
+   linear map of Q22, applied to the few vectors Q22 is made of.
 
 The linear systems of steps 1 and 2 are solved symbolically, by sparse Gaussian elimination in
 an order fixed once (threshold Markowitz pivoting at the representative design given to the
@@ -672,8 +672,8 @@ class BatchEvaluator:
             if factor is not None:
                 # the filter is driven by one signal a = c_a x1 + d_a w: A21 = b_f c_a and
                 # B2 = b_f d_a, so R = b_f hᵀ with h = X11 c_aᵀ + q d_a B1 (one real
-                # right-hand side per filter pole) and Q22 = b_f gᵀ + g b_fᵀ + q d_a² b_f b_fᵀ
-                # with g = X21 c_aᵀ
+                # right-hand side per filter pole) and
+                # Q22 = b_f gᵀ + g b_fᵀ + q d_a² b_f b_fᵀ with g = X21 c_aᵀ
                 b_f, c_a, d_a = factor
                 h = ca.mtimes(X11, c_a.T) + q * d_a * B1
                 R = ca.mtimes(ca.DM(b_f), h.T)
@@ -725,7 +725,8 @@ class BatchEvaluator:
         self._fast = _Replay(fast)
         self._n_model = len(model_out)
 
-    def _check(self, out: list[np.ndarray], fast: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    def _check(self, out: list[np.ndarray],
+               fast: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Stability flags of the fast path, and the designs to recompute (large residual).
 
         A residual is measured against the size of the terms of its equation,
@@ -812,9 +813,9 @@ class BatchEvaluator:
         ParameterError
             For a missing or unknown name, arrays of different lengths or dimensions, or
             non-finite values (also in the assembled model, e.g. a zero mass).
+        ModelError
+            If an index of a stable design comes out NaN (e.g. an efficiency 0/0).
         """
-        import casadi as ca
-
         arrays = _design_arrays(designs, self.varying)
         N = next(iter(arrays.values())).size
         P = np.vstack([arrays[k] for k in self.varying])
@@ -869,21 +870,23 @@ def batch_evaluate(structure: ModelStructure, values: Mapping[str, float],
         Values of every parameter of the structure [SI units]
         (:func:`regenopt.model.model_parameters`); those in ``designs`` are overridden.
     designs : mapping of str to array_like
-        One 1-D array of N values per varying parameter [SI units].
+        Names of the varying parameters, each with a 1-D array of its N values [SI units].
 
     Returns
     -------
     BatchResult
+        Indices of all designs; ``stable`` flags the asymptotically stable ones.
 
     Raises
     ------
     ParameterError
-        See :class:`BatchEvaluator` and :meth:`BatchEvaluator.__call__`.
+        For bad names or values (see :class:`BatchEvaluator`, :meth:`BatchEvaluator.__call__`),
+        checked before the evaluator is built.
 
     Notes
     -----
-    Building the evaluator costs some milliseconds; for repeated batches of the same varying
-    parameters keep a :class:`BatchEvaluator` and call it.
+    Building the evaluator takes a few tenths of a second; for repeated batches of the same
+    varying parameters keep a :class:`BatchEvaluator` and call it.
     """
     names = tuple(designs)
     allowed = structure.parameter_names()
