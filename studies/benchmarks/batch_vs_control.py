@@ -176,6 +176,13 @@ def report(r: dict, command: str) -> str:
                      + " | ".join(f"{t / r['batch'][n]:.0f}x" for n in r["sizes"]) + " |")
     lines += [
         "",
+        "How: `regenopt.batch` writes the covariance of the block-triangular model (road and "
+        "vehicle block, cross block, constant comfort-filter block) as one CasADi expression "
+        "graph of the varying parameters, substitutes it into "
+        "`regenopt.h2.indices_from_covariance` and evaluates the graph for all designs with one "
+        "numpy operation per instruction; python-control solves one dense Lyapunov equation per "
+        "norm.",
+        "",
         "Building the evaluator (once per "
         f"model structure and set of varying parameters) took {r['build_s']:.2f} s. Largest "
         "relative difference between the batch comfort index and `control.norm` on the timed "
