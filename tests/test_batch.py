@@ -76,6 +76,28 @@ def test_passive_damper_with_tyre_damping_cutoff_matches_evaluate(weighting):
     _check_against_evaluate(res, car, ro.ViscousDamper(c=1388.0), road, SPEED, weighting)
 
 
+def test_ideal_transducer_without_inductance_or_inertia_matches_evaluate():
+    # L = 0, J = 0: four vehicle states; the Zuo-Nayfeh filter has a real pole
+    rng = np.random.default_rng(RNG_SEED + 4)
+    car = _car()
+    tr = dataclasses.replace(ro.get_transducer("ref-ballscrew").with_load(5.0), L=0.0, J=0.0)
+    road = ro.Road.iso8608_class("B")
+    designs = {"R_e": 10 ** rng.uniform(-1, 2, 5), "c_p": rng.uniform(50, 300, 5)}
+    res = batch_evaluate_objects(car, tr, road, SPEED, designs, weighting="zuo-nayfeh")
+    assert not res.structure.inductance and not res.structure.inerter
+    _check_against_evaluate(res, car, tr, road, SPEED, "zuo-nayfeh")
+
+
+def test_white_noise_feed_through_is_reported():
+    # tyre damping with an inerter: the body acceleration has a white-noise feed-through
+    car = _car(c1=100.0)
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    with pytest.raises(ro.ModelError, match=r"not available for this structure: output "
+                                            r"'body_acceleration' has a direct feed-through"):
+        batch_evaluate_objects(car, tr, road, SPEED, {"R_e": [1.0]})
+
+
 def test_varying_road_intensity_matches_evaluate_at_each_speed():
     car = _car()
     tr = ro.get_transducer("ref-ballscrew").with_load(3.0)
