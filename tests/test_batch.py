@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import pickle
 import warnings
 
 import numpy as np
@@ -197,6 +198,8 @@ def test_result_is_read_only_and_labelled(load_evaluator):
     assert res.fixed["M"] == pytest.approx(2 * math.pi / 0.010)
     with pytest.raises(ParameterError, match="index 'power' is not in this result"):
         res.index("power")
+    again = pickle.loads(pickle.dumps(res))
+    np.testing.assert_array_equal(again.indices["stroke_rms_m"], res.indices["stroke_rms_m"])
 
 
 def test_fallback_path_agrees_with_fast_path(load_evaluator, monkeypatch):
