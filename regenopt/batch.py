@@ -38,11 +38,11 @@ an order fixed once (threshold Markowitz pivoting at the representative design g
 evaluator), so the graph from parameters to indices has a few thousand scalar operations. It
 is evaluated for N designs by :class:`_Replay`: one numpy operation over the N designs per
 instruction of the CasADi function, the same operations in the same order as CasADi's own
-virtual machine, without its per-point conversions (``casadi.Function.map`` costs about
-100 ns per number converted). Every design's vehicle and cross blocks are then checked by
-their residuals; a design with a relative residual above
-:attr:`BatchEvaluator.RESIDUAL_TOLERANCE` (a poor pivot far from the representative design)
-is recomputed by the robust path: numeric blocks with Gaussian elimination with partial
+virtual machine, without its per-number conversions between numpy and CasADi (measured here:
+0.1 s for the 6e5 numbers of 10 000 covariances, more than the whole batch evaluation).
+Every design's vehicle and cross blocks are then checked by their residuals; a design with a
+relative residual above :attr:`BatchEvaluator.RESIDUAL_TOLERANCE` (a poor pivot far from the
+representative design) is recomputed by the robust path: numeric blocks with Gaussian elimination with partial
 pivoting per design, vectorised over the designs (:func:`_solve`), and the index graph of X.
 
 Stability (the full A is Hurwitz iff A11 is, A22 being a fixed stable filter) is decided by
