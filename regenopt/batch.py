@@ -42,8 +42,9 @@ virtual machine, without its per-number conversions between numpy and CasADi (me
 0.1 s for the 6e5 numbers of 10 000 covariances, more than the whole batch evaluation).
 Every design's vehicle and cross blocks are then checked by their residuals; a design with a
 relative residual above :attr:`BatchEvaluator.RESIDUAL_TOLERANCE` (a poor pivot far from the
-representative design) is recomputed by the robust path: numeric blocks with Gaussian elimination with partial
-pivoting per design, vectorised over the designs (:func:`_solve`), and the index graph of X.
+representative design) is recomputed by the robust path: numeric blocks with Gaussian
+elimination with partial pivoting per design, vectorised over the designs (:func:`_solve`),
+and the index graph of X.
 
 Stability (the full A is Hurwitz iff A11 is, A22 being a fixed stable filter) is decided by
 Lyapunov's theorem, at the cost of one more right-hand side in step 1: A11 is Hurwitz iff the
