@@ -677,14 +677,24 @@ class BatchEvaluator:
                 # Q22 = b_f gᵀ + g b_fᵀ + q d_a² b_f b_fᵀ with g = X21 c_aᵀ
                 b_f, c_a, d_a = factor
                 h = ca.mtimes(X11, c_a.T) + q * d_a * B1
-                R = ca.mtimes(ca.DM(b_f), h.T)
                 beta = self._Vinv @ b_f
+                # X21 itself is needed only if an index reads it (a filter with a direct
+                # term); Q22 needs g = X21 c_aᵀ = Σ_i Re(u_i c_a z_i) only
+                need_x21 = any((r < n1) != (c < n1) for r, c in zip(*self._x_at))
+                g = ca.SX.zeros(n2, 1)
+                shift_res, shift_sol = [], []
                 for i, wV in zip(self._reps, self._rep_V.T):
                     z_re, z_im = shifted_solve(int(i), h, None)
                     u = -beta[i] * wV
-                    X21 = X21 + ca.mtimes(ca.DM(u.real), z_re.T) - ca.mtimes(ca.DM(u.imag),
-                                                                            z_im.T)
-                g = ca.mtimes(X21, c_a.T)
+                    t_re, t_im = ca.mtimes(c_a, z_re), ca.mtimes(c_a, z_im)
+                    g = g + ca.DM(u.real) * t_re - ca.DM(u.imag) * t_im
+                    if need_x21:
+                        X21 = X21 + ca.mtimes(ca.DM(u.real), z_re.T) - ca.mtimes(
+                            ca.DM(u.imag), z_im.T)
+                    a, b = lam[i].real, lam[i].imag
+                    shift_res += [ca.mtimes(A11s, z_re) + a * z_re - b * z_im - h,
+                                  ca.mtimes(A11s, z_im) + a * z_im + b * z_re]
+                    shift_sol += [z_re, z_im]
                 G = np.einsum("abck,c->abk", K, b_f) + np.einsum("abkd,d->abk", K, b_f)
                 kappa = np.einsum("abcd,c,d->ab", K, b_f, b_f)
                 for a in range(n2):
@@ -712,8 +722,16 @@ class BatchEvaluator:
                             ca.sum1(ca.vertcat(*terms)) if terms else 0.0)
             X[n1:, :n1] = X21
             X[:n1, n1:] = X21.T
-            cross = ca.mtimes(ca.DM(self._A22), X21) + ca.mtimes(X21, A11s.T) + R
-            fast_out += [ca.vec(cross), ca.vec(X21), ca.vec(R)]
+            if factor is not None:
+                # residuals of the shifted solves (λ_i I + A11) z_i = h
+                self._cross_check = "shifted"
+                self._lam_peak = float(np.max(np.abs(lam)))
+                fast_out += [ca.vertcat(*shift_res), ca.vertcat(*shift_sol), h]
+            else:
+                # residual of the cross block's Sylvester equation
+                self._cross_check = "sylvester"
+                cross = ca.mtimes(ca.DM(self._A22), X21) + ca.mtimes(X21, A11s.T) + R
+                fast_out += [ca.vec(cross), ca.vec(X21), ca.vec(R)]
         # residuals of the vehicle block (X11 and the stability certificate P)
         res_x = [sum((op[e][u] * sol[u][0] for u in range(ne) if not op[e][u].is_zero()),
                      ca.SX(0)) - rhs[e][0] for e in range(ne)]
@@ -742,7 +760,10 @@ class BatchEvaluator:
         stable = _positive_definite(P[self._number])
         worst = np.maximum(peak(res_x) / (2 * a11 * peak(X11) + out[2][0] * peak(out[1]) ** 2),
                            peak(res_p) / (2 * a11 * peak(P) + 1.0))
-        if self.n2:
+        if self.n2 and self._cross_check == "shifted":
+            res, z, h = fast[2], fast[3], fast[4]
+            worst = np.maximum(worst, peak(res) / ((self._lam_peak + a11) * peak(z) + peak(h)))
+        elif self.n2:
             cross, X21, R = fast[2], fast[3], fast[4]
             scale = (np.max(np.abs(self._A22)) + a11) * peak(X21) + peak(R)
             worst = np.maximum(worst, peak(cross) / scale)

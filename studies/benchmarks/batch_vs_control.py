@@ -79,6 +79,7 @@ def run(sizes: Sequence[int], control_designs: int, seed: int,
     """Time the three methods; per-design times in seconds."""
     import control
 
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     car, tr, road, speed = reference_setup()
     structure = model_structure(car, tr, road, "iso2631")
     values = model_parameters(car, tr, road, speed)
@@ -130,7 +131,7 @@ def run(sizes: Sequence[int], control_designs: int, seed: int,
         "sizes": list(sizes), "batch": batch, "build_s": build_s, "control_one": one,
         "control_all": every, "control_outputs": len(rows), "evaluate": evaluate_s,
         "control_designs": control_designs, "agreement": agreement, "seed": seed,
-        "repeats": repeats, "q": values["q"], "R_e_representative": tr.R_e,
+        "repeats": repeats, "q": values["q"], "R_e_representative": tr.R_e, "load": load,
     }
 
 
@@ -156,7 +157,8 @@ def report(r: dict, command: str) -> str:
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}, numpy {np.__version__}; "
-        f"{datetime.date.today().isoformat()}.",
+        f"{datetime.date.today().isoformat()}; load average {r['load']:.1f} when it started "
+        "(other processes share the cores; all methods timed in the same run).",
         "",
         "| method | time per design [us] | all indices | "
         + " | ".join(f"batch N = {n} faster by" for n in r["sizes"]) + " |",
@@ -183,7 +185,9 @@ def report(r: dict, command: str) -> str:
         "numpy operation per instruction; python-control solves one dense Lyapunov equation per "
         "norm.",
         "",
-        "Building the evaluator (once per "
+        "The evaluator's representative design (it fixes the elimination order) is the preset "
+        "with R_e = regenopt.analytic.optimal_load_resistance(...) = "
+        f"{r['R_e_representative']:.3g} Ohm. Building the evaluator (once per "
         f"model structure and set of varying parameters) took {r['build_s']:.2f} s. Largest "
         "relative difference between the batch comfort index and `control.norm` on the timed "
         f"designs: {r['agreement']:.1e}.",
