@@ -27,9 +27,11 @@ block by block:
    (λ_i I + A11) Y_iᵀ = -(V⁻¹ R)_iᵀ, one n1 x n1 complex system per filter pole (one per
    conjugate pair; in real form). The builder drives the filter by the body acceleration
    a = c_a x1 + d_a w only, so A21 = b_f c_a and B2 = b_f d_a (checked on the expression
-   graph); then R = b_f hᵀ with h = X11 c_aᵀ + q d_a B1 and each pole needs one solve with the
-   real right-hand side h;
-3. filter block, A22 X22 + X22 A22ᵀ + Q22 = 0 with Q22 = A21 X21ᵀ + X21 A21ᵀ + q B2 B2ᵀ:
+   graph); then R = b_f hᵀ with h = X11 c_aᵀ + q d_a B1, each pole needs one solve
+   (λ_i I + A11) z_i = h with a real right-hand side, and the filter block needs only
+   g = X21 c_aᵀ = Σ_i Re(u_i c_a z_i) (u_i constant), X21 itself only if an index reads it;
+3. filter block, A22 X22 + X22 A22ᵀ + Q22 = 0 with Q22 = A21 X21ᵀ + X21 A21ᵀ + q B2 B2ᵀ
+   (= b_f gᵀ + g b_fᵀ + q d_a² b_f b_fᵀ):
    X22 = V Z Vᵀ with Z_ij = -(V⁻¹ Q22 V⁻ᵀ)_ij / (λ_i + λ_j), elementwise; a constant
    linear map of Q22, applied to the few vectors Q22 is made of.
 
@@ -40,9 +42,10 @@ is evaluated for N designs by :class:`_Replay`: one numpy operation over the N d
 instruction of the CasADi function, the same operations in the same order as CasADi's own
 virtual machine, without its per-number conversions between numpy and CasADi (measured here:
 0.1 s for the 6e5 numbers of 10 000 covariances, more than the whole batch evaluation).
-Every design's vehicle and cross blocks are then checked by their residuals; a design with a
-relative residual above :attr:`BatchEvaluator.RESIDUAL_TOLERANCE` (a poor pivot far from the
-representative design) is recomputed by the robust path: numeric blocks with Gaussian
+Every design's vehicle block (X11 and P below) and cross block (the shifted solves) are then
+checked by their residuals; a design with a relative residual above
+:attr:`BatchEvaluator.RESIDUAL_TOLERANCE` (a poor pivot far from the representative design)
+is recomputed by the robust path: numeric blocks with Gaussian
 elimination with partial pivoting per design, vectorised over the designs (:func:`_solve`),
 and the index graph of X.
 
