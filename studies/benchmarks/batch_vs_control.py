@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
+import math
 import os
 import platform
 import sys
@@ -87,12 +88,9 @@ def run(sizes: Sequence[int], control_designs: int, seed: int,
     t0 = time.perf_counter()
     evaluator = BatchEvaluator(structure, values, ("R_e", "M", "k2"))
     build_s = time.perf_counter() - t0
-    batch = {}
-    for n in sizes:
-        designs = sample_designs(n, seed)
-        evaluator(designs)  # warm-up
-        batch[n] = _best(lambda d=designs: evaluator(d), repeats) / n
-        print(f"batch N = {n}: {batch[n] * 1e6:.2f} us/design", file=sys.stderr)
+    batches = {n: sample_designs(n, seed) for n in sizes}
+    for d in batches.values():
+        evaluator(d)  # warm-up
 
     designs = sample_designs(control_designs, seed + 1)
     systems = []
@@ -110,20 +108,28 @@ def run(sizes: Sequence[int], control_designs: int, seed: int,
             for k in rows.values():
                 control.norm(s[k, 0], 2)
 
-    comfort_control = np.array(norms_one())
-    one = _best(norms_one, repeats) / control_designs
-    print(f"control.norm, one output: {one * 1e6:.1f} us/design", file=sys.stderr)
-    every = _best(norms_all, 1) / control_designs
-    print(f"control.norm, {len(rows)} outputs: {every * 1e6:.1f} us/design", file=sys.stderr)
-
     def per_design_evaluate() -> None:
         for j in range(control_designs):
             t = dataclasses.replace(tr, R_e=float(designs["R_e"][j]), M=float(designs["M"][j]))
             c = dataclasses.replace(car, k2=float(designs["k2"][j]))
             ro.evaluate(c, t, road, speed)
 
-    evaluate_s = _best(per_design_evaluate, 1) / control_designs
-    print(f"regenopt.h2.evaluate: {evaluate_s * 1e6:.1f} us/design", file=sys.stderr)
+    comfort_control = np.array(norms_one())
+    # rounds interleave the methods, so that a changing machine load hits all of them alike;
+    # each method's best round counts
+    batch = {n: math.inf for n in sizes}
+    one = every = evaluate_s = math.inf
+    for r in range(repeats):
+        for n, d in batches.items():
+            batch[n] = min(batch[n], _best(lambda d=d: evaluator(d), 1) / n)
+        one = min(one, _best(norms_one, 1) / control_designs)
+        if r < 2:
+            every = min(every, _best(norms_all, 1) / control_designs)
+            evaluate_s = min(evaluate_s, _best(per_design_evaluate, 1) / control_designs)
+        print(f"round {r + 1}/{repeats}: batch "
+              + ", ".join(f"N = {n} {batch[n] * 1e6:.2f}" for n in sizes)
+              + f" us/design; control.norm one output {one * 1e6:.1f}, {len(rows)} outputs "
+              f"{every * 1e6:.1f}; evaluate {evaluate_s * 1e6:.1f} us/design", file=sys.stderr)
 
     check = evaluator(designs).indices["comfort_weighted_rms_m_s2"]
     agreement = float(np.max(np.abs(check - comfort_control) / comfort_control))
@@ -145,7 +151,8 @@ def report(r: dict, command: str) -> str:
         "J = 3e-5 kg m^2, ISO 2631-1 Wk filter, ISO 8608 class C at 60 mph, "
         f"q = {r['q']:.4g} m^2/s),",
         "designs drawn from the reference box (R_e 0.1-100 Ohm log-uniform, lead 5-20 mm,",
-        f"k2 10-40 kN/m; seed {r['seed']}). Best of {r['repeats']} runs; python-control's norm",
+        f"k2 10-40 kN/m; seed {r['seed']}). Best of {r['repeats']} interleaved rounds (2 for the",
+        f"{r['control_outputs']}-output norms and evaluate); python-control's norm",
         "is timed alone on prebuilt `LinearSystem.to_statespace()` systems "
         f"({r['control_designs']} designs).",
         "",
@@ -204,7 +211,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="batch sizes N (default: 1000 10000)")
     parser.add_argument("--control-designs", type=int, default=200,
                         help="designs timed with control.norm and evaluate (default: 200)")
-    parser.add_argument("--repeats", type=int, default=5, help="timing repeats (default: 5)")
+    parser.add_argument("--repeats", type=int, default=9,
+                        help="interleaved timing rounds (default: 9)")
     parser.add_argument("--seed", type=int, default=4, help="random seed (default: 4)")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"),
                         help="markdown file to write (default: docs/benchmarks.md)")
