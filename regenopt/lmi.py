@@ -871,6 +871,7 @@ def bound_figure(
     *,
     fronts: Mapping[str, Sequence[tuple[float, float]]] | None = None,
     markers: Mapping[str, tuple[float, float]] | None = None,
+    limited: Mapping[str, Sequence[ActiveDesign]] | None = None,
     annotate_every: int = 3,
     title: str = "",
 ) -> Any:
@@ -889,6 +890,9 @@ def bound_figure(
         Label -> (comfort [m/s^2], handling [-]) points, drawn as lines in the given order.
     markers : mapping, optional
         Label -> one (comfort, handling) point, e.g. the nominal passive car.
+    limited : mapping, optional
+        Label -> further accurate designs (e.g. a bound under an RMS-force limit), drawn as
+        thin dashed lines on both panels, without annotations.
     annotate_every : int
         Annotate every k-th bound point.
     title : str
@@ -899,7 +903,10 @@ def bound_figure(
     """
     from .plotting import label_axis, new_figure
 
-    bad = [d.status for d in designs if not d.accurate]
+    extra = {label: sorted(ds, key=lambda d: d.indices["comfort_weighted_rms_m_s2"])
+             for label, ds in (limited or {}).items()}
+    bad = [d.status for d in [*designs, *(d for ds in extra.values() for d in ds)]
+           if not d.accurate]
     if bad:
         raise ParameterError(f"bound_figure() draws accurate designs only; got status {bad}")
     if not designs:
@@ -918,6 +925,10 @@ def bound_figure(
         ax.plot([x], [y], "o", color="0.3", ms=5, label=label)
     ax.plot(comfort, handling, "-", color="C3", marker="D", ms=3.5, lw=2.0,
             label="H2-optimal active bound (full state)")
+    for k, (label, ds) in enumerate(extra.items()):
+        ax.plot([d.indices["comfort_weighted_rms_m_s2"] for d in ds],
+                [d.indices["handling_rms"] for d in ds], ":", color=f"C{4 + k}", lw=2.2,
+                label=label)
     step = max(1, int(annotate_every))
     for k in range(0, len(pts), step):
         ax.annotate(f"{force[k]:.0f} N\n{-absorbed[k]:+.0f} W", (comfort[k], handling[k]),
@@ -933,6 +944,10 @@ def bound_figure(
         fig.suptitle(title, fontsize=9)
 
     ax2.plot(comfort, force, "-", marker="D", ms=3.5, color="C3", label="RMS actuator force")
+    for k, (label, ds) in enumerate(extra.items()):
+        ax2.plot([d.indices["comfort_weighted_rms_m_s2"] for d in ds],
+                 [d.actuator_force_rms_N for d in ds], ":", color=f"C{4 + k}", lw=2.2,
+                 label=label)
     label_axis(ax2, x=("ride comfort: weighted RMS body acceleration", "m/s^2"),
                y=("RMS actuator force", "N"))
     twin = ax2.twinx()

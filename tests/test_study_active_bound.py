@@ -16,6 +16,10 @@ def test_active_bound_study_small(tmp_path, capsys):
     bound = data["active_bound"]["points"]
     assert len(bound) == 4 and all(p["accurate"] for p in bound)
     assert data["passive_front"] and data["regenerative_front"]
+    limited = data["force_limited_bound"]
+    assert limited["force_rms_max_N"] == data["nominal_passive"]["force_rms_N"]
+    assert all(p["actuator_force_rms_N"] <= limited["force_rms_max_N"] * (1 + 1e-6)
+               for p in limited["points"])
     assert data["road"]["label"] == "ISO 8608 class C"
     assert "road power input k1 q / 2 = 123.40 W" in capsys.readouterr().out
 

@@ -19,6 +19,7 @@ import argparse
 import dataclasses
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -98,6 +99,7 @@ def regenerative_front(n: int, speed: float, road: Road) -> list[dict[str, Any]]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Declare the study's options (the sweep options are those of ``regenopt bound``)."""
+    from ..cli._common import number
     from ..cli.bound import add_sweep_options, integer
 
     parser.add_argument("--out", default="results/active_bound", metavar="DIR",
@@ -106,11 +108,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="grid points per design variable of the brute-force fronts "
                              "(default 36; k2 gets 2/3 of them)")
     add_sweep_options(parser, points=40)
+    parser.add_argument("--force-limit", type=number("N", "nonnegative"), default=None,
+                        metavar="N",
+                        help="also draw the bound under this RMS actuator force limit [N] "
+                             "(default: the nominal passive damper's RMS force; 0: none)")
 
 
 def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
               handling_ratio: tuple[float, float] = (3e-3, 5.0), stroke_weight: float = 1e-3,
-              force_weight: float = 1e-3) -> dict[str, Any]:
+              force_weight: float = 1e-3, force_limit: float | None = None
+              ) -> dict[str, Any]:
     """Compute the fronts and the bound, write ``active_bound.png`` and ``.json`` in ``out``.
 
     Returns
@@ -128,9 +135,19 @@ def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
     bound = active_front(plant, weights, progress=lambda k, n, d: print(
         f"  active bound: {k}/{n} ({d.status}, {d.passes} pass)", file=sys.stderr)
         if k % 4 == 0 or k == n else None)
+    nominal = evaluate(car, DAMPER_PRESETS[VEHICLE], road, speed)
+    limit = nominal.force_rms_N if force_limit is None else force_limit
+    limited: tuple = ()
+    if limit > 0:  # the same sweep with no force weight and the RMS force capped
+        capped = [dataclasses.replace(w, force=0.0) for w in weights]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            solved = active_front(plant, capped, force_rms_max=limit, on_inaccurate="warn")
+        limited = tuple(d for d in solved if d.accurate)
+        print(f"  force-limited bound: {len(limited)}/{len(solved)} accurate points "
+              f"(RMS force <= {limit:.0f} N)", file=sys.stderr)
     passive = passive_front(grid, speed, road)
     regen = regenerative_front(grid, speed, road)
-    nominal = evaluate(car, DAMPER_PRESETS[VEHICLE], road, speed)
 
     def xy(rows: list[dict[str, Any]]) -> list[tuple[float, float]]:
         return [(r["comfort_weighted_rms_m_s2"], r["handling_rms"]) for r in rows]
@@ -141,6 +158,8 @@ def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
                 f"regenerative front ({TRANSDUCER}: R_e, k2 grid)": xy(regen)},
         markers={"nominal passive car (c = 1388 N s/m)":
                  (nominal.comfort_weighted_rms_m_s2, nominal.handling_rms)},
+        limited={f"active bound, RMS force <= {limit:.0f} N (the nominal damper's)": limited}
+        if limited else None,
         title=f"{VEHICLE} quarter car, ISO 8608 class {ROAD_CLASS}, {SPEED_MPH:g} mph, "
               f"exact Wk, per corner; bound: no passive damper, weights stroke "
               f"{stroke_weight:g}, force {force_weight:g}",
@@ -155,12 +174,15 @@ def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
         passive_front=passive, regenerative_front=regen,
         nominal_passive=nominal.as_dict(),
         active_bound=front_record(bound, plant),
+        force_limited_bound=(front_record(limited, plant) | {"force_rms_max_N": limit}
+                             if limited else None),
     )
     js = write_json(Path(out) / "active_bound.json", record)
     # Karnopp: the road's mean power input is k1 q / 2 whatever the suspension
     road_power = ideal_quarter_car(car, DAMPER_PRESETS[VEHICLE].c,
                                    road.intensity(speed))["power_mechanical_W"]
-    return {"figure": png, "json": js, "bound": bound, "passive": passive,
+    return {"figure": png, "json": js, "bound": bound, "limited": limited,
+            "force_limit_N": limit, "passive": passive,
             "regenerative": regen, "nominal": nominal, "road_power_W": road_power,
             "road_intensity_q": road.intensity(speed)}
 
@@ -170,7 +192,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     res = run_study(args.out, grid=args.grid, points=args.points,
                     handling_ratio=tuple(args.handling_ratio),
-                    stroke_weight=args.stroke_weight, force_weight=args.force_weight)
+                    stroke_weight=args.stroke_weight, force_weight=args.force_weight,
+                    force_limit=args.force_limit)
     passive, regen, nominal = res["passive"], res["regenerative"], res["nominal"]
     print(f"road power input k1 q / 2 = {res['road_power_W']:.2f} W per corner "
           f"(q = {res['road_intensity_q']:.4e} m^2/s)")
@@ -180,12 +203,34 @@ def run_from_args(args: argparse.Namespace) -> int:
               f"{rows[0]['comfort_weighted_rms_m_s2']:.4f}.."
               f"{rows[-1]['comfort_weighted_rms_m_s2']:.4f} m/s^2, handling "
               f"{rows[-1]['handling_rms']:.4f}..{rows[0]['handling_rms']:.4f}")
-    pts = [(d.indices["comfort_weighted_rms_m_s2"], d.indices["handling_rms"])
-           for d in res["bound"]]
-    for label, rows in (("passive", passive), ("regenerative", regen)):
-        hit = sum(any(a <= r["comfort_weighted_rms_m_s2"] and b <= r["handling_rms"]
-                      for a, b in pts) for r in rows)
-        print(f"{label} front points dominated by a computed bound point: {hit}/{len(rows)}")
+    if res["limited"]:
+        lim = res["limited"]
+        c = [d.indices["comfort_weighted_rms_m_s2"] for d in lim]
+        h = [d.indices["handling_rms"] for d in lim]
+        print(f"force-limited bound (RMS force <= {res['force_limit_N']:.1f} N): {len(lim)} "
+              f"points, comfort {min(c):.4f}..{max(c):.4f} m/s^2, handling "
+              f"{min(h):.4f}..{max(h):.4f}, mean actuator power "
+              f"{min(d.actuator_power_W for d in lim):.3f}.."
+              f"{max(d.actuator_power_W for d in lim):.3f} W")
+    for what, designs in (("bound", res["bound"]),
+                          (f"force-limited bound (<= {res['force_limit_N']:.0f} N)",
+                           res["limited"])):
+        if not designs:
+            continue
+        pts = [(d.indices["comfort_weighted_rms_m_s2"], d.indices["handling_rms"])
+               for d in designs]
+        for label, rows in (("passive", passive), ("regenerative", regen)):
+            hit = sum(any(a <= r["comfort_weighted_rms_m_s2"] and b <= r["handling_rms"]
+                          for a, b in pts) for r in rows)
+            print(f"{label} front points dominated by a computed {what} point: "
+                  f"{hit}/{len(rows)}")
+    better = [d for d in res["limited"]
+              if d.indices["comfort_weighted_rms_m_s2"] <= nominal.comfort_weighted_rms_m_s2
+              and d.indices["handling_rms"] <= nominal.handling_rms]
+    if better:
+        print(f"nominal passive car dominated by {len(better)} force-limited bound points, "
+              f"RMS stroke {1e3 * min(d.indices['stroke_rms_m'] for d in better):.2f}.."
+              f"{1e3 * max(d.indices['stroke_rms_m'] for d in better):.2f} mm")
     print(f"nominal passive: comfort {nominal.comfort_weighted_rms_m_s2:.4f} m/s^2, handling "
           f"{nominal.handling_rms:.4f}, stroke {1e3 * nominal.stroke_rms_m:.2f} mm")
     print(f"wrote {res['figure']} and {res['json']} in {time.perf_counter() - start:.1f} s")
