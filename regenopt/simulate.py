@@ -1,0 +1,626 @@
+"""Time-domain simulation of the model by exact discretisation, and its statistics.
+
+The simulated model is THE model of :func:`regenopt.model.build_model`; nothing here writes
+a matrix of its own. Two inputs are supported, each discretised exactly (never Euler):
+
+white road velocity (:func:`simulate_white`)
+    w is white of intensity q. Over one step h the state moves as
+    x[k+1] = Φ x[k] + ε[k], Φ = e^{Ah}, with ε[k] Gaussian, independent, of covariance
+    Qd = ∫₀ʰ e^{Aτ} q B Bᵀ e^{Aᵀτ} dτ (Van Loan's block exponential). The first state is drawn
+    from the stationary covariance X of :func:`regenopt.h2.covariance`, so the sampled
+    process is stationary from the first sample and has exactly the continuous covariance at
+    every sample time — for any step h (the step only sets which times are sampled).
+sampled road profile (:func:`simulate_profile`, :func:`simulate_road`)
+    The road displacement x0 is known at the samples; between samples it is interpolated
+    linearly (first-order hold on displacement), which is a zero-order hold on the road
+    velocity ẋ0 = (x0[k+1] - x0[k])/h. That is the natural reconstruction of a displacement
+    record and it keeps x0 continuous (a zero-order hold on displacement would put Dirac
+    impulses into ẋ0). With a road cutoff state the model's input is w = ẋ0 + ω0 x0, which is
+    then linear within each step; both parts are integrated exactly with one block exponential
+    (Γ0 for the constant part, Γ1 for the ramp).
+
+The recursion runs in the complex Schur basis of Φ (unitary, so well conditioned): the state
+equation becomes triangular and each coordinate is one first-order recursion evaluated by
+:func:`scipy.signal.lfilter`, in chunks of time — no Python loop over steps.
+
+Indices are computed as the engine computes them: the time averages of the squares of the
+model's outputs (y = C x + D w through the model's own C and D rows) are handed to
+:func:`regenopt.h2.indices_from_covariance` (with the outputs as the "states"), so the
+combination of mean squares into RMS values, powers and efficiency is the one written in
+:mod:`regenopt.h2`. Confidence intervals are batch means (see :meth:`Simulation.confidence`).
+
+Examples
+--------
+>>> import regenopt as ro
+>>> from regenopt.simulate import simulate_white
+>>> car = ro.get_vehicle("zuo2013-midsize")
+>>> system = ro.build_model(car, ro.ViscousDamper(c=1388.0), ro.Road.zuo2013(64e-7),
+...                         ro.mph(60), weighting=None)
+>>> sim = simulate_white(system, duration=200.0, fs=200.0, seed=1)
+>>> sim.states.shape
+(40000, 4)
+>>> est, half = sim.confidence()["power_mechanical_W"]
+>>> abs(est - ro.evaluate(car, ro.ViscousDamper(c=1388.0), ro.Road.zuo2013(64e-7),
+...                       ro.mph(60), weighting=None).power_mechanical_W) < 3 * half
+True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import scipy.linalg
+import scipy.signal
+import scipy.stats
+
+from .errors import ModelError, ParameterError
+from .h2 import covariance, indices_from_covariance
+from .model import LinearSystem
+from .params import check_number
+from .profile import RoadProfile
+
+__all__ = [
+    "Discretisation",
+    "discretise",
+    "Simulation",
+    "simulate_white",
+    "simulate_profile",
+    "simulate_road",
+    "indices_from_mean_squares",
+    "batch_means",
+    "mean_square_standard_error",
+]
+
+#: Steps per chunk of the recursion (bounds the working memory, keeps arrays in cache).
+_CHUNK = 1 << 16
+
+
+@dataclass(frozen=True)
+class Discretisation:
+    """Exact discrete-time form of a numeric model over one step.
+
+    Attributes
+    ----------
+    step : float
+        Time step h [s].
+    Phi : numpy.ndarray
+        State transition e^{Ah}, (n, n).
+    Gamma0 : numpy.ndarray
+        ∫₀ʰ e^{Aσ} dσ B — response to an input constant over the step, (n,).
+    Gamma1 : numpy.ndarray
+        ∫₀ʰ e^{Aσ} (h - σ) dσ B — response to an input ramp w(τ) = τ over the step, (n,).
+    Qd : numpy.ndarray
+        Covariance of the state increment for white input of intensity q, (n, n):
+        Qd = ∫₀ʰ e^{Aτ} q B Bᵀ e^{Aᵀτ} dτ (Van Loan).
+    """
+
+    step: float
+    Phi: np.ndarray
+    Gamma0: np.ndarray
+    Gamma1: np.ndarray
+    Qd: np.ndarray
+
+
+def discretise(system: LinearSystem, step: float) -> Discretisation:
+    """Exact discretisation of ``system`` (numeric) over ``step`` [s].
+
+    Notes
+    -----
+    Φ, Γ0, Γ1 come from one block exponential,
+    exp([[A, B, 0], [0, 0, 1], [0, 0, 0]] h) = [[Φ, Γ0, Γ1], [0, 1, h], [0, 0, 1]].
+    Qd from Van Loan (1978): exp([[-A, q B Bᵀ], [0, Aᵀ]] h) = [[·, F12], [0, F22]],
+    Φ = F22ᵀ and Qd = F22ᵀ F12.
+
+    References
+    ----------
+    C. F. Van Loan, "Computing integrals involving the matrix exponential", IEEE Trans.
+    Automatic Control 23(3), 395-404, 1978.
+    """
+    h = check_number("step", step, unit="s", description="time step", positive=True)
+    A = np.asarray(system.A, dtype=float)
+    B = np.asarray(system.B, dtype=float)[:, :1]
+    n = A.shape[0]
+    big = np.zeros((n + 2, n + 2))
+    big[:n, :n] = A
+    big[:n, n] = B[:, 0]
+    big[n, n + 1] = 1.0
+    E = scipy.linalg.expm(big * h)
+    Phi, gamma0, gamma1 = E[:n, :n], E[:n, n].copy(), E[:n, n + 1].copy()
+    vl = np.zeros((2 * n, 2 * n))
+    vl[:n, :n] = -A
+    vl[:n, n:] = float(system.q) * (B @ B.T)
+    vl[n:, n:] = A.T
+    F = scipy.linalg.expm(vl * h)
+    Qd = F[n:, n:].T @ F[:n, n:]
+    return Discretisation(step=h, Phi=Phi, Gamma0=gamma0, Gamma1=gamma1,
+                          Qd=0.5 * (Qd + Qd.T))
+
+
+#: Largest condition number of the eigenvector matrix for the modal (diagonal) recursion;
+#: beyond it the recursion runs in the (unitary) complex Schur basis instead.
+_MODAL_CONDITION_LIMIT = 1e6
+
+
+def _propagate(Phi: np.ndarray, x0: np.ndarray, G: np.ndarray, drive: Any, n_steps: int
+               ) -> np.ndarray:
+    """States x[0..K-1] of x[k+1] = Φ x[k] + G e[k], with ``drive(k0, k1)`` -> e[k0:k1].
+
+    ``drive`` returns a real array of shape (G.shape[1], k1 - k0); it is called in order of
+    increasing k, so a random generator inside it gives a stream that depends on its seed only.
+    The recursion is diagonal in the eigenvector basis of Φ (one first-order
+    :func:`scipy.signal.lfilter` per eigenvalue, one per complex-conjugate pair); if that basis is
+    ill-conditioned it is triangular in the complex Schur basis instead.
+    """
+    lam, W = np.linalg.eig(Phi)
+    if np.linalg.cond(W) < _MODAL_CONDITION_LIMIT:
+        return _propagate_modal(lam, W, x0, G, drive, n_steps)
+    return _propagate_schur(Phi, x0, G, drive, n_steps)
+
+
+def _propagate_modal(lam: np.ndarray, W: np.ndarray, x0: np.ndarray, G: np.ndarray,
+                     drive: Any, n_steps: int) -> np.ndarray:
+    # keep real eigenvalues and one of each conjugate pair: x = sum Re(c_j w_j y_j)
+    keep = np.flatnonzero(lam.imag >= 0.0)
+    pair = lam.imag[keep] > 0.0
+    Winv = np.linalg.inv(W)[keep]
+    weight = np.where(pair, 2.0, 1.0)
+    back = W[:, keep] * weight                      # x = Re(back @ y)
+    # real form of the back transform on interleaved (Re y, Im y) columns
+    back_real = np.empty((2 * len(keep), W.shape[0]))
+    back_real[0::2] = back.real.T
+    back_real[1::2] = -back.imag.T
+    MG = Winv @ G
+    MGr, MGi = np.ascontiguousarray(MG.real), np.ascontiguousarray(MG.imag)
+    mu = lam[keep]
+    y = Winv @ x0.astype(complex)
+    n = W.shape[0]
+    out = np.empty((n_steps, n))
+    k0 = 0
+    while k0 < n_steps:
+        k1 = min(n_steps, k0 + _CHUNK)
+        m = k1 - k0
+        e = drive(k0, k1)                           # inputs of steps k0..k1-1
+        gr, gi = MGr @ e, MGi @ e
+        Y = np.empty((m, len(keep)), dtype=complex)
+        for j in range(len(keep)):
+            if pair[j]:
+                u, pole, start = gr[j] + 1j * gi[j], mu[j], y[j]
+            else:  # real eigenvalue: a real recursion (half the work)
+                u, pole, start = gr[j], mu[j].real, y[j].real
+            # Y[k] = state at step k0 + k; the filter gives the state after each input
+            z = scipy.signal.lfilter([1.0], [1.0, -pole], u[: m - 1],
+                                     zi=[pole * start])[0] if m > 1 else u[:0]
+            Y[0, j] = y[j]
+            Y[1:, j] = z
+            y[j] = mu[j] * Y[-1, j] + u[m - 1]      # state at step k1
+        out[k0:k1] = Y.view(float) @ back_real
+        k0 = k1
+    return out
+
+
+def _propagate_schur(Phi: np.ndarray, x0: np.ndarray, G: np.ndarray, drive: Any,
+                     n_steps: int) -> np.ndarray:
+    T, Z = scipy.linalg.schur(Phi.astype(complex), output="complex")
+    n = Phi.shape[0]
+    ZG = Z.conj().T @ G
+    diag = np.diag(T).copy()
+    y = Z.conj().T @ x0.astype(complex)
+    out = np.empty((n_steps, n))
+    k0 = 0
+    while k0 < n_steps:
+        k1 = min(n_steps, k0 + _CHUNK)
+        m = k1 - k0
+        V = ZG @ drive(k0, k1)
+        Y = np.empty((n, m), dtype=complex)
+        Y[:, 0] = y
+        for i in range(n - 1, -1, -1):
+            v = V[i, : m - 1]
+            if i < n - 1:
+                v = v + T[i, i + 1:] @ Y[i + 1:, : m - 1]
+            if m > 1:
+                Y[i, 1:] = scipy.signal.lfilter([1.0], [1.0, -diag[i]], v,
+                                                zi=[diag[i] * y[i]])[0]
+        y = T @ Y[:, -1] + V[:, m - 1]
+        out[k0:k1] = (Y.T @ Z.T).real
+        k0 = k1
+    return out
+
+
+def _sqrt_psd(Q: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+    """A square root S Sᵀ = Q of a symmetric positive semidefinite matrix, (n, r).
+
+    Directions whose eigenvalue (of Q in the units ``scale``, e.g. the stationary standard
+    deviations of the states) is at rounding level, below n·eps of the largest, are left out:
+    they are not resolved by the decomposition anyway, and dropping them saves random numbers
+    (for a small step Qd has only a few significant directions).
+    """
+    d = np.ones(Q.shape[0]) if scale is None else np.where(scale > 0, scale, 1.0)
+    Qs = 0.5 * (Q + Q.T) / np.outer(d, d)
+    w, V = np.linalg.eigh(Qs)
+    keep = w > Q.shape[0] * np.finfo(float).eps * max(float(w.max()), 0.0)
+    return (d[:, None] * V[:, keep]) * np.sqrt(w[keep])
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """A simulated record of a model: states at uniform times and their statistics.
+
+    Attributes
+    ----------
+    system : LinearSystem
+        The model simulated.
+    step : float
+        Time step h [s].
+    states : numpy.ndarray
+        State samples x[k] at t = k h, shape (K, n), in the order of ``system.states``.
+    input_kind : {"white", "profile"}
+        White road velocity or a sampled road displacement.
+    road_input : numpy.ndarray or None
+        Model input w at the start of each step [m/s] (profile runs only), shape (K,).
+    road_displacement : numpy.ndarray or None
+        Road displacement x0 at the samples [m] (profile runs only).
+    seed : int or None
+        Seed of the white-noise generator (white runs).
+    """
+
+    system: LinearSystem
+    step: float
+    states: np.ndarray
+    input_kind: Literal["white", "profile"]
+    road_input: np.ndarray | None = None
+    road_displacement: np.ndarray | None = None
+    seed: int | None = None
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples K."""
+        return int(self.states.shape[0])
+
+    @property
+    def time(self) -> np.ndarray:
+        """Sample times t_k = k h [s]."""
+        return np.arange(self.n_samples) * self.step
+
+    @property
+    def duration(self) -> float:
+        """K h [s]."""
+        return self.n_samples * self.step
+
+    def output(self, name: str) -> np.ndarray:
+        """Time series of model output ``name`` (unit in :data:`regenopt.model.OUTPUT_UNITS`).
+
+        Raises
+        ------
+        ModelError
+            For an output with direct feed-through of white noise in a white-noise run (its
+            samples do not exist: the mean square is infinite).
+        """
+        k = self.system.output_index(name)
+        c = np.asarray(self.system.C, dtype=float)[k]
+        d = float(np.asarray(self.system.D, dtype=float)[k, 0])
+        y = self.states @ c
+        if d != 0.0:
+            if self.input_kind == "white":
+                raise ModelError(
+                    f"output {name!r} has a direct feed-through of white road velocity: it has "
+                    "no samples in a white-noise run; simulate a road profile instead"
+                )
+            y = y + d * self.road_input
+        return y
+
+    def outputs(self) -> dict[str, np.ndarray]:
+        """Every output that has samples, by name."""
+        out = {}
+        for name in self.system.outputs:
+            try:
+                out[name] = self.output(name)
+            except ModelError:
+                continue
+        return out
+
+    def _output_squares(self, window: int) -> np.ndarray:
+        """Mean squares of the outputs over consecutive windows of ``window`` samples.
+
+        Shape (n_windows, n_outputs); a trailing partial window is dropped. Outputs without
+        samples (white feed-through) are ``inf``.
+        """
+        n_win = self.n_samples // window
+        C = np.asarray(self.system.C, dtype=float)
+        D = np.asarray(self.system.D, dtype=float)[:, 0]
+        out = np.empty((n_win, C.shape[0]))
+        x = self.states[: n_win * window]
+        Y = x @ C.T
+        if self.input_kind == "profile":
+            Y += np.outer(self.road_input[: n_win * window], D)
+        elif np.any(D != 0.0):
+            Y[:, D != 0.0] = np.inf
+        out[:] = np.mean((Y * Y).reshape(n_win, window, -1), axis=1)
+        return out
+
+    def time_average(self) -> dict[str, float]:
+        """Every index of the engine as a time average over the whole record."""
+        return indices_from_mean_squares(self.system, self._output_squares(self.n_samples)[0],
+                                         white=self.input_kind == "white")
+
+    def index_series(self, window: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Every index over consecutive windows of ``window`` [s]: (window mid-times, dict).
+
+        A window of one step gives instantaneous values (e.g. the instantaneous powers
+        R_e i², c_p v²; an "RMS" over one sample is |y|).
+        """
+        w = check_number("window", window, unit="s", description="averaging window",
+                         positive=True)
+        m = max(1, int(round(w / self.step)))
+        if m > self.n_samples:
+            raise ParameterError(
+                f"window {w:g} s is longer than the record ({self.duration:g} s)"
+            )
+        squares = self._output_squares(m)
+        rows = [indices_from_mean_squares(self.system, s, white=self.input_kind == "white")
+                for s in squares]
+        series = {k: np.array([r[k] for r in rows]) for k in rows[0]}
+        mid = (np.arange(len(squares)) + 0.5) * m * self.step
+        return mid, series
+
+    def confidence(self, level: float = 0.95, n_batches: int = 20
+                   ) -> dict[str, tuple[float, float]]:
+        """Time average and the half-width of its confidence interval, for every index.
+
+        Batch means: the record is cut into ``n_batches`` equal consecutive batches, each
+        index is computed on each batch, and the half-width is
+        t_{B-1}(1 - (1 - level)/2) · s_B / √B with s_B the standard deviation of the batch
+        values (the delta method carries this over to the full-record estimate). Valid when a
+        batch is much longer than the correlation time of the signals (check with
+        :func:`mean_square_standard_error` for white runs).
+
+        Returns
+        -------
+        dict
+            index name -> (full-record time average, half-width), in the index's unit.
+        """
+        full = self.time_average()
+        if isinstance(n_batches, bool) or not isinstance(n_batches, int) or n_batches < 2:
+            raise ParameterError(f"n_batches must be an integer >= 2; got {n_batches!r}")
+        squares = self._output_squares(self.n_samples // n_batches)
+        rows = [indices_from_mean_squares(self.system, s, white=self.input_kind == "white")
+                for s in squares]
+        t = scipy.stats.t.ppf(0.5 + 0.5 * level, len(rows) - 1)
+        out = {}
+        for key, value in full.items():
+            vals = np.array([r[key] for r in rows], dtype=float)
+            out[key] = (value, float(t * np.std(vals, ddof=1) / math.sqrt(len(vals))))
+        return out
+
+
+def batch_means(values: np.ndarray, n_batches: int) -> np.ndarray:
+    """Means of ``values`` over ``n_batches`` equal consecutive batches (along axis 0).
+
+    A trailing remainder shorter than a batch is dropped.
+    """
+    values = np.asarray(values, dtype=float)
+    size = values.shape[0] // n_batches
+    if size < 1:
+        raise ParameterError(f"cannot cut {values.shape[0]} samples into {n_batches} batches")
+    return values[: size * n_batches].reshape(n_batches, size, *values.shape[1:]).mean(axis=1)
+
+
+def _output_system(system: LinearSystem, white: bool) -> LinearSystem:
+    """The model with its outputs as states (C = I): X is then the output second moment."""
+    n_out = len(system.outputs)
+    D = np.asarray(system.D, dtype=float)
+    return dataclasses.replace(
+        system,
+        A=np.zeros((n_out, n_out)),
+        B=np.zeros((n_out, D.shape[1])),
+        C=np.eye(n_out),
+        D=D if white else np.zeros_like(D),
+        states=tuple(system.outputs),
+    )
+
+
+def indices_from_mean_squares(system: LinearSystem, mean_squares: Any, *, white: bool = True
+                              ) -> dict[str, float]:
+    """Every index from the mean squares of the outputs, by :func:`indices_from_covariance`.
+
+    Parameters
+    ----------
+    system : LinearSystem
+        The numeric model whose outputs were averaged.
+    mean_squares : array_like
+        Time average of y_j² for each output j, in the order of ``system.outputs``.
+    white : bool
+        True for white road input: an output with white feed-through keeps its infinite mean
+        square (as in the H2 analysis); False for a band-limited (profile) input.
+
+    Returns
+    -------
+    dict
+        Index name -> value, the keys of :func:`regenopt.h2.indices_from_covariance`.
+    """
+    ms = np.asarray(mean_squares, dtype=float)
+    proxy = _output_system(system, white)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        values = indices_from_covariance(proxy, np.diag(np.where(np.isfinite(ms), ms, 0.0)))
+    return {k: float(v) for k, v in values.items()}
+
+
+def mean_square_standard_error(system: LinearSystem, step: float, n_samples: int,
+                               output: str, *, max_lag: int | None = None) -> float:
+    """Exact standard error of the sample mean of y² over ``n_samples`` stationary samples.
+
+    For the stationary Gaussian sampled process of a white-noise run, with
+    R(m) = c Φ^m X cᵀ the autocovariance of y = c x at lag m steps,
+
+        Var(mean y²) = (2/K) [R(0)² + 2 Σ_{m=1}^{K-1} (1 - m/K) R(m)²]
+
+    (Isserlis). Used to check the batch-means intervals.
+
+    Parameters
+    ----------
+    system : LinearSystem
+    step : float
+        Sampling step h [s].
+    n_samples : int
+        Record length K.
+    output : str
+        Output name (no white feed-through).
+    max_lag : int, optional
+        Lags beyond it are neglected; default: until |R(m)| < 1e-9 R(0).
+    """
+    k = system.output_index(output)
+    c = np.asarray(system.C, dtype=float)[k]
+    X = covariance(system)
+    Phi = discretise(system, step).Phi
+    K = int(n_samples)
+    limit = K - 1 if max_lag is None else min(int(max_lag), K - 1)
+    r0 = float(c @ X @ c)
+    total = r0 * r0
+    P = X @ c
+    for m in range(1, limit + 1):
+        P = Phi @ P
+        rm = float(c @ P)
+        total += 2.0 * (1.0 - m / K) * rm * rm
+        if max_lag is None and abs(rm) < 1e-9 * r0 and m > 10:
+            break
+    return math.sqrt(2.0 * total / K)
+
+
+def _record_length(duration: float, fs: float) -> tuple[float, int]:
+    d = check_number("duration", duration, unit="s", description="simulated time", positive=True)
+    f = check_number("fs", fs, unit="Hz", description="sampling frequency", positive=True)
+    n = int(round(d * f))
+    if n < 2:
+        raise ParameterError(f"duration x fs must give >= 2 samples; got {d:g} s x {f:g} Hz")
+    return 1.0 / f, n
+
+
+def simulate_white(system: LinearSystem, *, duration: float, fs: float, seed: int | None
+                   ) -> Simulation:
+    """Simulate ``system`` driven by white road velocity of its intensity q, exactly.
+
+    Parameters
+    ----------
+    system : LinearSystem
+        Numeric model (:func:`regenopt.model.build_model`); must be asymptotically stable.
+    duration : float
+        Simulated time [s].
+    fs : float
+        Sampling frequency [Hz]; the samples are exact at any fs (no discretisation error).
+    seed : int or None
+        Seed of :func:`numpy.random.default_rng`.
+
+    Returns
+    -------
+    Simulation
+        Stationary from the first sample (initial state drawn from the covariance X).
+    """
+    h, n = _record_length(duration, fs)
+    disc = discretise(system, h)
+    X = covariance(system)
+    rng = np.random.default_rng(seed)
+    scale = np.sqrt(np.diag(X))
+    x0 = _sqrt_psd(X, scale) @ rng.standard_normal(X.shape[0])
+    S = _sqrt_psd(disc.Qd, scale)
+
+    def drive(k0: int, k1: int) -> np.ndarray:
+        return rng.standard_normal((S.shape[1], k1 - k0))
+
+    states = _propagate(disc.Phi, x0, S, drive, n)
+    return Simulation(system=system, step=h, states=states, input_kind="white", seed=seed)
+
+
+def simulate_profile(system: LinearSystem, road_displacement: Any, *, fs: float,
+                     periodic: bool = False, initial_state: Any = None) -> Simulation:
+    """Simulate ``system`` driven by a sampled road displacement x0[k] (first-order hold).
+
+    Parameters
+    ----------
+    system : LinearSystem
+        Numeric model; its white input w is replaced by the road velocity of the record
+        (w = ẋ0 + ω0 x0 with a road cutoff state).
+    road_displacement : array_like
+        Road elevation under the tyre at t_k = k/fs [m], shape (K,).
+    fs : float
+        Sampling frequency [Hz].
+    periodic : bool
+        The record is one period of a periodic input (a synthesised profile driven over its
+        whole length): the last step runs from x0[K-1] back to x0[0] and the initial state is
+        the periodic steady state (no start-up transient).
+    initial_state : array_like, optional
+        State at t = 0 (default zeros, or the periodic steady state if ``periodic``).
+
+    Returns
+    -------
+    Simulation
+    """
+    f = check_number("fs", fs, unit="Hz", description="sampling frequency", positive=True)
+    x = np.asarray(road_displacement, dtype=float)
+    if x.ndim != 1 or x.size < 2 or not np.all(np.isfinite(x)):
+        raise ParameterError(
+            "road_displacement must be a finite 1-D array of >= 2 samples [m]"
+        )
+    h = 1.0 / f
+    disc = discretise(system, h)
+    n_states = disc.Phi.shape[0]
+    nxt = np.roll(x, -1) if periodic else np.append(x[1:], x[-1])
+    slope = (nxt - x) / h
+    omega0 = float(system.parameters.get("omega0", 0.0)) if system.structure.road_cutoff else 0.0
+    a = slope + omega0 * x        # w at the start of each step
+    b = omega0 * slope            # dw/dt within the step
+
+    G = np.column_stack([disc.Gamma0, disc.Gamma1])
+
+    def drive(k0: int, k1: int) -> np.ndarray:
+        return np.vstack([a[k0:k1], b[k0:k1]])
+
+    if initial_state is not None:
+        s0 = np.asarray(initial_state, dtype=float).reshape(n_states)
+    elif periodic:
+        # x_K = Φ^K s0 + x_K(from 0); the periodic state solves s0 = x_K
+        from_zero = _propagate(disc.Phi, np.zeros(n_states), G, drive, x.size)
+        last = disc.Phi @ from_zero[-1] + G @ drive(x.size - 1, x.size)[:, 0]
+        PhiK = scipy.linalg.expm(np.asarray(system.A, dtype=float) * h * x.size)
+        s0 = np.linalg.solve(np.eye(n_states) - PhiK, last)
+    else:
+        s0 = np.zeros(n_states)
+    states = _propagate(disc.Phi, s0, G, drive, x.size)
+    return Simulation(system=system, step=h, states=states, input_kind="profile",
+                      road_input=a, road_displacement=x)
+
+
+def simulate_road(system: LinearSystem, profile: RoadProfile, *, track: int = 0
+                  ) -> Simulation:
+    """Drive ``system`` over the whole synthesised ``profile`` at the model's speed.
+
+    The sampling frequency is V/Δ (one sample per profile point) and the run is periodic
+    (:func:`simulate_profile`), so the record is stationary from its first sample.
+
+    Raises
+    ------
+    ParameterError
+        If the model's road intensity q is not the one of ``profile.road`` at the model's
+        speed (mixing conventions), or the speed is unknown.
+    """
+    speed = system.metadata.get("speed_m_s")
+    if speed is None:
+        raise ParameterError("the model records no speed (build it with build_model)")
+    q_profile = profile.road.intensity(speed)
+    if not math.isclose(q_profile, float(system.q), rel_tol=1e-9):
+        raise ParameterError(
+            f"profile road ({profile.road.label}) gives q = {q_profile:.6g} m^2/s at "
+            f"{speed:g} m/s but the model has q = {float(system.q):.6g} m^2/s"
+        )
+    if system.structure.road_cutoff and (
+            profile.speed is None or not math.isclose(profile.speed, speed, rel_tol=1e-9)):
+        raise ParameterError(
+            f"the road cutoff of the profile was placed for speed {profile.speed} m/s; the "
+            f"model runs at {speed:g} m/s"
+        )
+    return simulate_profile(system, profile.track(track), fs=speed / profile.spacing,
+                            periodic=True)
