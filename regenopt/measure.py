@@ -1,0 +1,481 @@
+"""Processing of measured suspension (or shock-absorber) displacement logs, as in the seed's §4.
+
+Pipeline (Zuo & Zhang 2013, §4.2):
+
+1. displacement d[k] sampled at fs [Hz], along the shock absorber or vertical;
+2. velocity by differentiation (second-order central differences, :func:`numpy.gradient`);
+3. a Butterworth band-pass 0.1-100 Hz of order 4 (:func:`scipy.signal.butter` with ``N=4``,
+   i.e. MATLAB's ``butter(4, [0.1 100]/(fs/2))``, a band-pass of 8 poles) applied forwards and
+   backwards (:func:`scipy.signal.sosfiltfilt`): no phase distortion; the magnitude response is
+   squared. The record is extended at both ends by its mirror image (even extension) over three
+   periods of the low band edge (30 s), so the slow start-up transient of the 0.1 Hz edge
+   stays in the padding. When fs/2 <= 100 Hz the upper band edge lies at or beyond Nyquist and only the
+   0.1 Hz high-pass is applied (recorded in the result's ``filter`` field);
+4. the mounting-angle correction: a shock absorber at angle θ to the vertical moves cos θ times
+   the vertical suspension stroke, so vertical displacement and velocity are the measured ones
+   times 1/cos θ;
+5. RMS displacement (about its mean), RMS velocity, the instantaneous dissipated power
+   P(t) = c v(t)² and its mean (seed Eq. 16) with a batch-means confidence interval.
+
+``damping`` is the damping coefficient c [N s/m] on the vertical axis (as in the quarter-car
+model) by default; with ``damping_axis="shock"`` it is the damper's own coefficient along its
+axis, c_shock = c_vertical / cos²θ (the seed's 1995 N s/m shock ↔ 1500 N s/m vertical at 30°).
+The power is the same either way: c_shock v_shock² = c_vertical v_vertical².
+
+Log files (CSV)
+---------------
+Lines starting with ``#`` are comments. The first other line is the header; then one row per
+sample, comma-separated, ``.`` as decimal point. Column names carry their unit after the last
+underscore:
+
+=====================  ==========================================================
+``time_s``             sample time [s] (optional; checked for uniform sampling)
+``stroke_m``           vertical suspension stroke x2 - x1 [m] (``stroke_mm`` in mm)
+``shock_m``            displacement along the shock absorber [m] (``shock_mm`` in mm)
+=====================  ==========================================================
+
+Other columns are ignored. ``regenopt simulate --out LOG.csv`` writes this format.
+
+Examples
+--------
+>>> import numpy as np
+>>> fs = 1000.0
+>>> t = np.arange(int(60 * fs)) / fs
+>>> d = 0.005 * np.sin(2 * np.pi * 1.5 * t)            # 5 mm at 1.5 Hz
+>>> m = process(d, fs, damping=1500.0)
+>>> round(m.displacement_rms_m, 5), round(m.velocity_rms_m_s, 4)   # 5e-3/sqrt2, 2 pi 1.5 x
+(0.00354, 0.0333)
+>>> round(m.power_mean_W, 3)                         # c v_rms^2
+1.665
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, NoReturn
+
+import numpy as np
+import scipy.signal
+import scipy.stats
+
+from .errors import ParameterError
+from .params import check_number
+
+__all__ = [
+    "MeasuredLog",
+    "Measurement",
+    "read_log",
+    "parse_log",
+    "process",
+    "plot_displacement",
+    "plot_velocity",
+    "plot_power",
+    "DISPLACEMENT_COLUMNS",
+    "DEFAULT_BAND",
+]
+
+#: Recognised displacement columns and their factor to metres.
+DISPLACEMENT_COLUMNS: dict[str, tuple[str, float]] = {
+    "stroke_m": ("vertical", 1.0),
+    "stroke_mm": ("vertical", 1e-3),
+    "shock_m": ("shock", 1.0),
+    "shock_mm": ("shock", 1e-3),
+}
+
+#: The seed's band [Hz].
+DEFAULT_BAND = (0.1, 100.0)
+
+#: Relative tolerance of the time step in a log's ``time_s`` column.
+_TIME_STEP_RTOL = 1e-3
+
+
+@dataclass(frozen=True)
+class MeasuredLog:
+    """A displacement log read from a CSV file.
+
+    Attributes
+    ----------
+    source : str
+        File name (or ``"<stdin>"``) for messages.
+    column : str
+        The displacement column used.
+    axis : {"vertical", "shock"}
+        Whether the column is the vertical stroke or the displacement along the shock.
+    displacement : numpy.ndarray
+        Displacement [m].
+    fs : float
+        Sampling frequency [Hz] (from ``time_s`` or given).
+    time : numpy.ndarray or None
+        The ``time_s`` column [s], if any.
+    comments : tuple of str
+        The file's ``#`` lines (provenance of a simulated log).
+    """
+
+    source: str
+    column: str
+    axis: str
+    displacement: np.ndarray
+    fs: float
+    time: np.ndarray | None = None
+    comments: tuple[str, ...] = ()
+
+
+def read_log(path: str | Path, *, fs: float | None = None, column: str | None = None
+             ) -> MeasuredLog:
+    """Read a displacement log (see the module notes for the format).
+
+    Parameters
+    ----------
+    path : str or Path
+        CSV file.
+    fs : float, optional
+        Sampling frequency [Hz]; required when the log has no ``time_s`` column, checked
+        against it otherwise.
+    column : str, optional
+        Displacement column; default the only one of :data:`DISPLACEMENT_COLUMNS` present.
+
+    Raises
+    ------
+    ParameterError
+        One line naming the problem and the line of the file: missing column, non-numeric
+        cell, missing cell, non-uniform sampling, fs inconsistent with ``time_s``.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"cannot read log {str(p)!r}: {exc.strerror or exc}") from None
+    return parse_log(text, fs=fs, column=column, source=str(p))
+
+
+def _fail(source: str, message: str) -> NoReturn:
+    raise ParameterError(f"{source}: {message}")
+
+
+def parse_log(text: str, *, fs: float | None = None, column: str | None = None,
+              source: str = "<log>") -> MeasuredLog:
+    """Parse the text of a displacement log (see :func:`read_log`)."""
+    lines = text.splitlines()
+    comments = []
+    header_at = None
+    for i, line in enumerate(lines):
+        stripped = line.strip()
+        if stripped.startswith("#"):
+            comments.append(stripped.lstrip("#").strip())
+            continue
+        if stripped:
+            header_at = i
+            break
+    if header_at is None:
+        _fail(source, "no header line (expected e.g. 'time_s,stroke_m')")
+    names = [c.strip() for c in lines[header_at].split(",")]
+    line_no = header_at + 1
+    if column is None:
+        present = [c for c in names if c in DISPLACEMENT_COLUMNS]
+        if not present:
+            _fail(source, f"no displacement column in the header (line {line_no}): expected one "
+                          f"of {', '.join(DISPLACEMENT_COLUMNS)}; found {', '.join(names)}")
+        if len(present) > 1:
+            _fail(source, f"several displacement columns ({', '.join(present)}) in the header "
+                          f"(line {line_no}): choose one")
+        column = present[0]
+    if column not in names:
+        _fail(source, f"no column {column!r} in the header (line {line_no}); columns: "
+                      f"{', '.join(names)}")
+    suffix = column.rsplit("_", 1)[-1] if "_" in column else ""
+    if column in DISPLACEMENT_COLUMNS:
+        axis, factor = DISPLACEMENT_COLUMNS[column]
+    elif suffix in ("m", "mm"):
+        axis, factor = "vertical", 1.0 if suffix == "m" else 1e-3
+    else:
+        _fail(source, f"column {column!r} has no length unit suffix (_m or _mm)")
+    want = [column] + (["time_s"] if "time_s" in names else [])
+    idx = {c: names.index(c) for c in want}
+    width = len(names)
+    body = []
+    rows_line = []
+    for i in range(header_at + 1, len(lines)):
+        line = lines[i]
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        cells = line.split(",")
+        if len(cells) != width:
+            _fail(source, f"line {i + 1}: {len(cells)} cells, the header has {width}")
+        body.append(cells)
+        rows_line.append(i + 1)
+    if not body:
+        _fail(source, "no data rows after the header")
+    columns: dict[str, np.ndarray] = {}
+    for c, j in idx.items():
+        cells = [row[j] for row in body]
+        try:
+            values = np.array(cells, dtype=float)
+        except ValueError:
+            values = None
+        if values is None or not np.all(np.isfinite(values)):
+            for r, cell in enumerate(cells):
+                try:
+                    ok = math.isfinite(float(cell))
+                except ValueError:
+                    ok = False
+                if not ok:
+                    _fail(source, f"line {rows_line[r]}, column {c!r}: {cell.strip()!r} is not a "
+                                  "finite number")
+        columns[c] = values  # type: ignore[assignment]
+    time = columns.get("time_s")
+    if time is not None:
+        dt = np.diff(time)
+        if dt.size == 0:
+            _fail(source, "only one data row")
+        step = float(np.median(dt))
+        if not step > 0:
+            _fail(source, f"time_s does not increase (median step {step:g} s)")
+        bad = np.flatnonzero(np.abs(dt - step) > _TIME_STEP_RTOL * step)
+        if bad.size:
+            r = int(bad[0]) + 1
+            _fail(source, f"non-uniform sampling at line {rows_line[r]}: time step "
+                          f"{dt[r - 1]:.6g} s, the log's step is {step:.6g} s")
+        fs_time = 1.0 / step
+        if fs is not None:
+            fs = check_number("fs", fs, unit="Hz", description="sampling frequency",
+                              positive=True)
+            if abs(fs - fs_time) > _TIME_STEP_RTOL * fs_time:
+                _fail(source, f"--fs {fs:g} Hz disagrees with the time_s column "
+                              f"({fs_time:.6g} Hz)")
+        fs = fs_time if fs is None else fs
+    elif fs is None:
+        _fail(source, "no time_s column: give the sampling frequency fs [Hz]")
+    else:
+        fs = check_number("fs", fs, unit="Hz", description="sampling frequency", positive=True)
+    return MeasuredLog(source=source, column=column, axis=axis,
+                       displacement=columns[column] * factor, fs=float(fs), time=time,
+                       comments=tuple(comments))
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """Statistics of a processed displacement log (vertical suspension quantities, SI units).
+
+    Attributes
+    ----------
+    fs : float
+        Sampling frequency [Hz].
+    angle_deg : float
+        Mounting angle θ of the shock absorber to the vertical [deg].
+    damping_vertical : float
+        Damping coefficient on the vertical axis used for the power [N s/m].
+    displacement, velocity, power : numpy.ndarray
+        Vertical displacement about its mean [m], filtered vertical velocity [m/s],
+        instantaneous dissipated power c v² [W].
+    displacement_rms_m, velocity_rms_m_s : float
+        RMS values.
+    power_mean_W : float
+        Mean dissipated power (seed Eq. 16) [W].
+    power_mean_ci_W : float
+        Half-width of the 95 % batch-means confidence interval of ``power_mean_W`` [W].
+    power_rms_W, power_peak_W, velocity_peak_m_s, displacement_peak_to_peak_m : float
+    filter : str
+        The filter that was applied.
+    """
+
+    fs: float
+    angle_deg: float
+    damping_vertical: float
+    displacement: np.ndarray = field(repr=False)
+    velocity: np.ndarray = field(repr=False)
+    power: np.ndarray = field(repr=False)
+    displacement_rms_m: float
+    velocity_rms_m_s: float
+    power_mean_W: float
+    power_mean_ci_W: float
+    power_rms_W: float
+    power_peak_W: float
+    velocity_peak_m_s: float
+    displacement_peak_to_peak_m: float
+    filter: str
+    batches: int
+
+    @property
+    def time(self) -> np.ndarray:
+        """Sample times from 0 [s]."""
+        return np.arange(self.displacement.size) / self.fs
+
+    def as_dict(self) -> dict[str, Any]:
+        """The statistics (no traces), JSON-ready."""
+        return {
+            "displacement_rms_m": self.displacement_rms_m,
+            "velocity_rms_m_s": self.velocity_rms_m_s,
+            "power_mean_W": self.power_mean_W,
+            "power_mean_ci95_W": self.power_mean_ci_W,
+            "power_rms_W": self.power_rms_W,
+            "power_peak_W": self.power_peak_W,
+            "velocity_peak_m_s": self.velocity_peak_m_s,
+            "displacement_peak_to_peak_m": self.displacement_peak_to_peak_m,
+            "fs_Hz": self.fs,
+            "samples": int(self.displacement.size),
+            "duration_s": self.displacement.size / self.fs,
+            "angle_deg": self.angle_deg,
+            "damping_vertical_N_s_per_m": self.damping_vertical,
+            "filter": self.filter,
+            "ci_method": f"batch means over {self.batches} consecutive batches, Student t",
+        }
+
+
+def _band_filter(fs: float, band: tuple[float, float], order: int
+                 ) -> tuple[np.ndarray, str]:
+    lo, hi = band
+    nyquist = 0.5 * fs
+    if not 0 < lo < nyquist:
+        raise ParameterError(
+            f"the band's low edge {lo:g} Hz must lie in (0, fs/2 = {nyquist:g} Hz)"
+        )
+    if hi >= nyquist:
+        sos = scipy.signal.butter(order, lo, btype="highpass", fs=fs, output="sos")
+        return sos, (f"Butterworth high-pass {lo:g} Hz, order {order}, zero-phase (sosfiltfilt); "
+                     f"the {hi:g} Hz upper edge is at or above fs/2 = {nyquist:g} Hz and was "
+                     "not applied")
+    sos = scipy.signal.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
+    return sos, f"Butterworth band-pass {lo:g}-{hi:g} Hz, order {order}, zero-phase (sosfiltfilt)"
+
+
+def process(
+    displacement: Any,
+    fs: float,
+    *,
+    damping: float,
+    angle_deg: float = 0.0,
+    damping_axis: Literal["vertical", "shock"] = "vertical",
+    measured_axis: Literal["vertical", "shock"] = "shock",
+    band: tuple[float, float] = DEFAULT_BAND,
+    order: int = 4,
+    batches: int = 20,
+) -> Measurement:
+    """Velocity, RMS values and dissipated power from a displacement record (seed §4).
+
+    Parameters
+    ----------
+    displacement : array_like
+        Displacement samples [m] at uniform rate ``fs``.
+    fs : float
+        Sampling frequency [Hz].
+    damping : float
+        Damping coefficient [N s/m] (on ``damping_axis``), >= 0.
+    angle_deg : float
+        Angle θ between the shock absorber and the vertical [deg], in [0, 90).
+    damping_axis : {"vertical", "shock"}
+        Axis on which ``damping`` is given (see module notes).
+    measured_axis : {"vertical", "shock"}
+        Whether ``displacement`` is along the shock (corrected by 1/cos θ) or already vertical.
+    band : (low, high)
+        Band-pass edges [Hz], default (0.1, 100).
+    order : int
+        Butterworth order (scipy's N), default 4.
+    batches : int
+        Number of batches of the confidence interval of the mean power.
+
+    Returns
+    -------
+    Measurement
+
+    Raises
+    ------
+    ParameterError
+        For a record too short for the filter (fewer samples than its padding or shorter than
+        one period of the low band edge), non-finite samples, or invalid parameters.
+    """
+    f = check_number("fs", fs, unit="Hz", description="sampling frequency", positive=True)
+    c = check_number("damping", damping, unit="N s/m", description="damping coefficient",
+                     nonnegative=True)
+    theta = check_number("angle_deg", angle_deg, unit="deg", description="mounting angle")
+    if not 0.0 <= theta < 90.0:
+        raise ParameterError(f"angle_deg (mounting angle) must be in [0, 90) [deg]; got {theta!r}")
+    if damping_axis not in ("vertical", "shock"):
+        raise ParameterError(f"damping_axis must be 'vertical' or 'shock'; got {damping_axis!r}")
+    if measured_axis not in ("vertical", "shock"):
+        raise ParameterError(f"measured_axis must be 'vertical' or 'shock'; got {measured_axis!r}")
+    d = np.asarray(displacement, dtype=float)
+    if d.ndim != 1:
+        raise ParameterError(f"displacement must be 1-D; got shape {d.shape}")
+    if not np.all(np.isfinite(d)):
+        k = int(np.flatnonzero(~np.isfinite(d))[0])
+        raise ParameterError(f"displacement sample {k} is not finite: {d[k]!r}")
+    lo, hi = (check_number(n, b, unit="Hz", description="band edge", positive=True)
+              for n, b in zip(("band[0]", "band[1]"), band))
+    if not lo < hi:
+        raise ParameterError(f"band must be (low, high) with low < high [Hz]; got {band!r}")
+    sos, description = _band_filter(f, (lo, hi), order)
+    # sosfiltfilt's default padding, and at least one period of the low band edge
+    padlen = 3 * (2 * len(sos) + 1 - min(int((sos[:, 2] == 0).sum()),
+                                         int((sos[:, 5] == 0).sum())))
+    need = max(padlen + 1, int(math.ceil(f / lo)))
+    if d.size < need:
+        raise ParameterError(
+            f"log too short for the {lo:g} Hz band-pass: {d.size} samples "
+            f"({d.size / f:.3g} s at {f:g} Hz); need at least {need} ({need / f:.3g} s, one "
+            "period of the low band edge)"
+        )
+    cos_t = math.cos(math.radians(theta))
+    to_vertical = 1.0 / cos_t if measured_axis == "shock" else 1.0
+    c_vertical = c * cos_t**2 if damping_axis == "shock" else c
+    x = (d - d.mean()) * to_vertical
+    # even extension (no DC step at the ends) over three periods of the low band edge, so the
+    # start-up transient of the 0.1 Hz edge stays in the padding
+    v = scipy.signal.sosfiltfilt(sos, np.gradient(x, 1.0 / f), padtype="even",
+                                 padlen=min(d.size - 1, int(math.ceil(3.0 * f / lo))))
+    power = c_vertical * v * v
+    size = power.size // batches
+    if size < 1:
+        raise ParameterError(f"cannot cut {power.size} samples into {batches} batches")
+    means = power[: size * batches].reshape(batches, size).mean(axis=1)
+    half = float(scipy.stats.t.ppf(0.975, batches - 1) * np.std(means, ddof=1)
+                 / math.sqrt(batches))
+    return Measurement(
+        fs=f, angle_deg=theta, damping_vertical=c_vertical,
+        displacement=x, velocity=v, power=power,
+        displacement_rms_m=float(np.sqrt(np.mean(x * x))),
+        velocity_rms_m_s=float(np.sqrt(np.mean(v * v))),
+        power_mean_W=float(np.mean(power)),
+        power_mean_ci_W=half,
+        power_rms_W=float(np.sqrt(np.mean(power * power))),
+        power_peak_W=float(np.max(power)),
+        velocity_peak_m_s=float(np.max(np.abs(v))),
+        displacement_peak_to_peak_m=float(np.ptp(x)),
+        filter=description,
+        batches=batches,
+    )
+
+
+def _trace_figure(m: Measurement, y: np.ndarray, name: str, unit: str, scale: float,
+                  label: str, title: str) -> Any:
+    from .plotting import label_axis, new_figure
+
+    fig, ax = new_figure(width=7.0, height=3.2)
+    ax.plot(m.time, y * scale, lw=0.6, color="C0", label=label)
+    label_axis(ax, x=("time", "s"), y=(name, unit))
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="upper right")
+    return fig
+
+
+def plot_displacement(m: Measurement) -> Any:
+    """Vertical suspension displacement against time (cf. seed Fig. 15)."""
+    return _trace_figure(m, m.displacement, "suspension displacement", "mm", 1e3,
+                         f"RMS {1e3 * m.displacement_rms_m:.3g} mm",
+                         "Suspension displacement (mean removed, 1/cos θ corrected)")
+
+
+def plot_velocity(m: Measurement) -> Any:
+    """Filtered vertical suspension velocity against time (cf. seed Fig. 16)."""
+    return _trace_figure(m, m.velocity, "suspension velocity", "m/s", 1.0,
+                         f"RMS {m.velocity_rms_m_s:.3g} m/s",
+                         f"Suspension velocity ({m.filter.split(',')[0]})")
+
+
+def plot_power(m: Measurement) -> Any:
+    """Instantaneous dissipated power c v² against time (cf. seed Fig. 17)."""
+    return _trace_figure(m, m.power, "dissipated power", "W", 1.0,
+                         f"mean {m.power_mean_W:.3g} W (± {m.power_mean_ci_W:.2g} W, 95 %)",
+                         f"Instantaneous power, c = {m.damping_vertical:g} N s/m (vertical)")
+
