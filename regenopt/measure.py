@@ -447,35 +447,49 @@ def process(
     )
 
 
+#: Length of the stretch of a log shown in the figures [s] (the seed's Figs. 15-17 show seconds).
+FIGURE_WINDOW_S = 20.0
+
+
 def _trace_figure(m: Measurement, y: np.ndarray, name: str, unit: str, scale: float,
-                  label: str, title: str) -> Any:
+                  label: str, title: str, window: float | None, level: float | None = None
+                  ) -> Any:
     from .plotting import label_axis, new_figure
 
+    k = m.displacement.size if window is None else min(m.displacement.size,
+                                                        max(2, int(round(window * m.fs))))
     fig, ax = new_figure(width=7.0, height=3.2)
-    ax.plot(m.time, y * scale, lw=0.6, color="C0", label=label)
+    ax.plot(m.time[:k], y[:k] * scale, lw=0.7, color="C0", label=label)
+    if level is not None:
+        ax.axhline(level * scale, color="C3", ls="--", lw=1.2, label="mean (whole log)")
     label_axis(ax, x=("time", "s"), y=(name, unit))
-    ax.set_title(title, fontsize=10)
+    shown = "" if k == m.displacement.size else f"; first {k / m.fs:g} s of {m.displacement.size / m.fs:g} s"
+    ax.set_title(title + shown, fontsize=9)
     ax.legend(loc="upper right")
     return fig
 
 
-def plot_displacement(m: Measurement) -> Any:
-    """Vertical suspension displacement against time (cf. seed Fig. 15)."""
+def plot_displacement(m: Measurement, *, window: float | None = FIGURE_WINDOW_S) -> Any:
+    """Vertical suspension displacement against time (cf. seed Fig. 15).
+
+    ``window`` [s]: show only the first seconds (None: the whole log); the statistics in the
+    legend are those of the whole log.
+    """
     return _trace_figure(m, m.displacement, "suspension displacement", "mm", 1e3,
-                         f"RMS {1e3 * m.displacement_rms_m:.3g} mm",
-                         "Suspension displacement (mean removed, 1/cos θ corrected)")
+                         f"RMS {1e3 * m.displacement_rms_m:.3g} mm (whole log)",
+                         "Suspension displacement, mean removed, 1/cos θ corrected", window)
 
 
-def plot_velocity(m: Measurement) -> Any:
+def plot_velocity(m: Measurement, *, window: float | None = FIGURE_WINDOW_S) -> Any:
     """Filtered vertical suspension velocity against time (cf. seed Fig. 16)."""
     return _trace_figure(m, m.velocity, "suspension velocity", "m/s", 1.0,
-                         f"RMS {m.velocity_rms_m_s:.3g} m/s",
-                         f"Suspension velocity ({m.filter.split(',')[0]})")
+                         f"RMS {m.velocity_rms_m_s:.3g} m/s (whole log)",
+                         f"Suspension velocity, {m.filter.split(',')[0]}", window)
 
 
-def plot_power(m: Measurement) -> Any:
+def plot_power(m: Measurement, *, window: float | None = FIGURE_WINDOW_S) -> Any:
     """Instantaneous dissipated power c v² against time (cf. seed Fig. 17)."""
     return _trace_figure(m, m.power, "dissipated power", "W", 1.0,
-                         f"mean {m.power_mean_W:.3g} W (± {m.power_mean_ci_W:.2g} W, 95 %)",
-                         f"Instantaneous power, c = {m.damping_vertical:g} N s/m (vertical)")
-
+                         f"c v², mean {m.power_mean_W:.3g} ± {m.power_mean_ci_W:.2g} W (95 %)",
+                         f"Instantaneous power, c = {m.damping_vertical:g} N s/m (vertical)",
+                         window, level=m.power_mean_W)

@@ -48,6 +48,7 @@ True
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
 import warnings
 from dataclasses import dataclass
@@ -74,6 +75,9 @@ __all__ = [
     "indices_from_mean_squares",
     "batch_means",
     "mean_square_standard_error",
+    "LOG_COLUMNS",
+    "format_log",
+    "write_log",
 ]
 
 #: Steps per chunk of the recursion (bounds the working memory, keeps arrays in cache).
@@ -624,3 +628,46 @@ def simulate_road(system: LinearSystem, profile: RoadProfile, *, track: int = 0
         )
     return simulate_profile(system, profile.track(track), fs=speed / profile.spacing,
                             periodic=True)
+
+
+#: Columns of a simulation log: CSV name -> model output (or a special signal).
+LOG_COLUMNS: dict[str, str] = {
+    "stroke_m": "stroke",
+    "suspension_velocity_m_s": "suspension_velocity",
+    "tyre_deflection_m": "tyre_deflection",
+    "body_acceleration_m_s2": "body_acceleration",
+    "current_A": "current",
+    "load_voltage_V": "load_voltage",
+}
+
+
+def format_log(sim: Simulation, *, comments: list[str] | tuple[str, ...] = ()) -> str:
+    """The CSV text of a simulation log, readable by :func:`regenopt.measure.read_log`.
+
+    Columns: ``time_s``, ``road_m`` (profile runs), then those of :data:`LOG_COLUMNS` that the
+    model has; ``comments`` become leading ``#`` lines (put the provenance there).
+    """
+    names = ["time_s"]
+    data = [sim.time]
+    if sim.road_displacement is not None:
+        names.append("road_m")
+        data.append(sim.road_displacement)
+    outputs = sim.outputs()
+    for column, output in LOG_COLUMNS.items():
+        if output in outputs:
+            names.append(column)
+            data.append(outputs[output])
+    table = np.column_stack(data)
+    buf = io.StringIO()
+    for line in comments:
+        buf.write(f"# {line}\n")
+    buf.write(",".join(names) + "\n")
+    np.savetxt(buf, table, delimiter=",", fmt="%.12g")
+    return buf.getvalue()
+
+
+def write_log(sim: Simulation, path: Any, *, comments: list[str] | tuple[str, ...] = ()) -> Any:
+    """Write :func:`format_log` to ``path`` atomically (:func:`regenopt.io.write_text`)."""
+    from .io import write_text
+
+    return write_text(path, format_log(sim, comments=comments))

@@ -1,0 +1,134 @@
+"""``regenopt simulate``: time-domain simulation of one design, beside its H2 prediction."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+
+from .. import __version__
+from ..h2 import INDEX_UNITS, evaluate
+from ..io import provenance
+from ..model import build_model
+from ..profile import synthesize_profile
+from ..simulate import format_log, simulate_road, simulate_white, write_log
+from ..units import to_mph
+from ._common import add_model_options, describe_suspension, number, print_json, resolve_model_inputs
+
+__all__ = ["register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="simulate one design in time and compare the time averages with the H2 indices",
+        description="Exact-discretisation time-domain simulation of the quarter car (the same "
+                    "model as 'evaluate'), driven by a synthesised road profile (default) or "
+                    "by white road velocity. Prints every index as a time average with a "
+                    "95%% batch-means confidence interval beside the H2 prediction.",
+    )
+    add_model_options(p)
+    s = p.add_argument_group("simulation")
+    s.add_argument("--duration", type=number("s", "positive"), default=600.0, metavar="SECONDS",
+                   help="simulated time [s] (default 600)")
+    s.add_argument("--fs", type=number("Hz", "positive"), default=1000.0, metavar="HZ",
+                   help="sampling frequency [Hz] (default 1000); a profile is synthesised at "
+                        "spacing V/fs")
+    s.add_argument("--seed", type=int, default=1, metavar="N",
+                   help="seed of the random generator (default 1)")
+    s.add_argument("--input", choices=("profile", "white"), default="profile",
+                   help="road input: a synthesised profile driven at constant speed "
+                        "(first-order hold on displacement) or white road velocity "
+                        "(exact Van Loan covariance); default profile")
+    s.add_argument("--batches", type=int, default=20, metavar="B",
+                   help="batches of the confidence intervals (default 20)")
+    s.add_argument("--out", metavar="LOG.csv",
+                   help="write the log (time_s, stroke_m, ...) to this CSV file; '-' writes "
+                        "it to stdout and the table to stderr")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    inputs = resolve_model_inputs(args)
+    if args.batches < 2:
+        from ..errors import ParameterError
+
+        raise ParameterError(f"--batches must be >= 2; got {args.batches}")
+    system = build_model(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
+                         weighting=inputs.weighting)
+    perf = evaluate(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
+                    weighting=inputs.weighting)
+    started = time.perf_counter()
+    n = int(round(args.duration * args.fs))
+    print(f"simulating {n} steps ({args.input} input) ...", file=sys.stderr)
+    if args.input == "white":
+        sim = simulate_white(system, duration=args.duration, fs=args.fs, seed=args.seed)
+        profile_info = None
+    else:
+        spacing = inputs.speed / args.fs
+        profile = synthesize_profile(inputs.road, length=n * spacing, spacing=spacing,
+                                     seed=args.seed, speed=inputs.speed)
+        sim = simulate_road(system, profile)
+        profile_info = {"length_m": profile.length, "spacing_m": profile.spacing,
+                        "nyquist_cycle_per_m": 0.5 / spacing}
+    elapsed = time.perf_counter() - started
+    ci = sim.confidence(n_batches=args.batches)
+    predicted = perf.indices()
+    record = provenance(
+        command="simulate",
+        input=args.input,
+        seed=args.seed,
+        duration_s=sim.duration,
+        fs_Hz=args.fs,
+        road=inputs.road.describe(),
+        road_convention=inputs.road.convention,
+        road_intensity_q=float(system.q),
+        speed_m_s=inputs.speed,
+        weighting=inputs.weighting,
+        vehicle=dataclasses.asdict(inputs.vehicle),
+        suspension=describe_suspension(inputs.suspension),
+        profile=profile_info,
+    )
+    rows = {}
+    for key, (value, half) in ci.items():
+        rows[key] = {"time_average": value, "ci95_half_width": half, "h2": predicted.get(key),
+                     "unit": INDEX_UNITS[key]}
+    out_stream = sys.stdout
+    if args.out == "-":
+        sys.stdout.write(format_log(sim, comments=[json.dumps(record)]))
+        out_stream = sys.stderr
+    elif args.out:
+        write_log(sim, args.out, comments=[json.dumps(record)])
+    if args.json:
+        result = {**record, "indices": rows, "elapsed_s": elapsed, "log": args.out,
+                  "regenopt_version": __version__}
+        if args.out == "-":
+            import contextlib
+
+            with contextlib.redirect_stdout(sys.stderr):
+                print_json(result)
+        else:
+            print_json(result)
+        return 0
+    p = lambda *a: print(*a, file=out_stream)  # noqa: E731
+    p(f"road: {inputs.road.label} (convention {inputs.road.convention}), "
+      f"q = {float(system.q):.4e} m^2/s; speed {inputs.speed:.3f} m/s "
+      f"({to_mph(inputs.speed):.1f} mph)")
+    p(f"{args.input} input, {sim.n_samples} samples at {args.fs:g} Hz "
+      f"({sim.duration:g} s), seed {args.seed}; simulated in {elapsed:.2f} s")
+    if args.input == "profile":
+        p(f"profile spacing {profile_info['spacing_m']:.4g} m: content up to "
+          f"{0.5 * args.fs:g} Hz; one period of the profile is driven, so the averages "
+          "differ from H2 by the band limit, not by chance (intervals are conservative)")
+    p()
+    p(f"{'index (per corner)':<30} {'time average':>13} {'± 95% CI':>11} {'H2':>13}  unit")
+    for key, row in rows.items():
+        h2 = row["h2"]
+        p(f"{key:<30} {row['time_average']:>13.6g} {row['ci95_half_width']:>11.3g} "
+          f"{h2 if h2 is not None else float('nan'):>13.6g}  {row['unit']}")
+    if args.out and args.out != "-":
+        p(f"\nlog written to {args.out}")
+    return 0
