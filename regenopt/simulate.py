@@ -117,8 +117,10 @@ def discretise(system: LinearSystem, step: float) -> Discretisation:
     -----
     Φ, Γ0, Γ1 come from one block exponential,
     exp([[A, B, 0], [0, 0, 1], [0, 0, 0]] h) = [[Φ, Γ0, Γ1], [0, 1, h], [0, 0, 1]].
-    Qd from Van Loan (1978): exp([[-A, q B Bᵀ], [0, Aᵀ]] h) = [[·, F12], [0, F22]],
-    Φ = F22ᵀ and Qd = F22ᵀ F12.
+    Qd from Van Loan (1978): exp([[-A, q B Bᵀ], [0, Aᵀ]] τ) = [[·, F12], [0, F22]],
+    Φ(τ) = F22ᵀ and Qd(τ) = F22ᵀ F12, on a sub-step τ = h/2^s with ‖A‖₁ τ <= 1, followed by s
+    exact doublings Qd(2τ) = Qd(τ) + Φ(τ) Qd(τ) Φ(τ)ᵀ (the block exponential over a long step
+    of a stiff model would hold e^{-Aτ} and lose digits to cancellation).
 
     References
     ----------
@@ -135,12 +137,22 @@ def discretise(system: LinearSystem, step: float) -> Discretisation:
     big[n, n + 1] = 1.0
     E = scipy.linalg.expm(big * h)
     Phi, gamma0, gamma1 = E[:n, :n], E[:n, n].copy(), E[:n, n + 1].copy()
+    # Van Loan on a sub-step tau = h / 2^s with |A| tau <= 1: the block exponential holds
+    # e^{-A tau}, whose growth would cost digits for a stiff model (fast electrical pole) over
+    # the whole step; then s exact doublings Qd(2 tau) = Qd(tau) + Phi(tau) Qd(tau) Phi(tau)^T
+    # (sums of positive semidefinite terms, no cancellation).
+    s = max(0, int(math.ceil(math.log2(max(np.linalg.norm(A, 1) * h, 1e-300)))))
+    tau = h / 2**s
     vl = np.zeros((2 * n, 2 * n))
     vl[:n, :n] = -A
     vl[:n, n:] = float(system.q) * (B @ B.T)
     vl[n:, n:] = A.T
-    F = scipy.linalg.expm(vl * h)
-    Qd = F[n:, n:].T @ F[:n, n:]
+    F = scipy.linalg.expm(vl * tau)
+    phi = F[n:, n:].T
+    Qd = phi @ F[:n, n:]
+    for _ in range(s):
+        Qd = Qd + phi @ Qd @ phi.T
+        phi = phi @ phi
     return Discretisation(step=h, Phi=Phi, Gamma0=gamma0, Gamma1=gamma1,
                           Qd=0.5 * (Qd + Qd.T))
 

@@ -1,0 +1,274 @@
+"""Tests of regenopt.simulate: exact discretisation, recursion, and the Monte Carlo proof that
+time averages agree with the H2 indices (regenopt.h2.evaluate) within computed intervals.
+
+Confidence intervals are batch means (20 consecutive batches, Student t, delta method for the
+non-linear indices); :func:`test_batch_means_interval_matches_exact_variance` checks them against
+the exact variance of the sample mean computed from the autocovariance of the discrete process.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+import scipy.stats
+
+import regenopt as ro
+from regenopt.errors import ModelError, ParameterError
+from regenopt.profile import synthesize_profile
+from regenopt.simulate import (
+    _propagate_modal,
+    _propagate_schur,
+    discretise,
+    indices_from_mean_squares,
+    mean_square_standard_error,
+    simulate_profile,
+    simulate_road,
+    simulate_white,
+)
+
+CAR = ro.get_vehicle("zuo2013-midsize")
+PASSIVE = ro.ViscousDamper(c=1388.0)
+TRANSDUCER = ro.TRANSDUCER_PRESETS["ref-ballscrew"].with_load(2.0)   # L = 2 mH, J = 3e-5
+ROADS = {"iso8608": ro.Road.iso8608_class("C"), "zuo2013": ro.Road.zuo2013(64e-7)}
+SUSPENSIONS = {"passive": PASSIVE, "transducer": TRANSDUCER}
+SPEED = 20.0
+
+
+def model(suspension, road, weighting="iso2631"):
+    return ro.build_model(CAR, suspension, road, SPEED, weighting=weighting)
+
+
+# --- discretisation --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("step", [1e-3, 2e-2, 0.5])
+def test_van_loan_covariance_preserves_the_stationary_covariance(step):
+    """Second method: for stable A, Qd = X - Phi X Phi^T with X the Lyapunov solution.
+
+    The oracle is limited by the accuracy of X (Bartels-Stewart; the Lyapunov residual scaled by
+    the state standard deviations is ~1e-8 for this stiff model), hence 2e-9."""
+    system = model(TRANSDUCER, ro.Road.iso8608_class("C", cutoff=1.0))
+    d = discretise(system, step)
+    X = ro.covariance(system)
+    scale = np.sqrt(np.outer(np.diag(X), np.diag(X)))
+    assert np.max(np.abs(d.Qd - (X - d.Phi @ X @ d.Phi.T)) / scale) < 2e-9
+    A = np.asarray(system.A)
+    B = np.asarray(system.B)[:, 0]
+    assert np.allclose(d.Phi, scipy.linalg.expm(A * step), rtol=1e-12, atol=1e-14)
+    # Gamma0 = A^-1 (Phi - I) B, Gamma1 = A^-1 (Gamma0 - h B) (integration by parts)
+    g0 = np.linalg.solve(A, (d.Phi - np.eye(len(B))) @ B)
+    assert np.allclose(d.Gamma0, g0, rtol=1e-8, atol=1e-14 * np.abs(g0).max())
+    g1 = np.linalg.solve(A, g0 - step * B)
+    # (the oracle loses digits to cancellation in Gamma0 - h B: compare at 1e-10 of the largest)
+    assert np.allclose(d.Gamma1, g1, rtol=1e-6, atol=1e-10 * np.abs(g1).max())
+
+
+@pytest.mark.parametrize("propagate", ["modal", "schur"])
+def test_recursion_matches_a_plain_loop(propagate, monkeypatch):
+    import regenopt.simulate as S
+
+    monkeypatch.setattr(S, "_CHUNK", 97)        # exercise the chunk boundaries
+    system = model(TRANSDUCER, ro.Road.iso8608_class("C", cutoff=1.0))
+    Phi = discretise(system, 1e-3).Phi
+    n = Phi.shape[0]
+    rng = np.random.default_rng(0)
+    G = rng.standard_normal((n, 3))
+    E = rng.standard_normal((3, 1000))
+    x0 = rng.standard_normal(n)
+    ref = np.empty((1000, n))
+    x = x0.copy()
+    for k in range(1000):                        # the oracle: x[k+1] = Phi x[k] + G e[k]
+        ref[k] = x
+        x = Phi @ x + G @ E[:, k]
+    drive = lambda k0, k1: E[:, k0:k1]            # noqa: E731
+    if propagate == "modal":
+        lam, W = np.linalg.eig(Phi)
+        out = _propagate_modal(lam, W, x0, G, drive, 1000)
+    else:
+        out = _propagate_schur(Phi, x0, G, drive, 1000)
+    assert np.max(np.abs(out - ref)) < 1e-11 * np.max(np.abs(ref))
+
+
+# --- Monte Carlo proof: white road velocity ---------------------------------------------------
+
+def _family_level(n_indices, family=0.01):
+    """Bonferroni: per-index level so that all indices pass together with prob. >= 1 - family."""
+    return 1.0 - family / n_indices
+
+
+@pytest.mark.parametrize("convention", list(ROADS))
+@pytest.mark.parametrize("kind", list(SUSPENSIONS))
+def test_white_noise_time_averages_agree_with_h2(convention, kind):
+    road, suspension = ROADS[convention], SUSPENSIONS[kind]
+    weighting = "iso2631" if kind == "transducer" else "zuo-nayfeh"
+    system = model(suspension, road, weighting)
+    h2 = ro.evaluate(CAR, suspension, road, SPEED, weighting=weighting).indices()
+    sim = simulate_white(system, duration=4000.0, fs=100.0, seed=20261214)
+    ci = sim.confidence(level=_family_level(len(h2)))
+    assert set(ci) <= set(h2)
+    for key, (value, half) in ci.items():
+        if h2[key] == 0.0:                       # c_0 = 0: exactly zero both ways
+            assert value == 0.0
+            continue
+        informative = 0.5 if key == "liftoff_probability" else 0.1   # a Gaussian tail: wide
+        assert 0.0 < half < informative * abs(h2[key]), key
+        assert abs(value - h2[key]) <= half, (key, value, half, h2[key])
+
+
+def test_monte_carlo_detects_a_wrong_intensity():
+    """The same check fails when the simulated q is 5 % off (the test can fail)."""
+    import dataclasses
+
+    system = model(PASSIVE, ROADS["iso8608"], None)
+    wrong = dataclasses.replace(system, q=1.05 * system.q)
+    h2 = ro.evaluate(CAR, PASSIVE, ROADS["iso8608"], SPEED, weighting=None).indices()
+    value, half = simulate_white(wrong, duration=4000.0, fs=100.0,
+                                 seed=3).confidence()["power_mechanical_W"]
+    assert abs(value - h2["power_mechanical_W"]) > half
+
+
+@pytest.mark.parametrize("output", ["stroke", "suspension_velocity", "current"])
+def test_batch_means_interval_matches_exact_variance(output):
+    """The batch-means standard error agrees with the exact one (autocovariance, Isserlis).
+
+    With B = 20 batches, s_B²/sigma² ~ chi²(19)/19; the two-sided 99.9 % range of s_B/sigma is
+    about [0.58, 1.52].
+    """
+    system = model(TRANSDUCER, ROADS["iso8608"])
+    fs, duration = 100.0, 4000.0
+    sim = simulate_white(system, duration=duration, fs=fs, seed=99)
+    y2 = sim.output(output) ** 2
+    b = y2.reshape(20, -1).mean(axis=1)
+    se_batch = np.std(b, ddof=1) / math.sqrt(20)
+    se_exact = mean_square_standard_error(system, 1.0 / fs, sim.n_samples, output)
+    lo, hi = (math.sqrt(scipy.stats.chi2.ppf(p, 19) / 19) for p in (0.0005, 0.9995))
+    assert lo < se_batch / se_exact < hi
+    # and the estimate itself lies within 4 exact standard errors of the H2 mean square
+    X = ro.covariance(system)
+    c = np.asarray(system.C)[system.output_index(output)]
+    assert abs(np.mean(y2) - c @ X @ c) < 4 * se_exact
+
+
+def test_white_noise_run_is_reproducible_and_stationary_from_the_start():
+    system = model(PASSIVE, ROADS["zuo2013"], None)
+    a = simulate_white(system, duration=50.0, fs=200.0, seed=5).states
+    b = simulate_white(system, duration=50.0, fs=200.0, seed=5).states
+    assert np.array_equal(a, b)
+    # the first state is drawn from the stationary covariance X (no start-up transient):
+    # S S^T = X for the square root used, and x[0] = S xi with xi the generator's first draws
+    import regenopt.simulate as S
+
+    X = ro.covariance(system)
+    scale = np.sqrt(np.diag(X))
+    root = S._sqrt_psd(X, scale)
+    assert np.allclose(root @ root.T, X, rtol=1e-10, atol=1e-12 * np.max(np.abs(X)))
+    xi = np.random.default_rng(5).standard_normal(X.shape[0])
+    assert np.allclose(a[0], root @ xi, rtol=1e-12, atol=0.0)
+
+
+# --- profile input ------------------------------------------------------------------------------
+
+def periodic_response_mean_squares(system, x0, step):
+    """Oracle: mean squares of the outputs in the periodic steady state, by the DFT.
+
+    For a periodic input sequence the discrete system's periodic response is
+    Y_k = H(z_k) X0_k with z_k = exp(2 pi i k/K) and
+    H(z) = C (zI - Phi)^-1 (Gamma0 a(z) + Gamma1 b(z)) + D a(z), a = (z - 1)/h + omega0,
+    b = omega0 (z - 1)/h; then mean(y²) = sum |Y_k|²/K² (Parseval). Independent of the
+    time recursion.
+    """
+    d = discretise(system, step)
+    omega0 = system.parameters["omega0"] if system.structure.road_cutoff else 0.0
+    K = x0.size
+    X0 = np.fft.fft(x0)
+    z = np.exp(2j * np.pi * np.arange(K) / K)
+    a = (z - 1) / step + omega0
+    b = omega0 * (z - 1) / step
+    n = d.Phi.shape[0]
+    C = np.asarray(system.C)
+    D = np.asarray(system.D)[:, 0]
+    out = np.zeros(C.shape[0])
+    for k in range(0, K, 4096):
+        zz = z[k:k + 4096]
+        rhs = (d.Gamma0[None, :] * a[k:k + 4096, None] + d.Gamma1[None, :] * b[k:k + 4096, None])
+        states = np.linalg.solve(zz[:, None, None] * np.eye(n) - d.Phi, rhs[..., None])[..., 0]
+        Y = (states @ C.T + a[k:k + 4096, None] * D) * X0[k:k + 4096, None]
+        out += np.sum(np.abs(Y) ** 2, axis=0)
+    return out / K**2
+
+
+@pytest.mark.parametrize("road", [ROADS["iso8608"], ro.Road.zuo2013(16e-7, cutoff=1.5)])
+def test_profile_run_equals_frequency_domain_oracle(road):
+    system = model(TRANSDUCER, road)
+    prof = synthesize_profile(road, length=SPEED * 100.0, spacing=0.05, seed=1, speed=SPEED)
+    sim = simulate_road(system, prof)
+    ms = sim._output_squares(sim.n_samples)[0]
+    oracle = periodic_response_mean_squares(system, prof.track(0), prof.spacing / SPEED)
+    assert np.allclose(ms, oracle, rtol=1e-9, atol=0.0)
+
+
+@pytest.mark.parametrize("convention", list(ROADS))
+@pytest.mark.parametrize("kind", list(SUSPENSIONS))
+def test_profile_time_averages_converge_to_h2(convention, kind):
+    """A synthesised profile driven over one period has deterministic time averages
+    (Parseval: no phase randomness survives); they differ from H2 only by the band limit
+    of the profile, which shrinks with the spacing (first order). A convention error would be
+    a factor pi in q (zuo2013 vs its written PSD) — far outside these bounds."""
+    road, suspension = ROADS[convention], SUSPENSIONS[kind]
+    system = model(suspension, road)
+    h2 = ro.evaluate(CAR, suspension, road, SPEED).indices()
+    errors = {}
+    for spacing in (0.02, 0.01):
+        prof = synthesize_profile(road, length=2000.0, spacing=spacing, seed=8)
+        sim = simulate_road(system, prof)
+        avg = sim.time_average()
+        errors[spacing] = {k: avg[k] / h2[k] - 1 for k in avg if h2[k]}
+    for key, err in errors[0.01].items():
+        bound = 0.05 if key == "liftoff_probability" else 0.004   # tail probability: sensitive
+        assert abs(err) < bound, (key, err)
+    ratio = errors[0.02]["handling_rms"] / errors[0.01]["handling_rms"]
+    assert 1.5 < ratio < 2.6, ratio                     # first-order convergence in the spacing
+
+
+def test_profile_mismatch_and_feedthrough_errors():
+    system = model(PASSIVE, ROADS["iso8608"])
+    prof = synthesize_profile(ROADS["zuo2013"], length=200.0, spacing=0.05, seed=1)
+    with pytest.raises(ParameterError, match="q = "):
+        simulate_road(system, prof)
+    damped = ro.QuarterCar(m1=40.0, m2=362.7, k1=182087.0, k2=20053.0, c1=100.0)
+    sys_d = ro.build_model(damped, PASSIVE, ROADS["iso8608"], SPEED, weighting=None)
+    sim = simulate_white(sys_d, duration=2.0, fs=100.0, seed=1)
+    with pytest.raises(ModelError, match="feed-through"):
+        sim.output("wheel_acceleration")
+    with pytest.raises(ParameterError, match="duration"):
+        simulate_white(system, duration=-1.0, fs=100.0, seed=1)
+
+
+def test_index_series_reuses_the_engine_formulas():
+    system = model(TRANSDUCER, ROADS["iso8608"])
+    sim = simulate_white(system, duration=20.0, fs=200.0, seed=4)
+    t, series = sim.index_series(sim.duration)
+    avg = sim.time_average()
+    for key in avg:
+        assert series[key][0] == pytest.approx(avg[key], rel=1e-12)
+    # one-sample windows: instantaneous electrical power R_e i(t)²
+    _, inst = sim.index_series(sim.step)
+    i = sim.output("current")
+    assert np.allclose(inst["power_electrical_W"], 2.0 * i**2, rtol=1e-12)
+    assert np.mean(inst["power_electrical_W"]) == pytest.approx(avg["power_electrical_W"],
+                                                                rel=1e-10)
+    # time average from output mean squares = indices_from_covariance on the state moments
+    X_hat = sim.states.T @ sim.states / sim.n_samples
+    direct = ro.indices_from_covariance(system, X_hat)
+    for key, value in indices_from_mean_squares(
+            system, sim._output_squares(sim.n_samples)[0]).items():
+        assert value == pytest.approx(float(direct[key]), rel=1e-9, abs=1e-300)
+
+
+def test_profile_start_from_rest():
+    """simulate_profile on a step-free record from rest: a zero road gives zero states."""
+    system = model(PASSIVE, ROADS["iso8608"], None)
+    sim = simulate_profile(system, np.zeros(100), fs=100.0)
+    assert np.all(sim.states == 0.0)
