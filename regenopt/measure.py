@@ -6,10 +6,11 @@ Pipeline (Zuo & Zhang 2013, §4.2):
 2. velocity by differentiation (second-order central differences, :func:`numpy.gradient`);
 3. a Butterworth band-pass 0.1-100 Hz of order 4 (:func:`scipy.signal.butter` with ``N=4``,
    i.e. MATLAB's ``butter(4, [0.1 100]/(fs/2))``, a band-pass of 8 poles) applied forwards and
-   backwards (:func:`scipy.signal.sosfiltfilt`): no phase distortion; the magnitude response is
+   backwards (as :func:`scipy.signal.sosfiltfilt`): no phase distortion; the magnitude response is
    squared. The record is extended at both ends by its mirror image (even extension) over three
-   periods of the low band edge (30 s), so the slow start-up transient of the 0.1 Hz edge
-   stays in the padding. When fs/2 <= 100 Hz the upper band edge lies at or beyond Nyquist and only the
+   periods of the low band edge (30 s), so most of the slow start-up transient of the 0.1 Hz
+   edge stays in the padding; what remains (of the order of 1 % of the velocity, within about
+   10 s of either end of the log) is negligible in the statistics of a long log; When fs/2 <= 100 Hz the upper band edge lies at or beyond Nyquist and only the
    0.1 Hz high-pass is applied (recorded in the result's ``filter`` field);
 4. the mounting-angle correction: a shock absorber at angle θ to the vertical moves cos θ times
    the vertical suspension stroke, so vertical displacement and velocity are the measured ones
@@ -51,6 +52,7 @@ Examples
 
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -154,6 +156,60 @@ def _fail(source: str, message: str) -> NoReturn:
     raise ParameterError(f"{source}: {message}")
 
 
+def _fast_columns(text: str, header_at: int, names: list[str], idx: dict[str, int]
+                  ) -> dict[str, np.ndarray] | None:
+    """The columns by :func:`numpy.loadtxt` (C speed), or None if anything is irregular.
+
+    None sends the caller to :func:`_checked_columns`, which finds and names the bad line.
+    """
+    rest = text.split("\n", header_at + 1)[-1]
+    if any(ch in rest for ch in "# \r\t") or "\n\n" in rest.rstrip("\n"):
+        return None
+    n_rows = len(rest.split())                      # non-empty lines (no blanks inside)
+    if n_rows < 1 or rest.count(",") != (len(names) - 1) * n_rows:
+        return None
+    try:
+        data = np.loadtxt(io.StringIO(rest), delimiter=",", usecols=list(idx.values()),
+                          ndmin=2, dtype=float)
+    except ValueError:
+        return None
+    if data.shape[0] != n_rows or not np.all(np.isfinite(data)):
+        return None
+    return {c: data[:, k].copy() for k, c in enumerate(idx)}
+
+
+def _checked_columns(lines: list[str], header_at: int, names: list[str], idx: dict[str, int],
+                     source: str) -> tuple[dict[str, np.ndarray], list[int]]:
+    """The columns and the line of each row, cell by cell; raises naming the first bad line."""
+    width = len(names)
+    body = []
+    rows_line = []
+    for i in range(header_at + 1, len(lines)):
+        line = lines[i]
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        cells = line.split(",")
+        if len(cells) != width:
+            _fail(source, f"line {i + 1}: {len(cells)} cells, the header has {width}")
+        body.append(cells)
+        rows_line.append(i + 1)
+    if not body:
+        _fail(source, "no data rows after the header")
+    columns: dict[str, np.ndarray] = {}
+    for c, j in idx.items():
+        cells = [row[j] for row in body]
+        for r, cell in enumerate(cells):
+            try:
+                ok = math.isfinite(float(cell))
+            except ValueError:
+                ok = False
+            if not ok:
+                _fail(source, f"line {rows_line[r]}, column {c!r}: {cell.strip()!r} is not a "
+                              "finite number")
+        columns[c] = np.array(cells, dtype=float)
+    return columns, rows_line
+
+
 def parse_log(text: str, *, fs: float | None = None, column: str | None = None,
               source: str = "<log>") -> MeasuredLog:
     """Parse the text of a displacement log (see :func:`read_log`)."""
@@ -193,37 +249,11 @@ def parse_log(text: str, *, fs: float | None = None, column: str | None = None,
         _fail(source, f"column {column!r} has no length unit suffix (_m or _mm)")
     want = [column] + (["time_s"] if "time_s" in names else [])
     idx = {c: names.index(c) for c in want}
-    width = len(names)
-    body = []
-    rows_line = []
-    for i in range(header_at + 1, len(lines)):
-        line = lines[i]
-        if not line.strip() or line.lstrip().startswith("#"):
-            continue
-        cells = line.split(",")
-        if len(cells) != width:
-            _fail(source, f"line {i + 1}: {len(cells)} cells, the header has {width}")
-        body.append(cells)
-        rows_line.append(i + 1)
-    if not body:
-        _fail(source, "no data rows after the header")
-    columns: dict[str, np.ndarray] = {}
-    for c, j in idx.items():
-        cells = [row[j] for row in body]
-        try:
-            values = np.array(cells, dtype=float)
-        except ValueError:
-            values = None
-        if values is None or not np.all(np.isfinite(values)):
-            for r, cell in enumerate(cells):
-                try:
-                    ok = math.isfinite(float(cell))
-                except ValueError:
-                    ok = False
-                if not ok:
-                    _fail(source, f"line {rows_line[r]}, column {c!r}: {cell.strip()!r} is not a "
-                                  "finite number")
-        columns[c] = values  # type: ignore[assignment]
+    columns = _fast_columns(text, header_at, names, idx)
+    if columns is None:
+        columns, rows_line = _checked_columns(lines, header_at, names, idx, source)
+    else:  # no comment or blank line among the rows: row r is on line header + 2 + r
+        rows_line = list(range(header_at + 2, header_at + 2 + columns[column].size))
     time = columns.get("time_s")
     if time is not None:
         dt = np.diff(time)
@@ -331,13 +361,26 @@ def _band_filter(fs: float, band: tuple[float, float], order: int
         raise ParameterError(
             f"the band's low edge {lo:g} Hz must lie in (0, fs/2 = {nyquist:g} Hz)"
         )
-    if hi >= nyquist:
+    if hi >= nyquist * (1.0 - 1e-6):  # at Nyquist (to rounding of a logged time column) or above
         sos = scipy.signal.butter(order, lo, btype="highpass", fs=fs, output="sos")
-        return sos, (f"Butterworth high-pass {lo:g} Hz, order {order}, zero-phase (sosfiltfilt); "
+        return sos, (f"Butterworth high-pass {lo:g} Hz, order {order}, zero-phase (forward-backward); "
                      f"the {hi:g} Hz upper edge is at or above fs/2 = {nyquist:g} Hz and was "
                      "not applied")
     sos = scipy.signal.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
-    return sos, f"Butterworth band-pass {lo:g}-{hi:g} Hz, order {order}, zero-phase (sosfiltfilt)"
+    return sos, f"Butterworth band-pass {lo:g}-{hi:g} Hz, order {order}, zero-phase (forward-backward)"
+
+
+def _zero_phase(sos: np.ndarray, x: np.ndarray, padlen: int) -> np.ndarray:
+    """Forward-backward filtering of ``x`` with even extension by ``padlen`` samples.
+
+    What :func:`scipy.signal.sosfiltfilt` does, but starting from a zero filter state inside the
+    long padding instead of its steady-state initial conditions (:func:`scipy.signal.sosfilt_zi`
+    is singular to working precision for a 0.1 Hz high-pass at a few hundred Hz).
+    """
+    ext = np.concatenate([x[padlen:0:-1], x, x[-2:-padlen - 2:-1]])
+    y = scipy.signal.sosfilt(sos, ext)
+    y = scipy.signal.sosfilt(sos, y[::-1])[::-1]
+    return y[padlen: padlen + x.size]
 
 
 def process(
@@ -422,8 +465,7 @@ def process(
     x = (d - d.mean()) * to_vertical
     # even extension (no DC step at the ends) over three periods of the low band edge, so the
     # start-up transient of the 0.1 Hz edge stays in the padding
-    v = scipy.signal.sosfiltfilt(sos, np.gradient(x, 1.0 / f), padtype="even",
-                                 padlen=min(d.size - 1, int(math.ceil(3.0 * f / lo))))
+    v = _zero_phase(sos, np.gradient(x, 1.0 / f), min(d.size - 1, int(math.ceil(3.0 * f / lo))))
     power = c_vertical * v * v
     size = power.size // batches
     if size < 1:

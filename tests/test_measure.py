@@ -1,0 +1,151 @@
+"""Tests of regenopt.measure: the seed's §4 pipeline on signals whose answer is known."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from regenopt.errors import ParameterError
+from regenopt.measure import parse_log, process, read_log
+
+FS = 1000.0
+
+
+def sine(amplitude, freq, duration=60.0, fs=FS, phase=0.3):
+    t = np.arange(int(round(duration * fs))) / fs
+    return t, amplitude * np.sin(2 * np.pi * freq * t + phase)
+
+
+def test_sine_rms_values_and_power():
+    """Closed form: x = A sin(w t): RMS A/sqrt2, velocity A w/sqrt2, mean power c (A w)²/2."""
+    A, f, c = 0.004, 2.0, 1500.0
+    _, d = sine(A, f)
+    m = process(d, FS, damping=c)
+    w = 2 * np.pi * f
+    assert m.displacement_rms_m == pytest.approx(A / math.sqrt(2), rel=1e-6)
+    # band-pass gain at 2 Hz is 1 to 1e-6; differentiation error (w h)²/6 ~ 3e-5
+    assert m.velocity_rms_m_s == pytest.approx(A * w / math.sqrt(2), rel=2e-4)
+    assert m.power_mean_W == pytest.approx(c * (A * w) ** 2 / 2, rel=4e-4)
+    # the peak sits in the end transient of the 0.1 Hz edge (about 1 % in velocity, see notes)
+    assert m.power_peak_W == pytest.approx(c * (A * w) ** 2, rel=0.03)
+    assert np.allclose(m.power, c * m.velocity**2)
+
+
+def test_filter_removes_out_of_band_content_without_phase_lag():
+    t, d = sine(0.004, 2.0)
+    drift = 0.02 * np.sin(2 * np.pi * 0.01 * t)          # 0.01 Hz: below the band
+    buzz = 1e-5 * np.sin(2 * np.pi * 300.0 * t)           # 300 Hz: above the band
+    m = process(d + drift + buzz, FS, damping=1.0)
+    v_true = 0.004 * 2 * np.pi * 2.0 * np.cos(2 * np.pi * 2.0 * t + 0.3)
+    interior = slice(int(10 * FS), int(50 * FS))
+    # zero phase: the filtered velocity lies on the true one sample by sample
+    err = np.sqrt(np.mean((m.velocity[interior] - v_true[interior]) ** 2))
+    assert err < 0.01 * np.sqrt(np.mean(v_true**2))
+
+
+def test_mounting_angle_correction_and_the_seeds_numbers():
+    """Seed §4.2: RMS shock velocity 0.086 m/s at 30 deg is 0.086/cos 30 = 0.099 m/s vertical,
+    and c_shock = 1995 N s/m gives the mean power of one shock absorber, 14.6 W (the seed's
+    value; c v² = 1995 x 0.086² = 14.75 W, so 1 %)."""
+    f = 1.5
+    A = 0.086 * math.sqrt(2) / (2 * np.pi * f)           # shock displacement amplitude
+    _, d = sine(A, f)
+    m = process(d, FS, damping=1995.0, angle_deg=30.0, damping_axis="shock")
+    assert m.velocity_rms_m_s == pytest.approx(0.099, abs=5e-4)
+    assert m.displacement_rms_m == pytest.approx(A / math.sqrt(2) / math.cos(math.pi / 6),
+                                                 rel=1e-6)
+    assert m.damping_vertical == pytest.approx(1995.0 * 0.75)
+    assert m.power_mean_W == pytest.approx(14.6, rel=0.015)
+    # the power does not depend on the axis the damping is given on
+    vertical = process(d, FS, damping=1995.0 * 0.75, angle_deg=30.0)
+    assert vertical.power_mean_W == pytest.approx(m.power_mean_W, rel=1e-12)
+    # a vertical record is not corrected
+    assert process(d, FS, damping=1.0, angle_deg=30.0,
+                   measured_axis="vertical").displacement_rms_m == pytest.approx(
+                       A / math.sqrt(2), rel=1e-6)
+
+
+def test_low_sampling_rate_is_high_pass_only():
+    _, d = sine(0.004, 2.0, fs=200.0)
+    m = process(d, 200.0, damping=1.0)
+    assert "not applied" in m.filter and "fs/2 = 100 Hz" in m.filter
+    assert np.isfinite(m.velocity_rms_m_s)
+
+
+def test_too_short_and_bad_parameters():
+    with pytest.raises(ParameterError, match=r"too short .* 5000 samples \(5 s at 1000 Hz\); "
+                                             r"need at least 10000"):
+        process(np.zeros(5000), FS, damping=1.0)
+    with pytest.raises(ParameterError, match="angle_deg"):
+        process(np.zeros(20000), FS, damping=1.0, angle_deg=90.0)
+    with pytest.raises(ParameterError, match="damping"):
+        process(np.zeros(20000), FS, damping=-1.0)
+    bad = np.zeros(20000)
+    bad[7] = np.nan
+    with pytest.raises(ParameterError, match="sample 7 is not finite"):
+        process(bad, FS, damping=1.0)
+
+
+# --- log files ----------------------------------------------------------------------------------
+
+def write(tmp_path, text, name="log.csv"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_read_log_units_and_comments(tmp_path):
+    rows = "\n".join(f"{k / 100:.2f},{k},{2 * k}" for k in range(5))
+    p = write(tmp_path, f"# made by hand\ntime_s,shock_mm,other\n{rows}\n")
+    log = read_log(p)
+    assert log.fs == pytest.approx(100.0)
+    assert log.axis == "shock" and log.column == "shock_mm"
+    assert np.allclose(log.displacement, np.arange(5) * 1e-3)
+    assert log.comments == ("made by hand",)
+    no_time = write(tmp_path, "stroke_m\n0.1\n0.2\n", "b.csv")
+    assert read_log(no_time, fs=50.0).fs == 50.0
+
+
+@pytest.mark.parametrize("text, fs, message", [
+    ("time_s,height_m\n0,1\n", None, r"no displacement column in the header \(line 1\)"),
+    ("time_s,stroke_m\n0,0.1\n0.01,abc\n", None,
+     r"line 3, column 'stroke_m': 'abc' is not a finite number"),
+    ("# c\ntime_s,stroke_m\n0,0.1\n0.01\n", None, r"line 4: 1 cells, the header has 2"),
+    ("time_s,stroke_m\n0,0\n0.01,0\n0.02,0\n0.05,0\n0.06,0\n", None,
+     r"non-uniform sampling at line 5: time step 0.03 s, the log's step is 0.01 s"),
+    ("time_s,stroke_m\n0,0\n0.01,0\n0.02,0\n", 50.0, r"--fs 50 Hz disagrees .* \(100 Hz\)"),
+    ("stroke_m\n0\n0\n", None, r"no time_s column: give the sampling frequency"),
+    ("time_s,stroke_m,shock_m\n0,0,0\n", None, r"several displacement columns"),
+    ("# only comments\n", None, r"no header line"),
+    ("time_s,stroke_m\n0,nan\n", None, r"line 2, column 'stroke_m': 'nan'"),
+])
+def test_bad_logs_name_the_problem_and_the_line(tmp_path, text, fs, message):
+    p = write(tmp_path, text)
+    with pytest.raises(ParameterError, match=message):
+        read_log(p, fs=fs)
+
+
+def test_missing_named_column(tmp_path):
+    p = write(tmp_path, "time_s,stroke_m\n0,0\n")
+    with pytest.raises(ParameterError, match=r"no column 'shock_m' in the header \(line 1\)"):
+        read_log(p, column="shock_m")
+    with pytest.raises(ParameterError, match="cannot read log"):
+        read_log(tmp_path / "absent.csv")
+    assert parse_log("time_s,stroke_m\n0,1\n0.5,2\n").fs == pytest.approx(2.0)
+
+
+def test_zero_phase_filter_equals_sosfiltfilt_with_the_same_padding():
+    """Second method: scipy's sosfiltfilt (steady-state initial conditions) on the same even
+    extension; they differ only by the start-up state, which decays inside the 30 s pad."""
+    import scipy.signal
+
+    from regenopt.measure import _zero_phase
+
+    x = np.random.default_rng(0).standard_normal(100_000)
+    sos = scipy.signal.butter(4, [0.1, 100.0], btype="bandpass", fs=FS, output="sos")
+    ours = _zero_phase(sos, x, 30_000)
+    ref = scipy.signal.sosfiltfilt(sos, x, padtype="even", padlen=30_000)
+    assert np.max(np.abs(ours - ref)) < 1e-3 * np.std(ref)
+    assert np.max(np.abs(ours - ref)[20_000:-20_000]) < 1e-5 * np.std(ref)
