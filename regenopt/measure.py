@@ -10,8 +10,9 @@ Pipeline (Zuo & Zhang 2013, §4.2):
    squared. The record is extended at both ends by its mirror image (even extension) over three
    periods of the low band edge (30 s), so most of the slow start-up transient of the 0.1 Hz
    edge stays in the padding; what remains (of the order of 1 % of the velocity, within about
-   10 s of either end of the log) is negligible in the statistics of a long log; When fs/2 <= 100 Hz the upper band edge lies at or beyond Nyquist and only the
-   0.1 Hz high-pass is applied (recorded in the result's ``filter`` field);
+   10 s of either end of the log) is negligible in the statistics of a long log. When
+   fs/2 <= 100 Hz the upper band edge lies at or beyond Nyquist and only the 0.1 Hz high-pass
+   is applied (recorded in the result's ``filter`` field);
 4. the mounting-angle correction: a shock absorber at angle θ to the vertical moves cos θ times
    the vertical suspension stroke, so vertical displacement and velocity are the measured ones
    times 1/cos θ;
@@ -363,11 +364,13 @@ def _band_filter(fs: float, band: tuple[float, float], order: int
         )
     if hi >= nyquist * (1.0 - 1e-6):  # at Nyquist (to rounding of a logged time column) or above
         sos = scipy.signal.butter(order, lo, btype="highpass", fs=fs, output="sos")
-        return sos, (f"Butterworth high-pass {lo:g} Hz, order {order}, zero-phase (forward-backward); "
+        return sos, (f"Butterworth high-pass {lo:g} Hz, order {order}, zero-phase "
+                     "(forward-backward); "
                      f"the {hi:g} Hz upper edge is at or above fs/2 = {nyquist:g} Hz and was "
                      "not applied")
     sos = scipy.signal.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
-    return sos, f"Butterworth band-pass {lo:g}-{hi:g} Hz, order {order}, zero-phase (forward-backward)"
+    return sos, (f"Butterworth band-pass {lo:g}-{hi:g} Hz, order {order}, zero-phase "
+                 "(forward-backward)")
 
 
 def _zero_phase(sos: np.ndarray, x: np.ndarray, padlen: int) -> np.ndarray:
@@ -505,7 +508,8 @@ def _trace_figure(m: Measurement, y: np.ndarray, name: str, unit: str, scale: fl
     if level is not None:
         ax.axhline(level * scale, color="C3", ls="--", lw=1.2, label="mean (whole log)")
     label_axis(ax, x=("time", "s"), y=(name, unit))
-    shown = "" if k == m.displacement.size else f"; first {k / m.fs:g} s of {m.displacement.size / m.fs:g} s"
+    total = m.displacement.size / m.fs
+    shown = "" if k == m.displacement.size else f"; first {k / m.fs:g} s of {total:g} s"
     ax.set_title(title + shown, fontsize=9)
     ax.legend(loc="upper right")
     return fig

@@ -73,7 +73,8 @@ def section(duration: float, fs: float, seed: int, spacing: float, length: float
         "number, shown) to keep the white-noise rows independent; the profile deviations are "
         "the same for both conventions because a profile scales with √q.",
         "",
-        "| road | suspension | seed | index | H2 | time average | ± 95 % | dev | profile rel. dev. |",
+        "| road | suspension | seed | index | H2 | time average | ± 95 % | dev "
+        "| profile rel. dev. |",
         "|---|---|---:|---|---:|---:|---:|---:|---:|",
     ]
     for case, (car, rname, road, sname, susp) in enumerate(cases()):
@@ -90,7 +91,8 @@ def section(duration: float, fs: float, seed: int, spacing: float, length: float
                 continue
             value, half = ci[key]
             lines.append(
-                f"| {rname} | {sname} | {case_seed} | `{key}` | {h2[key]:.5g} | {value:.5g} | {half:.2g} | "
+                f"| {rname} | {sname} | {case_seed} | `{key}` | {h2[key]:.5g} | {value:.5g} "
+                f"| {half:.2g} | "
                 f"{(value - h2[key]) / half:+.2f} | {prof_avg[key] / h2[key] - 1:+.1e} |"
             )
     lines.append("")

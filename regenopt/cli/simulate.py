@@ -3,19 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import sys
 import time
 
 from .. import __version__
+from ..errors import ParameterError
 from ..h2 import INDEX_UNITS, evaluate
 from ..io import provenance
 from ..model import build_model
 from ..profile import synthesize_profile
 from ..simulate import format_log, simulate_road, simulate_white, write_log
 from ..units import to_mph
-from ._common import add_model_options, describe_suspension, number, print_json, resolve_model_inputs
+from ._common import (add_model_options, describe_suspension, number, print_json,
+                      resolve_model_inputs)
 
 __all__ = ["register", "run"]
 
@@ -54,8 +57,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     inputs = resolve_model_inputs(args)
     if args.batches < 2:
-        from ..errors import ParameterError
-
         raise ParameterError(f"--batches must be >= 2; got {args.batches}")
     system = build_model(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
                          weighting=inputs.weighting)
@@ -106,8 +107,6 @@ def run(args: argparse.Namespace) -> int:
         result = {**record, "indices": rows, "elapsed_s": elapsed, "log": args.out,
                   "regenopt_version": __version__}
         if args.out == "-":
-            import contextlib
-
             with contextlib.redirect_stdout(sys.stderr):
                 print_json(result)
         else:
