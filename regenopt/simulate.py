@@ -157,6 +157,20 @@ def discretise(system: LinearSystem, step: float) -> Discretisation:
                           Qd=0.5 * (Qd + Qd.T))
 
 
+#: Rows per block of the skinny matrix products of the recursion: every product stays below
+#: OpenBLAS's multithreading threshold (M N K <= 262144), because threads gain nothing on such
+#: thin products and cost a factor of several when the cores are busy.
+_BLOCK = 1024
+
+
+def _thin_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a @ b for a tall ``a`` (m, k) and a small ``b`` (k, n), in blocks of rows."""
+    out = np.empty((a.shape[0], b.shape[1]), dtype=np.result_type(a, b))
+    for r in range(0, a.shape[0], _BLOCK):
+        np.matmul(a[r:r + _BLOCK], b, out=out[r:r + _BLOCK])
+    return out
+
+
 #: Largest condition number of the eigenvector matrix for the modal (diagonal) recursion;
 #: beyond it the recursion runs in the (unitary) complex Schur basis instead.
 _MODAL_CONDITION_LIMIT = 1e6
@@ -201,7 +215,8 @@ def _propagate_modal(lam: np.ndarray, W: np.ndarray, x0: np.ndarray, G: np.ndarr
         k1 = min(n_steps, k0 + _CHUNK)
         m = k1 - k0
         e = drive(k0, k1)                           # inputs of steps k0..k1-1
-        gr, gi = MGr @ e, MGi @ e
+        g = _thin_matmul(e.T, np.vstack([MGr, MGi]).T).T
+        gr, gi = g[: len(keep)], g[len(keep):]
         Y = np.empty((m, len(keep)), dtype=complex)
         for j in range(len(keep)):
             if pair[j]:
@@ -214,7 +229,7 @@ def _propagate_modal(lam: np.ndarray, W: np.ndarray, x0: np.ndarray, G: np.ndarr
             Y[0, j] = y[j]
             Y[1:, j] = z
             y[j] = mu[j] * Y[-1, j] + u[m - 1]      # state at step k1
-        out[k0:k1] = Y.view(float) @ back_real
+        out[k0:k1] = _thin_matmul(Y.view(float), back_real)
         k0 = k1
     return out
 
