@@ -441,6 +441,8 @@ def process(
         raise ParameterError(f"damping_axis must be 'vertical' or 'shock'; got {damping_axis!r}")
     if measured_axis not in ("vertical", "shock"):
         raise ParameterError(f"measured_axis must be 'vertical' or 'shock'; got {measured_axis!r}")
+    if isinstance(batches, bool) or not isinstance(batches, int) or batches < 2:
+        raise ParameterError(f"batches must be an integer >= 2; got {batches!r}")
     d = np.asarray(displacement, dtype=float)
     if d.ndim != 1:
         raise ParameterError(f"displacement must be 1-D; got shape {d.shape}")

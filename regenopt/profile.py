@@ -35,7 +35,7 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
@@ -128,7 +128,6 @@ class RoadProfile:
     seed: int | None
     speed: float | None = None
     coherence: float | None = None
-    _spectrum: np.ndarray = field(repr=False, compare=False, default=None)  # type: ignore
 
     @property
     def n_samples(self) -> int:
@@ -149,6 +148,21 @@ class RoadProfile:
         """Elevation of track ``k`` [m]."""
         return self.elevation[k]
 
+    def describe(self) -> dict[str, Any]:
+        """Provenance of the profile for result files (road, grid, seed, method)."""
+        return {
+            "road": self.road.describe(),
+            "length_m": self.length,
+            "spacing_m": self.spacing,
+            "tracks": int(self.elevation.shape[0]),
+            "seed": self.seed,
+            "coherence": self.coherence,
+            "cutoff_speed_m_s": self.speed,
+            "slope_intensity_m": slope_intensity(self.road),
+            "method": "inverse real FFT; amplitudes sqrt(2 G(n_k)/L), uniform random phases "
+                      "(numpy.random.default_rng(seed))",
+        }
+
     def target_psd(self, n: Any) -> np.ndarray:
         """Target one-sided PSD G(n) [m^3] of every track (see :func:`spatial_psd`)."""
         return spatial_psd(self.road, n, speed=self.speed)
@@ -162,7 +176,7 @@ class RoadProfile:
         """
         d = check_number("distance", distance, unit="m", description="delay distance")
         n = np.fft.rfftfreq(self.n_samples, d=self.spacing)
-        return np.fft.irfft(self._spectrum[track] * np.exp(-2j * np.pi * n * d),
+        return np.fft.irfft(np.fft.rfft(self.track(track)) * np.exp(-2j * np.pi * n * d),
                             n=self.n_samples)
 
     def at_speed(self, speed: float, track: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -306,21 +320,4 @@ def synthesize_profile(
     spectrum[1:] = gamma * independent[0] + np.sqrt(1.0 - gamma**2) * independent[1:]
     elevation = np.fft.irfft(spectrum, n=n_samples, axis=1)
     return RoadProfile(elevation=elevation, spacing=spacing, road=road, seed=seed,
-                       speed=speed if road.cutoff > 0 else None, coherence=const,
-                       _spectrum=spectrum)
-
-
-def _profile_metadata(profile: RoadProfile) -> dict[str, Any]:
-    """Provenance of a profile for result files."""
-    return {
-        "road": profile.road.describe(),
-        "length_m": profile.length,
-        "spacing_m": profile.spacing,
-        "tracks": int(profile.elevation.shape[0]),
-        "seed": profile.seed,
-        "method": "inverse real FFT, deterministic amplitudes sqrt(2 G(n_k)/L), uniform random "
-                  "phases (numpy.random.default_rng)",
-        "slope_intensity_m": slope_intensity(profile.road),
-        "cutoff_speed_m_s": profile.speed,
-    }
-
+                       speed=speed if road.cutoff > 0 else None, coherence=const)

@@ -272,3 +272,19 @@ def test_profile_start_from_rest():
     system = model(PASSIVE, ROADS["iso8608"], None)
     sim = simulate_profile(system, np.zeros(100), fs=100.0)
     assert np.all(sim.states == 0.0)
+
+
+def test_speed_trace_run_from_rest_joins_the_periodic_run():
+    """Driving the same profile along a (constant) speed trace from rest: after the start-up
+    transient (slowest decay rate ~1.8 1/s) the states equal those of the periodic run."""
+    system = model(PASSIVE, ROADS["iso8608"], None)
+    prof = synthesize_profile(ROADS["iso8608"], length=400.0, spacing=0.02, seed=6)
+    periodic = simulate_road(system, prof)
+    time_s = periodic.time
+    x0 = prof.along(time_s, np.full_like(time_s, SPEED))
+    assert np.allclose(x0, prof.track(0), atol=1e-15)
+    rest = simulate_profile(system, x0, fs=1.0 / periodic.step)
+    k = int(12.0 / periodic.step)
+    scale = np.max(np.abs(periodic.states), axis=0)
+    assert np.max(np.abs(rest.states[k:] - periodic.states[k:]) / scale) < 1e-6
+    assert np.max(np.abs(rest.states[:10] - periodic.states[:10]) / scale) > 1e-3

@@ -73,8 +73,7 @@ def run(args: argparse.Namespace) -> int:
         profile = synthesize_profile(inputs.road, length=n * spacing, spacing=spacing,
                                      seed=args.seed, speed=inputs.speed)
         sim = simulate_road(system, profile)
-        profile_info = {"length_m": profile.length, "spacing_m": profile.spacing,
-                        "nyquist_cycle_per_m": 0.5 / spacing}
+        profile_info = profile.describe()
     elapsed = time.perf_counter() - started
     ci = sim.confidence(n_batches=args.batches)
     predicted = perf.indices()
