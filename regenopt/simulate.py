@@ -382,7 +382,9 @@ class Simulation:
         """Every index over consecutive windows of ``window`` [s]: (window mid-times, dict).
 
         A window of one step gives instantaneous values (e.g. the instantaneous powers
-        R_e i², c_p v²; an "RMS" over one sample is |y|).
+        R_e i², c_p v²; an "RMS" over one sample is |y|). Each window is one call of
+        :func:`regenopt.h2.indices_from_covariance` (a fraction of a millisecond), so choose
+        windows of 0.1 s or more for long records.
         """
         w = check_number("window", window, unit="s", description="averaging window",
                          positive=True)

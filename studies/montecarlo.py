@@ -8,7 +8,9 @@ R_e = 2 Ohm, L = 2 mH, J = 3e-5 kg m^2), on the zuo2013-midsize car at 20 m/s:
   average, 95 % batch-means half-width (20 batches, Student t) and the deviation in units of
   that half-width;
 * a synthesised road profile (1 cm spacing, one period of 2 km driven, so the averages are
-  deterministic): its relative deviation from H2, which is the band limit of the profile.
+  deterministic): its relative deviation from H2, which is the band limit of the profile;
+* the round trip simulate -> CSV log -> measure (seed §4 pipeline) for the passive damper at
+  60 mph: measured mean power and RMS velocity against H2.
 
 Run ``python -m studies.montecarlo`` to print the Markdown section of docs/validation.md, or
 ``python -m studies.montecarlo --update docs/validation.md`` to replace that section in place.
@@ -26,7 +28,8 @@ from typing import Sequence
 import regenopt as ro
 from regenopt.io import write_text
 from regenopt.profile import synthesize_profile
-from regenopt.simulate import simulate_road, simulate_white
+from regenopt.measure import parse_log, process
+from regenopt.simulate import format_log, simulate_road, simulate_white
 
 SECTION = "## Time-domain Monte Carlo agreement"
 
@@ -35,6 +38,9 @@ INDICES = ("comfort_weighted_rms_m_s2", "handling_rms", "stroke_rms_m",
            "current_rms_A")
 
 SPEED = 20.0
+ROUND_TRIP_SPEED = ro.mph(60)
+ROUND_TRIP_DURATION = 600.0
+ROUND_TRIP_FS = 1000.0
 
 
 def cases():
@@ -95,6 +101,32 @@ def section(duration: float, fs: float, seed: int, spacing: float, length: float
                 f"| {half:.2g} | "
                 f"{(value - h2[key]) / half:+.2f} | {prof_avg[key] / h2[key] - 1:+.1e} |"
             )
+    lines += [
+        "",
+        "*Round trip* (`regenopt simulate … --out LOG.csv` then `regenopt measure LOG.csv`): "
+        f"the passive damper at {ro.to_mph(ROUND_TRIP_SPEED):.0f} mph, a synthesised profile "
+        f"driven for {ROUND_TRIP_DURATION:g} s at {ROUND_TRIP_FS:g} Hz, the log written and read "
+        "back as CSV, then the seed's §4 pipeline (derivative, zero-phase 4th-order Butterworth "
+        "0.1–100 Hz, c v²); interval: 95 % batch means of the power trace.",
+        "",
+        "| road | seed | H2 power [W] | measured power [W] | ± 95 % | H2 RMS velocity [m/s] "
+        "| measured [m/s] |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for case, (car, rname, road, sname, susp) in enumerate(cases()):
+        if isinstance(susp, ro.Transducer):
+            continue
+        case_seed = seed + 10 + case
+        system = ro.build_model(car, susp, road, ROUND_TRIP_SPEED)
+        h2 = ro.evaluate(car, susp, road, ROUND_TRIP_SPEED)
+        n = int(ROUND_TRIP_DURATION * ROUND_TRIP_FS)
+        spacing = ROUND_TRIP_SPEED / ROUND_TRIP_FS
+        prof = synthesize_profile(road, length=n * spacing, spacing=spacing, seed=case_seed)
+        log = parse_log(format_log(simulate_road(system, prof)), source="simulated log")
+        m = process(log.displacement, log.fs, damping=susp.c, measured_axis=log.axis)
+        lines.append(f"| {rname} | {case_seed} | {h2.power_mechanical_W:.4g} | "
+                     f"{m.power_mean_W:.4g} | {m.power_mean_ci_W:.2g} | "
+                     f"{h2.suspension_velocity_rms_m_s:.4g} | {m.velocity_rms_m_s:.4g} |")
     lines.append("")
     return "\n".join(lines)
 
