@@ -50,10 +50,20 @@ __all__ = [
     "spatial_psd",
     "slope_intensity",
     "elevation_along",
+    "check_seed",
 ]
 
 #: Speed at which the (speed-proportional) road intensity is read [m/s]; q/V is the same at any.
 _REFERENCE_SPEED = 1.0
+
+
+def check_seed(seed: Any) -> int | None:
+    """``seed`` if it is None or an integer >= 0 (for :func:`numpy.random.default_rng`)."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ParameterError(f"seed must be an integer >= 0 or None; got {seed!r}")
+    return int(seed)
 
 
 def slope_intensity(road: Road) -> float:
@@ -305,7 +315,7 @@ def synthesize_profile(
         psd[(n < lo) | (n > hi)] = 0.0
     # harmonic amplitude A_k = sqrt(2 G(n_k) Δn) with Δn = 1/L; irfft scales a bin by 2/N
     coefficient = 0.5 * n_samples * np.sqrt(2.0 * psd / (n_samples * spacing))
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed(seed))
     phases = rng.uniform(0.0, 2.0 * np.pi, size=(tracks, len(n)))
     independent = coefficient * np.exp(1j * phases)
     if callable(coherence):

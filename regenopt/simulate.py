@@ -63,7 +63,7 @@ from .errors import ModelError, ParameterError
 from .h2 import covariance, indices_from_covariance
 from .model import LinearSystem
 from .params import check_number
-from .profile import RoadProfile
+from .profile import RoadProfile, check_seed
 
 __all__ = [
     "Discretisation",
@@ -556,7 +556,7 @@ def simulate_white(system: LinearSystem, *, duration: float, fs: float, seed: in
     h, n = _record_length(duration, fs)
     disc = discretise(system, h)
     X = covariance(system)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed(seed))
     scale = np.sqrt(np.diag(X))
     x0 = _sqrt_psd(X, scale) @ rng.standard_normal(X.shape[0])
     S = _sqrt_psd(disc.Qd, scale)

@@ -288,3 +288,9 @@ def test_speed_trace_run_from_rest_joins_the_periodic_run():
     scale = np.max(np.abs(periodic.states), axis=0)
     assert np.max(np.abs(rest.states[k:] - periodic.states[k:]) / scale) < 1e-6
     assert np.max(np.abs(rest.states[:10] - periodic.states[:10]) / scale) > 1e-3
+
+
+def test_bad_seed_is_a_parameter_error():
+    system = model(PASSIVE, ROADS["iso8608"], None)
+    with pytest.raises(ParameterError, match="seed must be an integer >= 0"):
+        simulate_white(system, duration=1.0, fs=100.0, seed=-1)
