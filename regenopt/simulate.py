@@ -23,11 +23,11 @@ The recursion runs in the complex Schur basis of Φ (unitary, so well conditione
 equation becomes triangular and each coordinate is one first-order recursion evaluated by
 :func:`scipy.signal.lfilter`, in chunks of time — no Python loop over steps.
 
-Indices are computed as the engine computes them: the time averages of the squares of the
-model's outputs (y = C x + D w through the model's own C and D rows) are handed to
+Indices are computed as the engine computes them: the time averages of the products y_i y_j
+of the model's outputs (y = C x + D w through the model's own C and D rows) are handed to
 :func:`regenopt.h2.indices_from_covariance` (with the outputs as the "states"), so the
-combination of mean squares into RMS values, powers and efficiency is the one written in
-:mod:`regenopt.h2`. Confidence intervals are batch means (see :meth:`Simulation.confidence`).
+combination of mean squares and mean products into RMS values, powers and efficiency is the
+one written in :mod:`regenopt.h2`. Confidence intervals are batch means (see :meth:`Simulation.confidence`).
 
 Examples
 --------
@@ -72,7 +72,7 @@ __all__ = [
     "simulate_white",
     "simulate_profile",
     "simulate_road",
-    "indices_from_mean_squares",
+    "indices_from_output_moments",
     "batch_means",
     "mean_square_standard_error",
     "LOG_COLUMNS",
@@ -168,6 +168,15 @@ def _thin_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out = np.empty((a.shape[0], b.shape[1]), dtype=np.result_type(a, b))
     for r in range(0, a.shape[0], _BLOCK):
         np.matmul(a[r:r + _BLOCK], b, out=out[r:r + _BLOCK])
+    return out
+
+
+def _gram(a: np.ndarray) -> np.ndarray:
+    """aᵀ a for a tall ``a``, accumulated over blocks of rows (see :data:`_BLOCK`)."""
+    out = np.zeros((a.shape[1], a.shape[1]))
+    for r in range(0, a.shape[0], _BLOCK):
+        b = a[r:r + _BLOCK]
+        out += b.T @ b
     return out
 
 
@@ -354,29 +363,43 @@ class Simulation:
                 continue
         return out
 
-    def _output_squares(self, window: int) -> np.ndarray:
-        """Mean squares of the outputs over consecutive windows of ``window`` samples.
+    def _output_samples(self) -> np.ndarray:
+        """Output samples y = C x (+ D w for profile runs), shape (K, n_outputs).
 
-        Shape (n_windows, n_outputs); a trailing partial window is dropped. Outputs without
-        samples (white feed-through) are ``inf``.
+        Outputs without samples (white feed-through in a white run) are zeros here; their
+        infinite mean square is restored by :func:`indices_from_output_moments`.
         """
-        n_win = self.n_samples // window
         C = np.asarray(self.system.C, dtype=float)
-        D = np.asarray(self.system.D, dtype=float)[:, 0]
-        out = np.empty((n_win, C.shape[0]))
-        x = self.states[: n_win * window]
-        Y = x @ C.T
+        Y = _thin_matmul(self.states, C.T)
         if self.input_kind == "profile":
-            Y += np.outer(self.road_input[: n_win * window], D)
-        elif np.any(D != 0.0):
-            Y[:, D != 0.0] = np.inf
-        out[:] = np.mean((Y * Y).reshape(n_win, window, -1), axis=1)
+            D = np.asarray(self.system.D, dtype=float)[:, 0]
+            Y += np.outer(self.road_input, D)
+        return Y
+
+    def output_moments(self, window: int | None = None) -> np.ndarray:
+        """Time averages of y yᵀ over consecutive windows of ``window`` samples.
+
+        Returns shape (n_windows, n_outputs, n_outputs) (a trailing partial window is
+        dropped); ``window=None`` is the whole record (one window). These second moments of
+        the outputs are what :func:`regenopt.h2.indices_from_covariance` combines into the
+        indices (mean squares on the diagonal, e.g. E[F v] off it).
+        """
+        Y = self._output_samples()
+        m = self.n_samples if window is None else int(window)
+        n_win = self.n_samples // m
+        out = np.empty((n_win, Y.shape[1], Y.shape[1]))
+        for k in range(n_win):
+            block = Y[k * m:(k + 1) * m]
+            out[k] = _gram(block) / m
         return out
+
+    def _indices(self, moments: np.ndarray) -> dict[str, float]:
+        return indices_from_output_moments(self.system, moments,
+                                           white=self.input_kind == "white")
 
     def time_average(self) -> dict[str, float]:
         """Every index of the engine as a time average over the whole record."""
-        return indices_from_mean_squares(self.system, self._output_squares(self.n_samples)[0],
-                                         white=self.input_kind == "white")
+        return self._indices(self.output_moments()[0])
 
     def index_series(self, window: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Every index over consecutive windows of ``window`` [s]: (window mid-times, dict).
@@ -393,11 +416,14 @@ class Simulation:
             raise ParameterError(
                 f"window {w:g} s is longer than the record ({self.duration:g} s)"
             )
-        squares = self._output_squares(m)
-        rows = [indices_from_mean_squares(self.system, s, white=self.input_kind == "white")
-                for s in squares]
-        series = {k: np.array([r[k] for r in rows]) for k in rows[0]}
-        mid = (np.arange(len(squares)) + 0.5) * m * self.step
+        Y = self._output_samples()
+        n_win = self.n_samples // m
+        rows = []
+        for k in range(n_win):
+            block = Y[k * m:(k + 1) * m]
+            rows.append(self._indices(block.T @ block / m))
+        series = {key: np.array([r[key] for r in rows]) for key in rows[0]}
+        mid = (np.arange(n_win) + 0.5) * m * self.step
         return mid, series
 
     def confidence(self, level: float = 0.95, n_batches: int = 20
@@ -419,9 +445,7 @@ class Simulation:
         full = self.time_average()
         if isinstance(n_batches, bool) or not isinstance(n_batches, int) or n_batches < 2:
             raise ParameterError(f"n_batches must be an integer >= 2; got {n_batches!r}")
-        squares = self._output_squares(self.n_samples // n_batches)
-        rows = [indices_from_mean_squares(self.system, s, white=self.input_kind == "white")
-                for s in squares]
+        rows = [self._indices(mom) for mom in self.output_moments(self.n_samples // n_batches)]
         t = scipy.stats.t.ppf(0.5 + 0.5 * level, len(rows) - 1)
         out = {}
         for key, value in full.items():
@@ -456,16 +480,20 @@ def _output_system(system: LinearSystem, white: bool) -> LinearSystem:
     )
 
 
-def indices_from_mean_squares(system: LinearSystem, mean_squares: Any, *, white: bool = True
-                              ) -> dict[str, float]:
-    """Every index from the mean squares of the outputs, by :func:`indices_from_covariance`.
+def indices_from_output_moments(system: LinearSystem, moments: Any, *, white: bool = True
+                                ) -> dict[str, float]:
+    """Every index from time-averaged output products, by :func:`indices_from_covariance`.
+
+    The model's outputs become the "states" of a proxy system (C = I), whose "covariance" is
+    the matrix of time averages of y_i y_j: the combination into RMS values, powers and
+    efficiency is then exactly the one written in :mod:`regenopt.h2`.
 
     Parameters
     ----------
     system : LinearSystem
         The numeric model whose outputs were averaged.
-    mean_squares : array_like
-        Time average of y_j² for each output j, in the order of ``system.outputs``.
+    moments : array_like
+        Time averages of y yᵀ, (n_outputs, n_outputs), in the order of ``system.outputs``.
     white : bool
         True for white road input: an output with white feed-through keeps its infinite mean
         square (as in the H2 analysis); False for a band-limited (profile) input.
@@ -475,11 +503,11 @@ def indices_from_mean_squares(system: LinearSystem, mean_squares: Any, *, white:
     dict
         Index name -> value, the keys of :func:`regenopt.h2.indices_from_covariance`.
     """
-    ms = np.asarray(mean_squares, dtype=float)
+    M = np.asarray(moments, dtype=float)
     proxy = _output_system(system, white)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        values = indices_from_covariance(proxy, np.diag(np.where(np.isfinite(ms), ms, 0.0)))
+        values = indices_from_covariance(proxy, 0.5 * (M + M.T))
     return {k: float(v) for k, v in values.items()}
 
 

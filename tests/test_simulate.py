@@ -22,7 +22,7 @@ from regenopt.simulate import (
     _propagate_modal,
     _propagate_schur,
     discretise,
-    indices_from_mean_squares,
+    indices_from_output_moments,
     mean_square_standard_error,
     simulate_profile,
     simulate_road,
@@ -204,7 +204,7 @@ def test_profile_run_equals_frequency_domain_oracle(road):
     system = model(TRANSDUCER, road)
     prof = synthesize_profile(road, length=SPEED * 100.0, spacing=0.05, seed=1, speed=SPEED)
     sim = simulate_road(system, prof)
-    ms = sim._output_squares(sim.n_samples)[0]
+    ms = np.diag(sim.output_moments()[0])
     oracle = periodic_response_mean_squares(system, prof.track(0), prof.spacing / SPEED)
     assert np.allclose(ms, oracle, rtol=1e-9, atol=0.0)
 
@@ -262,8 +262,7 @@ def test_index_series_reuses_the_engine_formulas():
     # time average from output mean squares = indices_from_covariance on the state moments
     X_hat = sim.states.T @ sim.states / sim.n_samples
     direct = ro.indices_from_covariance(system, X_hat)
-    for key, value in indices_from_mean_squares(
-            system, sim._output_squares(sim.n_samples)[0]).items():
+    for key, value in indices_from_output_moments(system, sim.output_moments()[0]).items():
         assert value == pytest.approx(float(direct[key]), rel=1e-9, abs=1e-300)
 
 
