@@ -405,9 +405,10 @@ class Simulation:
         """Every index over consecutive windows of ``window`` [s]: (window mid-times, dict).
 
         A window of one step gives instantaneous values (e.g. the instantaneous powers
-        R_e i², c_p v²; an "RMS" over one sample is |y|). Each window is one call of
-        :func:`regenopt.h2.indices_from_covariance` (a fraction of a millisecond), so choose
-        windows of 0.1 s or more for long records.
+        R_e i², c_p v²; an "RMS" over one sample is |y|). The index formulas are those of
+        :func:`regenopt.h2.indices_from_covariance`, taken once as a CasADi expression of the
+        output moments and evaluated for all windows at once (:class:`regenopt.batch._Replay`),
+        so a series of 10⁶ instantaneous values costs about a second.
         """
         w = check_number("window", window, unit="s", description="averaging window",
                          positive=True)
@@ -418,13 +419,23 @@ class Simulation:
             )
         Y = self._output_samples()
         n_win = self.n_samples // m
-        rows = []
-        for k in range(n_win):
-            block = Y[k * m:(k + 1) * m]
-            rows.append(self._indices(block.T @ block / m))
-        series = {key: np.array([r[key] for r in rows]) for key in rows[0]}
         mid = (np.arange(n_win) + 0.5) * m * self.step
-        return mid, series
+        white = self.input_kind == "white"
+        compiled = _compiled_indices(self.system, white)
+        if compiled is None:  # white feed-through: the symbolic path refuses it, loop instead
+            rows = []
+            for k in range(n_win):
+                block = Y[k * m:(k + 1) * m]
+                rows.append(self._indices(block.T @ block / m))
+            return mid, {key: np.array([r[key] for r in rows]) for key in rows[0]}
+        names, pairs, replay = compiled
+        Yw = Y[: n_win * m].reshape(n_win, m, Y.shape[1])
+        products = np.empty((len(pairs), n_win))
+        for j, (a, b) in enumerate(pairs):
+            products[j] = np.mean(Yw[:, :, a] * Yw[:, :, b], axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            values = replay(products)[0]
+        return mid, dict(zip(names, values))
 
     def confidence(self, level: float = 0.95, n_batches: int = 20
                    ) -> dict[str, tuple[float, float]]:
@@ -478,6 +489,57 @@ def _output_system(system: LinearSystem, white: bool) -> LinearSystem:
         D=D if white else np.zeros_like(D),
         states=tuple(system.outputs),
     )
+
+
+_COMPILED: dict[tuple[int, bool], Any] = {}
+
+
+def _compiled_indices(system: LinearSystem, white: bool) -> Any:
+    """(index names, output pairs used, replay) for vectorised index series, or None.
+
+    The indices are :func:`indices_from_covariance` of the output proxy system with a symbolic
+    moment matrix; only the moments the formulas read (``pairs``) are inputs. None if the
+    symbolic path refuses the model (white feed-through).
+    """
+    key = (id(system), white)
+    if key in _COMPILED and _COMPILED[key][0] is system:
+        return _COMPILED[key][1]
+    import casadi as ca
+
+    from .batch import _Replay
+
+    proxy = _output_system(system, white)
+    n = len(system.outputs)
+    M = ca.SX.sym("M", n, n)
+    sym = 0.5 * (M + M.T)
+    proxy = dataclasses.replace(proxy, C=ca.DM.eye(n), D=ca.DM(np.asarray(proxy.D)))
+    try:
+        values = indices_from_covariance(proxy, sym, backend="casadi")
+    except ModelError:
+        result = None
+    else:
+        expr = ca.vertcat(*values.values())
+        used = [(i, j) for i in range(n) for j in range(i, n)
+                if ca.depends_on(expr, M[i, j]) or ca.depends_on(expr, M[j, i])]
+        inputs = ca.vertcat(*[M[i, j] for i, j in used])
+        # the symmetrised matrix reads M[i, j] and M[j, i]: give both the same value
+        expr = ca.substitute(expr, ca.vec(M), ca.vec(_symmetric_fill(M, used)))
+        f = ca.Function("indices", [inputs], [expr])
+        result = (list(values), used, _Replay(f))
+    if len(_COMPILED) >= 8:  # a small cache: the last few models simulated
+        _COMPILED.clear()
+    _COMPILED[key] = (system, result)
+    return result
+
+
+def _symmetric_fill(M: Any, used: list[tuple[int, int]]) -> Any:
+    """M with M[j, i] replaced by M[i, j] for the used upper-triangle pairs."""
+    import casadi as ca
+
+    out = ca.SX(M)
+    for i, j in used:
+        out[j, i] = M[i, j]
+    return out
 
 
 def indices_from_output_moments(system: LinearSystem, moments: Any, *, white: bool = True

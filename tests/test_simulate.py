@@ -293,3 +293,15 @@ def test_bad_seed_is_a_parameter_error():
     system = model(PASSIVE, ROADS["iso8608"], None)
     with pytest.raises(ParameterError, match="seed must be an integer >= 0"):
         simulate_white(system, duration=1.0, fs=100.0, seed=-1)
+
+
+def test_index_series_with_white_feedthrough_falls_back_to_infinite_indices():
+    """Tyre damping with an inerter feeds white road velocity into the body acceleration: its
+    mean square is infinite in H2 and in a white run (windowed and whole-record alike)."""
+    damped = ro.QuarterCar(m1=40.0, m2=362.7, k1=182087.0, k2=20053.0, c1=100.0)
+    system = ro.build_model(damped, TRANSDUCER, ROADS["iso8608"], SPEED)
+    sim = simulate_white(system, duration=2.0, fs=100.0, seed=1)
+    _, series = sim.index_series(0.5)
+    assert np.all(np.isinf(series["body_accel_rms_m_s2"]))
+    assert np.all(np.isfinite(series["stroke_rms_m"]))
+    assert math.isinf(sim.time_average()["body_accel_rms_m_s2"])
