@@ -268,7 +268,7 @@ def parse_log(text: str, *, fs: float | None = None, column: str | None = None,
             r = int(bad[0]) + 1
             _fail(source, f"non-uniform sampling at line {rows_line[r]}: time step "
                           f"{dt[r - 1]:.6g} s, the log's step is {step:.6g} s")
-        fs_time = 1.0 / step
+        fs_time = float(f"{1.0 / step:.10g}")  # the rate, not the rounding of time_s
         if fs is not None:
             fs = check_number("fs", fs, unit="Hz", description="sampling frequency",
                               positive=True)
