@@ -1,1 +1,2 @@
-"""Benchmark scripts (run as ``python -m studies.benchmarks.<name>``); they report, not assert."""
+"""Benchmarks: scripts (not tests) that time regenopt against baselines; run with
+``python -m studies.benchmarks.<name>``."""
