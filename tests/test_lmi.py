@@ -290,3 +290,10 @@ def test_inaccurate_solve_warned_flagged_and_never_plotted(plant0):
                                                 r"\['optimal_inaccurate'\]"):
         lmi.bound_figure([design])
     assert lmi.h2_state_feedback(plant0, w).accurate  # the default self-scaling succeeds
+
+
+def test_covariance_sdp_of_undamped_model_fails_with_status():
+    system = ro.build_model(CAR, ro.ViscousDamper(c=0.0), ROAD, SPEED)  # no damping at all
+    with pytest.raises(SolverError, match=r"CLARABEL failed with status '\w+'; the model may "
+                                          r"be unstable"):
+        lmi.covariance_sdp(system)
