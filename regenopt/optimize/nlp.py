@@ -1,0 +1,322 @@
+"""The scalarised NLP of a design problem: built once with CasADi, re-solved with IPOPT.
+
+The model comes from the one model builder, :func:`regenopt.model.assemble` with
+``backend="casadi"``, with the design variables substituted as symbols, and the indices from
+:func:`regenopt.h2.indices_from_covariance` with a symbolic covariance. Every scalarisation is
+the same NLP with different parameter values and bounds::
+
+    minimise    w·f̃(u) + w_t t
+    over        u in [0, 1]^n (box position of the design), t, covariance entries S
+    subject to  e_lo <= f̃_i(u) - t d_i <= e_hi        (objective rows)
+                g_lo <= factor_k · index_k(u) <= g_hi  (index constraints)
+                A X + X Aᵀ + q B Bᵀ = 0,  X = D S D   (Lyapunov rows, formulation "lyapunov")
+
+with f̃_i = (sign_i · f_i − utopia_i)/range_i the scaled objectives (sign −1 for a maximised
+one). Weighted sum: w = weights, t fixed at 0. ε-constraint: w = unit vector, upper bounds ε on
+the other rows. Pascoletti–Serafini (the inequality form of NBI): w = 0, w_t = 1, d the
+direction, e_hi = reference point a. Equality NBI: the same with e_lo = e_hi = a.
+
+Two formulations of the covariance (measured in ``docs/benchmarks.md``):
+
+``"lyapunov"`` (default)
+    the n(n+1)/2 entries of the symmetric covariance are NLP variables and the Lyapunov
+    equation is a block of equality constraints (IPOPT's sparse factorisation sees the
+    block-triangular vehicle → filter structure);
+``"solve"``
+    X is a linear solve of the vectorised Lyapunov equation inside an MX graph; the NLP has
+    only the design variables (fewer iterations, but each is far more expensive).
+
+X is scaled by the numeric covariance of the start design, ``X = D S D`` with D the RMS of
+each state there, so that the entries of S are of order one although the states' magnitudes
+differ by six orders.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ModelError, ParameterError
+from ..h2 import covariance, indices_from_covariance
+from ..model import assemble
+from .problem import DesignProblem
+
+__all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS"]
+
+#: IPOPT return statuses that count as a solved point.
+IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass(frozen=True)
+class RawSolution:
+    """What one IPOPT solve returned (box positions, not physical units).
+
+    Attributes
+    ----------
+    x : numpy.ndarray
+        Full primal vector (box position u, t, covariance entries).
+    lam_x, lam_g : numpy.ndarray
+        Multipliers of the variable bounds and of the constraint rows (CasADi sign: > 0 at an
+        active upper bound).
+    status : str
+        IPOPT return status.
+    success : bool
+    iterations : int
+    model_evaluations : int
+        NLP callbacks that evaluate the model or its derivatives in this solve (see
+        :meth:`ScalarisedNLP.solve`).
+    points_evaluated : int
+        Evaluations of the constraint function (one per trial design).
+    """
+
+    x: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    status: str
+    success: bool
+    iterations: int
+    model_evaluations: int
+    points_evaluated: int
+
+
+class ScalarisedNLP:
+    """One CasADi/IPOPT NLP for every scalarisation of ``problem`` (built once).
+
+    Parameters
+    ----------
+    problem : DesignProblem
+    formulation : {"lyapunov", "solve"}
+        Covariance as constrained NLP variables, or as a linear solve in the graph.
+    ipopt_options : mapping, optional
+        Extra IPOPT options (``{"tol": 1e-10}``), without the ``ipopt.`` prefix.
+
+    Examples
+    --------
+    >>> from regenopt.optimize import get_problem, ScalarisedNLP
+    >>> nlp = ScalarisedNLP(get_problem("zuo2013-regen"))
+    >>> nlp.n_objectives, nlp.n_states
+    (3, 13)
+    """
+
+    def __init__(self, problem: DesignProblem, *,
+                 formulation: Literal["lyapunov", "solve"] = "lyapunov",
+                 ipopt_options: Mapping[str, Any] | None = None) -> None:
+        import casadi as ca
+
+        if formulation not in ("lyapunov", "solve"):
+            raise ParameterError(
+                f"formulation must be 'lyapunov' or 'solve'; got {formulation!r}")
+        self.problem = problem
+        self.formulation = formulation
+        nv = len(problem.variables)
+        m = len(problem.objectives)
+        self.n_objectives = m
+        self.n_variables = nv
+        self.n_constraints = len(problem.constraints)
+        structure = problem.structure()
+
+        # ---- start design and covariance scaling (numeric path of the same builder) -------
+        self.u_start = np.array([v.to_unit(problem.initial_design()[v.name])
+                                 for v in problem.variables])
+        start_values = problem.design_values(problem.initial_design())
+        start_system = assemble(structure, start_values, backend="numpy")
+        X0 = covariance(start_system)
+        self._scale = np.sqrt(np.maximum(np.diag(X0), 1e-300))
+        n = X0.shape[0]
+        self.n_states = n
+        self.states = start_system.states
+
+        # ---- variables -------------------------------------------------------------------
+        SYM = ca.SX if formulation == "lyapunov" else ca.MX
+        u = SYM.sym("u", nv)
+        t = SYM.sym("t")
+        design = {v.name: v.from_unit(u[k], exp=ca.exp) for k, v in enumerate(problem.variables)}
+        system = assemble(structure, problem.design_values(design), backend="casadi")
+        D = ca.diag(ca.DM(self._scale))
+        Dinv = ca.diag(ca.DM(1.0 / self._scale))
+        A_s = Dinv @ system.A @ D
+        B_s = Dinv @ system.B[:, 0]
+        pairs = [(i, j) for j in range(n) for i in range(j, n)]
+        if formulation == "lyapunov":
+            S_entries = SYM.sym("S", len(pairs))
+            S = SYM(n, n)
+            for k, (i, j) in enumerate(pairs):
+                S[i, j] = S_entries[k]
+                S[j, i] = S_entries[k]
+            residual = A_s @ S + S @ A_s.T + system.q * (B_s @ B_s.T)
+            lyap_rows = ca.vertcat(*[residual[i, j] for i, j in pairs])
+            x = ca.vertcat(u, t, S_entries)
+            corr0 = X0 / np.outer(self._scale, self._scale)
+            self._S_start = np.array([corr0[i, j] for i, j in pairs])
+        else:
+            eye = ca.DM.eye(n)
+            K = ca.kron(eye, A_s) + ca.kron(A_s, eye)
+            vec_s = ca.solve(K, -system.q * ca.vec(B_s @ B_s.T))
+            S = ca.reshape(vec_s, n, n)
+            S = 0.5 * (S + S.T)
+            lyap_rows = SYM(0, 1)
+            x = ca.vertcat(u, t)
+            self._S_start = np.zeros(0)
+        X = D @ S @ D
+        indices = indices_from_covariance(system, X, backend="casadi")
+        self.index_names = tuple(indices)
+
+        # ---- parameters: utopia, range, weights, w_t, direction --------------------------
+        p = SYM.sym("p", 3 * m + 1 + m)
+        utopia, span, weights = p[0:m], p[m:2 * m], p[2 * m:3 * m]
+        w_t, direction = p[3 * m], p[3 * m + 1:4 * m + 1]
+        raw_obj = ca.vertcat(*[o.sign * indices[o.index] for o in problem.objectives])
+        scaled = (raw_obj - utopia) / span
+        obj_rows = scaled - t * direction
+        con_rows = ca.vertcat(*[c.factor * indices[c.index] for c in problem.constraints]) \
+            if problem.constraints else SYM(0, 1)
+        f = ca.dot(weights, scaled) + w_t * t
+        g = ca.vertcat(obj_rows, con_rows, lyap_rows)
+        self._n_lyap = lyap_rows.shape[0]
+
+        opts = {
+            "print_time": False,
+            "show_eval_warnings": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.tol": 1e-9,
+            "ipopt.max_iter": 200,
+        }
+        for key, value in (ipopt_options or {}).items():
+            opts[f"ipopt.{key}"] = value
+        self._solver = ca.nlpsol("regenopt_front", "ipopt", {"x": x, "p": p, "f": f, "g": g},
+                                 opts)
+        self._raw_objectives = ca.Function("raw_objectives", [x], [raw_obj])
+        self._indices = ca.Function("indices", [x], [ca.vertcat(*indices.values())])
+        self.n_x = x.shape[0]
+        self.n_g = g.shape[0]
+        self._cons_lb = np.array([-np.inf if c.lower is None else c.lower
+                                  for c in problem.constraints])
+        self._cons_ub = np.array([np.inf if c.upper is None else c.upper
+                                  for c in problem.constraints])
+
+    # ---- helpers ---------------------------------------------------------------------------
+    def start_vector(self, u: Sequence[float] | None = None) -> np.ndarray:
+        """A primal start: box position ``u`` (default the start design), t = 0, and the
+        covariance of the start design."""
+        uu = self.u_start if u is None else np.asarray(u, dtype=float)
+        if self.formulation == "lyapunov":
+            return np.concatenate([uu, [0.0], self._S_start])
+        return np.concatenate([uu, [0.0]])
+
+    def covariance_start(self, u: Sequence[float]) -> np.ndarray:
+        """A primal start at box position ``u`` with that design's exact covariance."""
+        if self.formulation != "lyapunov":
+            return self.start_vector(u)
+        design = self.design_of(u)
+        values = self.problem.design_values(design)
+        system = assemble(self.problem.structure(), values, backend="numpy")
+        try:
+            X = covariance(system)
+        except ModelError:
+            return self.start_vector(u)
+        n = self.n_states
+        corr = X / np.outer(self._scale, self._scale)
+        s = np.array([corr[i, j] for j in range(n) for i in range(j, n)])
+        return np.concatenate([np.asarray(u, dtype=float), [0.0], s])
+
+    def design_of(self, u: Sequence[float]) -> dict[str, float]:
+        """Physical design {variable: value [SI]} of box position ``u``."""
+        return {v.name: float(v.from_unit(float(uk)))
+                for v, uk in zip(self.problem.variables, u)}
+
+    def raw_objectives(self, x: np.ndarray) -> np.ndarray:
+        """sign_i · f_i at primal vector ``x`` (CasADi path)."""
+        return np.array(self._raw_objectives(x)).ravel()
+
+    def indices(self, x: np.ndarray) -> dict[str, float]:
+        """Every index at primal vector ``x`` through the CasADi path (for cross-checks)."""
+        values = np.array(self._indices(x)).ravel()
+        return dict(zip(self.index_names, (float(v) for v in values)))
+
+    # ---- solve -----------------------------------------------------------------------------
+    def solve(
+        self,
+        *,
+        x0: np.ndarray,
+        utopia: Sequence[float],
+        span: Sequence[float],
+        weights: Sequence[float] | None = None,
+        w_t: float = 0.0,
+        direction: Sequence[float] | None = None,
+        objective_lower: Sequence[float] | None = None,
+        objective_upper: Sequence[float] | None = None,
+        t_free: bool = False,
+        lam_x0: np.ndarray | None = None,
+        lam_g0: np.ndarray | None = None,
+    ) -> RawSolution:
+        """Solve the NLP for one set of parameter values.
+
+        Parameters
+        ----------
+        x0 : numpy.ndarray
+            Primal start (:meth:`start_vector`, or a neighbour's solution).
+        utopia, span : sequence of float
+            Scaling of the objectives: f̃ = (sign·f − utopia)/span.
+        weights, w_t : weights of the scaled objectives and of t.
+        direction : sequence of float, optional
+            d of the objective rows (default 0).
+        objective_lower, objective_upper : sequence of float, optional
+            Bounds e_lo, e_hi of the objective rows (default unbounded).
+        t_free : bool
+            Let t vary (Pascoletti–Serafini / NBI); otherwise t = 0.
+        lam_x0, lam_g0 : numpy.ndarray, optional
+            Multipliers of a neighbour (warm start).
+
+        Returns
+        -------
+        RawSolution
+            ``model_evaluations`` counts every call of the constraint function, its Jacobian
+            and the Hessian of the Lagrangian (they all contain the model), plus the objective
+            and its gradient when a weight is nonzero (then the objective contains indices).
+        """
+        m = self.n_objectives
+        weights = np.zeros(m) if weights is None else np.asarray(weights, dtype=float)
+        direction = np.zeros(m) if direction is None else np.asarray(direction, dtype=float)
+        p = np.concatenate([np.asarray(utopia, float), np.asarray(span, float), weights,
+                            [w_t], direction])
+        lo = np.full(m, -np.inf) if objective_lower is None else np.asarray(objective_lower,
+                                                                            float)
+        hi = np.full(m, np.inf) if objective_upper is None else np.asarray(objective_upper,
+                                                                           float)
+        lbg = np.concatenate([lo, self._cons_lb, np.zeros(self._n_lyap)])
+        ubg = np.concatenate([hi, self._cons_ub, np.zeros(self._n_lyap)])
+        nv = self.n_variables
+        lbx = np.full(self.n_x, -np.inf)
+        ubx = np.full(self.n_x, np.inf)
+        lbx[:nv], ubx[:nv] = 0.0, 1.0
+        if not t_free:
+            lbx[nv] = ubx[nv] = 0.0
+        args: dict[str, Any] = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        if lam_x0 is not None and lam_g0 is not None:
+            args.update(lam_x0=lam_x0, lam_g0=lam_g0)
+        sol = self._solver(**args)
+        stats = self._solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        calls = (stats.get("n_call_nlp_g", 0) + stats.get("n_call_nlp_jac_g", 0)
+                 + stats.get("n_call_nlp_hess_l", 0))
+        if np.any(weights != 0.0):
+            calls += stats.get("n_call_nlp_f", 0) + stats.get("n_call_nlp_grad_f", 0)
+        x = np.array(sol["x"]).ravel()
+        success = status in IPOPT_SUCCESS and bool(np.all(np.isfinite(x)))
+        return RawSolution(
+            x=x, lam_x=np.array(sol["lam_x"]).ravel(), lam_g=np.array(sol["lam_g"]).ravel(),
+            status=status, success=success, iterations=int(stats.get("iter_count", 0)),
+            model_evaluations=int(calls), points_evaluated=int(stats.get("n_call_nlp_g", 0)),
+        )
+
+    def objective_multipliers(self, sol: RawSolution) -> np.ndarray:
+        """Multipliers of the objective rows (≥ 0 at an active upper bound)."""
+        return sol.lam_g[: self.n_objectives].copy()
+
+    def constraint_multipliers(self, sol: RawSolution) -> np.ndarray:
+        """Multipliers of the index-constraint rows."""
+        m = self.n_objectives
+        return sol.lam_g[m: m + self.n_constraints].copy()

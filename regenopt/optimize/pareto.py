@@ -1,0 +1,434 @@
+"""Pareto fronts by scalarisation: weighted sum, ε-constraint, NBI / Pascoletti–Serafini.
+
+The driver builds one :class:`~regenopt.optimize.nlp.ScalarisedNLP`, solves the anchors
+(individual optima, lexicographic: the other objectives are minimised with the anchor's
+objective held at its optimum, because an optimum need not be unique — with L = 0 the
+electrical power does not depend on k2 at all), scales the objectives by the anchor/nadir
+range of the payoff table, then re-solves the same NLP for each scalarisation parameter,
+warm-started from the solved neighbour nearest in parameter space.
+
+Methods
+-------
+``"nbi"``
+    Pascoletti–Serafini, the inequality form of Normal Boundary Intersection: minimise t
+    subject to f̃(u) <= a + t d with a = Φβ on the convex hull of the individual minima (CHIM)
+    and d the NBI quasi-normal Φ·1 (pointing away from the utopia point). Reaches thin
+    attainable surfaces that the equality form misses.
+``"nbi-equality"``
+    Das & Dennis' equality form f̃(u) = a + t d (same a, d).
+``"epsilon"``
+    Minimise the first objective with upper bounds ε on the others, on a grid of ε in
+    [utopia, nadir].
+``"weighted"``
+    Weighted sums on a simplex grid of weights (misses non-convex parts of a front).
+
+Each point's Lagrange multipliers give the normal of the front; turned into physical units
+they are the local trade-off rates (e.g. W of electrical power per m/s^2 of comfort).
+
+References
+----------
+Das, I., Dennis, J. E. (1998). Normal-boundary intersection. SIAM J. Optim. 8(3), 631-657.
+Pascoletti, A., Serafini, P. (1984). Scalarizing vector optimization problems.
+J. Optim. Theory Appl. 42(4), 499-524.
+Eichfelder, G. (2008). Adaptive Scalarization Methods in Multiobjective Optimization.
+Springer.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+import warnings
+from typing import Any, Callable, Literal
+
+import numpy as np
+
+from ..errors import ModelError, ParameterError
+from ..h2 import evaluate
+from .front import FailedPoint, Front, FrontPoint
+from .nlp import RawSolution, ScalarisedNLP
+from .problem import DesignProblem
+
+__all__ = ["solve_front", "METHODS", "simplex_grid"]
+
+METHODS = ("nbi", "nbi-equality", "epsilon", "weighted")
+
+#: Largest relative difference allowed between the CasADi and numeric indices of a point.
+AGREEMENT_TOL = 1e-6
+
+Progress = Callable[[int, int, str], None]
+
+
+def simplex_grid(m: int, count: int) -> np.ndarray:
+    """About ``count`` points β on the unit simplex of dimension m (β >= 0, Σβ = 1).
+
+    A Das–Dennis lattice with the smallest number of divisions that gives at least ``count``
+    points, thinned to exactly ``count`` by farthest-point sampling that keeps the vertices.
+    """
+    if m == 1:
+        return np.ones((1, 1))
+    h = 1
+    while math.comb(h + m - 1, m - 1) < count:
+        h += 1
+    lattice = np.array([c for c in itertools.product(range(h + 1), repeat=m) if sum(c) == h],
+                       dtype=float) / h
+    return _farthest_subset(lattice, count, keep=np.eye(m))
+
+
+def _farthest_subset(points: np.ndarray, count: int, keep: np.ndarray | None = None
+                     ) -> np.ndarray:
+    """``count`` rows of ``points`` chosen greedily far apart (rows of ``keep`` first)."""
+    if points.shape[0] <= count:
+        return points
+    chosen: list[int] = []
+    if keep is not None:
+        for row in keep:
+            chosen.append(int(np.argmin(np.linalg.norm(points - row, axis=1))))
+    if not chosen:
+        chosen.append(0)
+    dist = np.min(np.linalg.norm(points[:, None, :] - points[None, chosen, :], axis=2), axis=1)
+    while len(chosen) < count:
+        k = int(np.argmax(dist))
+        chosen.append(k)
+        dist = np.minimum(dist, np.linalg.norm(points - points[k], axis=1))
+    chosen = sorted(set(chosen), key=chosen.index)
+    return points[np.array(chosen)]
+
+
+def _order_path(keys: np.ndarray, start: np.ndarray) -> list[int]:
+    """A nearest-neighbour path through ``keys`` starting near ``start`` (continuation)."""
+    remaining = list(range(keys.shape[0]))
+    order: list[int] = []
+    here = start
+    while remaining:
+        d = [np.linalg.norm(keys[i] - here) for i in remaining]
+        k = remaining.pop(int(np.argmin(d)))
+        order.append(k)
+        here = keys[k]
+    return order
+
+
+class _Driver:
+    """State of one front computation (the NLP, the scaling, the solved points)."""
+
+    def __init__(self, problem: DesignProblem, nlp: ScalarisedNLP,
+                 progress: Progress | None) -> None:
+        self.problem = problem
+        self.nlp = nlp
+        self.progress = progress
+        self.model_evaluations = 0
+        self.points_evaluated = 0
+        self.iterations = 0
+        self.solves = 0
+        self.numeric_evaluations = 0
+
+    def run(self, **kwargs: Any) -> RawSolution:
+        sol = self.nlp.solve(**kwargs)
+        self.model_evaluations += sol.model_evaluations
+        self.points_evaluated += sol.points_evaluated
+        self.iterations += sol.iterations
+        self.solves += 1
+        return sol
+
+    def numeric_check(self, sol: RawSolution) -> tuple[dict[str, Any], dict[str, float], float,
+                                                         str | None]:
+        """Indices of the design through the numeric path; agreement; violation status."""
+        design = self.nlp.design_of(sol.x[: self.nlp.n_variables])
+        problem = self.problem
+        self.numeric_evaluations += 1
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                perf = evaluate(problem.vehicle_for(design), problem.suspension_for(design),
+                                problem.road, problem.speed, weighting=problem.weighting)
+        except ModelError as exc:
+            return design, {}, math.inf, f"model_error: {exc}"
+        numeric = perf.indices()
+        symbolic = self.nlp.indices(sol.x)
+        names = [o.index for o in problem.objectives] + [c.index for c in problem.constraints]
+        worst = 0.0
+        for k in names:
+            a, b = numeric[k], symbolic[k]
+            worst = max(worst, abs(a - b) / max(abs(a), 1e-12))
+        if not worst <= AGREEMENT_TOL:
+            return design, numeric, worst, "model_disagreement"
+        for c in problem.constraints:
+            value = c.factor * numeric[c.index]
+            slack = 1e-6 * max(1.0, abs(value))
+            if (c.upper is not None and value > c.upper + slack) or (
+                    c.lower is not None and value < c.lower - slack):
+                return design, numeric, worst, "constraint_violated"
+        return design, numeric, worst, None
+
+
+def _tradeoff(problem: DesignProblem, normal_scaled: np.ndarray, span: np.ndarray
+              ) -> tuple[list[float], dict[str, float | None]]:
+    """Physical normal ν and rates d f_i / d f_j = −ν_j/ν_i (others held)."""
+    signs = np.array([o.sign for o in problem.objectives])
+    nu = normal_scaled * signs / span
+    rates: dict[str, float | None] = {}
+    big = max(float(np.max(np.abs(normal_scaled))), 1e-300)
+    for i, oi in enumerate(problem.objectives):
+        for j, oj in enumerate(problem.objectives):
+            if i == j:
+                continue
+            key = f"d({oi.index})/d({oj.index})"
+            rates[key] = (float(-nu[j] / nu[i]) if abs(normal_scaled[i]) > 1e-9 * big
+                          else None)
+    return [float(v) for v in nu], rates
+
+
+def solve_front(
+    problem: DesignProblem,
+    *,
+    method: Literal["nbi", "nbi-equality", "epsilon", "weighted"] = "nbi",
+    points: int = 50,
+    formulation: Literal["lyapunov", "solve"] = "lyapunov",
+    warm_start: bool = True,
+    progress: Progress | None = None,
+    nlp: ScalarisedNLP | None = None,
+) -> Front:
+    """Compute a Pareto front of ``problem``.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        Two or three objectives.
+    method : {"nbi", "nbi-equality", "epsilon", "weighted"}
+        Scalarisation (see the module notes); ``"nbi"`` is the Pascoletti–Serafini form.
+    points : int
+        Number of subproblems including the anchors (>= number of objectives).
+    formulation : {"lyapunov", "solve"}
+        Covariance formulation of the NLP (ignored when ``nlp`` is given).
+    warm_start : bool
+        Start each subproblem from its solved neighbour (else from the start design).
+    progress : callable, optional
+        ``progress(done, total, status)`` after each subproblem.
+    nlp : ScalarisedNLP, optional
+        A prebuilt NLP of the same problem (re-solved, not rebuilt).
+
+    Returns
+    -------
+    Front
+        All solved points (dominated ones included; see :meth:`Front.nondominated`) and the
+        failed subproblems with their statuses. ``statistics`` holds ``seconds``,
+        ``model_evaluations`` (NLP callbacks containing the model, plus one per numeric
+        check), ``points_evaluated`` (trial designs), ``iterations``, ``solves``.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown method, too few points, or fewer than two objectives.
+    SolverError
+        If an anchor cannot be solved from any start.
+    """
+    from ..errors import SolverError
+
+    if method not in METHODS:
+        raise ParameterError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    m = len(problem.objectives)
+    if m < 2:
+        raise ParameterError(f"a Pareto front needs 2 or 3 objectives; got {m}")
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < m:
+        raise ParameterError(f"points must be an integer >= {m} (the anchors); got {points!r}")
+    t_start = time.perf_counter()
+    nlp = nlp or ScalarisedNLP(problem, formulation=formulation)
+    drv = _Driver(problem, nlp, progress)
+    total = int(points) + m  # subproblems + the lexicographic second stages
+
+    # ---- anchors -------------------------------------------------------------------------
+    x_start = nlp.covariance_start(nlp.u_start)
+    raw0 = nlp.raw_objectives(x_start)
+    scale0 = np.where(np.abs(raw0) > 1e-12, np.abs(raw0), 1.0)
+    zero = np.zeros(m)
+    anchors: list[tuple[RawSolution, int]] = []
+    done = 0
+    for k in range(m):
+        w = np.eye(m)[k]
+        starts = [x_start, nlp.covariance_start(np.full(nlp.n_variables, 0.5)),
+                  *(nlp.covariance_start(np.asarray(c, float))
+                    for c in itertools.product((0.2, 0.8), repeat=nlp.n_variables))]
+        first = None
+        statuses = []
+        for attempt, x0 in enumerate(starts, start=1):
+            sol = drv.run(x0=x0, utopia=zero, span=scale0, weights=w)
+            statuses.append(sol.status)
+            if sol.success:
+                first = (sol, attempt)
+                break
+        if first is None:
+            raise SolverError("ipopt", statuses[-1],
+                              f"anchor of {problem.objectives[k].index!r} failed from "
+                              f"{len(starts)} starts ({', '.join(statuses)}); check bounds "
+                              "and constraints")
+        sol1, attempts = first
+        # lexicographic second stage: hold objective k at its optimum, minimise the others
+        f_k = float(nlp.raw_objectives(sol1.x)[k] / scale0[k])
+        upper = np.full(m, np.inf)
+        upper[k] = f_k + 1e-7 * max(1.0, abs(f_k))
+        sol2 = drv.run(x0=sol1.x, utopia=zero, span=scale0, weights=1.0 - w,
+                       objective_upper=upper)
+        anchors.append((sol2 if sol2.success else sol1, attempts))
+        done += 2
+        if progress:
+            progress(done, total, f"anchor {problem.objectives[k].index}: {sol1.status}")
+
+    payoff = np.array([nlp.raw_objectives(s.x) for s, _ in anchors])  # row j = anchor j
+    utopia = np.diag(payoff).copy()
+    nadir = payoff.max(axis=0)
+    span = nadir - utopia
+    span = np.where(span > 1e-9 * np.maximum(1.0, np.abs(utopia)), span,
+                    np.maximum(1.0, np.abs(utopia)) * 1e-3)
+    phi = ((payoff - utopia) / span).T  # column j = scaled anchor j
+
+    # ---- subproblems ---------------------------------------------------------------------
+    n_sub = int(points) - m
+    if method in ("nbi", "nbi-equality", "weighted"):
+        grid = simplex_grid(m, n_sub + m)
+        grid = np.array([b for b in grid if np.max(b) < 1.0 - 1e-12])[:n_sub] if n_sub else \
+            np.zeros((0, m))
+        keys = grid
+        anchor_keys = np.eye(m)
+    else:  # epsilon on the objectives 2..m
+        if m == 2:
+            eps = np.linspace(0.0, 1.0, n_sub + 2)[1:-1].reshape(-1, 1)
+        else:
+            k_side = max(2, int(math.ceil(math.sqrt(n_sub))))
+            lin = np.linspace(0.0, 1.0, k_side + 2)[1:-1]
+            full = np.array(list(itertools.product(lin, repeat=m - 1)))
+            eps = _farthest_subset(full, n_sub) if n_sub else np.zeros((0, m - 1))
+        keys = eps[:n_sub]
+        anchor_keys = ((payoff - utopia) / span)[:, 1:]
+    direction = phi @ np.ones(m)
+    direction = np.maximum(direction, 0.1 * np.max(direction)) if np.max(direction) > 0 \
+        else np.ones(m)
+    direction = direction / np.linalg.norm(direction)
+
+    solved_keys: list[np.ndarray] = [anchor_keys[j] for j in range(m)]
+    solved_x: list[np.ndarray] = [s.x for s, _ in anchors]
+    results: list[tuple[Any, ...] | FailedPoint] = []
+
+    def subproblem(key: np.ndarray) -> tuple[dict[str, Any], dict[str, Any]]:
+        if method in ("nbi", "nbi-equality"):
+            a = phi @ key
+            args = dict(w_t=1.0, direction=direction, objective_upper=a, t_free=True)
+            if method == "nbi-equality":
+                args["objective_lower"] = a
+            return args, {"beta": key.tolist(), "reference_point_scaled": a.tolist(),
+                          "direction_scaled": direction.tolist()}
+        if method == "weighted":
+            return dict(weights=key), {"weights": key.tolist()}
+        upper = np.concatenate([[np.inf], key])
+        return (dict(weights=np.eye(m)[0], objective_upper=upper),
+                {"epsilon_scaled": key.tolist(),
+                 "epsilon": (utopia[1:] + key * span[1:]).tolist()})
+
+    def with_t(x0: np.ndarray, args: dict[str, Any]) -> np.ndarray:
+        if not args.get("t_free"):
+            x = x0.copy()
+            x[nlp.n_variables] = 0.0
+            return x
+        f = (nlp.raw_objectives(x0) - utopia) / span
+        x = x0.copy()
+        x[nlp.n_variables] = float(np.max((f - args["objective_upper"]) / direction))
+        return x
+
+    order = _order_path(keys, anchor_keys[0]) if len(keys) else []
+    for idx in order:
+        key = keys[idx]
+        args, params = subproblem(key)
+        near = int(np.argmin([np.linalg.norm(key - s) for s in solved_keys]))
+        starts = [solved_x[near]] if warm_start else []
+        starts += [x_start, nlp.covariance_start(np.full(nlp.n_variables, 0.5))]
+        if warm_start:
+            nearest_anchor = int(np.argmin([np.linalg.norm(key - anchor_keys[j])
+                                            for j in range(m)]))
+            starts.append(anchors[nearest_anchor][0].x)
+        statuses: list[str] = []
+        outcome: tuple[Any, ...] | None = None
+        for attempt, x0 in enumerate(starts, start=1):
+            sol = drv.run(x0=with_t(x0, args), utopia=utopia, span=span, **args)
+            status = sol.status
+            if sol.success:
+                check = drv.numeric_check(sol)
+                if check[3] is None:
+                    outcome = (sol, method, params, attempt, check)
+                    break
+                status = check[3]
+            statuses.append(status)
+        if outcome is None:
+            results.append(FailedPoint(label=method, parameters=params, status=statuses[-1],
+                                       attempts=len(statuses), statuses=statuses))
+        else:
+            results.append(outcome)
+            solved_keys.append(key)
+            solved_x.append(outcome[0].x)
+        done += 1
+        if progress:
+            progress(done, total, statuses[-1] if outcome is None else outcome[0].status)
+
+    # ---- assemble the front --------------------------------------------------------------
+    front_points: list[FrontPoint] = []
+    failed: list[FailedPoint] = []
+    entries: list[tuple[Any, ...] | FailedPoint] = [
+        (s, f"anchor:{problem.objectives[j].index}", {"anchor": j, "lexicographic": True}, a,
+         drv.numeric_check(s)) for j, (s, a) in enumerate(anchors)] + results
+    for entry in entries:
+        if isinstance(entry, FailedPoint):
+            failed.append(entry)
+            continue
+        sol, label, params, attempts, (design, numeric, agreement, bad) = entry
+        if bad is not None:
+            failed.append(FailedPoint(label=label, parameters=params, status=bad,
+                                      attempts=attempts, statuses=[bad]))
+            continue
+        lam = nlp.objective_multipliers(sol)
+        if label.startswith("anchor"):
+            # anchor: stage-2 weights on the others plus the multiplier of the held objective
+            w = np.ones(m)
+            w[params["anchor"]] = 0.0
+            normal = (w + lam) * span / scale0
+        elif method == "weighted":
+            normal = np.asarray(params["weights"]) + lam
+        elif method == "epsilon":
+            normal = np.eye(m)[0] + lam
+        else:
+            normal = lam
+        nu, rates = _tradeoff(problem, normal, span)
+        cmult = nlp.constraint_multipliers(sol)
+        front_points.append(FrontPoint(
+            design=design,
+            indices=numeric,
+            objectives={o.index: float(numeric[o.index]) for o in problem.objectives},
+            constraints={c.describe(): float(c.factor * numeric[c.index])
+                         for c in problem.constraints},
+            status=sol.status,
+            iterations=sol.iterations,
+            tradeoff=rates,
+            normal=nu,
+            constraint_multipliers={c.describe(): float(cmult[i])
+                                    for i, c in enumerate(problem.constraints)},
+            label=label,
+            parameters=params,
+            model_agreement=float(agreement),
+            attempts=attempts,
+        ))
+    seconds = time.perf_counter() - t_start
+    stats = {
+        "seconds": seconds,
+        "model_evaluations": drv.model_evaluations + drv.numeric_evaluations,
+        "nlp_model_callbacks": drv.model_evaluations,
+        "numeric_checks": drv.numeric_evaluations,
+        "points_evaluated": drv.points_evaluated,
+        "iterations": drv.iterations,
+        "solves": drv.solves,
+        "subproblems": int(points),
+        "formulation": nlp.formulation,
+        "warm_start": warm_start,
+        "utopia": [float(s * u) for s, u in zip((o.sign for o in problem.objectives), utopia)],
+        "nadir": [float(s * u) for s, u in zip((o.sign for o in problem.objectives), nadir)],
+        "direction_scaled": direction.tolist(),
+    }
+    return Front(problem=problem.describe(), points=tuple(front_points), failed=tuple(failed),
+                 method=method, statistics=stats)
