@@ -91,6 +91,11 @@ class ScalarisedNLP:
         Covariance as constrained NLP variables, or as a linear solve in the graph.
     ipopt_options : mapping, optional
         Extra IPOPT options (``{"tol": 1e-10}``), without the ``ipopt.`` prefix.
+    eliminate_filter : bool, optional
+        Eliminate the covariance of the comfort filter (a constant block driven by the
+        vehicle) exactly, through the constant inverse of its Lyapunov operator, instead of
+        keeping its entries as NLP variables. Default False: the elimination halves the NLP
+        but densifies the Hessian, and was measured slower (docs/benchmarks.md).
 
     Examples
     --------
@@ -102,7 +107,8 @@ class ScalarisedNLP:
 
     def __init__(self, problem: DesignProblem, *,
                  formulation: Literal["lyapunov", "solve"] = "lyapunov",
-                 ipopt_options: Mapping[str, Any] | None = None) -> None:
+                 ipopt_options: Mapping[str, Any] | None = None,
+                 eliminate_filter: bool = False) -> None:
         import casadi as ca
 
         if formulation not in ("lyapunov", "solve"):
@@ -139,17 +145,24 @@ class ScalarisedNLP:
         A_s = Dinv @ system.A @ D
         B_s = Dinv @ system.B[:, 0]
         pairs = [(i, j) for j in range(n) for i in range(j, n)]
+        filt = (self._constant_block(system, n)
+                if formulation == "lyapunov" and eliminate_filter else [])
+        self.eliminated_states = tuple(self.states[k] for k in filt)
         if formulation == "lyapunov":
-            S_entries = SYM.sym("S", len(pairs))
+            free = [(i, j) for i, j in pairs if not (i in filt and j in filt)]
+            S_entries = SYM.sym("S", len(free))
             S = SYM(n, n)
-            for k, (i, j) in enumerate(pairs):
+            for k, (i, j) in enumerate(free):
                 S[i, j] = S_entries[k]
                 S[j, i] = S_entries[k]
+            if filt:
+                self._fill_constant_block(S, A_s, B_s, system.q, filt)
             residual = A_s @ S + S @ A_s.T + system.q * (B_s @ B_s.T)
-            lyap_rows = ca.vertcat(*[residual[i, j] for i, j in pairs])
+            lyap_rows = ca.vertcat(*[residual[i, j] for i, j in free])
             x = ca.vertcat(u, t, S_entries)
             corr0 = X0 / np.outer(self._scale, self._scale)
-            self._S_start = np.array([corr0[i, j] for i, j in pairs])
+            self._pairs = free
+            self._S_start = np.array([corr0[i, j] for i, j in free])
         else:
             eye = ca.DM.eye(n)
             K = ca.kron(eye, A_s) + ca.kron(A_s, eye)
@@ -159,6 +172,7 @@ class ScalarisedNLP:
             lyap_rows = SYM(0, 1)
             x = ca.vertcat(u, t)
             self._S_start = np.zeros(0)
+            self._pairs = []
         X = D @ S @ D
         indices = indices_from_covariance(system, X, backend="casadi")
         self.index_names = tuple(indices)
@@ -181,11 +195,18 @@ class ScalarisedNLP:
             "show_eval_warnings": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
-            "ipopt.tol": 1e-9,
-            "ipopt.max_iter": 200,
+            "ipopt.tol": 1e-8,
+            "ipopt.max_iter": 100,
+            # measured on the reference front (docs/benchmarks.md): primal-dual warm starts
+            # from the neighbour with the adaptive barrier update take ~5 iterations a point
+            "ipopt.mu_strategy": "adaptive",
+            "ipopt.warm_start_init_point": "yes",
         }
-        for key, value in (ipopt_options or {}).items():
+        self.ipopt_options = dict(ipopt_options or {})
+        for key, value in self.ipopt_options.items():
             opts[f"ipopt.{key}"] = value
+        #: whether solves accept the neighbour's multipliers (IPOPT warm_start_init_point)
+        self.warm_start_duals = opts["ipopt.warm_start_init_point"] == "yes"
         self._solver = ca.nlpsol("regenopt_front", "ipopt", {"x": x, "p": p, "f": f, "g": g},
                                  opts)
         self._raw_objectives = ca.Function("raw_objectives", [x], [raw_obj])
@@ -196,6 +217,52 @@ class ScalarisedNLP:
                                   for c in problem.constraints])
         self._cons_ub = np.array([np.inf if c.upper is None else c.upper
                                   for c in problem.constraints])
+
+    # ---- block structure -------------------------------------------------------------------
+    @staticmethod
+    def _constant_block(system: Any, n: int) -> list[int]:
+        """States of a trailing block that nothing else depends on and whose own dynamics
+        are constant (the comfort weighting filter): A[other, block] = 0, A[block, block]
+        numeric. Their covariance is eliminated exactly (see :meth:`_fill_constant_block`)."""
+        block = [k for k, name in enumerate(system.states) if name.startswith("comfort_filter")]
+        if not block:
+            return []
+        others = [k for k in range(n) if k not in block]
+        A = system.A
+        for i in others:
+            for j in block:
+                if not A[i, j].is_zero():
+                    return []
+        for i in block:
+            for j in block:
+                if not A[i, j].is_constant():
+                    return []
+        return block
+
+    @staticmethod
+    def _fill_constant_block(S: Any, A_s: Any, B_s: Any, q: Any, block: list[int]) -> None:
+        """Write the covariance of the constant block into S as an exact linear function of
+        the cross covariance: A_ff S_ff + S_ff A_ffᵀ + (A_fo S_of + S_fo A_foᵀ + q b_f b_fᵀ) = 0
+        with the constant operator of A_ff inverted once, numerically."""
+        import casadi as ca
+
+        n = S.shape[0]
+        others = [k for k in range(n) if k not in block]
+        nb = len(block)
+        A_ff = np.array(ca.DM(ca.evalf(A_s[block, block])))
+        eye = np.eye(nb)
+        K_inv = np.linalg.inv(np.kron(eye, A_ff) + np.kron(A_ff, eye))
+        A_fo = A_s[block, others]
+        S_of = S[others, block]
+        b_f = B_s[block]
+        Q = A_fo @ S_of + S_of.T @ A_fo.T + q * (b_f @ b_f.T)
+        S_ff = ca.reshape(-(ca.DM(K_inv) @ ca.vec(Q)), nb, nb)
+        for a, i in enumerate(block):
+            for b, j in enumerate(block):
+                if b >= a:
+                    value = 0.5 * (S_ff[a, b] + S_ff[b, a])
+                    S[i, j] = value
+                    S[j, i] = value
 
     # ---- helpers ---------------------------------------------------------------------------
     def start_vector(self, u: Sequence[float] | None = None) -> np.ndarray:
@@ -217,9 +284,8 @@ class ScalarisedNLP:
             X = covariance(system)
         except ModelError:
             return self.start_vector(u)
-        n = self.n_states
         corr = X / np.outer(self._scale, self._scale)
-        s = np.array([corr[i, j] for j in range(n) for i in range(j, n)])
+        s = np.array([corr[i, j] for i, j in self._pairs])
         return np.concatenate([np.asarray(u, dtype=float), [0.0], s])
 
     def design_of(self, u: Sequence[float]) -> dict[str, float]:

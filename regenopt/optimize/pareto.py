@@ -97,15 +97,20 @@ def _farthest_subset(points: np.ndarray, count: int, keep: np.ndarray | None = N
 
 
 def _order_path(keys: np.ndarray, start: np.ndarray) -> list[int]:
-    """A nearest-neighbour path through ``keys`` starting near ``start`` (continuation)."""
-    remaining = list(range(keys.shape[0]))
+    """A boustrophedon (snake) path through the grid ``keys`` for continuation: rows of the
+    first coordinate, alternately ascending and descending in the second, beginning at the
+    row nearest ``start``."""
+    if keys.shape[0] == 0:
+        return []
+    levels = np.round(keys[:, 0], 9)
+    rows = sorted(set(levels.tolist()), key=lambda v: abs(v - float(start[0])))
+    rows = sorted(rows, reverse=bool(rows[0] > np.median(levels)))
     order: list[int] = []
-    here = start
-    while remaining:
-        d = [np.linalg.norm(keys[i] - here) for i in remaining]
-        k = remaining.pop(int(np.argmin(d)))
-        order.append(k)
-        here = keys[k]
+    for r, level in enumerate(rows):
+        members = [i for i in range(keys.shape[0]) if levels[i] == level]
+        second = keys[members, 1] if keys.shape[1] > 1 else np.zeros(len(members))
+        ranked = [members[k] for k in np.argsort(second, kind="mergesort")]
+        order += ranked[::-1] if r % 2 else ranked
     return order
 
 
@@ -235,6 +240,7 @@ def solve_front(
     t_start = time.perf_counter()
     nlp = nlp or ScalarisedNLP(problem, formulation=formulation)
     drv = _Driver(problem, nlp, progress)
+    dual = nlp.warm_start_duals
     total = int(points) + m  # subproblems + the lexicographic second stages
 
     # ---- anchors -------------------------------------------------------------------------
@@ -307,6 +313,7 @@ def solve_front(
 
     solved_keys: list[np.ndarray] = [anchor_keys[j] for j in range(m)]
     solved_x: list[np.ndarray] = [s.x for s, _ in anchors]
+    solved_lam: list[tuple[np.ndarray, np.ndarray] | None] = [None] * m
     results: list[tuple[Any, ...] | FailedPoint] = []
 
     def subproblem(key: np.ndarray) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -339,16 +346,22 @@ def solve_front(
         key = keys[idx]
         args, params = subproblem(key)
         near = int(np.argmin([np.linalg.norm(key - s) for s in solved_keys]))
-        starts = [solved_x[near]] if warm_start else []
-        starts += [x_start, nlp.covariance_start(np.full(nlp.n_variables, 0.5))]
+        starts: list[Callable[[], np.ndarray]] = []
+        if warm_start:
+            starts.append(lambda near=near: solved_x[near])
+        starts += [lambda: x_start,
+                   lambda: nlp.covariance_start(np.full(nlp.n_variables, 0.5))]
         if warm_start:
             nearest_anchor = int(np.argmin([np.linalg.norm(key - anchor_keys[j])
                                             for j in range(m)]))
-            starts.append(anchors[nearest_anchor][0].x)
+            starts.append(lambda j=nearest_anchor: anchors[j][0].x)
         statuses: list[str] = []
         outcome: tuple[Any, ...] | None = None
-        for attempt, x0 in enumerate(starts, start=1):
-            sol = drv.run(x0=with_t(x0, args), utopia=utopia, span=span, **args)
+        for attempt, make_start in enumerate(starts, start=1):
+            lam = solved_lam[near] if (attempt == 1 and warm_start and dual) else None
+            extra = {} if lam is None else {"lam_x0": lam[0], "lam_g0": lam[1]}
+            sol = drv.run(x0=with_t(make_start(), args), utopia=utopia, span=span, **args,
+                          **extra)
             status = sol.status
             if sol.success:
                 check = drv.numeric_check(sol)
@@ -364,6 +377,7 @@ def solve_front(
             results.append(outcome)
             solved_keys.append(key)
             solved_x.append(outcome[0].x)
+            solved_lam.append((outcome[0].lam_x, outcome[0].lam_g))
         done += 1
         if progress:
             progress(done, total, statuses[-1] if outcome is None else outcome[0].status)
