@@ -17,7 +17,7 @@ from ..errors import RegenoptError
 __all__ = ["main", "COMMANDS"]
 
 #: Subcommand modules, in the order ``regenopt --help`` lists them.
-COMMANDS: tuple[str, ...] = ("evaluate",)
+COMMANDS: tuple[str, ...] = ("evaluate", "pareto")
 
 
 class _OneLineParser(argparse.ArgumentParser):

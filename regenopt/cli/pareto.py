@@ -1,0 +1,135 @@
+"""``regenopt pareto``: a Pareto front of a design problem (CasADi/IPOPT, exact H2 indices)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from ..errors import ParameterError
+from ..io import write_json
+from ..optimize import METHODS, PROBLEM_PRESETS, get_problem, solve_front
+from ._common import print_json
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer; got {text!r}") from None
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"must be >= 2; got {text!r}")
+    return value
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "pareto",
+        help="Pareto front of a multi-objective design problem",
+        description="Solve a multi-objective design problem (comfort, handling, harvested "
+                    "power ...) with IPOPT on exact H2 indices: anchors first, then one "
+                    "re-solved NLP per front point. Writes front.csv, front.json and figures.",
+    )
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--problem", metavar="FILE.toml", help="problem definition file")
+    src.add_argument("--preset", metavar="NAME",
+                     help=f"problem preset ({', '.join(PROBLEM_PRESETS)})")
+    p.add_argument("--method", choices=METHODS, default="nbi",
+                   help="scalarisation: nbi (Pascoletti-Serafini inequality form), "
+                        "nbi-equality, epsilon, weighted (default: nbi)")
+    p.add_argument("--points", type=_count, default=50, metavar="N",
+                   help="number of front subproblems including the anchors (default 50)")
+    p.add_argument("--out", default="out/pareto", metavar="DIR",
+                   help="output folder (default out/pareto)")
+    p.add_argument("--formulation", choices=("lyapunov", "solve"), default="lyapunov",
+                   help="covariance in the NLP: constrained variables (default) or a "
+                        "linear solve in the graph")
+    p.add_argument("--no-warm-start", action="store_true",
+                   help="start every point from the start design instead of a neighbour")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.problem is not None and not Path(args.problem).is_file():
+        raise ParameterError(f"--problem file {args.problem!r} does not exist")
+    problem = get_problem(args.problem if args.problem is not None else args.preset)
+    if len(problem.objectives) < 2:
+        raise ParameterError(f"a Pareto front needs 2 or 3 objectives; problem "
+                             f"{problem.name!r} has {len(problem.objectives)}")
+    out = Path(args.out)
+    last = [-1]
+
+    def progress(done: int, total: int, status: str) -> None:
+        if args.quiet:
+            return
+        step = max(1, total // 10)
+        if done == total or done // step != last[0] or not status.startswith("Solve"):
+            last[0] = done // step
+            print(f"regenopt pareto: {done}/{total} subproblems ({status})", file=sys.stderr)
+
+    t0 = time.perf_counter()
+    if not args.quiet:
+        print(f"regenopt pareto: problem {problem.name!r}, method {args.method}, "
+              f"{args.points} points", file=sys.stderr)
+    front = solve_front(problem, method=args.method, points=args.points,
+                        formulation=args.formulation, warm_start=not args.no_warm_start,
+                        progress=progress)
+    nd = front.nondominated()
+    reference = problem.hypervolume_reference
+    hv = nd.hypervolume() if reference is not None else None
+    files = [nd.to_csv(out / "front.csv")]
+    data = nd.as_dict()
+    data["dominated_or_duplicate_points"] = len(front) - len(nd)
+    data["hypervolume"] = hv
+    data["hypervolume_reference"] = reference
+    knee = nd.knee() if len(nd) else None
+    data["knee"] = knee.as_dict() if knee else None
+    files.append(write_json(out / "front.json", data))
+    if not args.no_figures and len(nd):
+        from ..optimize.plots import save_front_figures
+
+        files += save_front_figures(nd, out)
+    stats = front.statistics
+    summary = {
+        "problem": problem.name,
+        "method": args.method,
+        "points": len(nd),
+        "solved_points": len(front),
+        "failed_points": len(front.failed),
+        "failures": [{"label": f.label, "status": f.status, "statuses": f.statuses,
+                      "parameters": f.parameters} for f in front.failed],
+        "hypervolume": hv,
+        "hypervolume_reference": reference,
+        "objectives": list(problem.objective_indices),
+        "seconds": stats["seconds"],
+        "total_seconds": time.perf_counter() - t0,
+        "model_evaluations": stats["model_evaluations"],
+        "points_evaluated": stats["points_evaluated"],
+        "iterations": stats["iterations"],
+        "solves": stats["solves"],
+        "knee": {"design": knee.design, "objectives": knee.objectives} if knee else None,
+        "files": [str(f) for f in files],
+    }
+    if args.json:
+        print_json(summary)
+        return 0
+    print(f"problem {problem.name!r}: {len(nd)} points on the front ({args.method}), "
+          f"{len(front.failed)} failed, {stats['seconds']:.2f} s, "
+          f"{stats['model_evaluations']} model evaluations")
+    if hv is not None:
+        print(f"hypervolume {hv:.6g} (reference {reference})")
+    if knee:
+        design = ", ".join(f"{k} = {v:.4g}" for k, v in knee.design.items())
+        objs = ", ".join(f"{k} = {v:.4g}" for k, v in knee.objectives.items())
+        print(f"knee: {design}; {objs}")
+    for f in front.failed:
+        print(f"failed: {f.label} {f.parameters} status {f.status}")
+    print(f"wrote {len(files)} files to {out}")
+    return 0
+
+
+__all__ = ["register", "run"]
