@@ -211,6 +211,7 @@ class ScalarisedNLP:
                                  opts)
         self._raw_objectives = ca.Function("raw_objectives", [x], [raw_obj])
         self._indices = ca.Function("indices", [x], [ca.vertcat(*indices.values())])
+        self._residual = ca.Function("lyapunov_residual", [x], [lyap_rows])
         self.n_x = x.shape[0]
         self.n_g = g.shape[0]
         self._cons_lb = np.array([-np.inf if c.lower is None else c.lower
@@ -296,6 +297,11 @@ class ScalarisedNLP:
     def raw_objectives(self, x: np.ndarray) -> np.ndarray:
         """sign_i · f_i at primal vector ``x`` (CasADi path)."""
         return np.array(self._raw_objectives(x)).ravel()
+
+    def lyapunov_residual(self, x: np.ndarray) -> np.ndarray:
+        """Scaled Lyapunov residual rows D⁻¹(A X + X Aᵀ + q B Bᵀ)D⁻¹ at ``x`` (empty for the
+        ``"solve"`` formulation)."""
+        return np.array(self._residual(x)).ravel()
 
     def indices(self, x: np.ndarray) -> dict[str, float]:
         """Every index at primal vector ``x`` through the CasADi path (for cross-checks)."""

@@ -54,6 +54,10 @@ __all__ = ["solve_front", "METHODS", "simplex_grid"]
 
 METHODS = ("nbi", "nbi-equality", "epsilon", "weighted")
 
+#: Relative slack of an anchor's own objective in its lexicographic second stage. Near a
+#: smooth optimum a slack ε lets the design move by about √ε, so it is kept small.
+HOLD_TOL = 1e-9
+
 #: Largest relative difference allowed between the CasADi and numeric indices of a point.
 AGREEMENT_TOL = 1e-6
 
@@ -272,7 +276,7 @@ def solve_front(
         # lexicographic second stage: hold objective k at its optimum, minimise the others
         f_k = float(nlp.raw_objectives(sol1.x)[k] / scale0[k])
         upper = np.full(m, np.inf)
-        upper[k] = f_k + 1e-7 * max(1.0, abs(f_k))
+        upper[k] = f_k + HOLD_TOL * max(1.0, abs(f_k))
         sol2 = drv.run(x0=sol1.x, utopia=zero, span=scale0, weights=1.0 - w,
                        objective_upper=upper)
         anchors.append((sol2 if sol2.success else sol1, attempts))
