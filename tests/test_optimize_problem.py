@@ -118,6 +118,7 @@ def test_design_substitution_and_start():
     (dict(name="R_e", lower=5, upper=5), r"empty bounds, lower 5.0 must be < upper 5.0"),
     (dict(name="k2", lower=-1, upper=5), r"lower bound must be > 0 .*got -1.0"),
     (dict(name="c_0", lower=0.0, upper=10, log=True), r"'c_0'.*> 0 for log scaling"),
+    (dict(name="c_0", lower=-1.0, upper=10), r"'c_0': lower bound must be >= 0 .*got -1.0"),
     (dict(name="lead", lower="a", upper=1), r"lead lower bound must be a number"),
 ])
 def test_variable_errors(kwargs, match):

@@ -58,6 +58,10 @@ METHODS = ("nbi", "nbi-equality", "epsilon", "weighted")
 #: smooth optimum a slack ε lets the design move by about √ε, so it is kept small.
 HOLD_TOL = 1e-9
 
+#: A front normal component below this fraction of the largest counts as zero: the rate per
+#: unit of that objective is then undefined (None), e.g. on an edge where its row is inactive.
+RATE_TOL = 1e-6
+
 #: Largest relative difference allowed between the CasADi and numeric indices of a point.
 AGREEMENT_TOL = 1e-6
 
@@ -183,7 +187,7 @@ def _tradeoff(problem: DesignProblem, normal_scaled: np.ndarray, span: np.ndarra
             if i == j:
                 continue
             key = f"d({oi.index})/d({oj.index})"
-            rates[key] = (float(-nu[j] / nu[i]) if abs(normal_scaled[i]) > 1e-9 * big
+            rates[key] = (float(-nu[j] / nu[i]) if abs(normal_scaled[i]) > RATE_TOL * big
                           else None)
     return [float(v) for v in nu], rates
 
@@ -256,13 +260,22 @@ def solve_front(
     done = 0
     for k in range(m):
         w = np.eye(m)[k]
-        starts = [x_start, nlp.covariance_start(np.full(nlp.n_variables, 0.5)),
-                  *(nlp.covariance_start(np.asarray(c, float))
-                    for c in itertools.product((0.2, 0.8), repeat=nlp.n_variables))]
+        corners = [np.full(nlp.n_variables, 0.5),
+                   *(np.asarray(c, float)
+                     for c in itertools.product((0.2, 0.8), repeat=nlp.n_variables))]
+        starts = [lambda: x_start, *(lambda c=c: nlp.covariance_start(c) for c in corners)]
         first = None
         statuses = []
-        for attempt, x0 in enumerate(starts, start=1):
-            sol = drv.run(x0=x0, utopia=zero, span=scale0, weights=w)
+        for attempt, make_start in enumerate(starts, start=1):
+            # epigraph form: minimise t subject to f̃_k <= t (the objective is then free of
+            # the model, which only the constraint rows evaluate)
+            upper = np.full(m, np.inf)
+            upper[k] = 0.0
+            x0 = make_start()
+            x0 = x0.copy()
+            x0[nlp.n_variables] = float(nlp.raw_objectives(x0)[k] / scale0[k])
+            sol = drv.run(x0=x0, utopia=zero, span=scale0, w_t=1.0, direction=w,
+                          objective_upper=upper, t_free=True)
             statuses.append(sol.status)
             if sol.success:
                 first = (sol, attempt)
@@ -279,12 +292,13 @@ def solve_front(
         upper[k] = f_k + HOLD_TOL * max(1.0, abs(f_k))
         sol2 = drv.run(x0=sol1.x, utopia=zero, span=scale0, weights=1.0 - w,
                        objective_upper=upper)
-        anchors.append((sol2 if sol2.success else sol1, attempts))
+        lexicographic = sol2.success
+        anchors.append((sol2 if lexicographic else sol1, attempts, lexicographic))
         done += 2
         if progress:
             progress(done, total, f"anchor {problem.objectives[k].index}: {sol1.status}")
 
-    payoff = np.array([nlp.raw_objectives(s.x) for s, _ in anchors])  # row j = anchor j
+    payoff = np.array([nlp.raw_objectives(s.x) for s, _, _ in anchors])  # row j = anchor j
     utopia = np.diag(payoff).copy()
     nadir = payoff.max(axis=0)
     span = nadir - utopia
@@ -316,7 +330,7 @@ def solve_front(
     direction = direction / np.linalg.norm(direction)
 
     solved_keys: list[np.ndarray] = [anchor_keys[j] for j in range(m)]
-    solved_x: list[np.ndarray] = [s.x for s, _ in anchors]
+    solved_x: list[np.ndarray] = [s.x for s, _, _ in anchors]
     solved_lam: list[tuple[np.ndarray, np.ndarray] | None] = [None] * m
     results: list[tuple[Any, ...] | FailedPoint] = []
 
@@ -390,8 +404,8 @@ def solve_front(
     front_points: list[FrontPoint] = []
     failed: list[FailedPoint] = []
     entries: list[tuple[Any, ...] | FailedPoint] = [
-        (s, f"anchor:{problem.objectives[j].index}", {"anchor": j, "lexicographic": True}, a,
-         drv.numeric_check(s)) for j, (s, a) in enumerate(anchors)] + results
+        (s, f"anchor:{problem.objectives[j].index}", {"anchor": j, "lexicographic": lex}, a,
+         drv.numeric_check(s)) for j, (s, a, lex) in enumerate(anchors)] + results
     for entry in entries:
         if isinstance(entry, FailedPoint):
             failed.append(entry)
@@ -403,9 +417,10 @@ def solve_front(
             continue
         lam = nlp.objective_multipliers(sol)
         if label.startswith("anchor"):
-            # anchor: stage-2 weights on the others plus the multiplier of the held objective
-            w = np.ones(m)
-            w[params["anchor"]] = 0.0
+            # anchors were solved in units of the start values: weights (stage 2: the others;
+            # stage 1: the anchor's own) plus the multipliers, rescaled to the front's span
+            own = np.eye(m)[params["anchor"]]
+            w = 1.0 - own if params["lexicographic"] else own
             normal = (w + lam) * span / scale0
         elif method == "weighted":
             normal = np.asarray(params["weights"]) + lam

@@ -163,8 +163,12 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
     X = np.array([p.indices[along] for p in pts])
     Y = np.array([p.tradeoff[rate] for p in pts])
     order = np.argsort(X)
-    ax.plot(X[order], Y[order], "o", ms=4, label=f"{rate} ({front.method})")
-    label_axis(ax, x=_label(along), y=(f"trade-off rate d({a})/d({b})",
+    short = lambda k: _label(k)[0].split(":")[0]  # noqa: E731
+    ax.plot(X[order], Y[order], "o", ms=4,
+            label=f"d({short(a)})/d({short(b)}), {front.method} front")
+    if len(Y) and np.all(Y > 0):
+        ax.set_yscale("log")  # rates span decades along a front
+    label_axis(ax, x=_label(along), y=(f"rate d({short(a)})/d({short(b)})",
                                        f"{INDEX_UNITS[a]} per {INDEX_UNITS[b]}"))
     ax.legend(loc="best")
     return fig, ax

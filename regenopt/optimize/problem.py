@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal, Mapping
 
@@ -130,8 +130,7 @@ class Variable:
                 f"design variable {self.name!r}: empty bounds, lower {lo!r} must be < "
                 f"upper {hi!r} [{unit}]"
             )
-        positive = self.log or self.name in ("lead", "M", "k2", "R_e") or (
-            self.name in ("J", "L"))
+        positive = self.log or self.name in ("lead", "M", "k2", "J", "L")
         if positive and not lo > 0:
             why = "log scaling" if self.log else "the model"
             raise ParameterError(
@@ -429,14 +428,18 @@ class DesignProblem:
 
     def describe(self) -> dict[str, Any]:
         """Plain description for result files (JSON-ready)."""
-        from ..cli._common import describe_suspension
-
+        susp = self.suspension
+        if isinstance(susp, Transducer):
+            suspension = {"type": "transducer", **asdict(susp), "lead": susp.lead,
+                          "inertance": susp.inertance}
+        else:
+            suspension = {"type": "viscous_damper", **asdict(susp)}
         return {
             "name": self.name,
             "vehicle": {"name": self.vehicle.name, "m1": self.vehicle.m1,
                         "m2": self.vehicle.m2, "k1": self.vehicle.k1,
                         "k2": self.vehicle.k2, "c1": self.vehicle.c1},
-            "suspension": describe_suspension(self.suspension),
+            "suspension": suspension,
             "road": self.road.describe(),
             "road_intensity_q": self.road.intensity(self.speed),
             "speed_m_s": self.speed,

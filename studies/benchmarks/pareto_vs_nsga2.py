@@ -114,19 +114,22 @@ def run_nsga2(problem: DesignProblem, *, pop_size: int, budgets: Sequence[int], 
 
 
 def run_regenopt(problem: DesignProblem, *, points: int, method: str, formulation: str,
-                 warm_start: bool, repeats: int) -> dict[str, Any]:
+                 warm_start: bool, repeats: int, eliminate_filter: bool = False
+                 ) -> dict[str, Any]:
     """Best-of-``repeats`` wall time of a front (the NLP build included in the time)."""
     best = None
     for _ in range(repeats):
         t0 = time.perf_counter()
-        nlp = ScalarisedNLP(problem, formulation=formulation)
+        nlp = ScalarisedNLP(problem, formulation=formulation,
+                            eliminate_filter=eliminate_filter)
         front = solve_front(problem, method=method, points=points, nlp=nlp,
                             warm_start=warm_start)
         seconds = time.perf_counter() - t0
         nd = front.nondominated()
         row = {
             "method": f"regenopt {method}" + ("" if warm_start else " (cold starts)")
-                      + ("" if formulation == "lyapunov" else f" [{formulation}]"),
+                      + ("" if formulation == "lyapunov" else f" [{formulation}]")
+                      + (" [filter covariance eliminated]" if eliminate_filter else ""),
             "budget": points, "points": len(nd), "hypervolume": nd.hypervolume(),
             "model_evaluations": front.statistics["model_evaluations"],
             "points_evaluated": front.statistics["points_evaluated"],
@@ -178,6 +181,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("regenopt nbi variants ...", file=sys.stderr)
         rows.append(run_regenopt(problem, points=args.points, method="nbi",
                                  formulation="lyapunov", warm_start=False, repeats=1))
+        rows.append(run_regenopt(problem, points=args.points, method="nbi",
+                                 formulation="lyapunov", warm_start=True, repeats=args.repeats,
+                                 eliminate_filter=True))
         rows.append(run_regenopt(problem, points=args.points, method="nbi",
                                  formulation="solve", warm_start=True, repeats=1))
     print(f"NSGA-II, population {args.points} ...", file=sys.stderr)
