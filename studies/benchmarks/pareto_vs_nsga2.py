@@ -62,6 +62,13 @@ def _design_metrics(problem: DesignProblem, u: np.ndarray) -> tuple[np.ndarray, 
     return f, np.array(g)
 
 
+def _pymoo_hv(F: np.ndarray, ref: np.ndarray) -> float:
+    """Second opinion on the hypervolume: pymoo's own indicator (independent code)."""
+    from pymoo.indicators.hv import HV
+
+    return float(HV(ref_point=ref)(np.asarray(F, dtype=float))) if len(F) else 0.0
+
+
 def run_nsga2(problem: DesignProblem, *, pop_size: int, budgets: Sequence[int], seed: int,
               progress: bool = True) -> list[dict[str, Any]]:
     """One seeded NSGA-II run; hypervolume, evaluations and time at each budget."""
@@ -86,6 +93,7 @@ def run_nsga2(problem: DesignProblem, *, pop_size: int, budgets: Sequence[int], 
     rows: list[dict[str, Any]] = []
     pending = sorted(budgets)
     t0 = time.perf_counter()
+    c0 = time.process_time()
 
     class Snapshot(Callback):
         def notify(self, algorithm: Any) -> None:
@@ -100,8 +108,10 @@ def run_nsga2(problem: DesignProblem, *, pop_size: int, budgets: Sequence[int], 
                 rows.append({
                     "method": "NSGA-II (pymoo)", "budget": budget, "points": int(len(nd)),
                     "hypervolume": hypervolume(nd, ref) if len(nd) else 0.0,
+                    "hypervolume_pymoo": _pymoo_hv(nd, ref),
                     "model_evaluations": int(n_eval), "points_evaluated": int(n_eval),
-                    "seconds": time.perf_counter() - t0, "failed": 0,
+                    "seconds": time.perf_counter() - t0,
+                    "cpu_seconds": time.process_time() - c0, "failed": 0,
                 })
                 if progress:
                     r = rows[-1]
@@ -120,20 +130,24 @@ def run_regenopt(problem: DesignProblem, *, points: int, method: str, formulatio
     best = None
     for _ in range(repeats):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         nlp = ScalarisedNLP(problem, formulation=formulation,
                             eliminate_filter=eliminate_filter)
         front = solve_front(problem, method=method, points=points, nlp=nlp,
                             warm_start=warm_start)
         seconds = time.perf_counter() - t0
+        cpu_seconds = time.process_time() - c0
         nd = front.nondominated()
+        ref = np.array([o.sign * o.reference for o in problem.objectives])
         row = {
+            "hypervolume_pymoo": _pymoo_hv(nd.minimised(), ref),
             "method": f"regenopt {method}" + ("" if warm_start else " (cold starts)")
                       + ("" if formulation == "lyapunov" else f" [{formulation}]")
                       + (" [filter covariance eliminated]" if eliminate_filter else ""),
             "budget": points, "points": len(nd), "hypervolume": nd.hypervolume(),
             "model_evaluations": front.statistics["model_evaluations"],
             "points_evaluated": front.statistics["points_evaluated"],
-            "seconds": seconds, "failed": len(front.failed),
+            "seconds": seconds, "cpu_seconds": cpu_seconds, "failed": len(front.failed),
             "iterations": front.statistics["iterations"],
         }
         if best is None or row["seconds"] < best["seconds"]:
@@ -144,14 +158,14 @@ def run_regenopt(problem: DesignProblem, *, points: int, method: str, formulatio
 def markdown(rows: list[dict[str, Any]]) -> str:
     """The results as a Markdown table."""
     head = ("| run | points on front | hypervolume | model evaluations | trial designs "
-            "| wall time [s] | failed |\n|---|---:|---:|---:|---:|---:|---:|")
+            "| wall time [s] | CPU time [s] | failed |\n|---|---:|---:|---:|---:|---:|---:|---:|")
     lines = [head]
     for r in rows:
         name = r["method"] + (f" @ {r['budget']} evals" if r["method"].startswith("NSGA")
                               else "")
         lines.append(f"| {name} | {r['points']} | {r['hypervolume']:.4f} | "
                      f"{r['model_evaluations']} | {r['points_evaluated']} | "
-                     f"{r['seconds']:.2f} | {r['failed']} |")
+                     f"{r['seconds']:.2f} | {r['cpu_seconds']:.2f} | {r['failed']} |")
     return "\n".join(lines)
 
 
@@ -161,7 +175,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--points", type=int, default=100)
     parser.add_argument("--budgets", type=int, nargs="+", default=[5000, 10000, 20000, 50000])
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--repeats", type=int, default=3,
+    parser.add_argument("--repeats", type=int, default=5,
                         help="regenopt runs per variant; the fastest is reported")
     parser.add_argument("--methods", nargs="+",
                         default=["nbi", "nbi-equality", "epsilon", "weighted"])
@@ -191,8 +205,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     table = markdown(rows)
     print(table)
-    header = ["method", "budget", "points", "hypervolume", "model_evaluations",
-              "points_evaluated", "seconds", "failed"]
+    for r in rows:
+        if abs(r["hypervolume"] - r["hypervolume_pymoo"]) > 1e-9 * max(1.0, r["hypervolume"]):
+            print(f"warning: hypervolume {r['hypervolume']} differs from pymoo's "
+                  f"{r['hypervolume_pymoo']} ({r['method']})", file=sys.stderr)
+    header = ["method", "budget", "points", "hypervolume", "hypervolume_pymoo",
+              "model_evaluations",
+              "points_evaluated", "seconds", "cpu_seconds", "failed"]
     meta = provenance(
         benchmark="pareto_vs_nsga2", problem=problem.describe(), seed=args.seed,
         points=args.points, budgets=args.budgets, cpu_count=os.cpu_count(),
