@@ -168,8 +168,7 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
             label=f"d({short(a)})/d({short(b)}), {front.method} front")
     if len(Y) and np.all(Y > 0):
         ax.set_yscale("log")  # rates span decades along a front
-    label_axis(ax, x=_label(along), y=(f"rate d({short(a)})/d({short(b)})",
-                                       f"{INDEX_UNITS[a]} per {INDEX_UNITS[b]}"))
+    label_axis(ax, x=_label(along), y=("trade-off rate", f"{INDEX_UNITS[a]} per {INDEX_UNITS[b]}"))
     ax.legend(loc="best")
     return fig, ax
 
