@@ -109,6 +109,11 @@ def test_lexicographic_anchor_with_ideal_transducer():
     )
     front = solve_front(problem, method="nbi", points=4)
     anchor = next(p for p in front.points if p.label == "anchor:power_electrical_W")
+    comfort = next(p for p in front.points if p.label == "anchor:comfort_weighted_rms_m_s2")
+    # the flat direction is detected (zero reduced-Hessian eigenvalue); the comfort optimum
+    # is unique and needs no second stage
+    assert anchor.parameters["lexicographic"] is True
+    assert comfort.parameters["lexicographic"] is False
     r_star = optimal_load_resistance(M=t.M, k_t=t.k_t, R=t.R, c_p=t.c_p)
     # the second stage may trade ~1e-8 of power (HOLD_TOL plus IPOPT's tol 1e-8 on the held
     # row) for comfort; P/P* = 1 - 0.1 (dR/R)^2 near R*, so R_e moves by up to ~3e-4
@@ -139,10 +144,11 @@ def test_failed_solves_are_retried_then_reported(monkeypatch):
 
     def flaky(self, **kwargs):
         sol = original(self, **kwargs)
+        if not np.any(np.asarray(kwargs["utopia"]) != 0.0):
+            return sol  # anchors are solved in start-value units (utopia 0): leave them
         calls["n"] += 1
-        # anchors and their lexicographic stages are solves 1-4; fail the 5th solve (first
-        # try of the first subproblem) and every try of the second subproblem (solves 6-9)
-        if calls["n"] == 5 or 6 <= calls["n"] <= 9:
+        # fail the first try of the first subproblem and all four tries of the second
+        if calls["n"] in (1, 3, 4, 5, 6):
             return RawSolution(x=sol.x * np.nan, lam_x=sol.lam_x, lam_g=sol.lam_g,
                                status="Restoration_Failed", success=False,
                                iterations=sol.iterations, model_evaluations=1,

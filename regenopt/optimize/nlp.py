@@ -33,7 +33,7 @@ differ by six orders.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
@@ -69,6 +69,10 @@ class RawSolution:
         :meth:`ScalarisedNLP.solve`).
     points_evaluated : int
         Evaluations of the constraint function (one per trial design).
+    parameters : numpy.ndarray
+        The NLP parameter vector of the solve.
+    fixed : numpy.ndarray
+        Which primal variables had equal bounds (t outside the NBI forms).
     """
 
     x: np.ndarray
@@ -79,6 +83,8 @@ class RawSolution:
     iterations: int
     model_evaluations: int
     points_evaluated: int
+    parameters: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    fixed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 class ScalarisedNLP:
@@ -382,7 +388,43 @@ class ScalarisedNLP:
             x=x, lam_x=np.array(sol["lam_x"]).ravel(), lam_g=np.array(sol["lam_g"]).ravel(),
             status=status, success=success, iterations=int(stats.get("iter_count", 0)),
             model_evaluations=int(calls), points_evaluated=int(stats.get("n_call_nlp_g", 0)),
+            parameters=p, fixed=lbx == ubx,
         )
+
+    def reduced_hessian_eigenvalues(self, sol: RawSolution, *, active_tol: float = 1e-8
+                                    ) -> np.ndarray:
+        """Eigenvalues of the Hessian of the Lagrangian on the null space of the active
+        constraints at a solution (empty when the active set leaves no free direction).
+
+        A (numerically) zero eigenvalue means the optimum is not unique to second order:
+        some design direction keeps every active constraint and the objective unchanged.
+        Costs one Hessian and one Jacobian evaluation.
+        """
+        import casadi as ca
+
+        hess = self._solver.get_function("nlp_hess_l")
+        jac = self._solver.get_function("nlp_jac_g")
+        H = np.array(ca.DM(hess(sol.x, sol.parameters, 1.0, sol.lam_g)))
+        H = np.triu(H)
+        H = H + H.T - np.diag(np.diag(H))
+        J = np.array(ca.DM(jac(sol.x, sol.parameters)[1]))
+        scale = max(1.0, float(np.max(np.abs(sol.lam_g), initial=0.0)))
+        n_open = self.n_objectives + self.n_constraints
+        rows = [J[r] for r in range(J.shape[0])
+                if r >= n_open or abs(sol.lam_g[r]) > active_tol * scale]
+        for k in range(self.n_x):
+            if (sol.fixed.size and sol.fixed[k]) or (
+                    k < self.n_variables and abs(sol.lam_x[k]) > active_tol * scale):
+                e = np.zeros(self.n_x)
+                e[k] = 1.0
+                rows.append(e)
+        A = np.array(rows)
+        _, sv, Vt = np.linalg.svd(A)
+        rank = int(np.sum(sv > 1e-10 * sv[0])) if sv.size else 0
+        Z = Vt[rank:].T
+        if Z.shape[1] == 0:
+            return np.zeros(0)
+        return np.linalg.eigvalsh(Z.T @ H @ Z)
 
     def objective_multipliers(self, sol: RawSolution) -> np.ndarray:
         """Multipliers of the objective rows (≥ 0 at an active upper bound)."""

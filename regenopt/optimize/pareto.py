@@ -1,11 +1,13 @@
 """Pareto fronts by scalarisation: weighted sum, ε-constraint, NBI / Pascoletti–Serafini.
 
 The driver builds one :class:`~regenopt.optimize.nlp.ScalarisedNLP`, solves the anchors
-(individual optima, lexicographic: the other objectives are minimised with the anchor's
-objective held at its optimum, because an optimum need not be unique — with L = 0 the
-electrical power does not depend on k2 at all), scales the objectives by the anchor/nadir
-range of the payoff table, then re-solves the same NLP for each scalarisation parameter,
-warm-started from the solved neighbour nearest in parameter space.
+(individual optima, in epigraph form), checks each for uniqueness (a zero eigenvalue of the
+Hessian of the Lagrangian on the null space of the active constraints) and, where the
+optimum is not unique — with L = 0 the electrical power does not depend on k2 at all —
+solves a lexicographic second stage (the other objectives minimised with the anchor's
+objective held at its optimum). It then scales the objectives by the anchor/nadir range of
+the payoff table and re-solves the same NLP for each scalarisation parameter, warm-started
+(primal and dual) from the solved neighbour nearest in parameter space.
 
 Methods
 -------
@@ -61,6 +63,10 @@ HOLD_TOL = 1e-9
 #: A front normal component below this fraction of the largest counts as zero: the rate per
 #: unit of that objective is then undefined (None), e.g. on an edge where its row is inactive.
 RATE_TOL = 1e-6
+
+#: An anchor's optimum counts as not unique (and gets a lexicographic second stage) when the
+#: smallest eigenvalue of its reduced Hessian is below this fraction of the largest.
+UNIQUE_TOL = 1e-6
 
 #: Largest relative difference allowed between the CasADi and numeric indices of a point.
 AGREEMENT_TOL = 1e-6
@@ -286,14 +292,26 @@ def solve_front(
                               f"{len(starts)} starts ({', '.join(statuses)}); check bounds "
                               "and constraints")
         sol1, attempts = first
-        # lexicographic second stage: hold objective k at its optimum, minimise the others
-        f_k = float(nlp.raw_objectives(sol1.x)[k] / scale0[k])
-        upper = np.full(m, np.inf)
-        upper[k] = f_k + HOLD_TOL * max(1.0, abs(f_k))
-        sol2 = drv.run(x0=sol1.x, utopia=zero, span=scale0, weights=1.0 - w,
-                       objective_upper=upper)
-        lexicographic = sol2.success
-        anchors.append((sol2 if lexicographic else sol1, attempts, lexicographic))
+        # lexicographic second stage where the optimum is not unique: hold objective k at
+        # its optimum and minimise the others (e.g. with L = 0 the electrical power does
+        # not depend on k2, so its optimum is a whole segment of designs)
+        eig = nlp.reduced_hessian_eigenvalues(sol1)
+        drv.model_evaluations += 2
+        unique = eig.size == 0 or float(eig.min()) > UNIQUE_TOL * max(1e-12, float(
+            np.abs(eig).max()))
+        lexicographic = False
+        chosen = sol1
+        if not unique:
+            f_k = float(nlp.raw_objectives(sol1.x)[k] / scale0[k])
+            upper = np.full(m, np.inf)
+            upper[k] = f_k + HOLD_TOL * max(1.0, abs(f_k))
+            x2 = sol1.x.copy()
+            x2[nlp.n_variables] = 0.0
+            sol2 = drv.run(x0=x2, utopia=zero, span=scale0, weights=1.0 - w,
+                           objective_upper=upper)
+            if sol2.success:
+                lexicographic, chosen = True, sol2
+        anchors.append((chosen, attempts, lexicographic))
         done += 2
         if progress:
             progress(done, total, f"anchor {problem.objectives[k].index}: {sol1.status}")
@@ -419,8 +437,9 @@ def solve_front(
         if label.startswith("anchor"):
             # anchors were solved in units of the start values: weights (stage 2: the others;
             # stage 1: the anchor's own) plus the multipliers, rescaled to the front's span
+            # (stage 1 is the epigraph form, without weights)
             own = np.eye(m)[params["anchor"]]
-            w = 1.0 - own if params["lexicographic"] else own
+            w = 1.0 - own if params["lexicographic"] else np.zeros(m)
             normal = (w + lam) * span / scale0
         elif method == "weighted":
             normal = np.asarray(params["weights"]) + lam
