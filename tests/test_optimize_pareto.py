@@ -180,3 +180,19 @@ def test_bad_arguments():
         solve_front(_small(), points=1)
     with pytest.raises(ro.ParameterError, match="formulation must be 'lyapunov' or 'solve'"):
         ScalarisedNLP(_small(), formulation="dense")
+
+
+def test_amplification_and_parallel_damper_as_variables():
+    # M [rad/m] directly (instead of lead) and c_0 [N s/m] from 0 (linear scaling)
+    problem = _small(variables=(Variable(name="M", lower=300.0, upper=1200.0),
+                                Variable(name="c_0", lower=0.0, upper=2000.0),
+                                Variable(name="R_e", lower=0.5, upper=20.0, log=True)))
+    front = solve_front(problem, method="nbi", points=5)
+    assert not front.failed and len(front.points) == 5
+    for p in front.points:
+        assert 300.0 - 1e-6 <= p.design["M"] <= 1200.0 + 1e-6
+        assert -1e-6 <= p.design["c_0"] <= 2000.0 + 1e-6
+        # the numeric check used the same substitution: c_0 reaches the passive-power index
+        assert p.indices["power_passive_W"] == pytest.approx(
+            p.design["c_0"] * p.indices["suspension_velocity_rms_m_s"] ** 2, rel=1e-9,
+            abs=1e-9)

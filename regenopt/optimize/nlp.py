@@ -207,6 +207,8 @@ class ScalarisedNLP:
             # from the neighbour with the adaptive barrier update take ~5 iterations a point
             "ipopt.mu_strategy": "adaptive",
             "ipopt.warm_start_init_point": "yes",
+            # keep the design exactly inside its bounds (IPOPT relaxes them by 1e-8 else)
+            "ipopt.bound_relax_factor": 0.0,
         }
         self.ipopt_options = dict(ipopt_options or {})
         for key, value in self.ipopt_options.items():
@@ -296,8 +298,9 @@ class ScalarisedNLP:
         return np.concatenate([np.asarray(u, dtype=float), [0.0], s])
 
     def design_of(self, u: Sequence[float]) -> dict[str, float]:
-        """Physical design {variable: value [SI]} of box position ``u``."""
-        return {v.name: float(v.from_unit(float(uk)))
+        """Physical design {variable: value [SI]} of box position ``u``, clipped to the
+        bounds (IPOPT may end a relative 1e-8 outside them)."""
+        return {v.name: float(v.from_unit(min(1.0, max(0.0, float(uk)))))
                 for v, uk in zip(self.problem.variables, u)}
 
     def raw_objectives(self, x: np.ndarray) -> np.ndarray:
