@@ -255,7 +255,7 @@ def solve_front(
     nlp = nlp or ScalarisedNLP(problem, formulation=formulation)
     drv = _Driver(problem, nlp, progress)
     dual = nlp.warm_start_duals
-    total = int(points) + m  # subproblems + the lexicographic second stages
+    total = int(points)  # anchors (with their second stage, if any) + subproblems
 
     # ---- anchors -------------------------------------------------------------------------
     x_start = nlp.covariance_start(nlp.u_start)
@@ -312,7 +312,7 @@ def solve_front(
             if sol2.success:
                 lexicographic, chosen = True, sol2
         anchors.append((chosen, attempts, lexicographic))
-        done += 2
+        done += 1
         if progress:
             progress(done, total, f"anchor {problem.objectives[k].index}: {sol1.status}")
 
