@@ -17,7 +17,8 @@ from ..errors import RegenoptError
 __all__ = ["main", "COMMANDS"]
 
 #: Subcommand modules, in the order ``regenopt --help`` lists them.
-COMMANDS: tuple[str, ...] = ("evaluate", "pareto")
+COMMANDS: tuple[str, ...] = ("evaluate", "reproduce", "resistance", "simulate", "measure",
+                            "pareto")
 
 
 class _OneLineParser(argparse.ArgumentParser):

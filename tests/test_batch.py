@@ -1,0 +1,269 @@
+"""Tests of regenopt.batch: batch evaluation against the per-design H2 analysis.
+
+Reference values: ``regenopt.h2.evaluate`` per design (scipy Bartels-Stewart on the full model,
+a second method for the covariance), Karnopp's closed form for the mean absorbed power
+(k1 q / 2, DESIGN.md), and the eigenvalues of the numeric A for stability.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pickle
+import warnings
+
+import numpy as np
+import pytest
+
+import regenopt as ro
+from regenopt.batch import BatchEvaluator, batch_evaluate, batch_evaluate_objects
+from regenopt.errors import ParameterError
+from regenopt.model import assemble, model_parameters, model_structure
+
+SPEED = ro.mph(60)
+RNG_SEED = 20261214
+
+
+def _car(**changes: float) -> ro.QuarterCar:
+    return dataclasses.replace(ro.get_vehicle("zuo2013-midsize"), **changes)
+
+
+def _check_against_evaluate(result, vehicle, suspension, road, speed, weighting, rtol=1e-9):
+    """Compare every index of every design with ``regenopt.h2.evaluate``."""
+    names = list(result.designs)
+    for j in range(len(result)):
+        d = {k: float(result.designs[k][j]) for k in names}
+        car = dataclasses.replace(vehicle, **{k: v for k, v in d.items() if k in ("k2", "c1")})
+        susp = dataclasses.replace(
+            suspension, **{k: v for k, v in d.items() if k not in ("k2", "c1", "q")})
+        ref = ro.evaluate(car, susp, road, speed, weighting=weighting).indices()
+        for k, v in result.indices.items():
+            # the CasADi form of the lift-off probability is 1 - erf(.): absolute 1e-16
+            atol = 1e-15 if k == "liftoff_probability" else 0.0
+            assert v[j] == pytest.approx(ref[k], rel=rtol, abs=atol), (k, j, d)
+        assert set(result.indices) == {k for k, v in ref.items() if v is not None}
+
+
+@pytest.mark.parametrize("weighting", ["iso2631", "zuo-nayfeh", None])
+def test_transducer_with_L_J_cutoff_matches_evaluate(weighting):
+    rng = np.random.default_rng(RNG_SEED)
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)   # L = 2 mH, J = 3e-5 kg m^2
+    road = ro.Road.iso8608_class("C", cutoff=0.6)
+    n = 6
+    designs = {
+        "R_e": 10 ** rng.uniform(-1, 2, n),
+        "M": 2 * np.pi / rng.uniform(5e-3, 20e-3, n),
+        "k2": rng.uniform(1e4, 4e4, n),
+        "c_0": rng.uniform(0, 800, n),
+    }
+    res = batch_evaluate_objects(car, tr, road, SPEED, designs, weighting=weighting)
+    assert res.structure.inductance and res.structure.inerter and res.structure.road_cutoff
+    assert res.stable.all()
+    _check_against_evaluate(res, car, tr, road, SPEED, weighting)
+
+
+@pytest.mark.parametrize("weighting", ["iso2631", "zuo-nayfeh", None])
+def test_passive_damper_with_tyre_damping_cutoff_matches_evaluate(weighting):
+    rng = np.random.default_rng(RNG_SEED + 1)
+    car = _car(c1=150.0)
+    road = ro.Road.iso8608_class("D", cutoff=1.2)
+    n = 6
+    designs = {"c": rng.uniform(300, 4000, n), "k2": rng.uniform(1e4, 4e4, n),
+               "c1": rng.uniform(50, 400, n)}
+    res = batch_evaluate_objects(car, ro.ViscousDamper(c=1388.0), road, SPEED, designs,
+                                 weighting=weighting)
+    assert res.structure.tyre_damping and res.structure.road_cutoff
+    _check_against_evaluate(res, car, ro.ViscousDamper(c=1388.0), road, SPEED, weighting)
+
+
+def test_ideal_transducer_without_inductance_or_inertia_matches_evaluate():
+    # L = 0, J = 0: four vehicle states; the Zuo-Nayfeh filter has a real pole
+    rng = np.random.default_rng(RNG_SEED + 4)
+    car = _car()
+    tr = dataclasses.replace(ro.get_transducer("ref-ballscrew").with_load(5.0), L=0.0, J=0.0)
+    road = ro.Road.iso8608_class("B")
+    designs = {"R_e": 10 ** rng.uniform(-1, 2, 5), "c_p": rng.uniform(50, 300, 5)}
+    res = batch_evaluate_objects(car, tr, road, SPEED, designs, weighting="zuo-nayfeh")
+    assert not res.structure.inductance and not res.structure.inerter
+    _check_against_evaluate(res, car, tr, road, SPEED, "zuo-nayfeh")
+
+
+def test_white_noise_feed_through_is_reported():
+    # tyre damping with an inerter: the body acceleration has a white-noise feed-through
+    car = _car(c1=100.0)
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    with pytest.raises(ro.ModelError, match=r"not available for this structure: output "
+                                            r"'body_acceleration' has a direct feed-through"):
+        batch_evaluate_objects(car, tr, road, SPEED, {"R_e": [1.0]})
+
+
+def test_varying_road_intensity_matches_evaluate_at_each_speed():
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(3.0)
+    road = ro.Road.iso8608_class("C")
+    speeds = np.array([5.0, 17.0, 26.8224, 40.0])
+    q = np.array([road.intensity(v) for v in speeds])
+    res = batch_evaluate_objects(car, tr, road, SPEED, {"q": q, "R_e": np.full(4, 3.0)})
+    for j, v in enumerate(speeds):
+        ref = ro.evaluate(car, tr, road, float(v)).indices()
+        for k, val in res.indices.items():
+            assert val[j] == pytest.approx(ref[k], rel=1e-9, abs=1e-15), (k, j)
+
+
+def test_karnopp_mean_power_over_the_batch():
+    # Karnopp: with white road velocity, c1 = 0 and omega0 = 0 the mean power absorbed by
+    # the suspension is k1 q / 2 whatever the damping, spring, inductance and inertance.
+    rng = np.random.default_rng(RNG_SEED + 2)
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    n = 200
+    designs = {"R_e": 10 ** rng.uniform(-1, 2, n), "M": 2 * np.pi / rng.uniform(5e-3, 20e-3, n),
+               "k2": rng.uniform(1e4, 4e4, n), "c_0": rng.uniform(0, 800, n),
+               "L": rng.uniform(1e-4, 5e-3, n), "J": rng.uniform(0, 1e-4, n)}
+    res = batch_evaluate_objects(car, tr, road, SPEED, designs)
+    expected = car.k1 * road.intensity(SPEED) / 2.0
+    np.testing.assert_allclose(res.indices["power_mechanical_W"], expected, rtol=1e-9)
+    parts = sum(res.indices[k] for k in ("power_electrical_W", "power_coil_loss_W",
+                                         "power_parasitic_W", "power_passive_W"))
+    np.testing.assert_allclose(parts, expected, rtol=1e-9)
+
+
+def test_unstable_designs_are_flagged_with_inf_and_a_warning():
+    car = _car()
+    road = ro.Road.iso8608_class("C")
+    structure = model_structure(car, ro.ViscousDamper(c=1388.0), road, "iso2631")
+    values = model_parameters(car, ro.ViscousDamper(c=1388.0), road, SPEED)
+    c = np.array([1388.0, -50.0, 900.0, 2000.0])
+    k2 = np.array([20053.0, 20053.0, -30000.0, 15000.0])
+    with pytest.warns(RuntimeWarning, match=r"2 of 4 designs are not asymptotically stable "
+                                            r"\(first: design 1, c=-50"):
+        res = batch_evaluate(structure, values, {"c": c, "k2": k2})
+    assert res.stable.tolist() == [True, False, False, True]
+    for k, v in res.indices.items():
+        assert np.all(np.isinf(v[~res.stable])), k
+        assert np.all(np.isfinite(v[res.stable])), k
+    ref = ro.evaluate(dataclasses.replace(car, k2=15000.0), ro.ViscousDamper(c=2000.0), road,
+                      SPEED).indices()
+    for k, v in res.indices.items():
+        assert v[3] == pytest.approx(ref[k], rel=1e-9, abs=1e-15)
+
+
+def test_stability_flag_agrees_with_eigenvalues():
+    rng = np.random.default_rng(RNG_SEED + 3)
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    structure = model_structure(car, tr, road, "iso2631")
+    values = model_parameters(car, tr, road, SPEED)
+    n = 40
+    designs = {"c_0": rng.uniform(-2500, 500, n), "k2": rng.uniform(-2e4, 4e4, n)}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = batch_evaluate(structure, values, designs)
+    expected = []
+    for j in range(n):
+        v = dict(values, c_0=designs["c_0"][j], k2=designs["k2"][j])
+        eig = np.linalg.eigvals(assemble(structure, v).A)
+        expected.append(bool(eig.real.max() < 0))
+    assert 5 < sum(expected) < n - 5          # the sample has both kinds
+    assert res.stable.tolist() == expected
+
+
+@pytest.fixture(scope="module")
+def transducer_setup():
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    return model_structure(car, tr, road, "iso2631"), model_parameters(car, tr, road, SPEED)
+
+
+@pytest.fixture(scope="module")
+def load_evaluator(transducer_setup):
+    """The reference transducer model with the load resistance R_e varying."""
+    return BatchEvaluator(*transducer_setup, ("R_e",))
+
+
+def test_result_is_read_only_and_labelled(load_evaluator):
+    res = load_evaluator({"R_e": [1.0, 10.0]})
+    assert len(res) == 2
+    with pytest.raises(ValueError):
+        res.indices["power_electrical_W"][0] = 0.0
+    with pytest.raises(ValueError):
+        res.designs["R_e"][0] = 0.0
+    assert res.units["power_electrical_W"] == "W"
+    assert res.design(1)["R_e"] == 10.0 and res.design(1)["stable"] is True
+    assert res.fixed["M"] == pytest.approx(2 * math.pi / 0.010)
+    with pytest.raises(ParameterError, match="index 'power' is not in this result"):
+        res.index("power")
+    again = pickle.loads(pickle.dumps(res))
+    np.testing.assert_array_equal(again.indices["stroke_rms_m"], res.indices["stroke_rms_m"])
+
+
+def test_fallback_path_agrees_with_fast_path(load_evaluator, monkeypatch):
+    # the robust path (pivoted elimination per design) is what a design with a large residual
+    # gets; force it for all designs and compare with the fast path (a second method)
+    designs = {"R_e": np.geomspace(0.1, 100.0, 9)}
+    fast = load_evaluator(designs)
+    monkeypatch.setattr(load_evaluator, "RESIDUAL_TOLERANCE", -1.0)
+    robust = load_evaluator(designs)
+    for k in fast.indices:
+        np.testing.assert_allclose(robust.indices[k], fast.indices[k], rtol=1e-10, atol=1e-16)
+
+
+def test_evaluator_is_reusable_across_batch_sizes(load_evaluator):
+    ev = load_evaluator
+    one = ev({"R_e": [4.0]})
+    many = ev({"R_e": np.linspace(1.0, 10.0, 7)})
+    assert many.indices["power_electrical_W"][2] == pytest.approx(
+        one.indices["power_electrical_W"][0], rel=1e-12)
+
+
+
+
+def test_mismatched_lengths_are_an_error(transducer_setup):
+    structure, values = transducer_setup
+    with pytest.raises(ParameterError, match=r"equal lengths; got R_e: 3, M: 2"):
+        batch_evaluate(structure, values, {"R_e": [1.0, 2.0, 3.0], "M": [600.0, 700.0]})
+
+
+def test_unknown_parameter_is_an_error(transducer_setup, load_evaluator):
+    structure, values = transducer_setup
+    with pytest.raises(ParameterError, match=r"unknown design parameter 'lead'.*allowed: .*R_e"):
+        batch_evaluate(structure, values, {"lead": [0.01]})
+    with pytest.raises(ParameterError, match=r"unknown design parameter 'c'"):
+        batch_evaluate(structure, values, {"c": [1000.0]})   # a damper's, not a transducer's
+    ev = load_evaluator
+    with pytest.raises(ParameterError, match=r"unknown design parameter 'k2'; this evaluator "
+                                             r"varies: R_e"):
+        ev({"R_e": [1.0], "k2": [2e4]})
+    with pytest.raises(ParameterError, match=r"designs has no values for R_e"):
+        ev({})
+
+
+def test_bad_values_are_errors(transducer_setup):
+    structure, values = transducer_setup
+    with pytest.raises(ParameterError, match=r"design values of R_e must be finite; got nan at "
+                                             r"design 1"):
+        batch_evaluate(structure, values, {"R_e": [1.0, math.nan]})
+    with pytest.raises(ParameterError, match=r"non-empty 1-D array; got shape \(2, 2\)"):
+        batch_evaluate(structure, values, {"R_e": [[1.0, 2.0], [3.0, 4.0]]})
+    with pytest.raises(ParameterError, match=r"design 0 \(L=0\) gives a non-finite model"):
+        batch_evaluate(structure, values, {"L": [0.0]})
+    with pytest.raises(ParameterError, match="at least one parameter"):
+        batch_evaluate(structure, values, {})
+
+
+def test_benchmark_script_smoke(tmp_path, capsys):
+    from studies.benchmarks import batch_vs_control
+
+    out = tmp_path / "benchmarks.md"
+    assert batch_vs_control.main(["--sizes", "30", "--control-designs", "2", "--repeats", "1",
+                                  "--out", str(out)]) == 0
+    text = out.read_text()
+    assert text.startswith("## Batch evaluation vs python-control")
+    assert "| `BatchEvaluator`, N = 30 |" in text and "control.norm" in text
+    agreement = float(text.split("on the timed designs: ")[1].rstrip().rstrip("."))
+    assert agreement < 1e-8          # batch comfort index vs python-control's H2 norm
