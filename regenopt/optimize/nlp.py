@@ -100,8 +100,9 @@ class ScalarisedNLP:
     eliminate_filter : bool, optional
         Eliminate the covariance of the comfort filter (a constant block driven by the
         vehicle) exactly, through the constant inverse of its Lyapunov operator, instead of
-        keeping its entries as NLP variables. Default False: the elimination halves the NLP
-        but densifies the Hessian, and was measured slower (docs/benchmarks.md).
+        keeping its entries as NLP variables. Default False: with the ISO 2631-1 filter the
+        elimination takes the covariance variables from 91 to 55 but densifies the Hessian,
+        and was measured slower (docs/benchmarks.md).
 
     Examples
     --------
