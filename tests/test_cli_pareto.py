@@ -79,4 +79,4 @@ def test_pareto_bad_points_is_a_parser_error(capsys):
         main(["pareto", "--preset", "zuo2013-regen", "--points", "1"])
     assert info.value.code == 2
     err = capsys.readouterr().err
-    assert "must be >= 2; got '1'" in err and len(err.strip().splitlines()) == 1
+    assert "must be an integer >= 2; got '1'" in err and len(err.strip().splitlines()) == 1

@@ -81,7 +81,6 @@ def test_measure_figures_and_json_file(tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["measure", "{tmp}/missing.csv", "--damping", "1"], "cannot read log"),
     (["measure", "{tmp}/bad.csv", "--damping", "1"], "line 3, column 'stroke_m'"),
-    (["simulate", *ROAD, "--batches", "1"], "--batches must be >= 2"),
 ])
 def test_errors_are_one_line_exit_2(tmp_path, capsys, argv, message):
     (tmp_path / "bad.csv").write_text("time_s,stroke_m\n0,0\n0.001,x\n")
@@ -91,9 +90,13 @@ def test_errors_are_one_line_exit_2(tmp_path, capsys, argv, message):
     assert message in err and err.count("\n") == 1
 
 
-def test_parser_errors_are_one_line(capsys):
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", *ROAD, "--duration", "-5"], "--duration"),
+    (["simulate", *ROAD, "--batches", "1"], "--batches: must be an integer >= 2; got '1'"),
+])
+def test_parser_errors_are_one_line(capsys, argv, message):
     with pytest.raises(SystemExit) as exc:
-        main(["simulate", *ROAD, "--duration", "-5"])
+        main(argv)
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert "--duration" in err and err.count("\n") == 1
+    assert message in err and err.count("\n") == 1

@@ -21,6 +21,7 @@ from ..weighting import WEIGHTINGS
 
 __all__ = [
     "number",
+    "integer",
     "road_class",
     "add_model_options",
     "resolve_model_inputs",
@@ -47,6 +48,23 @@ def number(unit: str, rule: str = "any") -> Callable[[str], float]:
         return value
 
     parse.__name__ = f"number [{unit}]"
+    return parse
+
+
+def integer(minimum: int) -> Callable[[str], int]:
+    """An argparse ``type`` for an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"must be an integer >= {minimum}; got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}; got {text!r}")
+        return value
+
+    parse.__name__ = f"integer >= {minimum}"
     return parse
 
 

@@ -10,17 +10,7 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..io import write_json
 from ..optimize import METHODS, PROBLEM_PRESETS, get_problem, solve_front
-from ._common import print_json
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer; got {text!r}") from None
-    if value < 2:
-        raise argparse.ArgumentTypeError(f"must be >= 2; got {text!r}")
-    return value
+from ._common import integer, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -38,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=METHODS, default="nbi",
                    help="scalarisation: nbi (Pascoletti-Serafini inequality form), "
                         "nbi-equality, epsilon, weighted (default: nbi)")
-    p.add_argument("--points", type=_count, default=50, metavar="N",
+    p.add_argument("--points", type=integer(2), default=50, metavar="N",
                    help="number of front subproblems including the anchors (default 50)")
     p.add_argument("--out", default="out/pareto", metavar="DIR",
                    help="output folder (default out/pareto)")

@@ -10,14 +10,13 @@ import sys
 import time
 
 from .. import __version__
-from ..errors import ParameterError
 from ..h2 import INDEX_UNITS, evaluate
 from ..io import provenance
 from ..model import build_model
 from ..profile import synthesize_profile
 from ..simulate import format_log, simulate_road, simulate_white, write_log
 from ..units import to_mph
-from ._common import (add_model_options, describe_suspension, number, print_json,
+from ._common import (add_model_options, describe_suspension, integer, number, print_json,
                       resolve_model_inputs)
 
 __all__ = ["register", "run"]
@@ -39,13 +38,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--fs", type=number("Hz", "positive"), default=1000.0, metavar="HZ",
                    help="sampling frequency [Hz] (default 1000); a profile is synthesised at "
                         "spacing V/fs")
-    s.add_argument("--seed", type=int, default=1, metavar="N",
+    s.add_argument("--seed", type=integer(0), default=1, metavar="N",
                    help="seed of the random generator (default 1)")
     s.add_argument("--input", choices=("profile", "white"), default="profile",
                    help="road input: a synthesised profile driven at constant speed "
                         "(first-order hold on displacement) or white road velocity "
                         "(exact Van Loan covariance); default profile")
-    s.add_argument("--batches", type=int, default=20, metavar="B",
+    s.add_argument("--batches", type=integer(2), default=20, metavar="B",
                    help="batches of the confidence intervals (default 20)")
     s.add_argument("--out", metavar="LOG.csv",
                    help="write the log (time_s, stroke_m, ...) to this CSV file; '-' writes "
@@ -56,8 +55,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     inputs = resolve_model_inputs(args)
-    if args.batches < 2:
-        raise ParameterError(f"--batches must be >= 2; got {args.batches}")
     system = build_model(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
                          weighting=inputs.weighting)
     perf = evaluate(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,

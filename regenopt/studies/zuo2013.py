@@ -44,6 +44,7 @@ from .. import io as rio
 from .. import plotting as rp
 from ..analytic import ideal_quarter_car
 from ..errors import ParameterError, RegenoptError
+from ..cli._common import integer
 from ..h2 import INDEX_UNITS, Performance, evaluate
 from ..model import Suspension, build_model
 from ..params import DAMPER_PRESETS, TRANSDUCER_PRESETS, VEHICLE_PRESETS, QuarterCar, ViscousDamper
@@ -1171,16 +1172,6 @@ def run_study(out: str | Path, *, fmt: str = "png", convention: str = "zuo2013",
                        headline=headline[convention])
 
 
-def _points(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 2; got {text!r}") from None
-    if value < 2:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 2; got {text!r}")
-    return value
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Declare the study's options (shared by ``regenopt reproduce zuo2013`` and ``main``)."""
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
@@ -1189,7 +1180,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--convention", choices=CONVENTIONS, default="zuo2013",
                         help="road convention of Figures 3-13 and 18 (default zuo2013, the "
                              "seed's); the *_conventions figures show both")
-    parser.add_argument("--points", type=_points, default=100, metavar="N",
+    parser.add_argument("--points", type=integer(2), default=100, metavar="N",
                         help="speed and ratio grid points (default 100)")
     parser.add_argument("--print-validation", action="store_true",
                         help="also print the validation tables (Markdown) on stdout")
