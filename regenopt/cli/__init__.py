@@ -54,6 +54,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RegenoptError as exc:
         print(f"regenopt {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into e.g. `head`, which closed early
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:  # pragma: no cover - interactive
         print("regenopt: interrupted", file=sys.stderr)
         return 130
