@@ -10,12 +10,14 @@ from regenopt.studies import active_bound
 
 
 def test_active_bound_study_small(tmp_path, capsys):
-    assert active_bound.main(["--out", str(tmp_path), "--grid", "6", "--points", "4"]) == 0
+    assert active_bound.main(["--out", str(tmp_path), "--grid", "6", "--points", "4",
+                              "--front-points", "5"]) == 0
     data = json.loads((tmp_path / "active_bound.json").read_text())
     assert (tmp_path / "active_bound.png").stat().st_size > 10_000
     bound = data["active_bound"]["points"]
     assert len(bound) == 4 and all(p["accurate"] for p in bound)
     assert data["passive_front"] and data["regenerative_front"]
+    assert data["passive_grid_front"] and data["passive_failed"] == []
     limited = data["force_limited_bound"]
     assert limited["force_rms_max_N"] == data["nominal_passive"]["force_rms_N"]
     assert all(p["actuator_force_rms_N"] <= limited["force_rms_max_N"] * (1 + 1e-6)

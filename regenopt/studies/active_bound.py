@@ -3,10 +3,11 @@
 Reference problem: the zuo2013-midsize quarter car on an ISO 8608 class C road at 60 mph,
 exact ISO 2631-1 Wk comfort weighting. On the same comfort-handling axes:
 
-* the passive front: non-dominated designs of a brute-force grid over (c, k2), each
-  evaluated by :func:`regenopt.h2.evaluate`;
-* the regenerative front: the ``ref-ballscrew`` transducer over (R_e, k2) (with its
-  inductance, inerter J M² and parasitic damping);
+* the passive front over (c, k2) and the regenerative front of the ``ref-ballscrew``
+  transducer over (R_e, k2) (with its inductance, inerter J M² and parasitic damping), both
+  by the optimiser (:func:`regenopt.optimize.solve_front`, NBI) and checked against a
+  brute-force grid evaluated by :func:`regenopt.h2.evaluate` (non-dominated filter:
+  :func:`regenopt.optimize.nondominated_mask`);
 * the active bound: :func:`regenopt.lmi.active_front` on the plant with no passive damper.
 
 Run ``python -m studies.active_bound --out results/active_bound`` (writes
@@ -35,8 +36,8 @@ from ..params import DAMPER_PRESETS, get_transducer, get_vehicle
 from ..road import Road
 from ..units import mph
 
-__all__ = ["main", "add_arguments", "run_study", "run_from_args", "passive_front",
-           "regenerative_front"]
+__all__ = ["main", "add_arguments", "run_study", "run_from_args", "optimised_front",
+           "passive_front", "regenerative_front"]
 
 VEHICLE = "zuo2013-midsize"
 TRANSDUCER = "ref-ballscrew"
@@ -44,18 +45,58 @@ ROAD_CLASS = "C"
 SPEED_MPH = 60.0
 
 
-def _non_dominated(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Rows not dominated in (comfort, handling), both minimised, sorted by comfort.
+#: Design-variable ranges of the fronts (both with the vehicle's masses and tyre).
+C_RANGE = (100.0, 8000.0)  # passive damping c [N s/m]
+R_E_RANGE = (0.05, 50.0)  # load resistance R_e [Ohm]
+K2_RANGE = (5e3, 8e4)  # suspension spring k2 [N/m]
 
-    A private stand-in until the optimiser's front object (issue 4) is on main.
+_AXES = ("comfort_weighted_rms_m_s2", "handling_rms")
+
+
+def _problem(kind: str, speed: float, road: Road) -> Any:
+    """The two-objective (comfort, handling) design problem of the optimiser."""
+    from ..optimize import DesignProblem, Objective, Variable
+
+    car = get_vehicle(VEHICLE)
+    if kind == "passive":
+        suspension: Any = DAMPER_PRESETS[VEHICLE]
+        first = Variable(name="c", lower=C_RANGE[0], upper=C_RANGE[1], log=True)
+    else:
+        suspension = get_transducer(TRANSDUCER).with_load(1.0)  # R_e is a variable
+        first = Variable(name="R_e", lower=R_E_RANGE[0], upper=R_E_RANGE[1], log=True)
+    return DesignProblem(
+        name=f"active-bound-{kind}", vehicle=car, suspension=suspension, road=road,
+        speed=speed, weighting="iso2631",
+        variables=(first, Variable(name="k2", lower=K2_RANGE[0], upper=K2_RANGE[1], log=True)),
+        objectives=(Objective(index=_AXES[0], sense="min", reference=2.0),
+                    Objective(index=_AXES[1], sense="min", reference=1.0)),
+    )
+
+
+def optimised_front(kind: str, points: int, speed: float, road: Road
+                    ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Passive (c, k2) or regenerative (R_e, k2) front by the optimiser (NBI, IPOPT).
+
+    Returns the non-dominated points (design and every index, sorted by comfort) and the
+    failed subproblems (never plotted).
     """
-    ordered = sorted(rows, key=lambda r: (r["comfort_weighted_rms_m_s2"], r["handling_rms"]))
-    out, best = [], np.inf
-    for row in ordered:
-        if row["handling_rms"] < best:
-            best = row["handling_rms"]
-            out.append(row)
-    return out
+    from ..optimize import solve_front
+
+    front = solve_front(_problem(kind, speed, road), method="nbi", points=points)
+    rows = [{**p.design, **{k: v for k, v in p.indices.items()}, "status": p.status}
+            for p in front.nondominated().points]
+    rows.sort(key=lambda r: (r[_AXES[0]], r[_AXES[1]]))
+    print(f"  {kind} front (optimiser, NBI): {len(rows)} points, {len(front.failed)} failed",
+          file=sys.stderr)
+    return rows, [f.as_dict() for f in front.failed]
+
+
+def _non_dominated(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Rows not dominated in (comfort, handling), by the optimiser's filter, sorted."""
+    from ..optimize import nondominated_mask
+
+    keep = nondominated_mask(np.array([[r[_AXES[0]], r[_AXES[1]]] for r in rows]))
+    return sorted((r for r, k in zip(rows, keep) if k), key=lambda r: (r[_AXES[0]], r[_AXES[1]]))
 
 
 def _grid(values_a: np.ndarray, values_b: np.ndarray, evaluate_one: Any, what: str
@@ -66,12 +107,12 @@ def _grid(values_a: np.ndarray, values_b: np.ndarray, evaluate_one: Any, what: s
         for b in values_b:
             rows.append(evaluate_one(float(a), float(b)))
         if (i + 1) % max(1, len(values_a) // 4) == 0 or i + 1 == len(values_a):
-            print(f"  {what}: {(i + 1) * len(values_b)}/{total} designs", file=sys.stderr)
+            print(f"  {what} grid: {(i + 1) * len(values_b)}/{total} designs", file=sys.stderr)
     return rows
 
 
 def passive_front(n: int, speed: float, road: Road) -> list[dict[str, Any]]:
-    """Non-dominated passive designs of an n x n grid over c [N s/m] and k2 [N/m]."""
+    """Brute-force check: non-dominated designs of an n x (2n/3) grid over c and k2."""
     car = get_vehicle(VEHICLE)
 
     def one(c: float, k2: float) -> dict[str, Any]:
@@ -79,12 +120,12 @@ def passive_front(n: int, speed: float, road: Road) -> list[dict[str, Any]]:
                      road, speed)
         return {"c": c, "k2": k2, **p.indices()}
 
-    return _non_dominated(_grid(np.geomspace(100.0, 8000.0, n),
-                                np.geomspace(5e3, 8e4, max(n * 2 // 3, 2)), one, "passive"))
+    return _non_dominated(_grid(np.geomspace(*C_RANGE, n),
+                                np.geomspace(*K2_RANGE, max(n * 2 // 3, 2)), one, "passive"))
 
 
 def regenerative_front(n: int, speed: float, road: Road) -> list[dict[str, Any]]:
-    """Non-dominated ref-ballscrew designs of an n x n grid over R_e [Ohm] and k2 [N/m]."""
+    """Brute-force check: non-dominated ref-ballscrew designs over R_e and k2."""
     car = get_vehicle(VEHICLE)
     transducer = get_transducer(TRANSDUCER)
 
@@ -92,9 +133,21 @@ def regenerative_front(n: int, speed: float, road: Road) -> list[dict[str, Any]]
         p = evaluate(dataclasses.replace(car, k2=k2), transducer.with_load(r_e), road, speed)
         return {"R_e": r_e, "k2": k2, **p.indices()}
 
-    return _non_dominated(_grid(np.geomspace(0.05, 50.0, n),
-                                np.geomspace(5e3, 8e4, max(n * 2 // 3, 2)), one,
+    return _non_dominated(_grid(np.geomspace(*R_E_RANGE, n),
+                                np.geomspace(*K2_RANGE, max(n * 2 // 3, 2)), one,
                                 "regenerative"))
+
+
+def _gap(front: list[dict[str, Any]], grid: list[dict[str, Any]]) -> float:
+    """Largest relative handling excess of the optimiser front over the grid front, at equal
+    comfort (linear interpolation in the grid front) [-]; < 0 means the optimiser is better."""
+    gx = np.array([r[_AXES[0]] for r in grid])
+    gy = np.array([r[_AXES[1]] for r in grid])
+    worst = -np.inf
+    for r in front:
+        if gx[0] <= r[_AXES[0]] <= gx[-1]:
+            worst = max(worst, r[_AXES[1]] / float(np.interp(r[_AXES[0]], gx, gy)) - 1.0)
+    return float(worst)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -104,9 +157,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--out", default="results/active_bound", metavar="DIR",
                         help="output folder (default results/active_bound)")
-    parser.add_argument("--grid", type=integer(2), default=36, metavar="N",
-                        help="grid points per design variable of the brute-force fronts "
-                             "(default 36; k2 gets 2/3 of them)")
+    parser.add_argument("--front-points", type=integer(2), default=30, metavar="N",
+                        help="subproblems of each optimiser front (NBI; default 30)")
+    parser.add_argument("--grid", type=integer(0), default=36, metavar="N",
+                        help="grid points per design variable of the brute-force check of "
+                             "the fronts (default 36, k2 gets 2/3 of them; 0: no check)")
     add_sweep_options(parser, points=40)
     parser.add_argument("--force-limit", type=number("N", "nonnegative"), default=None,
                         metavar="N",
@@ -116,8 +171,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
               handling_ratio: tuple[float, float] = (3e-3, 5.0), stroke_weight: float = 1e-3,
-              force_weight: float = 1e-3, force_limit: float | None = None
-              ) -> dict[str, Any]:
+              force_weight: float = 1e-3, force_limit: float | None = None,
+              front_points: int = 30) -> dict[str, Any]:
     """Compute the fronts and the bound, write ``active_bound.png`` and ``.json`` in ``out``.
 
     Returns
@@ -146,16 +201,18 @@ def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
         limited = tuple(d for d in solved if d.accurate)
         print(f"  force-limited bound: {len(limited)}/{len(solved)} accurate points "
               f"(RMS force <= {limit:.0f} N)", file=sys.stderr)
-    passive = passive_front(grid, speed, road)
-    regen = regenerative_front(grid, speed, road)
+    passive, passive_failed = optimised_front("passive", front_points, speed, road)
+    regen, regen_failed = optimised_front("regenerative", front_points, speed, road)
+    passive_grid = passive_front(grid, speed, road) if grid else []
+    regen_grid = regenerative_front(grid, speed, road) if grid else []
 
     def xy(rows: list[dict[str, Any]]) -> list[tuple[float, float]]:
         return [(r["comfort_weighted_rms_m_s2"], r["handling_rms"]) for r in rows]
 
     fig = bound_figure(
         bound, annotate_every=max(1, len(bound) // 6),
-        fronts={"passive front (c, k2 grid)": xy(passive),
-                f"regenerative front ({TRANSDUCER}: R_e, k2 grid)": xy(regen)},
+        fronts={"passive front (c, k2; optimiser)": xy(passive),
+                f"regenerative front ({TRANSDUCER}: R_e, k2; optimiser)": xy(regen)},
         markers={"nominal passive car (c = 1388 N s/m)":
                  (nominal.comfort_weighted_rms_m_s2, nominal.handling_rms)},
         limited={f"active bound, RMS force <= {limit:.0f} N (the nominal damper's)": limited}
@@ -170,8 +227,12 @@ def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
         vehicle=dataclasses.asdict(car),
         transducer=dataclasses.asdict(get_transducer(TRANSDUCER)),
         road=road.describe(), road_intensity_q=road.intensity(speed), speed_m_s=speed,
-        weighting="iso2631", grid=grid,
+        weighting="iso2631", grid=grid, front_points=front_points,
+        front_method="regenopt.optimize.solve_front, NBI (IPOPT)",
+        ranges={"c_N_s_m": C_RANGE, "R_e_Ohm": R_E_RANGE, "k2_N_m": K2_RANGE},
         passive_front=passive, regenerative_front=regen,
+        passive_failed=passive_failed, regenerative_failed=regen_failed,
+        passive_grid_front=passive_grid, regenerative_grid_front=regen_grid,
         nominal_passive=nominal.as_dict(),
         active_bound=front_record(bound, plant),
         force_limited_bound=(front_record(limited, plant) | {"force_rms_max_N": limit}
@@ -182,7 +243,8 @@ def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
     road_power = ideal_quarter_car(car, DAMPER_PRESETS[VEHICLE].c,
                                    road.intensity(speed))["power_mechanical_W"]
     return {"figure": png, "json": js, "bound": bound, "limited": limited,
-            "force_limit_N": limit, "passive": passive,
+            "force_limit_N": limit, "passive": passive, "passive_grid": passive_grid,
+            "regenerative_grid": regen_grid, "failed": passive_failed + regen_failed,
             "regenerative": regen, "nominal": nominal, "road_power_W": road_power,
             "road_intensity_q": road.intensity(speed)}
 
@@ -193,11 +255,19 @@ def run_from_args(args: argparse.Namespace) -> int:
     res = run_study(args.out, grid=args.grid, points=args.points,
                     handling_ratio=tuple(args.handling_ratio),
                     stroke_weight=args.stroke_weight, force_weight=args.force_weight,
-                    force_limit=args.force_limit)
+                    force_limit=args.force_limit, front_points=args.front_points)
     passive, regen, nominal = res["passive"], res["regenerative"], res["nominal"]
     print(f"road power input k1 q / 2 = {res['road_power_W']:.2f} W per corner "
           f"(q = {res['road_intensity_q']:.4e} m^2/s)")
     print("\n".join(bound_table(res["bound"])))
+    for label, rows, grid_rows in (("passive", passive, res["passive_grid"]),
+                                   ("regenerative", regen, res["regenerative_grid"])):
+        if grid_rows:
+            print(f"{label} grid check: {len(grid_rows)} non-dominated grid points; optimiser "
+                  f"front handling vs grid front at equal comfort: at most "
+                  f"{100 * _gap(rows, grid_rows):+.2f} %")
+    for r in res["failed"]:
+        print(f"failed front subproblem (not plotted): {r['label']} status {r['status']}")
     for label, rows in (("passive", passive), ("regenerative", regen)):
         print(f"{label} front: {len(rows)} points, comfort "
               f"{rows[0]['comfort_weighted_rms_m_s2']:.4f}.."
@@ -219,7 +289,11 @@ def run_from_args(args: argparse.Namespace) -> int:
             continue
         pts = [(d.indices["comfort_weighted_rms_m_s2"], d.indices["handling_rms"])
                for d in designs]
-        for label, rows in (("passive", passive), ("regenerative", regen)):
+        for label, rows in (("passive", passive), ("regenerative", regen),
+                            ("passive grid", res["passive_grid"]),
+                            ("regenerative grid", res["regenerative_grid"])):
+            if not rows:
+                continue
             hit = sum(any(a <= r["comfort_weighted_rms_m_s2"] and b <= r["handling_rms"]
                           for a, b in pts) for r in rows)
             print(f"{label} front points dominated by a computed {what} point: "
