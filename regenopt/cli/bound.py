@@ -6,30 +6,14 @@ import argparse
 import sys
 import warnings
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from ..errors import ParameterError, SolverError
 from ..io import save_figure, write_json
 from ..lmi import (ObjectiveScales, active_front, active_plant, bound_figure, bound_table,
                    front_record, weight_sweep)
 from ..units import to_mph
-from ._common import add_model_options, number, print_json, resolve_model_inputs
-
-
-def integer(minimum: int) -> Callable[[str], int]:
-    """An argparse ``type`` for an integer >= ``minimum``."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = minimum - 1
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}; got {text!r}")
-        return value
-
-    parse.__name__ = f"integer >= {minimum}"
-    return parse
+from ._common import add_model_options, integer, number, print_json, resolve_model_inputs
 
 
 def add_sweep_options(parser: argparse.ArgumentParser, *, points: int) -> Any:
@@ -134,4 +118,4 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-__all__ = ["register", "run", "add_sweep_options", "integer"]
+__all__ = ["register", "run", "add_sweep_options"]

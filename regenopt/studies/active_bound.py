@@ -152,8 +152,8 @@ def _gap(front: list[dict[str, Any]], grid: list[dict[str, Any]]) -> float:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Declare the study's options (the sweep options are those of ``regenopt bound``)."""
-    from ..cli._common import number
-    from ..cli.bound import add_sweep_options, integer
+    from ..cli._common import integer, number
+    from ..cli.bound import add_sweep_options
 
     parser.add_argument("--out", default="results/active_bound", metavar="DIR",
                         help="output folder (default results/active_bound)")
