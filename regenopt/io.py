@@ -27,11 +27,19 @@ from typing import Any, Iterable, Mapping, Sequence
 __all__ = ["write_text", "write_json", "write_csv", "save_figure", "json_ready", "provenance"]
 
 
+def _umask_mode() -> int:
+    """0o666 less the process umask: the mode a plain ``open()`` would give a new file."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def write_text(path: str | Path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically (parents created); return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.chmod(tmp, _umask_mode())  # mkstemp makes 0600; results are ordinary files
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             fh.write(text)
@@ -88,6 +96,7 @@ def save_figure(fig: Any, path: str | Path, **kwargs: Any) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
     os.close(fd)
+    os.chmod(tmp, _umask_mode())
     try:
         fig.savefig(tmp, format=path.suffix.lstrip(".") or "png", **kwargs)
         os.replace(tmp, path)
