@@ -247,7 +247,7 @@ class Performance:
 
     Index attributes are those of :data:`INDEX_UNITS` (``None`` where they do not apply);
     the others record the condition: ``road_convention``, ``road_intensity_q`` [m^2/s],
-    ``speed_m_s`` [m/s], ``weighting``, ``road_label``.
+    ``speed_m_s`` [m/s] (None for a model assembled without one), ``weighting``, ``road_label``.
     """
 
     comfort_weighted_rms_m_s2: float | None
@@ -268,7 +268,7 @@ class Performance:
     force_rms_N: float
     road_convention: str
     road_intensity_q: float
-    speed_m_s: float
+    speed_m_s: float | None
     weighting: str | None
     road_label: str
 
@@ -291,7 +291,7 @@ def performance_of(system: LinearSystem) -> Performance:
         **row,
         road_convention=md.get("road_convention", ""),
         road_intensity_q=float(system.q),
-        speed_m_s=md.get("speed_m_s", math.nan),
+        speed_m_s=md.get("speed_m_s"),
         weighting=system.structure.weighting,
         road_label=md.get("road", {}).get("label", ""),
     )
