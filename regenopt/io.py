@@ -20,11 +20,13 @@ import io
 import json
 import math
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-__all__ = ["write_text", "write_json", "write_csv", "save_figure", "json_ready", "provenance"]
+__all__ = ["write_text", "write_json", "write_csv", "save_figure", "json_ready", "provenance",
+           "replace_markdown_section"]
 
 
 def _umask_mode() -> int:
@@ -117,3 +119,23 @@ def provenance(**items: Any) -> dict[str, Any]:
     from . import __version__
 
     return {"regenopt_version": __version__, **items}
+
+
+def replace_markdown_section(path: str | Path, text: str) -> Path:
+    """Replace one ``## `` section of a Markdown file by ``text``, or append it.
+
+    ``text`` starts with its own ``## heading`` line; the section replaced runs from that
+    heading to the next ``## `` heading (or the end). The other sections stay as they are, so
+    several scripts can each keep their section of one document up to date.
+    """
+    path = Path(path)
+    heading = text.splitlines()[0] if text.strip() else ""
+    if not heading.startswith("## "):
+        raise ValueError(f"text must start with a '## ' heading; got {heading[:40]!r}")
+    old = path.read_text(encoding="utf-8") if path.exists() else ""
+    pattern = re.compile(rf"^{re.escape(heading)}\n.*?(?=^## |\Z)", re.S | re.M)
+    if pattern.search(old):
+        new = pattern.sub(lambda _: text.rstrip("\n") + "\n\n", old, count=1)
+    else:
+        new = (old.rstrip("\n") + "\n\n" if old.strip() else "") + text
+    return write_text(path, new.rstrip("\n") + "\n")

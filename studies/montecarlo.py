@@ -19,14 +19,13 @@ Run ``python -m studies.montecarlo`` to print the Markdown section of docs/valid
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import time
 from pathlib import Path
 from typing import Sequence
 
 import regenopt as ro
-from regenopt.io import write_text
+from regenopt.io import replace_markdown_section
 from regenopt.profile import synthesize_profile
 from regenopt.measure import parse_log, process
 from regenopt.simulate import format_log, simulate_road, simulate_white
@@ -131,17 +130,6 @@ def section(duration: float, fs: float, seed: int, spacing: float, length: float
     return "\n".join(lines)
 
 
-def update(path: Path, text: str) -> None:
-    """Replace the section in ``path`` (up to the next ``## `` heading), or append it."""
-    old = path.read_text(encoding="utf-8") if path.exists() else ""
-    pattern = re.compile(rf"^{re.escape(SECTION)}\n.*?(?=^## |\Z)", re.S | re.M)
-    if pattern.search(old):
-        new = pattern.sub(lambda _: text + "\n", old, count=1)
-    else:
-        new = (old.rstrip("\n") + "\n\n" if old.strip() else "") + text
-    write_text(path, new.rstrip("\n") + "\n")
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m studies.montecarlo",
                                      description=__doc__.split("\n")[0])
@@ -155,7 +143,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     text = section(args.duration, args.fs, args.seed, args.spacing, args.length)
     if args.update:
-        update(args.update, text)
+        replace_markdown_section(args.update, text)
         print(f"updated {args.update}", file=sys.stderr)
     else:
         print(text)

@@ -37,3 +37,16 @@ def test_json_ready_never_writes_nan(tmp_path):
 def test_csv_with_comments(tmp_path):
     path = write_csv(tmp_path / "t.csv", ["x_m", "y_W"], [[0.1, 2.0]], comments=["convention iso8608"])
     assert path.read_text().splitlines() == ["# convention iso8608", "x_m,y_W", "0.1,2.0"]
+
+
+def test_replace_markdown_section_keeps_the_others(tmp_path):
+    from regenopt.io import replace_markdown_section
+
+    doc = tmp_path / "d.md"
+    doc.write_text("# Title\n\n## A\nold a\n\n## B\nold b\n")
+    replace_markdown_section(doc, "## A\nnew a\n")
+    assert doc.read_text() == "# Title\n\n## A\nnew a\n\n## B\nold b\n"
+    replace_markdown_section(doc, "## C\nc\n")
+    assert doc.read_text().endswith("## B\nold b\n\n## C\nc\n")
+    with pytest.raises(ValueError, match="must start with a '## ' heading"):
+        replace_markdown_section(doc, "no heading")

@@ -37,7 +37,7 @@ import numpy as np
 
 import regenopt as ro
 from regenopt.batch import BatchEvaluator
-from regenopt.io import write_text
+from regenopt.io import replace_markdown_section
 from regenopt.model import assemble, model_parameters, model_structure
 
 SECTION = "Batch evaluation vs python-control"
@@ -215,7 +215,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="interleaved timing rounds (default: 9)")
     parser.add_argument("--seed", type=int, default=4, help="random seed (default: 4)")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"),
-                        help="markdown file to write (default: docs/benchmarks.md)")
+                        help="markdown file whose section to replace (default: docs/benchmarks.md)")
     args = parser.parse_args(argv)
     if min(args.sizes) < 1 or args.control_designs < 1 or args.repeats < 1:
         parser.error("--sizes, --control-designs and --repeats must be >= 1")
@@ -224,7 +224,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv if argv is not None else sys.argv[1:])
     text = report(result, command.strip())
     print(text)
-    write_text(args.out, text)
+    replace_markdown_section(args.out, text)
     return 0
 
 
