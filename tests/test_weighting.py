@@ -25,8 +25,8 @@ def test_iso2631_wk_matches_table3():
     f, wk = _table()
     gain = np.abs(comfort_filter("iso2631").frequency_response(f))
     rel = np.abs(gain / wk - 1)
-    # tolerances stated with the table: "about 2.5 %" overall (largest here 2.52 % at 250 Hz,
-    # where the table rounds to two digits), 1 % from 0.2 Hz to 63 Hz
+    # tolerances stated with the table: "about 2.5 %" overall (largest here 2.52 %, at 160 Hz),
+    # 1 % from 0.2 Hz to 63 Hz (largest here 0.82 %)
     assert rel.max() < 0.026
     band = (f > 0.19) & (f < 64)
     assert rel[band].max() < 0.01

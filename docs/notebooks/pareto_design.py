@@ -61,7 +61,7 @@ print("road intensity q =", problem.road.intensity(problem.speed), "m^2/s")
 # symbols, the covariance as constrained variables), solves the three anchors
 # (lexicographically), then re-solves the same NLP for each Pascoletti–Serafini reference
 # point, warm-started from its neighbour. Thirty points keep this notebook quick; the
-# command line uses 100.
+# reference run of README and docs/benchmarks.md uses `regenopt pareto --points 100`.
 
 # %%
 front = solve_front(problem, method="nbi", points=30).nondominated()

@@ -6,10 +6,19 @@ import argparse
 import math
 from typing import Sequence
 
+from pathlib import Path
+
+import numpy as np
+
 from regenopt.analytic import ideal_quarter_car
 from regenopt.h2 import evaluate
 from regenopt.params import DAMPER_PRESETS, VEHICLE_PRESETS
-from regenopt.road import ISO8608_N0, Road
+from regenopt.params import TRANSDUCER_PRESETS
+from regenopt.road import ISO8608_CLASSES, ISO8608_N0, Road
+from regenopt.weighting import comfort_filter
+
+#: ISO 2631-1:1997 Table 3 as shipped with the tests
+WK_TABLE = Path(__file__).resolve().parents[2] / "tests" / "data" / "iso2631-1-wk-table.csv"
 from regenopt.units import mph
 
 
@@ -52,4 +61,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         closed = ideal_quarter_car(car, damper.c, road.intensity(v))["power_mechanical_W"]
         print(f"   {road.label:<26} P = {perf.power_mechanical_W:8.2f} W per corner, "
               f"{4 * perf.power_mechanical_W:8.1f} W four wheels (closed form {closed:.2f} W)")
+    print()
+    print("5. ISO 8608 class limits (half and twice the geometric mean) [1e-6 m^3]:")
+    limits = [f"{c}: {0.5e6 * g:g}-{2e6 * g:g}" for c, g in ISO8608_CLASSES.items()]
+    limits[0] = f"A: < {2e6 * ISO8608_CLASSES['A']:g}"
+    limits[-1] = f"H: > {0.5e6 * ISO8608_CLASSES['H']:g}"
+    print("   " + ", ".join(limits))
+    print()
+    print("6. ISO 2631-1 Wk (regenopt.weighting) against the standard's Table 3:")
+    table = np.loadtxt(WK_TABLE, delimiter=",", comments="#", skiprows=5)
+    f = 10 ** (np.round(10 * np.log10(table[:, 0])) / 10)  # exact one-third-octave centres
+    rel = np.abs(np.abs(comfort_filter("iso2631").frequency_response(f)) * 1000 / table[:, 1] - 1)
+    band = (f > 0.19) & (f < 64)
+    k = int(np.argmax(rel))
+    print(f"   largest deviation {100 * rel[k]:.2f} % at {f[k]:.1f} Hz (table {table[k, 1]:g}); "
+          f"in 0.2-63 Hz {100 * rel[band].max():.2f} %")
+    print(f"   upward-step gain below f5: (f5/f6)^2 = (2.37/3.35)^2 = {(2.37 / 3.35) ** 2:.4f}")
+    print()
+    print("7. ref-ballscrew electrical time constant L/(R + R_e) and corner (R + R_e)/(2 pi L):")
+    t = TRANSDUCER_PRESETS["ref-ballscrew"]
+    for r_e in (0.0, 4.5):
+        tau = t.L / (t.R + r_e)
+        print(f"   R_e = {r_e:g} Ohm: {1e3 * tau:.2f} ms, {1 / (2 * math.pi * tau):.0f} Hz")
     return 0
