@@ -88,8 +88,12 @@ INDEX_UNITS: dict[str, str] = {
 ELECTRICAL_INDICES = ("power_electrical_W", "power_coil_loss_W", "power_parasitic_W",
                       "efficiency", "current_rms_A", "voltage_rms_V", "emf_rms_V")
 
-#: Relative tolerance below which a real part counts as zero in the stability test.
-_STABILITY_MARGIN = 1e-12
+#: Damping ratio below which a mode counts as undamped in the stability test.
+_STABILITY_MARGIN = 1e-10
+#: Eigenvalue ratio max|λ| / min(-Re λ) above which the covariance is refused (its error
+#: would be of order ratio x machine epsilon), and above which a warning is given.
+_SPREAD_LIMIT = 1e16
+_SPREAD_WARN = 1e12
 
 
 def covariance(system: LinearSystem) -> np.ndarray:
@@ -104,17 +108,40 @@ def covariance(system: LinearSystem) -> np.ndarray:
     """
     A = np.asarray(system.A, dtype=float)
     B = np.asarray(system.B, dtype=float)
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+        raise ModelError("model matrices are not finite: a parameter is too large or too "
+                         "small for double precision")
     eig = np.linalg.eigvals(A)
-    scale = max(1.0, float(np.max(np.abs(eig))))
-    worst = float(np.max(eig.real))
-    if not worst < -_STABILITY_MARGIN * scale:
+    # each mode must be damped: Re(lambda) < -margin |lambda| (scale-free per mode, so a very
+    # fast electrical pole does not hide a slow stable one, and an undamped pair is caught)
+    ratio = eig.real / np.maximum(np.abs(eig), np.finfo(float).tiny)
+    k = int(np.argmax(ratio))
+    if not ratio[k] < -_STABILITY_MARGIN:
         raise ModelError(
-            f"model is not asymptotically stable (largest eigenvalue real part {worst:.3g} "
-            "1/s): mean-square responses are unbounded; check for zero damping"
+            f"model is not asymptotically stable (eigenvalue {eig[k]:.4g} 1/s has damping "
+            f"ratio {-ratio[k]:.2g}): mean-square responses are unbounded; check for zero "
+            "damping"
+        )
+    spread = float(np.max(np.abs(eig)) / np.min(-eig.real))
+    if spread > _SPREAD_LIMIT:
+        raise ModelError(
+            f"model too stiff for double precision: eigenvalues from {np.min(-eig.real):.3g} "
+            f"to {np.max(np.abs(eig)):.3g} 1/s (ratio {spread:.2g} > {_SPREAD_LIMIT:.0e}); "
+            "an extreme damping, load resistance or cutoff makes the covariance meaningless"
+        )
+    if spread > _SPREAD_WARN:
+        warnings.warn(
+            f"model is very stiff (eigenvalue ratio {spread:.2g}): the covariance may lose up "
+            f"to {math.log10(spread) - 12:.0f}+ significant digits", RuntimeWarning, stacklevel=2,
         )
     Bw = B[:, :1]  # the white road input; an actuator input, if any, is not noise
-    X = scipy.linalg.solve_continuous_lyapunov(A, -float(system.q) * (Bw @ Bw.T))
-    return 0.5 * (X + X.T)
+    # unit intensity, scaled afterwards: no overflow for extreme q
+    X = scipy.linalg.solve_continuous_lyapunov(A, -(Bw @ Bw.T))
+    X = float(system.q) * 0.5 * (X + X.T)
+    if not np.all(np.isfinite(X)):
+        raise ModelError("state covariance overflows double precision: the road intensity "
+                         f"q = {float(system.q):.3g} m^2/s is too large")
+    return X
 
 
 class _NumpyOps:

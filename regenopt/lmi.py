@@ -738,8 +738,8 @@ def h2_state_feedback(
     status, K, J_sdp = last if last is not None else ("not_solved", K_prev, math.nan)
     hint = ("status 'optimal' but the closed loop recomputed by Lyapunov disagrees (objective "
             "or limits) " if status == "optimal" else "")
-    hint += (f"after {done} pass(es) with scaling={scaling!r} (SDP objective "
-             f"{J_sdp:.4g}); "
+    objective = f"SDP objective {J_sdp:.4g}" if math.isfinite(J_sdp) else "no SDP objective"
+    hint += (f"after {done} pass(es) with scaling={scaling!r} ({objective}); "
              + ("use scaling='self'" if scaling != "self" else "raise max_passes")
              + ", give initial_gain (a neighbour's gain) or weights closer to 1; the "
              "solution is not returned as a bound")

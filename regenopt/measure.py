@@ -386,6 +386,11 @@ def _zero_phase(sos: np.ndarray, x: np.ndarray, padlen: int) -> np.ndarray:
     return y[padlen: padlen + x.size]
 
 
+#: Largest displacement accepted [m]: beyond it squares and powers would overflow long before
+#: any physical suspension gets there.
+_MAX_DISPLACEMENT = 1e6
+
+
 def process(
     displacement: Any,
     fs: float,
@@ -449,6 +454,10 @@ def process(
     if not np.all(np.isfinite(d)):
         k = int(np.flatnonzero(~np.isfinite(d))[0])
         raise ParameterError(f"displacement sample {k} is not finite: {d[k]!r}")
+    if d.size and float(np.max(np.abs(d))) > _MAX_DISPLACEMENT:
+        k = int(np.argmax(np.abs(d)))
+        raise ParameterError(f"displacement sample {k} is {float(d[k])!r} m: beyond "
+                             f"{_MAX_DISPLACEMENT:g} m no suspension moves (wrong unit column?)")
     lo, hi = (check_number(n, b, unit="Hz", description="band edge", positive=True)
               for n, b in zip(("band[0]", "band[1]"), band))
     if not lo < hi:

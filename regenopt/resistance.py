@@ -408,6 +408,12 @@ def load_mix(path: str | Path) -> OperatingMix:
     share = mix.get("share", "time")
     name = str(mix.get("name", path.stem))
     cutoff = mix.get("cutoff", 0.0)
+    for key in ("condition", "roads", "road_weights", "speeds_mph", "speeds_kmh", "speeds_m_s",
+                "speed_weights"):
+        if key in mix and not isinstance(mix[key], list):
+            raise ParameterError(f"{where}: '{key}' must be a list; got {mix[key]!r}")
+    if any(not isinstance(c, dict) for c in mix.get("condition", [])):
+        raise ParameterError(f"{where}: 'condition' must be [[mix.condition]] tables")
     try:
         if "condition" in mix:
             if "roads" in mix or any(k.startswith("speed") for k in mix):

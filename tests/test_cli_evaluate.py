@@ -131,3 +131,45 @@ def test_subprocess_no_traceback():
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
     assert "--speed: must be > 0 [m/s]; got '-1'" in proc.stderr
+
+
+def test_unwritable_out_and_non_utf8_files_are_one_line(capsys, tmp_path):
+    # file-system errors (an --out that is a file, a binary TOML) are one line, exit 2
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code = main(["resistance", "--transducer", "ref-ballscrew", "--road", "C", "--speed-mph",
+                 "60", "--out", str(blocker)])
+    err = capsys.readouterr().err
+    assert code == 2 and "File exists" in err and err.count("\n") == 1
+    binary = tmp_path / "car.toml"
+    binary.write_bytes(b"\xff\xfe[vehicle]")
+    code = main(["evaluate", "--vehicle", str(binary), "--road", "C", "--speed", "20"])
+    err = capsys.readouterr().err
+    assert code == 2 and "not UTF-8" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("argv", [
+    ["--transducer", "ref-ballscrew", "--load-resistance", "1e12"],  # very fast coil pole
+    ["--road-cutoff", "1e-12"],                                      # very slow road pole
+    ["--damping", "1e8"],                                            # nearly rigid damper
+])
+def test_stiff_but_stable_models_are_evaluated(capsys, argv):
+    """The stability test is per mode (damping ratio), so widely spread stable poles pass;
+    the road power k1 q / 2 holds in each case (Karnopp; cutoff 1e-12 rad/s is white)."""
+    res = _json(capsys, ["evaluate", "--road", "C", "--speed-mph", "60", *argv, "--json"])
+    assert res["power_mechanical_W"] == pytest.approx(182087 * res["road_intensity_q"] / 2,
+                                                      rel=1e-5)
+
+
+def test_extreme_road_intensity_scales_exactly(capsys):
+    # the Lyapunov solve is at unit intensity, scaled by q: no overflow at Gd = 1e250 m^3
+    res = _json(capsys, ["evaluate", "--gd", "1e250", "--speed", "20", "--json"])
+    assert res["power_mechanical_W"] == pytest.approx(182087 * res["road_intensity_q"] / 2,
+                                                      rel=1e-9)
+
+
+def test_too_stiff_model_is_refused_not_wrong(capsys):
+    # c = 1e12 N s/m: eigenvalues from 2e-8 to 3e10 1/s, a covariance error of order 1
+    code = main(["evaluate", "--road", "C", "--speed-mph", "60", "--damping", "1e12"])
+    err = capsys.readouterr().err
+    assert code == 2 and "model too stiff for double precision" in err

@@ -60,6 +60,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except UnicodeDecodeError as exc:
+        print(f"regenopt {args.command}: error: an input file is not UTF-8 text ({exc.reason} "
+              f"at byte {exc.start})", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a path that cannot be read or written (--out, input files)
+        where = f": {exc.filename!r}" if exc.filename else ""
+        print(f"regenopt {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:  # pragma: no cover - interactive
         print("regenopt: interrupted", file=sys.stderr)
         return 130

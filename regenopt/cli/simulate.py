@@ -10,6 +10,7 @@ import sys
 import time
 
 from .. import __version__
+from ..errors import ParameterError
 from ..h2 import INDEX_UNITS, evaluate
 from ..io import provenance
 from ..model import build_model
@@ -53,6 +54,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
+#: Fewest steps a simulation may have (the profile synthesis needs 16 samples).
+_MIN_STEPS = 16
+#: Most steps a simulation may have (13 states x 8 bytes x 2e8 steps ~ 21 GB would not fit).
+_MAX_STEPS = 10**8
+
+
 def run(args: argparse.Namespace) -> int:
     inputs = resolve_model_inputs(args)
     system = build_model(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
@@ -61,6 +68,17 @@ def run(args: argparse.Namespace) -> int:
                     weighting=inputs.weighting)
     started = time.perf_counter()
     n = int(round(args.duration * args.fs))
+    # checked before any work or progress output, naming the options
+    if n < _MIN_STEPS:
+        raise ParameterError(f"--duration x --fs gives {n} steps; at least {_MIN_STEPS} are "
+                             f"needed (got --duration {args.duration:g} s, --fs {args.fs:g} Hz)")
+    if n > _MAX_STEPS:
+        raise ParameterError(f"--duration x --fs gives {n:.3g} steps; at most {_MAX_STEPS:.0e} "
+                             f"fit in memory here (got --duration {args.duration:g} s, "
+                             f"--fs {args.fs:g} Hz)")
+    if args.batches > n // 8:
+        raise ParameterError(f"--batches must be <= {n // 8} (8 steps per batch at least) for "
+                             f"{n} steps; got {args.batches}")
     print(f"simulating {n} steps ({args.input} input) ...", file=sys.stderr)
     if args.input == "white":
         sim = simulate_white(system, duration=args.duration, fs=args.fs, seed=args.seed)
