@@ -525,6 +525,24 @@ def _entries(data: Mapping[str, Any], key: str, allowed: tuple[str, ...], where:
     return [dict(i) for i in items]
 
 
+def _plain_type_error(exc: TypeError) -> str:
+    """A constructor's TypeError in the words of a TOML file (keys, not arguments)."""
+    import re
+
+    text = str(exc)
+    m = re.search(r"(\w+)(?:\.__init__)?\(\) got an unexpected keyword argument '(\w+)'", text)
+    if m:
+        return f"unknown key {m.group(2)!r} in a {m.group(1)} table"
+    m = re.search(r"(\w+)(?:\.__init__)?\(\) missing \d+ required keyword-only arguments?: (.+)$",
+                  text)
+    if m:
+        return f"missing key(s) {m.group(2)} in a {m.group(1)} table"
+    m = re.search(r"got multiple values for keyword argument '(\w+)'", text)
+    if m:
+        return f"key {m.group(1)!r} given twice (e.g. both M and lead)"
+    return f"malformed problem table ({text})"
+
+
 def load_problem(path: str | Path) -> DesignProblem:
     """Load a :class:`DesignProblem` from a TOML file (see the module notes for the format).
 
@@ -594,7 +612,7 @@ def load_problem(path: str | Path) -> DesignProblem:
             weighting=head.get("weighting", "iso2631"),
         )
     except TypeError as exc:
-        raise ParameterError(f"{where}: {exc}") from None
+        raise ParameterError(f"{where}: {_plain_type_error(exc)}") from None
     except ParameterError as exc:
         if str(exc).startswith(where):
             raise
