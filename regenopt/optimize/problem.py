@@ -143,6 +143,9 @@ class Variable:
             )
         object.__setattr__(self, "lower", lo)
         object.__setattr__(self, "upper", hi)
+        if not isinstance(self.log, bool):
+            raise ParameterError(f"variable {self.name!r}: log must be true or false; "
+                                 f"got {self.log!r}")
         object.__setattr__(self, "log", bool(self.log))
 
     @property
