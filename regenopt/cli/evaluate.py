@@ -8,7 +8,6 @@ import warnings
 
 from .. import __version__
 from ..h2 import INDEX_UNITS, evaluate
-from ..params import Transducer
 from ..units import to_kmh, to_mph
 from ._common import add_model_options, describe_suspension, print_json, resolve_model_inputs
 
@@ -101,4 +100,3 @@ def run(args: argparse.Namespace) -> int:
 
 
 __all__ = ["register", "run"]
-_ = Transducer  # re-exported type for annotations in subcommands

@@ -28,7 +28,7 @@ from ..resistance import (
     analyse_resistance,
     load_mix,
 )
-from ._common import add_model_options, print_json, resolve_model_inputs
+from ._common import add_model_options, number, print_json, resolve_model_inputs
 from .evaluate import _LABELS
 
 _LIMIT_OPTIONS = {
@@ -41,8 +41,6 @@ _LIMIT_OPTIONS = {
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ._common import number
-
     p = sub.add_parser(
         "resistance",
         help="power-optimal or constrained load resistance of a transducer",
