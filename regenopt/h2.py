@@ -2,32 +2,22 @@
 
 For ẋ = A x + B w with E[w(t) w(t+τ)] = q δ(τ) the stationary state covariance X solves
 
-    A X + X Aᵀ + q B Bᵀ = 0,
+    A X + X Aᵀ + q B Bᵀ = 0
+
+(with delayed inputs, the right-hand side of :func:`regenopt.lyapunov.noise_intensity`),
 
 and every index is a quadratic form of X: the mean square of an output y = c x is c X cᵀ, and a
-mean power is a resistance or damping times a mean square. This module owns the Lyapunov sign
-convention and the formulas of the indices, written once for floats and CasADi symbols.
+mean power is a resistance or damping times a mean square. The Lyapunov solve belongs to
+:mod:`regenopt.lyapunov`, the formulas to the registry; this module applies them, once for
+floats and CasADi symbols.
 
-Indices (per corner, SI units)
-------------------------------
-========================================  =====================================================
-``comfort_weighted_rms_m_s2``             RMS body acceleration through the comfort weighting
-``body_accel_rms_m_s2``                   unweighted RMS body acceleration
-``handling_rms``                          RMS dynamic/static tyre load k1 z1/((m1 + m2) g)
-``liftoff_probability``                   P(|η| >= 1) for Gaussian η (two-sided exceedance)
-``stroke_rms_m``                          RMS suspension stroke x2 - x1
-``suspension_velocity_rms_m_s``           RMS suspension velocity
-``power_mechanical_W``                    mean power absorbed by the suspension element E[F v]
-``power_electrical_W``                    mean power delivered to the load R_e E[i²]
-``power_coil_loss_W``                     R E[i²]
-``power_parasitic_W``                     c_p E[v²]
-``power_passive_W``                       c_0 E[v²] (or c E[v²] for a passive damper)
-``efficiency``                            power_electrical_W / power_mechanical_W
-``current_rms_A``                         RMS coil current
-``voltage_rms_V``                         RMS voltage across the load, R_e i
-``emf_rms_V``                             RMS back-EMF M k_e (v2 - v1)
-``force_rms_N``                           RMS electromagnetic (or damper) force
-========================================  =====================================================
+Indices
+-------
+The indices, their units and formulas are declared once in the index registry
+(:mod:`regenopt.indices`); :data:`INDEX_UNITS` lists the per-corner ones (the keys of
+``regenopt evaluate --json``). A multi-corner vehicle (the half car) gives a
+:class:`VehiclePerformance`: vehicle indices (total powers, heave and pitch acceleration,
+comfort at the CG and at named seats) and the per-corner indices of each corner.
 
 Electrical indices are ``None`` for a passive damper.
 
@@ -45,107 +35,48 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import asdict, dataclass
-from typing import Any, Literal
+from dataclasses import asdict, dataclass, field, make_dataclass
+from types import MappingProxyType
+from typing import Any, Literal, Mapping
 
 import numpy as np
-import scipy.linalg
 import scipy.special
 
+from . import lyapunov
 from .errors import ModelError
+from .indices import ELECTRICAL_INDICES, INDEX_UNITS, specs
 from .model import LinearSystem, Suspension, build_model
 from .params import QuarterCar
 from .road import Road
+from .vehicles import corner_name
 
 __all__ = [
     "INDEX_UNITS",
     "Performance",
+    "VehiclePerformance",
     "covariance",
     "indices_from_covariance",
     "evaluate",
 ]
 
-INDEX_UNITS: dict[str, str] = {
-    "comfort_weighted_rms_m_s2": "m/s^2",
-    "body_accel_rms_m_s2": "m/s^2",
-    "handling_rms": "-",
-    "liftoff_probability": "-",
-    "stroke_rms_m": "m",
-    "suspension_velocity_rms_m_s": "m/s",
-    "power_mechanical_W": "W",
-    "power_electrical_W": "W",
-    "power_coil_loss_W": "W",
-    "power_parasitic_W": "W",
-    "power_passive_W": "W",
-    "efficiency": "-",
-    "current_rms_A": "A",
-    "voltage_rms_V": "V",
-    "emf_rms_V": "V",
-    "force_rms_N": "N",
-}
-"""Every index and its unit; the names are those of ``regenopt evaluate --json``."""
-
-ELECTRICAL_INDICES = ("power_electrical_W", "power_coil_loss_W", "power_parasitic_W",
-                      "efficiency", "current_rms_A", "voltage_rms_V", "emf_rms_V")
-
-#: Damping ratio below which a mode counts as undamped in the stability test.
-_STABILITY_MARGIN = 1e-10
-#: Eigenvalue ratio max|λ| / min(-Re λ) above which the covariance is refused (its error
-#: would be of order ratio x machine epsilon), and above which a warning is given.
-_SPREAD_LIMIT = 1e16
-_SPREAD_WARN = 1e12
-
 
 def covariance(system: LinearSystem) -> np.ndarray:
     """Stationary state covariance X of a numeric model [state units squared].
 
-    Solves A X + X Aᵀ + q B Bᵀ = 0 (Bartels-Stewart, :func:`scipy.linalg.solve_continuous_lyapunov`).
+    Solves A X + X Aᵀ + q Q = 0 by :func:`regenopt.lyapunov.covariance` (Bartels-Stewart;
+    Q includes the exact wheelbase-delay terms of delayed inputs).
 
     Raises
     ------
     ModelError
         If A is not asymptotically stable (then no stationary covariance exists).
     """
-    A = np.asarray(system.A, dtype=float)
-    B = np.asarray(system.B, dtype=float)
-    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
-        raise ModelError("model matrices are not finite: a parameter is too large or too "
-                         "small for double precision")
-    eig = np.linalg.eigvals(A)
-    # each mode must be damped: Re(lambda) < -margin |lambda| (scale-free per mode, so a very
-    # fast electrical pole does not hide a slow stable one, and an undamped pair is caught)
-    ratio = eig.real / np.maximum(np.abs(eig), np.finfo(float).tiny)
-    k = int(np.argmax(ratio))
-    if not ratio[k] < -_STABILITY_MARGIN:
-        raise ModelError(
-            f"model is not asymptotically stable (eigenvalue {eig[k]:.4g} 1/s has damping "
-            f"ratio {-ratio[k]:.2g}): mean-square responses are unbounded; check for zero "
-            "damping"
-        )
-    spread = float(np.max(np.abs(eig)) / np.min(-eig.real))
-    if spread > _SPREAD_LIMIT:
-        raise ModelError(
-            f"model too stiff for double precision: eigenvalues from {np.min(-eig.real):.3g} "
-            f"to {np.max(np.abs(eig)):.3g} 1/s (ratio {spread:.2g} > {_SPREAD_LIMIT:.0e}); "
-            "an extreme damping, load resistance or cutoff makes the covariance meaningless"
-        )
-    if spread > _SPREAD_WARN:
-        warnings.warn(
-            f"model is very stiff (eigenvalue ratio {spread:.2g}): the covariance may lose up "
-            f"to {math.log10(spread) - 12:.0f}+ significant digits", RuntimeWarning, stacklevel=2,
-        )
-    Bw = B[:, :1]  # the white road input; an actuator input, if any, is not noise
-    # unit intensity, scaled afterwards: no overflow for extreme q
-    X = scipy.linalg.solve_continuous_lyapunov(A, -(Bw @ Bw.T))
-    X = float(system.q) * 0.5 * (X + X.T)
-    if not np.all(np.isfinite(X)):
-        raise ModelError("state covariance overflows double precision: the road intensity "
-                         f"q = {float(system.q):.3g} m^2/s is too large")
-    return X
+    return lyapunov.covariance(system)
 
 
 class _NumpyOps:
     sqrt = staticmethod(np.sqrt)
+    maximum = staticmethod(max)
 
     @staticmethod
     def erfc(x: Any) -> Any:
@@ -162,6 +93,7 @@ class _CasadiOps:
 
         self.ca = ca
         self.sqrt = ca.sqrt
+        self.maximum = ca.fmax
         self.erfc = lambda x: 1 - ca.erf(x)
 
     def is_zero(self, x: Any) -> bool:
@@ -169,6 +101,81 @@ class _CasadiOps:
         if not isinstance(x, (ca.SX, ca.MX, ca.DM)):
             x = ca.DM(x)
         return bool(x.is_zero())
+
+
+class _Reader:
+    """What an index formula reads: mean squares and products of outputs, parameter values
+    and other indices of the same scope, under the local names of a corner or point."""
+
+    def __init__(self, system: LinearSystem, X: Any, backend: str, ops: Any,
+                 prefix: str = "", corner_values: Mapping[str, list[Any]] | None = None
+                 ) -> None:
+        self.system, self.X, self.backend, self.ops = system, X, backend, ops
+        self.prefix = prefix
+        self.sqrt, self.erfc, self.maximum = ops.sqrt, ops.erfc, ops.maximum
+        self._values: dict[str, Any] = {}
+        self._specs: dict[str, Any] = {}
+        self._corner_values = corner_values or {}
+        self._noise_cols = system.noise_columns
+
+    def _name(self, local: str) -> str:
+        return corner_name(self.prefix, local)
+
+    def has(self, output: str) -> bool:
+        return self._name(output) in self.system.outputs
+
+    def has_param(self, name: str) -> bool:
+        return self._name(name) in self.system.parameters
+
+    def p(self, name: str) -> Any:
+        return self.system.parameters[self._name(name)]
+
+    def _row(self, output: str, check: bool = True) -> Any:
+        name = self._name(output)
+        k = self.system.output_index(name)
+        if check:
+            for j in self._noise_cols:
+                if not self.ops.is_zero(self.system.D[k, j]):
+                    if self.backend != "numpy":
+                        raise ModelError(
+                            f"output {name!r} has a direct feed-through of white noise: "
+                            "infinite mean square (e.g. tyre damping with an inerter)"
+                        )
+                    warnings.warn(
+                        f"output {name!r} has a direct feed-through of white road velocity; "
+                        "its mean square is infinite", RuntimeWarning, stacklevel=5,
+                    )
+                    return None
+        return self.system.C[k, :]
+
+    def _quad(self, a: Any, b: Any) -> Any:
+        if self.backend == "numpy":
+            a = np.asarray(a, dtype=float).reshape(1, -1)
+            b = np.asarray(b, dtype=float).reshape(1, -1)
+            return float((a @ self.X @ b.T)[0, 0])
+        return (a @ self.X @ b.T)[0, 0]
+
+    def ms(self, output: str) -> Any:
+        c = self._row(output)
+        return math.inf if c is None else self._quad(c, c)
+
+    def mp(self, a: str, b: str) -> Any:
+        ca_, cb_ = self._row(a), self._row(b)
+        if ca_ is None or cb_ is None:
+            return math.inf
+        return self._quad(ca_, cb_)
+
+    def index(self, name: str) -> Any:
+        if name not in self._values:
+            self._values[name] = self._specs[name].compute(self)
+        return self._values[name]
+
+    def corner_indices(self, name: str) -> list[Any]:
+        return self._corner_values[name]
+
+    def evaluate(self, scope_specs: list[Any]) -> dict[str, Any]:
+        self._specs = {s.name: s for s in scope_specs}
+        return {s.name: self.index(s.name) for s in scope_specs}
 
 
 def indices_from_covariance(
@@ -179,8 +186,9 @@ def indices_from_covariance(
 ) -> dict[str, Any]:
     """All performance indices as functions of the state covariance ``X``.
 
-    The same formulas serve floats (``backend="numpy"``) and CasADi expressions
-    (``backend="casadi"``), e.g. with ``X`` an NLP variable constrained by the Lyapunov equation.
+    The formulas are those of the index registry (:mod:`regenopt.indices`), and serve floats
+    (``backend="numpy"``) and CasADi expressions (``backend="casadi"``), e.g. with ``X`` an
+    NLP variable constrained by the Lyapunov equation.
 
     Parameters
     ----------
@@ -192,152 +200,164 @@ def indices_from_covariance(
     Returns
     -------
     dict
-        Keys of :data:`INDEX_UNITS` that apply (electrical ones only for a transducer; the
-        comfort index only with a weighting). A mean square with white-noise feed-through is
-        ``inf`` (numpy, with a warning); the CasADi path raises :class:`ModelError` instead.
+        Flat index names that apply, in registry order: the corner indices (unprefixed for the
+        quarter car, ``front.<name>`` on a multi-corner vehicle), then for multi-corner
+        vehicles the vehicle indices and the named points' indices
+        (``driver.<name>``). Electrical indices only for a transducer; comfort only with a
+        weighting. A mean square with white-noise feed-through is ``inf`` (numpy, with a
+        warning); the CasADi path raises :class:`ModelError` instead.
     """
     ops = _NumpyOps() if backend == "numpy" else _CasadiOps()
-    p = system.parameters
-
-    def mean_square(name: str) -> Any:
-        k = system.output_index(name)
-        c = system.C[k, :]
-        d = system.D[k, 0]
-        if not ops.is_zero(d):
-            if backend != "numpy":
-                raise ModelError(
-                    f"output {name!r} has a direct feed-through of white noise: infinite "
-                    "mean square (e.g. tyre damping with an inerter)"
-                )
-            warnings.warn(
-                f"output {name!r} has a direct feed-through of white road velocity; its "
-                "mean square is infinite", RuntimeWarning, stacklevel=3,
-            )
-            return math.inf
-        if backend == "numpy":
-            c = np.asarray(c, dtype=float).reshape(1, -1)
-            return float((c @ X @ c.T)[0, 0])
-        return (c @ X @ c.T)[0, 0]
-
-    def mean_product(a: str, b: str) -> Any:
-        """E[y_a y_b] for two outputs without feed-through."""
-        ca_, cb_ = system.C[system.output_index(a), :], system.C[system.output_index(b), :]
-        if backend == "numpy":
-            ca_ = np.asarray(ca_, dtype=float).reshape(1, -1)
-            cb_ = np.asarray(cb_, dtype=float).reshape(1, -1)
-            return float((ca_ @ X @ cb_.T)[0, 0])
-        return (ca_ @ X @ cb_.T)[0, 0]
-
-    ms_v = mean_square("suspension_velocity")
-    ms_eta = mean_square("tyre_load_ratio")
-    handling = ops.sqrt(ms_eta)
+    top = system.structure.topology
     out: dict[str, Any] = {}
-    if system.structure.weighting is not None:
-        out["comfort_weighted_rms_m_s2"] = ops.sqrt(mean_square("comfort_weighted"))
-    out["body_accel_rms_m_s2"] = ops.sqrt(mean_square("body_acceleration"))
-    out["handling_rms"] = handling
-    out["liftoff_probability"] = ops.erfc(1.0 / (handling * math.sqrt(2.0)))
-    out["stroke_rms_m"] = ops.sqrt(mean_square("stroke"))
-    out["suspension_velocity_rms_m_s"] = ops.sqrt(ms_v)
-    ms_force = mean_square("transducer_force")
-    out["force_rms_N"] = ops.sqrt(ms_force)
-    if system.structure.transducer:
-        ms_i = mean_square("current")
-        p_elec = p["R_e"] * ms_i
-        p_coil = p["R"] * ms_i
-        p_par = p["c_p"] * ms_v
-        p_pas = p["c_0"] * ms_v
-        # mechanical power in = E[F v]: the transducer's share is E[F_em v], which equals the
-        # electrical dissipation (R + R_e) E[i²] when k_e = k_t (energy-conserving machine)
-        p_mech = (p["c_p"] + p["c_0"]) * ms_v + mean_product("transducer_force",
-                                                            "suspension_velocity")
-        out.update(
-            power_mechanical_W=p_mech,
-            power_electrical_W=p_elec,
-            power_coil_loss_W=p_coil,
-            power_parasitic_W=p_par,
-            power_passive_W=p_pas,
-            efficiency=p_elec / p_mech,
-            current_rms_A=ops.sqrt(ms_i),
-            voltage_rms_V=ops.sqrt(mean_square("load_voltage")),
-            emf_rms_V=ops.sqrt(mean_square("emf")),
-        )
-    else:
-        p_mech = p["c"] * ms_v
-        out.update(power_mechanical_W=p_mech, power_passive_W=p_mech)
+    per_corner: dict[str, list[Any]] = {}
+    corner_specs = specs("corner")
+    for corner in top.corners:
+        values = _Reader(system, X, backend, ops, corner).evaluate(corner_specs)
+        for key, value in values.items():
+            per_corner.setdefault(key, []).append(value)
+            if value is not None:
+                out[corner_name(corner, key)] = value
+    if len(top.corners) > 1:
+        reader = _Reader(system, X, backend, ops, "", per_corner)
+        out.update({k: v for k, v in reader.evaluate(specs("vehicle")).items() if v is not None})
+        for pt in top.points:
+            values = _Reader(system, X, backend, ops, pt).evaluate(specs("point"))
+            out.update({f"{pt}.{k}": v for k, v in values.items() if v is not None})
     return out
 
 
-@dataclass(frozen=True)
-class Performance:
-    """Performance indices of one design at one operating condition (per corner, SI units).
+_CONDITION_FIELDS: list[tuple[str, Any]] = [
+    ("road_convention", str), ("road_intensity_q", float), ("speed_m_s", float | None),
+    ("weighting", str | None), ("road_label", str),
+]
 
-    Index attributes are those of :data:`INDEX_UNITS` (``None`` where they do not apply);
-    the others record the condition: ``road_convention``, ``road_intensity_q`` [m^2/s],
-    ``speed_m_s`` [m/s] (None for a model assembled without one), ``weighting``, ``road_label``.
+
+def _as_dict(self: Any) -> dict[str, Any]:
+    """Plain dictionary (JSON-ready)."""
+    return asdict(self)
+
+
+def _indices(self: Any) -> dict[str, float | None]:
+    """Only the indices, keyed as in :data:`INDEX_UNITS`."""
+    return {k: getattr(self, k) for k in INDEX_UNITS}
+
+
+Performance = make_dataclass(
+    "Performance",
+    [(name, float | None) for name in INDEX_UNITS] + _CONDITION_FIELDS,
+    frozen=True,
+    namespace={"as_dict": _as_dict, "indices": _indices, "__module__": __name__},
+)
+Performance.__doc__ = """Performance indices of one corner at one operating condition (SI units).
+
+Index attributes are the corner indices of the registry (:data:`INDEX_UNITS`; ``None`` where
+they do not apply); the others record the condition: ``road_convention``,
+``road_intensity_q`` [m^2/s], ``speed_m_s`` [m/s] (None for a model assembled without one),
+``weighting``, ``road_label``.
+"""
+
+
+@dataclass(frozen=True)
+class VehiclePerformance:
+    """Performance of a multi-corner vehicle (the half car) at one operating condition.
+
+    Attributes
+    ----------
+    indices : mapping of str to float or None
+        Vehicle indices of the registry (scope ``vehicle``): ``power_mechanical_W``,
+        ``power_electrical_W`` (totals), ``heave_accel_rms_m_s2``, ``pitch_accel_rms_rad_s2``,
+        ``comfort_weighted_rms_m_s2`` (at the CG), ``handling_rms_worst``, ``efficiency``.
+    corners : mapping of str to Performance
+        The per-corner indices of each corner (``front``, ``rear``), the quarter car's keys.
+    points : mapping of str to mapping
+        Indices at each named body point (``driver``): ``comfort_weighted_rms_m_s2``,
+        ``body_accel_rms_m_s2``.
+    road_convention, road_intensity_q, speed_m_s, weighting, road_label
+        The condition, as for :class:`Performance`.
     """
 
-    comfort_weighted_rms_m_s2: float | None
-    body_accel_rms_m_s2: float
-    handling_rms: float
-    liftoff_probability: float
-    stroke_rms_m: float
-    suspension_velocity_rms_m_s: float
-    power_mechanical_W: float
-    power_electrical_W: float | None
-    power_coil_loss_W: float | None
-    power_parasitic_W: float | None
-    power_passive_W: float
-    efficiency: float | None
-    current_rms_A: float | None
-    voltage_rms_V: float | None
-    emf_rms_V: float | None
-    force_rms_N: float
+    indices: Mapping[str, float | None]
+    corners: Mapping[str, Any]
+    points: Mapping[str, Mapping[str, float | None]]
     road_convention: str
     road_intensity_q: float
     speed_m_s: float | None
     weighting: str | None
     road_label: str
 
+    def __getattr__(self, name: str) -> Any:
+        # vehicle indices as attributes: perf.power_mechanical_W
+        indices = object.__getattribute__(self, "indices")
+        if name in indices:
+            return indices[name]
+        raise AttributeError(name)
+
+    def flat(self) -> dict[str, float | None]:
+        """Every index under its flat name (``front.handling_rms``, ``driver.…``)."""
+        out = dict(self.indices)
+        for c, perf in self.corners.items():
+            out.update({f"{c}.{k}": v for k, v in perf.indices().items()})
+        for pt, vals in self.points.items():
+            out.update({f"{pt}.{k}": v for k, v in vals.items()})
+        return out
+
     def as_dict(self) -> dict[str, Any]:
-        """Plain dictionary (JSON-ready)."""
-        return asdict(self)
+        """JSON-ready: vehicle indices at the top level, ``corners`` and ``points`` nested."""
+        return {
+            **dict(self.indices),
+            "corners": {c: {k: v for k, v in p.as_dict().items()
+                            if k not in dict(_CONDITION_FIELDS)}
+                        for c, p in self.corners.items()},
+            "points": {pt: dict(v) for pt, v in self.points.items()},
+            "road_convention": self.road_convention,
+            "road_intensity_q": self.road_intensity_q,
+            "speed_m_s": self.speed_m_s,
+            "weighting": self.weighting,
+            "road_label": self.road_label,
+        }
 
-    def indices(self) -> dict[str, float | None]:
-        """Only the indices, keyed as in :data:`INDEX_UNITS`."""
-        return {k: getattr(self, k) for k in INDEX_UNITS}
 
-
-def performance_of(system: LinearSystem) -> Performance:
-    """Evaluate every index of a numeric :class:`LinearSystem`."""
+def performance_of(system: LinearSystem) -> Any:
+    """Evaluate every index of a numeric :class:`LinearSystem`: a :class:`Performance` for the
+    quarter car, a :class:`VehiclePerformance` for a multi-corner vehicle."""
     X = covariance(system)
     values = {k: float(v) for k, v in indices_from_covariance(system, X).items()}
-    row: dict[str, Any] = {k: values.get(k) for k in INDEX_UNITS}
     md = system.metadata
-    return Performance(
-        **row,
+    condition = dict(
         road_convention=md.get("road_convention", ""),
         road_intensity_q=float(system.q),
         speed_m_s=md.get("speed_m_s"),
         weighting=system.structure.weighting,
         road_label=md.get("road", {}).get("label", ""),
     )
+    top = system.structure.topology
+    if len(top.corners) == 1:
+        return Performance(**{k: values.get(k) for k in INDEX_UNITS}, **condition)
+    corners = {c: Performance(**{k: values.get(f"{c}.{k}") for k in INDEX_UNITS}, **condition)
+               for c in top.corners}
+    points = {pt: MappingProxyType({s.name: values.get(f"{pt}.{s.name}")
+                                    for s in specs("point")}) for pt in top.points}
+    vehicle = MappingProxyType({s.name: values.get(s.name) for s in specs("vehicle")})
+    return VehiclePerformance(indices=vehicle, corners=MappingProxyType(corners),
+                              points=MappingProxyType(points), **condition)
 
 
 def evaluate(
-    vehicle: QuarterCar,
-    suspension: Suspension,
+    vehicle: Any,
+    suspension: Any,
     road: Road,
     speed: float,
     *,
     weighting: str | None = "iso2631",
-) -> Performance:
+) -> Any:
     """Performance indices of ``vehicle`` with ``suspension`` on ``road`` at ``speed`` [m/s].
 
     Parameters
     ----------
-    vehicle : QuarterCar
-    suspension : ViscousDamper or Transducer
+    vehicle : QuarterCar or HalfCar
+    suspension : ViscousDamper, Transducer, or a mapping corner -> element
+        One element for every corner, or (half car) ``{"front": ..., "rear": ...}``.
     road : Road
     speed : float
         Vehicle speed [m/s] (see :func:`regenopt.mph`, :func:`regenopt.kmh`).
@@ -346,7 +366,9 @@ def evaluate(
 
     Returns
     -------
-    Performance
+    Performance or VehiclePerformance
+        A :class:`Performance` for a quarter car; a :class:`VehiclePerformance` for a half car
+        (the rear wheel sees the front road (a + b)/V later, exactly).
 
     Raises
     ------

@@ -336,8 +336,7 @@ def active_plant(
         Inputs ``("w", "actuator_force")``.
     """
     damper = ViscousDamper(c=damping, name="passive damper in parallel with the actuator")
-    structure = dataclasses.replace(model_structure(vehicle, damper, road, weighting),
-                                    actuator=True)
+    structure = model_structure(vehicle, damper, road, weighting).with_actuator()
     values = model_parameters(vehicle, damper, road, speed)
     metadata = {"road": road.describe(), "road_convention": road.convention,
                 "road_intensity_q": values["q"], "speed_m_s": float(speed),

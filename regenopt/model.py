@@ -1,33 +1,42 @@
-"""The one model builder: parameters -> linear stochastic system (A, B, C, D, q).
+"""The one model builder: parameters -> linear stochastic system (A, B, C, D, noise inputs).
 
 The same code assembles the model with floats (numpy arrays) and with CasADi symbols, so the
-numeric path and the optimiser's path cannot drift apart.
+numeric path and the optimiser's path cannot drift apart. A model is collected from parts that
+each contribute linear forms (:mod:`regenopt.forms`): the vehicle topology
+(:mod:`regenopt.vehicles`: body degrees of freedom and corners), one or more suspension
+elements per corner (:mod:`regenopt.elements`: viscous damper, transducer, actuator, or any
+object following the element protocol), the road inputs (one white road velocity per corner,
+the rear ones delayed by the wheelbase) and the comfort weighting filters
+(:mod:`regenopt.weighting`). The builder only collects the forms and turns them into matrices.
 
-States (in this order, those that apply):
+States, in this order (those that apply; a corner's names carry its prefix, ``front.stroke``,
+except on the quarter car, whose single corner has none):
 
 ========================  ======  ==============================================================
-``road_displacement``     [m]     x0, only with a road cutoff ω0 > 0: ẋ0 = -ω0 x0 + w
-``tyre_deflection``       [m]     z1 = x1 - x0
-``stroke``                [m]     z2 = x2 - x1 (suspension stroke)
-``wheel_velocity``        [m/s]   v1 = ẋ1
-``body_velocity``         [m/s]   v2 = ẋ2
-``current``               [A]     i, only for a transducer with L > 0
-``comfort_filter_k``      [-]     states of the comfort weighting, when one is asked for
+``road_displacement``     [m]     x0 per corner, only with a road cutoff ω0: ẋ0 = -ω0 x0 + w
+``tyre_deflection``       [m]     z1 = x1 - x0 (per corner)
+``stroke``                [m]     z2 = (body point over the corner) - x1 (per corner)
+``wheel_velocity``        [m/s]   v1 = ẋ1 (per corner)
+body velocities           [m/s]   ``body_velocity`` (quarter car); ``heave_velocity`` [m/s]
+                                  and ``pitch_rate`` [rad/s] (half car)
+element states                    e.g. ``current`` [A] of a transducer with L > 0
+``comfort_filter_k``      [-]     states of the comfort weighting at the CG; a named body point
+                                  has its own (``driver.comfort_filter_k``)
 ========================  ======  ==============================================================
 
-The input ``w`` is white noise of intensity q [m^2/s] (:meth:`regenopt.road.Road.intensity`):
-the road velocity ẋ0 itself when ω0 = 0.
+Inputs: the white road velocity of each corner (``w`` for the quarter car; ``front.w`` and
+``rear.w`` for the half car), then deterministic inputs of elements (``actuator_force``).
+The noise description (:class:`NoiseInputs`) says which inputs are noise, from which white
+source each comes and after which delay: on the half car ``rear.w(t) = front.w(t - τ)`` with
+τ = (a + b)/V. The intensity of the source is q [m^2/s] (:meth:`regenopt.road.Road.intensity`).
 
-Equations (relative coordinates, seed Eq. 1 extended)::
+Equations (relative coordinates, seed Eq. 1 extended to any body)::
 
-    ż1 = v1 - ẋ0,  ż2 = v2 - v1
-    F_tyre = -k1 z1 - c1 (v1 - ẋ0)                      force of the tyre on the wheel
-    F_s    = -k2 z2 - c_par (v2 - v1) - F_em             force of the suspension on the body
-    F_em   = M k_t i   (L > 0),   c_eq (v2 - v1)  (L = 0, c_eq = M² k_e k_t/(R + R_e))
-    [m1 + b, -b; -b, m2 + b] [a1; a2] = [F_tyre - F_s; F_s]     (inerter b = J M²)
-    L di/dt = M k_e (v2 - v1) - (R + R_e) i
-
-with c_par = c (passive damper) or c_p + c_0 (transducer).
+    ż1 = v1 - ẋ0,  ż2 = J·u - v1                  (J·u: velocity of the body point, the lever)
+    F_tyre = -k1 z1 - c1 (v1 - ẋ0)                 tyre on the wheel
+    F_s    = -k2 z2 + Σ element forces              suspension on the body point
+    M(u) u̇ = Σ_corners [Jᵀ F_s on the body, F_tyre - F_s on the wheel]
+    M = diag(body inertias, m1 ...) + Σ_corners b (J - e_wheel)ᵀ(J - e_wheel)   (inerter b)
 
 Examples
 --------
@@ -39,34 +48,42 @@ Examples
 ('tyre_deflection', 'stroke', 'wheel_velocity', 'body_velocity')
 >>> sys.A.shape, sys.B.shape
 ((4, 4), (4, 1))
+>>> sys.A.flags.writeable
+False
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Literal, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 
+from .elements import Actuator, ElementStructure, SuspensionElement
 from .errors import ModelError, ParameterError
-from .params import QuarterCar, Transducer, ViscousDamper
+from .forms import Form, combine, is_zero_coefficient, var
+from .params import Corner, HalfCar, QuarterCar, Transducer, Vehicle, ViscousDamper
 from .road import Road
 from .units import STANDARD_GRAVITY
+from .vehicles import HalfCarTopology, QuarterCarTopology, corner_name
 from .weighting import comfort_filter
 
 __all__ = [
     "ModelStructure",
+    "CornerStructure",
+    "NoiseInputs",
     "LinearSystem",
     "model_structure",
     "model_parameters",
     "assemble",
     "build_model",
+    "output_unit",
     "OUTPUT_UNITS",
 ]
 
 Suspension = ViscousDamper | Transducer
 
-#: Unit of every output the builder can produce.
+#: Unit of every output the builder can produce (local names; a prefix keeps the unit).
 OUTPUT_UNITS: dict[str, str] = {
     "tyre_deflection": "m",
     "stroke": "m",
@@ -79,7 +96,39 @@ OUTPUT_UNITS: dict[str, str] = {
     "transducer_force": "N",
     "emf": "V",
     "load_voltage": "V",
+    "dissipative_force": "N",
+    "pitch_acceleration": "rad/s^2",
 }
+
+
+def output_unit(name: str) -> str:
+    """Unit of output ``name`` (``"front.stroke"`` -> ``"m"``)."""
+    return OUTPUT_UNITS[name.rsplit(".", 1)[-1]]
+
+
+@dataclass(frozen=True)
+class CornerStructure:
+    """What a corner contains: its elements (in parallel) and whether the tyre is damped.
+
+    Attributes
+    ----------
+    name : str
+        ``""`` (quarter car), ``"front"``, ``"rear"``.
+    elements : tuple of ElementStructure
+        Elements between the body point and the wheel, in parallel.
+    tyre_damping : bool
+        Tyre damping c1 > 0.
+    """
+
+    name: str
+    elements: tuple[Any, ...]
+    tyre_damping: bool = False
+
+    def parameter_names(self) -> tuple[str, ...]:
+        local = ["m1", "k1", "k2"] + (["c1"] if self.tyre_damping else [])
+        for element in self.elements:
+            local += [n for n in element.parameter_names() if n not in local]
+        return tuple(corner_name(self.name, n) for n in local)
 
 
 @dataclass(frozen=True)
@@ -88,68 +137,183 @@ class ModelStructure:
 
     Attributes
     ----------
-    transducer : bool
-        Electromagnetic transducer (True) or passive viscous damper (False).
-    inductance : bool
-        A coil-current state (transducer with L > 0).
-    inerter : bool
-        An inerter J·M² between body and wheel (transducer with J > 0).
-    tyre_damping : bool
-        Tyre damping c1 > 0.
+    topology : QuarterCarTopology or HalfCarTopology
+        The body and its corners.
+    corners : tuple of CornerStructure
+        One per corner of the topology, in its order.
     road_cutoff : bool
-        A road displacement state with cutoff ω0 > 0.
+        A road displacement state per corner with cutoff ω0 > 0.
     weighting : str or None
         Comfort weighting filter (``"iso2631"``, ``"zuo-nayfeh"``) or None.
-    actuator : bool
-        A second input ``actuator_force`` [N]: an ideal force actuator between body and wheel
-        (positive pushes the body up and the wheel down). Default False.
+
+    The quarter-car attributes of earlier versions (``transducer``, ``inductance``,
+    ``inerter``, ``tyre_damping``, ``actuator``) are properties of the first corner.
     """
 
-    transducer: bool
-    inductance: bool = False
-    inerter: bool = False
-    tyre_damping: bool = False
+    topology: Any
+    corners: tuple[CornerStructure, ...]
     road_cutoff: bool = False
     weighting: str | None = "iso2631"
-    actuator: bool = False
+
+    def __post_init__(self) -> None:
+        names = tuple(c.name for c in self.corners)
+        if names != tuple(self.topology.corners):
+            raise ModelError(f"corners {names} do not match the {self.topology.kind} topology "
+                             f"{tuple(self.topology.corners)}")
+
+    @classmethod
+    def quarter_car(cls, *, transducer: bool, inductance: bool = False, inerter: bool = False,
+                    tyre_damping: bool = False, road_cutoff: bool = False,
+                    weighting: str | None = "iso2631", actuator: bool = False
+                    ) -> "ModelStructure":
+        """The quarter-car structure from flags (the form of earlier versions)."""
+        from .elements import Transducer as TransducerElement
+        from .elements import Viscous
+
+        element = (TransducerElement(inductance=inductance, inerter=inerter) if transducer
+                   else Viscous())
+        elements = (element, Actuator()) if actuator else (element,)
+        return cls(topology=QuarterCarTopology(),
+                   corners=(CornerStructure("", elements, tyre_damping),),
+                   road_cutoff=road_cutoff, weighting=weighting)
+
+    # -- quarter-car views (first corner) -------------------------------------------------
+    def _kinds(self) -> set[str]:
+        return {e.kind for e in self.corners[0].elements}
+
+    @property
+    def transducer(self) -> bool:
+        """The first corner has a transducer."""
+        return "transducer" in self._kinds()
+
+    @property
+    def inductance(self) -> bool:
+        return any(getattr(e, "inductance", False) for e in self.corners[0].elements)
+
+    @property
+    def inerter(self) -> bool:
+        return any(getattr(e, "inerter", False) for e in self.corners[0].elements)
+
+    @property
+    def tyre_damping(self) -> bool:
+        return any(c.tyre_damping for c in self.corners)
+
+    @property
+    def actuator(self) -> bool:
+        return any(e.kind == "actuator" for c in self.corners for e in c.elements)
+
+    def with_actuator(self) -> "ModelStructure":
+        """The same structure with an ideal actuator added at every corner."""
+        corners = tuple(c if any(e.kind == "actuator" for e in c.elements)
+                        else replace(c, elements=c.elements + (Actuator(),))
+                        for c in self.corners)
+        return replace(self, corners=corners)
+
+    @property
+    def corner_names(self) -> tuple[str, ...]:
+        return tuple(self.topology.corners)
 
     def parameter_names(self) -> tuple[str, ...]:
         """Names of the values :func:`assemble` needs for this structure."""
-        names = ["m1", "m2", "k1", "k2", "q"]
-        if self.tyre_damping:
-            names.append("c1")
+        names: list[str] = []
+        if self.topology.kind == "quarter-car":
+            # the historic order: m1, m2, k1, k2, q, ...
+            corner = self.corners[0]
+            names = ["m1", "m2", "k1", "k2", "q"]
+            if corner.tyre_damping:
+                names.append("c1")
+            if self.road_cutoff:
+                names.append("omega0")
+            names += [n for n in corner.parameter_names() if n not in names]
+            return tuple(names)
+        names = list(self.topology.parameter_names()) + ["q"]
         if self.road_cutoff:
             names.append("omega0")
-        if self.transducer:
-            names += ["k_e", "k_t", "M", "R", "R_e", "c_p", "c_0"]
-            if self.inductance:
-                names.append("L")
-            if self.inerter:
-                names.append("J")
-        else:
-            names.append("c")
+        for corner in self.corners:
+            names += corner.parameter_names()
         return tuple(names)
 
 
 @dataclass(frozen=True)
+class NoiseInputs:
+    """Which inputs are white noise, their common source and their delays.
+
+    Input ``channels[k]`` is the white source ``sources[k]`` delayed by ``delays[k]`` [s];
+    the sources have the intensity matrix ``q * intensity`` [m^2/s] (q of the system).
+
+    Attributes
+    ----------
+    channels : tuple of str
+        Input names (columns of B and D) that are noise.
+    sources : tuple of int
+        Source of each channel.
+    delays : tuple
+        Delay of each channel [s] (floats or CasADi expressions), 0 for the first corner.
+    intensity : tuple of tuple of float
+        Relative intensity matrix of the sources (symmetric positive semi-definite).
+    """
+
+    channels: tuple[str, ...] = ("w",)
+    sources: tuple[int, ...] = (0,)
+    delays: tuple[Any, ...] = (0.0,)
+    intensity: tuple[tuple[float, ...], ...] = ((1.0,),)
+
+    def __post_init__(self) -> None:
+        k = len(self.channels)
+        if len(self.sources) != k or len(self.delays) != k:
+            raise ModelError(f"noise inputs: {k} channels need {k} sources and delays; got "
+                             f"{len(self.sources)} and {len(self.delays)}")
+        n_src = len(self.intensity)
+        if any(len(row) != n_src for row in self.intensity) or (
+                self.sources and max(self.sources) >= n_src):
+            raise ModelError(f"noise inputs: intensity must be {n_src} x {n_src} and cover "
+                             f"sources {self.sources}")
+
+    @property
+    def delayed(self) -> bool:
+        """Whether any channel has a non-zero (or symbolic) delay."""
+        return any(not is_zero_coefficient(d) for d in self.delays)
+
+
+def _matrix_shape(M: Any) -> tuple[int, int]:
+    shape = tuple(M.shape)
+    return (shape[0], shape[1] if len(shape) > 1 else 1)
+
+
+def _frozen_array(name: str, M: Any) -> np.ndarray:
+    a = np.array(M, dtype=float)
+    if a.ndim != 2:
+        raise ModelError(f"{name} must be a 2-D matrix; got shape {a.shape}")
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True)
 class LinearSystem:
-    """A linear stochastic model ẋ = A x + B w, y = C x + D w, E[w w'] = q δ(τ).
+    """A linear stochastic model ẋ = A x + B u, y = C x + D u.
+
+    The noise inputs among u (:attr:`noise`) are white with intensity q [m^2/s], possibly
+    delayed copies of one source (the wheelbase delay).
 
     Attributes
     ----------
     A, B, C, D : numpy.ndarray or casadi.SX/MX
-        System matrices; the columns of B and D are :attr:`inputs`: first the white input w,
-        then ``actuator_force`` [N] if the structure has an actuator.
+        System matrices; the columns of B and D are :attr:`inputs`. numpy matrices are
+        read-only copies, and all shapes are checked at construction.
     q : float or casadi expression
-        Intensity of w [m^2/s].
+        Intensity of the white source [m^2/s].
     states, outputs : tuple of str
-        Names of the states and outputs (see module notes and :data:`OUTPUT_UNITS`).
+        Names of the states and outputs (see module notes and :func:`output_unit`).
     structure : ModelStructure
         What the model contains.
     parameters : dict
         The values it was assembled from (floats or symbols).
     metadata : dict
         Road convention, speed and labels, for result files.
+    inputs : tuple of str
+        Input names: noise channels first, then deterministic inputs.
+    noise : NoiseInputs
+        Which inputs are noise, their source and delay.
     """
 
     A: Any
@@ -163,6 +327,26 @@ class LinearSystem:
     parameters: Mapping[str, Any]
     metadata: Mapping[str, Any] = field(default_factory=dict)
     inputs: tuple[str, ...] = ("w",)
+    noise: NoiseInputs = field(default_factory=NoiseInputs)
+
+    def __post_init__(self) -> None:
+        numeric = all(isinstance(M, (np.ndarray, list, tuple, float, int))
+                      for M in (self.A, self.B, self.C, self.D))
+        if numeric:
+            for label in ("A", "B", "C", "D"):
+                object.__setattr__(self, label, _frozen_array(label, getattr(self, label)))
+        n, m, p = len(self.states), len(self.inputs), len(self.outputs)
+        for label, expected in (("A", (n, n)), ("B", (n, m)), ("C", (p, n)), ("D", (p, m))):
+            actual = _matrix_shape(getattr(self, label))
+            if actual != expected:
+                raise ModelError(f"{label} must be {expected[0]} x {expected[1]} "
+                                 f"({'states' if label in 'AB' else 'outputs'} x "
+                                 f"{'states' if label in 'AC' else 'inputs'}); got "
+                                 f"{actual[0]} x {actual[1]}")
+        missing = [c for c in self.noise.channels if c not in self.inputs]
+        if missing:
+            raise ModelError(f"noise channel(s) {', '.join(missing)} are not inputs of the "
+                             f"model; inputs: {', '.join(self.inputs)}")
 
     def output_index(self, name: str) -> int:
         """Row of output ``name`` in C and D."""
@@ -173,8 +357,22 @@ class LinearSystem:
                 f"output {name!r} is not in this model; outputs: {', '.join(self.outputs)}"
             ) from None
 
+    def input_index(self, name: str) -> int:
+        """Column of input ``name`` in B and D."""
+        try:
+            return self.inputs.index(name)
+        except ValueError:
+            raise ModelError(
+                f"input {name!r} is not in this model; inputs: {', '.join(self.inputs)}"
+            ) from None
+
+    @property
+    def noise_columns(self) -> list[int]:
+        """Columns of B and D that are noise channels, in :attr:`noise` order."""
+        return [self.input_index(c) for c in self.noise.channels]
+
     def to_arrays(self) -> dict[str, Any]:
-        """Plain arrays and labels: ``A, B, C, D, q, states, outputs, output_units``."""
+        """Plain arrays and labels: ``A, B, C, D, q, states, inputs, outputs, output_units``."""
         return {
             "A": np.array(self.A, dtype=float),
             "B": np.array(self.B, dtype=float),
@@ -184,14 +382,15 @@ class LinearSystem:
             "states": list(self.states),
             "inputs": list(self.inputs),
             "outputs": list(self.outputs),
-            "output_units": [OUTPUT_UNITS[o] for o in self.outputs],
+            "output_units": [output_unit(o) for o in self.outputs],
         }
 
     def to_statespace(self) -> Any:
         """A python-control ``StateSpace`` driven by *unit*-intensity white noise.
 
-        B and D are scaled by √q, so ``control.norm(sys[k, 0], 2)`` is the RMS of output k.
-        Requires the optional ``control`` package.
+        The noise columns of B and D are scaled by √q, so ``control.norm(sys[k, 0], 2)`` is
+        the RMS of output k (for a model without delayed inputs). Requires the optional
+        ``control`` package.
         """
         try:
             import control
@@ -199,91 +398,173 @@ class LinearSystem:
             raise ImportError("to_statespace() needs python-control: pip install control") from exc
         arr = self.to_arrays()
         scale = np.ones(len(self.inputs))
-        scale[0] = np.sqrt(arr["q"])
+        scale[self.noise_columns] = np.sqrt(arr["q"])
         return control.ss(arr["A"], arr["B"] * scale, arr["C"], arr["D"] * scale,
                           states=arr["states"], inputs=arr["inputs"], outputs=arr["outputs"])
 
-    def frequency_response(self, output: str, frequency_hz: Any, input: str = "w") -> np.ndarray:
-        """Complex gain from ``input`` to ``output`` at ``frequency_hz`` [Hz] (numeric model).
+    def frequency_response(self, output: str, frequency_hz: Any, input: str | None = None
+                           ) -> np.ndarray:
+        """Complex gain to ``output`` at ``frequency_hz`` [Hz] (numeric model).
 
-        The gain from ``w`` is per unit road velocity (e.g. [(m/s)/(m/s)] for the suspension
-        velocity); multiply its squared magnitude by q for a two-sided PSD.
+        ``input`` names one input column; by default (None) the gain is from the white
+        *source* of the first noise channel, with every delayed channel included as
+        e^{-jωτ}: the transfer function whose squared magnitude times q is the output's
+        two-sided PSD for a single-source road.
         """
         arr = self.to_arrays()
         k = self.output_index(output)
-        j = self.inputs.index(input)
         f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
         n = arr["A"].shape[0]
+        if input is None:
+            cols = [(self.input_index(c), float(d)) for c, s, d in
+                    zip(self.noise.channels, self.noise.sources, self.noise.delays) if s == 0]
+        else:
+            cols = [(self.input_index(input), 0.0)]
         out = np.empty(f.shape, dtype=complex)
         for idx, fk in enumerate(f):
-            x = np.linalg.solve(2j * np.pi * fk * np.eye(n) - arr["A"], arr["B"][:, j])
-            out[idx] = arr["C"][k] @ x + arr["D"][k, j]
+            jw = 2j * np.pi * fk
+            b = sum(arr["B"][:, j] * np.exp(-jw * d) for j, d in cols)
+            dk = sum(arr["D"][k, j] * np.exp(-jw * d) for j, d in cols)
+            x = np.linalg.solve(jw * np.eye(n) - arr["A"], b)
+            out[idx] = arr["C"][k] @ x + dk
         return out
 
 
+# ---------------------------------------------------------------------------------------------
+# Structure and values from parameter objects
+
+def _element_objects(vehicle: Vehicle, suspension: Any) -> dict[str, SuspensionElement]:
+    """The suspension element of each corner: one object for all, or a mapping per corner."""
+    corners = ("",) if isinstance(vehicle, QuarterCar) else HalfCar.corner_names
+    if isinstance(suspension, Mapping):
+        if isinstance(vehicle, QuarterCar):
+            raise ParameterError("a suspension per corner (front=..., rear=...) needs a "
+                                 "multi-corner vehicle; this is a quarter car: give one "
+                                 "suspension")
+        unknown = sorted(set(suspension) - set(corners))
+        missing = [c for c in corners if c not in suspension]
+        if unknown or missing:
+            raise ParameterError(
+                f"suspension per corner: corners are {', '.join(corners)}; "
+                + (f"unknown {unknown[0]!r}" if unknown else f"missing {missing[0]!r}"))
+        chosen = dict(suspension)
+    else:
+        chosen = {c: suspension for c in corners}
+    for corner, element in chosen.items():
+        if not (hasattr(element, "element_structure") and hasattr(element, "element_values")):
+            where = f" at corner {corner!r}" if corner else ""
+            raise ParameterError(
+                f"suspension{where} must be a ViscousDamper, a Transducer or another element "
+                f"(element_structure() and element_values()); got {type(element).__name__}")
+    return chosen
+
+
+def _topology(vehicle: Vehicle) -> Any:
+    if isinstance(vehicle, QuarterCar):
+        return QuarterCarTopology()
+    if isinstance(vehicle, HalfCar):
+        return HalfCarTopology(points=tuple(vehicle.points))
+    raise ParameterError(f"vehicle must be a QuarterCar or a HalfCar; got {type(vehicle).__name__}")
+
+
+def _corner(vehicle: Vehicle, name: str) -> QuarterCar | Corner:
+    return vehicle if isinstance(vehicle, QuarterCar) else vehicle.corner(name)
+
+
 def model_structure(
-    vehicle: QuarterCar,
-    suspension: Suspension,
+    vehicle: Vehicle,
+    suspension: Any,
     road: Road,
     weighting: str | None = "iso2631",
 ) -> ModelStructure:
-    """The structure implied by numeric parameters (which states exist)."""
+    """The structure implied by numeric parameters (which states exist).
+
+    ``suspension`` is one element object for every corner, or (multi-corner vehicles) a
+    mapping ``{"front": ..., "rear": ...}``.
+    """
     if weighting is not None:
         comfort_filter(weighting)  # validates the name
-    if isinstance(suspension, Transducer):
-        return ModelStructure(
-            transducer=True,
-            inductance=suspension.L > 0,
-            inerter=suspension.J > 0,
-            tyre_damping=vehicle.c1 > 0,
-            road_cutoff=road.cutoff > 0,
-            weighting=weighting,
-        )
-    if isinstance(suspension, ViscousDamper):
-        return ModelStructure(transducer=False, tyre_damping=vehicle.c1 > 0,
-                              road_cutoff=road.cutoff > 0, weighting=weighting)
-    raise ParameterError(
-        f"suspension must be a ViscousDamper or a Transducer; got {type(suspension).__name__}"
-    )
+    topology = _topology(vehicle)
+    elements = _element_objects(vehicle, suspension)
+    corners = tuple(
+        CornerStructure(name, (elements[name].element_structure(),),
+                        _corner(vehicle, name).c1 > 0)
+        for name in topology.corners)
+    return ModelStructure(topology=topology, corners=corners, road_cutoff=road.cutoff > 0,
+                          weighting=weighting)
 
 
 def model_parameters(
-    vehicle: QuarterCar, suspension: Suspension, road: Road, speed: float
+    vehicle: Vehicle, suspension: Any, road: Road, speed: float
 ) -> dict[str, float]:
     """The flat dictionary of values :func:`assemble` takes, from parameter objects.
 
-    ``speed`` [m/s] enters only through the road intensity ``q``.
+    Quarter car: ``m1, m2, k1, k2, c1, q, omega0`` and the element's names (``c``; ``R_e``,
+    ``M`` ...). Half car: ``m_body, I_pitch, a, b, speed, <point>.x, q, omega0`` and per
+    corner ``front.m1, front.k1, front.k2, front.c1`` and the element's names under the same
+    prefix (``front.R_e``). ``speed`` [m/s] enters through q and the wheelbase delay.
     """
-    values: dict[str, float] = {
-        "m1": vehicle.m1, "m2": vehicle.m2, "k1": vehicle.k1, "k2": vehicle.k2,
-        "c1": vehicle.c1, "q": road.intensity(speed), "omega0": road.cutoff,
-    }
-    if isinstance(suspension, Transducer):
-        values.update(k_e=suspension.k_e, k_t=suspension.k_t, M=suspension.M, R=suspension.R,
-                      R_e=suspension._load(), L=suspension.L, J=suspension.J,
-                      c_p=suspension.c_p, c_0=suspension.c_0)
-    else:
-        values["c"] = suspension.c
+    elements = _element_objects(vehicle, suspension)
+    if isinstance(vehicle, QuarterCar):
+        values: dict[str, float] = {
+            "m1": vehicle.m1, "m2": vehicle.m2, "k1": vehicle.k1, "k2": vehicle.k2,
+            "c1": vehicle.c1, "q": road.intensity(speed), "omega0": road.cutoff,
+        }
+        values.update(elements[""].element_values())
+        return values
+    values = {"m_body": vehicle.m_body, "I_pitch": vehicle.I_pitch, "a": vehicle.a,
+              "b": vehicle.b, "speed": float(speed), "q": road.intensity(speed),
+              "omega0": road.cutoff}
+    values.update({f"{pt}.x": x for pt, x in vehicle.points.items()})
+    for name in HalfCar.corner_names:
+        c = vehicle.corner(name)
+        local = {"m1": c.m1, "k1": c.k1, "k2": c.k2, "c1": c.c1,
+                 **elements[name].element_values()}
+        values.update({corner_name(name, k): v for k, v in local.items()})
     return values
 
 
 # ---------------------------------------------------------------------------------------------
-# Linear forms: a signal written as {state or "w": coefficient}. Coefficients are floats or
-# CasADi expressions; only +, -, *, / are used on them, so one code path serves both.
+# The builder
 
-Form = dict[str, Any]
+class _Prefixed(Mapping[str, Any]):
+    """A corner's view of the values: local name -> value of ``corner.name``."""
+
+    def __init__(self, values: Mapping[str, Any], corner: str) -> None:
+        self._values, self._corner = values, corner
+
+    def __getitem__(self, key: str) -> Any:
+        return self._values[corner_name(self._corner, key)]
+
+    def __iter__(self) -> Any:
+        prefix = f"{self._corner}." if self._corner else ""
+        return (k[len(prefix):] for k in self._values if k.startswith(prefix))
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
 
 
-def _combine(*terms: tuple[Any, Form]) -> Form:
-    out: Form = {}
-    for coef, form in terms:
-        for key, value in form.items():
-            out[key] = out[key] + coef * value if key in out else coef * value
+def _solve_mass(M: list[list[Any]], rhs: list[Form]) -> list[Form]:
+    """Solve M a = rhs for the forms a (M symmetric positive definite: Gaussian elimination
+    without pivoting, skipping structural zeros, so a diagonal M costs one division each)."""
+    n = len(M)
+    M = [row[:] for row in M]
+    rhs = list(rhs)
+    for k in range(n):
+        for i in range(k + 1, n):
+            if is_zero_coefficient(M[i][k]):
+                continue
+            f = M[i][k] / M[k][k]
+            for j in range(k, n):
+                if not is_zero_coefficient(M[k][j]):
+                    M[i][j] = M[i][j] - f * M[k][j]
+            rhs[i] = combine((1.0, rhs[i]), (-f, rhs[k]))
+    out: list[Form] = [{} for _ in range(n)]
+    for k in reversed(range(n)):
+        terms = [(1.0, rhs[k])] + [(-M[k][j], out[j]) for j in range(k + 1, n)
+                                   if not is_zero_coefficient(M[k][j])]
+        out[k] = combine((1.0 / M[k][k], combine(*terms) if len(terms) > 1 else rhs[k]))
     return out
-
-
-def _var(name: str) -> Form:
-    return {name: 1.0}
 
 
 def assemble(
@@ -300,9 +581,9 @@ def assemble(
     structure : ModelStructure
         Which states the model has.
     values : mapping
-        Every name of ``structure.parameter_names()``: m1, m2 [kg], k1, k2 [N/m], q [m^2/s],
-        and c1, c, c_p, c_0 [N s/m], omega0 [rad/s], k_e [V s/rad], k_t [N m/A], M [rad/m],
-        R, R_e [Ohm], L [H], J [kg m^2] as they apply.
+        Every name of ``structure.parameter_names()`` (see :func:`model_parameters`): masses
+        [kg], stiffnesses [N/m], q [m^2/s], dampings [N s/m], omega0 [rad/s], transducer
+        constants, inertia [kg m^2], lengths [m], speed [m/s].
     backend : {"numpy", "casadi"}
         numpy arrays of floats, or CasADi matrices (SX or MX, as the values are).
     metadata : mapping, optional
@@ -315,108 +596,171 @@ def assemble(
     missing = [n for n in structure.parameter_names() if n not in values]
     if missing:
         raise ModelError(f"assemble() needs value(s) for {', '.join(missing)}")
+    if backend not in ("numpy", "casadi"):
+        raise ParameterError(f"backend must be 'numpy' or 'casadi'; got {backend!r}")
     p = values
     g = STANDARD_GRAVITY
+    top = structure.topology
+    corners = structure.corners
+    n_body = len(top.body_states)
 
     states: list[str] = []
-    if structure.road_cutoff:
-        states.append("road_displacement")
-        road_velocity = _combine((-p["omega0"], _var("road_displacement")), (1.0, _var("w")))
-    else:
-        road_velocity = _var("w")
-    states += ["tyre_deflection", "stroke", "wheel_velocity", "body_velocity"]
-    z1, z2, v1, v2 = (_var(s) for s in states[-4:])
-    rel_velocity = _combine((1.0, v2), (-1.0, v1))
-
-    tyre_force = _combine((-p["k1"], z1))
-    if structure.tyre_damping:
-        tyre_force = _combine((1.0, tyre_force), (-p["c1"], v1), (p["c1"], road_velocity))
-
+    noise_inputs: list[str] = [corner_name(c.name, "w") for c in corners]
+    road_velocity: dict[str, Form] = {}
     derivatives: dict[str, Form] = {}
-    outputs: dict[str, Form] = {}
-    if structure.transducer:
-        c_par = p["c_p"] + p["c_0"]
-        total_r = p["R"] + p["R_e"]
-        if structure.inductance:
-            states.append("current")
-            current = _var("current")
-            derivatives["current"] = _combine(
-                (p["M"] * p["k_e"] / p["L"], rel_velocity), (-total_r / p["L"], current)
-            )
-        else:
-            current = _combine((p["M"] * p["k_e"] / total_r, rel_velocity))
-        em_force = _combine((p["M"] * p["k_t"], current))
-        b = p["M"] * p["M"] * p["J"] if structure.inerter else 0.0
-        outputs["current"] = current
-        outputs["transducer_force"] = em_force
-        outputs["emf"] = _combine((p["M"] * p["k_e"], rel_velocity))
-        outputs["load_voltage"] = _combine((p["R_e"], current))
-    else:
-        c_par = p["c"]
-        em_force = {}
-        b = 0.0
-        outputs["transducer_force"] = _combine((p["c"], rel_velocity))
-    susp_force = _combine((-p["k2"], z2), (-c_par, rel_velocity), (-1.0, em_force))
-    if structure.actuator:
-        susp_force = _combine((1.0, susp_force), (1.0, _var("actuator_force")))
-
-    # mass matrix [m1 + b, -b; -b, m2 + b] inverted in closed form
-    if structure.inerter:
-        det = p["m1"] * p["m2"] + b * (p["m1"] + p["m2"])
-        wheel_acc = _combine(((p["m2"] + b) / det, tyre_force), (-p["m2"] / det, susp_force))
-        body_acc = _combine((b / det, tyre_force), (p["m1"] / det, susp_force))
-    else:
-        wheel_acc = _combine((1.0 / p["m1"], tyre_force), (-1.0 / p["m1"], susp_force))
-        body_acc = _combine((1.0 / p["m2"], susp_force))
-
-    derivatives["tyre_deflection"] = _combine((1.0, v1), (-1.0, road_velocity))
-    derivatives["stroke"] = rel_velocity
-    derivatives["wheel_velocity"] = wheel_acc
-    derivatives["body_velocity"] = body_acc
     if structure.road_cutoff:
-        derivatives["road_displacement"] = road_velocity
+        for c in corners:
+            x0 = corner_name(c.name, "road_displacement")
+            states.append(x0)
+            road_velocity[c.name] = combine((-p["omega0"], var(x0)),
+                                            (1.0, var(corner_name(c.name, "w"))))
+            derivatives[x0] = road_velocity[c.name]
+    else:
+        road_velocity = {c.name: var(corner_name(c.name, "w")) for c in corners}
+    for c in corners:
+        states += [corner_name(c.name, s) for s in ("tyre_deflection", "stroke",
+                                                     "wheel_velocity")]
+    states += list(top.body_states)
+    body_vel = [var(s) for s in top.body_states]
 
-    outputs = {
-        "tyre_deflection": z1,
-        "stroke": z2,
-        "suspension_velocity": rel_velocity,
-        "body_acceleration": body_acc,
-        "wheel_acceleration": wheel_acc,
-        "tyre_load_ratio": _combine((p["k1"] / ((p["m1"] + p["m2"]) * g), z1)),
-        **outputs,
-    }
+    # generalised velocities u = (body..., wheels...) and their inertia matrix
+    n_u = n_body + len(corners)
+    mass: list[list[Any]] = [[0.0] * n_u for _ in range(n_u)]
+    for i, inertia in enumerate(top.inertias(p)):
+        mass[i][i] = inertia
+    forces: list[Form] = [{} for _ in range(n_u)]
+    det_inputs: list[str] = []
+    element_states: list[str] = []
+    corner_outputs: dict[str, dict[str, Form]] = {}
+    lever_of: dict[str, list[Any]] = {}
 
-    # comfort weighting filter driven by the body acceleration (constant coefficients)
+    for w, c in enumerate(corners):
+        cp = _Prefixed(p, c.name)
+        name = lambda local, _c=c.name: corner_name(_c, local)  # noqa: E731
+        z1, z2, v1 = (var(name(s)) for s in ("tyre_deflection", "stroke", "wheel_velocity"))
+        lever = top.lever(p, c.name)
+        lever_of[c.name] = lever
+        body_point_vel = combine(*[(lever[k], body_vel[k]) for k in range(n_body)
+                                   if not is_zero_coefficient(lever[k])])
+        rel_velocity = combine((1.0, body_point_vel), (-1.0, v1))
+        tyre_force = combine((-cp["k1"], z1))
+        if c.tyre_damping:
+            tyre_force = combine((1.0, tyre_force), (-cp["c1"], v1),
+                                 (cp["c1"], road_velocity[c.name]))
+        susp_force = combine((-cp["k2"], z2))
+        dissipative: Form = {}
+        outputs: dict[str, Form] = {}
+        inertance: Any = 0.0
+        for element in c.elements:
+            part = element.contribute(cp, z2, rel_velocity, name)
+            susp_force = combine((1.0, susp_force), (1.0, part.force))
+            dissipative = combine((1.0, dissipative), (1.0, part.dissipative_force))
+            if not is_zero_coefficient(part.inertance):
+                inertance = part.inertance if is_zero_coefficient(inertance) else (
+                    inertance + part.inertance)
+            for s in element.states():
+                element_states.append(name(s))
+            derivatives.update(part.derivatives)
+            det_inputs += [name(u) for u in element.inputs()]
+            for key, form in part.outputs.items():
+                if key in outputs:
+                    raise ModelError(f"two elements at corner {c.name or 'of the quarter car'}"
+                                     f" both give output {key!r}")
+                outputs[key] = form
+        outputs["dissipative_force"] = dissipative
+        iw = n_body + w
+        mass[iw][iw] = cp["m1"]
+        if not is_zero_coefficient(inertance):
+            # kinetic energy ½ b (J u_body - u_wheel)²
+            vec = [lever[k] for k in range(n_body)] + [0.0] * len(corners)
+            vec[iw] = -1.0
+            for i in range(n_u):
+                for j in range(n_u):
+                    if not (is_zero_coefficient(vec[i]) or is_zero_coefficient(vec[j])):
+                        mass[i][j] = mass[i][j] + inertance * vec[i] * vec[j]
+        for k in range(n_body):
+            if not is_zero_coefficient(lever[k]):
+                forces[k] = combine((1.0, forces[k]), (lever[k], susp_force))
+        forces[iw] = combine((1.0, tyre_force), (-1.0, susp_force))
+        derivatives[name("tyre_deflection")] = combine((1.0, v1), (-1.0, road_velocity[c.name]))
+        derivatives[name("stroke")] = rel_velocity
+        static_load = (cp["m1"] + top.body_share(p, c.name)) * g
+        corner_outputs[c.name] = {
+            "tyre_deflection": z1,
+            "stroke": z2,
+            "suspension_velocity": rel_velocity,
+            "_tyre_force": tyre_force,
+            "tyre_load_ratio": combine((cp["k1"] / static_load, z1)),
+            **outputs,
+        }
+
+    acc = _solve_mass(mass, forces)
+    body_acc = acc[:n_body]
+    for w, c in enumerate(corners):
+        derivatives[corner_name(c.name, "wheel_velocity")] = acc[n_body + w]
+    for k, s in enumerate(top.body_states):
+        derivatives[s] = body_acc[k]
+
+    def body_point(lever: Sequence[Any]) -> Form:
+        return combine(*[(lever[k], body_acc[k]) for k in range(n_body)
+                         if not is_zero_coefficient(lever[k])])
+
+    out: dict[str, Form] = {}
+    for w, c in enumerate(corners):
+        co = corner_outputs[c.name]
+        name = lambda local, _c=c.name: corner_name(_c, local)  # noqa: E731
+        out[name("tyre_deflection")] = co.pop("tyre_deflection")
+        out[name("stroke")] = co.pop("stroke")
+        out[name("suspension_velocity")] = co.pop("suspension_velocity")
+        out[name("body_acceleration")] = body_point(lever_of[c.name])
+        out[name("wheel_acceleration")] = acc[n_body + w]
+        co.pop("_tyre_force")
+        for key, form in co.items():
+            out[name(key)] = form
+    for key, row in top.body_outputs().items():
+        out.setdefault(key, body_point(row))
+    for pt in top.points:
+        out[f"{pt}.body_acceleration"] = body_point(top.point_lever(p, pt))
+    states += element_states
+
+    # comfort weighting filters driven by body-point accelerations (constant coefficients)
     if structure.weighting is not None:
         flt = comfort_filter(structure.weighting)
-        names = [f"comfort_filter_{k}" for k in range(flt.order)]
-        states += names
-        for r, name in enumerate(names):
-            form = _combine(*[(float(flt.A[r, c]), _var(names[c])) for c in range(flt.order)
-                              if flt.A[r, c] != 0.0])
-            derivatives[name] = _combine((1.0, form), (float(flt.B[r, 0]), body_acc))
-        outputs["comfort_weighted"] = _combine(
-            *[(float(flt.C[0, c]), _var(names[c])) for c in range(flt.order)
-              if flt.C[0, c] != 0.0],
-            (float(flt.D[0, 0]), body_acc),
-        )
+        for prefix, source in [("", "body_acceleration")] + [
+                (f"{pt}.", f"{pt}.body_acceleration") for pt in top.points]:
+            drive = out[source]
+            names = [f"{prefix}comfort_filter_{k}" for k in range(flt.order)]
+            states += names
+            for r, fname in enumerate(names):
+                form = combine(*[(float(flt.A[r, cc]), var(names[cc])) for cc in range(flt.order)
+                                 if flt.A[r, cc] != 0.0])
+                derivatives[fname] = combine((1.0, form), (float(flt.B[r, 0]), drive))
+            out[f"{prefix}comfort_weighted"] = combine(
+                *[(float(flt.C[0, cc]), var(names[cc])) for cc in range(flt.order)
+                  if flt.C[0, cc] != 0.0],
+                (float(flt.D[0, 0]), drive),
+            )
 
-    inputs = ["w", "actuator_force"] if structure.actuator else ["w"]
+    inputs = noise_inputs + det_inputs
     A_rows = [[derivatives[s].get(c, 0.0) for c in states] for s in states]
     B_rows = [[derivatives[s].get(u, 0.0) for u in inputs] for s in states]
-    out_names = list(outputs)
-    C_rows = [[outputs[o].get(c, 0.0) for c in states] for o in out_names]
-    D_rows = [[outputs[o].get(u, 0.0) for u in inputs] for o in out_names]
+    out_names = list(out)
+    C_rows = [[out[o].get(c, 0.0) for c in states] for o in out_names]
+    D_rows = [[out[o].get(u, 0.0) for u in inputs] for o in out_names]
 
     if backend == "numpy":
         to_matrix = lambda rows: np.array(rows, dtype=float)  # noqa: E731
-    elif backend == "casadi":
+    else:
         import casadi as ca
 
         to_matrix = lambda rows: ca.vertcat(*[ca.horzcat(*row) for row in rows])  # noqa: E731
-    else:
-        raise ParameterError(f"backend must be 'numpy' or 'casadi'; got {backend!r}")
 
+    noise = NoiseInputs(
+        channels=tuple(noise_inputs),
+        sources=tuple(0 for _ in corners),
+        delays=tuple(top.delay(p, c.name) for c in corners),
+        intensity=((1.0,),),
+    )
     return LinearSystem(
         A=to_matrix(A_rows),
         B=to_matrix(B_rows),
@@ -429,24 +773,26 @@ def assemble(
         parameters=dict(values),
         metadata=dict(metadata or {}),
         inputs=tuple(inputs),
+        noise=noise,
     )
 
 
 def build_model(
-    vehicle: QuarterCar,
-    suspension: Suspension,
+    vehicle: Vehicle,
+    suspension: Any,
     road: Road,
     speed: float,
     *,
     weighting: str | None = "iso2631",
 ) -> LinearSystem:
-    """Numeric model of a quarter car with ``suspension`` on ``road`` at ``speed`` [m/s].
+    """Numeric model of ``vehicle`` with ``suspension`` on ``road`` at ``speed`` [m/s].
 
     Parameters
     ----------
-    vehicle : QuarterCar
-    suspension : ViscousDamper or Transducer
-        A transducer must have its load resistance ``R_e`` set.
+    vehicle : QuarterCar or HalfCar
+    suspension : ViscousDamper, Transducer, or a mapping corner -> element
+        One element for every corner, or (half car) ``{"front": ..., "rear": ...}``. A
+        transducer must have its load resistance ``R_e`` set.
     road : Road
     speed : float
         Vehicle speed [m/s], > 0.
@@ -460,6 +806,8 @@ def build_model(
     """
     structure = model_structure(vehicle, suspension, road, weighting)
     values = model_parameters(vehicle, suspension, road, speed)
+    elements = _element_objects(vehicle, suspension)
+    names = {c: e.name for c, e in elements.items()}
     metadata = {
         "road": road.describe(),
         "road_convention": road.convention,
@@ -467,6 +815,7 @@ def build_model(
         "speed_m_s": float(speed),
         "weighting": weighting,
         "vehicle": vehicle.name,
-        "suspension": suspension.name,
+        "vehicle_model": structure.topology.kind,
+        "suspension": names[""] if "" in names else names,
     }
     return assemble(structure, values, backend="numpy", metadata=metadata)

@@ -34,7 +34,8 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import MISSING, dataclass, fields, replace
+from dataclasses import MISSING, dataclass, field, fields, replace
+from types import MappingProxyType
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -43,6 +44,9 @@ from .units import STANDARD_GRAVITY
 
 __all__ = [
     "QuarterCar",
+    "Corner",
+    "HalfCar",
+    "Vehicle",
     "ViscousDamper",
     "Transducer",
     "VEHICLE_PRESETS",
@@ -170,6 +174,147 @@ class QuarterCar:
         return (self.m1 + self.m2) * STANDARD_GRAVITY
 
 
+_CORNER_RULES = {k: v for k, v in _VEHICLE_RULES.items() if k != "m2"}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Corner:
+    """One wheel of a multi-corner vehicle: unsprung mass, tyre and suspension spring.
+
+    The body mass a corner carries follows from the vehicle's geometry (for a half car the
+    front share is m_body·b/(a + b)).
+
+    Parameters
+    ----------
+    m1 : float
+        Wheel (unsprung) mass [kg].
+    k1 : float
+        Tyre vertical stiffness [N/m].
+    k2 : float
+        Suspension spring stiffness [N/m].
+    c1 : float, optional
+        Tyre damping [N s/m], default 0.
+    """
+
+    m1: float
+    k1: float
+    k2: float
+    c1: float = 0.0
+
+    def __post_init__(self) -> None:
+        _validate(self, _CORNER_RULES)
+
+
+_HALF_CAR_RULES = {
+    "m_body": ("kg", "sprung mass of the half vehicle", "positive"),
+    "I_pitch": ("kg m^2", "pitch inertia of the half vehicle about its CG", "positive"),
+    "a": ("m", "CG to front axle", "positive"),
+    "b": ("m", "CG to rear axle", "positive"),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class HalfCar:
+    """Pitch-plane half vehicle: a body in heave and pitch on a front and a rear corner.
+
+    Parameters
+    ----------
+    m_body : float
+        Sprung mass of the half vehicle [kg].
+    I_pitch : float
+        Pitch inertia of the half vehicle about its centre of gravity [kg m^2].
+    a, b : float
+        Distances from the centre of gravity to the front and to the rear axle [m].
+    front, rear : Corner
+        The two corners.
+    points : mapping of str to float, optional
+        Named body points for comfort indices: x position [m] ahead of the CG (negative:
+        behind it). Default ``{"driver": -0.2}``. The point at x moves z - x·θ (θ positive
+        nose down), so the front axle is x = a and the rear axle x = -b.
+    name : str, optional
+        Label used in reports.
+
+    Notes
+    -----
+    The body point over the front axle moves z - a·θ, over the rear axle z + b·θ. The static
+    tyre load of a corner is (m1 + its body share)·g with the shares m_body·b/(a + b) (front)
+    and m_body·a/(a + b) (rear). With I_pitch = m_body·a·b (dynamic index 1) the two corners
+    are two independent quarter cars with those body masses.
+
+    Examples
+    --------
+    >>> car = HalfCar(m_body=725.4, I_pitch=1200.0, a=1.2, b=1.5,
+    ...               front=Corner(m1=40.0, k1=182087.0, k2=20053.0),
+    ...               rear=Corner(m1=40.0, k1=182087.0, k2=20053.0))
+    >>> round(car.body_share("front"), 1), round(car.dynamic_index, 3)
+    (403.0, 0.919)
+    """
+
+    m_body: float
+    I_pitch: float
+    a: float
+    b: float
+    front: Corner
+    rear: Corner
+    points: Mapping[str, float] = field(default_factory=lambda: {"driver": -0.2})
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        _validate(self, _HALF_CAR_RULES)
+        for label in ("front", "rear"):
+            if not isinstance(getattr(self, label), Corner):
+                raise ParameterError(f"{label} must be a Corner (m1, k1, k2, c1); got "
+                                     f"{type(getattr(self, label)).__name__}")
+        points: dict[str, float] = {}
+        if not isinstance(self.points, Mapping):
+            raise ParameterError(f"points must be a table of name = x [m]; got {self.points!r}")
+        for key, x in self.points.items():
+            if not isinstance(key, str) or not key.isidentifier() or key in ("front", "rear"):
+                raise ParameterError(f"point name {key!r} must be an identifier other than "
+                                     "front and rear (e.g. driver)")
+            points[key] = check_number(f"points.{key}", x, unit="m",
+                                       description="x ahead of the CG")
+        object.__setattr__(self, "points", MappingProxyType(points))
+
+    corner_names = ("front", "rear")
+
+    @property
+    def wheelbase(self) -> float:
+        """a + b [m]."""
+        return self.a + self.b
+
+    @property
+    def dynamic_index(self) -> float:
+        """I_pitch/(m_body·a·b) [-]: 1 decouples front and rear."""
+        return self.I_pitch / (self.m_body * self.a * self.b)
+
+    def corner(self, name: str) -> Corner:
+        """The corner ``"front"`` or ``"rear"``."""
+        if name not in self.corner_names:
+            raise ParameterError(f"corner must be one of front, rear; got {name!r}")
+        return getattr(self, name)
+
+    def body_share(self, name: str) -> float:
+        """Body mass statically carried by corner ``name`` [kg]."""
+        self.corner(name)  # validates the name
+        share = self.b if name == "front" else self.a
+        return self.m_body * share / (self.a + self.b)
+
+    def static_tyre_load(self, name: str) -> float:
+        """Static tyre load of corner ``name``, (m1 + body share)·g [N]."""
+        return (self.corner(name).m1 + self.body_share(name)) * STANDARD_GRAVITY
+
+    def equivalent_quarter_cars(self) -> dict[str, QuarterCar]:
+        """The two quarter cars a dynamic index of 1 decouples the half car into."""
+        return {n: QuarterCar(m1=self.corner(n).m1, m2=self.body_share(n), k1=self.corner(n).k1,
+                              k2=self.corner(n).k2, c1=self.corner(n).c1,
+                              name=f"{self.name or 'half car'} {n}")
+                for n in self.corner_names}
+
+
+Vehicle = QuarterCar | HalfCar
+
+
 @dataclass(frozen=True, kw_only=True)
 class ViscousDamper:
     """A passive linear viscous damper between body and wheel.
@@ -187,6 +332,16 @@ class ViscousDamper:
 
     def __post_init__(self) -> None:
         _validate(self, {"c": ("N s/m", "damping coefficient", "nonnegative")})
+
+    def element_structure(self) -> Any:
+        """The element structure of :mod:`regenopt.elements` (a viscous damper)."""
+        from .elements import Viscous
+
+        return Viscous()
+
+    def element_values(self) -> dict[str, float]:
+        """Values under the element's parameter names."""
+        return {"c": self.c}
 
 
 _TRANSDUCER_RULES = {
@@ -274,6 +429,19 @@ class Transducer:
     def with_load(self, R_e: float) -> "Transducer":
         """A copy with the external load resistance set to ``R_e`` [Ohm]."""
         return replace(self, R_e=R_e)
+
+    def element_structure(self) -> Any:
+        """The element structure of :mod:`regenopt.elements` (states for L > 0, inerter for
+        J > 0)."""
+        from .elements import Transducer as TransducerElement
+
+        return TransducerElement(inductance=self.L > 0, inerter=self.J > 0)
+
+    def element_values(self) -> dict[str, float]:
+        """Values under the element's parameter names (the load must be set)."""
+        return {"k_e": self.k_e, "k_t": self.k_t, "M": self.M, "R": self.R,
+                "R_e": self._load(), "L": self.L, "J": self.J, "c_p": self.c_p,
+                "c_0": self.c_0}
 
     def _load(self) -> float:
         if self.R_e is None:

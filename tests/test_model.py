@@ -134,7 +134,7 @@ def test_export_to_python_control(seed_car):
 
 
 def test_unknown_output_and_missing_values():
-    st = ModelStructure(transducer=False, weighting=None)
+    st = ModelStructure.quarter_car(transducer=False, weighting=None)
     with pytest.raises(ModelError, match=r"assemble\(\) needs value\(s\) for .*q"):
         assemble(st, {"m1": 1.0, "m2": 1.0, "k1": 1.0, "k2": 1.0, "c": 1.0})
     sys = assemble(st, {"m1": 1.0, "m2": 1.0, "k1": 1.0, "k2": 1.0, "c": 1.0, "q": 1.0})
