@@ -36,7 +36,6 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import asdict, dataclass, field, make_dataclass
-from types import MappingProxyType
 from typing import Any, Literal, Mapping
 
 import numpy as np
@@ -318,6 +317,31 @@ class VehiclePerformance:
         }
 
 
+class FrozenMapping(Mapping[str, Any]):
+    """A read-only, picklable mapping (the nested parts of :class:`VehiclePerformance`)."""
+
+    def __init__(self, data: Mapping[str, Any]) -> None:
+        self._data = dict(data)
+
+    def __getitem__(self, key: str) -> Any:
+        return self._data[key]
+
+    def __iter__(self) -> Any:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __repr__(self) -> str:
+        return f"FrozenMapping({self._data!r})"
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Mapping) and dict(self) == dict(other)
+
+    def __hash__(self) -> int:
+        return hash(tuple(self._data.items()))
+
+
 def performance_of(system: LinearSystem) -> Any:
     """Evaluate every index of a numeric :class:`LinearSystem`: a :class:`Performance` for the
     quarter car, a :class:`VehiclePerformance` for a multi-corner vehicle."""
@@ -336,11 +360,11 @@ def performance_of(system: LinearSystem) -> Any:
         return Performance(**{k: values.get(k) for k in INDEX_UNITS}, **condition)
     corners = {c: Performance(**{k: values.get(f"{c}.{k}") for k in INDEX_UNITS}, **condition)
                for c in top.corners}
-    points = {pt: MappingProxyType({s.name: values.get(f"{pt}.{s.name}")
+    points = {pt: FrozenMapping({s.name: values.get(f"{pt}.{s.name}")
                                     for s in specs("point")}) for pt in top.points}
-    vehicle = MappingProxyType({s.name: values.get(s.name) for s in specs("vehicle")})
-    return VehiclePerformance(indices=vehicle, corners=MappingProxyType(corners),
-                              points=MappingProxyType(points), **condition)
+    vehicle = FrozenMapping({s.name: values.get(s.name) for s in specs("vehicle")})
+    return VehiclePerformance(indices=vehicle, corners=FrozenMapping(corners),
+                              points=FrozenMapping(points), **condition)
 
 
 def evaluate(

@@ -463,7 +463,7 @@ def _topology(vehicle: Vehicle) -> Any:
     if isinstance(vehicle, QuarterCar):
         return QuarterCarTopology()
     if isinstance(vehicle, HalfCar):
-        return HalfCarTopology(points=tuple(vehicle.points))
+        return HalfCarTopology(points=tuple(name for name, _ in vehicle.points))
     raise ParameterError(f"vehicle must be a QuarterCar or a HalfCar; got {type(vehicle).__name__}")
 
 
@@ -515,7 +515,7 @@ def model_parameters(
     values = {"m_body": vehicle.m_body, "I_pitch": vehicle.I_pitch, "a": vehicle.a,
               "b": vehicle.b, "speed": float(speed), "q": road.intensity(speed),
               "omega0": road.cutoff}
-    values.update({f"{pt}.x": x for pt, x in vehicle.points.items()})
+    values.update({f"{pt}.x": x for pt, x in vehicle.points})
     for name in HalfCar.corner_names:
         c = vehicle.corner(name)
         local = {"m1": c.m1, "k1": c.k1, "k2": c.k2, "c1": c.c1,

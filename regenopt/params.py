@@ -34,8 +34,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import MISSING, dataclass, field, fields, replace
-from types import MappingProxyType
+from dataclasses import MISSING, dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -229,7 +228,8 @@ class HalfCar:
         The two corners.
     points : mapping of str to float, optional
         Named body points for comfort indices: x position [m] ahead of the CG (negative:
-        behind it). Default ``{"driver": -0.2}``. The point at x moves z - x·θ (θ positive
+        behind it). Default ``{"driver": -0.2}``; stored as a tuple of (name, x) pairs
+        (:attr:`point_positions` gives the dictionary). The point at x moves z - x·θ (θ positive
         nose down), so the front axle is x = a and the rear axle x = -b.
     name : str, optional
         Label used in reports.
@@ -256,7 +256,7 @@ class HalfCar:
     b: float
     front: Corner
     rear: Corner
-    points: Mapping[str, float] = field(default_factory=lambda: {"driver": -0.2})
+    points: Any = (("driver", -0.2),)
     name: str = ""
 
     def __post_init__(self) -> None:
@@ -265,18 +265,29 @@ class HalfCar:
             if not isinstance(getattr(self, label), Corner):
                 raise ParameterError(f"{label} must be a Corner (m1, k1, k2, c1); got "
                                      f"{type(getattr(self, label)).__name__}")
-        points: dict[str, float] = {}
-        if not isinstance(self.points, Mapping):
-            raise ParameterError(f"points must be a table of name = x [m]; got {self.points!r}")
-        for key, x in self.points.items():
+        raw = self.points
+        if isinstance(raw, Mapping):
+            raw = tuple(raw.items())
+        try:
+            pairs = [(k, x) for k, x in raw]
+        except (TypeError, ValueError):
+            raise ParameterError(f"points must be a table of name = x [m]; got {self.points!r}"
+                                 ) from None
+        points = []
+        for key, x in pairs:
             if not isinstance(key, str) or not key.isidentifier() or key in ("front", "rear"):
                 raise ParameterError(f"point name {key!r} must be an identifier other than "
                                      "front and rear (e.g. driver)")
-            points[key] = check_number(f"points.{key}", x, unit="m",
-                                       description="x ahead of the CG")
-        object.__setattr__(self, "points", MappingProxyType(points))
+            points.append((key, check_number(f"points.{key}", x, unit="m",
+                                             description="x ahead of the CG")))
+        object.__setattr__(self, "points", tuple(points))
 
     corner_names = ("front", "rear")
+
+    @property
+    def point_positions(self) -> dict[str, float]:
+        """Named body points: name -> x ahead of the CG [m]."""
+        return dict(self.points)
 
     @property
     def wheelbase(self) -> float:
@@ -452,15 +463,33 @@ class Transducer:
         return self.R_e
 
 
-VEHICLE_PRESETS: dict[str, QuarterCar] = {
+_ZUO2013_CORNER = Corner(m1=40.0, k1=182087.0, k2=20053.0)
+
+VEHICLE_PRESETS: dict[str, Vehicle] = {
     "zuo2013-midsize": QuarterCar(
         m1=40.0, m2=362.7, k1=182087.0, k2=20053.0, name="zuo2013-midsize"
     ),
+    # Half car of a mid-size sedan whose corners are the seed's (m1, k1, k2 of
+    # zuo2013-midsize) and whose sprung mass is two of its corners (2 x 362.7 kg):
+    #  a = 1.2 m, b = 1.5 m: wheelbase 2.7 m, the mid-size sedan class (2.7-2.85 m), with
+    #    55.6 % of the sprung mass on the front axle (front-engine layout);
+    #  I_pitch = 1200 kg m^2: radius of gyration 1.29 m, dynamic index
+    #    I/(m a b) = 0.92, in the 0.8-1.2 band of passenger cars (Gillespie, Fundamentals of
+    #    Vehicle Dynamics, SAE 1992, ch. 5: "dynamic index ... near unity");
+    #  driver's seat 0.2 m behind the CG (H-point about 1.4 m behind the front axle).
+    # These three are representative values, not one car's data: see docs/theory.md.
+    "zuo2013-half-car": HalfCar(
+        m_body=725.4, I_pitch=1200.0, a=1.2, b=1.5, front=_ZUO2013_CORNER,
+        rear=_ZUO2013_CORNER, points={"driver": -0.2}, name="zuo2013-half-car",
+    ),
 }
-"""Vehicle presets by name. ``zuo2013-midsize``: Zuo & Zhang (2013) section 3."""
+"""Vehicle presets by name. ``zuo2013-midsize``: Zuo & Zhang (2013) section 3;
+``zuo2013-half-car``: a mid-size sedan's half car with the seed's corners (a, b, I_pitch and
+the driver's seat as documented in the source and in docs/theory.md)."""
 
 DAMPER_PRESETS: dict[str, ViscousDamper] = {
     "zuo2013-midsize": ViscousDamper(c=1388.0, name="zuo2013-midsize"),
+    "zuo2013-half-car": ViscousDamper(c=1388.0, name="zuo2013-half-car"),
 }
 """Nominal passive dampers of the vehicle presets (same names)."""
 
@@ -520,7 +549,8 @@ def _read_table(path: str | Path, table: str, allowed: tuple[str, ...]) -> dict[
 
 
 def _construct(cls: type, path: str | Path, values: dict[str, Any]) -> Any:
-    required = [f.name for f in fields(cls) if f.default is MISSING]
+    required = [f.name for f in fields(cls)
+                if f.default is MISSING and f.default_factory is MISSING]
     missing = [k for k in required if k not in values]
     if missing:
         raise ParameterError(f"file {str(path)!r}: missing key {missing[0]!r}")
@@ -530,11 +560,69 @@ def _construct(cls: type, path: str | Path, values: dict[str, Any]) -> Any:
         raise ParameterError(f"file {str(path)!r}: {exc}") from None
 
 
-def load_vehicle(path: str | Path) -> QuarterCar:
-    """Load a :class:`QuarterCar` from the ``[vehicle]`` table of a TOML file."""
-    values = _read_table(path, "vehicle", ("m1", "m2", "k1", "k2", "c1", "name"))
+_VEHICLE_MODELS = ("quarter-car", "half-car")
+
+
+def _sub_table(path: str | Path, values: dict[str, Any], key: str, allowed: tuple[str, ...],
+               required: bool = True) -> dict[str, Any] | None:
+    """The nested table [vehicle.<key>] with its keys checked."""
+    if key not in values:
+        if required:
+            raise ParameterError(
+                f"vehicle file {str(path)!r}: missing table [vehicle.{key}] (a half-car needs "
+                f"[vehicle.front] and [vehicle.rear], each with m1, k1, k2 and optional c1)")
+        return None
+    table = values.pop(key)
+    if not isinstance(table, dict):
+        raise ParameterError(f"vehicle file {str(path)!r}: vehicle.{key} must be a table "
+                             f"[vehicle.{key}]; got {table!r}")
+    for k in table:
+        if k not in allowed:
+            raise ParameterError(f"vehicle file {str(path)!r}: unknown key {k!r} in "
+                                 f"[vehicle.{key}]; allowed: {', '.join(allowed)}")
+    return dict(table)
+
+
+def load_vehicle(path: str | Path) -> Vehicle:
+    """Load a vehicle from the ``[vehicle]`` table of a TOML file.
+
+    ``model = "quarter-car"`` (the default: keys ``m1, m2, k1, k2``, optional ``c1``) gives a
+    :class:`QuarterCar`; ``model = "half-car"`` (keys ``m_body, I_pitch, a, b``, tables
+    ``[vehicle.front]`` and ``[vehicle.rear]`` with ``m1, k1, k2``, optional ``c1``, and an
+    optional ``[vehicle.points]`` of name = x [m] ahead of the CG) gives a :class:`HalfCar`.
+    """
+    half_keys = ("model", "m_body", "I_pitch", "a", "b", "front", "rear", "points", "name")
+    quarter_keys = ("model", "m1", "m2", "k1", "k2", "c1", "name")
+    values = _read_table(path, "vehicle", tuple(dict.fromkeys(quarter_keys + half_keys)))
+    model = values.pop("model", "quarter-car")
+    if model not in _VEHICLE_MODELS:
+        raise ParameterError(f"vehicle file {str(path)!r}: model must be one of "
+                             f"{', '.join(_VEHICLE_MODELS)}; got {model!r}")
+    allowed = quarter_keys if model == "quarter-car" else half_keys
+    for key in values:
+        if key not in allowed:
+            raise ParameterError(f"vehicle file {str(path)!r}: unknown key {key!r} in "
+                                 f"[vehicle] for model = {model!r}; allowed: "
+                                 f"{', '.join(allowed)}")
     values.setdefault("name", Path(path).stem)
-    return _construct(QuarterCar, path, values)
+    if model == "quarter-car":
+        return _construct(QuarterCar, path, values)
+    corner_keys = ("m1", "k1", "k2", "c1")
+    for label in ("front", "rear"):
+        table = _sub_table(path, values, label, corner_keys)
+        try:
+            values[label] = _construct(Corner, path, table)
+        except ParameterError as exc:
+            raise ParameterError(str(exc).replace(f"file {str(path)!r}: ",
+                                                  f"file {str(path)!r}: [vehicle.{label}] ")
+                                 ) from None
+    if "points" in values:
+        points = values.pop("points")
+        if not isinstance(points, dict):
+            raise ParameterError(f"vehicle file {str(path)!r}: vehicle.points must be a table "
+                                 f"[vehicle.points] of name = x [m]; got {points!r}")
+        values["points"] = points
+    return _construct(HalfCar, path, values)
 
 
 def load_transducer(path: str | Path) -> Transducer:
@@ -559,7 +647,7 @@ def load_transducer(path: str | Path) -> Transducer:
     return _construct(Transducer, path, values)
 
 
-def get_vehicle(name_or_path: str | Path) -> QuarterCar:
+def get_vehicle(name_or_path: str | Path) -> Vehicle:
     """A vehicle preset by name, or a vehicle loaded from a ``.toml`` file."""
     if str(name_or_path).endswith(".toml"):
         return load_vehicle(name_or_path)
