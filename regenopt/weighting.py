@@ -47,9 +47,15 @@ class StateSpaceFilter:
     Attributes
     ----------
     A, B, C, D : numpy.ndarray
-        Shapes (n, n), (n, 1), (1, n), (1, 1).
+        Shapes (n, n), (n, 1), (1, n), (1, 1); stored as read-only float copies (the filters
+        are cached and shared, so an in-place change would alter every later result).
     name : str
         Name of the weighting.
+
+    Raises
+    ------
+    ParameterError
+        If a matrix is not finite or the shapes do not fit together.
     """
 
     A: np.ndarray
@@ -57,6 +63,27 @@ class StateSpaceFilter:
     C: np.ndarray
     D: np.ndarray
     name: str
+
+    def __post_init__(self) -> None:
+        arrays = {}
+        for key in ("A", "B", "C", "D"):
+            a = np.array(getattr(self, key), dtype=float)  # a copy: callers keep theirs
+            if a.ndim != 2:
+                raise ParameterError(f"filter {self.name!r}: {key} must be a 2-D array; got "
+                                     f"shape {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise ParameterError(f"filter {self.name!r}: {key} has non-finite entries")
+            a.setflags(write=False)
+            arrays[key] = a
+        n = arrays["A"].shape[0]
+        expected = {"A": (n, n), "B": (n, 1), "C": (1, n), "D": (1, 1)}
+        for key, shape in expected.items():
+            if arrays[key].shape != shape:
+                raise ParameterError(
+                    f"filter {self.name!r}: {key} must have shape {shape} (A is {n} x {n}, "
+                    f"one input, one output); got {arrays[key].shape}")
+        for key, a in arrays.items():
+            object.__setattr__(self, key, a)
 
     @property
     def order(self) -> int:

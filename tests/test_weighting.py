@@ -50,3 +50,45 @@ def test_zuo_nayfeh_matches_seed_eq7():
 def test_unknown_weighting():
     with pytest.raises(ParameterError, match=r"weighting must be one of iso2631, zuo-nayfeh; got 'wk'"):
         comfort_filter("wk")
+
+
+@pytest.mark.parametrize("name", ["iso2631", "zuo-nayfeh"])
+def test_cached_filter_is_read_only(name):
+    """The cache hands out one object: an in-place change must raise, not alter later results."""
+    wk = comfort_filter(name)
+    before = wk.C.copy()
+    for key in ("A", "B", "C", "D"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(wk, key)[...] *= 2.0
+    with pytest.raises(ValueError, match="read-only"):
+        wk.C *= 2.0
+    assert comfort_filter(name) is wk
+    np.testing.assert_array_equal(comfort_filter(name).C, before)
+
+
+def test_filter_copies_its_inputs():
+    from regenopt.weighting import StateSpaceFilter
+
+    A = np.array([[-1.0]])
+    f = StateSpaceFilter(A=A, B=np.ones((1, 1)), C=np.ones((1, 1)), D=np.zeros((1, 1)),
+                         name="lag")
+    A[0, 0] = 5.0  # the caller's array stays writable and the filter does not see the change
+    assert f.A[0, 0] == -1.0 and not f.A.flags.writeable
+
+
+@pytest.mark.parametrize("key, bad, message", [
+    ("B", np.ones((2, 1)), r"B must have shape \(1, 1\).*got \(2, 1\)"),
+    ("C", np.ones((1, 2)), r"C must have shape \(1, 1\).*got \(1, 2\)"),
+    ("D", np.zeros((1, 2)), r"D must have shape \(1, 1\).*got \(1, 2\)"),
+    ("A", np.ones((1, 2)), r"A must have shape \(1, 1\).*got \(1, 2\)"),
+    ("B", np.ones(1), r"B must be a 2-D array; got shape \(1,\)"),
+    ("A", np.array([[np.nan]]), "A has non-finite entries"),
+])
+def test_filter_shapes_checked_at_construction(key, bad, message):
+    from regenopt.weighting import StateSpaceFilter
+
+    parts = dict(A=np.array([[-1.0]]), B=np.ones((1, 1)), C=np.ones((1, 1)),
+                 D=np.zeros((1, 1)))
+    parts[key] = bad
+    with pytest.raises(ParameterError, match=message):
+        StateSpaceFilter(**parts, name="lag")
