@@ -24,6 +24,8 @@ import contextlib
 import io
 import json
 import math
+import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -228,3 +230,27 @@ def test_iso8608_convention_svg(tmp_path: Path) -> None:
     summary = json.loads(result.summary.read_text())
     assert summary["provenance"]["convention"] == "iso8608"
     assert result.headline["q_formula"].startswith("q = 2 pi^2 Gd(n0)")
+
+
+def test_study_does_not_import_the_cli() -> None:
+    """The library never imports the CLI: the study and its entry point load without it."""
+    import subprocess
+
+    code = ("import sys, regenopt.studies.zuo2013, studies.zuo2013; "
+            "bad = sorted(m for m in sys.modules if m.startswith('regenopt.cli')); "
+            "print(bad); sys.exit(1 if bad else 0)")
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True,
+                          text=True, env={**os.environ, "PYTHONPATH": str(root)})
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_entry_point_bad_option_is_one_line(capsys: pytest.CaptureFixture) -> None:
+    from studies.zuo2013 import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--out", "x", "--points", "1"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["python -m studies.zuo2013: error: argument --points: must be an integer "
+                   ">= 2; got '1'"]

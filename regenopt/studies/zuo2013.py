@@ -42,10 +42,11 @@ from scipy.optimize import minimize_scalar
 
 from .. import io as rio
 from .. import plotting as rp
+from ..argtypes import OneLineParser, integer
 from ..analytic import ideal_quarter_car
 from ..errors import ParameterError, RegenoptError
-from ..cli._common import integer
 from ..h2 import INDEX_UNITS, Performance, evaluate
+from ..indices import label_of, unit_of
 from ..model import Suspension, build_model
 from ..params import DAMPER_PRESETS, TRANSDUCER_PRESETS, VEHICLE_PRESETS, QuarterCar, ViscousDamper
 from ..road import ISO8608_CLASSES, ISO8608_N0, Road
@@ -151,12 +152,6 @@ _PARAMETERS: dict[str, tuple[str, str]] = {
     "k2": ("spring stiffness k2", "fig13_spring_stiffness"),
 }
 _SENSITIVITY_INDICES = ("comfort_weighted_rms_m_s2", "handling_rms", "power_mechanical_W")
-_INDEX_LABELS = {
-    "comfort_weighted_rms_m_s2": "ride comfort (weighted RMS body acceleration)",
-    "handling_rms": "road handling (RMS dynamic/static tyre load)",
-    "power_mechanical_W": "mean power",
-    "stroke_rms_m": "RMS suspension displacement",
-}
 _INDEX_STYLES = {
     "comfort_weighted_rms_m_s2": ("-", "k"),
     "handling_rms": ("--", "tab:red"),
@@ -821,20 +816,25 @@ def validation_markdown(v: Mapping[str, Any]) -> str:
 # Figures
 
 _SWEEP_FIGURES = {
-    # stem: (index, y label, unit, four wheels?, title)
+    # stem: (index, y label in the seed's words, four wheels?, title); units from the registry
     "fig03_suspension_displacement": ("stroke_rms_m", "RMS suspension displacement "
-                                      r"$x_2-x_1$", "m", False,
+                                      r"$x_2-x_1$", False,
                                       "Fig. 3: suspension displacement (per corner)"),
     "fig04_suspension_velocity": ("suspension_velocity_rms_m_s", "RMS suspension velocity "
-                                  r"$\dot x_2-\dot x_1$", "m/s", False,
+                                  r"$\dot x_2-\dot x_1$", False,
                                   "Fig. 4: suspension velocity (per corner)"),
-    "fig05_power_four_wheels": ("power_mechanical_W", "mean power, four shock absorbers", "W",
+    "fig05_power_four_wheels": ("power_mechanical_W", "mean power, four shock absorbers",
                                 True, "Fig. 5: power potential (four wheels)"),
     "fig06_ride_comfort": ("comfort_weighted_rms_m_s2", "weighted RMS body acceleration",
-                           "m/s²", False, "Fig. 6: ride comfort (per corner)"),
-    "fig07_road_handling": ("handling_rms", "RMS dynamic / static tyre load", "-", False,
+                           False, "Fig. 6: ride comfort (per corner)"),
+    "fig07_road_handling": ("handling_rms", "RMS dynamic / static tyre load", False,
                             "Fig. 7: road handling (per corner)"),
 }
+
+
+def _axis_unit(index: str) -> str:
+    """The registry's unit of ``index`` as printed on an axis (m/s^2 -> m/s²)."""
+    return unit_of(index).replace("^2", "²")
 _CONVENTION_COLOR = {"zuo2013": "k", "iso8608": "tab:blue"}
 _CLAIM = "tab:orange"
 
@@ -857,7 +857,8 @@ def _sweep_series(sweep: SpeedSweep, index: str, factor: float, *, color: str = 
 
 
 def _speed_figure(stem: str, sweep: SpeedSweep, v: Mapping[str, Any]) -> Any:
-    index, name, unit, four, title = _SWEEP_FIGURES[stem]
+    index, name, four, title = _SWEEP_FIGURES[stem]
+    unit = _axis_unit(index)
     factor = 4.0 if four else 1.0
     series = _sweep_series(sweep, index, factor)
     if stem == "fig06_ride_comfort":
@@ -884,11 +885,12 @@ def _conventions_figure(stem: str, sweeps: Mapping[str, SpeedSweep], v: Mapping[
                         ) -> Any:
     base = stem.removesuffix("_conventions")
     if base == "fig18_power_one_absorber":
-        index, name, unit, factor = "power_mechanical_W", "mean power, one shock absorber", \
-            "W", 1.0
+        index, name, factor = "power_mechanical_W", "mean power, one shock absorber", 1.0
+        unit = _axis_unit(index)
         title = "Fig. 18 theory: seed convention (black) vs ISO 8608 (blue)"
     else:
-        index, name, unit, four, title = _SWEEP_FIGURES[base]
+        index, name, four, title = _SWEEP_FIGURES[base]
+        unit = _axis_unit(index)
         factor = 4.0 if four else 1.0
         title = title.split(":")[0] + (", Eq. 7 weighting" if index.startswith("comfort")
                                        else "") + ": seed convention (black) vs ISO 8608 (blue)"
@@ -908,7 +910,7 @@ def _conventions_figure(stem: str, sweeps: Mapping[str, SpeedSweep], v: Mapping[
 
 def _sensitivity_figure(parameter: str, sens: Sensitivity, v: Mapping[str, Any]) -> Any:
     what, stem = _PARAMETERS[parameter]
-    series = [rp.Series(sens.normalised[k], _INDEX_LABELS[k], linestyle=_INDEX_STYLES[k][0],
+    series = [rp.Series(sens.normalised[k], label_of(k), linestyle=_INDEX_STYLES[k][0],
                         color=_INDEX_STYLES[k][1]) for k in _SENSITIVITY_INDICES]
     number = stem[3:5].lstrip("0")
     fig, ax = rp.sensitivity_figure(
@@ -1200,9 +1202,21 @@ def run_from_args(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m studies.zuo2013 --out DIR [...]``: the same as ``regenopt reproduce zuo2013``.
 
+    Parses the study's own options (:func:`add_arguments`) and runs :func:`run_from_args`;
+    the library never calls the CLI.
+
     Returns the exit status (2 with a one-line message for bad input).
     """
-    from ..cli import main as cli_main
-
-    args = list(sys.argv[1:] if argv is None else argv)
-    return cli_main(["reproduce", "zuo2013", *args])
+    parser = OneLineParser(prog="python -m studies.zuo2013",
+                           description=(__doc__ or "zuo2013").split("\n")[0])
+    add_arguments(parser)
+    args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
+    try:
+        return run_from_args(args)
+    except RegenoptError as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a path that cannot be read or written (--out)
+        where = f": {exc.filename!r}" if exc.filename else ""
+        print(f"{parser.prog}: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
