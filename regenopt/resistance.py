@@ -94,8 +94,9 @@ import scipy.optimize
 
 from .analytic import optimal_load_resistance
 from .errors import ParameterError
-from .h2 import Performance, evaluate
-from .params import QuarterCar, Transducer, _read_table, check_number
+from .h2 import FrozenMapping, Performance, evaluate
+from .indices import REGISTRY, index_spec
+from .params import HalfCar, QuarterCar, Transducer, _read_table, check_number
 from .road import Road
 from .units import kmh, mph, to_mph
 
@@ -118,18 +119,29 @@ __all__ = [
     "ResistanceAnalysis",
     "inductance_departure",
     "InductanceDeparture",
+    "select_axle_resistances",
+    "AxleResistanceChoice",
+    "COMFORT_AT_CG",
 ]
 
-#: Limit name -> (Limits field, index of :data:`regenopt.h2.INDEX_UNITS`, factor, meaning, unit).
+#: Limit name -> (Limits field, index of the registry (:mod:`regenopt.indices`), factor,
+#: meaning of the limited quantity, its unit). The unit is the index's registry unit.
+def _corner_spec(index: str) -> Any:
+    """The registry's declaration of a per-corner index (the quarter car's keys)."""
+    return REGISTRY[f"corner:{index}"]
+
+
 LIMITS: dict[str, tuple[str, str, float, str, str]] = {
-    "comfort": ("max_comfort", "comfort_weighted_rms_m_s2", 1.0,
-                "weighted RMS body acceleration", "m/s^2"),
-    "handling": ("max_handling", "handling_rms", 1.0,
-                 "RMS dynamic/static tyre load", "-"),
-    "stroke_3sigma": ("max_stroke_3sigma", "stroke_rms_m", 3.0,
-                      "3 sigma suspension stroke", "m"),
-    "current_rms": ("max_current_rms", "current_rms_A", 1.0, "RMS coil current", "A"),
-    "voltage_rms": ("max_voltage_rms", "voltage_rms_V", 1.0, "RMS load voltage", "V"),
+    name: (fld, index, factor, meaning, _corner_spec(index).unit)
+    for name, fld, index, factor, meaning in (
+        ("comfort", "max_comfort", "comfort_weighted_rms_m_s2", 1.0,
+         "weighted RMS body acceleration"),
+        ("handling", "max_handling", "handling_rms", 1.0, "RMS dynamic/static tyre load"),
+        ("stroke_3sigma", "max_stroke_3sigma", "stroke_rms_m", 3.0,
+         "3 sigma suspension stroke"),
+        ("current_rms", "max_current_rms", "current_rms_A", 1.0, "RMS coil current"),
+        ("voltage_rms", "max_voltage_rms", "voltage_rms_V", 1.0, "RMS load voltage"),
+    )
 }
 
 _XTOL_ROOT = 1e-12   # limit crossings, in u = ln R_e
@@ -490,11 +502,14 @@ def _check_bounds(bounds: tuple[float, float] | None, transducer: Transducer
     return (lo, hi)
 
 
-#: How an index scales with the road intensity q at fixed R_e and road cutoff: the model is
-#: linear in the road input, so every mean square is proportional to q.
-_Q_EXPONENT = {"power_electrical_W": 1.0, "power_mechanical_W": 1.0,
-               "comfort_weighted_rms_m_s2": 0.5, "handling_rms": 0.5, "stroke_rms_m": 0.5,
-               "current_rms_A": 0.5, "voltage_rms_V": 0.5}
+def _q_exponent(index: str) -> float:
+    """How ``index`` scales with the road intensity q at fixed R_e and road cutoff (from the
+    registry: the model is linear in the road input, so every mean square is proportional
+    to q)."""
+    exponent = index_spec(index).q_exponent
+    if exponent is None:
+        raise ParameterError(f"index {index!r} is no power law of the road intensity")
+    return exponent
 
 
 class _Evaluator:
@@ -503,7 +518,7 @@ class _Evaluator:
     The search itself needs the power and the limited indices only. The model is linear in the
     road input, so for a given road cutoff one evaluation at a reference intensity q_ref gives
     them in every condition exactly, as q/q_ref (powers) or √(q/q_ref) (RMS values)
-    (:data:`_Q_EXPONENT`; checked against full evaluations in the tests). The full
+    (:func:`_q_exponent`, from the registry; checked against full evaluations in the tests). The full
     :class:`~regenopt.h2.Performance` of a condition (:meth:`performance`) is evaluated
     directly. Selections over a mix, its conditions and a sweep share one evaluator.
     """
@@ -530,7 +545,7 @@ class _Evaluator:
                         weighting=self.weighting)
 
     def value(self, u: float, condition: OperatingCondition, index: str) -> float | None:
-        """Index ``index`` (a key of :data:`_Q_EXPONENT`) in ``condition`` at R_e = e^u."""
+        """Index ``index`` (a power law of q, :func:`_q_exponent`) in ``condition`` at e^u."""
         cutoff = condition.road.cutoff
         key = (round(float(u), 13), cutoff)
         if key not in self._base:
@@ -541,7 +556,7 @@ class _Evaluator:
         if v is None:
             return None
         ratio = condition.intensity / base.road_intensity_q
-        return float(v) * ratio ** _Q_EXPONENT[index]
+        return float(v) * ratio ** _q_exponent(index)
 
     def performance(self, u: float, condition: OperatingCondition) -> Performance:
         """Every index of ``condition`` at R_e = e^u, from its own model evaluation."""
@@ -1043,15 +1058,23 @@ def power_optimal_resistance(vehicle: QuarterCar, transducer: Transducer, road: 
 # sweeps
 
 
-#: Curves a sweep holds: index key -> (label, unit).
+#: Curves a sweep holds, key -> (index of the registry, factor): indices under their own
+#: key, and 3 x stroke_rms_m as ``stroke_3sigma_m``.
+_SWEEP_SOURCES: dict[str, tuple[str, float]] = {
+    "power_electrical_W": ("power_electrical_W", 1.0),
+    "efficiency": ("efficiency", 1.0),
+    "comfort_weighted_rms_m_s2": ("comfort_weighted_rms_m_s2", 1.0),
+    "handling_rms": ("handling_rms", 1.0),
+    "stroke_3sigma_m": ("stroke_rms_m", 3.0),
+    "current_rms_A": ("current_rms_A", 1.0),
+    "voltage_rms_V": ("voltage_rms_V", 1.0),
+}
+
+#: Curves a sweep holds: key -> (label, unit), labels and units from the index registry.
 SWEEP_CURVES: dict[str, tuple[str, str]] = {
-    "power_electrical_W": ("electrical power", "W"),
-    "efficiency": ("efficiency", "-"),
-    "comfort_weighted_rms_m_s2": ("weighted RMS body acceleration", "m/s^2"),
-    "handling_rms": ("RMS dynamic/static tyre load", "-"),
-    "stroke_3sigma_m": ("3 sigma stroke", "m"),
-    "current_rms_A": ("RMS coil current", "A"),
-    "voltage_rms_V": ("RMS load voltage", "V"),
+    key: (_corner_spec(index).label if factor == 1.0
+          else f"{factor:g} x {_corner_spec(index).label}", _corner_spec(index).unit)
+    for key, (index, factor) in _SWEEP_SOURCES.items()
 }
 
 
@@ -1129,11 +1152,9 @@ def _sweep(evaluator: _Evaluator, mix: OperatingMix, limits: Limits | None, limi
         p_e = problem.power(u)
         rows["power_electrical_W"].append(p_e)
         rows["efficiency"].append(p_e / problem.expected("power_mechanical_W", u))
-        for key, index, factor in (("comfort_weighted_rms_m_s2", "comfort_weighted_rms_m_s2", 1.0),
-                                   ("handling_rms", "handling_rms", 1.0),
-                                   ("stroke_3sigma_m", "stroke_rms_m", 3.0),
-                                   ("current_rms_A", "current_rms_A", 1.0),
-                                   ("voltage_rms_V", "voltage_rms_V", 1.0)):
+        for key, (index, factor) in _SWEEP_SOURCES.items():
+            if key in ("power_electrical_W", "efficiency"):
+                continue
             values = [evaluator.value(u, mix.conditions[k], index) for k in problem.checked]
             rows[key].append(math.nan if values[0] is None else factor * max(values))
         feasible.append(all(problem.feasible(u).values()))
@@ -1374,3 +1395,607 @@ def inductance_departure(vehicle: QuarterCar, transducer: Transducer, road: Road
         power_loss_fraction=_readonly(1.0 - cf_a / p_a),
         condition=OperatingCondition(road=road, speed=speed), transducer=transducer)
 
+
+
+# ---------------------------------------------------------------------------------------------
+# one R_e per axle (half car)
+
+#: Limit names on the half car: per-corner limits are checked at every corner
+#: (``front.stroke_3sigma``, ``rear.stroke_3sigma``); the comfort limit at the CG
+#: (``comfort``) or at a named body point (``driver.comfort``).
+COMFORT_AT_CG = "cg"
+
+_ACTIVE = 1e-7       # a limit whose margin is within this (relative) of zero binds
+_FEAS_TOL = 1e-9     # margins up to this count as met (the optimiser lands on the boundary)
+_FD_GRAD = 1e-6      # central-difference step (in u) of the gradients given to SLSQP
+
+
+def _axle_transducers(vehicle: HalfCar, transducer: Any) -> dict[str, Transducer]:
+    if isinstance(transducer, Mapping):
+        if set(transducer) != set(vehicle.corner_names):
+            raise ParameterError("per-axle transducers need exactly the keys "
+                                 f"{', '.join(vehicle.corner_names)}; got "
+                                 f"{', '.join(sorted(map(str, transducer))) or 'none'}")
+        items = {c: transducer[c] for c in vehicle.corner_names}
+    else:
+        items = {c: transducer for c in vehicle.corner_names}
+    for c, t in items.items():
+        if not isinstance(t, Transducer):
+            raise ParameterError(f"the load resistance is chosen for a Transducer; got "
+                                 f"{type(t).__name__} at the {c} axle")
+    return {c: t if t.R_e is None else t.with_load(None) for c, t in items.items()}
+
+
+def _axle_bounds(bounds: Any, transducers: Mapping[str, Transducer]
+                 ) -> dict[str, tuple[float, float]]:
+    if isinstance(bounds, Mapping):
+        if set(bounds) != set(transducers):
+            raise ParameterError("per-axle bounds need exactly the keys "
+                                 f"{', '.join(transducers)}; got "
+                                 f"{', '.join(sorted(map(str, bounds))) or 'none'}")
+        return {c: _check_bounds(bounds[c], t) for c, t in transducers.items()}
+    return {c: _check_bounds(bounds, t) for c, t in transducers.items()}
+
+
+def _check_comfort_at(vehicle: HalfCar, comfort_at: str | None) -> str:
+    points = list(vehicle.point_positions)
+    if comfort_at is None:
+        return "driver" if "driver" in points else COMFORT_AT_CG
+    if comfort_at != COMFORT_AT_CG and comfort_at not in points:
+        raise ParameterError(f"comfort_at must be {COMFORT_AT_CG!r} (the CG) or a body point "
+                             f"of the vehicle ({', '.join(points) or 'none'}); got "
+                             f"{comfort_at!r}")
+    return comfort_at
+
+
+class _AxleEvaluator:
+    """Vehicle indices of the half car with loads e^u (u per axle) in a condition (internal).
+
+    The wheelbase delay (a + b)/V depends on the speed, so one reference evaluation per
+    (speed, road cutoff) at q_ref gives every condition of that speed exactly (mean squares
+    are proportional to q); the full :class:`~regenopt.h2.VehiclePerformance` of a condition is
+    evaluated directly.
+    """
+
+    def __init__(self, vehicle: HalfCar, transducer: Any, weighting: str | None) -> None:
+        if not isinstance(vehicle, HalfCar):
+            raise ParameterError(f"vehicle must be a HalfCar; got {type(vehicle).__name__}")
+        self.vehicle = vehicle
+        self.corners: tuple[str, ...] = tuple(vehicle.corner_names)
+        self.transducers = _axle_transducers(vehicle, transducer)
+        self.weighting = weighting
+        self._base: dict[Any, tuple[dict[str, float | None], float]] = {}
+        self._full: dict[Any, Any] = {}
+        self.evaluations = 0
+
+    def _suspension(self, u: Sequence[float]) -> dict[str, Transducer]:
+        return {c: self.transducers[c].with_load(math.exp(float(x)))
+                for c, x in zip(self.corners, u)}
+
+    @staticmethod
+    def _key(u: Sequence[float]) -> tuple[float, ...]:
+        return tuple(round(float(x), 13) for x in u)
+
+    def value(self, u: Sequence[float], condition: OperatingCondition, name: str
+              ) -> float | None:
+        """Flat index ``name`` (``power_electrical_W``, ``front.stroke_rms_m``, ...)."""
+        key = (self._key(u), condition.road.cutoff, condition.speed)
+        if key not in self._base:
+            self.evaluations += 1
+            perf = evaluate(self.vehicle, self._suspension(u),
+                            Road.iso8608(1e-4, cutoff=condition.road.cutoff), condition.speed,
+                            weighting=self.weighting)
+            self._base[key] = (perf.flat(), perf.road_intensity_q)
+        flat, q_ref = self._base[key]
+        if name not in flat:
+            raise ParameterError(f"index {name!r} is not an index of this vehicle; indices: "
+                                 f"{', '.join(flat)}")
+        v = flat[name]
+        if v is None:
+            return None
+        return float(v) * (condition.intensity / q_ref) ** _q_exponent(name)
+
+    def performance(self, u: Sequence[float], condition: OperatingCondition) -> Any:
+        """Every index of ``condition`` at the loads e^u, from its own model evaluation."""
+        key = (self._key(u), condition)
+        if key not in self._full:
+            self.evaluations += 1
+            self._full[key] = evaluate(self.vehicle, self._suspension(u), condition.road,
+                                       condition.speed, weighting=self.weighting)
+        return self._full[key]
+
+
+class _AxleProblem:
+    """Total electrical power of the two axles and the limit margins (internal)."""
+
+    def __init__(self, evaluator: _AxleEvaluator, mix: OperatingMix, limits: Limits,
+                 limits_in: str, comfort_at: str | None) -> None:
+        if limits_in not in ("every", "worst"):
+            raise ParameterError(f"limits_in must be 'every' or 'worst'; got {limits_in!r}")
+        if not isinstance(limits, Limits):
+            raise ParameterError(f"limits must be a Limits; got {type(limits).__name__}")
+        if not isinstance(mix, OperatingMix):
+            raise ParameterError(f"mix must be an OperatingMix; got {type(mix).__name__}")
+        if limits.max_comfort is not None and evaluator.weighting is None:
+            raise ParameterError("a comfort limit (max_comfort) needs a comfort weighting; "
+                                 "got weighting=None")
+        self.evaluator = evaluator
+        self.corners = evaluator.corners
+        self.comfort_at = _check_comfort_at(evaluator.vehicle, comfort_at)
+        self.mix = mix
+        self.limits_in = limits_in
+        self.limits = limits.active()
+        self.shares = mix.time_shares()
+        q = [c.intensity for c in mix.conditions]
+        self.checked = (tuple(range(len(q))) if limits_in == "every"
+                        else (int(np.argmax(q)),))
+        # (instance name, limit name, flat index, factor)
+        self.instances: list[tuple[str, str, str, float]] = []
+        for name in self.limits:
+            _, index, factor, _, _ = LIMITS[name]
+            if name == "comfort":
+                at = "" if self.comfort_at == COMFORT_AT_CG else f"{self.comfort_at}."
+                self.instances.append((f"{at}{name}", name, f"{at}{index}", factor))
+            else:
+                self.instances += [(f"{c}.{name}", name, f"{c}.{index}", factor)
+                                   for c in self.corners]
+        self._spec = {inst: (name, flat, factor) for inst, name, flat, factor in self.instances}
+
+    @property
+    def evaluations(self) -> int:
+        return self.evaluator.evaluations
+
+    @property
+    def names(self) -> list[str]:
+        return [inst for inst, _, _, _ in self.instances]
+
+    def limit_of(self, inst: str) -> float:
+        return self.limits[self._spec[inst][0]]
+
+    def expected(self, index: str, u: Sequence[float]) -> float:
+        return float(self.shares @ [self.evaluator.value(u, c, index)
+                                    for c in self.mix.conditions])
+
+    def power(self, u: Sequence[float]) -> float:
+        """Expected (time-weighted) total electrical power of the vehicle [W]."""
+        return self.expected("power_electrical_W", u)
+
+    def worst(self, inst: str, u: Sequence[float]) -> tuple[float, int]:
+        name, flat, factor = self._spec[inst]
+        values = []
+        for k in self.checked:
+            v = self.evaluator.value(u, self.mix.conditions[k], flat)
+            if v is None:
+                raise ParameterError(f"limit {inst!r} ({LIMITS[name][3]}) needs index "
+                                     f"{flat!r}, which this evaluation lacks")
+            values.append(factor * v)
+        j = int(np.argmax(values))
+        return values[j], self.checked[j]
+
+    def margin(self, inst: str, u: Sequence[float]) -> float:
+        return self.worst(inst, u)[0] / self.limit_of(inst) - 1.0
+
+    def margins(self, u: Sequence[float]) -> np.ndarray:
+        return np.array([self.margin(n, u) for n in self.names], dtype=float)
+
+
+def _gradient(fun: Callable[[np.ndarray], float], u: np.ndarray, lo: np.ndarray,
+              hi: np.ndarray, h: float = _FD_GRAD) -> np.ndarray:
+    """Central differences of ``fun`` at ``u`` (one-sided at the box)."""
+    g = np.zeros(len(u))
+    for i in range(len(u)):
+        e = np.zeros(len(u))
+        e[i] = h
+        a, b = np.clip(u - e, lo, hi), np.clip(u + e, lo, hi)
+        g[i] = (fun(b) - fun(a)) / (b[i] - a[i])
+    return g
+
+
+def _maximise_axles(problem: _AxleProblem, start: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                    scale: float, constrained: bool) -> np.ndarray:
+    """SLSQP on u = ln R_e per axle from ``start`` (a grid point), then Newton steps on
+    central differences at an interior maximum where no limit binds."""
+
+    def objective(u: np.ndarray) -> float:
+        return -problem.power(u) / scale
+
+    constraints = []
+    if constrained:
+        for inst in problem.names:
+            constraints.append({
+                "type": "ineq",
+                "fun": lambda u, n=inst: -problem.margin(n, u),
+                "jac": lambda u, n=inst: -_gradient(lambda v: problem.margin(n, v), u, lo, hi),
+            })
+    res = scipy.optimize.minimize(
+        objective, start, jac=lambda u: _gradient(objective, u, lo, hi), method="SLSQP",
+        bounds=list(zip(lo, hi)), constraints=constraints,
+        options={"ftol": 1e-15, "maxiter": 200})
+    u = np.clip(np.asarray(res.x, dtype=float), lo, hi)
+    start = np.asarray(start, dtype=float)
+    if constrained and problem.names and problem.margins(u).max() > _FEAS_TOL:
+        # SLSQP meets its constraints only to its own tolerance: go back along the segment
+        # from the (feasible) start to the first limit crossing, to |dt| <= 1e-14
+        def worst(t: float) -> float:
+            return float(problem.margins(start + t * (u - start)).max())
+
+        if worst(0.0) <= 0.0:
+            t = scipy.optimize.brentq(worst, 0.0, 1.0, xtol=1e-14)
+            while worst(t) > 0.0 and t > 0.0:
+                t = max(t - 1e-14, 0.0)
+            u = start + t * (u - start)
+    ok = not constrained or not problem.names or problem.margins(u).max() <= _FEAS_TOL
+    if not (ok and problem.power(u) >= problem.power(start)):
+        u = start
+    # Newton polish (as in the one-dimensional search: comparing values pins a flat maximum
+    # only to about 1e-6): Newton-KKT steps on central differences, the limits that bind
+    # (margin within _ACTIVE of zero) held as equalities, the rest of the box interior
+    return _polish_axles(problem, u, lo, hi, constrained)
+
+
+def _polish_axles(problem: _AxleProblem, u: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                  constrained: bool) -> np.ndarray:
+    names = problem.names if constrained else []
+    h = _FD_STEP
+    if np.any(u - lo <= 3 * h) or np.any(hi - u <= 3 * h):
+        return u  # on (or next to) the box: leave SLSQP's answer
+    margins = problem.margins(u) if names else np.zeros(0)
+    active = [n for n, m in zip(names, margins) if m >= -_ACTIVE]
+    if len(active) > len(u):
+        return u
+    for _ in range(5):
+        p = {(i, j): problem.power(u + h * np.array([i, j])) for i in (-1, 0, 1)
+             for j in (-1, 0, 1)}
+        g = np.array([p[1, 0] - p[-1, 0], p[0, 1] - p[0, -1]]) / (2 * h)
+        H = np.array([[p[1, 0] - 2 * p[0, 0] + p[-1, 0],
+                       (p[1, 1] - p[1, -1] - p[-1, 1] + p[-1, -1]) / 4.0],
+                      [0.0, p[0, 1] - 2 * p[0, 0] + p[0, -1]]]) / h**2
+        H[1, 0] = H[0, 1]
+        k = len(active)
+        J = np.array([_gradient(lambda v, n=n: problem.margin(n, v), u, lo, hi)
+                      for n in active]).reshape(k, len(u))
+        c = np.array([problem.margin(n, u) for n in active])
+        K = np.block([[H, J.T], [J, np.zeros((k, k))]])
+        try:
+            sol = np.linalg.solve(K, np.concatenate([-g, -c]))
+        except np.linalg.LinAlgError:
+            break
+        step = sol[:len(u)]
+        if not np.all(np.isfinite(step)) or np.max(np.abs(step)) > h:
+            break
+        trial = u + step
+        if names and problem.margins(trial).max() > _FEAS_TOL:
+            break
+        if problem.power(trial) < problem.power(u) - 1e-9 * abs(problem.power(u)):  # noise
+            break
+        u = trial
+        if np.max(np.abs(step)) < 1e-12:
+            break
+    return u
+
+
+@dataclass(frozen=True)
+class AxleResistanceChoice:
+    """One load resistance per axle of a half car and everything needed to trust it.
+
+    Attributes
+    ----------
+    load_resistance_ohm : mapping of str to float, or None
+        Chosen R_e per axle, ``{"front": .., "rear": ..}`` [Ohm]; None when infeasible.
+    feasible : bool
+    binding_constraint : str or None
+        The limit the answer sits on, named with its corner (``rear.stroke_3sigma``) or body
+        point (``driver.comfort``; ``comfort`` at the CG); the most active one when several bind.
+    binding_constraints : tuple of str
+        Every limit that binds at the answer.
+    binding_condition : str or None
+        Label of the condition where ``binding_constraint`` binds.
+    power_electrical_W : float or None
+        Expected (time-weighted) total electrical power of the vehicle's axles [W].
+    corner_power_electrical_W : mapping of str to float, or None
+        The same per axle [W].
+    efficiency : float or None
+        Expected total electrical power / expected total mechanical power [-].
+    energy_per_km_Wh : float or None
+        Electrical energy per km driven, both axles [Wh/km].
+    performances : tuple of VehiclePerformance
+        Every index in every condition at the answer (empty if infeasible).
+    limit_values : tuple of (limit, worst value, limit value, condition label)
+        Each active limit at every corner (or point) at the answer.
+    conflicting_limits : tuple of tuple of str
+        When infeasible: the smallest sets of limits no grid point satisfies together.
+    best_attainable : tuple of (limit, smallest worst value on the grid, {axle: R_e [Ohm]})
+    unconstrained_ohm : mapping of str to float
+        Power optimum over the box without limits [Ohm]; ``unconstrained_power_W`` its power.
+    closed_form_ohm : mapping of str to float
+        :func:`closed_form_resistance` of each axle's transducer [Ohm].
+    at_range_bound : bool
+        The answer is on the box where the power still grows outward: widen ``bounds``.
+    bounds : mapping of str to (float, float)
+        Search range per axle [Ohm]; ``n_grid`` points per axle; ``evaluations``.
+    grid_ohm : tuple of numpy.ndarray
+        The coarse grid of each axle [Ohm] (front, rear).
+    grid_power_W, grid_feasible : numpy.ndarray
+        Expected total electrical power [W] and every-limit-met flags on the grid,
+        indexed [front, rear] (read-only).
+    vehicle, transducers, mix, limits, limits_in, weighting, comfort_at
+        The inputs (transducers without load).
+    """
+
+    load_resistance_ohm: Mapping[str, float] | None
+    feasible: bool
+    binding_constraint: str | None
+    binding_constraints: tuple[str, ...]
+    binding_condition: str | None
+    power_electrical_W: float | None
+    corner_power_electrical_W: Mapping[str, float] | None
+    efficiency: float | None
+    energy_per_km_Wh: float | None
+    performances: tuple[Any, ...]
+    limit_values: tuple[tuple[str, float, float, str], ...]
+    conflicting_limits: tuple[tuple[str, ...], ...]
+    best_attainable: tuple[tuple[str, float, Mapping[str, float]], ...]
+    unconstrained_ohm: Mapping[str, float]
+    unconstrained_power_W: float
+    closed_form_ohm: Mapping[str, float]
+    at_range_bound: bool
+    bounds: Mapping[str, tuple[float, float]]
+    n_grid: int
+    evaluations: int
+    grid_ohm: tuple[np.ndarray, ...]
+    grid_power_W: np.ndarray
+    grid_feasible: np.ndarray
+    vehicle: HalfCar
+    transducers: Mapping[str, Transducer]
+    mix: OperatingMix
+    limits: Limits
+    limits_in: str
+    weighting: str | None
+    comfort_at: str
+
+    @property
+    def performance(self) -> Any:
+        """The performance of a single-condition choice (first condition of a mix)."""
+        return self.performances[0] if self.performances else None
+
+    def summary(self) -> str:
+        """A few lines for a terminal."""
+        lines = []
+        if self.feasible:
+            r = self.load_resistance_ohm
+            per = self.corner_power_electrical_W
+            lines.append("load resistances R_e = " + ", ".join(
+                f"{r[c]:.6g} Ohm ({c})" for c in r) + f": electrical power "
+                f"{self.power_electrical_W:.5g} W (" + " + ".join(
+                f"{c} {per[c]:.5g} W" for c in per) + f"), efficiency {self.efficiency:.4f}")
+            if self.binding_constraint:
+                where = (f" in {self.binding_condition}" if len(self.mix.conditions) > 1
+                         else "")
+                lines.append("binding constraint: " + ", ".join(
+                    f"{n} ({LIMITS[n.rsplit('.', 1)[-1]][3]})"
+                    for n in self.binding_constraints) + where)
+            elif self.limits.active():
+                lines.append("binding constraint: none (the power optimum meets every limit)")
+        else:
+            lines.append("no pair of load resistances in " + ", ".join(
+                f"{lo:.4g}-{hi:.4g} Ohm ({c})" for c, (lo, hi) in self.bounds.items())
+                + " meets the limits")
+            lines.append("conflicting limits: " + "; ".join(
+                " + ".join(s) for s in self.conflicting_limits))
+            for name, value, at in self.best_attainable:
+                unit = LIMITS[name.rsplit(".", 1)[-1]][4]
+                lines.append(f"  {name}: at best {value:.5g} {unit} (R_e = " + ", ".join(
+                    f"{at[c]:.4g} Ohm {c}" for c in at) + ")")
+        if self.at_range_bound:
+            lines.append("warning: the answer is at the end of the search range; widen bounds")
+        lines.append("unconstrained power optimum: R_e = " + ", ".join(
+            f"{self.unconstrained_ohm[c]:.6g} Ohm ({c})" for c in self.unconstrained_ohm)
+            + f", {self.unconstrained_power_W:.5g} W; closed form (L = 0): " + ", ".join(
+            f"{self.closed_form_ohm[c]:.6g} Ohm ({c})" for c in self.closed_form_ohm))
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready record: ``load_resistance_ohm`` is ``{"front": .., "rear": ..}``."""
+        perf = self.performance
+        return {
+            "load_resistance_ohm": (None if self.load_resistance_ohm is None
+                                    else dict(self.load_resistance_ohm)),
+            "power_electrical_W": self.power_electrical_W,
+            "corner_power_electrical_W": (None if self.corner_power_electrical_W is None
+                                          else dict(self.corner_power_electrical_W)),
+            "efficiency": self.efficiency,
+            "binding_constraint": self.binding_constraint,
+            "binding_constraints": list(self.binding_constraints),
+            "binding_condition": self.binding_condition,
+            "feasible": self.feasible,
+            "energy_per_km_Wh": self.energy_per_km_Wh,
+            "indices": perf.as_dict() if perf is not None and len(self.performances) == 1
+            else None,
+            "per_condition": [{"label": c.label, **p.as_dict()}
+                              for c, p in zip(self.mix.conditions, self.performances)],
+            "limit_values": [{"limit": n, "value": v, "max": m, "condition": c,
+                              "unit": LIMITS[n.rsplit(".", 1)[-1]][4]}
+                             for n, v, m, c in self.limit_values],
+            "conflicting_limits": [list(s) for s in self.conflicting_limits],
+            "best_attainable": [{"limit": n, "value": v, "at_load_resistance_ohm": dict(r)}
+                                for n, v, r in self.best_attainable],
+            "unconstrained": {"load_resistance_ohm": dict(self.unconstrained_ohm),
+                              "power_electrical_W": self.unconstrained_power_W},
+            "closed_form_load_resistance_ohm": dict(self.closed_form_ohm),
+            "closed_form_note": "sqrt(R^2 + R M^2 k_e k_t/(c_p + c_0)), exact for L = 0 "
+                                "(a quarter car's optimum; the half car's axles interact "
+                                "through the body)",
+            "at_range_bound": self.at_range_bound,
+            "search": {"bounds_ohm": {c: list(b) for c, b in self.bounds.items()},
+                       "n_grid": self.n_grid, "evaluations": self.evaluations,
+                       "variable": "ln R_e per axle",
+                       "method": "grid, then SLSQP from the best feasible grid point"},
+            "limits": self.limits.describe(),
+            "limits_apply": "per corner (stroke, current, voltage, handling); comfort at "
+                            + ("the CG" if self.comfort_at == COMFORT_AT_CG
+                               else f"the body point {self.comfort_at!r}"),
+            "comfort_at": self.comfort_at,
+            "limits_in": self.limits_in,
+            "weighting": self.weighting,
+            "mix": self.mix.describe(),
+            "vehicle": asdict(self.vehicle),
+            "transducer": {c: asdict(t) for c, t in self.transducers.items()},
+            "per": "vehicle",
+        }
+
+
+def _solve_axles(problem: _AxleProblem, bounds: Mapping[str, tuple[float, float]],
+                 n_grid: int) -> AxleResistanceChoice:
+    corners = problem.corners
+    lo = np.array([math.log(bounds[c][0]) for c in corners])
+    hi = np.array([math.log(bounds[c][1]) for c in corners])
+    axes = [np.linspace(lo[i], hi[i], n_grid) for i in range(len(corners))]
+    points = [np.array([a, b]) for a in axes[0] for b in axes[1]]
+    power = np.array([problem.power(u) for u in points])
+    names = problem.names
+    margins = (np.array([problem.margins(u) for u in points]) if names
+               else np.zeros((len(points), 0)))
+    ok = np.all(margins <= 0.0, axis=1)
+    scale = max(float(np.max(np.abs(power))), 1e-300)
+    u_free = _maximise_axles(problem, points[int(np.argmax(power))], lo, hi, scale,
+                             constrained=False)
+    r_of = lambda u: {c: math.exp(float(x)) for c, x in zip(corners, u)}  # noqa: E731
+    best_att = []
+    for j, n in enumerate(names):
+        k = int(np.argmin(margins[:, j]))
+        best_att.append((n, float((margins[k, j] + 1.0) * problem.limit_of(n)),
+                         FrozenMapping(r_of(points[k]))))
+    grid_power = power.reshape(n_grid, n_grid)
+    grid_ok = ok.reshape(n_grid, n_grid)
+    for a in (grid_power, grid_ok):
+        a.setflags(write=False)
+    common = dict(
+        best_attainable=tuple(best_att),
+        unconstrained_ohm=FrozenMapping(r_of(u_free)),
+        unconstrained_power_W=problem.power(u_free),
+        closed_form_ohm=FrozenMapping({c: closed_form_resistance(problem.evaluator.transducers[c])
+                                       for c in corners}),
+        bounds=FrozenMapping(dict(bounds)), n_grid=n_grid,
+        grid_ohm=tuple(_readonly(np.exp(a)) for a in axes), grid_power_W=grid_power,
+        grid_feasible=grid_ok, vehicle=problem.evaluator.vehicle,
+        transducers=FrozenMapping(problem.evaluator.transducers), mix=problem.mix,
+        limits=Limits(**{LIMITS[n][0]: v for n, v in problem.limits.items()}),
+        limits_in=problem.limits_in, weighting=problem.evaluator.weighting,
+        comfort_at=problem.comfort_at,
+    )
+    if not ok.any():
+        found: list[tuple[str, ...]] = []
+        for size in range(1, len(names) + 1):
+            for subset in itertools.combinations(range(len(names)), size):
+                if any(set(f) <= set(names[i] for i in subset) for f in found):
+                    continue
+                if not np.any(np.all(margins[:, list(subset)] <= 0.0, axis=1)):
+                    found.append(tuple(names[i] for i in subset))
+            if found:
+                break
+        return AxleResistanceChoice(
+            load_resistance_ohm=None, feasible=False, binding_constraint=None,
+            binding_constraints=(), binding_condition=None, power_electrical_W=None,
+            corner_power_electrical_W=None, efficiency=None, energy_per_km_Wh=None,
+            performances=(), limit_values=(), conflicting_limits=tuple(found),
+            at_range_bound=False, evaluations=problem.evaluations, **common)
+    feasible_idx = np.flatnonzero(ok)
+    start = points[int(feasible_idx[np.argmax(power[feasible_idx])])]
+    u = _maximise_axles(problem, start, lo, hi, scale, constrained=True)
+    m = problem.margins(u) if names else np.zeros(0)
+    active = [names[j] for j in np.argsort(-m) if m[j] >= -_ACTIVE]
+    binding = active[0] if active else None
+    mix = problem.mix
+    perfs = tuple(problem.evaluator.performance(u, c) for c in mix.conditions)
+    shares = problem.shares
+    p_e = float(shares @ [p.power_electrical_W for p in perfs])
+    p_m = float(shares @ [p.power_mechanical_W for p in perfs])
+    per_corner = {c: float(shares @ [p.corners[c].power_electrical_W for p in perfs])
+                  for c in corners}
+    limit_values = []
+    for n in names:
+        _, flat, factor = problem._spec[n]
+        values = [factor * float(perfs[k].flat()[flat]) for k in problem.checked]
+        j = int(np.argmax(values))
+        limit_values.append((n, values[j], problem.limit_of(n),
+                             mix.conditions[problem.checked[j]].label))
+    at_bound = False
+    if binding is None:
+        for i in range(len(corners)):
+            for edge, step in ((lo[i], -1e-3), (hi[i], 1e-3)):
+                if abs(u[i] - edge) <= _SNAP:
+                    out = u.copy()
+                    out[i] = edge + step
+                    at_bound = at_bound or problem.power(out) > problem.power(u)
+    if at_bound:
+        warnings.warn("the chosen load resistances " + ", ".join(
+            f"{math.exp(x):.4g} Ohm ({c})" for c, x in zip(corners, u)) + " are at the end of "
+            "the search range and the power still grows beyond it: widen bounds",
+            RuntimeWarning, stacklevel=3)
+    speeds = np.array([c.speed for c in mix.conditions])
+    return AxleResistanceChoice(
+        load_resistance_ohm=FrozenMapping(r_of(u)), feasible=True, binding_constraint=binding,
+        binding_constraints=tuple(active),
+        binding_condition=(mix.conditions[problem.worst(binding, u)[1]].label
+                           if binding is not None else None),
+        power_electrical_W=p_e, corner_power_electrical_W=FrozenMapping(per_corner),
+        efficiency=p_e / p_m,
+        energy_per_km_Wh=p_e / float(shares @ speeds) * 1000.0 / 3600.0,
+        performances=perfs, limit_values=tuple(limit_values), conflicting_limits=(),
+        at_range_bound=at_bound, evaluations=problem.evaluations, **common)
+
+
+def select_axle_resistances(
+    vehicle: HalfCar,
+    transducer: Transducer | Mapping[str, Transducer],
+    mix: OperatingMix,
+    *,
+    limits: Limits | None = None,
+    limits_in: Literal["every", "worst"] = "every",
+    weighting: str | None = "iso2631",
+    comfort_at: str | None = None,
+    bounds: Any = None,
+    n_grid: int = 17,
+) -> AxleResistanceChoice:
+    """One R_e per axle of a half car maximising the expected total electrical power.
+
+    Parameters
+    ----------
+    vehicle : HalfCar
+    transducer : Transducer or mapping
+        One transducer for both axles or ``{"front": .., "rear": ..}``; ``R_e`` is ignored.
+    mix : OperatingMix
+        A single condition is ``OperatingMix.single(road, speed)``.
+    limits : Limits, optional
+        Stroke, current, voltage and handling limits hold at each corner; the comfort limit at
+        ``comfort_at``.
+    limits_in : {"every", "worst"}
+        As in :func:`select_for_mix`.
+    weighting : {"iso2631", "zuo-nayfeh", None}
+    comfort_at : str, optional
+        ``"cg"`` (Wk-weighted heave at the CG) or a body point of the vehicle; default the
+        driver's seat (``"driver"``) if the vehicle has one, else the CG.
+    bounds : (float, float) or mapping, optional
+        Search range of R_e [Ohm] for both axles, or per axle; default
+        :func:`default_bounds` of each axle's transducer.
+    n_grid : int
+        Grid points per axle (log spaced; n_grid² evaluations per speed), >= 5.
+
+    Returns
+    -------
+    AxleResistanceChoice
+
+    Notes
+    -----
+    A coarse n_grid × n_grid grid in u = ln R_e per axle, then SLSQP (central-difference
+    gradients) from the best grid point meeting every limit, with every limit at every corner
+    as an inequality; at an interior optimum with no limit binding, Newton steps on central
+    differences pin the flat maximum. A feasible region that falls between grid points is
+    missed. With dynamic index 1 the half car is two quarter cars, and the answer is each
+    axle's quarter-car optimum (checked in the tests).
+    """
+    evaluator = _AxleEvaluator(vehicle, transducer, weighting)
+    problem = _AxleProblem(evaluator, mix, Limits() if limits is None else limits, limits_in,
+                           comfort_at)
+    return _solve_axles(problem, _axle_bounds(bounds, evaluator.transducers),
+                        _check_grid(n_grid))

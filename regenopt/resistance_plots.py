@@ -12,7 +12,8 @@ import numpy as np
 from matplotlib.ticker import LogLocator
 
 from .plotting import label_axis, new_figure
-from .resistance import InductanceDeparture, ResistanceSchedule, ResistanceSweep
+from .resistance import (SWEEP_CURVES, InductanceDeparture, ResistanceSchedule,
+                         ResistanceSweep)
 
 __all__ = ["plot_sweep", "plot_schedule", "plot_inductance"]
 
@@ -20,17 +21,26 @@ _MINOR = LogLocator(subs=(2.0, 5.0))
 _BAND = dict(color="tab:green", alpha=0.12, lw=0)
 _LIMIT_STYLE = dict(color="tab:red", ls="--", lw=1.2)
 
-# panel: (curve key, title, y label, unit, scale, limit name)
+# panel: (curve key, short y label, scale, limit name); titles and units come from
+# :data:`regenopt.resistance.SWEEP_CURVES` (the index registry's labels and units)
 _PANELS = (
-    ("power_electrical_W", "electrical power", "P_e", "W", 1.0, None),
-    ("efficiency", "efficiency", "P_e / P_mech", "-", 1.0, None),
-    ("comfort_weighted_rms_m_s2", "ride comfort (ISO 2631 weighted)", "RMS accel.", "m/s²",
-     1.0, "comfort"),
-    ("handling_rms", "road handling", "RMS tyre load ratio", "-", 1.0, "handling"),
-    ("stroke_3sigma_m", "suspension travel", "3σ stroke", "mm", 1e3, "stroke_3sigma"),
-    ("current_rms_A", "coil current", "RMS current", "A", 1.0, "current_rms"),
-    ("voltage_rms_V", "load voltage", "RMS voltage", "V", 1.0, "voltage_rms"),
+    ("power_electrical_W", "P_e", 1.0, None),
+    ("efficiency", "P_e / P_mech", 1.0, None),
+    ("comfort_weighted_rms_m_s2", "RMS accel.", 1.0, "comfort"),
+    ("handling_rms", "RMS tyre load ratio", 1.0, "handling"),
+    ("stroke_3sigma_m", "3σ stroke", 1e3, "stroke_3sigma"),
+    ("current_rms_A", "RMS current", 1.0, "current_rms"),
+    ("voltage_rms_V", "RMS voltage", 1.0, "voltage_rms"),
 )
+_PREFIX = {1.0: "", 1e3: "m"}  # scale -> SI prefix of the displayed unit
+
+
+def _panel_unit(key: str, scale: float) -> str:
+    """Displayed unit of a sweep curve: the registry unit, scaled, m/s^2 as m/s²."""
+    unit = SWEEP_CURVES[key][1]
+    if unit == "-":
+        return unit
+    return (_PREFIX[scale] + unit).replace("^2", "²")
 
 
 def plot_sweep(sweep: ResistanceSweep, *, title: str | None = None) -> Any:
@@ -51,7 +61,8 @@ def plot_sweep(sweep: ResistanceSweep, *, title: str | None = None) -> Any:
     fig, axes = new_figure(nrows, ncols, width=4.6, height=2.5, sharex=True)
     flat = list(axes.flat)
     is_mix = len(choice.mix.conditions) > 1
-    for ax, (key, heading, label, unit, scale, lim) in zip(flat, panels):
+    for ax, (key, label, scale, lim) in zip(flat, panels):
+        heading, unit = SWEEP_CURVES[key][0], _panel_unit(key, scale)
         if is_mix:
             heading = (f"{heading}: time-weighted mean" if lim is None
                        else f"{heading}: worst condition")
