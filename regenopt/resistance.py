@@ -530,6 +530,10 @@ class _Evaluator:
         if not isinstance(transducer, Transducer):
             raise ParameterError(
                 f"the load resistance is chosen for a Transducer; got {type(transducer).__name__}")
+        if isinstance(vehicle, HalfCar):
+            raise ParameterError("sweeps and schedules of one R_e are for a QuarterCar; a "
+                                 "HalfCar gets one R_e per axle from select_axle_resistances "
+                                 "(or select_for_mix)")
         if not isinstance(vehicle, QuarterCar):
             raise ParameterError(f"vehicle must be a QuarterCar; got {type(vehicle).__name__}")
         self.vehicle = vehicle
@@ -956,7 +960,7 @@ def _solve(problem: _Problem, bounds: tuple[float, float], n_grid: int) -> Resis
 
 
 def select_for_mix(
-    vehicle: QuarterCar,
+    vehicle: QuarterCar | HalfCar,
     transducer: Transducer,
     mix: OperatingMix,
     *,
@@ -964,13 +968,15 @@ def select_for_mix(
     limits_in: Literal["every", "worst"] = "every",
     weighting: str | None = "iso2631",
     bounds: tuple[float, float] | None = None,
-    n_grid: int = 61,
-) -> ResistanceChoice:
+    n_grid: int | None = None,
+    comfort_at: str | None = None,
+) -> ResistanceChoice | AxleResistanceChoice:
     """One fixed R_e maximising the expected electrical power of an operating mix.
 
     Parameters
     ----------
-    vehicle : QuarterCar
+    vehicle : QuarterCar or HalfCar
+        A half car gets one R_e per axle (:func:`select_axle_resistances`).
     transducer : Transducer
         Its ``R_e``, if set, is ignored.
     mix : OperatingMix
@@ -985,12 +991,15 @@ def select_for_mix(
         Comfort weighting (needed for a comfort limit).
     bounds : (float, float), optional
         Search range of R_e [Ohm]; default :func:`default_bounds`.
-    n_grid : int
-        Points of the coarse sweep (log spaced), >= 5.
+    n_grid : int, optional
+        Points of the coarse sweep (log spaced), >= 5; default 61 (17 per axle for a half
+        car).
+    comfort_at : str, optional
+        Half car only: where the comfort limit applies (:func:`select_axle_resistances`).
 
     Returns
     -------
-    ResistanceChoice
+    ResistanceChoice or AxleResistanceChoice
         With ``feasible=False`` and the conflicting limits named when no R_e meets them.
 
     Notes
@@ -998,8 +1007,16 @@ def select_for_mix(
     The objective is Σ t_i P_e,i (time shares t_i); energy per km is that over Σ t_i V_i, a
     constant of the mix, so it has the same maximiser and is reported alongside.
     """
+    if isinstance(vehicle, HalfCar):
+        return select_axle_resistances(vehicle, transducer, mix, limits=limits,
+                                       limits_in=limits_in, weighting=weighting,
+                                       comfort_at=comfort_at, bounds=bounds,
+                                       n_grid=17 if n_grid is None else n_grid)
+    if comfort_at is not None:
+        raise ParameterError(f"comfort_at applies to a vehicle with body points (a half car); "
+                             f"got comfort_at={comfort_at!r} for a {type(vehicle).__name__}")
     return _select(_Evaluator(vehicle, transducer, weighting), mix, limits, limits_in, bounds,
-                   n_grid)
+                   61 if n_grid is None else n_grid)
 
 
 def _select(evaluator: _Evaluator, mix: OperatingMix, limits: Limits | None, limits_in: str,
@@ -1009,7 +1026,7 @@ def _select(evaluator: _Evaluator, mix: OperatingMix, limits: Limits | None, lim
 
 
 def select_load_resistance(
-    vehicle: QuarterCar,
+    vehicle: QuarterCar | HalfCar,
     transducer: Transducer,
     road: Road,
     speed: float,
@@ -1017,8 +1034,9 @@ def select_load_resistance(
     limits: Limits | None = None,
     weighting: str | None = "iso2631",
     bounds: tuple[float, float] | None = None,
-    n_grid: int = 61,
-) -> ResistanceChoice:
+    n_grid: int | None = None,
+    comfort_at: str | None = None,
+) -> ResistanceChoice | AxleResistanceChoice:
     """The R_e maximising electrical power at one condition, under optional limits.
 
     Parameters
@@ -1026,18 +1044,20 @@ def select_load_resistance(
     road : Road
     speed : float
         Vehicle speed [m/s].
-    vehicle, transducer, limits, weighting, bounds, n_grid
+    vehicle, transducer, limits, weighting, bounds, n_grid, comfort_at
         As in :func:`select_for_mix` (limits on comfort, handling, 3σ stroke, RMS current and
-        RMS voltage; the transducer's own ``R_e`` is ignored).
+        RMS voltage; the transducer's own ``R_e`` is ignored; a half car gets one R_e per
+        axle).
 
     Returns
     -------
-    ResistanceChoice
+    ResistanceChoice or AxleResistanceChoice
         ``binding_constraint`` names the limit the answer sits on; ``feasible=False`` with
         ``conflicting_limits`` when no R_e of the range meets the limits.
     """
     return select_for_mix(vehicle, transducer, OperatingMix.single(road, speed), limits=limits,
-                          weighting=weighting, bounds=bounds, n_grid=n_grid)
+                          weighting=weighting, bounds=bounds, n_grid=n_grid,
+                          comfort_at=comfort_at)
 
 
 def power_optimal_resistance(vehicle: QuarterCar, transducer: Transducer, road: Road,
@@ -1865,8 +1885,8 @@ def _solve_axles(problem: _AxleProblem, bounds: Mapping[str, tuple[float, float]
         k = int(np.argmin(margins[:, j]))
         best_att.append((n, float((margins[k, j] + 1.0) * problem.limit_of(n)),
                          FrozenMapping(r_of(points[k]))))
-    grid_power = power.reshape(n_grid, n_grid)
-    grid_ok = ok.reshape(n_grid, n_grid)
+    grid_power = power.reshape(n_grid, n_grid).copy()
+    grid_ok = ok.reshape(n_grid, n_grid).copy()
     for a in (grid_power, grid_ok):
         a.setflags(write=False)
     common = dict(
@@ -1883,6 +1903,19 @@ def _solve_axles(problem: _AxleProblem, bounds: Mapping[str, tuple[float, float]
         limits_in=problem.limits_in, weighting=problem.evaluator.weighting,
         comfort_at=problem.comfort_at,
     )
+    if not ok.any() and names:
+        # phase one: a feasible region narrower than the grid step may still exist; minimise
+        # the worst margin from the grid point where it is smallest
+        k = int(np.argmin(margins.max(axis=1)))
+        res = scipy.optimize.minimize(
+            lambda u: float(problem.margins(u).max()), points[k], method="Nelder-Mead",
+            options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 400})
+        u1 = np.clip(np.asarray(res.x, dtype=float), lo, hi)
+        if problem.margins(u1).max() <= 0.0:
+            points.append(u1)
+            power = np.append(power, problem.power(u1))
+            margins = np.vstack([margins, problem.margins(u1)])
+            ok = np.append(ok, True)
     if not ok.any():
         found: list[tuple[str, ...]] = []
         for size in range(1, len(names) + 1):

@@ -12,10 +12,11 @@ import numpy as np
 from matplotlib.ticker import LogLocator
 
 from .plotting import label_axis, new_figure
-from .resistance import (SWEEP_CURVES, InductanceDeparture, ResistanceSchedule,
-                         ResistanceSweep)
+from .indices import index_spec
+from .resistance import (COMFORT_AT_CG, SWEEP_CURVES, AxleResistanceChoice,
+                         InductanceDeparture, ResistanceSchedule, ResistanceSweep)
 
-__all__ = ["plot_sweep", "plot_schedule", "plot_inductance"]
+__all__ = ["plot_sweep", "plot_schedule", "plot_inductance", "plot_axle_map"]
 
 _MINOR = LogLocator(subs=(2.0, 5.0))
 _BAND = dict(color="tab:green", alpha=0.12, lw=0)
@@ -185,4 +186,48 @@ def plot_inductance(dep: InductanceDeparture, *, title: str | None = None) -> An
               fontsize=8, va="top", color="0.4")
     fig.suptitle(title or f"inductance: {dep.transducer.name}, {dep.condition.label}",
                  fontsize=10)
+    return fig
+
+
+def plot_axle_map(choice: AxleResistanceChoice, *, title: str | None = None) -> Any:
+    """Half car: expected total electrical power on the search grid of (front, rear) R_e.
+
+    Log axes; filled contours of the power, the grid points where a limit fails marked with
+    grey crosses, the chosen pair a black star, the unconstrained optimum a grey circle.
+    """
+    front, rear = choice.vehicle.corner_names
+    rf, rr = choice.grid_ohm
+    fig, ax = new_figure(1, 1, width=6.0, height=4.8)
+    power = choice.grid_power_W.T  # rows: rear, columns: front
+    filled = ax.contourf(rf, rr, power, levels=20, cmap="viridis")
+    bar = fig.colorbar(filled, ax=ax)
+    spec = index_spec("power_electrical_W")
+    bar.set_label(f"{spec.label} [{spec.unit}]")
+    bad = ~choice.grid_feasible.T
+    if bad.any():
+        F, R = np.meshgrid(rf, rr)
+        ax.plot(F[bad], R[bad], "x", color="0.75", ms=4, mew=0.8,
+                label="a limit fails (grid point)")
+    ax.plot([choice.unconstrained_ohm[front]], [choice.unconstrained_ohm[rear]], "o",
+            mfc="none", mec="0.85", ms=10, mew=1.6, label="unconstrained optimum")
+    if choice.feasible:
+        r = choice.load_resistance_ohm
+        ax.plot([r[front]], [r[rear]], "*", color="k", mec="w", ms=14,
+                label=f"chosen: {r[front]:.4g} Ω {front}, {r[rear]:.4g} Ω {rear}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    label_axis(ax, x=(f"{front} load resistance R_e", "Ω"), y=(f"{rear} load resistance R_e", "Ω"))
+    ax.legend(fontsize=8, loc="lower left")
+    where = "the CG" if choice.comfort_at == COMFORT_AT_CG else choice.comfort_at
+    if choice.feasible:
+        answer = (f"P_e = {choice.power_electrical_W:.4g} W (both axles), binding: "
+                  f"{', '.join(choice.binding_constraints) or 'none'}")
+    else:
+        answer = "no feasible pair; conflicting limits: " + "; ".join(
+            " + ".join(x) for x in choice.conflicting_limits)
+    mix = choice.mix
+    head = title or (mix.conditions[0].label if len(mix.conditions) == 1
+                     else f"operating mix {mix.name or ''} ({len(mix.conditions)} conditions)")
+    fig.suptitle(f"{choice.vehicle.name or 'half car'}: one R_e per axle, {head}\n{answer}\n"
+                 f"limits per corner, comfort at {where}", fontsize=9)
     return fig

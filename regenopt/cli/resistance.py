@@ -18,25 +18,29 @@ from typing import Any
 from .. import __version__
 from ..errors import ParameterError
 from ..h2 import INDEX_UNITS
+from ..indices import label_of, specs, unit_of
 from ..io import provenance, write_csv, write_json
-from ..params import Transducer
+from ..params import HalfCar, Transducer
 from ..resistance import (
+    COMFORT_AT_CG,
     LIMITS,
+    AxleResistanceChoice,
     Limits,
     OperatingMix,
     ResistanceChoice,
     analyse_resistance,
     load_mix,
+    select_axle_resistances,
 )
 from ._common import add_model_options, number, print_json, resolve_model_inputs
-from .evaluate import _LABELS
 
-_LIMIT_OPTIONS = {
-    "comfort": ("--max-comfort", "m/s^2", "weighted RMS body acceleration"),
-    "handling": ("--max-handling", "-", "RMS dynamic/static tyre load"),
-    "stroke_3sigma": ("--max-stroke-3sigma", "m", "3 sigma suspension stroke (3 x RMS)"),
-    "current_rms": ("--max-current-rms", "A", "RMS coil current"),
-    "voltage_rms": ("--max-voltage-rms", "V", "RMS load voltage"),
+#: Limit name -> command-line flag (unit and meaning come from :data:`LIMITS`).
+_LIMIT_FLAGS = {
+    "comfort": "--max-comfort",
+    "handling": "--max-handling",
+    "stroke_3sigma": "--max-stroke-3sigma",
+    "current_rms": "--max-current-rms",
+    "voltage_rms": "--max-voltage-rms",
 }
 
 
@@ -57,9 +61,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="operating mix (roads x speeds with time or distance shares) instead "
                         "of one --road/--speed condition")
     lim = p.add_argument_group("limits (per corner; none by default)")
-    for name, (flag, unit, meaning) in _LIMIT_OPTIONS.items():
-        lim.add_argument(flag, dest=LIMITS[name][0], type=number(unit, "positive"),
-                         metavar="VALUE", help=f"upper limit on the {meaning} [{unit}]")
+    for name, flag in _LIMIT_FLAGS.items():
+        fld, index, factor, meaning, unit = LIMITS[name]
+        how = f" ({factor:g} x {index})" if factor != 1.0 else ""
+        lim.add_argument(flag, dest=fld, type=number(unit, "positive"),
+                         metavar="VALUE", help=f"upper limit on the {meaning}{how} [{unit}]")
+    lim.add_argument("--comfort-at", metavar="POINT",
+                     help="half car: where --max-comfort applies, 'cg' or a body point of the "
+                          "vehicle (default: driver, if the vehicle has that point)")
     lim.add_argument("--limits-in", choices=("every", "worst"), default="every",
                      help="with --mix: limits hold in every condition or only in the worst "
                           "(largest road intensity) one (default: every)")
@@ -97,8 +106,15 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Transducer, OperatingMix, Li
     if args.r_min is not None or args.r_max is not None:
         from ..resistance import default_bounds
 
-        lo, hi = default_bounds(inputs.suspension)
-        bounds = (args.r_min or lo, args.r_max or hi)
+        if isinstance(inputs.suspension, Transducer):
+            lo, hi = default_bounds(inputs.suspension)
+            bounds = (args.r_min or lo, args.r_max or hi)
+        else:  # one transducer per axle
+            bounds = {c: (args.r_min or default_bounds(t)[0], args.r_max or default_bounds(t)[1])
+                      for c, t in inputs.suspension.items()}
+    if args.comfort_at is not None and not isinstance(inputs.vehicle, HalfCar):
+        raise ParameterError(f"--comfort-at applies to a half car (a vehicle with body points); "
+                             f"got --comfort-at {args.comfort_at} for a quarter car")
     return inputs, inputs.suspension, mix, limits, bounds
 
 
@@ -108,6 +124,8 @@ def _progress(k: int, n: int, label: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     inputs, transducer, mix, limits, bounds = _inputs(args)
+    if isinstance(inputs.vehicle, HalfCar):
+        return _run_half_car(args, inputs, transducer, mix, limits, bounds)
     single = len(mix.conditions) == 1
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -171,11 +189,12 @@ def _print(choice: ResistanceChoice, schedule: Any) -> None:
     if choice.feasible and len(choice.performances) == 1:
         perf = choice.performance
         print()
-        width = max(len(s) for s in _LABELS.values())
-        for key, label in _LABELS.items():
-            value = getattr(perf, key)
+        corner = specs("corner")
+        width = max(len(s.label) for s in corner)
+        for spec in corner:
+            value = getattr(perf, spec.name)
             if value is not None:
-                print(f"{label:<{width}}  {value:>12.5g}  {INDEX_UNITS[key]}")
+                print(f"{spec.label:<{width}}  {value:>12.5g}  {spec.unit}")
     for name, value, limit, cond in choice.limit_values:
         print(f"limit {name}: {value:.5g} <= {limit:g} {LIMITS[name][4]}"
               + (f" (worst: {cond})" if len(choice.mix.conditions) > 1 else ""))
@@ -195,6 +214,81 @@ def _print(choice: ResistanceChoice, schedule: Any) -> None:
                   f"({100 * schedule.gain_fraction:.3g} %) per corner; energy "
                   f"{schedule.scheduled_energy_per_km_Wh:.4g} vs "
                   f"{schedule.fixed_energy_per_km_Wh:.4g} Wh/km")
+
+
+def _run_half_car(args: argparse.Namespace, inputs: Any, transducer: Any, mix: OperatingMix,
+                  limits: Limits, bounds: Any) -> int:
+    """One R_e per axle (no sweep or schedule: the search is two-dimensional)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        choice = select_axle_resistances(inputs.vehicle, transducer, mix, limits=limits,
+                                         limits_in=args.limits_in, weighting=inputs.weighting,
+                                         comfort_at=args.comfort_at, bounds=bounds)
+    notes = list(dict.fromkeys(str(w.message) for w in caught))
+    result = {**choice.as_dict(), "regenopt_version": __version__, "units": INDEX_UNITS}
+    if notes:
+        result["warnings"] = notes
+    if args.out:
+        _write_half_car(Path(args.out), choice, result)
+    if args.json:
+        print_json(result)
+    else:
+        _print_half_car(choice)
+        for note in notes:
+            print(f"warning: {note}")
+    return 0 if choice.feasible else 1
+
+
+def _write_half_car(out: Path, choice: AxleResistanceChoice, result: dict) -> None:
+    from ..io import save_figure
+    from ..resistance_plots import plot_axle_map
+
+    record = provenance(command="regenopt resistance", convention=[
+        c.road.convention for c in choice.mix.conditions],
+        road_intensity_q=[c.intensity for c in choice.mix.conditions])
+    front, rear = choice.vehicle.corner_names
+    comments = [f"regenopt {__version__} resistance; half car, one R_e per axle, SI units",
+                f"vehicle {choice.vehicle.name}; transducers " + ", ".join(
+                    f"{c} {t.name}" for c, t in choice.transducers.items()),
+                "coarse grid of the search: expected total electrical power and whether every "
+                "limit holds (per corner; comfort at "
+                + ("the CG" if choice.comfort_at == COMFORT_AT_CG else choice.comfort_at) + ")"]
+    rf, rr = choice.grid_ohm
+    rows = [[float(rf[i]), float(rr[j]), float(choice.grid_power_W[i, j]),
+             int(choice.grid_feasible[i, j])] for i in range(len(rf)) for j in range(len(rr))]
+    write_csv(out / "resistance_grid.csv",
+              [f"{front}_load_resistance_ohm", f"{rear}_load_resistance_ohm",
+               "power_electrical_W", "feasible"], rows, comments=comments)
+    save_figure(plot_axle_map(choice), out / "resistance_grid.png")
+    write_json(out / "resistance.json", {**result, "provenance": record})
+    print(f"wrote {out}/resistance_grid.csv, resistance_grid.png, resistance.json",
+          file=sys.stderr)
+
+
+def _print_half_car(choice: AxleResistanceChoice) -> None:
+    print(f"vehicle {choice.vehicle.name} (half car, dynamic index "
+          f"{choice.vehicle.dynamic_index:.4g})")
+    for c, t in choice.transducers.items():
+        print(f"{c} transducer {t.name}: k_e = {t.k_e:g} V s/rad, k_t = {t.k_t:g} N m/A, "
+              f"M = {t.M:.4g} rad/m, R = {t.R:g} Ohm, L = {t.L:g} H, J M^2 = "
+              f"{t.inertance:.3g} kg, c_p = {t.c_p:g} N s/m, c_0 = {t.c_0:g} N s/m")
+    for c in choice.mix.conditions:
+        print(f"condition: {c.label} (convention {c.road.convention}, q = {c.intensity:.4e} "
+              f"m^2/s)")
+    print()
+    print(choice.summary())
+    if choice.feasible and len(choice.performances) == 1:
+        flat = choice.performance.flat()
+        names = [k for k, v in flat.items() if v is not None]
+        labels = {k: label_of(k) for k in names}
+        width = max(len(s) for s in labels.values())
+        print()
+        for k in names:
+            print(f"{labels[k]:<{width}}  {flat[k]:>12.5g}  {unit_of(k)}")
+    for name, value, limit, cond in choice.limit_values:
+        unit = LIMITS[name.rsplit(".", 1)[-1]][4]
+        print(f"limit {name}: {value:.5g} <= {limit:g} {unit}"
+              + (f" (worst: {cond})" if len(choice.mix.conditions) > 1 else ""))
 
 
 __all__ = ["register", "run"]
