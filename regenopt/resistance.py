@@ -1426,6 +1426,7 @@ def inductance_departure(vehicle: QuarterCar, transducer: Transducer, road: Road
 COMFORT_AT_CG = "cg"
 
 _ACTIVE = 1e-7       # a limit whose margin is within this (relative) of zero binds
+_NEAR = 1e-4         # limits this close to binding after SLSQP start as equalities of the polish
 _FEAS_TOL = 1e-9     # margins up to this count as met (the optimiser lands on the boundary)
 _FD_GRAD = 1e-6      # central-difference step (in u) of the gradients given to SLSQP
 
@@ -1630,7 +1631,7 @@ def _maximise_axles(problem: _AxleProblem, start: np.ndarray, lo: np.ndarray, hi
     res = scipy.optimize.minimize(
         objective, start, jac=lambda u: _gradient(objective, u, lo, hi), method="SLSQP",
         bounds=list(zip(lo, hi)), constraints=constraints,
-        options={"ftol": 1e-15, "maxiter": 200})
+        options={"ftol": 1e-10, "maxiter": 100})
     u = np.clip(np.asarray(res.x, dtype=float), lo, hi)
     start = np.asarray(start, dtype=float)
     if constrained and problem.names and problem.margins(u).max() > _FEAS_TOL:
@@ -1655,15 +1656,22 @@ def _maximise_axles(problem: _AxleProblem, start: np.ndarray, lo: np.ndarray, hi
 
 def _polish_axles(problem: _AxleProblem, u: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                   constrained: bool) -> np.ndarray:
+    """Newton-KKT steps (central differences, step h = _FD_STEP) from SLSQP's answer.
+
+    The limits within _NEAR of binding are held as equalities; one whose multiplier has the
+    wrong sign (the power pulls away from it) is released. Returns the last iterate that meets
+    every limit (to _FEAS_TOL).
+    """
     names = problem.names if constrained else []
     h = _FD_STEP
     if np.any(u - lo <= 3 * h) or np.any(hi - u <= 3 * h):
         return u  # on (or next to) the box: leave SLSQP's answer
     margins = problem.margins(u) if names else np.zeros(0)
-    active = [n for n, m in zip(names, margins) if m >= -_ACTIVE]
-    if len(active) > len(u):
-        return u
+    active = [n for n, m in zip(names, margins) if m >= -_NEAR]
+    best = u
     for _ in range(5):
+        if np.any(u - lo <= 3 * h) or np.any(hi - u <= 3 * h):
+            break
         p = {(i, j): problem.power(u + h * np.array([i, j])) for i in (-1, 0, 1)
              for j in (-1, 0, 1)}
         g = np.array([p[1, 0] - p[-1, 0], p[0, 1] - p[0, -1]]) / (2 * h)
@@ -1671,27 +1679,37 @@ def _polish_axles(problem: _AxleProblem, u: np.ndarray, lo: np.ndarray, hi: np.n
                        (p[1, 1] - p[1, -1] - p[-1, 1] + p[-1, -1]) / 4.0],
                       [0.0, p[0, 1] - 2 * p[0, 0] + p[0, -1]]]) / h**2
         H[1, 0] = H[0, 1]
-        k = len(active)
-        J = np.array([_gradient(lambda v, n=n: problem.margin(n, v), u, lo, hi)
-                      for n in active]).reshape(k, len(u))
-        c = np.array([problem.margin(n, u) for n in active])
-        K = np.block([[H, J.T], [J, np.zeros((k, k))]])
-        try:
-            sol = np.linalg.solve(K, np.concatenate([-g, -c]))
-        except np.linalg.LinAlgError:
+        grads = {n: _gradient(lambda v, n=n: problem.margin(n, v), u, lo, hi) for n in active}
+        step = None
+        while len(active) <= len(u):
+            k = len(active)
+            J = np.array([grads[n] for n in active]).reshape(k, len(u))
+            c = np.array([problem.margin(n, u) for n in active])
+            K = np.block([[H, J.T], [J, np.zeros((k, k))]])
+            try:
+                sol = np.linalg.solve(K, np.concatenate([-g, -c]))
+            except np.linalg.LinAlgError:
+                break
+            lam = sol[len(u):]
+            if k and lam.max() > 0.0:  # multiplier of the wrong sign: release that limit
+                del active[int(np.argmax(lam))]
+                continue
+            step = sol[:len(u)]
             break
-        step = sol[:len(u)]
-        if not np.all(np.isfinite(step)) or np.max(np.abs(step)) > h:
+        if step is None or not np.all(np.isfinite(step)) or np.max(np.abs(step)) > 100 * h:
             break
         trial = u + step
-        if names and problem.margins(trial).max() > _FEAS_TOL:
+        worst = problem.margins(trial).max() if names else 0.0
+        if worst > 1e-6:
             break
-        if problem.power(trial) < problem.power(u) - 1e-9 * abs(problem.power(u)):  # noise
-            break
+        if problem.power(trial) < problem.power(best) - 1e-9 * abs(problem.power(best)):
+            break  # power noise is ~1e-11 relative; a real loss means Newton went astray
         u = trial
-        if np.max(np.abs(step)) < 1e-12:
+        if worst <= _FEAS_TOL:
+            best = u
+        if np.max(np.abs(step)) < 1e-8:  # below the noise of the power's differences
             break
-    return u
+    return best
 
 
 @dataclass(frozen=True)
@@ -1909,7 +1927,7 @@ def _solve_axles(problem: _AxleProblem, bounds: Mapping[str, tuple[float, float]
         k = int(np.argmin(margins.max(axis=1)))
         res = scipy.optimize.minimize(
             lambda u: float(problem.margins(u).max()), points[k], method="Nelder-Mead",
-            options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 400})
+            options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 150})
         u1 = np.clip(np.asarray(res.x, dtype=float), lo, hi)
         if problem.margins(u1).max() <= 0.0:
             points.append(u1)

@@ -513,3 +513,134 @@ def test_notebook_executes():
     images = sum("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code"
                  for o in c.get("outputs", []))
     assert images == 3
+
+
+# --------------------------------------------------------------------------- half car: R_e per axle
+#
+# References: at dynamic index 1 (I_pitch = m_body a b) the half car is exactly two quarter cars
+# (regenopt.params.HalfCar.equivalent_quarter_cars; tests/test_half_car.py), so the total power
+# is the sum of two independent axle powers and every per-corner limit involves one axle only:
+# the per-axle optima are the two quarter-car selections of the one-dimensional search above.
+# With L > 0 the half car's Lyapunov solve repeats the flat power optimum to about 1e-6 in R_e
+# (as the quarter car's, see power_optimal_resistance); a limit crossing is exact to ~1e-10.
+
+HALF = ro.get_vehicle("zuo2013-half-car")
+HALF_DI1 = dataclasses.replace(HALF, I_pitch=HALF.m_body * HALF.a * HALF.b)
+ONE_C60 = OperatingMix.single(ROAD_C, V60)
+
+
+def _axle_choice(vehicle, limits=None, **kw):
+    from regenopt.resistance import select_axle_resistances
+
+    return select_axle_resistances(vehicle, REF, ONE_C60, limits=limits, **{"n_grid": 9, **kw})
+
+
+def test_half_car_dynamic_index_1_axles_are_the_quarter_car_optima():
+    assert HALF_DI1.dynamic_index == pytest.approx(1.0, rel=1e-15)
+    choice = _axle_choice(HALF_DI1, weighting=None)
+    assert choice.feasible and choice.binding_constraint is None
+    quarter = {c: power_optimal_resistance(q, REF, ROAD_C, V60)
+               for c, q in HALF_DI1.equivalent_quarter_cars().items()}
+    for c, q in quarter.items():
+        assert choice.load_resistance_ohm[c] == pytest.approx(q.load_resistance_ohm, rel=3e-6)
+        assert choice.corner_power_electrical_W[c] == pytest.approx(q.power_electrical_W,
+                                                                    rel=1e-10)
+    assert choice.power_electrical_W == pytest.approx(
+        sum(q.power_electrical_W for q in quarter.values()), rel=1e-10)
+
+
+def test_half_car_binding_per_axle_limit_names_the_corner():
+    # unconstrained 3 sigma strokes at dynamic index 1: front 0.0496 m, rear 0.0449 m, so a
+    # 0.047 m limit binds at the front only
+    limits = Limits(max_stroke_3sigma=0.047)
+    choice = _axle_choice(HALF_DI1, limits, weighting=None)
+    assert choice.feasible
+    assert choice.binding_constraint == "front.stroke_3sigma"
+    assert choice.binding_constraints == ("front.stroke_3sigma",)
+    q = HALF_DI1.equivalent_quarter_cars()
+    front = select_load_resistance(q["front"], REF, ROAD_C, V60, limits=limits, weighting=None)
+    rear = select_load_resistance(q["rear"], REF, ROAD_C, V60, limits=limits, weighting=None)
+    assert front.binding_constraint == "stroke_3sigma" and rear.binding_constraint is None
+    assert choice.load_resistance_ohm["front"] == pytest.approx(front.load_resistance_ohm,
+                                                                rel=1e-8)
+    assert choice.load_resistance_ohm["rear"] == pytest.approx(rear.load_resistance_ohm,
+                                                               rel=3e-6)
+    values = {n: v for n, v, _, _ in choice.limit_values}
+    assert values["front.stroke_3sigma"] == pytest.approx(0.047, rel=1e-9)
+    assert values["rear.stroke_3sigma"] < 0.047
+    d = json.loads(json.dumps(choice.as_dict()))
+    assert set(d["load_resistance_ohm"]) == {"front", "rear"}
+    assert d["binding_constraint"] == "front.stroke_3sigma" and d["per"] == "vehicle"
+    assert d["indices"]["corners"]["front"]["stroke_rms_m"] == pytest.approx(0.047 / 3, rel=1e-9)
+
+
+def test_half_car_coupled_answer_is_feasible_and_not_beaten_nearby():
+    """The preset (dynamic index 0.92): axles coupled through pitch, limits at both corners and
+    comfort at the driver's seat. No feasible point of the grid or of a ring around the answer
+    has more power (an independent check by direct evaluate calls)."""
+    limits = Limits(max_stroke_3sigma=0.045, max_comfort=1.2)
+    choice = _axle_choice(HALF, limits)
+    assert choice.feasible and choice.comfort_at == "driver"
+    assert choice.binding_constraint in ("front.stroke_3sigma", "rear.stroke_3sigma")
+    r = choice.load_resistance_ohm
+    best = choice.power_electrical_W
+    assert np.all(choice.grid_power_W[choice.grid_feasible] <= best * (1 + 1e-12))
+
+    def power_if_feasible(rf, rr, slack=1e-9):  # the answer sits on a limit, to ~1e-12
+        p = ro.evaluate(HALF, {"front": REF.with_load(rf), "rear": REF.with_load(rr)}, ROAD_C,
+                        V60)
+        ok = (3 * p.corners["front"].stroke_rms_m <= 0.045 * (1 + slack)
+              and 3 * p.corners["rear"].stroke_rms_m <= 0.045 * (1 + slack)
+              and p.points["driver"]["comfort_weighted_rms_m_s2"] <= 1.2 * (1 + slack))
+        return p.power_electrical_W if ok else -math.inf
+
+    assert power_if_feasible(r["front"], r["rear"]) == pytest.approx(best, rel=1e-12)
+    for angle in np.linspace(0.0, 2 * math.pi, 12, endpoint=False):
+        for radius in (1e-3, 3e-2):
+            rf = r["front"] * math.exp(radius * math.cos(angle))
+            rr = r["rear"] * math.exp(radius * math.sin(angle))
+            assert power_if_feasible(rf, rr, slack=0.0) <= best * (1 + 1e-9)
+
+
+def test_half_car_infeasible_names_conflicting_corner_limits():
+    choice = _axle_choice(HALF, Limits(max_stroke_3sigma=0.03, max_current_rms=3.0),
+                          weighting=None)
+    assert not choice.feasible and choice.load_resistance_ohm is None
+    assert set(choice.conflicting_limits) == {("front.stroke_3sigma", "front.current_rms"),
+                                              ("rear.stroke_3sigma", "rear.current_rms")}
+    assert "conflicting limits" in choice.summary()
+
+
+def test_half_car_dispatch_and_bad_input():
+    from regenopt.resistance import resistance_sweep
+
+    choice = select_load_resistance(HALF_DI1, REF, ROAD_C, V60, weighting=None, n_grid=9)
+    assert set(choice.load_resistance_ohm) == {"front", "rear"} and choice.n_grid == 9
+    with pytest.raises(ParameterError, match="comfort_at must be 'cg'.*driver.*got 'roof'"):
+        _axle_choice(HALF, Limits(max_comfort=1.0), comfort_at="roof")
+    with pytest.raises(ParameterError, match="comfort_at applies to a vehicle with body points"):
+        select_load_resistance(CAR, REF, ROAD_C, V60, comfort_at="cg")
+    with pytest.raises(ParameterError, match="a HalfCar gets one R_e per axle"):
+        resistance_sweep(HALF, REF, ONE_C60)
+    with pytest.raises(ParameterError, match="per-axle transducers need exactly the keys"):
+        select_load_resistance(HALF, {"front": REF}, ROAD_C, V60)
+
+
+def test_cli_half_car_json(capsys):
+    status, d = _run_json(capsys, ["resistance", "--vehicle", "zuo2013-half-car", "--transducer",
+                                   "ref-ballscrew", "--road", "C", "--speed-mph", "60",
+                                   "--max-stroke-3sigma", "0.045", "--comfort-at", "cg",
+                                   "--n-grid", "7", "--json"])
+    assert status == 0 and d["search"]["n_grid"] == 7
+    assert set(d["load_resistance_ohm"]) == {"front", "rear"}
+    assert d["binding_constraint"].split(".")[0] in ("front", "rear")
+    assert d["comfort_at"] == "cg" and d["per"] == "vehicle"
+    assert d["power_electrical_W"] == pytest.approx(sum(d["corner_power_electrical_W"].values()),
+                                                    rel=1e-12)
+
+
+def test_cli_comfort_at_for_quarter_car_is_one_line_exit_2(capsys):
+    status = cli_main(["resistance", "--transducer", "ref-ballscrew", "--road", "C",
+                       "--speed-mph", "60", "--comfort-at", "cg"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and "--comfort-at applies to a half car" in err[0]

@@ -32,6 +32,7 @@ from ..resistance import (
     load_mix,
     select_axle_resistances,
 )
+from ..argtypes import integer
 from ._common import add_model_options, number, print_json, resolve_model_inputs
 
 #: Limit name -> command-line flag (unit and meaning come from :data:`LIMITS`).
@@ -77,6 +78,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="lower end of the R_e search range [Ohm] (default R/100)")
     s.add_argument("--r-max", type=number("Ohm", "positive"), metavar="OHMS",
                    help="upper end of the R_e search range [Ohm] (default 100 max(R, R_e*))")
+    s.add_argument("--n-grid", type=integer(5), metavar="N",
+                   help="points of the coarse log sweep of R_e (default 61; a half car: 17 per "
+                        "axle, N^2 evaluations per speed)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--out", metavar="DIR",
                    help="write the sweep curves, the schedule table and figures to DIR")
@@ -129,9 +133,11 @@ def run(args: argparse.Namespace) -> int:
     single = len(mix.conditions) == 1
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        grid = {} if args.n_grid is None else {"n_grid": args.n_grid}
         analysis = analyse_resistance(inputs.vehicle, transducer, mix, limits=limits,
                                       limits_in=args.limits_in, weighting=inputs.weighting,
-                                      bounds=bounds, progress=None if single else _progress)
+                                      bounds=bounds, progress=None if single else _progress,
+                                      **grid)
     notes = list(dict.fromkeys(str(w.message) for w in caught))
     sweep, schedule, choice = analysis.sweep, analysis.schedule, analysis.choice
     result = {**choice.as_dict(), "regenopt_version": __version__, "units": INDEX_UNITS}
@@ -223,7 +229,8 @@ def _run_half_car(args: argparse.Namespace, inputs: Any, transducer: Any, mix: O
         warnings.simplefilter("always")
         choice = select_axle_resistances(inputs.vehicle, transducer, mix, limits=limits,
                                          limits_in=args.limits_in, weighting=inputs.weighting,
-                                         comfort_at=args.comfort_at, bounds=bounds)
+                                         comfort_at=args.comfort_at, bounds=bounds,
+                                         n_grid=17 if args.n_grid is None else args.n_grid)
     notes = list(dict.fromkeys(str(w.message) for w in caught))
     result = {**choice.as_dict(), "regenopt_version": __version__, "units": INDEX_UNITS}
     if notes:
