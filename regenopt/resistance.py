@@ -21,6 +21,20 @@ Everything is a one-dimensional problem in u = ln R_e over a range ``bounds`` [O
    about 1e-6); an optimum on an interval end made by a limit crossing names that limit as
    the binding constraint.
 
+Half car
+--------
+A :class:`~regenopt.params.HalfCar` gets one R_e per axle (:func:`select_axle_resistances`;
+:func:`select_for_mix` and :func:`select_load_resistance` dispatch to it), maximising the
+vehicle's total electrical power ``power_electrical_W`` in u = (ln R_front, ln R_rear): a
+coarse ``n_grid`` × ``n_grid`` grid, SLSQP (central-difference gradients) from the best grid
+point meeting every limit, then Newton-KKT steps on central differences with the binding
+limits as equalities (the power optimum repeats to about 1e-6 in R_e, a limit crossing to
+about 1e-10). Stroke, current, voltage and handling limits hold at each corner
+(``front.stroke_3sigma``, ...), a comfort limit at the CG (``comfort``) or at a body point
+(``driver.comfort``, the default where the vehicle has a driver's seat); the binding limit is
+named that way. The wheelbase delay depends on the speed, so the exact q-scaling is used per
+speed only. With dynamic index 1 the answer is each axle's quarter-car optimum.
+
 Two crossings closer together than one sweep step (1/``n_grid`` of the range in u) would be
 missed; the tests compare the answers with a brute-force sweep 20 times denser. The search
 needs the power and the limited indices only: for each road cutoff they come from one model
@@ -30,8 +44,8 @@ condition at the answer is a direct :func:`regenopt.h2.evaluate`.
 
 Conventions
 -----------
-Indices are per corner and come from :func:`regenopt.h2.evaluate` (names of
-:data:`regenopt.h2.INDEX_UNITS`). The limits are on ``comfort_weighted_rms_m_s2``
+Indices are per corner and come from :func:`regenopt.h2.evaluate` (names, units and labels of
+the index registry, :mod:`regenopt.indices`; a half car's are its flat names). The limits are on ``comfort_weighted_rms_m_s2``
 (``comfort``), ``handling_rms`` (``handling``), 3·``stroke_rms_m`` (``stroke_3sigma``),
 ``current_rms_A`` (``current_rms``) and ``voltage_rms_V`` (``voltage_rms``). An operating mix
 weighs its conditions by time shares (``share="time"``) or distance shares

@@ -626,12 +626,21 @@ def test_half_car_dispatch_and_bad_input():
         select_load_resistance(HALF, {"front": REF}, ROAD_C, V60)
 
 
-def test_cli_half_car_json(capsys):
+def test_cli_half_car_json(capsys, tmp_path):
     status, d = _run_json(capsys, ["resistance", "--vehicle", "zuo2013-half-car", "--transducer",
                                    "ref-ballscrew", "--road", "C", "--speed-mph", "60",
                                    "--max-stroke-3sigma", "0.045", "--comfort-at", "cg",
-                                   "--n-grid", "7", "--json"])
+                                   "--n-grid", "7", "--json", "--out", str(tmp_path)])
     assert status == 0 and d["search"]["n_grid"] == 7
+    written = json.loads((tmp_path / "resistance.json").read_text())
+    assert written["load_resistance_ohm"] == d["load_resistance_ohm"]
+    lines = [x for x in (tmp_path / "resistance_grid.csv").read_text().splitlines()
+             if not x.startswith("#")]
+    assert lines[0] == ("front_load_resistance_ohm,rear_load_resistance_ohm,"
+                        "power_electrical_W,feasible")
+    grid = np.array([[float(v) for v in x.split(",")] for x in lines[1:]])
+    assert grid.shape == (49, 4) and grid[:, 2].max() <= d["power_electrical_W"] * (1 + 1e-12)
+    assert (tmp_path / "resistance_grid.png").stat().st_size > 10_000
     assert set(d["load_resistance_ohm"]) == {"front", "rear"}
     assert d["binding_constraint"].split(".")[0] in ("front", "rear")
     assert d["comfort_at"] == "cg" and d["per"] == "vehicle"

@@ -110,3 +110,20 @@ for row in rows:
 
 # %%
 fig = plot_schedule(sched)
+
+# %% [markdown]
+# ## 4. The half car: one R_e per axle
+#
+# On the `zuo2013-half-car` (the same corners, a = 1.2 m, b = 1.5 m, I_pitch = 1200 kg m²) the
+# two axles interact through the body's pitch, and the rear wheel sees the front wheel's road
+# (a + b)/V later. `select_load_resistance` then chooses one R_e per axle, maximising the
+# total electrical power; stroke, current, voltage and handling limits hold at each corner, a
+# comfort limit at the driver's seat (or `comfort_at="cg"`). The binding limit names its
+# corner. A coarse 9 × 9 grid here (the command's default is 17 per axle; its `--out` draws
+# the power over the grid with `regenopt.resistance_plots.plot_axle_map`):
+
+# %%
+half = ro.get_vehicle("zuo2013-half-car")
+axles = select_load_resistance(half, t, road_c, v60, limits=Limits(max_stroke_3sigma=0.045),
+                               weighting=None, n_grid=9)
+print(axles.summary())
