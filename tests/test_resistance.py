@@ -653,3 +653,31 @@ def test_cli_comfort_at_for_quarter_car_is_one_line_exit_2(capsys):
                        "--speed-mph", "60", "--comfort-at", "cg"])
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2 and len(err) == 1 and "--comfort-at applies to a half car" in err[0]
+
+
+def test_half_car_evaluator_scaling_and_mix():
+    """One reference evaluation per speed gives every road at that speed exactly (mean squares
+    are proportional to q; the wheelbase delay depends on the speed only): against direct
+    evaluate calls. A two-speed mix: its expectation is the time-weighted sum of direct
+    evaluations at the answer."""
+    from regenopt.resistance import _AxleEvaluator, select_axle_resistances
+
+    ev = _AxleEvaluator(HALF, REF, "iso2631")
+    cond = OperatingCondition(road=ROAD_D, speed=V80)
+    u = (math.log(2.0), math.log(5.0))
+    direct = ro.evaluate(HALF, {"front": REF.with_load(2.0), "rear": REF.with_load(5.0)}, ROAD_D,
+                         V80).flat()
+    for name in ("power_electrical_W", "rear.stroke_rms_m", "front.current_rms_A",
+                 "driver.comfort_weighted_rms_m_s2", "pitch_accel_rms_rad_s2"):
+        assert ev.value(u, cond, name) == pytest.approx(direct[name], rel=1e-11)
+    mix = OperatingMix(conditions=(OperatingCondition(road=ROAD_C, speed=V60, weight=2.0),
+                                   OperatingCondition(road=ROAD_D, speed=V80, weight=1.0)))
+    choice = select_axle_resistances(HALF, REF, mix, limits=Limits(max_stroke_3sigma=0.06),
+                                     weighting=None, n_grid=7)
+    assert choice.feasible and choice.binding_condition == mix.conditions[1].label
+    r = choice.load_resistance_ohm
+    powers = [ro.evaluate(HALF, {"front": REF.with_load(r["front"]),
+                                 "rear": REF.with_load(r["rear"])}, c.road, c.speed,
+                          weighting=None).power_electrical_W for c in mix.conditions]
+    assert choice.power_electrical_W == pytest.approx(
+        float(mix.time_shares() @ powers), rel=1e-11)
