@@ -45,9 +45,10 @@ condition at the answer is a direct :func:`regenopt.h2.evaluate`.
 Conventions
 -----------
 Indices are per corner and come from :func:`regenopt.h2.evaluate` (names, units and labels of
-the index registry, :mod:`regenopt.indices`; a half car's are its flat names). The limits are on ``comfort_weighted_rms_m_s2``
-(``comfort``), ``handling_rms`` (``handling``), 3·``stroke_rms_m`` (``stroke_3sigma``),
-``current_rms_A`` (``current_rms``) and ``voltage_rms_V`` (``voltage_rms``). An operating mix
+the index registry, :mod:`regenopt.indices`; a half car's are its flat names). The limits are
+on ``comfort_weighted_rms_m_s2`` (``comfort``), ``handling_rms`` (``handling``),
+3·``stroke_rms_m`` (``stroke_3sigma``), ``current_rms_A`` (``current_rms``) and
+``voltage_rms_V`` (``voltage_rms``). An operating mix
 weighs its conditions by time shares (``share="time"``) or distance shares
 (``share="distance"``; time share ∝ distance share / speed). Expected power is the time-weighted
 mean of the electrical power [W]; energy per km [Wh/km] is expected power over the
@@ -532,9 +533,9 @@ class _Evaluator:
     The search itself needs the power and the limited indices only. The model is linear in the
     road input, so for a given road cutoff one evaluation at a reference intensity q_ref gives
     them in every condition exactly, as q/q_ref (powers) or √(q/q_ref) (RMS values)
-    (:func:`_q_exponent`, from the registry; checked against full evaluations in the tests). The full
-    :class:`~regenopt.h2.Performance` of a condition (:meth:`performance`) is evaluated
-    directly. Selections over a mix, its conditions and a sweep share one evaluator.
+    (:func:`_q_exponent`, from the registry; checked against full evaluations in the tests).
+    The full :class:`~regenopt.h2.Performance` of a condition (:meth:`performance`) is
+    evaluated directly. Selections over a mix, its conditions and a sweep share one evaluator.
     """
 
     _REFERENCE_SPEED = 1.0  # [m/s]

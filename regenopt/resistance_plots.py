@@ -216,7 +216,8 @@ def plot_axle_map(choice: AxleResistanceChoice, *, title: str | None = None) -> 
                 label=f"chosen: {r[front]:.4g} Ω {front}, {r[rear]:.4g} Ω {rear}")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    label_axis(ax, x=(f"{front} load resistance R_e", "Ω"), y=(f"{rear} load resistance R_e", "Ω"))
+    label_axis(ax, x=(f"{front} load resistance R_e", "Ω"),
+               y=(f"{rear} load resistance R_e", "Ω"))
     ax.legend(fontsize=8, loc="lower left")
     where = "the CG" if choice.comfort_at == COMFORT_AT_CG else choice.comfort_at
     if choice.feasible:
