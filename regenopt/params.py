@@ -521,7 +521,8 @@ def _preset(kind: str, name: str, table: Mapping[str, Any]) -> Any:
         ) from None
 
 
-def _read_table(path: str | Path, table: str, allowed: tuple[str, ...]) -> dict[str, Any]:
+def _read_table(path: str | Path, table: str, allowed: tuple[str, ...] | None
+                ) -> dict[str, Any]:
     path = Path(path)
     try:
         with path.open("rb") as fh:
@@ -539,7 +540,7 @@ def _read_table(path: str | Path, table: str, allowed: tuple[str, ...]) -> dict[
             f"only [{table}] is allowed"
         )
     values = dict(data[table])
-    for key in values:
+    for key in values if allowed is not None else ():
         if key not in allowed:
             raise ParameterError(
                 f"{table} file {str(path)!r}: unknown key {key!r} in [{table}]; "
@@ -593,7 +594,7 @@ def load_vehicle(path: str | Path) -> Vehicle:
     """
     half_keys = ("model", "m_body", "I_pitch", "a", "b", "front", "rear", "points", "name")
     quarter_keys = ("model", "m1", "m2", "k1", "k2", "c1", "name")
-    values = _read_table(path, "vehicle", tuple(dict.fromkeys(quarter_keys + half_keys)))
+    values = _read_table(path, "vehicle", None)  # keys checked below, per model
     model = values.pop("model", "quarter-car")
     if model not in _VEHICLE_MODELS:
         raise ParameterError(f"vehicle file {str(path)!r}: model must be one of "
@@ -601,9 +602,10 @@ def load_vehicle(path: str | Path) -> Vehicle:
     allowed = quarter_keys if model == "quarter-car" else half_keys
     for key in values:
         if key not in allowed:
+            shown = ", ".join(k for k in allowed if k != "model")
             raise ParameterError(f"vehicle file {str(path)!r}: unknown key {key!r} in "
-                                 f"[vehicle] for model = {model!r}; allowed: "
-                                 f"{', '.join(allowed)}")
+                                 f"[vehicle]; allowed: {shown} (with model = {model!r}; "
+                                 f"models: {', '.join(_VEHICLE_MODELS)})")
     values.setdefault("name", Path(path).stem)
     if model == "quarter-car":
         return _construct(QuarterCar, path, values)
