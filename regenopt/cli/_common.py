@@ -2,6 +2,12 @@
 
 ``add_model_options`` declares them; ``resolve_model_inputs`` turns the parsed arguments into
 library objects. Commands reuse both, so every command spells and checks them the same way.
+
+Per-corner values: with ``add_model_options(parser, per_corner=True)`` the suspension options
+also take one value per corner, ``--damping front=1200,rear=1000``; the argparse type
+:func:`per_corner` parses that form for any option (it wraps the option's own type), and
+:func:`corner_values` checks it against the vehicle (every corner given, none for a quarter
+car). A command that does not ask for ``per_corner`` keeps its options exactly as they were.
 """
 
 from __future__ import annotations
@@ -9,12 +15,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 from ..errors import ParameterError
-from ..params import DAMPER_PRESETS, QuarterCar, Transducer, ViscousDamper, get_transducer, get_vehicle
+from ..params import (DAMPER_PRESETS, HalfCar, QuarterCar, Transducer, ViscousDamper,
+                      get_transducer, get_vehicle)
 from ..road import ISO8608_CLASSES, Road
 from ..units import kmh, mph
 from ..weighting import WEIGHTINGS
@@ -28,6 +36,11 @@ __all__ = [
     "ModelInputs",
     "print_json",
     "describe_suspension",
+    "CORNER_NAMES",
+    "PerCorner",
+    "per_corner",
+    "corner_values",
+    "vehicle_corners",
 ]
 
 
@@ -76,28 +89,182 @@ def road_class(text: str) -> str:
     return key
 
 
+#: The corner names a per-corner option value may use (the half car's corners).
+CORNER_NAMES: tuple[str, ...] = HalfCar.corner_names
+
+_CORNER_FORM = re.compile(r"\s*[A-Za-z_][A-Za-z0-9_]*\s*=")
+
+
+@dataclass(frozen=True)
+class PerCorner:
+    """An option value given per corner, e.g. ``--damping front=1200,rear=1000``.
+
+    Attributes
+    ----------
+    items : tuple of (str, value)
+        The corners and their parsed values, in the order given.
+    text : str
+        The text on the command line (for error messages).
+    """
+
+    items: tuple[tuple[str, Any], ...]
+    text: str
+
+    def as_dict(self) -> dict[str, Any]:
+        """Corner -> value."""
+        return dict(self.items)
+
+
+def per_corner(parse: Callable[[str], Any],
+               corners: tuple[str, ...] = CORNER_NAMES) -> Callable[[str], Any]:
+    """An argparse ``type``: one value for every corner, or ``corner=value`` pairs.
+
+    Parameters
+    ----------
+    parse : callable
+        The argparse type of one value (e.g. ``number("N s/m", "nonnegative")``).
+    corners : tuple of str
+        The corner names allowed on the left of ``=``.
+
+    Returns
+    -------
+    callable
+        ``text -> value`` (``parse(text)``) when ``text`` does not start with ``name=``;
+        otherwise ``text -> PerCorner`` with each value parsed by ``parse``. Whether every
+        corner of the vehicle is given is checked later by :func:`corner_values` (the vehicle
+        is not known while parsing).
+
+    Examples
+    --------
+    >>> damping = per_corner(number("N s/m", "nonnegative"))
+    >>> damping("1388")
+    1388.0
+    >>> damping("front=1200, rear=1000").as_dict()
+    {'front': 1200.0, 'rear': 1000.0}
+    """
+    allowed = ", ".join(corners)
+
+    def parse_text(text: str) -> Any:
+        if not _CORNER_FORM.match(text):
+            return parse(text)
+        items: list[tuple[str, Any]] = []
+        for part in text.split(","):
+            name, sep, value = (x.strip() for x in part.partition("="))
+            if not sep or not name:
+                raise argparse.ArgumentTypeError(
+                    f"{part.strip()!r} in {text!r} is not corner=value; give one value for "
+                    f"every corner or corner=value pairs separated by commas (corners: "
+                    f"{allowed})")
+            if name not in corners:
+                raise argparse.ArgumentTypeError(
+                    f"unknown corner {name!r} in {text!r}; corners: {allowed}")
+            if name in dict(items):
+                raise argparse.ArgumentTypeError(f"corner {name!r} is given twice in {text!r}")
+            try:
+                items.append((name, parse(value)))
+            except argparse.ArgumentTypeError as exc:
+                raise argparse.ArgumentTypeError(f"{name}={value}: {exc}") from None
+        return PerCorner(tuple(items), text)
+
+    parse_text.__name__ = f"{getattr(parse, '__name__', 'value')} or corner=value pairs"
+    return parse_text
+
+
+_per_corner_type = per_corner  # add_model_options' flag ``per_corner`` shadows the name
+
+
+def name_or_path(text: str) -> str:
+    """An argparse ``type`` for a preset name or a file path (not empty)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"must be a preset name or a .toml file; got {text!r}")
+    return text
+
+
+def vehicle_corners(vehicle: Any) -> tuple[str, ...]:
+    """The corners of ``vehicle``: ``("",)`` for a quarter car, ``("front", "rear")`` for a
+    half car (the names :func:`regenopt.model.build_model` takes per corner)."""
+    return tuple(getattr(vehicle, "corner_names", ("",)))
+
+
+def corner_values(value: Any, vehicle: Any, option: str) -> dict[str, Any]:
+    """The value of ``option`` at each corner of ``vehicle``.
+
+    Parameters
+    ----------
+    value : object or PerCorner
+        One value for every corner, or a :class:`PerCorner` from :func:`per_corner`.
+    vehicle : QuarterCar or HalfCar
+    option : str
+        The option's name for messages (``"--damping"``).
+
+    Returns
+    -------
+    dict
+        Corner -> value, for every corner of :func:`vehicle_corners` (``""`` for a quarter car).
+
+    Raises
+    ------
+    ParameterError
+        For values per corner on a quarter car, or a corner of the vehicle that has no value.
+    """
+    corners = vehicle_corners(vehicle)
+    if not isinstance(value, PerCorner):
+        return {c: value for c in corners}
+    if corners == ("",):
+        name = getattr(vehicle, "name", "") or "this vehicle"
+        raise ParameterError(
+            f"{option} {value.text}: values per corner need a vehicle with corners (e.g. "
+            f"--vehicle zuo2013-half-car); {name} is a quarter car with one corner: give one "
+            f"value")
+    given = value.as_dict()
+    unknown = [c for c in given if c not in corners]
+    if unknown:
+        raise ParameterError(f"{option} {value.text}: unknown corner {unknown[0]!r}; corners: "
+                             f"{', '.join(corners)}")
+    missing = [c for c in corners if c not in given]
+    if missing:
+        pairs = ",".join(f"{c}=..." for c in corners)
+        raise ParameterError(f"{option} {value.text}: no value for corner {missing[0]!r}; give "
+                             f"{pairs} or one value for all corners")
+    return {c: given[c] for c in corners}
+
+
 def add_model_options(
     parser: argparse.ArgumentParser,
     *,
     suspension: bool = True,
     require_road: bool = True,
     require_speed: bool = True,
+    per_corner: bool = False,
 ) -> None:
-    """Declare the vehicle, suspension, road, speed and weighting options on ``parser``."""
+    """Declare the vehicle, suspension, road, speed and weighting options on ``parser``.
+
+    With ``per_corner=True`` the suspension options (``--damping``, ``--transducer``,
+    ``--load-resistance``) also take ``front=...,rear=...`` (see :func:`per_corner`); without
+    it they take one value, as they always did.
+    """
     g = parser.add_argument_group("vehicle and suspension")
     g.add_argument("--vehicle", default="zuo2013-midsize", metavar="NAME|FILE.toml",
-                   help="vehicle preset or TOML file with a [vehicle] table "
-                        "(default: zuo2013-midsize)")
+                   help="vehicle preset (zuo2013-midsize, zuo2013-half-car) or TOML file with "
+                        "a [vehicle] table (default: zuo2013-midsize)")
     if suspension:
+        damping = number("N s/m", "nonnegative")
+        load = number("Ohm", "nonnegative")
+        device: Callable[[str], Any] | None = None
+        axle = ""
+        if per_corner:
+            damping, load, device = (_per_corner_type(damping), _per_corner_type(load),
+                                     _per_corner_type(name_or_path))
+            axle = "; or one per axle of a half car: front=VALUE,rear=VALUE"
         s = g.add_mutually_exclusive_group()
-        s.add_argument("--damping", type=number("N s/m", "nonnegative"), metavar="N_s_per_m",
+        s.add_argument("--damping", type=damping, metavar="N_s_per_m",
                        help="passive viscous damper coefficient [N s/m] (default: the "
-                            "vehicle preset's nominal damper)")
-        s.add_argument("--transducer", metavar="NAME|FILE.toml",
+                            f"vehicle preset's nominal damper){axle}")
+        s.add_argument("--transducer", type=device, metavar="NAME|FILE.toml",
                        help="electromagnetic transducer preset (ref-ballscrew) or TOML file "
-                            "with a [transducer] table")
-        g.add_argument("--load-resistance", type=number("Ohm", "nonnegative"), metavar="OHMS",
-                       help="external load resistance R_e [Ohm] of the transducer")
+                            f"with a [transducer] table{axle}")
+        g.add_argument("--load-resistance", type=load, metavar="OHMS",
+                       help=f"external load resistance R_e [Ohm] of the transducer{axle}")
     r = parser.add_argument_group("road (one of)")
     roads = r.add_mutually_exclusive_group(required=require_road)
     roads.add_argument("--road", type=road_class, metavar="CLASS",
@@ -126,8 +293,9 @@ def add_model_options(
 class ModelInputs:
     """What the shared options resolve to."""
 
-    vehicle: QuarterCar
-    suspension: ViscousDamper | Transducer | None
+    vehicle: QuarterCar | HalfCar
+    #: One element for every corner, or (half car, options given per axle) corner -> element.
+    suspension: ViscousDamper | Transducer | dict[str, ViscousDamper | Transducer] | None
     road: Road | None
     speed: float | None
     weighting: str
@@ -155,22 +323,35 @@ def resolve_speed(args: argparse.Namespace) -> float | None:
     return None
 
 
-def resolve_suspension(args: argparse.Namespace, *, require_load: bool = True
-                       ) -> ViscousDamper | Transducer:
-    """The damper of ``--damping``, or the transducer of ``--transducer``/``--load-resistance``."""
-    if getattr(args, "transducer", None):
-        transducer = get_transducer(args.transducer)
-        if args.load_resistance is not None:
-            return transducer.with_load(args.load_resistance)
-        if transducer.R_e is None and require_load:
-            raise ParameterError(
-                "--load-resistance is required with --transducer (R_e [Ohm], >= 0)"
-            )
-        return transducer
-    if getattr(args, "load_resistance", None) is not None:
+def resolve_suspension(args: argparse.Namespace, *, require_load: bool = True,
+                       vehicle: QuarterCar | HalfCar | None = None
+                       ) -> ViscousDamper | Transducer | dict[str, ViscousDamper | Transducer]:
+    """The damper of ``--damping``, or the transducer of ``--transducer``/``--load-resistance``.
+
+    One element for every corner, unless an option was given per corner (``front=...,
+    rear=...``): then a dictionary corner -> element for every corner of ``vehicle`` (default:
+    the vehicle of ``--vehicle``).
+    """
+    transducer = getattr(args, "transducer", None)
+    load = getattr(args, "load_resistance", None)
+    damping = getattr(args, "damping", None)
+    given = (transducer, load, damping)
+    if any(isinstance(v, PerCorner) for v in given) and vehicle is None:
+        vehicle = get_vehicle(args.vehicle)
+    per = any(isinstance(v, PerCorner) for v in given)
+    if transducer:
+        if not per:
+            return _transducer_with_load(transducer, load, require_load, "")
+        names = corner_values(transducer, vehicle, "--transducer")
+        loads = corner_values(load, vehicle, "--load-resistance")
+        return {c: _transducer_with_load(names[c], loads[c], require_load, c) for c in names}
+    if load is not None:
         raise ParameterError("--load-resistance needs --transducer")
-    if getattr(args, "damping", None) is not None:
-        return ViscousDamper(c=args.damping, name="viscous damper")
+    if damping is not None:
+        if not per:
+            return ViscousDamper(c=damping, name="viscous damper")
+        return {c: ViscousDamper(c=v, name="viscous damper")
+                for c, v in corner_values(damping, vehicle, "--damping").items()}
     if args.vehicle in DAMPER_PRESETS:
         return DAMPER_PRESETS[args.vehicle]
     raise ParameterError(
@@ -178,20 +359,39 @@ def resolve_suspension(args: argparse.Namespace, *, require_load: bool = True
     )
 
 
+def _transducer_with_load(name: str, load: float | None, require_load: bool,
+                          corner: str) -> Transducer:
+    """The transducer ``name`` with the load ``load`` [Ohm] (if given) at ``corner``."""
+    transducer = get_transducer(name)
+    if load is not None:
+        return transducer.with_load(load)
+    if transducer.R_e is None and require_load:
+        where = f"; none for corner {corner}" if corner else ""
+        raise ParameterError(
+            f"--load-resistance is required with --transducer (R_e [Ohm], >= 0{where})"
+        )
+    return transducer
+
+
 def resolve_model_inputs(args: argparse.Namespace, *, suspension: bool = True,
                          require_load: bool = True) -> ModelInputs:
     """Turn the shared options into library objects (validated)."""
+    vehicle = get_vehicle(args.vehicle)
     return ModelInputs(
-        vehicle=get_vehicle(args.vehicle),
-        suspension=resolve_suspension(args, require_load=require_load) if suspension else None,
+        vehicle=vehicle,
+        suspension=(resolve_suspension(args, require_load=require_load, vehicle=vehicle)
+                    if suspension else None),
         road=resolve_road(args),
         speed=resolve_speed(args),
         weighting=args.weighting,
     )
 
 
-def describe_suspension(suspension: ViscousDamper | Transducer) -> dict[str, Any]:
-    """Parameters of a suspension element for result files (SI units)."""
+def describe_suspension(suspension: Any) -> dict[str, Any]:
+    """Parameters of a suspension element for result files (SI units); for a mapping
+    corner -> element, corner -> its parameters."""
+    if isinstance(suspension, Mapping):
+        return {c: describe_suspension(e) for c, e in suspension.items()}
     if isinstance(suspension, Transducer):
         return {"type": "transducer", "name": suspension.name, "k_e": suspension.k_e,
                 "k_t": suspension.k_t, "M": suspension.M, "lead": suspension.lead,

@@ -1,46 +1,60 @@
-"""``regenopt evaluate``: every performance index of one design at one operating condition."""
+"""``regenopt evaluate``: every performance index of one design at one operating condition.
+
+A quarter car gives the per-corner indices; a half car (``--vehicle zuo2013-half-car`` or a
+file with ``model = "half-car"``) gives the vehicle indices (totals, heave and pitch at the CG,
+worst-corner handling), the per-corner indices of the front and the rear corner, and the
+indices at the named body points. Labels and units come from the index registry
+(:mod:`regenopt.indices`).
+"""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import warnings
+from typing import Any
 
 from .. import __version__
-from ..h2 import INDEX_UNITS, evaluate
+from ..h2 import evaluate
+from ..indices import INDEX_UNITS, specs, unit_of
+from ..params import HalfCar
 from ..units import to_kmh, to_mph
-from ._common import add_model_options, describe_suspension, print_json, resolve_model_inputs
+from ._common import (add_model_options, describe_suspension, print_json, resolve_model_inputs,
+                      vehicle_corners)
 
-_LABELS = {
-    "comfort_weighted_rms_m_s2": "ride comfort: weighted RMS body acceleration",
-    "body_accel_rms_m_s2": "unweighted RMS body acceleration",
-    "handling_rms": "road handling: RMS dynamic/static tyre load",
-    "liftoff_probability": "wheel lift-off probability P(|eta| >= 1)",
-    "stroke_rms_m": "RMS suspension stroke",
-    "suspension_velocity_rms_m_s": "RMS suspension velocity",
-    "power_mechanical_W": "mean power absorbed by the suspension",
-    "power_electrical_W": "mean electrical power at the load",
-    "power_coil_loss_W": "mean coil (copper) loss",
-    "power_parasitic_W": "mean parasitic loss",
-    "power_passive_W": "mean power in the passive damper",
-    "efficiency": "harvesting efficiency P_e / P_mech",
-    "current_rms_A": "RMS coil current",
-    "voltage_rms_V": "RMS load voltage",
-    "emf_rms_V": "RMS back-EMF",
-    "force_rms_N": "RMS damper/transducer force",
-}
+#: Corner index -> label, in report order (from the registry; ``regenopt resistance`` uses it).
+_LABELS: dict[str, str] = {s.name: s.label for s in specs("corner")}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "evaluate",
         help="performance indices of one design on one road at one speed",
-        description="Exact H2 performance indices (per corner, SI units) of a quarter car "
-                    "with a passive damper or an electromagnetic transducer.",
+        description="Exact H2 performance indices (SI units) of a quarter car (per corner) or "
+                    "a half car (vehicle, per corner and at body points) with passive dampers "
+                    "or electromagnetic transducers. For a half car, --damping, --transducer "
+                    "and --load-resistance take one value for both axles or front=...,rear=...",
     )
-    add_model_options(p)
+    add_model_options(p, per_corner=True)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.set_defaults(run=run)
+
+
+def _describe_vehicle(vehicle: Any) -> dict[str, Any]:
+    """The vehicle's parameters for the JSON (the quarter car's as they always were)."""
+    if not isinstance(vehicle, HalfCar):
+        return dataclasses.asdict(vehicle)
+    return {
+        "model": "half-car",
+        "name": vehicle.name,
+        "m_body": vehicle.m_body,
+        "I_pitch": vehicle.I_pitch,
+        "a": vehicle.a,
+        "b": vehicle.b,
+        "front": dataclasses.asdict(vehicle.front),
+        "rear": dataclasses.asdict(vehicle.rear),
+        "points": vehicle.point_positions,
+    }
 
 
 def _result(args: argparse.Namespace) -> tuple[dict, list[str]]:
@@ -49,39 +63,56 @@ def _result(args: argparse.Namespace) -> tuple[dict, list[str]]:
         warnings.simplefilter("always")
         perf = evaluate(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
                         weighting=inputs.weighting)
+    notes = [str(w.message) for w in caught]
+    if not isinstance(inputs.vehicle, HalfCar):
+        result = {
+            **perf.as_dict(),
+            "per": "corner",
+            "road": inputs.road.describe(),
+            "speed_mph": to_mph(inputs.speed),
+            "vehicle": dataclasses.asdict(inputs.vehicle),
+            "suspension": describe_suspension(inputs.suspension),
+            "units": INDEX_UNITS,
+            "regenopt_version": __version__,
+        }
+        return result, notes
+    suspension = inputs.suspension
+    if not isinstance(suspension, dict):
+        suspension = {c: suspension for c in vehicle_corners(inputs.vehicle)}
     result = {
         **perf.as_dict(),
-        "per": "corner",
+        "per": "half-car",
         "road": inputs.road.describe(),
         "speed_mph": to_mph(inputs.speed),
-        "vehicle": dataclasses.asdict(inputs.vehicle),
-        "suspension": describe_suspension(inputs.suspension),
-        "units": INDEX_UNITS,
+        "wheelbase_delay_s": inputs.vehicle.wheelbase / inputs.speed,
+        "vehicle": _describe_vehicle(inputs.vehicle),
+        "suspension": describe_suspension(suspension),
+        "units": {name: unit_of(name) for name in perf.flat()},
         "regenopt_version": __version__,
     }
-    return result, [str(w.message) for w in caught]
+    return result, notes
 
 
-def run(args: argparse.Namespace) -> int:
-    result, notes = _result(args)
-    if args.json:
-        if notes:
-            result["warnings"] = notes
-        print_json(result)
-        return 0
-    susp = result["suspension"]
+def _describe_element(susp: dict[str, Any]) -> str:
     if susp["type"] == "transducer":
-        what = (f"transducer {susp['name']}: R_e = {susp['R_e']:g} Ohm, M = {susp['M']:.4g} "
+        return (f"transducer {susp['name']}: R_e = {susp['R_e']:g} Ohm, M = {susp['M']:.4g} "
                 f"rad/m (lead {1e3 * susp['lead']:.3g} mm), L = {susp['L']:g} H, "
                 f"J M^2 = {susp['inertance']:.3g} kg, c_p = {susp['c_p']:g} N s/m")
-    else:
-        what = f"passive damper c = {susp['c']:g} N s/m"
+    return f"passive damper c = {susp['c']:g} N s/m"
+
+
+def _print_condition(result: dict[str, Any]) -> None:
     v = result["speed_m_s"]
-    print(f"vehicle {result['vehicle']['name'] or args.vehicle}; {what}")
     print(f"road: {result['road_label']} (convention {result['road_convention']}), "
           f"q = {result['road_intensity_q']:.4e} m^2/s")
     print(f"speed: {v:.3f} m/s = {to_kmh(v):.1f} km/h = {result['speed_mph']:.1f} mph; "
           f"comfort weighting {result['weighting']}")
+
+
+def _print_quarter_car(result: dict[str, Any], args: argparse.Namespace) -> None:
+    print(f"vehicle {result['vehicle']['name'] or args.vehicle}; "
+          f"{_describe_element(result['suspension'])}")
+    _print_condition(result)
     print()
     width = max(len(s) for s in _LABELS.values())
     print(f"{'index (per corner)':<{width}}  {'value':>12}  unit")
@@ -94,6 +125,66 @@ def run(args: argparse.Namespace) -> int:
     print(f"four-wheel mean power absorbed: {4 * result['power_mechanical_W']:.4g} W")
     if isinstance(result.get("power_electrical_W"), float):
         print(f"four-wheel mean electrical power: {4 * result['power_electrical_W']:.4g} W")
+
+
+def _cell(value: float | None) -> str:
+    return f"{value:>12.5g}" if value is not None else f"{'-':>12}"
+
+
+def _print_half_car(result: dict[str, Any], args: argparse.Namespace) -> None:
+    car = result["vehicle"]
+    corners = tuple(result["corners"])
+    print(f"vehicle {car['name'] or args.vehicle} (half car: m_body = {car['m_body']:g} kg, "
+          f"I_pitch = {car['I_pitch']:g} kg m^2, a = {car['a']:g} m, b = {car['b']:g} m)")
+    described = {c: _describe_element(result["suspension"][c]) for c in corners}
+    if len(set(described.values())) == 1:
+        print(f"suspension (every corner): {described[corners[0]]}")
+    else:
+        for c in corners:
+            print(f"suspension {c}: {described[c]}")
+    _print_condition(result)
+    print(f"wheelbase delay: tau = (a + b)/V = {result['wheelbase_delay_s']:.4g} s")
+    print()
+    vehicle_specs = [s for s in specs("vehicle") if result.get(s.name) is not None]
+    corner_specs = [s for s in specs("corner")
+                    if any(result["corners"][c][s.name] is not None for c in corners)]
+    point_specs = specs("point")
+    labels = ([s.label for s in vehicle_specs] + [s.label for s in corner_specs]
+              + [s.label for s in point_specs])
+    width = max(len(s) for s in labels)
+    print(f"{'index (half car)':<{width}}  {'value':>12}  unit")
+    for s in vehicle_specs:
+        print(f"{s.label:<{width}}  {result[s.name]:>12.5g}  {s.unit}")
+    print()
+    header = "  ".join(f"{c:>12}" for c in corners)
+    print(f"{'index (per corner)':<{width}}  {header}  unit")
+    for s in corner_specs:
+        cells = "  ".join(_cell(result["corners"][c][s.name]) for c in corners)
+        print(f"{s.label:<{width}}  {cells}  {s.unit}")
+    for point, values in result["points"].items():
+        x = car["points"][point]
+        where = f"{abs(x):g} m {'ahead of' if x >= 0 else 'behind'} the CG"
+        print()
+        print(f"{f'at the point {point} ({where})':<{width}}  {'value':>12}  unit")
+        for s in point_specs:
+            print(f"{s.label:<{width}}  {_cell(values[s.name])}  {s.unit}")
+    print()
+    print(f"four-wheel mean power absorbed: {2 * result['power_mechanical_W']:.4g} W")
+    if isinstance(result.get("power_electrical_W"), float):
+        print(f"four-wheel mean electrical power: {2 * result['power_electrical_W']:.4g} W")
+
+
+def run(args: argparse.Namespace) -> int:
+    result, notes = _result(args)
+    if args.json:
+        if notes:
+            result["warnings"] = notes
+        print_json(result)
+        return 0
+    if result["per"] == "corner":
+        _print_quarter_car(result, args)
+    else:
+        _print_half_car(result, args)
     for note in notes:
         print(f"warning: {note}")
     return 0
