@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -64,6 +65,25 @@ def test_table_output_has_units(capsys):
     out = capsys.readouterr().out
     assert "mean power absorbed by the suspension" in out and " W" in out
     assert "m/s^2" in out and "ISO 8608 class B" in out
+
+
+def test_readme_quick_start_table_is_what_the_command_prints(capsys):
+    """The README's first printed table (the quarter car) is the command's output, and its
+    labels and units are the registry's."""
+    from pathlib import Path
+
+    from regenopt.cli.evaluate import _LABELS
+    from regenopt.indices import specs
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    command = re.search(r"```\npip install \. && (regenopt evaluate [^\n]*)\n```", readme).group(1)
+    printed = re.search(r"The first command prints:\n\n```\n(.*?)```", readme, flags=re.S).group(1)
+    assert main(command.split()[1:]) == 0
+    assert capsys.readouterr().out == printed
+    assert _LABELS == {s.name: s.label for s in specs("corner")}
+    for s in specs("corner"):
+        if f"{s.label}  " in printed:
+            assert printed.split(f"{s.label}  ")[1].split("\n")[0].split()[-1] == s.unit
 
 
 def _exit_code(argv):
