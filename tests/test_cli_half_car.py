@@ -20,7 +20,7 @@ import pytest
 import regenopt as ro
 from regenopt.cli import main
 from regenopt.indices import INDEX_UNITS, index_spec, specs
-from regenopt.params import HalfCar, Transducer, ViscousDamper, get_transducer, get_vehicle
+from regenopt.params import Corner, HalfCar, ViscousDamper, get_vehicle
 from regenopt.road import Road
 from regenopt.units import mph
 
@@ -148,8 +148,8 @@ def test_decoupled_half_car_corners_equal_the_quarter_car_cli(capsys, tmp_path, 
                                                               per_corner, rear_c1):
     base = get_vehicle("zuo2013-half-car")
     car = HalfCar(m_body=base.m_body, I_pitch=base.m_body * base.a * base.b, a=base.a, b=base.b,
-                  front=ro.params.Corner(m1=38.0, k1=190000.0, k2=21000.0),
-                  rear=ro.params.Corner(m1=45.0, k1=175000.0, k2=26000.0, c1=rear_c1))
+                  front=Corner(m1=38.0, k1=190000.0, k2=21000.0),
+                  rear=Corner(m1=45.0, k1=175000.0, k2=26000.0, c1=rear_c1))
     assert car.dynamic_index == pytest.approx(1.0, rel=1e-15)
     half = _json(capsys, ["--vehicle", _half_car_toml(tmp_path / "half.toml", car), *ROAD,
                           *suspension])
@@ -200,8 +200,7 @@ def test_table_labels_units_and_delay(capsys):
 
 def _readout_blocks(text: str) -> list[tuple[str, str]]:
     """(command, printed output) of each README block that starts with ``$ regenopt evaluate``."""
-    blocks = re.findall(r"```\n\$ (regenopt evaluate[^\n]*)\n(.*?)```", text, flags=re.S)
-    return [(cmd, out) for cmd, out in blocks]
+    return re.findall(r"```\n\$ (regenopt evaluate[^\n]*)\n(.*?)```", text, flags=re.S)
 
 
 def test_readme_half_car_example_is_what_the_command_prints(capsys):
@@ -322,4 +321,3 @@ def test_quarter_car_json_keys_unchanged(capsys):
                         "suspension", "units", "regenopt_version"}
     assert res["units"] == INDEX_UNITS and res["per"] == "corner"
     assert set(res["vehicle"]) == {"m1", "m2", "k1", "k2", "c1", "name"}
-    assert isinstance(get_transducer("ref-ballscrew"), Transducer)

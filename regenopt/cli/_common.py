@@ -21,8 +21,8 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 from ..errors import ParameterError
-from ..params import (DAMPER_PRESETS, HalfCar, QuarterCar, Transducer, ViscousDamper,
-                      get_transducer, get_vehicle)
+from ..params import (DAMPER_PRESETS, VEHICLE_PRESETS, HalfCar, QuarterCar, Transducer,
+                      ViscousDamper, get_transducer, get_vehicle)
 from ..road import ISO8608_CLASSES, Road
 from ..units import kmh, mph
 from ..weighting import WEIGHTINGS
@@ -132,7 +132,8 @@ def per_corner(parse: Callable[[str], Any],
         ``text -> value`` (``parse(text)``) when ``text`` does not start with ``name=``;
         otherwise ``text -> PerCorner`` with each value parsed by ``parse``. Whether every
         corner of the vehicle is given is checked later by :func:`corner_values` (the vehicle
-        is not known while parsing).
+        is not known while parsing). A file name that itself starts with ``name=`` is read as
+        a corner's value: write it as ``./name=....toml``.
 
     Examples
     --------
@@ -244,9 +245,10 @@ def add_model_options(
     it they take one value, as they always did.
     """
     g = parser.add_argument_group("vehicle and suspension")
+    presets = f" ({', '.join(VEHICLE_PRESETS)})" if per_corner else ""
     g.add_argument("--vehicle", default="zuo2013-midsize", metavar="NAME|FILE.toml",
-                   help="vehicle preset (zuo2013-midsize, zuo2013-half-car) or TOML file with "
-                        "a [vehicle] table (default: zuo2013-midsize)")
+                   help=f"vehicle preset{presets} or TOML file with a [vehicle] table "
+                        "(default: zuo2013-midsize)")
     if suspension:
         damping = number("N s/m", "nonnegative")
         load = number("Ohm", "nonnegative")
