@@ -274,7 +274,7 @@ def test_bad_per_axle_options_one_line_exit_2(capsys, argv, fragment):
     (lambda t: t.replace("a = 1.2", "a = -1.2"), "a (CG to front axle) must be > 0 [m]; got -1.2"),
     (lambda t: t.replace("b = 1.5", "bb = 1.5"), "unknown key 'bb' in [vehicle]"),
     (lambda t: t.replace("m_body = 725.4", "m2 = 725.4"),
-     "unknown key 'm2' in [vehicle] for model = 'half-car'"),
+     "unknown key 'm2' in [vehicle]; allowed: m_body, I_pitch, a, b"),
     (lambda t: t.replace("[vehicle.front]\nm1 = 40.0", "[vehicle.front]\nm1 = 40.0\nmm = 1"),
      "unknown key 'mm' in [vehicle.front]; allowed: m1, k1, k2, c1"),
     (lambda t: t.replace("[vehicle.rear]\nm1 = 40.0\n", "[vehicle.rear]\n"),
