@@ -41,6 +41,7 @@ __all__ = [
     "per_corner",
     "corner_values",
     "vehicle_corners",
+    "name_or_path",
 ]
 
 
