@@ -121,9 +121,8 @@ def power_vs_speed(car: ro.HalfCar, suspension: Any, speeds: Sequence[float],
     rows = []
     for v in speeds:
         sys = ro.build_model(car, suspension, road, v)
-        perf = ro.h2.performance_of(sys)
-        flat = perf.flat()
-        flat0 = ro.h2.performance_of(without_delay(sys)).flat()
+        flat = _indices(sys)
+        flat0 = _indices(without_delay(sys))
         rows.append({
             "speed": v, "tau": float(sys.noise.delays[1]), "q": float(sys.q),
             "P": flat["power_mechanical_W"], "P_no_delay": flat0["power_mechanical_W"],
@@ -135,6 +134,11 @@ def power_vs_speed(car: ro.HalfCar, suspension: Any, speeds: Sequence[float],
             "P_electrical": flat.get("power_electrical_W"),
         })
     return rows
+
+
+def _indices(system: ro.LinearSystem) -> dict[str, Any]:
+    """Every index of a numeric model under its flat name."""
+    return ro.indices_from_covariance(system, ro.covariance(system))
 
 
 def _rel(a: float, b: float) -> float:
@@ -225,14 +229,14 @@ def _section_karnopp(car: ro.HalfCar, speeds: Sequence[float]) -> None:
           "index 1: P/Karnopp-1")
     for v in speeds:
         sys = ro.build_model(car, DAMPER, ROAD, v, weighting=None)
-        P = ro.h2.performance_of(sys).power_mechanical_W
+        P = _indices(sys)["power_mechanical_W"]
         closed, _ = power_closed_form(sys, car)
         karnopp = (car.front.k1 + car.rear.k1) * float(sys.q) / 2
         P1 = ro.evaluate(dec, DAMPER, ROAD, v, weighting=None).power_mechanical_W
         print(f"     {v:7.2f}  {float(sys.noise.delays[1]):.4f}  {P:9.3f}  {karnopp:9.3f}    "
               f"{P / karnopp - 1:+.3e}   {_rel(closed, P):.1e}      {P1 / karnopp - 1:+.1e}")
     sys = ro.build_model(car, tr, ROAD, 20.0)
-    P = ro.h2.performance_of(sys).power_mechanical_W
+    P = _indices(sys)["power_mechanical_W"]
     closed, _ = power_closed_form(sys, car)
     karnopp = (car.front.k1 + car.rear.k1) * float(sys.q) / 2
     print(f"   ref-ballscrew (L, J), R_e = 5 Ohm, 20 m/s: P/Karnopp-1 = {P / karnopp - 1:+.3e}, "
