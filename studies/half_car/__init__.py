@@ -328,7 +328,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Print every half-car number the docs quote."""
     parser = argparse.ArgumentParser(prog="python -m studies.half_car", description=main.__doc__)
     parser.add_argument("--quick", action="store_true",
-                        help="quadrature at one speed only (for the smoke test)")
+                        help="quadrature at one speed only (faster)")
     args = parser.parse_args(argv)
     car = ro.get_vehicle(PRESET)
     print(f"Half car study: {PRESET}, {ROAD.label}, weighting iso2631, regenopt "
