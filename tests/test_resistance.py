@@ -681,3 +681,21 @@ def test_half_car_evaluator_scaling_and_mix():
                           weighting=None).power_electrical_W for c in mix.conditions]
     assert choice.power_electrical_W == pytest.approx(
         float(mix.time_shares() @ powers), rel=1e-11)
+
+
+def test_cli_half_car_transducer_per_axle(capsys, tmp_path):
+    light = tmp_path / "light.toml"
+    light.write_text('[transducer]\nname = "light"\nk_e = 0.08\nk_t = 0.08\nlead = 0.01\n'
+                     'R = 0.4\nL = 0.001\nJ = 2e-5\nc_p = 100.0\n')
+    status, d = _run_json(capsys, ["resistance", "--vehicle", "zuo2013-half-car", "--transducer",
+                                   f"front=ref-ballscrew,rear={light}", "--road", "C",
+                                   "--speed-mph", "60", "--n-grid", "7", "--json"])
+    assert status == 0
+    assert d["transducer"]["front"]["name"] == "ref-ballscrew"
+    assert d["transducer"]["rear"]["name"] == "light"
+    assert d["closed_form_load_resistance_ohm"]["rear"] == pytest.approx(
+        closed_form_resistance(ro.get_transducer(str(light))), rel=1e-12)
+    status = cli_main(["resistance", "--transducer", "front=ref-ballscrew,rear=ref-ballscrew",
+                       "--road", "C", "--speed-mph", "60"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and "quarter car with one corner" in err[0]

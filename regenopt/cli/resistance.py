@@ -54,7 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "model, under optional limits, at one condition or over an operating mix. "
                     "Exit status 1 if no R_e meets the limits.",
     )
-    add_model_options(p, require_road=False, require_speed=False)
+    add_model_options(p, require_road=False, require_speed=False, per_corner=True)
     for action in p._actions:  # shared options that do not apply: hidden, and refused in run
         if action.dest in ("damping", "load_resistance"):
             action.help = argparse.SUPPRESS
