@@ -1738,7 +1738,8 @@ class AxleResistanceChoice:
     feasible : bool
     binding_constraint : str or None
         The limit the answer sits on, named with its corner (``rear.stroke_3sigma``) or body
-        point (``driver.comfort``; ``comfort`` at the CG); the most active one when several bind.
+        point (``driver.comfort``; ``comfort`` at the CG); when several bind, the first in the
+        order of :data:`LIMITS` and of the corners (front before rear).
     binding_constraints : tuple of str
         Every limit that binds at the answer.
     binding_condition : str or None
@@ -1969,7 +1970,7 @@ def _solve_axles(problem: _AxleProblem, bounds: Mapping[str, tuple[float, float]
     start = points[int(feasible_idx[np.argmax(power[feasible_idx])])]
     u = _maximise_axles(problem, start, lo, hi, scale, constrained=True)
     m = problem.margins(u) if names else np.zeros(0)
-    active = [names[j] for j in np.argsort(-m) if m[j] >= -_ACTIVE]
+    active = [n for n, mj in zip(names, m) if mj >= -_ACTIVE]  # in the order of LIMITS
     binding = active[0] if active else None
     mix = problem.mix
     perfs = tuple(problem.evaluator.performance(u, c) for c in mix.conditions)
