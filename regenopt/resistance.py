@@ -1075,15 +1075,17 @@ def select_load_resistance(
                           comfort_at=comfort_at)
 
 
-def power_optimal_resistance(vehicle: QuarterCar, transducer: Transducer, road: Road,
+def power_optimal_resistance(vehicle: QuarterCar | HalfCar, transducer: Transducer, road: Road,
                              speed: float, *, weighting: str | None = None,
                              bounds: tuple[float, float] | None = None,
-                             n_grid: int = 61) -> ResistanceChoice:
+                             n_grid: int | None = None
+                             ) -> ResistanceChoice | AxleResistanceChoice:
     """The unconstrained power-optimal R_e of the exact model at one condition.
 
     Equal to :func:`closed_form_resistance` when L = 0 (measured to about 1e-8 relative; with
     L > 0 the Lyapunov solve is less well conditioned and R_e* repeats to about 1e-6).
-    ``weighting=None`` by default: the power does not depend on it.
+    ``weighting=None`` by default: the power does not depend on it. ``n_grid`` defaults to 61
+    (17 per axle for a half car, which gets one R_e per axle).
     """
     return select_load_resistance(vehicle, transducer, road, speed, weighting=weighting,
                                   bounds=bounds, n_grid=n_grid)
@@ -1413,6 +1415,9 @@ def inductance_departure(vehicle: QuarterCar, transducer: Transducer, road: Road
     >>> round(100 * float(d.relative_shift[1]), 3)     # L = 2 mH moves R_e* up by [%]
     0.053
     """
+    if not isinstance(vehicle, QuarterCar):
+        raise ParameterError(f"inductance_departure is for a QuarterCar; got "
+                             f"{type(vehicle).__name__}")
     r_cf = closed_form_resistance(transducer)
     opt, p_opt, p_cf = [], [], []
     for L in inductances:
