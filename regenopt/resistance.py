@@ -136,6 +136,8 @@ __all__ = [
     "InductanceDeparture",
     "select_axle_resistances",
     "AxleResistanceChoice",
+    "schedule_axle_resistances",
+    "AxleResistanceSchedule",
     "COMFORT_AT_CG",
 ]
 
@@ -2066,8 +2068,114 @@ def select_axle_resistances(
     missed. With dynamic index 1 the half car is two quarter cars, and the answer is each
     axle's quarter-car optimum (checked in the tests).
     """
-    evaluator = _AxleEvaluator(vehicle, transducer, weighting)
+    return _select_axles(_AxleEvaluator(vehicle, transducer, weighting), mix, limits, limits_in,
+                         comfort_at, bounds, n_grid)
+
+
+def _select_axles(evaluator: _AxleEvaluator, mix: OperatingMix, limits: Limits | None,
+                  limits_in: str, comfort_at: str | None, bounds: Any,
+                  n_grid: int) -> AxleResistanceChoice:
     problem = _AxleProblem(evaluator, mix, Limits() if limits is None else limits, limits_in,
                            comfort_at)
     return _solve_axles(problem, _axle_bounds(bounds, evaluator.transducers),
                         _check_grid(n_grid))
+
+
+@dataclass(frozen=True)
+class AxleResistanceSchedule:
+    """Half car: the best R_e pair per condition against the best fixed pair.
+
+    Attributes
+    ----------
+    per_condition : tuple of AxleResistanceChoice
+        One single-condition choice per condition of the mix, in its order.
+    fixed : AxleResistanceChoice
+        The best fixed pair for the whole mix (limits in every condition).
+    time_shares : numpy.ndarray
+        Time share of each condition [-].
+    feasible : bool
+        Every condition has a feasible pair.
+    scheduled_power_W, fixed_power_W, gain_W, gain_fraction : float or None
+        Expected total electrical power of the vehicle [W] scheduled and fixed, their
+        difference [W] and that over fixed [-]; None where infeasible.
+    scheduled_energy_per_km_Wh, fixed_energy_per_km_Wh : float or None
+        Energy per km driven, both axles [Wh/km].
+    """
+
+    per_condition: tuple[AxleResistanceChoice, ...]
+    fixed: AxleResistanceChoice
+    time_shares: np.ndarray
+    feasible: bool
+    scheduled_power_W: float | None
+    fixed_power_W: float | None
+    gain_W: float | None
+    gain_fraction: float | None
+    scheduled_energy_per_km_Wh: float | None
+    fixed_energy_per_km_Wh: float | None
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary: one row per condition with its pair of R_e."""
+        mix = self.fixed.mix
+        d = mix.distance_shares()
+        fixed = self.fixed.performances
+        rows = [{"condition": c.label, "road": c.road.label, "road_intensity_q_m2_s": c.intensity,
+                 "speed_mph": to_mph(c.speed), "time_share": float(self.time_shares[k]),
+                 "distance_share": float(d[k]),
+                 "load_resistance_ohm": (None if ch.load_resistance_ohm is None
+                                         else dict(ch.load_resistance_ohm)),
+                 "power_electrical_W": ch.power_electrical_W, "efficiency": ch.efficiency,
+                 "binding_constraint": ch.binding_constraint, "feasible": ch.feasible,
+                 "fixed_load_power_W": fixed[k].power_electrical_W if fixed else None}
+                for k, (c, ch) in enumerate(zip(mix.conditions, self.per_condition))]
+        return {"table": rows, "feasible": self.feasible,
+                "fixed_load_resistance_ohm": (None if self.fixed.load_resistance_ohm is None
+                                              else dict(self.fixed.load_resistance_ohm)),
+                "fixed_binding_constraint": self.fixed.binding_constraint,
+                "fixed_binding_condition": self.fixed.binding_condition,
+                "scheduled_power_W": self.scheduled_power_W, "fixed_power_W": self.fixed_power_W,
+                "gain_W": self.gain_W, "gain_fraction": self.gain_fraction,
+                "scheduled_energy_per_km_Wh": self.scheduled_energy_per_km_Wh,
+                "fixed_energy_per_km_Wh": self.fixed_energy_per_km_Wh, "per": "vehicle"}
+
+
+def schedule_axle_resistances(
+    vehicle: HalfCar,
+    transducer: Transducer | Mapping[str, Transducer],
+    mix: OperatingMix,
+    *,
+    limits: Limits | None = None,
+    weighting: str | None = "iso2631",
+    comfort_at: str | None = None,
+    bounds: Any = None,
+    n_grid: int = 17,
+    fixed: AxleResistanceChoice | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> AxleResistanceSchedule:
+    """Half car: the best R_e pair for each condition of ``mix`` and the power gained over the
+    best fixed pair (:func:`select_axle_resistances`; limits hold in every condition).
+
+    ``fixed``, if given, is that fixed choice (e.g. from the same inputs) and is not searched
+    again. The conditions of one speed share their model evaluations.
+    """
+    evaluator = _AxleEvaluator(vehicle, transducer, weighting)
+    if fixed is None:
+        fixed = _select_axles(evaluator, mix, limits, "every", comfort_at, bounds, n_grid)
+    per = []
+    n = len(mix.conditions)
+    for k, c in enumerate(mix.conditions):
+        if progress is not None:
+            progress(k + 1, n, c.label)
+        per.append(_select_axles(evaluator, OperatingMix(conditions=(c,)), limits, "every",
+                                 comfort_at, bounds, n_grid))
+    t = mix.time_shares()
+    ok = all(ch.feasible for ch in per)
+    sched = float(t @ [ch.power_electrical_W for ch in per]) if ok else None
+    fixed_p = fixed.power_electrical_W
+    gain = sched - fixed_p if (sched is not None and fixed_p is not None) else None
+    return AxleResistanceSchedule(
+        per_condition=tuple(per), fixed=fixed, time_shares=_readonly(t), feasible=ok,
+        scheduled_power_W=sched, fixed_power_W=fixed_p, gain_W=gain,
+        gain_fraction=gain / fixed_p if gain is not None and fixed_p > 0 else None,
+        scheduled_energy_per_km_Wh=(sched / mix.mean_speed() / 3.6 if sched is not None
+                                    else None),
+        fixed_energy_per_km_Wh=fixed.energy_per_km_Wh)

@@ -699,3 +699,28 @@ def test_cli_half_car_transducer_per_axle(capsys, tmp_path):
                        "--road", "C", "--speed-mph", "60"])
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2 and len(err) == 1 and "quarter car with one corner" in err[0]
+
+
+def test_half_car_schedule_never_worse_than_the_fixed_pair():
+    """Per condition the best pair beats (or equals) the fixed pair; where the fixed pair's
+    binding limit binds, the two coincide (the same problem)."""
+    from regenopt.resistance import schedule_axle_resistances
+
+    mix = OperatingMix(conditions=(OperatingCondition(road=ROAD_C, speed=V60),
+                                   OperatingCondition(road=ROAD_D, speed=V60)))
+    sched = schedule_axle_resistances(HALF, REF, mix, limits=Limits(max_stroke_3sigma=0.06),
+                                      weighting=None, n_grid=7)
+    assert sched.feasible and sched.gain_W > 0
+    fixed = sched.fixed
+    assert fixed.binding_condition == mix.conditions[1].label
+    for ch, perf in zip(sched.per_condition, fixed.performances):
+        assert ch.power_electrical_W >= perf.power_electrical_W * (1 - 1e-9)
+    rough = sched.per_condition[1]
+    for c in ("front", "rear"):
+        assert rough.load_resistance_ohm[c] == pytest.approx(fixed.load_resistance_ohm[c],
+                                                             rel=1e-6)
+    d = json.loads(json.dumps(sched.as_dict()))
+    assert set(d["table"][0]["load_resistance_ohm"]) == {"front", "rear"}
+    assert d["scheduled_power_W"] == pytest.approx(
+        float(mix.time_shares() @ [ch.power_electrical_W for ch in sched.per_condition]),
+        rel=1e-12)

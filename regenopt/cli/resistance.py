@@ -30,6 +30,7 @@ from ..resistance import (
     ResistanceChoice,
     analyse_resistance,
     load_mix,
+    schedule_axle_resistances,
     select_axle_resistances,
 )
 from ..argtypes import integer
@@ -224,23 +225,33 @@ def _print(choice: ResistanceChoice, schedule: Any) -> None:
 
 def _run_half_car(args: argparse.Namespace, inputs: Any, transducer: Any, mix: OperatingMix,
                   limits: Limits, bounds: Any) -> int:
-    """One R_e per axle (no sweep or schedule: the search is two-dimensional)."""
+    """One R_e per axle (no sweep: the search is two-dimensional); with a mix, a schedule."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         choice = select_axle_resistances(inputs.vehicle, transducer, mix, limits=limits,
                                          limits_in=args.limits_in, weighting=inputs.weighting,
                                          comfort_at=args.comfort_at, bounds=bounds,
                                          n_grid=17 if args.n_grid is None else args.n_grid)
+        schedule = None
+        if len(mix.conditions) > 1:
+            schedule = schedule_axle_resistances(
+                inputs.vehicle, transducer, mix, limits=limits, weighting=inputs.weighting,
+                comfort_at=args.comfort_at, bounds=bounds, n_grid=choice.n_grid,
+                fixed=choice if args.limits_in == "every" else None, progress=_progress)
     notes = list(dict.fromkeys(str(w.message) for w in caught))
     result = {**choice.as_dict(), "regenopt_version": __version__, "units": INDEX_UNITS}
     if notes:
         result["warnings"] = notes
+    if schedule is not None:
+        result["schedule"] = schedule.as_dict()
     if args.out:
         _write_half_car(Path(args.out), choice, result)
     if args.json:
         print_json(result)
     else:
         _print_half_car(choice)
+        if schedule is not None:
+            _print_axle_schedule(schedule)
         for note in notes:
             print(f"warning: {note}")
     return 0 if choice.feasible else 1
@@ -270,6 +281,29 @@ def _write_half_car(out: Path, choice: AxleResistanceChoice, result: dict) -> No
     write_json(out / "resistance.json", {**result, "provenance": record})
     print(f"wrote {out}/resistance_grid.csv, resistance_grid.png, resistance.json",
           file=sys.stderr)
+
+
+def _print_axle_schedule(schedule: Any) -> None:
+    front, rear = schedule.fixed.vehicle.corner_names
+    print()
+    print(f"{'condition':<34} {'share':>6} {'R_e ' + front:>10} {'R_e ' + rear:>10} "
+          f"{'P_e [W]':>9} {'fixed P_e':>9}  binding")
+    for r in schedule.as_dict()["table"]:
+        pair = r["load_resistance_ohm"]
+        rf = f"{pair[front]:10.4g}" if pair else f"{'-':>10}"
+        rr = f"{pair[rear]:10.4g}" if pair else f"{'-':>10}"
+        pv = f"{r['power_electrical_W']:9.4g}" if r["power_electrical_W"] is not None \
+            else f"{'-':>9}"
+        fv = f"{r['fixed_load_power_W']:9.4g}" if r["fixed_load_power_W"] is not None \
+            else f"{'-':>9}"
+        print(f"{r['condition']:<34} {r['time_share']:6.3f} {rf} {rr} {pv} {fv}  "
+              f"{r['binding_constraint'] or '-'}")
+    if schedule.gain_W is not None:
+        print(f"scheduled: {schedule.scheduled_power_W:.5g} W, fixed: "
+              f"{schedule.fixed_power_W:.5g} W, gain {schedule.gain_W:.4g} W "
+              f"({100 * schedule.gain_fraction:.3g} %), both axles; energy "
+              f"{schedule.scheduled_energy_per_km_Wh:.4g} vs "
+              f"{schedule.fixed_energy_per_km_Wh:.4g} Wh/km")
 
 
 def _print_half_car(choice: AxleResistanceChoice) -> None:
