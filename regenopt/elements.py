@@ -69,6 +69,9 @@ class ElementContribution:
     dissipative_force : Form
         The force F whose product with the stroke velocity v is the mean power the element
         absorbs, E[F v] [W]. Conservative parts (inertance) are not in it.
+    output_units : dict of str to str
+        Units of the outputs whose local names :data:`regenopt.model.OUTPUT_UNITS` does not
+        know (a new element's own outputs).
     """
 
     force: Form
@@ -76,6 +79,7 @@ class ElementContribution:
     derivatives: dict[str, Form] = field(default_factory=dict)
     outputs: dict[str, Form] = field(default_factory=dict)
     dissipative_force: Form = field(default_factory=dict)
+    output_units: dict[str, str] = field(default_factory=dict)
 
 
 @runtime_checkable

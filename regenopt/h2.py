@@ -55,6 +55,7 @@ __all__ = [
     "VehiclePerformance",
     "covariance",
     "indices_from_covariance",
+    "performance_of",
     "evaluate",
 ]
 
@@ -116,6 +117,12 @@ class _Reader:
         self._specs: dict[str, Any] = {}
         self._corner_values = corner_values or {}
         self._noise_cols = system.noise_columns
+        # a feed-through gain counts as zero below 1e-12 of the largest one in the model:
+        # exact cancellations (e.g. 1/m - a b/I at dynamic index 1) leave round-off behind
+        self._d_tol = 0.0
+        if backend == "numpy" and self._noise_cols:
+            D = np.asarray(system.D, dtype=float)[:, self._noise_cols]
+            self._d_tol = 1e-12 * float(np.max(np.abs(D))) if D.size else 0.0
 
     def _name(self, local: str) -> str:
         return corner_name(self.prefix, local)
@@ -134,7 +141,10 @@ class _Reader:
         k = self.system.output_index(name)
         if check:
             for j in self._noise_cols:
-                if not self.ops.is_zero(self.system.D[k, j]):
+                d = self.system.D[k, j]
+                if self.backend == "numpy" and abs(float(d)) <= self._d_tol:
+                    continue
+                if not self.ops.is_zero(d):
                     if self.backend != "numpy":
                         raise ModelError(
                             f"output {name!r} has a direct feed-through of white noise: "

@@ -229,7 +229,10 @@ def expm_casadi(M: Any, *, squarings: int, degree: int = 6) -> Any:
     one linear solve appear.
 
     Choose ``squarings`` so that ‖M‖/2^s ≲ 0.5 over the designs of interest
-    (:func:`squarings_for`); the relative error is then below about 1e-13.
+    (:func:`squarings_for`): the Padé truncation is then about 2e-17, and rounding in the
+    squarings dominates (measured on the half car's e^{Aτ}: 1.3e-11 relative to scipy's
+    expm, see ``python -m studies.half_car``). CasADi's own ``casadi.expm`` needs the SLICOT
+    plugin, which the casadi wheel does not ship.
     """
     import casadi as ca
 

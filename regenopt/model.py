@@ -62,10 +62,10 @@ import numpy as np
 from .elements import Actuator, ElementStructure, SuspensionElement
 from .errors import ModelError, ParameterError
 from .forms import Form, combine, is_zero_coefficient, var
-from .params import Corner, HalfCar, QuarterCar, Transducer, Vehicle, ViscousDamper
+from .params import Transducer, Vehicle, ViscousDamper
 from .road import Road
 from .units import STANDARD_GRAVITY
-from .vehicles import HalfCarTopology, QuarterCarTopology, corner_name
+from .vehicles import QuarterCarTopology, corner_name
 from .weighting import comfort_filter
 
 __all__ = [
@@ -314,6 +314,8 @@ class LinearSystem:
         Input names: noise channels first, then deterministic inputs.
     noise : NoiseInputs
         Which inputs are noise, their source and delay.
+    units : mapping of str to str
+        Units of outputs that :data:`OUTPUT_UNITS` does not know (from elements).
     """
 
     A: Any
@@ -328,6 +330,17 @@ class LinearSystem:
     metadata: Mapping[str, Any] = field(default_factory=dict)
     inputs: tuple[str, ...] = ("w",)
     noise: NoiseInputs = field(default_factory=NoiseInputs)
+    units: Mapping[str, str] = field(default_factory=dict)
+
+    def output_unit(self, name: str) -> str:
+        """Unit of output ``name``."""
+        if name in self.units:
+            return self.units[name]
+        try:
+            return output_unit(name)
+        except KeyError:
+            raise ModelError(f"output {name!r} has no declared unit (an element should give "
+                             "it in ElementContribution.output_units)") from None
 
     def __post_init__(self) -> None:
         numeric = all(isinstance(M, (np.ndarray, list, tuple, float, int))
@@ -382,7 +395,7 @@ class LinearSystem:
             "states": list(self.states),
             "inputs": list(self.inputs),
             "outputs": list(self.outputs),
-            "output_units": [output_unit(o) for o in self.outputs],
+            "output_units": [self.output_unit(o) for o in self.outputs],
         }
 
     def to_statespace(self) -> Any:
@@ -433,11 +446,20 @@ class LinearSystem:
 # ---------------------------------------------------------------------------------------------
 # Structure and values from parameter objects
 
-def _element_objects(vehicle: Vehicle, suspension: Any) -> dict[str, SuspensionElement]:
+def _check_vehicle(vehicle: Any) -> None:
+    if not all(hasattr(vehicle, m) for m in ("topology", "corner", "model_values",
+                                             "corner_names")):
+        raise ParameterError("vehicle must be a QuarterCar, a HalfCar or another vehicle "
+                             "(topology(), corner(), model_values(), corner_names); got "
+                             f"{type(vehicle).__name__}")
+
+
+def _element_objects(vehicle: Any, suspension: Any) -> dict[str, SuspensionElement]:
     """The suspension element of each corner: one object for all, or a mapping per corner."""
-    corners = ("",) if isinstance(vehicle, QuarterCar) else HalfCar.corner_names
+    _check_vehicle(vehicle)
+    corners = tuple(vehicle.corner_names)
     if isinstance(suspension, Mapping):
-        if isinstance(vehicle, QuarterCar):
+        if corners == ("",):
             raise ParameterError("a suspension per corner (front=..., rear=...) needs a "
                                  "multi-corner vehicle; this is a quarter car: give one "
                                  "suspension")
@@ -459,18 +481,6 @@ def _element_objects(vehicle: Vehicle, suspension: Any) -> dict[str, SuspensionE
     return chosen
 
 
-def _topology(vehicle: Vehicle) -> Any:
-    if isinstance(vehicle, QuarterCar):
-        return QuarterCarTopology()
-    if isinstance(vehicle, HalfCar):
-        return HalfCarTopology(points=tuple(name for name, _ in vehicle.points))
-    raise ParameterError(f"vehicle must be a QuarterCar or a HalfCar; got {type(vehicle).__name__}")
-
-
-def _corner(vehicle: Vehicle, name: str) -> QuarterCar | Corner:
-    return vehicle if isinstance(vehicle, QuarterCar) else vehicle.corner(name)
-
-
 def model_structure(
     vehicle: Vehicle,
     suspension: Any,
@@ -484,11 +494,11 @@ def model_structure(
     """
     if weighting is not None:
         comfort_filter(weighting)  # validates the name
-    topology = _topology(vehicle)
     elements = _element_objects(vehicle, suspension)
+    topology = vehicle.topology()
     corners = tuple(
         CornerStructure(name, (elements[name].element_structure(),),
-                        _corner(vehicle, name).c1 > 0)
+                        vehicle.corner(name).c1 > 0)
         for name in topology.corners)
     return ModelStructure(topology=topology, corners=corners, road_cutoff=road.cutoff > 0,
                           weighting=weighting)
@@ -505,22 +515,11 @@ def model_parameters(
     prefix (``front.R_e``). ``speed`` [m/s] enters through q and the wheelbase delay.
     """
     elements = _element_objects(vehicle, suspension)
-    if isinstance(vehicle, QuarterCar):
-        values: dict[str, float] = {
-            "m1": vehicle.m1, "m2": vehicle.m2, "k1": vehicle.k1, "k2": vehicle.k2,
-            "c1": vehicle.c1, "q": road.intensity(speed), "omega0": road.cutoff,
-        }
-        values.update(elements[""].element_values())
-        return values
-    values = {"m_body": vehicle.m_body, "I_pitch": vehicle.I_pitch, "a": vehicle.a,
-              "b": vehicle.b, "speed": float(speed), "q": road.intensity(speed),
-              "omega0": road.cutoff}
-    values.update({f"{pt}.x": x for pt, x in vehicle.points})
-    for name in HalfCar.corner_names:
-        c = vehicle.corner(name)
-        local = {"m1": c.m1, "k1": c.k1, "k2": c.k2, "c1": c.c1,
-                 **elements[name].element_values()}
-        values.update({corner_name(name, k): v for k, v in local.items()})
+    values: dict[str, float] = dict(vehicle.model_values(speed))
+    values.update(q=road.intensity(speed), omega0=road.cutoff)
+    for name in vehicle.corner_names:
+        values.update({corner_name(name, k): v
+                       for k, v in elements[name].element_values().items()})
     return values
 
 
@@ -632,6 +631,7 @@ def assemble(
     det_inputs: list[str] = []
     element_states: list[str] = []
     corner_outputs: dict[str, dict[str, Form]] = {}
+    extra_units: dict[str, str] = {}
     lever_of: dict[str, list[Any]] = {}
 
     for w, c in enumerate(corners):
@@ -662,6 +662,7 @@ def assemble(
                 element_states.append(name(s))
             derivatives.update(part.derivatives)
             det_inputs += [name(u) for u in element.inputs()]
+            extra_units.update({name(k): u for k, u in part.output_units.items()})
             for key, form in part.outputs.items():
                 if key in outputs:
                     raise ModelError(f"two elements at corner {c.name or 'of the quarter car'}"
@@ -774,6 +775,7 @@ def assemble(
         metadata=dict(metadata or {}),
         inputs=tuple(inputs),
         noise=noise,
+        units=extra_units,
     )
 
 

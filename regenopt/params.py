@@ -172,6 +172,25 @@ class QuarterCar:
         """Static tyre-ground contact force (m1 + m2)·g [N]."""
         return (self.m1 + self.m2) * STANDARD_GRAVITY
 
+    corner_names = ("",)
+
+    def topology(self) -> Any:
+        """The topology of :mod:`regenopt.vehicles` (one corner carrying m2 in heave)."""
+        from .vehicles import QuarterCarTopology
+
+        return QuarterCarTopology()
+
+    def corner(self, name: str) -> "QuarterCar":
+        """The single corner ``""`` (the quarter car itself)."""
+        if name != "":
+            raise ParameterError(f"a quarter car has one corner (no name); got {name!r}")
+        return self
+
+    def model_values(self, speed: float) -> dict[str, float]:
+        """Values of the body and corner for :func:`regenopt.model.assemble` (not the road's
+        nor the elements')."""
+        return {"m1": self.m1, "m2": self.m2, "k1": self.k1, "k2": self.k2, "c1": self.c1}
+
 
 _CORNER_RULES = {k: v for k, v in _VEHICLE_RULES.items() if k != "m2"}
 
@@ -314,6 +333,24 @@ class HalfCar:
     def static_tyre_load(self, name: str) -> float:
         """Static tyre load of corner ``name``, (m1 + body share)·g [N]."""
         return (self.corner(name).m1 + self.body_share(name)) * STANDARD_GRAVITY
+
+    def topology(self) -> Any:
+        """The topology of :mod:`regenopt.vehicles` (heave and pitch on front and rear)."""
+        from .vehicles import HalfCarTopology
+
+        return HalfCarTopology(points=tuple(name for name, _ in self.points))
+
+    def model_values(self, speed: float) -> dict[str, float]:
+        """Values of the body and corners for :func:`regenopt.model.assemble` (flat names:
+        ``m_body, I_pitch, a, b, speed, <point>.x, front.m1, ...``)."""
+        values = {"m_body": self.m_body, "I_pitch": self.I_pitch, "a": self.a, "b": self.b,
+                  "speed": float(speed)}
+        values.update({f"{pt}.x": x for pt, x in self.points})
+        for name in self.corner_names:
+            c = self.corner(name)
+            values.update({f"{name}.m1": c.m1, f"{name}.k1": c.k1, f"{name}.k2": c.k2,
+                           f"{name}.c1": c.c1})
+        return values
 
     def equivalent_quarter_cars(self) -> dict[str, QuarterCar]:
         """The two quarter cars a dynamic index of 1 decouples the half car into."""
