@@ -64,6 +64,7 @@ from .h2 import covariance, indices_from_covariance
 from .model import LinearSystem
 from .params import check_number
 from .profile import RoadProfile, check_seed
+from .vehicles import corner_name
 
 __all__ = [
     "Discretisation",
@@ -72,6 +73,8 @@ __all__ = [
     "simulate_white",
     "simulate_profile",
     "simulate_road",
+    "delayed_tracks",
+    "delay_steps",
     "indices_from_output_moments",
     "batch_means",
     "mean_square_standard_error",
@@ -95,12 +98,20 @@ class Discretisation:
     Phi : numpy.ndarray
         State transition e^{Ah}, (n, n).
     Gamma0 : numpy.ndarray
-        ∫₀ʰ e^{Aσ} dσ B — response to an input constant over the step, (n,).
+        ∫₀ʰ e^{Aσ} dσ B₀ — response to an input constant over the step on the first noise
+        channel, (n,).
     Gamma1 : numpy.ndarray
-        ∫₀ʰ e^{Aσ} (h - σ) dσ B — response to an input ramp w(τ) = τ over the step, (n,).
+        ∫₀ʰ e^{Aσ} (h - σ) dσ B₀ — response to an input ramp w(τ) = τ over the step on the
+        first noise channel, (n,).
     Qd : numpy.ndarray
-        Covariance of the state increment for white input of intensity q, (n, n):
-        Qd = ∫₀ʰ e^{Aτ} q B Bᵀ e^{Aᵀτ} dτ (Van Loan).
+        Covariance of the state increment over one step for white input of intensity q, (n, n):
+        Qd = ∫₀ʰ e^{Aτ} q Q₀ e^{Aᵀτ} dτ (Van Loan), where Q₀ = Σ_{j,l} I_{s_j s_l} B_j B_lᵀ over
+        the pairs of noise channels with equal delay. For one channel (the quarter car) it is
+        q B Bᵀ; for delayed channels it is the marginal covariance of one step's increment when
+        the delays differ by whole steps (the increments of steps a delay apart are then
+        correlated: see :func:`simulate_white`).
+    Gamma0_channels, Gamma1_channels : numpy.ndarray
+        Γ0 and Γ1 of every noise channel, (n, k), columns in ``system.noise.channels`` order.
     """
 
     step: float
@@ -108,6 +119,53 @@ class Discretisation:
     Gamma0: np.ndarray
     Gamma1: np.ndarray
     Qd: np.ndarray
+    Gamma0_channels: np.ndarray | None = None
+    Gamma1_channels: np.ndarray | None = None
+
+
+def _increment_covariance(A: np.ndarray, Q: np.ndarray, h: float) -> np.ndarray:
+    """∫₀ʰ e^{Aτ} Q e^{Aᵀτ} dτ by Van Loan on a sub-step and exact doublings.
+
+    Van Loan on a sub-step τ = h / 2^s with |A| τ <= 1: the block exponential holds e^{-A τ},
+    whose growth would cost digits for a stiff model (fast electrical pole) over the whole
+    step; then s exact doublings Qd(2 τ) = Qd(τ) + Φ(τ) Qd(τ) Φ(τ)ᵀ (sums of positive
+    semidefinite terms, no cancellation).
+    """
+    n = A.shape[0]
+    s = max(0, int(math.ceil(math.log2(max(np.linalg.norm(A, 1) * h, 1e-300)))))
+    tau = h / 2**s
+    vl = np.zeros((2 * n, 2 * n))
+    vl[:n, :n] = -A
+    vl[:n, n:] = Q
+    vl[n:, n:] = A.T
+    F = scipy.linalg.expm(vl * tau)
+    phi = F[n:, n:].T
+    Qd = phi @ F[:n, n:]
+    for _ in range(s):
+        Qd = Qd + phi @ Qd @ phi.T
+        phi = phi @ phi
+    return 0.5 * (Qd + Qd.T)
+
+
+def _noise_columns(system: LinearSystem) -> np.ndarray:
+    """The noise columns of B, (n, k), in ``system.noise.channels`` order."""
+    return np.asarray(system.B, dtype=float)[:, system.noise_columns]
+
+
+def _undelayed_intensity(system: LinearSystem) -> np.ndarray:
+    """Q₀ = Σ I_{s_j s_l} B_j B_lᵀ over noise-channel pairs of equal delay (unit intensity)."""
+    B = _noise_columns(system)
+    noise = system.noise
+    if B.shape[1] == 1:
+        return B @ B.T
+    delays = [float(d) for d in noise.delays]
+    Q = np.zeros((B.shape[0], B.shape[0]))
+    for j in range(B.shape[1]):
+        for l in range(B.shape[1]):
+            weight = noise.intensity[noise.sources[j]][noise.sources[l]]
+            if weight != 0.0 and delays[j] == delays[l]:
+                Q += weight * np.outer(B[:, j], B[:, l])
+    return Q
 
 
 def discretise(system: LinearSystem, step: float) -> Discretisation:
@@ -115,9 +173,11 @@ def discretise(system: LinearSystem, step: float) -> Discretisation:
 
     Notes
     -----
-    Φ, Γ0, Γ1 come from one block exponential,
-    exp([[A, B, 0], [0, 0, 1], [0, 0, 0]] h) = [[Φ, Γ0, Γ1], [0, 1, h], [0, 0, 1]].
-    Qd from Van Loan (1978): exp([[-A, q B Bᵀ], [0, Aᵀ]] τ) = [[·, F12], [0, F22]],
+    Φ and, for the k noise channels, Γ0 and Γ1 come from one block exponential,
+    exp([[A, B_n, 0], [0, 0, I_k], [0, 0, 0]] h) = [[Φ, Γ0, Γ1], [0, I_k, h I_k], [0, 0, I_k]]
+    (B_n: the noise columns of B; the deterministic inputs, e.g. an actuator force, are not
+    discretised: simulations hold them at zero).
+    Qd from Van Loan (1978): exp([[-A, q Q₀], [0, Aᵀ]] τ) = [[·, F12], [0, F22]],
     Φ(τ) = F22ᵀ and Qd(τ) = F22ᵀ F12, on a sub-step τ = h/2^s with ‖A‖₁ τ <= 1, followed by s
     exact doublings Qd(2τ) = Qd(τ) + Φ(τ) Qd(τ) Φ(τ)ᵀ (the block exponential over a long step
     of a stiff model would hold e^{-Aτ} and lose digits to cancellation).
@@ -129,32 +189,19 @@ def discretise(system: LinearSystem, step: float) -> Discretisation:
     """
     h = check_number("step", step, unit="s", description="time step", positive=True)
     A = np.asarray(system.A, dtype=float)
-    B = np.asarray(system.B, dtype=float)[:, :1]
-    n = A.shape[0]
-    big = np.zeros((n + 2, n + 2))
+    B = _noise_columns(system)
+    n, k = A.shape[0], B.shape[1]
+    big = np.zeros((n + 2 * k, n + 2 * k))
     big[:n, :n] = A
-    big[:n, n] = B[:, 0]
-    big[n, n + 1] = 1.0
+    big[:n, n:n + k] = B
+    big[n:n + k, n + k:] = np.eye(k)
     E = scipy.linalg.expm(big * h)
-    Phi, gamma0, gamma1 = E[:n, :n], E[:n, n].copy(), E[:n, n + 1].copy()
-    # Van Loan on a sub-step tau = h / 2^s with |A| tau <= 1: the block exponential holds
-    # e^{-A tau}, whose growth would cost digits for a stiff model (fast electrical pole) over
-    # the whole step; then s exact doublings Qd(2 tau) = Qd(tau) + Phi(tau) Qd(tau) Phi(tau)^T
-    # (sums of positive semidefinite terms, no cancellation).
-    s = max(0, int(math.ceil(math.log2(max(np.linalg.norm(A, 1) * h, 1e-300)))))
-    tau = h / 2**s
-    vl = np.zeros((2 * n, 2 * n))
-    vl[:n, :n] = -A
-    vl[:n, n:] = float(system.q) * (B @ B.T)
-    vl[n:, n:] = A.T
-    F = scipy.linalg.expm(vl * tau)
-    phi = F[n:, n:].T
-    Qd = phi @ F[:n, n:]
-    for _ in range(s):
-        Qd = Qd + phi @ Qd @ phi.T
-        phi = phi @ phi
-    return Discretisation(step=h, Phi=Phi, Gamma0=gamma0, Gamma1=gamma1,
-                          Qd=0.5 * (Qd + Qd.T))
+    Phi = E[:n, :n]
+    gamma0, gamma1 = E[:n, n:n + k].copy(), E[:n, n + k:].copy()
+    Qd = _increment_covariance(A, float(system.q) * _undelayed_intensity(system), h)
+    return Discretisation(step=h, Phi=Phi, Gamma0=gamma0[:, 0].copy(),
+                          Gamma1=gamma1[:, 0].copy(), Qd=Qd,
+                          Gamma0_channels=gamma0, Gamma1_channels=gamma1)
 
 
 #: Rows per block of the skinny matrix products of the recursion: every product stays below
@@ -301,9 +348,12 @@ class Simulation:
     input_kind : {"white", "profile"}
         White road velocity or a sampled road displacement.
     road_input : numpy.ndarray or None
-        Model input w at the start of each step [m/s] (profile runs only), shape (K,).
+        Model input w at the start of each step [m/s] (profile runs only), shape (K,) for a
+        model with one noise channel, (K, k) with one column per noise channel
+        (``system.noise.channels``, e.g. ``front.w``, ``rear.w``) otherwise.
     road_displacement : numpy.ndarray or None
-        Road displacement x0 at the samples [m] (profile runs only).
+        Road displacement x0 under each wheel at the samples [m] (profile runs only), shaped
+        as ``road_input``.
     seed : int or None
         Seed of the white-noise generator (white runs).
     """
@@ -331,6 +381,23 @@ class Simulation:
         """K h [s]."""
         return self.n_samples * self.step
 
+    def _road_input_columns(self) -> np.ndarray:
+        """The model input of every noise channel, (K, k) (profile runs)."""
+        w = np.asarray(self.road_input, dtype=float)
+        return w[:, None] if w.ndim == 1 else w
+
+    def road_displacement_of(self, corner: str) -> np.ndarray:
+        """Road displacement under ``corner``'s wheel [m] (profile runs; ``""`` on the
+        quarter car), shape (K,)."""
+        if self.road_displacement is None:
+            raise ModelError("a white-noise run has no road displacement samples")
+        channel = corner_name(corner, "w")
+        if channel not in self.system.noise.channels:
+            corners = ", ".join(repr(c) for c in self.system.structure.topology.corners)
+            raise ParameterError(f"corner {corner!r} is not in this model; corners: {corners}")
+        x = np.asarray(self.road_displacement)
+        return x if x.ndim == 1 else x[:, self.system.noise.channels.index(channel)]
+
     def output(self, name: str) -> np.ndarray:
         """Time series of model output ``name`` (unit in :data:`regenopt.model.OUTPUT_UNITS`).
 
@@ -342,15 +409,18 @@ class Simulation:
         """
         k = self.system.output_index(name)
         c = np.asarray(self.system.C, dtype=float)[k]
-        d = float(np.asarray(self.system.D, dtype=float)[k, 0])
+        d = np.asarray(self.system.D, dtype=float)[k, self.system.noise_columns]
         y = self.states @ c
-        if d != 0.0:
+        if np.any(d != 0.0):
             if self.input_kind == "white":
                 raise ModelError(
                     f"output {name!r} has a direct feed-through of white road velocity: it has "
                     "no samples in a white-noise run; simulate a road profile instead"
                 )
-            y = y + d * self.road_input
+            if d.size == 1:
+                y = y + float(d[0]) * self.road_input
+            else:
+                y = y + self._road_input_columns() @ d
         return y
 
     def outputs(self) -> dict[str, np.ndarray]:
@@ -372,8 +442,11 @@ class Simulation:
         C = np.asarray(self.system.C, dtype=float)
         Y = _thin_matmul(self.states, C.T)
         if self.input_kind == "profile":
-            D = np.asarray(self.system.D, dtype=float)[:, 0]
-            Y += np.outer(self.road_input, D)
+            D = np.asarray(self.system.D, dtype=float)[:, self.system.noise_columns]
+            if D.shape[1] == 1:
+                Y += np.outer(self.road_input, D[:, 0])
+            else:
+                Y += _thin_matmul(self._road_input_columns(), D.T)
         return Y
 
     def output_moments(self, window: int | None = None) -> np.ndarray:
@@ -623,6 +696,38 @@ def _record_length(duration: float, fs: float) -> tuple[float, int]:
     return 1.0 / f, n
 
 
+#: Relative tolerance on τ·fs being a whole number of steps (delayed white input).
+_WHOLE_STEPS_RTOL = 1e-9
+
+
+def delay_steps(system: LinearSystem, fs: float) -> tuple[int, ...]:
+    """The delay of each noise channel in whole steps of 1/``fs``, or a ParameterError.
+
+    The exact discretisation of a delayed white input (:func:`simulate_white`) needs every
+    delay τ_j to be a whole number of steps, τ_j fs = N_j (to a relative 1e-9).
+
+    Raises
+    ------
+    ParameterError
+        Naming the delay, τ·fs, and the nearest sampling frequencies that would do.
+    """
+    f = check_number("fs", fs, unit="Hz", description="sampling frequency", positive=True)
+    out = []
+    for channel, delay in zip(system.noise.channels, system.noise.delays):
+        tau = float(delay)
+        n = tau * f
+        whole = round(n)
+        if abs(n - whole) > _WHOLE_STEPS_RTOL * max(1.0, n):
+            lo, hi = math.floor(n), math.ceil(n)
+            options = " or ".join(f"{m / tau:.6g} Hz" for m in (lo, hi) if m > 0)
+            raise ParameterError(
+                f"white road input with the wheelbase delay needs whole steps: channel "
+                f"{channel} is delayed by {tau:.6g} s, i.e. {n:.6g} steps at fs = {f:g} Hz; "
+                f"use fs = {options} (N/delay), or a road profile input")
+        out.append(int(whole))
+    return tuple(out)
+
+
 def simulate_white(system: LinearSystem, *, duration: float, fs: float, seed: int | None
                    ) -> Simulation:
     """Simulate ``system`` driven by white road velocity of its intensity q, exactly.
@@ -635,6 +740,9 @@ def simulate_white(system: LinearSystem, *, duration: float, fs: float, seed: in
         Simulated time [s].
     fs : float
         Sampling frequency [Hz]; the samples are exact at any fs (no discretisation error).
+        With delayed noise channels (the half car's rear wheel) every delay must be a whole
+        number of steps (:func:`delay_steps`); otherwise a ParameterError names the nearest
+        admissible fs.
     seed : int or None
         Seed of :func:`numpy.random.default_rng`.
 
@@ -642,37 +750,145 @@ def simulate_white(system: LinearSystem, *, duration: float, fs: float, seed: in
     -------
     Simulation
         Stationary from the first sample (initial state drawn from the covariance X).
+
+    Notes
+    -----
+    Delayed channels (channel j = source s_j delayed by τ_j = N_j h). Over step m the white
+    sources drive the vectors R_j[m] = ∫₀ʰ e^{A(h-σ)} B_j dW_{s_j}(t_m + σ), jointly Gaussian,
+    independent between steps, with covariance blocks ∫₀ʰ e^{Aσ} q I_{s_j s_l} B_j B_lᵀ
+    e^{Aᵀσ} dσ (Van Loan on the k-fold block-diagonal system); the state increment of step k
+    is Σ_j R_j[k - N_j]. So one draw ξ[m] per step (R[m] = S ξ[m], S Sᵀ the joint covariance)
+    drives the recursion through the lags N_j: x[k+1] = Φ x[k] + Σ_d G_d ξ[k - d]. This is
+    not the Van Loan form of one input: the increments of steps N_j apart are correlated
+    (the front wheel's road comes back at the rear), which a one-step Markov discretisation
+    cannot carry; a delay that is not a whole number of steps would split the rear's steps
+    across two of the front's, hence the whole-step condition. The initial state is exact
+    too: x(0) = W + M ξ[-N..-1], where M ξ is what the already drawn, still pending inputs
+    (the front's road of the last τ, which the rear wheel has yet to meet) have contributed,
+    and W ~ N(0, X - M Mᵀ) is independent of them (X: the exact delay covariance of
+    :func:`regenopt.lyapunov.covariance`).
     """
     h, n = _record_length(duration, fs)
-    disc = discretise(system, h)
     X = covariance(system)
-    rng = np.random.default_rng(check_seed(seed))
     scale = np.sqrt(np.diag(X))
-    x0 = _sqrt_psd(X, scale) @ rng.standard_normal(X.shape[0])
-    S = _sqrt_psd(disc.Qd, scale)
+    if not system.noise.delayed:
+        disc = discretise(system, h)
+        rng = np.random.default_rng(check_seed(seed))
+        x0 = _sqrt_psd(X, scale) @ rng.standard_normal(X.shape[0])
+        S = _sqrt_psd(disc.Qd, scale)
 
-    def drive(k0: int, k1: int) -> np.ndarray:
-        return rng.standard_normal((S.shape[1], k1 - k0))
+        def drive(k0: int, k1: int) -> np.ndarray:
+            return rng.standard_normal((S.shape[1], k1 - k0))
 
-    states = _propagate(disc.Phi, x0, S, drive, n)
+        states = _propagate(disc.Phi, x0, S, drive, n)
+        return Simulation(system=system, step=h, states=states, input_kind="white", seed=seed)
+    lags = delay_steps(system, 1.0 / h)
+    rng = np.random.default_rng(check_seed(seed))
+    Phi, G, groups = _delayed_white_drive(system, h, lags, scale)
+    r = G.shape[1] // len(groups)
+    depth = max(groups)
+    # the pending draws xi[-depth..-1] and their contribution M xi to x(0)
+    pending = rng.standard_normal((r, depth))
+    M_cols = _pending_coupling(Phi, G, groups)
+    contribution = M_cols @ pending.T.reshape(-1)
+    rest = X - M_cols @ M_cols.T
+    root = _sqrt_psd(rest, scale)
+    x0 = contribution + root @ rng.standard_normal(root.shape[1])
+    history = pending
+
+    def drive_delayed(k0: int, k1: int) -> np.ndarray:
+        nonlocal history
+        fresh = rng.standard_normal((r, k1 - k0))
+        full = np.hstack([history, fresh])      # columns xi[k0 - depth .. k1 - 1]
+        history = full[:, full.shape[1] - depth:]
+        return np.vstack([full[:, depth - d: depth - d + (k1 - k0)] for d in groups])
+
+    states = _propagate(Phi, x0, G, drive_delayed, n)
     return Simulation(system=system, step=h, states=states, input_kind="white", seed=seed)
+
+
+def _pending_coupling(Phi: np.ndarray, G: np.ndarray, groups: tuple[int, ...]) -> np.ndarray:
+    """M with x(0) = W + M [ξ[-D]; ...; ξ[-1]] (D: the largest lag), (n, r D).
+
+    x(0) = Σ_{k<0} Φ^{-1-k} Σ_d G_d ξ[k - d]; M collects the terms of the draws ξ[m],
+    -D <= m <= -1, that also drive steps k >= 0 (through the lags), so W is independent
+    of them. Column block m + D belongs to ξ[m]. Equals Cov(x(0), ξ[-D..-1]).
+    """
+    n = Phi.shape[0]
+    r = G.shape[1] // len(groups)
+    depth = max(groups)
+    M = np.zeros((n, r * depth))
+    power = np.eye(n)                           # Phi^{-1-k} for k = -1, -2, ...
+    for k in range(-1, -depth - 1, -1):
+        for g, d in enumerate(groups):
+            m = k - d                           # eps[k] = sum_d G_d xi[k - d]
+            if m >= -depth:
+                col = (m + depth) * r
+                M[:, col:col + r] += power @ G[:, g * r:(g + 1) * r]
+        power = power @ Phi
+    return M
+
+
+def _delayed_white_drive(system: LinearSystem, h: float, lags: tuple[int, ...],
+                         scale: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+    """Φ, the drive matrix [G_d for each distinct lag d] and the lags, for delayed white input.
+
+    S = [S_1; ...; S_k] is a square root of the joint increment covariance of the channels
+    (Van Loan on blockdiag(A, ..., A) with the joint intensity q I_{s_j s_l} B_j B_lᵀ);
+    G_d = Σ_{j: N_j = d} S_j.
+    """
+    A = np.asarray(system.A, dtype=float)
+    B = _noise_columns(system)
+    noise = system.noise
+    n, k = A.shape[0], B.shape[1]
+    A_joint = np.kron(np.eye(k), A)
+    Q_joint = np.zeros((n * k, n * k))
+    for j in range(k):
+        for l in range(k):
+            weight = noise.intensity[noise.sources[j]][noise.sources[l]]
+            Q_joint[j * n:(j + 1) * n, l * n:(l + 1) * n] = weight * np.outer(B[:, j], B[:, l])
+    Qd_joint = _increment_covariance(A_joint, float(system.q) * Q_joint, h)
+    S = _sqrt_psd(Qd_joint, np.tile(scale, k))
+    groups = tuple(sorted(set(lags)))
+    G = np.hstack([sum(S[j * n:(j + 1) * n] for j in range(k) if lags[j] == d)
+                   for d in groups])
+    Phi = scipy.linalg.expm(A * h)
+    return Phi, G, groups
+
+
+def _channel_records(road_displacement: Any, n_channels: int) -> np.ndarray:
+    """The road records as (k, K), checked."""
+    x = np.asarray(road_displacement, dtype=float)
+    if x.ndim == 1 and n_channels == 1:
+        x = x[None, :]
+    if x.ndim != 2 or x.shape[0] != n_channels or x.shape[1] < 2 or not np.all(np.isfinite(x)):
+        shape = "(K,)" if n_channels == 1 else f"({n_channels}, K), one row per noise channel"
+        raise ParameterError(
+            f"road_displacement must be a finite array of shape {shape} with K >= 2 samples "
+            f"[m]; got shape {np.shape(road_displacement)}"
+        )
+    return x
 
 
 def simulate_profile(system: LinearSystem, road_displacement: Any, *, fs: float,
                      periodic: bool = False, initial_state: Any = None) -> Simulation:
-    """Simulate ``system`` driven by a sampled road displacement x0[k] (first-order hold).
+    """Simulate ``system`` driven by sampled road displacements x0[k] (first-order hold).
 
     Parameters
     ----------
     system : LinearSystem
-        Numeric model; its white input w is replaced by the road velocity of the record
-        (w = ẋ0 + ω0 x0 with a road cutoff state).
+        Numeric model; its white input w of each noise channel is replaced by the road
+        velocity of that channel's record (w = ẋ0 + ω0 x0 with a road cutoff state).
     road_displacement : array_like
-        Road elevation under the tyre at t_k = k/fs [m], shape (K,).
+        Road elevation under the tyre at t_k = k/fs [m]: shape (K,) for a model with one noise
+        channel (the quarter car), (k, K) with one row per noise channel in
+        ``system.noise.channels`` order otherwise (half car: front, rear). The first-order
+        hold applies to each row on its own: each channel's displacement is interpolated
+        linearly between its own samples.
     fs : float
         Sampling frequency [Hz].
     periodic : bool
-        The record is one period of a periodic input (a synthesised profile driven over its
+        The records are one period of a periodic input (a synthesised profile driven over its
         whole length): the last step runs from x0[K-1] back to x0[0] and the initial state is
         the periodic steady state (no start-up transient).
     initial_state : array_like, optional
@@ -683,38 +899,73 @@ def simulate_profile(system: LinearSystem, road_displacement: Any, *, fs: float,
     Simulation
     """
     f = check_number("fs", fs, unit="Hz", description="sampling frequency", positive=True)
-    x = np.asarray(road_displacement, dtype=float)
-    if x.ndim != 1 or x.size < 2 or not np.all(np.isfinite(x)):
-        raise ParameterError(
-            "road_displacement must be a finite 1-D array of >= 2 samples [m]"
-        )
+    k_channels = len(system.noise.channels)
+    x = _channel_records(road_displacement, k_channels)
+    K = x.shape[1]
     h = 1.0 / f
     disc = discretise(system, h)
     n_states = disc.Phi.shape[0]
-    nxt = np.roll(x, -1) if periodic else np.append(x[1:], x[-1])
+    nxt = np.roll(x, -1, axis=1) if periodic else np.concatenate([x[:, 1:], x[:, -1:]], axis=1)
     slope = (nxt - x) / h
     omega0 = float(system.parameters.get("omega0", 0.0)) if system.structure.road_cutoff else 0.0
-    a = slope + omega0 * x        # w at the start of each step
+    a = slope + omega0 * x        # w at the start of each step, per channel
     b = omega0 * slope            # dw/dt within the step
 
-    G = np.column_stack([disc.Gamma0, disc.Gamma1])
+    G = np.column_stack([disc.Gamma0_channels, disc.Gamma1_channels])
 
     def drive(k0: int, k1: int) -> np.ndarray:
-        return np.vstack([a[k0:k1], b[k0:k1]])
+        return np.vstack([a[:, k0:k1], b[:, k0:k1]])
 
     if initial_state is not None:
         s0 = np.asarray(initial_state, dtype=float).reshape(n_states)
     elif periodic:
         # x_K = Φ^K s0 + x_K(from 0); the periodic state solves s0 = x_K
-        from_zero = _propagate(disc.Phi, np.zeros(n_states), G, drive, x.size)
-        last = disc.Phi @ from_zero[-1] + G @ drive(x.size - 1, x.size)[:, 0]
-        PhiK = scipy.linalg.expm(np.asarray(system.A, dtype=float) * h * x.size)
+        from_zero = _propagate(disc.Phi, np.zeros(n_states), G, drive, K)
+        last = disc.Phi @ from_zero[-1] + G @ drive(K - 1, K)[:, 0]
+        PhiK = scipy.linalg.expm(np.asarray(system.A, dtype=float) * h * K)
         s0 = np.linalg.solve(np.eye(n_states) - PhiK, last)
     else:
         s0 = np.zeros(n_states)
-    states = _propagate(disc.Phi, s0, G, drive, x.size)
+    states = _propagate(disc.Phi, s0, G, drive, K)
+    if k_channels == 1:
+        return Simulation(system=system, step=h, states=states, input_kind="profile",
+                          road_input=a[0], road_displacement=x[0])
     return Simulation(system=system, step=h, states=states, input_kind="profile",
-                      road_input=a, road_displacement=x)
+                      road_input=a.T.copy(), road_displacement=x.T.copy())
+
+
+def delayed_tracks(system: LinearSystem, profile: RoadProfile, *, track: int = 0
+                   ) -> np.ndarray:
+    """The road under each wheel when ``system`` drives ``profile``: (k, N), channel order.
+
+    Channel j is delayed by τ_j (``system.noise.delays``), i.e. it meets the road V τ_j
+    behind the first wheel: x0_j(s) = x0(s - V τ_j) (for the half car V τ = a + b, the
+    wheelbase). The synthesised profile is periodic with period L, so this point of the same
+    road exists for every s (the profile is "long enough" by construction; it must still be
+    longer than the shift). A shift that is a whole number of samples is the exact index
+    shift (then the first-order-hold input of the rear equals the front's delayed by τ
+    exactly); otherwise it is the exact band-limited shift of every harmonic
+    (:meth:`RoadProfile.delayed`), and the rear's own first-order hold interpolates its
+    samples (an error of the order of the hold's own, vanishing with the spacing).
+    """
+    speed = float(system.metadata["speed_m_s"])
+    rows = []
+    for delay in system.noise.delays:
+        shift = speed * float(delay)
+        if shift == 0.0:
+            rows.append(profile.track(track).copy())
+            continue
+        if not shift < profile.length:
+            raise ParameterError(
+                f"the profile ({profile.length:g} m) must be longer than the wheelbase shift "
+                f"{shift:g} m between the wheels")
+        samples = shift / profile.spacing
+        whole = round(samples)
+        if abs(samples - whole) <= 1e-9 * max(1.0, samples):
+            rows.append(np.roll(profile.track(track), int(whole)))
+        else:
+            rows.append(profile.delayed(shift, track))
+    return np.vstack(rows)
 
 
 def simulate_road(system: LinearSystem, profile: RoadProfile, *, track: int = 0
@@ -722,7 +973,9 @@ def simulate_road(system: LinearSystem, profile: RoadProfile, *, track: int = 0
     """Drive ``system`` over the whole synthesised ``profile`` at the model's speed.
 
     The sampling frequency is V/Δ (one sample per profile point) and the run is periodic
-    (:func:`simulate_profile`), so the record is stationary from its first sample.
+    (:func:`simulate_profile`), so the record is stationary from its first sample. On a
+    vehicle with several wheels (the half car) every wheel drives the same track, a later
+    wheel the same road delayed by its noise channel's delay (:func:`delayed_tracks`).
 
     Raises
     ------
@@ -745,8 +998,11 @@ def simulate_road(system: LinearSystem, profile: RoadProfile, *, track: int = 0
             f"the road cutoff of the profile was placed for speed {profile.speed} m/s; the "
             f"model runs at {speed:g} m/s"
         )
-    return simulate_profile(system, profile.track(track), fs=speed / profile.spacing,
-                            periodic=True)
+    if len(system.noise.channels) == 1:
+        return simulate_profile(system, profile.track(track), fs=speed / profile.spacing,
+                                periodic=True)
+    return simulate_profile(system, delayed_tracks(system, profile, track=track),
+                            fs=speed / profile.spacing, periodic=True)
 
 
 #: Columns of a simulation log: CSV name -> model output (or a special signal).
