@@ -305,3 +305,206 @@ def test_index_series_with_white_feedthrough_falls_back_to_infinite_indices():
     assert np.all(np.isinf(series["body_accel_rms_m_s2"]))
     assert np.all(np.isfinite(series["stroke_rms_m"]))
     assert math.isinf(sim.time_average()["body_accel_rms_m_s2"])
+
+
+# --- half car: several noise channels, the wheelbase delay ------------------------------------
+
+HALF_CAR = ro.get_vehicle("zuo2013-half-car")
+HALF_CAR_INDICES = ("front.handling_rms", "rear.handling_rms", "pitch_accel_rms_rad_s2",
+                    "heave_accel_rms_m_s2", "power_mechanical_W",
+                    "driver.comfort_weighted_rms_m_s2")
+
+
+def half_car(suspension=PASSIVE, road=ROADS["iso8608"], weighting="iso2631", speed=SPEED):
+    return ro.build_model(HALF_CAR, suspension, road, speed, weighting=weighting)
+
+
+def without_delay(system):
+    """The same model with the rear input undelayed (both wheels on the same road at once)."""
+    import dataclasses
+
+    return dataclasses.replace(system, noise=dataclasses.replace(
+        system.noise, delays=tuple(0.0 for _ in system.noise.delays)))
+
+
+def periodic_response_mean_squares_channels(system, records, step):
+    """Oracle of the periodic steady state for several channels (DFT, as
+    :func:`periodic_response_mean_squares`): Y_k = Σ_j H_j(z_k) X_{j,k}, channel j through
+    its own Γ0/Γ1 columns and its own first-order hold."""
+    d = discretise(system, step)
+    omega0 = system.parameters["omega0"] if system.structure.road_cutoff else 0.0
+    K = records.shape[1]
+    X0 = np.fft.fft(records, axis=1)                       # (k, K)
+    z = np.exp(2j * np.pi * np.arange(K) / K)
+    a = (z - 1) / step + omega0
+    b = omega0 * (z - 1) / step
+    n = d.Phi.shape[0]
+    C = np.asarray(system.C)
+    D = np.asarray(system.D)[:, system.noise_columns]
+    out = np.zeros(C.shape[0])
+    for k in range(0, K, 2048):
+        sl = slice(k, k + 2048)
+        # input vector of each frequency: Σ_j (Γ0_j a + Γ1_j b) X_j
+        rhs = (d.Gamma0_channels @ X0[:, sl] * a[sl] + d.Gamma1_channels @ X0[:, sl] * b[sl]).T
+        states = np.linalg.solve(z[sl, None, None] * np.eye(n) - d.Phi, rhs[..., None])[..., 0]
+        Y = states @ C.T + (a[sl, None] * (X0[:, sl].T @ D.T))
+        out += np.sum(np.abs(Y) ** 2, axis=0)
+    return out / K**2
+
+
+@pytest.mark.parametrize("road", [ROADS["iso8608"], ro.Road.zuo2013(16e-7, cutoff=1.5)])
+def test_half_car_profile_run_equals_frequency_domain_oracle(road):
+    """Two channels, each through its own first-order hold (and road cutoff state): the time
+    recursion against the DFT of the periodic response (independent of the recursion)."""
+    system = half_car(TRANSDUCER, road)
+    prof = synthesize_profile(road, length=SPEED * 20.0, spacing=0.05, seed=2, speed=SPEED)
+    sim = simulate_road(system, prof)
+    rear = sim.road_displacement_of("rear")
+    # the rear wheel meets the front's road a + b = 2.7 m (54 samples) later, exactly
+    assert np.array_equal(rear, np.roll(prof.track(0), 54))
+    assert np.array_equal(sim.road_displacement_of("front"), prof.track(0))
+    ms = np.diag(sim.output_moments()[0])
+    oracle = periodic_response_mean_squares_channels(system, sim.road_displacement.T,
+                                                     prof.spacing / SPEED)
+    assert np.allclose(ms, oracle, rtol=1e-9, atol=0.0)
+
+
+def test_half_car_delayed_profile_agrees_with_the_exact_delay_covariance():
+    """Issue 10's time-domain check of the exact delay covariance (lyapunov.covariance,
+    X = q (P_ff + P_rr + e^{Aτ}Y + (e^{Aτ}Y)ᵀ)): 200 s over a synthesised class-C profile,
+    the rear wheel on the same road 2.7 m later; every index within its batch-means interval
+    (Bonferroni over the indices, family level 99 %). Then the test that it can fail: the
+    same profile with the delay removed (both wheels on the same road at the same time)
+    agrees with the zero-delay covariance, and is many half-widths away from the delayed
+    one in pitch acceleration (the delay is what pitches the body)."""
+    system = half_car()
+    h2 = ro.evaluate(HALF_CAR, PASSIVE, ROADS["iso8608"], SPEED).flat()
+    prof = synthesize_profile(ROADS["iso8608"], length=SPEED * 200.0, spacing=0.01, seed=1)
+    ci = simulate_road(system, prof).confidence(level=_family_level(len(HALF_CAR_INDICES)))
+    for key in HALF_CAR_INDICES:
+        value, half = ci[key]
+        assert 0.0 < half < 0.1 * h2[key], key
+        assert abs(value - h2[key]) <= half, (key, value, half, h2[key])
+    undelayed = without_delay(system)
+    h2_undelayed = ro.indices_from_covariance(undelayed, ro.covariance(undelayed))
+    ci0 = simulate_road(undelayed, prof).confidence(level=_family_level(len(HALF_CAR_INDICES)))
+    for key in HALF_CAR_INDICES:
+        value, half = ci0[key]
+        assert abs(value - h2_undelayed[key]) <= half, (key, value, half, h2_undelayed[key])
+    value, half = ci0["pitch_accel_rms_rad_s2"]
+    assert abs(value - h2["pitch_accel_rms_rad_s2"]) > 20 * half
+    assert value < 0.5 * h2["pitch_accel_rms_rad_s2"]
+
+
+def _augmented_delay_chain(Phi, G, groups):
+    """x[k+1] = Φ x[k] + Σ_d G_d ξ[k-d] as a Markov chain on (x[k], ξ[k-1], ..., ξ[k-D])."""
+    n = Phi.shape[0]
+    r = G.shape[1] // len(groups)
+    depth = max(groups)
+    N = n + r * depth
+    F = np.zeros((N, N))
+    E = np.zeros((N, r))
+    F[:n, :n] = Phi
+    for g, d in enumerate(groups):
+        block = G[:, g * r:(g + 1) * r]
+        if d == 0:
+            E[:n] += block
+        else:
+            F[:n, n + (d - 1) * r: n + d * r] += block
+    E[n:n + r] = np.eye(r)                                  # the line shifts by one step
+    F[n + r:, n:N - r] = np.eye(r * (depth - 1))
+    return F, E
+
+
+def test_delayed_white_discretisation_is_exact():
+    """Second method: the discrete process with its delay line is a Markov chain; its
+    stationary covariance (discrete Lyapunov equation, scipy) has the exact continuous delay
+    covariance X as its state block, at any whole-step sampling, and the covariance of the
+    state with the pending draws is the coupling M used for the initial state."""
+    import regenopt.simulate as S
+
+    system = half_car(TRANSDUCER, weighting=None)
+    tau = float(system.noise.delays[1])
+    X = ro.covariance(system)
+    for steps in (1, 3):
+        h = tau / steps
+        Phi, G, groups = S._delayed_white_drive(system, h, S.delay_steps(system, 1.0 / h),
+                                                np.sqrt(np.diag(X)))
+        assert groups == (0, steps)
+        F, E = _augmented_delay_chain(Phi, G, groups)
+        P = scipy.linalg.solve_discrete_lyapunov(F, E @ E.T)
+        n = X.shape[0]
+        scale = np.sqrt(np.outer(np.diag(X), np.diag(X)))
+        assert np.max(np.abs(P[:n, :n] - X) / scale) < 1e-8, steps
+        # Cov(x[k], ξ[k-j]) for j = 1..D against M's block of ξ[-j]
+        M = S._pending_coupling(Phi, G, groups)
+        r = G.shape[1] // 2
+        for j in range(1, steps + 1):
+            cross = P[:n, n + (j - 1) * r: n + j * r]
+            mblock = M[:, (steps - j) * r:(steps - j + 1) * r]
+            assert np.allclose(cross, mblock, rtol=1e-8, atol=1e-10 * np.abs(M).max())
+    # and without the delay term the state block would be visibly different
+    Xu = ro.covariance(without_delay(system))
+    assert np.max(np.abs(Xu - X) / scale) > 0.1
+
+
+def test_delayed_white_time_averages_agree_with_the_exact_delay_covariance():
+    system = half_car()
+    h2 = ro.evaluate(HALF_CAR, PASSIVE, ROADS["iso8608"], SPEED).flat()
+    # tau = 2.7 m / 20 m/s = 0.135 s = 27 steps at 200 Hz
+    ci = simulate_white(system, duration=2000.0, fs=200.0, seed=5).confidence(
+        level=_family_level(len(HALF_CAR_INDICES)))
+    for key in HALF_CAR_INDICES:
+        value, half = ci[key]
+        assert 0.0 < half < 0.1 * h2[key], key
+        assert abs(value - h2[key]) <= half, (key, value, half, h2[key])
+
+
+def test_delayed_white_refuses_a_fractional_number_of_steps():
+    system = half_car(weighting=None)
+    with pytest.raises(ParameterError, match=r"whole steps.*13\.5 steps at fs = 100 Hz; use "
+                                             r"fs = 96\.2963 Hz or 103\.704 Hz"):
+        simulate_white(system, duration=10.0, fs=100.0, seed=1)
+
+
+def test_half_car_fractional_wheelbase_shift_is_the_exact_band_limited_shift():
+    """Spacing 0.04 m: 2.7 m is 67.5 samples; the rear record is the phase-shifted profile."""
+    system = half_car(weighting=None)
+    prof = synthesize_profile(ROADS["iso8608"], length=200.0, spacing=0.04, seed=3)
+    sim = simulate_road(system, prof)
+    assert np.allclose(sim.road_displacement_of("rear"), prof.delayed(2.7), rtol=0, atol=1e-15)
+    # halfway between the samples 67 and 68 steps back: close to their mean (band-limited)
+    mid = 0.5 * (np.roll(prof.track(0), 67) + np.roll(prof.track(0), 68))
+    assert np.max(np.abs(sim.road_displacement_of("rear") - mid)) < 0.1 * np.std(prof.track(0))
+    with pytest.raises(ParameterError, match="corner 'middle'"):
+        sim.road_displacement_of("middle")
+    short = synthesize_profile(ROADS["iso8608"], length=2.0, spacing=0.04, seed=3)
+    with pytest.raises(ParameterError, match="longer than the wheelbase shift"):
+        simulate_road(system, short)
+
+
+def test_delayed_white_recursion_matches_a_plain_loop(monkeypatch):
+    """The lagged drive against x[k+1] = Φ x[k] + G_0 ξ[k] + G_N ξ[k-N] written out, with the
+    generator's stream re-drawn in the simulator's order (pending draws, initial state,
+    chunks of 97 steps to exercise the history kept between chunks)."""
+    import regenopt.simulate as S
+
+    monkeypatch.setattr(S, "_CHUNK", 97)
+    system = half_car(weighting=None)
+    fs, K, seed = 200.0, 500, 11
+    sim = simulate_white(system, duration=K / fs, fs=fs, seed=seed)
+    X = ro.covariance(system)
+    scale = np.sqrt(np.diag(X))
+    Phi, G, groups = S._delayed_white_drive(system, 1.0 / fs, S.delay_steps(system, fs), scale)
+    assert groups == (0, 27)
+    r = G.shape[1] // 2
+    rng = np.random.default_rng(seed)
+    pending = rng.standard_normal((r, 27))
+    M = S._pending_coupling(Phi, G, groups)
+    root = S._sqrt_psd(X - M @ M.T, scale)
+    x = M @ pending.T.reshape(-1) + root @ rng.standard_normal(root.shape[1])
+    xi = [pending] + [rng.standard_normal((r, min(97, K - k0))) for k0 in range(0, K, 97)]
+    xi = np.hstack(xi)                                   # column m + 27 is ξ[m]
+    for k in range(K):
+        assert np.allclose(sim.states[k], x, rtol=1e-9, atol=1e-12 * np.abs(x).max()), k
+        x = Phi @ x + G[:, :r] @ xi[:, k + 27] + G[:, r:] @ xi[:, k]
