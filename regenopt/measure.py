@@ -38,6 +38,12 @@ underscore:
 
 Other columns are ignored. ``regenopt simulate --out LOG.csv`` writes this format.
 
+A log of a vehicle with several corners (``regenopt simulate --vehicle zuo2013-half-car``)
+has one displacement column per corner, prefixed with the corner's name as the model's
+outputs and indices are: ``front.stroke_m``, ``rear.stroke_m`` (:func:`corner_columns`;
+:func:`parse_corner_logs` reads them all in one pass, each corner then processed with its own
+damping).
+
 Examples
 --------
 >>> import numpy as np
@@ -57,7 +63,7 @@ import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, NoReturn
+from typing import Any, Literal, NoReturn, Sequence
 
 import numpy as np
 import scipy.signal
@@ -71,6 +77,10 @@ __all__ = [
     "Measurement",
     "read_log",
     "parse_log",
+    "parse_corner_logs",
+    "read_corner_logs",
+    "corner_columns",
+    "combined_power",
     "process",
     "plot_displacement",
     "plot_velocity",
@@ -211,9 +221,8 @@ def _checked_columns(lines: list[str], header_at: int, names: list[str], idx: di
     return columns, rows_line
 
 
-def parse_log(text: str, *, fs: float | None = None, column: str | None = None,
-              source: str = "<log>") -> MeasuredLog:
-    """Parse the text of a displacement log (see :func:`read_log`)."""
+def _header(text: str, source: str) -> tuple[list[str], list[str], int, list[str]]:
+    """(lines, comments before the header, header line index, column names)."""
     lines = text.splitlines()
     comments = []
     header_at = None
@@ -228,34 +237,62 @@ def parse_log(text: str, *, fs: float | None = None, column: str | None = None,
     if header_at is None:
         _fail(source, "no header line (expected e.g. 'time_s,stroke_m')")
     names = [c.strip() for c in lines[header_at].split(",")]
-    line_no = header_at + 1
-    if column is None:
-        present = [c for c in names if c in DISPLACEMENT_COLUMNS]
-        if not present:
-            _fail(source, f"no displacement column in the header (line {line_no}): expected one "
-                          f"of {', '.join(DISPLACEMENT_COLUMNS)}; found {', '.join(names)}")
-        if len(present) > 1:
-            _fail(source, f"several displacement columns ({', '.join(present)}) in the header "
-                          f"(line {line_no}): choose one")
-        column = present[0]
-    if column not in names:
-        _fail(source, f"no column {column!r} in the header (line {line_no}); columns: "
-                      f"{', '.join(names)}")
+    return lines, comments, header_at, names
+
+
+def _column_unit(column: str, source: str) -> tuple[str, float]:
+    """(axis, factor to metres) of a displacement column (``front.stroke_m`` as ``stroke_m``)."""
+    local = column.rsplit(".", 1)[-1]
+    if local in DISPLACEMENT_COLUMNS:
+        return DISPLACEMENT_COLUMNS[local]
     suffix = column.rsplit("_", 1)[-1] if "_" in column else ""
-    if column in DISPLACEMENT_COLUMNS:
-        axis, factor = DISPLACEMENT_COLUMNS[column]
-    elif suffix in ("m", "mm"):
-        axis, factor = "vertical", 1.0 if suffix == "m" else 1e-3
-    else:
-        _fail(source, f"column {column!r} has no length unit suffix (_m or _mm)")
-    want = [column] + (["time_s"] if "time_s" in names else [])
+    if suffix in ("m", "mm"):
+        return "vertical", 1.0 if suffix == "m" else 1e-3
+    _fail(source, f"column {column!r} has no length unit suffix (_m or _mm)")
+
+
+def corner_columns(names: Sequence[str]) -> dict[str, str]:
+    """Per-corner displacement columns of a header: corner -> column, in header order.
+
+    A column ``<corner>.<name>`` with ``<name>`` one of :data:`DISPLACEMENT_COLUMNS` is the
+    displacement of that corner (``front.stroke_m``, ``rear.stroke_m`` as written by
+    ``regenopt simulate`` on a half car). Unprefixed columns are not included.
+
+    Raises
+    ------
+    ParameterError
+        If a corner has several displacement columns.
+    """
+    out: dict[str, str] = {}
+    for column in names:
+        if "." not in column:
+            continue
+        corner, local = column.rsplit(".", 1)
+        if local in DISPLACEMENT_COLUMNS and corner:
+            if corner in out:
+                raise ParameterError(f"several displacement columns for corner {corner!r} "
+                                     f"({out[corner]}, {column}): keep one")
+            out[corner] = column
+    return out
+
+
+def _read_columns(text: str, lines: list[str], header_at: int, names: list[str],
+                  columns: list[str], fs: float | None, source: str
+                  ) -> tuple[dict[str, np.ndarray], np.ndarray | None, float]:
+    """The displacement ``columns`` (raw, file units), the time column and fs, checked."""
+    line_no = header_at + 1
+    for column in columns:
+        if column not in names:
+            _fail(source, f"no column {column!r} in the header (line {line_no}); columns: "
+                          f"{', '.join(names)}")
+    want = list(columns) + (["time_s"] if "time_s" in names else [])
     idx = {c: names.index(c) for c in want}
-    columns = _fast_columns(text, header_at, names, idx)
-    if columns is None:
-        columns, rows_line = _checked_columns(lines, header_at, names, idx, source)
+    data = _fast_columns(text, header_at, names, idx)
+    if data is None:
+        data, rows_line = _checked_columns(lines, header_at, names, idx, source)
     else:  # no comment or blank line among the rows: row r is on line header + 2 + r
-        rows_line = list(range(header_at + 2, header_at + 2 + columns[column].size))
-    time = columns.get("time_s")
+        rows_line = list(range(header_at + 2, header_at + 2 + data[columns[0]].size))
+    time = data.get("time_s")
     if time is not None:
         dt = np.diff(time)
         if dt.size == 0:
@@ -280,9 +317,73 @@ def parse_log(text: str, *, fs: float | None = None, column: str | None = None,
         _fail(source, "no time_s column: give the sampling frequency fs [Hz]")
     else:
         fs = check_number("fs", fs, unit="Hz", description="sampling frequency", positive=True)
+    return data, time, float(fs)
+
+
+def parse_log(text: str, *, fs: float | None = None, column: str | None = None,
+              source: str = "<log>") -> MeasuredLog:
+    """Parse the text of a displacement log (see :func:`read_log`).
+
+    A log with per-corner columns only (``front.stroke_m``, ``rear.stroke_m``: a half car)
+    needs ``column``, or :func:`parse_corner_logs` for every corner at once.
+    """
+    lines, comments, header_at, names = _header(text, source)
+    line_no = header_at + 1
+    if column is None:
+        present = [c for c in names if c in DISPLACEMENT_COLUMNS]
+        if not present:
+            per_corner = corner_columns(names)
+            if per_corner:
+                _fail(source, f"per-corner displacement columns "
+                              f"({', '.join(per_corner.values())}) in the header (line "
+                              f"{line_no}): choose one, or read every corner "
+                              "(parse_corner_logs)")
+            _fail(source, f"no displacement column in the header (line {line_no}): expected one "
+                          f"of {', '.join(DISPLACEMENT_COLUMNS)}; found {', '.join(names)}")
+        if len(present) > 1:
+            _fail(source, f"several displacement columns ({', '.join(present)}) in the header "
+                          f"(line {line_no}): choose one")
+        column = present[0]
+    if column not in names:
+        _fail(source, f"no column {column!r} in the header (line {line_no}); columns: "
+                      f"{', '.join(names)}")
+    axis, factor = _column_unit(column, source)
+    data, time, fs = _read_columns(text, lines, header_at, names, [column], fs, source)
     return MeasuredLog(source=source, column=column, axis=axis,
-                       displacement=columns[column] * factor, fs=float(fs), time=time,
+                       displacement=data[column] * factor, fs=fs, time=time,
                        comments=tuple(comments))
+
+
+def parse_corner_logs(text: str, *, fs: float | None = None, source: str = "<log>"
+                      ) -> dict[str, MeasuredLog]:
+    """Every corner's displacement log from one file: corner -> :class:`MeasuredLog`.
+
+    A log with per-corner columns (:func:`corner_columns`: ``front.stroke_m``,
+    ``rear.stroke_m``) gives one entry per corner, read in one pass; a quarter-car log (one
+    unprefixed column, e.g. ``stroke_m``) gives the single entry ``""`` (as
+    :func:`parse_log`).
+    """
+    lines, comments, header_at, names = _header(text, source)
+    per_corner = corner_columns(names)
+    if not per_corner or any(c in DISPLACEMENT_COLUMNS for c in names):
+        return {"": parse_log(text, fs=fs, source=source)}
+    units = {c: _column_unit(col, source) for c, col in per_corner.items()}
+    data, time, fs = _read_columns(text, lines, header_at, names, list(per_corner.values()),
+                                   fs, source)
+    return {c: MeasuredLog(source=source, column=col, axis=units[c][0],
+                           displacement=data[col] * units[c][1], fs=fs, time=time,
+                           comments=tuple(comments))
+            for c, col in per_corner.items()}
+
+
+def read_corner_logs(path: str | Path, *, fs: float | None = None) -> dict[str, MeasuredLog]:
+    """:func:`parse_corner_logs` of a file (errors as :func:`read_log`)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"cannot read log {str(p)!r}: {exc.strerror or exc}") from None
+    return parse_corner_logs(text, fs=fs, source=str(p))
 
 
 @dataclass(frozen=True)
@@ -501,6 +602,33 @@ def process(
         filter=description,
         batches=batches,
     )
+
+
+def combined_power(measurements: Sequence[Measurement], *, batches: int | None = None
+                   ) -> tuple[float, float]:
+    """Total mean power of several corners [W] and its 95 % batch-means half-width [W].
+
+    The instantaneous powers c_i v_i(t)² of the corners (same sampling, same length: one log)
+    are summed and the sum is cut into batches, so the interval accounts for the correlation
+    between the corners (the rear wheel meets the front's road).
+    """
+    if not measurements:
+        raise ParameterError("combined_power needs at least one measurement")
+    sizes = {m.power.size for m in measurements}
+    rates = {m.fs for m in measurements}
+    if len(sizes) != 1 or len(rates) != 1:
+        raise ParameterError("combined_power needs measurements of one log (same fs and "
+                             f"length); got fs {sorted(rates)} Hz, lengths {sorted(sizes)}")
+    b = measurements[0].batches if batches is None else batches
+    if isinstance(b, bool) or not isinstance(b, int) or b < 2:
+        raise ParameterError(f"batches must be an integer >= 2; got {b!r}")
+    total = np.sum([m.power for m in measurements], axis=0)
+    size = total.size // b
+    if size < 1:
+        raise ParameterError(f"cannot cut {total.size} samples into {b} batches")
+    means = total[: size * b].reshape(b, size).mean(axis=1)
+    half = float(scipy.stats.t.ppf(0.975, b - 1) * np.std(means, ddof=1) / math.sqrt(b))
+    return float(np.mean(total)), half
 
 
 #: Length of the stretch of a log shown in the figures [s] (the seed's Figs. 15-17 show seconds).

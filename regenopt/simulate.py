@@ -79,6 +79,7 @@ __all__ = [
     "batch_means",
     "mean_square_standard_error",
     "LOG_COLUMNS",
+    "log_columns",
     "format_log",
     "write_log",
 ]
@@ -1005,7 +1006,7 @@ def simulate_road(system: LinearSystem, profile: RoadProfile, *, track: int = 0
                             fs=speed / profile.spacing, periodic=True)
 
 
-#: Columns of a simulation log: CSV name -> model output (or a special signal).
+#: Columns of a simulation log: CSV name -> model output (local names; see :func:`log_columns`).
 LOG_COLUMNS: dict[str, str] = {
     "stroke_m": "stroke",
     "suspension_velocity_m_s": "suspension_velocity",
@@ -1013,22 +1014,50 @@ LOG_COLUMNS: dict[str, str] = {
     "body_acceleration_m_s2": "body_acceleration",
     "current_A": "current",
     "load_voltage_V": "load_voltage",
+    "pitch_acceleration_rad_s2": "pitch_acceleration",
 }
+
+
+def log_columns(system: LinearSystem) -> dict[str, str]:
+    """The log columns of ``system``: CSV name -> model output, in log order.
+
+    The quarter car has the unprefixed names of :data:`LOG_COLUMNS` (``stroke_m``, ...). A
+    vehicle with several corners has each corner's columns under the corner's prefix, as its
+    outputs and indices are named (``front.stroke_m``, ``front.suspension_velocity_m_s``,
+    ``front.body_acceleration_m_s2`` for the body point over the front axle, ...,
+    ``rear.stroke_m``, ...), then the body's (``body_acceleration_m_s2``: heave at the CG,
+    ``pitch_acceleration_rad_s2``), then each named point's (``driver.body_acceleration_m_s2``).
+    The unit stays after the last underscore, so :func:`regenopt.measure.parse_log` reads any
+    of them (``regenopt measure`` finds the per-corner strokes by themselves).
+    """
+    top = system.structure.topology
+    prefixes = ([""] if len(top.corners) == 1
+                else list(top.corners) + [""] + list(getattr(top, "points", ())))
+    outputs = set(system.outputs)
+    out = {}
+    for prefix in prefixes:
+        for column, output in LOG_COLUMNS.items():
+            if corner_name(prefix, output) in outputs:
+                out[corner_name(prefix, column)] = corner_name(prefix, output)
+    return out
 
 
 def format_log(sim: Simulation, *, comments: list[str] | tuple[str, ...] = ()) -> str:
     """The CSV text of a simulation log, readable by :func:`regenopt.measure.read_log`.
 
-    Columns: ``time_s``, ``road_m`` (profile runs), then those of :data:`LOG_COLUMNS` that the
-    model has; ``comments`` become leading ``#`` lines (put the provenance there).
+    Columns: ``time_s``, the road under each wheel (profile runs: ``road_m`` on the quarter
+    car, ``front.road_m``, ``rear.road_m`` on the half car), then :func:`log_columns`;
+    ``comments`` become leading ``#`` lines (put the provenance there).
     """
     names = ["time_s"]
     data = [sim.time]
+    corners = sim.system.structure.topology.corners
     if sim.road_displacement is not None:
-        names.append("road_m")
-        data.append(sim.road_displacement)
+        for corner in corners:
+            names.append(corner_name(corner, "road_m"))
+            data.append(sim.road_displacement_of(corner))
     outputs = sim.outputs()
-    for column, output in LOG_COLUMNS.items():
+    for column, output in log_columns(sim.system).items():
         if output in outputs:
             names.append(column)
             data.append(outputs[output])

@@ -11,11 +11,12 @@ import time
 
 from .. import __version__
 from ..errors import ParameterError
-from ..h2 import INDEX_UNITS, evaluate
+from ..h2 import evaluate
+from ..indices import unit_of
 from ..io import provenance
 from ..model import build_model
 from ..profile import synthesize_profile
-from ..simulate import format_log, simulate_road, simulate_white, write_log
+from ..simulate import delay_steps, format_log, simulate_road, simulate_white, write_log
 from ..units import to_mph
 from ._common import (add_model_options, describe_suspension, integer, number, print_json,
                       resolve_model_inputs)
@@ -27,10 +28,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "simulate",
         help="simulate one design in time and compare the time averages with the H2 indices",
-        description="Exact-discretisation time-domain simulation of the quarter car (the same "
-                    "model as 'evaluate'), driven by a synthesised road profile (default) or "
-                    "by white road velocity. Prints every index as a time average with a "
-                    "95%% batch-means confidence interval beside the H2 prediction.",
+        description="Exact-discretisation time-domain simulation of the vehicle (the same "
+                    "model as 'evaluate': quarter car, or half car with the rear wheel on the "
+                    "front wheel's road (a+b)/V later), driven by a synthesised road profile "
+                    "(default) or by white road velocity. Prints every index as a time average "
+                    "with a 95%% batch-means confidence interval beside the H2 prediction.",
     )
     add_model_options(p)
     s = p.add_argument_group("simulation")
@@ -43,13 +45,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="seed of the random generator (default 1)")
     s.add_argument("--input", choices=("profile", "white"), default="profile",
                    help="road input: a synthesised profile driven at constant speed "
-                        "(first-order hold on displacement) or white road velocity "
-                        "(exact Van Loan covariance); default profile")
+                        "(first-order hold on displacement; the rear wheel of a half car on the "
+                        "same profile a+b behind) or white road velocity (exact Van Loan "
+                        "covariance; on a half car the delay (a+b)/V must be a whole number of "
+                        "steps 1/fs); default profile")
     s.add_argument("--batches", type=integer(2), default=20, metavar="B",
                    help="batches of the confidence intervals (default 20)")
     s.add_argument("--out", metavar="LOG.csv",
-                   help="write the log (time_s, stroke_m, ...) to this CSV file; '-' writes "
-                        "it to stdout and the table to stderr")
+                   help="write the log (time_s, stroke_m, ...; per corner front.stroke_m, "
+                        "rear.stroke_m, ... on a half car) to this CSV file; '-' writes it to "
+                        "stdout and the table to stderr")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.set_defaults(run=run)
 
@@ -79,6 +84,17 @@ def run(args: argparse.Namespace) -> int:
     if args.batches > n // 8:
         raise ParameterError(f"--batches must be <= {n // 8} (8 steps per batch at least) for "
                              f"{n} steps; got {args.batches}")
+    multi_corner = len(system.structure.topology.corners) > 1
+    wheelbase = inputs.speed * max(float(d) for d in system.noise.delays)
+    if args.input == "white" and system.noise.delayed:
+        try:
+            delay_steps(system, args.fs)
+        except ParameterError as exc:
+            raise ParameterError(f"--input white --fs {args.fs:g}: {exc}") from None
+    if args.input == "profile" and not n * inputs.speed / args.fs > wheelbase:
+        raise ParameterError(f"--duration x speed gives a profile of {n * inputs.speed / args.fs:g}"
+                             f" m, not longer than the wheelbase {wheelbase:g} m; give a longer "
+                             "--duration")
     print(f"simulating {n} steps ({args.input} input) ...", file=sys.stderr)
     if args.input == "white":
         sim = simulate_white(system, duration=args.duration, fs=args.fs, seed=args.seed)
@@ -91,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
         profile_info = profile.describe()
     elapsed = time.perf_counter() - started
     ci = sim.confidence(n_batches=args.batches)
-    predicted = perf.indices()
+    predicted = perf.flat() if multi_corner else perf.indices()
     record = provenance(
         command="simulate",
         input=args.input,
@@ -110,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     rows = {}
     for key, (value, half) in ci.items():
         rows[key] = {"time_average": value, "ci95_half_width": half, "h2": predicted.get(key),
-                     "unit": INDEX_UNITS[key]}
+                     "unit": unit_of(key)}
     out_stream = sys.stdout
     if args.out == "-":
         sys.stdout.write(format_log(sim, comments=[json.dumps(record)]))
@@ -136,11 +152,19 @@ def run(args: argparse.Namespace) -> int:
         p(f"profile spacing {profile_info['spacing_m']:.4g} m: content up to "
           f"{0.5 * args.fs:g} Hz; one period of the profile is driven, so the averages "
           "differ from H2 by the band limit, not by chance (intervals are conservative)")
+        if multi_corner:
+            p(f"the rear wheel drives the same profile {wheelbase:g} m (a + b) behind the "
+              f"front, i.e. {wheelbase / inputs.speed:.4g} s later")
+    elif multi_corner:
+        p(f"rear input = front input delayed by {wheelbase / inputs.speed:.4g} s = "
+          f"{delay_steps(system, args.fs)[-1]} steps, exactly")
     p()
-    p(f"{'index (per corner)':<30} {'time average':>13} {'± 95% CI':>11} {'H2':>13}  unit")
+    width = 40 if multi_corner else 30
+    head = "index" if multi_corner else "index (per corner)"
+    p(f"{head:<{width}} {'time average':>13} {'± 95% CI':>11} {'H2':>13}  unit")
     for key, row in rows.items():
         h2 = row["h2"]
-        p(f"{key:<30} {row['time_average']:>13.6g} {row['ci95_half_width']:>11.3g} "
+        p(f"{key:<{width}} {row['time_average']:>13.6g} {row['ci95_half_width']:>11.3g} "
           f"{h2 if h2 is not None else float('nan'):>13.6g}  {row['unit']}")
     if args.out and args.out != "-":
         p(f"\nlog written to {args.out}")
