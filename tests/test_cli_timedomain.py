@@ -100,3 +100,100 @@ def test_parser_errors_are_one_line(capsys, argv, message):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+# --- the half car ---------------------------------------------------------------------------
+
+HALF = ["--vehicle", "zuo2013-half-car", "--road", "C", "--speed", "20"]
+
+
+def test_half_car_simulate_then_measure_round_trip(tmp_path, capsys):
+    """``regenopt simulate --vehicle zuo2013-half-car`` writes per-corner columns that
+    ``regenopt measure`` reads back, each corner with its damper; the measured mean powers
+    agree with the exact delay covariance's (regenopt.h2.evaluate, flat names) within the 99 %
+    interval of the same batches, per corner and in total."""
+    import regenopt as ro
+
+    log = tmp_path / "half.csv"
+    sim = run_json(capsys, ["simulate", *HALF, "--damping", "1388", "--duration", "200",
+                            "--fs", "500", "--seed", "3", "--out", str(log), "--json"])
+    h2 = ro.evaluate(ro.get_vehicle("zuo2013-half-car"), ro.ViscousDamper(c=1388.0),
+                     ro.Road.iso8608_class("C"), 20.0).flat()
+    rows = sim["indices"]
+    keys = ("front.handling_rms", "rear.handling_rms", "pitch_accel_rms_rad_s2",
+            "power_mechanical_W", "driver.comfort_weighted_rms_m_s2")
+    # the printed 95 % half-widths widened to a Bonferroni family level of 99 % over the keys
+    family = scipy.stats.t.ppf(1 - 0.01 / len(keys) / 2, 19) / scipy.stats.t.ppf(0.975, 19)
+    for key in keys:
+        assert rows[key]["h2"] == pytest.approx(h2[key], rel=1e-12)
+        assert abs(rows[key]["time_average"] - h2[key]) <= rows[key]["ci95_half_width"] * family
+    assert rows["pitch_accel_rms_rad_s2"]["unit"] == "rad/s^2"
+    header = [line for line in log.read_text().splitlines() if not line.startswith("#")][0]
+    assert header.startswith("time_s,front.road_m,rear.road_m,front.stroke_m,")
+    assert "rear.stroke_m" in header and "pitch_acceleration_rad_s2" in header
+    me = run_json(capsys, ["measure", str(log), "--damping", "1388", "--json"])
+    assert set(me["corners"]) == {"front", "rear"}
+    widen = scipy.stats.t.ppf(0.995, 19) / scipy.stats.t.ppf(0.975, 19)
+    for corner in ("front", "rear"):
+        m = me["corners"][corner]
+        assert m["column"] == f"{corner}.stroke_m"
+        assert abs(m["power_mean_W"] - h2[f"{corner}.power_mechanical_W"]) <= (
+            m["power_mean_ci95_W"] * widen)
+        assert m["velocity_rms_m_s"] == pytest.approx(
+            h2[f"{corner}.suspension_velocity_rms_m_s"], rel=0.03)
+    assert abs(me["power_mean_W"] - h2["power_mechanical_W"]) <= me["power_mean_ci95_W"] * widen
+    # each corner with its own damper: the power scales with c for the same velocity trace
+    me2 = run_json(capsys, ["measure", str(log), "--damping", "front=1388,rear=694", "--json"])
+    assert me2["corners"]["rear"]["power_mean_W"] == pytest.approx(
+        0.5 * me["corners"]["rear"]["power_mean_W"], rel=1e-12)
+    assert me2["corners"]["front"] == me["corners"]["front"]
+    # one corner by name is the single-column pipeline
+    one = run_json(capsys, ["measure", str(log), "--damping", "1388", "--column",
+                            "rear.stroke_m", "--json"])
+    assert one["power_mean_W"] == me["corners"]["rear"]["power_mean_W"]
+
+
+def test_half_car_white_input_on_whole_steps(capsys):
+    """tau = 2.7 m / 20 m/s = 0.135 s = 27 steps at 200 Hz: exact, and says so."""
+    assert main(["simulate", *HALF, "--duration", "20", "--fs", "200", "--input",
+                 "white"]) == 0
+    out = capsys.readouterr().out
+    assert "delayed by 0.135 s = 27 steps, exactly" in out
+    assert "pitch_accel_rms_rad_s2" in out and "front.handling_rms" in out
+
+
+def test_quarter_car_log_columns_unchanged(capsys):
+    assert main(["simulate", *ROAD, "--duration", "2", "--fs", "100", "--out", "-"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1] == ("time_s,road_m,stroke_m,suspension_velocity_m_s,tyre_deflection_m,"
+                        "body_acceleration_m_s2")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", *HALF, "--input", "white", "--fs", "500", "--duration", "10"],
+     "--input white --fs 500: white road input with the wheelbase delay needs whole steps: "
+     "channel rear.w is delayed by 0.135 s, i.e. 67.5 steps at fs = 500 Hz; use fs = "
+     "496.296 Hz or 503.704 Hz (N/delay), or a road profile input"),
+    (["simulate", *HALF, "--duration", "0.1", "--fs", "200", "--batches", "2"],
+     "not longer than the wheelbase 2.7 m"),
+    (["measure", "{half}", "--damping", "front=1388"], "no value for corner 'rear'"),
+    (["measure", "{half}", "--damping", "front=1,rear=1,middle=1"],
+     "corner 'middle' is not in the log"),
+    (["measure", "{quarter}", "--damping", "front=1,rear=1"],
+     "needs a log with per-corner columns"),
+    (["measure", "{half}", "--damping", "front"], "corner=value pairs"),
+])
+def test_half_car_errors_are_one_line_exit_2(tmp_path, capsys, argv, message):
+    half = tmp_path / "half.csv"
+    half.write_text("time_s,front.stroke_m,rear.stroke_m\n"
+                    + "".join(f"{k / 100:g},0,0\n" for k in range(200)))
+    quarter = tmp_path / "quarter.csv"
+    quarter.write_text("time_s,stroke_m\n" + "".join(f"{k / 100:g},0\n" for k in range(200)))
+    argv = [a.replace("{half}", str(half)).replace("{quarter}", str(quarter)) for a in argv]
+    try:
+        code = main(argv)
+    except SystemExit as exc:                       # argparse type errors
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1, err

@@ -72,7 +72,12 @@ _number = number("N s/m", "nonnegative")
 def damping_option(text: str) -> float | dict[str, float]:
     """``--damping``: one coefficient [N s/m], or ``front=C,rear=C`` per corner."""
     if "=" not in text:
-        return _number(text)
+        try:
+            return _number(text)
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(
+                f"must be a number [N s/m] >= 0 or corner=value pairs like "
+                f"front=1388,rear=1200; got {text!r}") from None
     out: dict[str, float] = {}
     for part in text.split(","):
         corner, sep, value = part.partition("=")
