@@ -149,3 +149,53 @@ def test_zero_phase_filter_equals_sosfiltfilt_with_the_same_padding():
     ref = scipy.signal.sosfiltfilt(sos, x, padtype="even", padlen=30_000)
     assert np.max(np.abs(ours - ref)) < 1e-3 * np.std(ref)
     assert np.max(np.abs(ours - ref)[20_000:-20_000]) < 1e-5 * np.std(ref)
+
+
+# --- logs with one column per corner (the half car) -------------------------------------------
+
+def test_corner_logs_are_read_in_one_pass_with_their_units(tmp_path):
+    from regenopt.measure import parse_corner_logs, read_corner_logs
+
+    rows = "\n".join(f"{k / 100:.2f},{k},{2 * k},{3 * k}" for k in range(5))
+    p = write(tmp_path, f"# half car\ntime_s,front.stroke_mm,rear.shock_m,other_m\n{rows}\n")
+    logs = read_corner_logs(p)
+    assert list(logs) == ["front", "rear"]
+    assert logs["front"].axis == "vertical" and logs["rear"].axis == "shock"
+    assert np.allclose(logs["front"].displacement, np.arange(5) * 1e-3)
+    assert np.allclose(logs["rear"].displacement, 2.0 * np.arange(5))
+    assert logs["front"].fs == logs["rear"].fs == pytest.approx(100.0)
+    assert logs["rear"].comments == ("half car",)
+    # the single-column reader finds the per-corner columns but wants one chosen
+    with pytest.raises(ParameterError, match=r"per-corner displacement columns "
+                                             r"\(front.stroke_mm, rear.shock_m\)"):
+        read_log(p)
+    assert np.array_equal(read_log(p, column="rear.shock_m").displacement,
+                          logs["rear"].displacement)
+    # a quarter-car log is the single entry "" of the same reader
+    quarter = parse_corner_logs("time_s,stroke_m\n0,1\n0.5,2\n")
+    assert list(quarter) == [""] and quarter[""].column == "stroke_m"
+    with pytest.raises(ParameterError, match="several displacement columns for corner 'front'"):
+        parse_corner_logs("time_s,front.stroke_m,front.shock_m\n0,1,1\n")
+    with pytest.raises(ParameterError, match=r"line 3, column 'rear.stroke_m': 'x'"):
+        parse_corner_logs("time_s,front.stroke_m,rear.stroke_m\n0,1,1\n0.1,1,x\n")
+
+
+def test_combined_power_of_corners():
+    """The total is the sum of the corners' means; its interval is that of the summed trace:
+    for two identical corners (perfectly correlated) exactly twice one corner's, for
+    independent noise about √2 times (not 2: the interval is not the sum of the intervals)."""
+    from regenopt.measure import combined_power
+
+    rng = np.random.default_rng(1)
+    d = np.cumsum(rng.standard_normal(120_000)) * 1e-5
+    m = process(d, FS, damping=1000.0)
+    total, half = combined_power([m, m])
+    assert total == pytest.approx(2 * m.power_mean_W, rel=1e-12)
+    assert half == pytest.approx(2 * m.power_mean_ci_W, rel=1e-12)
+    other = process(np.cumsum(rng.standard_normal(120_000)) * 1e-5, FS, damping=1000.0)
+    total, half = combined_power([m, other])
+    assert total == pytest.approx(m.power_mean_W + other.power_mean_W, rel=1e-12)
+    assert half < 0.9 * (m.power_mean_ci_W + other.power_mean_ci_W)
+    short = process(d[:60_000], FS, damping=1000.0)
+    with pytest.raises(ParameterError, match="same fs and length"):
+        combined_power([m, short])
