@@ -19,6 +19,27 @@ sampled road profile (:func:`simulate_profile`, :func:`simulate_road`)
     then linear within each step; both parts are integrated exactly with one block exponential
     (Γ0 for the constant part, Γ1 for the ramp).
 
+Several noise channels (the half car: ``front.w``, ``rear.w``, the rear the front's source
+delayed by τ = (a + b)/V, see :class:`regenopt.model.NoiseInputs`) are simulated channel by
+channel, never through ``B[:, 0]`` alone:
+
+profile input
+    Every wheel drives the same synthesised profile; the rear wheel meets the road a + b behind
+    the front, so its record is the profile sampled at x − (a + b) (:func:`delayed_tracks`;
+    the synthesised profile is periodic, so that point exists on the same road). The
+    first-order hold applies per channel: each channel's displacement is interpolated linearly
+    between its own samples and enters through its own Γ0, Γ1 columns. When a + b is a whole
+    number of samples (2.7 m at 1 cm), the rear's held input is exactly the front's delayed by
+    τ; otherwise the rear samples are the exact band-limited shift and the rear's own hold
+    interpolates them.
+white input
+    The rear input is exactly the front's delayed, when τ is a whole number N of steps
+    (:func:`delay_steps`): the per-step increments of all channels are drawn jointly
+    (Van Loan on the block-diagonal system) and the rear's enters N steps later; the initial
+    state is drawn jointly with the front's road of the last τ still to come at the rear. A
+    delay that is not a whole number of steps is refused with the nearest admissible sampling
+    frequencies (see :func:`simulate_white` for why a one-input Van Loan form cannot do it).
+
 The recursion runs in the complex Schur basis of Φ (unitary, so well conditioned): the state
 equation becomes triangular and each coordinate is one first-order recursion evaluated by
 :func:`scipy.signal.lfilter`, in chunks of time — no Python loop over steps.

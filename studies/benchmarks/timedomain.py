@@ -9,6 +9,11 @@ Targets of issue 6:
 * 10⁶ steps of the transducer model (13 states: 4 mechanical, the coil current, 8 of the ISO
   2631 Wk filter) in under 1 s.
 
+Issue 10 adds the half car (no target; for scale): 10⁶ steps of the zuo2013-half-car with the
+transducer at both corners (26 states: 6 mechanical, 2 currents, 16 of the Wk filters at the
+CG and the driver's seat), white road velocity with the rear input delayed by a whole number
+of steps, and the profile with the rear wheel a + b behind (``--half-car`` runs only this).
+
 ``roadprofile`` on 10 km would take about an hour (N·K = 5·10¹¹), so it is timed on shorter
 lengths at the same spacing and extrapolated with the exponent fitted to those timings
 (2 for O(N·K) with K ∝ N); regenopt is timed on the same short lengths too, for a
@@ -35,7 +40,7 @@ import scipy.signal
 
 import regenopt as ro
 from regenopt.profile import synthesize_profile
-from regenopt.simulate import discretise, simulate_profile, simulate_white
+from regenopt.simulate import discretise, simulate_profile, simulate_road, simulate_white
 
 
 def best_of(fn: Callable[[], object], repeat: int) -> float:
@@ -77,7 +82,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=5, help="timings per measurement (best)")
     parser.add_argument("--quick", action="store_true", help="small sizes (smoke run)")
+    parser.add_argument("--half-car", action="store_true", help="only the half-car timings")
     args = parser.parse_args(argv)
+    if args.half_car:
+        print(f"# time-domain benchmark (half car): python {platform.python_version()}, numpy "
+              f"{np.__version__}, scipy {scipy.__version__}, {os.cpu_count()} cores, load "
+              f"average {os.getloadavg()[0]:.2f} at start; best of {args.repeat}")
+        half_car(100_000 if args.quick else 1_000_000, args.repeat)
+        print(f"load average at end {os.getloadavg()[0]:.2f}", file=sys.stderr)
+        return 0
     road = ro.Road.iso8608_class("C")
     dx = 0.01
     length = 1000.0 if args.quick else 10_000.0
@@ -146,8 +159,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     t_dlsim = best_of(lambda: scipy.signal.dlsim(dl, noise), 2) * steps / k_loop
     print(f"  for scale: Python loop x = Phi x + w: {t_loop:.2f} s, scipy.signal.dlsim: "
           f"{t_dlsim:.2f} s per {steps:.3g} steps (timed on {k_loop} steps, scaled linearly)")
+    print()
+    half_car(steps, args.repeat)
     print(f"load average at end {os.getloadavg()[0]:.2f}", file=sys.stderr)
     return 0
+
+
+def half_car(steps: int, repeat: int) -> None:
+    """Timings of the half car (two noise channels, the wheelbase delay)."""
+    road = ro.Road.iso8608_class("C")
+    car = ro.get_vehicle("zuo2013-half-car")
+    transducer = ro.TRANSDUCER_PRESETS["ref-ballscrew"].with_load(2.0)
+    speed = 20.0
+    system = ro.build_model(car, transducer, road, speed)
+    tau = float(system.noise.delays[-1])
+    fs = 135 / tau                                # 1000 Hz: tau = 0.135 s is 135 steps
+    t_white = best_of(lambda: simulate_white(system, duration=steps / fs, fs=fs, seed=1), repeat)
+    print(f"regenopt simulate_white: half car, transducer at both corners "
+          f"({len(system.states)} states), rear input delayed by 135 steps, {steps:.3g} steps: "
+          f"{t_white:.3f} s ({steps / t_white / 1e6:.2f} M steps/s)")
+    spacing = speed / fs
+    prof = synthesize_profile(road, length=steps * spacing, spacing=spacing, seed=2)
+    t_prof = best_of(lambda: simulate_road(system, prof), repeat)
+    print(f"regenopt simulate_road: half car, rear wheel a + b = 2.7 m behind, {steps:.3g} "
+          f"steps (periodic run: two passes): {t_prof:.3f} s")
 
 
 if __name__ == "__main__":
