@@ -83,13 +83,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=5, help="timings per measurement (best)")
     parser.add_argument("--quick", action="store_true", help="small sizes (smoke run)")
     parser.add_argument("--half-car", action="store_true", help="only the half-car timings")
+    parser.add_argument("--update", metavar="FILE.md",
+                        help="with --half-car: write the section '## Time domain: half car' "
+                             "of this Markdown file (regenopt.io.replace_markdown_section)")
     args = parser.parse_args(argv)
     if args.half_car:
-        print(f"# time-domain benchmark (half car): python {platform.python_version()}, numpy "
-              f"{np.__version__}, scipy {scipy.__version__}, {os.cpu_count()} cores, load "
-              f"average {os.getloadavg()[0]:.2f} at start; best of {args.repeat}")
-        half_car(100_000 if args.quick else 1_000_000, args.repeat)
+        head = (f"# time-domain benchmark (half car): python {platform.python_version()}, numpy "
+                f"{np.__version__}, scipy {scipy.__version__}, {os.cpu_count()} cores, load "
+                f"average {os.getloadavg()[0]:.2f} at start; best of {args.repeat}")
+        print(head)
+        lines = [head] + half_car(100_000 if args.quick else 1_000_000, args.repeat)
         print(f"load average at end {os.getloadavg()[0]:.2f}", file=sys.stderr)
+        if args.update:
+            from regenopt.io import replace_markdown_section
+
+            replace_markdown_section(args.update, half_car_section(lines, args))
+            print(f"updated {args.update}", file=sys.stderr)
         return 0
     road = ro.Road.iso8608_class("C")
     dx = 0.01
@@ -165,8 +174,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-def half_car(steps: int, repeat: int) -> None:
-    """Timings of the half car (two noise channels, the wheelbase delay)."""
+def half_car_section(lines: list[str], args: argparse.Namespace) -> str:
+    """The Markdown section of the half-car timings."""
+    command = "python -m studies.benchmarks.timedomain --half-car" + (
+        " --quick" if args.quick else "") + f" --repeat {args.repeat}"
+    return "\n".join([
+        "## Time domain: half car",
+        "",
+        f"Command: `{command} --update docs/benchmarks.md` (script, not a test). Issue 10 sets "
+        "no target here; for scale against the quarter car's 10⁶ steps above. The half car "
+        "(zuo2013-half-car, ref-ballscrew transducer with R_e = 2 Ohm at both corners, ISO 2631 "
+        "Wk at the CG and the driver's seat) has two noise channels, the rear the front's "
+        "source delayed by τ = 2.7 m / 20 m/s = 0.135 s, 135 steps at 1000 Hz. White input: "
+        "the joint increment of both channels is drawn per step and the rear's enters 135 "
+        "steps later (exact); the fixed cost is the joint Van Loan exponential (2·26·2 = 104 "
+        "square) and the coupling of the initial state to the 135 pending steps. Profile: "
+        "the periodic run solves for its periodic initial state first (two passes over the "
+        "record). Output of the run recorded here:",
+        "",
+        "```",
+        *lines,
+        "```",
+        "",
+    ])
+
+
+def half_car(steps: int, repeat: int) -> list[str]:
+    """Timings of the half car (two noise channels, the wheelbase delay); the printed lines."""
     road = ro.Road.iso8608_class("C")
     car = ro.get_vehicle("zuo2013-half-car")
     transducer = ro.TRANSDUCER_PRESETS["ref-ballscrew"].with_load(2.0)
@@ -175,14 +209,17 @@ def half_car(steps: int, repeat: int) -> None:
     tau = float(system.noise.delays[-1])
     fs = 135 / tau                                # 1000 Hz: tau = 0.135 s is 135 steps
     t_white = best_of(lambda: simulate_white(system, duration=steps / fs, fs=fs, seed=1), repeat)
-    print(f"regenopt simulate_white: half car, transducer at both corners "
-          f"({len(system.states)} states), rear input delayed by 135 steps, {steps:.3g} steps: "
-          f"{t_white:.3f} s ({steps / t_white / 1e6:.2f} M steps/s)")
+    out = [f"regenopt simulate_white: half car, transducer at both corners "
+           f"({len(system.states)} states), rear input delayed by 135 steps, {steps:.3g} "
+           f"steps: {t_white:.3f} s ({steps / t_white / 1e6:.2f} M steps/s)"]
+    print(out[-1])
     spacing = speed / fs
     prof = synthesize_profile(road, length=steps * spacing, spacing=spacing, seed=2)
     t_prof = best_of(lambda: simulate_road(system, prof), repeat)
-    print(f"regenopt simulate_road: half car, rear wheel a + b = 2.7 m behind, {steps:.3g} "
-          f"steps (periodic run: two passes): {t_prof:.3f} s")
+    out.append(f"regenopt simulate_road: half car, rear wheel a + b = 2.7 m behind, "
+               f"{steps:.3g} steps (periodic run: two passes): {t_prof:.3f} s")
+    print(out[-1])
+    return out
 
 
 if __name__ == "__main__":
