@@ -197,3 +197,21 @@ def test_half_car_errors_are_one_line_exit_2(tmp_path, capsys, argv, message):
     assert code == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1, err
+
+
+def test_half_car_per_axle_dampers(capsys):
+    """``--damping front=...,rear=...`` (the shared per-axle options): each corner its own
+    damper in the model, the provenance and the H2 column."""
+    import regenopt as ro
+
+    sim = run_json(capsys, ["simulate", *HALF, "--damping", "front=1388,rear=1000",
+                            "--duration", "20", "--fs", "200", "--json"])
+    assert sim["suspension"]["rear"]["c"] == 1000.0 and sim["suspension"]["front"]["c"] == 1388.0
+    h2 = ro.evaluate(ro.get_vehicle("zuo2013-half-car"),
+                     {"front": ro.ViscousDamper(c=1388.0), "rear": ro.ViscousDamper(c=1000.0)},
+                     ro.Road.iso8608_class("C"), 20.0).flat()
+    for key in ("rear.power_mechanical_W", "pitch_accel_rms_rad_s2"):
+        assert sim["indices"][key]["h2"] == pytest.approx(h2[key], rel=1e-12)
+    assert main(["simulate", *ROAD, "--damping", "front=1388,rear=1000", "--duration", "20"]) == 2
+    err = capsys.readouterr().err
+    assert "quarter car" in err and err.count("\n") == 1

@@ -508,3 +508,32 @@ def test_delayed_white_recursion_matches_a_plain_loop(monkeypatch):
     for k in range(K):
         assert np.allclose(sim.states[k], x, rtol=1e-9, atol=1e-12 * np.abs(x).max()), k
         x = Phi @ x + G[:, :r] @ xi[:, k + 27] + G[:, r:] @ xi[:, k]
+
+
+# regenopt.batch._Replay on main passes np.maximum its output buffer positionally (deprecated by
+# numpy; handling_rms_worst is a max); the batch branch replays fmin/fmax with out= (c6bc3ca).
+@pytest.mark.filterwarnings("ignore:Passing more than 2 positional arguments to np.maximum"
+                            ":DeprecationWarning")
+def test_half_car_index_series_per_axle_elements():
+    """A transducer at the front and a damper at the rear (one element per corner): the
+    windowed series reuse the registry formulas for the flat half-car names; a one-step
+    window gives the front's instantaneous electrical power R_e i(t)², and the vehicle total
+    equals the front's (the rear has no electrical power)."""
+    system = half_car({"front": TRANSDUCER, "rear": ro.ViscousDamper(c=1200.0)})
+    prof = synthesize_profile(ROADS["iso8608"], length=400.0, spacing=0.02, seed=1)
+    sim = simulate_road(system, prof)
+    _, series = sim.index_series(sim.duration)
+    avg = sim.time_average()
+    assert "rear.power_electrical_W" not in avg and "front.current_rms_A" in avg
+    for key in avg:
+        rel = 1e-8 if key.endswith("liftoff_probability") else 1e-12    # a Gaussian tail
+        assert series[key][0] == pytest.approx(avg[key], rel=rel), key
+    _, inst = sim.index_series(sim.step)
+    i = sim.output("front.current")
+    assert np.allclose(inst["front.power_electrical_W"], 2.0 * i**2, rtol=1e-12)
+    assert np.allclose(inst["power_electrical_W"], inst["front.power_electrical_W"], rtol=1e-12)
+    # the states' second moments through indices_from_covariance give the same indices
+    X_hat = sim.states.T @ sim.states / sim.n_samples
+    direct = ro.indices_from_covariance(system, X_hat)
+    for key, value in avg.items():
+        assert value == pytest.approx(float(direct[key]), rel=1e-9, abs=1e-300), key

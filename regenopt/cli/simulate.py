@@ -34,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "(default) or by white road velocity. Prints every index as a time average "
                     "with a 95%% batch-means confidence interval beside the H2 prediction.",
     )
-    add_model_options(p)
+    add_model_options(p, per_corner=True)
     s = p.add_argument_group("simulation")
     s.add_argument("--duration", type=number("s", "positive"), default=600.0, metavar="SECONDS",
                    help="simulated time [s] (default 600)")
