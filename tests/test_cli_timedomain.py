@@ -32,6 +32,7 @@ def test_simulate_then_measure_round_trip(tmp_path, capsys, input_kind):
                             "--fs", "500", "--seed", "4", "--input", input_kind,
                             "--out", str(log), "--json"])
     assert sim["seed"] == 4 and sim["road_convention"] == "zuo2013"
+    assert "input_delays_s" not in sim                   # quarter-car files as before
     ev = run_json(capsys, ["evaluate", *ROAD, "--damping", "1388", "--json"])
     me = run_json(capsys, ["measure", str(log), "--damping", "1388", "--json"])
     for key in ("displacement_rms_m", "velocity_rms_m_s", "power_mean_W"):
@@ -207,6 +208,7 @@ def test_half_car_per_axle_dampers(capsys):
     sim = run_json(capsys, ["simulate", *HALF, "--damping", "front=1388,rear=1000",
                             "--duration", "20", "--fs", "200", "--json"])
     assert sim["suspension"]["rear"]["c"] == 1000.0 and sim["suspension"]["front"]["c"] == 1388.0
+    assert sim["input_delays_s"] == {"front.w": 0.0, "rear.w": pytest.approx(0.135, rel=1e-12)}
     h2 = ro.evaluate(ro.get_vehicle("zuo2013-half-car"),
                      {"front": ro.ViscousDamper(c=1388.0), "rear": ro.ViscousDamper(c=1000.0)},
                      ro.Road.iso8608_class("C"), 20.0).flat()

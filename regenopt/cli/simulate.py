@@ -123,6 +123,12 @@ def run(args: argparse.Namespace) -> int:
         suspension=describe_suspension(inputs.suspension),
         profile=profile_info,
     )
+    if multi_corner:  # the wheelbase delay of each noise channel (not in quarter-car files)
+        record["input_delays_s"] = {c: float(d) for c, d in
+                                    zip(system.noise.channels, system.noise.delays)}
+        if args.input == "white":
+            record["input_delay_steps"] = dict(zip(system.noise.channels,
+                                                   delay_steps(system, args.fs)))
     rows = {}
     for key, (value, half) in ci.items():
         rows[key] = {"time_average": value, "ci95_half_width": half, "h2": predicted.get(key),
