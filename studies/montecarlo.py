@@ -24,6 +24,8 @@ Run ``python -m studies.montecarlo`` to print the Markdown section of docs/valid
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 import sys
 import time
 from pathlib import Path
@@ -34,9 +36,6 @@ from regenopt.io import replace_markdown_section
 from regenopt.profile import synthesize_profile
 from regenopt.measure import parse_log, process
 from regenopt.simulate import format_log, simulate_road, simulate_white
-
-import dataclasses
-import math
 
 SECTION = "## Time-domain Monte Carlo agreement"
 

@@ -13,7 +13,6 @@ from ..io import provenance, save_figure, write_json
 from ..measure import (
     DEFAULT_BAND,
     combined_power,
-    corner_columns,
     parse_corner_logs,
     parse_log,
     plot_displacement,
