@@ -537,3 +537,33 @@ def test_half_car_index_series_per_axle_elements():
     direct = ro.indices_from_covariance(system, X_hat)
     for key, value in avg.items():
         assert value == pytest.approx(float(direct[key]), rel=1e-9, abs=1e-300), key
+
+
+def test_half_car_at_dynamic_index_one_is_two_quarter_cars_in_time():
+    """Second method, in the time domain: with I_pitch = m_body a b the half car decouples
+    into two quarter cars (body masses m_body b/(a+b) and m_body a/(a+b)); driven over the
+    same profile, the half car's front traces equal the front quarter car's on the profile
+    and the rear traces the rear quarter car's on the profile 2.7 m later (the delayed track),
+    sample by sample. A rear record that were not the delayed one would break the equality."""
+    import dataclasses
+
+    car = dataclasses.replace(HALF_CAR, I_pitch=HALF_CAR.m_body * HALF_CAR.a * HALF_CAR.b)
+    assert car.dynamic_index == pytest.approx(1.0, rel=1e-12)
+    road = ro.Road.iso8608_class("C", cutoff=1.0)
+    prof = synthesize_profile(road, length=SPEED * 30.0, spacing=0.02, seed=4, speed=SPEED)
+    half = simulate_road(ro.build_model(car, TRANSDUCER, road, SPEED, weighting=None), prof)
+    quarter = car.equivalent_quarter_cars()
+    for corner in ("front", "rear"):
+        system = ro.build_model(quarter[corner], TRANSDUCER, road, SPEED, weighting=None)
+        record = half.road_displacement_of(corner)
+        single = simulate_profile(system, record, fs=SPEED / prof.spacing, periodic=True)
+        for output in ("stroke", "suspension_velocity", "tyre_deflection", "current",
+                       "body_acceleration"):
+            y = single.output(output)
+            assert np.allclose(half.output(f"{corner}.{output}"), y, rtol=0,
+                               atol=1e-9 * np.max(np.abs(y))), (corner, output)
+    # the rear on the undelayed track is a different trace
+    system = ro.build_model(quarter["rear"], TRANSDUCER, road, SPEED, weighting=None)
+    wrong = simulate_profile(system, prof.track(0), fs=SPEED / prof.spacing, periodic=True)
+    assert np.max(np.abs(half.output("rear.stroke") - wrong.output("stroke"))) > 0.5 * np.std(
+        wrong.output("stroke"))
