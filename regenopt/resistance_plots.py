@@ -12,25 +12,36 @@ import numpy as np
 from matplotlib.ticker import LogLocator
 
 from .plotting import label_axis, new_figure
-from .resistance import InductanceDeparture, ResistanceSchedule, ResistanceSweep
+from .indices import index_spec
+from .resistance import (COMFORT_AT_CG, SWEEP_CURVES, AxleResistanceChoice,
+                         InductanceDeparture, ResistanceSchedule, ResistanceSweep)
 
-__all__ = ["plot_sweep", "plot_schedule", "plot_inductance"]
+__all__ = ["plot_sweep", "plot_schedule", "plot_inductance", "plot_axle_map"]
 
 _MINOR = LogLocator(subs=(2.0, 5.0))
 _BAND = dict(color="tab:green", alpha=0.12, lw=0)
 _LIMIT_STYLE = dict(color="tab:red", ls="--", lw=1.2)
 
-# panel: (curve key, title, y label, unit, scale, limit name)
+# panel: (curve key, short y label, scale, limit name); titles and units come from
+# :data:`regenopt.resistance.SWEEP_CURVES` (the index registry's labels and units)
 _PANELS = (
-    ("power_electrical_W", "electrical power", "P_e", "W", 1.0, None),
-    ("efficiency", "efficiency", "P_e / P_mech", "-", 1.0, None),
-    ("comfort_weighted_rms_m_s2", "ride comfort (ISO 2631 weighted)", "RMS accel.", "m/s²",
-     1.0, "comfort"),
-    ("handling_rms", "road handling", "RMS tyre load ratio", "-", 1.0, "handling"),
-    ("stroke_3sigma_m", "suspension travel", "3σ stroke", "mm", 1e3, "stroke_3sigma"),
-    ("current_rms_A", "coil current", "RMS current", "A", 1.0, "current_rms"),
-    ("voltage_rms_V", "load voltage", "RMS voltage", "V", 1.0, "voltage_rms"),
+    ("power_electrical_W", "P_e", 1.0, None),
+    ("efficiency", "P_e / P_mech", 1.0, None),
+    ("comfort_weighted_rms_m_s2", "RMS accel.", 1.0, "comfort"),
+    ("handling_rms", "RMS tyre load ratio", 1.0, "handling"),
+    ("stroke_3sigma_m", "3σ stroke", 1e3, "stroke_3sigma"),
+    ("current_rms_A", "RMS current", 1.0, "current_rms"),
+    ("voltage_rms_V", "RMS voltage", 1.0, "voltage_rms"),
 )
+_PREFIX = {1.0: "", 1e3: "m"}  # scale -> SI prefix of the displayed unit
+
+
+def _panel_unit(key: str, scale: float) -> str:
+    """Displayed unit of a sweep curve: the registry unit, scaled, m/s^2 as m/s²."""
+    unit = SWEEP_CURVES[key][1]
+    if unit == "-":
+        return unit
+    return (_PREFIX[scale] + unit).replace("^2", "²")
 
 
 def plot_sweep(sweep: ResistanceSweep, *, title: str | None = None) -> Any:
@@ -51,7 +62,8 @@ def plot_sweep(sweep: ResistanceSweep, *, title: str | None = None) -> Any:
     fig, axes = new_figure(nrows, ncols, width=4.6, height=2.5, sharex=True)
     flat = list(axes.flat)
     is_mix = len(choice.mix.conditions) > 1
-    for ax, (key, heading, label, unit, scale, lim) in zip(flat, panels):
+    for ax, (key, label, scale, lim) in zip(flat, panels):
+        heading, unit = SWEEP_CURVES[key][0], _panel_unit(key, scale)
         if is_mix:
             heading = (f"{heading}: time-weighted mean" if lim is None
                        else f"{heading}: worst condition")
@@ -174,4 +186,49 @@ def plot_inductance(dep: InductanceDeparture, *, title: str | None = None) -> An
               fontsize=8, va="top", color="0.4")
     fig.suptitle(title or f"inductance: {dep.transducer.name}, {dep.condition.label}",
                  fontsize=10)
+    return fig
+
+
+def plot_axle_map(choice: AxleResistanceChoice, *, title: str | None = None) -> Any:
+    """Half car: expected total electrical power on the search grid of (front, rear) R_e.
+
+    Log axes; filled contours of the power, the grid points where a limit fails marked with
+    grey crosses, the chosen pair a black star, the unconstrained optimum a grey circle.
+    """
+    front, rear = choice.vehicle.corner_names
+    rf, rr = choice.grid_ohm
+    fig, ax = new_figure(1, 1, width=6.0, height=4.8)
+    power = choice.grid_power_W.T  # rows: rear, columns: front
+    filled = ax.contourf(rf, rr, power, levels=20, cmap="viridis")
+    bar = fig.colorbar(filled, ax=ax)
+    spec = index_spec("power_electrical_W")
+    bar.set_label(f"{spec.label} [{spec.unit}]")
+    bad = ~choice.grid_feasible.T
+    if bad.any():
+        F, R = np.meshgrid(rf, rr)
+        ax.plot(F[bad], R[bad], "x", color="0.75", ms=4, mew=0.8,
+                label="a limit fails (grid point)")
+    ax.plot([choice.unconstrained_ohm[front]], [choice.unconstrained_ohm[rear]], "o",
+            mfc="none", mec="0.85", ms=10, mew=1.6, label="unconstrained optimum")
+    if choice.feasible:
+        r = choice.load_resistance_ohm
+        ax.plot([r[front]], [r[rear]], "*", color="k", mec="w", ms=14,
+                label=f"chosen: {r[front]:.4g} Ω {front}, {r[rear]:.4g} Ω {rear}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    label_axis(ax, x=(f"{front} load resistance R_e", "Ω"),
+               y=(f"{rear} load resistance R_e", "Ω"))
+    ax.legend(fontsize=8, loc="lower left")
+    where = "the CG" if choice.comfort_at == COMFORT_AT_CG else choice.comfort_at
+    if choice.feasible:
+        answer = (f"P_e = {choice.power_electrical_W:.4g} W (both axles), binding: "
+                  f"{', '.join(choice.binding_constraints) or 'none'}")
+    else:
+        answer = "no feasible pair; conflicting limits: " + "; ".join(
+            " + ".join(x) for x in choice.conflicting_limits)
+    mix = choice.mix
+    head = title or (mix.conditions[0].label if len(mix.conditions) == 1
+                     else f"operating mix {mix.name or ''} ({len(mix.conditions)} conditions)")
+    fig.suptitle(f"{choice.vehicle.name or 'half car'}: one R_e per axle, {head}\n{answer}\n"
+                 f"limits per corner, comfort at {where}", fontsize=9)
     return fig
