@@ -12,6 +12,7 @@ import importlib
 import sys
 from typing import Sequence
 
+from ..argtypes import OneLineParser
 from ..errors import RegenoptError
 
 __all__ = ["main", "COMMANDS"]
@@ -21,11 +22,8 @@ COMMANDS: tuple[str, ...] = ("evaluate", "reproduce", "resistance", "simulate", 
                              "pareto", "bound")
 
 
-class _OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line: ``regenopt: error: ...``."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message}\n")
+#: One-line argparse errors (``regenopt: error: ...``, exit 2); defined in the library.
+_OneLineParser = OneLineParser
 
 
 def build_parser() -> argparse.ArgumentParser:

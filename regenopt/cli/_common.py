@@ -20,6 +20,7 @@ import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
+from ..argtypes import integer, number
 from ..errors import ParameterError
 from ..params import (DAMPER_PRESETS, VEHICLE_PRESETS, HalfCar, QuarterCar, Transducer,
                       ViscousDamper, get_transducer, get_vehicle)
@@ -43,43 +44,6 @@ __all__ = [
     "vehicle_corners",
     "name_or_path",
 ]
-
-
-def number(unit: str, rule: str = "any") -> Callable[[str], float]:
-    """An argparse ``type`` for a finite float with a rule ``"positive"``/``"nonnegative"``."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a number [{unit}]; got {text!r}") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"must be finite [{unit}]; got {text!r}")
-        if rule == "positive" and not value > 0:
-            raise argparse.ArgumentTypeError(f"must be > 0 [{unit}]; got {text!r}")
-        if rule == "nonnegative" and not value >= 0:
-            raise argparse.ArgumentTypeError(f"must be >= 0 [{unit}]; got {text!r}")
-        return value
-
-    parse.__name__ = f"number [{unit}]"
-    return parse
-
-
-def integer(minimum: int) -> Callable[[str], int]:
-    """An argparse ``type`` for an integer >= ``minimum``."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"must be an integer >= {minimum}; got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}; got {text!r}")
-        return value
-
-    parse.__name__ = f"integer >= {minimum}"
-    return parse
 
 
 def road_class(text: str) -> str:
