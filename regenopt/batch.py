@@ -85,16 +85,23 @@ True
 
 from __future__ import annotations
 
+import math
+import re
+import types
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse
 
+from . import lyapunov
 from .errors import ModelError, ParameterError
 from .h2 import INDEX_UNITS, indices_from_covariance
-from .model import ModelStructure, Suspension, assemble, model_parameters, model_structure
+from .indices import unit_of
+from .model import (ModelStructure, NoiseInputs, Suspension, assemble, model_parameters,
+                    model_structure)
 from .params import QuarterCar
 from .road import Road
 from .weighting import comfort_filter
@@ -133,6 +140,7 @@ class BatchResult:
     stable: np.ndarray
     structure: ModelStructure
     fixed: Mapping[str, float] = field(default_factory=dict)
+    too_stiff: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.stable.shape[0])
@@ -140,7 +148,7 @@ class BatchResult:
     @property
     def units(self) -> dict[str, str]:
         """Unit of each index in :attr:`indices`."""
-        return {k: INDEX_UNITS[k] for k in self.indices}
+        return {k: unit_of(k) for k in self.indices}
 
     def index(self, name: str) -> np.ndarray:
         """Values of index ``name`` for all designs, shape (N,)."""
@@ -447,6 +455,215 @@ def _rank_one_input(system: Any, A21: Any, B2: Any, n1: int) -> tuple[Any, Any, 
     return b_f, c_a, d_a
 
 
+_FILTER_STATE = re.compile(r"^(?:(?P<point>.+)\.)?comfort_filter_\d+$")
+
+
+def _filter_groups(states: Sequence[str]) -> list[tuple[str, list[int]]]:
+    """The comfort filters' states: (body point prefix, state indices) per filter, in order;
+    ``""`` is the filter at the CG (``comfort_filter_k``), ``"driver"`` that of
+    ``driver.comfort_filter_k``."""
+    groups: dict[str, list[int]] = {}
+    for i, s in enumerate(states):
+        m = _FILTER_STATE.match(s)
+        if m:
+            groups.setdefault(m.group("point") or "", []).append(i)
+    for prefix, rows in groups.items():
+        if rows != list(range(rows[0], rows[0] + len(rows))):
+            raise ModelError(f"batch evaluation expects the states of the comfort filter "
+                             f"{prefix or 'at the CG'} to be contiguous")
+    return list(groups.items())
+
+
+def _structurally_zero(x: Any) -> bool:
+    if isinstance(x, (int, float)):
+        return x == 0.0
+    return bool(x.is_zero())
+
+
+def _noise_terms(noise: Any, delays: Sequence[Any], numeric_delays: Sequence[float]
+                 ) -> tuple[list[tuple[float, tuple[str, int], tuple[str, int]]],
+                            list[tuple[int, int]]]:
+    """The noise intensity Q = Σ w u vᵀ of :func:`regenopt.lyapunov.noise_intensity` as terms.
+
+    Returns ``terms`` (w, u, v) with u, v either ``("B", j)`` (noise column j) or ``("G", t)``
+    (delayed vector t), and the delayed vectors as (j, l): e^{A (d_l - d_j)} B_j with
+    d_l > d_j at the representative design.
+    """
+    terms: list[tuple[float, tuple[str, int], tuple[str, int]]] = []
+    delayed: list[tuple[int, int]] = []
+    for j in range(len(noise.channels)):
+        for l in range(len(noise.channels)):
+            w = float(noise.intensity[noise.sources[j]][noise.sources[l]])
+            if w == 0.0:
+                continue
+            dj, dl = numeric_delays[j], numeric_delays[l]
+            if dl == dj:
+                terms.append((w, ("B", j), ("B", l)))
+                continue
+            key = (j, l) if dl > dj else (l, j)
+            if key not in delayed:
+                delayed.append(key)
+            t = delayed.index(key)
+            terms.append((w, ("G", t), ("B", l)) if dl > dj else (w, ("B", j), ("G", t)))
+    return terms, delayed
+
+
+def _exp_cos_sin(a: float, b: float, d: Any) -> tuple[Any, Any]:
+    """Real and imaginary part of e^{(a + jb) d}, d a float or a CasADi expression."""
+    if isinstance(d, (int, float)):
+        m = math.exp(a * d)
+        return m * math.cos(b * d), m * math.sin(b * d)
+    import casadi as ca
+
+    m = ca.exp(a * d)
+    return m * ca.cos(b * d), m * ca.sin(b * d)
+
+
+def _complex_solve(shifted_solve: Any, i: int, rhs_re: Any, rhs_im: Any) -> tuple[Any, Any]:
+    """(M + λ_i I)⁻¹ (rhs_re + j rhs_im) from the solves of the two real columns."""
+    (a_re, a_im), (b_re, b_im) = shifted_solve(i, [rhs_re, rhs_im])
+    return a_re - b_im, a_im + b_re
+
+
+def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1: int, n2: int,
+                           K: np.ndarray, Vinv: np.ndarray, rep_V: np.ndarray,
+                           reps: np.ndarray, pole_group: np.ndarray, lam: np.ndarray,
+                           X11: Any, q: Any, terms: list[Any], delayed: list[tuple[int, int]],
+                           b1: list[Any], g1: list[Any], delays: Sequence[Any],
+                           shifted_solve: Any, residual: Any, need_x21: bool
+                           ) -> tuple[Any, Any, list[Any], list[Any]]:
+    """Cross and filter blocks of X with several comfort filters and delayed noise inputs.
+
+    Every filter f is driven by its body-point acceleration a_f = c_f x1 (no feed-through),
+    so A21 = Σ_f b_f c_f; the noise inputs do not enter the filters, so the filter part of
+    Q is zero except through the delayed vectors g = e^{Aτ} B_j, whose filter part is, per
+    filter pole λ_i (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
+    (g1 = e^{A11 τ} b1 its vehicle part). See the module Notes.
+
+    Returns X21, X22 (CasADi SX), the residual triplets of the shifted solves and the
+    (solution, right-hand side) pairs of the solves with A11 - λ_i I (amplification check).
+    """
+    import casadi as ca
+
+    b_filt = np.asarray(comfort_filter(system.structure.weighting).B, dtype=float)[:, 0]
+    cols = system.noise_columns
+    A21 = system.A[n1:, :n1]
+    bb, c_rows = [], []
+    for prefix, rows in groups:
+        vec = np.zeros(n2)
+        vec[rows[0] - n1:rows[-1] - n1 + 1] = b_filt
+        bb.append(vec)
+        drive = f"{prefix}.body_acceleration" if prefix else "body_acceleration"
+        k = system.output_index(drive)
+        c = system.C[k, :n1]
+        where = prefix or "the CG"
+        if any(not system.D[k, col].is_zero() for col in cols):
+            raise ModelError(f"batch evaluation: the comfort filter at {where} has a white-noise "
+                             "feed-through; not supported")
+        for r, srow in enumerate(rows):
+            for cc in range(n1):
+                entry = A21[srow - n1, cc]
+                if b_filt[r] == 0.0 or c[cc].is_zero():
+                    ok = bool(entry.is_zero())
+                else:
+                    ok = bool(ca.is_equal(entry, b_filt[r] * c[cc], 2))
+                if not ok:
+                    raise ModelError(f"batch evaluation expects the comfort filter at {where} "
+                                     f"to be driven by {drive} alone")
+        c_rows.append(c)
+    beta = Vinv @ np.sum(bb, axis=0)
+    # terms of Q21 = Σ w g2_t v1ᵀ (those whose u is a delayed vector)
+    cross = [(w, u[1], v[1]) for w, u, v in terms if u[0] == "G" and v[0] == "B"]
+    h = [ca.mtimes(X11, c.T) for c in c_rows]
+    gamma = [ca.SX.zeros(n2, 1) for _ in groups]
+    X21 = ca.SX(n2, n1)
+    checks: list[Any] = []
+    amps: list[Any] = []
+    for i, wV in zip(reps, rep_V.T):
+        i = int(i)
+        f = int(pole_group[i])
+        columns = [h[f]] + [b1[l] for _, _, l in cross]
+        sols = shifted_solve(i, columns)
+        for (s_re, s_im), rhs in zip(sols, columns):
+            checks += residual(i, s_re, s_im, rhs)
+        z_re, z_im = sols[0]
+        br, bi = float(beta[i].real), float(beta[i].imag)
+        # Y_i = -β_i z_i - q Σ w ω_{t,i} y_i  (row i of V⁻¹ X21, transposed)
+        Y_re = -(br * z_re - bi * z_im)
+        Y_im = -(br * z_im + bi * z_re)
+        if cross:
+            ((r_re, r_im),) = shifted_solve(i, [c_rows[f].T], transpose=True, sign=-1.0)
+            checks += residual(i, r_re, r_im, c_rows[f].T, transpose=True, sign=-1.0)
+            amps += [ca.vertcat(r_re, r_im), c_rows[f].T]
+            omega = {}
+            for t, (j, l) in enumerate(delayed):
+                e_re, e_im = _exp_cos_sin(lam[i].real, lam[i].imag, delays[l] - delays[j])
+                s1_re, s1_im = ca.dot(r_re, g1[t]), ca.dot(r_im, g1[t])
+                s2_re, s2_im = ca.dot(r_re, b1[j]), ca.dot(r_im, b1[j])
+                v_re = s1_re - (e_re * s2_re - e_im * s2_im)
+                v_im = s1_im - (e_re * s2_im + e_im * s2_re)
+                omega[t] = (br * v_re - bi * v_im, br * v_im + bi * v_re)
+            for (w, t, _), (y_re, y_im) in zip(cross, sols[1:]):
+                o_re, o_im = omega[t]
+                Y_re = Y_re - (q * w) * (o_re * y_re - o_im * y_im)
+                Y_im = Y_im - (q * w) * (o_re * y_im + o_im * y_re)
+        for fp, c in enumerate(c_rows):
+            s_re, s_im = ca.mtimes(c, Y_re), ca.mtimes(c, Y_im)
+            gamma[fp] = gamma[fp] + ca.DM(wV.real) * s_re - ca.DM(wV.imag) * s_im
+        if need_x21:
+            X21 = X21 + ca.mtimes(ca.DM(wV.real), Y_re.T) - ca.mtimes(ca.DM(wV.imag), Y_im.T)
+    # filter block: Q22 = Σ_f (b_f γ_fᵀ + γ_f b_fᵀ), γ_f = X21 c_fᵀ; X22 = K(Q22)
+    Gs = [np.einsum("abck,c->abk", K, v) + np.einsum("abkd,d->abk", K, v) for v in bb]
+    X22 = ca.SX(n2, n2)
+    for a in range(n2):
+        for b in range(a, n2):
+            parts = [float(G[a, b, k]) * gamma[f][k] for f, G in enumerate(Gs)
+                     for k in range(n2) if G[a, b, k] != 0.0]
+            X22[a, b] = X22[b, a] = ca.sum1(ca.vertcat(*parts)) if parts else 0.0
+    return X21, X22, checks, amps
+
+
+def _pade6_coefficients() -> list[float]:
+    m = 6
+    return [math.factorial(2 * m - k) * math.factorial(m)
+            / (math.factorial(2 * m) * math.factorial(k) * math.factorial(m - k))
+            for k in range(m + 1)]
+
+
+def _expm_times(A: np.ndarray, tau: np.ndarray, b: np.ndarray, scale: np.ndarray
+                ) -> np.ndarray:
+    """e^{A_j τ_j} b_j for a batch: A (N, n, n), τ (N,), b (N, n) -> (N, n).
+
+    The diagonal Padé approximant of degree 6 with scaling and squaring (the method of
+    :func:`regenopt.lyapunov.expm_casadi`), vectorised over the designs, on the balanced
+    matrix D⁻¹ A D (D = diag(scale), fixed) so that the 1-norm is not inflated by the units
+    of the states; per design the number of squarings brings ‖D⁻¹ A D τ‖₁ below 0.5
+    (backward error below 1e-16 relative for the approximant).
+    """
+    N, n = b.shape
+    M = A * (scale[None, None, :] / scale[None, :, None]) * tau[:, None, None]
+    bt = b / scale[None, :]
+    norm = np.max(np.sum(np.abs(M), axis=1), axis=1)
+    squarings = np.where(norm > 0.5, np.ceil(np.log2(np.maximum(norm, 0.5) / 0.5)), 0.0)
+    squarings = squarings.astype(int)
+    c = _pade6_coefficients()
+    eye = np.eye(n)
+    out = np.empty((N, n))
+    for s in np.unique(squarings):
+        sel = squarings == s
+        X = M[sel] / (2.0 ** s)
+        X2 = X @ X
+        X4 = X2 @ X2
+        X6 = X4 @ X2
+        U = X @ (c[1] * eye + c[3] * X2 + c[5] * X4)
+        Vm = c[0] * eye + c[2] * X2 + c[4] * X4 + c[6] * X6
+        R = np.linalg.solve(Vm - U, Vm + U)
+        for _ in range(int(s)):
+            R = R @ R
+        out[sel] = (R @ bt[sel][:, :, None])[:, :, 0]
+    return out * scale[None, :]
+
+
 class BatchEvaluator:
     """Evaluates every index for batches of designs of one model structure.
 
@@ -528,14 +745,22 @@ class BatchEvaluator:
         system = assemble(structure, sym_values, backend="casadi")
         states = system.states
         n = len(states)
-        filt = [i for i, s in enumerate(states) if s.startswith(_FILTER_PREFIX)]
+        groups = _filter_groups(states)
+        filt = [i for _, rows in groups for i in rows]
         n2 = len(filt)
         n1 = n - n2
         if filt != list(range(n1, n)):
             raise ModelError("batch evaluation expects the comfort filter states last")
         A = system.A
-        Bw = system.B[:, 0]
+        cols = system.noise_columns
+        noise = system.noise
+        delays = list(noise.delays)
         self.n1, self.n2 = n1, n2
+        # the general path: several noise channels (the half car's front and rear road), a
+        # wheelbase delay, or comfort filters at several body points
+        self._general = len(cols) > 1 or len(groups) > 1 or any(
+            not _structurally_zero(d) for d in delays)
+        Bw = system.B[:, cols[0]]
 
         # --- the model's design-dependent entries (structural nonzeros), numeric at p0 -----
         def entries(block: Any) -> tuple[list[tuple[int, int]], Any]:
@@ -544,7 +769,11 @@ class BatchEvaluator:
             return where, ca.vertcat(*[block[i, j] for i, j in where]) if where else ca.SX(0, 1)
 
         a11_at, a11 = entries(A[:n1, :n1])
-        model_out = [a11, ca.densify(Bw[:n1]), ca.densify(ca.SX(system.q))]
+        if self._general:
+            B1_all = ca.vertcat(*[ca.densify(system.B[:n1, c]) for c in cols])
+            model_out = [a11, B1_all, ca.densify(ca.SX(system.q))]
+        else:
+            model_out = [a11, ca.densify(Bw[:n1]), ca.densify(ca.SX(system.q))]
         self._a11_at = tuple(np.array(a11_at).T)
         self._a21_at = None
         if n2:
@@ -555,35 +784,75 @@ class BatchEvaluator:
             if not A[n1:, n1:].is_constant():
                 raise ModelError("batch evaluation expects a constant comfort filter block")
             A22 = np.array(ca.evalf(A[n1:, n1:]), dtype=float)
-            lam, V = np.linalg.eig(A22)
-            if not np.all(lam.real < 0):
+            if not lyapunov.stability(A22).stable:
                 raise ModelError("the comfort filter is not asymptotically stable")
-            # conjugate eigenpairs give conjugate rows of the cross block: solve one of each
-            # pair and weight it by 2 (dgeev returns exactly conjugate eigenvectors)
+            # eigendecomposition per filter (block diagonal V): the CG and the seat filters
+            # are the same filter, and a repeated eigenvalue must not mix their states
+            lam = np.empty(n2, dtype=complex)
+            V = np.zeros((n2, n2), dtype=complex)
             reps, weights = [], []
-            for i, li in enumerate(lam):
-                if li.imag < 0:
-                    continue
-                if li.imag > 0 and not any(
-                        lj == np.conj(li) and np.array_equal(V[:, j], np.conj(V[:, i]))
-                        for j, lj in enumerate(lam)):
-                    reps, weights = list(range(n2)), [1.0] * n2
-                    break
-                reps.append(i)
-                weights.append(2.0 if li.imag > 0 else 1.0)
+            self._pole_group = np.empty(n2, dtype=int)
+            for gi, (_, rows) in enumerate(groups):
+                sl = slice(rows[0] - n1, rows[-1] - n1 + 1)
+                lg, Vg = np.linalg.eig(A22[sl, sl])
+                lam[sl], V[sl, sl] = lg, Vg
+                self._pole_group[sl] = gi
+                # conjugate eigenpairs give conjugate rows of the cross block: solve one of
+                # each pair and weight it by 2 (dgeev returns exactly conjugate eigenvectors)
+                g_reps, g_weights = [], []
+                for i, li in enumerate(lg):
+                    if li.imag < 0:
+                        continue
+                    if li.imag > 0 and not any(
+                            lj == np.conj(li) and np.array_equal(Vg[:, j], np.conj(Vg[:, i]))
+                            for j, lj in enumerate(lg)):
+                        g_reps, g_weights = list(range(len(lg))), [1.0] * len(lg)
+                        break
+                    g_reps.append(i)
+                    g_weights.append(2.0 if li.imag > 0 else 1.0)
+                reps += [sl.start + i for i in g_reps]
+                weights += g_weights
             self._A22, self._lam, self._V = A22, lam, V
             self._Vinv = np.linalg.inv(V)
             self._reps = np.array(reps)
             self._rep_V = V[:, reps] * np.array(weights)
             a21_at, a21 = entries(A[n1:, :n1])
             self._a21_at = tuple(np.array(a21_at).T) if a21_at else None
-            model_out += [a21, ca.densify(Bw[n1:])]
+            if self._general:
+                model_out += [a21]
+            else:
+                model_out += [a21, ca.densify(Bw[n1:])]
+        if self._general:
+            if any(not system.B[n1:, c].is_zero() for c in cols):
+                raise ModelError("batch evaluation of a model with several or delayed noise "
+                                 "inputs expects no white-noise input into the comfort filters")
+            model_out += [ca.densify(ca.vertcat(*[ca.SX(d) for d in delays]))]
+            self._mo = {"a11": 0, "b1": 1, "q": 2, "a21": 3 if n2 else None,
+                        "delays": len(model_out) - 1}
+        else:
+            self._mo = {"a11": 0, "b1": 1, "q": 2, "a21": 3 if n2 else None,
+                        "b2": 4 if n2 else None}
         model = ca.Function("batch_model", [p], model_out)
         self._model = _Replay(model)
         p0 = np.array([[numeric[k]] for k in varying])
         out0 = self._model(p0)
+        A11_0 = np.zeros((n1, n1))
+        A11_0[self._a11_at] = out0[0][:, 0]
+        # a constant diagonal similarity (balancing at the representative design) that makes
+        # the stability certificate scale-free: P solves A11 P + P A11ᵀ + D² = 0
+        self._balance = np.asarray(scipy.linalg.matrix_balance(
+            A11_0, permute=False, separate=True)[1][0], dtype=float)
+        if n2:
+            eig22 = lam
+            self._lam22_abs = float(np.max(np.abs(eig22)))
+            self._lam22_re = float(np.min(-eig22.real))
+        else:
+            self._lam22_abs, self._lam22_re = 0.0, math.inf
+        self._noise_template = (tuple(noise.channels), tuple(noise.sources),
+                                tuple(tuple(r) for r in noise.intensity))
+        self._n_channels = len(cols)
 
-        # --- robust path: indices of X (used entries only), pivoted numeric solves ---------
+        # --- robust path: indices of X (used entries only) ---------------------------------
         Xs = ca.SX.sym("X", n, n)
         try:
             idx = indices_from_covariance(system, Xs, backend="casadi")
@@ -602,17 +871,17 @@ class BatchEvaluator:
         for e, (i, j) in enumerate(pairs):
             number[i, j] = number[j, i] = e
         column = {at: c for c, at in enumerate(a11_at)}
-        rows, cols = [], []
+        rows, cols_ = [], []
         for e, (k, l) in enumerate(pairs):
             for m in range(n1):
                 if (k, m) in column:  # A[k, m] X[m, l]
                     rows.append(e * ne + number[m, l])
-                    cols.append(column[k, m])
+                    cols_.append(column[k, m])
                 if (l, m) in column:  # X[k, m] A[l, m]
                     rows.append(e * ne + number[k, m])
-                    cols.append(column[l, m])
+                    cols_.append(column[l, m])
         self._lyap = scipy.sparse.csr_matrix(
-            (np.ones(len(rows)), (rows, cols)), shape=(ne * ne, len(a11_at)))
+            (np.ones(len(rows)), (rows, cols_)), shape=(ne * ne, len(a11_at)))
         self._pairs = np.array(pairs)
         self._number = number
 
@@ -626,7 +895,27 @@ class BatchEvaluator:
             e, u = divmod(int(r), ne)
             k, m = a11_at[int(c)]
             op[e][u] = op[e][u] + float(times) * A11s[k, m]
-        rhs = [[-q * Bw[k] * Bw[l], ca.SX(-1.0 if k == l else 0.0)] for k, l in pairs]
+        d2 = self._balance ** 2
+        fast_inputs = [p]
+        if self._general:
+            # Q = Σ_{j,l} I_jl G_jl (regenopt.lyapunov): the delayed vectors e^{A d} B_j enter
+            # as inputs (their vehicle part g1, computed per design by _expm_times)
+            terms, self._delayed = _noise_terms(noise, delays, numeric_delays=[
+                float(v) for v in out0[self._mo["delays"]][:, 0]])
+            G1 = ca.SX.sym("g1", n1 * len(self._delayed))
+            fast_inputs.append(G1)
+            b1 = [system.B[:n1, c] for c in cols]
+            g1 = [G1[t * n1:(t + 1) * n1] for t in range(len(self._delayed))]
+
+            def part(spec: tuple[str, int]) -> Any:
+                return b1[spec[1]] if spec[0] == "B" else g1[spec[1]]
+
+            Q11 = ca.SX(n1, n1)
+            for w, u, v in terms:
+                Q11 = Q11 + w * ca.mtimes(part(u), part(v).T)
+            rhs = [[-q * Q11[k, l], ca.SX(-d2[k] if k == l else 0.0)] for k, l in pairs]
+        else:
+            rhs = [[-q * Bw[k] * Bw[l], ca.SX(-d2[k] if k == l else 0.0)] for k, l in pairs]
         sol = _sparse_solve(op, op0, rhs)
         X11 = ca.SX(n1, n1)
         P11 = ca.SX(n1, n1)
@@ -638,118 +927,159 @@ class BatchEvaluator:
         X[:n1, :n1] = X11
         fast_out = [ca.vertcat(*[P11[i, j] for i, j in pairs]),
                     ca.vertcat(*[X11[i, j] for i, j in pairs])]
+        self._solve_checks: list[tuple[float, float]] = []
+        self._amplification_checks = 0
         if n2:
             A21 = A[n1:, :n1]
-            B1, B2 = Bw[:n1], Bw[n1:]
-            A11_0 = np.zeros((n1, n1))
-            A11_0[self._a11_at] = out0[0][:, 0]
             # the constant linear map Q22 -> X22 of the filter block, X22 = K(Q22)
             K = np.real(np.einsum("ai,bj,ij,ic,jd->abcd", V, V,
                                   -1.0 / (lam[:, None] + lam[None, :]), self._Vinv,
                                   self._Vinv, optimize=True))
 
-            def shifted_solve(i: int, rhs_re: Any, rhs_im: Any) -> tuple[Any, Any]:
-                """(λ_i I + A11)⁻¹ (rhs_re + j rhs_im), real form when λ_i is complex."""
-                a, b = lam[i].real, lam[i].imag
-                shifted = [[A11s[r, c] + (a if r == c else 0.0) for c in range(n1)]
+            def shifted_solve(i: int, columns: list[Any], *, transpose: bool = False,
+                              sign: float = 1.0) -> list[tuple[Any, Any]]:
+                """(M + μ I)⁻¹ c for real columns c, M = A11 (or A11ᵀ), μ = sign·λ_i; real
+                form when μ is complex. Returns (real part, imaginary part) per column."""
+                mu = sign * lam[i]
+                a, b = mu.real, mu.imag
+                Mt = A11s.T if transpose else A11s
+                M0 = A11_0.T if transpose else A11_0
+                shifted = [[Mt[r, c] + (a if r == c else 0.0) for c in range(n1)]
                            for r in range(n1)]
                 if b == 0.0:
-                    y = _sparse_solve(shifted, A11_0 + a * np.eye(n1),
-                                      [[rhs_re[r]] for r in range(n1)])
-                    return ca.vertcat(*[v[0] for v in y]), ca.SX.zeros(n1, 1)
+                    y = _sparse_solve(shifted, M0 + a * np.eye(n1),
+                                      [[col[r] for col in columns] for r in range(n1)])
+                    return [(ca.vertcat(*[v[k] for v in y]), ca.SX.zeros(n1, 1))
+                            for k in range(len(columns))]
                 Msx = [[ca.SX(0) for _ in range(2 * n1)] for _ in range(2 * n1)]
                 for r in range(n1):
                     for c in range(n1):
                         Msx[r][c] = Msx[r + n1][c + n1] = shifted[r][c]
                     Msx[r][r + n1] = ca.SX(-b)
                     Msx[r + n1][r] = ca.SX(b)
-                M0 = np.block([[A11_0 + a * np.eye(n1), -b * np.eye(n1)],
-                               [b * np.eye(n1), A11_0 + a * np.eye(n1)]])
-                y = _sparse_solve(Msx, M0, [[rhs_re[r]] for r in range(n1)]
-                                  + [[rhs_im[r] if rhs_im is not None else ca.SX(0)]
-                                     for r in range(n1)])
-                return (ca.vertcat(*[v[0] for v in y[:n1]]),
-                        ca.vertcat(*[v[0] for v in y[n1:]]))
+                Mn = np.block([[M0 + a * np.eye(n1), -b * np.eye(n1)],
+                               [b * np.eye(n1), M0 + a * np.eye(n1)]])
+                y = _sparse_solve(Msx, Mn, [[col[r] for col in columns] for r in range(n1)]
+                                  + [[ca.SX(0) for _ in columns] for r in range(n1)])
+                return [(ca.vertcat(*[v[k] for v in y[:n1]]),
+                         ca.vertcat(*[v[k] for v in y[n1:]])) for k in range(len(columns))]
 
-            X21 = ca.SX(n2, n1)
-            factor = _rank_one_input(system, A21, B2, n1)
-            if factor is not None:
-                # the filter is driven by one signal a = c_a x1 + d_a w: A21 = b_f c_a and
-                # B2 = b_f d_a, so R = b_f hᵀ with h = X11 c_aᵀ + q d_a B1 (one real
-                # right-hand side per filter pole) and
-                # Q22 = b_f gᵀ + g b_fᵀ + q d_a² b_f b_fᵀ with g = X21 c_aᵀ
-                b_f, c_a, d_a = factor
-                h = ca.mtimes(X11, c_a.T) + q * d_a * B1
-                beta = self._Vinv @ b_f
-                # X21 itself is needed only if an index reads it (a filter with a direct
-                # term); Q22 needs g = X21 c_aᵀ = Σ_i Re(u_i c_a z_i) only
+            def residual(i: int, z_re: Any, z_im: Any, rhs_re: Any, *, transpose: bool = False,
+                         sign: float = 1.0) -> list[Any]:
+                """[residual, solution, right-hand side] of one shifted solve."""
+                mu = sign * lam[i]
+                a, b = mu.real, mu.imag
+                Mt = A11s.T if transpose else A11s
+                res = ca.vertcat(ca.mtimes(Mt, z_re) + a * z_re - b * z_im - rhs_re,
+                                 ca.mtimes(Mt, z_im) + a * z_im + b * z_re)
+                self._solve_checks.append((float(abs(mu)), 0.0))
+                return [res, ca.vertcat(z_re, z_im), rhs_re]
+
+            if self._general:
                 need_x21 = any((r < n1) != (c < n1) for r, c in zip(*self._x_at))
-                g = ca.SX.zeros(n2, 1)
-                shift_res, shift_sol = [], []
-                for i, wV in zip(self._reps, self._rep_V.T):
-                    z_re, z_im = shifted_solve(int(i), h, None)
-                    u = -beta[i] * wV
-                    t_re, t_im = ca.mtimes(c_a, z_re), ca.mtimes(c_a, z_im)
-                    g = g + ca.DM(u.real) * t_re - ca.DM(u.imag) * t_im
-                    if need_x21:
-                        X21 = X21 + ca.mtimes(ca.DM(u.real), z_re.T) - ca.mtimes(
-                            ca.DM(u.imag), z_im.T)
-                    a, b = lam[i].real, lam[i].imag
-                    shift_res += [ca.mtimes(A11s, z_re) + a * z_re - b * z_im - h,
-                                  ca.mtimes(A11s, z_im) + a * z_im + b * z_re]
-                    shift_sol += [z_re, z_im]
-                G = np.einsum("abck,c->abk", K, b_f) + np.einsum("abkd,d->abk", K, b_f)
-                kappa = np.einsum("abcd,c,d->ab", K, b_f, b_f)
-                for a in range(n2):
-                    for b in range(a, n2):
-                        X[n1 + a, n1 + b] = X[n1 + b, n1 + a] = (
-                            ca.mtimes(ca.DM(G[a, b]).T, g) + q * d_a * d_a * kappa[a, b])
-            else:
-                R = ca.mtimes(A21, X11) + q * ca.mtimes(B2, B1.T)
-                for i, wV in zip(self._reps, self._rep_V.T):
-                    s = -self._Vinv[i]  # S = -V⁻¹ R, row i
-                    y_re, y_im = shifted_solve(int(i), ca.mtimes(ca.DM(s.real).T, R).T,
-                                               ca.mtimes(ca.DM(s.imag).T, R).T)
-                    X21 = X21 + ca.mtimes(ca.DM(wV.real), y_re.T) - ca.mtimes(ca.DM(wV.imag),
-                                                                              y_im.T)
-                Q22 = ca.mtimes(A21, X21.T)
-                Q22 = Q22 + Q22.T + q * ca.mtimes(B2, B2.T)
-                q_at = [(c, d) for c in range(n2) for d in range(c, n2)
-                        if not Q22[c, d].is_zero()]
-                for a in range(n2):
-                    for b in range(a, n2):
-                        # X22[a, b] over the nonzero Q22[c, d], c <= d (Q22 symmetric)
-                        terms = [(K[a, b, c, d] + (K[a, b, d, c] if c != d else 0.0))
-                                 * Q22[c, d] for c, d in q_at]
-                        X[n1 + a, n1 + b] = X[n1 + b, n1 + a] = (
-                            ca.sum1(ca.vertcat(*terms)) if terms else 0.0)
-            X[n1:, :n1] = X21
-            X[:n1, n1:] = X21.T
-            if factor is not None:
-                # residuals of the shifted solves (λ_i I + A11) z_i = h
+                X21, X22, checks, amps = _general_filter_blocks(
+                    system, groups, n1, n2, K, self._Vinv, self._rep_V, self._reps,
+                    self._pole_group, lam, X11, q, terms, self._delayed, b1, g1, delays,
+                    shifted_solve, residual, need_x21)
+                fast_out += checks
+                self._amplification_checks = len(amps)
+                fast_out += amps
+                X[n1:, n1:] = X22
+                X[n1:, :n1] = X21
+                X[:n1, n1:] = X21.T
                 self._cross_check = "shifted"
                 self._lam_peak = float(np.max(np.abs(lam)))
-                fast_out += [ca.vertcat(*shift_res), ca.vertcat(*shift_sol), h]
             else:
-                # residual of the cross block's Sylvester equation
-                self._cross_check = "sylvester"
-                cross = ca.mtimes(ca.DM(self._A22), X21) + ca.mtimes(X21, A11s.T) + R
-                fast_out += [ca.vec(cross), ca.vec(X21), ca.vec(R)]
+                X21 = ca.SX(n2, n1)
+                B1, B2 = Bw[:n1], Bw[n1:]
+                factor = _rank_one_input(system, A21, B2, n1)
+                if factor is not None:
+                    # the filter is driven by one signal a = c_a x1 + d_a w: A21 = b_f c_a and
+                    # B2 = b_f d_a, so R = b_f hᵀ with h = X11 c_aᵀ + q d_a B1 (one real
+                    # right-hand side per filter pole) and
+                    # Q22 = b_f gᵀ + g b_fᵀ + q d_a² b_f b_fᵀ with g = X21 c_aᵀ
+                    b_f, c_a, d_a = factor
+                    h = ca.mtimes(X11, c_a.T) + q * d_a * B1
+                    beta = self._Vinv @ b_f
+                    # X21 itself is needed only if an index reads it (a filter with a direct
+                    # term); Q22 needs g = X21 c_aᵀ = Σ_i Re(u_i c_a z_i) only
+                    need_x21 = any((r < n1) != (c < n1) for r, c in zip(*self._x_at))
+                    g = ca.SX.zeros(n2, 1)
+                    shift_res, shift_sol = [], []
+                    for i, wV in zip(self._reps, self._rep_V.T):
+                        ((z_re, z_im),) = shifted_solve(int(i), [h])
+                        u = -beta[i] * wV
+                        t_re, t_im = ca.mtimes(c_a, z_re), ca.mtimes(c_a, z_im)
+                        g = g + ca.DM(u.real) * t_re - ca.DM(u.imag) * t_im
+                        if need_x21:
+                            X21 = X21 + ca.mtimes(ca.DM(u.real), z_re.T) - ca.mtimes(
+                                ca.DM(u.imag), z_im.T)
+                        a, b = lam[i].real, lam[i].imag
+                        shift_res += [ca.mtimes(A11s, z_re) + a * z_re - b * z_im - h,
+                                      ca.mtimes(A11s, z_im) + a * z_im + b * z_re]
+                        shift_sol += [z_re, z_im]
+                    G = np.einsum("abck,c->abk", K, b_f) + np.einsum("abkd,d->abk", K, b_f)
+                    kappa = np.einsum("abcd,c,d->ab", K, b_f, b_f)
+                    for a in range(n2):
+                        for b in range(a, n2):
+                            X[n1 + a, n1 + b] = X[n1 + b, n1 + a] = (
+                                ca.mtimes(ca.DM(G[a, b]).T, g) + q * d_a * d_a * kappa[a, b])
+                else:
+                    R = ca.mtimes(A21, X11) + q * ca.mtimes(B2, B1.T)
+                    for i, wV in zip(self._reps, self._rep_V.T):
+                        s = -self._Vinv[i]  # S = -V⁻¹ R, row i
+                        y_re, y_im = _complex_solve(shifted_solve, int(i),
+                                                    ca.mtimes(ca.DM(s.real).T, R).T,
+                                                    ca.mtimes(ca.DM(s.imag).T, R).T)
+                        X21 = X21 + ca.mtimes(ca.DM(wV.real), y_re.T) - ca.mtimes(
+                            ca.DM(wV.imag), y_im.T)
+                    Q22 = ca.mtimes(A21, X21.T)
+                    Q22 = Q22 + Q22.T + q * ca.mtimes(B2, B2.T)
+                    q_at = [(c, d) for c in range(n2) for d in range(c, n2)
+                            if not Q22[c, d].is_zero()]
+                    for a in range(n2):
+                        for b in range(a, n2):
+                            # X22[a, b] over the nonzero Q22[c, d], c <= d (Q22 symmetric)
+                            terms_ = [(K[a, b, c, d] + (K[a, b, d, c] if c != d else 0.0))
+                                      * Q22[c, d] for c, d in q_at]
+                            X[n1 + a, n1 + b] = X[n1 + b, n1 + a] = (
+                                ca.sum1(ca.vertcat(*terms_)) if terms_ else 0.0)
+                X[n1:, :n1] = X21
+                X[:n1, n1:] = X21.T
+                if factor is not None:
+                    # residuals of the shifted solves (λ_i I + A11) z_i = h
+                    self._cross_check = "shifted"
+                    self._lam_peak = float(np.max(np.abs(lam)))
+                    fast_out += [ca.vertcat(*shift_res), ca.vertcat(*shift_sol), h]
+                else:
+                    # residual of the cross block's Sylvester equation
+                    self._cross_check = "sylvester"
+                    cross = (ca.mtimes(ca.DM(self._A22), X21) + ca.mtimes(X21, A11s.T) + R)
+                    fast_out += [ca.vec(cross), ca.vec(X21), ca.vec(R)]
         # residuals of the vehicle block (X11 and the stability certificate P)
         res_x = [sum((op[e][u] * sol[u][0] for u in range(ne) if not op[e][u].is_zero()),
                      ca.SX(0)) - rhs[e][0] for e in range(ne)]
         res_p = [sum((op[e][u] * sol[u][1] for u in range(ne) if not op[e][u].is_zero()),
                      ca.SX(0)) - rhs[e][1] for e in range(ne)]
+        fast_out += [ca.vertcat(*[r_[0] for r_ in rhs])]
         fast_out += [ca.vertcat(*res_x), ca.vertcat(*res_p)]
         fast_idx = indices_from_covariance(system, X, backend="casadi")
-        fast = ca.Function("batch_fast", [p], model_out + fast_out
+        head = [] if self._general else model_out
+        fast = ca.Function("batch_fast", fast_inputs, head + fast_out
                            + [ca.vertcat(*fast_idx.values())])
         self._fast = _Replay(fast)
-        self._n_model = len(model_out)
+        self._n_model = len(head)
 
-    def _check(self, out: list[np.ndarray],
-               fast: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Stability flags of the fast path, and the designs to recompute (large residual).
+    #: Bound on the stability certificate (module Notes) below which the fast path's verdict
+    #: is final; 1e-2 of both 1/STABILITY_MARGIN and SPREAD_WARN of regenopt.lyapunov.
+    CERTIFICATE_LIMIT = 1e-2 * min(1.0 / lyapunov.STABILITY_MARGIN, lyapunov.SPREAD_WARN)
+    #: Largest ‖(A11 - λ I)⁻¹ c‖ (|A11| + |λ|)/|c| accepted for the filter part of a delayed
+    #: vector (a filter pole near a vehicle pole); above it the design is recomputed.
+    AMPLIFICATION_LIMIT = 1e6
+
+    def _check(self, out: list[np.ndarray], fast: list[np.ndarray]
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Fast-path verdicts, whether they are certain, and the designs to recompute.
 
         A residual is measured against the size of the terms of its equation,
         max|A| max|X| + max|right-hand side| (per design).
@@ -758,23 +1088,116 @@ class BatchEvaluator:
             return np.max(np.abs(a), axis=0)
 
         P, X11 = fast[0], fast[1]
-        res_x, res_p = fast[-2], fast[-1]
+        rhs11, res_x, res_p = fast[-3], fast[-2], fast[-1]
         a11 = peak(out[0])
-        stable = _positive_definite(P[self._number])
-        worst = np.maximum(peak(res_x) / (2 * a11 * peak(X11) + out[2][0] * peak(out[1]) ** 2),
-                           peak(res_p) / (2 * a11 * peak(P) + 1.0))
-        if self.n2 and self._cross_check == "shifted":
+        worst = np.maximum(peak(res_x) / (2 * a11 * peak(X11) + peak(rhs11)),
+                           peak(res_p) / (2 * a11 * peak(P) + np.max(self._balance ** 2)))
+        redo = np.zeros(worst.shape, dtype=bool)
+        if self._general:
+            k = 2
+            for mu, _ in self._solve_checks:
+                res, z, rhs = fast[k], fast[k + 1], fast[k + 2]
+                worst = np.maximum(worst, peak(res) / ((mu + a11) * peak(z) + peak(rhs)))
+                k += 3
+            for _ in range(self._amplification_checks // 2):
+                z, rhs = fast[k], fast[k + 1]
+                amp = peak(z) * (a11 + self._lam_peak) / peak(rhs)
+                redo |= ~(amp <= self.AMPLIFICATION_LIMIT)
+                k += 2
+        elif self.n2 and self._cross_check == "shifted":
             res, z, h = fast[2], fast[3], fast[4]
             worst = np.maximum(worst, peak(res) / ((self._lam_peak + a11) * peak(z) + peak(h)))
         elif self.n2:
             cross, X21, R = fast[2], fast[3], fast[4]
             scale = (np.max(np.abs(self._A22)) + a11) * peak(X21) + peak(R)
             worst = np.maximum(worst, peak(cross) / scale)
-        redo = ~(worst <= self.RESIDUAL_TOLERANCE)
-        return stable & ~redo, redo
+        redo |= ~(worst <= self.RESIDUAL_TOLERANCE)
+        stable, certain = self._certify(out[0], P)
+        return stable, certain, redo
 
-    def _covariance(self, out: list[np.ndarray], N: int) -> tuple[np.ndarray, np.ndarray]:
-        """State covariances X (n, n, N) block by block, and the stability flags (N,)."""
+    def _certify(self, a11: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Stability from the Lyapunov certificate P (A11 P + P A11ᵀ + D² = 0), and whether
+        the verdict is certainly that of :func:`regenopt.lyapunov.stability`.
+
+        With Ã = D⁻¹ A11 D and P̃ = D⁻¹ P D⁻¹ (Ã P̃ + P̃ Ãᵀ + I = 0) every eigenvalue λ of A11
+        has |λ| <= ‖Ã‖ and, if P̃ > 0, -Re λ >= 1/(2 ‖P̃‖) (Frobenius norms): the damping
+        ratio of each mode is at least κ⁻¹, κ = 2 ‖Ã‖ ‖P̃‖, and the eigenvalue spread of A
+        (the filter's poles included) at most max(‖Ã‖, max|λ22|) / min(1/(2‖P̃‖), min -Re λ22).
+        Both below :attr:`CERTIFICATE_LIMIT` (1e8): stable by the rule of
+        :mod:`regenopt.lyapunov`, not stiff. P indefinite with κ below it: unstable (by the
+        inertia theorem, A11 has an eigenvalue with Re λ > 0). Anything else is uncertain and
+        goes to :func:`regenopt.lyapunov.stability` per design.
+        """
+        n1 = self.n1
+        N = a11.shape[1]
+        d = self._balance
+        A11 = np.zeros((n1, n1, N))
+        A11[self._a11_at] = a11
+        Pm = P[self._number]
+        pd = _positive_definite(Pm)
+        At = A11 * (d[None, :] / d[:, None])[:, :, None]
+        Pt = Pm / np.outer(d, d)[:, :, None]
+        nA = np.sqrt(np.sum(At ** 2, axis=(0, 1)))
+        nP = np.sqrt(np.sum(Pt ** 2, axis=(0, 1)))
+        kappa = 2.0 * nA * nP
+        spread = np.maximum(nA, self._lam22_abs) / np.minimum(0.5 / nP, self._lam22_re)
+        limit = self.CERTIFICATE_LIMIT
+        certain = (kappa <= limit) & (~pd | (spread <= limit))
+        return pd & certain, certain
+
+    def _full_A(self, out: list[np.ndarray], j: int) -> np.ndarray:
+        """The numeric state matrix of design j (from the model outputs)."""
+        n1, n = self.n1, self.n1 + self.n2
+        A = np.zeros((n, n))
+        A11 = np.zeros((n1, n1))
+        A11[self._a11_at] = out[0][:, j]
+        A[:n1, :n1] = A11
+        if self.n2:
+            A21 = np.zeros((self.n2, n1))
+            if self._a21_at is not None:
+                A21[self._a21_at] = out[self._mo["a21"]][:, j]
+            A[n1:, :n1] = A21
+            A[n1:, n1:] = self._A22
+        return A
+
+    def _robust(self, out: list[np.ndarray], idx: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Covariances of designs ``idx`` by the robust path, with the verdicts of
+        :func:`regenopt.lyapunov.stability`: (X (n, n, K), stable, too stiff, spread)."""
+        n = self.n1 + self.n2
+        sub = [o[:, idx] for o in out]
+        K = len(idx)
+        verdicts = [lyapunov.stability(self._full_A(sub, k)) for k in range(K)]
+        stable = np.array([v.stable for v in verdicts], dtype=bool)
+        spread = np.array([v.spread for v in verdicts], dtype=float)
+        stiff = stable & (spread > lyapunov.SPREAD_LIMIT)
+        ok = stable & ~stiff
+        X = np.repeat(np.eye(n)[:, :, None], K, axis=2)
+        if not ok.any():
+            return X, stable, stiff, spread
+        if self._general:
+            channels, sources, intensity = self._noise_template
+            n_ch = self._n_channels
+            b1 = sub[self._mo["b1"]].reshape(n_ch, self.n1, K)
+            dl = sub[self._mo["delays"]]
+            q = sub[self._mo["q"]][0]
+            for k in np.flatnonzero(ok):
+                B = np.zeros((n, n_ch))
+                B[:self.n1] = b1[:, :, k].T
+                system = types.SimpleNamespace(
+                    A=self._full_A(sub, k), B=B, noise_columns=list(range(n_ch)),
+                    noise=NoiseInputs(channels=channels, sources=sources,
+                                      delays=tuple(float(x) for x in dl[:, k]),
+                                      intensity=intensity))
+                Q = lyapunov.noise_intensity(system)
+                X[:, :, k] = float(q[k]) * lyapunov.solve_unit(system.A, Q)
+        else:
+            Xo = self._covariance([o[:, ok] for o in sub], int(ok.sum()))
+            X[:, :, ok] = Xo
+        return X, stable, stiff, spread
+
+    def _covariance(self, out: list[np.ndarray], N: int) -> np.ndarray:
+        """State covariances X (n, n, N) block by block of stable designs (one noise input)."""
         n1, n2 = self.n1, self.n2
         A11 = np.zeros((n1, n1, N))
         A11[self._a11_at] = out[0]
@@ -783,22 +1206,18 @@ class BatchEvaluator:
         ne = len(self._pairs)
         op = (self._lyap @ out[0]).reshape(ne, ne, N)
         k_idx, l_idx = self._pairs[:, 0], self._pairs[:, 1]
-        rhs = np.empty((ne, 2, N))
+        rhs = np.empty((ne, 1, N))
         rhs[:, 0] = -q * B1[k_idx] * B1[l_idx]
-        rhs[:, 1] = -(k_idx == l_idx).astype(float)[:, None]
         sol = _solve(op, rhs)
         X11 = sol[self._number, 0]
-        stable = _positive_definite(sol[self._number, 1]) & np.all(np.isfinite(X11), axis=(0, 1))
-        X11[:, :, ~stable] = 0.0
         X = np.empty((n1 + n2, n1 + n2, N))
         X[:n1, :n1] = X11
         if not n2:
-            return X, stable
+            return X
         A21 = np.zeros((n2, n1, N))
         if self._a21_at is not None:
             A21[self._a21_at] = out[3]
         B2 = out[4]
-        A11[:, :, ~stable] = -np.eye(n1)[:, :, None]  # keeps the cross solves regular
         lam, V, Vinv, reps = self._lam, self._V, self._Vinv, self._reps
         # cross block: (λ_i I + A11) Y_iᵀ = S_iᵀ with S = -V⁻¹ (A21 X11 + q B2 B1ᵀ)
         R = np.einsum("ikN,kjN->ijN", A21, X11) + q * B2[:, None] * B1[None, :]
@@ -818,8 +1237,37 @@ class BatchEvaluator:
         X[n1:, :n1] = X21
         X[:n1, n1:] = np.transpose(X21, (1, 0, 2))
         X[n1:, n1:] = 0.5 * (X22 + np.transpose(X22, (1, 0, 2)))
-        stable &= np.all(np.isfinite(X), axis=(0, 1))
-        return X, stable
+        return X
+
+    def _delayed_vectors(self, out: list[np.ndarray], arrays: Mapping[str, np.ndarray]
+                         ) -> np.ndarray:
+        """The vehicle parts g1 = e^{A11 τ} b1 of the delayed vectors, (n1 · count, N)."""
+        n1 = self.n1
+        N = out[0].shape[1]
+        dl = out[self._mo["delays"]]
+        pairs = {(j, l) for j in range(dl.shape[0]) for l in range(dl.shape[0])}
+        for j, l in pairs:
+            diff = dl[l] - dl[j]
+            if (j, l) in self._delayed:
+                bad = ~(diff > 0.0) | ~np.isfinite(diff)
+            elif (l, j) in self._delayed:
+                continue
+            else:
+                bad = diff != 0.0
+            if bad.any():
+                k = int(np.flatnonzero(bad)[0])
+                desc = ", ".join(f"{name}={arrays[name][k]:g}" for name in self.varying)
+                raise ParameterError(
+                    f"design {k} ({desc}) gives input delays {dl[:, k].tolist()} s; the "
+                    "delays must keep their order and sign (speed, a and b > 0)")
+        A11 = np.zeros((n1, n1, N))
+        A11[self._a11_at] = out[0]
+        A11 = np.ascontiguousarray(np.transpose(A11, (2, 0, 1)))
+        b1 = out[self._mo["b1"]].reshape(self._n_channels, n1, N)
+        G = np.empty((n1 * len(self._delayed), N))
+        for t, (j, l) in enumerate(self._delayed):
+            G[t * n1:(t + 1) * n1] = _expm_times(A11, dl[l] - dl[j], b1[j].T, self._balance).T
+        return G
 
     def __call__(self, designs: Mapping[str, Any]) -> BatchResult:
         """Evaluate all indices for the designs.
@@ -844,42 +1292,76 @@ class BatchEvaluator:
         arrays = _design_arrays(designs, self.varying)
         N = next(iter(arrays.values())).size
         P = np.vstack([arrays[k] for k in self.varying])
+
+        def nonfinite(out: list[np.ndarray]) -> None:
+            finite = np.all(np.isfinite(np.vstack(out)), axis=0)
+            if not finite.all():
+                j = int(np.flatnonzero(~finite)[0])
+                desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
+                raise ParameterError(f"design {j} ({desc}) gives a non-finite model (a zero "
+                                     "mass, inductance or resistance?)")
+
         with np.errstate(all="ignore"):
-            outs = self._fast(P)
-        out = outs[:self._n_model]
-        finite = np.all(np.isfinite(np.vstack(out)), axis=0)
-        if not finite.all():
-            j = int(np.flatnonzero(~finite)[0])
-            desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
-            raise ParameterError(f"design {j} ({desc}) gives a non-finite model (a zero mass, "
-                                 "inductance or resistance?)")
+            if self._general:
+                out = self._model(P)
+                nonfinite(out)
+                if self._delayed:
+                    outs = self._fast(P, self._delayed_vectors(out, arrays))
+                else:
+                    outs = self._fast(P)
+                fast = outs[:-1]
+            else:
+                outs = self._fast(P)
+                out = outs[:self._n_model]
+                nonfinite(out)
+                fast = outs[self._n_model:-1]
         values = outs[-1]
+        too_stiff = np.zeros(N, dtype=bool)
+        spread = np.zeros(N)
         with np.errstate(all="ignore"):
-            stable, redo = self._check(out, outs[self._n_model:-1])
+            stable, certain, redo = self._check(out, fast)
+            redo |= ~certain
             if redo.any():
-                sub = [o[:, redo] for o in out]
-                X, stable_r = self._covariance(sub, int(redo.sum()))
-                X[:, :, ~stable_r] = np.eye(self.n1 + self.n2)[:, :, None]
-                values[:, redo] = self._indices(P[:, redo], X[self._x_at])[0]
-                stable[redo] = stable_r
-        values[:, ~stable] = np.inf
+                idx = np.flatnonzero(redo)
+                X, stable_r, stiff_r, spread_r = self._robust(out, idx)
+                values[:, idx] = self._indices(P[:, idx], X[self._x_at])[0]
+                stable[idx] = stable_r
+                too_stiff[idx] = stiff_r
+                spread[idx] = spread_r
+        values[:, ~stable | too_stiff] = np.inf
         if np.isnan(values).any():
             j = int(np.flatnonzero(np.isnan(values).any(axis=0))[0])
             bad = [k for k, v in zip(self.index_names, values[:, j]) if np.isnan(v)]
             raise ModelError(f"design {j} gives NaN for {', '.join(bad)} (e.g. zero mechanical "
                              "power makes the efficiency 0/0)")
+
+        def first(mask: np.ndarray) -> str:
+            j = int(np.flatnonzero(mask)[0])
+            return f"design {j}, " + ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
+
         if not stable.all():
-            j = int(np.flatnonzero(~stable)[0])
-            desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
             warnings.warn(
                 f"{int((~stable).sum())} of {N} designs are not asymptotically stable (first: "
-                f"design {j}, {desc}); their indices are inf", RuntimeWarning, stacklevel=2)
+                f"{first(~stable)}); their indices are inf", RuntimeWarning, stacklevel=2)
+        if too_stiff.any():
+            warnings.warn(
+                f"{int(too_stiff.sum())} of {N} designs are too stiff for double precision "
+                f"(eigenvalue ratio above {lyapunov.SPREAD_LIMIT:.0e}; first: "
+                f"{first(too_stiff)}): refused, their indices are inf (too_stiff)",
+                RuntimeWarning, stacklevel=2)
+        very = stable & ~too_stiff & (spread > lyapunov.SPREAD_WARN)
+        if very.any():
+            warnings.warn(
+                f"{int(very.sum())} of {N} designs are very stiff (eigenvalue ratio above "
+                f"{lyapunov.SPREAD_WARN:.0e}; first: {first(very)}): their indices may lose "
+                "digits", RuntimeWarning, stacklevel=2)
         return BatchResult(
             designs={k: _readonly(v) for k, v in arrays.items()},
             indices={k: _readonly(values[i]) for i, k in enumerate(self.index_names)},
             stable=_readonly(stable),
             structure=self.structure,
             fixed=dict(self.fixed),
+            too_stiff=_readonly(too_stiff),
         )
 
 
