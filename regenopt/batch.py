@@ -173,7 +173,8 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]]) -> list[list[Any]]:
+def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]],
+                  threshold: float = 0.1) -> list[list[Any]]:
     """Solve L x = rhs symbolically (CasADi SX scalars) by sparse Gaussian elimination.
 
     The elimination order is fixed once, by threshold Markowitz pivoting on the sparsity of
@@ -208,7 +209,7 @@ def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]]) -> l
         mag = np.abs(L0[np.ix_(rows, cols)])
         colmax = mag.max(axis=0)
         fill = np.outer(sub.sum(axis=1) - 1, sub.sum(axis=0) - 1)
-        allowed = sub & (mag >= 0.1 * colmax)
+        allowed = sub & (mag >= threshold * colmax)
         if not allowed.any():
             raise ModelError("batch evaluation: structurally singular linear system")
         rel = np.where(colmax > 0, mag / np.where(colmax > 0, colmax, 1.0), 0.0)
@@ -290,6 +291,12 @@ def _op_tables() -> tuple[dict[int, Any], dict[int, Any]]:
     def inverse(x: Any, out: np.ndarray) -> np.ndarray:
         return np.divide(1.0, x, out)
 
+    def fmin(x: Any, y: Any, out: np.ndarray) -> np.ndarray:
+        return np.minimum(x, y, out=out)
+
+    def fmax(x: Any, y: Any, out: np.ndarray) -> np.ndarray:
+        return np.maximum(x, y, out=out)
+
     def if_else_zero(c: Any, x: Any, out: np.ndarray) -> np.ndarray:
         np.copyto(out, np.where(np.asarray(c) != 0, x, 0.0))
         return out
@@ -304,7 +311,7 @@ def _op_tables() -> tuple[dict[int, Any], dict[int, Any]]:
     binary = {
         ca.OP_ADD: np.add, ca.OP_SUB: np.subtract, ca.OP_MUL: np.multiply,
         ca.OP_DIV: np.divide, ca.OP_POW: np.power, ca.OP_CONSTPOW: np.power,
-        ca.OP_FMIN: np.minimum, ca.OP_FMAX: np.maximum, ca.OP_ATAN2: np.arctan2,
+        ca.OP_FMIN: fmin, ca.OP_FMAX: fmax, ca.OP_ATAN2: np.arctan2,
         ca.OP_HYPOT: np.hypot, ca.OP_COPYSIGN: np.copysign, ca.OP_IF_ELSE_ZERO: if_else_zero,
     }
     return unary, binary
@@ -708,6 +715,10 @@ class BatchEvaluator:
     elimination with partial pivoting per design (:func:`_solve`), vectorised as well.
     """
 
+    #: Threshold of the pivoting of the vehicle block on the general path (a pivot at least
+    #: this fraction of the largest entry of its column at the representative design).
+    PIVOT_THRESHOLD = 0.1
+
     #: Relative residual of the vehicle or cross block above which a design is recomputed.
     RESIDUAL_TOLERANCE = 1e-10
 
@@ -916,7 +927,19 @@ class BatchEvaluator:
             rhs = [[-q * Q11[k, l], ca.SX(-d2[k] if k == l else 0.0)] for k, l in pairs]
         else:
             rhs = [[-q * Bw[k] * Bw[l], ca.SX(-d2[k] if k == l else 0.0)] for k, l in pairs]
-        sol = _sparse_solve(op, op0, rhs)
+        if self._general:
+            # eliminate the balanced equations (unknowns X[k, l] / (d_k d_l), equation (k, l)
+            # divided by d_k d_l; d powers of 2, so exact): the pivots are chosen on a
+            # well-scaled matrix
+            dd = np.array([d2[k] ** 0.5 * d2[l] ** 0.5 for k, l in pairs])
+            op_b = [[op[e][u] * float(dd[u] / dd[e]) if not op[e][u].is_zero() else op[e][u]
+                     for u in range(ne)] for e in range(ne)]
+            sol_b = _sparse_solve(op_b, op0 * (dd[None, :] / dd[:, None]),
+                                  [[r_ / float(dd[e]) for r_ in rhs[e]] for e in range(ne)],
+                                  self.PIVOT_THRESHOLD)
+            sol = [[x_ * float(dd[e]) for x_ in sol_b[e]] for e in range(ne)]
+        else:
+            sol = _sparse_solve(op, op0, rhs)
         X11 = ca.SX(n1, n1)
         P11 = ca.SX(n1, n1)
         for i in range(n1):
@@ -1064,6 +1087,7 @@ class BatchEvaluator:
         fast_out += [ca.vertcat(*[r_[0] for r_ in rhs])]
         fast_out += [ca.vertcat(*res_x), ca.vertcat(*res_p)]
         fast_idx = indices_from_covariance(system, X, backend="casadi")
+        self._debug_graph = (fast_inputs, X11, X, fast_out, fast_idx)
         head = [] if self._general else model_out
         fast = ca.Function("batch_fast", fast_inputs, head + fast_out
                            + [ca.vertcat(*fast_idx.values())])

@@ -267,3 +267,188 @@ def test_benchmark_script_smoke(tmp_path, capsys):
     assert "| `BatchEvaluator`, N = 30 |" in text and "control.norm" in text
     agreement = float(text.split("on the timed designs: ")[1].rstrip().rstrip("."))
     assert agreement < 1e-8          # batch comfort index vs python-control's H2 norm
+
+
+# --- the half car (two delayed noise channels, two comfort filters, per-axle parameters) --
+#
+# Reference: regenopt.h2.evaluate per design (scipy expm for the exact delay term and
+# Bartels-Stewart on the full 26-state model). That reference itself carries an error of up to
+# ~2e-10 relative in the covariance on these unbalanced models (measured against
+# Bartels-Stewart on the balanced model, which the batch matches to 7e-13), amplified about
+# tenfold in the lift-off probability (d ln P / d ln sigma = x^2 ~ 11 at P ~ 1e-3).
+
+HALF_SPEEDS = (12.0, ro.mph(60))
+
+
+def _half_setup(weighting="iso2631", **car_changes):
+    car = dataclasses.replace(ro.get_vehicle("zuo2013-half-car"), **car_changes)
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    structure = model_structure(car, tr, road, weighting)
+    values = model_parameters(car, tr, road, HALF_SPEEDS[1])
+    return car, tr, road, structure, values
+
+
+def _half_reference(car, tr, road, speed, d, j):
+    front = dataclasses.replace(car.front, k2=float(d["front.k2"][j]))
+    rear = dataclasses.replace(car.rear, k2=float(d["rear.k2"][j]))
+    susp = {"front": dataclasses.replace(tr, R_e=float(d["front.R_e"][j])),
+            "rear": dataclasses.replace(tr, R_e=float(d["rear.R_e"][j]))}
+    return ro.evaluate(dataclasses.replace(car, front=front, rear=rear), susp, road,
+                       speed).flat()
+
+
+@pytest.fixture(scope="module")
+def half_car_evaluator():
+    """Half car with per-axle R_e and k2 varying, and the speed and q (so the delay too)."""
+    car, tr, road, structure, values = _half_setup()
+    ev = BatchEvaluator(structure, values, ("front.R_e", "rear.R_e", "front.k2", "rear.k2",
+                                            "speed", "q"))
+    return car, tr, road, ev
+
+
+def test_half_car_matches_evaluate_at_two_speeds(half_car_evaluator):
+    car, tr, road, ev = half_car_evaluator
+    rng = np.random.default_rng(RNG_SEED + 10)
+    n = 20
+    d = {"front.R_e": 10 ** rng.uniform(-1, 2, 2 * n), "rear.R_e": 10 ** rng.uniform(-1, 2, 2 * n),
+         "front.k2": rng.uniform(1e4, 4e4, 2 * n), "rear.k2": rng.uniform(1e4, 4e4, 2 * n),
+         "speed": np.repeat(HALF_SPEEDS, n)}
+    d["q"] = np.array([road.intensity(v) for v in d["speed"]])
+    res = ev(d)
+    assert res.stable.all() and not res.too_stiff.any()
+    assert "driver.comfort_weighted_rms_m_s2" in res.indices
+    assert res.units["pitch_accel_rms_rad_s2"] == "rad/s^2"
+    for j in range(2 * n):
+        ref = _half_reference(car, tr, road, float(d["speed"][j]), d, j)
+        assert set(res.indices) == {k for k, v in ref.items() if v is not None}
+        for k, v in res.indices.items():
+            rtol = 5e-9 if k.endswith("liftoff_probability") else 1e-9
+            assert v[j] == pytest.approx(ref[k], rel=rtol, abs=1e-15), (k, j)
+
+
+def test_half_car_robust_path_agrees_with_fast_path(half_car_evaluator, monkeypatch):
+    # the robust path (regenopt.lyapunov per design, scipy expm) against the fast path
+    # (batched Padé expm, block elimination)
+    _, _, road, ev = half_car_evaluator
+    d = {"front.R_e": np.geomspace(0.1, 100.0, 5), "rear.R_e": np.geomspace(100.0, 0.1, 5),
+         "front.k2": np.full(5, 2.2e4), "rear.k2": np.linspace(1.5e4, 3e4, 5),
+         "speed": np.linspace(8.0, 35.0, 5)}
+    d["q"] = np.array([road.intensity(v) for v in d["speed"]])
+    fast = ev(d)
+    monkeypatch.setattr(ev, "RESIDUAL_TOLERANCE", -1.0)
+    robust = ev(d)
+    for k in fast.indices:
+        np.testing.assert_allclose(robust.indices[k], fast.indices[k], rtol=5e-9, atol=1e-16,
+                                   err_msg=k)
+
+
+def test_half_car_at_dynamic_index_one_equals_two_quarter_car_batches():
+    # I_pitch = m_body a b: the corners decouple into quarter cars with body masses
+    # m_body b/(a+b) (front) and m_body a/(a+b) (rear), whatever the delay
+    hc = ro.get_vehicle("zuo2013-half-car")
+    car, tr, road, structure, values = _half_setup(I_pitch=hc.m_body * hc.a * hc.b)
+    rng = np.random.default_rng(RNG_SEED + 11)
+    n = 8
+    d = {"front.R_e": 10 ** rng.uniform(-1, 2, n), "rear.R_e": 10 ** rng.uniform(-1, 2, n),
+         "front.k2": rng.uniform(1e4, 4e4, n), "rear.k2": rng.uniform(1e4, 4e4, n)}
+    half = batch_evaluate(structure, values, d)
+    for corner, quarter in car.equivalent_quarter_cars().items():
+        q_res = batch_evaluate_objects(quarter, tr, road, HALF_SPEEDS[1],
+                                       {"R_e": d[f"{corner}.R_e"], "k2": d[f"{corner}.k2"]})
+        compared = 0
+        for k, v in q_res.indices.items():
+            if k == "comfort_weighted_rms_m_s2":
+                continue   # the half car's comfort is at the CG and the seat, not per corner
+            np.testing.assert_allclose(half.indices[f"{corner}.{k}"], v, rtol=1e-9, atol=1e-15,
+                                       err_msg=f"{corner}.{k}")
+            compared += 1
+        assert compared >= 15
+        # decoupled corners: Karnopp's k1 q/2 per wheel
+        np.testing.assert_allclose(half.indices[f"{corner}.power_mechanical_W"],
+                                   quarter.k1 * values["q"] / 2, rtol=1e-9)
+
+
+# --- one stability rule: the verdict of regenopt.lyapunov.stability --------------------------
+
+def _undamped_quarter_car():
+    car = _car()
+    road = ro.Road.iso8608_class("C")
+    damper = ro.ViscousDamper(c=1388.0)
+    return (model_structure(car, damper, road, "iso2631"),
+            model_parameters(car, damper, road, SPEED))
+
+
+def test_stability_verdict_is_lyapunovs_just_inside_and_outside_the_margin():
+    # a quarter car with damping c -> 0 has modes of damping ratio ~ c / 5e3: find the c at
+    # which the least-damped mode's ratio is STABILITY_MARGIN (bisection on the verdict of
+    # regenopt.lyapunov.stability itself) and evaluate designs just either side of it
+    from regenopt import lyapunov
+
+    structure, values = _undamped_quarter_car()
+
+    def ratio(c):
+        return lyapunov.stability(assemble(structure, dict(values, c=c)).A).damping_ratio
+
+    lo, hi = 1e-9, 1e-4
+    for _ in range(80):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if ratio(mid) <= lyapunov.STABILITY_MARGIN else (lo, mid)
+    c_star = hi
+    assert ratio(c_star * 1.1) > lyapunov.STABILITY_MARGIN > ratio(c_star / 1.1)
+    c = c_star * np.array([1e-3, 0.5, 0.99, 0.999, 1.001, 1.01, 2.0, 1e3, 1e6, 1.0, -1.0])
+    c = np.append(c, [0.0, -c_star, 1388.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = batch_evaluate(structure, values, {"c": c})
+    expected = [lyapunov.stability(assemble(structure, dict(values, c=float(x))).A).stable
+                for x in c]
+    assert res.stable.tolist() == expected
+    assert expected[:4] == [False] * 4 and expected[4:9] == [True] * 5
+    for k, v in res.indices.items():
+        assert np.all(np.isinf(v[~res.stable])), k
+        assert np.all(np.isfinite(v[res.stable])), k
+
+
+def test_stability_verdict_is_lyapunovs_near_the_margin_on_the_half_car():
+    from regenopt import lyapunov
+
+    car = ro.get_vehicle("zuo2013-half-car")
+    road = ro.Road.iso8608_class("C")
+    damper = ro.ViscousDamper(c=1388.0)
+    structure = model_structure(car, damper, road, "iso2631")
+    values = model_parameters(car, damper, road, SPEED)
+    c = np.array([-1e-3, 0.0, 1e-9, 1e-7, 1e-6, 1e-5, 1e-3, 1.0, 1388.0])
+    designs = {"front.c": c, "rear.c": c[::-1].copy()}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = batch_evaluate(structure, values, designs)
+    expected = [lyapunov.stability(assemble(structure, dict(
+        values, **{"front.c": float(a), "rear.c": float(b)})).A).stable
+        for a, b in zip(designs["front.c"], designs["rear.c"])]
+    assert res.stable.tolist() == expected
+    assert 0 < sum(expected) < len(c)
+
+
+def test_over_stiff_designs_are_refused_like_check_stable():
+    # a coil inductance of 1e-17 H puts the current's pole near 1e17 1/s: the eigenvalue
+    # spread exceeds regenopt.lyapunov.SPREAD_LIMIT, which evaluate refuses
+    from regenopt import lyapunov
+
+    car = _car()
+    tr = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = ro.Road.iso8608_class("C")
+    structure = model_structure(car, tr, road, "iso2631")
+    values = model_parameters(car, tr, road, SPEED)
+    L = np.array([2e-3, 1e-17, 1e-4])
+    with pytest.warns(RuntimeWarning, match=r"1 of 3 designs are too stiff for double "
+                                            r"precision .*first: design 1, L=1e-17"):
+        res = batch_evaluate(structure, values, {"L": L})
+    assert res.too_stiff.tolist() == [False, True, False]
+    assert res.stable.tolist() == [True, True, True]
+    for k, v in res.indices.items():
+        assert np.isinf(v[1]) and np.isfinite(v[[0, 2]]).all(), k
+    verdict = lyapunov.stability(assemble(structure, dict(values, L=1e-17)).A)
+    assert verdict.stable and verdict.spread > lyapunov.SPREAD_LIMIT
+    with pytest.raises(ro.ModelError, match="too stiff"):
+        ro.evaluate(car, dataclasses.replace(tr, L=1e-17), road, SPEED)
