@@ -586,39 +586,53 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
     X21 = ca.SX(n2, n1)
     checks: list[Any] = []
     amps: list[Any] = []
-    for i, wV in zip(reps, rep_V.T):
-        i = int(i)
-        f = int(pole_group[i])
-        columns = [h[f]] + [b1[l] for _, _, l in cross]
-        sols = shifted_solve(i, columns)
+    # the filters at the CG and at the seats are the same filter: one elimination per
+    # distinct pole serves all of them (their right-hand sides as extra columns)
+    by_pole: dict[complex, list[int]] = {}
+    for pos, i in enumerate(reps):
+        by_pole.setdefault(complex(lam[int(i)]), []).append(pos)
+    for positions in by_pole.values():
+        i0 = int(reps[positions[0]])
+        fs = [int(pole_group[int(reps[pos])]) for pos in positions]
+        columns = [h[f] for f in fs] + [b1[l] for _, _, l in cross]
+        sols = shifted_solve(i0, columns)
         for (s_re, s_im), rhs in zip(sols, columns):
-            checks += residual(i, s_re, s_im, rhs)
-        z_re, z_im = sols[0]
-        br, bi = float(beta[i].real), float(beta[i].imag)
-        # Y_i = -β_i z_i - q Σ w ω_{t,i} y_i  (row i of V⁻¹ X21, transposed)
-        Y_re = -(br * z_re - bi * z_im)
-        Y_im = -(br * z_im + bi * z_re)
+            checks += residual(i0, s_re, s_im, rhs)
         if cross:
-            ((r_re, r_im),) = shifted_solve(i, [c_rows[f].T], transpose=True, sign=-1.0)
-            checks += residual(i, r_re, r_im, c_rows[f].T, transpose=True, sign=-1.0)
-            amps += [ca.vertcat(r_re, r_im), c_rows[f].T]
-            omega = {}
-            for t, (j, l) in enumerate(delayed):
-                e_re, e_im = _exp_cos_sin(lam[i].real, lam[i].imag, delays[l] - delays[j])
-                s1_re, s1_im = ca.dot(r_re, g1[t]), ca.dot(r_im, g1[t])
-                s2_re, s2_im = ca.dot(r_re, b1[j]), ca.dot(r_im, b1[j])
-                v_re = s1_re - (e_re * s2_re - e_im * s2_im)
-                v_im = s1_im - (e_re * s2_im + e_im * s2_re)
-                omega[t] = (br * v_re - bi * v_im, br * v_im + bi * v_re)
-            for (w, t, _), (y_re, y_im) in zip(cross, sols[1:]):
-                o_re, o_im = omega[t]
-                Y_re = Y_re - (q * w) * (o_re * y_re - o_im * y_im)
-                Y_im = Y_im - (q * w) * (o_re * y_im + o_im * y_re)
-        for fp, c in enumerate(c_rows):
-            s_re, s_im = ca.mtimes(c, Y_re), ca.mtimes(c, Y_im)
-            gamma[fp] = gamma[fp] + ca.DM(wV.real) * s_re - ca.DM(wV.imag) * s_im
-        if need_x21:
-            X21 = X21 + ca.mtimes(ca.DM(wV.real), Y_re.T) - ca.mtimes(ca.DM(wV.imag), Y_im.T)
+            t_cols = [c_rows[f].T for f in fs]
+            r_sols = shifted_solve(i0, t_cols, transpose=True, sign=-1.0)
+            for (r_re, r_im), rhs in zip(r_sols, t_cols):
+                checks += residual(i0, r_re, r_im, rhs, transpose=True, sign=-1.0)
+                amps += [ca.vertcat(r_re, r_im), rhs]
+        for k, pos in enumerate(positions):
+            i = int(reps[pos])
+            wV = rep_V[:, pos]
+            f = fs[k]
+            z_re, z_im = sols[k]
+            br, bi = float(beta[i].real), float(beta[i].imag)
+            # Y_i = -β_i z_i - q Σ w ω_{t,i} y_i  (row i of V⁻¹ X21, transposed)
+            Y_re = -(br * z_re - bi * z_im)
+            Y_im = -(br * z_im + bi * z_re)
+            if cross:
+                r_re, r_im = r_sols[k]
+                omega = {}
+                for t, (j, l) in enumerate(delayed):
+                    e_re, e_im = _exp_cos_sin(lam[i].real, lam[i].imag, delays[l] - delays[j])
+                    s1_re, s1_im = ca.dot(r_re, g1[t]), ca.dot(r_im, g1[t])
+                    s2_re, s2_im = ca.dot(r_re, b1[j]), ca.dot(r_im, b1[j])
+                    v_re = s1_re - (e_re * s2_re - e_im * s2_im)
+                    v_im = s1_im - (e_re * s2_im + e_im * s2_re)
+                    omega[t] = (br * v_re - bi * v_im, br * v_im + bi * v_re)
+                for (w, t, _), (y_re, y_im) in zip(cross, sols[len(fs):]):
+                    o_re, o_im = omega[t]
+                    Y_re = Y_re - (q * w) * (o_re * y_re - o_im * y_im)
+                    Y_im = Y_im - (q * w) * (o_re * y_im + o_im * y_re)
+            for fp, c in enumerate(c_rows):
+                s_re, s_im = ca.mtimes(c, Y_re), ca.mtimes(c, Y_im)
+                gamma[fp] = gamma[fp] + ca.DM(wV.real) * s_re - ca.DM(wV.imag) * s_im
+            if need_x21:
+                X21 = X21 + ca.mtimes(ca.DM(wV.real), Y_re.T) - ca.mtimes(ca.DM(wV.imag),
+                                                                          Y_im.T)
     # filter block: Q22 = Σ_f (b_f γ_fᵀ + γ_f b_fᵀ), γ_f = X21 c_fᵀ; X22 = K(Q22)
     Gs = [np.einsum("abck,c->abk", K, v) + np.einsum("abkd,d->abk", K, v) for v in bb]
     X22 = ca.SX(n2, n2)

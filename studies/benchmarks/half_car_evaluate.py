@@ -1,0 +1,243 @@
+"""Benchmark: half-car ``regenopt.evaluate`` against the quarter car's, and the half-car batch.
+
+The models: the ``zuo2013-half-car`` preset (corners of ``zuo2013-midsize``, a = 1.2 m,
+b = 1.5 m, I_pitch = 1200 kg m^2, driver's seat at x = -0.2 m) and the ``zuo2013-midsize``
+quarter car, both with the ``ref-ballscrew`` transducer (L = 2 mH, J = 3e-5 kg m^2) at
+R_e = 5 Ohm on every corner, ISO 2631-1 Wk comfort weighting, ISO 8608 class C road at 60 mph.
+The half car has 26 states (10 mechanical and electrical, 8 + 8 of the two comfort filters)
+and the exact wheelbase delay (one matrix exponential per evaluation); the quarter car 13.
+
+Timed, on this machine and in one run (rounds interleave the methods):
+
+* ``regenopt.evaluate`` per call, half car and quarter car (``--calls`` calls per round;
+  min / median / max of the per-call time over ``--repeats`` rounds);
+* ``regenopt.batch.BatchEvaluator`` per design, half car (front and rear R_e and k2 varying,
+  the issue's design variables) and quarter car (R_e and k2), N designs per call.
+
+Run ``python -m studies.benchmarks.half_car_evaluate`` from the repository root; it prints the
+numbers and writes the section "Half car: evaluate and batch" of ``docs/benchmarks.md``
+(``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+import regenopt as ro
+from regenopt.batch import BatchEvaluator
+from regenopt.io import replace_markdown_section
+from regenopt.model import model_parameters, model_structure
+
+SECTION = "Half car: evaluate and batch"
+#: Targets of issue 10.
+EVALUATE_RATIO_TARGET = 3.0
+BATCH_TARGET_US = 10.0
+
+
+def setup() -> tuple[ro.HalfCar, ro.QuarterCar, ro.Transducer, ro.Road, float]:
+    """Half car, quarter car, transducer, road and speed [m/s] of the benchmark."""
+    return (ro.get_vehicle("zuo2013-half-car"), ro.get_vehicle("zuo2013-midsize"),
+            ro.get_transducer("ref-ballscrew").with_load(5.0), ro.Road.iso8608_class("C"),
+            ro.mph(60))
+
+
+def half_car_designs(n: int, seed: int) -> dict[str, np.ndarray]:
+    """n designs: front and rear R_e in [0.1, 100] Ohm (log-uniform), k2 in [10, 40] kN/m."""
+    rng = np.random.default_rng(seed)
+    return {"front.R_e": 10 ** rng.uniform(-1.0, 2.0, n),
+            "rear.R_e": 10 ** rng.uniform(-1.0, 2.0, n),
+            "front.k2": rng.uniform(1e4, 4e4, n), "rear.k2": rng.uniform(1e4, 4e4, n)}
+
+
+def quarter_car_designs(n: int, seed: int) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return {"R_e": 10 ** rng.uniform(-1.0, 2.0, n), "k2": rng.uniform(1e4, 4e4, n)}
+
+
+def _load() -> float:
+    return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+
+
+def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, object]:
+    """Time evaluate (per call) and the batch (per design); times in seconds."""
+    half, quarter, tr, road, speed = setup()
+    loads = [_load()]
+    t0 = time.perf_counter()
+    half_ev = BatchEvaluator(model_structure(half, tr, road, "iso2631"),
+                             model_parameters(half, tr, road, speed),
+                             ("front.R_e", "rear.R_e", "front.k2", "rear.k2"))
+    build_half = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    quarter_ev = BatchEvaluator(model_structure(quarter, tr, road, "iso2631"),
+                                model_parameters(quarter, tr, road, speed), ("R_e", "k2"))
+    build_quarter = time.perf_counter() - t0
+    half_b = {n: half_car_designs(n, seed) for n in sizes}
+    quarter_b = {n: quarter_car_designs(n, seed) for n in sizes}
+    for n in sizes:   # warm-up
+        half_ev(half_b[n])
+        quarter_ev(quarter_b[n])
+    ro.evaluate(half, tr, road, speed)
+    ro.evaluate(quarter, tr, road, speed)
+
+    def per_call(vehicle: object) -> float:
+        t = time.perf_counter()
+        for _ in range(calls):
+            ro.evaluate(vehicle, tr, road, speed)
+        return (time.perf_counter() - t) / calls
+
+    def per_design(ev: BatchEvaluator, d: dict[str, np.ndarray], n: int) -> float:
+        t = time.perf_counter()
+        ev(d)
+        return (time.perf_counter() - t) / n
+
+    ev_half, ev_quarter = [], []
+    b_half: dict[int, list[float]] = {n: [] for n in sizes}
+    b_quarter: dict[int, list[float]] = {n: [] for n in sizes}
+    for r in range(repeats):
+        ev_half.append(per_call(half))
+        ev_quarter.append(per_call(quarter))
+        for n in sizes:
+            b_half[n].append(per_design(half_ev, half_b[n], n))
+            b_quarter[n].append(per_design(quarter_ev, quarter_b[n], n))
+        loads.append(_load())
+        print(f"round {r + 1}/{repeats}: evaluate half {ev_half[-1] * 1e3:.3f} ms, quarter "
+              f"{ev_quarter[-1] * 1e3:.3f} ms; batch "
+              + ", ".join(f"N = {n}: half {b_half[n][-1] * 1e6:.1f}, quarter "
+                          f"{b_quarter[n][-1] * 1e6:.2f} us/design" for n in sizes),
+              file=sys.stderr)
+
+    # the numbers agree: batch vs evaluate on a few designs (half car, exact delay)
+    check = half_car_designs(5, seed + 1)
+    got = half_ev(check)
+    worst = 0.0
+    for j in range(5):
+        car = dataclasses.replace(
+            half, front=dataclasses.replace(half.front, k2=float(check["front.k2"][j])),
+            rear=dataclasses.replace(half.rear, k2=float(check["rear.k2"][j])))
+        susp = {"front": dataclasses.replace(tr, R_e=float(check["front.R_e"][j])),
+                "rear": dataclasses.replace(tr, R_e=float(check["rear.R_e"][j]))}
+        ref = ro.evaluate(car, susp, road, speed).flat()
+        for k, v in got.indices.items():
+            if not k.endswith("liftoff_probability") and ref[k] != 0.0:
+                worst = max(worst, abs(v[j] - ref[k]) / abs(ref[k]))
+    return {"calls": calls, "repeats": repeats, "sizes": list(sizes), "seed": seed,
+            "evaluate_half": ev_half, "evaluate_quarter": ev_quarter,
+            "batch_half": b_half, "batch_quarter": b_quarter, "loads": loads,
+            "build_half": build_half, "build_quarter": build_quarter,
+            "n_instructions_half": len(half_ev._fast.program),
+            "n_instructions_quarter": len(quarter_ev._fast.program), "agreement": worst}
+
+
+def _mmm(values: Sequence[float], scale: float, fmt: str) -> str:
+    return " / ".join(format(v * scale, fmt) for v in
+                      (min(values), statistics.median(values), max(values)))
+
+
+def report(r: dict, command: str) -> str:
+    """The markdown section with the command, the machine and the numbers."""
+    ratios = [h / q for h, q in zip(r["evaluate_half"], r["evaluate_quarter"])]
+    best_ratio = min(r["evaluate_half"]) / min(r["evaluate_quarter"])
+    big = max(r["sizes"])
+    best_batch = min(r["batch_half"][big]) * 1e6
+    lines = [
+        f"## {SECTION}",
+        "",
+        "`regenopt.evaluate` of the `zuo2013-half-car` preset (26 states, exact wheelbase "
+        "delay) against the `zuo2013-midsize` quarter car (13 states), both with "
+        "`ref-ballscrew` (L = 2 mH, J = 3e-5 kg m^2) at R_e = 5 Ohm on every corner, Wk "
+        "weighting, ISO 8608 class C at 60 mph; and `regenopt.batch.BatchEvaluator` per "
+        "design for both (half car: front and rear R_e in 0.1-100 Ohm log-uniform and k2 in "
+        f"10-40 kN/m; quarter car: R_e and k2; seed {r['seed']}). {r['repeats']} interleaved "
+        f"rounds, {r['calls']} `evaluate` calls per round; min / median / max over the rounds.",
+        "",
+        "Command:",
+        "",
+        "```",
+        command,
+        "```",
+        "",
+        f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}, numpy {np.__version__}; "
+        f"{datetime.date.today().isoformat()}; load average (1 min) "
+        f"{min(r['loads']):.1f}-{max(r['loads']):.1f} during the run (other processes share "
+        "the cores).",
+        "",
+        "| what | min / median / max | target | met |",
+        "|---|---:|---|---|",
+        f"| `evaluate`, half car [ms per call] | {_mmm(r['evaluate_half'], 1e3, '.3f')} | | |",
+        f"| `evaluate`, quarter car [ms per call] | {_mmm(r['evaluate_quarter'], 1e3, '.3f')} "
+        "| | |",
+        f"| ratio half / quarter, per round | {_mmm(ratios, 1.0, '.2f')} | "
+        f"<= {EVALUATE_RATIO_TARGET:g}x | {'yes' if best_ratio <= EVALUATE_RATIO_TARGET else 'no'}"
+        f" (best times: {best_ratio:.2f}x) |",
+    ]
+    for n in r["sizes"]:
+        ok = "yes" if min(r["batch_half"][n]) * 1e6 <= BATCH_TARGET_US else "no"
+        target = f"<= {BATCH_TARGET_US:g} us at N >= 1e4" if n >= 10000 else ""
+        lines.append(f"| batch, half car, N = {n} [us per design] | "
+                     f"{_mmm(r['batch_half'][n], 1e6, '.1f')} | {target} | "
+                     f"{ok if n >= 10000 else ''} |")
+        lines.append(f"| batch, quarter car, N = {n} [us per design] | "
+                     f"{_mmm(r['batch_quarter'][n], 1e6, '.2f')} | | |")
+    lines += [
+        "",
+        f"Building the evaluators took {r['build_half']:.1f} s (half car) and "
+        f"{r['build_quarter']:.2f} s (quarter car); their expression graphs have "
+        f"{r['n_instructions_half']} and {r['n_instructions_quarter']} instructions. Largest "
+        "relative difference of the half-car batch from `regenopt.evaluate` on 5 designs "
+        f"(lift-off probability excluded): {r['agreement']:.1e}.",
+        "",
+    ]
+    if best_batch > BATCH_TARGET_US:
+        lines += [
+            f"The half-car batch misses the 10 us target by {best_batch / BATCH_TARGET_US:.0f}x "
+            f"(best {best_batch:.0f} us per design at N = {big}). Why: the replayed graph is "
+            f"{r['n_instructions_half'] / r['n_instructions_quarter']:.0f}x the quarter car's "
+            "(55 instead of 15 unknowns in the vehicle block, two comfort filters, and per "
+            "filter pole a second shifted solve for the filter part of the delayed vector "
+            "e^{Aτ}B_f), and the vehicle part e^{A11 τ} b1 of that vector costs a batched "
+            "Padé-6 scaling and squaring of 10 x 10 matrices per design (about 15 squarings: "
+            "the electrical poles at ~3e3 1/s times τ = 0.1 s), outside the graph.",
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark, print the table and write it to ``--out``."""
+    parser = argparse.ArgumentParser(prog="python -m studies.benchmarks.half_car_evaluate",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--calls", type=int, default=100,
+                        help="evaluate calls per round (default: 100)")
+    parser.add_argument("--repeats", type=int, default=7,
+                        help="interleaved timing rounds (default: 7)")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[10000],
+                        help="batch sizes N (default: 10000)")
+    parser.add_argument("--seed", type=int, default=10, help="random seed (default: 10)")
+    parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"),
+                        help="markdown file whose section to replace (default: docs/benchmarks.md)")
+    args = parser.parse_args(argv)
+    if args.calls < 1 or args.repeats < 1 or min(args.sizes) < 1:
+        parser.error("--calls, --repeats and --sizes must be >= 1")
+    result = run(args.calls, args.repeats, args.sizes, args.seed)
+    command = "python -m studies.benchmarks.half_car_evaluate " + " ".join(
+        argv if argv is not None else sys.argv[1:])
+    text = report(result, command.strip())
+    print(text)
+    replace_markdown_section(args.out, text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
