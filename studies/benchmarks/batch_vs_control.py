@@ -75,9 +75,23 @@ def _best(fn, repeats: int) -> float:
     return min(times)
 
 
+def load_baseline(path: Path) -> type:
+    """``BatchEvaluator`` of another version of ``regenopt/batch.py`` (e.g. the main
+    branch's), imported as a module of this package so that it uses the same core."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("regenopt._baseline_batch", path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"--baseline-batch: cannot import {path}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module.BatchEvaluator
+
+
 def run(sizes: Sequence[int], control_designs: int, seed: int,
-        repeats: int) -> dict[str, object]:
-    """Time the three methods; per-design times in seconds."""
+        repeats: int, baseline: Path | None = None) -> dict[str, object]:
+    """Time the three methods (and a baseline batch.py); per-design times in seconds."""
     import control
 
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
@@ -91,6 +105,11 @@ def run(sizes: Sequence[int], control_designs: int, seed: int,
     batches = {n: sample_designs(n, seed) for n in sizes}
     for d in batches.values():
         evaluator(d)  # warm-up
+    base_ev = None
+    if baseline is not None:
+        base_ev = load_baseline(baseline)(structure, values, ("R_e", "M", "k2"))
+        for d in batches.values():
+            base_ev(d)
 
     designs = sample_designs(control_designs, seed + 1)
     systems = []
@@ -118,10 +137,13 @@ def run(sizes: Sequence[int], control_designs: int, seed: int,
     # rounds interleave the methods, so that a changing machine load hits all of them alike;
     # each method's best round counts
     batch = {n: math.inf for n in sizes}
+    base = {n: math.inf for n in sizes}
     one = every = evaluate_s = math.inf
     for r in range(repeats):
         for n, d in batches.items():
             batch[n] = min(batch[n], _best(lambda d=d: evaluator(d), 1) / n)
+            if base_ev is not None:
+                base[n] = min(base[n], _best(lambda d=d: base_ev(d), 1) / n)
         one = min(one, _best(norms_one, 1) / control_designs)
         if r < 2:
             every = min(every, _best(norms_all, 1) / control_designs)
@@ -129,15 +151,26 @@ def run(sizes: Sequence[int], control_designs: int, seed: int,
         print(f"round {r + 1}/{repeats}: batch "
               + ", ".join(f"N = {n} {batch[n] * 1e6:.2f}" for n in sizes)
               + f" us/design; control.norm one output {one * 1e6:.1f}, {len(rows)} outputs "
-              f"{every * 1e6:.1f}; evaluate {evaluate_s * 1e6:.1f} us/design", file=sys.stderr)
+              f"{every * 1e6:.1f}; evaluate {evaluate_s * 1e6:.1f} us/design"
+              + ("" if base_ev is None else "; baseline batch " + ", ".join(
+                  f"N = {n} {base[n] * 1e6:.2f}" for n in sizes)), file=sys.stderr)
 
     check = evaluator(designs).indices["comfort_weighted_rms_m_s2"]
     agreement = float(np.max(np.abs(check - comfort_control) / comfort_control))
+    baseline_agreement = None
+    if base_ev is not None:
+        mine, theirs = evaluator(batches[sizes[0]]), base_ev(batches[sizes[0]])
+        baseline_agreement = max(
+            float(np.max(np.abs(mine.indices[k] - theirs.indices[k])
+                         / np.maximum(np.abs(theirs.indices[k]), 1e-300)))
+            for k in theirs.indices)
     return {
         "sizes": list(sizes), "batch": batch, "build_s": build_s, "control_one": one,
         "control_all": every, "control_outputs": len(rows), "evaluate": evaluate_s,
         "control_designs": control_designs, "agreement": agreement, "seed": seed,
         "repeats": repeats, "q": values["q"], "R_e_representative": tr.R_e, "load": load,
+        "baseline": None if base_ev is None else str(baseline), "baseline_batch": base,
+        "baseline_agreement": baseline_agreement,
     }
 
 
@@ -174,6 +207,11 @@ def report(r: dict, command: str) -> str:
     for n in r["sizes"]:
         lines.append(f"| `BatchEvaluator`, N = {n} | {r['batch'][n] * 1e6:.2f} | yes | "
                      + " | ".join("" for _ in r["sizes"]) + " |")
+    if r.get("baseline"):
+        for n in r["sizes"]:
+            lines.append(f"| baseline `BatchEvaluator` ({r['baseline']}), N = {n} | "
+                         f"{r['baseline_batch'][n] * 1e6:.2f} | yes | "
+                         + " | ".join("" for _ in r["sizes"]) + " |")
     baselines = [
         ("`control.norm(sys, 2)`, comfort output only", r["control_one"], "no"),
         (f"`control.norm(sys, 2)`, the {r['control_outputs']} outputs of the indices",
@@ -200,6 +238,13 @@ def report(r: dict, command: str) -> str:
         f"designs: {r['agreement']:.1e}.",
         "",
     ]
+    if r.get("baseline"):
+        lines += [
+            f"Baseline: the `BatchEvaluator` of `{r['baseline']}`, timed in the same rounds on "
+            "the same designs; largest relative difference of any index between the two: "
+            f"{r['baseline_agreement']:.1e}.",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -216,10 +261,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=4, help="random seed (default: 4)")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"),
                         help="markdown file whose section to replace (default: docs/benchmarks.md)")
+    parser.add_argument("--baseline-batch", type=Path, default=None,
+                        help="another regenopt/batch.py (e.g. /work/main/regenopt/batch.py) "
+                             "to time in the same rounds")
     args = parser.parse_args(argv)
     if min(args.sizes) < 1 or args.control_designs < 1 or args.repeats < 1:
         parser.error("--sizes, --control-designs and --repeats must be >= 1")
-    result = run(args.sizes, args.control_designs, args.seed, args.repeats)
+    result = run(args.sizes, args.control_designs, args.seed, args.repeats,
+                 args.baseline_batch)
     command = "python -m studies.benchmarks.batch_vs_control " + " ".join(
         argv if argv is not None else sys.argv[1:])
     text = report(result, command.strip())
