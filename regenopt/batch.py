@@ -13,8 +13,8 @@ Notes
 -----
 With the states ordered as the builder orders them, the model is block lower triangular::
 
-    A = [[A11, 0  ],     x = [x1; x2],  x1 = road (if ω0 > 0), vehicle, current (n1 <= 6)
-         [A21, A22]]                    x2 = comfort filter states (n2 = 8 or 3, A22 constant)
+    A = [[A11, 0  ],     x = [x1; x2],  x1 = road (if ω0 > 0), vehicle, current (quarter
+         [A21, A22]]     car: n1 <= 6),  x2 = comfort filter states (n2 = 8 or 3, A22 constant)
 
 and the stationary covariance X = [[X11, X21ᵀ], [X21, X22]] of A X + X Aᵀ + q B Bᵀ = 0 follows
 block by block:
@@ -49,12 +49,59 @@ is recomputed by the robust path: numeric blocks with Gaussian
 elimination with partial pivoting per design, vectorised over the designs (:func:`_solve`),
 and the index graph of X.
 
-Stability (the full A is Hurwitz iff A11 is, A22 being a fixed stable filter) is decided by
-Lyapunov's theorem, at the cost of one more right-hand side in step 1: A11 is Hurwitz iff the
-solution P of A11 P + P A11ᵀ + I = 0 exists and is positive definite (tested by a vectorised
-LDLᵀ factorisation). Unstable designs get ``stable = False`` and ``inf`` indices, with a
-:class:`RuntimeWarning`. Near the stability margin this test and the eigenvalue test of
-:func:`regenopt.h2.covariance` (margin 1e-12 relative) may disagree.
+Several or delayed noise inputs (the half car)
+----------------------------------------------
+The half car has two noise channels, the front and rear road velocities, the rear one the
+front one delayed by τ = (a + b)/V, and a comfort filter at the CG and one per named body point
+(``driver.comfort_filter_k``), each driven by its own body-point acceleration; x1 holds the
+road states, both corners, heave and pitch and the currents (n1 = 8 to 12). The right-hand side
+is that of :func:`regenopt.lyapunov.noise_intensity`,
+Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^{Aτ} B_f, exactly:
+
+* the vehicle part g1 = e^{A11 τ} b1 (A lower block triangular) is computed per design outside
+  the graph, by the diagonal Padé approximant of degree 6 with scaling and squaring (the method
+  of :func:`regenopt.lyapunov.expm_casadi`) vectorised over the designs, on the balanced matrix
+  D⁻¹ A11 D (D fixed, from the representative design) with as many squarings per design as
+  bring ‖D⁻¹ A11 D τ‖₁ below 0.5 (:func:`_expm_times`); g1 enters the graph as an input;
+* the filter part g2 is exact in the filter's constant eigenbasis: per filter pole λ_i,
+  (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
+  (= ∫₀^τ e^{λ_i (τ - s)} β_i c_f e^{A11 s} b1 ds), one more shifted solve per pole;
+  a filter pole close to a vehicle pole makes it ill-conditioned: a design whose
+  ‖(A11 - λ_i I)⁻¹ c_f‖ (|A11| + |λ_i|)/|c_f| exceeds :attr:`BatchEvaluator.AMPLIFICATION_LIMIT`
+  is recomputed by the robust path;
+* the cross block gets the extra term q g2 b_r1ᵀ in R (one more real right-hand side per
+  pole, the same elimination), the filter block none (the noise does not enter the filters);
+  the filters at the CG and at the seats are the same filter, so one elimination per distinct
+  pole serves all of them.
+
+Measured (``python -m studies.benchmarks.half_car_evaluate``, docs/benchmarks.md): g1 agrees
+with :func:`scipy.linalg.expm` to about 1e-11 relative (max norm); the indices agree with
+:func:`regenopt.h2.evaluate` to about 1e-10 relative, lift-off probabilities to 1e-9 (tested to
+1e-9 and 5e-9 on 40 random designs at two speeds). The reference itself is not better: the
+Bartels-Stewart solve of :func:`regenopt.lyapunov.covariance` on the unbalanced 26-state
+model has errors up to 2e-10 relative in X11 (measured against Bartels-Stewart on the balanced
+model, which this path matches to 7e-13). The robust path of these structures is
+:func:`regenopt.lyapunov.noise_intensity` and :func:`regenopt.lyapunov.solve_unit` per design.
+
+Stability
+---------
+The verdict is that of :func:`regenopt.lyapunov.stability` (every mode's damping ratio
+-Re λ/|λ| above :data:`regenopt.lyapunov.STABILITY_MARGIN`) for every design. The fast path
+has a certificate at the cost of one more right-hand side in step 1: P with
+A11 P + P A11ᵀ + D² = 0 (D the balancing above). With Ã = D⁻¹ A11 D and P̃ = D⁻¹ P D⁻¹,
+every eigenvalue has |λ| <= ‖Ã‖ and, if P̃ > 0 (a vectorised LDLᵀ factorisation),
+-Re λ >= 1/(2 ‖P̃‖): each mode's damping ratio is at least 1/κ, κ = 2 ‖Ã‖ ‖P̃‖, and the
+eigenvalue spread of A at most a bound of the same kind. Where both are below
+:attr:`BatchEvaluator.CERTIFICATE_LIMIT` (1e8, a hundredth of 1/STABILITY_MARGIN and of
+:data:`~regenopt.lyapunov.SPREAD_WARN`) the design is stable by the rule and not stiff; where P
+is indefinite with κ below it, unstable (inertia theorem: A11 has an eigenvalue with Re λ > 0).
+Every other design, i.e. every design near the margin or very stiff, is decided by
+:func:`regenopt.lyapunov.stability` on its numeric A and recomputed by the robust path, so the
+two never disagree. Unstable designs get ``stable = False`` and ``inf`` indices, with a
+:class:`RuntimeWarning`. Designs over :data:`regenopt.lyapunov.SPREAD_LIMIT` (which
+:func:`regenopt.lyapunov.check_stable` refuses) are refused per design: ``too_stiff = True``,
+``inf`` indices and a :class:`RuntimeWarning`; above :data:`~regenopt.lyapunov.SPREAD_WARN` a
+warning that digits may be lost.
 
 The indices are :func:`regenopt.h2.indices_from_covariance` itself, evaluated on the CasADi
 expression of X, so the quadratic forms (through the model's C rows) and the power formulas
@@ -98,18 +145,14 @@ import scipy.sparse
 
 from . import lyapunov
 from .errors import ModelError, ParameterError
-from .h2 import INDEX_UNITS, indices_from_covariance
+from .h2 import indices_from_covariance
 from .indices import unit_of
-from .model import (ModelStructure, NoiseInputs, Suspension, assemble, model_parameters,
-                    model_structure)
-from .params import QuarterCar
+from .model import ModelStructure, NoiseInputs, assemble, model_parameters, model_structure
+from .params import Vehicle
 from .road import Road
 from .weighting import comfort_filter
 
 __all__ = ["BatchResult", "BatchEvaluator", "batch_evaluate", "batch_evaluate_objects"]
-
-_FILTER_PREFIX = "comfort_filter_"
-
 
 @dataclass(frozen=True)
 class BatchResult:
@@ -122,13 +165,19 @@ class BatchResult:
         (``R_e`` [Ohm], ``M`` [rad/m], ``k2`` [N/m], ``c_0`` [N s/m], ``q`` [m^2/s] ...).
     indices : dict of str to numpy.ndarray
         Every index :func:`regenopt.h2.indices_from_covariance` gives for this structure, keyed
-        as in :data:`regenopt.h2.INDEX_UNITS`, each of shape (N,); ``inf`` for unstable designs.
+        by its flat name (:mod:`regenopt.indices`), each of shape (N,); ``inf`` for unstable
+        and too stiff designs.
     stable : numpy.ndarray of bool
-        Shape (N,): whether design j is asymptotically stable.
+        Shape (N,): whether design j is asymptotically stable (the rule of
+        :func:`regenopt.lyapunov.stability`).
     structure : ModelStructure
         The structure all designs share.
     fixed : dict of str to float
         The parameter values common to all designs.
+    too_stiff : numpy.ndarray of bool
+        Shape (N,): design j is stable but its eigenvalue spread exceeds
+        :data:`regenopt.lyapunov.SPREAD_LIMIT` (refused like
+        :func:`regenopt.lyapunov.check_stable` does; its indices are ``inf``).
 
     Notes
     -----
@@ -725,8 +774,19 @@ class BatchEvaluator:
     :func:`regenopt.h2.indices_from_covariance`, and the resulting graph replayed for all
     designs at once (:class:`_Replay`). Every design's vehicle and cross blocks are then
     checked by their residuals; a design whose relative residual exceeds 1e-10 (a poor pivot
-    far from the representative design) is recomputed by the robust path, Gaussian
-    elimination with partial pivoting per design (:func:`_solve`), vectorised as well.
+    far from the representative design), whose stability certificate is not conclusive
+    (module Notes, Stability) or whose delayed vector is ill-conditioned is recomputed by the
+    robust path, with the verdict of :func:`regenopt.lyapunov.stability`: for one undelayed
+    noise input Gaussian elimination with partial pivoting per design (:func:`_solve`),
+    vectorised as well; for several or delayed inputs (the half car)
+    :func:`regenopt.lyapunov.noise_intensity` and :func:`regenopt.lyapunov.solve_unit` per
+    design. On the general path the vehicle block is eliminated in balanced form (the
+    equations and unknowns scaled by the powers of 2 of D, exactly).
+
+    Varying parameters use the flat names of :func:`regenopt.model.model_parameters`
+    (``front.R_e``, ``rear.k2``, ``speed``, ``a``, ``driver.x`` ...); the indices are the
+    flat names of :func:`regenopt.h2.indices_from_covariance` (``front.handling_rms``,
+    ``pitch_accel_rms_rad_s2``, ``driver.comfort_weighted_rms_m_s2`` ...).
     """
 
     #: Threshold of the pivoting of the vehicle block on the general path (a pivot at least
@@ -1101,7 +1161,6 @@ class BatchEvaluator:
         fast_out += [ca.vertcat(*[r_[0] for r_ in rhs])]
         fast_out += [ca.vertcat(*res_x), ca.vertcat(*res_p)]
         fast_idx = indices_from_covariance(system, X, backend="casadi")
-        self._debug_graph = (fast_inputs, X11, X, fast_out, fast_idx)
         head = [] if self._general else model_out
         fast = ca.Function("batch_fast", fast_inputs, head + fast_out
                            + [ca.vertcat(*fast_idx.values())])
@@ -1442,21 +1501,23 @@ def batch_evaluate(structure: ModelStructure, values: Mapping[str, float],
     return BatchEvaluator(structure, values, names)(designs)
 
 
-def batch_evaluate_objects(vehicle: QuarterCar, suspension: Suspension, road: Road,
+def batch_evaluate_objects(vehicle: Vehicle, suspension: Any, road: Road,
                            speed: float, designs: Mapping[str, Any], *,
                            weighting: str | None = "iso2631") -> BatchResult:
     """:func:`batch_evaluate` with the fixed values taken from parameter objects.
 
     Parameters
     ----------
-    vehicle : QuarterCar
-    suspension : ViscousDamper or Transducer
-        A transducer must have ``R_e`` set even if ``R_e`` varies.
+    vehicle : QuarterCar or HalfCar
+    suspension : ViscousDamper, Transducer, or a mapping corner -> element
+        One element for every corner, or (half car) ``{"front": ..., "rear": ...}``. A
+        transducer must have ``R_e`` set even if ``R_e`` varies.
     road : Road
     speed : float
         Vehicle speed [m/s].
     designs : mapping of str to array_like
-        One 1-D array of N values per varying parameter [SI units].
+        One 1-D array of N values per varying parameter [SI units], flat names
+        (``front.R_e``, ``rear.k2`` on the half car).
     weighting : {"iso2631", "zuo-nayfeh", None}
         Comfort weighting.
 
