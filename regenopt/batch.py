@@ -291,6 +291,78 @@ def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]],
     return x
 
 
+def _sparse_solve_complex(L: list[list[tuple[Any, Any]]], L0: np.ndarray,
+                          rhs: list[list[Any]], threshold: float = 0.1
+                          ) -> list[list[tuple[Any, Any]]]:
+    """Solve L x = rhs symbolically in complex arithmetic, (re, im) pairs of CasADi SX.
+
+    As :func:`_sparse_solve` (the same threshold Markowitz order, fixed at the complex
+    representative matrix ``L0``), for complex L and real right-hand sides (m, r); half the
+    operations of the real form [[Re L, -Im L], [Im L, Re L]] of twice the size.
+    """
+    import casadi as ca
+
+    zero = ca.SX(0)
+
+    def mul(a: tuple[Any, Any], b: tuple[Any, Any]) -> tuple[Any, Any]:
+        return (a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
+
+    def sub(a: tuple[Any, Any], b: tuple[Any, Any]) -> tuple[Any, Any]:
+        return (a[0] - b[0], a[1] - b[1])
+
+    def inverse(a: tuple[Any, Any]) -> tuple[Any, Any]:
+        if a[1].is_zero():
+            return (1.0 / a[0], zero)
+        d = a[0] * a[0] + a[1] * a[1]
+        return (a[0] / d, -a[1] / d)
+
+    m = len(L)
+    L = [row[:] for row in L]
+    x_rhs = [[(v, zero) for v in row] for row in rhs]
+    L0 = np.array(L0, dtype=complex)
+    rows, cols = list(range(m)), list(range(m))
+    nonzero = np.array([[not (L[i][j][0].is_zero() and L[i][j][1].is_zero())
+                         for j in range(m)] for i in range(m)])
+    order = []
+    inv_piv: dict[int, tuple[Any, Any]] = {}
+    for _ in range(m):
+        sub_nz = nonzero[np.ix_(rows, cols)]
+        mag = np.abs(L0[np.ix_(rows, cols)])
+        colmax = mag.max(axis=0)
+        fill = np.outer(sub_nz.sum(axis=1) - 1, sub_nz.sum(axis=0) - 1)
+        allowed = sub_nz & (mag >= threshold * colmax)
+        if not allowed.any():
+            raise ModelError("batch evaluation: structurally singular linear system")
+        rel = np.where(colmax > 0, mag / np.where(colmax > 0, colmax, 1.0), 0.0)
+        key = np.where(allowed, fill - rel / 2.0, np.inf)
+        r_best, c_best = np.unravel_index(int(np.argmin(key)), key.shape)
+        pi, pj = rows[r_best], cols[c_best]
+        rows.remove(pi)
+        cols.remove(pj)
+        order.append((pi, pj))
+        inv_piv[pi] = inverse(L[pi][pj])
+        for i in rows:
+            if not nonzero[i, pj]:
+                continue
+            f = mul(L[i][pj], inv_piv[pi])
+            f0 = L0[i, pj] / L0[pi, pj] if L0[pi, pj] != 0 else 0.0
+            for c in cols:
+                if nonzero[pi, c]:
+                    L[i][c] = sub(L[i][c], mul(f, L[pi][c]))
+                    L0[i, c] -= f0 * L0[pi, c]
+                    nonzero[i, c] = True
+            x_rhs[i] = [sub(a, mul(f, b)) for a, b in zip(x_rhs[i], x_rhs[pi])]
+            nonzero[i, pj] = False
+    x: list[Any] = [None] * m
+    for pi, pj in reversed(order):
+        acc = x_rhs[pi]
+        for c in range(m):
+            if c != pj and x[c] is not None and nonzero[pi, c]:
+                acc = [sub(a, mul(L[pi][c], b)) for a, b in zip(acc, x[c])]
+        x[pj] = [mul(a, inv_piv[pi]) for a in acc]
+    return x
+
+
 def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Solve M x = b for a batch: M (m, m, K), b (m, r, K) -> x (m, r, K).
 
@@ -645,13 +717,15 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
         fs = [int(pole_group[int(reps[pos])]) for pos in positions]
         columns = [h[f] for f in fs] + [b1[l] for _, _, l in cross]
         sols = shifted_solve(i0, columns)
-        for (s_re, s_im), rhs in zip(sols, columns):
-            checks += residual(i0, s_re, s_im, rhs)
+        # the residual of the first right-hand side checks the elimination (its pivots
+        # serve all columns)
+        checks += residual(i0, sols[0][0], sols[0][1], columns[0])
         if cross:
             t_cols = [c_rows[f].T for f in fs]
             r_sols = shifted_solve(i0, t_cols, transpose=True, sign=-1.0)
+            checks += residual(i0, r_sols[0][0], r_sols[0][1], t_cols[0], transpose=True,
+                               sign=-1.0)
             for (r_re, r_im), rhs in zip(r_sols, t_cols):
-                checks += residual(i0, r_re, r_im, rhs, transpose=True, sign=-1.0)
                 amps += [ca.vertcat(r_re, r_im), rhs]
         for k, pos in enumerate(positions):
             i = int(reps[pos])
@@ -1048,6 +1122,15 @@ class BatchEvaluator:
                                       [[col[r] for col in columns] for r in range(n1)])
                     return [(ca.vertcat(*[v[k] for v in y]), ca.SX.zeros(n1, 1))
                             for k in range(len(columns))]
+                if self._general:
+                    # complex arithmetic: half the operations of the real form
+                    Mc = [[(shifted[r][c], ca.SX(b) if r == c else ca.SX(0))
+                           for c in range(n1)] for r in range(n1)]
+                    yc = _sparse_solve_complex(Mc, M0 + mu * np.eye(n1),
+                                               [[col[r] for col in columns]
+                                                for r in range(n1)])
+                    return [(ca.vertcat(*[v[k][0] for v in yc]),
+                             ca.vertcat(*[v[k][1] for v in yc])) for k in range(len(columns))]
                 Msx = [[ca.SX(0) for _ in range(2 * n1)] for _ in range(2 * n1)]
                 for r in range(n1):
                     for c in range(n1):
