@@ -10,7 +10,8 @@ and the exact wheelbase delay (one matrix exponential per evaluation); the quart
 Timed, on this machine and in one run (rounds interleave the methods):
 
 * ``regenopt.evaluate`` per call, half car and quarter car (``--calls`` calls per round;
-  min / median / max of the per-call time over ``--repeats`` rounds);
+  min / median / max of the per-call time over ``--repeats`` rounds), in two fresh
+  interpreters: one BLAS thread (``OPENBLAS_NUM_THREADS=1``) and the threads as inherited;
 * ``regenopt.batch.BatchEvaluator`` per design, half car (front and rear R_e and k2 varying,
   the issue's design variables) and quarter car (R_e and k2), N designs per call.
 
@@ -69,8 +70,48 @@ def _load() -> float:
     return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
 
 
+def time_evaluate(calls: int, repeats: int) -> dict[str, list[float]]:
+    """Per-call time of evaluate, half car and quarter car, interleaved rounds [s]."""
+    half, quarter, tr, road, speed = setup()
+    ro.evaluate(half, tr, road, speed)
+    ro.evaluate(quarter, tr, road, speed)
+
+    def per_call(vehicle: object) -> float:
+        t = time.perf_counter()
+        for _ in range(calls):
+            ro.evaluate(vehicle, tr, road, speed)
+        return (time.perf_counter() - t) / calls
+
+    out: dict[str, list[float]] = {"half": [], "quarter": [], "loads": [_load()]}
+    for _ in range(repeats):
+        out["half"].append(per_call(half))
+        out["quarter"].append(per_call(quarter))
+        out["loads"].append(_load())
+    return out
+
+
+def evaluate_in_child(calls: int, repeats: int, blas_threads: str | None) -> dict:
+    """:func:`time_evaluate` in a fresh interpreter, with ``OPENBLAS_NUM_THREADS`` (and
+    ``OMP_NUM_THREADS``) set to ``blas_threads`` or inherited (None): the BLAS thread count
+    can only be chosen before numpy is imported, and on a loaded 2-core machine OpenBLAS's
+    threads slow the 26 x 26 half-car solves several times over."""
+    import json
+    import subprocess
+
+    env = dict(os.environ)
+    if blas_threads is not None:
+        env["OPENBLAS_NUM_THREADS"] = env["OMP_NUM_THREADS"] = blas_threads
+    done = subprocess.run(
+        [sys.executable, "-m", "studies.benchmarks.half_car_evaluate", "--child-evaluate",
+         "--calls", str(calls), "--repeats", str(repeats)],
+        env=env, capture_output=True, text=True, check=True)
+    result = json.loads(done.stdout)
+    result["blas_threads"] = env.get("OPENBLAS_NUM_THREADS", "default")
+    return result
+
+
 def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, object]:
-    """Time evaluate (per call) and the batch (per design); times in seconds."""
+    """Time evaluate (per call, in child processes) and the batch (per design) [s]."""
     half, quarter, tr, road, speed = setup()
     loads = [_load()]
     t0 = time.perf_counter()
@@ -87,35 +128,41 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, 
     for n in sizes:   # warm-up
         half_ev(half_b[n])
         quarter_ev(quarter_b[n])
-    ro.evaluate(half, tr, road, speed)
-    ro.evaluate(quarter, tr, road, speed)
-
-    def per_call(vehicle: object) -> float:
-        t = time.perf_counter()
-        for _ in range(calls):
-            ro.evaluate(vehicle, tr, road, speed)
-        return (time.perf_counter() - t) / calls
 
     def per_design(ev: BatchEvaluator, d: dict[str, np.ndarray], n: int) -> float:
         t = time.perf_counter()
         ev(d)
         return (time.perf_counter() - t) / n
 
-    ev_half, ev_quarter = [], []
+    evaluate_runs = [evaluate_in_child(calls, repeats, "1"),
+                     evaluate_in_child(calls, repeats, None)]
+    for e in evaluate_runs:
+        loads += e["loads"]
+        print(f"evaluate, BLAS threads {e['blas_threads']}: half "
+              f"{min(e['half']) * 1e3:.3f} ms, quarter {min(e['quarter']) * 1e3:.3f} ms (best)",
+              file=sys.stderr)
     b_half: dict[int, list[float]] = {n: [] for n in sizes}
     b_quarter: dict[int, list[float]] = {n: [] for n in sizes}
     for r in range(repeats):
-        ev_half.append(per_call(half))
-        ev_quarter.append(per_call(quarter))
         for n in sizes:
             b_half[n].append(per_design(half_ev, half_b[n], n))
             b_quarter[n].append(per_design(quarter_ev, quarter_b[n], n))
         loads.append(_load())
-        print(f"round {r + 1}/{repeats}: evaluate half {ev_half[-1] * 1e3:.3f} ms, quarter "
-              f"{ev_quarter[-1] * 1e3:.3f} ms; batch "
+        print(f"round {r + 1}/{repeats}: batch "
               + ", ".join(f"N = {n}: half {b_half[n][-1] * 1e6:.1f}, quarter "
                           f"{b_quarter[n][-1] * 1e6:.2f} us/design" for n in sizes),
               file=sys.stderr)
+
+    # squarings of the batched expm of the delayed vector (as in regenopt.batch._expm_times)
+    d = half_b[max(sizes)]
+    out = half_ev._model(np.vstack([d[k] for k in half_ev.varying]))
+    A11 = np.zeros((half_ev.n1, half_ev.n1, out[0].shape[1]))
+    A11[half_ev._a11_at] = out[0]
+    delay = out[half_ev._mo["delays"]][1] - out[half_ev._mo["delays"]][0]
+    scale = half_ev._balance
+    norm = (np.abs(A11 * (scale[None, :] / scale[:, None])[:, :, None]).sum(axis=0).max(axis=0)
+            * delay)
+    squarings = np.ceil(np.log2(np.maximum(norm, 0.5) / 0.5))
 
     # the numbers agree: batch vs evaluate on a few designs (half car, exact delay)
     check = half_car_designs(5, seed + 1)
@@ -132,11 +179,13 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, 
             if not k.endswith("liftoff_probability") and ref[k] != 0.0:
                 worst = max(worst, abs(v[j] - ref[k]) / abs(ref[k]))
     return {"calls": calls, "repeats": repeats, "sizes": list(sizes), "seed": seed,
-            "evaluate_half": ev_half, "evaluate_quarter": ev_quarter,
+            "evaluate": evaluate_runs,
             "batch_half": b_half, "batch_quarter": b_quarter, "loads": loads,
             "build_half": build_half, "build_quarter": build_quarter,
             "n_instructions_half": len(half_ev._fast.program),
-            "n_instructions_quarter": len(quarter_ev._fast.program), "agreement": worst}
+            "n_instructions_quarter": len(quarter_ev._fast.program), "agreement": worst,
+            "squarings": (int(squarings.min()), int(np.median(squarings)),
+                          int(squarings.max()))}
 
 
 def _mmm(values: Sequence[float], scale: float, fmt: str) -> str:
@@ -146,8 +195,6 @@ def _mmm(values: Sequence[float], scale: float, fmt: str) -> str:
 
 def report(r: dict, command: str) -> str:
     """The markdown section with the command, the machine and the numbers."""
-    ratios = [h / q for h, q in zip(r["evaluate_half"], r["evaluate_quarter"])]
-    best_ratio = min(r["evaluate_half"]) / min(r["evaluate_quarter"])
     big = max(r["sizes"])
     best_batch = min(r["batch_half"][big]) * 1e6
     lines = [
@@ -159,7 +206,9 @@ def report(r: dict, command: str) -> str:
         "weighting, ISO 8608 class C at 60 mph; and `regenopt.batch.BatchEvaluator` per "
         "design for both (half car: front and rear R_e in 0.1-100 Ohm log-uniform and k2 in "
         f"10-40 kN/m; quarter car: R_e and k2; seed {r['seed']}). {r['repeats']} interleaved "
-        f"rounds, {r['calls']} `evaluate` calls per round; min / median / max over the rounds.",
+        f"rounds, {r['calls']} `evaluate` calls per round; min / median / max over the rounds. "
+        "`evaluate` is timed in two fresh interpreters, one with one BLAS thread "
+        "(`OPENBLAS_NUM_THREADS=1`) and one with the BLAS threads as inherited.",
         "",
         "Command:",
         "",
@@ -175,13 +224,20 @@ def report(r: dict, command: str) -> str:
         "",
         "| what | min / median / max | target | met |",
         "|---|---:|---|---|",
-        f"| `evaluate`, half car [ms per call] | {_mmm(r['evaluate_half'], 1e3, '.3f')} | | |",
-        f"| `evaluate`, quarter car [ms per call] | {_mmm(r['evaluate_quarter'], 1e3, '.3f')} "
-        "| | |",
-        f"| ratio half / quarter, per round | {_mmm(ratios, 1.0, '.2f')} | "
-        f"<= {EVALUATE_RATIO_TARGET:g}x | {'yes' if best_ratio <= EVALUATE_RATIO_TARGET else 'no'}"
-        f" (best times: {best_ratio:.2f}x) |",
     ]
+    for e in r["evaluate"]:
+        ratios = [h / q for h, q in zip(e["half"], e["quarter"])]
+        best_ratio = min(e["half"]) / min(e["quarter"])
+        tag = f"BLAS threads: {e['blas_threads']}"
+        lines += [
+            f"| `evaluate`, half car [ms per call] ({tag}) | {_mmm(e['half'], 1e3, '.3f')} | | |",
+            f"| `evaluate`, quarter car [ms per call] ({tag}) | "
+            f"{_mmm(e['quarter'], 1e3, '.3f')} | | |",
+            f"| ratio half / quarter per round ({tag}) | {_mmm(ratios, 1.0, '.2f')} | "
+            f"<= {EVALUATE_RATIO_TARGET:g}x | "
+            f"{'yes' if best_ratio <= EVALUATE_RATIO_TARGET else 'no'} (best times: "
+            f"{best_ratio:.2f}x) |",
+        ]
     for n in r["sizes"]:
         ok = "yes" if min(r["batch_half"][n]) * 1e6 <= BATCH_TARGET_US else "no"
         target = f"<= {BATCH_TARGET_US:g} us at N >= 1e4" if n >= 10000 else ""
@@ -207,8 +263,9 @@ def report(r: dict, command: str) -> str:
             "(55 instead of 15 unknowns in the vehicle block, two comfort filters, and per "
             "filter pole a second shifted solve for the filter part of the delayed vector "
             "e^{Aτ}B_f), and the vehicle part e^{A11 τ} b1 of that vector costs a batched "
-            "Padé-6 scaling and squaring of 10 x 10 matrices per design (about 15 squarings: "
-            "the electrical poles at ~3e3 1/s times τ = 0.1 s), outside the graph.",
+            "Padé-6 scaling and squaring of 10 x 10 matrices per design, outside the graph "
+            "({0} / {1} / {2} squarings min / median / max on these designs: the electrical "
+            "poles, (R + R_e)/L up to 5e4 1/s, times τ = 0.1 s).".format(*r["squarings"]),
             "",
         ]
     return "\n".join(lines)
@@ -225,11 +282,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--sizes", type=int, nargs="+", default=[10000],
                         help="batch sizes N (default: 10000)")
     parser.add_argument("--seed", type=int, default=10, help="random seed (default: 10)")
+    parser.add_argument("--child-evaluate", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"),
                         help="markdown file whose section to replace (default: docs/benchmarks.md)")
     args = parser.parse_args(argv)
     if args.calls < 1 or args.repeats < 1 or min(args.sizes) < 1:
         parser.error("--calls, --repeats and --sizes must be >= 1")
+    if args.child_evaluate:
+        import json
+
+        print(json.dumps(time_evaluate(args.calls, args.repeats)))
+        return 0
     result = run(args.calls, args.repeats, args.sizes, args.seed)
     command = "python -m studies.benchmarks.half_car_evaluate " + " ".join(
         argv if argv is not None else sys.argv[1:])
