@@ -256,6 +256,7 @@ def report(r: dict, command: str) -> str:
         "",
     ]
     if best_batch > BATCH_TARGET_US:
+        sq = r["squarings"]
         lines += [
             f"The half-car batch misses the 10 us target by {best_batch / BATCH_TARGET_US:.0f}x "
             f"(best {best_batch:.0f} us per design at N = {big}). Why: the replayed graph is "
@@ -264,8 +265,8 @@ def report(r: dict, command: str) -> str:
             "filter pole a second shifted solve for the filter part of the delayed vector "
             "e^{Aτ}B_f), and the vehicle part e^{A11 τ} b1 of that vector costs a batched "
             "Padé-6 scaling and squaring of 10 x 10 matrices per design, outside the graph "
-            "({0} / {1} / {2} squarings min / median / max on these designs: the electrical "
-            "poles, (R + R_e)/L up to 5e4 1/s, times τ = 0.1 s).".format(*r["squarings"]),
+            f"({sq[0]} / {sq[1]} / {sq[2]} squarings min / median / max on these designs: the "
+            "electrical poles, (R + R_e)/L up to 5e4 1/s, times τ = 0.1 s).",
             "",
         ]
     return "\n".join(lines)
