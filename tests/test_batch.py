@@ -452,3 +452,17 @@ def test_over_stiff_designs_are_refused_like_check_stable():
     assert verdict.stable and verdict.spread > lyapunov.SPREAD_LIMIT
     with pytest.raises(ro.ModelError, match="too stiff"):
         ro.evaluate(car, dataclasses.replace(tr, L=1e-17), road, SPEED)
+
+
+@pytest.mark.slow
+def test_half_car_benchmark_script_smoke(tmp_path):
+    from studies.benchmarks import half_car_evaluate
+
+    out = tmp_path / "benchmarks.md"
+    assert half_car_evaluate.main(["--calls", "1", "--repeats", "1", "--sizes", "20",
+                                   "--out", str(out)]) == 0
+    text = out.read_text()
+    assert text.startswith("## Half car: evaluate and batch")
+    assert "BLAS threads: 1" in text and "| batch, half car, N = 20" in text
+    agreement = float(text.split("lift-off probability excluded): ")[1].split()[0].rstrip("."))
+    assert agreement < 1e-9          # half-car batch vs regenopt.evaluate
