@@ -1043,6 +1043,11 @@ class BatchEvaluator:
             (np.ones(len(rows)), (rows, cols_)), shape=(ne * ne, len(a11_at)))
         self._pairs = np.array(pairs)
         self._number = number
+        # weights of the Frobenius norms of D⁻¹ A11 D and D⁻¹ P D⁻¹ (stability certificate)
+        bal = self._balance
+        self._a11_weight = np.array([(bal[j] / bal[i]) ** 2 for i, j in a11_at])
+        self._p_weight = np.array([(1.0 if i == j else 2.0) / (bal[i] * bal[j]) ** 2
+                                   for i, j in pairs])
 
         # --- fast path: the whole chain p -> X -> indices as one SX graph --------------------
         op0 = (self._lyap @ out0[0]).reshape(ne, ne)
@@ -1241,7 +1246,8 @@ class BatchEvaluator:
                      ca.SX(0)) - rhs[e][0] for e in range(ne)]
         res_p = [sum((op[e][u] * sol[u][1] for u in range(ne) if not op[e][u].is_zero()),
                      ca.SX(0)) - rhs[e][1] for e in range(ne)]
-        fast_out += [ca.vertcat(*[r_[0] for r_ in rhs])]
+        if self._general:
+            fast_out += [ca.vertcat(*[r_[0] for r_ in rhs])]
         fast_out += [ca.vertcat(*res_x), ca.vertcat(*res_p)]
         fast_idx = indices_from_covariance(system, X, backend="casadi")
         head = [] if self._general else model_out
@@ -1268,9 +1274,11 @@ class BatchEvaluator:
             return np.max(np.abs(a), axis=0)
 
         P, X11 = fast[0], fast[1]
-        rhs11, res_x, res_p = fast[-3], fast[-2], fast[-1]
+        res_x, res_p = fast[-2], fast[-1]
         a11 = peak(out[0])
-        worst = np.maximum(peak(res_x) / (2 * a11 * peak(X11) + peak(rhs11)),
+        # the right-hand side of the vehicle block: q B1 B1ᵀ (one input), Q11 otherwise
+        rhs_peak = peak(fast[-3]) if self._general else out[2][0] * peak(out[1]) ** 2
+        worst = np.maximum(peak(res_x) / (2 * a11 * peak(X11) + rhs_peak),
                            peak(res_p) / (2 * a11 * peak(P) + np.max(self._balance ** 2)))
         redo = np.zeros(worst.shape, dtype=bool)
         if self._general:
@@ -1308,17 +1316,11 @@ class BatchEvaluator:
         inertia theorem, A11 has an eigenvalue with Re λ > 0). Anything else is uncertain and
         goes to :func:`regenopt.lyapunov.stability` per design.
         """
-        n1 = self.n1
-        N = a11.shape[1]
-        d = self._balance
-        A11 = np.zeros((n1, n1, N))
-        A11[self._a11_at] = a11
-        Pm = P[self._number]
-        pd = _positive_definite(Pm)
-        At = A11 * (d[None, :] / d[:, None])[:, :, None]
-        Pt = Pm / np.outer(d, d)[:, :, None]
-        nA = np.sqrt(np.sum(At ** 2, axis=(0, 1)))
-        nP = np.sqrt(np.sum(Pt ** 2, axis=(0, 1)))
+        pd = _positive_definite(P[self._number])
+        # Frobenius norms from the stored entries: the structural nonzeros of A11 and the
+        # upper triangle of P (off-diagonal entries twice)
+        nA = np.sqrt(np.einsum("eN,e->N", a11 * a11, self._a11_weight))
+        nP = np.sqrt(np.einsum("eN,e->N", P * P, self._p_weight))
         kappa = 2.0 * nA * nP
         spread = np.maximum(nA, self._lam22_abs) / np.minimum(0.5 / nP, self._lam22_re)
         limit = self.CERTIFICATE_LIMIT
