@@ -141,9 +141,11 @@ def run(sizes: Sequence[int], control_designs: int, seed: int,
     one = every = evaluate_s = math.inf
     for r in range(repeats):
         for n, d in batches.items():
-            batch[n] = min(batch[n], _best(lambda d=d: evaluator(d), 1) / n)
-            if base_ev is not None:
-                base[n] = min(base[n], _best(lambda d=d: base_ev(d), 1) / n)
+            # the evaluator timed first in a round meets caches cooled by the other methods:
+            # with a baseline, the two take turns
+            pair = [(evaluator, batch)] + ([] if base_ev is None else [(base_ev, base)])
+            for ev, best in (pair if r % 2 == 0 else pair[::-1]):
+                best[n] = min(best[n], _best(lambda d=d, ev=ev: ev(d), 1) / n)
         one = min(one, _best(norms_one, 1) / control_designs)
         if r < 2:
             every = min(every, _best(norms_all, 1) / control_designs)
