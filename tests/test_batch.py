@@ -452,6 +452,12 @@ def test_over_stiff_designs_are_refused_like_check_stable():
     assert verdict.stable and verdict.spread > lyapunov.SPREAD_LIMIT
     with pytest.raises(ro.ModelError, match="too stiff"):
         ro.evaluate(car, dataclasses.replace(tr, L=1e-17), road, SPEED)
+    # between SPREAD_WARN and SPREAD_LIMIT: evaluated, with the warning of check_stable
+    assert lyapunov.SPREAD_WARN < lyapunov.stability(
+        assemble(structure, dict(values, L=1e-13)).A).spread < lyapunov.SPREAD_LIMIT
+    with pytest.warns(RuntimeWarning, match=r"1 of 2 designs are very stiff"):
+        res = batch_evaluate(structure, values, {"L": [2e-3, 1e-13]})
+    assert not res.too_stiff.any() and np.isfinite(res.indices["power_electrical_W"]).all()
 
 
 @pytest.mark.slow
