@@ -484,12 +484,15 @@ class _Replay:
 
     #: Points evaluated per pass (bounds the memory of the work arrays).
     CHUNK = 16384
+    #: Largest memory of the work arrays of one pass [bytes]; a large graph (the half car's
+    #: ~1100 work slots) gets shorter passes instead of ~150 MB of fresh pages per call.
+    WORK_BYTES = 1 << 25
 
     def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
         """Evaluate for N points: ``inputs[i]`` has shape (nnz_in(i), N)."""
         N = inputs[0].shape[-1]
         outs = [np.zeros((n, N)) for n in self.n_out]
-        size = min(N, self.CHUNK)
+        size = max(1, min(N, self.CHUNK, self.WORK_BYTES // (8 * max(self.size_w, 1))))
         bufs = [np.empty(size) for _ in range(max(self.size_w, 1))]
         for start in range(0, N, size):
             stop = min(start + size, N)
