@@ -13,8 +13,8 @@ Notes
 -----
 With the states ordered as the builder orders them, the model is block lower triangular::
 
-    A = [[A11, 0  ],     x = [x1; x2],  x1 = road (if ω0 > 0), vehicle, current (n1 <= 6)
-         [A21, A22]]                    x2 = comfort filter states (n2 = 8 or 3, A22 constant)
+    A = [[A11, 0  ],     x = [x1; x2],  x1 = road (if ω0 > 0), vehicle, current (quarter
+         [A21, A22]]     car: n1 <= 6),  x2 = comfort filter states (n2 = 8 or 3, A22 constant)
 
 and the stationary covariance X = [[X11, X21ᵀ], [X21, X22]] of A X + X Aᵀ + q B Bᵀ = 0 follows
 block by block:
@@ -49,12 +49,59 @@ is recomputed by the robust path: numeric blocks with Gaussian
 elimination with partial pivoting per design, vectorised over the designs (:func:`_solve`),
 and the index graph of X.
 
-Stability (the full A is Hurwitz iff A11 is, A22 being a fixed stable filter) is decided by
-Lyapunov's theorem, at the cost of one more right-hand side in step 1: A11 is Hurwitz iff the
-solution P of A11 P + P A11ᵀ + I = 0 exists and is positive definite (tested by a vectorised
-LDLᵀ factorisation). Unstable designs get ``stable = False`` and ``inf`` indices, with a
-:class:`RuntimeWarning`. Near the stability margin this test and the eigenvalue test of
-:func:`regenopt.h2.covariance` (margin 1e-12 relative) may disagree.
+Several or delayed noise inputs (the half car)
+----------------------------------------------
+The half car has two noise channels, the front and rear road velocities, the rear one the
+front one delayed by τ = (a + b)/V, and a comfort filter at the CG and one per named body point
+(``driver.comfort_filter_k``), each driven by its own body-point acceleration; x1 holds the
+road states, both corners, heave and pitch and the currents (n1 = 8 to 12). The right-hand side
+is that of :func:`regenopt.lyapunov.noise_intensity`,
+Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^{Aτ} B_f, exactly:
+
+* the vehicle part g1 = e^{A11 τ} b1 (A lower block triangular) is computed per design outside
+  the graph, by the diagonal Padé approximant of degree 6 with scaling and squaring (the method
+  of :func:`regenopt.lyapunov.expm_casadi`) vectorised over the designs, on the balanced matrix
+  D⁻¹ A11 D (D fixed, from the representative design) with as many squarings per design as
+  bring ‖D⁻¹ A11 D τ‖₁ below 0.5 (:func:`_expm_times`); g1 enters the graph as an input;
+* the filter part g2 is exact in the filter's constant eigenbasis: per filter pole λ_i,
+  (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
+  (= ∫₀^τ e^{λ_i (τ - s)} β_i c_f e^{A11 s} b1 ds), one more shifted solve per pole;
+  a filter pole close to a vehicle pole makes it ill-conditioned: a design whose
+  ‖(A11 - λ_i I)⁻¹ c_f‖ (|A11| + |λ_i|)/|c_f| exceeds :attr:`BatchEvaluator.AMPLIFICATION_LIMIT`
+  is recomputed by the robust path;
+* the cross block gets the extra term q g2 b_r1ᵀ in R (one more real right-hand side per
+  pole, the same elimination), the filter block none (the noise does not enter the filters);
+  the filters at the CG and at the seats are the same filter, so one elimination per distinct
+  pole serves all of them.
+
+Measured (``python -m studies.benchmarks.half_car_evaluate``, docs/benchmarks.md): g1 agrees
+with :func:`scipy.linalg.expm` to about 1e-11 relative (max norm); the indices agree with
+:func:`regenopt.h2.evaluate` to about 1e-10 relative, lift-off probabilities to 1e-9 (tested to
+1e-9 and 5e-9 on 40 random designs at two speeds). The reference itself is not better: the
+Bartels-Stewart solve of :func:`regenopt.lyapunov.covariance` on the unbalanced 26-state
+model has errors up to 2e-10 relative in X11 (measured against Bartels-Stewart on the balanced
+model, which this path matches to 7e-13). The robust path of these structures is
+:func:`regenopt.lyapunov.noise_intensity` and :func:`regenopt.lyapunov.solve_unit` per design.
+
+Stability
+---------
+The verdict is that of :func:`regenopt.lyapunov.stability` (every mode's damping ratio
+-Re λ/|λ| above :data:`regenopt.lyapunov.STABILITY_MARGIN`) for every design. The fast path
+has a certificate at the cost of one more right-hand side in step 1: P with
+A11 P + P A11ᵀ + D² = 0 (D the balancing above). With Ã = D⁻¹ A11 D and P̃ = D⁻¹ P D⁻¹,
+every eigenvalue has |λ| <= ‖Ã‖ and, if P̃ > 0 (a vectorised LDLᵀ factorisation),
+-Re λ >= 1/(2 ‖P̃‖): each mode's damping ratio is at least 1/κ, κ = 2 ‖Ã‖ ‖P̃‖, and the
+eigenvalue spread of A at most a bound of the same kind. Where both are below
+:attr:`BatchEvaluator.CERTIFICATE_LIMIT` (1e8, a hundredth of 1/STABILITY_MARGIN and of
+:data:`~regenopt.lyapunov.SPREAD_WARN`) the design is stable by the rule and not stiff; where P
+is indefinite with κ below it, unstable (inertia theorem: A11 has an eigenvalue with Re λ > 0).
+Every other design, i.e. every design near the margin or very stiff, is decided by
+:func:`regenopt.lyapunov.stability` on its numeric A and recomputed by the robust path, so the
+two never disagree. Unstable designs get ``stable = False`` and ``inf`` indices, with a
+:class:`RuntimeWarning`. Designs over :data:`regenopt.lyapunov.SPREAD_LIMIT` (which
+:func:`regenopt.lyapunov.check_stable` refuses) are refused per design: ``too_stiff = True``,
+``inf`` indices and a :class:`RuntimeWarning`; above :data:`~regenopt.lyapunov.SPREAD_WARN` a
+warning that digits may be lost.
 
 The indices are :func:`regenopt.h2.indices_from_covariance` itself, evaluated on the CasADi
 expression of X, so the quadratic forms (through the model's C rows) and the power formulas
@@ -85,24 +132,27 @@ True
 
 from __future__ import annotations
 
+import math
+import re
+import types
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse
 
+from . import lyapunov
 from .errors import ModelError, ParameterError
-from .h2 import INDEX_UNITS, indices_from_covariance
-from .model import ModelStructure, Suspension, assemble, model_parameters, model_structure
-from .params import QuarterCar
+from .h2 import indices_from_covariance
+from .indices import unit_of
+from .model import ModelStructure, NoiseInputs, assemble, model_parameters, model_structure
+from .params import Vehicle
 from .road import Road
 from .weighting import comfort_filter
 
 __all__ = ["BatchResult", "BatchEvaluator", "batch_evaluate", "batch_evaluate_objects"]
-
-_FILTER_PREFIX = "comfort_filter_"
-
 
 @dataclass(frozen=True)
 class BatchResult:
@@ -115,13 +165,19 @@ class BatchResult:
         (``R_e`` [Ohm], ``M`` [rad/m], ``k2`` [N/m], ``c_0`` [N s/m], ``q`` [m^2/s] ...).
     indices : dict of str to numpy.ndarray
         Every index :func:`regenopt.h2.indices_from_covariance` gives for this structure, keyed
-        as in :data:`regenopt.h2.INDEX_UNITS`, each of shape (N,); ``inf`` for unstable designs.
+        by its flat name (:mod:`regenopt.indices`), each of shape (N,); ``inf`` for unstable
+        and too stiff designs.
     stable : numpy.ndarray of bool
-        Shape (N,): whether design j is asymptotically stable.
+        Shape (N,): whether design j is asymptotically stable (the rule of
+        :func:`regenopt.lyapunov.stability`).
     structure : ModelStructure
         The structure all designs share.
     fixed : dict of str to float
         The parameter values common to all designs.
+    too_stiff : numpy.ndarray of bool
+        Shape (N,): design j is stable but its eigenvalue spread exceeds
+        :data:`regenopt.lyapunov.SPREAD_LIMIT` (refused like
+        :func:`regenopt.lyapunov.check_stable` does; its indices are ``inf``).
 
     Notes
     -----
@@ -133,6 +189,7 @@ class BatchResult:
     stable: np.ndarray
     structure: ModelStructure
     fixed: Mapping[str, float] = field(default_factory=dict)
+    too_stiff: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.stable.shape[0])
@@ -140,7 +197,7 @@ class BatchResult:
     @property
     def units(self) -> dict[str, str]:
         """Unit of each index in :attr:`indices`."""
-        return {k: INDEX_UNITS[k] for k in self.indices}
+        return {k: unit_of(k) for k in self.indices}
 
     def index(self, name: str) -> np.ndarray:
         """Values of index ``name`` for all designs, shape (N,)."""
@@ -165,7 +222,8 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]]) -> list[list[Any]]:
+def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]],
+                  threshold: float = 0.1) -> list[list[Any]]:
     """Solve L x = rhs symbolically (CasADi SX scalars) by sparse Gaussian elimination.
 
     The elimination order is fixed once, by threshold Markowitz pivoting on the sparsity of
@@ -200,7 +258,7 @@ def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]]) -> l
         mag = np.abs(L0[np.ix_(rows, cols)])
         colmax = mag.max(axis=0)
         fill = np.outer(sub.sum(axis=1) - 1, sub.sum(axis=0) - 1)
-        allowed = sub & (mag >= 0.1 * colmax)
+        allowed = sub & (mag >= threshold * colmax)
         if not allowed.any():
             raise ModelError("batch evaluation: structurally singular linear system")
         rel = np.where(colmax > 0, mag / np.where(colmax > 0, colmax, 1.0), 0.0)
@@ -230,6 +288,78 @@ def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]]) -> l
             if c != pj and x[c] is not None and nonzero[pi, c]:
                 acc = [a - L[pi][c] * b for a, b in zip(acc, x[c])]
         x[pj] = [a / L[pi][pj] for a in acc]
+    return x
+
+
+def _sparse_solve_complex(L: list[list[tuple[Any, Any]]], L0: np.ndarray,
+                          rhs: list[list[Any]], threshold: float = 0.1
+                          ) -> list[list[tuple[Any, Any]]]:
+    """Solve L x = rhs symbolically in complex arithmetic, (re, im) pairs of CasADi SX.
+
+    As :func:`_sparse_solve` (the same threshold Markowitz order, fixed at the complex
+    representative matrix ``L0``), for complex L and real right-hand sides (m, r); half the
+    operations of the real form [[Re L, -Im L], [Im L, Re L]] of twice the size.
+    """
+    import casadi as ca
+
+    zero = ca.SX(0)
+
+    def mul(a: tuple[Any, Any], b: tuple[Any, Any]) -> tuple[Any, Any]:
+        return (a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
+
+    def sub(a: tuple[Any, Any], b: tuple[Any, Any]) -> tuple[Any, Any]:
+        return (a[0] - b[0], a[1] - b[1])
+
+    def inverse(a: tuple[Any, Any]) -> tuple[Any, Any]:
+        if a[1].is_zero():
+            return (1.0 / a[0], zero)
+        d = a[0] * a[0] + a[1] * a[1]
+        return (a[0] / d, -a[1] / d)
+
+    m = len(L)
+    L = [row[:] for row in L]
+    x_rhs = [[(v, zero) for v in row] for row in rhs]
+    L0 = np.array(L0, dtype=complex)
+    rows, cols = list(range(m)), list(range(m))
+    nonzero = np.array([[not (L[i][j][0].is_zero() and L[i][j][1].is_zero())
+                         for j in range(m)] for i in range(m)])
+    order = []
+    inv_piv: dict[int, tuple[Any, Any]] = {}
+    for _ in range(m):
+        sub_nz = nonzero[np.ix_(rows, cols)]
+        mag = np.abs(L0[np.ix_(rows, cols)])
+        colmax = mag.max(axis=0)
+        fill = np.outer(sub_nz.sum(axis=1) - 1, sub_nz.sum(axis=0) - 1)
+        allowed = sub_nz & (mag >= threshold * colmax)
+        if not allowed.any():
+            raise ModelError("batch evaluation: structurally singular linear system")
+        rel = np.where(colmax > 0, mag / np.where(colmax > 0, colmax, 1.0), 0.0)
+        key = np.where(allowed, fill - rel / 2.0, np.inf)
+        r_best, c_best = np.unravel_index(int(np.argmin(key)), key.shape)
+        pi, pj = rows[r_best], cols[c_best]
+        rows.remove(pi)
+        cols.remove(pj)
+        order.append((pi, pj))
+        inv_piv[pi] = inverse(L[pi][pj])
+        for i in rows:
+            if not nonzero[i, pj]:
+                continue
+            f = mul(L[i][pj], inv_piv[pi])
+            f0 = L0[i, pj] / L0[pi, pj] if L0[pi, pj] != 0 else 0.0
+            for c in cols:
+                if nonzero[pi, c]:
+                    L[i][c] = sub(L[i][c], mul(f, L[pi][c]))
+                    L0[i, c] -= f0 * L0[pi, c]
+                    nonzero[i, c] = True
+            x_rhs[i] = [sub(a, mul(f, b)) for a, b in zip(x_rhs[i], x_rhs[pi])]
+            nonzero[i, pj] = False
+    x: list[Any] = [None] * m
+    for pi, pj in reversed(order):
+        acc = x_rhs[pi]
+        for c in range(m):
+            if c != pj and x[c] is not None and nonzero[pi, c]:
+                acc = [sub(a, mul(L[pi][c], b)) for a, b in zip(acc, x[c])]
+        x[pj] = [mul(a, inv_piv[pi]) for a in acc]
     return x
 
 
@@ -282,6 +412,12 @@ def _op_tables() -> tuple[dict[int, Any], dict[int, Any]]:
     def inverse(x: Any, out: np.ndarray) -> np.ndarray:
         return np.divide(1.0, x, out)
 
+    def fmin(x: Any, y: Any, out: np.ndarray) -> np.ndarray:
+        return np.minimum(x, y, out=out)
+
+    def fmax(x: Any, y: Any, out: np.ndarray) -> np.ndarray:
+        return np.maximum(x, y, out=out)
+
     def if_else_zero(c: Any, x: Any, out: np.ndarray) -> np.ndarray:
         np.copyto(out, np.where(np.asarray(c) != 0, x, 0.0))
         return out
@@ -296,7 +432,7 @@ def _op_tables() -> tuple[dict[int, Any], dict[int, Any]]:
     binary = {
         ca.OP_ADD: np.add, ca.OP_SUB: np.subtract, ca.OP_MUL: np.multiply,
         ca.OP_DIV: np.divide, ca.OP_POW: np.power, ca.OP_CONSTPOW: np.power,
-        ca.OP_FMIN: np.minimum, ca.OP_FMAX: np.maximum, ca.OP_ATAN2: np.arctan2,
+        ca.OP_FMIN: fmin, ca.OP_FMAX: fmax, ca.OP_ATAN2: np.arctan2,
         ca.OP_HYPOT: np.hypot, ca.OP_COPYSIGN: np.copysign, ca.OP_IF_ELSE_ZERO: if_else_zero,
     }
     return unary, binary
@@ -348,12 +484,15 @@ class _Replay:
 
     #: Points evaluated per pass (bounds the memory of the work arrays).
     CHUNK = 16384
+    #: Largest memory of the work arrays of one pass [bytes]; a large graph (the half car's
+    #: ~1100 work slots) gets shorter passes instead of ~150 MB of fresh pages per call.
+    WORK_BYTES = 1 << 25
 
     def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
         """Evaluate for N points: ``inputs[i]`` has shape (nnz_in(i), N)."""
         N = inputs[0].shape[-1]
         outs = [np.zeros((n, N)) for n in self.n_out]
-        size = min(N, self.CHUNK)
+        size = max(1, min(N, self.CHUNK, self.WORK_BYTES // (8 * max(self.size_w, 1))))
         bufs = [np.empty(size) for _ in range(max(self.size_w, 1))]
         for start in range(0, N, size):
             stop = min(start + size, N)
@@ -447,6 +586,231 @@ def _rank_one_input(system: Any, A21: Any, B2: Any, n1: int) -> tuple[Any, Any, 
     return b_f, c_a, d_a
 
 
+_FILTER_STATE = re.compile(r"^(?:(?P<point>.+)\.)?comfort_filter_\d+$")
+
+
+def _filter_groups(states: Sequence[str]) -> list[tuple[str, list[int]]]:
+    """The comfort filters' states: (body point prefix, state indices) per filter, in order;
+    ``""`` is the filter at the CG (``comfort_filter_k``), ``"driver"`` that of
+    ``driver.comfort_filter_k``."""
+    groups: dict[str, list[int]] = {}
+    for i, s in enumerate(states):
+        m = _FILTER_STATE.match(s)
+        if m:
+            groups.setdefault(m.group("point") or "", []).append(i)
+    for prefix, rows in groups.items():
+        if rows != list(range(rows[0], rows[0] + len(rows))):
+            raise ModelError(f"batch evaluation expects the states of the comfort filter "
+                             f"{prefix or 'at the CG'} to be contiguous")
+    return list(groups.items())
+
+
+def _structurally_zero(x: Any) -> bool:
+    if isinstance(x, (int, float)):
+        return x == 0.0
+    return bool(x.is_zero())
+
+
+def _noise_terms(noise: Any, delays: Sequence[Any], numeric_delays: Sequence[float]
+                 ) -> tuple[list[tuple[float, tuple[str, int], tuple[str, int]]],
+                            list[tuple[int, int]]]:
+    """The noise intensity Q = Σ w u vᵀ of :func:`regenopt.lyapunov.noise_intensity` as terms.
+
+    Returns ``terms`` (w, u, v) with u, v either ``("B", j)`` (noise column j) or ``("G", t)``
+    (delayed vector t), and the delayed vectors as (j, l): e^{A (d_l - d_j)} B_j with
+    d_l > d_j at the representative design.
+    """
+    terms: list[tuple[float, tuple[str, int], tuple[str, int]]] = []
+    delayed: list[tuple[int, int]] = []
+    for j in range(len(noise.channels)):
+        for l in range(len(noise.channels)):
+            w = float(noise.intensity[noise.sources[j]][noise.sources[l]])
+            if w == 0.0:
+                continue
+            dj, dl = numeric_delays[j], numeric_delays[l]
+            if dl == dj:
+                terms.append((w, ("B", j), ("B", l)))
+                continue
+            key = (j, l) if dl > dj else (l, j)
+            if key not in delayed:
+                delayed.append(key)
+            t = delayed.index(key)
+            terms.append((w, ("G", t), ("B", l)) if dl > dj else (w, ("B", j), ("G", t)))
+    return terms, delayed
+
+
+def _exp_cos_sin(a: float, b: float, d: Any) -> tuple[Any, Any]:
+    """Real and imaginary part of e^{(a + jb) d}, d a float or a CasADi expression."""
+    if isinstance(d, (int, float)):
+        m = math.exp(a * d)
+        return m * math.cos(b * d), m * math.sin(b * d)
+    import casadi as ca
+
+    m = ca.exp(a * d)
+    return m * ca.cos(b * d), m * ca.sin(b * d)
+
+
+def _complex_solve(shifted_solve: Any, i: int, rhs_re: Any, rhs_im: Any) -> tuple[Any, Any]:
+    """(M + λ_i I)⁻¹ (rhs_re + j rhs_im) from the solves of the two real columns."""
+    (a_re, a_im), (b_re, b_im) = shifted_solve(i, [rhs_re, rhs_im])
+    return a_re - b_im, a_im + b_re
+
+
+def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1: int, n2: int,
+                           K: np.ndarray, Vinv: np.ndarray, rep_V: np.ndarray,
+                           reps: np.ndarray, pole_group: np.ndarray, lam: np.ndarray,
+                           X11: Any, q: Any, terms: list[Any], delayed: list[tuple[int, int]],
+                           b1: list[Any], g1: list[Any], delays: Sequence[Any],
+                           shifted_solve: Any, residual: Any, need_x21: bool
+                           ) -> tuple[Any, Any, list[Any], list[Any]]:
+    """Cross and filter blocks of X with several comfort filters and delayed noise inputs.
+
+    Every filter f is driven by its body-point acceleration a_f = c_f x1 (no feed-through),
+    so A21 = Σ_f b_f c_f; the noise inputs do not enter the filters, so the filter part of
+    Q is zero except through the delayed vectors g = e^{Aτ} B_j, whose filter part is, per
+    filter pole λ_i (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
+    (g1 = e^{A11 τ} b1 its vehicle part). See the module Notes.
+
+    Returns X21, X22 (CasADi SX), the residual triplets of the shifted solves and the
+    (solution, right-hand side) pairs of the solves with A11 - λ_i I (amplification check).
+    """
+    import casadi as ca
+
+    b_filt = np.asarray(comfort_filter(system.structure.weighting).B, dtype=float)[:, 0]
+    cols = system.noise_columns
+    A21 = system.A[n1:, :n1]
+    bb, c_rows = [], []
+    for prefix, rows in groups:
+        vec = np.zeros(n2)
+        vec[rows[0] - n1:rows[-1] - n1 + 1] = b_filt
+        bb.append(vec)
+        drive = f"{prefix}.body_acceleration" if prefix else "body_acceleration"
+        k = system.output_index(drive)
+        c = system.C[k, :n1]
+        where = prefix or "the CG"
+        if any(not system.D[k, col].is_zero() for col in cols):
+            raise ModelError(f"batch evaluation: the comfort filter at {where} has a white-noise "
+                             "feed-through; not supported")
+        for r, srow in enumerate(rows):
+            for cc in range(n1):
+                entry = A21[srow - n1, cc]
+                if b_filt[r] == 0.0 or c[cc].is_zero():
+                    ok = bool(entry.is_zero())
+                else:
+                    ok = bool(ca.is_equal(entry, b_filt[r] * c[cc], 2))
+                if not ok:
+                    raise ModelError(f"batch evaluation expects the comfort filter at {where} "
+                                     f"to be driven by {drive} alone")
+        c_rows.append(c)
+    beta = Vinv @ np.sum(bb, axis=0)
+    # terms of Q21 = Σ w g2_t v1ᵀ (those whose u is a delayed vector)
+    cross = [(w, u[1], v[1]) for w, u, v in terms if u[0] == "G" and v[0] == "B"]
+    h = [ca.mtimes(X11, c.T) for c in c_rows]
+    gamma = [ca.SX.zeros(n2, 1) for _ in groups]
+    X21 = ca.SX(n2, n1)
+    checks: list[Any] = []
+    amps: list[Any] = []
+    # the filters at the CG and at the seats are the same filter: one elimination per
+    # distinct pole serves all of them (their right-hand sides as extra columns)
+    by_pole: dict[complex, list[int]] = {}
+    for pos, i in enumerate(reps):
+        by_pole.setdefault(complex(lam[int(i)]), []).append(pos)
+    for positions in by_pole.values():
+        i0 = int(reps[positions[0]])
+        fs = [int(pole_group[int(reps[pos])]) for pos in positions]
+        columns = [h[f] for f in fs] + [b1[l] for _, _, l in cross]
+        sols = shifted_solve(i0, columns)
+        # the residual of the first right-hand side checks the elimination (its pivots
+        # serve all columns)
+        checks += residual(i0, sols[0][0], sols[0][1], columns[0])
+        if cross:
+            t_cols = [c_rows[f].T for f in fs]
+            r_sols = shifted_solve(i0, t_cols, transpose=True, sign=-1.0)
+            checks += residual(i0, r_sols[0][0], r_sols[0][1], t_cols[0], transpose=True,
+                               sign=-1.0)
+            for (r_re, r_im), rhs in zip(r_sols, t_cols):
+                amps += [ca.vertcat(r_re, r_im), rhs]
+        for k, pos in enumerate(positions):
+            i = int(reps[pos])
+            wV = rep_V[:, pos]
+            f = fs[k]
+            z_re, z_im = sols[k]
+            br, bi = float(beta[i].real), float(beta[i].imag)
+            # Y_i = -β_i z_i - q Σ w ω_{t,i} y_i  (row i of V⁻¹ X21, transposed)
+            Y_re = -(br * z_re - bi * z_im)
+            Y_im = -(br * z_im + bi * z_re)
+            if cross:
+                r_re, r_im = r_sols[k]
+                omega = {}
+                for t, (j, l) in enumerate(delayed):
+                    e_re, e_im = _exp_cos_sin(lam[i].real, lam[i].imag, delays[l] - delays[j])
+                    s1_re, s1_im = ca.dot(r_re, g1[t]), ca.dot(r_im, g1[t])
+                    s2_re, s2_im = ca.dot(r_re, b1[j]), ca.dot(r_im, b1[j])
+                    v_re = s1_re - (e_re * s2_re - e_im * s2_im)
+                    v_im = s1_im - (e_re * s2_im + e_im * s2_re)
+                    omega[t] = (br * v_re - bi * v_im, br * v_im + bi * v_re)
+                for (w, t, _), (y_re, y_im) in zip(cross, sols[len(fs):]):
+                    o_re, o_im = omega[t]
+                    Y_re = Y_re - (q * w) * (o_re * y_re - o_im * y_im)
+                    Y_im = Y_im - (q * w) * (o_re * y_im + o_im * y_re)
+            for fp, c in enumerate(c_rows):
+                s_re, s_im = ca.mtimes(c, Y_re), ca.mtimes(c, Y_im)
+                gamma[fp] = gamma[fp] + ca.DM(wV.real) * s_re - ca.DM(wV.imag) * s_im
+            if need_x21:
+                X21 = X21 + ca.mtimes(ca.DM(wV.real), Y_re.T) - ca.mtimes(ca.DM(wV.imag),
+                                                                          Y_im.T)
+    # filter block: Q22 = Σ_f (b_f γ_fᵀ + γ_f b_fᵀ), γ_f = X21 c_fᵀ; X22 = K(Q22)
+    Gs = [np.einsum("abck,c->abk", K, v) + np.einsum("abkd,d->abk", K, v) for v in bb]
+    X22 = ca.SX(n2, n2)
+    for a in range(n2):
+        for b in range(a, n2):
+            parts = [float(G[a, b, k]) * gamma[f][k] for f, G in enumerate(Gs)
+                     for k in range(n2) if G[a, b, k] != 0.0]
+            X22[a, b] = X22[b, a] = ca.sum1(ca.vertcat(*parts)) if parts else 0.0
+    return X21, X22, checks, amps
+
+
+def _pade6_coefficients() -> list[float]:
+    m = 6
+    return [math.factorial(2 * m - k) * math.factorial(m)
+            / (math.factorial(2 * m) * math.factorial(k) * math.factorial(m - k))
+            for k in range(m + 1)]
+
+
+def _expm_times(A: np.ndarray, tau: np.ndarray, b: np.ndarray, scale: np.ndarray
+                ) -> np.ndarray:
+    """e^{A_j τ_j} b_j for a batch: A (N, n, n), τ (N,), b (N, n) -> (N, n).
+
+    The diagonal Padé approximant of degree 6 with scaling and squaring (the method of
+    :func:`regenopt.lyapunov.expm_casadi`), vectorised over the designs, on the balanced
+    matrix D⁻¹ A D (D = diag(scale), fixed) so that the 1-norm is not inflated by the units
+    of the states; per design the number of squarings brings ‖D⁻¹ A D τ‖₁ below 0.5
+    (backward error below 1e-16 relative for the approximant).
+    """
+    N, n = b.shape
+    M = A * (scale[None, None, :] / scale[None, :, None]) * tau[:, None, None]
+    bt = b / scale[None, :]
+    norm = np.max(np.sum(np.abs(M), axis=1), axis=1)
+    squarings = np.where(norm > 0.5, np.ceil(np.log2(np.maximum(norm, 0.5) / 0.5)), 0.0)
+    squarings = squarings.astype(int)
+    c = _pade6_coefficients()
+    eye = np.eye(n)
+    out = np.empty((N, n))
+    for s in np.unique(squarings):
+        sel = squarings == s
+        X = M[sel] / (2.0 ** s)
+        X2 = X @ X
+        X4 = X2 @ X2
+        X6 = X4 @ X2
+        U = X @ (c[1] * eye + c[3] * X2 + c[5] * X4)
+        Vm = c[0] * eye + c[2] * X2 + c[4] * X4 + c[6] * X6
+        R = np.linalg.solve(Vm - U, Vm + U)
+        for _ in range(int(s)):
+            R = R @ R
+        out[sel] = (R @ bt[sel][:, :, None])[:, :, 0]
+    return out * scale[None, :]
+
+
 class BatchEvaluator:
     """Evaluates every index for batches of designs of one model structure.
 
@@ -487,9 +851,24 @@ class BatchEvaluator:
     :func:`regenopt.h2.indices_from_covariance`, and the resulting graph replayed for all
     designs at once (:class:`_Replay`). Every design's vehicle and cross blocks are then
     checked by their residuals; a design whose relative residual exceeds 1e-10 (a poor pivot
-    far from the representative design) is recomputed by the robust path, Gaussian
-    elimination with partial pivoting per design (:func:`_solve`), vectorised as well.
+    far from the representative design), whose stability certificate is not conclusive
+    (module Notes, Stability) or whose delayed vector is ill-conditioned is recomputed by the
+    robust path, with the verdict of :func:`regenopt.lyapunov.stability`: for one undelayed
+    noise input Gaussian elimination with partial pivoting per design (:func:`_solve`),
+    vectorised as well; for several or delayed inputs (the half car)
+    :func:`regenopt.lyapunov.noise_intensity` and :func:`regenopt.lyapunov.solve_unit` per
+    design. On the general path the vehicle block is eliminated in balanced form (the
+    equations and unknowns scaled by the powers of 2 of D, exactly).
+
+    Varying parameters use the flat names of :func:`regenopt.model.model_parameters`
+    (``front.R_e``, ``rear.k2``, ``speed``, ``a``, ``driver.x`` ...); the indices are the
+    flat names of :func:`regenopt.h2.indices_from_covariance` (``front.handling_rms``,
+    ``pitch_accel_rms_rad_s2``, ``driver.comfort_weighted_rms_m_s2`` ...).
     """
+
+    #: Threshold of the pivoting of the vehicle block on the general path (a pivot at least
+    #: this fraction of the largest entry of its column at the representative design).
+    PIVOT_THRESHOLD = 0.1
 
     #: Relative residual of the vehicle or cross block above which a design is recomputed.
     RESIDUAL_TOLERANCE = 1e-10
@@ -528,14 +907,22 @@ class BatchEvaluator:
         system = assemble(structure, sym_values, backend="casadi")
         states = system.states
         n = len(states)
-        filt = [i for i, s in enumerate(states) if s.startswith(_FILTER_PREFIX)]
+        groups = _filter_groups(states)
+        filt = [i for _, rows in groups for i in rows]
         n2 = len(filt)
         n1 = n - n2
         if filt != list(range(n1, n)):
             raise ModelError("batch evaluation expects the comfort filter states last")
         A = system.A
-        Bw = system.B[:, 0]
+        cols = system.noise_columns
+        noise = system.noise
+        delays = list(noise.delays)
         self.n1, self.n2 = n1, n2
+        # the general path: several noise channels (the half car's front and rear road), a
+        # wheelbase delay, or comfort filters at several body points
+        self._general = len(cols) > 1 or len(groups) > 1 or any(
+            not _structurally_zero(d) for d in delays)
+        Bw = system.B[:, cols[0]]
 
         # --- the model's design-dependent entries (structural nonzeros), numeric at p0 -----
         def entries(block: Any) -> tuple[list[tuple[int, int]], Any]:
@@ -544,7 +931,11 @@ class BatchEvaluator:
             return where, ca.vertcat(*[block[i, j] for i, j in where]) if where else ca.SX(0, 1)
 
         a11_at, a11 = entries(A[:n1, :n1])
-        model_out = [a11, ca.densify(Bw[:n1]), ca.densify(ca.SX(system.q))]
+        if self._general:
+            B1_all = ca.vertcat(*[ca.densify(system.B[:n1, c]) for c in cols])
+            model_out = [a11, B1_all, ca.densify(ca.SX(system.q))]
+        else:
+            model_out = [a11, ca.densify(Bw[:n1]), ca.densify(ca.SX(system.q))]
         self._a11_at = tuple(np.array(a11_at).T)
         self._a21_at = None
         if n2:
@@ -555,35 +946,75 @@ class BatchEvaluator:
             if not A[n1:, n1:].is_constant():
                 raise ModelError("batch evaluation expects a constant comfort filter block")
             A22 = np.array(ca.evalf(A[n1:, n1:]), dtype=float)
-            lam, V = np.linalg.eig(A22)
-            if not np.all(lam.real < 0):
+            if not lyapunov.stability(A22).stable:
                 raise ModelError("the comfort filter is not asymptotically stable")
-            # conjugate eigenpairs give conjugate rows of the cross block: solve one of each
-            # pair and weight it by 2 (dgeev returns exactly conjugate eigenvectors)
+            # eigendecomposition per filter (block diagonal V): the CG and the seat filters
+            # are the same filter, and a repeated eigenvalue must not mix their states
+            lam = np.empty(n2, dtype=complex)
+            V = np.zeros((n2, n2), dtype=complex)
             reps, weights = [], []
-            for i, li in enumerate(lam):
-                if li.imag < 0:
-                    continue
-                if li.imag > 0 and not any(
-                        lj == np.conj(li) and np.array_equal(V[:, j], np.conj(V[:, i]))
-                        for j, lj in enumerate(lam)):
-                    reps, weights = list(range(n2)), [1.0] * n2
-                    break
-                reps.append(i)
-                weights.append(2.0 if li.imag > 0 else 1.0)
+            self._pole_group = np.empty(n2, dtype=int)
+            for gi, (_, rows) in enumerate(groups):
+                sl = slice(rows[0] - n1, rows[-1] - n1 + 1)
+                lg, Vg = np.linalg.eig(A22[sl, sl])
+                lam[sl], V[sl, sl] = lg, Vg
+                self._pole_group[sl] = gi
+                # conjugate eigenpairs give conjugate rows of the cross block: solve one of
+                # each pair and weight it by 2 (dgeev returns exactly conjugate eigenvectors)
+                g_reps, g_weights = [], []
+                for i, li in enumerate(lg):
+                    if li.imag < 0:
+                        continue
+                    if li.imag > 0 and not any(
+                            lj == np.conj(li) and np.array_equal(Vg[:, j], np.conj(Vg[:, i]))
+                            for j, lj in enumerate(lg)):
+                        g_reps, g_weights = list(range(len(lg))), [1.0] * len(lg)
+                        break
+                    g_reps.append(i)
+                    g_weights.append(2.0 if li.imag > 0 else 1.0)
+                reps += [sl.start + i for i in g_reps]
+                weights += g_weights
             self._A22, self._lam, self._V = A22, lam, V
             self._Vinv = np.linalg.inv(V)
             self._reps = np.array(reps)
             self._rep_V = V[:, reps] * np.array(weights)
             a21_at, a21 = entries(A[n1:, :n1])
             self._a21_at = tuple(np.array(a21_at).T) if a21_at else None
-            model_out += [a21, ca.densify(Bw[n1:])]
+            if self._general:
+                model_out += [a21]
+            else:
+                model_out += [a21, ca.densify(Bw[n1:])]
+        if self._general:
+            if any(not system.B[n1:, c].is_zero() for c in cols):
+                raise ModelError("batch evaluation of a model with several or delayed noise "
+                                 "inputs expects no white-noise input into the comfort filters")
+            model_out += [ca.densify(ca.vertcat(*[ca.SX(d) for d in delays]))]
+            self._mo = {"a11": 0, "b1": 1, "q": 2, "a21": 3 if n2 else None,
+                        "delays": len(model_out) - 1}
+        else:
+            self._mo = {"a11": 0, "b1": 1, "q": 2, "a21": 3 if n2 else None,
+                        "b2": 4 if n2 else None}
         model = ca.Function("batch_model", [p], model_out)
         self._model = _Replay(model)
         p0 = np.array([[numeric[k]] for k in varying])
         out0 = self._model(p0)
+        A11_0 = np.zeros((n1, n1))
+        A11_0[self._a11_at] = out0[0][:, 0]
+        # a constant diagonal similarity (balancing at the representative design) that makes
+        # the stability certificate scale-free: P solves A11 P + P A11ᵀ + D² = 0
+        self._balance = np.asarray(scipy.linalg.matrix_balance(
+            A11_0, permute=False, separate=True)[1][0], dtype=float)
+        if n2:
+            eig22 = lam
+            self._lam22_abs = float(np.max(np.abs(eig22)))
+            self._lam22_re = float(np.min(-eig22.real))
+        else:
+            self._lam22_abs, self._lam22_re = 0.0, math.inf
+        self._noise_template = (tuple(noise.channels), tuple(noise.sources),
+                                tuple(tuple(r) for r in noise.intensity))
+        self._n_channels = len(cols)
 
-        # --- robust path: indices of X (used entries only), pivoted numeric solves ---------
+        # --- robust path: indices of X (used entries only) ---------------------------------
         Xs = ca.SX.sym("X", n, n)
         try:
             idx = indices_from_covariance(system, Xs, backend="casadi")
@@ -602,19 +1033,24 @@ class BatchEvaluator:
         for e, (i, j) in enumerate(pairs):
             number[i, j] = number[j, i] = e
         column = {at: c for c, at in enumerate(a11_at)}
-        rows, cols = [], []
+        rows, cols_ = [], []
         for e, (k, l) in enumerate(pairs):
             for m in range(n1):
                 if (k, m) in column:  # A[k, m] X[m, l]
                     rows.append(e * ne + number[m, l])
-                    cols.append(column[k, m])
+                    cols_.append(column[k, m])
                 if (l, m) in column:  # X[k, m] A[l, m]
                     rows.append(e * ne + number[k, m])
-                    cols.append(column[l, m])
+                    cols_.append(column[l, m])
         self._lyap = scipy.sparse.csr_matrix(
-            (np.ones(len(rows)), (rows, cols)), shape=(ne * ne, len(a11_at)))
+            (np.ones(len(rows)), (rows, cols_)), shape=(ne * ne, len(a11_at)))
         self._pairs = np.array(pairs)
         self._number = number
+        # weights of the Frobenius norms of D⁻¹ A11 D and D⁻¹ P D⁻¹ (stability certificate)
+        bal = self._balance
+        self._a11_weight = np.array([(bal[j] / bal[i]) ** 2 for i, j in a11_at])
+        self._p_weight = np.array([(1.0 if i == j else 2.0) / (bal[i] * bal[j]) ** 2
+                                   for i, j in pairs])
 
         # --- fast path: the whole chain p -> X -> indices as one SX graph --------------------
         op0 = (self._lyap @ out0[0]).reshape(ne, ne)
@@ -626,8 +1062,40 @@ class BatchEvaluator:
             e, u = divmod(int(r), ne)
             k, m = a11_at[int(c)]
             op[e][u] = op[e][u] + float(times) * A11s[k, m]
-        rhs = [[-q * Bw[k] * Bw[l], ca.SX(-1.0 if k == l else 0.0)] for k, l in pairs]
-        sol = _sparse_solve(op, op0, rhs)
+        d2 = self._balance ** 2
+        fast_inputs = [p]
+        if self._general:
+            # Q = Σ_{j,l} I_jl G_jl (regenopt.lyapunov): the delayed vectors e^{A d} B_j enter
+            # as inputs (their vehicle part g1, computed per design by _expm_times)
+            terms, self._delayed = _noise_terms(noise, delays, numeric_delays=[
+                float(v) for v in out0[self._mo["delays"]][:, 0]])
+            G1 = ca.SX.sym("g1", n1 * len(self._delayed))
+            fast_inputs.append(G1)
+            b1 = [system.B[:n1, c] for c in cols]
+            g1 = [G1[t * n1:(t + 1) * n1] for t in range(len(self._delayed))]
+
+            def part(spec: tuple[str, int]) -> Any:
+                return b1[spec[1]] if spec[0] == "B" else g1[spec[1]]
+
+            Q11 = ca.SX(n1, n1)
+            for w, u, v in terms:
+                Q11 = Q11 + w * ca.mtimes(part(u), part(v).T)
+            rhs = [[-q * Q11[k, l], ca.SX(-d2[k] if k == l else 0.0)] for k, l in pairs]
+        else:
+            rhs = [[-q * Bw[k] * Bw[l], ca.SX(-d2[k] if k == l else 0.0)] for k, l in pairs]
+        if self._general:
+            # eliminate the balanced equations (unknowns X[k, l] / (d_k d_l), equation (k, l)
+            # divided by d_k d_l; d powers of 2, so exact): the pivots are chosen on a
+            # well-scaled matrix
+            dd = np.array([d2[k] ** 0.5 * d2[l] ** 0.5 for k, l in pairs])
+            op_b = [[op[e][u] * float(dd[u] / dd[e]) if not op[e][u].is_zero() else op[e][u]
+                     for u in range(ne)] for e in range(ne)]
+            sol_b = _sparse_solve(op_b, op0 * (dd[None, :] / dd[:, None]),
+                                  [[r_ / float(dd[e]) for r_ in rhs[e]] for e in range(ne)],
+                                  self.PIVOT_THRESHOLD)
+            sol = [[x_ * float(dd[e]) for x_ in sol_b[e]] for e in range(ne)]
+        else:
+            sol = _sparse_solve(op, op0, rhs)
         X11 = ca.SX(n1, n1)
         P11 = ca.SX(n1, n1)
         for i in range(n1):
@@ -638,118 +1106,169 @@ class BatchEvaluator:
         X[:n1, :n1] = X11
         fast_out = [ca.vertcat(*[P11[i, j] for i, j in pairs]),
                     ca.vertcat(*[X11[i, j] for i, j in pairs])]
+        self._solve_checks: list[tuple[float, float]] = []
+        self._amplification_checks = 0
         if n2:
             A21 = A[n1:, :n1]
-            B1, B2 = Bw[:n1], Bw[n1:]
-            A11_0 = np.zeros((n1, n1))
-            A11_0[self._a11_at] = out0[0][:, 0]
             # the constant linear map Q22 -> X22 of the filter block, X22 = K(Q22)
             K = np.real(np.einsum("ai,bj,ij,ic,jd->abcd", V, V,
                                   -1.0 / (lam[:, None] + lam[None, :]), self._Vinv,
                                   self._Vinv, optimize=True))
 
-            def shifted_solve(i: int, rhs_re: Any, rhs_im: Any) -> tuple[Any, Any]:
-                """(λ_i I + A11)⁻¹ (rhs_re + j rhs_im), real form when λ_i is complex."""
-                a, b = lam[i].real, lam[i].imag
-                shifted = [[A11s[r, c] + (a if r == c else 0.0) for c in range(n1)]
+            def shifted_solve(i: int, columns: list[Any], *, transpose: bool = False,
+                              sign: float = 1.0) -> list[tuple[Any, Any]]:
+                """(M + μ I)⁻¹ c for real columns c, M = A11 (or A11ᵀ), μ = sign·λ_i; real
+                form when μ is complex. Returns (real part, imaginary part) per column."""
+                mu = sign * lam[i]
+                a, b = mu.real, mu.imag
+                Mt = A11s.T if transpose else A11s
+                M0 = A11_0.T if transpose else A11_0
+                shifted = [[Mt[r, c] + (a if r == c else 0.0) for c in range(n1)]
                            for r in range(n1)]
                 if b == 0.0:
-                    y = _sparse_solve(shifted, A11_0 + a * np.eye(n1),
-                                      [[rhs_re[r]] for r in range(n1)])
-                    return ca.vertcat(*[v[0] for v in y]), ca.SX.zeros(n1, 1)
+                    y = _sparse_solve(shifted, M0 + a * np.eye(n1),
+                                      [[col[r] for col in columns] for r in range(n1)])
+                    return [(ca.vertcat(*[v[k] for v in y]), ca.SX.zeros(n1, 1))
+                            for k in range(len(columns))]
+                if self._general:
+                    # complex arithmetic: half the operations of the real form
+                    Mc = [[(shifted[r][c], ca.SX(b) if r == c else ca.SX(0))
+                           for c in range(n1)] for r in range(n1)]
+                    yc = _sparse_solve_complex(Mc, M0 + mu * np.eye(n1),
+                                               [[col[r] for col in columns]
+                                                for r in range(n1)])
+                    return [(ca.vertcat(*[v[k][0] for v in yc]),
+                             ca.vertcat(*[v[k][1] for v in yc])) for k in range(len(columns))]
                 Msx = [[ca.SX(0) for _ in range(2 * n1)] for _ in range(2 * n1)]
                 for r in range(n1):
                     for c in range(n1):
                         Msx[r][c] = Msx[r + n1][c + n1] = shifted[r][c]
                     Msx[r][r + n1] = ca.SX(-b)
                     Msx[r + n1][r] = ca.SX(b)
-                M0 = np.block([[A11_0 + a * np.eye(n1), -b * np.eye(n1)],
-                               [b * np.eye(n1), A11_0 + a * np.eye(n1)]])
-                y = _sparse_solve(Msx, M0, [[rhs_re[r]] for r in range(n1)]
-                                  + [[rhs_im[r] if rhs_im is not None else ca.SX(0)]
-                                     for r in range(n1)])
-                return (ca.vertcat(*[v[0] for v in y[:n1]]),
-                        ca.vertcat(*[v[0] for v in y[n1:]]))
+                Mn = np.block([[M0 + a * np.eye(n1), -b * np.eye(n1)],
+                               [b * np.eye(n1), M0 + a * np.eye(n1)]])
+                y = _sparse_solve(Msx, Mn, [[col[r] for col in columns] for r in range(n1)]
+                                  + [[ca.SX(0) for _ in columns] for r in range(n1)])
+                return [(ca.vertcat(*[v[k] for v in y[:n1]]),
+                         ca.vertcat(*[v[k] for v in y[n1:]])) for k in range(len(columns))]
 
-            X21 = ca.SX(n2, n1)
-            factor = _rank_one_input(system, A21, B2, n1)
-            if factor is not None:
-                # the filter is driven by one signal a = c_a x1 + d_a w: A21 = b_f c_a and
-                # B2 = b_f d_a, so R = b_f hᵀ with h = X11 c_aᵀ + q d_a B1 (one real
-                # right-hand side per filter pole) and
-                # Q22 = b_f gᵀ + g b_fᵀ + q d_a² b_f b_fᵀ with g = X21 c_aᵀ
-                b_f, c_a, d_a = factor
-                h = ca.mtimes(X11, c_a.T) + q * d_a * B1
-                beta = self._Vinv @ b_f
-                # X21 itself is needed only if an index reads it (a filter with a direct
-                # term); Q22 needs g = X21 c_aᵀ = Σ_i Re(u_i c_a z_i) only
+            def residual(i: int, z_re: Any, z_im: Any, rhs_re: Any, *, transpose: bool = False,
+                         sign: float = 1.0) -> list[Any]:
+                """[residual, solution, right-hand side] of one shifted solve."""
+                mu = sign * lam[i]
+                a, b = mu.real, mu.imag
+                Mt = A11s.T if transpose else A11s
+                res = ca.vertcat(ca.mtimes(Mt, z_re) + a * z_re - b * z_im - rhs_re,
+                                 ca.mtimes(Mt, z_im) + a * z_im + b * z_re)
+                self._solve_checks.append((float(abs(mu)), 0.0))
+                return [res, ca.vertcat(z_re, z_im), rhs_re]
+
+            if self._general:
                 need_x21 = any((r < n1) != (c < n1) for r, c in zip(*self._x_at))
-                g = ca.SX.zeros(n2, 1)
-                shift_res, shift_sol = [], []
-                for i, wV in zip(self._reps, self._rep_V.T):
-                    z_re, z_im = shifted_solve(int(i), h, None)
-                    u = -beta[i] * wV
-                    t_re, t_im = ca.mtimes(c_a, z_re), ca.mtimes(c_a, z_im)
-                    g = g + ca.DM(u.real) * t_re - ca.DM(u.imag) * t_im
-                    if need_x21:
-                        X21 = X21 + ca.mtimes(ca.DM(u.real), z_re.T) - ca.mtimes(
-                            ca.DM(u.imag), z_im.T)
-                    a, b = lam[i].real, lam[i].imag
-                    shift_res += [ca.mtimes(A11s, z_re) + a * z_re - b * z_im - h,
-                                  ca.mtimes(A11s, z_im) + a * z_im + b * z_re]
-                    shift_sol += [z_re, z_im]
-                G = np.einsum("abck,c->abk", K, b_f) + np.einsum("abkd,d->abk", K, b_f)
-                kappa = np.einsum("abcd,c,d->ab", K, b_f, b_f)
-                for a in range(n2):
-                    for b in range(a, n2):
-                        X[n1 + a, n1 + b] = X[n1 + b, n1 + a] = (
-                            ca.mtimes(ca.DM(G[a, b]).T, g) + q * d_a * d_a * kappa[a, b])
-            else:
-                R = ca.mtimes(A21, X11) + q * ca.mtimes(B2, B1.T)
-                for i, wV in zip(self._reps, self._rep_V.T):
-                    s = -self._Vinv[i]  # S = -V⁻¹ R, row i
-                    y_re, y_im = shifted_solve(int(i), ca.mtimes(ca.DM(s.real).T, R).T,
-                                               ca.mtimes(ca.DM(s.imag).T, R).T)
-                    X21 = X21 + ca.mtimes(ca.DM(wV.real), y_re.T) - ca.mtimes(ca.DM(wV.imag),
-                                                                              y_im.T)
-                Q22 = ca.mtimes(A21, X21.T)
-                Q22 = Q22 + Q22.T + q * ca.mtimes(B2, B2.T)
-                q_at = [(c, d) for c in range(n2) for d in range(c, n2)
-                        if not Q22[c, d].is_zero()]
-                for a in range(n2):
-                    for b in range(a, n2):
-                        # X22[a, b] over the nonzero Q22[c, d], c <= d (Q22 symmetric)
-                        terms = [(K[a, b, c, d] + (K[a, b, d, c] if c != d else 0.0))
-                                 * Q22[c, d] for c, d in q_at]
-                        X[n1 + a, n1 + b] = X[n1 + b, n1 + a] = (
-                            ca.sum1(ca.vertcat(*terms)) if terms else 0.0)
-            X[n1:, :n1] = X21
-            X[:n1, n1:] = X21.T
-            if factor is not None:
-                # residuals of the shifted solves (λ_i I + A11) z_i = h
+                X21, X22, checks, amps = _general_filter_blocks(
+                    system, groups, n1, n2, K, self._Vinv, self._rep_V, self._reps,
+                    self._pole_group, lam, X11, q, terms, self._delayed, b1, g1, delays,
+                    shifted_solve, residual, need_x21)
+                fast_out += checks
+                self._amplification_checks = len(amps)
+                fast_out += amps
+                X[n1:, n1:] = X22
+                X[n1:, :n1] = X21
+                X[:n1, n1:] = X21.T
                 self._cross_check = "shifted"
                 self._lam_peak = float(np.max(np.abs(lam)))
-                fast_out += [ca.vertcat(*shift_res), ca.vertcat(*shift_sol), h]
             else:
-                # residual of the cross block's Sylvester equation
-                self._cross_check = "sylvester"
-                cross = ca.mtimes(ca.DM(self._A22), X21) + ca.mtimes(X21, A11s.T) + R
-                fast_out += [ca.vec(cross), ca.vec(X21), ca.vec(R)]
+                X21 = ca.SX(n2, n1)
+                B1, B2 = Bw[:n1], Bw[n1:]
+                factor = _rank_one_input(system, A21, B2, n1)
+                if factor is not None:
+                    # the filter is driven by one signal a = c_a x1 + d_a w: A21 = b_f c_a and
+                    # B2 = b_f d_a, so R = b_f hᵀ with h = X11 c_aᵀ + q d_a B1 (one real
+                    # right-hand side per filter pole) and
+                    # Q22 = b_f gᵀ + g b_fᵀ + q d_a² b_f b_fᵀ with g = X21 c_aᵀ
+                    b_f, c_a, d_a = factor
+                    h = ca.mtimes(X11, c_a.T) + q * d_a * B1
+                    beta = self._Vinv @ b_f
+                    # X21 itself is needed only if an index reads it (a filter with a direct
+                    # term); Q22 needs g = X21 c_aᵀ = Σ_i Re(u_i c_a z_i) only
+                    need_x21 = any((r < n1) != (c < n1) for r, c in zip(*self._x_at))
+                    g = ca.SX.zeros(n2, 1)
+                    shift_res, shift_sol = [], []
+                    for i, wV in zip(self._reps, self._rep_V.T):
+                        ((z_re, z_im),) = shifted_solve(int(i), [h])
+                        u = -beta[i] * wV
+                        t_re, t_im = ca.mtimes(c_a, z_re), ca.mtimes(c_a, z_im)
+                        g = g + ca.DM(u.real) * t_re - ca.DM(u.imag) * t_im
+                        if need_x21:
+                            X21 = X21 + ca.mtimes(ca.DM(u.real), z_re.T) - ca.mtimes(
+                                ca.DM(u.imag), z_im.T)
+                        a, b = lam[i].real, lam[i].imag
+                        shift_res += [ca.mtimes(A11s, z_re) + a * z_re - b * z_im - h,
+                                      ca.mtimes(A11s, z_im) + a * z_im + b * z_re]
+                        shift_sol += [z_re, z_im]
+                    G = np.einsum("abck,c->abk", K, b_f) + np.einsum("abkd,d->abk", K, b_f)
+                    kappa = np.einsum("abcd,c,d->ab", K, b_f, b_f)
+                    for a in range(n2):
+                        for b in range(a, n2):
+                            X[n1 + a, n1 + b] = X[n1 + b, n1 + a] = (
+                                ca.mtimes(ca.DM(G[a, b]).T, g) + q * d_a * d_a * kappa[a, b])
+                else:
+                    R = ca.mtimes(A21, X11) + q * ca.mtimes(B2, B1.T)
+                    for i, wV in zip(self._reps, self._rep_V.T):
+                        s = -self._Vinv[i]  # S = -V⁻¹ R, row i
+                        y_re, y_im = _complex_solve(shifted_solve, int(i),
+                                                    ca.mtimes(ca.DM(s.real).T, R).T,
+                                                    ca.mtimes(ca.DM(s.imag).T, R).T)
+                        X21 = X21 + ca.mtimes(ca.DM(wV.real), y_re.T) - ca.mtimes(
+                            ca.DM(wV.imag), y_im.T)
+                    Q22 = ca.mtimes(A21, X21.T)
+                    Q22 = Q22 + Q22.T + q * ca.mtimes(B2, B2.T)
+                    q_at = [(c, d) for c in range(n2) for d in range(c, n2)
+                            if not Q22[c, d].is_zero()]
+                    for a in range(n2):
+                        for b in range(a, n2):
+                            # X22[a, b] over the nonzero Q22[c, d], c <= d (Q22 symmetric)
+                            terms_ = [(K[a, b, c, d] + (K[a, b, d, c] if c != d else 0.0))
+                                      * Q22[c, d] for c, d in q_at]
+                            X[n1 + a, n1 + b] = X[n1 + b, n1 + a] = (
+                                ca.sum1(ca.vertcat(*terms_)) if terms_ else 0.0)
+                X[n1:, :n1] = X21
+                X[:n1, n1:] = X21.T
+                if factor is not None:
+                    # residuals of the shifted solves (λ_i I + A11) z_i = h
+                    self._cross_check = "shifted"
+                    self._lam_peak = float(np.max(np.abs(lam)))
+                    fast_out += [ca.vertcat(*shift_res), ca.vertcat(*shift_sol), h]
+                else:
+                    # residual of the cross block's Sylvester equation
+                    self._cross_check = "sylvester"
+                    cross = (ca.mtimes(ca.DM(self._A22), X21) + ca.mtimes(X21, A11s.T) + R)
+                    fast_out += [ca.vec(cross), ca.vec(X21), ca.vec(R)]
         # residuals of the vehicle block (X11 and the stability certificate P)
         res_x = [sum((op[e][u] * sol[u][0] for u in range(ne) if not op[e][u].is_zero()),
                      ca.SX(0)) - rhs[e][0] for e in range(ne)]
         res_p = [sum((op[e][u] * sol[u][1] for u in range(ne) if not op[e][u].is_zero()),
                      ca.SX(0)) - rhs[e][1] for e in range(ne)]
+        if self._general:
+            fast_out += [ca.vertcat(*[r_[0] for r_ in rhs])]
         fast_out += [ca.vertcat(*res_x), ca.vertcat(*res_p)]
         fast_idx = indices_from_covariance(system, X, backend="casadi")
-        fast = ca.Function("batch_fast", [p], model_out + fast_out
+        head = [] if self._general else model_out
+        fast = ca.Function("batch_fast", fast_inputs, head + fast_out
                            + [ca.vertcat(*fast_idx.values())])
         self._fast = _Replay(fast)
-        self._n_model = len(model_out)
+        self._n_model = len(head)
 
-    def _check(self, out: list[np.ndarray],
-               fast: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Stability flags of the fast path, and the designs to recompute (large residual).
+    #: Bound on the stability certificate (module Notes) below which the fast path's verdict
+    #: is final; 1e-2 of both 1/STABILITY_MARGIN and SPREAD_WARN of regenopt.lyapunov.
+    CERTIFICATE_LIMIT = 1e-2 * min(1.0 / lyapunov.STABILITY_MARGIN, lyapunov.SPREAD_WARN)
+    #: Largest ‖(A11 - λ I)⁻¹ c‖ (|A11| + |λ|)/|c| accepted for the filter part of a delayed
+    #: vector (a filter pole near a vehicle pole); above it the design is recomputed.
+    AMPLIFICATION_LIMIT = 1e6
+
+    def _check(self, out: list[np.ndarray], fast: list[np.ndarray]
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Fast-path verdicts, whether they are certain, and the designs to recompute.
 
         A residual is measured against the size of the terms of its equation,
         max|A| max|X| + max|right-hand side| (per design).
@@ -760,21 +1279,110 @@ class BatchEvaluator:
         P, X11 = fast[0], fast[1]
         res_x, res_p = fast[-2], fast[-1]
         a11 = peak(out[0])
-        stable = _positive_definite(P[self._number])
-        worst = np.maximum(peak(res_x) / (2 * a11 * peak(X11) + out[2][0] * peak(out[1]) ** 2),
-                           peak(res_p) / (2 * a11 * peak(P) + 1.0))
-        if self.n2 and self._cross_check == "shifted":
+        # the right-hand side of the vehicle block: q B1 B1ᵀ (one input), Q11 otherwise
+        rhs_peak = peak(fast[-3]) if self._general else out[2][0] * peak(out[1]) ** 2
+        worst = np.maximum(peak(res_x) / (2 * a11 * peak(X11) + rhs_peak),
+                           peak(res_p) / (2 * a11 * peak(P) + np.max(self._balance ** 2)))
+        redo = np.zeros(worst.shape, dtype=bool)
+        if self._general:
+            k = 2
+            for mu, _ in self._solve_checks:
+                res, z, rhs = fast[k], fast[k + 1], fast[k + 2]
+                worst = np.maximum(worst, peak(res) / ((mu + a11) * peak(z) + peak(rhs)))
+                k += 3
+            for _ in range(self._amplification_checks // 2):
+                z, rhs = fast[k], fast[k + 1]
+                amp = peak(z) * (a11 + self._lam_peak) / peak(rhs)
+                redo |= ~(amp <= self.AMPLIFICATION_LIMIT)
+                k += 2
+        elif self.n2 and self._cross_check == "shifted":
             res, z, h = fast[2], fast[3], fast[4]
             worst = np.maximum(worst, peak(res) / ((self._lam_peak + a11) * peak(z) + peak(h)))
         elif self.n2:
             cross, X21, R = fast[2], fast[3], fast[4]
             scale = (np.max(np.abs(self._A22)) + a11) * peak(X21) + peak(R)
             worst = np.maximum(worst, peak(cross) / scale)
-        redo = ~(worst <= self.RESIDUAL_TOLERANCE)
-        return stable & ~redo, redo
+        redo |= ~(worst <= self.RESIDUAL_TOLERANCE)
+        stable, certain = self._certify(out[0], P)
+        return stable, certain, redo
 
-    def _covariance(self, out: list[np.ndarray], N: int) -> tuple[np.ndarray, np.ndarray]:
-        """State covariances X (n, n, N) block by block, and the stability flags (N,)."""
+    def _certify(self, a11: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Stability from the Lyapunov certificate P (A11 P + P A11ᵀ + D² = 0), and whether
+        the verdict is certainly that of :func:`regenopt.lyapunov.stability`.
+
+        With Ã = D⁻¹ A11 D and P̃ = D⁻¹ P D⁻¹ (Ã P̃ + P̃ Ãᵀ + I = 0) every eigenvalue λ of A11
+        has |λ| <= ‖Ã‖ and, if P̃ > 0, -Re λ >= 1/(2 ‖P̃‖) (Frobenius norms): the damping
+        ratio of each mode is at least κ⁻¹, κ = 2 ‖Ã‖ ‖P̃‖, and the eigenvalue spread of A
+        (the filter's poles included) at most max(‖Ã‖, max|λ22|) / min(1/(2‖P̃‖), min -Re λ22).
+        Both below :attr:`CERTIFICATE_LIMIT` (1e8): stable by the rule of
+        :mod:`regenopt.lyapunov`, not stiff. P indefinite with κ below it: unstable (by the
+        inertia theorem, A11 has an eigenvalue with Re λ > 0). Anything else is uncertain and
+        goes to :func:`regenopt.lyapunov.stability` per design.
+        """
+        pd = _positive_definite(P[self._number])
+        # Frobenius norms from the stored entries: the structural nonzeros of A11 and the
+        # upper triangle of P (off-diagonal entries twice)
+        nA = np.sqrt(np.einsum("eN,e->N", a11 * a11, self._a11_weight))
+        nP = np.sqrt(np.einsum("eN,e->N", P * P, self._p_weight))
+        kappa = 2.0 * nA * nP
+        spread = np.maximum(nA, self._lam22_abs) / np.minimum(0.5 / nP, self._lam22_re)
+        limit = self.CERTIFICATE_LIMIT
+        certain = (kappa <= limit) & (~pd | (spread <= limit))
+        return pd & certain, certain
+
+    def _full_A(self, out: list[np.ndarray], j: int) -> np.ndarray:
+        """The numeric state matrix of design j (from the model outputs)."""
+        n1, n = self.n1, self.n1 + self.n2
+        A = np.zeros((n, n))
+        A11 = np.zeros((n1, n1))
+        A11[self._a11_at] = out[0][:, j]
+        A[:n1, :n1] = A11
+        if self.n2:
+            A21 = np.zeros((self.n2, n1))
+            if self._a21_at is not None:
+                A21[self._a21_at] = out[self._mo["a21"]][:, j]
+            A[n1:, :n1] = A21
+            A[n1:, n1:] = self._A22
+        return A
+
+    def _robust(self, out: list[np.ndarray], idx: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Covariances of designs ``idx`` by the robust path, with the verdicts of
+        :func:`regenopt.lyapunov.stability`: (X (n, n, K), stable, too stiff, spread)."""
+        n = self.n1 + self.n2
+        sub = [o[:, idx] for o in out]
+        K = len(idx)
+        verdicts = [lyapunov.stability(self._full_A(sub, k)) for k in range(K)]
+        stable = np.array([v.stable for v in verdicts], dtype=bool)
+        spread = np.array([v.spread for v in verdicts], dtype=float)
+        stiff = stable & (spread > lyapunov.SPREAD_LIMIT)
+        ok = stable & ~stiff
+        X = np.repeat(np.eye(n)[:, :, None], K, axis=2)
+        if not ok.any():
+            return X, stable, stiff, spread
+        if self._general:
+            channels, sources, intensity = self._noise_template
+            n_ch = self._n_channels
+            b1 = sub[self._mo["b1"]].reshape(n_ch, self.n1, K)
+            dl = sub[self._mo["delays"]]
+            q = sub[self._mo["q"]][0]
+            for k in np.flatnonzero(ok):
+                B = np.zeros((n, n_ch))
+                B[:self.n1] = b1[:, :, k].T
+                system = types.SimpleNamespace(
+                    A=self._full_A(sub, k), B=B, noise_columns=list(range(n_ch)),
+                    noise=NoiseInputs(channels=channels, sources=sources,
+                                      delays=tuple(float(x) for x in dl[:, k]),
+                                      intensity=intensity))
+                Q = lyapunov.noise_intensity(system)
+                X[:, :, k] = float(q[k]) * lyapunov.solve_unit(system.A, Q)
+        else:
+            Xo = self._covariance([o[:, ok] for o in sub], int(ok.sum()))
+            X[:, :, ok] = Xo
+        return X, stable, stiff, spread
+
+    def _covariance(self, out: list[np.ndarray], N: int) -> np.ndarray:
+        """State covariances X (n, n, N) block by block of stable designs (one noise input)."""
         n1, n2 = self.n1, self.n2
         A11 = np.zeros((n1, n1, N))
         A11[self._a11_at] = out[0]
@@ -783,22 +1391,18 @@ class BatchEvaluator:
         ne = len(self._pairs)
         op = (self._lyap @ out[0]).reshape(ne, ne, N)
         k_idx, l_idx = self._pairs[:, 0], self._pairs[:, 1]
-        rhs = np.empty((ne, 2, N))
+        rhs = np.empty((ne, 1, N))
         rhs[:, 0] = -q * B1[k_idx] * B1[l_idx]
-        rhs[:, 1] = -(k_idx == l_idx).astype(float)[:, None]
         sol = _solve(op, rhs)
         X11 = sol[self._number, 0]
-        stable = _positive_definite(sol[self._number, 1]) & np.all(np.isfinite(X11), axis=(0, 1))
-        X11[:, :, ~stable] = 0.0
         X = np.empty((n1 + n2, n1 + n2, N))
         X[:n1, :n1] = X11
         if not n2:
-            return X, stable
+            return X
         A21 = np.zeros((n2, n1, N))
         if self._a21_at is not None:
             A21[self._a21_at] = out[3]
         B2 = out[4]
-        A11[:, :, ~stable] = -np.eye(n1)[:, :, None]  # keeps the cross solves regular
         lam, V, Vinv, reps = self._lam, self._V, self._Vinv, self._reps
         # cross block: (λ_i I + A11) Y_iᵀ = S_iᵀ with S = -V⁻¹ (A21 X11 + q B2 B1ᵀ)
         R = np.einsum("ikN,kjN->ijN", A21, X11) + q * B2[:, None] * B1[None, :]
@@ -818,8 +1422,37 @@ class BatchEvaluator:
         X[n1:, :n1] = X21
         X[:n1, n1:] = np.transpose(X21, (1, 0, 2))
         X[n1:, n1:] = 0.5 * (X22 + np.transpose(X22, (1, 0, 2)))
-        stable &= np.all(np.isfinite(X), axis=(0, 1))
-        return X, stable
+        return X
+
+    def _delayed_vectors(self, out: list[np.ndarray], arrays: Mapping[str, np.ndarray]
+                         ) -> np.ndarray:
+        """The vehicle parts g1 = e^{A11 τ} b1 of the delayed vectors, (n1 · count, N)."""
+        n1 = self.n1
+        N = out[0].shape[1]
+        dl = out[self._mo["delays"]]
+        pairs = {(j, l) for j in range(dl.shape[0]) for l in range(dl.shape[0])}
+        for j, l in pairs:
+            diff = dl[l] - dl[j]
+            if (j, l) in self._delayed:
+                bad = ~(diff > 0.0) | ~np.isfinite(diff)
+            elif (l, j) in self._delayed:
+                continue
+            else:
+                bad = diff != 0.0
+            if bad.any():
+                k = int(np.flatnonzero(bad)[0])
+                desc = ", ".join(f"{name}={arrays[name][k]:g}" for name in self.varying)
+                raise ParameterError(
+                    f"design {k} ({desc}) gives input delays {dl[:, k].tolist()} s; the "
+                    "delays must keep their order and sign (speed, a and b > 0)")
+        A11 = np.zeros((n1, n1, N))
+        A11[self._a11_at] = out[0]
+        A11 = np.ascontiguousarray(np.transpose(A11, (2, 0, 1)))
+        b1 = out[self._mo["b1"]].reshape(self._n_channels, n1, N)
+        G = np.empty((n1 * len(self._delayed), N))
+        for t, (j, l) in enumerate(self._delayed):
+            G[t * n1:(t + 1) * n1] = _expm_times(A11, dl[l] - dl[j], b1[j].T, self._balance).T
+        return G
 
     def __call__(self, designs: Mapping[str, Any]) -> BatchResult:
         """Evaluate all indices for the designs.
@@ -844,42 +1477,76 @@ class BatchEvaluator:
         arrays = _design_arrays(designs, self.varying)
         N = next(iter(arrays.values())).size
         P = np.vstack([arrays[k] for k in self.varying])
+
+        def nonfinite(out: list[np.ndarray]) -> None:
+            finite = np.all(np.isfinite(np.vstack(out)), axis=0)
+            if not finite.all():
+                j = int(np.flatnonzero(~finite)[0])
+                desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
+                raise ParameterError(f"design {j} ({desc}) gives a non-finite model (a zero "
+                                     "mass, inductance or resistance?)")
+
         with np.errstate(all="ignore"):
-            outs = self._fast(P)
-        out = outs[:self._n_model]
-        finite = np.all(np.isfinite(np.vstack(out)), axis=0)
-        if not finite.all():
-            j = int(np.flatnonzero(~finite)[0])
-            desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
-            raise ParameterError(f"design {j} ({desc}) gives a non-finite model (a zero mass, "
-                                 "inductance or resistance?)")
+            if self._general:
+                out = self._model(P)
+                nonfinite(out)
+                if self._delayed:
+                    outs = self._fast(P, self._delayed_vectors(out, arrays))
+                else:
+                    outs = self._fast(P)
+                fast = outs[:-1]
+            else:
+                outs = self._fast(P)
+                out = outs[:self._n_model]
+                nonfinite(out)
+                fast = outs[self._n_model:-1]
         values = outs[-1]
+        too_stiff = np.zeros(N, dtype=bool)
+        spread = np.zeros(N)
         with np.errstate(all="ignore"):
-            stable, redo = self._check(out, outs[self._n_model:-1])
+            stable, certain, redo = self._check(out, fast)
+            redo |= ~certain
             if redo.any():
-                sub = [o[:, redo] for o in out]
-                X, stable_r = self._covariance(sub, int(redo.sum()))
-                X[:, :, ~stable_r] = np.eye(self.n1 + self.n2)[:, :, None]
-                values[:, redo] = self._indices(P[:, redo], X[self._x_at])[0]
-                stable[redo] = stable_r
-        values[:, ~stable] = np.inf
+                idx = np.flatnonzero(redo)
+                X, stable_r, stiff_r, spread_r = self._robust(out, idx)
+                values[:, idx] = self._indices(P[:, idx], X[self._x_at])[0]
+                stable[idx] = stable_r
+                too_stiff[idx] = stiff_r
+                spread[idx] = spread_r
+        values[:, ~stable | too_stiff] = np.inf
         if np.isnan(values).any():
             j = int(np.flatnonzero(np.isnan(values).any(axis=0))[0])
             bad = [k for k, v in zip(self.index_names, values[:, j]) if np.isnan(v)]
             raise ModelError(f"design {j} gives NaN for {', '.join(bad)} (e.g. zero mechanical "
                              "power makes the efficiency 0/0)")
+
+        def first(mask: np.ndarray) -> str:
+            j = int(np.flatnonzero(mask)[0])
+            return f"design {j}, " + ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
+
         if not stable.all():
-            j = int(np.flatnonzero(~stable)[0])
-            desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
             warnings.warn(
                 f"{int((~stable).sum())} of {N} designs are not asymptotically stable (first: "
-                f"design {j}, {desc}); their indices are inf", RuntimeWarning, stacklevel=2)
+                f"{first(~stable)}); their indices are inf", RuntimeWarning, stacklevel=2)
+        if too_stiff.any():
+            warnings.warn(
+                f"{int(too_stiff.sum())} of {N} designs are too stiff for double precision "
+                f"(eigenvalue ratio above {lyapunov.SPREAD_LIMIT:.0e}; first: "
+                f"{first(too_stiff)}): refused, their indices are inf (too_stiff)",
+                RuntimeWarning, stacklevel=2)
+        very = stable & ~too_stiff & (spread > lyapunov.SPREAD_WARN)
+        if very.any():
+            warnings.warn(
+                f"{int(very.sum())} of {N} designs are very stiff (eigenvalue ratio above "
+                f"{lyapunov.SPREAD_WARN:.0e}; first: {first(very)}): their indices may lose "
+                "digits", RuntimeWarning, stacklevel=2)
         return BatchResult(
             designs={k: _readonly(v) for k, v in arrays.items()},
             indices={k: _readonly(values[i]) for i, k in enumerate(self.index_names)},
             stable=_readonly(stable),
             structure=self.structure,
             fixed=dict(self.fixed),
+            too_stiff=_readonly(too_stiff),
         )
 
 
@@ -922,21 +1589,23 @@ def batch_evaluate(structure: ModelStructure, values: Mapping[str, float],
     return BatchEvaluator(structure, values, names)(designs)
 
 
-def batch_evaluate_objects(vehicle: QuarterCar, suspension: Suspension, road: Road,
+def batch_evaluate_objects(vehicle: Vehicle, suspension: Any, road: Road,
                            speed: float, designs: Mapping[str, Any], *,
                            weighting: str | None = "iso2631") -> BatchResult:
     """:func:`batch_evaluate` with the fixed values taken from parameter objects.
 
     Parameters
     ----------
-    vehicle : QuarterCar
-    suspension : ViscousDamper or Transducer
-        A transducer must have ``R_e`` set even if ``R_e`` varies.
+    vehicle : QuarterCar or HalfCar
+    suspension : ViscousDamper, Transducer, or a mapping corner -> element
+        One element for every corner, or (half car) ``{"front": ..., "rear": ...}``. A
+        transducer must have ``R_e`` set even if ``R_e`` varies.
     road : Road
     speed : float
         Vehicle speed [m/s].
     designs : mapping of str to array_like
-        One 1-D array of N values per varying parameter [SI units].
+        One 1-D array of N values per varying parameter [SI units], flat names
+        (``front.R_e``, ``rear.k2`` on the half car).
     weighting : {"iso2631", "zuo-nayfeh", None}
         Comfort weighting.
 
