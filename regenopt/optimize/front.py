@@ -129,8 +129,9 @@ class FrontPoint:
     design : dict
         Design variable -> value (``lead`` in m).
     indices : dict
-        Every index of :data:`regenopt.h2.INDEX_UNITS` of the design, from the numeric model
-        path (None where it does not apply).
+        Every index of the design under its flat name (:data:`regenopt.h2.INDEX_UNITS` for
+        the quarter car; ``front.…``, vehicle and ``driver.…`` indices for the half car), from
+        the numeric model path (None where it does not apply).
     objectives : dict
         Objective index -> value.
     constraints : dict
@@ -355,31 +356,33 @@ class Front:
         return self.points[int(np.argmin(d))]
 
     # ---- export ----------------------------------------------------------------------------
+    @property
+    def index_units(self) -> dict[str, str]:
+        """Unit of every index column, by flat name: the quarter car's :data:`INDEX_UNITS`,
+        or the problem's own (``front.stroke_rms_m``, ``handling_rms_worst`` ...)."""
+        if self.problem.get("vehicle", {}).get("model") == "half-car":
+            return dict(self.problem["index_units"])
+        return dict(INDEX_UNITS)
+
     def csv_header(self) -> list[str]:
-        return [*self.variable_names, *INDEX_UNITS, "status", "iterations", "label"]
+        return [*self.variable_names, *self.index_units, "status", "iterations", "label"]
 
     def csv_rows(self) -> list[list[Any]]:
         rows = []
+        names = list(self.index_units)
         for p in self.points:
-            idx = [p.indices.get(k) for k in INDEX_UNITS]
+            idx = [p.indices.get(k) for k in names]
             rows.append([*(p.design[k] for k in self.variable_names),
                          *("" if v is None else float(v) for v in idx),
                          p.status, p.iterations, p.label])
         return rows
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write one row per point: design variables [SI], every index, solver status."""
-        q = self.problem.get("road_intensity_q")
-        comments = [
-            f"regenopt Pareto front, problem {self.problem.get('name', '')!r}, method "
-            f"{self.method}",
-            f"road {self.problem['road']['label']} (convention "
-            f"{self.problem['road']['convention']}), q = {q!r} m^2/s, speed "
-            f"{self.problem['speed_m_s']!r} m/s, weighting {self.problem['weighting']}",
-            "units: " + ", ".join(f"{v['name']} [{v['unit']}]" for v in self.problem["variables"])
-            + "; indices as in INDEX_UNITS / regenopt evaluate --json",
-        ]
-        return write_csv(path, self.csv_header(), self.csv_rows(), comments=comments)
+        """Write one row per point: design variables [SI], every index under its flat name
+        (as ``regenopt evaluate --json``), solver status. A plain CSV (no comment lines, so
+        ``pandas.read_csv(path)`` reads it as is); the road, speed, units and provenance are
+        in :meth:`to_json`'s ``problem`` and ``units``."""
+        return write_csv(path, self.csv_header(), self.csv_rows())
 
     def as_dict(self) -> dict[str, Any]:
         """Everything: problem, points (with trade-off rates), failed points, statistics."""
@@ -389,7 +392,8 @@ class Front:
             problem=self.problem,
             road_convention=self.problem["road"]["convention"],
             road_intensity_q=self.problem["road_intensity_q"],
-            units={**{v["name"]: v["unit"] for v in self.problem["variables"]}, **INDEX_UNITS},
+            units={**{v["name"]: v["unit"] for v in self.problem["variables"]},
+                   **self.index_units},
             statistics=self.statistics,
             points=[p.as_dict() for p in self.points],
             failed_points=[f.as_dict() for f in self.failed],

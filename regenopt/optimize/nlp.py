@@ -38,12 +38,70 @@ from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 
+from .. import lyapunov
 from ..errors import ModelError, ParameterError
-from ..h2 import covariance, indices_from_covariance
+from ..h2 import indices_from_covariance
 from ..model import assemble
-from .problem import DesignProblem
+from ..vehicles import corner_name
+from .problem import DesignProblem, corner_maximum_of
 
-__all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS"]
+__all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS", "DELAY_NORM_MARGIN",
+           "delayed_pairs", "noise_rhs_casadi"]
+
+#: Safety factor on the largest ‖A_s τ‖₁ seen over the design box when choosing the squarings
+#: of the delay exponential (each factor 2 costs one more squaring).
+DELAY_NORM_MARGIN = 4.0
+
+
+def delayed_pairs(noise: Any) -> tuple[tuple[int, float], ...]:
+    """The (channel j, delay d > 0) pairs whose e^{A d} b_j the noise intensity needs.
+
+    Follows :func:`regenopt.lyapunov.noise_intensity`: for channels j, l with a nonzero
+    relative intensity and d = τ_l - τ_j > 0 the term is (e^{A d} b_j) b_lᵀ.
+    """
+    delays = [float(d) for d in noise.delays]
+    out: list[tuple[int, float]] = []
+    for j in range(len(noise.channels)):
+        for l in range(len(noise.channels)):
+            if noise.intensity[noise.sources[j]][noise.sources[l]] == 0.0:
+                continue
+            d = delays[l] - delays[j]
+            if d > 0 and (j, d) not in out:
+                out.append((j, d))
+    return tuple(out)
+
+
+def noise_rhs_casadi(B: Any, noise: Any, columns: Sequence[int],
+                     delayed: Mapping[tuple[int, float], Any]) -> Any:
+    """The unit-intensity Lyapunov right-hand side Q (CasADi) of
+    :func:`regenopt.lyapunov.noise_intensity`, with the delayed columns e^{A d} b_j given.
+
+    Parameters
+    ----------
+    B : casadi matrix
+        Input matrix (all inputs; ``columns`` picks the noise channels).
+    noise : NoiseInputs
+    columns : sequence of int
+        B's column of each noise channel.
+    delayed : mapping (j, d) -> casadi column
+        e^{A d} b_j for each pair of :func:`delayed_pairs`.
+    """
+    delays = [float(d) for d in noise.delays]
+    Q = None
+    for j, cj in enumerate(columns):
+        for l, cl in enumerate(columns):
+            weight = noise.intensity[noise.sources[j]][noise.sources[l]]
+            if weight == 0.0:
+                continue
+            d = delays[l] - delays[j]
+            bj, bl = B[:, cj], B[:, cl]
+            if d > 0:
+                bj = delayed[(j, d)]
+            elif d < 0:
+                bl = delayed[(l, -d)]
+            term = weight * (bj @ bl.T)
+            Q = term if Q is None else Q + term
+    return 0.5 * (Q + Q.T)
 
 #: IPOPT return statuses that count as a solved point.
 IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -115,7 +173,8 @@ class ScalarisedNLP:
     def __init__(self, problem: DesignProblem, *,
                  formulation: Literal["lyapunov", "solve"] = "lyapunov",
                  ipopt_options: Mapping[str, Any] | None = None,
-                 eliminate_filter: bool = False) -> None:
+                 eliminate_filter: bool = False,
+                 delay_margin: float = DELAY_NORM_MARGIN) -> None:
         import casadi as ca
 
         if formulation not in ("lyapunov", "solve"):
@@ -135,22 +194,47 @@ class ScalarisedNLP:
                                  for v in problem.variables])
         start_values = problem.design_values(problem.initial_design())
         start_system = assemble(structure, start_values, backend="numpy")
-        X0 = covariance(start_system)
+        X0 = lyapunov.covariance(start_system)
         self._scale = np.sqrt(np.maximum(np.diag(X0), 1e-300))
         n = X0.shape[0]
         self.n_states = n
         self.states = start_system.states
+        noise = start_system.noise
+        self._noise_cols = list(start_system.noise_columns)
+        self.delays = tuple(float(d) for d in noise.delays)
+        self._delay_pairs = delayed_pairs(noise)
+        self.delayed = bool(self._delay_pairs)
+        if eliminate_filter and (len(self._noise_cols) != 1 or self.delayed):
+            raise ParameterError("eliminate_filter needs a model with one undelayed noise "
+                                 "input (the quarter car)")
+
+        # ---- epigraph variables of corner maxima (handling_rms_worst) ----------------------
+        used = [o.index for o in problem.objectives] + [c.index for c in problem.constraints]
+        self.epigraph = tuple(dict.fromkeys(k for k in used if corner_maximum_of(k)))
+        ne = len(self.epigraph)
+        self.n_epigraph = ne
 
         # ---- variables -------------------------------------------------------------------
         SYM = ca.SX if formulation == "lyapunov" else ca.MX
         u = SYM.sym("u", nv)
         t = SYM.sym("t")
+        eps = SYM.sym("e", ne)
         design = {v.name: v.from_unit(u[k], exp=ca.exp) for k, v in enumerate(problem.variables)}
         system = assemble(structure, problem.design_values(design), backend="casadi")
         D = ca.diag(ca.DM(self._scale))
         Dinv = ca.diag(ca.DM(1.0 / self._scale))
         A_s = Dinv @ system.A @ D
-        B_s = Dinv @ system.B[:, 0]
+        B_full = Dinv @ system.B
+        # the delayed impulse responses e^{A_s d} b_j (scaled states) enter as symbols G of
+        # the core graph; outside it they are the Padé expm of A_s (see _delay_columns)
+        G = SYM.sym("G", n, len(self._delay_pairs))
+        delayed = {pair: G[:, k] for k, pair in enumerate(self._delay_pairs)}
+        if len(self._noise_cols) == 1 and not self.delayed:
+            B_s = Dinv @ system.B[:, self._noise_cols[0]]
+            Q_s = B_s @ B_s.T
+        else:
+            B_s = None
+            Q_s = noise_rhs_casadi(B_full, noise, self._noise_cols, delayed)
         pairs = [(i, j) for j in range(n) for i in range(j, n)]
         filt = (self._constant_block(system, n)
                 if formulation == "lyapunov" and eliminate_filter else [])
@@ -164,38 +248,97 @@ class ScalarisedNLP:
                 S[j, i] = S_entries[k]
             if filt:
                 self._fill_constant_block(S, A_s, B_s, system.q, filt)
-            residual = A_s @ S + S @ A_s.T + system.q * (B_s @ B_s.T)
+            residual = A_s @ S + S @ A_s.T + system.q * Q_s
             lyap_rows = ca.vertcat(*[residual[i, j] for i, j in free])
-            x = ca.vertcat(u, t, S_entries)
+            x = ca.vertcat(u, t, eps, S_entries)
             corr0 = X0 / np.outer(self._scale, self._scale)
             self._pairs = free
             self._S_start = np.array([corr0[i, j] for i, j in free])
         else:
             eye = ca.DM.eye(n)
             K = ca.kron(eye, A_s) + ca.kron(A_s, eye)
-            vec_s = ca.solve(K, -system.q * ca.vec(B_s @ B_s.T))
+            vec_s = ca.solve(K, -system.q * ca.vec(Q_s))
             S = ca.reshape(vec_s, n, n)
             S = 0.5 * (S + S.T)
             lyap_rows = SYM(0, 1)
-            x = ca.vertcat(u, t)
+            x = ca.vertcat(u, t, eps)
             self._S_start = np.zeros(0)
             self._pairs = []
         X = D @ S @ D
         indices = indices_from_covariance(system, X, backend="casadi")
         self.index_names = tuple(indices)
+        self._start_indices = indices_from_covariance(start_system, X0)
 
         # ---- parameters: utopia, range, weights, w_t, direction --------------------------
         p = SYM.sym("p", 3 * m + 1 + m)
         utopia, span, weights = p[0:m], p[m:2 * m], p[2 * m:3 * m]
         w_t, direction = p[3 * m], p[3 * m + 1:4 * m + 1]
+        # smooth form: a corner maximum is its epigraph variable e >= every corner's value
+        smooth = dict(indices)
+        epi_rows = []
+        corner_names = system.structure.topology.corners
+        for k, name in enumerate(self.epigraph):
+            smooth[name] = eps[k]
+            local = corner_maximum_of(name)
+            epi_rows += [eps[k] - indices[corner_name(c, local)] for c in corner_names]
+        epi_rows = ca.vertcat(*epi_rows) if epi_rows else SYM(0, 1)
         raw_obj = ca.vertcat(*[o.sign * indices[o.index] for o in problem.objectives])
-        scaled = (raw_obj - utopia) / span
+        smooth_obj = ca.vertcat(*[o.sign * smooth[o.index] for o in problem.objectives])
+        scaled = (smooth_obj - utopia) / span
         obj_rows = scaled - t * direction
-        con_rows = ca.vertcat(*[c.factor * indices[c.index] for c in problem.constraints]) \
+        con_rows = ca.vertcat(*[c.factor * smooth[c.index] for c in problem.constraints]) \
             if problem.constraints else SYM(0, 1)
         f = ca.dot(weights, scaled) + w_t * t
-        g = ca.vertcat(obj_rows, con_rows, lyap_rows)
+        g = ca.vertcat(obj_rows, con_rows, epi_rows, lyap_rows)
         self._n_lyap = lyap_rows.shape[0]
+        self._n_epi_rows = epi_rows.shape[0]
+        index_vec = ca.vertcat(*indices.values())
+
+        self.delay_squarings = 0
+        self._n_delay = 0
+        hess_lag = None
+        if self.delayed:
+            # The delayed impulse responses G = e^{A_s d} b_j are NLP variables (appended to
+            # x) with the equality rows G - E(u) = 0, E the Padé-6 scaling-and-squaring
+            # exponential (lyapunov.expm_casadi) in an MX graph of the 4-ish design variables.
+            # The model, the Lyapunov rows and the indices stay one SX graph; the Hessian of
+            # the Lagrangian is that SX graph's plus E's (a dense nv x nv block), assembled
+            # here so that E's second derivatives are taken over u only.
+            self.delay_squarings = self._choose_squarings(structure, delay_margin)
+            nk = n * len(self._delay_pairs)
+            self._n_delay = nk
+            x_sx = ca.vertcat(x, ca.vec(G))
+            core = ca.Function("regenopt_core", [x_sx, p], [f, g])
+            aux = ca.Function("regenopt_indices", [x_sx], [raw_obj, index_vec, lyap_rows])
+            model = ca.Function("regenopt_model", [u], [A_s, B_full])
+            n_core = g.shape[0]
+            sigma = SYM.sym("sigma")
+            lam_core = SYM.sym("lam_core", n_core)
+            H_core = ca.hessian(sigma * f + ca.dot(lam_core, g), x_sx)[0]
+            hess_core = ca.Function("regenopt_core_hess", [x_sx, p, sigma, lam_core], [H_core])
+            um = ca.MX.sym("u", nv)
+            A_m, B_m = model(um)
+            E_fun = ca.Function("delay_columns", [um], [ca.vec(self._delay_columns(A_m, B_m))])
+            mu = ca.MX.sym("mu", nk)
+            H_E = ca.hessian(-ca.dot(mu, E_fun(um)), um)[0]
+            hess_E = ca.Function("delay_hess", [um, mu], [H_E])
+
+            xm = ca.MX.sym("x", x_sx.shape[0])
+            pm = ca.MX.sym("p", p.shape[0])
+            f_m, g_m = core(xm, pm)
+            n_plain = x.shape[0]
+            g_m = ca.vertcat(g_m, xm[n_plain:] - E_fun(xm[:nv]))
+            raw_obj, index_vec, lyap_rows = aux(xm)
+            lf = ca.MX.sym("lam_f")
+            lg = ca.MX.sym("lam_g", n_core + nk)
+            sel = ca.vertcat(ca.DM.eye(nv), ca.DM(xm.shape[0] - nv, nv))
+            H = hess_core(xm, pm, lf, lg[:n_core]) + ca.mtimes(
+                [sel, hess_E(xm[:nv], lg[n_core:]), sel.T])
+            hess_lag = ca.Function("nlp_hess_l", [xm, pm, lf, lg], [ca.triu(H)],
+                                   ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+            self._G = ca.Function("delay_columns_at", [xm], [E_fun(xm[:nv])])
+            self._G_of_u = E_fun
+            x, p, f, g = xm, pm, f_m, g_m
 
         opts = {
             "print_time": False,
@@ -216,10 +359,12 @@ class ScalarisedNLP:
             opts[f"ipopt.{key}"] = value
         #: whether solves accept the neighbour's multipliers (IPOPT warm_start_init_point)
         self.warm_start_duals = opts["ipopt.warm_start_init_point"] == "yes"
+        if hess_lag is not None:
+            opts["hess_lag"] = hess_lag
         self._solver = ca.nlpsol("regenopt_front", "ipopt", {"x": x, "p": p, "f": f, "g": g},
                                  opts)
         self._raw_objectives = ca.Function("raw_objectives", [x], [raw_obj])
-        self._indices = ca.Function("indices", [x], [ca.vertcat(*indices.values())])
+        self._indices = ca.Function("indices", [x], [index_vec])
         self._residual = ca.Function("lyapunov_residual", [x], [lyap_rows])
         self.n_x = x.shape[0]
         self.n_g = g.shape[0]
@@ -227,6 +372,69 @@ class ScalarisedNLP:
                                   for c in problem.constraints])
         self._cons_ub = np.array([np.inf if c.upper is None else c.upper
                                   for c in problem.constraints])
+
+    # ---- the wheelbase delay ---------------------------------------------------------------
+    def _scaled_numeric(self, structure: Any, u: Sequence[float]) -> tuple[np.ndarray,
+                                                                            np.ndarray]:
+        """Scaled numeric A_s = D⁻¹ A D and B_s = D⁻¹ B at box position ``u``."""
+        values = self.problem.design_values(self.design_of(u))
+        system = assemble(structure, values, backend="numpy")
+        Dinv = 1.0 / self._scale
+        return (Dinv[:, None] * np.asarray(system.A) * self._scale[None, :],
+                Dinv[:, None] * np.asarray(system.B))
+
+    def _choose_squarings(self, structure: Any, margin: float) -> int:
+        """Squarings of the Padé-6 exponential: from the largest ‖A_s d‖₁ over the start
+        design and the corners of the design box (at most 64 of them), times ``margin``."""
+        import itertools
+
+        nv = self.n_variables
+        designs = [self.u_start, np.full(nv, 0.5)]
+        if nv <= 6:
+            designs += [np.array(c, float) for c in itertools.product((0.0, 1.0), repeat=nv)]
+        else:
+            designs += [np.zeros(nv), np.ones(nv)]
+        d_max = max(d for _, d in self._delay_pairs)
+        norm = 0.0
+        for uu in designs:
+            try:
+                A_s, _ = self._scaled_numeric(structure, uu)
+            except ModelError:
+                continue
+            norm = max(norm, float(np.linalg.norm(A_s * d_max, 1)))
+        self.delay_norm = norm
+        return lyapunov.squarings_for(margin * norm)
+
+    def _delay_columns(self, A_s: Any, B_s: Any) -> Any:
+        """The columns e^{A_s d} b_j of every delayed pair (CasADi, Padé 6, squarings as
+        chosen), as one n x k matrix."""
+        import casadi as ca
+
+        cols = []
+        cache: dict[float, Any] = {}
+        for j, d in self._delay_pairs:
+            if d not in cache:
+                cache[d] = lyapunov.expm_casadi(A_s * d, squarings=self.delay_squarings)
+            cols.append(ca.mtimes(cache[d], B_s[:, self._noise_cols[j]]))
+        return ca.horzcat(*cols)
+
+    def delay_error(self, x: np.ndarray) -> float:
+        """Largest relative error of the NLP's delayed impulse responses e^{A_s d} b_j
+        (Padé 6, scaling and squaring) against :func:`scipy.linalg.expm` at primal ``x``
+        (0 for a model without delays): max |g - g_exact| / max |g_exact| over the columns."""
+        import scipy.linalg
+
+        if not self.delayed:
+            return 0.0
+        A_s, B_s = self._scaled_numeric(self.problem.structure(), x[: self.n_variables])
+        G = np.array(self._G(x)).reshape(-1, order="F").reshape(
+            (self.n_states, len(self._delay_pairs)), order="F")
+        worst = 0.0
+        for k, (j, d) in enumerate(self._delay_pairs):
+            exact = scipy.linalg.expm(A_s * d) @ B_s[:, self._noise_cols[j]]
+            worst = max(worst, float(np.max(np.abs(G[:, k] - exact))
+                                     / max(np.max(np.abs(exact)), 1e-300)))
+        return worst
 
     # ---- block structure -------------------------------------------------------------------
     @staticmethod
@@ -275,28 +483,41 @@ class ScalarisedNLP:
                     S[j, i] = value
 
     # ---- helpers ---------------------------------------------------------------------------
+    def _epigraph_start(self, indices: Mapping[str, float]) -> list[float]:
+        return [float(indices[name]) for name in self.epigraph]
+
     def start_vector(self, u: Sequence[float] | None = None) -> np.ndarray:
-        """A primal start: box position ``u`` (default the start design), t = 0, and the
-        covariance of the start design."""
+        """A primal start: box position ``u`` (default the start design), t = 0, the
+        epigraph variables and the covariance of the start design."""
         uu = self.u_start if u is None else np.asarray(u, dtype=float)
+        e = self._epigraph_start(self._start_indices)
         if self.formulation == "lyapunov":
-            return np.concatenate([uu, [0.0], self._S_start])
-        return np.concatenate([uu, [0.0]])
+            return np.concatenate([uu, [0.0], e, self._S_start, self._delay_start(uu)])
+        return np.concatenate([uu, [0.0], e, self._delay_start(uu)])
 
     def covariance_start(self, u: Sequence[float]) -> np.ndarray:
-        """A primal start at box position ``u`` with that design's exact covariance."""
-        if self.formulation != "lyapunov":
-            return self.start_vector(u)
+        """A primal start at box position ``u`` with that design's exact covariance (and its
+        corner maxima as the epigraph variables)."""
         design = self.design_of(u)
         values = self.problem.design_values(design)
         system = assemble(self.problem.structure(), values, backend="numpy")
         try:
-            X = covariance(system)
+            X = lyapunov.covariance(system)
         except ModelError:
             return self.start_vector(u)
+        e = self._epigraph_start(indices_from_covariance(system, X)) if self.epigraph else []
+        gs = self._delay_start(u)
+        if self.formulation != "lyapunov":
+            return np.concatenate([np.asarray(u, dtype=float), [0.0], e, gs])
         corr = X / np.outer(self._scale, self._scale)
         s = np.array([corr[i, j] for i, j in self._pairs])
-        return np.concatenate([np.asarray(u, dtype=float), [0.0], s])
+        return np.concatenate([np.asarray(u, dtype=float), [0.0], e, s, gs])
+
+    def _delay_start(self, u: Sequence[float]) -> np.ndarray:
+        """The delay variables G at box position ``u`` (the NLP's own exponential)."""
+        if not self.delayed:
+            return np.zeros(0)
+        return np.array(self._G_of_u(np.asarray(u, dtype=float))).ravel()
 
     def design_of(self, u: Sequence[float]) -> dict[str, float]:
         """Physical design {variable: value [SI]} of box position ``u``, clipped to the
@@ -368,8 +589,10 @@ class ScalarisedNLP:
                                                                             float)
         hi = np.full(m, np.inf) if objective_upper is None else np.asarray(objective_upper,
                                                                            float)
-        lbg = np.concatenate([lo, self._cons_lb, np.zeros(self._n_lyap)])
-        ubg = np.concatenate([hi, self._cons_ub, np.zeros(self._n_lyap)])
+        lbg = np.concatenate([lo, self._cons_lb, np.zeros(self._n_epi_rows),
+                              np.zeros(self._n_lyap + self._n_delay)])
+        ubg = np.concatenate([hi, self._cons_ub, np.full(self._n_epi_rows, np.inf),
+                              np.zeros(self._n_lyap + self._n_delay)])
         nv = self.n_variables
         lbx = np.full(self.n_x, -np.inf)
         ubx = np.full(self.n_x, np.inf)
@@ -413,7 +636,7 @@ class ScalarisedNLP:
         H = H + H.T - np.diag(np.diag(H))
         J = np.array(ca.DM(jac(sol.x, sol.parameters)[1]))
         scale = max(1.0, float(np.max(np.abs(sol.lam_g), initial=0.0)))
-        n_open = self.n_objectives + self.n_constraints
+        n_open = self.n_objectives + self.n_constraints + self._n_epi_rows
         rows = [J[r] for r in range(J.shape[0])
                 if r >= n_open or abs(sol.lam_g[r]) > active_tol * scale]
         for k in range(self.n_x):

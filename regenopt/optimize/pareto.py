@@ -159,11 +159,9 @@ class _Driver:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
-                perf = evaluate(problem.vehicle_for(design), problem.suspension_for(design),
-                                problem.road, problem.speed, weighting=problem.weighting)
+                numeric = problem.evaluate_design(design)
         except ModelError as exc:
             return design, {}, math.inf, f"model_error: {exc}"
-        numeric = perf.indices()
         symbolic = self.nlp.indices(sol.x)
         names = [o.index for o in problem.objectives] + [c.index for c in problem.constraints]
         worst = 0.0

@@ -56,8 +56,11 @@ from typing import Any, Literal, Mapping
 
 from ..errors import ParameterError
 from ..h2 import ELECTRICAL_INDICES, INDEX_UNITS
+from ..indices import index_spec, specs
 from ..model import model_parameters, model_structure
 from ..params import (
+    Corner,
+    HalfCar,
     QuarterCar,
     Transducer,
     ViscousDamper,
@@ -105,7 +108,8 @@ class Variable:
     ----------
     name : str
         Parameter name, one of :data:`VARIABLE_UNITS` (``R_e`` [Ohm], ``lead`` [m], ``M``
-        [rad/m], ``k2`` [N/m], ``c_0`` [N s/m] ...).
+        [rad/m], ``k2`` [N/m], ``c_0`` [N s/m] ...); on a multi-corner vehicle with the
+        corner as prefix, as in the model's flat values (``front.R_e``, ``rear.k2``).
     lower, upper : float
         Bounds in the parameter's SI unit, ``lower < upper``.
     log : bool, optional
@@ -118,11 +122,12 @@ class Variable:
     log: bool = False
 
     def __post_init__(self) -> None:
-        if self.name not in VARIABLE_UNITS:
+        if not isinstance(self.name, str) or self.local not in VARIABLE_UNITS:
             raise ParameterError(
                 f"unknown design variable {self.name!r}; allowed: {', '.join(VARIABLE_UNITS)}"
+                " (on a half car with the axle as prefix: front.R_e, rear.k2)"
             )
-        unit = VARIABLE_UNITS[self.name]
+        unit = VARIABLE_UNITS[self.local]
         lo = check_number(f"{self.name} lower bound", self.lower, unit=unit)
         hi = check_number(f"{self.name} upper bound", self.upper, unit=unit)
         if not lo < hi:
@@ -130,7 +135,7 @@ class Variable:
                 f"design variable {self.name!r}: empty bounds, lower {lo!r} must be < "
                 f"upper {hi!r} [{unit}]"
             )
-        positive = self.log or self.name in ("lead", "M", "k2", "J", "L")
+        positive = self.log or self.local in ("lead", "M", "k2", "J", "L")
         if positive and not lo > 0:
             why = "log scaling" if self.log else "the model"
             raise ParameterError(
@@ -149,9 +154,19 @@ class Variable:
         object.__setattr__(self, "log", bool(self.log))
 
     @property
+    def local(self) -> str:
+        """The parameter name without the corner prefix (``front.R_e`` -> ``R_e``)."""
+        return str(self.name).rsplit(".", 1)[-1]
+
+    @property
+    def corner(self) -> str:
+        """The corner prefix (``front``), ``""`` for an unprefixed (quarter-car) name."""
+        return str(self.name).rsplit(".", 1)[0] if "." in str(self.name) else ""
+
+    @property
     def unit(self) -> str:
         """SI unit of the variable."""
-        return VARIABLE_UNITS[self.name]
+        return VARIABLE_UNITS[self.local]
 
     def to_unit(self, value: float) -> float:
         """Position of ``value`` in the box, 0 at ``lower`` and 1 at ``upper`` (log or linear)."""
@@ -195,12 +210,12 @@ class Objective:
         if self.reference is not None:
             object.__setattr__(self, "reference", check_number(
                 f"objective {self.index!r} reference", self.reference,
-                unit=INDEX_UNITS[self.index]))
+                unit=index_spec(self.index).unit))
 
     @property
     def unit(self) -> str:
         """Unit of the index."""
-        return INDEX_UNITS[self.index]
+        return index_spec(self.index).unit
 
     @property
     def sign(self) -> float:
@@ -229,7 +244,7 @@ class Constraint:
 
     def __post_init__(self) -> None:
         _check_index(self.index, "constraint")
-        unit = INDEX_UNITS[self.index]
+        unit = index_spec(self.index).unit
         factor = check_number(f"constraint {self.index!r} factor", self.factor, unit="-")
         if factor == 0.0:
             raise ParameterError(f"constraint {self.index!r}: factor must be nonzero; got 0.0")
@@ -260,10 +275,60 @@ class Constraint:
 
 
 def _check_index(index: str, what: str) -> None:
-    if index not in INDEX_UNITS:
+    """A quarter-car index (:data:`INDEX_UNITS`) or any flat name of the registry
+    (``front.stroke_rms_m``, ``driver.comfort_weighted_rms_m_s2``, ``handling_rms_worst``);
+    whether it exists on the problem's vehicle is checked by :class:`DesignProblem`."""
+    if isinstance(index, str) and index in INDEX_UNITS:
+        return
+    try:
+        if not isinstance(index, str):
+            raise ParameterError("not a name")
+        index_spec(index)
+    except ParameterError:
         raise ParameterError(
-            f"{what} index {index!r} is unknown; allowed: {', '.join(INDEX_UNITS)}"
-        )
+            f"{what} index {index!r} is unknown; allowed: {', '.join(INDEX_UNITS)} (on a "
+            "half car also the vehicle indices, e.g. handling_rms_worst, and prefixed ones, "
+            "e.g. front.stroke_rms_m, driver.comfort_weighted_rms_m_s2)"
+        ) from None
+
+
+def available_indices(vehicle: Any, suspension: Any) -> tuple[str, ...]:
+    """The flat index names a problem on ``vehicle`` with ``suspension`` can use.
+
+    Quarter car: the corner indices (:data:`INDEX_UNITS`, electrical ones only with a
+    transducer). Half car: per corner ``front.<index>`` (without ``comfort_weighted_rms_m_s2``,
+    which the half car reports at the CG and at the points), the vehicle indices and per named
+    point ``driver.<index>``; all from the registry.
+    """
+    if isinstance(vehicle, QuarterCar):
+        electrical = isinstance(suspension, Transducer)
+        return tuple(s.name for s in specs("corner") if electrical or not s.electrical)
+    out: list[str] = []
+    any_electrical = False
+    for corner in HalfCar.corner_names:
+        element = suspension[corner] if isinstance(suspension, Mapping) else suspension
+        electrical = isinstance(element, Transducer)
+        any_electrical |= electrical
+        out += [f"{corner}.{s.name}" for s in specs("corner")
+                if (electrical or not s.electrical) and s.name != "comfort_weighted_rms_m_s2"]
+    out += [s.name for s in specs("vehicle") if any_electrical or not s.electrical]
+    for point, _ in vehicle.points:
+        out += [f"{point}.{s.name}" for s in specs("point")]
+    return tuple(out)
+
+
+def corner_maximum_of(index: str) -> str | None:
+    """The corner index of which ``index`` is the maximum over the corners
+    (``handling_rms_worst`` -> ``handling_rms``), read from the registry's formula; else None.
+
+    The NLP replaces such a maximum by an epigraph variable (smooth), which is valid only when
+    the index is minimised or bounded above.
+    """
+    spec = index_spec(index)
+    prefix = "max over the corners of "
+    if spec.scope == "vehicle" and spec.formula.startswith(prefix):
+        return spec.formula[len(prefix):].split()[0]
+    return None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -272,16 +337,20 @@ class DesignProblem:
 
     Parameters
     ----------
-    vehicle : QuarterCar
-    suspension : Transducer or ViscousDamper
+    vehicle : QuarterCar or HalfCar
+    suspension : Transducer or ViscousDamper, or a mapping corner -> element
         Base design; the design variables replace some of its parameters (a transducer's
-        ``R_e`` may be unset when ``R_e`` is a variable).
+        ``R_e`` may be unset when ``R_e`` is a variable). A half car takes one element for
+        both axles or ``{"front": ..., "rear": ...}``.
     road : Road
     speed : float
         Vehicle speed [m/s].
     variables : tuple of Variable
+        Unprefixed names on the quarter car (``R_e``), per axle on the half car
+        (``front.R_e``, ``rear.k2``), as in :func:`regenopt.model.model_parameters`.
     objectives : tuple of Objective
-        Two or three objectives (one is allowed for single-objective use).
+        Two or three objectives (one is allowed for single-objective use); flat index names
+        (``driver.comfort_weighted_rms_m_s2``, ``handling_rms_worst``, ``front.stroke_rms_m``).
     constraints : tuple of Constraint, optional
     weighting : {"iso2631", "zuo-nayfeh"}, optional
         Comfort weighting of the model (default ``"iso2631"``).
@@ -294,8 +363,8 @@ class DesignProblem:
         or a base design that cannot be completed.
     """
 
-    vehicle: QuarterCar
-    suspension: Transducer | ViscousDamper
+    vehicle: QuarterCar | HalfCar
+    suspension: Any
     road: Road
     speed: float
     variables: tuple[Variable, ...]
@@ -315,9 +384,24 @@ class DesignProblem:
             raise ParameterError(
                 f"weighting must be one of {', '.join(WEIGHTINGS)}; got {self.weighting!r}"
             )
-        if not isinstance(self.suspension, (Transducer, ViscousDamper)):
-            raise ParameterError("suspension must be a Transducer or a ViscousDamper; got "
-                                 f"{type(self.suspension).__name__}")
+        if not isinstance(self.vehicle, (QuarterCar, HalfCar)):
+            raise ParameterError("vehicle must be a QuarterCar or a HalfCar; got "
+                                 f"{type(self.vehicle).__name__}")
+        if isinstance(self.suspension, Mapping):
+            if self.is_quarter_car:
+                raise ParameterError("a suspension per corner (front, rear) needs a half car; "
+                                     "this is a quarter car: give one suspension")
+            keys = sorted(self.suspension)
+            if keys != sorted(HalfCar.corner_names):
+                raise ParameterError(f"suspension per corner: give exactly the corners "
+                                     f"{', '.join(HalfCar.corner_names)}; got {', '.join(keys)}")
+            object.__setattr__(self, "suspension", dict(self.suspension))
+        for corner in self.corners:
+            element = self.suspension_of(corner)
+            if not isinstance(element, (Transducer, ViscousDamper)):
+                where = f" at corner {corner!r}" if corner else ""
+                raise ParameterError(f"suspension{where} must be a Transducer or a "
+                                     f"ViscousDamper; got {type(element).__name__}")
         if not self.variables:
             raise ParameterError("a design problem needs at least one design variable")
         if not 1 <= len(self.objectives) <= 3:
@@ -328,39 +412,91 @@ class DesignProblem:
         for n in names:
             if names.count(n) > 1:
                 raise ParameterError(f"design variable {n!r} is given more than once")
-        if "lead" in names and "M" in names:
-            raise ParameterError("design variables 'lead' and 'M' exclude each other "
-                                 "(M = 2 pi/lead); give one")
-        is_transducer = isinstance(self.suspension, Transducer)
         for v in self.variables:
-            if v.name in _TRANSDUCER_ONLY and not is_transducer:
-                raise ParameterError(
-                    f"design variable {v.name!r} needs a transducer; the suspension is a "
-                    "passive damper")
-            if v.name == "c" and is_transducer:
-                raise ParameterError("design variable 'c' is the passive damper's coefficient;"
-                                     " with a transducer use 'c_0'")
-        if is_transducer and self.suspension.L == 0 and "L" in names:
-            raise ParameterError("design variable 'L' needs a base transducer with L > 0")
-        if is_transducer and self.suspension.J == 0 and "J" in names:
-            raise ParameterError("design variable 'J' needs a base transducer with J > 0")
-        if is_transducer and self.suspension.R_e is None and "R_e" not in names:
-            raise ParameterError("the transducer's load resistance R_e is not set and R_e is "
-                                 "not a design variable")
+            if v.corner not in self.corners:
+                allowed = ", ".join(f"{c}.{v.local}" for c in self.corners if c) or v.local
+                what = "a quarter car has no corner prefix" if self.is_quarter_car else \
+                    f"the half car's corners are {', '.join(self.corners)}"
+                raise ParameterError(f"design variable {v.name!r}: {what}; allowed: {allowed}")
+        for corner in self.corners:
+            self._check_corner_variables(corner)
         indices = [o.index for o in self.objectives]
         for i in indices:
             if indices.count(i) > 1:
                 raise ParameterError(f"objective {i!r} is given more than once")
-        for item in (*self.objectives, *self.constraints):
-            if not is_transducer and item.index in ELECTRICAL_INDICES:
+        available = available_indices(self.vehicle, self.suspension)
+        for kind, item in [("objective", o) for o in self.objectives] + [
+                ("constraint", c) for c in self.constraints]:
+            if self.is_quarter_car:
+                if not isinstance(self.suspension, Transducer) and \
+                        item.index in ELECTRICAL_INDICES:
+                    raise ParameterError(
+                        f"index {item.index!r} needs a transducer; the suspension is a "
+                        "passive damper")
+                if item.index not in available:
+                    raise ParameterError(
+                        f"{kind} index {item.index!r} is not an index of a quarter car; "
+                        f"allowed: {', '.join(available)}")
+            elif item.index not in available:
                 raise ParameterError(
-                    f"index {item.index!r} needs a transducer; the suspension is a passive "
-                    "damper")
+                    f"{kind} index {item.index!r} is not an index of this half car; allowed: "
+                    f"{', '.join(available)}")
+            if corner_maximum_of(item.index) is not None:
+                bad = (kind == "objective" and item.sense == "max") or (
+                    kind == "constraint" and item.lower is not None) or (
+                    kind == "constraint" and item.factor < 0)
+                if bad:
+                    raise ParameterError(
+                        f"{kind} index {item.index!r} is a maximum over the corners: it can "
+                        "only be minimised or bounded above (positive factor, 'upper')")
         if any(o.reference is not None for o in self.objectives) and not all(
                 o.reference is not None for o in self.objectives):
             raise ParameterError("give a hypervolume 'reference' for every objective or none")
 
+    def _check_corner_variables(self, corner: str) -> None:
+        susp = self.suspension_of(corner)
+        prefix = f"{corner}." if corner else ""
+        local = [v.local for v in self.variables if v.corner == corner]
+        if "lead" in local and "M" in local:
+            raise ParameterError(f"design variables '{prefix}lead' and '{prefix}M' exclude each "
+                                 "other (M = 2 pi/lead); give one")
+        is_transducer = isinstance(susp, Transducer)
+        where = f" at corner {corner!r}" if corner else ""
+        for name in local:
+            if name in _TRANSDUCER_ONLY and not is_transducer:
+                raise ParameterError(
+                    f"design variable {prefix + name!r} needs a transducer; the suspension"
+                    f"{where} is a passive damper")
+            if name == "c" and is_transducer:
+                raise ParameterError(f"design variable {prefix + 'c'!r} is the passive "
+                                     f"damper's coefficient; with a transducer use "
+                                     f"{prefix + 'c_0'!r}")
+        if is_transducer and susp.L == 0 and "L" in local:
+            raise ParameterError(f"design variable {prefix + 'L'!r} needs a base transducer "
+                                 "with L > 0")
+        if is_transducer and susp.J == 0 and "J" in local:
+            raise ParameterError(f"design variable {prefix + 'J'!r} needs a base transducer "
+                                 "with J > 0")
+        if is_transducer and susp.R_e is None and "R_e" not in local:
+            raise ParameterError(f"the transducer's load resistance R_e{where} is not set and "
+                                 f"{prefix}R_e is not a design variable")
+
     # ---- derived quantities --------------------------------------------------------------
+    @property
+    def is_quarter_car(self) -> bool:
+        return isinstance(self.vehicle, QuarterCar)
+
+    @property
+    def corners(self) -> tuple[str, ...]:
+        """Corner names: ``("",)`` for the quarter car, ``("front", "rear")`` for the half car."""
+        return ("",) if self.is_quarter_car else tuple(HalfCar.corner_names)
+
+    def suspension_of(self, corner: str) -> Any:
+        """The base element of ``corner``."""
+        if isinstance(self.suspension, Mapping):
+            return self.suspension[corner]
+        return self.suspension
+
     @property
     def variable_names(self) -> tuple[str, ...]:
         return tuple(v.name for v in self.variables)
@@ -376,20 +512,41 @@ class DesignProblem:
             return None
         return tuple(float(o.reference) for o in self.objectives)  # type: ignore[arg-type]
 
+    def _completed_suspension(self, load: Mapping[str, float]) -> Any:
+        """The base suspension with an unset R_e replaced by ``load[corner]``."""
+        out = {}
+        for corner in self.corners:
+            susp = self.suspension_of(corner)
+            if isinstance(susp, Transducer) and susp.R_e is None:
+                susp = susp.with_load(load[corner])
+            out[corner] = susp
+        if self.is_quarter_car:
+            return out[""]
+        if not isinstance(self.suspension, Mapping) and out["front"] == out["rear"]:
+            return out["front"]
+        return out
+
+    def _variable(self, name: str) -> Variable:
+        return self.variables[self.variable_names.index(name)]
+
     def base_values(self) -> dict[str, float]:
         """Model parameter values of the base design (R_e at its box middle when unset)."""
-        susp = self.suspension
-        if isinstance(susp, Transducer) and susp.R_e is None:
-            var = self.variables[self.variable_names.index("R_e")]
-            susp = susp.with_load(var.from_unit(0.5))
+        load = {}
+        for corner in self.corners:
+            name = f"{corner}.R_e" if corner else "R_e"
+            if name in self.variable_names:
+                load[corner] = self._variable(name).from_unit(0.5)
+        susp = self._completed_suspension(load)
         return model_parameters(self.vehicle, susp, self.road, self.speed)
 
     def structure(self) -> Any:
         """The :class:`regenopt.model.ModelStructure` of this problem."""
-        susp = self.suspension
-        if isinstance(susp, Transducer) and susp.R_e is None:
-            susp = susp.with_load(1.0)
+        susp = self._completed_suspension({c: 1.0 for c in self.corners})
         return model_structure(self.vehicle, susp, self.road, self.weighting)
+
+    @staticmethod
+    def _lead_name(name: str) -> str:
+        return name[: -len("lead")] + "M"
 
     def initial_design(self) -> dict[str, float]:
         """Start design: the base value of each variable when inside its bounds, else the
@@ -397,7 +554,8 @@ class DesignProblem:
         values = self.base_values()
         out = {}
         for v in self.variables:
-            base = 2.0 * math.pi / values["M"] if v.name == "lead" else values.get(v.name)
+            base = (2.0 * math.pi / values[self._lead_name(v.name)] if v.local == "lead"
+                    else values.get(v.name))
             if base is None or not v.lower <= base <= v.upper:
                 base = v.from_unit(0.5)
             out[v.name] = float(base)
@@ -407,41 +565,80 @@ class DesignProblem:
         """The model's parameter dictionary with ``design`` substituted (floats or symbols)."""
         values: dict[str, Any] = dict(self.base_values())
         for name, value in design.items():
-            if name == "lead":
-                values["M"] = 2.0 * math.pi / value
+            if name.rsplit(".", 1)[-1] == "lead":
+                values[self._lead_name(name)] = 2.0 * math.pi / value
             else:
                 values[name] = value
         return values
 
-    def suspension_for(self, design: Mapping[str, float]) -> Transducer | ViscousDamper:
-        """The numeric suspension object of ``design`` (for :func:`regenopt.evaluate`)."""
-        changes = {}
-        for name, value in design.items():
-            if name == "lead":
-                changes["M"] = 2.0 * math.pi / float(value)
-            elif name != "k2":
-                changes[name] = float(value)
-        return replace(self.suspension, **changes)
+    def suspension_for(self, design: Mapping[str, float]) -> Any:
+        """The numeric suspension of ``design`` (for :func:`regenopt.evaluate`): one element
+        on the quarter car, ``{"front": ..., "rear": ...}`` on the half car."""
+        out = {}
+        for corner in self.corners:
+            changes = {}
+            for name, value in design.items():
+                var = self._variable(name)
+                if var.corner != corner or var.local == "k2":
+                    continue
+                if var.local == "lead":
+                    changes["M"] = 2.0 * math.pi / float(value)
+                else:
+                    changes[var.local] = float(value)
+            out[corner] = replace(self.suspension_of(corner), **changes)
+        return out[""] if self.is_quarter_car else out
 
-    def vehicle_for(self, design: Mapping[str, float]) -> QuarterCar:
+    def vehicle_for(self, design: Mapping[str, float]) -> QuarterCar | HalfCar:
         """The numeric vehicle of ``design`` (k2 replaced when it is a variable)."""
-        if "k2" in design:
-            return replace(self.vehicle, k2=float(design["k2"]))
-        return self.vehicle
+        if self.is_quarter_car:
+            if "k2" in design:
+                return replace(self.vehicle, k2=float(design["k2"]))
+            return self.vehicle
+        vehicle = self.vehicle
+        for corner in self.corners:
+            name = f"{corner}.k2"
+            if name in design:
+                vehicle = replace(vehicle, **{corner: replace(vehicle.corner(corner),
+                                                              k2=float(design[name]))})
+        return vehicle
+
+    def evaluate_design(self, design: Mapping[str, float]) -> dict[str, float | None]:
+        """Every index of ``design`` through the numeric path (:func:`regenopt.h2.evaluate`),
+        under the flat names (``front.stroke_rms_m``; the quarter car's unprefixed keys)."""
+        from ..h2 import evaluate
+
+        perf = evaluate(self.vehicle_for(design), self.suspension_for(design), self.road,
+                        self.speed, weighting=self.weighting)
+        return perf.indices() if self.is_quarter_car else perf.flat()
+
+    def index_units(self) -> dict[str, str]:
+        """Unit of every index this problem's vehicle reports, by flat name (registry)."""
+        return {k: index_spec(k).unit for k in available_indices(self.vehicle,
+                                                                 self.suspension)}
 
     def describe(self) -> dict[str, Any]:
         """Plain description for result files (JSON-ready)."""
-        susp = self.suspension
-        if isinstance(susp, Transducer):
-            suspension = {"type": "transducer", **asdict(susp), "lead": susp.lead,
-                          "inertance": susp.inertance}
+        def element(susp: Any) -> dict[str, Any]:
+            if isinstance(susp, Transducer):
+                return {"type": "transducer", **asdict(susp), "lead": susp.lead,
+                        "inertance": susp.inertance}
+            return {"type": "viscous_damper", **asdict(susp)}
+
+        if self.is_quarter_car:
+            suspension: Any = element(self.suspension)
+            vehicle: dict[str, Any] = {
+                "name": self.vehicle.name, "m1": self.vehicle.m1, "m2": self.vehicle.m2,
+                "k1": self.vehicle.k1, "k2": self.vehicle.k2, "c1": self.vehicle.c1}
         else:
-            suspension = {"type": "viscous_damper", **asdict(susp)}
+            suspension = {c: element(self.suspension_of(c)) for c in self.corners}
+            car = self.vehicle
+            vehicle = {"name": car.name, "model": "half-car", "m_body": car.m_body,
+                       "I_pitch": car.I_pitch, "a": car.a, "b": car.b,
+                       **{c: asdict(car.corner(c)) for c in self.corners},
+                       "points": {k: x for k, x in car.points}}
         return {
             "name": self.name,
-            "vehicle": {"name": self.vehicle.name, "m1": self.vehicle.m1,
-                        "m2": self.vehicle.m2, "k1": self.vehicle.k1,
-                        "k2": self.vehicle.k2, "c1": self.vehicle.c1},
+            "vehicle": vehicle,
             "suspension": suspension,
             "road": self.road.describe(),
             "road_intensity_q": self.road.intensity(self.speed),
@@ -452,9 +649,10 @@ class DesignProblem:
             "objectives": [{"index": o.index, "sense": o.sense, "unit": o.unit,
                             "reference": o.reference} for o in self.objectives],
             "constraints": [{"index": c.index, "factor": c.factor, "lower": c.lower,
-                             "upper": c.upper, "unit": INDEX_UNITS[c.index],
+                             "upper": c.upper, "unit": index_spec(c.index).unit,
                              "text": c.describe()} for c in self.constraints],
             "hypervolume_reference": self.hypervolume_reference,
+            "index_units": self.index_units(),
         }
 
 
@@ -482,13 +680,42 @@ def _zuo2013_regen() -> DesignProblem:
     )
 
 
+def _zuo2013_half_regen() -> DesignProblem:
+    return DesignProblem(
+        name="zuo2013-half-regen",
+        vehicle=get_vehicle("zuo2013-half-car"),
+        suspension=get_transducer("ref-ballscrew"),
+        road=Road.iso8608_class("C"),
+        speed=mph(60.0),
+        weighting="iso2631",
+        variables=tuple(
+            Variable(name=f"{corner}.{name}", lower=lo, upper=hi, log=log)
+            for corner in ("front", "rear")
+            for name, lo, hi, log in (("R_e", 0.1, 100.0, True), ("k2", 10e3, 40e3, False))),
+        objectives=(
+            Objective(index="driver.comfort_weighted_rms_m_s2", sense="min", reference=2.0),
+            Objective(index="handling_rms_worst", sense="min", reference=0.5),
+            Objective(index="power_electrical_W", sense="max", reference=0.0),
+        ),
+        constraints=tuple(Constraint(index=f"{corner}.stroke_rms_m", factor=3.0, upper=0.08)
+                          for corner in ("front", "rear")),
+    )
+
+
 #: Problem presets by name. ``zuo2013-regen``: the reference problem of issue 4 — the seed's
 #: mid-size car on an ISO 8608 class C road (geometric mean) at 60 mph with the
 #: ``ref-ballscrew`` transducer; variables R_e in [0.1, 100] Ohm (log), lead in [5, 20] mm,
 #: k2 in [10, 40] kN/m; minimise the ISO 2631-1 Wk weighted RMS body acceleration and the RMS
 #: dynamic/static tyre load, maximise the electrical power at the load; 3 stroke_rms <= 0.08 m;
 #: hypervolume reference (2.0 m/s^2, 0.5, 0 W).
-PROBLEM_PRESETS: dict[str, Any] = {"zuo2013-regen": _zuo2013_regen}
+#: ``zuo2013-half-regen``: the half car ``zuo2013-half-car`` on the same road at the same
+#: speed (the rear wheel sees the front road (a + b)/V later, exactly) with ``ref-ballscrew``
+#: transducers at both axles; variables front/rear R_e in [0.1, 100] Ohm (log) and front/rear
+#: k2 in [10, 40] kN/m; minimise the Wk-weighted RMS acceleration at the driver's seat and the
+#: worst axle's RMS dynamic/static tyre load, maximise the total electrical power; 3
+#: stroke_rms <= 0.08 m at each axle; hypervolume reference (2.0 m/s^2, 0.5, 0 W).
+PROBLEM_PRESETS: dict[str, Any] = {"zuo2013-regen": _zuo2013_regen,
+                                   "zuo2013-half-regen": _zuo2013_half_regen}
 
 
 def get_problem(name_or_path: str | Path) -> DesignProblem:
@@ -503,8 +730,44 @@ def get_problem(name_or_path: str | Path) -> DesignProblem:
     return PROBLEM_PRESETS[text]()
 
 
-_PROBLEM_KEYS = ("name", "vehicle", "transducer", "damping", "road_class", "gd", "zuo2013_gr",
-                 "road_cutoff", "speed", "speed_mph", "speed_kmh", "weighting")
+_PROBLEM_KEYS = ("name", "vehicle", "transducer", "damping", "front", "rear", "road_class",
+                 "gd", "zuo2013_gr", "road_cutoff", "speed", "speed_mph", "speed_kmh",
+                 "weighting")
+
+
+def _suspension_from(table: Mapping[str, Any], where: str) -> Any:
+    """The element of a table with exactly one of ``transducer`` / ``damping``."""
+    kind = _one_of(table, ("transducer", "damping"), "the suspension", where)
+    if kind == "damping":
+        return ViscousDamper(c=table["damping"])
+    spec = table["transducer"]
+    if isinstance(spec, dict):
+        spec = dict(spec)
+        lead = spec.pop("lead", None)
+        return (Transducer.from_lead(lead=lead, **spec) if lead is not None
+                else Transducer(**spec))
+    return get_transducer(spec)
+
+
+def _vehicle_from(spec: Any, where: str) -> Any:
+    """A vehicle from a preset name, a file, or an inline table (``model = "half-car"``
+    with ``front`` and ``rear`` sub-tables)."""
+    if not isinstance(spec, dict):
+        return get_vehicle(spec)
+    spec = dict(spec)
+    model = spec.pop("model", "quarter-car")
+    if model == "quarter-car":
+        return QuarterCar(**spec)
+    if model != "half-car":
+        raise ParameterError(f"{where}: vehicle model must be 'quarter-car' or 'half-car'; "
+                             f"got {model!r}")
+    for corner in HalfCar.corner_names:
+        if not isinstance(spec.get(corner), dict):
+            raise ParameterError(f"{where}: a half-car vehicle table needs a "
+                                 f"[problem.vehicle.{corner}] table with m1, k1, k2; got "
+                                 f"{spec.get(corner)!r}")
+        spec[corner] = Corner(**spec[corner])
+    return HalfCar(**spec)
 
 
 def _one_of(table: Mapping[str, Any], keys: tuple[str, ...], what: str, where: str) -> str:
@@ -575,21 +838,32 @@ def load_problem(path: str | Path) -> DesignProblem:
             raise ParameterError(f"{where}: unknown key {key!r} in [problem]; allowed: "
                                  f"{', '.join(_PROBLEM_KEYS)}")
     try:
-        vehicle_spec = head.get("vehicle", "zuo2013-midsize")
-        vehicle = (QuarterCar(**vehicle_spec) if isinstance(vehicle_spec, dict)
-                   else get_vehicle(vehicle_spec))
-        kind = _one_of(head, ("transducer", "damping"), "the suspension", where)
-        if kind == "transducer":
-            spec = head["transducer"]
-            if isinstance(spec, dict):
-                spec = dict(spec)
-                lead = spec.pop("lead", None)
-                suspension: Any = (Transducer.from_lead(lead=lead, **spec) if lead is not None
-                                   else Transducer(**spec))
-            else:
-                suspension = get_transducer(spec)
+        vehicle = _vehicle_from(head.get("vehicle", "zuo2013-midsize"), where)
+        per_corner = [k for k in HalfCar.corner_names if k in head]
+        if per_corner:
+            if isinstance(vehicle, QuarterCar):
+                raise ParameterError(f"key {per_corner[0]!r} in [problem] (a suspension per "
+                                     "axle) needs a half car; this vehicle is a quarter car: "
+                                     "give transducer = ... or damping = ...")
+            shared = [k for k in ("transducer", "damping") if k in head]
+            if shared or len(per_corner) != len(HalfCar.corner_names):
+                raise ParameterError(
+                    "give the suspension either for all axles (transducer or damping in "
+                    "[problem]) or per axle in both [problem.front] and [problem.rear]; got "
+                    f"{', '.join(shared + per_corner)}")
+            suspension: Any = {}
+            for corner in HalfCar.corner_names:
+                table = head[corner]
+                if not isinstance(table, dict):
+                    raise ParameterError(f"[problem.{corner}] must be a table with "
+                                         f"transducer or damping; got {table!r}")
+                for k in table:
+                    if k not in ("transducer", "damping"):
+                        raise ParameterError(f"unknown key {k!r} in [problem.{corner}]; "
+                                             "allowed: transducer, damping")
+                suspension[corner] = _suspension_from(table, f"[problem.{corner}]")
         else:
-            suspension = ViscousDamper(c=head["damping"])
+            suspension = _suspension_from(head, where)
         cutoff = head.get("road_cutoff", 0.0)
         rk = _one_of(head, ("road_class", "gd", "zuo2013_gr"), "the road", where)
         road = {"road_class": lambda v: Road.iso8608_class(v, cutoff=cutoff),
