@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..h2 import INDEX_UNITS
+from ..indices import label_of, unit_of
 from ..io import save_figure
 from ..plotting import label_axis, new_figure
 from .front import Front, FrontPoint
@@ -56,7 +57,11 @@ _VARIABLE_DISPLAY = {"lead": ("ball-screw lead", "mm", 1e3), "k2": ("spring rate
 
 
 def _label(index: str) -> tuple[str, str]:
-    return INDEX_LABELS.get(index, index), INDEX_UNITS[index]
+    """Axis label and unit of a flat index name (quarter-car labels above; others, e.g.
+    ``front.stroke_rms_m`` or ``handling_rms_worst``, from the index registry)."""
+    if index in INDEX_LABELS:
+        return INDEX_LABELS[index], INDEX_UNITS[index]
+    return label_of(index), unit_of(index)
 
 
 def _values(front: Front, index: str) -> np.ndarray:
@@ -168,7 +173,7 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
             label=f"d({short(a)})/d({short(b)}), {front.method} front")
     if len(Y) and np.all(Y > 0):
         ax.set_yscale("log")  # rates span decades along a front
-    label_axis(ax, x=_label(along), y=("trade-off rate", f"{INDEX_UNITS[a]} per {INDEX_UNITS[b]}"))
+    label_axis(ax, x=_label(along), y=("trade-off rate", f"{unit_of(a)} per {unit_of(b)}"))
     ax.legend(loc="best")
     return fig, ax
 
