@@ -80,3 +80,72 @@ def test_pareto_bad_points_is_a_parser_error(capsys):
     assert info.value.code == 2
     err = capsys.readouterr().err
     assert "must be an integer >= 2; got '1'" in err and len(err.strip().splitlines()) == 1
+
+
+HALF_PROBLEM = """[problem]
+name = "half-two"
+vehicle = "zuo2013-half-car"
+transducer = "ref-ballscrew"
+road_class = "C"
+speed_mph = 60
+[[variables]]
+name = "front.R_e"
+lower = 0.5
+upper = 20.0
+log = true
+[[variables]]
+name = "rear.R_e"
+lower = 0.5
+upper = 20.0
+log = true
+[[objectives]]
+index = "driver.comfort_weighted_rms_m_s2"
+[[objectives]]
+index = "power_electrical_W"
+sense = "max"
+[[constraints]]
+index = "rear.stroke_rms_m"
+factor = 3.0
+upper = 0.08
+"""
+
+
+@pytest.mark.slow
+def test_pareto_half_car_problem_file_writes_flat_columns(tmp_path, capsys):
+    problem = tmp_path / "half.toml"
+    problem.write_text(HALF_PROBLEM)
+    out = tmp_path / "o"
+    code = main(["pareto", "--problem", str(problem), "--method", "epsilon", "--points", "3",
+                 "--out", str(out), "--quiet", "--json", "--no-figures"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0 and summary["failed_points"] == 0
+    text = (out / "front.csv").read_text()
+    assert not text.startswith("#")  # a plain CSV: the header is the first line
+    try:
+        import pandas as pd
+    except ImportError:
+        rows = list(csv.DictReader(text.splitlines()))
+        header = list(rows[0])
+    else:
+        frame = pd.read_csv(out / "front.csv")
+        rows = frame.to_dict("records")
+        header = list(frame.columns)
+    assert header[:2] == ["front.R_e", "rear.R_e"]
+    for key in ("driver.comfort_weighted_rms_m_s2", "power_electrical_W", "handling_rms_worst",
+                "front.stroke_rms_m", "rear.power_electrical_W", "pitch_accel_rms_rad_s2"):
+        assert key in header
+    assert len(rows) == summary["points"]
+    for r in rows:
+        assert 3 * float(r["rear.stroke_rms_m"]) <= 0.08 + 1e-7
+    data = json.loads((out / "front.json").read_text())
+    assert data["units"]["front.R_e"] == "Ohm" and data["units"]["handling_rms_worst"] == "-"
+    assert data["problem"]["vehicle"]["model"] == "half-car"
+
+
+def test_pareto_half_car_bad_name_is_one_line(tmp_path, capsys):
+    problem = tmp_path / "bad.toml"
+    problem.write_text(HALF_PROBLEM.replace('name = "rear.R_e"', 'name = "back.R_e"'))
+    assert main(["pareto", "--problem", str(problem)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert "design variable 'back.R_e'" in err and "allowed: front.R_e, rear.R_e" in err
