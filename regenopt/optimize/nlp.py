@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
+import scipy.linalg
 
 from .. import lyapunov
 from ..errors import ModelError, ParameterError
@@ -155,6 +156,13 @@ class ScalarisedNLP:
         Covariance as constrained NLP variables, or as a linear solve in the graph.
     ipopt_options : mapping, optional
         Extra IPOPT options (``{"tol": 1e-10}``), without the ``ipopt.`` prefix.
+    delay_margin : float, optional
+        Safety factor on the largest ‖A_s τ‖₁ over the design box when choosing the
+        squarings of the delay exponential (models with an input delay only).
+    delay_hessian : bool, optional
+        Include the second derivatives of the delay exponential in the Hessian of the
+        Lagrangian (default True; without them the half-car front took twice the IPOPT
+        iterations and 2.4x the time, docs/benchmarks.md).
     eliminate_filter : bool, optional
         Eliminate the covariance of the comfort filter (a constant block driven by the
         vehicle) exactly, through the constant inverse of its Lyapunov operator, instead of
@@ -174,7 +182,8 @@ class ScalarisedNLP:
                  formulation: Literal["lyapunov", "solve"] = "lyapunov",
                  ipopt_options: Mapping[str, Any] | None = None,
                  eliminate_filter: bool = False,
-                 delay_margin: float = DELAY_NORM_MARGIN) -> None:
+                 delay_margin: float = DELAY_NORM_MARGIN,
+                 delay_hessian: bool = True) -> None:
         import casadi as ca
 
         if formulation not in ("lyapunov", "solve"):
@@ -296,14 +305,15 @@ class ScalarisedNLP:
 
         self.delay_squarings = 0
         self._n_delay = 0
-        hess_lag = None
+        hess_lag = jac_g = None
         if self.delayed:
             # The delayed impulse responses G = e^{A_s d} b_j are NLP variables (appended to
             # x) with the equality rows G - E(u) = 0, E the Padé-6 scaling-and-squaring
-            # exponential (lyapunov.expm_casadi) in an MX graph of the 4-ish design variables.
-            # The model, the Lyapunov rows and the indices stay one SX graph; the Hessian of
-            # the Lagrangian is that SX graph's plus E's (a dense nv x nv block), assembled
-            # here so that E's second derivatives are taken over u only.
+            # approximant of lyapunov.expm_casadi, evaluated with its exact first and second
+            # derivatives in u by DelayExponential (numpy forward mode; CasADi's MX
+            # derivatives of the same chain were measured ~5x slower). The model, the
+            # Lyapunov rows and the indices stay one SX graph; the Jacobian and the Hessian of
+            # the Lagrangian are that graph's plus E's (a dense n·k x nv and nv x nv block).
             self.delay_squarings = self._choose_squarings(structure, delay_margin)
             nk = n * len(self._delay_pairs)
             self._n_delay = nk
@@ -316,26 +326,44 @@ class ScalarisedNLP:
             lam_core = SYM.sym("lam_core", n_core)
             H_core = ca.hessian(sigma * f + ca.dot(lam_core, g), x_sx)[0]
             hess_core = ca.Function("regenopt_core_hess", [x_sx, p, sigma, lam_core], [H_core])
-            um = ca.MX.sym("u", nv)
-            A_m, B_m = model(um)
-            E_fun = ca.Function("delay_columns", [um], [ca.vec(self._delay_columns(A_m, B_m))])
-            mu = ca.MX.sym("mu", nk)
-            H_E = ca.hessian(-ca.dot(mu, E_fun(um)), um)[0]
-            hess_E = ca.Function("delay_hess", [um, mu], [H_E])
+            # E, its Jacobian and the Hessian contraction by forward mode in numpy
+            dA = ca.jacobian(ca.vec(A_s), u)
+            A_fun = ca.Function("regenopt_state_matrix", [u],
+                                [A_s, dA, ca.jacobian(ca.vec(dA), u)])
+            noise_B = ca.horzcat(*[B_full[:, c] for c in self._noise_cols])
+            if ca.jacobian(ca.vec(noise_B), u).nnz() > 0:
+                raise ParameterError("a design variable changes the noise input matrix B "
+                                     "(e.g. tyre damping); not supported with an input delay")
+            B_num = np.array(ca.evalf(ca.substitute(B_full, u, ca.DM(self.u_start))))
+            self._delay = DelayExponential(A_fun, B_num[:, self._noise_cols],
+                                           [(self._noise_cols.index(self._noise_cols[j]), d)
+                                            for j, d in self._delay_pairs],
+                                           self.delay_squarings)
+            E_cb, JE_cb, HE_cb = _delay_callbacks(self._delay)
+            self._callbacks = (E_cb, JE_cb, HE_cb)
+            E_fun = E_cb
 
             xm = ca.MX.sym("x", x_sx.shape[0])
             pm = ca.MX.sym("p", p.shape[0])
             f_m, g_m = core(xm, pm)
             n_plain = x.shape[0]
-            g_m = ca.vertcat(g_m, xm[n_plain:] - E_fun(xm[:nv]))
+            E_m = E_cb(xm[:nv])
+            g_m = ca.vertcat(g_m, xm[n_plain:] - E_m)
             raw_obj, index_vec, lyap_rows = aux(xm)
             lf = ca.MX.sym("lam_f")
             lg = ca.MX.sym("lam_g", n_core + nk)
             sel = ca.vertcat(ca.DM.eye(nv), ca.DM(xm.shape[0] - nv, nv))
-            H = hess_core(xm, pm, lf, lg[:n_core]) + ca.mtimes(
-                [sel, hess_E(xm[:nv], lg[n_core:]), sel.T])
+            H = hess_core(xm, pm, lf, lg[:n_core])
+            if delay_hessian:
+                H = H - ca.mtimes([sel, HE_cb(xm[:nv], lg[n_core:]), sel.T])
             hess_lag = ca.Function("nlp_hess_l", [xm, pm, lf, lg], [ca.triu(H)],
                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+            J_core = ca.Function("regenopt_core_jac", [x_sx, p], [ca.jacobian(g, x_sx)])
+            J_delay = ca.horzcat(-JE_cb(xm[:nv], E_m), ca.DM(nk, n_plain - nv),
+                                 ca.DM.eye(nk))
+            jac_g = ca.Function("nlp_jac_g", [xm, pm],
+                                [g_m, ca.vertcat(J_core(xm, pm), J_delay)],
+                                ["x", "p"], ["g", "jac_g_x"])
             self._G = ca.Function("delay_columns_at", [xm], [E_fun(xm[:nv])])
             self._G_of_u = E_fun
             x, p, f, g = xm, pm, f_m, g_m
@@ -361,6 +389,7 @@ class ScalarisedNLP:
         self.warm_start_duals = opts["ipopt.warm_start_init_point"] == "yes"
         if hess_lag is not None:
             opts["hess_lag"] = hess_lag
+            opts["jac_g"] = jac_g
         self._solver = ca.nlpsol("regenopt_front", "ipopt", {"x": x, "p": p, "f": f, "g": g},
                                  opts)
         self._raw_objectives = ca.Function("raw_objectives", [x], [raw_obj])
@@ -661,3 +690,200 @@ class ScalarisedNLP:
         """Multipliers of the index-constraint rows."""
         m = self.n_objectives
         return sol.lam_g[m: m + self.n_constraints].copy()
+
+
+# ---- the delay exponential with exact derivatives (numpy, forward mode) ---------------------
+
+class DelayExponential:
+    """e^{A_s(u) d} b_j for the delayed pairs, by the Padé-6 scaling-and-squaring approximant of
+    :func:`regenopt.lyapunov.expm_casadi`, with its exact first and second derivatives in the
+    design u, propagated in forward mode through the chain with numpy (dense n x n products).
+
+    The same approximant as the CasADi graph of ``expm_casadi``; only the derivatives are
+    computed here instead of by CasADi's MX differentiation (measured ~10x slower for the
+    26-state half car, docs/benchmarks.md).
+
+    Parameters
+    ----------
+    A_fun : casadi.Function
+        u -> (A_s, jacobian of vec(A_s) (n², nv), jacobian of that (n² nv, nv)).
+    B : numpy.ndarray
+        Scaled input matrix (constant in u).
+    pairs : sequence of (j, d)
+        Channel column and delay [s] of each delayed column.
+    squarings : int
+    """
+
+    def __init__(self, A_fun: Any, B: np.ndarray, pairs: Sequence[tuple[int, float]],
+                 squarings: int, degree: int = 6) -> None:
+        self.A_fun = A_fun
+        self.B = np.asarray(B, dtype=float)
+        self.pairs = tuple(pairs)
+        self.squarings = int(squarings)
+        self.coefficients = lyapunov._pade_coefficients(degree)
+        self.n = self.B.shape[0]
+        self.nv = A_fun.size1_in(0)
+
+    def _matrices(self, u: np.ndarray, order: int) -> tuple[Any, Any, Any]:
+        n, nv = self.n, self.nv
+        A, dA, d2A = self.A_fun(u)
+        A = A.full()
+        dA = dA.full().T.reshape(nv, n, n).transpose(0, 2, 1)
+        d2 = d2A.full().reshape(nv, n, n, nv).transpose(0, 3, 2, 1) if order > 1 else None
+        return A, dA, d2
+
+    def _exponential(self, A: np.ndarray, dA: np.ndarray, d2A: Any, d: float, order: int
+                     ) -> tuple[np.ndarray, Any, Any]:
+        """R = r(A d / 2^s)^(2^s) and its derivatives (None above ``order``)."""
+        n = self.n
+        scale = d / 2.0 ** self.squarings
+        X = A * scale
+        dX = dA * scale if order > 0 else None
+        d2X = d2A * scale if order > 1 else None
+        eye = np.eye(n)
+        c = self.coefficients
+        nv = A.shape[0] if dA is None else dA.shape[0]
+        P = eye
+        dP = np.zeros((nv, n, n)) if order > 0 else None
+        d2P = np.zeros((nv, nv, n, n)) if order > 1 else None
+        num, den = c[0] * eye, c[0] * eye
+        dnum = np.zeros((nv, n, n)) if order > 0 else None
+        dden = np.zeros((nv, n, n)) if order > 0 else None
+        d2num = np.zeros((nv, nv, n, n)) if order > 1 else None
+        d2den = np.zeros((nv, nv, n, n)) if order > 1 else None
+        for k in range(1, len(c)):
+            # P_k = P_{k-1} X; d2 before d1 before the value (each uses the old ones)
+            if order > 1:
+                d2P = (d2P @ X + dP[:, None] @ dX[None, :] + dP[None, :] @ dX[:, None]
+                       + P @ d2X)
+            if order > 0:
+                dP = dP @ X + P @ dX
+            P = P @ X
+            sign = (-1.0) ** k
+            num = num + c[k] * P
+            den = den + sign * c[k] * P
+            if order > 0:
+                dnum = dnum + c[k] * dP
+                dden = dden + sign * c[k] * dP
+            if order > 1:
+                d2num = d2num + c[k] * d2P
+                d2den = d2den + sign * c[k] * d2P
+        lu = scipy.linalg.lu_factor(den)
+        R = scipy.linalg.lu_solve(lu, num)
+        dR = d2R = None
+        if order > 0:
+            rhs = dnum - dden @ R
+            dR = np.stack([scipy.linalg.lu_solve(lu, r) for r in rhs])
+        if order > 1:
+            rhs = d2num - d2den @ R - dden[:, None] @ dR[None, :] - dden[None, :] @ dR[:, None]
+            nv = dR.shape[0]
+            d2R = np.stack([scipy.linalg.lu_solve(lu, rhs[k, l]) for k in range(nv)
+                            for l in range(nv)]).reshape(nv, nv, n, n)
+        for _ in range(self.squarings):
+            if order > 1:
+                d2R = (d2R @ R + dR[:, None] @ dR[None, :] + dR[None, :] @ dR[:, None]
+                       + R @ d2R)
+            if order > 0:
+                dR = dR @ R + R @ dR
+            R = R @ R
+        return R, dR, d2R
+
+    def evaluate(self, u: Any, order: int = 0) -> tuple[np.ndarray, Any, Any]:
+        """G (n·k, column-major), its Jacobian (n·k, nv) and second derivatives
+        (n·k, nv, nv) where ``order`` asks for them."""
+        u = np.asarray(u, dtype=float).ravel()
+        A, dA, d2A = self._matrices(u, order)
+        cache: dict[float, Any] = {}
+        G, J, H = [], [], []
+        for j, d in self.pairs:
+            if d not in cache:
+                cache[d] = self._exponential(A, dA, d2A, d, order)
+            R, dR, d2R = cache[d]
+            b = self.B[:, j]
+            G.append(R @ b)
+            if order > 0:
+                J.append((dR @ b).T)
+            if order > 1:
+                H.append(np.moveaxis(d2R @ b, -1, 0))
+        return (np.concatenate(G), np.concatenate(J) if order > 0 else None,
+                np.concatenate(H) if order > 1 else None)
+
+
+def _delay_callbacks(delay: DelayExponential) -> tuple[Any, Any, Any]:
+    """CasADi functions u -> G, u -> dG/du and (u, mu) -> Σ mu_i ∇²G_i of ``delay``."""
+    import casadi as ca
+
+    nv, nk = delay.nv, delay.n * len(delay.pairs)
+
+    class _Jacobian(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("delay_jacobian", {"enable_fd": False})
+
+        def get_n_in(self) -> int:
+            return 2
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int) -> Any:
+            return ca.Sparsity.dense(nv, 1) if i == 0 else ca.Sparsity.dense(nk, 1)
+
+        def get_sparsity_out(self, i: int) -> Any:
+            return ca.Sparsity.dense(nk, nv)
+
+        def eval(self, args: Any) -> Any:
+            return [ca.DM(delay.evaluate(np.array(args[0]), order=1)[1])]
+
+    class _Value(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("delay_columns", {"enable_fd": False})
+
+        def get_n_in(self) -> int:
+            return 1
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int) -> Any:
+            return ca.Sparsity.dense(nv, 1)
+
+        def get_sparsity_out(self, i: int) -> Any:
+            return ca.Sparsity.dense(nk, 1)
+
+        def eval(self, args: Any) -> Any:
+            return [ca.DM(delay.evaluate(np.array(args[0]), order=0)[0])]
+
+        def has_jacobian(self) -> bool:
+            return True
+
+        def get_jacobian(self, name: str, inames: Any, onames: Any, opts: Any) -> Any:
+            # keep every Jacobian CasADi asks for alive as long as this callback
+            jac = _Jacobian()
+            self._jacobians = getattr(self, "_jacobians", []) + [jac]
+            return jac
+
+    class _Hessian(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("delay_hessian", {"enable_fd": False})
+
+        def get_n_in(self) -> int:
+            return 2
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int) -> Any:
+            return ca.Sparsity.dense(nv, 1) if i == 0 else ca.Sparsity.dense(nk, 1)
+
+        def get_sparsity_out(self, i: int) -> Any:
+            return ca.Sparsity.dense(nv, nv)
+
+        def eval(self, args: Any) -> Any:
+            H = delay.evaluate(np.array(args[0]), order=2)[2]
+            mu = np.array(args[1]).ravel()
+            return [ca.DM(np.einsum("i,ikl->kl", mu, H))]
+
+    return _Value(), _Jacobian(), _Hessian()

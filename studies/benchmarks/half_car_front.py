@@ -26,19 +26,24 @@ and the numbers go into the section "Half-car Pareto front" of docs/benchmarks.m
 
 from __future__ import annotations
 
-import argparse
 import os
-import platform
-import statistics
-import sys
-import time
-from pathlib import Path
-from typing import Any
 
-import numpy as np
+# small dense products (26 x 26) in the delay exponential: one BLAS thread is faster on the
+# shared 2-core machine (a study script, not library code; an explicit setting wins)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from regenopt.io import replace_markdown_section
-from regenopt.optimize import ScalarisedNLP, get_problem, solve_front
+import argparse  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from regenopt.io import replace_markdown_section  # noqa: E402
+from regenopt.optimize import ScalarisedNLP, get_problem, solve_front  # noqa: E402
 
 HEADING = "## Half-car Pareto front"
 TARGET_SECONDS = 5.0
@@ -96,8 +101,10 @@ def report(runs: list[dict[str, Any]], points: int) -> str:
         "total electrical power (max); 3·stroke_rms ≤ 0.08 m per axle), NBI, NLP build "
         "included.",
         "",
-        f"python {platform.python_version()}, {os.cpu_count()} cores, load average "
-        f"{before} before the repeats, {after} after.",
+        f"python {platform.python_version()}, {os.cpu_count()} cores, OPENBLAS_NUM_THREADS="
+        f"{os.environ.get('OPENBLAS_NUM_THREADS')}, load average {before} before the repeats, "
+        f"{after} after (the machine is shared: a load of L on 2 cores leaves this process "
+        "about 2/L of a core).",
         "",
         "| quantity | value |",
         "|---|---|",
@@ -120,11 +127,18 @@ def report(runs: list[dict[str, Any]], points: int) -> str:
         f"(relative) | {max(r['index_error_max'] for r in runs):.2e} / "
         f"{first['index_error_median']:.2e} |",
         "",
-        "Where the time goes (profiled on a 10-point front): the Hessian of the Lagrangian "
-        "(~13 ms a call) and the constraint Jacobian (~10 ms), almost all of it CasADi's MX "
-        "derivatives of the 26×26 Padé/squaring chain of e^{A_s τ} (its value costs 0.6 ms, "
-        "its Jacobian 5 ms, its Hessian 13 ms); the SX Lyapunov part costs well under 1 ms. "
-        "The quarter car (no delay) keeps its pure-SX NLP and its timings above.",
+        "How the delay enters: g = e^{A_s τ} b_f (scaled states) is 26 NLP variables with the "
+        "rows g − E(u) = 0; E is the Padé-6 scaling-and-squaring approximant of "
+        "`lyapunov.expm_casadi`, evaluated with its exact first and second derivatives by "
+        "forward mode in numpy (`regenopt.optimize.nlp.DelayExponential`). Where the time "
+        "goes (profiled, load ≈ 6): the Hessian of the Lagrangian ≈ 12 ms a call, nearly all "
+        "of it the second derivatives of E (16 squarings × 16 direction pairs of 26×26 "
+        "products); the Jacobian ≈ 2-5 ms. Measured on a 12-point front at load ≈ 6: with "
+        "those second derivatives 219 IPOPT iterations, 3.0 s; without them (`delay_hessian="
+        "False`) 454 iterations, 7.1 s. CasADi's own MX derivatives of the same chain "
+        "(`expm_casadi` in the graph) were slower again: 10 points 9.9 s against 7.9 s with "
+        "the numpy chain at the same load. The quarter car (no delay) keeps its pure-SX NLP "
+        "and the timings above.",
         "",
     ]
     return "\n".join(lines)
