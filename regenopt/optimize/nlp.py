@@ -723,17 +723,37 @@ class DelayExponential:
         self.coefficients = lyapunov._pade_coefficients(degree)
         self.n = self.B.shape[0]
         self.nv = A_fun.size1_in(0)
+        self._index_patterns()
 
     def _matrices(self, u: np.ndarray, order: int) -> tuple[Any, Any, Any]:
+        """A_s, its first derivatives (nv, n, n) and second derivatives (nv, nv, n, n) at u,
+        scattered from the (fixed, very sparse) nonzeros of the CasADi Jacobians."""
         n, nv = self.n, self.nv
         A, dA, d2A = self.A_fun(u)
         A = A.full()
-        dA = dA.full().T.reshape(nv, n, n).transpose(0, 2, 1)
-        d2 = d2A.full().reshape(nv, n, n, nv).transpose(0, 3, 2, 1) if order > 1 else None
-        return A, dA, d2
+        dense = np.zeros((nv, n, n))
+        dense[self._d1_index] = np.asarray(dA.nonzeros())
+        d2 = None
+        if order > 1:
+            d2 = np.zeros((nv, nv, n, n))
+            d2[self._d2_index] = np.asarray(d2A.nonzeros())
+        return A, dense, d2
 
-    def _exponential(self, A: np.ndarray, dA: np.ndarray, d2A: Any, d: float, order: int
-                     ) -> tuple[np.ndarray, Any, Any]:
+    def _index_patterns(self) -> None:
+        """Where the nonzeros of the Jacobians of vec(A_s) go in the dense derivative arrays
+        (vec is column-major: entry (i, j) of A is row i + n j)."""
+        n, nv = self.n, self.nv
+        rows, cols = self.A_fun.sparsity_out(1).get_triplet()
+        rows, cols = np.asarray(rows), np.asarray(cols)
+        self._d1_index = (cols, rows % n, rows // n)
+        rows2, l2 = self.A_fun.sparsity_out(2).get_triplet()
+        rows2, l2 = np.asarray(rows2), np.asarray(l2)
+        m, k2 = rows2 % (n * n), rows2 // (n * n)
+        self._d2_index = (k2, l2, m % n, m // n)
+        self._second_pairs = sorted({(int(k), int(l)) for k, l in zip(k2, l2)})
+
+    def _exponential(self, A: np.ndarray, dA: np.ndarray, d2A: Any, d: float, order: int,
+                     squaring: bool = True) -> tuple[np.ndarray, Any, Any]:
         """R = r(A d / 2^s)^(2^s) and its derivatives (None above ``order``)."""
         n = self.n
         scale = d / 2.0 ** self.squarings
@@ -754,8 +774,10 @@ class DelayExponential:
         for k in range(1, len(c)):
             # P_k = P_{k-1} X; d2 before d1 before the value (each uses the old ones)
             if order > 1:
-                d2P = (d2P @ X + dP[:, None] @ dX[None, :] + dP[None, :] @ dX[:, None]
-                       + P @ d2X)
+                cross = dP[:, None] @ dX[None, :]          # [k, l] = dP_k dX_l
+                d2P = d2P @ X + cross + cross.swapaxes(0, 1)
+                for a, b in self._second_pairs:
+                    d2P[a, b] += P @ d2X[a, b]
             if order > 0:
                 dP = dP @ X + P @ dX
             P = P @ X
@@ -772,21 +794,56 @@ class DelayExponential:
         R = scipy.linalg.lu_solve(lu, num)
         dR = d2R = None
         if order > 0:
-            rhs = dnum - dden @ R
-            dR = np.stack([scipy.linalg.lu_solve(lu, r) for r in rhs])
+            dR = self._solve_stack(lu, dnum - dden @ R)
         if order > 1:
-            rhs = d2num - d2den @ R - dden[:, None] @ dR[None, :] - dden[None, :] @ dR[:, None]
-            nv = dR.shape[0]
-            d2R = np.stack([scipy.linalg.lu_solve(lu, rhs[k, l]) for k in range(nv)
-                            for l in range(nv)]).reshape(nv, nv, n, n)
-        for _ in range(self.squarings):
-            if order > 1:
-                d2R = (d2R @ R + dR[:, None] @ dR[None, :] + dR[None, :] @ dR[:, None]
-                       + R @ d2R)
-            if order > 0:
-                dR = dR @ R + R @ dR
-            R = R @ R
+            cross = dden[:, None] @ dR[None, :]          # [k, l] = dden_k dR_l
+            d2R = self._solve_stack(lu, d2num - d2den @ R - cross - cross.swapaxes(0, 1))
+        if squaring:
+            for _ in range(self.squarings):
+                if order > 1:
+                    d2R = (d2R @ R + dR[:, None] @ dR[None, :] + dR[None, :] @ dR[:, None]
+                           + R @ d2R)
+                if order > 0:
+                    dR = dR @ R + R @ dR
+                R = R @ R
         return R, dR, d2R
+
+    @staticmethod
+    def _solve_stack(lu: Any, rhs: np.ndarray) -> np.ndarray:
+        """den⁻¹ r for a stack of n x n right-hand sides (one LU solve of all columns)."""
+        n = rhs.shape[-1]
+        flat = np.moveaxis(rhs.reshape(-1, n, n), 0, 1).reshape(n, -1)
+        out = scipy.linalg.lu_solve(lu, flat, check_finite=False)
+        return np.moveaxis(out.reshape(n, -1, n), 1, 0).reshape(rhs.shape)
+
+    def hessian_contraction(self, u: Any, mu: Any) -> np.ndarray:
+        """Σ_i mu_i ∇²G_i(u) (nv x nv) by forward-over-reverse through the squarings: the
+        forward pass keeps R_i and its first derivatives, the reverse pass carries the
+        adjoint W_i of R_i (W_s = Σ mu_p b_pᵀ; W_i = W_{i+1} R_iᵀ + R_iᵀ W_{i+1}) and its
+        directional derivatives; the Padé stage contributes ⟨dW_0,l, dR_0,k⟩ +
+        ⟨W_0, d²R_0,kl⟩. Same result as the forward-over-forward second derivatives of
+        :meth:`evaluate`, at about half the cost."""
+        u = np.asarray(u, dtype=float).ravel()
+        mu = np.asarray(mu, dtype=float).ravel().reshape(len(self.pairs), self.n)
+        A, dA, d2A = self._matrices(u, 2)
+        H = np.zeros((self.nv, self.nv))
+        for d in dict.fromkeys(dd for _, dd in self.pairs):
+            R, dR, d2R = self._exponential(A, dA, d2A, d, 2, squaring=False)
+            stack = []
+            for _ in range(self.squarings):
+                stack.append((R, dR))
+                dR = dR @ R + R @ dR
+                R = R @ R
+            W = sum(np.outer(mu[p], self.B[:, j]) for p, (j, dd) in enumerate(self.pairs)
+                    if dd == d)
+            dW = np.zeros((self.nv, self.n, self.n))
+            for R_i, dR_i in reversed(stack):
+                Rt, dRt = R_i.T, dR_i.transpose(0, 2, 1)
+                dW = dW @ Rt + W @ dRt + dRt @ W + Rt @ dW
+                W = W @ Rt + Rt @ W
+            dR0 = stack[0][1] if stack else dR
+            H += np.einsum("lij,kij->kl", dW, dR0) + np.einsum("ij,klij->kl", W, d2R)
+        return 0.5 * (H + H.T)
 
     def evaluate(self, u: Any, order: int = 0) -> tuple[np.ndarray, Any, Any]:
         """G (n·k, column-major), its Jacobian (n·k, nv) and second derivatives
@@ -882,8 +939,6 @@ def _delay_callbacks(delay: DelayExponential) -> tuple[Any, Any, Any]:
             return ca.Sparsity.dense(nv, nv)
 
         def eval(self, args: Any) -> Any:
-            H = delay.evaluate(np.array(args[0]), order=2)[2]
-            mu = np.array(args[1]).ravel()
-            return [ca.DM(np.einsum("i,ikl->kl", mu, H))]
+            return [ca.DM(delay.hessian_contraction(np.array(args[0]), np.array(args[1])))]
 
     return _Value(), _Jacobian(), _Hessian()
