@@ -9,12 +9,26 @@ the same NLP with different parameter values and bounds::
     over        u in [0, 1]^n (box position of the design), t, covariance entries S
     subject to  e_lo <= f̃_i(u) - t d_i <= e_hi        (objective rows)
                 g_lo <= factor_k · index_k(u) <= g_hi  (index constraints)
-                A X + X Aᵀ + q B Bᵀ = 0,  X = D S D   (Lyapunov rows, formulation "lyapunov")
+                t_c >= corner index c                 (epigraph rows of a corner maximum)
+                A X + X Aᵀ + q Q = 0,  X = D S D      (Lyapunov rows, formulation "lyapunov")
+                G - E(u) = 0                          (delay rows, models with an input delay)
 
 with f̃_i = (sign_i · f_i − utopia_i)/range_i the scaled objectives (sign −1 for a maximised
 one). Weighted sum: w = weights, t fixed at 0. ε-constraint: w = unit vector, upper bounds ε on
 the other rows. Pascoletti–Serafini (the inequality form of NBI): w = 0, w_t = 1, d the
 direction, e_hi = reference point a. Equality NBI: the same with e_lo = e_hi = a.
+
+Q is the unit-intensity right-hand side of the system's noise description (never an assumed
+single input ``B[:, 0]``), as :func:`regenopt.lyapunov.noise_intensity` defines it: b bᵀ for
+the quarter car; for the half car B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with g = e^{Aτ} B_f
+the front impulse response after the wheelbase delay τ = (a + b)/V. The columns g (scaled
+states) are NLP variables G with the rows G = E(u), E the Padé-6 scaling-and-squaring
+approximant of :func:`regenopt.lyapunov.expm_casadi` with the squarings chosen from the
+largest ‖A_s τ‖₁ over the design box (x :data:`DELAY_NORM_MARGIN`), evaluated with its exact
+first and second derivatives by :class:`DelayExponential`; its error against the exact
+numeric path (:func:`scipy.linalg.expm`) is :meth:`ScalarisedNLP.delay_error` and is printed
+in ``docs/benchmarks.md``. A corner maximum (``handling_rms_worst``) is an epigraph variable
+t_c ≥ every corner's value (smooth), valid since it is only minimised or bounded above.
 
 Two formulations of the covariance (measured in ``docs/benchmarks.md``):
 

@@ -47,7 +47,6 @@ from typing import Any, Callable, Literal
 import numpy as np
 
 from ..errors import ModelError, ParameterError
-from ..h2 import evaluate
 from .front import FailedPoint, Front, FrontPoint
 from .nlp import RawSolution, ScalarisedNLP
 from .problem import DesignProblem

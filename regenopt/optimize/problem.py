@@ -1,10 +1,19 @@
 """Multi-objective design problems: variables, objectives, constraints, operating condition.
 
 A :class:`DesignProblem` names design variables picked from the model's parameters (with
-bounds and optional log scaling), objectives picked from the indices of
-:data:`regenopt.h2.INDEX_UNITS` (minimise or maximise), constraints on any index
+bounds and optional log scaling), objectives picked from the indices of the registry
+(:mod:`regenopt.indices`; minimise or maximise), constraints on any index
 (``factor * index <= upper`` and/or ``>= lower``) and one fixed operating condition (vehicle,
 suspension, road, speed, comfort weighting). Everything is validated at construction.
+
+Names are the model's flat names (:func:`regenopt.model.model_parameters`,
+:func:`regenopt.h2.indices_from_covariance`): unprefixed on the quarter car (``R_e``,
+``stroke_rms_m``); on the half car per axle for variables (``front.R_e``, ``rear.k2``,
+``front.lead``) and for corner indices (``front.stroke_rms_m``), plain for vehicle indices
+(``power_electrical_W`` = total, ``handling_rms_worst``, ``pitch_accel_rms_rad_s2``) and with
+the point for seat indices (``driver.comfort_weighted_rms_m_s2``). A maximum over the corners
+(``handling_rms_worst``) may only be minimised or bounded above: the NLP replaces it by an
+epigraph variable.
 
 TOML files
 ----------
@@ -34,6 +43,35 @@ TOML files
     factor = 3.0
     upper = 0.08
 
+A half car (one suspension for both axles as above, or one per axle)::
+
+    [problem]
+    vehicle = "zuo2013-half-car"       # or a file with model = "half-car"
+    road_class = "C"
+    speed_mph = 60.0
+
+    [problem.front]
+    transducer = "ref-ballscrew"
+    [problem.rear]
+    damping = 1500.0                   # or transducer = ...
+
+    [[variables]]
+    name = "front.R_e"
+    lower = 0.1
+    upper = 100.0
+    log = true
+
+    [[objectives]]
+    index = "driver.comfort_weighted_rms_m_s2"
+
+    [[objectives]]
+    index = "handling_rms_worst"
+
+    [[constraints]]
+    index = "rear.stroke_rms_m"
+    factor = 3.0
+    upper = 0.08
+
 Examples
 --------
 >>> from regenopt.optimize import get_problem
@@ -44,6 +82,8 @@ Examples
 ['comfort_weighted_rms_m_s2', 'handling_rms', 'power_electrical_W']
 >>> p.hypervolume_reference
 (2.0, 0.5, 0.0)
+>>> get_problem("zuo2013-half-regen").variable_names
+('front.R_e', 'front.k2', 'rear.R_e', 'rear.k2')
 """
 
 from __future__ import annotations
@@ -73,6 +113,8 @@ from ..units import kmh, mph
 from ..weighting import WEIGHTINGS
 
 __all__ = [
+    "available_indices",
+    "corner_maximum_of",
     "Variable",
     "Objective",
     "Constraint",

@@ -58,10 +58,12 @@ def run_once(points: int) -> dict[str, Any]:
     problem = get_problem("zuo2013-half-regen")
     load_before = _load()
     t0 = time.perf_counter()
+    c0 = time.process_time()
     nlp = ScalarisedNLP(problem)
     t_build = time.perf_counter() - t0
     front = solve_front(problem, points=points, nlp=nlp)
     seconds = time.perf_counter() - t0
+    cpu_seconds = time.process_time() - c0
     load_after = _load()
     delay_errors = []
     for p in front.points:
@@ -69,7 +71,7 @@ def run_once(points: int) -> dict[str, Any]:
         delay_errors.append(nlp.delay_error(nlp.covariance_start(u)))
     agreements = [p.model_agreement for p in front.points]
     return {
-        "seconds": seconds, "build_seconds": t_build, "load_before": load_before,
+        "seconds": seconds, "cpu_seconds": cpu_seconds, "build_seconds": t_build, "load_before": load_before,
         "load_after": load_after, "solved": len(front.points), "failed": len(front.failed),
         "failed_statuses": sorted({f.status for f in front.failed}),
         "iterations": front.statistics["iterations"], "solves": front.statistics["solves"],
@@ -87,6 +89,7 @@ def run_once(points: int) -> dict[str, Any]:
 def report(runs: list[dict[str, Any]], points: int) -> str:
     """The Markdown section of docs/benchmarks.md."""
     secs = [r["seconds"] for r in runs]
+    cpu = [r["cpu_seconds"] for r in runs]
     first = runs[0]
     met = "met" if min(secs) <= TARGET_SECONDS else "NOT met"
     before = ", ".join(f"{r['load_before']:.2f}" for r in runs)
@@ -111,7 +114,9 @@ def report(runs: list[dict[str, Any]], points: int) -> str:
         f"| wall time, min / median / max over {len(runs)} repeats | {min(secs):.1f} / "
         f"{statistics.median(secs):.1f} / {max(secs):.1f} s (NLP build "
         f"{statistics.median(r['build_seconds'] for r in runs):.2f} s) |",
-        f"| target ≤ {TARGET_SECONDS:g} s | {met} |",
+        f"| CPU time of the process, min / median / max | {min(cpu):.1f} / "
+        f"{statistics.median(cpu):.1f} / {max(cpu):.1f} s |",
+        f"| target ≤ {TARGET_SECONDS:g} s (wall) | {met} |",
         f"| points solved / failed (first repeat) | {first['solved']} / {first['failed']} "
         f"{'(' + ', '.join(first['failed_statuses']) + ')' if first['failed'] else ''}|",
         f"| non-dominated points, hypervolume (ref. 2 m/s², 0.5, 0 W) | {first['nondominated']}, "
@@ -156,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     runs = []
     for k in range(args.repeats):
         r = run_once(args.points)
-        print(f"repeat {k + 1}: {r['seconds']:.2f} s, {r['solved']} solved, {r['failed']} "
+        print(f"repeat {k + 1}: {r['seconds']:.2f} s (CPU {r['cpu_seconds']:.2f} s), "
+              f"{r['solved']} solved, {r['failed']} "
               f"failed, delay error {r['delay_error_max']:.2e}, index error "
               f"{r['index_error_max']:.2e}, load {r['load_before']:.2f}", file=sys.stderr)
         runs.append(r)
