@@ -65,7 +65,7 @@ __all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS", "DELAY_NORM_MARGIN",
 
 #: Safety factor on the largest ‖A_s τ‖₁ seen over the design box when choosing the squarings
 #: of the delay exponential (each factor 2 costs one more squaring).
-DELAY_NORM_MARGIN = 4.0
+DELAY_NORM_MARGIN = 2.0
 
 
 def delayed_pairs(noise: Any) -> tuple[tuple[int, float], ...]:
@@ -738,6 +738,9 @@ class DelayExponential:
         self.n = self.B.shape[0]
         self.nv = A_fun.size1_in(0)
         self._index_patterns()
+        self._last: tuple[bytes, int, Any] | None = None
+        self._stacks: dict[float, tuple[bytes, list[Any]]] = {}
+        self._current_key = b""
 
     def _matrices(self, u: np.ndarray, order: int) -> tuple[Any, Any, Any]:
         """A_s, its first derivatives (nv, n, n) and second derivatives (nv, nv, n, n) at u,
@@ -813,13 +816,20 @@ class DelayExponential:
             cross = dden[:, None] @ dR[None, :]          # [k, l] = dden_k dR_l
             d2R = self._solve_stack(lu, d2num - d2den @ R - cross - cross.swapaxes(0, 1))
         if squaring:
+            stack = []
             for _ in range(self.squarings):
+                if order == 1:
+                    stack.append((R, dR))
                 if order > 1:
                     d2R = (d2R @ R + dR[:, None] @ dR[None, :] + dR[None, :] @ dR[:, None]
                            + R @ d2R)
                 if order > 0:
                     dR = dR @ R + R @ dR
                 R = R @ R
+            if order == 1:
+                # the forward pass of the Hessian contraction at the same point (IPOPT
+                # evaluates the Jacobian and then the Hessian at each new iterate)
+                self._stacks[d] = (self._current_key, stack)
         return R, dR, d2R
 
     @staticmethod
@@ -841,13 +851,18 @@ class DelayExponential:
         mu = np.asarray(mu, dtype=float).ravel().reshape(len(self.pairs), self.n)
         A, dA, d2A = self._matrices(u, 2)
         H = np.zeros((self.nv, self.nv))
+        key = u.tobytes()
         for d in dict.fromkeys(dd for _, dd in self.pairs):
             R, dR, d2R = self._exponential(A, dA, d2A, d, 2, squaring=False)
-            stack = []
-            for _ in range(self.squarings):
-                stack.append((R, dR))
-                dR = dR @ R + R @ dR
-                R = R @ R
+            cached = self._stacks.get(d)
+            if cached is not None and cached[0] == key:
+                stack = cached[1]
+            else:
+                stack = []
+                for _ in range(self.squarings):
+                    stack.append((R, dR))
+                    dR = dR @ R + R @ dR
+                    R = R @ R
             W = sum(np.outer(mu[p], self.B[:, j]) for p, (j, dd) in enumerate(self.pairs)
                     if dd == d)
             dW = np.zeros((self.nv, self.n, self.n))
@@ -863,6 +878,17 @@ class DelayExponential:
         """G (n·k, column-major), its Jacobian (n·k, nv) and second derivatives
         (n·k, nv, nv) where ``order`` asks for them."""
         u = np.asarray(u, dtype=float).ravel()
+        key = u.tobytes()
+        if self._last is not None and self._last[0] == key and self._last[1] >= order:
+            # IPOPT asks for g and its Jacobian at the same point: one chain for both
+            G, J, H = self._last[2]
+            return G, (J if order > 0 else None), (H if order > 1 else None)
+        result = self._evaluate(u, order)
+        self._last = (key, order, result)
+        return result
+
+    def _evaluate(self, u: np.ndarray, order: int) -> tuple[np.ndarray, Any, Any]:
+        self._current_key = u.tobytes()
         A, dA, d2A = self._matrices(u, order)
         cache: dict[float, Any] = {}
         G, J, H = [], [], []

@@ -124,7 +124,7 @@ def report(runs: list[dict[str, Any]], points: int) -> str:
         f"| IPOPT iterations / solves | {first['iterations']} / {first['solves']} |",
         f"| NLP size | {first['n_x']} variables, {first['n_g']} rows |",
         f"| delay exponential | Padé 6, {first['squarings']} squarings (largest ‖A_s τ‖₁ over "
-        f"the box corners {first['delay_norm']:.4g}, margin 4) |",
+        f"the box corners {first['delay_norm']:.4g}, margin 2) |",
         f"| delay error max / median over the points: max\\|g − g_exact\\|/max\\|g_exact\\| vs "
         f"scipy expm | {max(r['delay_error_max'] for r in runs):.2e} / "
         f"{first['delay_error_median']:.2e} |",
