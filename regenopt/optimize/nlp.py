@@ -65,7 +65,7 @@ __all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS", "DELAY_NORM_MARGIN",
 
 #: Safety factor on the largest ‖A_s τ‖₁ seen over the design box when choosing the squarings
 #: of the delay exponential (each factor 2 costs one more squaring).
-DELAY_NORM_MARGIN = 2.0
+DELAY_NORM_MARGIN = 1.25
 
 
 def delayed_pairs(noise: Any) -> tuple[tuple[int, float], ...]:
@@ -807,7 +807,7 @@ class DelayExponential:
             if order > 1:
                 d2num = d2num + c[k] * d2P
                 d2den = d2den + sign * c[k] * d2P
-        lu = scipy.linalg.lu_factor(den)
+        lu = scipy.linalg.lu_factor(den, check_finite=False)
         R = scipy.linalg.lu_solve(lu, num)
         dR = d2R = None
         if order > 0:

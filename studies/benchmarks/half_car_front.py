@@ -124,7 +124,7 @@ def report(runs: list[dict[str, Any]], points: int) -> str:
         f"| IPOPT iterations / solves | {first['iterations']} / {first['solves']} |",
         f"| NLP size | {first['n_x']} variables, {first['n_g']} rows |",
         f"| delay exponential | Padé 6, {first['squarings']} squarings (largest ‖A_s τ‖₁ over "
-        f"the box corners {first['delay_norm']:.4g}, margin 2) |",
+        f"the box corners {first['delay_norm']:.4g}, margin 1.25) |",
         f"| delay error max / median over the points: max\\|g − g_exact\\|/max\\|g_exact\\| vs "
         f"scipy expm | {max(r['delay_error_max'] for r in runs):.2e} / "
         f"{first['delay_error_median']:.2e} |",
@@ -134,16 +134,19 @@ def report(runs: list[dict[str, Any]], points: int) -> str:
         "",
         "How the delay enters: g = e^{A_s τ} b_f (scaled states) is 26 NLP variables with the "
         "rows g − E(u) = 0; E is the Padé-6 scaling-and-squaring approximant of "
-        "`lyapunov.expm_casadi`, evaluated with its exact first and second derivatives by "
-        "forward mode in numpy (`regenopt.optimize.nlp.DelayExponential`). Where the time "
-        "goes (profiled, load ≈ 6): the Hessian of the Lagrangian ≈ 12 ms a call, nearly all "
-        "of it the second derivatives of E (16 squarings × 16 direction pairs of 26×26 "
-        "products); the Jacobian ≈ 2-5 ms. Measured on a 12-point front at load ≈ 6: with "
-        "those second derivatives 219 IPOPT iterations, 3.0 s; without them (`delay_hessian="
-        "False`) 454 iterations, 7.1 s. CasADi's own MX derivatives of the same chain "
-        "(`expm_casadi` in the graph) were slower again: 10 points 9.9 s against 7.9 s with "
-        "the numpy chain at the same load. The quarter car (no delay) keeps its pure-SX NLP "
-        "and the timings above.",
+        "`lyapunov.expm_casadi`, evaluated with its exact first derivatives (forward mode) and "
+        "the Hessian contraction Σ μ_i ∇²E_i (forward-over-reverse through the squarings) in "
+        "numpy (`regenopt.optimize.nlp.DelayExponential`); the model, Lyapunov rows and "
+        "indices stay one SX graph. Where the time goes (cProfile of one 100-point front, "
+        "load ≈ 3.6): the E chain ≈ 40 % (its Hessian contraction ≈ 1.9 ms a call, 818 "
+        "calls), IPOPT with MUMPS and the SX functions ≈ 40 %, the rest the Python driver and "
+        "the numeric checks (`h2.evaluate` of every point). History on this machine, same "
+        "problem: CasADi MX derivatives of `expm_casadi` in the graph 59-88 s (load 8-10); "
+        "numpy forward-over-forward second derivatives 12-25 s (load 6-7); the present "
+        "forward-over-reverse chain with the value/Jacobian reuse as in the table. Dropping "
+        "E's second derivatives (`delay_hessian=False`) doubles the IPOPT iterations (12 "
+        "points: 454 against 219) and the time. The quarter car (no delay) keeps its pure-SX "
+        "NLP and the timings above.",
         "",
     ]
     return "\n".join(lines)
