@@ -840,38 +840,96 @@ class DelayExponential:
         out = scipy.linalg.lu_solve(lu, flat, check_finite=False)
         return np.moveaxis(out.reshape(n, -1, n), 1, 0).reshape(rhs.shape)
 
+    def _pade_forward(self, A: np.ndarray, dA: np.ndarray, d: float) -> dict[str, Any]:
+        """The Padé stage with first derivatives, keeping what its reverse pass needs."""
+        n = self.n
+        scale = d / 2.0 ** self.squarings
+        X, dX = A * scale, dA * scale
+        c = self.coefficients
+        eye = np.eye(n)
+        Ps, dPs = [eye], [np.zeros_like(dX)]
+        num, den = c[0] * eye, c[0] * eye
+        dnum, dden = np.zeros_like(dX), np.zeros_like(dX)
+        for k in range(1, len(c)):
+            dPs.append(dPs[-1] @ X + Ps[-1] @ dX)
+            Ps.append(Ps[-1] @ X)
+            sign = (-1.0) ** k
+            num = num + c[k] * Ps[-1]
+            den = den + sign * c[k] * Ps[-1]
+            dnum = dnum + c[k] * dPs[-1]
+            dden = dden + sign * c[k] * dPs[-1]
+        lu = scipy.linalg.lu_factor(den, check_finite=False)
+        R = scipy.linalg.lu_solve(lu, num, check_finite=False)
+        dR = self._solve_stack(lu, dnum - dden @ R)
+        return dict(X=X, dX=dX, scale=scale, Ps=Ps, dPs=dPs, dden=dden, lu=lu, R=R, dR=dR)
+
+    @staticmethod
+    def _solve_stack_t(lu: Any, rhs: np.ndarray) -> np.ndarray:
+        """den⁻ᵀ r for a stack of n x n right-hand sides."""
+        n = rhs.shape[-1]
+        flat = np.moveaxis(rhs.reshape(-1, n, n), 0, 1).reshape(n, -1)
+        out = scipy.linalg.lu_solve(lu, flat, trans=1, check_finite=False)
+        return np.moveaxis(out.reshape(n, -1, n), 1, 0).reshape(rhs.shape)
+
     def hessian_contraction(self, u: Any, mu: Any) -> np.ndarray:
-        """Σ_i mu_i ∇²G_i(u) (nv x nv) by forward-over-reverse through the squarings: the
-        forward pass keeps R_i and its first derivatives, the reverse pass carries the
-        adjoint W_i of R_i (W_s = Σ mu_p b_pᵀ; W_i = W_{i+1} R_iᵀ + R_iᵀ W_{i+1}) and its
-        directional derivatives; the Padé stage contributes ⟨dW_0,l, dR_0,k⟩ +
-        ⟨W_0, d²R_0,kl⟩. Same result as the forward-over-forward second derivatives of
-        :meth:`evaluate`, at about half the cost."""
+        """Σ_i mu_i ∇²G_i(u) (nv x nv) by forward-over-reverse through the whole chain.
+
+        Forward: the Padé stage and the squarings with first derivatives (R_i, dR_i; reused
+        from the Jacobian at the same point). Reverse: the adjoint W_i of R_i (W_s = Σ mu_p
+        b_pᵀ; W_i = W_{i+1} R_iᵀ + R_iᵀ W_{i+1}) and its directional derivatives dW_i,l,
+        then through R_0 = den⁻¹ num and the powers P_j = P_{j-1} X to the adjoint X̄ of
+        X = A_s d/2^s and its derivatives; H_kl = ⟨dX̄_l, dX_k⟩ + ⟨X̄, d²X_kl⟩. Equal to the
+        forward-over-forward second derivatives of :meth:`evaluate` to rounding (tested).
+        """
         u = np.asarray(u, dtype=float).ravel()
         mu = np.asarray(mu, dtype=float).ravel().reshape(len(self.pairs), self.n)
         A, dA, d2A = self._matrices(u, 2)
-        H = np.zeros((self.nv, self.nv))
+        nv, n = self.nv, self.n
+        H = np.zeros((nv, nv))
         key = u.tobytes()
+        c = self.coefficients
         for d in dict.fromkeys(dd for _, dd in self.pairs):
-            R, dR, d2R = self._exponential(A, dA, d2A, d, 2, squaring=False)
+            f = self._pade_forward(A, dA, d)
             cached = self._stacks.get(d)
             if cached is not None and cached[0] == key:
                 stack = cached[1]
             else:
-                stack = []
+                stack, R, dR = [], f["R"], f["dR"]
                 for _ in range(self.squarings):
                     stack.append((R, dR))
                     dR = dR @ R + R @ dR
                     R = R @ R
             W = sum(np.outer(mu[p], self.B[:, j]) for p, (j, dd) in enumerate(self.pairs)
                     if dd == d)
-            dW = np.zeros((self.nv, self.n, self.n))
+            dW = np.zeros((nv, n, n))
             for R_i, dR_i in reversed(stack):
                 Rt, dRt = R_i.T, dR_i.transpose(0, 2, 1)
                 dW = dW @ Rt + W @ dRt + dRt @ W + Rt @ dW
                 W = W @ Rt + Rt @ W
-            dR0 = stack[0][1] if stack else dR
-            H += np.einsum("lij,kij->kl", dW, dR0) + np.einsum("ij,klij->kl", W, d2R)
+            # through R_0 = den⁻¹ num: num̄ = den⁻ᵀ W, den̄ = -num̄ R_0ᵀ (and derivatives)
+            lu, R0, dR0, dden = f["lu"], f["R"], f["dR"], f["dden"]
+            nb = scipy.linalg.lu_solve(lu, W, trans=1, check_finite=False)
+            dnb = self._solve_stack_t(lu, dW - dden.transpose(0, 2, 1) @ nb)
+            db = -nb @ R0.T
+            ddb = -dnb @ R0.T - nb @ dR0.transpose(0, 2, 1)
+            # through the powers P_j = P_{j-1} X (j = 1..m), T_j the total adjoint of P_j
+            X, dX, Ps, dPs = f["X"], f["dX"], f["Ps"], f["dPs"]
+            Xt, dXt = X.T, dX.transpose(0, 2, 1)
+            m = len(c) - 1
+            T = c[m] * (nb + (-1.0) ** m * db)
+            dT = c[m] * (dnb + (-1.0) ** m * ddb)
+            Xbar = np.zeros((n, n))
+            dXbar = np.zeros((nv, n, n))
+            for j in range(m, 0, -1):
+                Xbar += Ps[j - 1].T @ T
+                dXbar += dPs[j - 1].transpose(0, 2, 1) @ T + Ps[j - 1].T @ dT
+                if j > 1:
+                    sign = (-1.0) ** (j - 1)
+                    T, dT = (c[j - 1] * (nb + sign * db) + T @ Xt,
+                             c[j - 1] * (dnb + sign * ddb) + dT @ Xt + T @ dXt)
+            H += np.einsum("lij,kij->kl", dXbar, dX)
+            for k, l in self._second_pairs:
+                H[k, l] += f["scale"] * np.sum(Xbar * d2A[k, l])
         return 0.5 * (H + H.T)
 
     def evaluate(self, u: Any, order: int = 0) -> tuple[np.ndarray, Any, Any]:
