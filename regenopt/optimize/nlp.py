@@ -739,7 +739,7 @@ class DelayExponential:
         self.nv = A_fun.size1_in(0)
         self._index_patterns()
         self._last: tuple[bytes, int, Any] | None = None
-        self._stacks: dict[float, tuple[bytes, list[Any]]] = {}
+        self._stacks: dict[float, tuple[bytes, dict[str, Any], list[Any]]] = {}
         self._current_key = b""
 
     def _matrices(self, u: np.ndarray, order: int) -> tuple[Any, Any, Any]:
@@ -772,6 +772,17 @@ class DelayExponential:
     def _exponential(self, A: np.ndarray, dA: np.ndarray, d2A: Any, d: float, order: int,
                      squaring: bool = True) -> tuple[np.ndarray, Any, Any]:
         """R = r(A d / 2^s)^(2^s) and its derivatives (None above ``order``)."""
+        if order == 1 and squaring:
+            # the Jacobian's chain, kept for the Hessian contraction at the same point
+            f = self._pade_forward(A, dA, d)
+            R, dR = f["R"], f["dR"]
+            stack = []
+            for _ in range(self.squarings):
+                stack.append((R, dR))
+                dR = dR @ R + R @ dR
+                R = R @ R
+            self._stacks[d] = (self._current_key, f, stack)
+            return R, dR, None
         n = self.n
         scale = d / 2.0 ** self.squarings
         X = A * scale
@@ -816,20 +827,13 @@ class DelayExponential:
             cross = dden[:, None] @ dR[None, :]          # [k, l] = dden_k dR_l
             d2R = self._solve_stack(lu, d2num - d2den @ R - cross - cross.swapaxes(0, 1))
         if squaring:
-            stack = []
             for _ in range(self.squarings):
-                if order == 1:
-                    stack.append((R, dR))
                 if order > 1:
                     d2R = (d2R @ R + dR[:, None] @ dR[None, :] + dR[None, :] @ dR[:, None]
                            + R @ d2R)
                 if order > 0:
                     dR = dR @ R + R @ dR
                 R = R @ R
-            if order == 1:
-                # the forward pass of the Hessian contraction at the same point (IPOPT
-                # evaluates the Jacobian and then the Hessian at each new iterate)
-                self._stacks[d] = (self._current_key, stack)
         return R, dR, d2R
 
     @staticmethod
@@ -889,11 +893,11 @@ class DelayExponential:
         key = u.tobytes()
         c = self.coefficients
         for d in dict.fromkeys(dd for _, dd in self.pairs):
-            f = self._pade_forward(A, dA, d)
             cached = self._stacks.get(d)
             if cached is not None and cached[0] == key:
-                stack = cached[1]
+                f, stack = cached[1], cached[2]
             else:
+                f = self._pade_forward(A, dA, d)
                 stack, R, dR = [], f["R"], f["dR"]
                 for _ in range(self.squarings):
                     stack.append((R, dR))
