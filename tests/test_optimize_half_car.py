@@ -210,3 +210,36 @@ def test_decoupled_half_car_reproduces_the_quarter_car_optimum():
     assert f_half == pytest.approx(f_qc, rel=1e-7)
     assert d_half["front.R_e"] == pytest.approx(d_qc["R_e"], rel=1e-5)
     assert d_half["front.k2"] == pytest.approx(d_qc["k2"], rel=1e-5)
+
+
+def test_delay_exponential_derivatives():
+    # second methods: scipy's expm for the value, central differences for the Jacobian, the
+    # forward-over-forward second derivatives for the reverse-mode Hessian contraction
+    import scipy.linalg
+
+    nlp = ScalarisedNLP(get_problem("zuo2013-half-regen"))
+    delay = nlp._delay
+    u = np.array([0.3, 0.6, 0.8, 0.2])
+    G, J, H = delay._evaluate(u, 2)
+    A = delay.A_fun(u)[0].full()
+    exact = scipy.linalg.expm(A * delay.pairs[0][1]) @ delay.B[:, 0]
+    assert np.max(np.abs(G - exact)) < 1e-10 * np.max(np.abs(exact))
+    # central differences of the exact exponential (those of the Padé chain itself carry
+    # its ~1e-12 rounding divided by h)
+    def exact_of(uu):
+        return scipy.linalg.expm(delay.A_fun(uu)[0].full() * delay.pairs[0][1]) @ delay.B[:, 0]
+
+    h = 1e-5
+    for k in range(4):
+        e = np.zeros(4)
+        e[k] = h
+        fd = (exact_of(u + e) - exact_of(u - e)) / (2 * h)
+        assert np.max(np.abs(fd - J[:, k])) < 1e-6 * np.max(np.abs(J[:, k]))
+    mu = np.random.default_rng(3).normal(size=G.size)
+    reference = np.einsum("i,ikl->kl", mu, H)
+    delay.evaluate(u + 0.01, 1)  # a Jacobian chain cached at another point is not reused
+    assert np.allclose(delay.hessian_contraction(u, mu), reference, rtol=1e-12,
+                       atol=1e-12 * np.max(np.abs(reference)))
+    delay.evaluate(u, 1)  # ... and at the same point it is
+    assert np.allclose(delay.hessian_contraction(u, mu), reference, rtol=1e-12,
+                       atol=1e-12 * np.max(np.abs(reference)))
