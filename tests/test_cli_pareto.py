@@ -110,7 +110,6 @@ upper = 0.08
 """
 
 
-@pytest.mark.slow
 def test_pareto_half_car_problem_file_writes_flat_columns(tmp_path, capsys):
     problem = tmp_path / "half.toml"
     problem.write_text(HALF_PROBLEM)
