@@ -9,12 +9,26 @@ the same NLP with different parameter values and bounds::
     over        u in [0, 1]^n (box position of the design), t, covariance entries S
     subject to  e_lo <= f̃_i(u) - t d_i <= e_hi        (objective rows)
                 g_lo <= factor_k · index_k(u) <= g_hi  (index constraints)
-                A X + X Aᵀ + q B Bᵀ = 0,  X = D S D   (Lyapunov rows, formulation "lyapunov")
+                t_c >= corner index c                 (epigraph rows of a corner maximum)
+                A X + X Aᵀ + q Q = 0,  X = D S D      (Lyapunov rows, formulation "lyapunov")
+                G - E(u) = 0                          (delay rows, models with an input delay)
 
 with f̃_i = (sign_i · f_i − utopia_i)/range_i the scaled objectives (sign −1 for a maximised
 one). Weighted sum: w = weights, t fixed at 0. ε-constraint: w = unit vector, upper bounds ε on
 the other rows. Pascoletti–Serafini (the inequality form of NBI): w = 0, w_t = 1, d the
 direction, e_hi = reference point a. Equality NBI: the same with e_lo = e_hi = a.
+
+Q is the unit-intensity right-hand side of the system's noise description (never an assumed
+single input ``B[:, 0]``), as :func:`regenopt.lyapunov.noise_intensity` defines it: b bᵀ for
+the quarter car; for the half car B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with g = e^{Aτ} B_f
+the front impulse response after the wheelbase delay τ = (a + b)/V. The columns g (scaled
+states) are NLP variables G with the rows G = E(u), E the Padé-6 scaling-and-squaring
+approximant of :func:`regenopt.lyapunov.expm_casadi` with the squarings chosen from the
+largest ‖A_s τ‖₁ over the design box (x :data:`DELAY_NORM_MARGIN`), evaluated with its exact
+first and second derivatives by :class:`DelayExponential`; its error against the exact
+numeric path (:func:`scipy.linalg.expm`) is :meth:`ScalarisedNLP.delay_error` and is printed
+in ``docs/benchmarks.md``. A corner maximum (``handling_rms_worst``) is an epigraph variable
+t_c ≥ every corner's value (smooth), valid since it is only minimised or bounded above.
 
 Two formulations of the covariance (measured in ``docs/benchmarks.md``):
 
@@ -37,13 +51,72 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
+import scipy.linalg
 
+from .. import lyapunov
 from ..errors import ModelError, ParameterError
-from ..h2 import covariance, indices_from_covariance
+from ..h2 import indices_from_covariance
 from ..model import assemble
-from .problem import DesignProblem
+from ..vehicles import corner_name
+from .problem import DesignProblem, corner_maximum_of
 
-__all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS"]
+__all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS", "DELAY_NORM_MARGIN",
+           "delayed_pairs", "noise_rhs_casadi"]
+
+#: Safety factor on the largest ‖A_s τ‖₁ seen over the design box when choosing the squarings
+#: of the delay exponential (each factor 2 costs one more squaring).
+DELAY_NORM_MARGIN = 1.25
+
+
+def delayed_pairs(noise: Any) -> tuple[tuple[int, float], ...]:
+    """The (channel j, delay d > 0) pairs whose e^{A d} b_j the noise intensity needs.
+
+    Follows :func:`regenopt.lyapunov.noise_intensity`: for channels j, l with a nonzero
+    relative intensity and d = τ_l - τ_j > 0 the term is (e^{A d} b_j) b_lᵀ.
+    """
+    delays = [float(d) for d in noise.delays]
+    out: list[tuple[int, float]] = []
+    for j in range(len(noise.channels)):
+        for l in range(len(noise.channels)):
+            if noise.intensity[noise.sources[j]][noise.sources[l]] == 0.0:
+                continue
+            d = delays[l] - delays[j]
+            if d > 0 and (j, d) not in out:
+                out.append((j, d))
+    return tuple(out)
+
+
+def noise_rhs_casadi(B: Any, noise: Any, columns: Sequence[int],
+                     delayed: Mapping[tuple[int, float], Any]) -> Any:
+    """The unit-intensity Lyapunov right-hand side Q (CasADi) of
+    :func:`regenopt.lyapunov.noise_intensity`, with the delayed columns e^{A d} b_j given.
+
+    Parameters
+    ----------
+    B : casadi matrix
+        Input matrix (all inputs; ``columns`` picks the noise channels).
+    noise : NoiseInputs
+    columns : sequence of int
+        B's column of each noise channel.
+    delayed : mapping (j, d) -> casadi column
+        e^{A d} b_j for each pair of :func:`delayed_pairs`.
+    """
+    delays = [float(d) for d in noise.delays]
+    Q = None
+    for j, cj in enumerate(columns):
+        for l, cl in enumerate(columns):
+            weight = noise.intensity[noise.sources[j]][noise.sources[l]]
+            if weight == 0.0:
+                continue
+            d = delays[l] - delays[j]
+            bj, bl = B[:, cj], B[:, cl]
+            if d > 0:
+                bj = delayed[(j, d)]
+            elif d < 0:
+                bl = delayed[(l, -d)]
+            term = weight * (bj @ bl.T)
+            Q = term if Q is None else Q + term
+    return 0.5 * (Q + Q.T)
 
 #: IPOPT return statuses that count as a solved point.
 IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -97,6 +170,13 @@ class ScalarisedNLP:
         Covariance as constrained NLP variables, or as a linear solve in the graph.
     ipopt_options : mapping, optional
         Extra IPOPT options (``{"tol": 1e-10}``), without the ``ipopt.`` prefix.
+    delay_margin : float, optional
+        Safety factor on the largest ‖A_s τ‖₁ over the design box when choosing the
+        squarings of the delay exponential (models with an input delay only).
+    delay_hessian : bool, optional
+        Include the second derivatives of the delay exponential in the Hessian of the
+        Lagrangian (default True; without them the half-car front took twice the IPOPT
+        iterations and 2.4x the time, docs/benchmarks.md).
     eliminate_filter : bool, optional
         Eliminate the covariance of the comfort filter (a constant block driven by the
         vehicle) exactly, through the constant inverse of its Lyapunov operator, instead of
@@ -115,7 +195,9 @@ class ScalarisedNLP:
     def __init__(self, problem: DesignProblem, *,
                  formulation: Literal["lyapunov", "solve"] = "lyapunov",
                  ipopt_options: Mapping[str, Any] | None = None,
-                 eliminate_filter: bool = False) -> None:
+                 eliminate_filter: bool = False,
+                 delay_margin: float = DELAY_NORM_MARGIN,
+                 delay_hessian: bool = True) -> None:
         import casadi as ca
 
         if formulation not in ("lyapunov", "solve"):
@@ -135,22 +217,47 @@ class ScalarisedNLP:
                                  for v in problem.variables])
         start_values = problem.design_values(problem.initial_design())
         start_system = assemble(structure, start_values, backend="numpy")
-        X0 = covariance(start_system)
+        X0 = lyapunov.covariance(start_system)
         self._scale = np.sqrt(np.maximum(np.diag(X0), 1e-300))
         n = X0.shape[0]
         self.n_states = n
         self.states = start_system.states
+        noise = start_system.noise
+        self._noise_cols = list(start_system.noise_columns)
+        self.delays = tuple(float(d) for d in noise.delays)
+        self._delay_pairs = delayed_pairs(noise)
+        self.delayed = bool(self._delay_pairs)
+        if eliminate_filter and (len(self._noise_cols) != 1 or self.delayed):
+            raise ParameterError("eliminate_filter needs a model with one undelayed noise "
+                                 "input (the quarter car)")
+
+        # ---- epigraph variables of corner maxima (handling_rms_worst) ----------------------
+        used = [o.index for o in problem.objectives] + [c.index for c in problem.constraints]
+        self.epigraph = tuple(dict.fromkeys(k for k in used if corner_maximum_of(k)))
+        ne = len(self.epigraph)
+        self.n_epigraph = ne
 
         # ---- variables -------------------------------------------------------------------
         SYM = ca.SX if formulation == "lyapunov" else ca.MX
         u = SYM.sym("u", nv)
         t = SYM.sym("t")
+        eps = SYM.sym("e", ne)
         design = {v.name: v.from_unit(u[k], exp=ca.exp) for k, v in enumerate(problem.variables)}
         system = assemble(structure, problem.design_values(design), backend="casadi")
         D = ca.diag(ca.DM(self._scale))
         Dinv = ca.diag(ca.DM(1.0 / self._scale))
         A_s = Dinv @ system.A @ D
-        B_s = Dinv @ system.B[:, 0]
+        B_full = Dinv @ system.B
+        # the delayed impulse responses e^{A_s d} b_j (scaled states) enter as symbols G of
+        # the core graph; outside it they are the Padé expm of A_s (see _delay_columns)
+        G = SYM.sym("G", n, len(self._delay_pairs))
+        delayed = {pair: G[:, k] for k, pair in enumerate(self._delay_pairs)}
+        if len(self._noise_cols) == 1 and not self.delayed:
+            B_s = Dinv @ system.B[:, self._noise_cols[0]]
+            Q_s = B_s @ B_s.T
+        else:
+            B_s = None
+            Q_s = noise_rhs_casadi(B_full, noise, self._noise_cols, delayed)
         pairs = [(i, j) for j in range(n) for i in range(j, n)]
         filt = (self._constant_block(system, n)
                 if formulation == "lyapunov" and eliminate_filter else [])
@@ -164,38 +271,116 @@ class ScalarisedNLP:
                 S[j, i] = S_entries[k]
             if filt:
                 self._fill_constant_block(S, A_s, B_s, system.q, filt)
-            residual = A_s @ S + S @ A_s.T + system.q * (B_s @ B_s.T)
+            residual = A_s @ S + S @ A_s.T + system.q * Q_s
             lyap_rows = ca.vertcat(*[residual[i, j] for i, j in free])
-            x = ca.vertcat(u, t, S_entries)
+            x = ca.vertcat(u, t, eps, S_entries)
             corr0 = X0 / np.outer(self._scale, self._scale)
             self._pairs = free
             self._S_start = np.array([corr0[i, j] for i, j in free])
         else:
             eye = ca.DM.eye(n)
             K = ca.kron(eye, A_s) + ca.kron(A_s, eye)
-            vec_s = ca.solve(K, -system.q * ca.vec(B_s @ B_s.T))
+            vec_s = ca.solve(K, -system.q * ca.vec(Q_s))
             S = ca.reshape(vec_s, n, n)
             S = 0.5 * (S + S.T)
             lyap_rows = SYM(0, 1)
-            x = ca.vertcat(u, t)
+            x = ca.vertcat(u, t, eps)
             self._S_start = np.zeros(0)
             self._pairs = []
         X = D @ S @ D
         indices = indices_from_covariance(system, X, backend="casadi")
         self.index_names = tuple(indices)
+        self._start_indices = indices_from_covariance(start_system, X0)
 
         # ---- parameters: utopia, range, weights, w_t, direction --------------------------
         p = SYM.sym("p", 3 * m + 1 + m)
         utopia, span, weights = p[0:m], p[m:2 * m], p[2 * m:3 * m]
         w_t, direction = p[3 * m], p[3 * m + 1:4 * m + 1]
+        # smooth form: a corner maximum is its epigraph variable e >= every corner's value
+        smooth = dict(indices)
+        epi_rows = []
+        corner_names = system.structure.topology.corners
+        for k, name in enumerate(self.epigraph):
+            smooth[name] = eps[k]
+            local = corner_maximum_of(name)
+            epi_rows += [eps[k] - indices[corner_name(c, local)] for c in corner_names]
+        epi_rows = ca.vertcat(*epi_rows) if epi_rows else SYM(0, 1)
         raw_obj = ca.vertcat(*[o.sign * indices[o.index] for o in problem.objectives])
-        scaled = (raw_obj - utopia) / span
+        smooth_obj = ca.vertcat(*[o.sign * smooth[o.index] for o in problem.objectives])
+        scaled = (smooth_obj - utopia) / span
         obj_rows = scaled - t * direction
-        con_rows = ca.vertcat(*[c.factor * indices[c.index] for c in problem.constraints]) \
+        con_rows = ca.vertcat(*[c.factor * smooth[c.index] for c in problem.constraints]) \
             if problem.constraints else SYM(0, 1)
         f = ca.dot(weights, scaled) + w_t * t
-        g = ca.vertcat(obj_rows, con_rows, lyap_rows)
+        g = ca.vertcat(obj_rows, con_rows, epi_rows, lyap_rows)
         self._n_lyap = lyap_rows.shape[0]
+        self._n_epi_rows = epi_rows.shape[0]
+        index_vec = ca.vertcat(*indices.values())
+
+        self.delay_squarings = 0
+        self._n_delay = 0
+        hess_lag = jac_g = None
+        if self.delayed:
+            # The delayed impulse responses G = e^{A_s d} b_j are NLP variables (appended to
+            # x) with the equality rows G - E(u) = 0, E the Padé-6 scaling-and-squaring
+            # approximant of lyapunov.expm_casadi, evaluated with its exact first and second
+            # derivatives in u by DelayExponential (numpy forward mode; CasADi's MX
+            # derivatives of the same chain were measured ~5x slower). The model, the
+            # Lyapunov rows and the indices stay one SX graph; the Jacobian and the Hessian of
+            # the Lagrangian are that graph's plus E's (a dense n·k x nv and nv x nv block).
+            self.delay_squarings = self._choose_squarings(structure, delay_margin)
+            nk = n * len(self._delay_pairs)
+            self._n_delay = nk
+            x_sx = ca.vertcat(x, ca.vec(G))
+            core = ca.Function("regenopt_core", [x_sx, p], [f, g])
+            aux = ca.Function("regenopt_indices", [x_sx], [raw_obj, index_vec, lyap_rows])
+            model = ca.Function("regenopt_model", [u], [A_s, B_full])
+            n_core = g.shape[0]
+            sigma = SYM.sym("sigma")
+            lam_core = SYM.sym("lam_core", n_core)
+            H_core = ca.hessian(sigma * f + ca.dot(lam_core, g), x_sx)[0]
+            hess_core = ca.Function("regenopt_core_hess", [x_sx, p, sigma, lam_core], [H_core])
+            # E, its Jacobian and the Hessian contraction by forward mode in numpy
+            dA = ca.jacobian(ca.vec(A_s), u)
+            A_fun = ca.Function("regenopt_state_matrix", [u],
+                                [A_s, dA, ca.jacobian(ca.vec(dA), u)])
+            noise_B = ca.horzcat(*[B_full[:, c] for c in self._noise_cols])
+            if ca.jacobian(ca.vec(noise_B), u).nnz() > 0:
+                raise ParameterError("a design variable changes the noise input matrix B "
+                                     "(e.g. tyre damping); not supported with an input delay")
+            B_num = np.array(ca.evalf(ca.substitute(B_full, u, ca.DM(self.u_start))))
+            self._delay = DelayExponential(A_fun, B_num[:, self._noise_cols],
+                                           [(self._noise_cols.index(self._noise_cols[j]), d)
+                                            for j, d in self._delay_pairs],
+                                           self.delay_squarings)
+            E_cb, JE_cb, HE_cb = _delay_callbacks(self._delay)
+            self._callbacks = (E_cb, JE_cb, HE_cb)
+            E_fun = E_cb
+
+            xm = ca.MX.sym("x", x_sx.shape[0])
+            pm = ca.MX.sym("p", p.shape[0])
+            f_m, g_m = core(xm, pm)
+            n_plain = x.shape[0]
+            E_m = E_cb(xm[:nv])
+            g_m = ca.vertcat(g_m, xm[n_plain:] - E_m)
+            raw_obj, index_vec, lyap_rows = aux(xm)
+            lf = ca.MX.sym("lam_f")
+            lg = ca.MX.sym("lam_g", n_core + nk)
+            sel = ca.vertcat(ca.DM.eye(nv), ca.DM(xm.shape[0] - nv, nv))
+            H = hess_core(xm, pm, lf, lg[:n_core])
+            if delay_hessian:
+                H = H - ca.mtimes([sel, HE_cb(xm[:nv], lg[n_core:]), sel.T])
+            hess_lag = ca.Function("nlp_hess_l", [xm, pm, lf, lg], [ca.triu(H)],
+                                   ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+            J_core = ca.Function("regenopt_core_jac", [x_sx, p], [ca.jacobian(g, x_sx)])
+            J_delay = ca.horzcat(-JE_cb(xm[:nv], E_m), ca.DM(nk, n_plain - nv),
+                                 ca.DM.eye(nk))
+            jac_g = ca.Function("nlp_jac_g", [xm, pm],
+                                [g_m, ca.vertcat(J_core(xm, pm), J_delay)],
+                                ["x", "p"], ["g", "jac_g_x"])
+            self._G = ca.Function("delay_columns_at", [xm], [E_fun(xm[:nv])])
+            self._G_of_u = E_fun
+            x, p, f, g = xm, pm, f_m, g_m
 
         opts = {
             "print_time": False,
@@ -216,10 +401,13 @@ class ScalarisedNLP:
             opts[f"ipopt.{key}"] = value
         #: whether solves accept the neighbour's multipliers (IPOPT warm_start_init_point)
         self.warm_start_duals = opts["ipopt.warm_start_init_point"] == "yes"
+        if hess_lag is not None:
+            opts["hess_lag"] = hess_lag
+            opts["jac_g"] = jac_g
         self._solver = ca.nlpsol("regenopt_front", "ipopt", {"x": x, "p": p, "f": f, "g": g},
                                  opts)
         self._raw_objectives = ca.Function("raw_objectives", [x], [raw_obj])
-        self._indices = ca.Function("indices", [x], [ca.vertcat(*indices.values())])
+        self._indices = ca.Function("indices", [x], [index_vec])
         self._residual = ca.Function("lyapunov_residual", [x], [lyap_rows])
         self.n_x = x.shape[0]
         self.n_g = g.shape[0]
@@ -227,6 +415,69 @@ class ScalarisedNLP:
                                   for c in problem.constraints])
         self._cons_ub = np.array([np.inf if c.upper is None else c.upper
                                   for c in problem.constraints])
+
+    # ---- the wheelbase delay ---------------------------------------------------------------
+    def _scaled_numeric(self, structure: Any, u: Sequence[float]) -> tuple[np.ndarray,
+                                                                            np.ndarray]:
+        """Scaled numeric A_s = D⁻¹ A D and B_s = D⁻¹ B at box position ``u``."""
+        values = self.problem.design_values(self.design_of(u))
+        system = assemble(structure, values, backend="numpy")
+        Dinv = 1.0 / self._scale
+        return (Dinv[:, None] * np.asarray(system.A) * self._scale[None, :],
+                Dinv[:, None] * np.asarray(system.B))
+
+    def _choose_squarings(self, structure: Any, margin: float) -> int:
+        """Squarings of the Padé-6 exponential: from the largest ‖A_s d‖₁ over the start
+        design and the corners of the design box (at most 64 of them), times ``margin``."""
+        import itertools
+
+        nv = self.n_variables
+        designs = [self.u_start, np.full(nv, 0.5)]
+        if nv <= 6:
+            designs += [np.array(c, float) for c in itertools.product((0.0, 1.0), repeat=nv)]
+        else:
+            designs += [np.zeros(nv), np.ones(nv)]
+        d_max = max(d for _, d in self._delay_pairs)
+        norm = 0.0
+        for uu in designs:
+            try:
+                A_s, _ = self._scaled_numeric(structure, uu)
+            except ModelError:
+                continue
+            norm = max(norm, float(np.linalg.norm(A_s * d_max, 1)))
+        self.delay_norm = norm
+        return lyapunov.squarings_for(margin * norm)
+
+    def _delay_columns(self, A_s: Any, B_s: Any) -> Any:
+        """The columns e^{A_s d} b_j of every delayed pair (CasADi, Padé 6, squarings as
+        chosen), as one n x k matrix."""
+        import casadi as ca
+
+        cols = []
+        cache: dict[float, Any] = {}
+        for j, d in self._delay_pairs:
+            if d not in cache:
+                cache[d] = lyapunov.expm_casadi(A_s * d, squarings=self.delay_squarings)
+            cols.append(ca.mtimes(cache[d], B_s[:, self._noise_cols[j]]))
+        return ca.horzcat(*cols)
+
+    def delay_error(self, x: np.ndarray) -> float:
+        """Largest relative error of the NLP's delayed impulse responses e^{A_s d} b_j
+        (Padé 6, scaling and squaring) against :func:`scipy.linalg.expm` at primal ``x``
+        (0 for a model without delays): max |g - g_exact| / max |g_exact| over the columns."""
+        import scipy.linalg
+
+        if not self.delayed:
+            return 0.0
+        A_s, B_s = self._scaled_numeric(self.problem.structure(), x[: self.n_variables])
+        G = np.array(self._G(x)).reshape(-1, order="F").reshape(
+            (self.n_states, len(self._delay_pairs)), order="F")
+        worst = 0.0
+        for k, (j, d) in enumerate(self._delay_pairs):
+            exact = scipy.linalg.expm(A_s * d) @ B_s[:, self._noise_cols[j]]
+            worst = max(worst, float(np.max(np.abs(G[:, k] - exact))
+                                     / max(np.max(np.abs(exact)), 1e-300)))
+        return worst
 
     # ---- block structure -------------------------------------------------------------------
     @staticmethod
@@ -275,28 +526,41 @@ class ScalarisedNLP:
                     S[j, i] = value
 
     # ---- helpers ---------------------------------------------------------------------------
+    def _epigraph_start(self, indices: Mapping[str, float]) -> list[float]:
+        return [float(indices[name]) for name in self.epigraph]
+
     def start_vector(self, u: Sequence[float] | None = None) -> np.ndarray:
-        """A primal start: box position ``u`` (default the start design), t = 0, and the
-        covariance of the start design."""
+        """A primal start: box position ``u`` (default the start design), t = 0, the
+        epigraph variables and the covariance of the start design."""
         uu = self.u_start if u is None else np.asarray(u, dtype=float)
+        e = self._epigraph_start(self._start_indices)
         if self.formulation == "lyapunov":
-            return np.concatenate([uu, [0.0], self._S_start])
-        return np.concatenate([uu, [0.0]])
+            return np.concatenate([uu, [0.0], e, self._S_start, self._delay_start(uu)])
+        return np.concatenate([uu, [0.0], e, self._delay_start(uu)])
 
     def covariance_start(self, u: Sequence[float]) -> np.ndarray:
-        """A primal start at box position ``u`` with that design's exact covariance."""
-        if self.formulation != "lyapunov":
-            return self.start_vector(u)
+        """A primal start at box position ``u`` with that design's exact covariance (and its
+        corner maxima as the epigraph variables)."""
         design = self.design_of(u)
         values = self.problem.design_values(design)
         system = assemble(self.problem.structure(), values, backend="numpy")
         try:
-            X = covariance(system)
+            X = lyapunov.covariance(system)
         except ModelError:
             return self.start_vector(u)
+        e = self._epigraph_start(indices_from_covariance(system, X)) if self.epigraph else []
+        gs = self._delay_start(u)
+        if self.formulation != "lyapunov":
+            return np.concatenate([np.asarray(u, dtype=float), [0.0], e, gs])
         corr = X / np.outer(self._scale, self._scale)
         s = np.array([corr[i, j] for i, j in self._pairs])
-        return np.concatenate([np.asarray(u, dtype=float), [0.0], s])
+        return np.concatenate([np.asarray(u, dtype=float), [0.0], e, s, gs])
+
+    def _delay_start(self, u: Sequence[float]) -> np.ndarray:
+        """The delay variables G at box position ``u`` (the NLP's own exponential)."""
+        if not self.delayed:
+            return np.zeros(0)
+        return np.array(self._G_of_u(np.asarray(u, dtype=float))).ravel()
 
     def design_of(self, u: Sequence[float]) -> dict[str, float]:
         """Physical design {variable: value [SI]} of box position ``u``, clipped to the
@@ -368,8 +632,10 @@ class ScalarisedNLP:
                                                                             float)
         hi = np.full(m, np.inf) if objective_upper is None else np.asarray(objective_upper,
                                                                            float)
-        lbg = np.concatenate([lo, self._cons_lb, np.zeros(self._n_lyap)])
-        ubg = np.concatenate([hi, self._cons_ub, np.zeros(self._n_lyap)])
+        lbg = np.concatenate([lo, self._cons_lb, np.zeros(self._n_epi_rows),
+                              np.zeros(self._n_lyap + self._n_delay)])
+        ubg = np.concatenate([hi, self._cons_ub, np.full(self._n_epi_rows, np.inf),
+                              np.zeros(self._n_lyap + self._n_delay)])
         nv = self.n_variables
         lbx = np.full(self.n_x, -np.inf)
         ubx = np.full(self.n_x, np.inf)
@@ -413,7 +679,7 @@ class ScalarisedNLP:
         H = H + H.T - np.diag(np.diag(H))
         J = np.array(ca.DM(jac(sol.x, sol.parameters)[1]))
         scale = max(1.0, float(np.max(np.abs(sol.lam_g), initial=0.0)))
-        n_open = self.n_objectives + self.n_constraints
+        n_open = self.n_objectives + self.n_constraints + self._n_epi_rows
         rows = [J[r] for r in range(J.shape[0])
                 if r >= n_open or abs(sol.lam_g[r]) > active_tol * scale]
         for k in range(self.n_x):
@@ -438,3 +704,343 @@ class ScalarisedNLP:
         """Multipliers of the index-constraint rows."""
         m = self.n_objectives
         return sol.lam_g[m: m + self.n_constraints].copy()
+
+
+# ---- the delay exponential with exact derivatives (numpy, forward mode) ---------------------
+
+class DelayExponential:
+    """e^{A_s(u) d} b_j for the delayed pairs, by the Padé-6 scaling-and-squaring approximant of
+    :func:`regenopt.lyapunov.expm_casadi`, with its exact first and second derivatives in the
+    design u, propagated in forward mode through the chain with numpy (dense n x n products).
+
+    The same approximant as the CasADi graph of ``expm_casadi``; only the derivatives are
+    computed here instead of by CasADi's MX differentiation (measured ~10x slower for the
+    26-state half car, docs/benchmarks.md).
+
+    Parameters
+    ----------
+    A_fun : casadi.Function
+        u -> (A_s, jacobian of vec(A_s) (n², nv), jacobian of that (n² nv, nv)).
+    B : numpy.ndarray
+        Scaled input matrix (constant in u).
+    pairs : sequence of (j, d)
+        Channel column and delay [s] of each delayed column.
+    squarings : int
+    """
+
+    def __init__(self, A_fun: Any, B: np.ndarray, pairs: Sequence[tuple[int, float]],
+                 squarings: int, degree: int = 6) -> None:
+        self.A_fun = A_fun
+        self.B = np.asarray(B, dtype=float)
+        self.pairs = tuple(pairs)
+        self.squarings = int(squarings)
+        self.coefficients = lyapunov._pade_coefficients(degree)
+        self.n = self.B.shape[0]
+        self.nv = A_fun.size1_in(0)
+        self._index_patterns()
+        self._last: tuple[bytes, int, Any] | None = None
+        self._stacks: dict[float, tuple[bytes, dict[str, Any], list[Any]]] = {}
+        self._current_key = b""
+
+    def _matrices(self, u: np.ndarray, order: int) -> tuple[Any, Any, Any]:
+        """A_s, its first derivatives (nv, n, n) and second derivatives (nv, nv, n, n) at u,
+        scattered from the (fixed, very sparse) nonzeros of the CasADi Jacobians."""
+        n, nv = self.n, self.nv
+        A, dA, d2A = self.A_fun(u)
+        A = A.full()
+        dense = np.zeros((nv, n, n))
+        dense[self._d1_index] = np.asarray(dA.nonzeros())
+        d2 = None
+        if order > 1:
+            d2 = np.zeros((nv, nv, n, n))
+            d2[self._d2_index] = np.asarray(d2A.nonzeros())
+        return A, dense, d2
+
+    def _index_patterns(self) -> None:
+        """Where the nonzeros of the Jacobians of vec(A_s) go in the dense derivative arrays
+        (vec is column-major: entry (i, j) of A is row i + n j)."""
+        n, nv = self.n, self.nv
+        rows, cols = self.A_fun.sparsity_out(1).get_triplet()
+        rows, cols = np.asarray(rows), np.asarray(cols)
+        self._d1_index = (cols, rows % n, rows // n)
+        rows2, l2 = self.A_fun.sparsity_out(2).get_triplet()
+        rows2, l2 = np.asarray(rows2), np.asarray(l2)
+        m, k2 = rows2 % (n * n), rows2 // (n * n)
+        self._d2_index = (k2, l2, m % n, m // n)
+        self._second_pairs = sorted({(int(k), int(l)) for k, l in zip(k2, l2)})
+
+    def _exponential(self, A: np.ndarray, dA: np.ndarray, d2A: Any, d: float, order: int,
+                     squaring: bool = True) -> tuple[np.ndarray, Any, Any]:
+        """R = r(A d / 2^s)^(2^s) and its derivatives (None above ``order``)."""
+        if order == 1 and squaring:
+            # the Jacobian's chain, kept for the Hessian contraction at the same point
+            f = self._pade_forward(A, dA, d)
+            R, dR = f["R"], f["dR"]
+            stack = []
+            for _ in range(self.squarings):
+                stack.append((R, dR))
+                dR = dR @ R + R @ dR
+                R = R @ R
+            self._stacks[d] = (self._current_key, f, stack)
+            return R, dR, None
+        n = self.n
+        scale = d / 2.0 ** self.squarings
+        X = A * scale
+        dX = dA * scale if order > 0 else None
+        d2X = d2A * scale if order > 1 else None
+        eye = np.eye(n)
+        c = self.coefficients
+        nv = A.shape[0] if dA is None else dA.shape[0]
+        P = eye
+        dP = np.zeros((nv, n, n)) if order > 0 else None
+        d2P = np.zeros((nv, nv, n, n)) if order > 1 else None
+        num, den = c[0] * eye, c[0] * eye
+        dnum = np.zeros((nv, n, n)) if order > 0 else None
+        dden = np.zeros((nv, n, n)) if order > 0 else None
+        d2num = np.zeros((nv, nv, n, n)) if order > 1 else None
+        d2den = np.zeros((nv, nv, n, n)) if order > 1 else None
+        for k in range(1, len(c)):
+            # P_k = P_{k-1} X; d2 before d1 before the value (each uses the old ones)
+            if order > 1:
+                cross = dP[:, None] @ dX[None, :]          # [k, l] = dP_k dX_l
+                d2P = d2P @ X + cross + cross.swapaxes(0, 1)
+                for a, b in self._second_pairs:
+                    d2P[a, b] += P @ d2X[a, b]
+            if order > 0:
+                dP = dP @ X + P @ dX
+            P = P @ X
+            sign = (-1.0) ** k
+            num = num + c[k] * P
+            den = den + sign * c[k] * P
+            if order > 0:
+                dnum = dnum + c[k] * dP
+                dden = dden + sign * c[k] * dP
+            if order > 1:
+                d2num = d2num + c[k] * d2P
+                d2den = d2den + sign * c[k] * d2P
+        lu = scipy.linalg.lu_factor(den, check_finite=False)
+        R = scipy.linalg.lu_solve(lu, num)
+        dR = d2R = None
+        if order > 0:
+            dR = self._solve_stack(lu, dnum - dden @ R)
+        if order > 1:
+            cross = dden[:, None] @ dR[None, :]          # [k, l] = dden_k dR_l
+            d2R = self._solve_stack(lu, d2num - d2den @ R - cross - cross.swapaxes(0, 1))
+        if squaring:
+            for _ in range(self.squarings):
+                if order > 1:
+                    d2R = (d2R @ R + dR[:, None] @ dR[None, :] + dR[None, :] @ dR[:, None]
+                           + R @ d2R)
+                if order > 0:
+                    dR = dR @ R + R @ dR
+                R = R @ R
+        return R, dR, d2R
+
+    @staticmethod
+    def _solve_stack(lu: Any, rhs: np.ndarray) -> np.ndarray:
+        """den⁻¹ r for a stack of n x n right-hand sides (one LU solve of all columns)."""
+        n = rhs.shape[-1]
+        flat = np.moveaxis(rhs.reshape(-1, n, n), 0, 1).reshape(n, -1)
+        out = scipy.linalg.lu_solve(lu, flat, check_finite=False)
+        return np.moveaxis(out.reshape(n, -1, n), 1, 0).reshape(rhs.shape)
+
+    def _pade_forward(self, A: np.ndarray, dA: np.ndarray, d: float) -> dict[str, Any]:
+        """The Padé stage with first derivatives, keeping what its reverse pass needs."""
+        n = self.n
+        scale = d / 2.0 ** self.squarings
+        X, dX = A * scale, dA * scale
+        c = self.coefficients
+        eye = np.eye(n)
+        Ps, dPs = [eye], [np.zeros_like(dX)]
+        num, den = c[0] * eye, c[0] * eye
+        dnum, dden = np.zeros_like(dX), np.zeros_like(dX)
+        for k in range(1, len(c)):
+            dPs.append(dPs[-1] @ X + Ps[-1] @ dX)
+            Ps.append(Ps[-1] @ X)
+            sign = (-1.0) ** k
+            num = num + c[k] * Ps[-1]
+            den = den + sign * c[k] * Ps[-1]
+            dnum = dnum + c[k] * dPs[-1]
+            dden = dden + sign * c[k] * dPs[-1]
+        lu = scipy.linalg.lu_factor(den, check_finite=False)
+        R = scipy.linalg.lu_solve(lu, num, check_finite=False)
+        dR = self._solve_stack(lu, dnum - dden @ R)
+        return dict(X=X, dX=dX, scale=scale, Ps=Ps, dPs=dPs, dden=dden, lu=lu, R=R, dR=dR)
+
+    @staticmethod
+    def _solve_stack_t(lu: Any, rhs: np.ndarray) -> np.ndarray:
+        """den⁻ᵀ r for a stack of n x n right-hand sides."""
+        n = rhs.shape[-1]
+        flat = np.moveaxis(rhs.reshape(-1, n, n), 0, 1).reshape(n, -1)
+        out = scipy.linalg.lu_solve(lu, flat, trans=1, check_finite=False)
+        return np.moveaxis(out.reshape(n, -1, n), 1, 0).reshape(rhs.shape)
+
+    def hessian_contraction(self, u: Any, mu: Any) -> np.ndarray:
+        """Σ_i mu_i ∇²G_i(u) (nv x nv) by forward-over-reverse through the whole chain.
+
+        Forward: the Padé stage and the squarings with first derivatives (R_i, dR_i; reused
+        from the Jacobian at the same point). Reverse: the adjoint W_i of R_i (W_s = Σ mu_p
+        b_pᵀ; W_i = W_{i+1} R_iᵀ + R_iᵀ W_{i+1}) and its directional derivatives dW_i,l,
+        then through R_0 = den⁻¹ num and the powers P_j = P_{j-1} X to the adjoint X̄ of
+        X = A_s d/2^s and its derivatives; H_kl = ⟨dX̄_l, dX_k⟩ + ⟨X̄, d²X_kl⟩. Equal to the
+        forward-over-forward second derivatives of :meth:`evaluate` to rounding (tested).
+        """
+        u = np.asarray(u, dtype=float).ravel()
+        mu = np.asarray(mu, dtype=float).ravel().reshape(len(self.pairs), self.n)
+        A, dA, d2A = self._matrices(u, 2)
+        nv, n = self.nv, self.n
+        H = np.zeros((nv, nv))
+        key = u.tobytes()
+        c = self.coefficients
+        for d in dict.fromkeys(dd for _, dd in self.pairs):
+            cached = self._stacks.get(d)
+            if cached is not None and cached[0] == key:
+                f, stack = cached[1], cached[2]
+            else:
+                f = self._pade_forward(A, dA, d)
+                stack, R, dR = [], f["R"], f["dR"]
+                for _ in range(self.squarings):
+                    stack.append((R, dR))
+                    dR = dR @ R + R @ dR
+                    R = R @ R
+            W = sum(np.outer(mu[p], self.B[:, j]) for p, (j, dd) in enumerate(self.pairs)
+                    if dd == d)
+            dW = np.zeros((nv, n, n))
+            for R_i, dR_i in reversed(stack):
+                Rt, dRt = R_i.T, dR_i.transpose(0, 2, 1)
+                dW = dW @ Rt + W @ dRt + dRt @ W + Rt @ dW
+                W = W @ Rt + Rt @ W
+            # through R_0 = den⁻¹ num: num̄ = den⁻ᵀ W, den̄ = -num̄ R_0ᵀ (and derivatives)
+            lu, R0, dR0, dden = f["lu"], f["R"], f["dR"], f["dden"]
+            nb = scipy.linalg.lu_solve(lu, W, trans=1, check_finite=False)
+            dnb = self._solve_stack_t(lu, dW - dden.transpose(0, 2, 1) @ nb)
+            db = -nb @ R0.T
+            ddb = -dnb @ R0.T - nb @ dR0.transpose(0, 2, 1)
+            # through the powers P_j = P_{j-1} X (j = 1..m), T_j the total adjoint of P_j
+            X, dX, Ps, dPs = f["X"], f["dX"], f["Ps"], f["dPs"]
+            Xt, dXt = X.T, dX.transpose(0, 2, 1)
+            m = len(c) - 1
+            T = c[m] * (nb + (-1.0) ** m * db)
+            dT = c[m] * (dnb + (-1.0) ** m * ddb)
+            Xbar = np.zeros((n, n))
+            dXbar = np.zeros((nv, n, n))
+            for j in range(m, 0, -1):
+                Xbar += Ps[j - 1].T @ T
+                dXbar += dPs[j - 1].transpose(0, 2, 1) @ T + Ps[j - 1].T @ dT
+                if j > 1:
+                    sign = (-1.0) ** (j - 1)
+                    T, dT = (c[j - 1] * (nb + sign * db) + T @ Xt,
+                             c[j - 1] * (dnb + sign * ddb) + dT @ Xt + T @ dXt)
+            H += np.einsum("lij,kij->kl", dXbar, dX)
+            for k, l in self._second_pairs:
+                H[k, l] += f["scale"] * np.sum(Xbar * d2A[k, l])
+        return 0.5 * (H + H.T)
+
+    def evaluate(self, u: Any, order: int = 0) -> tuple[np.ndarray, Any, Any]:
+        """G (n·k, column-major), its Jacobian (n·k, nv) and second derivatives
+        (n·k, nv, nv) where ``order`` asks for them."""
+        u = np.asarray(u, dtype=float).ravel()
+        key = u.tobytes()
+        if self._last is not None and self._last[0] == key and self._last[1] >= order:
+            # IPOPT asks for g and its Jacobian at the same point: one chain for both
+            G, J, H = self._last[2]
+            return G, (J if order > 0 else None), (H if order > 1 else None)
+        result = self._evaluate(u, order)
+        self._last = (key, order, result)
+        return result
+
+    def _evaluate(self, u: np.ndarray, order: int) -> tuple[np.ndarray, Any, Any]:
+        self._current_key = u.tobytes()
+        A, dA, d2A = self._matrices(u, order)
+        cache: dict[float, Any] = {}
+        G, J, H = [], [], []
+        for j, d in self.pairs:
+            if d not in cache:
+                cache[d] = self._exponential(A, dA, d2A, d, order)
+            R, dR, d2R = cache[d]
+            b = self.B[:, j]
+            G.append(R @ b)
+            if order > 0:
+                J.append((dR @ b).T)
+            if order > 1:
+                H.append(np.moveaxis(d2R @ b, -1, 0))
+        return (np.concatenate(G), np.concatenate(J) if order > 0 else None,
+                np.concatenate(H) if order > 1 else None)
+
+
+def _delay_callbacks(delay: DelayExponential) -> tuple[Any, Any, Any]:
+    """CasADi functions u -> G, u -> dG/du and (u, mu) -> Σ mu_i ∇²G_i of ``delay``."""
+    import casadi as ca
+
+    nv, nk = delay.nv, delay.n * len(delay.pairs)
+
+    class _Jacobian(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("delay_jacobian", {"enable_fd": False})
+
+        def get_n_in(self) -> int:
+            return 2
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int) -> Any:
+            return ca.Sparsity.dense(nv, 1) if i == 0 else ca.Sparsity.dense(nk, 1)
+
+        def get_sparsity_out(self, i: int) -> Any:
+            return ca.Sparsity.dense(nk, nv)
+
+        def eval(self, args: Any) -> Any:
+            return [ca.DM(delay.evaluate(np.array(args[0]), order=1)[1])]
+
+    class _Value(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("delay_columns", {"enable_fd": False})
+
+        def get_n_in(self) -> int:
+            return 1
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int) -> Any:
+            return ca.Sparsity.dense(nv, 1)
+
+        def get_sparsity_out(self, i: int) -> Any:
+            return ca.Sparsity.dense(nk, 1)
+
+        def eval(self, args: Any) -> Any:
+            return [ca.DM(delay.evaluate(np.array(args[0]), order=0)[0])]
+
+        def has_jacobian(self) -> bool:
+            return True
+
+        def get_jacobian(self, name: str, inames: Any, onames: Any, opts: Any) -> Any:
+            # keep every Jacobian CasADi asks for alive as long as this callback
+            jac = _Jacobian()
+            self._jacobians = getattr(self, "_jacobians", []) + [jac]
+            return jac
+
+    class _Hessian(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("delay_hessian", {"enable_fd": False})
+
+        def get_n_in(self) -> int:
+            return 2
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int) -> Any:
+            return ca.Sparsity.dense(nv, 1) if i == 0 else ca.Sparsity.dense(nk, 1)
+
+        def get_sparsity_out(self, i: int) -> Any:
+            return ca.Sparsity.dense(nv, nv)
+
+        def eval(self, args: Any) -> Any:
+            return [ca.DM(delay.hessian_contraction(np.array(args[0]), np.array(args[1])))]
+
+    return _Value(), _Jacobian(), _Hessian()
