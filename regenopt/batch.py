@@ -62,7 +62,7 @@ Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^
   the graph, by the diagonal Padé approximant of degree 6 with scaling and squaring (the method
   of :func:`regenopt.lyapunov.expm_casadi`) vectorised over the designs, on the balanced matrix
   D⁻¹ A11 D (D fixed, from the representative design) with as many squarings per design as
-  bring ‖D⁻¹ A11 D τ‖₁ below 0.5 (:func:`_expm_times`); g1 enters the graph as an input;
+  bring ‖D⁻¹ A11 D τ‖₁ below 0.5 (:func:`regenopt.lyapunov.expm_times_batch`); g1 enters the graph as an input;
 * the filter part g2 is exact in the filter's constant eigenbasis: per filter pole λ_i,
   (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
   (= ∫₀^τ e^{λ_i (τ - s)} β_i c_f e^{A11 s} b1 ds), one more shifted solve per pole;
@@ -733,7 +733,6 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
         for k, pos in enumerate(positions):
             i = int(reps[pos])
             wV = rep_V[:, pos]
-            f = fs[k]
             z_re, z_im = sols[k]
             br, bi = float(beta[i].real), float(beta[i].imag)
             # Y_i = -β_i z_i - q Σ w ω_{t,i} y_i  (row i of V⁻¹ X21, transposed)
@@ -768,47 +767,6 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
                      for k in range(n2) if G[a, b, k] != 0.0]
             X22[a, b] = X22[b, a] = ca.sum1(ca.vertcat(*parts)) if parts else 0.0
     return X21, X22, checks, amps
-
-
-def _pade6_coefficients() -> list[float]:
-    m = 6
-    return [math.factorial(2 * m - k) * math.factorial(m)
-            / (math.factorial(2 * m) * math.factorial(k) * math.factorial(m - k))
-            for k in range(m + 1)]
-
-
-def _expm_times(A: np.ndarray, tau: np.ndarray, b: np.ndarray, scale: np.ndarray
-                ) -> np.ndarray:
-    """e^{A_j τ_j} b_j for a batch: A (N, n, n), τ (N,), b (N, n) -> (N, n).
-
-    The diagonal Padé approximant of degree 6 with scaling and squaring (the method of
-    :func:`regenopt.lyapunov.expm_casadi`), vectorised over the designs, on the balanced
-    matrix D⁻¹ A D (D = diag(scale), fixed) so that the 1-norm is not inflated by the units
-    of the states; per design the number of squarings brings ‖D⁻¹ A D τ‖₁ below 0.5
-    (backward error below 1e-16 relative for the approximant).
-    """
-    N, n = b.shape
-    M = A * (scale[None, None, :] / scale[None, :, None]) * tau[:, None, None]
-    bt = b / scale[None, :]
-    norm = np.max(np.sum(np.abs(M), axis=1), axis=1)
-    squarings = np.where(norm > 0.5, np.ceil(np.log2(np.maximum(norm, 0.5) / 0.5)), 0.0)
-    squarings = squarings.astype(int)
-    c = _pade6_coefficients()
-    eye = np.eye(n)
-    out = np.empty((N, n))
-    for s in np.unique(squarings):
-        sel = squarings == s
-        X = M[sel] / (2.0 ** s)
-        X2 = X @ X
-        X4 = X2 @ X2
-        X6 = X4 @ X2
-        U = X @ (c[1] * eye + c[3] * X2 + c[5] * X4)
-        Vm = c[0] * eye + c[2] * X2 + c[4] * X4 + c[6] * X6
-        R = np.linalg.solve(Vm - U, Vm + U)
-        for _ in range(int(s)):
-            R = R @ R
-        out[sel] = (R @ bt[sel][:, :, None])[:, :, 0]
-    return out * scale[None, :]
 
 
 class BatchEvaluator:
@@ -1066,7 +1024,7 @@ class BatchEvaluator:
         fast_inputs = [p]
         if self._general:
             # Q = Σ_{j,l} I_jl G_jl (regenopt.lyapunov): the delayed vectors e^{A d} B_j enter
-            # as inputs (their vehicle part g1, computed per design by _expm_times)
+            # as inputs (their vehicle part g1, computed per design by lyapunov.expm_times_batch)
             terms, self._delayed = _noise_terms(noise, delays, numeric_delays=[
                 float(v) for v in out0[self._mo["delays"]][:, 0]])
             G1 = ca.SX.sym("g1", n1 * len(self._delayed))
@@ -1451,7 +1409,7 @@ class BatchEvaluator:
         b1 = out[self._mo["b1"]].reshape(self._n_channels, n1, N)
         G = np.empty((n1 * len(self._delayed), N))
         for t, (j, l) in enumerate(self._delayed):
-            G[t * n1:(t + 1) * n1] = _expm_times(A11, dl[l] - dl[j], b1[j].T, self._balance).T
+            G[t * n1:(t + 1) * n1] = lyapunov.expm_times_batch(A11, dl[l] - dl[j], b1[j].T, self._balance).T
         return G
 
     def __call__(self, designs: Mapping[str, Any]) -> BatchResult:

@@ -74,6 +74,10 @@ class IndexSpec:
         The natural direction as an objective (None: not an objective).
     limit : bool
         Whether it may be bounded in a problem or a selection.
+    aggregate : (str, str) or None
+        For a vehicle index that combines one corner index over the corners: ``("sum",
+        corner_index)`` or ``("max", corner_index)`` (an optimiser replaces a max by an
+        epigraph variable); None otherwise.
     """
 
     name: str
@@ -86,6 +90,7 @@ class IndexSpec:
     electrical: bool = False
     sense: Literal["min", "max"] | None = "min"
     limit: bool = True
+    aggregate: tuple[Literal["sum", "max"], str] | None = None
 
     def scales_with(self, q_ratio: float) -> float | None:
         """The factor the index changes by when q is multiplied by ``q_ratio``."""
@@ -245,13 +250,15 @@ for _spec in (
     IndexSpec("pitch_accel_rms_rad_s2", "rad/s^2", "RMS pitch acceleration", _V,
               "RMS of the body's pitch acceleration", _rms("pitch_acceleration")),
     IndexSpec("handling_rms_worst", "-", "road handling: worst corner's RMS tyre load", _V,
-              "max over the corners of handling_rms", _corner_max("handling_rms")),
+              "max over the corners of handling_rms", _corner_max("handling_rms"),
+              aggregate=("max", "handling_rms")),
     IndexSpec("power_mechanical_W", "W", "mean power absorbed by all suspensions", _V,
               "sum over the corners of power_mechanical_W", _corner_sum("power_mechanical_W"),
-              q_exponent=1.0, sense="max"),
+              q_exponent=1.0, sense="max", aggregate=("sum", "power_mechanical_W")),
     IndexSpec("power_electrical_W", "W", "mean electrical power at all loads", _V,
               "sum over the corners of power_electrical_W", _corner_sum("power_electrical_W"),
-              q_exponent=1.0, electrical=True, sense="max"),
+              q_exponent=1.0, electrical=True, sense="max",
+              aggregate=("sum", "power_electrical_W")),
     IndexSpec("efficiency", "-", "harvesting efficiency of the vehicle", _V,
               "power_electrical_W / power_mechanical_W (totals)", _vehicle_efficiency,
               q_exponent=0.0, electrical=True, sense="max"),

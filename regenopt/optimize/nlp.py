@@ -60,63 +60,12 @@ from ..model import assemble
 from ..vehicles import corner_name
 from .problem import DesignProblem, corner_maximum_of
 
-__all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS", "DELAY_NORM_MARGIN",
-           "delayed_pairs", "noise_rhs_casadi"]
+__all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS", "DELAY_NORM_MARGIN"]
 
 #: Safety factor on the largest ‖A_s τ‖₁ seen over the design box when choosing the squarings
 #: of the delay exponential (each factor 2 costs one more squaring).
 DELAY_NORM_MARGIN = 1.25
 
-
-def delayed_pairs(noise: Any) -> tuple[tuple[int, float], ...]:
-    """The (channel j, delay d > 0) pairs whose e^{A d} b_j the noise intensity needs.
-
-    Follows :func:`regenopt.lyapunov.noise_intensity`: for channels j, l with a nonzero
-    relative intensity and d = τ_l - τ_j > 0 the term is (e^{A d} b_j) b_lᵀ.
-    """
-    delays = [float(d) for d in noise.delays]
-    out: list[tuple[int, float]] = []
-    for j in range(len(noise.channels)):
-        for l in range(len(noise.channels)):
-            if noise.intensity[noise.sources[j]][noise.sources[l]] == 0.0:
-                continue
-            d = delays[l] - delays[j]
-            if d > 0 and (j, d) not in out:
-                out.append((j, d))
-    return tuple(out)
-
-
-def noise_rhs_casadi(B: Any, noise: Any, columns: Sequence[int],
-                     delayed: Mapping[tuple[int, float], Any]) -> Any:
-    """The unit-intensity Lyapunov right-hand side Q (CasADi) of
-    :func:`regenopt.lyapunov.noise_intensity`, with the delayed columns e^{A d} b_j given.
-
-    Parameters
-    ----------
-    B : casadi matrix
-        Input matrix (all inputs; ``columns`` picks the noise channels).
-    noise : NoiseInputs
-    columns : sequence of int
-        B's column of each noise channel.
-    delayed : mapping (j, d) -> casadi column
-        e^{A d} b_j for each pair of :func:`delayed_pairs`.
-    """
-    delays = [float(d) for d in noise.delays]
-    Q = None
-    for j, cj in enumerate(columns):
-        for l, cl in enumerate(columns):
-            weight = noise.intensity[noise.sources[j]][noise.sources[l]]
-            if weight == 0.0:
-                continue
-            d = delays[l] - delays[j]
-            bj, bl = B[:, cj], B[:, cl]
-            if d > 0:
-                bj = delayed[(j, d)]
-            elif d < 0:
-                bl = delayed[(l, -d)]
-            term = weight * (bj @ bl.T)
-            Q = term if Q is None else Q + term
-    return 0.5 * (Q + Q.T)
 
 #: IPOPT return statuses that count as a solved point.
 IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -225,7 +174,7 @@ class ScalarisedNLP:
         noise = start_system.noise
         self._noise_cols = list(start_system.noise_columns)
         self.delays = tuple(float(d) for d in noise.delays)
-        self._delay_pairs = delayed_pairs(noise)
+        self._delay_pairs = lyapunov.delayed_pairs(noise)
         self.delayed = bool(self._delay_pairs)
         if eliminate_filter and (len(self._noise_cols) != 1 or self.delayed):
             raise ParameterError("eliminate_filter needs a model with one undelayed noise "
@@ -257,7 +206,7 @@ class ScalarisedNLP:
             Q_s = B_s @ B_s.T
         else:
             B_s = None
-            Q_s = noise_rhs_casadi(B_full, noise, self._noise_cols, delayed)
+            Q_s = lyapunov.noise_rhs(B_full, noise, self._noise_cols, delayed)
         pairs = [(i, j) for j in range(n) for i in range(j, n)]
         filt = (self._constant_block(system, n)
                 if formulation == "lyapunov" and eliminate_filter else [])
@@ -334,7 +283,6 @@ class ScalarisedNLP:
             x_sx = ca.vertcat(x, ca.vec(G))
             core = ca.Function("regenopt_core", [x_sx, p], [f, g])
             aux = ca.Function("regenopt_indices", [x_sx], [raw_obj, index_vec, lyap_rows])
-            model = ca.Function("regenopt_model", [u], [A_s, B_full])
             n_core = g.shape[0]
             sigma = SYM.sym("sigma")
             lam_core = SYM.sym("lam_core", n_core)
@@ -349,7 +297,7 @@ class ScalarisedNLP:
                 raise ParameterError("a design variable changes the noise input matrix B "
                                      "(e.g. tyre damping); not supported with an input delay")
             B_num = np.array(ca.evalf(ca.substitute(B_full, u, ca.DM(self.u_start))))
-            self._delay = DelayExponential(A_fun, B_num[:, self._noise_cols],
+            self._delay = lyapunov.DelayExponential(A_fun, B_num[:, self._noise_cols],
                                            [(self._noise_cols.index(self._noise_cols[j]), d)
                                             for j, d in self._delay_pairs],
                                            self.delay_squarings)
@@ -465,8 +413,6 @@ class ScalarisedNLP:
         """Largest relative error of the NLP's delayed impulse responses e^{A_s d} b_j
         (Padé 6, scaling and squaring) against :func:`scipy.linalg.expm` at primal ``x``
         (0 for a model without delays): max |g - g_exact| / max |g_exact| over the columns."""
-        import scipy.linalg
-
         if not self.delayed:
             return 0.0
         A_s, B_s = self._scaled_numeric(self.problem.structure(), x[: self.n_variables])
@@ -706,269 +652,7 @@ class ScalarisedNLP:
         return sol.lam_g[m: m + self.n_constraints].copy()
 
 
-# ---- the delay exponential with exact derivatives (numpy, forward mode) ---------------------
-
-class DelayExponential:
-    """e^{A_s(u) d} b_j for the delayed pairs, by the Padé-6 scaling-and-squaring approximant of
-    :func:`regenopt.lyapunov.expm_casadi`, with its exact first and second derivatives in the
-    design u, propagated in forward mode through the chain with numpy (dense n x n products).
-
-    The same approximant as the CasADi graph of ``expm_casadi``; only the derivatives are
-    computed here instead of by CasADi's MX differentiation (measured ~10x slower for the
-    26-state half car, docs/benchmarks.md).
-
-    Parameters
-    ----------
-    A_fun : casadi.Function
-        u -> (A_s, jacobian of vec(A_s) (n², nv), jacobian of that (n² nv, nv)).
-    B : numpy.ndarray
-        Scaled input matrix (constant in u).
-    pairs : sequence of (j, d)
-        Channel column and delay [s] of each delayed column.
-    squarings : int
-    """
-
-    def __init__(self, A_fun: Any, B: np.ndarray, pairs: Sequence[tuple[int, float]],
-                 squarings: int, degree: int = 6) -> None:
-        self.A_fun = A_fun
-        self.B = np.asarray(B, dtype=float)
-        self.pairs = tuple(pairs)
-        self.squarings = int(squarings)
-        self.coefficients = lyapunov._pade_coefficients(degree)
-        self.n = self.B.shape[0]
-        self.nv = A_fun.size1_in(0)
-        self._index_patterns()
-        self._last: tuple[bytes, int, Any] | None = None
-        self._stacks: dict[float, tuple[bytes, dict[str, Any], list[Any]]] = {}
-        self._current_key = b""
-
-    def _matrices(self, u: np.ndarray, order: int) -> tuple[Any, Any, Any]:
-        """A_s, its first derivatives (nv, n, n) and second derivatives (nv, nv, n, n) at u,
-        scattered from the (fixed, very sparse) nonzeros of the CasADi Jacobians."""
-        n, nv = self.n, self.nv
-        A, dA, d2A = self.A_fun(u)
-        A = A.full()
-        dense = np.zeros((nv, n, n))
-        dense[self._d1_index] = np.asarray(dA.nonzeros())
-        d2 = None
-        if order > 1:
-            d2 = np.zeros((nv, nv, n, n))
-            d2[self._d2_index] = np.asarray(d2A.nonzeros())
-        return A, dense, d2
-
-    def _index_patterns(self) -> None:
-        """Where the nonzeros of the Jacobians of vec(A_s) go in the dense derivative arrays
-        (vec is column-major: entry (i, j) of A is row i + n j)."""
-        n, nv = self.n, self.nv
-        rows, cols = self.A_fun.sparsity_out(1).get_triplet()
-        rows, cols = np.asarray(rows), np.asarray(cols)
-        self._d1_index = (cols, rows % n, rows // n)
-        rows2, l2 = self.A_fun.sparsity_out(2).get_triplet()
-        rows2, l2 = np.asarray(rows2), np.asarray(l2)
-        m, k2 = rows2 % (n * n), rows2 // (n * n)
-        self._d2_index = (k2, l2, m % n, m // n)
-        self._second_pairs = sorted({(int(k), int(l)) for k, l in zip(k2, l2)})
-
-    def _exponential(self, A: np.ndarray, dA: np.ndarray, d2A: Any, d: float, order: int,
-                     squaring: bool = True) -> tuple[np.ndarray, Any, Any]:
-        """R = r(A d / 2^s)^(2^s) and its derivatives (None above ``order``)."""
-        if order == 1 and squaring:
-            # the Jacobian's chain, kept for the Hessian contraction at the same point
-            f = self._pade_forward(A, dA, d)
-            R, dR = f["R"], f["dR"]
-            stack = []
-            for _ in range(self.squarings):
-                stack.append((R, dR))
-                dR = dR @ R + R @ dR
-                R = R @ R
-            self._stacks[d] = (self._current_key, f, stack)
-            return R, dR, None
-        n = self.n
-        scale = d / 2.0 ** self.squarings
-        X = A * scale
-        dX = dA * scale if order > 0 else None
-        d2X = d2A * scale if order > 1 else None
-        eye = np.eye(n)
-        c = self.coefficients
-        nv = A.shape[0] if dA is None else dA.shape[0]
-        P = eye
-        dP = np.zeros((nv, n, n)) if order > 0 else None
-        d2P = np.zeros((nv, nv, n, n)) if order > 1 else None
-        num, den = c[0] * eye, c[0] * eye
-        dnum = np.zeros((nv, n, n)) if order > 0 else None
-        dden = np.zeros((nv, n, n)) if order > 0 else None
-        d2num = np.zeros((nv, nv, n, n)) if order > 1 else None
-        d2den = np.zeros((nv, nv, n, n)) if order > 1 else None
-        for k in range(1, len(c)):
-            # P_k = P_{k-1} X; d2 before d1 before the value (each uses the old ones)
-            if order > 1:
-                cross = dP[:, None] @ dX[None, :]          # [k, l] = dP_k dX_l
-                d2P = d2P @ X + cross + cross.swapaxes(0, 1)
-                for a, b in self._second_pairs:
-                    d2P[a, b] += P @ d2X[a, b]
-            if order > 0:
-                dP = dP @ X + P @ dX
-            P = P @ X
-            sign = (-1.0) ** k
-            num = num + c[k] * P
-            den = den + sign * c[k] * P
-            if order > 0:
-                dnum = dnum + c[k] * dP
-                dden = dden + sign * c[k] * dP
-            if order > 1:
-                d2num = d2num + c[k] * d2P
-                d2den = d2den + sign * c[k] * d2P
-        lu = scipy.linalg.lu_factor(den, check_finite=False)
-        R = scipy.linalg.lu_solve(lu, num)
-        dR = d2R = None
-        if order > 0:
-            dR = self._solve_stack(lu, dnum - dden @ R)
-        if order > 1:
-            cross = dden[:, None] @ dR[None, :]          # [k, l] = dden_k dR_l
-            d2R = self._solve_stack(lu, d2num - d2den @ R - cross - cross.swapaxes(0, 1))
-        if squaring:
-            for _ in range(self.squarings):
-                if order > 1:
-                    d2R = (d2R @ R + dR[:, None] @ dR[None, :] + dR[None, :] @ dR[:, None]
-                           + R @ d2R)
-                if order > 0:
-                    dR = dR @ R + R @ dR
-                R = R @ R
-        return R, dR, d2R
-
-    @staticmethod
-    def _solve_stack(lu: Any, rhs: np.ndarray) -> np.ndarray:
-        """den⁻¹ r for a stack of n x n right-hand sides (one LU solve of all columns)."""
-        n = rhs.shape[-1]
-        flat = np.moveaxis(rhs.reshape(-1, n, n), 0, 1).reshape(n, -1)
-        out = scipy.linalg.lu_solve(lu, flat, check_finite=False)
-        return np.moveaxis(out.reshape(n, -1, n), 1, 0).reshape(rhs.shape)
-
-    def _pade_forward(self, A: np.ndarray, dA: np.ndarray, d: float) -> dict[str, Any]:
-        """The Padé stage with first derivatives, keeping what its reverse pass needs."""
-        n = self.n
-        scale = d / 2.0 ** self.squarings
-        X, dX = A * scale, dA * scale
-        c = self.coefficients
-        eye = np.eye(n)
-        Ps, dPs = [eye], [np.zeros_like(dX)]
-        num, den = c[0] * eye, c[0] * eye
-        dnum, dden = np.zeros_like(dX), np.zeros_like(dX)
-        for k in range(1, len(c)):
-            dPs.append(dPs[-1] @ X + Ps[-1] @ dX)
-            Ps.append(Ps[-1] @ X)
-            sign = (-1.0) ** k
-            num = num + c[k] * Ps[-1]
-            den = den + sign * c[k] * Ps[-1]
-            dnum = dnum + c[k] * dPs[-1]
-            dden = dden + sign * c[k] * dPs[-1]
-        lu = scipy.linalg.lu_factor(den, check_finite=False)
-        R = scipy.linalg.lu_solve(lu, num, check_finite=False)
-        dR = self._solve_stack(lu, dnum - dden @ R)
-        return dict(X=X, dX=dX, scale=scale, Ps=Ps, dPs=dPs, dden=dden, lu=lu, R=R, dR=dR)
-
-    @staticmethod
-    def _solve_stack_t(lu: Any, rhs: np.ndarray) -> np.ndarray:
-        """den⁻ᵀ r for a stack of n x n right-hand sides."""
-        n = rhs.shape[-1]
-        flat = np.moveaxis(rhs.reshape(-1, n, n), 0, 1).reshape(n, -1)
-        out = scipy.linalg.lu_solve(lu, flat, trans=1, check_finite=False)
-        return np.moveaxis(out.reshape(n, -1, n), 1, 0).reshape(rhs.shape)
-
-    def hessian_contraction(self, u: Any, mu: Any) -> np.ndarray:
-        """Σ_i mu_i ∇²G_i(u) (nv x nv) by forward-over-reverse through the whole chain.
-
-        Forward: the Padé stage and the squarings with first derivatives (R_i, dR_i; reused
-        from the Jacobian at the same point). Reverse: the adjoint W_i of R_i (W_s = Σ mu_p
-        b_pᵀ; W_i = W_{i+1} R_iᵀ + R_iᵀ W_{i+1}) and its directional derivatives dW_i,l,
-        then through R_0 = den⁻¹ num and the powers P_j = P_{j-1} X to the adjoint X̄ of
-        X = A_s d/2^s and its derivatives; H_kl = ⟨dX̄_l, dX_k⟩ + ⟨X̄, d²X_kl⟩. Equal to the
-        forward-over-forward second derivatives of :meth:`evaluate` to rounding (tested).
-        """
-        u = np.asarray(u, dtype=float).ravel()
-        mu = np.asarray(mu, dtype=float).ravel().reshape(len(self.pairs), self.n)
-        A, dA, d2A = self._matrices(u, 2)
-        nv, n = self.nv, self.n
-        H = np.zeros((nv, nv))
-        key = u.tobytes()
-        c = self.coefficients
-        for d in dict.fromkeys(dd for _, dd in self.pairs):
-            cached = self._stacks.get(d)
-            if cached is not None and cached[0] == key:
-                f, stack = cached[1], cached[2]
-            else:
-                f = self._pade_forward(A, dA, d)
-                stack, R, dR = [], f["R"], f["dR"]
-                for _ in range(self.squarings):
-                    stack.append((R, dR))
-                    dR = dR @ R + R @ dR
-                    R = R @ R
-            W = sum(np.outer(mu[p], self.B[:, j]) for p, (j, dd) in enumerate(self.pairs)
-                    if dd == d)
-            dW = np.zeros((nv, n, n))
-            for R_i, dR_i in reversed(stack):
-                Rt, dRt = R_i.T, dR_i.transpose(0, 2, 1)
-                dW = dW @ Rt + W @ dRt + dRt @ W + Rt @ dW
-                W = W @ Rt + Rt @ W
-            # through R_0 = den⁻¹ num: num̄ = den⁻ᵀ W, den̄ = -num̄ R_0ᵀ (and derivatives)
-            lu, R0, dR0, dden = f["lu"], f["R"], f["dR"], f["dden"]
-            nb = scipy.linalg.lu_solve(lu, W, trans=1, check_finite=False)
-            dnb = self._solve_stack_t(lu, dW - dden.transpose(0, 2, 1) @ nb)
-            db = -nb @ R0.T
-            ddb = -dnb @ R0.T - nb @ dR0.transpose(0, 2, 1)
-            # through the powers P_j = P_{j-1} X (j = 1..m), T_j the total adjoint of P_j
-            X, dX, Ps, dPs = f["X"], f["dX"], f["Ps"], f["dPs"]
-            Xt, dXt = X.T, dX.transpose(0, 2, 1)
-            m = len(c) - 1
-            T = c[m] * (nb + (-1.0) ** m * db)
-            dT = c[m] * (dnb + (-1.0) ** m * ddb)
-            Xbar = np.zeros((n, n))
-            dXbar = np.zeros((nv, n, n))
-            for j in range(m, 0, -1):
-                Xbar += Ps[j - 1].T @ T
-                dXbar += dPs[j - 1].transpose(0, 2, 1) @ T + Ps[j - 1].T @ dT
-                if j > 1:
-                    sign = (-1.0) ** (j - 1)
-                    T, dT = (c[j - 1] * (nb + sign * db) + T @ Xt,
-                             c[j - 1] * (dnb + sign * ddb) + dT @ Xt + T @ dXt)
-            H += np.einsum("lij,kij->kl", dXbar, dX)
-            for k, l in self._second_pairs:
-                H[k, l] += f["scale"] * np.sum(Xbar * d2A[k, l])
-        return 0.5 * (H + H.T)
-
-    def evaluate(self, u: Any, order: int = 0) -> tuple[np.ndarray, Any, Any]:
-        """G (n·k, column-major), its Jacobian (n·k, nv) and second derivatives
-        (n·k, nv, nv) where ``order`` asks for them."""
-        u = np.asarray(u, dtype=float).ravel()
-        key = u.tobytes()
-        if self._last is not None and self._last[0] == key and self._last[1] >= order:
-            # IPOPT asks for g and its Jacobian at the same point: one chain for both
-            G, J, H = self._last[2]
-            return G, (J if order > 0 else None), (H if order > 1 else None)
-        result = self._evaluate(u, order)
-        self._last = (key, order, result)
-        return result
-
-    def _evaluate(self, u: np.ndarray, order: int) -> tuple[np.ndarray, Any, Any]:
-        self._current_key = u.tobytes()
-        A, dA, d2A = self._matrices(u, order)
-        cache: dict[float, Any] = {}
-        G, J, H = [], [], []
-        for j, d in self.pairs:
-            if d not in cache:
-                cache[d] = self._exponential(A, dA, d2A, d, order)
-            R, dR, d2R = cache[d]
-            b = self.B[:, j]
-            G.append(R @ b)
-            if order > 0:
-                J.append((dR @ b).T)
-            if order > 1:
-                H.append(np.moveaxis(d2R @ b, -1, 0))
-        return (np.concatenate(G), np.concatenate(J) if order > 0 else None,
-                np.concatenate(H) if order > 1 else None)
-
-
-def _delay_callbacks(delay: DelayExponential) -> tuple[Any, Any, Any]:
+def _delay_callbacks(delay: lyapunov.DelayExponential) -> tuple[Any, Any, Any]:
     """CasADi functions u -> G, u -> dG/du and (u, mu) -> Σ mu_i ∇²G_i of ``delay``."""
     import casadi as ca
 

@@ -361,15 +361,14 @@ def available_indices(vehicle: Any, suspension: Any) -> tuple[str, ...]:
 
 def corner_maximum_of(index: str) -> str | None:
     """The corner index of which ``index`` is the maximum over the corners
-    (``handling_rms_worst`` -> ``handling_rms``), read from the registry's formula; else None.
+    (``handling_rms_worst`` -> ``handling_rms``), from the registry's ``aggregate``; else None.
 
     The NLP replaces such a maximum by an epigraph variable (smooth), which is valid only when
     the index is minimised or bounded above.
     """
     spec = index_spec(index)
-    prefix = "max over the corners of "
-    if spec.scope == "vehicle" and spec.formula.startswith(prefix):
-        return spec.formula[len(prefix):].split()[0]
+    if spec.scope == "vehicle" and spec.aggregate is not None and spec.aggregate[0] == "max":
+        return spec.aggregate[1]
     return None
 
 
