@@ -231,11 +231,29 @@ def noise_intensity(system: Any) -> np.ndarray:
     return noise_rhs(B, system.noise, cols, delayed)
 
 
+_CONTROLLER: Any = None
+
+
+def _one_blas_thread() -> Any:
+    """A context in which BLAS runs on one thread (threadpoolctl), restored on exit.
+
+    The matrices here are small (tens of states): threaded BLAS only adds overhead, and on a
+    busy machine a lot of it (the half car's e^{Aτ}: 7.7 ms with 2 OpenBLAS threads against
+    0.06 ms with one, measured here under load). The limit holds only inside the solve.
+    """
+    global _CONTROLLER
+    if _CONTROLLER is None:
+        from threadpoolctl import ThreadpoolController
+
+        _CONTROLLER = ThreadpoolController()
+    return _CONTROLLER.limit(limits=1, user_api="blas")
+
+
 def covariance(system: Any) -> np.ndarray:
     """Stationary state covariance X of a numeric model [state units squared].
 
     Solves A X + X Aᵀ + q Q = 0 at unit intensity (Q of :func:`noise_intensity`) and scales by
-    q afterwards.
+    q afterwards, with BLAS on one thread for the duration (small dense matrices).
 
     Raises
     ------
@@ -246,8 +264,9 @@ def covariance(system: Any) -> np.ndarray:
     if not np.all(np.isfinite(np.asarray(system.B, dtype=float))):
         raise ModelError("model matrices are not finite: a parameter is too large or too "
                          "small for double precision")
-    check_stable(A)
-    X = float(system.q) * solve_unit(A, noise_intensity(system))
+    with _one_blas_thread():
+        check_stable(A)
+        X = float(system.q) * solve_unit(A, noise_intensity(system))
     if not np.all(np.isfinite(X)):
         raise ModelError("state covariance overflows double precision: the road intensity "
                          f"q = {float(system.q):.3g} m^2/s is too large")
