@@ -93,34 +93,49 @@ from typing import Any, Callable, Literal, Mapping, Sequence
 import numpy as np
 import scipy.linalg
 
+from . import lyapunov
 from .errors import ModelError, ParameterError, SolverError
 from .h2 import covariance, indices_from_covariance
 from .model import LinearSystem, assemble, model_parameters, model_structure
-from .params import QuarterCar, ViscousDamper, _validate, check_number
+from .params import QuarterCar, Vehicle, ViscousDamper, _validate, check_number
 from .road import Road
+from .vehicles import corner_name
 
 __all__ = [
     "ActiveWeights",
+    "HalfCarWeights",
     "ObjectiveScales",
     "ActiveDesign",
     "SdpCovariance",
     "active_plant",
+    "pade_delay",
+    "preview_plant",
+    "restore_delay",
+    "pade_error",
     "performance_matrices",
     "closed_loop",
     "covariance_sdp",
     "h2_state_feedback",
     "active_front",
     "weight_sweep",
+    "half_car_weight_sweep",
+    "add_sweep_options",
+    "bound_axes",
     "bound_figure",
     "front_record",
     "bound_table",
     "DEFAULT_SOLVER",
     "SOLVER_TOLERANCE",
+    "DEFAULT_PADE_ORDER",
 ]
 
 #: SDP solver used unless told otherwise (interior point, a required dependency of cvxpy;
 #: cvxpy's own default for SDPs is SCS, which is not accurate enough here).
 DEFAULT_SOLVER = "CLARABEL"
+
+#: Order of the Padé approximant of the half car's wheelbase delay in the synthesis plant
+#: (its error is measured in docs/lmi.md and reported with every bound).
+DEFAULT_PADE_ORDER = 8
 
 #: Feasibility and duality-gap tolerance asked of CLARABEL.
 SOLVER_TOLERANCE = 1e-9
@@ -225,15 +240,98 @@ class SdpCovariance:
     status: str
     solver: str
 
+def _per_corner(label: str, value: Any, corners: tuple[str, ...] = ("front", "rear")
+                ) -> tuple[tuple[str, float], ...]:
+    """A weight given for every corner (one number) or per corner (a mapping), checked."""
+    if isinstance(value, Mapping):
+        unknown = sorted(set(value) - set(corners))
+        if unknown:
+            raise ParameterError(f"{label}: corners are {', '.join(corners)}; got "
+                                 f"{unknown[0]!r}")
+        items = [(c, value.get(c, 0.0)) for c in corners]
+    else:
+        items = [(c, value) for c in corners]
+    return tuple((c, check_number(f"{label}[{c}]" if isinstance(value, Mapping) else label, w,
+                                  unit="-", description=f"weight of the {_TERMS[label]}",
+                                  nonnegative=True))
+                 for c, w in items)
+
+
+@dataclass(frozen=True, kw_only=True)
+class HalfCarWeights:
+    """Dimensionless weights of the half car's H2 objective E[zᵀz].
+
+    J = Σ_loc comfort_loc·(a_w,loc/s_c)² + Σ_corner [handling·(η/s_h)² + stroke·(z2/s_s)²
+    + force·(u/s_u)²] with the scales s of :class:`ObjectiveScales` (the same scale at
+    every corner).
+
+    Attributes
+    ----------
+    comfort : mapping of str to float
+        Weight of the Wk-weighted vertical acceleration [-] at each location: ``"cg"`` (the
+        model output ``comfort_weighted``) or a named body point of the vehicle
+        (``"driver"``: ``driver.comfort_weighted``). A single number weights the CG.
+    handling, stroke, force : float or mapping of str to float
+        Weights [-] of each corner's dynamic tyre load ratio ``<corner>.tyre_load_ratio``,
+        stroke ``<corner>.stroke`` and actuator force ``<corner>.actuator_force``; one number
+        for both corners or ``{"front": w, "rear": w}`` (a missing corner weighs 0).
+
+    All weights are finite and >= 0. They are stored as tuples of (name, weight) pairs;
+    :meth:`as_dict` gives the flat names (``driver.comfort``, ``front.handling``).
+    """
+
+    comfort: Any = (("cg", 1.0),)
+    handling: Any = 0.0
+    stroke: Any = 0.0
+    force: Any = 0.0
+
+    def __post_init__(self) -> None:
+        comfort = self.comfort
+        if not isinstance(comfort, Mapping):
+            comfort = dict(comfort) if isinstance(comfort, tuple) else {"cg": comfort}
+        pairs = []
+        for loc, w in comfort.items():
+            if not isinstance(loc, str) or not loc.isidentifier():
+                raise ParameterError(f"comfort location must be 'cg' or a body point name "
+                                     f"(e.g. 'driver'); got {loc!r}")
+            pairs.append((loc, check_number(f"comfort[{loc}]", w, unit="-",
+                                            description="weight of the Wk-weighted body "
+                                                        "acceleration", nonnegative=True)))
+        object.__setattr__(self, "comfort", tuple(pairs))
+        for label in ("handling", "stroke", "force"):
+            value = getattr(self, label)
+            if isinstance(value, tuple):
+                value = dict(value)
+            object.__setattr__(self, label, _per_corner(label, value))
+
+    @classmethod
+    def from_active(cls, weights: ActiveWeights, comfort_at: Sequence[str] = ("cg",)
+                    ) -> "HalfCarWeights":
+        """The quarter-car weights at every corner, comfort at each of ``comfort_at``."""
+        if weights.body_acceleration != 0.0:
+            raise ParameterError("weights.body_acceleration is a quarter-car weight; the half "
+                                 "car's bound weighs the Wk comfort, handling, stroke and "
+                                 "force (HalfCarWeights)")
+        return cls(comfort={loc: weights.comfort for loc in comfort_at},
+                   handling=weights.handling, stroke=weights.stroke, force=weights.force)
+
+    def as_dict(self) -> dict[str, float]:
+        """Flat names: ``comfort`` (CG), ``<point>.comfort``, ``<corner>.handling`` ..."""
+        out = {("comfort" if loc == "cg" else f"{loc}.comfort"): w for loc, w in self.comfort}
+        for label in ("handling", "stroke", "force"):
+            out.update({f"{c}.{label}": w for c, w in getattr(self, label)})
+        return out
+
 
 @dataclass(frozen=True)
 class ActiveDesign:
-    """One H2-optimal full-state feedback and its closed-loop performance (per corner, SI).
+    """One H2-optimal full-state feedback and its closed-loop performance (SI units).
 
     Attributes
     ----------
     gain : numpy.ndarray
-        K, shape (n,), actuator force u = K x [N per state unit], in the order of ``states``.
+        K, actuator force u = K x [N per state unit], in the order of ``states``: shape (n,)
+        for one actuator (quarter car), (m, n) for m actuators in the order of ``actuators``.
     states : tuple of str
         State names of the plant.
     weights : ActiveWeights
@@ -241,16 +339,19 @@ class ActiveDesign:
     objective : float
         E[zᵀz] of the SDP [-] (dimensionless weighted mean square).
     objective_closed_loop : float
-        The same objective recomputed from the core engine's closed-loop covariance [-].
+        The same objective recomputed from the core engine's closed-loop covariance of the
+        synthesis plant [-] (a half car's: the Padé preview plant).
     indices : dict
         Core-engine indices of the closed loop (:func:`regenopt.h2.indices_from_covariance`):
         comfort_weighted_rms_m_s2, handling_rms, stroke_rms_m ... ``power_mechanical_W`` and
-        ``force_rms_N`` there belong to the passive damper c of the plant (0 if c = 0).
+        ``force_rms_N`` there belong to the passive damper c of the plant (0 if c = 0). For
+        a half car: the flat names (``front.handling_rms``, ``driver.…``) of the closed loop
+        with the *exact* wheelbase delay restored (:func:`restore_delay`).
     actuator_force_rms_N : float
-        RMS actuator force [N].
+        RMS actuator force [N] (several actuators: the root of the sum of their mean squares).
     actuator_power_W : float
-        Mean mechanical power the actuator delivers to the masses, E[u (v2 - v1)] [W]
-        (u > 0 pushes body up and wheel down); negative means the actuator absorbs power.
+        Mean mechanical power the actuator(s) deliver to the masses, Σ E[u (v2 - v1)] [W]
+        (u > 0 pushes body up and wheel down); negative means the actuators absorb power.
     force_rms_max, stroke_rms_max : float or None
         Limits the design was solved with [N], [m].
     status, solver : str
@@ -259,6 +360,17 @@ class ActiveDesign:
         Number of rescaled solves.
     accurate : bool
         False only when an inaccurate solve was let through with ``on_inaccurate="warn"``.
+    metadata : dict
+        The plant's metadata.
+    actuators : tuple of str
+        Actuator inputs (``actuator_force``; ``front.actuator_force``, ``rear.actuator_force``).
+    actuator_forces_rms_N, actuator_powers_W : dict
+        Per actuator (several actuators only) [N], [W].
+    objective_exact_delay : float or None
+        Half car: the objective of the same controller (its Padé states a filter of the
+        front road, i.e. a preview controller) with the exact wheelbase delay [-].
+    pade_order : int or None
+        Half car: order of the Padé approximant of the delay in the synthesis plant.
     """
 
     gain: np.ndarray
@@ -277,6 +389,11 @@ class ActiveDesign:
     passes: int
     accurate: bool = True
     metadata: Mapping[str, Any] = field(default_factory=dict)
+    actuators: tuple[str, ...] = ("actuator_force",)
+    actuator_forces_rms_N: Mapping[str, float] = field(default_factory=dict)
+    actuator_powers_W: Mapping[str, float] = field(default_factory=dict)
+    objective_exact_delay: float | None = None
+    pade_order: int | None = None
 
     @property
     def actuator_power_absorbed_W(self) -> float:
@@ -284,7 +401,9 @@ class ActiveDesign:
         return -self.actuator_power_W
 
     def as_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary of the point."""
+        """JSON-ready dictionary of the point (a half car's with flat per-corner names)."""
+        if len(self.actuators) > 1:
+            return self._vehicle_dict()
         return {
             "weights": self.weights.as_dict(),
             "scales": dataclasses.asdict(self.scales),
@@ -303,37 +422,263 @@ class ActiveDesign:
             "accurate": self.accurate,
         }
 
+    def _vehicle_dict(self) -> dict[str, Any]:
+        per_corner: dict[str, float] = {}
+        for u in self.actuators:
+            corner = _corner_of(u)
+            per_corner[f"{corner}.actuator_force_rms_N"] = self.actuator_forces_rms_N[u]
+            per_corner[f"{corner}.actuator_power_W"] = self.actuator_powers_W[u]
+            per_corner[f"{corner}.actuator_power_absorbed_W"] = -self.actuator_powers_W[u]
+        gain = np.asarray(self.gain, dtype=float).reshape(len(self.actuators), -1)
+        return {
+            "weights": self.weights.as_dict(),
+            "scales": dataclasses.asdict(self.scales),
+            "objective": self.objective,
+            "objective_closed_loop": self.objective_closed_loop,
+            "objective_exact_delay": self.objective_exact_delay,
+            "pade_order": self.pade_order,
+            **{k: float(v) for k, v in self.indices.items()},
+            **per_corner,
+            "actuator_power_W": self.actuator_power_W,
+            "actuator_power_absorbed_W": self.actuator_power_absorbed_W,
+            "force_rms_max_N": self.force_rms_max,
+            "stroke_rms_max_m": self.stroke_rms_max,
+            "gain": {u: {s: float(g) for s, g in zip(self.states, row) if g != 0.0}
+                     for u, row in zip(self.actuators, gain)},
+            "status": self.status,
+            "solver": self.solver,
+            "passes": self.passes,
+            "accurate": self.accurate,
+        }
+
+
+# ---------------------------------------------------------------------------------------------
+# The wheelbase delay: Padé approximant as preview states
+
+
+def pade_delay(delay: float, order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """State-space realisation (A_p, B_p, C_p, D_p) of the diagonal Padé approximant
+    P(-sτ)/P(sτ) of e^{-sτ}, order N (N states; N = 0 is the identity).
+
+    P(x) = Σ_k c_k x^k, c_k = (2N - k)! N! / ((2N)! k! (N - k)!). The approximant is all-pass
+    (|H(jω)| = 1 exactly, so a delayed white input stays white of the same intensity) and
+    realised as a cascade of first- and second-order all-pass sections built from the roots
+    of P (well conditioned up to N ≈ 20, unlike a companion form).
+
+    Parameters
+    ----------
+    delay : float
+        τ [s], > 0 (0 gives the identity for any order).
+    order : int
+        N >= 0.
+
+    Returns
+    -------
+    A_p : (N, N) array [1/s]; B_p : (N,) array; C_p : (N,) array [1/s]; D_p : float
+        ξ̇ = A_p ξ + B_p w, y = C_p ξ + D_p w approximates y(t) = w(t - τ).
+    """
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 0:
+        raise ParameterError(f"pade_order must be an integer >= 0; got {order!r}")
+    delay = check_number("delay", delay, unit="s", nonnegative=True)
+    order = int(order)
+    if order == 0 or delay == 0.0:
+        return np.zeros((0, 0)), np.zeros(0), np.zeros(0), 1.0
+    c = [math.factorial(2 * order - k) * math.factorial(order)
+         / (math.factorial(2 * order) * math.factorial(k) * math.factorial(order - k))
+         for k in range(order + 1)]
+    roots = np.roots(c[::-1]) / delay  # poles of P(sτ), Re < 0
+    sections: list[tuple[np.ndarray, np.ndarray, np.ndarray, float]] = []
+    done = np.zeros(len(roots), dtype=bool)
+    for i, p in enumerate(roots):
+        if done[i]:
+            continue
+        done[i] = True
+        if abs(p.imag) <= 1e-9 * abs(p):  # real pole: -(s + p)/(s - p) = -1 - 2p/(s - p)
+            sig = float(p.real)
+            sections.append((np.array([[sig]]), np.array([1.0]), np.array([-2.0 * sig]),
+                             -1.0))
+            continue
+        j = next(k for k in range(len(roots)) if not done[k]
+                 and abs(roots[k] - np.conj(p)) <= 1e-6 * abs(p))
+        done[j] = True
+        # (s² + 2σ s + ω²)/(s² - 2σ s + ω²) = 1 + 4σ s/(s² - 2σ s + ω²), states scaled by ω
+        sig, om = float(p.real), float(abs(p))
+        sections.append((np.array([[0.0, om], [-om, 2.0 * sig]]), np.array([0.0, 1.0]),
+                         np.array([0.0, 4.0 * sig]), 1.0))
+    A = np.zeros((0, 0))
+    B = np.zeros(0)
+    C = np.zeros(0)
+    D = 1.0
+    for As, Bs, Cs, Ds in sections:  # series: previous output drives the next section
+        n0, n1 = A.shape[0], As.shape[0]
+        A = np.block([[A, np.zeros((n0, n1))], [np.outer(Bs, C), As]])
+        B = np.concatenate([B, Bs * D])
+        C = np.concatenate([Ds * C, Cs])
+        D = Ds * D
+    return A, B, C, float(D)
+
+
+def preview_plant(system: LinearSystem, order: int) -> LinearSystem:
+    """The model with each delayed road input replaced by a Padé approximant of its delay,
+    driven by the undelayed input of the same source (the *preview* states).
+
+    The half car's rear input rear.w(t) = front.w(t - τ) becomes C_p ξ + D_p front.w with
+    ξ̇ = A_p ξ + B_p front.w (:func:`pade_delay`); ξ are appended to the states
+    (``rear.w_pade_0`` ...), and the model has one white input, ``front.w``. The delayed
+    channel stays an input column (deterministic, not driven) so that
+    :func:`restore_delay` can put the exact delay back. A model without delayed inputs is
+    returned unchanged.
+
+    Parameters
+    ----------
+    system : LinearSystem
+        Numeric model whose noise channels come from one source, the first undelayed.
+    order : int
+        Padé order N >= 0 of every delay (N states per delayed channel).
+
+    Returns
+    -------
+    LinearSystem
+        ``metadata["delay_preview"]`` records the order, delays and preview states.
+    """
+    noise = system.noise
+    if not noise.delayed:
+        return system
+    if len(set(noise.sources)) != 1 or float(noise.delays[0]) != 0.0:
+        raise ModelError("preview_plant() needs noise channels from one source with the first "
+                         f"undelayed; got sources {noise.sources}, delays {noise.delays}")
+    pade_delay(1.0, order)  # validates the order
+    A = np.array(system.A, dtype=float)
+    B = np.array(system.B, dtype=float)
+    C = np.array(system.C, dtype=float)
+    D = np.array(system.D, dtype=float)
+    j0 = system.input_index(noise.channels[0])
+    states = list(system.states)
+    info: dict[str, Any] = {"order": int(order), "source": noise.channels[0],
+                            "delays_s": {}, "states": {}}
+    for channel, delay in zip(noise.channels[1:], noise.delays[1:]):
+        jl = system.input_index(channel)
+        Ap, Bp, Cp, Dp = pade_delay(float(delay), order)
+        n0, k = A.shape[0], Ap.shape[0]
+        names = [f"{channel}_pade_{i}" for i in range(k)]
+        A = np.block([[A, np.outer(B[:, jl], Cp)], [np.zeros((k, n0)), Ap]])
+        B = np.vstack([B, np.zeros((k, B.shape[1]))])
+        B[:n0, j0] += Dp * B[:n0, jl]
+        B[n0:, j0] = Bp
+        C = np.hstack([C, np.outer(D[:, jl], Cp)])
+        D[:, j0] += Dp * D[:, jl]
+        states += names
+        info["delays_s"][channel] = float(delay)
+        info["states"][channel] = names
+    from .model import NoiseInputs
+
+    one = NoiseInputs(channels=(noise.channels[0],), sources=(0,), delays=(0.0,),
+                      intensity=((float(noise.intensity[noise.sources[0]][noise.sources[0]]),),))
+    return dataclasses.replace(
+        system, A=A, B=B, C=C, D=D, states=tuple(states), noise=one,
+        metadata={**system.metadata, "delay_preview": info})
+
+
+def restore_delay(system: LinearSystem) -> LinearSystem:
+    """The inverse of :func:`preview_plant` for any model built on a preview plant (e.g. its
+    closed loop with a feedback that uses the preview states): the delayed channels get their
+    exact delay back and the preview states become a filter of the undelayed input only (the
+    states of a preview controller that measures the front road).
+
+    A model without ``metadata["delay_preview"]`` is returned unchanged.
+    """
+    info = system.metadata.get("delay_preview")
+    if not info:
+        return system
+    from .model import NoiseInputs
+
+    A = np.array(system.A, dtype=float)
+    B = np.array(system.B, dtype=float)
+    C = np.array(system.C, dtype=float)
+    D = np.array(system.D, dtype=float)
+    source = info["source"]
+    j0 = system.input_index(source)
+    channels, delays = [source], [0.0]
+    n_plant = len(system.states) - sum(len(v) for v in info["states"].values())
+    for channel, delay in info["delays_s"].items():
+        jl = system.input_index(channel)
+        Ap, Bp, Cp, Dp = pade_delay(delay, info["order"])
+        cols = [system.states.index(s) for s in info["states"][channel]]
+        # undo the coupling of the plant (rows < n_plant) to the preview states
+        A[:n_plant, cols] -= np.outer(np.asarray(system.B, dtype=float)[:n_plant, jl], Cp)
+        B[:n_plant, j0] -= Dp * B[:n_plant, jl]
+        C[:, cols] -= np.outer(D[:, jl], Cp)
+        D[:, j0] -= Dp * D[:, jl]
+        channels.append(channel)
+        delays.append(float(delay))
+    noise = NoiseInputs(channels=tuple(channels), sources=tuple(0 for _ in channels),
+                        delays=tuple(delays), intensity=system.noise.intensity)
+    metadata = {k: v for k, v in system.metadata.items() if k != "delay_preview"}
+    metadata["preview_states"] = info
+    return dataclasses.replace(system, A=A, B=B, C=C, D=D, noise=noise, metadata=metadata)
+
+
+def pade_error(system: LinearSystem, orders: Sequence[int]) -> list[dict[str, Any]]:
+    """Error of the Padé treatment of the wheelbase delay on one fixed (e.g. passive) model.
+
+    For each order N, the indices of :func:`preview_plant` (N) against those of the exact
+    delay covariance (:func:`regenopt.lyapunov.covariance`, the same model).
+
+    Returns
+    -------
+    list of dict
+        Per order: ``order``, ``max_rel_error`` [-] over the indices (``worst`` names it) and
+        ``rel_error`` per index.
+    """
+    exact = {k: float(v) for k, v in indices_from_covariance(system, covariance(system)).items()}
+    rows = []
+    for order in orders:
+        approx_sys = preview_plant(system, order)
+        approx = indices_from_covariance(approx_sys, covariance(approx_sys))
+        rel = {k: abs(float(approx[k]) - v) / max(abs(v), 1e-300) for k, v in exact.items()
+               if v != 0.0 and math.isfinite(v)}
+        worst = max(rel, key=rel.get)
+        rows.append({"order": int(order), "max_rel_error": rel[worst], "worst": worst,
+                     "rel_error": rel})
+    return rows
+
 
 # ---------------------------------------------------------------------------------------------
 # Plant and performance output
 
 
 def active_plant(
-    vehicle: QuarterCar,
+    vehicle: Vehicle,
     road: Road,
     speed: float,
     *,
     damping: float = 0.0,
     weighting: str | None = "iso2631",
+    pade_order: int = DEFAULT_PADE_ORDER,
 ) -> LinearSystem:
-    """Quarter car with an ideal force actuator between body and wheel (the core builder).
+    """A vehicle with an ideal force actuator between body and wheel at every corner.
 
     Parameters
     ----------
-    vehicle : QuarterCar
+    vehicle : QuarterCar or HalfCar
     road : Road
     speed : float
         Vehicle speed [m/s].
     damping : float
-        Passive damper c in parallel with the actuator [N s/m], >= 0 (0: all damping comes
+        Passive damper c in parallel with each actuator [N s/m], >= 0 (0: all damping comes
         from the controller).
     weighting : {"iso2631", "zuo-nayfeh", None}
         Comfort weighting filter.
+    pade_order : int
+        Half car only: order N of the Padé approximant of the wheelbase delay
+        (:func:`preview_plant`); ignored for a quarter car (no delay).
 
     Returns
     -------
     LinearSystem
-        Inputs ``("w", "actuator_force")``.
+        Quarter car: inputs ``("w", "actuator_force")``. Half car: the preview plant, inputs
+        ``("front.w", "rear.w", "front.actuator_force", "rear.actuator_force")`` with one
+        white input ``front.w`` and N preview states.
     """
     damper = ViscousDamper(c=damping, name="passive damper in parallel with the actuator")
     structure = model_structure(vehicle, damper, road, weighting).with_actuator()
@@ -342,78 +687,150 @@ def active_plant(
                 "road_intensity_q": values["q"], "speed_m_s": float(speed),
                 "weighting": weighting, "vehicle": vehicle.name,
                 "suspension": damper.name}
-    return assemble(structure, values, metadata=metadata)
+    plant = assemble(structure, values, metadata=metadata)
+    if isinstance(vehicle, QuarterCar):
+        return plant
+    return preview_plant(plant, pade_order)
 
 
-def _actuator_columns(plant: LinearSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                    np.ndarray]:
-    if "actuator_force" not in plant.inputs:
+def _actuator_inputs(plant: LinearSystem) -> list[str]:
+    """The actuator inputs (``actuator_force``, ``front.actuator_force`` ...), corner order."""
+    return [u for u in plant.inputs if u.rsplit(".", 1)[-1] == "actuator_force"]
+
+
+def _corner_of(actuator: str) -> str:
+    return actuator.rsplit(".", 1)[0] if "." in actuator else ""
+
+
+def _plant_matrices(plant: LinearSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray]:
+    """A, the unit noise intensity M_w (A X + X Aᵀ + q M_w = 0), B_u and D_u of the
+    actuator columns."""
+    actuators = _actuator_inputs(plant)
+    if not actuators:
         raise ModelError(
             "the plant has no 'actuator_force' input: build it with "
-            "ModelStructure(..., actuator=True) or regenopt.lmi.active_plant()"
+            "ModelStructure(...).with_actuator() or regenopt.lmi.active_plant()"
         )
-    j = plant.inputs.index("actuator_force")
+    if plant.noise.delayed:
+        raise ModelError(
+            "the plant has delayed road inputs (the wheelbase delay): the exact delayed-input "
+            "H2 synthesis is not an LMI; synthesise on regenopt.lmi.preview_plant(plant, N) "
+            "(active_plant() does this for a half car)"
+        )
+    cols = [plant.input_index(u) for u in actuators]
     A = np.asarray(plant.A, dtype=float)
-    B = np.asarray(plant.B, dtype=float)
-    return A, B[:, :1], B[:, j:j + 1], np.asarray(plant.D, dtype=float)[:, j:j + 1]
+    return (A, lyapunov.noise_intensity(plant), np.asarray(plant.B, dtype=float)[:, cols],
+            np.asarray(plant.D, dtype=float)[:, cols])
+
+
+def _comfort_output(plant: LinearSystem, location: str) -> str:
+    points = tuple(plant.structure.topology.points)
+    if location != "cg" and location not in points:
+        allowed = ", ".join(("cg",) + points)
+        raise ParameterError(f"comfort location {location!r} is not a body point of this "
+                             f"vehicle; allowed: {allowed}")
+    return "comfort_weighted" if location == "cg" else f"{location}.comfort_weighted"
+
+
+def _objective_terms(plant: LinearSystem, weights: Any, scales: ObjectiveScales
+                     ) -> list[tuple[str, str, float, float]]:
+    """Rows of z: (kind, signal, weight, scale), kind ``"output"`` or ``"force"``."""
+    corners = tuple(plant.structure.topology.corners)
+    if len(corners) == 1:
+        if not isinstance(weights, ActiveWeights):
+            raise ParameterError("a quarter car's weights are an ActiveWeights; got "
+                                 f"{type(weights).__name__}")
+        rows = [("output", _OUTPUT_OF[name], getattr(weights, name), getattr(scales, name),
+                 name) for name in _OUTPUT_OF]
+        rows.append(("force", _actuator_inputs(plant)[0], weights.force, scales.force,
+                     "force"))
+        return rows
+    if isinstance(weights, ActiveWeights):
+        weights = HalfCarWeights.from_active(weights)
+    if not isinstance(weights, HalfCarWeights):
+        raise ParameterError("a half car's weights are a HalfCarWeights (or an ActiveWeights "
+                             f"for every corner); got {type(weights).__name__}")
+    rows = [("output", _comfort_output(plant, loc), w, scales.comfort, "comfort")
+            for loc, w in weights.comfort]
+    for label, output in (("handling", "tyre_load_ratio"), ("stroke", "stroke")):
+        rows += [("output", corner_name(c, output), w, getattr(scales, label), label)
+                 for c, w in getattr(weights, label)]
+    forces = dict(weights.force)
+    rows += [("force", u, forces[_corner_of(u)], scales.force, "force")
+             for u in _actuator_inputs(plant)]
+    return rows
 
 
 def performance_matrices(
     plant: LinearSystem,
-    weights: ActiveWeights,
+    weights: Any,
     scales: ObjectiveScales = ObjectiveScales(),
 ) -> tuple[np.ndarray, np.ndarray]:
     """C_z, D_z of the weighted performance output z = C_z x + D_z u.
 
-    Rows: comfort (``comfort_weighted``), handling (``tyre_load_ratio``), stroke,
-    unweighted ``body_acceleration``, force, each scaled by √(weight)/scale; rows of zero
-    weight are kept (they are zero).
+    Quarter car (:class:`ActiveWeights`) rows: comfort (``comfort_weighted``), handling
+    (``tyre_load_ratio``), stroke, unweighted ``body_acceleration``, force. Half car
+    (:class:`HalfCarWeights`): comfort at each location, handling and stroke of each corner,
+    the force of each actuator. Each row is scaled by √(weight)/scale; rows of zero weight
+    are kept (they are zero).
 
     Returns
     -------
     C_z : numpy.ndarray
-        (5, n) [1/state unit].
+        (p, n) [1/state unit].
     D_z : numpy.ndarray
-        (5, 1) [1/N].
+        (p, m) [1/N], one column per actuator.
     """
-    _, _, _, Du = _actuator_columns(plant)
+    _, _, _, Du = _plant_matrices(plant)
     C = np.asarray(plant.C, dtype=float)
     D = np.asarray(plant.D, dtype=float)
-    n = C.shape[1]
+    noise_cols = plant.noise_columns
+    actuators = _actuator_inputs(plant)
+    n, m = C.shape[1], len(actuators)
     rows_c, rows_d = [], []
-    for name, output in _OUTPUT_OF.items():
-        w = getattr(weights, name)
-        if output == "comfort_weighted" and plant.structure.weighting is None:
+    for kind, signal, w, scale, label in _objective_terms(plant, weights, scales):
+        if kind == "force":
+            rows_c.append(np.zeros(n))
+            row = np.zeros(m)
+            row[actuators.index(signal)] = math.sqrt(w) / scale
+            rows_d.append(row)
+            continue
+        if label == "comfort" and plant.structure.weighting is None:
             if w > 0:
                 raise ModelError("weights.comfort > 0 needs a plant with a comfort weighting "
                                  "(weighting='iso2631' or 'zuo-nayfeh'); got weighting=None")
             rows_c.append(np.zeros(n))
-            rows_d.append(0.0)
+            rows_d.append(np.zeros(m))
             continue
         if w == 0.0:
             rows_c.append(np.zeros(n))
-            rows_d.append(0.0)
+            rows_d.append(np.zeros(m))
             continue
-        k = plant.output_index(output)
-        if D[k, 0] != 0.0:
-            raise ModelError(f"output {output!r} has a direct feed-through of the white road "
+        k = plant.output_index(signal)
+        if any(D[k, j] != 0.0 for j in noise_cols):
+            raise ModelError(f"output {signal!r} has a direct feed-through of the white road "
                              "velocity: its mean square is infinite")
-        factor = math.sqrt(w) / getattr(scales, name)
+        factor = math.sqrt(w) / scale
         rows_c.append(factor * C[k])
-        rows_d.append(factor * Du[k, 0])
-    rows_c.append(np.zeros(n))
-    rows_d.append(math.sqrt(weights.force) / scales.force)
-    return np.vstack(rows_c), np.array(rows_d).reshape(-1, 1)
+        rows_d.append(factor * Du[k])
+    return np.vstack(rows_c), np.vstack(rows_d)
 
 
 def closed_loop(plant: LinearSystem, gain: np.ndarray) -> LinearSystem:
-    """The plant with u = K x + r: A + B_u K, C + D_u K (r, the ``actuator_force`` input, is an
-    extra force on top of the feedback)."""
-    A, _, Bu, Du = _actuator_columns(plant)
-    K = np.asarray(gain, dtype=float).reshape(1, -1)
+    """The plant with u = K x + r: A + B_u K, C + D_u K (r, the actuator inputs, is an extra
+    force on top of the feedback). ``gain`` is (n,) for one actuator or (m, n)."""
+    actuators = _actuator_inputs(plant)
+    if not actuators:
+        _plant_matrices(plant)  # raises the no-actuator error
+    cols = [plant.input_index(u) for u in actuators]
+    A = np.asarray(plant.A, dtype=float)
+    Bu = np.asarray(plant.B, dtype=float)[:, cols]
+    Du = np.asarray(plant.D, dtype=float)[:, cols]
+    K = np.asarray(gain, dtype=float).reshape(len(cols), -1)
     if K.shape[1] != A.shape[0]:
-        raise ParameterError(f"gain must have {A.shape[0]} entries (one per state); "
-                             f"got {K.shape[1]}")
+        raise ParameterError(f"gain must have {A.shape[0]} entries (one per state) per "
+                             f"actuator; got {K.shape[1]}")
     C = np.asarray(plant.C, dtype=float)
     return dataclasses.replace(
         plant, A=A + Bu @ K, C=C + Du @ K,
@@ -421,26 +838,42 @@ def closed_loop(plant: LinearSystem, gain: np.ndarray) -> LinearSystem:
     )
 
 
+def _stroke_unweighted(weights: Any) -> bool:
+    if isinstance(weights, HalfCarWeights):
+        return any(w == 0.0 for _, w in weights.stroke)
+    return weights.stroke == 0
+
+
 def _check_well_posed(A: np.ndarray, Bu: np.ndarray, Cz: np.ndarray, Dz: np.ndarray,
-                      states: Sequence[str], weights: ActiveWeights,
-                      force_limit: bool, stroke_row: np.ndarray | None) -> None:
+                      states: Sequence[str], weights: Any, force_limit: bool,
+                      stroke_rows: Sequence[np.ndarray] | None,
+                      actuators: Sequence[str] = ("actuator_force",)) -> None:
     """Raise ModelError for a singular or undetectable H2 problem."""
     R = Dz.T @ Dz
     N = Cz.T @ Dz
-    if not force_limit and not R[0, 0] > 0:
+    regular = bool(np.all(np.linalg.eigvalsh(R) > 0)) if R.size else False
+    if not force_limit and not regular:
+        if len(actuators) == 1:
+            raise ModelError(
+                "singular H2 problem: weights.force = 0 and no force_rms_max; the comfort "
+                "weighting (exact Wk), tyre load and stroke are strictly proper in the actuator "
+                "force (D_z = 0), so the optimum needs infinite gains. Give weights.force > 0 or "
+                "force_rms_max [N]"
+            )
+        unforced = [_corner_of(a) for j, a in enumerate(actuators) if not R[j, j] > 0]
         raise ModelError(
-            "singular H2 problem: weights.force = 0 and no force_rms_max; the comfort "
-            "weighting (exact Wk), tyre load and stroke are strictly proper in the actuator "
-            "force (D_z = 0), so the optimum needs infinite gains. Give weights.force > 0 or "
-            "force_rms_max [N]"
+            f"singular H2 problem: force weight 0 at corner(s) {', '.join(unforced)} and no "
+            "force_rms_max; the comfort weighting (exact Wk), tyre load and stroke are "
+            "strictly proper in the actuator forces, so the optimum needs infinite gains. Give "
+            "every corner a force weight > 0 or force_rms_max [N]"
         )
-    if R[0, 0] > 0:
+    if regular:
         A_t = A - Bu @ np.linalg.solve(R, N.T)
         Q_t = Cz.T @ Cz - N @ np.linalg.solve(R, N.T)
     else:  # a force limit only: the multiplier weighs the force, no cross term
         A_t, Q_t = A, Cz.T @ Cz
     q_norm = float(np.linalg.norm(Q_t, 2))
-    if stroke_row is not None:  # a travel limit weighs the stroke through its multiplier
+    for stroke_row in stroke_rows or ():  # a travel limit weighs the stroke (its multiplier)
         unit_row = stroke_row / np.linalg.norm(stroke_row)
         Q_t = Q_t + max(q_norm, 1.0) * np.outer(unit_row, unit_row)
         q_norm = float(np.linalg.norm(Q_t, 2))
@@ -454,8 +887,8 @@ def _check_well_posed(A: np.ndarray, Bu: np.ndarray, Cz: np.ndarray, Dz: np.ndar
         seen = float(np.real(np.conj(v) @ Q_t @ v)) / q_norm
         if seen < _DETECT_TOLERANCE:
             main = states[int(np.argmax(np.abs(v)))]
-            hint = ("give weights.stroke > 0 or stroke_rms_max [m]" if weights.stroke == 0
-                    and stroke_row is None else "weight an output that sees this mode")
+            hint = ("give weights.stroke > 0 or stroke_rms_max [m]" if _stroke_unweighted(
+                weights) and not stroke_rows else "weight an output that sees this mode")
             raise ModelError(
                 f"undetectable H2 problem: the mode at s = {lam.real:.3g}{lam.imag:+.3g}j "
                 f"(mostly {main!r}) is seen by no weighted output, so the objective cannot "
@@ -485,15 +918,18 @@ def _solve(problem: Any, solver: str) -> str:
 
 def covariance_sdp(system: LinearSystem, *, solver: str = DEFAULT_SOLVER) -> SdpCovariance:
     """Stationary covariance of a stable model by SDP: min trace(T⁻¹ X T⁻¹) subject to
-    A X + X Aᵀ + q B Bᵀ ⪯ 0.
+    A X + X Aᵀ + q Q ⪯ 0.
 
-    Every feasible X satisfies X ⪰ X_L (the Lyapunov solution), so the minimum is X_L. Solved
-    per unit intensity in coordinates scaled by a first SDP pass (see module notes).
+    Q is the unit noise intensity of :func:`regenopt.lyapunov.noise_intensity` (every noise
+    channel, the exact wheelbase-delay term included; Q may be indefinite then). Every
+    feasible X satisfies X ⪰ X_L (the Lyapunov solution, since X - X_L solves a Lyapunov
+    inequality with a stable A), so the minimum is X_L. Solved per unit intensity in
+    coordinates scaled by a first SDP pass (see module notes).
 
     Parameters
     ----------
     system : LinearSystem
-        Numeric, asymptotically stable model (the white input is the first column of B).
+        Numeric, asymptotically stable model.
     solver : str
         cvxpy solver name.
 
@@ -509,15 +945,15 @@ def covariance_sdp(system: LinearSystem, *, solver: str = DEFAULT_SOLVER) -> Sdp
     import cvxpy as cp
 
     A = np.asarray(system.A, dtype=float)
-    Bw = np.asarray(system.B, dtype=float)[:, :1]
+    Mw = lyapunov.noise_intensity(system)
     n = A.shape[0]
     T = np.eye(n)
     status = ""
     for _ in range(2):
         Ti = np.diag(1.0 / np.diag(T))
-        As, Bs = Ti @ A @ T, Ti @ Bw
+        As, Ms = Ti @ A @ T, Ti @ Mw @ Ti
         Xs = cp.Variable((n, n), symmetric=True)
-        lyap = As @ Xs + Xs @ As.T + Bs @ Bs.T
+        lyap = As @ Xs + Xs @ As.T + Ms
         prob = cp.Problem(cp.Minimize(cp.trace(Xs)), [0.5 * (lyap + lyap.T) << 0, Xs >> 0])
         status = _solve(prob, solver)
         if status != "optimal" or Xs.value is None:
@@ -543,65 +979,90 @@ class _FeedbackProgram:
     Mw: Any
     C: Any
     D: Any
-    force_limit: Any
-    stroke_form: Any
-    stroke_limit: Any
+    force_limit: tuple[Any, ...]
+    stroke_form: tuple[Any, ...]
+    stroke_limit: tuple[Any, ...]
 
 
 @functools.lru_cache(maxsize=16)
-def _feedback_program(n: int, p: int, force_limit: bool, stroke_limit: bool
+def _feedback_program(n: int, p: int, force_limit: bool, stroke_limit: int | bool, m: int = 1
                       ) -> _FeedbackProgram:
     """Build (once per shape) the DPP program; a solve only sets its Parameters.
 
-    cvxpy then canonicalises each shape once instead of at every solve (about half the time
-    of a solve of the 12-state plant). Not safe to share between threads.
+    ``m`` actuators; ``force_limit``: one RMS-force LMI per actuator; ``stroke_limit``: the
+    number of stroke limits (one per corner). cvxpy then canonicalises each shape once instead
+    of at every solve (about half the time of a solve of the 12-state plant). Not safe to
+    share between threads.
     """
     import cvxpy as cp
 
     A = cp.Parameter((n, n))
-    Bu = cp.Parameter((n, 1))
+    Bu = cp.Parameter((n, m))
     Mw = cp.Parameter((n, n))
     C = cp.Parameter((p, n))
-    D = cp.Parameter((p, 1))
+    D = cp.Parameter((p, m))
     X = cp.Variable((n, n), symmetric=True)
-    Y = cp.Variable((1, n))
+    Y = cp.Variable((m, n))
     W = cp.Variable((p, p), symmetric=True)
     lyap = A @ X + X @ A.T + Bu @ Y + Y.T @ Bu.T + Mw
     Z = C @ X + D @ Y
     schur = cp.bmat([[W, Z], [Z.T, X]])
     cons = [0.5 * (lyap + lyap.T) << 0, 0.5 * (schur + schur.T) >> 0]
-    f_lim = s_form = s_lim = None
+    f_lim: list[Any] = []
+    s_form: list[Any] = []
+    s_lim: list[Any] = []
     if force_limit:
-        f_lim = cp.Parameter((1, 1))
-        fmat = cp.bmat([[f_lim, Y], [Y.T, X]])
-        cons.append(0.5 * (fmat + fmat.T) >> 0)
-    if stroke_limit:
-        s_form = cp.Parameter((n, n))
-        s_lim = cp.Parameter()
-        cons.append(cp.trace(s_form @ X) <= s_lim)
+        for j in range(m):
+            f_lim.append(cp.Parameter((1, 1)))
+            fmat = cp.bmat([[f_lim[j], Y[j:j + 1, :]], [Y[j:j + 1, :].T, X]])
+            cons.append(0.5 * (fmat + fmat.T) >> 0)
+    for _ in range(int(stroke_limit)):
+        s_form.append(cp.Parameter((n, n)))
+        s_lim.append(cp.Parameter())
+        cons.append(cp.trace(s_form[-1] @ X) <= s_lim[-1])
     problem = cp.Problem(cp.Minimize(cp.trace(W)), cons)
-    return _FeedbackProgram(problem, X, Y, A, Bu, Mw, C, D, f_lim, s_form, s_lim)
+    return _FeedbackProgram(problem, X, Y, A, Bu, Mw, C, D, tuple(f_lim), tuple(s_form),
+                            tuple(s_lim))
 
 
 def _reference_gain(plant: LinearSystem) -> np.ndarray:
-    """A stabilising gain for the first scaling: the actuator as a damper √(k2 m2), plus a
-    spring 0.1 k1 if the plant has none (k2 = 0 leaves the stroke free)."""
+    """A stabilising gain for the first scaling: each actuator as a damper √(k2 m_b) (m_b the
+    body mass its corner carries), plus a spring 0.1 k1 if the corner has none (k2 = 0
+    leaves the stroke free). Shape (m, n)."""
     p = plant.parameters
+    top = plant.structure.topology
     C = np.asarray(plant.C, dtype=float)
-    k_add = 0.0 if float(p["k2"]) > 0 else 0.1 * float(p["k1"])
-    c_ref = math.sqrt(float(p["m2"]) * (float(p["k2"]) + k_add))
-    return (-c_ref * C[plant.output_index("suspension_velocity")]
-            - k_add * C[plant.output_index("stroke")])
+    rows = []
+    for u in _actuator_inputs(plant):
+        corner = _corner_of(u)
+        k2, k1 = float(p[corner_name(corner, "k2")]), float(p[corner_name(corner, "k1")])
+        k_add = 0.0 if k2 > 0 else 0.1 * k1
+        c_ref = math.sqrt(float(top.body_share(p, corner)) * (k2 + k_add))
+        rows.append(-c_ref * C[plant.output_index(corner_name(corner, "suspension_velocity"))]
+                    - k_add * C[plant.output_index(corner_name(corner, "stroke"))])
+    return np.vstack(rows)
 
 
 def _objective_of(Cz: np.ndarray, Dz: np.ndarray, K: np.ndarray, X: np.ndarray) -> float:
-    Ccl = Cz + Dz @ K.reshape(1, -1)
+    Ccl = Cz + Dz @ K.reshape(Dz.shape[1], -1)
     return float(np.trace(Ccl @ X @ Ccl.T))
+
+
+def _needed_states(A: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Mask of the states the objective depends on: those read by ``rows`` and, recursively,
+    those their derivatives read. The others (e.g. the comfort filter of an unweighted seat)
+    never act on the objective, so their optimal gain is 0 and they can be left out."""
+    need = np.any(rows != 0.0, axis=0)
+    while True:
+        more = need | np.any(A[need] != 0.0, axis=0)
+        if np.array_equal(more, need):
+            return need
+        need = more
 
 
 def h2_state_feedback(
     plant: LinearSystem,
-    weights: ActiveWeights,
+    weights: Any,
     scales: ObjectiveScales = ObjectiveScales(),
     *,
     force_rms_max: float | None = None,
@@ -612,18 +1073,21 @@ def h2_state_feedback(
     max_passes: int = 3,
     on_inaccurate: Literal["raise", "warn"] = "raise",
 ) -> ActiveDesign:
-    """H2-optimal full-state feedback of the ideal actuator, by LMIs (see module notes).
+    """H2-optimal full-state feedback of the ideal actuators, by LMIs (see module notes).
 
     Parameters
     ----------
     plant : LinearSystem
-        Numeric model with an ``actuator_force`` input (:func:`active_plant`).
-    weights : ActiveWeights
+        Numeric model with actuator inputs and no delayed input (:func:`active_plant`; a half
+        car's is the preview plant of :func:`preview_plant`).
+    weights : ActiveWeights or HalfCarWeights
+        ActiveWeights for a quarter car; for a half car HalfCarWeights (an ActiveWeights
+        weighs both corners alike and the comfort at the CG).
     scales : ObjectiveScales
     force_rms_max : float, optional
-        Upper limit on the RMS actuator force [N], > 0.
+        Upper limit on the RMS force of each actuator [N], > 0.
     stroke_rms_max : float, optional
-        Upper limit on the RMS stroke [m], > 0 (e.g. available travel / 3).
+        Upper limit on the RMS stroke of each corner [m], > 0 (e.g. available travel / 3).
     solver : str
         cvxpy SDP solver (default CLARABEL).
     scaling : {"self", "reference", "none"}
@@ -632,7 +1096,7 @@ def h2_state_feedback(
         physical q (for measurements only: it fails on this model).
     initial_gain : array, optional
         A stabilising gain whose closed loop scales the first pass (e.g. a neighbour on a
-        front) [N per state unit].
+        front) [N per state unit], (n,) or (m, n).
     max_passes : int
         Solves allowed with ``scaling="self"``.
     on_inaccurate : {"raise", "warn"}
@@ -646,14 +1110,16 @@ def h2_state_feedback(
     Raises
     ------
     ModelError
-        For a singular (no force weight or limit) or undetectable problem, or a plant without
-        actuator.
+        For a singular (no force weight or limit) or undetectable problem, a plant without
+        actuator or with a delayed input.
     SolverError
         If the SDP is infeasible (limits too tight) or no solve is accurate.
     """
-    if not isinstance(weights, ActiveWeights) or not isinstance(scales, ObjectiveScales):
-        raise ParameterError("weights must be an ActiveWeights and scales an ObjectiveScales; "
-                             f"got {type(weights).__name__} and {type(scales).__name__}")
+    if not isinstance(weights, (ActiveWeights, HalfCarWeights)) \
+            or not isinstance(scales, ObjectiveScales):
+        raise ParameterError("weights must be an ActiveWeights (or HalfCarWeights) and scales "
+                             f"an ObjectiveScales; got {type(weights).__name__} and "
+                             f"{type(scales).__name__}")
     if scaling not in ("self", "reference", "none"):
         raise ParameterError(f"scaling must be 'self', 'reference' or 'none'; got {scaling!r}")
     if on_inaccurate not in ("raise", "warn"):
@@ -663,48 +1129,71 @@ def h2_state_feedback(
     if stroke_rms_max is not None:
         stroke_rms_max = check_number("stroke_rms_max", stroke_rms_max, positive=True,
                                       unit="m")
-    A, Bw, Bu, _ = _actuator_columns(plant)
-    n = A.shape[0]
+    A_full, Mw_full, Bu_full, _ = _plant_matrices(plant)
+    actuators = _actuator_inputs(plant)
+    m = len(actuators)
     q = float(plant.q)
-    Cz, Dz = performance_matrices(plant, weights, scales)
-    stroke_row = np.asarray(plant.C, dtype=float)[plant.output_index("stroke")]
-    _check_well_posed(A, Bu, Cz, Dz, plant.states, weights, force_rms_max is not None,
-                      stroke_row if stroke_rms_max is not None else None)
+    Cz_full, Dz = performance_matrices(plant, weights, scales)
+    C_plant = np.asarray(plant.C, dtype=float)
+    stroke_full = [C_plant[plant.output_index(corner_name(_corner_of(u), "stroke"))]
+                   for u in actuators]
+    # a multi-corner plant is solved on the states the objective depends on (the gain on the
+    # others is 0); the quarter car keeps all its states (its numbers stay as they were)
+    if len(plant.structure.topology.corners) > 1:
+        keep = _needed_states(A_full, np.vstack([Cz_full] + stroke_full))
+    else:
+        keep = np.ones(A_full.shape[0], dtype=bool)
+    A = A_full[np.ix_(keep, keep)]
+    Mw = Mw_full[np.ix_(keep, keep)]
+    Bu = Bu_full[keep]
+    Cz = Cz_full[:, keep]
+    stroke_rows = [row[keep] for row in stroke_full]
+    states = tuple(s for s, k in zip(plant.states, keep) if k)
+    n = A.shape[0]
+    _check_well_posed(A, Bu, Cz, Dz, states, weights, force_rms_max is not None,
+                      stroke_rows if stroke_rms_max is not None else None, actuators)
+
+    def full_gain(K: np.ndarray) -> np.ndarray:
+        out = np.zeros((m, A_full.shape[0]))
+        out[:, keep] = K
+        return out
 
     K_prev = (_reference_gain(plant) if initial_gain is None
-              else np.asarray(initial_gain, dtype=float).reshape(-1))
+              else np.asarray(initial_gain, dtype=float).reshape(m, -1))[:, keep]
     passes = 1 if scaling != "self" else max(1, int(max_passes))
     last: tuple[str, np.ndarray, float] | None = None
     done = 0
     for k in range(passes):
         if scaling == "none":
-            T, sigma_u, J_norm, intensity = np.eye(n), 1.0, 1.0, q
+            T, sigma, J_norm, intensity = np.eye(n), np.ones(m), 1.0, q
         else:
-            X0 = _unit_covariance(A, Bw, Bu, K_prev)
+            X0 = _unit_covariance(A, Mw, Bu, K_prev)
             if X0 is None:
                 raise SolverError(solver, last[0] if last else "unstable_scaling_gain",
                                   "the gain used for scaling is not stabilising; give "
                                   "initial_gain or relax the weights")
             T = np.diag(np.sqrt(np.maximum(np.diag(X0), 1e-300)))
-            sigma_u = max(math.sqrt(max(float(K_prev @ X0 @ K_prev), 0.0)), 1e-12)
+            sigma = np.array([max(math.sqrt(max(float(Kj @ X0 @ Kj), 0.0)), 1e-12)
+                              for Kj in K_prev])
             J_norm = max(_objective_of(Cz, Dz, K_prev, X0), 1e-300)
             intensity = 1.0
         Ti = np.diag(1.0 / np.diag(T))
         prog = _feedback_program(n, Cz.shape[0], force_rms_max is not None,
-                                 stroke_rms_max is not None)
-        Bws = Ti @ Bw
+                                 len(stroke_rows) if stroke_rms_max is not None else 0, m)
         prog.A.value = Ti @ A @ T
-        prog.Bu.value = Ti @ Bu * sigma_u
-        prog.Mw.value = intensity * (Bws @ Bws.T)
+        prog.Bu.value = Ti @ Bu * sigma
+        prog.Mw.value = intensity * (Ti @ Mw @ Ti)
         prog.C.value = Cz @ T / math.sqrt(J_norm)
-        prog.D.value = Dz * sigma_u / math.sqrt(J_norm)
+        prog.D.value = Dz * sigma / math.sqrt(J_norm)
         if force_rms_max is not None:
-            prog.force_limit.value = np.array([[force_rms_max ** 2 / (q / intensity)
-                                                / sigma_u ** 2]])
+            for j, param in enumerate(prog.force_limit):
+                param.value = np.array([[force_rms_max ** 2 / (q / intensity)
+                                         / sigma[j] ** 2]])
         if stroke_rms_max is not None:
-            cs = stroke_row @ T
-            prog.stroke_form.value = np.outer(cs, cs)
-            prog.stroke_limit.value = stroke_rms_max ** 2 / (q / intensity)
+            for row, form, lim in zip(stroke_rows, prog.stroke_form, prog.stroke_limit):
+                cs = row @ T
+                form.value = np.outer(cs, cs)
+                lim.value = stroke_rms_max ** 2 / (q / intensity)
         prob, Xs, Ys = prog.problem, prog.X, prog.Y
         Xs.value = Ys.value = None  # the program is reused: never read a previous solve
         status = _solve(prob, solver)
@@ -714,21 +1203,23 @@ def h2_state_feedback(
                                               "relax force_rms_max or stroke_rms_max")
         if status not in ("optimal", "optimal_inaccurate") or Xs.value is None \
                 or Ys.value is None:
-            last = (status, np.full(n, math.nan), math.nan)
+            last = (status, np.full((m, n), math.nan), math.nan)
             break
-        K = sigma_u * (Ys.value @ np.linalg.inv(Xs.value) @ Ti).reshape(-1)
+        K = sigma[:, None] * (Ys.value @ np.linalg.inv(Xs.value) @ Ti)
         J_sdp = float(prob.value) * J_norm * (q / intensity)
         last = (status, K, J_sdp)
-        X_cl = _unit_covariance(A, Bw, Bu, K)
+        X_cl = _unit_covariance(A, Mw, Bu, K)
         if X_cl is not None:
             J_cl = q * _objective_of(Cz, Dz, K, X_cl)
             within = (force_rms_max is None
-                      or q * float(K @ X_cl @ K) <= force_rms_max ** 2 * (1 + _RECHECK_TOLERANCE))
-            within &= (stroke_rms_max is None or q * float(stroke_row @ X_cl @ stroke_row)
-                       <= stroke_rms_max ** 2 * (1 + _RECHECK_TOLERANCE))
+                      or all(q * float(Kj @ X_cl @ Kj) <= force_rms_max ** 2
+                             * (1 + _RECHECK_TOLERANCE) for Kj in K))
+            within &= (stroke_rms_max is None
+                       or all(q * float(row @ X_cl @ row) <= stroke_rms_max ** 2
+                              * (1 + _RECHECK_TOLERANCE) for row in stroke_rows))
             if (status == "optimal" and within
                     and abs(J_cl - J_sdp) <= _RECHECK_TOLERANCE * abs(J_cl)):
-                return _design(plant, K, weights, scales, J_sdp, force_rms_max,
+                return _design(plant, full_gain(K), weights, scales, J_sdp, force_rms_max,
                                stroke_rms_max, status, solver, done, True)
             K_prev = K
         elif scaling == "self":
@@ -744,50 +1235,65 @@ def h2_state_feedback(
              "solution is not returned as a bound")
     if on_inaccurate == "raise" or not np.all(np.isfinite(K)):
         raise SolverError(solver, status, hint)
-    if _unit_covariance(A, Bw, Bu, K) is None:
+    if _unit_covariance(A, Mw, Bu, K) is None:
         raise SolverError(solver, status, "the returned gain does not stabilise the plant; "
                           + hint)
     warnings.warn(f"{solver} status {status!r}: {hint}", RuntimeWarning, stacklevel=2)
-    return _design(plant, K, weights, scales, J_sdp, force_rms_max, stroke_rms_max, status,
-                   solver, done, False)
+    return _design(plant, full_gain(K), weights, scales, J_sdp, force_rms_max, stroke_rms_max,
+                   status, solver, done, False)
 
 
-def _unit_covariance(A: np.ndarray, Bw: np.ndarray, Bu: np.ndarray,
+def _unit_covariance(A: np.ndarray, Mw: np.ndarray, Bu: np.ndarray,
                      K: np.ndarray) -> np.ndarray | None:
-    """Closed-loop covariance per unit intensity, or None if A + B_u K is not stable."""
-    Acl = A + Bu @ K.reshape(1, -1)
-    if not np.all(np.isfinite(Acl)) or np.max(np.linalg.eigvals(Acl).real) >= 0:
+    """Closed-loop covariance per unit intensity (A_cl X + X A_clᵀ + M_w = 0), or None if
+    A + B_u K is not stable by the verdict of :func:`regenopt.lyapunov.stability`."""
+    Acl = A + Bu @ K.reshape(Bu.shape[1], -1)
+    if not np.all(np.isfinite(Acl)) or not lyapunov.stability(Acl).stable:
         return None
-    X = scipy.linalg.solve_continuous_lyapunov(Acl, -(Bw @ Bw.T))
-    return 0.5 * (X + X.T)
+    return lyapunov.solve_unit(Acl, Mw)
 
 
-def _design(plant: LinearSystem, K: np.ndarray, weights: ActiveWeights,
+def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
             scales: ObjectiveScales, J_sdp: float, force_rms_max: float | None,
             stroke_rms_max: float | None, status: str, solver: str, passes: int,
             accurate: bool) -> ActiveDesign:
-    """Closed-loop indices by the core engine."""
+    """Closed-loop indices by the core engine: on the synthesis plant (the check of the SDP)
+    and, for a preview plant, with the exact wheelbase delay restored (the indices)."""
+    actuators = tuple(_actuator_inputs(plant))
     cl = closed_loop(plant, K)
     try:
         X = covariance(cl)
     except ModelError as exc:
         raise SolverError(solver, status, f"the feedback does not stabilise the plant ({exc})"
                           ) from None
-    idx = {k: float(v) for k, v in indices_from_covariance(cl, X).items()}
     Cz, Dz = performance_matrices(plant, weights, scales)
-    v_rel = np.asarray(cl.C, dtype=float)[cl.output_index("suspension_velocity")]
-    gain = np.array(K, dtype=float)
+    J_cl = _objective_of(Cz, Dz, K, X)
+    exact_cl, X_exact, J_exact = cl, X, None
+    if "delay_preview" in plant.metadata:
+        exact_cl = restore_delay(cl)
+        X_exact = covariance(exact_cl)
+        J_exact = _objective_of(Cz, Dz, K, X_exact)
+    idx = {k: float(v) for k, v in indices_from_covariance(exact_cl, X_exact).items()}
+    C_ex = np.asarray(exact_cl.C, dtype=float)
+    forces, powers = {}, {}
+    for j, u in enumerate(actuators):
+        v_rel = C_ex[exact_cl.output_index(corner_name(_corner_of(u), "suspension_velocity"))]
+        forces[u] = math.sqrt(max(float(K[j] @ X_exact @ K[j]), 0.0))
+        powers[u] = float(K[j] @ X_exact @ v_rel)
+    gain = np.array(K[0] if len(actuators) == 1 else K, dtype=float)
     gain.setflags(write=False)
+    preview = plant.metadata.get("delay_preview")
     return ActiveDesign(
         gain=gain,
         states=tuple(plant.states),
         weights=weights,
         scales=scales,
         objective=J_sdp,
-        objective_closed_loop=_objective_of(Cz, Dz, K, X),
+        objective_closed_loop=J_cl,
         indices=idx,
-        actuator_force_rms_N=math.sqrt(max(float(K @ X @ K), 0.0)),
-        actuator_power_W=float(K @ X @ v_rel),
+        actuator_force_rms_N=(forces[actuators[0]] if len(actuators) == 1
+                              else math.sqrt(sum(f ** 2 for f in forces.values()))),
+        actuator_power_W=sum(powers.values()),
         force_rms_max=force_rms_max,
         stroke_rms_max=stroke_rms_max,
         status=status,
@@ -795,6 +1301,11 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: ActiveWeights,
         passes=passes,
         accurate=accurate,
         metadata=dict(plant.metadata),
+        actuators=actuators,
+        actuator_forces_rms_N=forces if len(actuators) > 1 else {},
+        actuator_powers_W=powers if len(actuators) > 1 else {},
+        objective_exact_delay=J_exact,
+        pade_order=None if preview is None else int(preview["order"]),
     )
 
 
@@ -823,9 +1334,48 @@ def weight_sweep(
                                force=force) for r in ratios)
 
 
+def half_car_weight_sweep(
+    n: int,
+    *,
+    handling_ratio: tuple[float, float] = (1e-2, 1e2),
+    stroke: float = 0.1,
+    force: float = 0.01,
+    comfort_at: Sequence[str] = ("driver",),
+) -> tuple[HalfCarWeights, ...]:
+    """The half car's sweep: :func:`weight_sweep` with the handling, stroke and force weights
+    at both corners and the comfort weight at each location of ``comfort_at`` (``"cg"`` or
+    a body point such as ``"driver"``)."""
+    if isinstance(comfort_at, str) or not comfort_at:
+        raise ParameterError("comfort_at must be a non-empty sequence of locations ('cg' or "
+                             f"a body point); got {comfort_at!r}")
+    return tuple(HalfCarWeights.from_active(w, comfort_at)
+                 for w in weight_sweep(n, handling_ratio=handling_ratio, stroke=stroke,
+                                       force=force))
+
+
+def add_sweep_options(parser: Any, *, points: int) -> Any:
+    """Declare the weight-sweep options of a bound on an ``argparse`` parser (used by
+    ``regenopt bound`` and the active-bound study); returns the argument group."""
+    from .argtypes import integer, number
+
+    w = parser.add_argument_group("weights of the H2 objective (dimensionless, on "
+                                  "(RMS/scale)^2)")
+    w.add_argument("--points", type=integer(1), default=points, metavar="N",
+                   help=f"points on the bound (default {points})")
+    w.add_argument("--handling-ratio", type=number("-", "positive"), nargs=2,
+                   default=(3e-3, 5.0), metavar=("LO", "HI"),
+                   help="handling/comfort weight ratios swept (log-spaced; default 3e-3 5)")
+    w.add_argument("--stroke-weight", type=number("-", "nonnegative"), default=1e-3,
+                   help="stroke weight (default 1e-3)")
+    w.add_argument("--force-weight", type=number("-", "nonnegative"), default=1e-3,
+                   help="actuator force weight (default 1e-3; 0 is singular without a force "
+                        "limit)")
+    return w
+
+
 def active_front(
     plant: LinearSystem,
-    weights: Sequence[ActiveWeights],
+    weights: Sequence[Any],
     scales: ObjectiveScales = ObjectiveScales(),
     *,
     progress: Callable[[int, int, ActiveDesign], Any] | None = None,
@@ -836,7 +1386,7 @@ def active_front(
     Parameters
     ----------
     plant : LinearSystem
-    weights : sequence of ActiveWeights
+    weights : sequence of ActiveWeights or HalfCarWeights
     scales : ObjectiveScales
     progress : callable, optional
         Called as ``progress(k, n, design)`` after each point (e.g. to print to stderr).
@@ -873,6 +1423,7 @@ def bound_figure(
     limited: Mapping[str, Sequence[ActiveDesign]] | None = None,
     annotate_every: int = 3,
     title: str = "",
+    axes: tuple[str, str] | None = None,
 ) -> Any:
     """Comfort-handling figure of the active bound, with other fronts on the same axes.
 
@@ -895,6 +1446,9 @@ def bound_figure(
     annotate_every : int
         Annotate every k-th bound point.
     title : str
+    axes : (str, str), optional
+        The comfort and handling index names (default :func:`bound_axes` of the first
+        design: the quarter car's ``comfort_weighted_rms_m_s2``, ``handling_rms``).
 
     Returns
     -------
@@ -902,17 +1456,19 @@ def bound_figure(
     """
     from .plotting import label_axis, new_figure
 
-    extra = {label: sorted(ds, key=lambda d: d.indices["comfort_weighted_rms_m_s2"])
+    if not designs:
+        raise ParameterError("bound_figure() needs at least one design")
+    c_key, h_key = axes if axes is not None else bound_axes(designs[0])
+
+    extra = {label: sorted(ds, key=lambda d: d.indices[c_key])
              for label, ds in (limited or {}).items()}
     bad = [d.status for d in [*designs, *(d for ds in extra.values() for d in ds)]
            if not d.accurate]
     if bad:
         raise ParameterError(f"bound_figure() draws accurate designs only; got status {bad}")
-    if not designs:
-        raise ParameterError("bound_figure() needs at least one design")
-    pts = sorted(designs, key=lambda d: d.indices["comfort_weighted_rms_m_s2"])
-    comfort = np.array([d.indices["comfort_weighted_rms_m_s2"] for d in pts])
-    handling = np.array([d.indices["handling_rms"] for d in pts])
+    pts = sorted(designs, key=lambda d: d.indices[c_key])
+    comfort = np.array([d.indices[c_key] for d in pts])
+    handling = np.array([d.indices[h_key] for d in pts])
     force = np.array([d.actuator_force_rms_N for d in pts])
     absorbed = np.array([d.actuator_power_absorbed_W for d in pts])
 
@@ -925,16 +1481,16 @@ def bound_figure(
     ax.plot(comfort, handling, "-", color="C3", marker="D", ms=3.5, lw=2.0,
             label="H2-optimal active bound (full state)")
     for k, (label, ds) in enumerate(extra.items()):
-        ax.plot([d.indices["comfort_weighted_rms_m_s2"] for d in ds],
-                [d.indices["handling_rms"] for d in ds], ":", color=f"C{4 + k}", lw=2.2,
+        ax.plot([d.indices[c_key] for d in ds],
+                [d.indices[h_key] for d in ds], ":", color=f"C{4 + k}", lw=2.2,
                 label=label)
     step = max(1, int(annotate_every))
     for k in range(0, len(pts), step):
         ax.annotate(f"{force[k]:.0f} N\n{-absorbed[k]:+.0f} W", (comfort[k], handling[k]),
                     textcoords="offset points", xytext=(8, 2) if k == 0 else (-8, -22),
                     fontsize=7, color="C3", ha="left" if k == 0 else "center")
-    label_axis(ax, x=("ride comfort: weighted RMS body acceleration", "m/s^2"),
-               y=("road handling: RMS dynamic tyre load", "-"))
+    x_label = _axis_label(c_key, "ride comfort: weighted RMS body acceleration")
+    label_axis(ax, x=x_label, y=_axis_label(h_key, "road handling: RMS dynamic tyre load"))
     ax.legend(fontsize=8, loc="upper right",
               title="bound labels: RMS actuator force,\nmean actuator power E[u (v2 - v1)]",
               title_fontsize=7)
@@ -944,11 +1500,11 @@ def bound_figure(
 
     ax2.plot(comfort, force, "-", marker="D", ms=3.5, color="C3", label="RMS actuator force")
     for k, (label, ds) in enumerate(extra.items()):
-        ax2.plot([d.indices["comfort_weighted_rms_m_s2"] for d in ds],
+        ax2.plot([d.indices[c_key] for d in ds],
                  [d.actuator_force_rms_N for d in ds], ":", color=f"C{4 + k}", lw=2.2,
                  label=label)
-    label_axis(ax2, x=("ride comfort: weighted RMS body acceleration", "m/s^2"),
-               y=("RMS actuator force", "N"))
+    label_axis(ax2, x=x_label, y=("RMS actuator force" if len(pts[0].actuators) == 1 else
+                                  "RMS actuator force, √(Σ corners)", "N"))
     twin = ax2.twinx()
     twin.plot(comfort, absorbed, "--", color="k", label="mean power absorbed by the actuator")
     label_axis(twin, y=("mean power absorbed, -E[u (v2 - v1)]", "W"))
@@ -960,8 +1516,31 @@ def bound_figure(
     return fig
 
 
+def bound_axes(design: ActiveDesign) -> tuple[str, str]:
+    """The comfort and handling index names a bound is drawn on: the quarter car's
+    ``comfort_weighted_rms_m_s2`` and ``handling_rms``; a half car's comfort at the first
+    location its weights weigh most (``driver.comfort_weighted_rms_m_s2``) and
+    ``handling_rms_worst``."""
+    if not isinstance(design.weights, HalfCarWeights):
+        return "comfort_weighted_rms_m_s2", "handling_rms"
+    loc = max(design.weights.comfort, key=lambda pair: pair[1])[0]
+    return ("comfort_weighted_rms_m_s2" if loc == "cg" else f"{loc}.comfort_weighted_rms_m_s2",
+            "handling_rms_worst")
+
+
+def _axis_label(name: str, quarter_car_label: str) -> tuple[str, str]:
+    from .indices import label_of, unit_of
+
+    if "." in name or name.endswith("_worst"):
+        return label_of(name), unit_of(name)
+    return quarter_car_label, unit_of(name)
+
+
 def bound_table(designs: Sequence[ActiveDesign]) -> list[str]:
-    """Text table of a bound: comfort, handling, stroke, RMS force and mean actuator power."""
+    """Text table of a bound: comfort, handling, stroke, RMS force and mean actuator power
+    (a half car's: per corner)."""
+    if designs and len(designs[0].actuators) > 1:
+        return _vehicle_table(designs)
     lines = [f"{'comfort [m/s^2]':>16} {'handling [-]':>13} {'stroke [mm]':>12} "
              f"{'force RMS [N]':>14} {'E[u(v2-v1)] [W]':>16}"]
     for d in designs:
@@ -972,10 +1551,29 @@ def bound_table(designs: Sequence[ActiveDesign]) -> list[str]:
     return lines
 
 
+def _vehicle_table(designs: Sequence[ActiveDesign]) -> list[str]:
+    c_key, _ = bound_axes(designs[0])
+    corners = [_corner_of(u) for u in designs[0].actuators]
+    head = f"{'comfort [m/s^2]':>16}"
+    for c in corners:
+        head += f" {c + ' handl. [-]':>14} {c + ' stroke [mm]':>15} {c + ' force [N]':>14}"
+    lines = [head + f" {'pitch [rad/s^2]':>16} {'Σ E[u v] [W]':>13}"]
+    for d in designs:
+        i = d.indices
+        row = f"{i[c_key]:16.4f}"
+        for c, u in zip(corners, d.actuators):
+            row += (f" {i[c + '.handling_rms']:14.4f} {1e3 * i[c + '.stroke_rms_m']:15.2f}"
+                    f" {d.actuator_forces_rms_N[u]:14.1f}")
+        lines.append(row + f" {i['pitch_accel_rms_rad_s2']:16.4f} {d.actuator_power_W:13.3f}")
+    return lines
+
+
 def front_record(designs: Sequence[ActiveDesign], plant: LinearSystem) -> dict[str, Any]:
     """JSON-ready record of a bound: points, plant parameters, convention and q."""
     from .io import provenance
 
+    if len(_actuator_inputs(plant)) > 1:
+        return _vehicle_record(designs, plant)
     return provenance(
         kind="h2_optimal_active_bound",
         per="corner",
@@ -993,5 +1591,38 @@ def front_record(designs: Sequence[ActiveDesign], plant: LinearSystem) -> dict[s
         note="force_rms_N and power_mechanical_W are those of the passive damper c in "
              "parallel with the actuator (0 when c = 0); the actuator's are "
              "actuator_force_rms_N and actuator_power_W",
+        points=[d.as_dict() for d in designs],
+    )
+
+
+def _vehicle_record(designs: Sequence[ActiveDesign], plant: LinearSystem) -> dict[str, Any]:
+    from .io import provenance
+
+    preview = plant.metadata.get("delay_preview", {})
+    return provenance(
+        kind="h2_optimal_active_bound",
+        per="vehicle",
+        feedback="full-state u = K x, an ideal force actuator between body and wheel at each "
+                 "corner; the state includes the Padé preview states of the wheelbase delay "
+                 "(the front road over the last wheelbase)",
+        delay_treatment="Padé approximant of order pade_order of the wheelbase delay as "
+                        "plant states driven by the front road (preview); indices of every "
+                        "point recomputed with the exact delay (docs/lmi.md)",
+        pade_order=preview.get("order"),
+        wheelbase_delay_s=next(iter(preview.get("delays_s", {}).values()), None),
+        solver=designs[0].solver if designs else DEFAULT_SOLVER,
+        solver_tolerance=SOLVER_TOLERANCE,
+        road=plant.metadata.get("road"),
+        road_convention=plant.metadata.get("road_convention"),
+        road_intensity_q=float(plant.q),
+        speed_m_s=plant.metadata.get("speed_m_s"),
+        weighting=plant.structure.weighting,
+        axes=list(bound_axes(designs[0])) if designs else None,
+        parameters={k: float(v) for k, v in plant.parameters.items()},
+        actuator_power_sign="<corner>.actuator_power_W = E[u (v2 - v1)] > 0: the actuator "
+                            "supplies power; < 0: it absorbs; actuator_power_W is the sum",
+        note="<corner>.force_rms_N and power_mechanical_W are those of the passive dampers c "
+             "in parallel with the actuators (0 when c = 0); the actuators' are "
+             "<corner>.actuator_force_rms_N and <corner>.actuator_power_W",
         points=[d.as_dict() for d in designs],
     )
