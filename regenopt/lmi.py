@@ -371,6 +371,10 @@ class ActiveDesign:
         front road, i.e. a preview controller) with the exact wheelbase delay [-].
     pade_order : int or None
         Half car: order of the Padé approximant of the delay in the synthesis plant.
+    exact_delay : dict or None
+        Half car: the same controller realised as a preview controller (its Padé states a
+        filter of the measured front road) with the exact wheelbase delay: ``objective``, the
+        flat indices and the actuators' forces and powers. An achievable point, not a bound.
     """
 
     gain: np.ndarray
@@ -394,6 +398,7 @@ class ActiveDesign:
     actuator_powers_W: Mapping[str, float] = field(default_factory=dict)
     objective_exact_delay: float | None = None
     pade_order: int | None = None
+    exact_delay: Mapping[str, Any] | None = None
 
     @property
     def actuator_power_absorbed_W(self) -> float:
@@ -435,7 +440,6 @@ class ActiveDesign:
             "scales": dataclasses.asdict(self.scales),
             "objective": self.objective,
             "objective_closed_loop": self.objective_closed_loop,
-            "objective_exact_delay": self.objective_exact_delay,
             "pade_order": self.pade_order,
             **{k: float(v) for k, v in self.indices.items()},
             **per_corner,
@@ -449,6 +453,7 @@ class ActiveDesign:
             "solver": self.solver,
             "passes": self.passes,
             "accurate": self.accurate,
+            "exact_delay": dict(self.exact_delay) if self.exact_delay is not None else None,
         }
 
 
@@ -1253,12 +1258,25 @@ def _unit_covariance(A: np.ndarray, Mw: np.ndarray, Bu: np.ndarray,
     return lyapunov.solve_unit(Acl, Mw)
 
 
+def _actuator_stats(cl: LinearSystem, actuators: Sequence[str], K: np.ndarray, X: np.ndarray
+                    ) -> tuple[dict[str, float], dict[str, float]]:
+    """RMS force [N] and mean power E[u (v2 - v1)] [W] of each actuator of a closed loop."""
+    C = np.asarray(cl.C, dtype=float)
+    forces, powers = {}, {}
+    for j, u in enumerate(actuators):
+        v_rel = C[cl.output_index(corner_name(_corner_of(u), "suspension_velocity"))]
+        forces[u] = math.sqrt(max(float(K[j] @ X @ K[j]), 0.0))
+        powers[u] = float(K[j] @ X @ v_rel)
+    return forces, powers
+
+
 def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
             scales: ObjectiveScales, J_sdp: float, force_rms_max: float | None,
             stroke_rms_max: float | None, status: str, solver: str, passes: int,
             accurate: bool) -> ActiveDesign:
-    """Closed-loop indices by the core engine: on the synthesis plant (the check of the SDP)
-    and, for a preview plant, with the exact wheelbase delay restored (the indices)."""
+    """Closed-loop indices by the core engine on the synthesis plant (the bound point, and
+    the check of the SDP) and, for a preview plant, of the same controller with the exact
+    wheelbase delay restored (``exact_delay``)."""
     actuators = tuple(_actuator_inputs(plant))
     cl = closed_loop(plant, K)
     try:
@@ -1268,18 +1286,18 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
                           ) from None
     Cz, Dz = performance_matrices(plant, weights, scales)
     J_cl = _objective_of(Cz, Dz, K, X)
-    exact_cl, X_exact, J_exact = cl, X, None
+    idx = {k: float(v) for k, v in indices_from_covariance(cl, X).items()}
+    forces, powers = _actuator_stats(cl, actuators, K, X)
+    exact: dict[str, Any] | None = None
     if "delay_preview" in plant.metadata:
         exact_cl = restore_delay(cl)
         X_exact = covariance(exact_cl)
-        J_exact = _objective_of(Cz, Dz, K, X_exact)
-    idx = {k: float(v) for k, v in indices_from_covariance(exact_cl, X_exact).items()}
-    C_ex = np.asarray(exact_cl.C, dtype=float)
-    forces, powers = {}, {}
-    for j, u in enumerate(actuators):
-        v_rel = C_ex[exact_cl.output_index(corner_name(_corner_of(u), "suspension_velocity"))]
-        forces[u] = math.sqrt(max(float(K[j] @ X_exact @ K[j]), 0.0))
-        powers[u] = float(K[j] @ X_exact @ v_rel)
+        f_ex, p_ex = _actuator_stats(exact_cl, actuators, K, X_exact)
+        exact = {"objective": _objective_of(Cz, Dz, K, X_exact),
+                 **{k: float(v) for k, v in indices_from_covariance(exact_cl, X_exact).items()},
+                 **{f"{_corner_of(u)}.actuator_force_rms_N": f_ex[u] for u in actuators},
+                 **{f"{_corner_of(u)}.actuator_power_W": p_ex[u] for u in actuators},
+                 "actuator_power_W": sum(p_ex.values())}
     gain = np.array(K[0] if len(actuators) == 1 else K, dtype=float)
     gain.setflags(write=False)
     preview = plant.metadata.get("delay_preview")
@@ -1304,8 +1322,9 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
         actuators=actuators,
         actuator_forces_rms_N=forces if len(actuators) > 1 else {},
         actuator_powers_W=powers if len(actuators) > 1 else {},
-        objective_exact_delay=J_exact,
+        objective_exact_delay=None if exact is None else exact["objective"],
         pade_order=None if preview is None else int(preview["order"]),
+        exact_delay=exact,
     )
 
 
