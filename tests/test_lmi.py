@@ -297,3 +297,140 @@ def test_covariance_sdp_of_undamped_model_fails_with_status():
     with pytest.raises(SolverError, match=r"CLARABEL failed with status '\w+'; the model may "
                                           r"be unstable"):
         lmi.covariance_sdp(system)
+
+
+# ---------------------------------------------------------------------------------------------
+# Half car: several actuators, the wheelbase delay as Padé preview states
+#
+# References: the Padé approximant from its defining coefficients (np.polyval, independent of
+# the cascade realisation); the exact delay covariance of regenopt.lyapunov (checked on main
+# against frequency-domain quadrature); the quarter-car bounds of the two equivalent quarter
+# cars of a half car with dynamic index 1 (params.HalfCar.equivalent_quarter_cars), themselves
+# checked against Riccati above.
+
+HALF = ro.get_vehicle("zuo2013-half-car")
+HALF1 = dataclasses.replace(HALF, I_pitch=HALF.m_body * HALF.a * HALF.b)  # dynamic index 1
+
+
+@pytest.mark.parametrize("order", [1, 2, 5, 8, 12])
+def test_pade_delay_is_the_diagonal_pade_approximant(order):
+    tau = 0.1007
+    Ap, Bp, Cp, Dp = lmi.pade_delay(tau, order)
+    from math import factorial
+    c = [factorial(2 * order - k) * factorial(order)
+         / (factorial(2 * order) * factorial(k) * factorial(order - k)) for k in range(order + 1)]
+    for w in (0.3, 5.0, 40.0, 200.0):
+        H = Cp @ np.linalg.solve(1j * w * np.eye(order) - Ap, Bp) + Dp
+        ref = np.polyval(c[::-1], -1j * w * tau) / np.polyval(c[::-1], 1j * w * tau)
+        assert abs(H - ref) <= 1e-9 and abs(abs(H) - 1.0) <= 1e-12  # all-pass
+    assert np.max(np.linalg.eigvals(Ap).real) < 0
+    H_low = Cp @ np.linalg.solve(1j * 1.0 * np.eye(order) - Ap, Bp) + Dp
+    assert abs(H_low - np.exp(-1j * tau)) <= 1e-3  # a delay at low frequency
+
+
+def test_pade_order_checked():
+    with pytest.raises(ro.ParameterError, match=r"pade_order must be an integer >= 0; got -1"):
+        lmi.pade_delay(0.1, -1)
+
+
+def test_pade_error_of_passive_half_car_measured_and_decreasing():
+    system = ro.build_model(HALF, ro.ViscousDamper(c=1388.0), ROAD, SPEED)
+    rows = lmi.pade_error(system, [0, 2, 4, 6, 8, 10])
+    errors = [r["max_rel_error"] for r in rows]
+    assert errors == sorted(errors, reverse=True)  # converges with the order
+    assert errors[0] > 0.1                         # no delay model at all: wrong
+    assert errors[4] < 1e-5                        # N = 8 (default): measured 2.3e-6
+    assert lmi.DEFAULT_PADE_ORDER == 8
+
+
+def test_restore_delay_inverts_preview_plant():
+    system = ro.build_model(HALF, ro.ViscousDamper(c=1388.0), ROAD, SPEED)
+    preview = lmi.preview_plant(system, 6)
+    assert preview.noise.channels == ("front.w",) and len(preview.states) == \
+        len(system.states) + 6
+    back = lmi.restore_delay(preview)
+    assert back.noise.delays[1] == pytest.approx((HALF.a + HALF.b) / SPEED, rel=1e-15)
+    X, Xb = ro.covariance(system), ro.covariance(back)
+    n = len(system.states)
+    assert np.max(np.abs(Xb[:n, :n] - X)) <= 1e-12 * np.max(np.abs(X))
+    with pytest.raises(ModelError, match=r"delayed road inputs.*not an LMI.*preview_plant"):
+        lmi.h2_state_feedback(lmi.restore_delay(lmi.active_plant(HALF, ROAD, SPEED)),
+                              lmi.HalfCarWeights(handling=1.0, force=0.01))
+
+
+def _quarter_car_bounds(weights):
+    return {c: lmi.h2_state_feedback(lmi.active_plant(q, ROAD, SPEED, weighting=None), weights)
+            for c, q in HALF1.equivalent_quarter_cars().items()}
+
+
+def _corner_objective(design, corner, w):
+    i, sc = design.indices, design.scales
+    return (w.handling * (i[f"{corner}.handling_rms"] / sc.handling) ** 2
+            + w.stroke * (i[f"{corner}.stroke_rms_m"] / sc.stroke) ** 2
+            + w.force * (design.actuator_forces_rms_N[f"{corner}.actuator_force"]
+                         / sc.force) ** 2)
+
+
+def test_half_car_bound_at_dynamic_index_1_is_two_quarter_car_bounds():
+    """Per-axle handling, stroke and force weights: the objective decomposes. With the rear
+    input the front input itself (Padé order 0) the bound is the sum of the equivalent
+    quarter cars' bounds (the LQR gain does not depend on the noise correlation); with the
+    delay (order 8) the front axle is still its quarter car's bound, the rear is lower (the
+    controller previews the rear road in the front road)."""
+    aw = lmi.ActiveWeights(comfort=0.0, handling=1.0, stroke=0.1, force=0.01)
+    hw = lmi.HalfCarWeights(comfort={}, handling=1.0, stroke=0.1, force=0.01)
+    quarter = _quarter_car_bounds(aw)
+    same = lmi.h2_state_feedback(lmi.active_plant(HALF1, ROAD, SPEED, weighting=None,
+                                                  pade_order=0), hw)
+    assert same.objective == pytest.approx(sum(d.objective for d in quarter.values()), rel=1e-7)
+    preview = lmi.h2_state_feedback(lmi.active_plant(HALF1, ROAD, SPEED, weighting=None), hw)
+    for design in (same, preview):
+        assert design.status == "optimal" and design.pade_order in (0, 8)
+        assert _corner_objective(design, "front", aw) == pytest.approx(
+            quarter["front"].objective, rel=1e-6)
+        assert design.indices["front.handling_rms"] == pytest.approx(
+            quarter["front"].indices["handling_rms"], rel=1e-4)
+    assert _corner_objective(same, "rear", aw) == pytest.approx(quarter["rear"].objective,
+                                                                rel=1e-6)
+    # preview: measured 0.627 against 1.637 (order 8, 60 mph)
+    assert _corner_objective(preview, "rear", aw) < 0.5 * quarter["rear"].objective
+
+
+def test_half_car_bound_dominates_passive_nominal():
+    plant = lmi.active_plant(HALF, ROAD, SPEED)
+    nominal = ro.evaluate(HALF, ro.ViscousDamper(c=1388.0), ROAD, SPEED).flat()
+    weights = lmi.half_car_weight_sweep(4, handling_ratio=(3e-3, 5.0), stroke=1e-3, force=1e-3)
+    bound = lmi.active_front(plant, weights)
+    assert all(d.accurate and d.status == "optimal" for d in bound)
+    # 1. the passive car is one gain of the preview plant (c on each stroke velocity, 0 on
+    #    the preview states): its weighted objective is never below the bound, and on the
+    #    preview plant its indices are the exact-delay ones up to the Padé error
+    C = np.asarray(plant.C)
+    K = -1388.0 * np.vstack([C[plant.output_index(f"{c}.suspension_velocity")]
+                             for c in ("front", "rear")])
+    cl = lmi.closed_loop(plant, K)
+    X = ro.covariance(cl)
+    idx = ro.indices_from_covariance(cl, X)
+    for key in ("driver.comfort_weighted_rms_m_s2", "front.handling_rms", "rear.handling_rms",
+                "pitch_accel_rms_rad_s2"):
+        assert idx[key] == pytest.approx(nominal[key], rel=1e-5)
+    for d in bound:
+        Cz, Dz = lmi.performance_matrices(plant, d.weights, d.scales)
+        Ccl = Cz + Dz @ K
+        assert d.objective <= float(np.trace(Ccl @ X @ Ccl.T)) * (1 + 1e-9)
+        assert d.objective_closed_loop == pytest.approx(d.objective, rel=1e-6)
+        assert d.objective_exact_delay >= d.objective * (1 - 1e-6)  # a preview controller
+    # 2. on the axes of the figure (driver's comfort, worst axle's handling)
+    c_key, h_key = lmi.bound_axes(bound[0])
+    assert (c_key, h_key) == ("driver.comfort_weighted_rms_m_s2", "handling_rms_worst")
+    assert any(d.indices[c_key] <= nominal[c_key] and d.indices[h_key] <= nominal[h_key]
+               for d in bound)
+    record = lmi.front_record(bound, plant)
+    assert record["per"] == "vehicle" and record["pade_order"] == 8
+    point = record["points"][0]
+    for key in ("front.handling_rms", "rear.actuator_force_rms_N", "actuator_power_W",
+                "driver.comfort_weighted_rms_m_s2", "handling_rms_worst"):
+        assert np.isfinite(point[key])
+    assert point["weights"]["driver.comfort"] > 0 and "front.handling" in point["weights"]
+    assert set(point["gain"]) == {"front.actuator_force", "rear.actuator_force"}
+    assert "front.handling_rms" in point["exact_delay"]

@@ -10,27 +10,12 @@ from typing import Any
 
 from ..errors import ParameterError, SolverError
 from ..io import save_figure, write_json
-from ..lmi import (ObjectiveScales, active_front, active_plant, bound_figure, bound_table,
-                   front_record, weight_sweep)
+from ..lmi import (DEFAULT_PADE_ORDER, ObjectiveScales, active_front, active_plant,
+                   add_sweep_options, bound_figure, bound_table, front_record,
+                   half_car_weight_sweep, weight_sweep)
+from ..params import HalfCar
 from ..units import to_mph
 from ._common import add_model_options, integer, number, print_json, resolve_model_inputs
-
-
-def add_sweep_options(parser: argparse.ArgumentParser, *, points: int) -> Any:
-    """Declare the weight-sweep options of a bound (shared with the active-bound study)."""
-    w = parser.add_argument_group("weights of the H2 objective (dimensionless, on "
-                                  "(RMS/scale)^2)")
-    w.add_argument("--points", type=integer(1), default=points, metavar="N",
-                   help=f"points on the bound (default {points})")
-    w.add_argument("--handling-ratio", type=number("-", "positive"), nargs=2,
-                   default=(3e-3, 5.0), metavar=("LO", "HI"),
-                   help="handling/comfort weight ratios swept (log-spaced; default 3e-3 5)")
-    w.add_argument("--stroke-weight", type=number("-", "nonnegative"), default=1e-3,
-                   help="stroke weight (default 1e-3)")
-    w.add_argument("--force-weight", type=number("-", "nonnegative"), default=1e-3,
-                   help="actuator force weight (default 1e-3; 0 is singular without a force "
-                        "limit)")
-    return w
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -39,8 +24,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="H2-optimal active suspension: a convex bound on comfort vs handling",
         description="Full-state H2-optimal feedback of an ideal force actuator between body "
                     "and wheel (LMIs, CLARABEL), swept from comfort- to handling-weighted. "
-                    "Per corner, SI units. Every point is rechecked by the core engine; "
-                    "an inaccurate solve is an error, never a point of the bound.",
+                    "Per corner for a quarter car; for a half car an actuator at each axle, "
+                    "the wheelbase delay as a Padé approximant (preview states), comfort at "
+                    "--comfort-at, handling, stroke and force weights at both axles. SI "
+                    "units. Every point is rechecked by the core engine; an inaccurate solve "
+                    "is an error, never a point of the bound.",
     )
     add_model_options(p)
     for action in p._actions:  # the plant's passive element is a damper, default none
@@ -51,9 +39,17 @@ def register(sub: argparse._SubParsersAction) -> None:
             action.help = argparse.SUPPRESS
     w = add_sweep_options(p, points=12)
     w.add_argument("--force-rms-max", type=number("N", "positive"), metavar="N",
-                   help="upper limit on the RMS actuator force [N]")
+                   help="upper limit on the RMS actuator force [N] (half car: at each axle)")
     w.add_argument("--stroke-rms-max", type=number("m", "positive"), metavar="M",
-                   help="upper limit on the RMS stroke [m] (e.g. travel / 3)")
+                   help="upper limit on the RMS stroke [m] (e.g. travel / 3; half car: at each "
+                        "axle)")
+    h = p.add_argument_group("half car")
+    h.add_argument("--comfort-at", nargs="+", metavar="LOC",
+                   help="where the comfort weight applies: cg and/or body points of the "
+                        "vehicle (default: driver if the vehicle has that point, else cg)")
+    h.add_argument("--pade-order", type=integer(0), metavar="N",
+                   help=f"order of the Padé approximant of the wheelbase delay (default "
+                        f"{DEFAULT_PADE_ORDER}; docs/lmi.md gives its error)")
     sc = ObjectiveScales()
     w.add_argument("--scales", type=number("SI", "positive"), nargs=4,
                    default=(sc.comfort, sc.handling, sc.stroke, sc.force),
@@ -74,10 +70,33 @@ def run(args: argparse.Namespace) -> int:
                              "(--damping); --transducer is not supported")
     damping = args.damping if args.damping is not None else 0.0
     inputs = resolve_model_inputs(args, suspension=False)
-    plant = active_plant(inputs.vehicle, inputs.road, inputs.speed, damping=damping,
-                         weighting=inputs.weighting)
-    weights = weight_sweep(args.points, handling_ratio=tuple(args.handling_ratio),
-                           stroke=args.stroke_weight, force=args.force_weight)
+    half = isinstance(inputs.vehicle, HalfCar)
+    if not half:
+        for flag, value in (("--comfort-at", args.comfort_at), ("--pade-order", args.pade_order)):
+            if value is not None:
+                raise ParameterError(f"bound: {flag} is a half-car option (vehicle "
+                                     f"{args.vehicle!r} is a quarter car)")
+        plant = active_plant(inputs.vehicle, inputs.road, inputs.speed, damping=damping,
+                             weighting=inputs.weighting)
+        weights: Any = weight_sweep(args.points, handling_ratio=tuple(args.handling_ratio),
+                                    stroke=args.stroke_weight, force=args.force_weight)
+    else:
+        points = inputs.vehicle.point_positions
+        comfort_at = args.comfort_at or (["driver"] if "driver" in points else ["cg"])
+        allowed = ["cg", *points]
+        for loc in comfort_at:
+            if loc not in allowed:
+                raise ParameterError(f"bound: --comfort-at {loc!r} is not a location of "
+                                     f"vehicle {args.vehicle!r}; allowed: {', '.join(allowed)}")
+        if args.comfort_at and inputs.weighting is None:
+            raise ParameterError("bound: --comfort-at needs a comfort weighting")
+        plant = active_plant(inputs.vehicle, inputs.road, inputs.speed, damping=damping,
+                             weighting=inputs.weighting,
+                             pade_order=(DEFAULT_PADE_ORDER if args.pade_order is None
+                                         else args.pade_order))
+        weights = half_car_weight_sweep(args.points, handling_ratio=tuple(args.handling_ratio),
+                                        stroke=args.stroke_weight, force=args.force_weight,
+                                        comfort_at=tuple(dict.fromkeys(comfort_at)))
     scales = ObjectiveScales(comfort=args.scales[0], handling=args.scales[1],
                              stroke=args.scales[2], force=args.scales[3])
     with warnings.catch_warnings():
@@ -102,19 +121,30 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.out)
         write_json(out / "bound.json", record)
         fig = bound_figure(designs, title=f"{args.vehicle}, {inputs.road.label}, "
-                                          f"{to_mph(inputs.speed):.0f} mph, c = {damping:g} N s/m")
+                                          f"{to_mph(inputs.speed):.0f} mph, c = {damping:g} N s/m"
+                                          + (f", Padé order {record['pade_order']}" if half
+                                             else ""))
         save_figure(fig, out / "bound.png")
         print(f"wrote {out / 'bound.json'} and {out / 'bound.png'}", file=sys.stderr)
     if args.json:
         print_json(record)
         return 0
+    where = "per corner" if not half else (
+        f"half car, comfort at {', '.join(loc for loc, _ in weights[0].comfort)}, wheelbase delay "
+        f"{record['wheelbase_delay_s']:.4f} s as a Padé approximant of order "
+        f"{record['pade_order']} (preview)")
     print(f"H2-optimal active bound, {args.vehicle}, {inputs.road.label}, "
           f"{to_mph(inputs.speed):.1f} mph, q = {float(plant.q):.4e} m^2/s, passive damper "
-          f"c = {damping:g} N s/m, per corner")
+          f"c = {damping:g} N s/m, {where}")
     print("\n".join(bound_table(designs)))
     for r in rejected:
         print(f"rejected (not accurate, status {r['status']!r}): weights {r['weights']}")
     print("E[u (v2 - v1)] < 0: the actuator absorbs power (u > 0 pushes body up, wheel down)")
+    if half:
+        worst = max(abs(d.objective_exact_delay - d.objective) / d.objective for d in designs)
+        print(f"the same controllers with the exact delay (a preview controller that measures "
+              f"the front road): objective up to {100 * worst:.2f} % above the bound's "
+              "(JSON: exact_delay)")
     return 0
 
 

@@ -152,8 +152,8 @@ def _gap(front: list[dict[str, Any]], grid: list[dict[str, Any]]) -> float:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Declare the study's options (the sweep options are those of ``regenopt bound``)."""
-    from ..cli._common import integer, number
-    from ..cli.bound import add_sweep_options
+    from ..argtypes import integer, number
+    from ..lmi import add_sweep_options
 
     parser.add_argument("--out", default="results/active_bound", metavar="DIR",
                         help="output folder (default results/active_bound)")
@@ -316,9 +316,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Returns the exit status (2 with a one-line message for bad input or a failed solve).
     """
-    from ..cli import _OneLineParser
+    from ..argtypes import OneLineParser
 
-    parser = _OneLineParser(prog="python -m studies.active_bound",
+    parser = OneLineParser(prog="python -m studies.active_bound",
                             description=main.__doc__.split("\n")[0])
     add_arguments(parser)
     args = parser.parse_args(argv)
