@@ -1400,7 +1400,9 @@ def active_front(
     progress: Callable[[int, int, ActiveDesign], Any] | None = None,
     **kwargs: Any,
 ) -> tuple[ActiveDesign, ...]:
-    """H2-optimal designs for each of ``weights``, each solve scaled by its neighbour's gain.
+    """H2-optimal designs for each of ``weights``, each solve scaled by its neighbour's gain
+    (if that solve is not accurate: reached from the neighbour through intermediate weights,
+    up to 3 halvings, whose designs only scale the next solve).
 
     Parameters
     ----------
@@ -1420,14 +1422,48 @@ def active_front(
     """
     out: list[ActiveDesign] = []
     gain = kwargs.pop("initial_gain", None)
+    previous: Any = None
     for k, w in enumerate(weights):
-        design = h2_state_feedback(plant, w, scales, initial_gain=gain, **kwargs)
+        try:
+            design = _continued(plant, w, scales, gain, previous, kwargs, depth=3)
+        except SolverError:
+            if kwargs.get("on_inaccurate", "raise") == "raise":
+                raise
+            design = h2_state_feedback(plant, w, scales, **kwargs)
         if design.accurate:
-            gain = design.gain
+            gain, previous = design.gain, w
         out.append(design)
         if progress is not None:
             progress(k + 1, len(weights), design)
     return tuple(out)
+
+
+def _blend(w0: Any, w1: Any, t: float) -> Any:
+    """The weights (1 - t) w0 + t w1 (same type)."""
+    if isinstance(w1, ActiveWeights):
+        return ActiveWeights(**{f: (1 - t) * getattr(w0, f) + t * getattr(w1, f)
+                                for f in w1.as_dict()})
+    out = {}
+    for f in ("comfort", "handling", "stroke", "force"):
+        a, b = dict(getattr(w0, f)), dict(getattr(w1, f))
+        out[f] = {k: (1 - t) * a.get(k, 0.0) + t * b.get(k, 0.0) for k in {**a, **b}}
+    return HalfCarWeights(**out)
+
+
+def _continued(plant: LinearSystem, w: Any, scales: ObjectiveScales, gain: Any, previous: Any,
+               kwargs: Mapping[str, Any], depth: int) -> ActiveDesign:
+    """An accurate design at ``w``: scaled by ``gain`` (the design at ``previous``) or, if
+    that solve is not accurate, reached through intermediate weights (continuation; the
+    intermediate designs are only used for scaling). Raises SolverError if none is."""
+    options = {**kwargs, "on_inaccurate": "raise"}
+    try:
+        return h2_state_feedback(plant, w, scales, initial_gain=gain, **options)
+    except SolverError:
+        if previous is None or depth == 0:
+            raise
+    mid = _blend(previous, w, 0.5)
+    half = _continued(plant, mid, scales, gain, previous, kwargs, depth - 1)
+    return _continued(plant, w, scales, half.gain, mid, kwargs, depth - 1)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -60,3 +60,53 @@ def test_bound_parser_error_one_line(argv, message, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
 
+
+
+def test_bound_half_car_json_flat_keys(capsys):
+    assert main(["bound", "--vehicle", "zuo2013-half-car", "--road", "C", "--speed-mph", "60",
+                 "--points", "3", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["per"] == "vehicle" and res["pade_order"] == 8 and res["rejected"] == []
+    car = ro.get_vehicle("zuo2013-half-car")
+    assert res["wheelbase_delay_s"] == pytest.approx((car.a + car.b) / ro.mph(60), rel=1e-12)
+    assert res["axes"] == ["driver.comfort_weighted_rms_m_s2", "handling_rms_worst"]
+    for point in res["points"]:
+        assert point["status"] == "optimal" and point["accurate"] is True
+        for corner in ("front", "rear"):
+            for key in ("handling_rms", "stroke_rms_m", "actuator_force_rms_N",
+                        "actuator_power_W"):
+                assert isinstance(point[f"{corner}.{key}"], float)
+        assert point["weights"]["driver.comfort"] > 0
+        assert point["objective_closed_loop"] == pytest.approx(point["objective"], rel=1e-6)
+        # the front actuator absorbs the front wheel's road power k1 q / 2 (Karnopp: no
+        # preview can help the front axle); the rear's preview changes its balance
+        assert -point["front.actuator_power_W"] == pytest.approx(
+            car.front.k1 * res["road_intensity_q"] / 2, rel=2e-2)
+    comfort = [p["driver.comfort_weighted_rms_m_s2"] for p in res["points"]]
+    handling = [p["handling_rms_worst"] for p in res["points"]]
+    assert comfort == sorted(comfort) and handling == sorted(handling, reverse=True)
+
+
+def test_bound_half_car_out_and_table(tmp_path, capsys):
+    assert main(["bound", "--vehicle", "zuo2013-half-car", "--road", "C", "--speed-mph", "60",
+                 "--points", "1", "--comfort-at", "cg", "--pade-order", "4", "--out",
+                 str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "comfort at cg" in out and "order 4" in out and "rear handl." in out
+    data = json.loads((tmp_path / "bound.json").read_text())
+    assert data["axes"][0] == "comfort_weighted_rms_m_s2" and data["pade_order"] == 4
+    assert (tmp_path / "bound.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--pade-order", "4"], r"--pade-order is a half-car option"),
+    (["--comfort-at", "driver"], r"--comfort-at is a half-car option"),
+    (["--vehicle", "zuo2013-half-car", "--comfort-at", "seat"],
+     r"--comfort-at 'seat' is not a location .*allowed: cg, driver"),
+])
+def test_bound_half_car_options_errors_one_line(argv, message, capsys):
+    assert main(["bound", "--road", "C", "--speed-mph", "60", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    import re
+
+    assert re.search(message, err[-1]) and err[-1].startswith("regenopt bound: error:")
