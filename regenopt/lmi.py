@@ -126,6 +126,7 @@ __all__ = [
     "bound_table",
     "DEFAULT_SOLVER",
     "SOLVER_TOLERANCE",
+    "VEHICLE_SOLVER_TOLERANCE",
     "DEFAULT_PADE_ORDER",
 ]
 
@@ -139,6 +140,11 @@ DEFAULT_PADE_ORDER = 8
 
 #: Feasibility and duality-gap tolerance asked of CLARABEL.
 SOLVER_TOLERANCE = 1e-9
+
+#: The same for a multi-corner plant (the half car's 24 to 32 states): at 1e-9 CLARABEL ends
+#: ``optimal_inaccurate`` at handling-heavy weights; at 1e-8 it converges and the core
+#: recheck below (1e-6) still decides acceptance.
+VEHICLE_SOLVER_TOLERANCE = 1e-8
 
 #: Largest relative gap accepted between the SDP objective and the objective recomputed by
 #: the core engine on the closed loop.
@@ -520,7 +526,14 @@ def pade_delay(delay: float, order: int) -> tuple[np.ndarray, np.ndarray, np.nda
         B = np.concatenate([B, Bs * D])
         C = np.concatenate([Ds * C, Cs])
         D = Ds * D
-    return A, B, C, float(D)
+    # balanced coordinates: an all-pass system's controllability Gramian P is the inverse of
+    # its observability Gramian, so ξ -> L⁻¹ξ with P = L Lᵀ makes both the identity; the
+    # preview states driven by unit white noise then have unit covariance (the cascade's are
+    # strongly correlated, which leaves the SDP ill-conditioned)
+    P = scipy.linalg.solve_continuous_lyapunov(A, -np.outer(B, B))
+    L = np.linalg.cholesky(0.5 * (P + P.T))
+    Li = np.linalg.inv(L)
+    return Li @ A @ L, Li @ B, C @ L, float(D)
 
 
 def preview_plant(system: LinearSystem, order: int) -> LinearSystem:
@@ -905,13 +918,12 @@ def _check_well_posed(A: np.ndarray, Bu: np.ndarray, Cz: np.ndarray, Dz: np.ndar
 # SDP solves
 
 
-def _solve(problem: Any, solver: str) -> str:
+def _solve(problem: Any, solver: str, tolerance: float = SOLVER_TOLERANCE) -> str:
     import cvxpy as cp
 
     options: dict[str, Any] = {}
     if solver.upper() == "CLARABEL":
-        options = {"tol_gap_abs": SOLVER_TOLERANCE, "tol_gap_rel": SOLVER_TOLERANCE,
-                   "tol_feas": SOLVER_TOLERANCE}
+        options = {"tol_gap_abs": tolerance, "tol_gap_rel": tolerance, "tol_feas": tolerance}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # cvxpy's "may be inaccurate"
@@ -1143,8 +1155,10 @@ def h2_state_feedback(
     stroke_full = [C_plant[plant.output_index(corner_name(_corner_of(u), "stroke"))]
                    for u in actuators]
     # a multi-corner plant is solved on the states the objective depends on (the gain on the
-    # others is 0); the quarter car keeps all its states (its numbers stay as they were)
-    if len(plant.structure.topology.corners) > 1:
+    # others is 0) and to VEHICLE_SOLVER_TOLERANCE; the quarter car keeps all its states and
+    # SOLVER_TOLERANCE (its numbers stay as they were)
+    multi_corner = len(plant.structure.topology.corners) > 1
+    if multi_corner:
         keep = _needed_states(A_full, np.vstack([Cz_full] + stroke_full))
     else:
         keep = np.ones(A_full.shape[0], dtype=bool)
@@ -1201,7 +1215,8 @@ def h2_state_feedback(
                 lim.value = stroke_rms_max ** 2 / (q / intensity)
         prob, Xs, Ys = prog.problem, prog.X, prog.Y
         Xs.value = Ys.value = None  # the program is reused: never read a previous solve
-        status = _solve(prob, solver)
+        status = _solve(prob, solver, SOLVER_TOLERANCE if not multi_corner
+                        else VEHICLE_SOLVER_TOLERANCE)
         done = k + 1
         if status in ("infeasible", "infeasible_inaccurate"):
             raise SolverError(solver, status, "no stabilising feedback meets the limits; "
@@ -1666,7 +1681,7 @@ def _vehicle_record(designs: Sequence[ActiveDesign], plant: LinearSystem) -> dic
         pade_order=preview.get("order"),
         wheelbase_delay_s=next(iter(preview.get("delays_s", {}).values()), None),
         solver=designs[0].solver if designs else DEFAULT_SOLVER,
-        solver_tolerance=SOLVER_TOLERANCE,
+        solver_tolerance=VEHICLE_SOLVER_TOLERANCE,
         road=plant.metadata.get("road"),
         road_convention=plant.metadata.get("road_convention"),
         road_intensity_q=float(plant.q),
