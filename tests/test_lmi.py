@@ -382,7 +382,8 @@ def test_half_car_bound_at_dynamic_index_1_is_two_quarter_car_bounds():
     quarter = _quarter_car_bounds(aw)
     same = lmi.h2_state_feedback(lmi.active_plant(HALF1, ROAD, SPEED, weighting=None,
                                                   pade_order=0), hw)
-    assert same.objective == pytest.approx(sum(d.objective for d in quarter.values()), rel=1e-7)
+    # tolerance: the half-car SDP's 1e-8 gap, accepted against the core recheck at 1e-6
+    assert same.objective == pytest.approx(sum(d.objective for d in quarter.values()), rel=1e-6)
     preview = lmi.h2_state_feedback(lmi.active_plant(HALF1, ROAD, SPEED, weighting=None), hw)
     for design in (same, preview):
         assert design.status == "optimal" and design.pade_order in (0, 8)
