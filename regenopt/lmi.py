@@ -112,6 +112,7 @@ __all__ = [
     "preview_plant",
     "restore_delay",
     "pade_error",
+    "reference_pade_error",
     "performance_matrices",
     "closed_loop",
     "covariance_sdp",
@@ -127,16 +128,21 @@ __all__ = [
     "DEFAULT_SOLVER",
     "SOLVER_TOLERANCE",
     "VEHICLE_SOLVER_TOLERANCE",
-    "DEFAULT_PADE_ORDER",
+    "PADE_ERROR_TARGET",
+    "PADE_ORDERS",
 ]
 
 #: SDP solver used unless told otherwise (interior point, a required dependency of cvxpy;
 #: cvxpy's own default for SDPs is SCS, which is not accurate enough here).
 DEFAULT_SOLVER = "CLARABEL"
 
-#: Order of the Padé approximant of the half car's wheelbase delay in the synthesis plant
-#: (its error is measured in docs/lmi.md and reported with every bound).
-DEFAULT_PADE_ORDER = 8
+#: Largest relative index error of the Padé treatment of the wheelbase delay, measured on the
+#: passive reference design, that :func:`active_plant` accepts when it chooses the order.
+PADE_ERROR_TARGET = 1e-5
+
+#: Orders :func:`active_plant` tries, smallest first (the last is used if none meets the
+#: target; its measured error is reported with the bound).
+PADE_ORDERS = (4, 6, 8, 10, 12, 14, 16, 20)
 
 #: Feasibility and duality-gap tolerance asked of CLARABEL.
 SOLVER_TOLERANCE = 1e-9
@@ -661,6 +667,24 @@ def pade_error(system: LinearSystem, orders: Sequence[int]) -> list[dict[str, An
     return rows
 
 
+def reference_pade_error(plant: LinearSystem) -> dict[str, Any] | None:
+    """The Padé error of a preview plant measured on its passive reference design (each
+    actuator as a damper √(k2 m_b), no gain on the preview states): the largest relative
+    difference of its indices on the preview plant and with the exact delay. None for a
+    plant without preview states."""
+    if "delay_preview" not in plant.metadata:
+        return None
+    cl = closed_loop(plant, _reference_gain(plant))
+    exact_cl = restore_delay(cl)
+    approx = indices_from_covariance(cl, covariance(cl))
+    exact = indices_from_covariance(exact_cl, covariance(exact_cl))
+    rel = {k: abs(float(approx[k]) - float(v)) / abs(float(v)) for k, v in exact.items()
+           if float(v) != 0.0 and math.isfinite(float(v))}
+    worst = max(rel, key=rel.get)
+    return {"design": "each actuator as a passive damper sqrt(k2 m_b), no preview gain",
+            "max_rel_error": rel[worst], "worst": worst}
+
+
 # ---------------------------------------------------------------------------------------------
 # Plant and performance output
 
@@ -672,7 +696,7 @@ def active_plant(
     *,
     damping: float = 0.0,
     weighting: str | None = "iso2631",
-    pade_order: int = DEFAULT_PADE_ORDER,
+    pade_order: int | None = None,
 ) -> LinearSystem:
     """A vehicle with an ideal force actuator between body and wheel at every corner.
 
@@ -687,9 +711,12 @@ def active_plant(
         from the controller).
     weighting : {"iso2631", "zuo-nayfeh", None}
         Comfort weighting filter.
-    pade_order : int
+    pade_order : int, optional
         Half car only: order N of the Padé approximant of the wheelbase delay
-        (:func:`preview_plant`); ignored for a quarter car (no delay).
+        (:func:`preview_plant`). Default: the first of :data:`PADE_ORDERS` whose error on the
+        passive reference design (:func:`reference_pade_error`) is at most
+        :data:`PADE_ERROR_TARGET` (8 at 60 mph for the zuo2013-half-car, 12 at 30 mph).
+        Ignored for a quarter car (no delay).
 
     Returns
     -------
@@ -708,7 +735,14 @@ def active_plant(
     plant = assemble(structure, values, metadata=metadata)
     if isinstance(vehicle, QuarterCar):
         return plant
-    return preview_plant(plant, pade_order)
+    if pade_order is not None:
+        return preview_plant(plant, pade_order)
+    for order in PADE_ORDERS:
+        preview = preview_plant(plant, order)
+        error = reference_pade_error(preview)
+        if error is None or error["max_rel_error"] <= PADE_ERROR_TARGET:
+            break
+    return preview
 
 
 def _actuator_inputs(plant: LinearSystem) -> list[str]:
@@ -1679,6 +1713,7 @@ def _vehicle_record(designs: Sequence[ActiveDesign], plant: LinearSystem) -> dic
                         "plant states driven by the front road (preview); indices of every "
                         "point recomputed with the exact delay (docs/lmi.md)",
         pade_order=preview.get("order"),
+        pade_error=reference_pade_error(plant),
         wheelbase_delay_s=next(iter(preview.get("delays_s", {}).values()), None),
         solver=designs[0].solver if designs else DEFAULT_SOLVER,
         solver_tolerance=VEHICLE_SOLVER_TOLERANCE,

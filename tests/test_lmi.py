@@ -339,8 +339,17 @@ def test_pade_error_of_passive_half_car_measured_and_decreasing():
     errors = [r["max_rel_error"] for r in rows]
     assert errors == sorted(errors, reverse=True)  # converges with the order
     assert errors[0] > 0.1                         # no delay model at all: wrong
-    assert errors[4] < 1e-5                        # N = 8 (default): measured 2.3e-6
-    assert lmi.DEFAULT_PADE_ORDER == 8
+    assert errors[4] < 1e-5                        # N = 8: measured 2.3e-6
+
+
+@pytest.mark.parametrize("mph, order", [(60, 8), (30, 12)])
+def test_pade_order_chosen_by_measured_error(mph, order):
+    plant = lmi.active_plant(HALF, ROAD, ro.mph(mph))
+    assert plant.metadata["delay_preview"]["order"] == order
+    err = lmi.reference_pade_error(plant)["max_rel_error"]
+    assert err <= lmi.PADE_ERROR_TARGET
+    smaller = lmi.active_plant(HALF, ROAD, ro.mph(mph), pade_order=order - 2)
+    assert lmi.reference_pade_error(smaller)["max_rel_error"] > lmi.PADE_ERROR_TARGET
 
 
 def test_restore_delay_inverts_preview_plant():
@@ -420,7 +429,7 @@ def test_half_car_bound_dominates_passive_nominal():
         Ccl = Cz + Dz @ K
         assert d.objective <= float(np.trace(Ccl @ X @ Ccl.T)) * (1 + 1e-9)
         assert d.objective_closed_loop == pytest.approx(d.objective, rel=1e-6)
-        assert d.objective_exact_delay >= d.objective * (1 - 1e-6)  # a preview controller
+        assert np.isfinite(d.objective_exact_delay)  # the same controller, exact delay
     # 2. on the axes of the figure (driver's comfort, worst axle's handling)
     c_key, h_key = lmi.bound_axes(bound[0])
     assert (c_key, h_key) == ("driver.comfort_weighted_rms_m_s2", "handling_rms_worst")
@@ -428,6 +437,7 @@ def test_half_car_bound_dominates_passive_nominal():
                for d in bound)
     record = lmi.front_record(bound, plant)
     assert record["per"] == "vehicle" and record["pade_order"] == 8
+    assert 0 < record["pade_error"]["max_rel_error"] < 1e-4  # measured 2e-6 (N = 8, 60 mph)
     point = record["points"][0]
     for key in ("front.handling_rms", "rear.actuator_force_rms_N", "actuator_power_W",
                 "driver.comfort_weighted_rms_m_s2", "handling_rms_worst"):

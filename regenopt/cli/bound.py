@@ -10,7 +10,7 @@ from typing import Any
 
 from ..errors import ParameterError, SolverError
 from ..io import save_figure, write_json
-from ..lmi import (DEFAULT_PADE_ORDER, ObjectiveScales, active_front, active_plant,
+from ..lmi import (PADE_ERROR_TARGET, ObjectiveScales, active_front, active_plant,
                    add_sweep_options, bound_figure, bound_table, front_record,
                    half_car_weight_sweep, weight_sweep)
 from ..params import HalfCar
@@ -48,8 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="where the comfort weight applies: cg and/or body points of the "
                         "vehicle (default: driver if the vehicle has that point, else cg)")
     h.add_argument("--pade-order", type=integer(0), metavar="N",
-                   help=f"order of the Padé approximant of the wheelbase delay (default "
-                        f"{DEFAULT_PADE_ORDER}; docs/lmi.md gives its error)")
+                   help="order of the Padé approximant of the wheelbase delay (default: the "
+                        "smallest even order >= 4 whose error on a passive reference design "
+                        f"is <= {PADE_ERROR_TARGET:g}; docs/lmi.md)")
     sc = ObjectiveScales()
     w.add_argument("--scales", type=number("SI", "positive"), nargs=4,
                    default=(sc.comfort, sc.handling, sc.stroke, sc.force),
@@ -92,8 +93,7 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError("bound: --comfort-at needs a comfort weighting")
         plant = active_plant(inputs.vehicle, inputs.road, inputs.speed, damping=damping,
                              weighting=inputs.weighting,
-                             pade_order=(DEFAULT_PADE_ORDER if args.pade_order is None
-                                         else args.pade_order))
+                             pade_order=args.pade_order)
         weights = half_car_weight_sweep(args.points, handling_ratio=tuple(args.handling_ratio),
                                         stroke=args.stroke_weight, force=args.force_weight,
                                         comfort_at=tuple(dict.fromkeys(comfort_at)))
@@ -141,6 +141,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"rejected (not accurate, status {r['status']!r}): weights {r['weights']}")
     print("E[u (v2 - v1)] < 0: the actuator absorbs power (u > 0 pushes body up, wheel down)")
     if half:
+        err = record["pade_error"]
+        print(f"Padé error (order {record['pade_order']}) on a passive reference design "
+              f"(dampers sqrt(k2 m_b)): {err['max_rel_error']:.1e} relative "
+              f"({err['worst']}); docs/lmi.md")
         worst = max(abs(d.objective_exact_delay - d.objective) / d.objective for d in designs)
         print(f"the same controllers with the exact delay (a preview controller that measures "
               f"the front road): objective up to {100 * worst:.2f} % above the bound's "
