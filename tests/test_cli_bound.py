@@ -78,10 +78,9 @@ def test_bound_half_car_json_flat_keys(capsys):
                 assert isinstance(point[f"{corner}.{key}"], float)
         assert point["weights"]["driver.comfort"] > 0
         assert point["objective_closed_loop"] == pytest.approx(point["objective"], rel=1e-6)
-        # the front actuator absorbs the front wheel's road power k1 q / 2 (Karnopp: no
-        # preview can help the front axle); the rear's preview changes its balance
-        assert -point["front.actuator_power_W"] == pytest.approx(
-            car.front.k1 * res["road_intensity_q"] / 2, rel=2e-2)
+        assert point["actuator_power_W"] == pytest.approx(
+            point["front.actuator_power_W"] + point["rear.actuator_power_W"], rel=1e-12)
+        assert point["exact_delay"]["objective"] > 0
     comfort = [p["driver.comfort_weighted_rms_m_s2"] for p in res["points"]]
     handling = [p["handling_rms_worst"] for p in res["points"]]
     assert comfort == sorted(comfort) and handling == sorted(handling, reverse=True)

@@ -445,3 +445,17 @@ def test_half_car_bound_dominates_passive_nominal():
     assert point["weights"]["driver.comfort"] > 0 and "front.handling" in point["weights"]
     assert set(point["gain"]) == {"front.actuator_force", "rear.actuator_force"}
     assert "front.handling_rms" in point["exact_delay"]
+
+
+def test_half_car_actuators_absorb_road_power_without_delay():
+    """Karnopp per wheel: with the rear input the front input itself (Padé order 0, one white
+    input) and no tyre damping, the road does mean work k1 q/2 on each wheel whatever the
+    feedback, and with no passive damper all of it leaves through the two actuators. With
+    preview (order > 0) the rear wheel's balance changes: the controller knows its road."""
+    plant = lmi.active_plant(HALF, ROAD, SPEED, pade_order=0)
+    w = lmi.HalfCarWeights(comfort={"driver": 1.0}, handling=0.5, stroke=1e-3, force=1e-3)
+    design = lmi.h2_state_feedback(plant, w)
+    road_power = (HALF.front.k1 + HALF.rear.k1) * plant.q / 2
+    assert design.actuator_power_absorbed_W == pytest.approx(road_power, rel=1e-8)
+    assert design.actuator_power_W == pytest.approx(sum(design.actuator_powers_W.values()),
+                                                    rel=1e-12)
