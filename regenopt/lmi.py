@@ -5,10 +5,30 @@ Two semidefinite programs on the models of :mod:`regenopt.model`:
 * :func:`covariance_sdp` — the stationary covariance (and so every H2 index) of a stable
   model as the smallest X with A X + X Aᵀ + q B Bᵀ ⪯ 0; a cross-check of the Lyapunov
   solution of :func:`regenopt.h2.covariance`.
-* :func:`h2_state_feedback` — the full-state feedback u = K x of an ideal force actuator
-  between body and wheel (the ``actuator_force`` input of a model built with
-  ``ModelStructure(..., actuator=True)``) that minimises a weighted sum of mean squares of
-  comfort, handling, stroke and actuator force; :func:`active_front` sweeps the weights.
+* :func:`h2_state_feedback` — the full-state feedback u = K x of ideal force actuators
+  between body and wheel (the ``actuator_force`` inputs of a model built with
+  ``ModelStructure.with_actuator()``, one per corner) that minimises a weighted sum of mean
+  squares of comfort, handling, stroke and actuator force; :func:`active_front` sweeps the
+  weights.
+
+Stability verdicts, covariances and the unit noise intensity come from
+:mod:`regenopt.lyapunov` (a gain is stabilising only by :func:`regenopt.lyapunov.stability`).
+
+Half car
+--------
+The rear road is the front road delayed by τ = (a + b)/V; with that delay the H2 synthesis is
+not an LMI. :func:`active_plant` therefore returns, for a :class:`~regenopt.params.HalfCar`,
+the *preview plant* (:func:`preview_plant`): the delay replaced by its all-pass diagonal Padé
+approximant of order N (:func:`pade_delay`), whose states are driven by the front road and
+measured by the controller. The optimum J*_N is a lower bound on the weighted objective of
+every controller that measures the vehicle's state (passive, semi-active, regenerative), up to
+that design's Padé error, which is measured (:func:`pade_error`,
+:func:`reference_pade_error`; N is chosen so that it is at most :data:`PADE_ERROR_TARGET`
+on a passive reference design). It includes the benefit of previewing the rear road in the
+front road. Weights: :class:`HalfCarWeights` (comfort at the CG and/or named body points,
+handling, stroke and force per axle). Each point's indices are the core engine's on the
+preview closed loop; :attr:`ActiveDesign.exact_delay` gives those of the same controller
+with the exact delay (:func:`restore_delay`). See docs/lmi.md, "The half car".
 
 Because full-state H2 feedback minimises the weighted mean square among *all* causal policies
 that measure the state (stochastic LQR: dynamic and nonlinear ones included), it bounds the
@@ -18,7 +38,9 @@ with coil inductance is a dynamic controller, a clipped semi-active damper a non
 
 Formulation (the standard change of variables, Y = K X)
 --------------------------------------------------------
-Plant ẋ = A x + B_w w + B_u u with E[w w'] = q δ(τ), performance output z = C_z x + D_z u
+Plant ẋ = A x + B_w w + B_u u with E[w w'] = q δ(τ) (with several noise channels B_w B_wᵀ is
+the unit intensity M_w of :func:`regenopt.lyapunov.noise_intensity`; B_u has one column per
+actuator and Y one row), performance output z = C_z x + D_z u
 (:func:`performance_matrices`: the model's C and D rows of ``comfort_weighted``,
 ``tyre_load_ratio``, ``stroke``, optionally the unweighted ``body_acceleration``, and the
 force u, each weighted by √(weight)/scale)::
