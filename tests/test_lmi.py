@@ -459,3 +459,17 @@ def test_half_car_actuators_absorb_road_power_without_delay():
     assert design.actuator_power_absorbed_W == pytest.approx(road_power, rel=1e-8)
     assert design.actuator_power_W == pytest.approx(sum(design.actuator_powers_W.values()),
                                                     rel=1e-12)
+
+
+def test_covariance_sdp_of_half_car_with_exact_delay():
+    """The SDP analysis takes the unit noise intensity of regenopt.lyapunov (both road
+    channels and the exact delay term, an indefinite Q): its minimum is the Lyapunov
+    solution."""
+    system = ro.build_model(HALF, ro.ViscousDamper(c=1388.0), ROAD, SPEED, weighting=None)
+    sdp = lmi.covariance_sdp(system)
+    X = ro.covariance(system)
+    assert sdp.status == "optimal"
+    assert np.max(np.abs(sdp.X - X)) <= 1e-6 * np.max(np.abs(X))
+    ref = ro.indices_from_covariance(system, X)
+    for key in ("front.handling_rms", "rear.handling_rms", "pitch_accel_rms_rad_s2"):
+        assert sdp.indices[key] == pytest.approx(ref[key], rel=1e-6)
