@@ -38,3 +38,19 @@ def test_ill_posed_bound_is_one_line_error(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("active_bound: error: singular H2 problem")
     assert not (tmp_path / "active_bound.json").exists()
+
+
+def test_active_bound_study_half_car_small(tmp_path, capsys):
+    assert active_bound.main(["--half-car", "--out", str(tmp_path), "--grid", "5",
+                              "--points", "3"]) == 0
+    data = json.loads((tmp_path / "active_bound_half_car.json").read_text())
+    assert (tmp_path / "active_bound_half_car.png").stat().st_size > 10_000
+    bound = data["active_bound"]["points"]
+    assert len(bound) == 3 and all(p["accurate"] for p in bound)
+    assert data["axes"] == ["driver.comfort_weighted_rms_m_s2", "handling_rms_worst"]
+    assert data["active_bound"]["pade_error"]["max_rel_error"] < 1e-5
+    passive = data["passive_grid_front"]
+    assert passive and all({"c_front", "c_rear", "front.handling_rms"} <= set(r) for r in passive)
+    out = capsys.readouterr().out
+    assert f"passive grid front points dominated by a computed bound point: " \
+           f"{len(passive)}/{len(passive)}" in out

@@ -12,6 +12,12 @@ exact ISO 2631-1 Wk comfort weighting. On the same comfort-handling axes:
 
 Run ``python -m studies.active_bound --out results/active_bound`` (writes
 ``active_bound.png`` and ``active_bound.json`` through :mod:`regenopt.io`).
+
+With ``--half-car`` the same comparison on the ``zuo2013-half-car`` (:func:`run_half_car`):
+the half-car bound (actuators at both axles, comfort at the driver's seat, the wheelbase
+delay as Padé preview states, docs/lmi.md) against a brute-force grid of passive half cars
+over the front and rear dampers, on the axes driver's comfort and worst-axle handling
+(``active_bound_half_car.png`` and ``.json``).
 """
 
 from __future__ import annotations
@@ -37,7 +43,7 @@ from ..road import Road
 from ..units import mph
 
 __all__ = ["main", "add_arguments", "run_study", "run_from_args", "optimised_front",
-           "passive_front", "regenerative_front"]
+           "passive_front", "regenerative_front", "run_half_car"]
 
 VEHICLE = "zuo2013-midsize"
 TRANSDUCER = "ref-ballscrew"
@@ -163,6 +169,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="grid points per design variable of the brute-force check of "
                              "the fronts (default 36, k2 gets 2/3 of them; 0: no check)")
     add_sweep_options(parser, points=40)
+    parser.add_argument("--half-car", action="store_true",
+                        help="the half-car comparison instead (zuo2013-half-car: the bound "
+                             "against a grid of passive front/rear dampers; --grid N points "
+                             "per damper)")
     parser.add_argument("--force-limit", type=number("N", "nonnegative"), default=None,
                         metavar="N",
                         help="also draw the bound under this RMS actuator force limit [N] "
@@ -249,8 +259,101 @@ def run_study(out: str | Path, *, grid: int = 36, points: int = 40,
             "road_intensity_q": road.intensity(speed)}
 
 
+HALF_CAR = "zuo2013-half-car"
+
+
+def run_half_car(out: str | Path, *, grid: int = 16, points: int = 12,
+                 handling_ratio: tuple[float, float] = (3e-3, 5.0), stroke_weight: float = 1e-3,
+                 force_weight: float = 1e-3) -> dict[str, Any]:
+    """The half-car bound against passive half cars; writes ``active_bound_half_car.png`` and
+    ``.json`` in ``out``.
+
+    Returns
+    -------
+    dict
+        ``figure``, ``json``, ``bound`` (ActiveDesign tuple), ``passive`` (non-dominated grid
+        rows: c_front, c_rear and the flat indices), ``nominal`` (flat indices of the preset's
+        damper at both axles), ``axes``, ``pade_error``, ``dominated`` (passive front points
+        dominated by a bound point).
+    """
+    from ..lmi import half_car_weight_sweep, bound_axes
+
+    road = Road.iso8608_class(ROAD_CLASS)
+    speed = mph(SPEED_MPH)
+    car = get_vehicle(HALF_CAR)
+    plant = active_plant(car, road, speed, damping=0.0)
+    weights = half_car_weight_sweep(points, handling_ratio=tuple(handling_ratio),
+                                    stroke=stroke_weight, force=force_weight,
+                                    comfort_at=("driver",))
+    bound = active_front(plant, weights)
+    axes = bound_axes(bound[0])
+    damper = DAMPER_PRESETS[HALF_CAR]
+    nominal = evaluate(car, damper, road, speed).flat()
+    rows = []
+    if grid:
+        values = np.geomspace(*C_RANGE, grid)
+        for cf in values:
+            for cr in values:
+                perf = evaluate(car, {"front": damper.__class__(c=float(cf)),
+                                      "rear": damper.__class__(c=float(cr))}, road, speed)
+                rows.append({"c_front": float(cf), "c_rear": float(cr), **perf.flat()})
+        print(f"  passive half-car grid: {len(rows)} designs", file=sys.stderr)
+    from ..optimize import nondominated_mask
+
+    passive = []
+    if rows:
+        keep = nondominated_mask(np.array([[r[axes[0]], r[axes[1]]] for r in rows]))
+        passive = sorted((r for r, k in zip(rows, keep) if k), key=lambda r: r[axes[0]])
+    pts = [(d.indices[axes[0]], d.indices[axes[1]]) for d in bound]
+    dominated = sum(any(a <= r[axes[0]] and b <= r[axes[1]] for a, b in pts) for r in passive)
+    record = front_record(bound, plant)
+    fig = bound_figure(
+        bound, annotate_every=max(1, len(bound) // 6),
+        fronts={"passive half car (c front, c rear; grid)":
+                [(r[axes[0]], r[axes[1]]) for r in passive]} if passive else None,
+        markers={f"nominal passive car (c = {damper.c:g} N s/m)":
+                 (nominal[axes[0]], nominal[axes[1]])},
+        title=f"{HALF_CAR}, ISO 8608 class {ROAD_CLASS}, {SPEED_MPH:g} mph, exact Wk at the "
+              f"driver's seat; bound: actuators at both axles, wheelbase delay as Padé order "
+              f"{record['pade_order']} (preview)",
+    )
+    png = save_figure(fig, Path(out) / "active_bound_half_car.png")
+    js = write_json(Path(out) / "active_bound_half_car.json", provenance(
+        study="active_bound_half_car", vehicle=HALF_CAR, road=road.describe(),
+        speed_m_s=speed, weighting="iso2631", grid=grid, c_range_N_s_m=C_RANGE,
+        axes=list(axes), passive_grid_front=passive, nominal_passive=nominal,
+        active_bound=record))
+    return {"figure": png, "json": js, "bound": bound, "passive": passive, "nominal": nominal,
+            "axes": axes, "pade_error": record["pade_error"], "dominated": dominated,
+            "pade_order": record["pade_order"]}
+
+
+def _run_half_car_from_args(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
+    res = run_half_car(args.out, grid=args.grid, points=args.points,
+                       handling_ratio=tuple(args.handling_ratio),
+                       stroke_weight=args.stroke_weight, force_weight=args.force_weight)
+    c_key, h_key = res["axes"]
+    print("\n".join(bound_table(res["bound"])))
+    err = res["pade_error"]
+    print(f"Padé order {res['pade_order']}, error on the passive reference design "
+          f"{err['max_rel_error']:.1e} ({err['worst']})")
+    nom = res["nominal"]
+    print(f"nominal passive: {c_key} {nom[c_key]:.4f}, {h_key} {nom[h_key]:.4f}")
+    better = [d for d in res["bound"]
+              if d.indices[c_key] <= nom[c_key] and d.indices[h_key] <= nom[h_key]]
+    print(f"bound points dominating the nominal passive car: {len(better)}/{len(res['bound'])}")
+    if res["passive"]:
+        print(f"passive grid front points dominated by a computed bound point: "
+              f"{res['dominated']}/{len(res['passive'])}")
+    print(f"wrote {res['figure']} and {res['json']} in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the study with parsed arguments and print its numbers."""
+    if getattr(args, "half_car", False):
+        return _run_half_car_from_args(args)
     start = time.perf_counter()
     res = run_study(args.out, grid=args.grid, points=args.points,
                     handling_ratio=tuple(args.handling_ratio),
