@@ -716,7 +716,7 @@ def active_plant(
     road: Road,
     speed: float,
     *,
-    damping: float = 0.0,
+    damping: float | Mapping[str, float] = 0.0,
     weighting: str | None = "iso2631",
     pade_order: int | None = None,
 ) -> LinearSystem:
@@ -728,9 +728,9 @@ def active_plant(
     road : Road
     speed : float
         Vehicle speed [m/s].
-    damping : float
+    damping : float or mapping of str to float
         Passive damper c in parallel with each actuator [N s/m], >= 0 (0: all damping comes
-        from the controller).
+        from the controller); a half car also takes ``{"front": c, "rear": c}``.
     weighting : {"iso2631", "zuo-nayfeh", None}
         Comfort weighting filter.
     pade_order : int, optional
@@ -747,13 +747,15 @@ def active_plant(
         ``("front.w", "rear.w", "front.actuator_force", "rear.actuator_force")`` with one
         white input ``front.w`` and N preview states.
     """
-    damper = ViscousDamper(c=damping, name="passive damper in parallel with the actuator")
+    name = "passive damper in parallel with the actuator"
+    damper: Any = ({c: ViscousDamper(c=v, name=name) for c, v in damping.items()}
+                   if isinstance(damping, Mapping) else ViscousDamper(c=damping, name=name))
     structure = model_structure(vehicle, damper, road, weighting).with_actuator()
     values = model_parameters(vehicle, damper, road, speed)
     metadata = {"road": road.describe(), "road_convention": road.convention,
                 "road_intensity_q": values["q"], "speed_m_s": float(speed),
                 "weighting": weighting, "vehicle": vehicle.name,
-                "suspension": damper.name}
+                "suspension": name}
     plant = assemble(structure, values, metadata=metadata)
     if isinstance(vehicle, QuarterCar):
         return plant

@@ -97,7 +97,18 @@ def test_bound_half_car_out_and_table(tmp_path, capsys):
     assert (tmp_path / "bound.png").stat().st_size > 10_000
 
 
+def test_bound_half_car_damping_per_axle(capsys):
+    assert main(["bound", "--vehicle", "zuo2013-half-car", "--road", "C", "--speed-mph", "60",
+                 "--points", "1", "--damping", "front=500,rear=300", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["parameters"]["front.c"] == 500.0 and res["parameters"]["rear.c"] == 300.0
+    point = res["points"][0]
+    # the passive dampers' own power (0 without them), per axle
+    assert point["front.power_mechanical_W"] > 0 and point["rear.power_mechanical_W"] > 0
+
+
 @pytest.mark.parametrize("argv, message", [
+    (["--damping", "front=500,rear=300"], r"values per corner need a vehicle with corners"),
     (["--pade-order", "4"], r"--pade-order is a half-car option"),
     (["--comfort-at", "driver"], r"--comfort-at is a half-car option"),
     (["--vehicle", "zuo2013-half-car", "--comfort-at", "seat"],

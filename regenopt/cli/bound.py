@@ -15,7 +15,8 @@ from ..lmi import (PADE_ERROR_TARGET, ObjectiveScales, active_front, active_plan
                    half_car_weight_sweep, weight_sweep)
 from ..params import HalfCar
 from ..units import to_mph
-from ._common import add_model_options, integer, number, print_json, resolve_model_inputs
+from ._common import (add_model_options, corner_values, integer, number, print_json,
+                      resolve_model_inputs)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,11 +31,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "units. Every point is rechecked by the core engine; an inaccurate solve "
                     "is an error, never a point of the bound.",
     )
-    add_model_options(p)
+    add_model_options(p, per_corner=True)
     for action in p._actions:  # the plant's passive element is a damper, default none
         if action.dest == "damping":
             action.help = ("passive damper in parallel with the actuator [N s/m] (default 0: "
-                           "all damping comes from the controller)")
+                           "all damping comes from the controller); half car: one value for "
+                           "both axles or front=C,rear=C")
         elif action.dest in ("transducer", "load_resistance"):
             action.help = argparse.SUPPRESS
     w = add_sweep_options(p, points=12)
@@ -69,9 +71,14 @@ def run(args: argparse.Namespace) -> int:
     if getattr(args, "transducer", None):
         raise ParameterError("bound: the plant's passive element is a viscous damper "
                              "(--damping); --transducer is not supported")
-    damping = args.damping if args.damping is not None else 0.0
     inputs = resolve_model_inputs(args, suspension=False)
     half = isinstance(inputs.vehicle, HalfCar)
+    damping: Any = corner_values(args.damping if args.damping is not None else 0.0,
+                                 inputs.vehicle, "--damping")
+    if not half or len(set(damping.values())) == 1:
+        damping = next(iter(damping.values()))
+    c_text = (f"{damping:g} N s/m" if not isinstance(damping, dict) else
+              ", ".join(f"{c} {v:g}" for c, v in damping.items()) + " N s/m")
     if not half:
         for flag, value in (("--comfort-at", args.comfort_at), ("--pade-order", args.pade_order)):
             if value is not None:
@@ -121,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.out)
         write_json(out / "bound.json", record)
         fig = bound_figure(designs, title=f"{args.vehicle}, {inputs.road.label}, "
-                                          f"{to_mph(inputs.speed):.0f} mph, c = {damping:g} N s/m"
+                                          f"{to_mph(inputs.speed):.0f} mph, c = {c_text}"
                                           + (f", Padé order {record['pade_order']}" if half
                                              else ""))
         save_figure(fig, out / "bound.png")
@@ -135,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
         f"{record['pade_order']} (preview)")
     print(f"H2-optimal active bound, {args.vehicle}, {inputs.road.label}, "
           f"{to_mph(inputs.speed):.1f} mph, q = {float(plant.q):.4e} m^2/s, passive damper "
-          f"c = {damping:g} N s/m, {where}")
+          f"c = {c_text}, {where}")
     print("\n".join(bound_table(designs)))
     for r in rejected:
         print(f"rejected (not accurate, status {r['status']!r}): weights {r['weights']}")
