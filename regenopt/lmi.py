@@ -135,6 +135,7 @@ __all__ = [
     "restore_delay",
     "pade_error",
     "reference_pade_error",
+    "exact_preview_objective",
     "performance_matrices",
     "closed_loop",
     "covariance_sdp",
@@ -409,6 +410,10 @@ class ActiveDesign:
         Half car: the same controller realised as a preview controller (its Padé states a
         filter of the measured front road) with the exact wheelbase delay: ``objective``, the
         flat indices and the actuators' forces and powers. An achievable point, not a bound.
+    objective_exact_preview : float or None
+        Half car without force or stroke limits: the exact optimum with the delay, no Padé
+        approximant (:func:`exact_preview_objective`) [-]; ``objective`` tends to it as the
+        Padé order grows.
     """
 
     gain: np.ndarray
@@ -433,6 +438,7 @@ class ActiveDesign:
     objective_exact_delay: float | None = None
     pade_order: int | None = None
     exact_delay: Mapping[str, Any] | None = None
+    objective_exact_preview: float | None = None
 
     @property
     def actuator_power_absorbed_W(self) -> float:
@@ -474,6 +480,7 @@ class ActiveDesign:
             "scales": dataclasses.asdict(self.scales),
             "objective": self.objective,
             "objective_closed_loop": self.objective_closed_loop,
+            "objective_exact_preview": self.objective_exact_preview,
             "pade_order": self.pade_order,
             **{k: float(v) for k, v in self.indices.items()},
             **per_corner,
@@ -705,6 +712,73 @@ def reference_pade_error(plant: LinearSystem) -> dict[str, Any] | None:
     worst = max(rel, key=rel.get)
     return {"design": "each actuator as a passive damper sqrt(k2 m_b), no preview gain",
             "max_rel_error": rel[worst], "worst": worst}
+
+
+def exact_preview_objective(plant: LinearSystem, weights: Any,
+                            scales: ObjectiveScales = ObjectiveScales()) -> dict[str, Any]:
+    """The exact H2 optimum with the wheelbase delay, no Padé approximant (no limits).
+
+    Among all causal controllers that measure the vehicle's state and the front road (so
+    that they know the rear road τ ahead), the least weighted mean square E[zᵀz] is, with P
+    the stabilising solution of the Riccati equation of the weights (Q = C_zᵀC_z,
+    R = D_zᵀD_z, N = C_zᵀD_z), K = -R⁻¹(B_uᵀP + Nᵀ), A_cl = A + B_u K::
+
+        J_preview = q [B_fᵀ P B_f + B_rᵀ P B_r + 2 B_fᵀ e^{A_clᵀτ} P B_r
+                       - (P B_r)ᵀ W (P B_r)],
+        A_cl W + W A_clᵀ = e^{A_cl τ} G e^{A_clᵀτ} - G,   G = B_u R⁻¹ B_uᵀ
+
+    (the cost of a unit impulse of the road, known at the front wheel when it arrives and
+    hence τ ahead at the rear: the LQ cost-to-go with a known future disturbance; W is
+    ∫_0^τ e^{A_cl σ} G e^{A_clᵀσ} dσ, the value of knowing the rear impulse in advance). The
+    first three terms alone are ``no_preview``: the same gain K without preview, with the
+    exact delay. Checked against the Padé bound for growing N in tests/test_lmi.py.
+
+    Parameters
+    ----------
+    plant : LinearSystem
+        A half car's preview plant (:func:`active_plant`) or its exact-delay form.
+    weights : HalfCarWeights or ActiveWeights
+    scales : ObjectiveScales
+
+    Returns
+    -------
+    dict
+        ``objective_preview`` and ``objective_no_preview`` [-], ``delay_s``.
+    """
+    preview = plant if "delay_preview" in plant.metadata else None
+    if preview is None:
+        raise ModelError("exact_preview_objective() needs a half car's preview plant "
+                         "(regenopt.lmi.active_plant)")
+    exact = restore_delay(preview)
+    if len(exact.noise.channels) != 2:
+        raise ModelError("exact_preview_objective() handles one delayed channel (the half car); "
+                         f"got channels {exact.noise.channels}")
+    n_pade = sum(len(v) for v in preview.metadata["delay_preview"]["states"].values())
+    Cz, Dz = performance_matrices(preview, weights, scales)
+    n = len(exact.states) - n_pade
+    if np.any(Cz[:, n:] != 0.0):
+        raise ModelError("the objective reads the preview states; it must weigh the vehicle")
+    A = np.asarray(exact.A, dtype=float)[:n, :n]
+    B = np.asarray(exact.B, dtype=float)[:n]
+    Bu = B[:, [exact.input_index(u) for u in _actuator_inputs(exact)]]
+    Bf = B[:, exact.input_index(exact.noise.channels[0])]
+    Br = B[:, exact.input_index(exact.noise.channels[1])]
+    tau = float(exact.noise.delays[1])
+    keep = _needed_states(A, Cz[:, :n])
+    A, Bu, Bf, Br, Cz = A[np.ix_(keep, keep)], Bu[keep], Bf[keep], Br[keep], Cz[:, :n][:, keep]
+    Q, R, N = Cz.T @ Cz, Dz.T @ Dz, Cz.T @ Dz
+    P = scipy.linalg.solve_continuous_are(A, Bu, Q, R, s=N)
+    K = -np.linalg.solve(R, Bu.T @ P + N.T)
+    Acl = A + Bu @ K
+    lyapunov.check_stable(Acl)
+    E = scipy.linalg.expm(Acl * tau)
+    G = Bu @ np.linalg.solve(R, Bu.T)
+    W = scipy.linalg.solve_continuous_lyapunov(Acl, E @ G @ E.T - G)
+    h = P @ Br
+    q = float(exact.q)
+    no_preview = q * float(Bf @ P @ Bf + Br @ P @ Br + 2.0 * Bf @ E.T @ P @ Br)
+    return {"objective_preview": no_preview - q * float(h @ W @ h),
+            "objective_no_preview": no_preview, "delay_s": tau}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1398,6 +1472,10 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
         objective_exact_delay=None if exact is None else exact["objective"],
         pade_order=None if preview is None else int(preview["order"]),
         exact_delay=exact,
+        objective_exact_preview=(
+            exact_preview_objective(plant, weights, scales)["objective_preview"]
+            if preview is not None and force_rms_max is None and stroke_rms_max is None
+            else None),
     )
 
 

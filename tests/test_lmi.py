@@ -424,10 +424,13 @@ def test_half_car_bound_dominates_passive_nominal():
     for key in ("driver.comfort_weighted_rms_m_s2", "front.handling_rms", "rear.handling_rms",
                 "pitch_accel_rms_rad_s2"):
         assert idx[key] == pytest.approx(nominal[key], rel=1e-5)
+    X_exact = ro.covariance(lmi.restore_delay(cl))  # the passive car with the exact delay
     for d in bound:
         Cz, Dz = lmi.performance_matrices(plant, d.weights, d.scales)
         Ccl = Cz + Dz @ K
         assert d.objective <= float(np.trace(Ccl @ X @ Ccl.T)) * (1 + 1e-9)
+        # and without any Padé error: the exact optimum with the delay
+        assert d.objective_exact_preview <= float(np.trace(Ccl @ X_exact @ Ccl.T))
         assert d.objective_closed_loop == pytest.approx(d.objective, rel=1e-6)
         assert np.isfinite(d.objective_exact_delay)  # the same controller, exact delay
     # 2. on the axes of the figure (driver's comfort, worst axle's handling)
@@ -473,3 +476,32 @@ def test_covariance_sdp_of_half_car_with_exact_delay():
     ref = ro.indices_from_covariance(system, X)
     for key in ("front.handling_rms", "rear.handling_rms", "pitch_accel_rms_rad_s2"):
         assert sdp.indices[key] == pytest.approx(ref[key], rel=1e-6)
+
+
+@pytest.mark.slow  # an order-12 solve: 5-9 s
+def test_exact_preview_optimum_is_the_limit_of_the_pade_bound():
+    """The closed form of exact_preview_objective (LQ cost-to-go with the rear impulse known
+    τ ahead) against the Padé bound of growing order (measured J*_N: 0.9475, 0.9398
+    for N = 8, 12 against 0.93993), and its no-preview part against the core's exact
+    delay covariance of the LQR gain (the bound of the plant whose rear road is the front
+    road, N = 0: the LQR gain does not depend on the noise correlation)."""
+    w = lmi.half_car_weight_sweep(3, handling_ratio=(3e-3, 5.0), stroke=1e-3, force=1e-3)[1]
+    exact = lmi.exact_preview_objective(lmi.active_plant(HALF, ROAD, SPEED), w)
+    J = exact["objective_preview"]
+    for order, tol in ((8, 1e-2), (12, 1e-3)):
+        design = lmi.h2_state_feedback(lmi.active_plant(HALF, ROAD, SPEED, pade_order=order), w)
+        assert design.objective == pytest.approx(J, rel=tol)
+        assert design.objective_exact_preview == pytest.approx(J, rel=1e-12)
+    # the no-preview part: the LQR gain (scipy's Riccati) with the exact delay, by the core
+    plant0 = lmi.active_plant(HALF, ROAD, SPEED, pade_order=0)
+    Cz, Dz = lmi.performance_matrices(plant0, w)
+    cols = [plant0.input_index(u) for u in ("front.actuator_force", "rear.actuator_force")]
+    A, Bu = np.asarray(plant0.A), np.asarray(plant0.B)[:, cols]
+    P = scipy.linalg.solve_continuous_are(A, Bu, Cz.T @ Cz, Dz.T @ Dz, s=Cz.T @ Dz)
+    K = -np.linalg.solve(Dz.T @ Dz, Bu.T @ P + Dz.T @ Cz)
+    cl = lmi.restore_delay(lmi.closed_loop(plant0, K))
+    assert cl.noise.delays[1] > 0
+    Ccl = Cz + Dz @ K
+    J_lqr = float(np.trace(Ccl @ ro.covariance(cl) @ Ccl.T))
+    assert J_lqr == pytest.approx(exact["objective_no_preview"], rel=1e-9)
+    assert J < 0.8 * exact["objective_no_preview"]  # preview is worth 27 % here

@@ -152,6 +152,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"Padé error (order {record['pade_order']}) on a passive reference design "
               f"(dampers sqrt(k2 m_b)): {err['max_rel_error']:.1e} relative "
               f"({err['worst']}); docs/lmi.md")
+        exact = [d for d in designs if d.objective_exact_preview is not None]
+        if exact:
+            gap = max(abs(d.objective - d.objective_exact_preview) / d.objective_exact_preview
+                      for d in exact)
+            print(f"bound objective vs the exact optimum with the delay (no Padé, "
+                  f"objective_exact_preview): at most {100 * gap:.2f} % apart")
         worst = max(abs(d.objective_exact_delay - d.objective) / d.objective for d in designs)
         print(f"the same controllers with the exact delay (a preview controller that measures "
               f"the front road): objective up to {100 * worst:.2f} % above the bound's "
