@@ -8,7 +8,8 @@ docs/lmi.md, "The half car"):
    delay covariance (:func:`regenopt.lmi.pade_error`), at 30, 60 and 90 mph;
 2. the bound itself at 60 mph: the SDP objective J*_N of the preview plant for increasing N,
    and the objective of the same controller with the exact delay (a preview controller whose
-   Padé states filter the measured front road).
+   Padé states filter the measured front road); below, the exact optimum with the delay
+   (:func:`regenopt.lmi.exact_preview_objective`) and the LQR gain without preview.
 """
 
 from __future__ import annotations
@@ -53,6 +54,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         cells = [f"{d.objective:.4f} / {d.objective_exact_delay:.4f}" for d in designs]
         print(f"| {order} | " + " | ".join(cells)
               + f" | {time.perf_counter() - start:.1f} |")
+    exact = [lmi.exact_preview_objective(plant, w) for w in weights]
+    print("| exact (no Padé) | " + " | ".join(f"{e['objective_preview']:.5f}" for e in exact)
+          + " | |")
+    print("| LQR gain, no preview | " + " | ".join(f"{e['objective_no_preview']:.4f}"
+                                                  for e in exact) + " | |")
     return 0
 
 
