@@ -91,7 +91,13 @@ def report(runs: list[dict[str, Any]], points: int) -> str:
     secs = [r["seconds"] for r in runs]
     cpu = [r["cpu_seconds"] for r in runs]
     first = runs[0]
-    met = "met" if min(secs) <= TARGET_SECONDS else "NOT met"
+    median = sorted(secs)[len(secs) // 2]
+    if median <= TARGET_SECONDS:
+        met = "met (median)"
+    elif min(secs) <= TARGET_SECONDS:
+        met = f"met by the fastest repeat only (median {median:.1f} s)"
+    else:
+        met = "NOT met"
     before = ", ".join(f"{r['load_before']:.2f}" for r in runs)
     after = ", ".join(f"{r['load_after']:.2f}" for r in runs)
     lines = [
