@@ -16,14 +16,14 @@ import pickle
 
 import numpy as np
 import pytest
-import scipy.integrate
 
 import regenopt as ro
 from regenopt import lyapunov
 from regenopt.errors import ModelError, ParameterError
-from regenopt.h2 import covariance, indices_from_covariance
+from regenopt.h2 import covariance
 from regenopt.model import assemble, model_parameters, model_structure
 from regenopt.params import Corner, HalfCar
+from studies.half_car import quadrature_covariance  # the second method (adaptive quadrature)
 
 CORNER = Corner(m1=40.0, k1=182087.0, k2=20053.0)
 ROAD = ro.Road.iso8608_class("C")
@@ -94,40 +94,6 @@ def test_decoupling_with_transducers_per_axle():
         rel=1e-14)
 
 
-def _quadrature_covariance(sys, outputs, w_max=2 * np.pi * 1e4):
-    """E[y_i y_j] by integrating H(jω) H(jω)^* over frequency (second method).
-
-    Two-sided white noise of intensity q: E[y yᵀ] = q/π ∫_0^∞ Re(H H^*) dω. Up to ``w_max``
-    by adaptive quadrature; above it the leading term H ≈ C (B_f + B_r e^{-jωτ})/(jω),
-    integrated in closed form (sine integral), so the truncation error is O(1/w_max²).
-    """
-    import scipy.special
-
-    A = np.asarray(sys.A); B = np.asarray(sys.B); C = np.asarray(sys.C)
-    Cr = C[[sys.output_index(o) for o in outputs]]
-    (bf, br), tau = B.T, float(sys.noise.delays[1])
-    n = A.shape[0]
-
-    def integrand(w):
-        b = bf + br * np.exp(-1j * w * tau)
-        h = Cr @ np.linalg.solve(1j * w * np.eye(n) - A, b)
-        return np.real(np.outer(h, np.conj(h)))
-
-    edges = np.concatenate([[0.0, 2.0, 6.0, 10.0, 30.0, 60.0, 80.0, 120.0],
-                            np.geomspace(300.0, w_max, 120)])
-    total = np.zeros((len(outputs), len(outputs)))
-    for lo, hi in zip(edges[:-1], edges[1:]):
-        val, _ = scipy.integrate.quad_vec(integrand, lo, hi, epsabs=0.0, epsrel=1e-12,
-                                          limit=400)
-        total += val
-    a, b = Cr @ bf, Cr @ br
-    x = w_max * tau
-    si, _ = scipy.special.sici(x)
-    cos_tail = tau * (math.cos(x) / x - math.pi / 2 + si)   # ∫_W^∞ cos(τω)/ω² dω
-    total += (np.outer(a, a) + np.outer(b, b)) / w_max + (np.outer(a, b) + np.outer(b, a)) * cos_tail
-    return float(sys.q) / np.pi * total
-
-
 @pytest.mark.parametrize("speed", [8.0, 20.0, 35.0])
 def test_delay_covariance_matches_frequency_domain_quadrature(speed):
     car = _half_car()
@@ -138,7 +104,7 @@ def test_delay_covariance_matches_frequency_domain_quadrature(speed):
     X = covariance(sys)
     C = np.asarray(sys.C)[[sys.output_index(o) for o in outputs]]
     exact = C @ X @ C.T
-    quad = _quadrature_covariance(sys, outputs)
+    quad = quadrature_covariance(sys, outputs)
     scale = np.sqrt(np.outer(np.diag(exact), np.diag(exact)))
     np.testing.assert_allclose(exact / scale, quad / scale, rtol=0, atol=1e-8)  # seen: 2.2e-10
     # and the delay matters: without it the rear-front correlation is different
@@ -157,7 +123,7 @@ def test_delay_power_is_not_karnopp_per_wheel_but_matches_quadrature():
     karnopp = CORNER.k1 * ROAD.intensity(speed)  # two wheels x k1 q / 2
     assert abs(perf.power_mechanical_W / karnopp - 1) > 1e-3
     sys = ro.build_model(car, ro.ViscousDamper(c=1388.0), ROAD, speed, weighting=None)
-    quad = _quadrature_covariance(sys, ["front.suspension_velocity", "rear.suspension_velocity"])
+    quad = quadrature_covariance(sys, ["front.suspension_velocity", "rear.suspension_velocity"])
     assert perf.power_mechanical_W == pytest.approx(1388.0 * (quad[0, 0] + quad[1, 1]),
                                                     rel=1e-7)
 
