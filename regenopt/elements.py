@@ -8,7 +8,10 @@ the corner's suspension stroke and stroke velocity as linear forms, and a functi
 local state or input name into the model's name (``"current"`` -> ``"front.current"``). The
 element answers with an :class:`ElementContribution`: its force on the body (the opposite force
 acts on the wheel), its inertance, the derivatives of its own states, its outputs and its
-dissipative force. The builder never looks inside an element, so a new one (a shunt circuit,
+dissipative force. An output may depend on the corner's relative acceleration (body point
+minus wheel, e.g. an inerter's force): the element writes it with the placeholder
+``var(name(RELATIVE_ACCELERATION))``, which the builder replaces by the acceleration's form
+once it has solved the mass matrix. The builder never looks inside an element, so a new one (a shunt circuit,
 a converter, a hydraulic damper) is one module: a parameter dataclass with
 ``element_structure()`` and ``element_values()`` methods and a structure class here or
 anywhere else.
@@ -40,9 +43,17 @@ from typing import Any, Callable, Mapping, Protocol, runtime_checkable
 
 from .forms import Form, combine, var
 
+#: Local name of the placeholder for the corner's relative acceleration, body point minus
+#: wheel [m/s^2]. Only an element's *outputs* may contain ``var(name(RELATIVE_ACCELERATION))``
+#: (its force and derivatives cannot: the accelerations are what the builder solves for); the
+#: builder substitutes the acceleration's form in the state and input names after the mass
+#: solve.
+RELATIVE_ACCELERATION = "relative_acceleration"
+
 __all__ = [
     "ElementContribution",
     "ElementStructure",
+    "RELATIVE_ACCELERATION",
     "SuspensionElement",
     "Viscous",
     "Transducer",
@@ -65,7 +76,8 @@ class ElementContribution:
         Derivatives of the element's own states, keyed by model state name.
     outputs : dict of str to Form
         Outputs under *local* names (``current``, ``transducer_force``, ...); the builder
-        prefixes them with the corner's name.
+        prefixes them with the corner's name. They may contain the placeholder
+        ``var(name(RELATIVE_ACCELERATION))`` (see :data:`RELATIVE_ACCELERATION`).
     dissipative_force : Form
         The force F whose product with the stroke velocity v is the mean power the element
         absorbs, E[F v] [W]. Conservative parts (inertance) are not in it.
@@ -154,8 +166,18 @@ class Transducer:
         L di/dt = M k_e v - (R + R_e) i            (L > 0; i = M k_e v/(R + R_e) if L = 0)
         F_em = M k_t i,  force on the body -(c_p + c_0) v - F_em,  inertance J M²
 
-    Outputs: ``current`` [A], ``transducer_force`` (F_em) [N], ``emf`` (M k_e v) [V],
-    ``load_voltage`` (R_e i) [V].
+    Outputs: ``current`` [A], ``transducer_force`` (F_em, the electromagnetic force only) [N],
+    ``emf`` (M k_e v) [V], ``load_voltage`` (R_e i) [V], ``screw_force`` [N] and, with
+    ``inerter``, ``inertance_force`` (J M² (a_body point - a_wheel)) [N].
+
+    ``screw_force`` is the total axial force the screw (or rack) carries, positive when it
+    resists extension like F_em: the electromagnetic force, the force that accelerates the
+    rotor and screw, and the parasitic friction, which act in the screw and bearings::
+
+        F_screw = M k_t i + J M² (a_body point - a_wheel) + c_p v
+
+    ``c_0`` is not in it: it is a separate passive damper in parallel with the transducer, so
+    its force does not pass through the screw.
     """
 
     inductance: bool = False
@@ -185,16 +207,25 @@ class Transducer:
         em_force = combine((p["M"] * p["k_t"], current))
         c_par = p["c_p"] + p["c_0"]
         dissipative = combine((c_par, velocity), (1.0, em_force))
+        outputs = {
+            "current": current,
+            "transducer_force": em_force,
+            "emf": combine((p["M"] * p["k_e"], velocity)),
+            "load_voltage": combine((p["R_e"], current)),
+        }
+        inertance: Any = 0.0
+        screw = combine((1.0, em_force), (p["c_p"], velocity))
+        if self.inerter:
+            inertance = p["M"] * p["M"] * p["J"]
+            outputs["inertance_force"] = combine(
+                (inertance, var(name(RELATIVE_ACCELERATION))))
+            screw = combine((1.0, screw), (1.0, outputs["inertance_force"]))
+        outputs["screw_force"] = screw
         return ElementContribution(
             force=combine((-1.0, dissipative)),
-            inertance=p["M"] * p["M"] * p["J"] if self.inerter else 0.0,
+            inertance=inertance,
             derivatives=derivatives,
-            outputs={
-                "current": current,
-                "transducer_force": em_force,
-                "emf": combine((p["M"] * p["k_e"], velocity)),
-                "load_voltage": combine((p["R_e"], current)),
-            },
+            outputs=outputs,
             dissipative_force=dissipative,
         )
 

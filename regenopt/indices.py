@@ -173,9 +173,10 @@ for _spec in (
               _rms("body_acceleration")),
     IndexSpec("handling_rms", "-", "road handling: RMS dynamic/static tyre load", _C,
               "RMS of k1 z1 / ((m1 + body share) g)", _rms("tyre_load_ratio")),
-    IndexSpec("liftoff_probability", "-", "wheel lift-off probability P(|eta| >= 1)", _C,
-              "erfc(1/(sqrt(2) handling_rms)) for Gaussian eta (two-sided exceedance)",
-              lambda r: r.erfc(1.0 / (r.index("handling_rms") * math.sqrt(2.0))),
+    IndexSpec("liftoff_probability", "-", "wheel lift-off probability P(eta <= -1)", _C,
+              "erfc(1/(sqrt(2) handling_rms))/2 for Gaussian eta: the one tail where the "
+              "dynamic load unloads the tyre completely",
+              lambda r: 0.5 * r.erfc(1.0 / (r.index("handling_rms") * math.sqrt(2.0))),
               q_exponent=None),
     IndexSpec("stroke_rms_m", "m", "RMS suspension stroke", _C, "RMS of z2", _rms("stroke")),
     IndexSpec("suspension_velocity_rms_m_s", "m/s", "RMS suspension velocity", _C,
@@ -205,9 +206,21 @@ for _spec in (
               _rms("load_voltage"), electrical=True),
     IndexSpec("emf_rms_V", "V", "RMS back-EMF", _C, "RMS of M k_e v", _rms("emf"),
               electrical=True),
-    IndexSpec("force_rms_N", "N", "RMS damper/transducer force", _C,
-              "RMS of the electromagnetic force M k_t i (or of c v for a damper)",
+    IndexSpec("force_rms_N", "N", "RMS electromagnetic force (damper: c v)", _C,
+              "RMS of the electromagnetic force M k_t i only (or of c v for a damper); the "
+              "screw's total force is screw_force_rms_N",
               _rms("transducer_force")),
+    # None for a passive damper, like the electrical indices (hence electrical=True)
+    IndexSpec("screw_force_rms_N", "N", "RMS total transducer (screw) force", _C,
+              "RMS of M k_t i + J M^2 (a_body point - a_wheel) + c_p v: electromagnetic, "
+              "inertance and parasitic force; c_0 is a separate damper, not in the screw",
+              _rms("screw_force"), electrical=True),
+    IndexSpec("power_nonconservative_W", "W", "non-conservative power of the machine (0 if k_e = k_t)", _C,
+              "E[F_em v] - (R + R_e) E[i^2] = (k_t/k_e - 1)(R + R_e) E[i^2] (stationary); "
+              "0 for an ideal machine (k_e = k_t), negative where it creates power",
+              _electrical(lambda r: (r.p("k_t") / r.p("k_e") - 1.0)
+                          * (r.p("R") + r.p("R_e")) * r.ms("current")),
+              q_exponent=1.0, electrical=True),
 ):
     register(_spec)
 

@@ -59,7 +59,7 @@ from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 
-from .elements import Actuator, ElementStructure, SuspensionElement
+from .elements import RELATIVE_ACCELERATION, Actuator, ElementStructure, SuspensionElement
 from .errors import ModelError, ParameterError
 from .forms import Form, combine, is_zero_coefficient, var
 from .params import Transducer, Vehicle, ViscousDamper
@@ -94,6 +94,8 @@ OUTPUT_UNITS: dict[str, str] = {
     "comfort_weighted": "m/s^2",
     "current": "A",
     "transducer_force": "N",
+    "inertance_force": "N",
+    "screw_force": "N",
     "emf": "V",
     "load_voltage": "V",
     "dissipative_force": "N",
@@ -651,8 +653,14 @@ def assemble(
         dissipative: Form = {}
         outputs: dict[str, Form] = {}
         inertance: Any = 0.0
+        placeholder = name(RELATIVE_ACCELERATION)
         for element in c.elements:
             part = element.contribute(cp, z2, rel_velocity, name)
+            if (placeholder in part.force or placeholder in part.dissipative_force
+                    or any(placeholder in f for f in part.derivatives.values())):
+                raise ModelError(f"element {element.kind!r}: only outputs may use the relative "
+                                 f"acceleration {RELATIVE_ACCELERATION!r}, not its force, "
+                                 "dissipative force or derivatives")
             susp_force = combine((1.0, susp_force), (1.0, part.force))
             dissipative = combine((1.0, dissipative), (1.0, part.dissipative_force))
             if not is_zero_coefficient(part.inertance):
@@ -716,7 +724,14 @@ def assemble(
         out[name("body_acceleration")] = body_point(lever_of[c.name])
         out[name("wheel_acceleration")] = acc[n_body + w]
         co.pop("_tyre_force")
+        # the elements' placeholder for the relative acceleration (body point - wheel)
+        placeholder = name(RELATIVE_ACCELERATION)
+        rel_acc = combine((1.0, out[name("body_acceleration")]), (-1.0, acc[n_body + w]))
         for key, form in co.items():
+            if placeholder in form:
+                form = dict(form)
+                coef = form.pop(placeholder)
+                form = combine((1.0, form), (coef, rel_acc))
             out[name(key)] = form
     for key, row in top.body_outputs().items():
         out.setdefault(key, body_point(row))

@@ -17,7 +17,8 @@ TOML files
 ----------
 A vehicle file holds a ``[vehicle]`` table with keys ``m1, m2, k1, k2`` and optional ``c1`` and
 ``name``; a transducer file holds a ``[transducer]`` table with ``k_e, k_t, R`` and exactly one
-of ``M`` or ``lead``, optional ``R_e, L, J, c_p, c_0, name``. Unknown keys are errors.
+of ``M`` or ``lead``, optional ``R_e, L, J, c_p, c_0, name`` and ``allow_unequal_constants``
+(true to accept k_e ≠ k_t). Unknown keys are errors.
 
 Examples
 --------
@@ -56,6 +57,7 @@ __all__ = [
     "load_vehicle",
     "load_transducer",
     "check_number",
+    "KE_KT_RTOL",
 ]
 
 
@@ -405,6 +407,11 @@ _TRANSDUCER_RULES = {
 }
 
 
+#: Largest relative difference |k_e - k_t| / max(k_e, k_t) a :class:`Transducer` accepts
+#: without ``allow_unequal_constants`` (rounding of a unit conversion, not a model choice).
+KE_KT_RTOL = 1e-9
+
+
 @dataclass(frozen=True, kw_only=True)
 class Transducer:
     """A rotary electromagnetic transducer driven through a motion amplifier.
@@ -432,6 +439,16 @@ class Transducer:
         Parallel passive damper [N s/m], default 0.
     name : str, optional
         Label used in reports.
+    allow_unequal_constants : bool, optional
+        Accept k_e ≠ k_t (default False: refused). An ideal machine has k_e [V s/rad] = k_t
+        [N m/A] in SI units; with unequal constants the model creates or destroys the power
+        E[F_em v] - (R + R_e) E[i²], reported as ``power_nonconservative_W``.
+
+    Raises
+    ------
+    ParameterError
+        For an invalid value, or if |k_e - k_t| > 1e-9 max(k_e, k_t) (:data:`KE_KT_RTOL`)
+        without ``allow_unequal_constants=True``.
 
     Notes
     -----
@@ -449,9 +466,21 @@ class Transducer:
     c_p: float = 0.0
     c_0: float = 0.0
     name: str = ""
+    allow_unequal_constants: bool = False
 
     def __post_init__(self) -> None:
         _validate(self, _TRANSDUCER_RULES)
+        if not isinstance(self.allow_unequal_constants, bool):
+            raise ParameterError(
+                "allow_unequal_constants (accept k_e != k_t) must be true or false; got "
+                f"{self.allow_unequal_constants!r}")
+        if (abs(self.k_e - self.k_t) > KE_KT_RTOL * max(self.k_e, self.k_t)
+                and not self.allow_unequal_constants):
+            raise ParameterError(
+                f"k_e (back-EMF constant) = {self.k_e!r} V s/rad and k_t (torque constant) = "
+                f"{self.k_t!r} N m/A must be equal (relative difference <= {KE_KT_RTOL:g}): an "
+                "ideal machine has k_e = k_t in SI units; set allow_unequal_constants = true "
+                "to accept the mismatch (the model then creates or destroys power)")
 
     @classmethod
     def from_lead(cls, *, lead: float, **kwargs: Any) -> "Transducer":
@@ -667,9 +696,11 @@ def load_vehicle(path: str | Path) -> Vehicle:
 def load_transducer(path: str | Path) -> Transducer:
     """Load a :class:`Transducer` from the ``[transducer]`` table of a TOML file.
 
-    Exactly one of ``M`` [rad/m] or ``lead`` [m] must be given.
+    Exactly one of ``M`` [rad/m] or ``lead`` [m] must be given; ``k_e`` and ``k_t`` must be
+    equal unless the table says ``allow_unequal_constants = true``.
     """
-    allowed = ("k_e", "k_t", "M", "lead", "R", "R_e", "L", "J", "c_p", "c_0", "name")
+    allowed = ("k_e", "k_t", "M", "lead", "R", "R_e", "L", "J", "c_p", "c_0", "name",
+               "allow_unequal_constants")
     values = _read_table(path, "transducer", allowed)
     values.setdefault("name", Path(path).stem)
     if ("M" in values) == ("lead" in values):

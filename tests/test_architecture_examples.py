@@ -51,7 +51,8 @@ def test_example_element_obeys_karnopp(page):
 @pytest.mark.parametrize("vehicle", ["zuo2013-midsize", "zuo2013-half-car"])
 def test_example_element_is_the_transducer_with_inductance(page, vehicle):
     car = ro.get_vehicle(vehicle)
-    t = ro.Transducer(k_e=0.1, k_t=0.12, M=628.3, R=0.5, R_e=4.0, L=2e-3)
+    t = ro.Transducer(k_e=0.1, k_t=0.12, M=628.3, R=0.5, R_e=4.0, L=2e-3,
+                      allow_unequal_constants=True)   # k_e != k_t on purpose
     k = t.M ** 2 * t.k_e * t.k_t
     series = page["SeriesSpringDamper"](k_s=k / t.L, c=k / (t.R + t.R_e))
     got = ro.evaluate(car, series, ROAD, SPEED)

@@ -204,3 +204,66 @@ def test_every_index_has_a_unit_and_a_value(seed_car):
     # a passive damper has no electrical indices
     passive = evaluate(seed_car, ViscousDamper(c=1000.0), Road.iso8608_class("C"), 20.0)
     assert passive.power_electrical_W is None and passive.efficiency is None
+
+
+def test_screw_force_matches_frequency_domain_quadrature(seed_car):
+    """Issue 14 item 2: ref-ballscrew, R_e = 5 Ohm, ISO C, 60 mph. The screw carries the
+    electromagnetic force M k_t i (270.7 N RMS), the inertance force J M^2 (a2 - a1) (266 N) and
+    the parasitic c_p v (57 N): 418 N RMS together (they are correlated, so not the root sum of
+    squares, 384 N). Second method: the impedance oracle above, per frequency."""
+    import regenopt as ro
+
+    t = ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road = Road.iso8608_class("C")
+    v = mph(60)
+    q = road.intensity(v)
+    perf = evaluate(seed_car, t, road, v)
+    r = _responses(seed_car, np.exp(_LN_OMEGA), t=t)
+    s = 1j * np.exp(_LN_OMEGA)
+    b = t.J * t.M**2
+    r["em"] = t.M * t.k_t * r["i"]
+    r["inertance"] = b * s * r["vrel"]                    # b (a2 - a1) = b s v_rel
+    r["parasitic"] = t.c_p * r["vrel"]
+    r["screw"] = r["em"] + r["inertance"] + r["parasitic"]
+    rms = {k: math.sqrt(_mean_square(q, r, k)) for k in ("em", "inertance", "parasitic",
+                                                          "screw")}
+    assert perf.force_rms_N == pytest.approx(rms["em"], rel=1e-7)
+    assert perf.screw_force_rms_N == pytest.approx(rms["screw"], rel=1e-7)
+    system = ro.build_model(seed_car, t, road, v)
+    X = ro.covariance(system)
+    c = system.C[system.output_index("inertance_force")]
+    assert math.sqrt(c @ X @ c) == pytest.approx(rms["inertance"], rel=1e-7)
+    assert perf.power_parasitic_W == pytest.approx(rms["parasitic"] ** 2 / t.c_p, rel=1e-7)
+    # the issue's numbers
+    assert (round(perf.force_rms_N, 1), round(rms["inertance"]), round(rms["parasitic"])) == (
+        270.7, 266, 57)
+    assert perf.screw_force_rms_N == pytest.approx(418.2, abs=0.05)
+
+
+def test_screw_force_of_a_transducer_without_inertia_or_friction_is_the_em_force(seed_car):
+    # J = c_p = 0: nothing but the electromagnetic force passes through the screw; c_0 is a
+    # separate damper and stays out of it
+    t = Transducer(k_e=0.1, k_t=0.1, M=600.0, R=0.5, R_e=3.0, L=1e-3, c_0=500.0)
+    perf = evaluate(seed_car, t, Road.iso8608_class("C"), 20.0)
+    assert perf.screw_force_rms_N == perf.force_rms_N
+    passive = evaluate(seed_car, ViscousDamper(c=1000.0), Road.iso8608_class("C"), 20.0)
+    assert passive.screw_force_rms_N is None
+
+
+def test_liftoff_probability_is_the_one_tail_eta_below_minus_one(seed_car):
+    """Issue 14 item 4: the tyre lifts off when the dynamic load unloads it, eta <= -1, one
+    tail of the Gaussian eta: P = Phi(-1/sigma) (scipy.stats.norm, a second formula), half
+    the two-tailed P(|eta| >= 1) reported before."""
+    import scipy.stats
+
+    from regenopt.indices import label_of
+
+    for suspension in (ViscousDamper(c=1388.0),
+                       Transducer(k_e=0.1, k_t=0.1, M=600.0, R=0.5, R_e=3.0, c_p=100.0)):
+        perf = evaluate(seed_car, suspension, Road.iso8608_class("D"), 30.0)
+        sigma = perf.handling_rms
+        assert perf.liftoff_probability == pytest.approx(scipy.stats.norm.cdf(-1.0 / sigma),
+                                                         rel=1e-12)
+        two_tailed = scipy.stats.norm.sf(1.0 / sigma) + scipy.stats.norm.cdf(-1.0 / sigma)
+        assert perf.liftoff_probability == pytest.approx(two_tailed / 2, rel=1e-12)
+    assert label_of("liftoff_probability") == "wheel lift-off probability P(eta <= -1)"

@@ -54,7 +54,8 @@ def test_covariance_matches_scipy_on_oracle_and_residual(seed_car):
 def test_transducer_with_L0_equals_damper_of_c_eq_plus_parallel(seed_car):
     # seed Eq. (2) generalised: c_eq = M^2 k_e k_t/(R + R_e), in parallel with c_p + c_0
     road = Road.iso8608_class("C")
-    t = Transducer(k_e=0.1, k_t=0.11, M=500.0, R=0.5, R_e=3.0, c_p=80.0, c_0=150.0)
+    t = Transducer(k_e=0.1, k_t=0.11, M=500.0, R=0.5, R_e=3.0, c_p=80.0, c_0=150.0,
+                   allow_unequal_constants=True)   # k_e != k_t on purpose
     c_total = 500.0**2 * 0.1 * 0.11 / 3.5 + 80.0 + 150.0
     a = evaluate(seed_car, t, road, 25.0)
     b = evaluate(seed_car, ViscousDamper(c=c_total), road, 25.0)

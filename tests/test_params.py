@@ -55,7 +55,8 @@ def test_damper_and_transducer_validation():
 
 def test_transducer_derived_quantities():
     # inertance J M^2 and c_eq = M^2 k_e k_t / (R + R_e), by hand
-    t = Transducer.from_lead(lead=0.01, k_e=0.1, k_t=0.12, R=0.5, R_e=1.5, J=3e-5)
+    t = Transducer.from_lead(lead=0.01, k_e=0.1, k_t=0.12, R=0.5, R_e=1.5, J=3e-5,
+                             allow_unequal_constants=True)   # k_e != k_t on purpose
     M = 2 * math.pi / 0.01
     assert t.M == pytest.approx(M, rel=1e-15)
     assert t.lead == pytest.approx(0.01, rel=1e-15)

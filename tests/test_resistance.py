@@ -58,7 +58,8 @@ def _random_transducers(seed: int, n: int, general: bool) -> list[ro.Transducer]
         out.append(ro.Transducer.from_lead(
             lead=rng.uniform(0.005, 0.025), k_e=k_e, k_t=k_t, R=rng.uniform(0.2, 3.0), L=0.0,
             J=rng.uniform(0.0, 6e-5), c_p=rng.uniform(30.0, 500.0),
-            c_0=rng.uniform(0.0, 400.0) if general else 0.0))
+            c_0=rng.uniform(0.0, 400.0) if general else 0.0,
+            allow_unequal_constants=general))   # general: k_e != k_t on purpose
     return out
 
 

@@ -437,7 +437,7 @@ def _misprints(zuo: Mapping[str, Road]) -> dict[str, Any]:
             "handling_rms", "comfort_weighted_rms_m_s2", "power_mechanical_W")
     t_perf = _evaluate(damper=base, road=road, speed=v)
     d_perf = _evaluate(damper=ViscousDamper(c=base.equivalent_damping), road=road, speed=v)
-    odd = dataclasses.replace(base, k_t=1.2 * base.k_e)
+    odd = dataclasses.replace(base, k_t=1.2 * base.k_e, allow_unequal_constants=True)
     k_et = odd.equivalent_damping
     k_ee = _seed_eq2_as_printed(odd.M, odd.k_e, odd.R, odd.R_e)
     o_perf = _evaluate(damper=odd, road=road, speed=v)
