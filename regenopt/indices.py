@@ -215,7 +215,7 @@ for _spec in (
               "RMS of M k_t i + J M^2 (a_body point - a_wheel) + c_p v: electromagnetic, "
               "inertance and parasitic force; c_0 is a separate damper, not in the screw",
               _rms("screw_force"), electrical=True),
-    IndexSpec("power_nonconservative_W", "W", "non-conservative power of the machine (0 if k_e = k_t)", _C,
+    IndexSpec("power_nonconservative_W", "W", "non-conservative machine power (k_e != k_t)", _C,
               "E[F_em v] - (R + R_e) E[i^2] = (k_t/k_e - 1)(R + R_e) E[i^2] (stationary); "
               "0 for an ideal machine (k_e = k_t), negative where it creates power",
               _electrical(lambda r: (r.p("k_t") / r.p("k_e") - 1.0)
