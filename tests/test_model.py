@@ -191,3 +191,78 @@ def test_casadi_index_formulas_equal_numpy_ones(seed_car):
     assert list(sym_idx) == list(num_idx)
     for (name, want), value in zip(num_idx.items(), got):
         assert float(value) == pytest.approx(want, rel=1e-12), name
+
+
+def test_relative_acceleration_placeholder_is_substituted_and_only_in_outputs(seed_car):
+    """An element's output may read the corner's relative acceleration (body point - wheel)
+    through elements.RELATIVE_ACCELERATION; the builder puts in the solved accelerations.
+    Its force may not (the accelerations are what the builder solves for)."""
+    from dataclasses import dataclass
+
+    from regenopt.elements import RELATIVE_ACCELERATION, ElementContribution
+    from regenopt.forms import combine, var
+
+    @dataclass(frozen=True)
+    class Probe:
+        """A damper c that also reports 2 (a2 - a1) [N] (and, with bad=True, misuses it)."""
+
+        bad: bool = False
+        kind: str = "probe"
+
+        def parameter_names(self):
+            return ("c",)
+
+        def states(self):
+            return ()
+
+        def inputs(self):
+            return ()
+
+        def contribute(self, p, stroke, velocity, name):
+            rel = var(name(RELATIVE_ACCELERATION))
+            force = combine((-p["c"], velocity), *([(1.0, rel)] if self.bad else []))
+            return ElementContribution(force=force, outputs={"probe": combine((2.0, rel))},
+                                       output_units={"probe": "N"},
+                                       dissipative_force=combine((p["c"], velocity)))
+
+    @dataclass(frozen=True, kw_only=True)
+    class ProbeDamper:
+        c: float
+        bad: bool = False
+        name: str = ""
+
+        def element_structure(self):
+            return Probe(bad=self.bad)
+
+        def element_values(self):
+            return {"c": self.c}
+
+    road = Road.iso8608_class("C")
+    sys = build_model(seed_car, ProbeDamper(c=SEED_DAMPING), road, 20.0, weighting=None)
+    C = np.asarray(sys.C)
+    rel_acc = C[sys.output_index("body_acceleration")] - C[sys.output_index("wheel_acceleration")]
+    np.testing.assert_array_equal(C[sys.output_index("probe")], 2.0 * rel_acc)
+    assert "relative_acceleration" not in sys.states + sys.inputs
+    with pytest.raises(ModelError, match="only outputs may use the relative acceleration"):
+        build_model(seed_car, ProbeDamper(c=SEED_DAMPING, bad=True), road, 20.0)
+
+
+def test_screw_force_on_the_half_car_is_the_corners_quarter_car_one():
+    """At dynamic index 1 (I_pitch = m_body a b) each corner is a quarter car with m2 the body
+    share; the inertance force then uses that corner's body-point acceleration (a lever error,
+    e.g. the CG's acceleration, would break it). The quarter car's screw force is checked
+    against the frequency-domain quadrature in tests/test_h2.py."""
+    import regenopt as ro
+
+    car = ro.HalfCar(m_body=725.4, I_pitch=725.4 * 1.2 * 1.5, a=1.2, b=1.5,
+                     front=ro.params.Corner(m1=40.0, k1=182087.0, k2=20053.0),
+                     rear=ro.params.Corner(m1=40.0, k1=182087.0, k2=20053.0))
+    tr = ro.get_transducer("ref-ballscrew")
+    susp = {"front": tr.with_load(3.0), "rear": tr.with_load(7.0)}
+    road = Road.iso8608_class("C")
+    half = evaluate(car, susp, road, 25.0)
+    for name, quarter in car.equivalent_quarter_cars().items():
+        ref = evaluate(quarter, susp[name], road, 25.0)
+        assert half.corners[name].screw_force_rms_N == pytest.approx(ref.screw_force_rms_N,
+                                                                     rel=1e-9)
+        assert half.corners[name].screw_force_rms_N > half.corners[name].force_rms_N
