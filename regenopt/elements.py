@@ -11,8 +11,8 @@ acts on the wheel), its inertance, the derivatives of its own states, its output
 dissipative force. An output may depend on the corner's relative acceleration (body point
 minus wheel, e.g. an inerter's force): the element writes it with the placeholder
 ``var(name(RELATIVE_ACCELERATION))``, which the builder replaces by the acceleration's form
-once it has solved the mass matrix. The builder never looks inside an element, so a new one (a shunt circuit,
-a converter, a hydraulic damper) is one module: a parameter dataclass with
+once it has solved the mass matrix. The builder never looks inside an element, so a new one
+(a shunt circuit, a converter, a hydraulic damper) is one module: a parameter dataclass with
 ``element_structure()`` and ``element_values()`` methods and a structure class here or
 anywhere else.
 
