@@ -3,7 +3,11 @@
 Pipeline (Zuo & Zhang 2013, §4.2):
 
 1. displacement d[k] sampled at fs [Hz], along the shock absorber or vertical;
-2. velocity by differentiation (second-order central differences, :func:`numpy.gradient`);
+2. velocity by spectral differentiation (:func:`spectral_derivative`): the Fourier transform
+   of the record's even extension times jω, so the gain is exactly ω at every frequency up to
+   fs/2 (a central difference, :func:`numpy.gradient`, has gain sin(ωΔt)/(ωΔt): 0.92 for an
+   11 Hz wheel hop at 100 Hz, −15 % in its power). A smooth correction matches the end slopes
+   first, so the extension has almost no kink for the transform to ring on;
 3. a Butterworth band-pass 0.1-100 Hz of order 4 (:func:`scipy.signal.butter` with ``N=4``,
    i.e. MATLAB's ``butter(4, [0.1 100]/(fs/2))``, a band-pass of 8 poles) applied forwards and
    backwards (as :func:`scipy.signal.sosfiltfilt`): no phase distortion; the magnitude response is
@@ -12,7 +16,8 @@ Pipeline (Zuo & Zhang 2013, §4.2):
    edge stays in the padding; what remains (of the order of 1 % of the velocity, within about
    10 s of either end of the log) is negligible in the statistics of a long log. When
    fs/2 <= 100 Hz the upper band edge lies at or beyond Nyquist and only the 0.1 Hz high-pass
-   is applied (recorded in the result's ``filter`` field);
+   is applied (recorded in the result's ``filter`` field). Below :data:`LOW_FS_WARNING_HZ`
+   the result carries a warning (``warnings``): see there;
 4. the mounting-angle correction: a shock absorber at angle θ to the vertical moves cos θ times
    the vertical suspension stroke, so vertical displacement and velocity are the measured ones
    times 1/cos θ;
@@ -82,11 +87,13 @@ __all__ = [
     "corner_columns",
     "combined_power",
     "process",
+    "spectral_derivative",
     "plot_displacement",
     "plot_velocity",
     "plot_power",
     "DISPLACEMENT_COLUMNS",
     "DEFAULT_BAND",
+    "LOW_FS_WARNING_HZ",
 ]
 
 #: Recognised displacement columns and their factor to metres.
@@ -99,6 +106,15 @@ DISPLACEMENT_COLUMNS: dict[str, tuple[str, float]] = {
 
 #: The seed's band [Hz].
 DEFAULT_BAND = (0.1, 100.0)
+
+#: Sampling frequency below which :func:`process` warns [Hz]: 10 times a 15 Hz wheel hop (the
+#: upper end of passenger cars' 10-15 Hz). The derivative is exact up to fs/2; what a log
+#: cannot hold is the velocity above fs/2, the tail of the wheel-hop band (its PSD falls
+#: steeply above the hop). On the zuo2013-midsize quarter car (wheel hop 11.3 Hz, 60 mph) the
+#: velocity variance above fs/2 is 0.1 % at fs = 100 Hz and 1.1 % at 50 Hz, and the mean power
+#: of the same log thinned from 1000 Hz reads -0.05 % and -0.5 %; fs >= 10 f_hop (fs/2 >= 5
+#: f_hop) keeps that share near 0.1 % for any hop up to 15 Hz.
+LOW_FS_WARNING_HZ = 150.0
 
 #: Relative tolerance of the time step in a log's ``time_s`` column.
 _TIME_STEP_RTOL = 1e-3
@@ -410,6 +426,11 @@ class Measurement:
     power_rms_W, power_peak_W, velocity_peak_m_s, displacement_peak_to_peak_m : float
     filter : str
         The filter that was applied.
+    batches : int
+        Number of batches of the confidence interval.
+    warnings : tuple of str
+        One line each: conditions under which the statistics may be biased (a sampling
+        frequency below :data:`LOW_FS_WARNING_HZ`).
     """
 
     fs: float
@@ -428,6 +449,7 @@ class Measurement:
     displacement_peak_to_peak_m: float
     filter: str
     batches: int
+    warnings: tuple[str, ...] = ()
 
     @property
     def time(self) -> np.ndarray:
@@ -450,6 +472,7 @@ class Measurement:
             "duration_s": self.displacement.size / self.fs,
             "angle_deg": self.angle_deg,
             "damping_vertical_N_s_per_m": self.damping_vertical,
+            "derivative": DERIVATIVE,
             "filter": self.filter,
             "ci_method": f"batch means over {self.batches} consecutive batches, Student t",
         }
@@ -472,6 +495,72 @@ def _band_filter(fs: float, band: tuple[float, float], order: int
     sos = scipy.signal.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
     return sos, (f"Butterworth band-pass {lo:g}-{hi:g} Hz, order {order}, zero-phase "
                  "(forward-backward)")
+
+
+#: How :func:`process` differentiates (the ``derivative`` entry of :meth:`Measurement.as_dict`).
+DERIVATIVE = ("spectral (j omega on the even extension, end slopes matched): gain exact up to "
+              "fs/2")
+
+#: One-sided five-point first-derivative stencil (error O(h⁴)), for the end slopes.
+_END_STENCIL = np.array([-25.0, 48.0, -36.0, 16.0, -3.0]) / 12.0
+
+
+def spectral_derivative(x: Any, fs: float) -> np.ndarray:
+    """Time derivative of a uniformly sampled record with gain exactly ω up to fs/2.
+
+    The record is extended by its mirror image about the first and last samples (the
+    whole-sample even extension, period 2(n − 1) samples, continuous), transformed, multiplied
+    by jω and transformed back; the Nyquist bin, whose derivative a real record cannot carry, is
+    dropped. The even extension's derivative changes sign at the mirror points, a jump of twice
+    the end slopes on which the transform would ring (a Gibbs error of the order of the slope
+    over the first few samples; for the 11 Hz tone of a 100 Hz log −9e-5 of the mean power over
+    300 s). So first a smooth function g, g'(t) linear from the slope at the first sample to the
+    slope at the last (five-point one-sided differences), is subtracted; the residual's
+    derivative is taken spectrally and g' added back exactly. What is left of the jump is the
+    end slopes' estimation error, O((ωΔt)⁴).
+
+    Parameters
+    ----------
+    x : array_like
+        Samples [any unit], at least 5.
+    fs : float
+        Sampling frequency [Hz].
+
+    Returns
+    -------
+    numpy.ndarray
+        dx/dt at the samples [unit/s].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> fs = 100.0
+    >>> t = np.arange(3000) / fs
+    >>> w = 2 * np.pi * 11                                  # 11 Hz at 100 Hz: w h = 0.69
+    >>> x = np.sin(w * t)
+    >>> def gain(v): return float(np.sqrt(np.mean(v * v)) / (w / np.sqrt(2)))
+    >>> round(gain(spectral_derivative(x, fs)), 4), round(gain(np.gradient(x, 1 / fs)), 4)
+    (1.0, 0.9222)
+    """
+    f = check_number("fs", fs, unit="Hz", description="sampling frequency", positive=True)
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1 or x.size < _END_STENCIL.size:
+        raise ParameterError(f"spectral_derivative needs a 1-D record of at least "
+                             f"{_END_STENCIL.size} samples; got shape {x.shape}")
+    n = x.size
+    h = 1.0 / f
+    span = (n - 1) * h
+    s0 = float(_END_STENCIL @ x[:5]) / h
+    s1 = -float(_END_STENCIL @ x[:-6:-1]) / h
+    t = np.arange(n) * h
+    slope = s0 + (s1 - s0) * t / span                      # g'(t)
+    r = x - (s0 * t + (s1 - s0) * t * t / (2.0 * span))    # x - g: end slopes about 0
+    ext = np.concatenate([r, r[-2:0:-1]])                  # period 2(n - 1), mirrored at 0, n-1
+    m = ext.size
+    gain = 2j * np.pi * np.fft.rfftfreq(m, h)
+    if m % 2 == 0:
+        gain[-1] = 0.0                                     # the Nyquist bin has no derivative
+    return np.fft.irfft(np.fft.rfft(ext) * gain, m)[:n] + slope
 
 
 def _zero_phase(sos: np.ndarray, x: np.ndarray, padlen: int) -> np.ndarray:
@@ -580,7 +669,8 @@ def process(
     x = (d - d.mean()) * to_vertical
     # even extension (no DC step at the ends) over three periods of the low band edge, so the
     # start-up transient of the 0.1 Hz edge stays in the padding
-    v = _zero_phase(sos, np.gradient(x, 1.0 / f), min(d.size - 1, int(math.ceil(3.0 * f / lo))))
+    v = _zero_phase(sos, spectral_derivative(x, f),
+                    min(d.size - 1, int(math.ceil(3.0 * f / lo))))
     power = c_vertical * v * v
     size = power.size // batches
     if size < 1:
@@ -601,7 +691,18 @@ def process(
         displacement_peak_to_peak_m=float(np.ptp(x)),
         filter=description,
         batches=batches,
+        warnings=_warnings(f),
     )
+
+
+def _warnings(fs: float) -> tuple[str, ...]:
+    """The warnings of a log sampled at ``fs`` [Hz] (see :data:`LOW_FS_WARNING_HZ`)."""
+    if fs >= LOW_FS_WARNING_HZ:
+        return ()
+    return (f"fs = {fs:g} Hz is below {LOW_FS_WARNING_HZ:g} Hz (10 x a 15 Hz wheel hop): the "
+            f"velocity above fs/2 = {fs / 2:g} Hz, the tail of the wheel-hop band, is not in "
+            "the log, so the RMS velocity and mean power may read low (a quarter car with an "
+            "11 Hz wheel hop: -0.05 % at 100 Hz, -0.5 % at 50 Hz)",)
 
 
 def combined_power(measurements: Sequence[Measurement], *, batches: int | None = None

@@ -12,6 +12,7 @@ from ..errors import ParameterError
 from ..io import provenance, save_figure, write_json
 from ..measure import (
     DEFAULT_BAND,
+    LOW_FS_WARNING_HZ,
     combined_power,
     parse_corner_logs,
     parse_log,
@@ -31,7 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "measure",
         help="RMS displacement, velocity and mean dissipated power from a displacement log",
-        description="The seed's section 4 pipeline: velocity by differentiation, 4th-order "
+        description="The seed's section 4 pipeline: velocity by spectral differentiation "
+                    "(gain exact up to fs/2), 4th-order "
                     "Butterworth band-pass 0.1-100 Hz without phase distortion, 1/cos(theta) "
                     "mounting-angle correction, RMS values and mean power c v^2. The log is a "
                     "CSV file with a header naming the columns with their units: time_s "
@@ -39,7 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "(along the shock absorber); '#' lines are comments. A half-car log "
                     "(regenopt simulate --vehicle zuo2013-half-car) has one column per corner, "
                     "front.stroke_m and rear.stroke_m: each corner is reported with its own "
-                    "damping, and the total mean power with its interval.",
+                    "damping, and the total mean power with its interval. Below fs = "
+                    f"{LOW_FS_WARNING_HZ:g} Hz (10 x a 15 Hz wheel hop) a warning line on stderr (and a 'warnings' "
+                    "list in the JSON) says the velocity above fs/2 is missing.",
     )
     p.add_argument("log", metavar="LOG.csv", help="the CSV log ('-' reads stdin)")
     p.add_argument("--fs", type=number("Hz", "positive"), metavar="HZ",
@@ -107,6 +111,14 @@ def _corner_dampings(damping: float | dict[str, float], corners: list[str]) -> d
     return dict(damping)
 
 
+def _warn(result: dict[str, Any], warnings: list[str]) -> None:
+    """One line each on stderr, and the ``warnings`` list of the JSON (when there are any)."""
+    if warnings:
+        result["warnings"] = warnings
+    for line in warnings:
+        print(f"regenopt measure: warning: {line}", file=sys.stderr)
+
+
 def run(args: argparse.Namespace) -> int:
     text = sys.stdin.read() if args.log == "-" else None
     source = "<stdin>" if text is not None else args.log
@@ -138,6 +150,7 @@ def run(args: argparse.Namespace) -> int:
         notes.append(m.filter)
     if notes:
         result["notes"] = notes
+    _warn(result, list(m.warnings))
     if args.out:
         out = Path(args.out)
         save_figure(plot_displacement(m), out / "displacement.png")
@@ -191,6 +204,7 @@ def _run_corners(args: argparse.Namespace, logs: dict[str, Any]) -> int:
     notes += [f for f in filters if "not applied" in f]
     if notes:
         result["notes"] = notes
+    _warn(result, list(dict.fromkeys(w for m in results.values() for w in m.warnings)))
     if args.out:
         out = Path(args.out)
         for c, m in results.items():
