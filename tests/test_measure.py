@@ -25,9 +25,10 @@ def test_sine_rms_values_and_power():
     m = process(d, FS, damping=c)
     w = 2 * np.pi * f
     assert m.displacement_rms_m == pytest.approx(A / math.sqrt(2), rel=1e-6)
-    # band-pass gain at 2 Hz is 1 to 1e-6; differentiation error (w h)²/6 ~ 3e-5
-    assert m.velocity_rms_m_s == pytest.approx(A * w / math.sqrt(2), rel=2e-4)
-    assert m.power_mean_W == pytest.approx(c * (A * w) ** 2 / 2, rel=4e-4)
+    # band-pass gain at 2 Hz is 1 to 1e-6; the spectral derivative is exact; what is left is
+    # the end transient of the 0.1 Hz edge, -8e-6 in velocity (np.gradient: (w h)²/6 more)
+    assert m.velocity_rms_m_s == pytest.approx(A * w / math.sqrt(2), rel=3e-5)
+    assert m.power_mean_W == pytest.approx(c * (A * w) ** 2 / 2, rel=6e-5)
     # the peak sits in the end transient of the 0.1 Hz edge (about 1 % in velocity, see notes)
     assert m.power_peak_W == pytest.approx(c * (A * w) ** 2, rel=0.03)
     assert np.allclose(m.power, c * m.velocity**2)
@@ -72,6 +73,102 @@ def test_low_sampling_rate_is_high_pass_only():
     m = process(d, 200.0, damping=1.0)
     assert "not applied" in m.filter and "fs/2 = 100 Hz" in m.filter
     assert np.isfinite(m.velocity_rms_m_s)
+
+
+# --- the derivative at low sampling rates (issue 14, item 1) -----------------------------------
+
+#: Multi-tone logs (amplitude [m], frequency [Hz], phase [rad]): the issue's wheel hop at 11 Hz
+#: with body bounce at 1.2 Hz, and three tones at phases that fall between samples, one at
+#: 14.5 Hz (ω Δt = 0.91 at 100 Hz).
+TONES = {
+    "issue": ((0.002, 11.0, 0.0), (0.01, 1.2, 0.0)),
+    "three": ((0.0015, 14.5, 1.1), (0.008, 1.3, 2.0), (0.003, 4.7, 0.4)),
+}
+
+
+@pytest.mark.parametrize("fs", [100.0, 200.0, 1000.0])
+@pytest.mark.parametrize("tones", list(TONES))
+def test_multitone_power_is_exact_at_low_sampling_rates(fs, tones):
+    """Closed form: z = Σ A_k sin(ω_k t + φ_k) has mean power c Σ (A_k ω_k)² / 2 (17.206 W for
+    the issue's log with c = 1388 N s/m). np.gradient (gain sin(ω Δt)/(ω Δt)) read 15.22 W at
+    100 Hz (-11.5 %), 16.68 W at 200 Hz, 17.185 W at 1000 Hz (-0.12 %); the spectral derivative
+    is within 1e-4 at every rate (the issue asks 0.5 %), and the 95 % batch-means interval
+    contains the truth (its width comes from the end batches, which hold the error)."""
+    c = 1388.0
+    t = np.arange(int(round(300.0 * fs))) / fs
+    z = sum(A * np.sin(2 * np.pi * f * t + ph) for A, f, ph in TONES[tones])
+    true_power = c * sum((A * 2 * np.pi * f) ** 2 for A, f, _ in TONES[tones]) / 2
+    if tones == "issue":
+        assert true_power == pytest.approx(17.206, abs=5e-4)
+    m = process(z, fs, damping=c)
+    assert m.power_mean_W == pytest.approx(true_power, rel=1e-4)
+    assert m.velocity_rms_m_s == pytest.approx(math.sqrt(true_power / c), rel=1e-4)
+    assert abs(m.power_mean_W - true_power) <= m.power_mean_ci_W
+    assert m.power_mean_ci_W < 1e-4 * true_power
+
+
+def test_spectral_derivative_gain_and_exact_cases():
+    """Second method: the closed-form derivative. A 14.5 Hz tone at 100 Hz (ω Δt = 0.91:
+    np.gradient's RMS error 9.4 % of ω A) is differentiated to 3e-3 of ω A beyond the first and
+    last 10 samples (the ends ring by the end-slope estimate's error, O((ω Δt)⁴)) and 2e-3 in
+    RMS; a quadratic (which the end correction holds entirely) to rounding."""
+    from regenopt.measure import spectral_derivative
+
+    fs = 100.0
+    t = np.arange(4000) / fs
+    w = 2 * np.pi * 14.5
+    v = spectral_derivative(np.sin(w * t + 0.7), fs)
+    err = v - w * np.cos(w * t + 0.7)
+    assert np.max(np.abs(err[10:-10])) < 3e-3 * w
+    assert np.sqrt(np.mean(err**2)) < 2e-3 * w
+    gradient_err = np.gradient(np.sin(w * t + 0.7), 1 / fs) - w * np.cos(w * t + 0.7)
+    assert np.sqrt(np.mean(gradient_err**2)) > 0.09 * w
+    q = 0.3 - 0.02 * t + 0.004 * t**2
+    assert np.allclose(spectral_derivative(q, fs), -0.02 + 0.008 * t, rtol=0, atol=1e-12)
+    with pytest.raises(ParameterError, match="at least 5 samples"):
+        spectral_derivative(np.zeros(4), fs)
+    with pytest.raises(ParameterError, match="fs"):
+        spectral_derivative(np.zeros(10), -1.0)
+
+
+@pytest.fixture(scope="module")
+def quarter_car_log():
+    """A quarter-car log (white road velocity: content at every frequency, 60 mph, zuo2013
+    Gr = 64e-7, c = 1388 N s/m) at 1000 Hz for 120 s, and the simulator's own time average of
+    the mechanical power of those samples."""
+    import regenopt as ro
+    from regenopt.simulate import format_log, simulate_white
+
+    car = ro.get_vehicle("zuo2013-midsize")
+    system = ro.build_model(car, ro.ViscousDamper(c=1388.0), ro.Road.zuo2013(64e-7),
+                            ro.mph(60), weighting=None)
+    sim = simulate_white(system, duration=120.0, fs=1000.0, seed=5)
+    return parse_log(format_log(sim)), sim.time_average()["power_mechanical_W"]
+
+
+@pytest.mark.parametrize("thin, tol", [(1, 1e-3), (5, 1e-3), (10, 2e-3)])
+def test_quarter_car_stroke_thinned_to_low_rates(quarter_car_log, thin, tol):
+    """The same stroke record thinned to 200 and 100 Hz measures the power of the 1000 Hz
+    samples (the simulator's time average): np.gradient read -3.5 % at 200 Hz and -12.4 % at
+    100 Hz. What is left at 100 Hz is the velocity above fs/2 = 50 Hz (0.1 % of its variance;
+    about -0.05 % in power), which no derivative can recover; at 1000 Hz the 100 Hz low-pass."""
+    log, sim_power = quarter_car_log
+    m = process(log.displacement[::thin], log.fs / thin, damping=1388.0)
+    assert m.power_mean_W == pytest.approx(sim_power, rel=tol)
+    assert bool(m.warnings) == (thin == 10)
+
+
+def test_warning_below_ten_times_the_wheel_hop():
+    from regenopt.measure import LOW_FS_WARNING_HZ
+
+    assert LOW_FS_WARNING_HZ == 150.0
+    for fs, warned in ((100.0, True), (149.0, True), (150.0, False), (200.0, False)):
+        _, d = sine(0.004, 2.0, duration=20.0, fs=fs)
+        m = process(d, fs, damping=1.0)
+        assert len(m.warnings) == int(warned)
+    (line,) = process(sine(0.004, 2.0, duration=20.0, fs=100.0)[1], 100.0, damping=1.0).warnings
+    assert line.startswith("fs = 100 Hz is below 150 Hz (10 x a 15 Hz wheel hop)")
+    assert "fs/2 = 50 Hz" in line and "\n" not in line
 
 
 def test_too_short_and_bad_parameters():
