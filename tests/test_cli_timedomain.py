@@ -79,6 +79,35 @@ def test_measure_figures_and_json_file(tmp_path, capsys):
     assert stored["column"] == "stroke_m" and "regenopt_version" in stored
 
 
+def test_measure_warns_below_ten_times_the_wheel_hop(tmp_path, capsys):
+    """Issue 14, item 1: a log at 100 Hz (< 150 Hz = 10 x a 15 Hz wheel hop) gets one warning
+    line on stderr and a ``warnings`` list in the JSON, per-corner logs one for the whole log;
+    a 200 Hz log none. The numbers on stdout are not touched by the warning."""
+    quarter = tmp_path / "q100.csv"
+    assert main(["simulate", *ROAD, "--duration", "20", "--fs", "100", "--out",
+                 str(quarter)]) == 0
+    capsys.readouterr()
+    assert main(["measure", str(quarter), "--damping", "1388"]) == 0
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("regenopt measure: warning: fs = 100 Hz is below 150 Hz")
+    assert "warning" not in captured.out and "mean power" in captured.out
+    me = run_json(capsys, ["measure", str(quarter), "--damping", "1388", "--json"])
+    assert len(me["warnings"]) == 1 and me["warnings"][0].startswith("fs = 100 Hz")
+    assert me["derivative"].startswith("spectral")
+    half = tmp_path / "h100.csv"
+    assert main(["simulate", *HALF, "--duration", "20", "--fs", "100", "--out", str(half)]) == 0
+    me = run_json(capsys, ["measure", str(half), "--damping", "1388", "--json"])
+    assert set(me["corners"]) == {"front", "rear"} and len(me["warnings"]) == 1
+    ok = tmp_path / "q200.csv"
+    assert main(["simulate", *ROAD, "--duration", "20", "--fs", "200", "--out", str(ok)]) == 0
+    capsys.readouterr()
+    assert main(["measure", str(ok), "--damping", "1388", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "warnings" not in json.loads(captured.out) and captured.err == ""
+
+
 @pytest.mark.parametrize("argv, message", [
     (["measure", "{tmp}/missing.csv", "--damping", "1"], "cannot read log"),
     (["measure", "{tmp}/bad.csv", "--damping", "1"], "line 3, column 'stroke_m'"),
