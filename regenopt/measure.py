@@ -71,6 +71,7 @@ from pathlib import Path
 from typing import Any, Literal, NoReturn, Sequence
 
 import numpy as np
+import scipy.fft
 import scipy.signal
 import scipy.stats
 
@@ -519,7 +520,9 @@ def spectral_derivative(x: Any, fs: float) -> np.ndarray:
     derivative is taken spectrally and g' added back exactly. What is left of the jump is the
     end slopes' estimation error, O((ωΔt)⁴): for a tone at 14.5 Hz sampled at 100 Hz 0.3 % of
     its velocity amplitude 10 samples from an end, for one near fs/2 (40 Hz at 100 Hz) 11 %,
-    decaying as 1/distance (2 % at 50 samples); the interior is exact.
+    decaying as 1/distance (2 % at 50 samples); the interior is exact. Cost: one real FFT of
+    2(n − 1) samples and its inverse (0.04 s for 600 000 samples; up to about 0.5 s when
+    2(n − 1) has a large prime factor).
 
     Parameters
     ----------
@@ -559,10 +562,10 @@ def spectral_derivative(x: Any, fs: float) -> np.ndarray:
     r = x - (s0 * t + (s1 - s0) * t * t / (2.0 * span))    # x - g: end slopes about 0
     ext = np.concatenate([r, r[-2:0:-1]])                  # period 2(n - 1), mirrored at 0, n-1
     m = ext.size
-    gain = 2j * np.pi * np.fft.rfftfreq(m, h)
+    gain = 2j * np.pi * scipy.fft.rfftfreq(m, h)
     if m % 2 == 0:
         gain[-1] = 0.0                                     # the Nyquist bin has no derivative
-    return np.fft.irfft(np.fft.rfft(ext) * gain, m)[:n] + slope
+    return scipy.fft.irfft(scipy.fft.rfft(ext) * gain, m)[:n] + slope
 
 
 def _zero_phase(sos: np.ndarray, x: np.ndarray, padlen: int) -> np.ndarray:
