@@ -42,8 +42,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "(regenopt simulate --vehicle zuo2013-half-car) has one column per corner, "
                     "front.stroke_m and rear.stroke_m: each corner is reported with its own "
                     "damping, and the total mean power with its interval. Below fs = "
-                    f"{LOW_FS_WARNING_HZ:g} Hz (10 x a 15 Hz wheel hop) a warning line on stderr (and a 'warnings' "
-                    "list in the JSON) says the velocity above fs/2 is missing.",
+                    f"{LOW_FS_WARNING_HZ:g} Hz (10 x a 15 Hz wheel hop) a warning line on "
+                    "stderr (and a 'warnings' list in the JSON) says the velocity above fs/2 "
+                    "is missing.",
     )
     p.add_argument("log", metavar="LOG.csv", help="the CSV log ('-' reads stdin)")
     p.add_argument("--fs", type=number("Hz", "positive"), metavar="HZ",
