@@ -21,6 +21,7 @@ import json
 import math
 import os
 import re
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
@@ -91,9 +92,11 @@ def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[A
 
 
 def save_figure(fig: Any, path: str | Path, **kwargs: Any) -> Path:
-    """Save a matplotlib figure atomically (format from the suffix); close it."""
-    import matplotlib.pyplot as plt
+    """Save a matplotlib figure atomically (format from the suffix).
 
+    regenopt's figures are :class:`matplotlib.figure.Figure` objects outside pyplot (nothing to
+    close); a pyplot figure passed in is closed, and pyplot is never imported here.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
@@ -107,7 +110,9 @@ def save_figure(fig: Any, path: str | Path, **kwargs: Any) -> Path:
             os.unlink(tmp)
         raise
     finally:
-        plt.close(fig)
+        plt = sys.modules.get("matplotlib.pyplot")
+        if plt is not None and getattr(fig.canvas, "manager", None) is not None:
+            plt.close(fig)
     return path
 
 

@@ -1,4 +1,10 @@
-"""Figure helpers shared by studies and commands (matplotlib, Agg-safe, no ``plt.show()``).
+"""Figure helpers shared by studies and commands (matplotlib, no ``pyplot``).
+
+Every figure is a :class:`matplotlib.figure.Figure` made without :mod:`matplotlib.pyplot`: the
+library never selects or switches the user's backend, and its figures are not registered with
+pyplot (nothing to close; a user's ``plt.show()`` is unaffected). ``Figure.savefig`` renders
+without a backend; in Jupyter, after ``%matplotlib inline``, a figure is shown when it is the
+last expression of a cell or passed to ``display(fig)``.
 
 Use :func:`new_figure` for a consistent style, :func:`label_axis` for "quantity [unit]" labels,
 :func:`add_speed_axis` / :func:`add_mph_axis` for a secondary speed axis, and
@@ -22,7 +28,6 @@ Examples
 >>> label_axis(ax, x=("speed", "m/s"), y=("RMS stroke", "mm"))
 >>> ax.get_xlabel()
 'speed [m/s]'
->>> import matplotlib.pyplot as plt; plt.close(fig)
 """
 
 from __future__ import annotations
@@ -31,18 +36,8 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import matplotlib
-
-if matplotlib.get_backend().lower() not in {"agg", "pdf", "svg", "ps", "cairo"}:
-    try:  # library code never needs a screen
-        import matplotlib.pyplot as _plt
-
-        if not _plt.get_fignums():
-            matplotlib.use("Agg")
-    except Exception:  # pragma: no cover - depends on the environment
-        pass
-
-import matplotlib.pyplot as plt
 import matplotlib.ticker
+from matplotlib.figure import Figure
 import numpy as np
 
 from .errors import ParameterError
@@ -127,10 +122,25 @@ class Series:
 
 def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = 5.5, height: float = 3.8,
                **kwargs: Any) -> tuple[Any, Any]:
-    """A figure and axes in the regenopt style (size in inches per panel row/column)."""
-    with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(nrows, ncols, figsize=(width * ncols, height * nrows),
-                               constrained_layout=True, **kwargs)
+    """A figure and axes in the regenopt style.
+
+    Parameters
+    ----------
+    nrows, ncols : int
+        Panels.
+    width, height : float
+        Size of one panel [in].
+    **kwargs
+        Passed to :meth:`matplotlib.figure.Figure.subplots` (``sharex``, ``sharey``, ...).
+
+    Returns
+    -------
+    (matplotlib.figure.Figure, Axes or array of Axes)
+        A figure not managed by pyplot (write it with :func:`regenopt.io.save_figure`).
+    """
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(width * ncols, height * nrows), layout="constrained")
+        ax = fig.subplots(nrows, ncols, **kwargs)
     for a in (ax.flat if hasattr(ax, "flat") else [ax]):
         a.grid(True, alpha=0.3)
         a.spines["top"].set_visible(False)
@@ -233,7 +243,6 @@ def speed_sweep_figure(
     ...                              quantity=("power", "W"))
     >>> ax.get_xlabel(), ax.lines[0].get_linestyle()
     ('speed [mph]', '--')
-    >>> import matplotlib.pyplot as plt; plt.close(fig)
     """
     x = speed_in(speed_m_s, speed_unit)
     fig, ax = new_figure()

@@ -1,6 +1,6 @@
 """Figures of the load-resistance selection (:mod:`regenopt.resistance`).
 
-No ``plt.show()``: each function returns a matplotlib figure; write it with
+Each function returns a :class:`matplotlib.figure.Figure` (not managed by pyplot); write it with
 :func:`regenopt.io.save_figure`.
 """
 

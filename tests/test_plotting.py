@@ -6,16 +6,19 @@ m/s); the magnitude of a complex gain 3 + 4j is 5.
 
 from __future__ import annotations
 
-import matplotlib
+import os
+import subprocess
+import sys
+from pathlib import Path
 
-matplotlib.use("Agg")
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+from regenopt import plotting as rp
+from regenopt.errors import ParameterError
 
-from regenopt import plotting as rp  # noqa: E402
-from regenopt.errors import ParameterError  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_speed_in_units() -> None:
@@ -39,10 +42,10 @@ def test_speed_sweep_figure_styles_and_secondary_axis() -> None:
         assert [t.get_text() for t in ax.get_legend().get_texts()] == ["B", "C"]
         top = ax.child_axes[0] if ax.child_axes else None
         assert top is not None and top.get_xlabel() == "speed [m/s]"
-        fig.canvas.draw()  # the top axis maps 0-100 mph to 0-44.704 m/s
+        fig.draw_without_rendering()  # the top axis maps 0-100 mph to 0-44.704 m/s
         assert top.get_xlim() == pytest.approx((0.0, 44.704), rel=1e-12)
     finally:
-        plt.close(fig)
+        assert isinstance(fig, Figure) and fig.canvas.manager is None  # not pyplot's
 
 
 def test_sensitivity_and_frequency_figures() -> None:
@@ -52,14 +55,14 @@ def test_sensitivity_and_frequency_figures() -> None:
         assert ax.get_xlabel() == "damping c2 / nominal [-]"
         assert len(ax.lines) == 3  # two reference lines + the curve
     finally:
-        plt.close(fig)
+        assert isinstance(fig, Figure) and fig.canvas.manager is None  # not pyplot's
     fig, ax = rp.frequency_response_figure([1.0, 10.0], [rp.Series(np.array([3 + 4j, 1j]), "H")],
                                            quantity=("|H|", "-"))
     try:
         assert list(ax.lines[0].get_ydata()) == pytest.approx([5.0, 1.0])
         assert ax.get_xscale() == "log" and ax.get_xlabel() == "frequency [Hz]"
     finally:
-        plt.close(fig)
+        assert isinstance(fig, Figure) and fig.canvas.manager is None  # not pyplot's
 
 
 def test_shade_claim_adds_a_labelled_box() -> None:
@@ -69,4 +72,38 @@ def test_shade_claim_adds_a_labelled_box() -> None:
         assert patch.get_x() == 30 and patch.get_width() == 40
         assert patch.get_height() == pytest.approx(0.05) and patch.get_label() == "seed"
     finally:
-        plt.close(fig)
+        assert isinstance(fig, Figure) and fig.canvas.manager is None  # not pyplot's
+
+
+#: Every regenopt module that draws figures (importing one must leave the backend alone).
+FIGURE_MODULES = ("regenopt", "regenopt.plotting", "regenopt.optimize.plots",
+                  "regenopt.resistance_plots", "regenopt.lmi", "regenopt.measure",
+                  "regenopt.studies.zuo2013", "regenopt.studies.load_resistance",
+                  "regenopt.studies.active_bound")
+
+
+@pytest.mark.parametrize("backend", ["svg", "pdf"])
+def test_importing_regenopt_leaves_the_backend_alone(backend: str) -> None:
+    """A user's backend (MPLBACKEND, here non-Agg ones that work headless) survives the import
+    and a figure written by the library; the library never imports pyplot."""
+    code = ("import sys, tempfile, matplotlib\n"
+            f"import {', '.join(FIGURE_MODULES)}\n"
+            "from regenopt.io import save_figure\n"
+            "fig, ax = regenopt.plotting.new_figure(); ax.plot([0, 1])\n"
+            "save_figure(fig, tempfile.mkdtemp() + '/f.png')\n"
+            "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)\n")
+    env = {**os.environ, "MPLBACKEND": backend, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == [backend, "False"]
+
+
+def test_figures_are_not_pyplot_figures_and_write_png(tmp_path) -> None:
+    from regenopt.io import save_figure
+
+    fig, ax = rp.new_figure(2, 1, sharex=True)
+    assert isinstance(fig, Figure) and fig.canvas.manager is None and len(ax) == 2
+    assert fig.get_layout_engine() is not None      # constrained layout, as before
+    ax[0].plot([0.0, 1.0], [0.0, 1.0])
+    path = save_figure(fig, tmp_path / "two.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

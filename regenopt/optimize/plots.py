@@ -12,7 +12,6 @@ Examples
 >>> fig, ax = plot_front_2d(front, "comfort_weighted_rms_m_s2", "power_electrical_W")
 >>> ax.get_xlabel()
 'ride comfort: Wk-weighted RMS body acceleration [m/s^2]'
->>> import matplotlib.pyplot as plt; plt.close(fig)
 """
 
 from __future__ import annotations
@@ -100,16 +99,18 @@ def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
 
 def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None) -> tuple[Any, Any]:
     """The three-objective front in 3-D, coloured by the third objective."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
     from ..plotting import STYLE
-    import matplotlib.pyplot as plt
 
     names = front.objective_names
     if len(names) != 3:
         from ..errors import ParameterError
 
         raise ParameterError(f"a 3-D front needs 3 objectives; this front has {len(names)}")
-    with plt.rc_context(STYLE):
-        fig = plt.figure(figsize=(6.5, 5.2))
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(6.5, 5.2))
         ax = fig.add_subplot(projection="3d")
     V = [_values(front, k) for k in names]
     sc = ax.scatter(V[0], V[1], V[2], c=V[2], cmap="viridis", s=16,
