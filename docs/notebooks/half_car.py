@@ -25,6 +25,7 @@
 # from `python -m studies.half_car`; this notebook draws the same model.
 
 # %%
+# %matplotlib inline
 from dataclasses import replace
 
 import matplotlib.pyplot as plt

@@ -27,7 +27,8 @@ from regenopt.resistance import (
 )
 from regenopt.resistance_plots import plot_inductance, plot_schedule, plot_sweep
 
-# regenopt.plotting selects the Agg backend on import; show figures inline again
+# regenopt's figures are matplotlib Figure objects (the library never touches the backend);
+# the inline backend shows each one that ends a cell, or one passed to display(fig)
 # %matplotlib inline
 
 car = ro.get_vehicle("zuo2013-midsize")
@@ -60,7 +61,8 @@ print(f"exact, L = 2 mH  R_e* = {exact.load_resistance_ohm:.8f} Ohm "
 
 # %%
 dep = inductance_departure(car, t, road_c, v60, [0.0, 1e-3, 2e-3, 5e-3, 2e-2, 5e-2], n_grid=31)
-fig = plot_inductance(dep)  # shown inline
+fig = plot_inductance(dep)
+fig
 
 # %% [markdown]
 # ## 2. Limits and the binding constraint
@@ -74,6 +76,7 @@ sweep = resistance_sweep(car, t, OperatingMix.single(road_c, v60), limits=limits
                          n_grid=41)
 print(sweep.choice.summary())
 fig = plot_sweep(sweep)
+fig
 
 # %% [markdown]
 # When the limits cannot all hold, the answer says which ones conflict and where each holds:
@@ -110,6 +113,7 @@ for row in rows:
 
 # %%
 fig = plot_schedule(sched)
+fig
 
 # %% [markdown]
 # ## 4. The half car: one R_e per axle

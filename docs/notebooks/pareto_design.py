@@ -28,6 +28,9 @@
 # Run it from the repository root (the test suite does).
 
 # %%
+# regenopt's figures are matplotlib Figure objects (the library never touches the backend);
+# the inline backend shows each one that ends a cell, or one passed to display(fig)
+# %matplotlib inline
 import json
 import subprocess
 import sys
@@ -74,9 +77,11 @@ print("hypervolume (reference 2.0 m/s^2, 0.5, 0 W):", round(front.hypervolume(),
 knee = front.knee()
 fig, ax = plot_front_2d(front, "comfort_weighted_rms_m_s2", "power_electrical_W",
                         color="handling_rms", highlight=knee)
+fig
 
 # %%
 fig, axes = plot_design_along_front(front)
+fig
 
 # %% [markdown]
 # ## 3. Trade-off rates
