@@ -99,3 +99,126 @@ def test_front_filter_hypervolume_knee_nearest(tmp_path):
     assert len(lines) == 5
     data = json.loads((tmp_path / "f.json").read_text())
     assert data["road_intensity_q"] == 1e-3 and len(data["points"]) == 4
+
+
+# --------------------------------------------------------------------------- front figures
+# (issue 14 item 9: scatter matrix, parallel coordinates, the nominal passive car marked)
+
+
+def _front3():
+    """A toy 3-objective front: 6 points, anchors first; R_e on a log scale in [0.1, 10]."""
+    rows = [(0.1, 0.8, 0.30, 20.0, "anchor 1"), (1.0, 1.0, 0.25, 60.0, "nbi"),
+            (10.0, 1.6, 0.22, 90.0, "anchor 2"), (3.0, 1.2, 0.21, 75.0, "anchor 3"),
+            (0.5, 0.9, 0.28, 40.0, "nbi"), (2.0, 1.1, 0.23, 70.0, "nbi")]
+    problem = {
+        "name": "toy3", "road": {"label": "ISO 8608 class C", "convention": "iso8608"},
+        "road_intensity_q": 1e-3, "speed_m_s": 20.0, "weighting": "iso2631",
+        "variables": [{"name": "R_e", "lower": 0.1, "upper": 10.0, "log": True, "unit": "Ohm"}],
+        "objectives": [{"index": "comfort_weighted_rms_m_s2", "sense": "min"},
+                       {"index": "handling_rms", "sense": "min"},
+                       {"index": "power_electrical_W", "sense": "max"}],
+        "hypervolume_reference": [2.0, 0.5, 0.0],
+    }
+    pts = tuple(_point({"R_e": r}, {"comfort_weighted_rms_m_s2": c, "handling_rms": h,
+                                    "power_electrical_W": p}, label=lab)
+                for r, c, h, p, lab in rows)
+    return Front(problem=problem, points=pts, method="nbi")
+
+
+
+def _reference():
+    from regenopt.optimize.plots import ReferencePoint
+
+    return ReferencePoint("nominal passive car (c2 = 1388 N s/m)",
+                          {"comfort_weighted_rms_m_s2": 1.13, "handling_rms": 0.226,
+                           "power_electrical_W": 0.0})
+
+
+def test_front_matrix_draws_every_pair_and_marks_knee_and_passive_car():
+    from matplotlib.figure import Figure
+
+    from regenopt.optimize.plots import plot_front_matrix
+
+    front, ref = _front3(), _reference()
+    knee = front.points[1]
+    fig, axes = plot_front_matrix(front, highlight=knee, reference=ref)
+    assert isinstance(fig, Figure) and axes.shape == (3, 3)
+    names = front.objective_names
+    for i in range(3):
+        for j in range(3):
+            ax = axes[i, j]
+            if i == j:      # histogram of objective i: bar heights add up to the 6 points
+                assert sum(p.get_height() for p in ax.patches) == 6
+                continue
+            pts, anchors, star, cross = ax.lines
+            assert list(pts.get_xdata()) == [p.indices[names[j]] for p in front.points]
+            assert list(pts.get_ydata()) == [p.indices[names[i]] for p in front.points]
+            assert len(anchors.get_xdata()) == 3
+            assert (star.get_xdata()[0], star.get_ydata()[0]) == (knee.indices[names[j]],
+                                                                 knee.indices[names[i]])
+            assert (cross.get_xdata()[0], cross.get_ydata()[0]) == (ref.indices[names[j]],
+                                                                   ref.indices[names[i]])
+            assert cross.get_label() == "nominal passive car (c2 = 1388 N s/m)"
+    assert axes[2, 0].get_xlabel() == "ride comfort [m/s^2]"
+    assert axes[2, 0].get_ylabel() == "electrical power at the load [W]"
+    assert axes[0, 1].get_ylabel() == "ride comfort [m/s^2]"
+
+
+def test_parallel_coordinates_scale_variables_to_bounds_and_objectives_to_range():
+    from regenopt.optimize.plots import plot_parallel_coordinates
+
+    front = _front3()
+    fig, ax = plot_parallel_coordinates(front, highlight=front.points[1])
+    lines = [ln for ln in ax.lines if len(ln.get_xdata()) == 4]     # not the 4 axis lines
+    assert len(lines) == 6 + 1 and len(ax.lines) == 6 + 1 + 4   # a polyline per point, knee
+    y = np.array([ln.get_ydata() for ln in lines[:6]])   # (points, 1 variable + 3 objectives)
+    # R_e on its log bounds [0.1, 10]: 0.1 -> 0, 1 -> 1/2 (geometric mean), 10 -> 1
+    assert y[:3, 0] == pytest.approx([0.0, 0.5, 1.0], abs=1e-12)
+    # objectives over their range on the front: comfort 0.8..1.6, handling 0.21..0.30
+    assert y[1, 1] == pytest.approx((1.0 - 0.8) / 0.8) and y[3, 2] == pytest.approx(0.0)
+    assert y[2, 3] == pytest.approx(1.0) and y[0, 3] == pytest.approx(0.0)
+    assert list(lines[6].get_ydata()) == pytest.approx(y[1])
+    assert [t.get_text() for t in ax.get_xticklabels()] == [
+        "load resistance R_e\n[Ohm]", "ride comfort\n[m/s^2]", "road handling\n[-]",
+        "electrical power at the load\n[W]"]
+
+
+def test_save_front_figures_writes_matrix_and_parallel_coordinates(tmp_path):
+    from regenopt.optimize.plots import save_front_figures
+
+    paths = save_front_figures(_front3(), tmp_path, reference=_reference())
+    names = {p.name for p in paths}
+    assert {"front_3d.png", "front_matrix.png", "parallel_coordinates.png",
+            "front_comfort_weighted_rms_m_s2__handling_rms.png"} <= names
+    for p in paths:
+        assert p.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_front_2d_and_3d_mark_the_reference():
+    from regenopt.optimize.plots import plot_front_2d, plot_front_3d
+
+    front, ref = _front3(), _reference()
+    _, ax = plot_front_2d(front, "comfort_weighted_rms_m_s2", "handling_rms", reference=ref)
+    cross = [ln for ln in ax.lines if ln.get_label() == ref.label]
+    assert len(cross) == 1 and cross[0].get_xdata()[0] == 1.13
+    _, ax3 = plot_front_3d(front, reference=ref)
+    assert ref.label in [t.get_text() for t in ax3.get_legend().get_texts()]
+
+
+def test_nominal_passive_reference_matches_the_closed_form():
+    """The passive car of zuo2013-regen (seed car, c2 = 1388 N s/m, class C at 60 mph, white
+    road velocity): handling and stroke from the closed form of regenopt.analytic; a viscous
+    damper harvests no electrical power."""
+    from regenopt.analytic import ideal_quarter_car
+    from regenopt.optimize import get_problem
+    from regenopt.optimize.plots import nominal_passive_reference
+
+    problem = get_problem("zuo2013-regen")
+    ref = nominal_passive_reference(problem)
+    closed = ideal_quarter_car(problem.vehicle, 1388.0, problem.road.intensity(problem.speed))
+    assert ref.indices["handling_rms"] == pytest.approx(closed["handling_rms"], rel=1e-9)
+    assert ref.indices["stroke_rms_m"] == pytest.approx(closed["stroke_rms_m"], rel=1e-9)
+    assert ref.indices["power_electrical_W"] == 0.0
+    assert ref.label == "nominal passive car (c2 = 1388 N s/m)"
+    with pytest.raises(ro.ParameterError, match="damping must be a positive finite number"):
+        nominal_passive_reference(problem, damping=-1.0)

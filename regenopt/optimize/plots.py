@@ -1,8 +1,11 @@
-"""Figures of a Pareto front: 2-D fronts, a 3-D front, design variables and trade-off rates.
+"""Figures of a Pareto front: 2-D fronts, a 3-D front, a scatter matrix of the objectives,
+parallel coordinates of the designs, design variables and trade-off rates.
 
 Every function takes a :class:`~regenopt.optimize.front.Front` (its feasible points only —
-failed subproblems are never drawn) and returns ``(fig, ax)``; write with
-:func:`regenopt.io.save_figure`.
+failed subproblems are never drawn) and returns ``(fig, ax)`` with a
+:class:`matplotlib.figure.Figure` outside pyplot; write with :func:`regenopt.io.save_figure`.
+The front figures can mark a :class:`ReferencePoint`, e.g. the nominal passive car
+(:func:`nominal_passive_reference`: the problem's vehicle with c2 = 1388 N s/m).
 
 Examples
 --------
@@ -16,8 +19,9 @@ Examples
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -29,8 +33,13 @@ from .front import Front, FrontPoint
 
 __all__ = [
     "INDEX_LABELS",
+    "NOMINAL_PASSIVE_DAMPING",
+    "ReferencePoint",
+    "nominal_passive_reference",
     "plot_front_2d",
     "plot_front_3d",
+    "plot_front_matrix",
+    "plot_parallel_coordinates",
     "plot_design_along_front",
     "plot_tradeoff_rates",
     "save_front_figures",
@@ -73,10 +82,70 @@ def _mark(ax: Any, point: FrontPoint | None, x: str, y: str, label: str) -> None
                 color="tab:red", label=label)
 
 
+#: Damping of the seed's nominal passive car [N s/m] (Zuo & Zhang 2013, section 3).
+NOMINAL_PASSIVE_DAMPING = 1388.0
+
+
+@dataclass(frozen=True)
+class ReferencePoint:
+    """A design drawn for comparison on the front figures (not a front point).
+
+    Parameters
+    ----------
+    label : str
+        Legend entry.
+    indices : mapping of str to float
+        Index values by flat name (at least the front's objectives), in the units of the index
+        registry.
+    """
+
+    label: str
+    indices: Mapping[str, float]
+
+
+def nominal_passive_reference(problem: Any, damping: float = NOMINAL_PASSIVE_DAMPING
+                              ) -> ReferencePoint:
+    """The nominal passive car: the problem's vehicle (its base design, e.g. k2 = 20053 N/m for
+    ``zuo2013-regen``) with a viscous damper of ``damping`` at every corner, on the problem's
+    road and speed, evaluated by :func:`regenopt.h2.evaluate`.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+    damping : float
+        Passive damping c2 [N s/m] (default: the seed's 1388 N s/m).
+
+    Returns
+    -------
+    ReferencePoint
+        Every index of the passive car by flat name; the electrical indices a viscous damper
+        does not have (no machine: electrical power, current, voltage, efficiency) are 0.
+    """
+    from ..params import ViscousDamper
+    from ..errors import ParameterError
+    from ..h2 import evaluate
+
+    if not (damping > 0 and np.isfinite(damping)):
+        raise ParameterError(f"damping must be a positive finite number [N s/m]; got {damping!r}")
+    perf = evaluate(problem.vehicle, ViscousDamper(c=float(damping)), problem.road,
+                    problem.speed, weighting=problem.weighting)
+    values = perf.indices() if problem.is_quarter_car else perf.flat()
+    return ReferencePoint(label=f"nominal passive car (c2 = {damping:g} N s/m)",
+                          indices={k: 0.0 if v is None else float(v) for k, v in values.items()})
+
+
+def _mark_reference(ax: Any, reference: ReferencePoint | None, x: str, y: str) -> None:
+    if reference is not None:
+        ax.plot([reference.indices[x]], [reference.indices[y]], marker="X", ms=9, ls="none",
+                color="0.15", label=reference.label)
+
+
 def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
-                  highlight: FrontPoint | None = None, ax: Any = None) -> tuple[Any, Any]:
+                  highlight: FrontPoint | None = None, ax: Any = None,
+                  reference: ReferencePoint | None = None) -> tuple[Any, Any]:
     """Scatter of index ``y`` against index ``x`` over the front, optionally coloured by a
-    third index and with one point (e.g. the knee) highlighted."""
+    third index, with one point (e.g. the knee) highlighted and a reference design (e.g.
+    :func:`nominal_passive_reference`) marked."""
     fig, ax = (ax.figure, ax) if ax is not None else new_figure()
     X, Y = _values(front, x), _values(front, y)
     if color is not None:
@@ -92,13 +161,16 @@ def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
         ax.plot([p.indices[x] for p in anchors], [p.indices[y] for p in anchors], "s",
                 mfc="none", ms=9, color="k", label="anchors")
     _mark(ax, highlight, x, y, "knee")
+    _mark_reference(ax, reference, x, y)
     label_axis(ax, x=_label(x), y=_label(y))
     ax.legend(loc="best")
     return fig, ax
 
 
-def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None) -> tuple[Any, Any]:
-    """The three-objective front in 3-D, coloured by the third objective."""
+def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
+                  reference: ReferencePoint | None = None) -> tuple[Any, Any]:
+    """The three-objective front in 3-D, coloured by the third objective, with the knee
+    (``highlight``) and a reference design marked."""
     import matplotlib
     from matplotlib.figure import Figure
 
@@ -119,12 +191,140 @@ def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None) -> tuple
         ax.scatter([highlight.indices[names[0]]], [highlight.indices[names[1]]],
                    [highlight.indices[names[2]]],
                    marker="*", s=160, color="tab:red", label="knee")
+    if reference is not None:
+        ax.scatter(*([reference.indices[k]] for k in names), marker="X", s=90, color="0.15",
+                   label=reference.label)
     for setter, k in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), names):
         name, unit = _label(k)
         setter(f"{name.split(':')[0]} [{unit}]")
     bar = fig.colorbar(sc, ax=ax, shrink=0.7, pad=0.1)
     bar.set_label(f"{_label(names[2])[0]} [{_label(names[2])[1]}]")
     ax.legend(loc="upper left")
+    return fig, ax
+
+
+def _short(index: str) -> tuple[str, str]:
+    """A short axis label (the part before ':') and the unit of an index."""
+    name, unit = _label(index)
+    return name.split(":")[0], unit
+
+
+def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
+                      reference: ReferencePoint | None = None) -> tuple[Any, Any]:
+    """Scatter matrix of the objectives: every pair as a 2-D projection of the front.
+
+    Panel (i, j) draws objective i against objective j (rows share y, columns share x); the
+    diagonal panels are histograms of each objective over the front's points. Anchors, the
+    knee (``highlight``) and a reference design are marked on every projection; on the
+    diagonal the knee and the reference are vertical lines.
+
+    Returns
+    -------
+    (matplotlib.figure.Figure, ndarray of Axes)
+        The axes in an ``(n, n)`` array, ``n`` the number of objectives (at least 2).
+    """
+    names = front.objective_names
+    n = len(names)
+    if n < 2:
+        from ..errors import ParameterError
+
+        raise ParameterError(f"a scatter matrix needs at least 2 objectives; this front has {n}")
+    fig, axes = new_figure(n, n, width=2.7, height=2.5, squeeze=False)
+    V = {k: _values(front, k) for k in names}
+    anchors = [p for p in front.points if p.label.startswith("anchor")]
+    for i, yk in enumerate(names):
+        for j, xk in enumerate(names):
+            ax = axes[i, j]
+            if i == j:
+                ax.hist(V[xk], bins=max(5, min(20, len(front) // 3)), color="C0", alpha=0.7,
+                        label=f"front ({front.method}, {len(front)} points)")
+                if highlight is not None:
+                    ax.axvline(highlight.indices[xk], color="tab:red", lw=1.4, label="knee")
+                if reference is not None:
+                    ax.axvline(reference.indices[xk], color="0.15", ls="--", lw=1.2,
+                               label=reference.label)
+            else:
+                ax.plot(V[xk], V[yk], "o", ms=3, color="C0",
+                        label=f"front ({front.method}, {len(front)} points)")
+                if anchors:
+                    ax.plot([p.indices[xk] for p in anchors], [p.indices[yk] for p in anchors],
+                            "s", mfc="none", ms=7, color="k", label="anchors")
+                _mark(ax, highlight, xk, yk, "knee")
+                _mark_reference(ax, reference, xk, yk)
+            if i == n - 1:
+                label_axis(ax, x=_short(xk))
+            if j == 0:
+                label_axis(ax, y=_short(yk) if i else ("points", ""))
+            if i == 0 and j == 1:           # the first row's y is an objective from panel 2 on
+                label_axis(ax, y=_short(yk))
+    handles, labels = axes[0, 1].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside upper center", ncols=min(4, len(labels)))
+    return fig, axes
+
+
+def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = None
+                              ) -> tuple[Any, Any]:
+    """Parallel coordinates of the front: each design variable and each objective is a
+    vertical axis, each front point a polyline, coloured by the first objective.
+
+    Variables are scaled to their bounds (logarithmically for a log variable), objectives to
+    their range over the front; the end values of each axis are written at its ends, in the
+    display units of :func:`plot_design_along_front` (mm, kN/m) and the index registry.
+    The knee (``highlight``) is drawn thick in red.
+
+    Returns
+    -------
+    (matplotlib.figure.Figure, Axes)
+    """
+    import matplotlib
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    columns: list[tuple[str, str, np.ndarray, float, float, bool]] = []
+    for name in front.variable_names:
+        b = next(v for v in front.problem["variables"] if v["name"] == name)
+        label, unit, factor = _VARIABLE_DISPLAY.get(name.split(".")[-1],
+                                                    (name, b["unit"], 1.0))
+        if "." in name:
+            label = f"{name.split('.')[0]} {label}"
+        values = np.array([p.design[name] for p in front.points], dtype=float) * factor
+        columns.append((label, unit, values, b["lower"] * factor, b["upper"] * factor,
+                        bool(b["log"])))
+    for k in front.objective_names:
+        values = _values(front, k)
+        columns.append((*_short(k), values, float(values.min()), float(values.max()), False))
+
+    def scaled(c: tuple[str, str, np.ndarray, float, float, bool], v: np.ndarray) -> np.ndarray:
+        _, _, _, lo, hi, log = c
+        f = np.log if log else (lambda a: a)
+        span = f(hi) - f(lo)
+        return (f(v) - f(lo)) / span if span > 0 else np.full_like(v, 0.5, dtype=float)
+
+    fig, ax = new_figure(width=max(5.5, 1.5 * len(columns)), height=4.2)
+    Y = np.array([scaled(c, c[2]) for c in columns])            # (columns, points)
+    x = np.arange(len(columns))
+    first = _values(front, front.objective_names[0])
+    norm = Normalize(float(first.min()), float(first.max()))
+    cmap = matplotlib.colormaps["viridis"]
+    for p in range(Y.shape[1]):
+        ax.plot(x, Y[:, p], color=cmap(norm(first[p])), lw=0.9, alpha=0.8)
+    if highlight is not None:
+        k = next((i for i, p in enumerate(front.points) if p.design == highlight.design), None)
+        if k is not None:
+            ax.plot(x, Y[:, k], color="tab:red", lw=2.4, label="knee")
+            fig.legend(loc="outside upper center")
+    for xi, c in zip(x, columns):
+        ax.axvline(xi, color="0.3", lw=0.8)
+        for yv, v in ((0.0, c[3]), (1.0, c[4])):
+            ax.annotate(f"{v:.4g}", (xi, yv), xytext=(0, -11 if yv == 0 else 4),
+                        textcoords="offset points", ha="center", fontsize=7)
+    ax.set_xticks(x, [f"{c[0]}\n[{c[1]}]" for c in columns], fontsize=8)
+    ax.set_ylim(-0.08, 1.08)
+    ax.set_yticks([0.0, 1.0], ["lower", "upper"])
+    ax.grid(False)
+    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax)
+    name, unit = _label(front.objective_names[0])
+    bar.set_label(f"{name.split(':')[0]} [{unit}]")
     return fig, ax
 
 
@@ -179,8 +379,15 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
     return fig, ax
 
 
-def save_front_figures(front: Front, folder: str | Path, *, fmt: str = "png") -> list[Path]:
-    """Write every front figure to ``folder``; return the paths."""
+def save_front_figures(front: Front, folder: str | Path, *, fmt: str = "png",
+                       reference: ReferencePoint | None = None) -> list[Path]:
+    """Write every front figure to ``folder``; return the paths.
+
+    ``front_<x>__<y>`` for each pair of objectives, ``front_3d`` and ``front_matrix`` (scatter
+    matrix) for three objectives, ``parallel_coordinates``, ``design_along_front`` and, when
+    the points carry trade-off rates, ``tradeoff_rates``. ``reference`` (e.g.
+    :func:`nominal_passive_reference`) is marked on every figure of the objectives.
+    """
     folder = Path(folder)
     names = front.objective_names
     knee = front.knee() if len(front) else None
@@ -188,11 +395,16 @@ def save_front_figures(front: Front, folder: str | Path, *, fmt: str = "png") ->
     for i in range(len(names)):
         for j in range(i + 1, len(names)):
             third = next((k for k in names if k not in (names[i], names[j])), None)
-            fig, _ = plot_front_2d(front, names[i], names[j], color=third, highlight=knee)
+            fig, _ = plot_front_2d(front, names[i], names[j], color=third, highlight=knee,
+                                   reference=reference)
             paths.append(save_figure(fig, folder / f"front_{names[i]}__{names[j]}.{fmt}"))
     if len(names) == 3:
-        fig, _ = plot_front_3d(front, highlight=knee)
+        fig, _ = plot_front_3d(front, highlight=knee, reference=reference)
         paths.append(save_figure(fig, folder / f"front_3d.{fmt}"))
+        fig, _ = plot_front_matrix(front, highlight=knee, reference=reference)
+        paths.append(save_figure(fig, folder / f"front_matrix.{fmt}"))
+    fig, _ = plot_parallel_coordinates(front, highlight=knee)
+    paths.append(save_figure(fig, folder / f"parallel_coordinates.{fmt}"))
     fig, _ = plot_design_along_front(front)
     paths.append(save_figure(fig, folder / f"design_along_front.{fmt}"))
     if any(any(v is not None for v in p.tradeoff.values()) for p in front.points):
