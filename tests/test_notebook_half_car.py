@@ -22,8 +22,8 @@ def test_half_car_notebook_executes():
     outputs = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
                       for o in c.get("outputs", []))
     assert "dynamic index 0.919" in outputs and "most electrical power" in outputs
-    # figures are shown inline (four pyplot figures of user code): importing regenopt must not switch the
-    # kernel's inline backend to Agg (issue 14 item 5), one PNG per figure
+    # figures are shown inline (four pyplot figures of user code): importing regenopt
+    # must not switch the kernel's inline backend to Agg (issue 14 item 5), one PNG each
     images = [c.source.splitlines()[0] for c in nb.cells if c.cell_type == "code"
               for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
     assert len(images) == 4, images

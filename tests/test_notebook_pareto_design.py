@@ -20,8 +20,8 @@ def test_pareto_design_notebook_executes():
     outputs = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
                       for o in c.get("outputs", []))
     assert "evaluate" in outputs and "hypervolume" in outputs
-    # figures are shown inline (the front and the design along it): importing regenopt must not switch the
-    # kernel's inline backend to Agg (issue 14 item 5), one PNG per figure
+    # figures are shown inline (the front and the design along it): importing regenopt
+    # must not switch the kernel's inline backend to Agg (issue 14 item 5), one PNG each
     images = [c.source.splitlines()[0] for c in nb.cells if c.cell_type == "code"
               for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
     assert len(images) == 2, images
