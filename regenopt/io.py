@@ -25,8 +25,8 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-__all__ = ["write_text", "write_json", "write_csv", "save_figure", "json_ready", "provenance",
-           "replace_markdown_section"]
+__all__ = ["write_text", "write_json", "write_csv", "csv_text", "write_sidecar", "sidecar_path",
+           "save_figure", "json_ready", "provenance", "replace_markdown_section"]
 
 
 def _umask_mode() -> int:
@@ -77,17 +77,81 @@ def write_json(path: str | Path, obj: Any) -> Path:
     return write_text(path, json.dumps(json_ready(obj), indent=2) + "\n")
 
 
-def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[Any]],
-              comments: Sequence[str] = ()) -> Path:
-    """Write a CSV file atomically; ``comments`` become leading ``# `` lines."""
+def sidecar_path(path: str | Path) -> Path:
+    """The provenance sidecar of a CSV file: ``NAME.json`` beside ``NAME.csv``.
+
+    Raises
+    ------
+    ValueError
+        If ``path`` itself ends in ``.json`` (the sidecar would overwrite it).
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".json":
+        raise ValueError(f"a CSV file name must not end in .json (its provenance sidecar is "
+                         f"NAME.json); got {str(path)!r}")
+    return path.with_suffix(".json")
+
+
+def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> tuple[str, int]:
+    """Plain CSV text (one header row, then one row per record) and its number of data rows.
+
+    Floats are written with :func:`repr` (round-trip exact); ``None`` as an empty cell (read
+    as NaN by ``pandas.read_csv``); text cells with commas or quotes are quoted.
+    """
     buf = io.StringIO()
-    for line in comments:
-        buf.write(f"# {line}\n")
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(header)
+    n = 0
     for row in rows:
         writer.writerow([repr(float(v)) if isinstance(v, float) else v for v in row])
-    return write_text(path, buf.getvalue())
+        n += 1
+    return buf.getvalue(), n
+
+
+def write_sidecar(path: str | Path, header: Sequence[str], n_rows: int,
+                  comments: Sequence[str] = (),
+                  provenance: Mapping[str, Any] | None = None) -> Path:
+    """Write the sidecar ``NAME.json`` of the CSV file ``path`` atomically; return its path.
+
+    The sidecar holds what a plain CSV cannot: ``file`` (the CSV's name), ``columns`` and
+    ``rows`` (to check the CSV against), ``notes`` (``comments``: conventions, conditions,
+    units) and ``provenance`` (regenopt version, command, road, seeds ...).
+    """
+    path = Path(path)
+    record: dict[str, Any] = {"file": path.name, "columns": list(header), "rows": int(n_rows)}
+    if comments:
+        record["notes"] = list(comments)
+    if provenance is not None:
+        record["provenance"] = dict(provenance)
+    return write_json(sidecar_path(path), record)
+
+
+def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[Any]],
+              comments: Sequence[str] = (), *,
+              provenance: Mapping[str, Any] | None = None) -> Path:
+    """Write a plain CSV file atomically (one header row, then data); return its path.
+
+    ``pandas.read_csv(path)`` reads it as is. ``comments`` (lines describing the file) and
+    ``provenance`` never go into the CSV: when either is given they are written to the
+    sidecar ``NAME.json`` beside it (:func:`write_sidecar`), after the CSV.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, json
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> p = write_csv(d / "t.csv", ["x_m", "y_W"], [[0.1, 2.0]], ["per corner"])
+    >>> p.read_text()
+    'x_m,y_W\\n0.1,2.0\\n'
+    >>> json.loads((d / "t.json").read_text())["notes"]
+    ['per corner']
+    """
+    path = Path(path)
+    side = sidecar_path(path) if (comments or provenance is not None) else None
+    text, n = csv_text(header, rows)
+    write_text(path, text)
+    if side is not None:
+        write_sidecar(path, header, n, comments, provenance)
+    return path
 
 
 def save_figure(fig: Any, path: str | Path, **kwargs: Any) -> Path:

@@ -26,8 +26,11 @@ The power is the same either way: c_shock v_shock² = c_vertical v_vertical².
 
 Log files (CSV)
 ---------------
-Lines starting with ``#`` are comments. The first other line is the header; then one row per
-sample, comma-separated, ``.`` as decimal point. Column names carry their unit after the last
+A plain CSV file: the first line is the header; then one row per sample, comma-separated,
+``.`` as decimal point. Lines starting with ``#`` are comments (older ``regenopt simulate``
+logs carry their provenance there as one JSON line). A sidecar ``NAME.json`` beside
+``NAME.csv`` (as ``regenopt simulate --out NAME.csv`` writes it) is read as the log's
+provenance (:attr:`MeasuredLog.provenance`). Column names carry their unit after the last
 underscore:
 
 =====================  ==========================================================
@@ -59,7 +62,9 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import io
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -123,7 +128,11 @@ class MeasuredLog:
     time : numpy.ndarray or None
         The ``time_s`` column [s], if any.
     comments : tuple of str
-        The file's ``#`` lines (provenance of a simulated log).
+        The file's ``#`` lines (provenance of an older simulated log).
+    provenance : dict or None
+        The provenance of a simulated log: the ``provenance`` of its sidecar ``NAME.json``
+        (:func:`read_log`), or the JSON object of a ``#`` line of an older log; None if
+        neither.
     """
 
     source: str
@@ -133,6 +142,7 @@ class MeasuredLog:
     fs: float
     time: np.ndarray | None = None
     comments: tuple[str, ...] = ()
+    provenance: dict[str, Any] | None = None
 
 
 def read_log(path: str | Path, *, fs: float | None = None, column: str | None = None
@@ -160,7 +170,42 @@ def read_log(path: str | Path, *, fs: float | None = None, column: str | None = 
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ParameterError(f"cannot read log {str(p)!r}: {exc.strerror or exc}") from None
-    return parse_log(text, fs=fs, column=column, source=str(p))
+    log = parse_log(text, fs=fs, column=column, source=str(p))
+    record = _sidecar_provenance(p)
+    return log if record is None else dataclasses.replace(log, provenance=record)
+
+
+def _sidecar_provenance(path: Path) -> dict[str, Any] | None:
+    """The ``provenance`` of the sidecar ``NAME.json`` of ``path``, or None.
+
+    Only a sidecar that names this file (``"file": "NAME.csv"``, as
+    :func:`regenopt.io.write_sidecar` writes it) counts; any other ``NAME.json`` beside a
+    measured log (unreadable, another file's, not regenopt's) is left alone.
+    """
+    side = path.with_suffix(".json")
+    if path.suffix.lower() == ".json" or not side.is_file():
+        return None
+    try:
+        record = json.loads(side.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(record, dict) or record.get("file") != path.name:
+        return None
+    prov = record.get("provenance")
+    return dict(prov) if isinstance(prov, dict) else None
+
+
+def _comment_provenance(comments: Sequence[str]) -> dict[str, Any] | None:
+    """The first ``#`` line that is a JSON object (older simulated logs), or None."""
+    for line in comments:
+        if line.startswith("{"):
+            try:
+                record = json.loads(line)
+            except ValueError:
+                continue
+            if isinstance(record, dict):
+                return record
+    return None
 
 
 def _fail(source: str, message: str) -> NoReturn:
@@ -351,7 +396,7 @@ def parse_log(text: str, *, fs: float | None = None, column: str | None = None,
     data, time, fs = _read_columns(text, lines, header_at, names, [column], fs, source)
     return MeasuredLog(source=source, column=column, axis=axis,
                        displacement=data[column] * factor, fs=fs, time=time,
-                       comments=tuple(comments))
+                       comments=tuple(comments), provenance=_comment_provenance(comments))
 
 
 def parse_corner_logs(text: str, *, fs: float | None = None, source: str = "<log>"
@@ -370,9 +415,10 @@ def parse_corner_logs(text: str, *, fs: float | None = None, source: str = "<log
     units = {c: _column_unit(col, source) for c, col in per_corner.items()}
     data, time, fs = _read_columns(text, lines, header_at, names, list(per_corner.values()),
                                    fs, source)
+    record = _comment_provenance(comments)
     return {c: MeasuredLog(source=source, column=col, axis=units[c][0],
                            displacement=data[col] * units[c][1], fs=fs, time=time,
-                           comments=tuple(comments))
+                           comments=tuple(comments), provenance=record)
             for c, col in per_corner.items()}
 
 
@@ -383,7 +429,11 @@ def read_corner_logs(path: str | Path, *, fs: float | None = None) -> dict[str, 
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ParameterError(f"cannot read log {str(p)!r}: {exc.strerror or exc}") from None
-    return parse_corner_logs(text, fs=fs, source=str(p))
+    logs = parse_corner_logs(text, fs=fs, source=str(p))
+    record = _sidecar_provenance(p)
+    if record is None:
+        return logs
+    return {c: dataclasses.replace(log, provenance=record) for c, log in logs.items()}
 
 
 @dataclass(frozen=True)

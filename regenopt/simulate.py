@@ -73,7 +73,7 @@ import io
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, Mapping
 
 import numpy as np
 import scipy.linalg
@@ -1063,13 +1063,8 @@ def log_columns(system: LinearSystem) -> dict[str, str]:
     return out
 
 
-def format_log(sim: Simulation, *, comments: list[str] | tuple[str, ...] = ()) -> str:
-    """The CSV text of a simulation log, readable by :func:`regenopt.measure.read_log`.
-
-    Columns: ``time_s``, the road under each wheel (profile runs: ``road_m`` on the quarter
-    car, ``front.road_m``, ``rear.road_m`` on the half car), then :func:`log_columns`;
-    ``comments`` become leading ``#`` lines (put the provenance there).
-    """
+def _log_table(sim: Simulation) -> tuple[list[str], np.ndarray]:
+    """Column names and the samples (one row per step) of :func:`format_log`."""
     names = ["time_s"]
     data = [sim.time]
     corners = sim.system.structure.topology.corners
@@ -1082,17 +1077,47 @@ def format_log(sim: Simulation, *, comments: list[str] | tuple[str, ...] = ()) -
         if output in outputs:
             names.append(column)
             data.append(outputs[output])
-    table = np.column_stack(data)
+    return names, np.column_stack(data)
+
+
+def _log_text(names: list[str], table: np.ndarray) -> str:
     buf = io.StringIO()
-    for line in comments:
-        buf.write(f"# {line}\n")
     buf.write(",".join(names) + "\n")
     np.savetxt(buf, table, delimiter=",", fmt="%.12g")
     return buf.getvalue()
 
 
-def write_log(sim: Simulation, path: Any, *, comments: list[str] | tuple[str, ...] = ()) -> Any:
-    """Write :func:`format_log` to ``path`` atomically (:func:`regenopt.io.write_text`)."""
-    from .io import write_text
+def format_log(sim: Simulation) -> str:
+    """The CSV text of a simulation log, readable by :func:`regenopt.measure.read_log`.
 
-    return write_text(path, format_log(sim, comments=comments))
+    A plain CSV (one header row, then one row per sample; ``pandas.read_csv`` reads it as
+    is). Columns: ``time_s``, the road under each wheel (profile runs: ``road_m`` on the
+    quarter car, ``front.road_m``, ``rear.road_m`` on the half car), then :func:`log_columns`.
+    The provenance goes into the sidecar ``NAME.json`` (:func:`write_log`).
+    """
+    return _log_text(*_log_table(sim))
+
+
+def write_log(sim: Simulation, path: Any, *, provenance: Mapping[str, Any] | None = None) -> Any:
+    """Write :func:`format_log` to ``path`` and, with ``provenance``, the sidecar ``NAME.json``.
+
+    Both atomically (:func:`regenopt.io.write_text`, :func:`regenopt.io.write_sidecar`); the
+    sidecar holds ``file``, ``columns``, ``rows`` and ``provenance``. Returns ``path``.
+
+    Raises
+    ------
+    ParameterError
+        If ``path`` ends in ``.json`` while a sidecar is to be written (it would overwrite it).
+    """
+    from .io import sidecar_path, write_sidecar, write_text
+
+    if provenance is not None:
+        try:
+            sidecar_path(path)
+        except ValueError as exc:
+            raise ParameterError(str(exc)) from None
+    names, table = _log_table(sim)
+    written = write_text(path, _log_text(names, table))
+    if provenance is not None:
+        write_sidecar(path, names, table.shape[0], provenance=provenance)
+    return written

@@ -53,9 +53,11 @@ def test_simulate_table_and_pipe_through_stdin(capsys, monkeypatch):
                  "white", "--out", "-"]) == 0
     captured = capsys.readouterr()
     csv_text = captured.out
-    assert csv_text.startswith("# {")
-    assert "time_s,stroke_m,suspension_velocity_m_s" in csv_text
-    assert "current_A" in csv_text.splitlines()[1]
+    # a plain CSV on stdout; the provenance is one line of the table on stderr
+    assert csv_text.startswith("time_s,stroke_m,suspension_velocity_m_s")
+    assert "current_A" in csv_text.splitlines()[0]
+    prov = [line for line in captured.err.splitlines() if line.startswith("provenance: ")]
+    assert len(prov) == 1 and json.loads(prov[0].split(": ", 1)[1])["seed"] == 1
     assert "power_electrical_W" in captured.err and "H2" in captured.err
     monkeypatch.setattr("sys.stdin", io.StringIO(csv_text))
     assert main(["measure", "-", "--damping", "1000"]) == 0
@@ -166,7 +168,7 @@ def test_half_car_white_input_on_whole_steps(capsys):
 def test_quarter_car_log_columns_unchanged(capsys):
     assert main(["simulate", *ROAD, "--duration", "2", "--fs", "100", "--out", "-"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[1] == ("time_s,road_m,stroke_m,suspension_velocity_m_s,tyre_deflection_m,"
+    assert lines[0] == ("time_s,road_m,stroke_m,suspension_velocity_m_s,tyre_deflection_m,"
                         "body_acceleration_m_s2")
 
 

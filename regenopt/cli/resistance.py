@@ -84,7 +84,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "axle, N^2 evaluations per speed)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--out", metavar="DIR",
-                   help="write the sweep curves, the schedule table and figures to DIR")
+                   help="write the sweep curves, the schedule table and figures to DIR "
+                        "(plain CSV files, each with its provenance in a NAME.json sidecar)")
     p.set_defaults(run=run)
 
 
@@ -172,15 +173,15 @@ def _write(out: Path, sweep: Any, schedule: Any, result: dict) -> None:
                 "worst over the checked conditions for limit curves; mix expectation for "
                 "power and efficiency"]
     header, rows = sweep.table()
-    write_csv(out / "resistance_sweep.csv", header, rows, comments=comments)
+    write_csv(out / "resistance_sweep.csv", header, rows, comments, provenance=record)
     save_figure(plot_sweep(sweep), out / "resistance_sweep.png")
     header, rows = schedule.table()
-    write_csv(out / "resistance_schedule.csv", header, rows, comments=comments)
+    write_csv(out / "resistance_schedule.csv", header, rows, comments, provenance=record)
     if len(choice.mix.conditions) > 1:
         save_figure(plot_schedule(schedule), out / "resistance_schedule.png")
     write_json(out / "resistance.json", {**result, "provenance": record})
-    print(f"wrote {out}/resistance_sweep.csv, resistance_sweep.png, resistance_schedule.csv, "
-          "resistance.json", file=sys.stderr)
+    print(f"wrote {out}/resistance_sweep.csv (+ .json), resistance_sweep.png, "
+          "resistance_schedule.csv (+ .json), resistance.json", file=sys.stderr)
 
 
 def _print(choice: ResistanceChoice, schedule: Any) -> None:
@@ -276,10 +277,10 @@ def _write_half_car(out: Path, choice: AxleResistanceChoice, result: dict) -> No
              int(choice.grid_feasible[i, j])] for i in range(len(rf)) for j in range(len(rr))]
     write_csv(out / "resistance_grid.csv",
               [f"{front}_load_resistance_ohm", f"{rear}_load_resistance_ohm",
-               "power_electrical_W", "feasible"], rows, comments=comments)
+               "power_electrical_W", "feasible"], rows, comments, provenance=record)
     save_figure(plot_axle_map(choice), out / "resistance_grid.png")
     write_json(out / "resistance.json", {**result, "provenance": record})
-    print(f"wrote {out}/resistance_grid.csv, resistance_grid.png, resistance.json",
+    print(f"wrote {out}/resistance_grid.csv (+ .json), resistance_grid.png, resistance.json",
           file=sys.stderr)
 
 

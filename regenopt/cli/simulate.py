@@ -13,7 +13,7 @@ from .. import __version__
 from ..errors import ParameterError
 from ..h2 import evaluate
 from ..indices import unit_of
-from ..io import provenance
+from ..io import json_ready, provenance, sidecar_path
 from ..model import build_model
 from ..profile import synthesize_profile
 from ..simulate import delay_steps, format_log, simulate_road, simulate_white, write_log
@@ -53,8 +53,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="batches of the confidence intervals (default 20)")
     s.add_argument("--out", metavar="LOG.csv",
                    help="write the log (time_s, stroke_m, ...; per corner front.stroke_m, "
-                        "rear.stroke_m, ... on a half car) to this CSV file; '-' writes it to "
-                        "stdout and the table to stderr")
+                        "rear.stroke_m, ... on a half car) to this plain CSV file and its "
+                        "provenance (seed, road, vehicle, design) to the sidecar LOG.json "
+                        "beside it; '-' writes the CSV to stdout and the table, with the "
+                        "provenance as one 'provenance: {...}' line, to stderr (no sidecar)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.set_defaults(run=run)
 
@@ -81,6 +83,11 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--duration x --fs gives {n:.3g} steps; at most {_MAX_STEPS:.0e} "
                              f"fit in memory here (got --duration {args.duration:g} s, "
                              f"--fs {args.fs:g} Hz)")
+    if args.out and args.out != "-":
+        try:
+            sidecar_path(args.out)
+        except ValueError as exc:
+            raise ParameterError(f"--out: {exc}") from None
     if args.batches > n // 8:
         raise ParameterError(f"--batches must be <= {n // 8} (8 steps per batch at least) for "
                              f"{n} steps; got {args.batches}")
@@ -135,12 +142,14 @@ def run(args: argparse.Namespace) -> int:
                      "unit": unit_of(key)}
     out_stream = sys.stdout
     if args.out == "-":
-        sys.stdout.write(format_log(sim, comments=[json.dumps(record)]))
+        sys.stdout.write(format_log(sim))  # plain CSV: the provenance goes to stderr
         out_stream = sys.stderr
     elif args.out:
-        write_log(sim, args.out, comments=[json.dumps(record)])
+        write_log(sim, args.out, provenance=record)
     if args.json:
         result = {**record, "indices": rows, "elapsed_s": elapsed, "log": args.out,
+                  "log_provenance": (str(sidecar_path(args.out))
+                                     if args.out and args.out != "-" else None),
                   "regenopt_version": __version__}
         if args.out == "-":
             with contextlib.redirect_stdout(sys.stderr):
@@ -149,6 +158,8 @@ def run(args: argparse.Namespace) -> int:
             print_json(result)
         return 0
     p = lambda *a: print(*a, file=out_stream)  # noqa: E731
+    if args.out == "-":
+        p(f"provenance: {json.dumps(json_ready(record))}")
     p(f"road: {inputs.road.label} (convention {inputs.road.convention}), "
       f"q = {float(system.q):.4e} m^2/s; speed {inputs.speed:.3f} m/s "
       f"({to_mph(inputs.speed):.1f} mph)")
@@ -173,5 +184,5 @@ def run(args: argparse.Namespace) -> int:
         p(f"{key:<{width}} {row['time_average']:>13.6g} {row['ci95_half_width']:>11.3g} "
           f"{h2 if h2 is not None else float('nan'):>13.6g}  {row['unit']}")
     if args.out and args.out != "-":
-        p(f"\nlog written to {args.out}")
+        p(f"\nlog written to {args.out}, provenance to {sidecar_path(args.out)}")
     return 0

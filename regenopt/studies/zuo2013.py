@@ -1043,7 +1043,9 @@ def _sweep_csv(path: Path, sweep: SpeedSweep) -> Path:
                 "roads: " + "; ".join(f"{r} = {sweep.roads[r]['label']}" for r in ROADS),
                 f"vehicle {VEHICLE.name}, damper c2 = {DAMPER.c:g} N s/m; comfort: "
                 f"Zuo-Nayfeh fit, {_COMFORT_ISO}: exact ISO 2631-1 Wk"]
-    return rio.write_csv(path, header, rows, comments)
+    return rio.write_csv(path, header, rows, comments,
+                         provenance=rio.provenance(command="regenopt reproduce zuo2013",
+                                                   convention=sweep.convention))
 
 
 def _sensitivity_csv(path: Path, sens: Mapping[str, Sensitivity]) -> Path:
@@ -1054,7 +1056,9 @@ def _sensitivity_csv(path: Path, sens: Mapping[str, Sensitivity]) -> Path:
     return rio.write_csv(path, header, rows, [
         "zuo2013 study sensitivities: index / nominal index; independent of road and speed",
         f"evaluated on the seed's average road (Gr = 64e-7, zuo2013) at "
-        f"{to_mph(SENSITIVITY_SPEED):g} mph"])
+        f"{to_mph(SENSITIVITY_SPEED):g} mph"],
+        provenance=rio.provenance(command="regenopt reproduce zuo2013", convention="zuo2013",
+                                  speed_m_s=SENSITIVITY_SPEED))
 
 
 def run_study(out: str | Path, *, fmt: str = "png", convention: str = "zuo2013",
