@@ -155,7 +155,8 @@ def test_problem_errors():
         _problem(objectives=tuple(Objective(index=k) for k in
                                   ("handling_rms", "stroke_rms_m", "force_rms_N",
                                    "current_rms_A")))
-    with pytest.raises(ro.ParameterError, match="reference' for every objective or none"):
+    with pytest.raises(ro.ParameterError, match="objective 'stroke_rms_m' has no hypervolume "
+                       "'reference' but 'handling_rms' has one"):
         _problem(objectives=(Objective(index="handling_rms", reference=1.0),
                              Objective(index="stroke_rms_m")))
 

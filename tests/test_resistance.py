@@ -446,8 +446,9 @@ def test_cli_out_writes_files(tmp_path, capsys):
         assert (tmp_path / name).stat().st_size > 0, name
     record = json.loads((tmp_path / "resistance.json").read_text())
     assert record["provenance"]["convention"] == ["iso8608"]
-    text = (tmp_path / "resistance_sweep.csv").read_text()
-    assert "q = 1.3554e-03 m^2/s" in text
+    # the conditions are described in the sidecar (the CSV is plain: tests/test_csv_outputs.py)
+    side = json.loads((tmp_path / "resistance_sweep.json").read_text())
+    assert any("q = 1.3554e-03 m^2/s" in line for line in side["notes"])
 
 
 @pytest.mark.parametrize("argv,needle", [

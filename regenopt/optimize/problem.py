@@ -490,9 +490,14 @@ class DesignProblem:
                     raise ParameterError(
                         f"{kind} index {item.index!r} is a maximum over the corners: it can "
                         "only be minimised or bounded above (positive factor, 'upper')")
-        if any(o.reference is not None for o in self.objectives) and not all(
-                o.reference is not None for o in self.objectives):
-            raise ParameterError("give a hypervolume 'reference' for every objective or none")
+        given = [o.index for o in self.objectives if o.reference is not None]
+        missing = [o.index for o in self.objectives if o.reference is None]
+        if given and missing:
+            raise ParameterError(
+                f"objective {missing[0]!r} has no hypervolume 'reference' but "
+                f"{', '.join(repr(i) for i in given)} has one: the reference is one point "
+                "(a value of every objective, worse than every front point, in the index's "
+                "unit); give 'reference' for every objective, or for none (no hypervolume)")
 
     def _check_corner_variables(self, corner: str) -> None:
         susp = self.suspension_of(corner)
