@@ -4,6 +4,11 @@ Every writer here writes to a temporary file in the target folder and renames it
 (:func:`os.replace` is atomic on one file system), so an interrupted run never leaves a
 half-written file under the final name.
 
+CSV files are plain (one header row naming each column with its unit, then the data:
+``pandas.read_csv(path)`` reads them as is). What describes a table — its notes and its
+provenance — goes into the sidecar ``NAME.json`` beside ``NAME.csv`` (:func:`write_csv`,
+:func:`write_sidecar`); docs/formats.md lists the files and the sidecar's keys.
+
 Examples
 --------
 >>> import tempfile, pathlib, json
