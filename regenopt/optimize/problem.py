@@ -495,7 +495,8 @@ class DesignProblem:
         if given and missing:
             raise ParameterError(
                 f"objective {missing[0]!r} has no hypervolume 'reference' but "
-                f"{', '.join(repr(i) for i in given)} has one: the reference is one point "
+                f"{', '.join(repr(i) for i in given)} {'has' if len(given) == 1 else 'have'} "
+                "one: the reference is one point "
                 "(a value of every objective, worse than every front point, in the index's "
                 "unit); give 'reference' for every objective, or for none (no hypervolume)")
 
