@@ -114,10 +114,15 @@ def specs(scope: Scope) -> list[IndexSpec]:
     return [s for s in REGISTRY.values() if s.scope == scope]
 
 
-def index_spec(name: str) -> IndexSpec:
+def index_spec(name: str, *, multi_corner: bool = False) -> IndexSpec:
     """The declaration of a flat index name (``handling_rms``, ``front.handling_rms``,
-    ``driver.comfort_weighted_rms_m_s2``, ``pitch_accel_rms_rad_s2``)."""
-    for scope in ("vehicle", "corner", "point"):
+    ``driver.comfort_weighted_rms_m_s2``, ``pitch_accel_rms_rad_s2``).
+
+    An unprefixed name declared in both scopes (``power_electrical_W``) is the corner's on a
+    quarter car and the vehicle total on a multi-corner vehicle: ``multi_corner`` says which.
+    """
+    order = ("vehicle", "corner", "point") if multi_corner else ("corner", "vehicle", "point")
+    for scope in order:
         if f"{scope}:{name}" in REGISTRY:
             return REGISTRY[f"{scope}:{name}"]
     if "." in name:
@@ -135,9 +140,10 @@ def unit_of(name: str) -> str:
     return index_spec(name).unit
 
 
-def label_of(name: str) -> str:
-    """Label of a flat index name, with the corner or point it belongs to."""
-    spec = index_spec(name)
+def label_of(name: str, *, multi_corner: bool = False) -> str:
+    """Label of a flat index name, with the corner or point it belongs to (``multi_corner``:
+    see :func:`index_spec`)."""
+    spec = index_spec(name, multi_corner=multi_corner)
     if "." in name and name != spec.name:
         return f"{spec.label} ({name.rsplit('.', 1)[0]})"
     return spec.label

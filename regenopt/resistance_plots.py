@@ -201,7 +201,7 @@ def plot_axle_map(choice: AxleResistanceChoice, *, title: str | None = None) -> 
     power = choice.grid_power_W.T  # rows: rear, columns: front
     filled = ax.contourf(rf, rr, power, levels=20, cmap="viridis")
     bar = fig.colorbar(filled, ax=ax)
-    spec = index_spec("power_electrical_W")
+    spec = index_spec("power_electrical_W", multi_corner=True)
     bar.set_label(f"{spec.label} [{spec.unit}]")
     bad = ~choice.grid_feasible.T
     if bad.any():

@@ -160,7 +160,7 @@ def test_front_matrix_draws_every_pair_and_marks_knee_and_passive_car():
                                                                    ref.indices[names[i]])
             assert cross.get_label() == "nominal passive car (c2 = 1388 N s/m)"
     assert axes[2, 0].get_xlabel() == "ride comfort [m/s^2]"
-    assert axes[2, 0].get_ylabel() == "electrical power at the load [W]"
+    assert axes[2, 0].get_ylabel() == "mean electrical power at the load [W]"  # the registry label
     assert axes[0, 1].get_ylabel() == "ride comfort [m/s^2]"
 
 
@@ -180,7 +180,7 @@ def test_parallel_coordinates_scale_variables_to_bounds_and_objectives_to_range(
     assert list(lines[6].get_ydata()) == pytest.approx(y[1])
     assert [t.get_text() for t in ax.get_xticklabels()] == [
         "load resistance R_e\n[Ohm]", "ride comfort\n[m/s^2]", "road handling\n[-]",
-        "electrical power at the load\n[W]"]
+        "mean electrical power at the load\n[W]"]
 
 
 def test_save_front_figures_writes_matrix_and_parallel_coordinates(tmp_path):

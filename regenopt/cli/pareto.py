@@ -80,9 +80,9 @@ def run(args: argparse.Namespace) -> int:
     data["knee"] = knee.as_dict() if knee else None
     files.append(write_json(out / "front.json", data))
     if not args.no_figures and len(nd):
-        from ..optimize.plots import save_front_figures
+        from ..optimize.plots import nominal_passive_reference, save_front_figures
 
-        files += save_front_figures(nd, out)
+        files += save_front_figures(nd, out, reference=nominal_passive_reference(problem))
     stats = front.statistics
     summary = {
         "problem": problem.name,

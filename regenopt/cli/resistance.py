@@ -322,7 +322,7 @@ def _print_half_car(choice: AxleResistanceChoice) -> None:
     if choice.feasible and len(choice.performances) == 1:
         flat = choice.performance.flat()
         names = [k for k, v in flat.items() if v is not None]
-        labels = {k: label_of(k) for k in names}
+        labels = {k: label_of(k, multi_corner=True) for k in names}
         width = max(len(s) for s in labels.values())
         print()
         for k in names:

@@ -14,7 +14,7 @@ Examples
 >>> front = solve_front(get_problem("zuo2013-regen"), points=6).nondominated()
 >>> fig, ax = plot_front_2d(front, "comfort_weighted_rms_m_s2", "power_electrical_W")
 >>> ax.get_xlabel()
-'ride comfort: Wk-weighted RMS body acceleration [m/s^2]'
+'ride comfort: weighted RMS body acceleration [m/s^2]'
 """
 
 from __future__ import annotations
@@ -25,14 +25,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..h2 import INDEX_UNITS
 from ..indices import label_of, unit_of
 from ..io import save_figure
 from ..plotting import label_axis, new_figure
 from .front import Front, FrontPoint
 
 __all__ = [
-    "INDEX_LABELS",
     "NOMINAL_PASSIVE_DAMPING",
     "ReferencePoint",
     "nominal_passive_reference",
@@ -45,31 +43,18 @@ __all__ = [
     "save_front_figures",
 ]
 
-#: Axis labels of the indices most used as objectives.
-INDEX_LABELS: dict[str, str] = {
-    "comfort_weighted_rms_m_s2": "ride comfort: Wk-weighted RMS body acceleration",
-    "body_accel_rms_m_s2": "RMS body acceleration",
-    "handling_rms": "road handling: RMS dynamic/static tyre load",
-    "liftoff_probability": "wheel lift-off probability",
-    "stroke_rms_m": "RMS suspension stroke",
-    "power_electrical_W": "electrical power at the load",
-    "power_mechanical_W": "mechanical power absorbed",
-    "efficiency": "harvesting efficiency",
-    "current_rms_A": "RMS coil current",
-    "force_rms_N": "RMS transducer force",
-}
-
 _VARIABLE_DISPLAY = {"lead": ("ball-screw lead", "mm", 1e3), "k2": ("spring rate k2", "kN/m", 1e-3),
                      "R_e": ("load resistance R_e", "Ohm", 1.0), "M": ("amplification M",
                                                                       "rad/m", 1.0)}
 
 
-def _label(index: str) -> tuple[str, str]:
-    """Axis label and unit of a flat index name (quarter-car labels above; others, e.g.
-    ``front.stroke_rms_m`` or ``handling_rms_worst``, from the index registry)."""
-    if index in INDEX_LABELS:
-        return INDEX_LABELS[index], INDEX_UNITS[index]
-    return label_of(index), unit_of(index)
+def _label(index: str, front: Front | None = None) -> tuple[str, str]:
+    """Axis label and unit of a flat index name, from the index registry; on a multi-corner
+    vehicle's front (per-corner names like ``front.handling_rms`` among its indices) an
+    unprefixed total such as ``power_electrical_W`` is the vehicle's."""
+    multi = front is not None and bool(front.points) and any(
+        "." in k for k in front.points[0].indices)
+    return label_of(index, multi_corner=multi), unit_of(index)
 
 
 def _values(front: Front, index: str) -> np.ndarray:
@@ -152,7 +137,7 @@ def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
         sc = ax.scatter(X, Y, c=_values(front, color), cmap="viridis", s=18,
                         label=f"front ({front.method}, {len(front)} points)")
         bar = fig.colorbar(sc, ax=ax)
-        name, unit = _label(color)
+        name, unit = _label(color, front)
         bar.set_label(f"{name} [{unit}]")
     else:
         ax.plot(X, Y, "o", ms=4, label=f"front ({front.method}, {len(front)} points)")
@@ -162,7 +147,7 @@ def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
                 mfc="none", ms=9, color="k", label="anchors")
     _mark(ax, highlight, x, y, "knee")
     _mark_reference(ax, reference, x, y)
-    label_axis(ax, x=_label(x), y=_label(y))
+    label_axis(ax, x=_label(x, front), y=_label(y, front))
     ax.legend(loc="best")
     return fig, ax
 
@@ -195,17 +180,17 @@ def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
         ax.scatter(*([reference.indices[k]] for k in names), marker="X", s=90, color="0.15",
                    label=reference.label)
     for setter, k in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), names):
-        name, unit = _label(k)
+        name, unit = _label(k, front)
         setter(f"{name.split(':')[0]} [{unit}]")
     bar = fig.colorbar(sc, ax=ax, shrink=0.7, pad=0.1)
-    bar.set_label(f"{_label(names[2])[0]} [{_label(names[2])[1]}]")
+    bar.set_label(f"{_label(names[2], front)[0]} [{_label(names[2], front)[1]}]")
     ax.legend(loc="upper left")
     return fig, ax
 
 
-def _short(index: str) -> tuple[str, str]:
+def _short(index: str, front: Front) -> tuple[str, str]:
     """A short axis label (the part before ':') and the unit of an index."""
-    name, unit = _label(index)
+    name, unit = _label(index, front)
     return name.split(":")[0], unit
 
 
@@ -252,11 +237,11 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
                 _mark(ax, highlight, xk, yk, "knee")
                 _mark_reference(ax, reference, xk, yk)
             if i == n - 1:
-                label_axis(ax, x=_short(xk))
+                label_axis(ax, x=_short(xk, front))
             if j == 0:
-                label_axis(ax, y=_short(yk) if i else ("points", ""))
+                label_axis(ax, y=_short(yk, front) if i else ("points", ""))
             if i == 0 and j == 1:           # the first row's y is an objective from panel 2 on
-                label_axis(ax, y=_short(yk))
+                label_axis(ax, y=_short(yk, front))
     handles, labels = axes[0, 1].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside upper center", ncols=min(4, len(labels)))
     return fig, axes
@@ -292,7 +277,7 @@ def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = No
                         bool(b["log"])))
     for k in front.objective_names:
         values = _values(front, k)
-        columns.append((*_short(k), values, float(values.min()), float(values.max()), False))
+        columns.append((*_short(k, front), values, float(values.min()), float(values.max()), False))
 
     def scaled(c: tuple[str, str, np.ndarray, float, float, bool], v: np.ndarray) -> np.ndarray:
         _, _, _, lo, hi, log = c
@@ -323,7 +308,7 @@ def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = No
     ax.set_yticks([0.0, 1.0], ["lower", "upper"])
     ax.grid(False)
     bar = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax)
-    name, unit = _label(front.objective_names[0])
+    name, unit = _label(front.objective_names[0], front)
     bar.set_label(f"{name.split(':')[0]} [{unit}]")
     return fig, ax
 
@@ -347,7 +332,7 @@ def plot_design_along_front(front: Front, along: str | None = None) -> tuple[Any
             ax.set_yscale("log")
         label_axis(ax, y=(label, unit))
         ax.legend(loc="best")
-    label_axis(axes[-1], x=_label(along))
+    label_axis(axes[-1], x=_label(along, front))
     return fig, axes
 
 
@@ -369,12 +354,12 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
     X = np.array([p.indices[along] for p in pts])
     Y = np.array([p.tradeoff[rate] for p in pts])
     order = np.argsort(X)
-    short = lambda k: _label(k)[0].split(":")[0]  # noqa: E731
+    short = lambda k: _label(k, front)[0].split(":")[0]  # noqa: E731
     ax.plot(X[order], Y[order], "o", ms=4,
             label=f"d({short(a)})/d({short(b)}), {front.method} front")
     if len(Y) and np.all(Y > 0):
         ax.set_yscale("log")  # rates span decades along a front
-    label_axis(ax, x=_label(along), y=("trade-off rate", f"{unit_of(a)} per {unit_of(b)}"))
+    label_axis(ax, x=_label(along, front), y=("trade-off rate", f"{unit_of(a)} per {unit_of(b)}"))
     ax.legend(loc="best")
     return fig, ax
 
