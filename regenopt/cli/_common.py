@@ -43,6 +43,7 @@ __all__ = [
     "corner_values",
     "vehicle_corners",
     "name_or_path",
+    "warn",
 ]
 
 
@@ -382,3 +383,19 @@ def print_json(obj: Any) -> None:
 
     json.dump(clean(obj), sys.stdout, indent=2)
     sys.stdout.write("\n")
+
+
+def warn(command: str, result: dict[str, Any] | None, messages: Any) -> list[str]:
+    """Report warnings the same way in every command.
+
+    One line each on stderr, ``regenopt <command>: warning: ...``, and (when there are any and
+    ``result`` is given) the list ``result["warnings"]`` of the JSON, extended without
+    repeating a message. Returns the messages (duplicates removed, order kept).
+    """
+    lines = list(dict.fromkeys(str(m) for m in messages))
+    if result is not None and lines:
+        old = list(result.get("warnings") or [])
+        result["warnings"] = old + [m for m in lines if m not in old]
+    for line in lines:
+        print(f"regenopt {command}: warning: {line}", file=sys.stderr)
+    return lines

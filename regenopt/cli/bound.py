@@ -15,8 +15,9 @@ from ..lmi import (PADE_ERROR_TARGET, ObjectiveScales, active_front, active_plan
                    half_car_weight_sweep, weight_sweep)
 from ..params import HalfCar
 from ..units import to_mph
+from ..sanity import warnings_for
 from ._common import (add_model_options, corner_values, integer, number, print_json,
-                      resolve_model_inputs)
+                      resolve_model_inputs, warn)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -77,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
                                  inputs.vehicle, "--damping")
     if not half or len(set(damping.values())) == 1:
         damping = next(iter(damping.values()))
+    notes = warn("bound", None, warnings_for(road=inputs.road, speed=inputs.speed,
+                                             suspension=damping))
     c_text = (f"{damping:g} N s/m" if not isinstance(damping, dict) else
               ", ".join(f"{c} {v:g}" for c, v in damping.items()) + " N s/m")
     if not half:
@@ -124,6 +127,8 @@ def run(args: argparse.Namespace) -> int:
     record["rejected"] = rejected
     record["vehicle"] = args.vehicle
     record["speed_mph"] = to_mph(inputs.speed)
+    if notes:
+        record["warnings"] = notes
     if args.out:
         out = Path(args.out)
         write_json(out / "bound.json", record)

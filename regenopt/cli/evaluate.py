@@ -18,9 +18,10 @@ from .. import __version__
 from ..h2 import evaluate
 from ..indices import INDEX_UNITS, specs, unit_of
 from ..params import HalfCar
+from ..sanity import warnings_for
 from ..units import to_kmh, to_mph
 from ._common import (add_model_options, describe_suspension, print_json, resolve_model_inputs,
-                      vehicle_corners)
+                      vehicle_corners, warn)
 
 #: Corner index -> label, in report order (from the registry; ``regenopt resistance`` uses it).
 _LABELS: dict[str, str] = {s.name: s.label for s in specs("corner")}
@@ -64,6 +65,8 @@ def _result(args: argparse.Namespace) -> tuple[dict, list[str]]:
         perf = evaluate(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
                         weighting=inputs.weighting)
     notes = [str(w.message) for w in caught]
+    notes += warnings_for(perf, road=inputs.road, speed=inputs.speed,
+                          suspension=inputs.suspension)
     if not isinstance(inputs.vehicle, HalfCar):
         result = {
             **perf.as_dict(),
@@ -176,17 +179,14 @@ def _print_half_car(result: dict[str, Any], args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     result, notes = _result(args)
+    warn("evaluate", result, notes)
     if args.json:
-        if notes:
-            result["warnings"] = notes
         print_json(result)
         return 0
     if result["per"] == "corner":
         _print_quarter_car(result, args)
     else:
         _print_half_car(result, args)
-    for note in notes:
-        print(f"warning: {note}")
     return 0
 
 

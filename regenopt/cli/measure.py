@@ -23,7 +23,7 @@ from ..measure import (
     read_corner_logs,
     read_log,
 )
-from ._common import number, print_json
+from ._common import number, print_json, warn
 
 __all__ = ["register", "run"]
 
@@ -112,14 +112,6 @@ def _corner_dampings(damping: float | dict[str, float], corners: list[str]) -> d
     return dict(damping)
 
 
-def _warn(result: dict[str, Any], warnings: list[str]) -> None:
-    """One line each on stderr, and the ``warnings`` list of the JSON (when there are any)."""
-    if warnings:
-        result["warnings"] = warnings
-    for line in warnings:
-        print(f"regenopt measure: warning: {line}", file=sys.stderr)
-
-
 def run(args: argparse.Namespace) -> int:
     text = sys.stdin.read() if args.log == "-" else None
     source = "<stdin>" if text is not None else args.log
@@ -151,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
         notes.append(m.filter)
     if notes:
         result["notes"] = notes
-    _warn(result, list(m.warnings))
+    warn("measure", result, list(m.warnings))
     if args.out:
         out = Path(args.out)
         save_figure(plot_displacement(m), out / "displacement.png")
@@ -205,7 +197,7 @@ def _run_corners(args: argparse.Namespace, logs: dict[str, Any]) -> int:
     notes += [f for f in filters if "not applied" in f]
     if notes:
         result["notes"] = notes
-    _warn(result, list(dict.fromkeys(w for m in results.values() for w in m.warnings)))
+    warn("measure", result, list(dict.fromkeys(w for m in results.values() for w in m.warnings)))
     if args.out:
         out = Path(args.out)
         for c, m in results.items():

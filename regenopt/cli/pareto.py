@@ -6,11 +6,13 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from ..errors import ParameterError
 from ..io import write_json
 from ..optimize import METHODS, PROBLEM_PRESETS, get_problem, solve_front
-from ._common import integer, print_json
+from ..sanity import warnings_for
+from ._common import integer, print_json, warn
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -43,6 +45,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
+def _sanity(problem: Any, front: Any) -> list[str]:
+    """:func:`regenopt.sanity.warnings_for` of the problem's condition and base design, and of
+    the front's worst value of each index (a warning when any point is absurd)."""
+    worst: dict[str, float] = {}
+    for point in front.points:
+        for name, value in point.indices.items():
+            if isinstance(value, (int, float)) and (name not in worst or value > worst[name]):
+                worst[name] = float(value)
+    lines = warnings_for(road=problem.road, speed=problem.speed, suspension=problem.suspension)
+    return lines + [f"at the front's worst point: {m}" for m in warnings_for(worst)]
+
+
 def run(args: argparse.Namespace) -> int:
     if args.problem is not None and not Path(args.problem).is_file():
         raise ParameterError(f"--problem file {args.problem!r} does not exist")
@@ -69,11 +83,14 @@ def run(args: argparse.Namespace) -> int:
                         formulation=args.formulation, warm_start=not args.no_warm_start,
                         progress=progress)
     nd = front.nondominated()
+    notes = warn("pareto", None, _sanity(problem, nd))
     reference = problem.hypervolume_reference
     hv = nd.hypervolume() if reference is not None else None
     files = [nd.to_csv(out / "front.csv")]
     data = nd.as_dict()
     data["dominated_or_duplicate_points"] = len(front) - len(nd)
+    if notes:
+        data["warnings"] = notes
     data["hypervolume"] = hv
     data["hypervolume_reference"] = reference
     knee = nd.knee() if len(nd) else None
@@ -104,6 +121,8 @@ def run(args: argparse.Namespace) -> int:
         "knee": {"design": knee.design, "objectives": knee.objectives} if knee else None,
         "files": [str(f) for f in files],
     }
+    if notes:
+        summary["warnings"] = notes
     if args.json:
         print_json(summary)
         return 0

@@ -34,7 +34,8 @@ from ..resistance import (
     select_axle_resistances,
 )
 from ..argtypes import integer
-from ._common import add_model_options, number, print_json, resolve_model_inputs
+from ..sanity import warnings_for
+from ._common import add_model_options, number, print_json, resolve_model_inputs, warn
 
 #: Limit name -> command-line flag (unit and meaning come from :data:`LIMITS`).
 _LIMIT_FLAGS = {
@@ -124,6 +125,17 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Transducer, OperatingMix, Li
     return inputs, inputs.suspension, mix, limits, bounds
 
 
+def _sanity(choice: Any, mix: OperatingMix, transducer: Any) -> list[str]:
+    """:func:`regenopt.sanity.warnings_for` of every condition of the mix (at the chosen R_e
+    when there is one), prefixed with the condition's label for a mix."""
+    perfs = list(choice.performances) or [None] * len(mix.conditions)
+    out: list[str] = []
+    for cond, perf in zip(mix.conditions, perfs):
+        lines = warnings_for(perf, road=cond.road, speed=cond.speed, suspension=transducer)
+        out += [f"{cond.label}: {m}" if len(mix.conditions) > 1 else m for m in lines]
+    return out
+
+
 def _progress(k: int, n: int, label: str) -> None:
     print(f"[{k}/{n}] {label}", file=sys.stderr, flush=True)
 
@@ -140,11 +152,10 @@ def run(args: argparse.Namespace) -> int:
                                       limits_in=args.limits_in, weighting=inputs.weighting,
                                       bounds=bounds, progress=None if single else _progress,
                                       **grid)
-    notes = list(dict.fromkeys(str(w.message) for w in caught))
     sweep, schedule, choice = analysis.sweep, analysis.schedule, analysis.choice
+    notes = [str(w.message) for w in caught] + _sanity(choice, mix, transducer)
     result = {**choice.as_dict(), "regenopt_version": __version__, "units": INDEX_UNITS}
-    if notes:
-        result["warnings"] = notes
+    warn("resistance", result, notes)
     if not single:
         result["schedule"] = schedule.as_dict()
     if args.out:
@@ -153,8 +164,6 @@ def run(args: argparse.Namespace) -> int:
         print_json(result)
     else:
         _print(choice, schedule if not single else None)
-        for note in notes:
-            print(f"warning: {note}")
     return 0 if choice.feasible else 1
 
 
@@ -239,10 +248,9 @@ def _run_half_car(args: argparse.Namespace, inputs: Any, transducer: Any, mix: O
                 inputs.vehicle, transducer, mix, limits=limits, weighting=inputs.weighting,
                 comfort_at=args.comfort_at, bounds=bounds, n_grid=choice.n_grid,
                 fixed=choice if args.limits_in == "every" else None, progress=_progress)
-    notes = list(dict.fromkeys(str(w.message) for w in caught))
+    notes = [str(w.message) for w in caught] + _sanity(choice, mix, transducer)
     result = {**choice.as_dict(), "regenopt_version": __version__, "units": INDEX_UNITS}
-    if notes:
-        result["warnings"] = notes
+    warn("resistance", result, notes)
     if schedule is not None:
         result["schedule"] = schedule.as_dict()
     if args.out:
@@ -253,8 +261,6 @@ def _run_half_car(args: argparse.Namespace, inputs: Any, transducer: Any, mix: O
         _print_half_car(choice)
         if schedule is not None:
             _print_axle_schedule(schedule)
-        for note in notes:
-            print(f"warning: {note}")
     return 0 if choice.feasible else 1
 
 

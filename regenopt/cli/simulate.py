@@ -17,9 +17,10 @@ from ..io import json_ready, provenance, sidecar_path
 from ..model import build_model
 from ..profile import synthesize_profile
 from ..simulate import delay_steps, format_log, simulate_road, simulate_white, write_log
+from ..sanity import warnings_for
 from ..units import to_mph
 from ._common import (add_model_options, describe_suspension, integer, number, print_json,
-                      resolve_model_inputs)
+                      resolve_model_inputs, warn)
 
 __all__ = ["register", "run"]
 
@@ -73,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
                          weighting=inputs.weighting)
     perf = evaluate(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
                     weighting=inputs.weighting)
+    notes = warnings_for(perf, road=inputs.road, speed=inputs.speed,
+                         suspension=inputs.suspension)
     started = time.perf_counter()
     n = int(round(args.duration * args.fs))
     # checked before any work or progress output, naming the options
@@ -102,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--duration x speed gives a profile of {n * inputs.speed / args.fs:g}"
                              f" m, not longer than the wheelbase {wheelbase:g} m; give a longer "
                              "--duration")
+    warn("simulate", None, notes)
     print(f"simulating {n} steps ({args.input} input) ...", file=sys.stderr)
     if args.input == "white":
         sim = simulate_white(system, duration=args.duration, fs=args.fs, seed=args.seed)
@@ -151,6 +155,8 @@ def run(args: argparse.Namespace) -> int:
                   "log_provenance": (str(sidecar_path(args.out))
                                      if args.out and args.out != "-" else None),
                   "regenopt_version": __version__}
+        if notes:
+            result["warnings"] = notes
         if args.out == "-":
             with contextlib.redirect_stdout(sys.stderr):
                 print_json(result)
