@@ -17,8 +17,10 @@ Examples
 from __future__ import annotations
 
 import argparse
+import difflib
 import math
-from typing import Callable
+import sys
+from typing import Any, Callable, Sequence
 
 __all__ = ["number", "integer", "OneLineParser"]
 
@@ -70,7 +72,63 @@ def integer(minimum: int) -> Callable[[str], int]:
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line on stderr, ``PROG: error: ...``, exit 2."""
+    """An ArgumentParser whose errors are one line on stderr, ``PROG: error: ...``, exit 2.
+
+    Abbreviated flags are refused (``allow_abbrev=False`` unless given: ``--damp`` is not
+    ``--damping``), and an unknown flag names the (sub)command and the nearest known flag::
+
+        regenopt evaluate: error: unrecognized argument --speed-mhp; did you mean --speed-mph?
+
+    Subparsers made with ``add_subparsers(parser_class=OneLineParser)`` behave the same.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+    def _subcommands(self) -> list[argparse._SubParsersAction]:
+        return [a for a in self._actions if isinstance(a, argparse._SubParsersAction)]
+
+    def _check_flags(self, args: Sequence[str]) -> None:
+        """Refuse the first unknown ``--flag`` of ``args`` (the part before a subcommand, for
+        a parser that has subcommands) with the nearest known flags."""
+        has_sub = bool(self._subcommands())
+        for token in args:
+            if token == "--" or (has_sub and not token.startswith("-")):
+                return
+            if not token.startswith("--"):
+                continue
+            flag = token.split("=", 1)[0]
+            if flag in self._option_string_actions:
+                continue
+            known = [f for f in self._option_string_actions if f.startswith("--")]
+            near = difflib.get_close_matches(flag, known, n=1, cutoff=0.6)
+            hint = f"; did you mean {near[0]}?" if near else (
+                f"; see {self.prog} --help")
+            self.error(f"unrecognized argument {flag}{hint}")
+
+    def parse_known_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                         namespace: argparse.Namespace | None = None
+                         ) -> tuple[argparse.Namespace, list[str]]:
+        arg_list = sys.argv[1:] if args is None else list(args)
+        self._check_flags(arg_list)
+        return super().parse_known_args(arg_list, namespace)
+
+    def parse_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                   namespace: argparse.Namespace | None = None) -> argparse.Namespace:
+        ns, extras = self.parse_known_args(args, namespace)
+        if extras:
+            # name the deepest subcommand chosen (``regenopt evaluate``), not the top parser
+            parser: OneLineParser = self
+            while True:
+                subs = parser._subcommands()
+                chosen = [a.choices.get(getattr(ns, a.dest, None) or "") for a in subs]
+                chosen = [c for c in chosen if isinstance(c, OneLineParser)]
+                if not chosen:
+                    break
+                parser = chosen[0]
+            parser.error(f"unrecognized arguments: {' '.join(extras)}")
+        return ns
