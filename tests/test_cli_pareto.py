@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from pathlib import Path
 
 import pytest
 
@@ -148,3 +149,27 @@ def test_pareto_half_car_bad_name_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1
     assert "design variable 'back.R_e'" in err and "allowed: front.R_e, rear.R_e" in err
+
+
+def test_epsilon_levels_in_the_objectives_own_sense(tmp_path, capsys):
+    """Issue 14, item 14: the ε of a maximised objective (power) is printed and recorded as
+    the power it bounds from below (positive watts), not as the solver's -P <= -ε. The
+    constraint is active on a front that trades comfort against power, so each point's power
+    equals its ε level (IPOPT tolerance)."""
+    out = tmp_path / "o"
+    problem = Path(__file__).resolve().parents[1] / "docs" / "formats" / "problem.toml"
+    assert main(["pareto", "--problem", str(problem), "--method", "epsilon",
+                 "--points", "4", "--out", str(out), "--quiet", "--no-figures"]) == 0
+    text = capsys.readouterr().out
+    data = json.loads((out / "front.json").read_text())
+    eps_points = [p for p in data["points"] if "epsilon" in p["parameters"]]
+    assert len(eps_points) == 2
+    for p in eps_points:
+        (level,) = p["parameters"]["epsilon"]
+        assert level > 0
+        assert p["objectives"]["power_electrical_W"] == pytest.approx(level, rel=1e-4)
+        (bound,) = p["parameters"]["epsilon_bounds"]
+        assert bound == f"power_electrical_W >= {level:.6g} W"
+        assert bound in text
+    assert "epsilon constraints of the points: power_electrical_W >= " in text
+    assert ">= -" not in text

@@ -45,6 +45,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
+def _own_sense(parameters: dict[str, Any], problem: Any) -> dict[str, Any]:
+    """The scalarisation parameters with the ε levels in each objective's own sense and unit.
+
+    The solver bounds sign * index <= ε (sign -1 for a maximised objective), so for
+    ``power_electrical_W`` it records ε = -91.5; this returns ``epsilon`` = [91.5] and
+    ``epsilon_bounds`` = ["power_electrical_W >= 91.5 W"] (the constraint of that subproblem).
+    """
+    eps = parameters.get("epsilon")
+    if eps is None:
+        return dict(parameters)
+    objectives = problem.objectives[1:]
+    own = [o.sign * float(e) for o, e in zip(objectives, eps)]
+    bounds = [f"{o.index} {'<=' if o.sense == 'min' else '>='} {v:.6g}"
+              + (f" {o.unit}" if o.unit != "-" else "") for o, v in zip(objectives, own)]
+    return {**parameters, "epsilon": own, "epsilon_bounds": bounds}
+
+
 def _sanity(problem: Any, front: Any) -> list[str]:
     """:func:`regenopt.sanity.warnings_for` of the problem's condition and base design, and of
     the front's worst value of each index (a warning when any point is absurd)."""
@@ -88,6 +105,10 @@ def run(args: argparse.Namespace) -> int:
     hv = nd.hypervolume() if reference is not None else None
     files = [nd.to_csv(out / "front.csv")]
     data = nd.as_dict()
+    for key in ("points", "failed_points"):
+        for item in data.get(key) or []:
+            if isinstance(item.get("parameters"), dict):
+                item["parameters"] = _own_sense(item["parameters"], problem)
     data["dominated_or_duplicate_points"] = len(front) - len(nd)
     if notes:
         data["warnings"] = notes
@@ -108,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
         "solved_points": len(front),
         "failed_points": len(front.failed),
         "failures": [{"label": f.label, "status": f.status, "statuses": f.statuses,
-                      "parameters": f.parameters} for f in front.failed],
+                      "parameters": _own_sense(f.parameters, problem)} for f in front.failed],
         "hypervolume": hv,
         "hypervolume_reference": reference,
         "objectives": list(problem.objective_indices),
@@ -135,8 +156,14 @@ def run(args: argparse.Namespace) -> int:
         design = ", ".join(f"{k} = {v:.4g}" for k, v in knee.design.items())
         objs = ", ".join(f"{k} = {v:.4g}" for k, v in knee.objectives.items())
         print(f"knee: {design}; {objs}")
+    levels = [_own_sense(p.parameters, problem)["epsilon_bounds"] for p in nd.points
+              if "epsilon" in p.parameters]
+    if levels:
+        print("epsilon constraints of the points: " + "; ".join(", ".join(b) for b in levels))
     for f in front.failed:
-        print(f"failed: {f.label} {f.parameters} status {f.status}")
+        params = _own_sense(f.parameters, problem)
+        shown = ", ".join(params["epsilon_bounds"]) if "epsilon_bounds" in params else params
+        print(f"failed: {f.label} {shown} status {f.status}")
     print(f"wrote {len(files)} files to {out}")
     return 0
 
