@@ -318,6 +318,7 @@ def test_quarter_car_json_keys_unchanged(capsys):
     res = _json(capsys, [*ROAD, "--transducer", "ref-ballscrew", "--load-resistance", "5"])
     assert set(res) == {*INDEX_UNITS, "road_convention", "road_intensity_q", "speed_m_s",
                         "weighting", "road_label", "per", "road", "speed_mph", "vehicle",
-                        "suspension", "units", "regenopt_version"}
+                        "suspension", "units", "regenopt_version",
+                        "road_cutoff_rad_s"}   # issue 14 item 15: the cutoff echoed
     assert res["units"] == INDEX_UNITS and res["per"] == "corner"
     assert set(res["vehicle"]) == {"m1", "m2", "k1", "k2", "c1", "name"}

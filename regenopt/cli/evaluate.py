@@ -72,6 +72,7 @@ def _result(args: argparse.Namespace) -> tuple[dict, list[str]]:
             **perf.as_dict(),
             "per": "corner",
             "road": inputs.road.describe(),
+            "road_cutoff_rad_s": inputs.road.cutoff,
             "speed_mph": to_mph(inputs.speed),
             "vehicle": dataclasses.asdict(inputs.vehicle),
             "suspension": describe_suspension(inputs.suspension),
@@ -86,6 +87,7 @@ def _result(args: argparse.Namespace) -> tuple[dict, list[str]]:
         **perf.as_dict(),
         "per": "half-car",
         "road": inputs.road.describe(),
+        "road_cutoff_rad_s": inputs.road.cutoff,
         "speed_mph": to_mph(inputs.speed),
         "wheelbase_delay_s": inputs.vehicle.wheelbase / inputs.speed,
         "vehicle": _describe_vehicle(inputs.vehicle),
@@ -107,7 +109,8 @@ def _describe_element(susp: dict[str, Any]) -> str:
 def _print_condition(result: dict[str, Any]) -> None:
     v = result["speed_m_s"]
     print(f"road: {result['road_label']} (convention {result['road_convention']}), "
-          f"q = {result['road_intensity_q']:.4e} m^2/s")
+          f"q = {result['road_intensity_q']:.4e} m^2/s, low-frequency cutoff omega0 = "
+          f"{result['road_cutoff_rad_s']:g} rad/s")
     print(f"speed: {v:.3f} m/s = {to_kmh(v):.1f} km/h = {result['speed_mph']:.1f} mph; "
           f"comfort weighting {result['weighting']}")
 

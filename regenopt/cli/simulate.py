@@ -33,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "model as 'evaluate': quarter car, or half car with the rear wheel on the "
                     "front wheel's road (a+b)/V later), driven by a synthesised road profile "
                     "(default) or by white road velocity. Prints every index as a time average "
-                    "with a 95%% batch-means confidence interval beside the H2 prediction.",
+                    "with a 95 % batch-means confidence interval beside the H2 prediction.",
     )
     add_model_options(p, per_corner=True)
     s = p.add_argument_group("simulation")

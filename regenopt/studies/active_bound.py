@@ -10,7 +10,7 @@ exact ISO 2631-1 Wk comfort weighting. On the same comfort-handling axes:
   :func:`regenopt.optimize.nondominated_mask`);
 * the active bound: :func:`regenopt.lmi.active_front` on the plant with no passive damper.
 
-Run ``python -m studies.active_bound --out results/active_bound`` (writes
+Run ``python -m studies.active_bound --out out/active_bound`` (writes
 ``active_bound.png`` and ``active_bound.json`` through :mod:`regenopt.io`).
 
 With ``--half-car`` the same comparison on the ``zuo2013-half-car`` (:func:`run_half_car`):
@@ -161,8 +161,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from ..argtypes import integer, number
     from ..lmi import add_sweep_options
 
-    parser.add_argument("--out", default="results/active_bound", metavar="DIR",
-                        help="output folder (default results/active_bound)")
+    parser.add_argument("--out", default="out/active_bound", metavar="DIR",
+                        help="output folder (default out/active_bound)")
     parser.add_argument("--front-points", type=integer(2), default=30, metavar="N",
                         help="subproblems of each optimiser front (NBI; default 30)")
     parser.add_argument("--grid", type=integer(0), default=36, metavar="N",
