@@ -194,6 +194,20 @@ class BatchResult:
     def __len__(self) -> int:
         return int(self.stable.shape[0])
 
+    def __repr__(self) -> str:
+        n = len(self.stable)
+        ranges = []
+        for name in ("comfort_weighted_rms_m_s2", "power_electrical_W", "power_mechanical_W"):
+            values = self.indices.get(name)
+            if values is None:
+                continue
+            finite = np.asarray(values, dtype=float)
+            finite = finite[np.isfinite(finite)]
+            if finite.size:
+                ranges.append(f"{name} {finite.min():.4g}..{finite.max():.4g} {unit_of(name)}")
+        return (f"BatchResult({n} designs, {int(np.sum(self.stable))} stable, variables "
+                f"{', '.join(self.designs) or '-'}: {'; '.join(ranges)})")
+
     @property
     def units(self) -> dict[str, str]:
         """Unit of each index in :attr:`indices`."""

@@ -252,11 +252,21 @@ def _indices(self: Any) -> dict[str, float | None]:
     return {k: getattr(self, k) for k in INDEX_UNITS}
 
 
+def _performance_repr(self: Any) -> str:
+    """``Performance(ISO 8608 class C, 26.82 m/s: comfort_weighted_rms_m_s2=... m/s^2, ...)``."""
+    from ._repr import quantities
+
+    where = ", ".join(x for x in (self.road_label, f"{self.speed_m_s:.4g} m/s"
+                                  if self.speed_m_s is not None else "") if x)
+    return f"{type(self).__name__}({where}: {quantities(self.indices())})"
+
+
 Performance = make_dataclass(
     "Performance",
     [(name, float | None) for name in INDEX_UNITS] + _CONDITION_FIELDS,
     frozen=True,
-    namespace={"as_dict": _as_dict, "indices": _indices, "__module__": __name__},
+    namespace={"as_dict": _as_dict, "indices": _indices, "__repr__": _performance_repr,
+               "__module__": __name__},
 )
 Performance.__doc__ = """Performance indices of one corner at one operating condition (SI units).
 
@@ -301,6 +311,13 @@ class VehiclePerformance:
         if name in indices:
             return indices[name]
         raise AttributeError(name)
+
+    def __repr__(self) -> str:
+        from ._repr import quantities
+
+        speed = f", {self.speed_m_s:.4g} m/s" if self.speed_m_s is not None else ""
+        return (f"VehiclePerformance({self.road_label}{speed}, corners "
+                f"{'/'.join(self.corners)}: {quantities(self.indices)})")
 
     def flat(self) -> dict[str, float | None]:
         """Every index under its flat name (``front.handling_rms``, ``driver.…``)."""

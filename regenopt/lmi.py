@@ -445,6 +445,15 @@ class ActiveDesign:
         """Mean power the actuator absorbs, -E[u (v2 - v1)] [W]."""
         return -self.actuator_power_W
 
+    def __repr__(self) -> str:
+        from ._repr import KEY_INDICES, quantities
+
+        names = [n for n in self.indices if n.rpartition(".")[2] in (*KEY_INDICES,
+                                                                      "force_rms_N")]
+        return (f"ActiveDesign(objective={self.objective:.4g}, {self.status}"
+                f"{'' if self.accurate else ' (not accurate)'}: "
+                f"{quantities(self.indices, names)})")
+
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary of the point (a half car's with flat per-corner names)."""
         if len(self.actuators) > 1:

@@ -850,6 +850,17 @@ class ResistanceChoice:
                      f"{self.closed_form_ohm:.6g} Ohm")
         return "\n".join(lines)
 
+    def __repr__(self) -> str:
+        n = len(self.mix.conditions)
+        where = f"{n} conditions" if n > 1 else self.mix.conditions[0].label
+        if not self.feasible or self.load_resistance_ohm is None:
+            conflict = "; ".join(" + ".join(c) for c in self.conflicting_limits) or "-"
+            return f"ResistanceChoice(infeasible, {where}: conflicting limits {conflict})"
+        binding = self.binding_constraint or "none (power optimum)"
+        return (f"ResistanceChoice(R_e={self.load_resistance_ohm:.4g} Ohm, {where}: "
+                f"power_electrical_W={self.power_electrical_W:.4g} W per corner, "
+                f"efficiency={self.efficiency:.3g}, binding {binding})")
+
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready record with the inputs, the convention and q of every condition."""
         perf = self.performance
@@ -1854,6 +1865,18 @@ class AxleResistanceChoice:
             + f", {self.unconstrained_power_W:.5g} W; closed form (L = 0): " + ", ".join(
             f"{self.closed_form_ohm[c]:.6g} Ohm ({c})" for c in self.closed_form_ohm))
         return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        n = len(self.mix.conditions)
+        where = f"{n} conditions" if n > 1 else self.mix.conditions[0].label
+        if not self.feasible or self.load_resistance_ohm is None:
+            conflict = "; ".join(" + ".join(c) for c in self.conflicting_limits) or "-"
+            return f"AxleResistanceChoice(infeasible, {where}: conflicting limits {conflict})"
+        ohms = ", ".join(f"{c}={v:.4g}" for c, v in self.load_resistance_ohm.items())
+        binding = self.binding_constraint or "none (power optimum)"
+        return (f"AxleResistanceChoice(R_e {ohms} Ohm, {where}: "
+                f"power_electrical_W={self.power_electrical_W:.4g} W (vehicle), "
+                f"binding {binding})")
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready record: ``load_resistance_ohm`` is ``{"front": .., "rear": ..}``."""

@@ -172,6 +172,15 @@ class FrontPoint:
     model_agreement: float = 0.0
     attempts: int = 1
 
+    def __repr__(self) -> str:
+        from .problem import VARIABLE_UNITS
+        from .._repr import quantities, quantity
+
+        design = ", ".join(quantity(k, v, VARIABLE_UNITS.get(k.rpartition(".")[2], ""))
+                           for k, v in self.design.items())
+        return (f"FrontPoint({self.label}: {design}; "
+                f"{quantities(self.objectives, self.objectives)}; {self.status})")
+
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
         return {
@@ -233,6 +242,21 @@ class Front:
     failed: tuple[FailedPoint, ...] = ()
     method: str = ""
     statistics: dict[str, Any] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        from .._repr import _unit
+
+        spans = []
+        for name in self.objective_names:
+            values = [p.objectives[name] for p in self.points if name in p.objectives]
+            unit = _unit(name)
+            span = f"{min(values):.4g}..{max(values):.4g}" if values else "-"
+            spans.append(f"{name} {span}" + (f" {unit}" if unit else ""))
+        name = self.problem.get("name") if isinstance(self.problem, Mapping) else None
+        head = f"{name!r}, " if name else ""
+        method = f"{self.method}, " if self.method else ""
+        return (f"Front({head}{method}{len(self.points)} points, {len(self.failed)} failed: "
+                f"{'; '.join(spans)})")
 
     # ---- basic views -----------------------------------------------------------------------
     @property
