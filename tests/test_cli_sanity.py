@@ -109,3 +109,22 @@ def test_gd_range_is_the_iso_classes():
     assert len(warnings_for(road=Road.iso8608(15e-6))) == 1
     assert len(warnings_for(road=Road.iso8608(263000e-6))) == 1
     assert warnings_for(road=Road.zuo2013(64e-7)) == []   # Gd = 64e-7 / (pi 0.01) = 2.0e-4
+
+
+def test_pareto_warns_per_front():
+    """The problem's condition and the front's worst point (any point above a limit)."""
+    import dataclasses
+    from types import SimpleNamespace
+
+    from regenopt.cli.pareto import _sanity
+    from regenopt.optimize import get_problem
+
+    problem = get_problem(str(ROOT / "docs" / "formats" / "problem.toml"))
+    assert _sanity(problem, SimpleNamespace(points=[])) == []
+    fast = dataclasses.replace(problem, speed=80.0)
+    points = [SimpleNamespace(indices={"stroke_rms_m": s, "liftoff_probability": 0.001})
+              for s in (0.02, 0.15, 0.12)]
+    lines = _sanity(fast, SimpleNamespace(points=points))
+    assert lines == ["speed 80 m/s (288 km/h) is above 70 m/s",
+                     "at the front's worst point: RMS suspension stroke 0.15 m is above 0.1 m "
+                     "(check the road roughness and the suspension)"]
