@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .. import __version__
+from ..argtypes import OneLineParser
 from ..io import provenance, save_figure, write_csv, write_json
 from ..params import TRANSDUCER_PRESETS, VEHICLE_PRESETS
 from ..resistance import (
@@ -75,8 +76,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the study from the command line; return 0."""
-    parser = argparse.ArgumentParser(prog="python -m studies.load_resistance",
-                                     description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="python -m studies.load_resistance",
+                           description=__doc__.splitlines()[0])
     add_arguments(parser)
     return run_from_args(parser.parse_args(argv))
 
