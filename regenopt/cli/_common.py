@@ -399,3 +399,63 @@ def warn(command: str, result: dict[str, Any] | None, messages: Any) -> list[str
     for line in lines:
         print(f"regenopt {command}: warning: {line}", file=sys.stderr)
     return lines
+
+
+def add_quiet_option(parser: argparse.ArgumentParser) -> None:
+    """``--quiet``: no progress on stderr (warnings and errors are still printed)."""
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress on stderr (warnings and errors are still printed)")
+
+
+class Progress:
+    """Progress of a long command on stderr: a tqdm bar when stderr is a terminal, plain lines
+    ``regenopt CMD: k/n text`` otherwise (at most about ten, plus every unusual status);
+    nothing with ``quiet``.
+
+    Call it as ``progress(done, total, text)``; ``say(message)`` prints one plain line.
+    """
+
+    def __init__(self, command: str, *, quiet: bool = False, unit: str = "points",
+                 stream: Any = None) -> None:
+        self.command, self.quiet, self.unit = command, quiet, unit
+        self.stream = sys.stderr if stream is None else stream
+        self._bar: Any = None
+        self._last = -1
+        self._use_bar = False
+        if not quiet and getattr(self.stream, "isatty", lambda: False)():
+            import importlib.util
+
+            self._use_bar = importlib.util.find_spec("tqdm") is not None
+
+    def say(self, message: str) -> None:
+        if self.quiet:
+            return
+        line = f"regenopt {self.command}: {message}"
+        if self._bar is not None:
+            self._bar.write(line, file=self.stream)
+        else:
+            print(line, file=self.stream, flush=True)
+
+    def __call__(self, done: int, total: int, text: str = "", *, unusual: bool = False) -> None:
+        if self.quiet:
+            return
+        if self._use_bar:
+            if self._bar is None:
+                from tqdm import tqdm
+
+                self._bar = tqdm(total=total, unit=f" {self.unit}", file=self.stream,
+                                 desc=f"regenopt {self.command}", leave=True)
+            self._bar.n = done
+            if text:
+                self._bar.set_postfix_str(text, refresh=False)
+            self._bar.refresh()
+            if done >= total:
+                self._bar.close()
+                self._bar = None
+            return
+        step = max(1, total // 10)
+        if done == total or done // step != self._last or unusual:
+            self._last = done // step
+            tail = f" ({text})" if text else ""
+            print(f"regenopt {self.command}: {done}/{total} {self.unit}{tail}", file=self.stream,
+                  flush=True)

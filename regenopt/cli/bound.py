@@ -16,8 +16,8 @@ from ..lmi import (PADE_ERROR_TARGET, ObjectiveScales, active_front, active_plan
 from ..params import HalfCar
 from ..units import to_mph
 from ..sanity import warnings_for
-from ._common import (add_model_options, corner_values, integer, number, print_json,
-                      resolve_model_inputs, warn)
+from ._common import (Progress, add_model_options, add_quiet_option, corner_values, integer,
+                      number, print_json, resolve_model_inputs, warn)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -65,6 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the bound's points as one JSON "
                                                        "object")
     p.add_argument("--out", metavar="DIR", help="write bound.json and bound.png into DIR")
+    add_quiet_option(p)
     p.set_defaults(run=run)
 
 
@@ -109,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
                                         comfort_at=tuple(dict.fromkeys(comfort_at)))
     scales = ObjectiveScales(comfort=args.scales[0], handling=args.scales[1],
                              stroke=args.scales[2], force=args.scales[3])
+    reporter = Progress("bound", quiet=args.quiet)
     with warnings.catch_warnings():
         if args.skip_inaccurate:
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -116,8 +118,8 @@ def run(args: argparse.Namespace) -> int:
             plant, weights, scales, force_rms_max=args.force_rms_max,
             stroke_rms_max=args.stroke_rms_max,
             on_inaccurate="warn" if args.skip_inaccurate else "raise",
-            progress=lambda k, n, d: print(f"bound: point {k}/{n} {d.status}",
-                                           file=sys.stderr))
+            progress=lambda k, n, d: reporter(k, n, d.status,
+                                              unusual=d.status != "optimal"))
     designs = [d for d in solved if d.accurate]
     rejected = [{"weights": d.weights.as_dict(), "status": d.status, "solver": d.solver}
                 for d in solved if not d.accurate]

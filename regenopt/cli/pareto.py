@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -12,7 +11,7 @@ from ..errors import ParameterError
 from ..io import write_json
 from ..optimize import METHODS, PROBLEM_PRESETS, get_problem, solve_front
 from ..sanity import warnings_for
-from ._common import integer, print_json, warn
+from ._common import Progress, add_quiet_option, integer, print_json, warn
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-warm-start", action="store_true",
                    help="start every point from the start design instead of a neighbour")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_quiet_option(p)
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(run=run)
 
@@ -82,20 +81,13 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"a Pareto front needs 2 or 3 objectives; problem "
                              f"{problem.name!r} has {len(problem.objectives)}")
     out = Path(args.out)
-    last = [-1]
+    reporter = Progress("pareto", quiet=args.quiet, unit="subproblems")
 
     def progress(done: int, total: int, status: str) -> None:
-        if args.quiet:
-            return
-        step = max(1, total // 10)
-        if done == total or done // step != last[0] or not status.startswith("Solve"):
-            last[0] = done // step
-            print(f"regenopt pareto: {done}/{total} subproblems ({status})", file=sys.stderr)
+        reporter(done, total, status, unusual=not status.startswith("Solve"))
 
     t0 = time.perf_counter()
-    if not args.quiet:
-        print(f"regenopt pareto: problem {problem.name!r}, method {args.method}, "
-              f"{args.points} points", file=sys.stderr)
+    reporter.say(f"problem {problem.name!r}, method {args.method}, {args.points} points")
     front = solve_front(problem, method=args.method, points=args.points,
                         formulation=args.formulation, warm_start=not args.no_warm_start,
                         progress=progress)

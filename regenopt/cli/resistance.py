@@ -35,7 +35,8 @@ from ..resistance import (
 )
 from ..argtypes import integer
 from ..sanity import warnings_for
-from ._common import add_model_options, number, print_json, resolve_model_inputs, warn
+from ._common import (Progress, add_model_options, add_quiet_option, number, print_json,
+                      resolve_model_inputs, warn)
 
 #: Limit name -> command-line flag (unit and meaning come from :data:`LIMITS`).
 _LIMIT_FLAGS = {
@@ -87,6 +88,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR",
                    help="write the sweep curves, the schedule table and figures to DIR "
                         "(plain CSV files, each with its provenance in a NAME.json sidecar)")
+    add_quiet_option(p)
     p.set_defaults(run=run)
 
 
@@ -136,8 +138,8 @@ def _sanity(choice: Any, mix: OperatingMix, transducer: Any) -> list[str]:
     return out
 
 
-def _progress(k: int, n: int, label: str) -> None:
-    print(f"[{k}/{n}] {label}", file=sys.stderr, flush=True)
+def _progress(args: argparse.Namespace) -> Progress:
+    return Progress("resistance", quiet=args.quiet, unit="conditions")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -150,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
         grid = {} if args.n_grid is None else {"n_grid": args.n_grid}
         analysis = analyse_resistance(inputs.vehicle, transducer, mix, limits=limits,
                                       limits_in=args.limits_in, weighting=inputs.weighting,
-                                      bounds=bounds, progress=None if single else _progress,
+                                      bounds=bounds, progress=None if single else _progress(args),
                                       **grid)
     sweep, schedule, choice = analysis.sweep, analysis.schedule, analysis.choice
     notes = [str(w.message) for w in caught] + _sanity(choice, mix, transducer)
@@ -247,7 +249,7 @@ def _run_half_car(args: argparse.Namespace, inputs: Any, transducer: Any, mix: O
             schedule = schedule_axle_resistances(
                 inputs.vehicle, transducer, mix, limits=limits, weighting=inputs.weighting,
                 comfort_at=args.comfort_at, bounds=bounds, n_grid=choice.n_grid,
-                fixed=choice if args.limits_in == "every" else None, progress=_progress)
+                fixed=choice if args.limits_in == "every" else None, progress=_progress(args))
     notes = [str(w.message) for w in caught] + _sanity(choice, mix, transducer)
     result = {**choice.as_dict(), "regenopt_version": __version__, "units": INDEX_UNITS}
     warn("resistance", result, notes)

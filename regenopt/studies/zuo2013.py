@@ -1190,12 +1190,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="speed and ratio grid points (default 100)")
     parser.add_argument("--print-validation", action="store_true",
                         help="also print the validation tables (Markdown) on stdout")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress on stderr (warnings and errors are still printed)")
 
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the study with parsed arguments; print where it wrote."""
     result = run_study(args.out, fmt=args.format, convention=args.convention,
-                       points=args.points)
+                       points=args.points,
+                       progress=None if getattr(args, "quiet", False) else _progress_to_stderr)
     if args.print_validation:
         print(result.validation.read_text(encoding="utf-8"))
     print(f"wrote {len(result.figures)} figures, {result.summary.name}, "
