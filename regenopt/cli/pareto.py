@@ -80,9 +80,15 @@ def run(args: argparse.Namespace) -> int:
     data["knee"] = knee.as_dict() if knee else None
     files.append(write_json(out / "front.json", data))
     if not args.no_figures and len(nd):
+        from ..optimize.interactive import INSTALL_HINT, plotly_available, save_front_html
         from ..optimize.plots import nominal_passive_reference, save_front_figures
 
-        files += save_front_figures(nd, out, reference=nominal_passive_reference(problem))
+        passive = nominal_passive_reference(problem)
+        files += save_front_figures(nd, out, reference=passive)
+        if plotly_available():
+            files.append(save_front_html(nd, out / "front.html", reference=passive))
+        else:
+            print(f"regenopt pareto: {INSTALL_HINT}", file=sys.stderr)
     stats = front.statistics
     summary = {
         "problem": problem.name,

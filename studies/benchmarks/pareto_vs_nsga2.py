@@ -8,9 +8,14 @@ On the reference problem ``zuo2013-regen`` (three objectives), in one run on one
   model evaluations (one evaluation = :func:`regenopt.h2.evaluate` of one design, i.e. one
   Lyapunov solve and all indices);
 
-reporting hypervolume (reference point of the problem), model evaluations and wall time. The
-NSGA-II runs a single seeded optimisation and records its feasible non-dominated set when the
+reporting hypervolume (reference point of the problem), model evaluations and wall time. Each
+NSGA-II run is one seeded optimisation that records its feasible non-dominated set when the
 evaluation counter passes each budget, which is what a run stopped at that budget returns.
+NSGA-II is a stochastic method: its hypervolume at a budget differs from seed to seed, so it
+is run once per seed of ``--seeds`` and reported as min / median / max over the seeds (the
+seeds named), and the ratios against regenopt (hypervolume, wall time) with the same spread.
+regenopt's fronts are deterministic (the same hypervolume in every run); only their wall
+times vary with the machine's load.
 
 How regenopt counts model evaluations: every IPOPT callback that evaluates the model or its
 derivatives (constraint function, its Jacobian, the Hessian of the Lagrangian, plus the
@@ -20,10 +25,13 @@ calls) is reported too.
 
 Run (needs the ``bench`` extra: ``pip install pymoo``)::
 
-    python -m studies.benchmarks.pareto_vs_nsga2 --points 100 --budgets 5000 10000 20000 50000
+    python -m studies.benchmarks.pareto_vs_nsga2 --points 100 --budgets 5000 10000 20000 50000 \
+        --seeds 1 2 3 4 5
 
-Results print as a Markdown table and are written to ``--out`` (JSON and CSV, through
-:mod:`regenopt.io`).
+Results print as Markdown tables and are written to ``--out`` (JSON and CSV, through
+:mod:`regenopt.io`); ``--update docs/benchmarks.md`` also rewrites the tables of its section
+"Pareto front vs NSGA-II" (through :func:`regenopt.io.replace_markdown_section`; the prose
+subsections after the tables are kept as they are).
 """
 
 from __future__ import annotations
@@ -39,7 +47,7 @@ import numpy as np
 
 from regenopt import __version__
 from regenopt.h2 import evaluate
-from regenopt.io import provenance, write_csv, write_json
+from regenopt.io import provenance, replace_markdown_section, write_csv, write_json
 from regenopt.optimize import ScalarisedNLP, get_problem, hypervolume, nondominated_mask, solve_front
 from regenopt.optimize.problem import DesignProblem
 
@@ -106,7 +114,7 @@ def run_nsga2(problem: DesignProblem, *, pop_size: int, budgets: Sequence[int], 
                 feas = F[CV <= 0.0]
                 nd = feas[nondominated_mask(feas)] if len(feas) else feas
                 rows.append({
-                    "method": "NSGA-II (pymoo)", "budget": budget, "points": int(len(nd)),
+                    "method": "NSGA-II (pymoo)", "seed": seed, "budget": budget, "points": int(len(nd)),
                     "hypervolume": hypervolume(nd, ref) if len(nd) else 0.0,
                     "hypervolume_pymoo": _pymoo_hv(nd, ref),
                     "model_evaluations": int(n_eval), "points_evaluated": int(n_eval),
@@ -115,7 +123,7 @@ def run_nsga2(problem: DesignProblem, *, pop_size: int, budgets: Sequence[int], 
                 })
                 if progress:
                     r = rows[-1]
-                    print(f"  NSGA-II {budget} evaluations: HV {r['hypervolume']:.4f}, "
+                    print(f"  NSGA-II seed {seed}, {budget} evaluations: HV {r['hypervolume']:.4f}, "
                           f"{r['seconds']:.1f} s", file=sys.stderr)
 
     minimize(Reference(), NSGA2(pop_size=pop_size), ("n_eval", max(budgets)), seed=seed,
@@ -160,17 +168,120 @@ def run_regenopt(problem: DesignProblem, *, points: int, method: str, formulatio
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:
-    """The results as a Markdown table."""
+    """The results as a Markdown table (one row per regenopt run and per NSGA-II seed and
+    budget)."""
     head = ("| run | points on front | hypervolume | model evaluations | trial designs "
             "| wall time [s] | CPU time [s] | failed |\n|---|---:|---:|---:|---:|---:|---:|---:|")
     lines = [head]
     for r in rows:
-        name = r["method"] + (f" @ {r['budget']} evals" if r["method"].startswith("NSGA")
-                              else "")
+        name = r["method"] + (f" seed {r['seed']} @ {r['budget']} evals"
+                              if r["method"].startswith("NSGA") else "")
         lines.append(f"| {name} | {r['points']} | {r['hypervolume']:.4f} | "
                      f"{r['model_evaluations']} | {r['points_evaluated']} | "
                      f"{r['seconds']:.2f} | {r['cpu_seconds']:.2f} | {r['failed']} |")
     return "\n".join(lines)
+
+
+def _spread(values: Sequence[float]) -> tuple[float, float, float]:
+    """(min, median, max) of ``values``."""
+    v = np.asarray(values, dtype=float)
+    return float(v.min()), float(np.median(v)), float(v.max())
+
+
+def nsga2_spread(rows: list[dict[str, Any]], reference: dict[str, Any] | None
+                 ) -> list[dict[str, Any]]:
+    """Per budget: min / median / max over the NSGA-II seeds of the hypervolume and wall time,
+    and of the ratios against the ``reference`` regenopt row (its hypervolume divided by
+    NSGA-II's; NSGA-II's wall time divided by the reference's best wall time and by its
+    slowest repeat)."""
+    out = []
+    nsga = [r for r in rows if r["method"].startswith("NSGA")]
+    for budget in sorted({r["budget"] for r in nsga}):
+        at = [r for r in nsga if r["budget"] == budget]
+        entry: dict[str, Any] = {
+            "budget": budget, "seeds": [r["seed"] for r in at],
+            "hypervolume": _spread([r["hypervolume"] for r in at]),
+            "seconds": _spread([r["seconds"] for r in at]),
+            "model_evaluations": _spread([r["model_evaluations"] for r in at]),
+        }
+        if reference is not None:
+            slowest = max(reference.get("all_seconds", [reference["seconds"]]))
+            entry["hypervolume_ratio"] = _spread([reference["hypervolume"] / r["hypervolume"]
+                                                  for r in at])
+            entry["time_ratio"] = _spread([r["seconds"] / reference["seconds"] for r in at])
+            entry["time_ratio_slowest_repeat"] = _spread([r["seconds"] / slowest for r in at])
+            entry["evaluation_ratio"] = _spread([r["model_evaluations"]
+                                                 / reference["model_evaluations"] for r in at])
+        out.append(entry)
+    return out
+
+
+def spread_markdown(spread: list[dict[str, Any]], reference_name: str = "regenopt nbi") -> str:
+    """The NSGA-II spread over seeds (and the ratios against ``reference_name``) as a
+    Markdown table; every cell is ``median (min-max)``."""
+    def cell(t: tuple[float, float, float], fmt: str) -> str:
+        lo, med, hi = t
+        return f"{med:{fmt}} ({lo:{fmt}}-{hi:{fmt}})"
+
+    lines = ["| NSGA-II budget [evals] | seeds | hypervolume | wall time [s] "
+             f"| hypervolume ratio {reference_name} / NSGA-II "
+             f"| wall-time ratio NSGA-II / {reference_name} (best; slowest repeat) |",
+             "|---:|---|---:|---:|---:|---:|"]
+    for e in spread:
+        seeds = ", ".join(str(s) for s in e["seeds"])
+        ratio = (cell(e["hypervolume_ratio"], ".4f") if "hypervolume_ratio" in e else "-")
+        times = (f"{cell(e['time_ratio'], '.1f')}; {cell(e['time_ratio_slowest_repeat'], '.1f')}"
+                 if "time_ratio" in e else "-")
+        lines.append(f"| {e['budget']} | {seeds} | {cell(e['hypervolume'], '.4f')} | "
+                     f"{cell(e['seconds'], '.2f')} | {ratio} | {times} |")
+    return "\n".join(lines)
+
+
+SECTION = "## Pareto front vs NSGA-II"
+_TABLES_START = "<!-- pareto_vs_nsga2 tables: written by the benchmark, do not edit -->"
+_TABLES_END = "<!-- end of pareto_vs_nsga2 tables -->"
+
+
+def update_section(path: str, rows: list[dict[str, Any]], table: str, spread_table: str,
+                   args: argparse.Namespace) -> None:
+    """Replace the generated tables (between the two markers) of the section ``SECTION`` of
+    ``path``, keeping its prose; the whole section is written back through
+    :func:`regenopt.io.replace_markdown_section`."""
+    import platform
+    import re
+    from pathlib import Path
+
+    import casadi
+
+    text = Path(path).read_text(encoding="utf-8")
+    m = re.search(rf"^{re.escape(SECTION)}\n.*?(?=^## |\Z)", text, re.S | re.M)
+    if m is None or _TABLES_START not in m.group(0) or _TABLES_END not in m.group(0):
+        raise SystemExit(f"{path}: no section {SECTION!r} with the table markers "
+                         f"{_TABLES_START!r} ... {_TABLES_END!r}")
+    section = m.group(0)
+    head, rest = section.split(_TABLES_START, 1)
+    _, tail = rest.split(_TABLES_END, 1)
+    try:
+        from importlib.metadata import version
+        pymoo_version = version("pymoo")
+    except Exception:  # pragma: no cover - pymoo is needed to get here
+        pymoo_version = "?"
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    generated = (
+        f"{_TABLES_START}\n"
+        f"Run of {time.strftime('%Y-%m-%d', time.gmtime())}: {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}, numpy {np.__version__}, CasADi {casadi.__version__}, "
+        f"pymoo {pymoo_version}, load average {load:.2f} at the end; `--points {args.points} "
+        f"--budgets {' '.join(map(str, args.budgets))} --seeds "
+        f"{' '.join(map(str, args.seeds))} --repeats {args.repeats}`.\n\n"
+        f"{table}\n\n"
+        "NSGA-II over its seeds, and the ratios against `regenopt nbi` (the same front in "
+        "every run: its hypervolume does not vary; its wall time is the best of its repeats, "
+        "and in brackets against the slowest repeat); each cell is median (min-max) over the "
+        "seeds:\n\n"
+        f"{spread_table}\n"
+        f"{_TABLES_END}")
+    replace_markdown_section(path, head + generated + tail)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -178,7 +289,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--problem", default="zuo2013-regen")
     parser.add_argument("--points", type=int, default=100)
     parser.add_argument("--budgets", type=int, nargs="+", default=[5000, 10000, 20000, 50000])
-    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5],
+                        help="one NSGA-II run per seed (default 1 2 3 4 5)")
     parser.add_argument("--repeats", type=int, default=5,
                         help="regenopt runs per variant; the fastest is reported (the main "
                              "nbi front is repeated again after NSGA-II)")
@@ -187,6 +299,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--no-variants", action="store_true",
                         help="skip the cold-start and 'solve' formulation variants")
     parser.add_argument("--out", default="out/benchmarks/pareto_vs_nsga2")
+    parser.add_argument("--update", metavar="FILE.md",
+                        help="rewrite the tables of the section 'Pareto front vs NSGA-II' of "
+                             "this Markdown file (e.g. docs/benchmarks.md)")
     args = parser.parse_args(argv)
 
     problem = get_problem(args.problem)
@@ -205,8 +320,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                                  eliminate_filter=True))
         rows.append(run_regenopt(problem, points=args.points, method="nbi",
                                  formulation="solve", warm_start=True, repeats=1))
-    print(f"NSGA-II, population {args.points} ...", file=sys.stderr)
-    rows += run_nsga2(problem, pop_size=args.points, budgets=args.budgets, seed=args.seed)
+    for seed in args.seeds:
+        print(f"NSGA-II, population {args.points}, seed {seed} ...", file=sys.stderr)
+        rows += run_nsga2(problem, pop_size=args.points, budgets=args.budgets, seed=seed)
     # time the main front again after NSGA-II, so that a load spike from other jobs during
     # the first repeats does not decide its best-of time
     if "nbi" in args.methods:
@@ -220,23 +336,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows[args.methods.index("nbi")]["all_seconds"] = times
 
     table = markdown(rows)
+    reference = rows[args.methods.index("nbi")] if "nbi" in args.methods else None
+    spread = nsga2_spread(rows, reference)
+    spread_table = spread_markdown(spread)
     print(table)
+    print()
+    print(spread_table)
     for r in rows:
         if abs(r["hypervolume"] - r["hypervolume_pymoo"]) > 1e-9 * max(1.0, r["hypervolume"]):
             print(f"warning: hypervolume {r['hypervolume']} differs from pymoo's "
                   f"{r['hypervolume_pymoo']} ({r['method']})", file=sys.stderr)
-    header = ["method", "budget", "points", "hypervolume", "hypervolume_pymoo",
+    header = ["method", "seed", "budget", "points", "hypervolume", "hypervolume_pymoo",
               "model_evaluations",
               "points_evaluated", "seconds", "cpu_seconds", "failed"]
     meta = provenance(
-        benchmark="pareto_vs_nsga2", problem=problem.describe(), seed=args.seed,
+        benchmark="pareto_vs_nsga2", problem=problem.describe(), seeds=args.seeds,
         points=args.points, budgets=args.budgets, cpu_count=os.cpu_count(),
         road_convention=problem.road.convention,
         road_intensity_q=problem.road.intensity(problem.speed),
     )
-    write_json(f"{args.out}.json", {**meta, "rows": rows, "table_markdown": table})
-    write_csv(f"{args.out}.csv", header, [[r[h] for h in header] for r in rows],
-              comments=[f"regenopt {__version__} benchmark pareto_vs_nsga2, seed {args.seed}"])
+    write_json(f"{args.out}.json", {**meta, "rows": rows, "nsga2_spread": spread,
+                                    "table_markdown": table,
+                                    "spread_table_markdown": spread_table})
+    # no sidecar: NAME.json beside NAME.csv is the results file above (it holds the provenance)
+    write_csv(f"{args.out}.csv", header, [[r.get(h, "") for h in header] for r in rows])
+    if args.update:
+        update_section(args.update, rows, table, spread_table, args)
+        print(f"updated {args.update}", file=sys.stderr)
     return 0
 
 
