@@ -1684,22 +1684,32 @@ def bound_figure(
         ax.plot(xy[:, 0], xy[:, 1], ["-", "--", ":", "-."][k % 4], color=f"C{k}", label=label)
     for label, (x, y) in (markers or {}).items():
         ax.plot([x], [y], "o", color="0.3", ms=5, label=label)
-    ax.plot(comfort, handling, "-", color="C3", marker="D", ms=3.5, lw=2.0,
-            label="H2-optimal active bound (full state)")
+    # a limited bound runs on the unlimited one until its limit binds: drawn first as a wide
+    # translucent band under it (with its points), so that it stays visible where they coincide
     for k, (label, ds) in enumerate(extra.items()):
-        ax.plot([d.indices[c_key] for d in ds],
-                [d.indices[h_key] for d in ds], ":", color=f"C{4 + k}", lw=2.2,
-                label=label)
+        ax.plot([d.indices[c_key] for d in ds], [d.indices[h_key] for d in ds], "-",
+                color=f"C{4 + k}", lw=6.0, alpha=0.45, marker="o", ms=6, solid_capstyle="round",
+                label=label, zorder=1.5)
+    ax.plot(comfort, handling, "-", color="C3", marker="D", ms=3.5, lw=2.0,
+            label="H2-optimal active bound (full state)", zorder=2)
+    # the mean actuator power on the labels only where it varies along the bound (without a
+    # passive damper the actuator absorbs all the power the road puts in: the same at every
+    # point, then it is said once, in the legend title)
+    same_power = bool(np.ptp(absorbed) <= 1e-3 * max(1.0, float(np.max(np.abs(absorbed)))))
     step = max(1, int(annotate_every))
     for k in range(0, len(pts), step):
-        ax.annotate(f"{force[k]:.0f} N\n{-absorbed[k]:+.0f} W", (comfort[k], handling[k]),
+        text = f"{force[k]:.0f} N" if same_power else f"{force[k]:.0f} N\n{-absorbed[k]:+.0f} W"
+        ax.annotate(text, (comfort[k], handling[k]),
                     textcoords="offset points", xytext=(8, 2) if k == 0 else (-8, -22),
                     fontsize=7, color="C3", ha="left" if k == 0 else "center")
     x_label = _axis_label(c_key, "ride comfort: weighted RMS body acceleration")
     label_axis(ax, x=x_label, y=_axis_label(h_key, "road handling: RMS dynamic tyre load"))
-    ax.legend(fontsize=8, loc="upper right",
-              title="bound labels: RMS actuator force,\nmean actuator power E[u (v2 - v1)]",
-              title_fontsize=7)
+    legend_title = ("bound labels: RMS actuator force; mean actuator power E[u (v2 - v1)] = "
+                    f"{-absorbed[0]:+.0f} W at every point" if same_power else
+                    "bound labels: RMS actuator force, mean actuator power E[u (v2 - v1)]")
+    # below the axes, never over the curves
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncols=1,
+              title=legend_title, title_fontsize=7)
     ax.set_ylim(0.0, None)
     if title:
         fig.suptitle(title, fontsize=9)
@@ -1707,8 +1717,8 @@ def bound_figure(
     ax2.plot(comfort, force, "-", marker="D", ms=3.5, color="C3", label="RMS actuator force")
     for k, (label, ds) in enumerate(extra.items()):
         ax2.plot([d.indices[c_key] for d in ds],
-                 [d.actuator_force_rms_N for d in ds], ":", color=f"C{4 + k}", lw=2.2,
-                 label=label)
+                 [d.actuator_force_rms_N for d in ds], "-", color=f"C{4 + k}", lw=6.0,
+                 alpha=0.45, marker="o", ms=6, solid_capstyle="round", label=label)
     label_axis(ax2, x=x_label, y=("RMS actuator force" if len(pts[0].actuators) == 1 else
                                   "RMS actuator force, √(Σ corners)", "N"))
     twin = ax2.twinx()
@@ -1717,7 +1727,8 @@ def bound_figure(
     top = max(float(np.max(absorbed)) * 1.3, 1.0)
     twin.set_ylim(min(0.0, float(np.min(absorbed)) * 1.3), top)
     lines = ax2.get_lines() + twin.get_lines()
-    ax2.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper left")
+    ax2.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper center",
+               bbox_to_anchor=(0.5, -0.14), ncols=1)
     ax2.set_title("along the bound", fontsize=9)
     return fig
 

@@ -131,14 +131,15 @@ def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
     """Scatter of index ``y`` against index ``x`` over the front, optionally coloured by a
     third index, with one point (e.g. the knee) highlighted and a reference design (e.g.
     :func:`nominal_passive_reference`) marked."""
-    fig, ax = (ax.figure, ax) if ax is not None else new_figure()
+    own = ax is None
+    fig, ax = new_figure() if own else (ax.figure, ax)
     X, Y = _values(front, x), _values(front, y)
     if color is not None:
         sc = ax.scatter(X, Y, c=_values(front, color), cmap="viridis", s=18,
                         label=f"front ({front.method}, {len(front)} points)")
         bar = fig.colorbar(sc, ax=ax)
-        name, unit = _label(color, front)
-        bar.set_label(f"{name} [{unit}]")
+        # the short label (the registry label before ':'): the full one is longer than the bar
+        bar.set_label("{} [{}]".format(*_short(color, front)))
     else:
         ax.plot(X, Y, "o", ms=4, label=f"front ({front.method}, {len(front)} points)")
     anchors = [p for p in front.points if p.label.startswith("anchor")]
@@ -148,7 +149,10 @@ def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
     _mark(ax, highlight, x, y, "knee")
     _mark_reference(ax, reference, x, y)
     label_axis(ax, x=_label(x, front), y=_label(y, front))
-    ax.legend(loc="best")
+    if own:  # above the axes, never over the points
+        fig.legend(loc="outside upper center", ncols=2, fontsize=8)
+    else:
+        ax.legend(loc="best")
     return fig, ax
 
 
@@ -167,24 +171,32 @@ def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
 
         raise ParameterError(f"a 3-D front needs 3 objectives; this front has {len(names)}")
     with matplotlib.rc_context(STYLE):
-        fig = Figure(figsize=(6.5, 5.2))
+        fig = Figure(figsize=(6.5, 5.4))
         ax = fig.add_subplot(projection="3d")
+        fig.subplots_adjust(left=0.0, right=0.92, top=0.98, bottom=0.02)  # the legend above
     V = [_values(front, k) for k in names]
-    sc = ax.scatter(V[0], V[1], V[2], c=V[2], cmap="viridis", s=16,
+    # draw in the order added (the marks last, on top), not by depth: the knee and the
+    # reference must never hide behind front points
+    ax.computed_zorder = False
+    sc = ax.scatter(V[0], V[1], V[2], c=V[2], cmap="viridis", s=16, zorder=1,
                     label=f"front ({front.method}, {len(front)} points)")
+    anchors = [p for p in front.points if p.label.startswith("anchor")]
+    if anchors:
+        ax.scatter(*([p.indices[k] for p in anchors] for k in names), marker="s", s=70,
+                   facecolors="none", edgecolors="k", depthshade=False, zorder=2,
+                   label="anchors")
     if highlight is not None:
         ax.scatter([highlight.indices[names[0]]], [highlight.indices[names[1]]],
-                   [highlight.indices[names[2]]],
-                   marker="*", s=160, color="tab:red", label="knee")
+                   [highlight.indices[names[2]]], marker="*", s=260, color="tab:red",
+                   edgecolors="k", linewidths=0.8, depthshade=False, zorder=3, label="knee")
     if reference is not None:
         ax.scatter(*([reference.indices[k]] for k in names), marker="X", s=90, color="0.15",
-                   label=reference.label)
+                   depthshade=False, zorder=3, label=reference.label)
     for setter, k in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), names):
-        name, unit = _label(k, front)
-        setter(f"{name.split(':')[0]} [{unit}]")
-    bar = fig.colorbar(sc, ax=ax, shrink=0.7, pad=0.1)
-    bar.set_label(f"{_label(names[2], front)[0]} [{_label(names[2], front)[1]}]")
-    ax.legend(loc="upper left")
+        setter("{} [{}]".format(*_short(k, front)))
+    bar = fig.colorbar(sc, ax=ax, shrink=0.6, pad=0.12)
+    bar.set_label("{} [{}]".format(*_short(names[2], front)))
+    fig.legend(loc="upper center", ncols=2, fontsize=8)
     return fig, ax
 
 
