@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import itertools
 import json
 
@@ -201,8 +202,84 @@ def test_front_2d_and_3d_mark_the_reference():
     _, ax = plot_front_2d(front, "comfort_weighted_rms_m_s2", "handling_rms", reference=ref)
     cross = [ln for ln in ax.lines if ln.get_label() == ref.label]
     assert len(cross) == 1 and cross[0].get_xdata()[0] == 1.13
-    _, ax3 = plot_front_3d(front, reference=ref)
-    assert ref.label in [t.get_text() for t in ax3.get_legend().get_texts()]
+    fig3, ax3 = plot_front_3d(front, reference=ref)
+    assert ref.label in [t.get_text() for t in fig3.legends[0].get_texts()]
+
+
+def _display_bbox(artist, fig):
+    fig.draw_without_rendering()  # the constrained layout done, as when saved
+    return artist.get_window_extent()
+
+
+def test_front_2d_colour_bar_label_fits_and_legend_clears_the_points():
+    """The colour-bar label of a coloured 2-D front lies inside the figure (the full
+    registry label of comfort was longer than the bar and clipped); the legend is above the
+    axes, so no marker of the front lies under it."""
+    from regenopt.optimize.plots import plot_front_2d
+
+    front = _front3()
+    fig, ax = plot_front_2d(front, "handling_rms", "power_electrical_W",
+                            color="comfort_weighted_rms_m_s2", highlight=front.points[1],
+                            reference=_reference())
+    bar_ax = fig.axes[1]
+    label = bar_ax.yaxis.label
+    assert label.get_text() == "ride comfort [m/s^2]"
+    box, page = _display_bbox(label, fig), fig.bbox
+    assert page.y0 <= box.y0 and box.y1 <= page.y1 and box.x1 <= page.x1
+    legend = fig.legends[0]
+    lbox = _display_bbox(legend, fig)
+    xy = ax.transData.transform(np.column_stack(
+        [[p.indices["handling_rms"] for p in front.points],
+         [p.indices["power_electrical_W"] for p in front.points]]))
+    inside = ((xy[:, 0] >= lbox.x0) & (xy[:, 0] <= lbox.x1)
+              & (xy[:, 1] >= lbox.y0) & (xy[:, 1] <= lbox.y1))
+    assert not inside.any() and lbox.y0 >= _display_bbox(ax, fig).y1 - 1.0
+
+
+def test_front_3d_draws_the_knee_and_reference_over_the_points():
+    """The 3-D view draws in the order added (no depth sort), the front first and the knee,
+    the anchors and the reference after it with a higher zorder: the knee can no longer hide
+    behind front points."""
+    from regenopt.optimize.plots import plot_front_3d
+
+    front = _front3()
+    knee = front.points[1]
+    fig, ax = plot_front_3d(front, highlight=knee, reference=_reference())
+    assert ax.computed_zorder is False
+    by_label = {c.get_label(): c for c in ax.collections}
+    front_z = by_label[f"front ({front.method}, {len(front)} points)"].get_zorder()
+    assert by_label["knee"].get_zorder() > front_z
+    assert by_label[_reference().label].get_zorder() > front_z
+    x, y, z = by_label["knee"]._offsets3d
+    assert (x[0], y[0], z[0]) == tuple(knee.indices[k] for k in front.objective_names)
+    assert fig.legends and not ax.get_legend()
+
+
+def test_bound_figure_labels_and_the_force_limited_bound():
+    """Without a passive damper the actuator absorbs the same mean power at every point of
+    the bound (all the road puts in): it is said once in the legend title, not on every
+    label; a force-limited bound is drawn under the bound as a wide band with its points."""
+    import regenopt as ro
+    from regenopt import lmi
+
+    plant = lmi.active_plant(ro.get_vehicle("zuo2013-midsize"), ro.Road.iso8608_class("C"),
+                             ro.mph(60), damping=0.0)
+    weights = lmi.weight_sweep(4, handling_ratio=(1e-2, 30.0), stroke=1e-3, force=1e-3)
+    bound = lmi.active_front(plant, weights)
+    absorbed = np.array([d.actuator_power_absorbed_W for d in bound])
+    assert np.ptp(absorbed) <= 1e-3 * np.max(np.abs(absorbed))     # the premise
+    limited = lmi.active_front(plant, [dataclasses.replace(w, force=0.0) for w in weights],
+                               force_rms_max=500.0)
+    fig = lmi.bound_figure(bound, limited={"RMS force <= 500 N": limited}, annotate_every=1)
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.texts]
+    assert len(labels) == 4 and all(t.endswith(" N") and "W" not in t for t in labels)
+    title = ax.get_legend().get_title().get_text()
+    assert f"= {-absorbed[0]:+.0f} W at every point" in title
+    band = next(ln for ln in ax.lines if ln.get_label() == "RMS force <= 500 N")
+    main = next(ln for ln in ax.lines if ln.get_label().startswith("H2-optimal"))
+    assert band.get_linewidth() > 2 * main.get_linewidth() and band.get_marker() == "o"
+    assert band.get_zorder() < main.get_zorder()
 
 
 def test_nominal_passive_reference_matches_the_closed_form():
