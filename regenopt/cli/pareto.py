@@ -6,11 +6,13 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from ..errors import ParameterError
 from ..io import write_json
 from ..optimize import METHODS, PROBLEM_PRESETS, get_problem, solve_front
-from ._common import integer, print_json
+from ..sanity import warnings_for
+from ._common import integer, print_json, warn
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -43,6 +45,35 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
+def _own_sense(parameters: dict[str, Any], problem: Any) -> dict[str, Any]:
+    """The scalarisation parameters with the ε levels in each objective's own sense and unit.
+
+    The solver bounds sign * index <= ε (sign -1 for a maximised objective), so for
+    ``power_electrical_W`` it records ε = -91.5; this returns ``epsilon`` = [91.5] and
+    ``epsilon_bounds`` = ["power_electrical_W >= 91.5 W"] (the constraint of that subproblem).
+    """
+    eps = parameters.get("epsilon")
+    if eps is None:
+        return dict(parameters)
+    objectives = problem.objectives[1:]
+    own = [o.sign * float(e) for o, e in zip(objectives, eps)]
+    bounds = [f"{o.index} {'<=' if o.sense == 'min' else '>='} {v:.6g}"
+              + (f" {o.unit}" if o.unit != "-" else "") for o, v in zip(objectives, own)]
+    return {**parameters, "epsilon": own, "epsilon_bounds": bounds}
+
+
+def _sanity(problem: Any, front: Any) -> list[str]:
+    """:func:`regenopt.sanity.warnings_for` of the problem's condition and base design, and of
+    the front's worst value of each index (a warning when any point is absurd)."""
+    worst: dict[str, float] = {}
+    for point in front.points:
+        for name, value in point.indices.items():
+            if isinstance(value, (int, float)) and (name not in worst or value > worst[name]):
+                worst[name] = float(value)
+    lines = warnings_for(road=problem.road, speed=problem.speed, suspension=problem.suspension)
+    return lines + [f"at the front's worst point: {m}" for m in warnings_for(worst)]
+
+
 def run(args: argparse.Namespace) -> int:
     if args.problem is not None and not Path(args.problem).is_file():
         raise ParameterError(f"--problem file {args.problem!r} does not exist")
@@ -69,11 +100,18 @@ def run(args: argparse.Namespace) -> int:
                         formulation=args.formulation, warm_start=not args.no_warm_start,
                         progress=progress)
     nd = front.nondominated()
+    notes = warn("pareto", None, _sanity(problem, nd))
     reference = problem.hypervolume_reference
     hv = nd.hypervolume() if reference is not None else None
     files = [nd.to_csv(out / "front.csv")]
     data = nd.as_dict()
+    for key in ("points", "failed_points"):
+        for item in data.get(key) or []:
+            if isinstance(item.get("parameters"), dict):
+                item["parameters"] = _own_sense(item["parameters"], problem)
     data["dominated_or_duplicate_points"] = len(front) - len(nd)
+    if notes:
+        data["warnings"] = notes
     data["hypervolume"] = hv
     data["hypervolume_reference"] = reference
     knee = nd.knee() if len(nd) else None
@@ -97,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
         "solved_points": len(front),
         "failed_points": len(front.failed),
         "failures": [{"label": f.label, "status": f.status, "statuses": f.statuses,
-                      "parameters": f.parameters} for f in front.failed],
+                      "parameters": _own_sense(f.parameters, problem)} for f in front.failed],
         "hypervolume": hv,
         "hypervolume_reference": reference,
         "objectives": list(problem.objective_indices),
@@ -110,6 +148,8 @@ def run(args: argparse.Namespace) -> int:
         "knee": {"design": knee.design, "objectives": knee.objectives} if knee else None,
         "files": [str(f) for f in files],
     }
+    if notes:
+        summary["warnings"] = notes
     if args.json:
         print_json(summary)
         return 0
@@ -122,8 +162,14 @@ def run(args: argparse.Namespace) -> int:
         design = ", ".join(f"{k} = {v:.4g}" for k, v in knee.design.items())
         objs = ", ".join(f"{k} = {v:.4g}" for k, v in knee.objectives.items())
         print(f"knee: {design}; {objs}")
+    levels = [_own_sense(p.parameters, problem)["epsilon_bounds"] for p in nd.points
+              if "epsilon" in p.parameters]
+    if levels:
+        print("epsilon constraints of the points: " + "; ".join(", ".join(b) for b in levels))
     for f in front.failed:
-        print(f"failed: {f.label} {f.parameters} status {f.status}")
+        params = _own_sense(f.parameters, problem)
+        shown = ", ".join(params["epsilon_bounds"]) if "epsilon_bounds" in params else params
+        print(f"failed: {f.label} {shown} status {f.status}")
     print(f"wrote {len(files)} files to {out}")
     return 0
 
