@@ -20,8 +20,8 @@ from ..indices import INDEX_UNITS, specs, unit_of
 from ..params import HalfCar
 from ..sanity import warnings_for
 from ..units import to_kmh, to_mph
-from ._common import (add_model_options, describe_suspension, print_json, resolve_model_inputs,
-                      vehicle_corners, warn)
+from ._common import (add_model_options, add_quiet_option, describe_suspension, print_json,
+                      resolve_model_inputs, vehicle_corners, warn)
 
 #: Corner index -> label, in report order (from the registry; ``regenopt resistance`` uses it).
 _LABELS: dict[str, str] = {s.name: s.label for s in specs("corner")}
@@ -38,6 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_model_options(p, per_corner=True)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    add_quiet_option(p)
     p.set_defaults(run=run)
 
 

@@ -23,7 +23,7 @@ from ..measure import (
     read_corner_logs,
     read_log,
 )
-from ._common import number, print_json, warn
+from ._common import add_quiet_option, number, print_json, warn
 
 __all__ = ["register", "run"]
 
@@ -67,6 +67,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR",
                    help="write displacement.png, velocity.png, power.png (cf. seed Figs. 15-17; "
                         "per corner front.displacement.png, ...) and measure.json into DIR")
+    add_quiet_option(p)
     p.set_defaults(run=run)
 
 

@@ -19,8 +19,8 @@ from ..profile import synthesize_profile
 from ..simulate import delay_steps, format_log, simulate_road, simulate_white, write_log
 from ..sanity import warnings_for
 from ..units import to_mph
-from ._common import (add_model_options, describe_suspension, integer, number, print_json,
-                      resolve_model_inputs, warn)
+from ._common import (Progress, add_model_options, add_quiet_option, describe_suspension,
+                      integer, number, print_json, resolve_model_inputs, warn)
 
 __all__ = ["register", "run"]
 
@@ -59,6 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "beside it; '-' writes the CSV to stdout and the table, with the "
                         "provenance as one 'provenance: {...}' line, to stderr (no sidecar)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    add_quiet_option(p)
     p.set_defaults(run=run)
 
 
@@ -106,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
                              f" m, not longer than the wheelbase {wheelbase:g} m; give a longer "
                              "--duration")
     warn("simulate", None, notes)
-    print(f"simulating {n} steps ({args.input} input) ...", file=sys.stderr)
+    Progress("simulate", quiet=args.quiet).say(f"simulating {n} steps ({args.input} input) ...")
     if args.input == "white":
         sim = simulate_white(system, duration=args.duration, fs=args.fs, seed=args.seed)
         profile_info = None

@@ -833,8 +833,14 @@ _SWEEP_FIGURES = {
 
 
 def _axis_unit(index: str) -> str:
-    """The registry's unit of ``index`` as printed on an axis (m/s^2 -> m/s²)."""
-    return unit_of(index).replace("^2", "²")
+    """The registry's unit of ``index`` as printed on an axis (m/s^2 -> m/s²; strokes in mm)."""
+    unit = unit_of(index)
+    return "mm" if unit == "m" else unit.replace("^2", "²")
+
+
+def _axis_factor(index: str) -> float:
+    """Factor from the index's SI value to :func:`_axis_unit` (1e3 for a stroke in mm)."""
+    return 1e3 if unit_of(index) == "m" else 1.0
 _CONVENTION_COLOR = {"zuo2013": "k", "iso8608": "tab:blue"}
 _CLAIM = "tab:orange"
 
@@ -859,7 +865,7 @@ def _sweep_series(sweep: SpeedSweep, index: str, factor: float, *, color: str = 
 def _speed_figure(stem: str, sweep: SpeedSweep, v: Mapping[str, Any]) -> Any:
     index, name, four, title = _SWEEP_FIGURES[stem]
     unit = _axis_unit(index)
-    factor = 4.0 if four else 1.0
+    factor = (4.0 if four else 1.0) * _axis_factor(index)
     series = _sweep_series(sweep, index, factor)
     if stem == "fig06_ride_comfort":
         series = [dataclasses.replace(s, label=s.label + ", Zuo-Nayfeh fit (Eq. 7)")
@@ -891,7 +897,7 @@ def _conventions_figure(stem: str, sweeps: Mapping[str, SpeedSweep], v: Mapping[
     else:
         index, name, four, title = _SWEEP_FIGURES[base]
         unit = _axis_unit(index)
-        factor = 4.0 if four else 1.0
+        factor = (4.0 if four else 1.0) * _axis_factor(index)
         title = title.split(":")[0] + (", Eq. 7 weighting" if index.startswith("comfort")
                                        else "") + ": seed convention (black) vs ISO 8608 (blue)"
     series: list[rp.Series] = []
