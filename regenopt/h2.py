@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import asdict, dataclass, field, make_dataclass
+from dataclasses import asdict, dataclass, make_dataclass
 from typing import Any, Literal, Mapping
 
 import numpy as np
@@ -43,9 +43,8 @@ import scipy.special
 
 from . import lyapunov
 from .errors import ModelError
-from .indices import ELECTRICAL_INDICES, INDEX_UNITS, specs
-from .model import LinearSystem, Suspension, build_model
-from .params import QuarterCar
+from .indices import ELECTRICAL_INDICES, INDEX_UNITS, specs  # noqa: F401 (re-exported)
+from .model import LinearSystem, build_model
 from .road import Road
 from .vehicles import corner_name
 

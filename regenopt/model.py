@@ -59,7 +59,7 @@ from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 
-from .elements import RELATIVE_ACCELERATION, Actuator, ElementStructure, SuspensionElement
+from .elements import RELATIVE_ACCELERATION, Actuator, SuspensionElement
 from .errors import ModelError, ParameterError
 from .forms import Form, combine, is_zero_coefficient, var
 from .params import Transducer, Vehicle, ViscousDamper

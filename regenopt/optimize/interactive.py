@@ -20,7 +20,6 @@ from typing import Any
 
 import numpy as np
 
-from ..indices import unit_of
 from ..io import write_text
 from .front import Front, FrontPoint
 from .plots import _VARIABLE_DISPLAY, ReferencePoint, _label, _short
