@@ -96,6 +96,8 @@ __all__ = [
     "spectral_derivative",
     "plot_displacement",
     "plot_velocity",
+    "plot_psd",
+    "displacement_velocity_psd",
     "plot_power",
     "DISPLACEMENT_COLUMNS",
     "DEFAULT_BAND",
@@ -806,7 +808,8 @@ def _trace_figure(m: Measurement, y: np.ndarray, name: str, unit: str, scale: fl
     total = m.displacement.size / m.fs
     shown = "" if k == m.displacement.size else f"; first {k / m.fs:g} s of {total:g} s"
     ax.set_title(title + shown, fontsize=9)
-    ax.legend(loc="upper right")
+    # the legend above the axes, beside the title line, never over the trace
+    ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.07), borderaxespad=0.0, fontsize=8)
     return fig
 
 
@@ -826,6 +829,39 @@ def plot_velocity(m: Measurement, *, window: float | None = FIGURE_WINDOW_S) -> 
     return _trace_figure(m, m.velocity, "suspension velocity", "m/s", 1.0,
                          f"RMS {m.velocity_rms_m_s:.3g} m/s (whole log)",
                          f"Suspension velocity, {m.filter.split(',')[0]}", window)
+
+
+def displacement_velocity_psd(m: Measurement) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One-sided PSDs of the processed displacement [m²/Hz] and velocity [(m/s)²/Hz].
+
+    Welch's method (Hann window, 50 % overlap, segments of about 20 s, at least 8 of them when
+    the log allows), so that ∫ PSD df is the variance of each signal (Parseval).
+
+    Returns
+    -------
+    frequency_hz, displacement_psd, velocity_psd : numpy.ndarray
+    """
+    n = m.displacement.size
+    nperseg = int(min(n, max(256, min(round(20.0 * m.fs), n // 8))))
+    f, p_d = scipy.signal.welch(m.displacement, fs=m.fs, nperseg=nperseg)
+    _, p_v = scipy.signal.welch(m.velocity, fs=m.fs, nperseg=nperseg)
+    return f, p_d, p_v
+
+
+def plot_psd(m: Measurement) -> Any:
+    """PSDs of the suspension displacement and velocity against frequency (log-log)."""
+    from .plotting import label_axis, new_figure
+
+    f, p_d, p_v = displacement_velocity_psd(m)
+    keep = f > 0
+    fig, (ax_d, ax_v) = new_figure(2, 1, width=7.0, height=2.8, sharex=True)
+    ax_d.loglog(f[keep], p_d[keep] * 1e6, lw=0.8, color="C0")
+    ax_v.loglog(f[keep], p_v[keep], lw=0.8, color="C1")
+    label_axis(ax_d, y=("displacement PSD", "mm²/Hz"))
+    label_axis(ax_v, x=("frequency", "Hz"), y=("velocity PSD", "(m/s)²/Hz"))
+    ax_d.set_title(f"Suspension displacement and velocity, one-sided PSDs (Welch); fs = "
+                   f"{m.fs:g} Hz", fontsize=9)
+    return fig
 
 
 def plot_power(m: Measurement, *, window: float | None = FIGURE_WINDOW_S) -> Any:

@@ -296,3 +296,31 @@ def test_combined_power_of_corners():
     short = process(d[:60_000], FS, damping=1000.0)
     with pytest.raises(ParameterError, match="same fs and length"):
         combined_power([m, short])
+
+
+def test_psd_integrates_to_the_variance_and_peaks_at_the_tones(tmp_path):
+    """Parseval: ∫ PSD df = variance of each processed signal; a two-tone log peaks at its
+    tones; the figure has the two panels and the trace legends sit above the axes."""
+    from regenopt.io import save_figure
+    from regenopt.measure import displacement_velocity_psd, plot_displacement, plot_psd
+
+    fs, T = 200.0, 300.0
+    t = np.arange(int(T * fs)) / fs
+    z = 0.002 * np.sin(2 * np.pi * 11 * t) + 0.01 * np.sin(2 * np.pi * 1.2 * t)
+    m = process(z, fs, damping=1388.0)
+    f, p_d, p_v = displacement_velocity_psd(m)
+    df = f[1] - f[0]
+    assert np.sum(p_d) * df == pytest.approx(np.var(m.displacement), rel=2e-2)
+    assert np.sum(p_v) * df == pytest.approx(np.var(m.velocity), rel=2e-2)
+    # the displacement PSD peaks at 1.2 Hz (larger amplitude), the velocity PSD at 11 Hz
+    # (velocity amplitudes 0.0754 vs 0.138 m/s)
+    assert f[np.argmax(p_d)] == pytest.approx(1.2, abs=2 * df)
+    assert f[np.argmax(p_v)] == pytest.approx(11.0, abs=2 * df)
+    fig = plot_psd(m)
+    assert len(fig.axes) == 2 and fig.axes[1].get_xscale() == "log"
+    assert save_figure(fig, tmp_path / "psd.png").stat().st_size > 0
+    trace = plot_displacement(m)
+    ax = trace.axes[0]
+    trace.canvas.draw()
+    legend_box = ax.get_legend().get_window_extent()
+    assert legend_box.y0 >= ax.get_window_extent().y1 - 1   # above the data area

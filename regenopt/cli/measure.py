@@ -18,6 +18,7 @@ from ..measure import (
     parse_log,
     plot_displacement,
     plot_power,
+    plot_psd,
     plot_velocity,
     process,
     read_corner_logs,
@@ -150,6 +151,7 @@ def run(args: argparse.Namespace) -> int:
         save_figure(plot_displacement(m), out / "displacement.png")
         save_figure(plot_velocity(m), out / "velocity.png")
         save_figure(plot_power(m), out / "power.png")
+        save_figure(plot_psd(m), out / "psd.png")
         write_json(out / "measure.json", result)
     if args.json:
         print_json(result)
@@ -205,6 +207,7 @@ def _run_corners(args: argparse.Namespace, logs: dict[str, Any]) -> int:
             save_figure(plot_displacement(m), out / f"{c}.displacement.png")
             save_figure(plot_velocity(m), out / f"{c}.velocity.png")
             save_figure(plot_power(m), out / f"{c}.power.png")
+            save_figure(plot_psd(m), out / f"{c}.psd.png")
         write_json(out / "measure.json", result)
     if args.json:
         print_json(result)
