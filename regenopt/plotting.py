@@ -194,7 +194,10 @@ def _plot_all(ax: Any, x: Any, series: Sequence[Series], *, magnitude: bool = Fa
 def _finish(fig: Any, ax: Any, title: str | None, note: str | None, legend_loc: str) -> None:
     if title:
         ax.set_title(title, fontsize=10)
-    if ax.get_legend_handles_labels()[0]:
+    handles, labels = ax.get_legend_handles_labels()
+    if handles and legend_loc == "outside":  # below the axes: never over a curve
+        fig.legend(handles, labels, loc="outside lower center", ncol=1, fontsize=8)
+    elif handles:
         ax.legend(loc=legend_loc, fontsize=8.5)
     if note:  # below the x label, so it never hides a curve
         ax.annotate(note, xy=(1.0, 0.0), xycoords="axes fraction", xytext=(0, -34),

@@ -150,9 +150,11 @@ def plot_schedule(schedule: ResistanceSchedule, *, title: str | None = None) -> 
                  label=f"unconstrained optimum {schedule.fixed.unconstrained_ohm:.3g} Ω")
     label_axis(ax_r, x=("speed", "mph"), y=("scheduled load resistance R_e", "Ω"))
     label_axis(ax_p, x=("speed", "mph"), y=("power gained over the fixed R_e", "%"))
-    ax_r.legend(fontsize=8)
+    # legends below the panels, never over the points
+    ax_r.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=1)
     if fixed_perf:
-        ax_p.legend(fontsize=8, title="road", title_fontsize=8)
+        ax_p.legend(fontsize=8, title="road", title_fontsize=8, loc="upper center",
+                    bbox_to_anchor=(0.5, -0.2), ncol=2)
     else:
         ax_p.text(0.5, 0.5, "no feasible fixed R_e", transform=ax_p.transAxes, ha="center")
     if schedule.gain_W is not None:

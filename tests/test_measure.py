@@ -321,6 +321,6 @@ def test_psd_integrates_to_the_variance_and_peaks_at_the_tones(tmp_path):
     assert save_figure(fig, tmp_path / "psd.png").stat().st_size > 0
     trace = plot_displacement(m)
     ax = trace.axes[0]
-    trace.canvas.draw()
+    trace.draw_without_rendering()   # runs the constrained layout
     legend_box = ax.get_legend().get_window_extent()
     assert legend_box.y0 >= ax.get_window_extent().y1 - 1   # above the data area

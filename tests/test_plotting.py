@@ -107,3 +107,34 @@ def test_figures_are_not_pyplot_figures_and_write_png(tmp_path) -> None:
     ax[0].plot([0.0, 1.0], [0.0, 1.0])
     path = save_figure(fig, tmp_path / "two.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _below_axes(fig, legend, ax):
+    fig.draw_without_rendering()   # runs the constrained layout
+    return legend.get_window_extent().y1 <= ax.get_window_extent().y0 + 1
+
+
+def test_outside_legends_sit_below_the_axes():
+    """Issue 14 item 9: legends of the conventions figures and of the R_e schedule are off the
+    data (below the axes), not drawn over the curves."""
+    import numpy as np
+
+    import regenopt as ro
+    from regenopt import plotting as rp
+    from regenopt.resistance import OperatingMix, schedule_resistance
+    from regenopt.resistance_plots import plot_schedule
+
+    v = np.linspace(1.0, 40.0, 10)
+    series = [rp.Series(v * k, f"curve {k}", linestyle="good" if k % 2 else "average")
+              for k in (1, 2, 3, 4)]
+    fig, ax = rp.speed_sweep_figure(v, series, quantity=("power", "W"), legend_loc="outside")
+    assert ax.get_legend() is None and len(fig.legends) == 1
+    assert _below_axes(fig, fig.legends[0], ax)
+
+    mix = OperatingMix.speed_histogram("C", [10.0, 20.0, 30.0], [1, 1, 1], share="time")
+    sched = schedule_resistance(ro.get_vehicle("zuo2013-midsize"),
+                                ro.get_transducer("ref-ballscrew"), mix, n_grid=15)
+    fig = plot_schedule(sched)
+    for ax in fig.axes:
+        if ax.get_legend() is not None:
+            assert _below_axes(fig, ax.get_legend(), ax)

@@ -910,7 +910,8 @@ def _conventions_figure(stem: str, sweeps: Mapping[str, SpeedSweep], v: Mapping[
     title += (f"\nsame class: q_iso / q_zuo = {ratio_q:.4f} (B and C); "
               f"this index ×{ratio_y:.4f}")
     fig, ax = rp.speed_sweep_figure(zuo.speed_m_s, series, quantity=(name, unit), title=title,
-                                    xlim=(0.0, to_mph(float(zuo.speed_m_s[-1]))))
+                                    xlim=(0.0, to_mph(float(zuo.speed_m_s[-1]))),
+                                    legend_loc="outside")
     return fig
 
 
