@@ -1319,17 +1319,23 @@ def _schedule(evaluator: _Evaluator, mix: OperatingMix, limits: Limits | None,
             progress(k + 1, n, c.label)
         per.append(_select(evaluator, OperatingMix(conditions=(c,)), limits, "every",
                            fixed.bounds, n_grid))
+    return _schedule_of(ResistanceSchedule, per, fixed, mix)
+
+
+def _schedule_of(cls: type, per: list[Any], fixed: Any, mix: OperatingMix) -> Any:
+    """A schedule (``ResistanceSchedule`` or ``AxleResistanceSchedule``) from the per-condition
+    choices and the fixed one: time-weighted powers, the gain and the energy per km."""
     t = mix.time_shares()
     ok = all(ch.feasible for ch in per)
     sched = float(t @ [ch.power_electrical_W for ch in per]) if ok else None
-    mean_v = mix.mean_speed()
     fixed_p = fixed.power_electrical_W
     gain = sched - fixed_p if (sched is not None and fixed_p is not None) else None
-    return ResistanceSchedule(
+    return cls(
         per_condition=tuple(per), fixed=fixed, time_shares=_readonly(t), feasible=ok,
         scheduled_power_W=sched, fixed_power_W=fixed_p, gain_W=gain,
         gain_fraction=gain / fixed_p if gain is not None and fixed_p > 0 else None,
-        scheduled_energy_per_km_Wh=sched / mean_v / 3.6 if sched is not None else None,
+        scheduled_energy_per_km_Wh=(sched / mix.mean_speed() / 3.6 if sched is not None
+                                    else None),
         fixed_energy_per_km_Wh=fixed.energy_per_km_Wh)
 
 
@@ -2190,15 +2196,4 @@ def schedule_axle_resistances(
             progress(k + 1, n, c.label)
         per.append(_select_axles(evaluator, OperatingMix(conditions=(c,)), limits, "every",
                                  comfort_at, bounds, n_grid))
-    t = mix.time_shares()
-    ok = all(ch.feasible for ch in per)
-    sched = float(t @ [ch.power_electrical_W for ch in per]) if ok else None
-    fixed_p = fixed.power_electrical_W
-    gain = sched - fixed_p if (sched is not None and fixed_p is not None) else None
-    return AxleResistanceSchedule(
-        per_condition=tuple(per), fixed=fixed, time_shares=_readonly(t), feasible=ok,
-        scheduled_power_W=sched, fixed_power_W=fixed_p, gain_W=gain,
-        gain_fraction=gain / fixed_p if gain is not None and fixed_p > 0 else None,
-        scheduled_energy_per_km_Wh=(sched / mix.mean_speed() / 3.6 if sched is not None
-                                    else None),
-        fixed_energy_per_km_Wh=fixed.energy_per_km_Wh)
+    return _schedule_of(AxleResistanceSchedule, per, fixed, mix)
