@@ -236,6 +236,24 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _markowitz_pivot(nonzero: np.ndarray, L0: np.ndarray, rows: list[int], cols: list[int],
+                     threshold: float) -> tuple[int, int]:
+    """The next pivot (row, column) of the sparse elimination among the remaining ``rows`` and
+    ``cols``: threshold Markowitz on the representative values ``L0`` (least fill first, then
+    the largest pivot relative to its column)."""
+    sub = nonzero[np.ix_(rows, cols)]
+    mag = np.abs(L0[np.ix_(rows, cols)])
+    colmax = mag.max(axis=0)
+    fill = np.outer(sub.sum(axis=1) - 1, sub.sum(axis=0) - 1)
+    allowed = sub & (mag >= threshold * colmax)
+    if not allowed.any():
+        raise ModelError("batch evaluation: structurally singular linear system")
+    rel = np.where(colmax > 0, mag / np.where(colmax > 0, colmax, 1.0), 0.0)
+    key = np.where(allowed, fill - rel / 2.0, np.inf)
+    r_best, c_best = np.unravel_index(int(np.argmin(key)), key.shape)
+    return rows[r_best], cols[c_best]
+
+
 def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]],
                   threshold: float = 0.1) -> list[list[Any]]:
     """Solve L x = rhs symbolically (CasADi SX scalars) by sparse Gaussian elimination.
@@ -268,18 +286,7 @@ def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]],
     nonzero = np.array([[not L[i][j].is_zero() for j in range(m)] for i in range(m)])
     order = []
     for _ in range(m):
-        sub = nonzero[np.ix_(rows, cols)]
-        mag = np.abs(L0[np.ix_(rows, cols)])
-        colmax = mag.max(axis=0)
-        fill = np.outer(sub.sum(axis=1) - 1, sub.sum(axis=0) - 1)
-        allowed = sub & (mag >= threshold * colmax)
-        if not allowed.any():
-            raise ModelError("batch evaluation: structurally singular linear system")
-        rel = np.where(colmax > 0, mag / np.where(colmax > 0, colmax, 1.0), 0.0)
-        # least fill first, then the largest pivot relative to its column
-        key = np.where(allowed, fill - rel / 2.0, np.inf)
-        r_best, c_best = np.unravel_index(int(np.argmin(key)), key.shape)
-        pi, pj = rows[r_best], cols[c_best]
+        pi, pj = _markowitz_pivot(nonzero, L0, rows, cols, threshold)
         rows.remove(pi)
         cols.remove(pj)
         order.append((pi, pj))
@@ -340,17 +347,7 @@ def _sparse_solve_complex(L: list[list[tuple[Any, Any]]], L0: np.ndarray,
     order = []
     inv_piv: dict[int, tuple[Any, Any]] = {}
     for _ in range(m):
-        sub_nz = nonzero[np.ix_(rows, cols)]
-        mag = np.abs(L0[np.ix_(rows, cols)])
-        colmax = mag.max(axis=0)
-        fill = np.outer(sub_nz.sum(axis=1) - 1, sub_nz.sum(axis=0) - 1)
-        allowed = sub_nz & (mag >= threshold * colmax)
-        if not allowed.any():
-            raise ModelError("batch evaluation: structurally singular linear system")
-        rel = np.where(colmax > 0, mag / np.where(colmax > 0, colmax, 1.0), 0.0)
-        key = np.where(allowed, fill - rel / 2.0, np.inf)
-        r_best, c_best = np.unravel_index(int(np.argmin(key)), key.shape)
-        pi, pj = rows[r_best], cols[c_best]
+        pi, pj = _markowitz_pivot(nonzero, L0, rows, cols, threshold)
         rows.remove(pi)
         cols.remove(pj)
         order.append((pi, pj))
