@@ -254,3 +254,14 @@ def test_entry_point_bad_option_is_one_line(capsys: pytest.CaptureFixture) -> No
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["python -m studies.zuo2013: error: argument --points: must be an integer "
                    ">= 2; got '1'"]
+
+
+def test_fig3_shows_the_stroke_in_mm() -> None:
+    """Issue 14 item 9: the suspension stroke axis is in mm (the data are the SI values x 1e3)."""
+    sweep = z.speed_sweep("zuo2013", [10.0, 26.8224])
+    fig = z._speed_figure("fig03_suspension_displacement", sweep, {})
+    ax = fig.axes[0]
+    assert ax.get_ylabel().endswith("[mm]")
+    y = ax.get_lines()[1].get_ydata()   # the average road: 12.51 mm at 60 mph (README table)
+    assert y[-1] == pytest.approx(1e3 * sweep.values["average"]["stroke_rms_m"][-1], rel=1e-12)
+    assert 12.0 < y[-1] < 13.0
