@@ -1,6 +1,8 @@
-"""Shared fixtures: the seed's nominal car and a few random valid designs."""
+"""Shared fixtures: the seed's nominal car, a few random valid designs, the notebook runner."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import matplotlib
 import numpy as np
@@ -29,3 +31,20 @@ def random_vehicles(n: int, seed: int) -> list[QuarterCar]:
         out.append(QuarterCar(m1=SEED_CAR["m1"] * f[0], m2=SEED_CAR["m2"] * f[1],
                               k1=SEED_CAR["k1"] * f[2], k2=SEED_CAR["k2"] * f[3]))
     return out
+
+
+def execute_notebook(name: str) -> tuple[str, list[str]]:
+    """Run ``docs/notebooks/NAME.py`` top to bottom (jupytext + nbclient, from the repository
+    root) and return its printed text and the first source line of each cell output that is a
+    PNG image (skips when jupytext or nbclient is missing)."""
+    jupytext = pytest.importorskip("jupytext")
+    nbclient = pytest.importorskip("nbclient")
+    root = Path(__file__).resolve().parents[1]
+    nb = jupytext.read(root / "docs" / "notebooks" / f"{name}.py")
+    nbclient.NotebookClient(nb, timeout=120, kernel_name="python3",
+                            resources={"metadata": {"path": str(root)}}).execute()
+    cells = [c for c in nb.cells if c.cell_type == "code"]
+    text = "".join(o.get("text", "") for c in cells for o in c.get("outputs", []))
+    images = [c.source.splitlines()[0] for c in cells for o in c.get("outputs", [])
+              if "image/png" in o.get("data", {})]
+    return text, images

@@ -4,28 +4,18 @@ and what it prints agrees with the docs: Karnopp holds without the delay (docs/t
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import execute_notebook
 
 
 @pytest.mark.slow
 def test_half_car_notebook_executes():
-    jupytext = pytest.importorskip("jupytext")
-    nbclient = pytest.importorskip("nbclient")
-    nb = jupytext.read(ROOT / "docs" / "notebooks" / "half_car.py")
-    client = nbclient.NotebookClient(nb, timeout=120, kernel_name="python3",
-                                     resources={"metadata": {"path": str(ROOT)}})
-    client.execute()
-    outputs = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                      for o in c.get("outputs", []))
+    outputs, images = execute_notebook("half_car")
     assert "dynamic index 0.919" in outputs and "most electrical power" in outputs
     # figures are shown inline (four pyplot figures of user code): importing regenopt
     # must not switch the kernel's inline backend to Agg (issue 14 item 5), one PNG each
-    images = [c.source.splitlines()[0] for c in nb.cells if c.cell_type == "code"
-              for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
     assert len(images) == 4, images
     no_delay = float(re.search(r"without the delay, max \|P/Karnopp - 1\| = ([0-9.e+-]+)",
                                outputs).group(1))

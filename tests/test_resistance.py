@@ -40,6 +40,8 @@ from regenopt.resistance import (
     select_load_resistance,
 )
 
+from .conftest import execute_notebook
+
 CAR = ro.get_vehicle("zuo2013-midsize")
 REF = ro.TRANSDUCER_PRESETS["ref-ballscrew"]
 ROAD_C, ROAD_D = ro.Road.iso8608_class("C"), ro.Road.iso8608_class("D")
@@ -504,16 +506,9 @@ def test_study_quick(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_notebook_executes():
-    jupytext = pytest.importorskip("jupytext")
-    nbclient = pytest.importorskip("nbclient")
-    nb = jupytext.read(ROOT / "docs" / "notebooks" / "load_resistance.py")
-    nbclient.NotebookClient(nb, timeout=120, kernel_name="python3",
-                            resources={"metadata": {"path": str(ROOT)}}).execute()
-    text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                   for o in c.get("outputs", []))
+    text, image_cells = execute_notebook("load_resistance")
     assert "binding constraint: stroke_3sigma" in text
-    images = sum("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code"
-                 for o in c.get("outputs", []))
+    images = len(image_cells)
     assert images == 3
 
 
