@@ -165,7 +165,27 @@ class _Reader:
 
     def ms(self, output: str) -> Any:
         c = self._row(output)
-        return math.inf if c is None else self._quad(c, c)
+        if c is None:
+            return math.inf
+        value = self._quad(c, c)
+        if self.backend == "numpy" and value < 0.0:
+            # an output the road does not excite (roll of a symmetric car on correlated
+            # tracks) is 0 up to round-off: |c X c'| <= |c|^2 max|X|
+            c = np.asarray(c, dtype=float)
+            if value >= -1e-12 * float(c @ c) * float(np.max(np.abs(self.X))):
+                return 0.0
+        return value
+
+    def has_vehicle(self, output: str) -> bool:
+        return output in self.system.outputs
+
+    def ms_vehicle(self, output: str) -> Any:
+        """Mean square of an unprefixed (vehicle) output, whatever the reader's prefix."""
+        prefix, self.prefix = self.prefix, ""
+        try:
+            return self.ms(output)
+        finally:
+            self.prefix = prefix
 
     def mp(self, a: str, b: str) -> Any:
         ca_, cb_ = self._row(a), self._row(b)

@@ -39,7 +39,7 @@ from typing import Any, Callable, Literal
 from .errors import ParameterError
 
 __all__ = ["IndexSpec", "REGISTRY", "register", "index_spec", "specs", "unit_of",
-           "label_of", "INDEX_UNITS", "ELECTRICAL_INDICES"]
+           "label_of", "INDEX_UNITS", "ELECTRICAL_INDICES", "SEAT_FACTORS"]
 
 Scope = Literal["corner", "vehicle", "point"]
 
@@ -64,7 +64,9 @@ class IndexSpec:
         ``compute(reader)`` -> value (float or CasADi expression), or None where the index
         does not apply (e.g. electrical indices of a passive damper). The reader gives
         ``ms(output)``, ``mp(a, b)``, ``p(name)``, ``has(output)``, ``has_param(name)``,
-        ``index(name)`` (another index of the same scope), ``sqrt``, ``erfc``, ``maximum``.
+        ``index(name)`` (another index of the same scope), ``has_vehicle(output)`` and
+        ``ms_vehicle(output)`` (an unprefixed output of the vehicle, e.g. from a point's
+        index), ``sqrt``, ``erfc``, ``maximum``.
     q_exponent : float or None
         The index is proportional to q**q_exponent at fixed design (0.5 for RMS values, 1 for
         powers, 0 for ratios); None where it is no power law (lift-off probability).
@@ -268,6 +270,16 @@ for _spec in (
               "RMS of the body's vertical acceleration at the CG", _rms("body_acceleration")),
     IndexSpec("pitch_accel_rms_rad_s2", "rad/s^2", "RMS pitch acceleration", _V,
               "RMS of the body's pitch acceleration", _rms("pitch_acceleration")),
+    IndexSpec("roll_accel_rms_rad_s2", "rad/s^2", "RMS roll acceleration", _V,
+              "RMS of the body's roll acceleration (full car)", _rms("roll_acceleration")),
+    IndexSpec("pitch_weighted_rms_rad_s2", "rad/s^2",
+              "ride comfort: We-weighted RMS pitch acceleration", _V,
+              "RMS of the pitch acceleration through ISO 2631-1 We (full car)",
+              _rms("pitch_weighted")),
+    IndexSpec("roll_weighted_rms_rad_s2", "rad/s^2",
+              "ride comfort: We-weighted RMS roll acceleration", _V,
+              "RMS of the roll acceleration through ISO 2631-1 We (full car)",
+              _rms("roll_weighted")),
     IndexSpec("handling_rms_worst", "-", "road handling: worst corner's RMS tyre load", _V,
               "max over the corners of handling_rms", _corner_max("handling_rms"),
               aggregate=("max", "handling_rms")),
@@ -284,6 +296,20 @@ for _spec in (
 ):
     register(_spec)
 
+#: ISO 2631-1:1997 clause 8.2.3 (comfort), multiplying factors at the seat surface of a seated
+#: person: 1 for the z axis, 0.63 m/rad for roll (r_x) and 0.4 m/rad for pitch (r_y).
+SEAT_FACTORS = {"z": 1.0, "roll": 0.63, "pitch": 0.4}
+
+
+def _vibration_total_value(r: Any) -> Any:
+    if not (r.has("comfort_weighted") and r.has_vehicle("pitch_weighted")
+            and r.has_vehicle("roll_weighted")):
+        return None
+    return r.sqrt(SEAT_FACTORS["z"] ** 2 * r.ms("comfort_weighted")
+                  + SEAT_FACTORS["pitch"] ** 2 * r.ms_vehicle("pitch_weighted")
+                  + SEAT_FACTORS["roll"] ** 2 * r.ms_vehicle("roll_weighted"))
+
+
 _P = "point"
 for _spec in (
     IndexSpec("comfort_weighted_rms_m_s2", "m/s^2",
@@ -292,6 +318,11 @@ for _spec in (
               _rms("comfort_weighted")),
     IndexSpec("body_accel_rms_m_s2", "m/s^2", "RMS vertical acceleration", _P,
               "RMS of the point's vertical acceleration", _rms("body_acceleration")),
+    IndexSpec("vibration_total_value_m_s2", "m/s^2",
+              "ride comfort: point vibration total value (z, pitch, roll)", _P,
+              "sqrt(a_wz^2 + (0.4 a_w,pitch)^2 + (0.63 a_w,roll)^2): ISO 2631-1 8.2.3 seat "
+              "surface factors, Wk on z, We on the rotations (full car)",
+              _vibration_total_value),
 ):
     register(_spec)
 

@@ -65,8 +65,9 @@ from .forms import Form, combine, is_zero_coefficient, var
 from .params import Transducer, Vehicle, ViscousDamper
 from .road import Road
 from .units import STANDARD_GRAVITY
+from .tracks import needs_cutoff_message, track_inputs
 from .vehicles import QuarterCarTopology, corner_name
-from .weighting import comfort_filter
+from .weighting import ROTATIONAL_WEIGHTING, comfort_filter
 
 __all__ = [
     "ModelStructure",
@@ -100,6 +101,9 @@ OUTPUT_UNITS: dict[str, str] = {
     "load_voltage": "V",
     "dissipative_force": "N",
     "pitch_acceleration": "rad/s^2",
+    "roll_acceleration": "rad/s^2",
+    "pitch_weighted": "rad/s^2",
+    "roll_weighted": "rad/s^2",
 }
 
 
@@ -568,6 +572,42 @@ def _solve_mass(M: list[list[Any]], rhs: list[Form]) -> list[Form]:
     return out
 
 
+def _append_filter(flt: Any, drive: Form, state_stem: str, output: str, states: list[str],
+                   derivatives: dict[str, Form], out: dict[str, Form]) -> None:
+    """Append the constant-coefficient filter ``flt`` driven by the form ``drive``: its
+    states ``<state_stem>_k`` and the output ``output``."""
+    names = [f"{state_stem}_{k}" for k in range(flt.order)]
+    states += names
+    for r, fname in enumerate(names):
+        form = combine(*[(float(flt.A[r, cc]), var(names[cc])) for cc in range(flt.order)
+                         if flt.A[r, cc] != 0.0])
+        derivatives[fname] = combine((1.0, form), (float(flt.B[r, 0]), drive))
+    out[output] = combine(
+        *[(float(flt.C[0, cc]), var(names[cc])) for cc in range(flt.order)
+          if flt.C[0, cc] != 0.0],
+        (float(flt.D[0, 0]), drive),
+    )
+
+
+def _dependent_stroke(top: Any, p: Mapping[str, Any], cross_level: Mapping[str, Any]) -> Form:
+    """The stroke of ``top.dependent_stroke`` from the rigid-body relation of the four body
+    points (:class:`regenopt.vehicles.FullCarTopology`): z2_rr = (z1 + z2)_rl - z1_rr + Δ_r
+    - (t_r/t_f)((z1 + z2)_fl - (z1 + z2)_fr + Δ_f)."""
+    if any(v is None for v in cross_level.values()):
+        raise ModelError(needs_cutoff_message(top.road_tracks))
+    ratio = p["track_rear"] / p["track_front"]
+
+    def level(corner: str) -> Form:  # z1 + z2 of a corner with a stroke state
+        return combine((1.0, var(corner_name(corner, "tyre_deflection"))),
+                       (1.0, var(corner_name(corner, "stroke"))))
+
+    return combine((1.0, level("rear_left")),
+                   (-1.0, var(corner_name("rear_right", "tyre_deflection"))),
+                   (1.0, cross_level["rear"]),
+                   (-ratio, level("front_left")), (ratio, level("front_right")),
+                   (-ratio, cross_level["front"]))
+
+
 def assemble(
     structure: ModelStructure,
     values: Mapping[str, Any],
@@ -605,24 +645,42 @@ def assemble(
     corners = structure.corners
     n_body = len(top.body_states)
 
-    states: list[str] = []
-    noise_inputs: list[str] = [corner_name(c.name, "w") for c in corners]
+    tracks = track_inputs(top, p)
+    states: list[str] = list(tracks.states)
+    noise_inputs: list[str] = list(tracks.channels)
     road_velocity: dict[str, Form] = {}
-    derivatives: dict[str, Form] = {}
+    derivatives: dict[str, Form] = dict(tracks.derivatives)
+    cross_level: dict[str, Form | None] = dict(tracks.cross_level)
     if structure.road_cutoff:
         for c in corners:
             x0 = corner_name(c.name, "road_displacement")
             states.append(x0)
             road_velocity[c.name] = combine((-p["omega0"], var(x0)),
-                                            (1.0, var(corner_name(c.name, "w"))))
+                                            (1.0, tracks.velocity[c.name]))
             derivatives[x0] = road_velocity[c.name]
+        for axle in cross_level:
+            left, right = (corner_name(c.name, "road_displacement") for c in corners
+                           if top.axle(c.name) == axle)
+            cross_level[axle] = combine((1.0, var(left)), (-1.0, var(right)))
     else:
-        road_velocity = {c.name: var(corner_name(c.name, "w")) for c in corners}
+        road_velocity = dict(tracks.velocity)
+    dependent = top.dependent_stroke
     for c in corners:
         states += [corner_name(c.name, s) for s in ("tyre_deflection", "stroke",
-                                                     "wheel_velocity")]
+                                                     "wheel_velocity")
+                   if not (s == "stroke" and c.name == dependent)]
     states += list(top.body_states)
     body_vel = [var(s) for s in top.body_states]
+    stroke_of = {c.name: var(corner_name(c.name, "stroke")) for c in corners}
+    if dependent is not None:
+        stroke_of[dependent] = _dependent_stroke(top, p, cross_level)
+    coupling_force: dict[str, Form] = {c.name: {} for c in corners}
+    for left, right, k in top.couplings(p):
+        if is_zero_coefficient(k):
+            continue
+        difference = combine((1.0, stroke_of[left]), (-1.0, stroke_of[right]))
+        coupling_force[left] = combine((1.0, coupling_force[left]), (-k, difference))
+        coupling_force[right] = combine((1.0, coupling_force[right]), (k, difference))
 
     # generalised velocities u = (body..., wheels...) and their inertia matrix
     n_u = n_body + len(corners)
@@ -639,7 +697,8 @@ def assemble(
     for w, c in enumerate(corners):
         cp = _Prefixed(p, c.name)
         name = lambda local, _c=c.name: corner_name(_c, local)  # noqa: E731
-        z1, z2, v1 = (var(name(s)) for s in ("tyre_deflection", "stroke", "wheel_velocity"))
+        z1, v1 = (var(name(s)) for s in ("tyre_deflection", "wheel_velocity"))
+        z2 = stroke_of[c.name]
         lever = top.lever(p, c.name)
         lever_of[c.name] = lever
         body_point_vel = combine(*[(lever[k], body_vel[k]) for k in range(n_body)
@@ -649,7 +708,7 @@ def assemble(
         if c.tyre_damping:
             tyre_force = combine((1.0, tyre_force), (-cp["c1"], v1),
                                  (cp["c1"], road_velocity[c.name]))
-        susp_force = combine((-cp["k2"], z2))
+        susp_force = combine((-cp["k2"], z2), (1.0, coupling_force[c.name]))
         dissipative: Form = {}
         outputs: dict[str, Form] = {}
         inertance: Any = 0.0
@@ -692,7 +751,8 @@ def assemble(
                 forces[k] = combine((1.0, forces[k]), (lever[k], susp_force))
         forces[iw] = combine((1.0, tyre_force), (-1.0, susp_force))
         derivatives[name("tyre_deflection")] = combine((1.0, v1), (-1.0, road_velocity[c.name]))
-        derivatives[name("stroke")] = rel_velocity
+        if c.name != dependent:
+            derivatives[name("stroke")] = rel_velocity
         static_load = (cp["m1"] + top.body_share(p, c.name)) * g
         corner_outputs[c.name] = {
             "tyre_deflection": z1,
@@ -744,18 +804,14 @@ def assemble(
         flt = comfort_filter(structure.weighting)
         for prefix, source in [("", "body_acceleration")] + [
                 (f"{pt}.", f"{pt}.body_acceleration") for pt in top.points]:
-            drive = out[source]
-            names = [f"{prefix}comfort_filter_{k}" for k in range(flt.order)]
-            states += names
-            for r, fname in enumerate(names):
-                form = combine(*[(float(flt.A[r, cc]), var(names[cc])) for cc in range(flt.order)
-                                 if flt.A[r, cc] != 0.0])
-                derivatives[fname] = combine((1.0, form), (float(flt.B[r, 0]), drive))
-            out[f"{prefix}comfort_weighted"] = combine(
-                *[(float(flt.C[0, cc]), var(names[cc])) for cc in range(flt.order)
-                  if flt.C[0, cc] != 0.0],
-                (float(flt.D[0, 0]), drive),
-            )
+            _append_filter(flt, out[source], f"{prefix}comfort_filter",
+                           f"{prefix}comfort_weighted", states, derivatives, out)
+
+        rotational = comfort_filter(ROTATIONAL_WEIGHTING)
+        for source in top.rotational_outputs():
+            stem = source.rsplit("_", 1)[0]  # pitch_acceleration -> pitch
+            _append_filter(rotational, out[source], f"{stem}_filter", f"{stem}_weighted",
+                           states, derivatives, out)
 
     inputs = noise_inputs + det_inputs
     A_rows = [[derivatives[s].get(c, 0.0) for c in states] for s in states]
@@ -773,9 +829,10 @@ def assemble(
 
     noise = NoiseInputs(
         channels=tuple(noise_inputs),
-        sources=tuple(0 for _ in corners),
-        delays=tuple(top.delay(p, c.name) for c in corners),
-        intensity=((1.0,),),
+        sources=tracks.sources,
+        delays=tracks.delays,
+        intensity=tuple(tuple(1.0 if i == j else 0.0 for j in range(tracks.n_sources))
+                        for i in range(tracks.n_sources)),
     )
     return LinearSystem(
         A=to_matrix(A_rows),

@@ -46,6 +46,7 @@ __all__ = [
     "QuarterCar",
     "Corner",
     "HalfCar",
+    "FullCar",
     "Vehicle",
     "ViscousDamper",
     "Transducer",
@@ -362,7 +363,174 @@ class HalfCar:
                 for n in self.corner_names}
 
 
-Vehicle = QuarterCar | HalfCar
+_FULL_CAR_RULES = {
+    "m_body": ("kg", "sprung mass of the vehicle", "positive"),
+    "I_pitch": ("kg m^2", "pitch inertia of the sprung mass about its CG", "positive"),
+    "I_roll": ("kg m^2", "roll inertia of the sprung mass about its CG", "positive"),
+    "a": ("m", "CG to front axle", "positive"),
+    "b": ("m", "CG to rear axle", "positive"),
+    "track_front": ("m", "front track width", "positive"),
+    "track_rear": ("m", "rear track width", "positive"),
+    "k_arb_front": ("N/m", "front anti-roll bar wheel rate", "nonnegative"),
+    "k_arb_rear": ("N/m", "rear anti-roll bar wheel rate", "nonnegative"),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class FullCar:
+    """A vehicle body in heave, pitch and roll on four corners.
+
+    Parameters
+    ----------
+    m_body : float
+        Sprung mass [kg].
+    I_pitch, I_roll : float
+        Pitch and roll inertia of the sprung mass about its centre of gravity [kg m^2].
+    a, b : float
+        Distances from the centre of gravity to the front and to the rear axle [m].
+    track_front, track_rear : float
+        Track widths [m]; the CG is on the centre line.
+    front_left, front_right, rear_left, rear_right : Corner
+        The four corners.
+    k_arb_front, k_arb_rear : float, optional
+        Anti-roll bar wheel rates [N/m], default 0: an axle's bar adds -k_arb (z2_left -
+        z2_right) to the left suspension force and the opposite to the right one.
+    points : mapping of str to (float, float), optional
+        Named body points (seats): x ahead of the CG and y left of the centre line [m].
+        Default driver (-0.2, 0.37) and rear passenger (-1.0, -0.37).
+    road_tracks : {"isotropic", "correlated", "independent"}, optional
+        The left/right road model the car is analysed on (:mod:`regenopt.tracks`), default
+        ``"isotropic"``; recorded with every result.
+    name : str, optional
+        Label used in reports.
+
+    Notes
+    -----
+    The point at (x, y) moves z - x·θ + y·φ (θ nose down, φ left side up). The static tyre
+    load of a front corner is (m1 + m_body·b/(2(a + b)))·g, of a rear corner
+    (m1 + m_body·a/(2(a + b)))·g. With fully correlated tracks, no anti-roll bars and equal
+    left and right corners the roll is not excited and each side is the half car of half the
+    mass and pitch inertia (:meth:`half_car`).
+
+    Examples
+    --------
+    >>> from regenopt.params import VEHICLE_PRESETS
+    >>> car = VEHICLE_PRESETS["zuo2013-full-car"]
+    >>> round(car.body_share("front_left"), 1), car.road_tracks
+    (403.0, 'isotropic')
+    """
+
+    m_body: float
+    I_pitch: float
+    I_roll: float
+    a: float
+    b: float
+    track_front: float
+    track_rear: float
+    front_left: Corner
+    front_right: Corner
+    rear_left: Corner
+    rear_right: Corner
+    k_arb_front: float = 0.0
+    k_arb_rear: float = 0.0
+    points: Any = (("driver", (-0.2, 0.37)), ("rear_passenger", (-1.0, -0.37)))
+    road_tracks: str = "isotropic"
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        from .tracks import check_track_model
+        from .vehicles import FULL_CAR_CORNERS
+
+        _validate(self, _FULL_CAR_RULES)
+        for label in FULL_CAR_CORNERS:
+            if not isinstance(getattr(self, label), Corner):
+                raise ParameterError(f"{label} must be a Corner (m1, k1, k2, c1); got "
+                                     f"{type(getattr(self, label)).__name__}")
+        check_track_model(self.road_tracks)
+        raw = self.points
+        if isinstance(raw, Mapping):
+            raw = tuple(raw.items())
+        try:
+            pairs = [(k, xy) for k, xy in raw]
+        except (TypeError, ValueError):
+            raise ParameterError("points must be a table of name = [x, y] [m]; got "
+                                 f"{self.points!r}") from None
+        points = []
+        for key, xy in pairs:
+            if not isinstance(key, str) or not key.isidentifier() or key in FULL_CAR_CORNERS:
+                raise ParameterError(f"point name {key!r} must be an identifier other than "
+                                     "the corner names (e.g. driver)")
+            if isinstance(xy, (str, bytes)) or not hasattr(xy, "__len__") or len(xy) != 2:
+                raise ParameterError(f"points.{key} must be [x, y] [m] (x ahead of the CG, y "
+                                     f"left of the centre line); got {xy!r}")
+            points.append((key, (check_number(f"points.{key}.x", xy[0], unit="m",
+                                              description="x ahead of the CG"),
+                                 check_number(f"points.{key}.y", xy[1], unit="m",
+                                              description="y left of the centre line"))))
+        object.__setattr__(self, "points", tuple(points))
+
+    corner_names = ("front_left", "front_right", "rear_left", "rear_right")
+
+    @property
+    def point_positions(self) -> dict[str, tuple[float, float]]:
+        """Named body points: name -> (x, y) [m]."""
+        return dict(self.points)
+
+    @property
+    def wheelbase(self) -> float:
+        """a + b [m]."""
+        return self.a + self.b
+
+    def corner(self, name: str) -> Corner:
+        """One of the corners ``front_left``, ``front_right``, ``rear_left``, ``rear_right``."""
+        if name not in self.corner_names:
+            raise ParameterError(f"corner must be one of {', '.join(self.corner_names)}; got "
+                                 f"{name!r}")
+        return getattr(self, name)
+
+    def body_share(self, name: str) -> float:
+        """Body mass statically carried by corner ``name`` [kg]."""
+        self.corner(name)
+        arm = self.b if name.startswith("front") else self.a
+        return 0.5 * self.m_body * arm / (self.a + self.b)
+
+    def static_tyre_load(self, name: str) -> float:
+        """Static tyre load of corner ``name``, (m1 + body share)·g [N]."""
+        return (self.corner(name).m1 + self.body_share(name)) * STANDARD_GRAVITY
+
+    def topology(self) -> Any:
+        """The topology of :mod:`regenopt.vehicles` (heave, pitch, roll on four corners)."""
+        from .vehicles import FullCarTopology
+
+        return FullCarTopology(points=tuple(name for name, _ in self.points),
+                               road_tracks=self.road_tracks)
+
+    def model_values(self, speed: float) -> dict[str, float]:
+        """Values of the body and corners for :func:`regenopt.model.assemble`."""
+        values = {k: getattr(self, k) for k in _FULL_CAR_RULES}
+        values["speed"] = float(speed)
+        for pt, (x, y) in self.points:
+            values.update({f"{pt}.x": x, f"{pt}.y": y})
+        for name in self.corner_names:
+            c = self.corner(name)
+            values.update({f"{name}.m1": c.m1, f"{name}.k1": c.k1, f"{name}.k2": c.k2,
+                           f"{name}.c1": c.c1})
+        return values
+
+    def half_car(self, side: str = "left") -> HalfCar:
+        """The half car of one side: half the sprung mass and pitch inertia, that side's
+        corners and the points (x only). With correlated tracks, no anti-roll bars and equal
+        sides the full car moves as two of these."""
+        if side not in ("left", "right"):
+            raise ParameterError(f"side must be 'left' or 'right'; got {side!r}")
+        return HalfCar(m_body=0.5 * self.m_body, I_pitch=0.5 * self.I_pitch, a=self.a,
+                       b=self.b, front=self.corner(f"front_{side}"),
+                       rear=self.corner(f"rear_{side}"),
+                       points={pt: xy[0] for pt, xy in self.points},
+                       name=f"{self.name or 'full car'} {side} half")
+
+
+Vehicle = QuarterCar | HalfCar | FullCar
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -548,14 +716,33 @@ VEHICLE_PRESETS: dict[str, Vehicle] = {
         m_body=725.4, I_pitch=1200.0, a=1.2, b=1.5, front=_ZUO2013_CORNER,
         rear=_ZUO2013_CORNER, points={"driver": -0.2}, name="zuo2013-half-car",
     ),
+    # Full car of the same mid-size sedan: two zuo2013-half-car halves side by side
+    # (m_body = 2 x 725.4 kg, I_pitch = 2 x 1200 kg m^2, a, b and the corners as there), plus
+    #  I_roll = 540 kg m^2: roll radius of gyration 0.61 m, the mid-size sedan range of
+    #    measured sprung-mass roll inertias (about 450-650 kg m^2; Heydinger et al., "Measured
+    #    vehicle inertial parameters - NHTSA's data through November 1998", SAE 1999-01-1336);
+    #  track_front = track_rear = 1.55 m: the mid-size sedan class (1.52-1.60 m);
+    #  no anti-roll bars (k_arb = 0), so its roll is the suspension's alone;
+    #  seats: driver 0.2 m behind the CG and 0.37 m left of the centre line (half a seat
+    #    spacing of 0.74 m), rear passenger 1.0 m behind the CG on the right.
+    # Representative values, not one car's data: see docs/theory.md.
+    "zuo2013-full-car": FullCar(
+        m_body=1450.8, I_pitch=2400.0, I_roll=540.0, a=1.2, b=1.5, track_front=1.55,
+        track_rear=1.55, front_left=_ZUO2013_CORNER, front_right=_ZUO2013_CORNER,
+        rear_left=_ZUO2013_CORNER, rear_right=_ZUO2013_CORNER,
+        points={"driver": (-0.2, 0.37), "rear_passenger": (-1.0, -0.37)},
+        name="zuo2013-full-car",
+    ),
 }
 """Vehicle presets by name. ``zuo2013-midsize``: Zuo & Zhang (2013) section 3;
 ``zuo2013-half-car``: a mid-size sedan's half car with the seed's corners (a, b, I_pitch and
-the driver's seat as documented in the source and in docs/theory.md)."""
+the driver's seat as documented in the source and in docs/theory.md); ``zuo2013-full-car``:
+the same sedan with roll, both tracks and two seats (documented in the source)."""
 
 DAMPER_PRESETS: dict[str, ViscousDamper] = {
     "zuo2013-midsize": ViscousDamper(c=1388.0, name="zuo2013-midsize"),
     "zuo2013-half-car": ViscousDamper(c=1388.0, name="zuo2013-half-car"),
+    "zuo2013-full-car": ViscousDamper(c=1388.0, name="zuo2013-full-car"),
 }
 """Nominal passive dampers of the vehicle presets (same names)."""
 

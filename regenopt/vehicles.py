@@ -11,11 +11,18 @@ A topology is a small frozen object that tells the model builder (:func:`regenop
 * named body points (seats) whose vertical acceleration is an output.
 
 It holds no numbers: those are values (floats or CasADi symbols) under the names of
-:meth:`parameter_names`. A new topology (the full car) is a new class with the same methods.
+:meth:`parameter_names`. A new topology is a new class with the same methods; the full car
+(:class:`FullCarTopology`) adds three optional ones the builder asks every topology for:
 
-Sign conventions: heave z up, pitch θ positive nose down; the body point at x [m] ahead of the
-centre of gravity moves z - x·θ, so the front axle (x = a) moves z - a·θ and the rear axle
-(x = -b) z + b·θ.
+* :meth:`~FullCarTopology.couplings`: springs between corners (anti-roll bars),
+* :attr:`~FullCarTopology.dependent_stroke`: a corner whose stroke is not a state but follows
+  from the others (four body points on a rigid plane have one relation among them),
+* :attr:`~FullCarTopology.road_tracks`: the left/right road track model
+  (:mod:`regenopt.tracks`); single-track vehicles have none.
+
+Sign conventions: heave z up, pitch θ positive nose down, roll φ positive left side up; the
+body point at x [m] ahead of the centre of gravity and y [m] left of the centre line moves
+z - x·θ + y·φ, so the front axle (x = a) moves z - a·θ and the rear axle (x = -b) z + b·θ.
 
 Examples
 --------
@@ -32,7 +39,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-__all__ = ["QuarterCarTopology", "HalfCarTopology", "corner_name"]
+__all__ = ["QuarterCarTopology", "HalfCarTopology", "FullCarTopology", "FULL_CAR_CORNERS",
+           "corner_name"]
 
 
 def corner_name(corner: str, local: str) -> str:
@@ -72,6 +80,20 @@ class QuarterCarTopology:
         """Body outputs as coefficients of the body accelerations: name -> row."""
         return {"body_acceleration": [1.0]}
 
+    def rotational_outputs(self) -> tuple[str, ...]:
+        """Body rotations weighted for comfort (ISO 2631-1 We): none in heave only."""
+        return ()
+
+    # single track, no couplings, every stroke a state
+    road_tracks = None
+    dependent_stroke = None
+
+    def couplings(self, p: Mapping[str, Any]) -> list[tuple[str, str, Any]]:
+        return []
+
+    def axle(self, corner: str) -> str:
+        return corner
+
 
 @dataclass(frozen=True)
 class HalfCarTopology:
@@ -108,3 +130,112 @@ class HalfCarTopology:
 
     def body_outputs(self) -> dict[str, list[float]]:
         return {"body_acceleration": [1.0, 0.0], "pitch_acceleration": [0.0, 1.0]}
+
+    def rotational_outputs(self) -> tuple[str, ...]:
+        """Body rotations weighted for comfort: none (the half car's comfort indices are the
+        Wk-weighted vertical accelerations; its numbers are kept as they were)."""
+        return ()
+
+    # single track, no couplings, every stroke a state
+    road_tracks = None
+    dependent_stroke = None
+
+    def couplings(self, p: Mapping[str, Any]) -> list[tuple[str, str, Any]]:
+        return []
+
+    def axle(self, corner: str) -> str:
+        return corner
+
+
+
+#: The corners of the full car, in the order of the model's states.
+FULL_CAR_CORNERS = ("front_left", "front_right", "rear_left", "rear_right")
+
+
+@dataclass(frozen=True)
+class FullCarTopology:
+    """Body heave z, pitch θ and roll φ (m_body [kg], I_pitch, I_roll [kg m^2] about the CG) on
+    four corners: front_left/front_right at x = a, y = ±track_front/2, rear_left/rear_right at
+    x = -b, y = ±track_rear/2 (y positive to the left).
+
+    Values: ``m_body``, ``I_pitch``, ``I_roll``, ``a``, ``b``, ``track_front``,
+    ``track_rear``, ``k_arb_front``, ``k_arb_rear`` [N/m] (anti-roll bars), ``speed`` [m/s]
+    and ``<point>.x``, ``<point>.y`` [m] of each named point.
+
+    Attributes
+    ----------
+    points : tuple of str
+        Named body points (seats).
+    road_tracks : str
+        Left/right road model (:data:`regenopt.tracks.TRACK_MODELS`).
+
+    Notes
+    -----
+    The four body points over the wheels lie on the body plane, so their elevations P satisfy
+    (P_fl - P_fr)/track_front = (P_rl - P_rr)/track_rear (= φ). With P = z1 + z2 + x0 (tyre
+    deflection, stroke, road elevation) the rear-right stroke is therefore not a state: it is
+    z2_rr = (z1 + z2)_rl - z1_rr + Δ_r - (track_rear/track_front)((z1 + z2)_fl - (z1 + z2)_fr
+    + Δ_f), with Δ the road's cross level x0_left - x0_right at each axle
+    (:mod:`regenopt.tracks`). Keeping it as a state would add a mode at λ = 0.
+
+    An anti-roll bar of wheel rate k_arb acts on the difference of the strokes of an axle: it
+    stores ½ k_arb (z2_left - z2_right)² and adds -k_arb (z2_left - z2_right) to the left
+    suspension force (the opposite to the right one).
+    """
+
+    points: tuple[str, ...] = ("driver", "rear_passenger")
+    road_tracks: str = "isotropic"
+    kind: str = "full-car"
+    corners: tuple[str, ...] = FULL_CAR_CORNERS
+    body_states: tuple[str, ...] = ("heave_velocity", "pitch_rate", "roll_rate")
+    dependent_stroke: str = "rear_right"
+
+    def parameter_names(self) -> tuple[str, ...]:
+        names = ("m_body", "I_pitch", "I_roll", "a", "b", "track_front", "track_rear",
+                 "k_arb_front", "k_arb_rear", "speed")
+        return names + tuple(f"{pt}.{c}" for pt in self.points for c in ("x", "y"))
+
+    def inertias(self, p: Mapping[str, Any]) -> list[Any]:
+        return [p["m_body"], p["I_pitch"], p["I_roll"]]
+
+    def axle(self, corner: str) -> str:
+        """``"front"`` or ``"rear"``."""
+        return corner.split("_", 1)[0]
+
+    def side(self, corner: str) -> str:
+        """``"left"`` or ``"right"``."""
+        return corner.split("_", 1)[1]
+
+    def position(self, p: Mapping[str, Any], corner: str) -> tuple[Any, Any]:
+        """x ahead of the CG and y left of the centre line of the corner [m]."""
+        front = self.axle(corner) == "front"
+        x = p["a"] if front else -p["b"]
+        half = 0.5 * (p["track_front"] if front else p["track_rear"])
+        return x, (half if self.side(corner) == "left" else -half)
+
+    def lever(self, p: Mapping[str, Any], corner: str) -> list[Any]:
+        x, y = self.position(p, corner)
+        return [1.0, -x, y]
+
+    def point_lever(self, p: Mapping[str, Any], point: str) -> list[Any]:
+        return [1.0, -p[f"{point}.x"], p[f"{point}.y"]]
+
+    def body_share(self, p: Mapping[str, Any], corner: str) -> Any:
+        arm = p["b"] if self.axle(corner) == "front" else p["a"]
+        return 0.5 * p["m_body"] * arm / (p["a"] + p["b"])
+
+    def delay(self, p: Mapping[str, Any], corner: str) -> Any:
+        return 0.0 if self.axle(corner) == "front" else (p["a"] + p["b"]) / p["speed"]
+
+    def couplings(self, p: Mapping[str, Any]) -> list[tuple[str, str, Any]]:
+        """Anti-roll bars: (left corner, right corner, wheel rate [N/m])."""
+        return [("front_left", "front_right", p["k_arb_front"]),
+                ("rear_left", "rear_right", p["k_arb_rear"])]
+
+    def body_outputs(self) -> dict[str, list[float]]:
+        return {"body_acceleration": [1.0, 0.0, 0.0], "pitch_acceleration": [0.0, 1.0, 0.0],
+                "roll_acceleration": [0.0, 0.0, 1.0]}
+
+    def rotational_outputs(self) -> tuple[str, ...]:
+        """Body rotations weighted for comfort (ISO 2631-1 We): pitch and roll."""
+        return ("pitch_acceleration", "roll_acceleration")

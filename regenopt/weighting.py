@@ -11,7 +11,15 @@ Two filters weight the body acceleration for ride comfort:
     The third-order fit of Zuo & Nayfeh (2003) used by the seed paper (Eq. 7):
     H(s) = (80.03 s² + 989 s + 0.02108)/(s³ + 78.92 s² + 2412 s + 5614).
 
-Both are realised as cascades of first- and second-order sections with balanced state scaling:
+A third filter weights body rotations (pitch, roll) for the full car's comfort indices:
+
+``iso2631-we``
+    The ISO 2631-1:1997 We weighting for rotational vibration (Annex A, Table A.2): the same
+    band limiting (0.4 Hz, 100 Hz) and the acceleration-velocity transition f3 = f4 = 1 Hz,
+    Q4 = 0.63, no upward step. Sixth order. It is not a choice of ``weighting``: the full car
+    always applies it to pitch and roll (:data:`ROTATIONAL_WEIGHTING`).
+
+All are realised as cascades of first- and second-order sections with balanced state scaling:
 one companion-form polynomial of order 8 is badly conditioned.
 
 Examples
@@ -35,9 +43,11 @@ import scipy.linalg
 
 from .errors import ParameterError
 
-__all__ = ["StateSpaceFilter", "comfort_filter", "WEIGHTINGS"]
+__all__ = ["StateSpaceFilter", "comfort_filter", "WEIGHTINGS", "ROTATIONAL_WEIGHTING"]
 
 WEIGHTINGS = ("iso2631", "zuo-nayfeh")
+#: The weighting of body rotations (pitch, roll): ISO 2631-1 We.
+ROTATIONAL_WEIGHTING = "iso2631-we"
 
 
 @dataclass(frozen=True)
@@ -138,24 +148,35 @@ def _cascade(sections: list[tuple[np.ndarray, ...]], name: str) -> StateSpaceFil
     return StateSpaceFilter(A=A, B=B, C=C, D=D, name=name)
 
 
-def _iso2631_wk() -> StateSpaceFilter:
+def _iso2631(name: str, f3: float, f4: float, step: bool) -> StateSpaceFilter:
+    """An ISO 2631-1 Annex A weighting: band limits 0.4-100 Hz, the acceleration-velocity
+    transition (f3, f4, Q4 = 0.63) and, for Wk, the upward step."""
     w = lambda f: 2.0 * math.pi * f  # noqa: E731
     q1 = 1.0 / math.sqrt(2.0)
-    w1, w2, w3, w4, w5, w6 = w(0.4), w(100.0), w(12.5), w(12.5), w(2.37), w(3.35)
+    w1, w2, w3, w4, w5, w6 = w(0.4), w(100.0), w(f3), w(f4), w(2.37), w(3.35)
     q4, q5, q6 = 0.63, 0.91, 0.91
     sections = [
         # low-pass band limit first, so the cascade is strictly proper from its first section
         _section([w2**2], [1.0, w2 / q1, w2**2]),
         # acceleration-velocity transition (1 + s/w3)/(1 + s/(Q4 w4) + s^2/w4^2)
         _section([w4**2 / w3, w4**2], [1.0, w4 / q4, w4**2]),
+    ]
+    if step:
         # upward step (s^2 + w5 s/Q5 + w5^2)/(s^2 + w6 s/Q6 + w6^2): gain (f5/f6)^2 below
         # f5, 1 above f6 (this reproduces the standard's Table 3; with an extra (f6/f5)^2 the
         # weighting would be twice the tabulated values)
-        _section([1.0, w5 / q5, w5**2], [1.0, w6 / q6, w6**2]),
-        # high-pass band limit s^2/(s^2 + w1 s/Q1 + w1^2)
-        _section([1.0, 0.0, 0.0], [1.0, w1 / q1, w1**2]),
-    ]
-    return _cascade(sections, "iso2631")
+        sections.append(_section([1.0, w5 / q5, w5**2], [1.0, w6 / q6, w6**2]))
+    # high-pass band limit s^2/(s^2 + w1 s/Q1 + w1^2)
+    sections.append(_section([1.0, 0.0, 0.0], [1.0, w1 / q1, w1**2]))
+    return _cascade(sections, name)
+
+
+def _iso2631_wk() -> StateSpaceFilter:
+    return _iso2631("iso2631", 12.5, 12.5, step=True)
+
+
+def _iso2631_we() -> StateSpaceFilter:
+    return _iso2631(ROTATIONAL_WEIGHTING, 1.0, 1.0, step=False)
 
 
 def _zuo_nayfeh() -> StateSpaceFilter:
@@ -175,7 +196,7 @@ def _zuo_nayfeh() -> StateSpaceFilter:
     return _cascade(sections, "zuo-nayfeh")
 
 
-_BUILDERS = {"iso2631": _iso2631_wk, "zuo-nayfeh": _zuo_nayfeh}
+_BUILDERS = {"iso2631": _iso2631_wk, "zuo-nayfeh": _zuo_nayfeh, ROTATIONAL_WEIGHTING: _iso2631_we}
 _CACHE: dict[str, StateSpaceFilter] = {}
 
 
@@ -187,7 +208,7 @@ def comfort_filter(name: str) -> StateSpaceFilter:
     ParameterError
         If ``name`` is not a known weighting.
     """
-    if name not in _BUILDERS:
+    if name not in _BUILDERS:  # (iso2631-we is internal: not offered as a choice)
         raise ParameterError(
             f"weighting must be one of {', '.join(WEIGHTINGS)}; got {name!r}"
         )

@@ -180,6 +180,10 @@ def test_table_labels_units_and_delay(capsys):
     lines = out.splitlines()
     for s in specs("vehicle"):
         row = [ln for ln in lines if ln.startswith(s.label + "  ")]
+        if res.get(s.name) is None:   # roll and the We-weighted rotations: full car only
+            assert s.name in ("roll_accel_rms_rad_s2", "pitch_weighted_rms_rad_s2",
+                              "roll_weighted_rms_rad_s2") and not row
+            continue
         assert len(row) == 1, s.name
         value, unit = row[0][len(s.label):].split()
         assert float(value) == pytest.approx(res[s.name], rel=1e-4) and unit == s.unit

@@ -75,7 +75,7 @@ def test_presets_match_their_sources():
     t = get_transducer("ref-ballscrew")  # issue #4 reference problem
     assert (t.k_e, t.k_t, t.R, t.L, t.J, t.c_p, t.c_0) == (0.1, 0.1, 0.5, 2e-3, 3e-5, 150.0, 0.0)
     assert t.lead == pytest.approx(0.010, rel=1e-12)
-    with pytest.raises(ParameterError, match=r"vehicle preset 'nope' is unknown; allowed: zuo2013-half-car, zuo2013-midsize"):
+    with pytest.raises(ParameterError, match=r"vehicle preset 'nope' is unknown; allowed: zuo2013-full-car, zuo2013-half-car, zuo2013-midsize"):
         get_vehicle("nope")
 
 

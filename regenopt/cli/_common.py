@@ -22,8 +22,8 @@ from typing import Any, Callable, Mapping
 
 from ..argtypes import integer, number
 from ..errors import ParameterError
-from ..params import (DAMPER_PRESETS, VEHICLE_PRESETS, HalfCar, QuarterCar, Transducer,
-                      ViscousDamper, get_transducer, get_vehicle)
+from ..params import (DAMPER_PRESETS, VEHICLE_PRESETS, FullCar, HalfCar, QuarterCar,
+                      Transducer, ViscousDamper, get_transducer, get_vehicle)
 from ..road import ISO8608_CLASSES, Road
 from ..units import kmh, mph
 from ..weighting import WEIGHTINGS
@@ -55,8 +55,9 @@ def road_class(text: str) -> str:
     return key
 
 
-#: The corner names a per-corner option value may use (the half car's corners).
-CORNER_NAMES: tuple[str, ...] = HalfCar.corner_names
+#: The corner names a per-corner option value may use: the half car's corners (axles of the
+#: full car, applying to both sides) and the full car's corners.
+CORNER_NAMES: tuple[str, ...] = HalfCar.corner_names + FullCar.corner_names
 
 _CORNER_FORM = re.compile(r"\s*[A-Za-z_][A-Za-z0-9_]*\s*=")
 
@@ -184,6 +185,13 @@ def corner_values(value: Any, vehicle: Any, option: str) -> dict[str, Any]:
             f"--vehicle zuo2013-half-car); {name} is a quarter car with one corner: give one "
             f"value")
     given = value.as_dict()
+    if set(corners) == set(FullCar.corner_names):
+        # an axle's value applies to both of its sides unless a side is given itself
+        for axle in ("front", "rear"):
+            if axle in given:
+                shared = given.pop(axle)
+                for side in ("left", "right"):
+                    given.setdefault(f"{axle}_{side}", shared)
     unknown = [c for c in given if c not in corners]
     if unknown:
         raise ParameterError(f"{option} {value.text}: unknown corner {unknown[0]!r}; corners: "
@@ -223,7 +231,8 @@ def add_model_options(
         if per_corner:
             damping, load, device = (_per_corner_type(damping), _per_corner_type(load),
                                      _per_corner_type(name_or_path))
-            axle = "; or one per axle of a half car: front=VALUE,rear=VALUE"
+            axle = ("; or per axle: front=VALUE,rear=VALUE (a full car also takes "
+                    "front_left=...,rear_right=...)")
         s = g.add_mutually_exclusive_group()
         s.add_argument("--damping", type=damping, metavar="N_s_per_m",
                        help="passive viscous damper coefficient [N s/m] (default: the "

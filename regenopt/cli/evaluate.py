@@ -17,7 +17,7 @@ from typing import Any
 from .. import __version__
 from ..h2 import evaluate
 from ..indices import INDEX_UNITS, specs, unit_of
-from ..params import HalfCar
+from ..params import FullCar, HalfCar
 from ..sanity import warnings_for
 from ..units import to_kmh, to_mph
 from ._common import (add_model_options, add_quiet_option, describe_suspension, print_json,
@@ -44,6 +44,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _describe_vehicle(vehicle: Any) -> dict[str, Any]:
     """The vehicle's parameters for the JSON (the quarter car's as they always were)."""
+    if isinstance(vehicle, FullCar):
+        out = {"model": "full-car", "name": vehicle.name}
+        out.update({k: getattr(vehicle, k) for k in (
+            "m_body", "I_pitch", "I_roll", "a", "b", "track_front", "track_rear",
+            "k_arb_front", "k_arb_rear", "road_tracks")})
+        out.update({c: dataclasses.asdict(vehicle.corner(c)) for c in vehicle.corner_names})
+        out["points"] = {k: list(v) for k, v in vehicle.point_positions.items()}
+        return out
     if not isinstance(vehicle, HalfCar):
         return dataclasses.asdict(vehicle)
     return {
@@ -68,7 +76,7 @@ def _result(args: argparse.Namespace) -> tuple[dict, list[str]]:
     notes = [str(w.message) for w in caught]
     notes += warnings_for(perf, road=inputs.road, speed=inputs.speed,
                           suspension=inputs.suspension)
-    if not isinstance(inputs.vehicle, HalfCar):
+    if not isinstance(inputs.vehicle, (HalfCar, FullCar)):
         result = {
             **perf.as_dict(),
             "per": "corner",
@@ -86,7 +94,7 @@ def _result(args: argparse.Namespace) -> tuple[dict, list[str]]:
         suspension = {c: suspension for c in vehicle_corners(inputs.vehicle)}
     result = {
         **perf.as_dict(),
-        "per": "half-car",
+        "per": "full-car" if isinstance(inputs.vehicle, FullCar) else "half-car",
         "road": inputs.road.describe(),
         "road_cutoff_rad_s": inputs.road.cutoff,
         "speed_mph": to_mph(inputs.speed),
@@ -138,11 +146,21 @@ def _cell(value: float | None) -> str:
     return f"{value:>12.5g}" if value is not None else f"{'-':>12}"
 
 
-def _print_half_car(result: dict[str, Any], args: argparse.Namespace) -> None:
+def _print_vehicle(result: dict[str, Any], args: argparse.Namespace) -> None:
+    """The table of a multi-corner vehicle (half car, full car)."""
     car = result["vehicle"]
     corners = tuple(result["corners"])
-    print(f"vehicle {car['name'] or args.vehicle} (half car: m_body = {car['m_body']:g} kg, "
-          f"I_pitch = {car['I_pitch']:g} kg m^2, a = {car['a']:g} m, b = {car['b']:g} m)")
+    full = len(corners) == 4
+    if full:
+        print(f"vehicle {car['name'] or args.vehicle} (full car: m_body = {car['m_body']:g} kg, "
+              f"I_pitch = {car['I_pitch']:g} kg m^2, I_roll = {car['I_roll']:g} kg m^2, "
+              f"a = {car['a']:g} m, b = {car['b']:g} m, tracks {car['track_front']:g}/"
+              f"{car['track_rear']:g} m)")
+        print(f"road tracks: {car['road_tracks']} (left/right model, regenopt.tracks)")
+    else:
+        print(f"vehicle {car['name'] or args.vehicle} (half car: m_body = {car['m_body']:g} "
+              f"kg, I_pitch = {car['I_pitch']:g} kg m^2, a = {car['a']:g} m, "
+              f"b = {car['b']:g} m)")
     described = {c: _describe_element(result["suspension"][c]) for c in corners}
     if len(set(described.values())) == 1:
         print(f"suspension (every corner): {described[corners[0]]}")
@@ -155,11 +173,12 @@ def _print_half_car(result: dict[str, Any], args: argparse.Namespace) -> None:
     vehicle_specs = [s for s in specs("vehicle") if result.get(s.name) is not None]
     corner_specs = [s for s in specs("corner")
                     if any(result["corners"][c][s.name] is not None for c in corners)]
-    point_specs = specs("point")
+    point_specs = [s for s in specs("point")
+                   if any(v[s.name] is not None for v in result["points"].values())]
     labels = ([s.label for s in vehicle_specs] + [s.label for s in corner_specs]
               + [s.label for s in point_specs])
     width = max(len(s) for s in labels)
-    print(f"{'index (half car)':<{width}}  {'value':>12}  unit")
+    print(f"{'index (full car)' if full else 'index (half car)':<{width}}  {'value':>12}  unit")
     for s in vehicle_specs:
         print(f"{s.label:<{width}}  {result[s.name]:>12.5g}  {s.unit}")
     print()
@@ -170,11 +189,18 @@ def _print_half_car(result: dict[str, Any], args: argparse.Namespace) -> None:
         print(f"{s.label:<{width}}  {cells}  {s.unit}")
     for point, values in result["points"].items():
         x = car["points"][point]
+        y = None
+        if full:
+            x, y = x
         where = f"{abs(x):g} m {'ahead of' if x >= 0 else 'behind'} the CG"
+        if y is not None:
+            where += f", {abs(y):g} m {'left' if y >= 0 else 'right'} of the centre line"
         print()
         print(f"{f'at the point {point} ({where})':<{width}}  {'value':>12}  unit")
         for s in point_specs:
             print(f"{s.label:<{width}}  {_cell(values[s.name])}  {s.unit}")
+    if full:
+        return
     print()
     print(f"four-wheel mean power absorbed: {2 * result['power_mechanical_W']:.4g} W")
     if isinstance(result.get("power_electrical_W"), float):
@@ -190,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
     if result["per"] == "corner":
         _print_quarter_car(result, args)
     else:
-        _print_half_car(result, args)
+        _print_vehicle(result, args)
     return 0
 
 
