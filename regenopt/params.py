@@ -814,7 +814,7 @@ def _construct(cls: type, path: str | Path, values: dict[str, Any]) -> Any:
         raise ParameterError(f"file {str(path)!r}: {exc}") from None
 
 
-_VEHICLE_MODELS = ("quarter-car", "half-car")
+_VEHICLE_MODELS = ("quarter-car", "half-car", "full-car")
 
 
 def _sub_table(path: str | Path, values: dict[str, Any], key: str, allowed: tuple[str, ...],
@@ -843,16 +843,24 @@ def load_vehicle(path: str | Path) -> Vehicle:
     ``model = "quarter-car"`` (the default: keys ``m1, m2, k1, k2``, optional ``c1``) gives a
     :class:`QuarterCar`; ``model = "half-car"`` (keys ``m_body, I_pitch, a, b``, tables
     ``[vehicle.front]`` and ``[vehicle.rear]`` with ``m1, k1, k2``, optional ``c1``, and an
-    optional ``[vehicle.points]`` of name = x [m] ahead of the CG) gives a :class:`HalfCar`.
+    optional ``[vehicle.points]`` of name = x [m] ahead of the CG) gives a :class:`HalfCar`;
+    ``model = "full-car"`` (keys ``m_body, I_pitch, I_roll, a, b, track_front, track_rear``,
+    optional ``k_arb_front, k_arb_rear, road_tracks``; tables ``[vehicle.front_left]``,
+    ``[vehicle.front_right]``, ``[vehicle.rear_left]``, ``[vehicle.rear_right]`` or
+    ``[vehicle.front]``/``[vehicle.rear]`` for both sides; optional ``[vehicle.points]`` of
+    name = [x, y] [m]) gives a :class:`FullCar`.
     """
     half_keys = ("model", "m_body", "I_pitch", "a", "b", "front", "rear", "points", "name")
     quarter_keys = ("model", "m1", "m2", "k1", "k2", "c1", "name")
+    full_keys = ("model", "m_body", "I_pitch", "I_roll", "a", "b", "track_front",
+                 "track_rear", "k_arb_front", "k_arb_rear", "road_tracks", "front", "rear",
+                 "front_left", "front_right", "rear_left", "rear_right", "points", "name")
     values = _read_table(path, "vehicle", None)  # keys checked below, per model
     model = values.pop("model", "quarter-car")
     if model not in _VEHICLE_MODELS:
         raise ParameterError(f"vehicle file {str(path)!r}: model must be one of "
                              f"{', '.join(_VEHICLE_MODELS)}; got {model!r}")
-    allowed = quarter_keys if model == "quarter-car" else half_keys
+    allowed = {"quarter-car": quarter_keys, "half-car": half_keys, "full-car": full_keys}[model]
     for key in values:
         if key not in allowed:
             shown = ", ".join(k for k in allowed if k != "model")
@@ -863,6 +871,8 @@ def load_vehicle(path: str | Path) -> Vehicle:
     if model == "quarter-car":
         return _construct(QuarterCar, path, values)
     corner_keys = ("m1", "k1", "k2", "c1")
+    if model == "full-car":
+        return _load_full_car(path, values, corner_keys)
     for label in ("front", "rear"):
         table = _sub_table(path, values, label, corner_keys)
         try:
@@ -878,6 +888,42 @@ def load_vehicle(path: str | Path) -> Vehicle:
                                  f"[vehicle.points] of name = x [m]; got {points!r}")
         values["points"] = points
     return _construct(HalfCar, path, values)
+
+
+def _load_full_car(path: str | Path, values: dict[str, Any], corner_keys: tuple[str, ...]
+                   ) -> FullCar:
+    """The FullCar of a ``model = "full-car"`` table: each corner from its own table
+    ``[vehicle.front_left]`` ... or from its axle's ``[vehicle.front]``/``[vehicle.rear]``
+    (a corner's own table replaces the axle's; giving both for one corner is refused)."""
+    axles = {a: _sub_table(path, values, a, corner_keys, required=False)
+             for a in ("front", "rear")}
+    for corner in FullCar.corner_names:
+        axle = corner.split("_", 1)[0]
+        own = _sub_table(path, values, corner, corner_keys, required=False)
+        if own is not None and axles[axle] is not None:
+            raise ParameterError(f"vehicle file {str(path)!r}: [vehicle.{corner}] and "
+                                 f"[vehicle.{axle}] both describe {corner}; give one")
+        table = own if own is not None else axles[axle]
+        if table is None:
+            raise ParameterError(
+                f"vehicle file {str(path)!r}: missing table [vehicle.{corner}] (a full-car "
+                f"needs [vehicle.front] and [vehicle.rear] for both sides, or "
+                f"[vehicle.front_left], [vehicle.front_right], [vehicle.rear_left], "
+                f"[vehicle.rear_right], each with m1, k1, k2 and optional c1)")
+        try:
+            values[corner] = _construct(Corner, path, table)
+        except ParameterError as exc:
+            where = corner if own is not None else axle
+            raise ParameterError(str(exc).replace(f"file {str(path)!r}: ",
+                                                  f"file {str(path)!r}: [vehicle.{where}] ")
+                                 ) from None
+    if "points" in values:
+        points = values.pop("points")
+        if not isinstance(points, dict):
+            raise ParameterError(f"vehicle file {str(path)!r}: vehicle.points must be a table "
+                                 f"[vehicle.points] of name = [x, y] [m]; got {points!r}")
+        values["points"] = points
+    return _construct(FullCar, path, values)
 
 
 def load_transducer(path: str | Path) -> Transducer:
