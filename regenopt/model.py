@@ -13,19 +13,29 @@ States, in this order (those that apply; a corner's names carry its prefix, ``fr
 except on the quarter car, whose single corner has none):
 
 ========================  ======  ==============================================================
+``track_common``          [-]     full car, isotropic tracks: shaping-filter states per axle
+``track_difference``      [m]     (``front.track_common`` ...; :mod:`regenopt.tracks`)
 ``road_displacement``     [m]     x0 per corner, only with a road cutoff ω0: ẋ0 = -ω0 x0 + w
 ``tyre_deflection``       [m]     z1 = x1 - x0 (per corner)
-``stroke``                [m]     z2 = (body point over the corner) - x1 (per corner)
+``stroke``                [m]     z2 = (body point over the corner) - x1 (per corner; not a
+                                  state at the full car's rear_right corner, see
+                                  :class:`regenopt.vehicles.FullCarTopology`)
 ``wheel_velocity``        [m/s]   v1 = ẋ1 (per corner)
 body velocities           [m/s]   ``body_velocity`` (quarter car); ``heave_velocity`` [m/s]
-                                  and ``pitch_rate`` [rad/s] (half car)
+                                  and ``pitch_rate`` [rad/s] (half car), ``roll_rate``
+                                  [rad/s] (full car)
 element states                    e.g. ``current`` [A] of a transducer with L > 0
 ``comfort_filter_k``      [-]     states of the comfort weighting at the CG; a named body point
-                                  has its own (``driver.comfort_filter_k``)
+                                  has its own (``driver.comfort_filter_k``); the full car's
+                                  We filters of pitch and roll are ``pitch.comfort_filter_k``
+                                  and ``roll.comfort_filter_k``
 ========================  ======  ==============================================================
 
 Inputs: the white road velocity of each corner (``w`` for the quarter car; ``front.w`` and
-``rear.w`` for the half car), then deterministic inputs of elements (``actuator_force``).
+``rear.w`` for the half car; the full car's depend on its track model, :mod:`regenopt.tracks`:
+``front.w``/``rear.w`` correlated, one per corner independent, ``front.w_common``,
+``front.w_difference``, ... isotropic), then deterministic inputs of elements
+(``actuator_force``).
 The noise description (:class:`NoiseInputs`) says which inputs are noise, from which white
 source each comes and after which delay: on the half car ``rear.w(t) = front.w(t - τ)`` with
 τ = (a + b)/V. The intensity of the source is q [m^2/s] (:meth:`regenopt.road.Road.intensity`).
@@ -810,8 +820,8 @@ def assemble(
         rotational = comfort_filter(ROTATIONAL_WEIGHTING)
         for source in top.rotational_outputs():
             stem = source.rsplit("_", 1)[0]  # pitch_acceleration -> pitch
-            _append_filter(rotational, out[source], f"{stem}_filter", f"{stem}_weighted",
-                           states, derivatives, out)
+            _append_filter(rotational, out[source], f"{stem}.comfort_filter",
+                           f"{stem}_weighted", states, derivatives, out)
 
     inputs = noise_inputs + det_inputs
     A_rows = [[derivatives[s].get(c, 0.0) for c in states] for s in states]
