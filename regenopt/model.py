@@ -604,7 +604,7 @@ def _dependent_stroke(top: Any, p: Mapping[str, Any], cross_level: Mapping[str, 
     points (:class:`regenopt.vehicles.FullCarTopology`): z2_rr = (z1 + z2)_rl - z1_rr + Δ_r
     - (t_r/t_f)((z1 + z2)_fl - (z1 + z2)_fr + Δ_f)."""
     if any(v is None for v in cross_level.values()):
-        raise ModelError(needs_cutoff_message(top.road_tracks))
+        raise ModelError(needs_cutoff_message(getattr(top, "road_tracks", "")))
     ratio = p["track_rear"] / p["track_front"]
 
     def level(corner: str) -> Form:  # z1 + z2 of a corner with a stroke state
@@ -674,7 +674,7 @@ def assemble(
             cross_level[axle] = combine((1.0, var(left)), (-1.0, var(right)))
     else:
         road_velocity = dict(tracks.velocity)
-    dependent = top.dependent_stroke
+    dependent = getattr(top, "dependent_stroke", None)  # optional topology hooks
     for c in corners:
         states += [corner_name(c.name, s) for s in ("tyre_deflection", "stroke",
                                                      "wheel_velocity")
@@ -685,7 +685,7 @@ def assemble(
     if dependent is not None:
         stroke_of[dependent] = _dependent_stroke(top, p, cross_level)
     coupling_force: dict[str, Form] = {c.name: {} for c in corners}
-    for left, right, k in top.couplings(p):
+    for left, right, k in getattr(top, "couplings", lambda _p: [])(p):
         if is_zero_coefficient(k):
             continue
         difference = combine((1.0, stroke_of[left]), (-1.0, stroke_of[right]))
@@ -818,7 +818,7 @@ def assemble(
                            f"{prefix}comfort_weighted", states, derivatives, out)
 
         rotational = comfort_filter(ROTATIONAL_WEIGHTING)
-        for source in top.rotational_outputs():
+        for source in getattr(top, "rotational_outputs", lambda: ())():
             stem = source.rsplit("_", 1)[0]  # pitch_acceleration -> pitch
             _append_filter(rotational, out[source], f"{stem}.comfort_filter",
                            f"{stem}_weighted", states, derivatives, out)

@@ -142,7 +142,7 @@ class TrackInputs:
 
 def track_inputs(topology: Any, p: Mapping[str, Any]) -> TrackInputs:
     """The road inputs of ``topology`` with values ``p`` (floats or CasADi symbols)."""
-    model = topology.road_tracks
+    model = getattr(topology, "road_tracks", None)  # optional: single track by default
     corners = tuple(topology.corners)
     if model is None:
         channels = tuple(corner_name(c, "w") for c in corners)

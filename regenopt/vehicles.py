@@ -12,13 +12,17 @@ A topology is a small frozen object that tells the model builder (:func:`regenop
 
 It holds no numbers: those are values (floats or CasADi symbols) under the names of
 :meth:`parameter_names`. A new topology is a new class with the same methods; the full car
-(:class:`FullCarTopology`) adds three optional ones the builder asks every topology for:
+(:class:`FullCarTopology`) adds optional ones the builder asks for where they exist (a
+topology without them has no couplings, every stroke a state, one road track and no weighted
+rotations):
 
 * :meth:`~FullCarTopology.couplings`: springs between corners (anti-roll bars),
 * :attr:`~FullCarTopology.dependent_stroke`: a corner whose stroke is not a state but follows
   from the others (four body points on a rigid plane have one relation among them),
 * :attr:`~FullCarTopology.road_tracks`: the left/right road track model
-  (:mod:`regenopt.tracks`); single-track vehicles have none.
+  (:mod:`regenopt.tracks`), with :meth:`~FullCarTopology.axle` and
+  :meth:`~FullCarTopology.side` of each corner; single-track vehicles have none,
+* :meth:`~FullCarTopology.rotational_outputs`: body rotations weighted by ISO 2631-1 We.
 
 Sign conventions: heave z up, pitch θ positive nose down, roll φ positive left side up; the
 body point at x [m] ahead of the centre of gravity and y [m] left of the centre line moves

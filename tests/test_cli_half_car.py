@@ -283,7 +283,8 @@ def test_bad_per_axle_options_one_line_exit_2(capsys, argv, fragment):
      "unknown key 'mm' in [vehicle.front]; allowed: m1, k1, k2, c1"),
     (lambda t: t.replace("[vehicle.rear]\nm1 = 40.0\n", "[vehicle.rear]\n"),
      "missing key 'm1'"),
-    (lambda t: t.replace('"half-car"', '"full-car"'), "model must be one of"),
+    (lambda t: t.replace('"half-car"', '"space-car"'), "model must be one of"),
+    (lambda t: t.replace('"half-car"', '"full-car"'), "missing key 'I_roll'"),
 ])
 def test_bad_half_car_file_one_line_exit_2(capsys, tmp_path, edit, fragment):
     path = tmp_path / "car.toml"

@@ -100,6 +100,7 @@ from ..indices import index_spec, specs
 from ..model import model_parameters, model_structure
 from ..params import (
     Corner,
+    FullCar,
     HalfCar,
     QuarterCar,
     Transducer,
@@ -347,16 +348,29 @@ def available_indices(vehicle: Any, suspension: Any) -> tuple[str, ...]:
         return tuple(s.name for s in specs("corner") if electrical or not s.electrical)
     out: list[str] = []
     any_electrical = False
-    for corner in HalfCar.corner_names:
+    for corner in vehicle.corner_names:
         element = suspension[corner] if isinstance(suspension, Mapping) else suspension
         electrical = isinstance(element, Transducer)
         any_electrical |= electrical
         out += [f"{corner}.{s.name}" for s in specs("corner")
                 if (electrical or not s.electrical) and s.name != "comfort_weighted_rms_m_s2"]
-    out += [s.name for s in specs("vehicle") if any_electrical or not s.electrical]
+    full = isinstance(vehicle, FullCar)
+    rotational = ("roll_accel_rms_rad_s2", "pitch_weighted_rms_rad_s2",
+                  "roll_weighted_rms_rad_s2", "vibration_total_value_m_s2")
+    out += [s.name for s in specs("vehicle") if (any_electrical or not s.electrical)
+            and (full or s.name not in rotational)]
     for point, _ in vehicle.points:
-        out += [f"{point}.{s.name}" for s in specs("point")]
+        out += [f"{point}.{s.name}" for s in specs("point") if full or s.name not in rotational]
     return tuple(out)
+
+
+def axle_aliases(vehicle: Any) -> dict[str, tuple[str, ...]]:
+    """Prefixes that stand for several corners: on a full car ``front`` and ``rear`` for both
+    sides of an axle (left = right by symmetry); none on other vehicles."""
+    if isinstance(vehicle, FullCar):
+        return {axle: tuple(c for c in vehicle.corner_names if c.startswith(axle + "_"))
+                for axle in ("front", "rear")}
+    return {}
 
 
 def corner_maximum_of(index: str) -> str | None:
@@ -404,7 +418,7 @@ class DesignProblem:
         or a base design that cannot be completed.
     """
 
-    vehicle: QuarterCar | HalfCar
+    vehicle: QuarterCar | HalfCar | FullCar
     suspension: Any
     road: Road
     speed: float
@@ -425,18 +439,30 @@ class DesignProblem:
             raise ParameterError(
                 f"weighting must be one of {', '.join(WEIGHTINGS)}; got {self.weighting!r}"
             )
-        if not isinstance(self.vehicle, (QuarterCar, HalfCar)):
-            raise ParameterError("vehicle must be a QuarterCar or a HalfCar; got "
+        if not isinstance(self.vehicle, (QuarterCar, HalfCar, FullCar)):
+            raise ParameterError("vehicle must be a QuarterCar, a HalfCar or a FullCar; got "
                                  f"{type(self.vehicle).__name__}")
         if isinstance(self.suspension, Mapping):
             if self.is_quarter_car:
                 raise ParameterError("a suspension per corner (front, rear) needs a half car; "
                                      "this is a quarter car: give one suspension")
-            keys = sorted(self.suspension)
-            if keys != sorted(HalfCar.corner_names):
+            given = dict(self.suspension)
+            for axle, sides in axle_aliases(self.vehicle).items():
+                if axle in given:   # an axle's element on both of its sides
+                    element = given.pop(axle)
+                    for side in sides:
+                        if side in given:
+                            raise ParameterError(f"suspension per corner: {axle!r} and "
+                                                 f"{side!r} both give corner {side}")
+                        given[side] = element
+            keys = sorted(given)
+            if keys != sorted(self.corners):
                 raise ParameterError(f"suspension per corner: give exactly the corners "
-                                     f"{', '.join(HalfCar.corner_names)}; got {', '.join(keys)}")
-            object.__setattr__(self, "suspension", dict(self.suspension))
+                                     f"{', '.join(self.corners)}"
+                                     + (" (or front and rear for both sides)"
+                                        if axle_aliases(self.vehicle) else "")
+                                     + f"; got {', '.join(sorted(self.suspension))}")
+            object.__setattr__(self, "suspension", given)
         for corner in self.corners:
             element = self.suspension_of(corner)
             if not isinstance(element, (Transducer, ViscousDamper)):
@@ -453,12 +479,23 @@ class DesignProblem:
         for n in names:
             if names.count(n) > 1:
                 raise ParameterError(f"design variable {n!r} is given more than once")
+        aliases = axle_aliases(self.vehicle)
         for v in self.variables:
-            if v.corner not in self.corners:
-                allowed = ", ".join(f"{c}.{v.local}" for c in self.corners if c) or v.local
+            if v.corner not in self.corners and v.corner not in aliases:
+                allowed = ", ".join(f"{c}.{v.local}" for c in tuple(aliases) + self.corners
+                                    if c) or v.local
                 what = "a quarter car has no corner prefix" if self.is_quarter_car else \
-                    f"the half car's corners are {', '.join(self.corners)}"
+                    f"the {self.vehicle.topology().kind.replace('-', ' ')}'s corners are " \
+                    f"{', '.join(self.corners)}"
                 raise ParameterError(f"design variable {v.name!r}: {what}; allowed: {allowed}")
+        for corner in self.corners:
+            local = [v.local for v in self.variables if corner in self.targets(v)]
+            for name in set(local):
+                if local.count(name) > 1:
+                    both = [v.name for v in self.variables
+                            if v.local == name and corner in self.targets(v)]
+                    raise ParameterError(f"design variables {both[0]!r} and {both[1]!r} both "
+                                         f"set {name} at corner {corner!r}; give one")
         for corner in self.corners:
             self._check_corner_variables(corner)
         indices = [o.index for o in self.objectives]
@@ -500,10 +537,15 @@ class DesignProblem:
                 "(a value of every objective, worse than every front point, in the index's "
                 "unit); give 'reference' for every objective, or for none (no hypervolume)")
 
+    def targets(self, variable: Variable) -> tuple[str, ...]:
+        """The corners a variable sets: its own corner, or both sides of an axle on a full
+        car (``front.R_e``)."""
+        return axle_aliases(self.vehicle).get(variable.corner, (variable.corner,))
+
     def _check_corner_variables(self, corner: str) -> None:
         susp = self.suspension_of(corner)
         prefix = f"{corner}." if corner else ""
-        local = [v.local for v in self.variables if v.corner == corner]
+        local = [v.local for v in self.variables if corner in self.targets(v)]
         if "lead" in local and "M" in local:
             raise ParameterError(f"design variables '{prefix}lead' and '{prefix}M' exclude each "
                                  "other (M = 2 pi/lead); give one")
@@ -535,8 +577,9 @@ class DesignProblem:
 
     @property
     def corners(self) -> tuple[str, ...]:
-        """Corner names: ``("",)`` for the quarter car, ``("front", "rear")`` for the half car."""
-        return ("",) if self.is_quarter_car else tuple(HalfCar.corner_names)
+        """Corner names: ``("",)`` for the quarter car, ``("front", "rear")`` for the half car,
+        ``front_left`` ... for the full car."""
+        return ("",) if self.is_quarter_car else tuple(self.vehicle.corner_names)
 
     def suspension_of(self, corner: str) -> Any:
         """The base element of ``corner``."""
@@ -569,8 +612,8 @@ class DesignProblem:
             out[corner] = susp
         if self.is_quarter_car:
             return out[""]
-        if not isinstance(self.suspension, Mapping) and out["front"] == out["rear"]:
-            return out["front"]
+        if not isinstance(self.suspension, Mapping) and len(set(out.values())) == 1:
+            return out[self.corners[0]]
         return out
 
     def _variable(self, name: str) -> Variable:
@@ -579,10 +622,10 @@ class DesignProblem:
     def base_values(self) -> dict[str, float]:
         """Model parameter values of the base design (R_e at its box middle when unset)."""
         load = {}
-        for corner in self.corners:
-            name = f"{corner}.R_e" if corner else "R_e"
-            if name in self.variable_names:
-                load[corner] = self._variable(name).from_unit(0.5)
+        for v in self.variables:
+            if v.local == "R_e":
+                for corner in self.targets(v):
+                    load[corner] = v.from_unit(0.5)
         susp = self._completed_suspension(load)
         return model_parameters(self.vehicle, susp, self.road, self.speed)
 
@@ -595,14 +638,20 @@ class DesignProblem:
     def _lead_name(name: str) -> str:
         return name[: -len("lead")] + "M"
 
+    def _model_names(self, variable: Variable) -> list[str]:
+        """The model's flat names a variable sets (``M`` for ``lead``; both sides of an axle
+        on a full car)."""
+        local = "M" if variable.local == "lead" else variable.local
+        return [f"{c}.{local}" if c else local for c in self.targets(variable)]
+
     def initial_design(self) -> dict[str, float]:
         """Start design: the base value of each variable when inside its bounds, else the
         middle of the box (log middle for log variables)."""
         values = self.base_values()
         out = {}
         for v in self.variables:
-            base = (2.0 * math.pi / values[self._lead_name(v.name)] if v.local == "lead"
-                    else values.get(v.name))
+            first = self._model_names(v)[0]
+            base = (2.0 * math.pi / values[first] if v.local == "lead" else values.get(first))
             if base is None or not v.lower <= base <= v.upper:
                 base = v.from_unit(0.5)
             out[v.name] = float(base)
@@ -612,10 +661,9 @@ class DesignProblem:
         """The model's parameter dictionary with ``design`` substituted (floats or symbols)."""
         values: dict[str, Any] = dict(self.base_values())
         for name, value in design.items():
-            if name.rsplit(".", 1)[-1] == "lead":
-                values[self._lead_name(name)] = 2.0 * math.pi / value
-            else:
-                values[name] = value
+            var = self._variable(name)
+            for target in self._model_names(var):
+                values[target] = 2.0 * math.pi / value if var.local == "lead" else value
         return values
 
     def suspension_for(self, design: Mapping[str, float]) -> Any:
@@ -626,7 +674,7 @@ class DesignProblem:
             changes = {}
             for name, value in design.items():
                 var = self._variable(name)
-                if var.corner != corner or var.local == "k2":
+                if corner not in self.targets(var) or var.local == "k2":
                     continue
                 if var.local == "lead":
                     changes["M"] = 2.0 * math.pi / float(value)
@@ -635,18 +683,20 @@ class DesignProblem:
             out[corner] = replace(self.suspension_of(corner), **changes)
         return out[""] if self.is_quarter_car else out
 
-    def vehicle_for(self, design: Mapping[str, float]) -> QuarterCar | HalfCar:
+    def vehicle_for(self, design: Mapping[str, float]) -> QuarterCar | HalfCar | FullCar:
         """The numeric vehicle of ``design`` (k2 replaced when it is a variable)."""
         if self.is_quarter_car:
             if "k2" in design:
                 return replace(self.vehicle, k2=float(design["k2"]))
             return self.vehicle
         vehicle = self.vehicle
-        for corner in self.corners:
-            name = f"{corner}.k2"
-            if name in design:
+        for name, value in design.items():
+            var = self._variable(name)
+            if var.local != "k2":
+                continue
+            for corner in self.targets(var):
                 vehicle = replace(vehicle, **{corner: replace(vehicle.corner(corner),
-                                                              k2=float(design[name]))})
+                                                              k2=float(value))})
         return vehicle
 
     def evaluate_design(self, design: Mapping[str, float]) -> dict[str, float | None]:
@@ -679,10 +729,15 @@ class DesignProblem:
         else:
             suspension = {c: element(self.suspension_of(c)) for c in self.corners}
             car = self.vehicle
-            vehicle = {"name": car.name, "model": "half-car", "m_body": car.m_body,
+            vehicle = {"name": car.name, "model": car.topology().kind, "m_body": car.m_body,
                        "I_pitch": car.I_pitch, "a": car.a, "b": car.b,
                        **{c: asdict(car.corner(c)) for c in self.corners},
-                       "points": {k: x for k, x in car.points}}
+                       "points": {k: (list(x) if isinstance(x, tuple) else x)
+                                  for k, x in car.points}}
+            if isinstance(car, FullCar):
+                vehicle.update({k: getattr(car, k) for k in (
+                    "I_roll", "track_front", "track_rear", "k_arb_front", "k_arb_rear",
+                    "road_tracks")})
         return {
             "name": self.name,
             "vehicle": vehicle,
@@ -749,6 +804,28 @@ def _zuo2013_half_regen() -> DesignProblem:
     )
 
 
+def _zuo2013_full_regen() -> DesignProblem:
+    return DesignProblem(
+        name="zuo2013-full-regen",
+        vehicle=get_vehicle("zuo2013-full-car"),
+        suspension=get_transducer("ref-ballscrew"),
+        road=Road.iso8608_class("C"),
+        speed=mph(60.0),
+        weighting="iso2631",
+        variables=tuple(
+            Variable(name=f"{axle}.{name}", lower=lo, upper=hi, log=log)
+            for axle in ("front", "rear")
+            for name, lo, hi, log in (("R_e", 0.1, 100.0, True), ("k2", 10e3, 40e3, False))),
+        objectives=(
+            Objective(index="driver.comfort_weighted_rms_m_s2", sense="min", reference=2.0),
+            Objective(index="handling_rms_worst", sense="min", reference=0.5),
+            Objective(index="power_electrical_W", sense="max", reference=0.0),
+        ),
+        constraints=tuple(Constraint(index=f"{corner}.stroke_rms_m", factor=3.0, upper=0.08)
+                          for corner in ("front_left", "rear_left")),
+    )
+
+
 #: Problem presets by name. ``zuo2013-regen``: the reference problem of issue 4 — the seed's
 #: mid-size car on an ISO 8608 class C road (geometric mean) at 60 mph with the
 #: ``ref-ballscrew`` transducer; variables R_e in [0.1, 100] Ohm (log), lead in [5, 20] mm,
@@ -761,8 +838,13 @@ def _zuo2013_half_regen() -> DesignProblem:
 #: k2 in [10, 40] kN/m; minimise the Wk-weighted RMS acceleration at the driver's seat and the
 #: worst axle's RMS dynamic/static tyre load, maximise the total electrical power; 3
 #: stroke_rms <= 0.08 m at each axle; hypervolume reference (2.0 m/s^2, 0.5, 0 W).
+#: ``zuo2013-full-regen``: the full car ``zuo2013-full-car`` (isotropic left/right tracks) with
+#: the same variables per axle (left = right by symmetry: ``front.R_e`` sets both front
+#: corners), objectives (the four-corner total power) and stroke limits (one side per axle:
+#: the sides are equal by symmetry of the car and of the road statistics).
 PROBLEM_PRESETS: dict[str, Any] = {"zuo2013-regen": _zuo2013_regen,
-                                   "zuo2013-half-regen": _zuo2013_half_regen}
+                                   "zuo2013-half-regen": _zuo2013_half_regen,
+                                   "zuo2013-full-regen": _zuo2013_full_regen}
 
 
 def get_problem(name_or_path: str | Path) -> DesignProblem:
@@ -777,7 +859,8 @@ def get_problem(name_or_path: str | Path) -> DesignProblem:
     return PROBLEM_PRESETS[text]()
 
 
-_PROBLEM_KEYS = ("name", "vehicle", "transducer", "damping", "front", "rear", "road_class",
+_PROBLEM_KEYS = ("name", "vehicle", "transducer", "damping", "front", "rear", "front_left",
+                 "front_right", "rear_left", "rear_right", "road_class",
                  "gd", "zuo2013_gr", "road_cutoff", "speed", "speed_mph", "speed_kmh",
                  "weighting")
 
@@ -806,8 +889,10 @@ def _vehicle_from(spec: Any, where: str) -> Any:
     if model == "quarter-car":
         return QuarterCar(**spec)
     if model != "half-car":
-        raise ParameterError(f"{where}: vehicle model must be 'quarter-car' or 'half-car'; "
-                             f"got {model!r}")
+        hint = (" (a full car: give a preset name or a vehicle file, vehicle = "
+                "\"zuo2013-full-car\")" if model == "full-car" else "")
+        raise ParameterError(f"{where}: an inline vehicle table's model must be 'quarter-car' "
+                             f"or 'half-car'; got {model!r}{hint}")
     for corner in HalfCar.corner_names:
         if not isinstance(spec.get(corner), dict):
             raise ParameterError(f"{where}: a half-car vehicle table needs a "
@@ -886,20 +971,27 @@ def load_problem(path: str | Path) -> DesignProblem:
                                  f"{', '.join(_PROBLEM_KEYS)}")
     try:
         vehicle = _vehicle_from(head.get("vehicle", "zuo2013-midsize"), where)
-        per_corner = [k for k in HalfCar.corner_names if k in head]
+        tables = HalfCar.corner_names + FullCar.corner_names
+        per_corner = [k for k in tables if k in head]
         if per_corner:
             if isinstance(vehicle, QuarterCar):
                 raise ParameterError(f"key {per_corner[0]!r} in [problem] (a suspension per "
                                      "axle) needs a half car; this vehicle is a quarter car: "
                                      "give transducer = ... or damping = ...")
+            if isinstance(vehicle, HalfCar) and any(k in FullCar.corner_names
+                                                    for k in per_corner):
+                raise ParameterError(f"[problem.{per_corner[-1]}] needs a full car; this "
+                                     "vehicle is a half car: use [problem.front] and "
+                                     "[problem.rear]")
             shared = [k for k in ("transducer", "damping") if k in head]
-            if shared or len(per_corner) != len(HalfCar.corner_names):
+            if shared or (isinstance(vehicle, HalfCar)
+                          and len(per_corner) != len(HalfCar.corner_names)):
                 raise ParameterError(
                     "give the suspension either for all axles (transducer or damping in "
                     "[problem]) or per axle in both [problem.front] and [problem.rear]; got "
                     f"{', '.join(shared + per_corner)}")
             suspension: Any = {}
-            for corner in HalfCar.corner_names:
+            for corner in per_corner:
                 table = head[corner]
                 if not isinstance(table, dict):
                     raise ParameterError(f"[problem.{corner}] must be a table with "
