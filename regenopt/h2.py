@@ -127,7 +127,7 @@ class _Reader:
         return corner_name(self.prefix, local)
 
     def has(self, output: str) -> bool:
-        return self._name(output) in self.system.outputs
+        return self.system.has_output(self._name(output))
 
     def has_param(self, name: str) -> bool:
         return self._name(name) in self.system.parameters
@@ -177,7 +177,7 @@ class _Reader:
         return value
 
     def has_vehicle(self, output: str) -> bool:
-        return output in self.system.outputs
+        return self.system.has_output(output)
 
     def ms_vehicle(self, output: str) -> Any:
         """Mean square of an unprefixed (vehicle) output, whatever the reader's prefix."""

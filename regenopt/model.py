@@ -372,16 +372,23 @@ class LinearSystem:
                                  f"({'states' if label in 'AB' else 'outputs'} x "
                                  f"{'states' if label in 'AC' else 'inputs'}); got "
                                  f"{actual[0]} x {actual[1]}")
+        # positions of names (looked up many times by the index formulas)
+        object.__setattr__(self, "_output_pos", {o: k for k, o in enumerate(self.outputs)})
+        object.__setattr__(self, "_input_pos", {u: k for k, u in enumerate(self.inputs)})
         missing = [c for c in self.noise.channels if c not in self.inputs]
         if missing:
             raise ModelError(f"noise channel(s) {', '.join(missing)} are not inputs of the "
                              f"model; inputs: {', '.join(self.inputs)}")
 
+    def has_output(self, name: str) -> bool:
+        """Whether the model has output ``name``."""
+        return name in self._output_pos
+
     def output_index(self, name: str) -> int:
         """Row of output ``name`` in C and D."""
         try:
-            return self.outputs.index(name)
-        except ValueError:
+            return self._output_pos[name]
+        except KeyError:
             raise ModelError(
                 f"output {name!r} is not in this model; outputs: {', '.join(self.outputs)}"
             ) from None
@@ -389,8 +396,8 @@ class LinearSystem:
     def input_index(self, name: str) -> int:
         """Column of input ``name`` in B and D."""
         try:
-            return self.inputs.index(name)
-        except ValueError:
+            return self._input_pos[name]
+        except KeyError:
             raise ModelError(
                 f"input {name!r} is not in this model; inputs: {', '.join(self.inputs)}"
             ) from None
@@ -824,11 +831,25 @@ def assemble(
                            f"{stem}_weighted", states, derivatives, out)
 
     inputs = noise_inputs + det_inputs
-    A_rows = [[derivatives[s].get(c, 0.0) for c in states] for s in states]
-    B_rows = [[derivatives[s].get(u, 0.0) for u in inputs] for s in states]
     out_names = list(out)
-    C_rows = [[out[o].get(c, 0.0) for c in states] for o in out_names]
-    D_rows = [[out[o].get(u, 0.0) for u in inputs] for o in out_names]
+    state_pos = {name: k for k, name in enumerate(states)}
+    input_pos = {name: k for k, name in enumerate(inputs)}
+
+    def rows(forms: Sequence[Form], columns: Mapping[str, int]) -> list[list[Any]]:
+        # fill from the forms' own terms (sparse), not by looking up every column
+        out_rows = []
+        for form in forms:
+            row: list[Any] = [0.0] * len(columns)
+            for key, value in form.items():
+                if key in columns:
+                    row[columns[key]] = value
+            out_rows.append(row)
+        return out_rows
+
+    state_forms = [derivatives[s] for s in states]
+    output_forms = [out[o] for o in out_names]
+    A_rows, B_rows = rows(state_forms, state_pos), rows(state_forms, input_pos)
+    C_rows, D_rows = rows(output_forms, state_pos), rows(output_forms, input_pos)
 
     if backend == "numpy":
         to_matrix = lambda rows: np.array(rows, dtype=float)  # noqa: E731

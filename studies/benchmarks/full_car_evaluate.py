@@ -1,0 +1,115 @@
+"""Benchmark: full-car ``regenopt.evaluate`` against the quarter car's, and a full-car front.
+
+The models: the ``zuo2013-full-car`` preset (isotropic left/right tracks, two seats) and the
+``zuo2013-midsize`` quarter car, both with the ``ref-ballscrew`` transducer at R_e = 5 Ohm on
+every corner, ISO 2631-1 weighting, ISO 8608 class C at 60 mph. The full car has 58 states
+(4 track-filter, 18 mechanical and electrical, 8 + 8 + 8 Wk filters at the CG and the two
+seats, 6 + 6 We filters of pitch and roll) and the exact wheelbase delay.
+
+Timed in one run, rounds interleaving the two vehicles: ``regenopt.evaluate`` per call
+(min / median / max over ``--repeats`` rounds of ``--calls`` calls) and, with ``--front N``,
+the N-point front of the problem preset ``zuo2013-full-regen`` (``regenopt.optimize
+.solve_front``, NLP build included). The load average is recorded: the ratio is the number to
+compare, the times depend on the machine's load.
+
+Run ``python -m studies.benchmarks.full_car_evaluate [--front 10]`` from the repository root;
+it prints the numbers and writes the section "Full car: evaluate and front" of
+``docs/benchmarks.md`` (``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+from typing import Sequence
+
+import regenopt as ro
+from regenopt.io import replace_markdown_section
+
+SECTION = "Full car: evaluate and front"
+#: Targets of issue 11.
+EVALUATE_RATIO_TARGET = 10.0
+FRONT_TARGET_S = 15.0
+
+
+def _load() -> float:
+    return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+
+
+def time_evaluate(calls: int, repeats: int) -> dict[str, list[float]]:
+    """Per-call time of evaluate [s], full car and quarter car, interleaved rounds."""
+    full, quarter = ro.get_vehicle("zuo2013-full-car"), ro.get_vehicle("zuo2013-midsize")
+    tr, road, speed = (ro.get_transducer("ref-ballscrew").with_load(5.0),
+                       ro.Road.iso8608_class("C"), ro.mph(60))
+    for v in (full, quarter):
+        ro.evaluate(v, tr, road, speed)
+    out: dict[str, list[float]] = {"full": [], "quarter": []}
+    for _ in range(repeats):
+        for key, vehicle in (("full", full), ("quarter", quarter)):
+            t = time.perf_counter()
+            for _ in range(calls):
+                ro.evaluate(vehicle, tr, road, speed)
+            out[key].append((time.perf_counter() - t) / calls)
+    return out
+
+
+def time_front(points: int) -> tuple[float, object]:
+    """Wall time [s] of the full-car front and the front."""
+    from regenopt.optimize import get_problem, solve_front
+
+    t = time.perf_counter()
+    front = solve_front(get_problem("zuo2013-full-regen"), points=points)
+    return time.perf_counter() - t, front
+
+
+def _spread(values: Sequence[float], scale: float, unit: str) -> str:
+    return (f"{min(values) * scale:.3g} / {statistics.median(values) * scale:.3g} / "
+            f"{max(values) * scale:.3g} {unit}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calls", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--front", type=int, default=0, metavar="N",
+                        help="also time an N-point front of zuo2013-full-regen (0: no)")
+    parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"))
+    args = parser.parse_args(argv)
+    load0 = _load()
+    times = time_evaluate(args.calls, args.repeats)
+    ratios = [f / q for f, q in zip(times["full"], times["quarter"])]
+    lines = [
+        f"## {SECTION}",
+        "",
+        f"Measured {datetime.date.today().isoformat()} on {platform.machine()} "
+        f"({os.cpu_count()} cores), Python {platform.python_version()}, load average "
+        f"{load0:.1f} at the start; `python -m studies.benchmarks.full_car_evaluate"
+        + (f" --front {args.front}" if args.front else "") + "`.",
+        "",
+        "| quantity | min / median / max | target |",
+        "|---|---|---|",
+        f"| `evaluate`, full car (58 states) | {_spread(times['full'], 1e3, 'ms')} | |",
+        f"| `evaluate`, quarter car (13 states) | {_spread(times['quarter'], 1e3, 'ms')} | |",
+        f"| ratio full / quarter (same round) | {_spread(ratios, 1.0, '')} | "
+        f"<= {EVALUATE_RATIO_TARGET:g} |",
+    ]
+    if args.front:
+        wall, front = time_front(args.front)
+        lines.append(f"| front of zuo2013-full-regen, {args.front} points (NLP build "
+                     f"included) | {wall:.3g} s ({len(front.points)} points, "
+                     f"{len(front.failed)} failed) | {FRONT_TARGET_S:g} s for 100 |")
+    lines += ["", f"Load average at the end: {_load():.1f}."]
+    text = "\n".join(lines)
+    print(text)
+    replace_markdown_section(args.out, text)
+    print(f"wrote section {SECTION!r} of {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
