@@ -225,7 +225,7 @@ def test_suspension_per_corner_errors():
     ("s/^\\[vehicle.rear\\]/[vehicle.spare]/", r"unknown key 'spare'"),
     ("/^\\[vehicle.rear\\]/,$d", r"missing table \[vehicle.rear\]"),
     ("s/^a = 1.2/a = -1.2/", r"a \(CG to front axle\) must be > 0 \[m\]; got -1.2"),
-    ("s/^model = .*/model = \"bus\"/", r"model must be one of quarter-car, half-car; got 'bus'"),
+    ("s/^model = .*/model = \"bus\"/", r"model must be one of quarter-car, half-car, full-car; got 'bus'"),
 ])
 def test_half_car_toml_errors(tmp_path, edit, message):
     import subprocess
