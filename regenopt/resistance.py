@@ -23,7 +23,8 @@ Everything is a one-dimensional problem in u = ln R_e over a range ``bounds`` [O
 
 Half car
 --------
-A :class:`~regenopt.params.HalfCar` gets one R_e per axle (:func:`select_axle_resistances`;
+A :class:`~regenopt.params.HalfCar` (or a :class:`~regenopt.params.FullCar`: both sides of an
+axle share its R_e, left = right by symmetry) gets one R_e per axle (:func:`select_axle_resistances`;
 :func:`select_for_mix` and :func:`select_load_resistance` dispatch to it), maximising the
 vehicle's total electrical power ``power_electrical_W`` in u = (ln R_front, ln R_rear): a
 coarse ``n_grid`` × ``n_grid`` grid, SLSQP (central-difference gradients) from the best grid
@@ -111,7 +112,7 @@ from .analytic import optimal_load_resistance
 from .errors import ParameterError
 from .h2 import FrozenMapping, Performance, evaluate
 from .indices import REGISTRY, index_spec
-from .params import HalfCar, QuarterCar, Transducer, _read_table, check_number
+from .params import FullCar, HalfCar, QuarterCar, Transducer, _read_table, check_number
 from .road import Road
 from .units import kmh, mph, to_mph
 
@@ -547,10 +548,10 @@ class _Evaluator:
         if not isinstance(transducer, Transducer):
             raise ParameterError(
                 f"the load resistance is chosen for a Transducer; got {type(transducer).__name__}")
-        if isinstance(vehicle, HalfCar):
+        if isinstance(vehicle, (HalfCar, FullCar)):
             raise ParameterError("sweeps and schedules of one R_e are for a QuarterCar; a "
-                                 "HalfCar gets one R_e per axle from select_axle_resistances "
-                                 "(or select_for_mix)")
+                                 f"{type(vehicle).__name__} gets one R_e per axle from "
+                                 "select_axle_resistances (or select_for_mix)")
         if not isinstance(vehicle, QuarterCar):
             raise ParameterError(f"vehicle must be a QuarterCar; got {type(vehicle).__name__}")
         self.vehicle = vehicle
@@ -1035,7 +1036,7 @@ def select_for_mix(
     The objective is Σ t_i P_e,i (time shares t_i); energy per km is that over Σ t_i V_i, a
     constant of the mix, so it has the same maximiser and is reported alongside.
     """
-    if isinstance(vehicle, HalfCar):
+    if isinstance(vehicle, (HalfCar, FullCar)):
         return select_axle_resistances(vehicle, transducer, mix, limits=limits,
                                        limits_in=limits_in, weighting=weighting,
                                        comfort_at=comfort_at, bounds=bounds,
@@ -1470,15 +1471,18 @@ _FEAS_TOL = 1e-9     # margins up to this count as met (the optimiser lands on t
 _FD_GRAD = 1e-6      # central-difference step (in u) of the gradients given to SLSQP
 
 
-def _axle_transducers(vehicle: HalfCar, transducer: Any) -> dict[str, Transducer]:
+_AXLES = ("front", "rear")
+
+
+def _axle_transducers(vehicle: HalfCar | FullCar, transducer: Any) -> dict[str, Transducer]:
     if isinstance(transducer, Mapping):
-        if set(transducer) != set(vehicle.corner_names):
+        if set(transducer) != set(_AXLES):
             raise ParameterError("per-axle transducers need exactly the keys "
-                                 f"{', '.join(vehicle.corner_names)}; got "
+                                 f"{', '.join(_AXLES)}; got "
                                  f"{', '.join(sorted(map(str, transducer))) or 'none'}")
-        items = {c: transducer[c] for c in vehicle.corner_names}
+        items = {c: transducer[c] for c in _AXLES}
     else:
-        items = {c: transducer for c in vehicle.corner_names}
+        items = {c: transducer for c in _AXLES}
     for c, t in items.items():
         if not isinstance(t, Transducer):
             raise ParameterError(f"the load resistance is chosen for a Transducer; got "
@@ -1497,7 +1501,7 @@ def _axle_bounds(bounds: Any, transducers: Mapping[str, Transducer]
     return {c: _check_bounds(bounds, t) for c, t in transducers.items()}
 
 
-def _check_comfort_at(vehicle: HalfCar, comfort_at: str | None) -> str:
+def _check_comfort_at(vehicle: HalfCar | FullCar, comfort_at: str | None) -> str:
     points = list(vehicle.point_positions)
     if comfort_at is None:
         return "driver" if "driver" in points else COMFORT_AT_CG
@@ -1509,7 +1513,8 @@ def _check_comfort_at(vehicle: HalfCar, comfort_at: str | None) -> str:
 
 
 class _AxleEvaluator:
-    """Vehicle indices of the half car with loads e^u (u per axle) in a condition (internal).
+    """Vehicle indices of the half car (or full car) with loads e^u (u per axle; both sides of
+    a full car's axle share it) in a condition (internal).
 
     The wheelbase delay (a + b)/V depends on the speed, so one reference evaluation per
     (speed, road cutoff) at q_ref gives every condition of that speed exactly (mean squares
@@ -1517,11 +1522,15 @@ class _AxleEvaluator:
     evaluated directly.
     """
 
-    def __init__(self, vehicle: HalfCar, transducer: Any, weighting: str | None) -> None:
-        if not isinstance(vehicle, HalfCar):
-            raise ParameterError(f"vehicle must be a HalfCar; got {type(vehicle).__name__}")
+    def __init__(self, vehicle: HalfCar | FullCar, transducer: Any, weighting: str | None
+                 ) -> None:
+        if not isinstance(vehicle, (HalfCar, FullCar)):
+            raise ParameterError(f"vehicle must be a HalfCar or a FullCar; got "
+                                 f"{type(vehicle).__name__}")
         self.vehicle = vehicle
-        self.corners: tuple[str, ...] = tuple(vehicle.corner_names)
+        #: the axles (one R_e each) and the corners where limits hold
+        self.corners: tuple[str, ...] = _AXLES
+        self.limit_corners: tuple[str, ...] = tuple(vehicle.corner_names)
         self.transducers = _axle_transducers(vehicle, transducer)
         self.weighting = weighting
         self._base: dict[Any, tuple[dict[str, float | None], float]] = {}
@@ -1529,8 +1538,9 @@ class _AxleEvaluator:
         self.evaluations = 0
 
     def _suspension(self, u: Sequence[float]) -> dict[str, Transducer]:
-        return {c: self.transducers[c].with_load(math.exp(float(x)))
-                for c, x in zip(self.corners, u)}
+        per_axle = {c: self.transducers[c].with_load(math.exp(float(x)))
+                    for c, x in zip(self.corners, u)}
+        return {c: per_axle[c.split("_", 1)[0]] for c in self.limit_corners}
 
     @staticmethod
     def _key(u: Sequence[float]) -> tuple[float, ...]:
@@ -1598,7 +1608,7 @@ class _AxleProblem:
                 self.instances.append((f"{at}{name}", name, f"{at}{index}", factor))
             else:
                 self.instances += [(f"{c}.{name}", name, f"{c}.{index}", factor)
-                                   for c in self.corners]
+                                   for c in evaluator.limit_corners]
         self._spec = {inst: (name, flat, factor) for inst, name, flat, factor in self.instances}
 
     @property
@@ -1823,7 +1833,7 @@ class AxleResistanceChoice:
     grid_ohm: tuple[np.ndarray, ...]
     grid_power_W: np.ndarray
     grid_feasible: np.ndarray
-    vehicle: HalfCar
+    vehicle: HalfCar | FullCar
     transducers: Mapping[str, Transducer]
     mix: OperatingMix
     limits: Limits
@@ -2014,7 +2024,7 @@ def _solve_axles(problem: _AxleProblem, bounds: Mapping[str, tuple[float, float]
     p_e = float(shares @ [p.power_electrical_W for p in perfs])
     p_m = float(shares @ [p.power_mechanical_W for p in perfs])
     per_corner = {c: float(shares @ [p.corners[c].power_electrical_W for p in perfs])
-                  for c in corners}
+                  for c in problem.evaluator.limit_corners}
     limit_values = []
     for n in names:
         _, flat, factor = problem._spec[n]
@@ -2049,7 +2059,7 @@ def _solve_axles(problem: _AxleProblem, bounds: Mapping[str, tuple[float, float]
 
 
 def select_axle_resistances(
-    vehicle: HalfCar,
+    vehicle: HalfCar | FullCar,
     transducer: Transducer | Mapping[str, Transducer],
     mix: OperatingMix,
     *,
@@ -2060,11 +2070,12 @@ def select_axle_resistances(
     bounds: Any = None,
     n_grid: int = 17,
 ) -> AxleResistanceChoice:
-    """One R_e per axle of a half car maximising the expected total electrical power.
+    """One R_e per axle of a half car (or full car, both sides of an axle sharing it)
+    maximising the expected total electrical power.
 
     Parameters
     ----------
-    vehicle : HalfCar
+    vehicle : HalfCar or FullCar
     transducer : Transducer or mapping
         One transducer for both axles or ``{"front": .., "rear": ..}``; ``R_e`` is ignored.
     mix : OperatingMix
@@ -2168,7 +2179,7 @@ class AxleResistanceSchedule:
 
 
 def schedule_axle_resistances(
-    vehicle: HalfCar,
+    vehicle: HalfCar | FullCar,
     transducer: Transducer | Mapping[str, Transducer],
     mix: OperatingMix,
     *,

@@ -197,7 +197,7 @@ def plot_axle_map(choice: AxleResistanceChoice, *, title: str | None = None) -> 
     Log axes; filled contours of the power, the grid points where a limit fails marked with
     grey crosses, the chosen pair a black star, the unconstrained optimum a grey circle.
     """
-    front, rear = choice.vehicle.corner_names
+    front, rear = choice.transducers   # the axles (one R_e each)
     rf, rr = choice.grid_ohm
     fig, ax = new_figure(1, 1, width=6.0, height=4.8)
     power = choice.grid_power_W.T  # rows: rear, columns: front

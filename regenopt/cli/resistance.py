@@ -10,6 +10,7 @@ the limits (the report names the limits that conflict), 2 for bad input.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import warnings
 from pathlib import Path
@@ -20,7 +21,7 @@ from ..errors import ParameterError
 from ..h2 import INDEX_UNITS
 from ..indices import label_of, specs, unit_of
 from ..io import provenance, write_csv, write_json
-from ..params import HalfCar, Transducer
+from ..params import FullCar, HalfCar, Transducer
 from ..resistance import (
     COMFORT_AT_CG,
     LIMITS,
@@ -121,7 +122,22 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Transducer, OperatingMix, Li
         else:  # one transducer per axle
             bounds = {c: (args.r_min or default_bounds(t)[0], args.r_max or default_bounds(t)[1])
                       for c, t in inputs.suspension.items()}
-    if args.comfort_at is not None and not isinstance(inputs.vehicle, HalfCar):
+    suspension = inputs.suspension
+    if isinstance(inputs.vehicle, FullCar) and isinstance(suspension, dict):
+        # one R_e per axle: both sides of an axle need the same transducer
+        per_axle = {}
+        for axle in ("front", "rear"):
+            left, right = suspension[f"{axle}_left"], suspension[f"{axle}_right"]
+            if left != right:
+                raise ParameterError(f"--transducer: resistance chooses one R_e per axle of a "
+                                     f"full car, so both sides of the {axle} axle need the same "
+                                     f"transducer; got {left.name} and {right.name}")
+            per_axle[axle] = left
+        suspension = per_axle
+        if bounds is not None and isinstance(bounds, dict):
+            bounds = {axle: bounds[f"{axle}_left"] for axle in ("front", "rear")}
+        inputs = dataclasses.replace(inputs, suspension=suspension)
+    if args.comfort_at is not None and not isinstance(inputs.vehicle, (HalfCar, FullCar)):
         raise ParameterError(f"--comfort-at applies to a half car (a vehicle with body points); "
                              f"got --comfort-at {args.comfort_at} for a quarter car")
     return inputs, inputs.suspension, mix, limits, bounds
@@ -144,7 +160,7 @@ def _progress(args: argparse.Namespace) -> Progress:
 
 def run(args: argparse.Namespace) -> int:
     inputs, transducer, mix, limits, bounds = _inputs(args)
-    if isinstance(inputs.vehicle, HalfCar):
+    if isinstance(inputs.vehicle, (HalfCar, FullCar)):
         return _run_half_car(args, inputs, transducer, mix, limits, bounds)
     single = len(mix.conditions) == 1
     with warnings.catch_warnings(record=True) as caught:
@@ -273,8 +289,9 @@ def _write_half_car(out: Path, choice: AxleResistanceChoice, result: dict) -> No
     record = provenance(command="regenopt resistance", convention=[
         c.road.convention for c in choice.mix.conditions],
         road_intensity_q=[c.intensity for c in choice.mix.conditions])
-    front, rear = choice.vehicle.corner_names
-    comments = [f"regenopt {__version__} resistance; half car, one R_e per axle, SI units",
+    front, rear = choice.transducers
+    kind = choice.vehicle.topology().kind.replace("-", " ")
+    comments = [f"regenopt {__version__} resistance; {kind}, one R_e per axle, SI units",
                 f"vehicle {choice.vehicle.name}; transducers " + ", ".join(
                     f"{c} {t.name}" for c, t in choice.transducers.items()),
                 "coarse grid of the search: expected total electrical power and whether every "
@@ -293,7 +310,7 @@ def _write_half_car(out: Path, choice: AxleResistanceChoice, result: dict) -> No
 
 
 def _print_axle_schedule(schedule: Any) -> None:
-    front, rear = schedule.fixed.vehicle.corner_names
+    front, rear = schedule.fixed.transducers
     print()
     print(f"{'condition':<34} {'share':>6} {'R_e ' + front:>10} {'R_e ' + rear:>10} "
           f"{'P_e [W]':>9} {'fixed P_e':>9}  binding")
@@ -316,8 +333,12 @@ def _print_axle_schedule(schedule: Any) -> None:
 
 
 def _print_half_car(choice: AxleResistanceChoice) -> None:
-    print(f"vehicle {choice.vehicle.name} (half car, dynamic index "
-          f"{choice.vehicle.dynamic_index:.4g})")
+    if isinstance(choice.vehicle, FullCar):
+        print(f"vehicle {choice.vehicle.name} (full car, road tracks "
+              f"{choice.vehicle.road_tracks}; one R_e per axle, both sides)")
+    else:
+        print(f"vehicle {choice.vehicle.name} (half car, dynamic index "
+              f"{choice.vehicle.dynamic_index:.4g})")
     for c, t in choice.transducers.items():
         print(f"{c} transducer {t.name}: k_e = {t.k_e:g} V s/rad, k_t = {t.k_t:g} N m/A, "
               f"M = {t.M:.4g} rad/m, R = {t.R:g} Ohm, L = {t.L:g} H, J M^2 = "
