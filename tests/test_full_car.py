@@ -353,3 +353,25 @@ driver = [-0.2, 0.37]
 def test_points_need_x_and_y():
     with pytest.raises(ParameterError, match=r"points.driver must be \[x, y\]"):
         dataclasses.replace(CAR, points={"driver": -0.2})
+
+
+# --- time domain -----------------------------------------------------------------------------
+
+def test_white_run_of_the_four_correlated_inputs_agrees_with_h2():
+    """An exact-discretisation simulation of the full car driven by its two white sources per
+    axle (the rear 20 whole steps later) lands within its 99.9 % batch-means interval of every
+    H2 index checked, and a wrong H2 value (5 % off) falls outside at least one interval."""
+    from regenopt.simulate import simulate_white
+
+    speed = 27.0   # τ = 2.7 m / 27 m/s = 0.1 s = 20 steps at 200 Hz
+    system = build_model(CAR, ViscousDamper(c=1388.0), ROAD, speed)
+    ref = h2.evaluate(CAR, ViscousDamper(c=1388.0), ROAD, speed).flat()
+    ci = simulate_white(system, duration=400.0, fs=200.0, seed=11).confidence(level=0.999)
+    keys = ("front_left.stroke_rms_m", "rear_right.stroke_rms_m", "rear_left.handling_rms",
+            "roll_accel_rms_rad_s2", "pitch_accel_rms_rad_s2", "power_mechanical_W",
+            "driver.comfort_weighted_rms_m_s2", "roll_weighted_rms_rad_s2")
+    for key in keys:
+        value, half = ci[key]
+        assert 0.0 < half < 0.2 * abs(ref[key]), key
+        assert abs(value - ref[key]) <= half, (key, value, half, ref[key])
+    assert any(abs(ci[k][0] - 1.05 * ref[k]) > ci[k][1] for k in keys)
