@@ -53,16 +53,23 @@ def test_vehicle_examples_load():
     assert isinstance(h, HalfCar) and h.wheelbase == pytest.approx(2.7)
     assert h.rear == Corner(m1=45.0, k1=182087.0, k2=22000.0)
     assert h.point_positions == {"driver": -0.2, "rear_passenger": -1.0}
+    f = load_vehicle(EXAMPLES / "vehicle-full-car.toml")   # the preset written out
+    from regenopt.params import VEHICLE_PRESETS
+
+    assert f == VEHICLE_PRESETS["zuo2013-full-car"]
 
 
 def test_vehicle_keys_documented():
     text = _section("Vehicle")
-    keys = {"model"} | {f.name for cls in (QuarterCar, HalfCar, Corner)
+    from regenopt.params import FullCar
+
+    keys = {"model"} | {f.name for cls in (QuarterCar, HalfCar, FullCar, Corner)
                         for f in dataclasses.fields(cls)}
-    keys -= {"front", "rear", "points"}  # documented as the tables [vehicle.front] ...
+    tables = {"front", "rear", "points", *FullCar.corner_names}
+    keys -= tables  # documented as the tables [vehicle.front] ...
     assert _listed(text, sorted(keys)) == []
-    for table in ("[vehicle.front]", "[vehicle.rear]", "[vehicle.points]"):
-        assert f"`{table}`" in text
+    for table in sorted(tables):
+        assert f"`[vehicle.{table}]`" in text, table
 
 
 def test_transducer_example_loads_and_keys_documented():
@@ -86,11 +93,14 @@ def test_problem_examples_load():
 
 def test_problem_keys_documented():
     text = _section("Design problem (`--problem`)")
-    keys = [k for k in _PROBLEM_KEYS if k not in ("front", "rear")]
+    corner_tables = ("front", "rear", "front_left", "front_right", "rear_left", "rear_right")
+    keys = [k for k in _PROBLEM_KEYS if k not in corner_tables]
     for cls in (Variable, Objective, Constraint):
         keys += [f.name for f in dataclasses.fields(cls)]
     assert _listed(text, keys) == []
     assert "`[problem.front]`, `[problem.rear]`" in text
+    assert ("`[problem.front_left]`, `[problem.front_right]`, `[problem.rear_left]`, "
+            "`[problem.rear_right]`") in text
     for name, unit in VARIABLE_UNITS.items():  # the variable table is VARIABLE_UNITS itself
         assert f"| `{name}` | {unit} |" in text, name
 
