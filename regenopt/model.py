@@ -13,19 +13,29 @@ States, in this order (those that apply; a corner's names carry its prefix, ``fr
 except on the quarter car, whose single corner has none):
 
 ========================  ======  ==============================================================
+``track_common``          [-]     full car, isotropic tracks: shaping-filter states per axle
+``track_difference``      [m]     (``front.track_common`` ...; :mod:`regenopt.tracks`)
 ``road_displacement``     [m]     x0 per corner, only with a road cutoff ω0: ẋ0 = -ω0 x0 + w
 ``tyre_deflection``       [m]     z1 = x1 - x0 (per corner)
-``stroke``                [m]     z2 = (body point over the corner) - x1 (per corner)
+``stroke``                [m]     z2 = (body point over the corner) - x1 (per corner; not a
+                                  state at the full car's rear_right corner, see
+                                  :class:`regenopt.vehicles.FullCarTopology`)
 ``wheel_velocity``        [m/s]   v1 = ẋ1 (per corner)
 body velocities           [m/s]   ``body_velocity`` (quarter car); ``heave_velocity`` [m/s]
-                                  and ``pitch_rate`` [rad/s] (half car)
+                                  and ``pitch_rate`` [rad/s] (half car), ``roll_rate``
+                                  [rad/s] (full car)
 element states                    e.g. ``current`` [A] of a transducer with L > 0
 ``comfort_filter_k``      [-]     states of the comfort weighting at the CG; a named body point
-                                  has its own (``driver.comfort_filter_k``)
+                                  has its own (``driver.comfort_filter_k``); the full car's
+                                  We filters of pitch and roll are ``pitch.comfort_filter_k``
+                                  and ``roll.comfort_filter_k``
 ========================  ======  ==============================================================
 
 Inputs: the white road velocity of each corner (``w`` for the quarter car; ``front.w`` and
-``rear.w`` for the half car), then deterministic inputs of elements (``actuator_force``).
+``rear.w`` for the half car; the full car's depend on its track model, :mod:`regenopt.tracks`:
+``front.w``/``rear.w`` correlated, one per corner independent, ``front.w_common``,
+``front.w_difference``, ... isotropic), then deterministic inputs of elements
+(``actuator_force``).
 The noise description (:class:`NoiseInputs`) says which inputs are noise, from which white
 source each comes and after which delay: on the half car ``rear.w(t) = front.w(t - τ)`` with
 τ = (a + b)/V. The intensity of the source is q [m^2/s] (:meth:`regenopt.road.Road.intensity`).
@@ -65,8 +75,9 @@ from .forms import Form, combine, is_zero_coefficient, var
 from .params import Transducer, Vehicle, ViscousDamper
 from .road import Road
 from .units import STANDARD_GRAVITY
+from .tracks import needs_cutoff_message, track_inputs
 from .vehicles import QuarterCarTopology, corner_name
-from .weighting import comfort_filter
+from .weighting import ROTATIONAL_WEIGHTING, comfort_filter
 
 __all__ = [
     "ModelStructure",
@@ -100,6 +111,9 @@ OUTPUT_UNITS: dict[str, str] = {
     "load_voltage": "V",
     "dissipative_force": "N",
     "pitch_acceleration": "rad/s^2",
+    "roll_acceleration": "rad/s^2",
+    "pitch_weighted": "rad/s^2",
+    "roll_weighted": "rad/s^2",
 }
 
 
@@ -358,16 +372,23 @@ class LinearSystem:
                                  f"({'states' if label in 'AB' else 'outputs'} x "
                                  f"{'states' if label in 'AC' else 'inputs'}); got "
                                  f"{actual[0]} x {actual[1]}")
+        # positions of names (looked up many times by the index formulas)
+        object.__setattr__(self, "_output_pos", {o: k for k, o in enumerate(self.outputs)})
+        object.__setattr__(self, "_input_pos", {u: k for k, u in enumerate(self.inputs)})
         missing = [c for c in self.noise.channels if c not in self.inputs]
         if missing:
             raise ModelError(f"noise channel(s) {', '.join(missing)} are not inputs of the "
                              f"model; inputs: {', '.join(self.inputs)}")
 
+    def has_output(self, name: str) -> bool:
+        """Whether the model has output ``name``."""
+        return name in self._output_pos
+
     def output_index(self, name: str) -> int:
         """Row of output ``name`` in C and D."""
         try:
-            return self.outputs.index(name)
-        except ValueError:
+            return self._output_pos[name]
+        except KeyError:
             raise ModelError(
                 f"output {name!r} is not in this model; outputs: {', '.join(self.outputs)}"
             ) from None
@@ -375,8 +396,8 @@ class LinearSystem:
     def input_index(self, name: str) -> int:
         """Column of input ``name`` in B and D."""
         try:
-            return self.inputs.index(name)
-        except ValueError:
+            return self._input_pos[name]
+        except KeyError:
             raise ModelError(
                 f"input {name!r} is not in this model; inputs: {', '.join(self.inputs)}"
             ) from None
@@ -568,6 +589,42 @@ def _solve_mass(M: list[list[Any]], rhs: list[Form]) -> list[Form]:
     return out
 
 
+def _append_filter(flt: Any, drive: Form, state_stem: str, output: str, states: list[str],
+                   derivatives: dict[str, Form], out: dict[str, Form]) -> None:
+    """Append the constant-coefficient filter ``flt`` driven by the form ``drive``: its
+    states ``<state_stem>_k`` and the output ``output``."""
+    names = [f"{state_stem}_{k}" for k in range(flt.order)]
+    states += names
+    for r, fname in enumerate(names):
+        form = combine(*[(float(flt.A[r, cc]), var(names[cc])) for cc in range(flt.order)
+                         if flt.A[r, cc] != 0.0])
+        derivatives[fname] = combine((1.0, form), (float(flt.B[r, 0]), drive))
+    out[output] = combine(
+        *[(float(flt.C[0, cc]), var(names[cc])) for cc in range(flt.order)
+          if flt.C[0, cc] != 0.0],
+        (float(flt.D[0, 0]), drive),
+    )
+
+
+def _dependent_stroke(top: Any, p: Mapping[str, Any], cross_level: Mapping[str, Any]) -> Form:
+    """The stroke of ``top.dependent_stroke`` from the rigid-body relation of the four body
+    points (:class:`regenopt.vehicles.FullCarTopology`): z2_rr = (z1 + z2)_rl - z1_rr + Δ_r
+    - (t_r/t_f)((z1 + z2)_fl - (z1 + z2)_fr + Δ_f)."""
+    if any(v is None for v in cross_level.values()):
+        raise ModelError(needs_cutoff_message(getattr(top, "road_tracks", "")))
+    ratio = p["track_rear"] / p["track_front"]
+
+    def level(corner: str) -> Form:  # z1 + z2 of a corner with a stroke state
+        return combine((1.0, var(corner_name(corner, "tyre_deflection"))),
+                       (1.0, var(corner_name(corner, "stroke"))))
+
+    return combine((1.0, level("rear_left")),
+                   (-1.0, var(corner_name("rear_right", "tyre_deflection"))),
+                   (1.0, cross_level["rear"]),
+                   (-ratio, level("front_left")), (ratio, level("front_right")),
+                   (-ratio, cross_level["front"]))
+
+
 def assemble(
     structure: ModelStructure,
     values: Mapping[str, Any],
@@ -605,24 +662,42 @@ def assemble(
     corners = structure.corners
     n_body = len(top.body_states)
 
-    states: list[str] = []
-    noise_inputs: list[str] = [corner_name(c.name, "w") for c in corners]
+    tracks = track_inputs(top, p)
+    states: list[str] = list(tracks.states)
+    noise_inputs: list[str] = list(tracks.channels)
     road_velocity: dict[str, Form] = {}
-    derivatives: dict[str, Form] = {}
+    derivatives: dict[str, Form] = dict(tracks.derivatives)
+    cross_level: dict[str, Form | None] = dict(tracks.cross_level)
     if structure.road_cutoff:
         for c in corners:
             x0 = corner_name(c.name, "road_displacement")
             states.append(x0)
             road_velocity[c.name] = combine((-p["omega0"], var(x0)),
-                                            (1.0, var(corner_name(c.name, "w"))))
+                                            (1.0, tracks.velocity[c.name]))
             derivatives[x0] = road_velocity[c.name]
+        for axle in cross_level:
+            left, right = (corner_name(c.name, "road_displacement") for c in corners
+                           if top.axle(c.name) == axle)
+            cross_level[axle] = combine((1.0, var(left)), (-1.0, var(right)))
     else:
-        road_velocity = {c.name: var(corner_name(c.name, "w")) for c in corners}
+        road_velocity = dict(tracks.velocity)
+    dependent = getattr(top, "dependent_stroke", None)  # optional topology hooks
     for c in corners:
         states += [corner_name(c.name, s) for s in ("tyre_deflection", "stroke",
-                                                     "wheel_velocity")]
+                                                     "wheel_velocity")
+                   if not (s == "stroke" and c.name == dependent)]
     states += list(top.body_states)
     body_vel = [var(s) for s in top.body_states]
+    stroke_of = {c.name: var(corner_name(c.name, "stroke")) for c in corners}
+    if dependent is not None:
+        stroke_of[dependent] = _dependent_stroke(top, p, cross_level)
+    coupling_force: dict[str, Form] = {c.name: {} for c in corners}
+    for left, right, k in getattr(top, "couplings", lambda _p: [])(p):
+        if is_zero_coefficient(k):
+            continue
+        difference = combine((1.0, stroke_of[left]), (-1.0, stroke_of[right]))
+        coupling_force[left] = combine((1.0, coupling_force[left]), (-k, difference))
+        coupling_force[right] = combine((1.0, coupling_force[right]), (k, difference))
 
     # generalised velocities u = (body..., wheels...) and their inertia matrix
     n_u = n_body + len(corners)
@@ -639,7 +714,8 @@ def assemble(
     for w, c in enumerate(corners):
         cp = _Prefixed(p, c.name)
         name = lambda local, _c=c.name: corner_name(_c, local)  # noqa: E731
-        z1, z2, v1 = (var(name(s)) for s in ("tyre_deflection", "stroke", "wheel_velocity"))
+        z1, v1 = (var(name(s)) for s in ("tyre_deflection", "wheel_velocity"))
+        z2 = stroke_of[c.name]
         lever = top.lever(p, c.name)
         lever_of[c.name] = lever
         body_point_vel = combine(*[(lever[k], body_vel[k]) for k in range(n_body)
@@ -649,7 +725,7 @@ def assemble(
         if c.tyre_damping:
             tyre_force = combine((1.0, tyre_force), (-cp["c1"], v1),
                                  (cp["c1"], road_velocity[c.name]))
-        susp_force = combine((-cp["k2"], z2))
+        susp_force = combine((-cp["k2"], z2), (1.0, coupling_force[c.name]))
         dissipative: Form = {}
         outputs: dict[str, Form] = {}
         inertance: Any = 0.0
@@ -692,7 +768,8 @@ def assemble(
                 forces[k] = combine((1.0, forces[k]), (lever[k], susp_force))
         forces[iw] = combine((1.0, tyre_force), (-1.0, susp_force))
         derivatives[name("tyre_deflection")] = combine((1.0, v1), (-1.0, road_velocity[c.name]))
-        derivatives[name("stroke")] = rel_velocity
+        if c.name != dependent:
+            derivatives[name("stroke")] = rel_velocity
         static_load = (cp["m1"] + top.body_share(p, c.name)) * g
         corner_outputs[c.name] = {
             "tyre_deflection": z1,
@@ -744,25 +821,35 @@ def assemble(
         flt = comfort_filter(structure.weighting)
         for prefix, source in [("", "body_acceleration")] + [
                 (f"{pt}.", f"{pt}.body_acceleration") for pt in top.points]:
-            drive = out[source]
-            names = [f"{prefix}comfort_filter_{k}" for k in range(flt.order)]
-            states += names
-            for r, fname in enumerate(names):
-                form = combine(*[(float(flt.A[r, cc]), var(names[cc])) for cc in range(flt.order)
-                                 if flt.A[r, cc] != 0.0])
-                derivatives[fname] = combine((1.0, form), (float(flt.B[r, 0]), drive))
-            out[f"{prefix}comfort_weighted"] = combine(
-                *[(float(flt.C[0, cc]), var(names[cc])) for cc in range(flt.order)
-                  if flt.C[0, cc] != 0.0],
-                (float(flt.D[0, 0]), drive),
-            )
+            _append_filter(flt, out[source], f"{prefix}comfort_filter",
+                           f"{prefix}comfort_weighted", states, derivatives, out)
+
+        rotational = comfort_filter(ROTATIONAL_WEIGHTING)
+        for source in getattr(top, "rotational_outputs", lambda: ())():
+            stem = source.rsplit("_", 1)[0]  # pitch_acceleration -> pitch
+            _append_filter(rotational, out[source], f"{stem}.comfort_filter",
+                           f"{stem}_weighted", states, derivatives, out)
 
     inputs = noise_inputs + det_inputs
-    A_rows = [[derivatives[s].get(c, 0.0) for c in states] for s in states]
-    B_rows = [[derivatives[s].get(u, 0.0) for u in inputs] for s in states]
     out_names = list(out)
-    C_rows = [[out[o].get(c, 0.0) for c in states] for o in out_names]
-    D_rows = [[out[o].get(u, 0.0) for u in inputs] for o in out_names]
+    state_pos = {name: k for k, name in enumerate(states)}
+    input_pos = {name: k for k, name in enumerate(inputs)}
+
+    def rows(forms: Sequence[Form], columns: Mapping[str, int]) -> list[list[Any]]:
+        # fill from the forms' own terms (sparse), not by looking up every column
+        out_rows = []
+        for form in forms:
+            row: list[Any] = [0.0] * len(columns)
+            for key, value in form.items():
+                if key in columns:
+                    row[columns[key]] = value
+            out_rows.append(row)
+        return out_rows
+
+    state_forms = [derivatives[s] for s in states]
+    output_forms = [out[o] for o in out_names]
+    A_rows, B_rows = rows(state_forms, state_pos), rows(state_forms, input_pos)
+    C_rows, D_rows = rows(output_forms, state_pos), rows(output_forms, input_pos)
 
     if backend == "numpy":
         to_matrix = lambda rows: np.array(rows, dtype=float)  # noqa: E731
@@ -773,9 +860,10 @@ def assemble(
 
     noise = NoiseInputs(
         channels=tuple(noise_inputs),
-        sources=tuple(0 for _ in corners),
-        delays=tuple(top.delay(p, c.name) for c in corners),
-        intensity=((1.0,),),
+        sources=tracks.sources,
+        delays=tracks.delays,
+        intensity=tuple(tuple(1.0 if i == j else 0.0 for j in range(tracks.n_sources))
+                        for i in range(tracks.n_sources)),
     )
     return LinearSystem(
         A=to_matrix(A_rows),
