@@ -1036,6 +1036,7 @@ LOG_COLUMNS: dict[str, str] = {
     "current_A": "current",
     "load_voltage_V": "load_voltage",
     "pitch_acceleration_rad_s2": "pitch_acceleration",
+    "roll_acceleration_rad_s2": "roll_acceleration",
 }
 
 
