@@ -69,6 +69,7 @@ True
 from __future__ import annotations
 
 import dataclasses
+import functools
 import io
 import math
 import warnings
@@ -82,6 +83,9 @@ import scipy.stats
 
 from .errors import ModelError, ParameterError
 from .h2 import covariance, indices_from_covariance
+from ._modulated import COMPILED as COMPILED_RECURSION
+from ._modulated import modulated_recursion
+from .lyapunov import _one_blas_thread
 from .model import LinearSystem
 from .params import check_number
 from .profile import RoadProfile, check_seed
@@ -95,6 +99,9 @@ __all__ = [
     "simulate_profile",
     "simulate_road",
     "delayed_tracks",
+    "ControlledSimulation",
+    "simulate_controlled",
+    "COMPILED_RECURSION",
     "delay_steps",
     "indices_from_output_moments",
     "batch_means",
@@ -430,15 +437,20 @@ class Simulation:
             samples do not exist: the mean square is infinite).
         """
         k = self.system.output_index(name)
+        d = np.asarray(self.system.D, dtype=float)[k, self.system.noise_columns]
+        if np.any(d != 0.0) and self.input_kind == "white":
+            raise ModelError(
+                f"output {name!r} has a direct feed-through of white road velocity: it has "
+                "no samples in a white-noise run; simulate a road profile instead"
+            )
+        return self._output_column(k)
+
+    def _output_column(self, k: int) -> np.ndarray:
+        """Samples of output number ``k`` (its white feed-through checked by the caller)."""
         c = np.asarray(self.system.C, dtype=float)[k]
         d = np.asarray(self.system.D, dtype=float)[k, self.system.noise_columns]
         y = self.states @ c
         if np.any(d != 0.0):
-            if self.input_kind == "white":
-                raise ModelError(
-                    f"output {name!r} has a direct feed-through of white road velocity: it has "
-                    "no samples in a white-noise run; simulate a road profile instead"
-                )
             if d.size == 1:
                 y = y + float(d[0]) * self.road_input
             else:
@@ -505,18 +517,10 @@ class Simulation:
         output moments and evaluated for all windows at once (:class:`regenopt.batch._Replay`),
         so a series of 10⁶ instantaneous values costs about a second.
         """
-        w = check_number("window", window, unit="s", description="averaging window",
-                         positive=True)
-        m = max(1, int(round(w / self.step)))
-        if m > self.n_samples:
-            raise ParameterError(
-                f"window {w:g} s is longer than the record ({self.duration:g} s)"
-            )
+        m, n_win, mid = self._windows(window)
         Y = self._output_samples()
-        n_win = self.n_samples // m
-        mid = (np.arange(n_win) + 0.5) * m * self.step
         white = self.input_kind == "white"
-        compiled = _compiled_indices(self.system, white)
+        compiled = self._index_replay()
         if compiled is None:  # white feed-through: the symbolic path refuses it, loop instead
             rows = []
             for k in range(n_win):
@@ -531,6 +535,22 @@ class Simulation:
         with np.errstate(divide="ignore", invalid="ignore"):
             values = replay(products)[0]
         return mid, dict(zip(names, values))
+
+    def _windows(self, window: float) -> tuple[int, int, np.ndarray]:
+        """Steps per window, number of windows and their mid-times [s] (``window`` [s])."""
+        w = check_number("window", window, unit="s", description="averaging window",
+                         positive=True)
+        m = max(1, int(round(w / self.step)))
+        if m > self.n_samples:
+            raise ParameterError(
+                f"window {w:g} s is longer than the record ({self.duration:g} s)"
+            )
+        n_win = self.n_samples // m
+        return m, n_win, (np.arange(n_win) + 0.5) * m * self.step
+
+    def _index_replay(self) -> Any:
+        """The compiled index formulas of :func:`_compiled_indices` (None: index by index)."""
+        return _compiled_indices(self.system, self.input_kind == "white")
 
     def confidence(self, level: float = 0.95, n_batches: int = 20
                    ) -> dict[str, tuple[float, float]]:
@@ -927,11 +947,7 @@ def simulate_profile(system: LinearSystem, road_displacement: Any, *, fs: float,
     h = 1.0 / f
     disc = discretise(system, h)
     n_states = disc.Phi.shape[0]
-    nxt = np.roll(x, -1, axis=1) if periodic else np.concatenate([x[:, 1:], x[:, -1:]], axis=1)
-    slope = (nxt - x) / h
-    omega0 = float(system.parameters.get("omega0", 0.0)) if system.structure.road_cutoff else 0.0
-    a = slope + omega0 * x        # w at the start of each step, per channel
-    b = omega0 * slope            # dw/dt within the step
+    a, b = _profile_drive(system, x, h, periodic)   # w at the start of each step, dw/dt
 
     G = np.column_stack([disc.Gamma0_channels, disc.Gamma1_channels])
 
@@ -941,11 +957,7 @@ def simulate_profile(system: LinearSystem, road_displacement: Any, *, fs: float,
     if initial_state is not None:
         s0 = np.asarray(initial_state, dtype=float).reshape(n_states)
     elif periodic:
-        # x_K = Φ^K s0 + x_K(from 0); the periodic state solves s0 = x_K
-        from_zero = _propagate(disc.Phi, np.zeros(n_states), G, drive, K)
-        last = disc.Phi @ from_zero[-1] + G @ drive(K - 1, K)[:, 0]
-        PhiK = scipy.linalg.expm(np.asarray(system.A, dtype=float) * h * K)
-        s0 = np.linalg.solve(np.eye(n_states) - PhiK, last)
+        s0 = _periodic_state(system, disc, G, drive, K)
     else:
         s0 = np.zeros(n_states)
     states = _propagate(disc.Phi, s0, G, drive, K)
@@ -954,6 +966,32 @@ def simulate_profile(system: LinearSystem, road_displacement: Any, *, fs: float,
                           road_input=a[0], road_displacement=x[0])
     return Simulation(system=system, step=h, states=states, input_kind="profile",
                       road_input=a.T.copy(), road_displacement=x.T.copy())
+
+
+def _profile_drive(system: LinearSystem, x: np.ndarray, h: float, periodic: bool
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The model input w at the start of each step and its slope within the step, (k, K) each.
+
+    First-order hold on each channel's displacement ``x`` (k, K) [m], step ``h`` [s]; with a
+    road cutoff state the input is w = ẋ0 + ω0 x0, linear within each step.
+    """
+    nxt = np.roll(x, -1, axis=1) if periodic else np.concatenate([x[:, 1:], x[:, -1:]], axis=1)
+    slope = (nxt - x) / h
+    omega0 = float(system.parameters.get("omega0", 0.0)) if system.structure.road_cutoff else 0.0
+    return slope + omega0 * x, omega0 * slope
+
+
+def _periodic_state(system: LinearSystem, disc: Discretisation, G: np.ndarray, drive: Any,
+                    K: int) -> np.ndarray:
+    """The initial state of the periodic steady state over K steps of the profile drive.
+
+    x_K = Φ^K s0 + x_K(from 0); the periodic state solves s0 = x_K.
+    """
+    n_states = disc.Phi.shape[0]
+    from_zero = _propagate(disc.Phi, np.zeros(n_states), G, drive, K)
+    last = disc.Phi @ from_zero[-1] + G @ drive(K - 1, K)[:, 0]
+    PhiK = scipy.linalg.expm(np.asarray(system.A, dtype=float) * disc.step * K)
+    return np.linalg.solve(np.eye(n_states) - PhiK, last)
 
 
 def delayed_tracks(system: LinearSystem, profile: RoadProfile, *, track: int = 0
@@ -1005,6 +1043,14 @@ def simulate_road(system: LinearSystem, profile: RoadProfile, *, track: int = 0
         If the model's road intensity q is not the one of ``profile.road`` at the model's
         speed (mixing conventions), or the speed is unknown.
     """
+    records, fs = _road_records(system, profile, track)
+    return simulate_profile(system, records, fs=fs, periodic=True)
+
+
+def _road_records(system: LinearSystem, profile: RoadProfile, track: int
+                  ) -> tuple[np.ndarray, float]:
+    """The road under each wheel (:func:`delayed_tracks`) and the sampling frequency V/Δ,
+    checked against the model (see :func:`simulate_road`)."""
     speed = system.metadata.get("speed_m_s")
     if speed is None:
         raise ParameterError("the model records no speed (build it with build_model)")
@@ -1021,10 +1067,398 @@ def simulate_road(system: LinearSystem, profile: RoadProfile, *, track: int = 0
             f"model runs at {speed:g} m/s"
         )
     if len(system.noise.channels) == 1:
-        return simulate_profile(system, profile.track(track), fs=speed / profile.spacing,
-                                periodic=True)
-    return simulate_profile(system, delayed_tracks(system, profile, track=track),
-                            fs=speed / profile.spacing, periodic=True)
+        return profile.track(track), speed / profile.spacing
+    return delayed_tracks(system, profile, track=track), speed / profile.spacing
+
+
+# ---------------------------------------------------------------------------------------------
+# Controlled regenerative damper: the load R_e(t) modulated by a control law
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControlledSimulation(Simulation):
+    """A record of a transducer whose load R_e(t) a control law modulated.
+
+    ``system`` is the model at the nominal load (the transducer's own R_e); step k was run
+    with the load ``load_levels[levels[k]]``, held over the step, i.e. with the model
+    ``level_models[levels[k]]``. :meth:`output` gives point samples at the start of each step,
+    with the output rows of that step's load (with L = 0 the current, the forces and the
+    accelerations depend on it).
+
+    The indices are not taken from point samples: after a switch of the load the coil current
+    relaxes within L/(R + R_e) (30 µs at 60 Ohm for the ref-ballscrew), far inside one step,
+    and the sample at the start of the step would count the previous load's current for the
+    whole step. Instead every step contributes its exact mean of y yᵀ over the step given
+    the state at its start (:meth:`output_moments`): with Z the state (white input) or the
+    state and the held road input (profile), E[(1/h)∫ y yᵀ dt | Z_k] = C_j [W_j(Z_k Z_kᵀ)
+    + P_j] C_jᵀ, W_j(S) = (1/h)∫₀ʰ e^{A_j t} S e^{A_jᵀ t} dt and P_j = (1/h)∫₀ʰ Qd_j(t) dt the
+    mean increment covariance of white input. The time average of these conditional means
+    converges to the time average of y yᵀ (they differ by a martingale), with less variance.
+    The index formulas are then the engine's (:func:`indices_from_output_moments`) with R_e
+    the power-weighted load of the window, E[R_e i²]/E[i²], so that ``power_electrical_W`` is
+    E[R_e(t) i(t)²] (likewise ``power_nonconservative_W``); :meth:`confidence` is the
+    batch-means interval of :class:`Simulation` on these moments.
+
+    Attributes
+    ----------
+    levels : numpy.ndarray
+        Load level of every step, (K,) integers.
+    load_levels : numpy.ndarray
+        The loads of the range [Ohm], (N,), level 0 the largest (least force).
+    level_models : tuple of LinearSystem
+        The model at each load.
+    law : object
+        The control law (:mod:`regenopt.control_laws`).
+    load_range : LoadRange
+    step_means : tuple of _StepMean
+        The exact step-mean map of each load (see :meth:`output_moments`).
+    road_slope : numpy.ndarray or None
+        dw/dt within each step (profile runs with a road cutoff state), (K, k).
+    """
+
+    levels: np.ndarray
+    load_levels: np.ndarray
+    level_models: tuple
+    law: Any
+    load_range: Any
+    step_means: tuple
+    road_slope: np.ndarray | None = None
+
+    @property
+    def load_resistance(self) -> np.ndarray:
+        """R_e held over each step [Ohm], (K,)."""
+        return self.load_levels[self.levels]
+
+    def describe(self) -> dict[str, Any]:
+        """The law, the range and the loads used (JSON-ready)."""
+        R = self.load_resistance
+        return {**self.law.describe(), "load_range": self.load_range.describe(),
+                "load_resistance_mean_ohm": float(np.mean(R)),
+                "load_resistance_min_ohm": float(np.min(R)),
+                "load_resistance_max_ohm": float(np.max(R)),
+                "fraction_at_R_min": float(np.mean(self.levels == len(self.load_levels) - 1)),
+                "fraction_at_R_max": float(np.mean(self.levels == 0))}
+
+    def _groups(self, n_steps: int, window: int) -> list[tuple[int, int, np.ndarray]]:
+        """(window, level, steps) of the first ``n_steps`` steps, by window then level."""
+        N = len(self.load_levels)
+        key = (np.arange(n_steps) // window) * N + self.levels[:n_steps]
+        order = np.argsort(key, kind="stable")
+        counts = np.bincount(key, minlength=(n_steps // window) * N)
+        stops = np.cumsum(counts)
+        return [(int(g) // N, int(g) % N, order[stops[g] - counts[g]:stops[g]])
+                for g in np.flatnonzero(counts)]
+
+    @functools.cached_property
+    def _samples(self) -> np.ndarray:
+        Y = np.empty((self.n_samples, len(self.system.outputs)))
+        road = None if self.input_kind == "white" else self._road_input_columns()
+        noise = self.system.noise_columns
+        for _, j, rows in self._groups(self.n_samples, self.n_samples):
+            model = self.level_models[j]
+            block = _thin_matmul(self.states[rows], np.asarray(model.C, dtype=float).T)
+            if road is not None:
+                block += _thin_matmul(road[rows], np.asarray(model.D, dtype=float)[:, noise].T)
+            Y[rows] = block
+        Y.flags.writeable = False
+        return Y
+
+    def _output_samples(self) -> np.ndarray:
+        return self._samples
+
+    def _output_column(self, k: int) -> np.ndarray:
+        return self._samples[:, k].copy()
+
+    @functools.cached_property
+    def _augmented(self) -> tuple[np.ndarray, tuple[_StepMean, ...]]:
+        """The samples Z (K, m) and the step-mean map of every level."""
+        if self.input_kind == "white":
+            return self.states, self.step_means
+        parts = [self.states, self._road_input_columns()]
+        if self.road_slope is not None:
+            parts.append(self.road_slope)
+        return np.hstack(parts), self.step_means
+
+    def output_moments(self, window: int | None = None) -> np.ndarray:
+        """Exact step means of y yᵀ, averaged over consecutive windows of ``window`` steps.
+
+        Shape (n_windows, n_outputs, n_outputs) as :meth:`Simulation.output_moments`; each
+        step contributes E[(1/h)∫ y yᵀ dt | state at its start] under its load (see the class
+        notes).
+        """
+        m = self.n_samples if window is None else int(window)
+        n_win = self.n_samples // m
+        Z, maps = self._augmented
+        out = np.zeros((n_win, len(self.system.outputs), len(self.system.outputs)))
+        with _one_blas_thread():
+            for b, j, rows in self._groups(n_win * m, m):
+                out[b] += maps[j].moments(_gram(Z[rows]), len(rows))
+        return out / m
+
+    def index_series(self, window: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Every index over consecutive windows of ``window`` [s], from the step means."""
+        m, _, mid = self._windows(window)
+        rows = [self._indices(mom) for mom in self.output_moments(m)]
+        return mid, {key: np.array([r[key] for r in rows]) for key in rows[0]}
+
+    def step_load_power(self) -> np.ndarray:
+        """Mean power delivered to the load over each step, R_e E[(1/h)∫ i² dt | x_k] [W], (K,)."""
+        Z, maps = self._augmented
+        k = self.system.output_index("current")
+        out = np.empty(self.n_samples)
+        for _, j, rows in self._groups(self.n_samples, self.n_samples):
+            out[rows] = self.load_levels[j] * maps[j].quadratic(Z[rows], k)
+        return out
+
+    def _indices(self, moments: np.ndarray) -> dict[str, float]:
+        i = self.system.output_index("current")
+        u = self.system.output_index("load_voltage")
+        mean_square = float(moments[i, i])
+        load = (float(moments[i, u]) / mean_square if mean_square > 0.0
+                else float(self.system.parameters["R_e"]))
+        system = dataclasses.replace(self.system,
+                                     parameters={**self.system.parameters, "R_e": load})
+        return indices_from_output_moments(system, moments, white=self.input_kind == "white")
+
+    def _index_replay(self) -> Any:
+        return None  # the load of each window enters the formulas: index by index
+
+
+@dataclass(frozen=True)
+class _StepMean:
+    """The exact mean of y yᵀ over one step of an LTI model, given the state at its start.
+
+    Z(t) = e^{A t} Z₀ + (white noise part), y = C Z: (1/h)∫₀ʰ y yᵀ dt has the conditional
+    mean C [W(Z₀ Z₀ᵀ) + P] Cᵀ with W(S) = (1/h)∫₀ʰ e^{At} S e^{Aᵀt} dt and P = (1/h)∫₀ʰ Qd(t)
+    dt. W in the eigenvector basis, A = V Λ V⁻¹: W(S) = V [Γ ∘ (V⁻¹ S V⁻ᵀ)] Vᵀ with
+    Γ_ab = (e^{(λ_a + λ_b)h} - 1)/((λ_a + λ_b)h); if V is ill-conditioned (beyond
+    :data:`_MODAL_CONDITION_LIMIT`, e.g. the Jordan block of a ramp input) W comes from
+    Van Loan's integral (:func:`_increment_covariance`). P from ∫₀ʰ Q̇d dt = Qd(h):
+    A (hP) + (hP) Aᵀ = Qd(h) - h Q, a Lyapunov equation (A stable).
+    """
+
+    A: np.ndarray
+    C: np.ndarray
+    P: np.ndarray
+    step: float
+    modal: tuple | None
+
+    @classmethod
+    def of(cls, model: LinearSystem, disc: Discretisation, *, white: bool, slope: bool
+           ) -> "_StepMean":
+        """The map of ``model`` over the step of its discretisation ``disc``."""
+        A = np.asarray(model.A, dtype=float)
+        C = np.asarray(model.C, dtype=float)
+        n = A.shape[0]
+        h = disc.step
+        if white:
+            Q = float(model.q) * _undelayed_intensity(model)
+            Qd = disc.Qd
+            P = scipy.linalg.solve_continuous_lyapunov(A, Qd - h * Q) / h
+            P = 0.5 * (P + P.T)
+            Aa, Ca = A, C
+        else:  # the held road input (and its slope) as states of the step
+            B = _noise_columns(model)
+            D = np.asarray(model.D, dtype=float)[:, model.noise_columns]
+            k = B.shape[1]
+            size = n + k * (2 if slope else 1)
+            Aa = np.zeros((size, size))
+            Aa[:n, :n] = A
+            Aa[:n, n:n + k] = B
+            if slope:
+                Aa[n:n + k, n + k:] = np.eye(k)
+            Ca = np.hstack([C, D] + ([np.zeros_like(D)] if slope else []))
+            P = np.zeros((size, size))
+        lam, V = np.linalg.eig(Aa)
+        modal = None
+        if np.linalg.cond(V) < _MODAL_CONDITION_LIMIT:
+            z = (lam[:, None] + lam[None, :]) * h
+            small = np.abs(z) < 1e-300
+            gamma = np.where(small, 1.0, np.expm1(z) / np.where(small, 1.0, z))
+            modal = (np.linalg.inv(V), gamma, Ca @ V, V)
+        return cls(A=Aa, C=Ca, P=P, step=h, modal=modal)
+
+    def _W(self, S: np.ndarray) -> np.ndarray:
+        if self.modal is None:
+            return _increment_covariance(self.A, S, self.step) / self.step
+        Vi, gamma, _, V = self.modal
+        return (V @ (gamma * (Vi @ S @ Vi.T)) @ V.T).real
+
+    def moments(self, S: np.ndarray, count: int) -> np.ndarray:
+        """Σ over ``count`` steps of the mean y yᵀ, from S = Σ Z₀ Z₀ᵀ."""
+        if self.modal is None:
+            T = self._W(S) + count * self.P
+            return self.C @ T @ self.C.T
+        Vi, gamma, CV, _ = self.modal
+        M = (CV @ (gamma * (Vi @ S @ Vi.T)) @ CV.T).real
+        return M + count * (self.C @ self.P @ self.C.T)
+
+    def quadratic(self, Z: np.ndarray, k: int) -> np.ndarray:
+        """The mean of y_k² over each step, for the start states Z (rows), (len(Z),)."""
+        c = self.C[k]
+        noise = float(c @ self.P @ c)
+        if self.modal is None:
+            return np.array([float(c @ self._W(np.outer(z, z)) @ c) for z in Z]) + noise
+        Vi, gamma, CV, _ = self.modal
+        Y = Z @ Vi.T                         # modal coordinates of each start state
+        g = CV[k]
+        H = gamma * np.outer(g, g)
+        return np.einsum("ka,ab,kb->k", Y, H, Y).real + noise
+
+
+def _transducer_levels(system: LinearSystem, load_range: Any) -> tuple[np.ndarray, list]:
+    """The loads of ``load_range`` and the model at each (``system`` itself at its own R_e)."""
+    from .model import assemble
+
+    corners = system.structure.topology.corners
+    kinds = [e.kind for c in system.structure.corners for e in c.elements]
+    if len(corners) != 1 or "transducer" not in kinds or "R_e" not in system.parameters:
+        raise ParameterError(
+            "a controlled simulation needs a quarter car with a transducer (its load R_e is "
+            f"modulated); got corners {corners} with elements {', '.join(kinds)}")
+    p = system.parameters
+    R_levels = load_range.resistances(float(p["R"]), float(p["k_e"]), float(p["k_t"]),
+                                      float(p["M"]))
+    models = [system if R == float(p["R_e"]) else
+              assemble(system.structure, {**p, "R_e": float(R)}, metadata=system.metadata)
+              for R in R_levels]
+    return R_levels, models
+
+
+def simulate_controlled(system: LinearSystem, law: Any, load_range: Any, *,
+                        duration: float | None = None, fs: float | None = None,
+                        seed: int | None = None, profile: RoadProfile | None = None,
+                        track: int = 0) -> ControlledSimulation:
+    """Simulate a transducer whose load R_e(t) in [R_min, R_max] follows a control law.
+
+    Every sampling step h the law reads the state x[k], asks for a force f = k · x on the
+    body (:mod:`regenopt.control_laws`), and the load is set to the level of ``load_range``
+    nearest to the damping -f/v that realises it (clipped: the largest load when f v >= 0,
+    the ends of the range beyond them); the load is held over the step, over which the model
+    is then linear and is discretised exactly (:func:`discretise` of the model at that load:
+    with L > 0 the load sets di/dt of the current state, with L = 0 the current
+    M k_e v/(R + R_e) follows v exactly within the step). Since R_e(t) >= 0 the load never
+    delivers power: R_e i² >= 0 at every instant.
+
+    Parameters
+    ----------
+    system : LinearSystem
+        A quarter car with a transducer (:func:`regenopt.model.build_model`), at its nominal
+        load R_e: the initial state is drawn from (white input) or is the periodic steady
+        state of (profile input) this passive model, and the white-noise roots are scaled
+        by its covariance. With a constant range R_min = R_max = R_e (any law) the run is
+        the passive :func:`simulate_white` / :func:`simulate_road` of ``system`` with the same
+        seed, to round-off.
+    law : ForceLaw
+        :class:`~regenopt.control_laws.Skyhook`, :class:`~regenopt.control_laws.Groundhook`
+        or :class:`~regenopt.control_laws.StateFeedback`.
+    load_range : LoadRange
+        The loads the converter can hold [Ohm].
+    duration, fs, seed
+        White road velocity input: simulated time [s], sampling frequency [Hz], seed (as
+        :func:`simulate_white`).
+    profile : RoadProfile, optional
+        A synthesised profile to drive at the model's speed instead (as :func:`simulate_road`:
+        fs = V/Δ, the whole periodic profile).
+    track : int
+        Track of ``profile``.
+
+    Returns
+    -------
+    ControlledSimulation
+
+    Notes
+    -----
+    The recursion is compiled with the [fast] extra (numba, :data:`COMPILED_RECURSION`);
+    without it the same function runs in Python, about 20 times slower.
+
+    Examples
+    --------
+    >>> import regenopt as ro
+    >>> from regenopt.control_laws import LoadRange, Skyhook
+    >>> from regenopt.simulate import simulate_controlled
+    >>> system = ro.build_model(ro.get_vehicle("zuo2013-midsize"),
+    ...                         ro.get_transducer("ref-ballscrew").with_load(5.0),
+    ...                         ro.Road.iso8608_class("C"), 20.0)
+    >>> sim = simulate_controlled(system, Skyhook(c_sky=3000.0), LoadRange(R_min=0, R_max=60),
+    ...                           duration=20.0, fs=500.0, seed=1)
+    >>> bool(sim.load_resistance.min() >= 0.0)
+    True
+    """
+    with _one_blas_thread():  # small matrices: threaded BLAS only costs (lyapunov notes)
+        return _simulate_controlled(system, law, load_range, duration, fs, seed, profile,
+                                    track)
+
+
+def _simulate_controlled(system: LinearSystem, law: Any, load_range: Any,
+                         duration: float | None, fs: float | None, seed: int | None,
+                         profile: RoadProfile | None, track: int) -> ControlledSimulation:
+    R_levels, models = _transducer_levels(system, load_range)
+    states_names = tuple(system.states)
+    for model in models:
+        if tuple(model.states) != states_names:  # pragma: no cover - assemble keeps them
+            raise ModelError("the models of the load range differ in their states")
+    request = np.ascontiguousarray(law.request_row(states_names), dtype=float)
+    velocity = np.ascontiguousarray(
+        np.asarray(system.C, dtype=float)[system.output_index("suspension_velocity")])
+    p = system.parameters
+    gain = float(p["M"]) ** 2 * float(p["k_e"]) * float(p["k_t"])
+    c_levels = gain / (float(p["R"]) + R_levels)
+    top = len(R_levels) - 1
+    inv_step = top / (c_levels[-1] - c_levels[0]) if top > 0 else 0.0
+    n_states = len(states_names)
+    if profile is None:
+        if duration is None or fs is None:
+            raise ParameterError("give duration and fs (white road input) or profile")
+        h, K = _record_length(duration, fs)
+        X = covariance(system)
+        scale = np.sqrt(np.diag(X))
+        rng = np.random.default_rng(check_seed(seed))
+        x0 = _sqrt_psd(X, scale) @ rng.standard_normal(n_states)
+        discs = [discretise(m, h) for m in models]
+        roots = [_sqrt_psd(d.Qd, scale) for d in discs]
+        r = max(root.shape[1] for root in roots)
+        G = np.zeros((len(models), n_states, r))
+        for j, root in enumerate(roots):
+            G[j, :, :root.shape[1]] = root
+        # the draws of simulate_white: chunk by chunk, one row per root column
+        drive = np.hstack([rng.standard_normal((r, min(_CHUNK, K - k0)))
+                           for k0 in range(0, K, _CHUNK)]).T.copy()
+        road_input = road_displacement = road_slope = None
+        kind = "white"
+    else:
+        if duration is not None or fs is not None:
+            raise ParameterError("a profile run takes its duration and fs from the profile "
+                                 "(fs = V/spacing); give no duration or fs")
+        records, f = _road_records(system, profile, track)
+        x = _channel_records(records, 1)
+        K = x.shape[1]
+        h = 1.0 / f
+        discs = [discretise(m, h) for m in models]
+        a, b = _profile_drive(system, x, h, periodic=True)
+        G = np.stack([np.column_stack([d.Gamma0_channels, d.Gamma1_channels]) for d in discs])
+        drive = np.vstack([a, b]).T.copy()
+        nominal = discretise(system, h)
+        G_nominal = np.column_stack([nominal.Gamma0_channels, nominal.Gamma1_channels])
+        x0 = _periodic_state(system, nominal, G_nominal,
+                             lambda k0, k1: np.vstack([a[:, k0:k1], b[:, k0:k1]]), K)
+        road_input, road_displacement = a[0], x[0]
+        road_slope = b.T.copy() if system.structure.road_cutoff else None
+        kind = "profile"
+        seed = None
+    Phi = np.ascontiguousarray(np.stack([d.Phi for d in discs]))
+    states = np.empty((K, n_states))
+    levels = np.empty(K, dtype=np.int64)
+    modulated_recursion(Phi, np.ascontiguousarray(G), drive, np.asarray(x0, dtype=float),
+                         request, velocity, float(c_levels[0]), float(inv_step), int(top),
+                         states, levels)
+    return ControlledSimulation(
+        system=system, step=h, states=states, input_kind=kind, road_input=road_input,
+        road_displacement=road_displacement, seed=seed, levels=levels, load_levels=R_levels,
+        level_models=tuple(models), law=law, load_range=load_range,
+        step_means=tuple(_StepMean.of(m, d, white=kind == "white", slope=road_slope is not None)
+                         for m, d in zip(models, discs)),
+        road_slope=road_slope)
 
 
 #: Columns of a simulation log: CSV name -> model output (local names; see :func:`log_columns`).
