@@ -8,6 +8,7 @@ import dataclasses
 import json
 import sys
 import time
+from typing import Any
 
 from .. import __version__
 from ..errors import ParameterError
@@ -16,7 +17,11 @@ from ..indices import unit_of
 from ..io import json_ready, provenance, sidecar_path
 from ..model import build_model
 from ..profile import synthesize_profile
-from ..simulate import delay_steps, format_log, simulate_road, simulate_white, write_log
+from ..control_laws import DEFAULT_LEVELS, LAWS, LoadRange, StateFeedback
+from ..lmi import ActiveWeights, active_plant, h2_state_feedback
+from ..params import QuarterCar, get_transducer
+from ..simulate import (COMPILED_RECURSION, delay_steps, format_log, simulate_controlled,
+                        simulate_road, simulate_white, write_log)
 from ..sanity import warnings_for
 from ..units import to_mph
 from ._common import (Progress, add_model_options, add_quiet_option, describe_suspension,
@@ -58,9 +63,106 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "provenance (seed, road, vehicle, design) to the sidecar LOG.json "
                         "beside it; '-' writes the CSV to stdout and the table, with the "
                         "provenance as one 'provenance: {...}' line, to stderr (no sidecar)")
+    c = p.add_argument_group(
+        "control (a modulated load: --transducer on a quarter car)",
+        "The load R_e(t) follows a control law within --load-range, held over each step "
+        "1/fs on --load-levels loads equally spaced in damping; the law's force is clipped "
+        "to what the load can realise (never active: R_e >= 0). The indices are compared "
+        "with the passive load of the same mean R_e (H2).")
+    c.add_argument("--control", choices=tuple(LAWS),
+                   help="control law of the load: skyhook (f = -c_sky v_body), groundhook "
+                        "(f = +c_ground v_wheel), lqr (f = K x, the clipped H2-optimal force)")
+    c.add_argument("--control-gain", metavar="N_s_per_m|GAIN.json",
+                   help=f"skyhook: c_sky [N s/m] (default {_DEFAULT_GAINS['skyhook']:g}); "
+                        f"groundhook: c_ground [N s/m] (default "
+                        f"{_DEFAULT_GAINS['groundhook']:g}); lqr: a JSON file "
+                        '{"states": [...], "gain": [...]} [N per state unit] over the model\'s '
+                        "states (default: regenopt.lmi.h2_state_feedback with "
+                        "--control-weights, the transducer's c_p + c_0 in parallel)")
+    c.add_argument("--control-weights", type=number("-", "nonnegative"), nargs=4,
+                   metavar=("COMFORT", "HANDLING", "STROKE", "FORCE"),
+                   help="lqr without a gain file: weights [-] of the H2 synthesis (scales "
+                        "1 m/s^2, 0.1, 0.01 m, 1000 N; default 1 1 1 1)")
+    c.add_argument("--load-range", type=number("Ohm", "nonnegative"), nargs=2,
+                   metavar=("RMIN", "RMAX"),
+                   help="loads the converter can hold, R_min <= R_e(t) <= R_max [Ohm] "
+                        "(required with --control; --load-resistance is then the nominal "
+                        "load whose covariance starts the run, default the load of mid-range "
+                        "damping)")
+    c.add_argument("--load-levels", type=integer(2), default=DEFAULT_LEVELS, metavar="N",
+                   help=f"loads of the range (converter resolution; default {DEFAULT_LEVELS})")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     add_quiet_option(p)
     p.set_defaults(run=run)
+
+
+#: Default gains of the heuristic laws [N s/m] (the reference case of docs/controlled.md).
+_DEFAULT_GAINS = {"skyhook": 3000.0, "groundhook": 2000.0}
+
+
+def _control_setup(args: argparse.Namespace) -> Any:
+    """Check the control options; set the nominal load. Returns the load range or None."""
+    given = [flag for flag, value in (("--control-gain", args.control_gain),
+                                      ("--control-weights", args.control_weights),
+                                      ("--load-range", args.load_range)) if value is not None]
+    if args.control is None:
+        if given:
+            raise ParameterError(f"{given[0]} needs --control (skyhook, groundhook or lqr)")
+        return None
+    if not args.transducer:
+        raise ParameterError(f"--control {args.control} needs --transducer (the load of a "
+                             "transducer is modulated)")
+    if args.load_range is None:
+        raise ParameterError(f"--control {args.control} needs --load-range RMIN RMAX [Ohm]")
+    if args.control_weights is not None and (args.control != "lqr" or args.control_gain):
+        raise ParameterError("--control-weights is for --control lqr without --control-gain")
+    r_min, r_max = args.load_range
+    if not r_max >= r_min:
+        raise ParameterError(f"--load-range: RMAX must be >= RMIN [Ohm]; got {r_min:g} "
+                             f"{r_max:g}")
+    load_range = LoadRange(R_min=r_min, R_max=r_max, levels=args.load_levels)
+    if args.load_resistance is None and isinstance(args.transducer, str):
+        t = get_transducer(args.transducer)
+        gain = t.M ** 2 * t.k_e * t.k_t
+        middle = 0.5 * (gain / (t.R + r_max) + gain / (t.R + r_min))
+        args.load_resistance = gain / middle - t.R
+    return load_range
+
+
+def _control_law(args: argparse.Namespace, inputs: Any) -> Any:
+    """The law of --control / --control-gain / --control-weights."""
+    law_type = LAWS[args.control]
+    if args.control in _DEFAULT_GAINS:
+        if args.control_gain is None:
+            value = _DEFAULT_GAINS[args.control]
+        else:
+            try:
+                value = number("N s/m", "positive")(args.control_gain)
+            except argparse.ArgumentTypeError as exc:
+                raise ParameterError(f"--control-gain: {exc}") from None
+        return (law_type(c_sky=value) if args.control == "skyhook"
+                else law_type(c_ground=value))
+    if args.control_gain is not None:
+        try:
+            with open(args.control_gain, encoding="utf-8") as handle:
+                data = json.load(handle)
+            states, gain = data["states"], data["gain"]
+        except OSError as exc:
+            raise ParameterError(f"--control-gain {args.control_gain}: lqr takes a JSON file "
+                                 f"of the gain; cannot read it ({exc.strerror})") from None
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ParameterError(f"--control-gain {args.control_gain}: expected a JSON object "
+                                 f'{{"states": [...], "gain": [...]}}; {exc}') from None
+        return StateFeedback(gain=gain, states=states, source={"file": args.control_gain})
+    w = args.control_weights or (1.0, 1.0, 1.0, 1.0)
+    weights = ActiveWeights(comfort=w[0], handling=w[1], stroke=w[2], force=w[3])
+    t = inputs.suspension
+    plant = active_plant(inputs.vehicle, inputs.road, inputs.speed, damping=t.c_p + t.c_0,
+                         weighting=inputs.weighting)
+    design = h2_state_feedback(plant, weights)
+    return StateFeedback.from_design(design, source={
+        "synthesis": "regenopt.lmi.h2_state_feedback", "weights": weights.as_dict(),
+        "parallel_damping_N_s_m": t.c_p + t.c_0, "status": design.status})
 
 
 #: Fewest steps a simulation may have (the profile synthesis needs 16 samples).
@@ -70,9 +172,14 @@ _MAX_STEPS = 10**8
 
 
 def run(args: argparse.Namespace) -> int:
+    load_range = _control_setup(args)
     inputs = resolve_model_inputs(args)
+    if load_range is not None and not isinstance(inputs.vehicle, QuarterCar):
+        raise ParameterError(f"--control {args.control} needs a quarter car; --vehicle "
+                             f"{args.vehicle!r} is a {type(inputs.vehicle).__name__}")
     system = build_model(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
                          weighting=inputs.weighting)
+    law = _control_law(args, inputs) if load_range is not None else None
     perf = evaluate(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
                     weighting=inputs.weighting)
     notes = warnings_for(perf, road=inputs.road, speed=inputs.speed,
@@ -108,18 +215,35 @@ def run(args: argparse.Namespace) -> int:
                              "--duration")
     warn("simulate", None, notes)
     Progress("simulate", quiet=args.quiet).say(f"simulating {n} steps ({args.input} input) ...")
+    if law is not None and not COMPILED_RECURSION and n > 100_000:
+        warn("simulate", None, ["the controlled recursion runs in Python (about 50x slower): "
+                                "install the [fast] extra (numba) to compile it"])
     if args.input == "white":
-        sim = simulate_white(system, duration=args.duration, fs=args.fs, seed=args.seed)
+        if law is None:
+            sim = simulate_white(system, duration=args.duration, fs=args.fs, seed=args.seed)
+        else:
+            sim = simulate_controlled(system, law, load_range, duration=args.duration,
+                                      fs=args.fs, seed=args.seed)
         profile_info = None
     else:
         spacing = inputs.speed / args.fs
         profile = synthesize_profile(inputs.road, length=n * spacing, spacing=spacing,
                                      seed=args.seed, speed=inputs.speed)
-        sim = simulate_road(system, profile)
+        sim = (simulate_road(system, profile) if law is None
+               else simulate_controlled(system, law, load_range, profile=profile))
         profile_info = profile.describe()
     elapsed = time.perf_counter() - started
     ci = sim.confidence(n_batches=args.batches)
     predicted = perf.flat() if multi_corner else perf.indices()
+    control = None
+    if law is not None:  # no H2 of the controlled design: the passive load of its mean R_e
+        control = sim.describe()
+        mean_load = control["load_resistance_mean_ohm"]
+        reference = evaluate(inputs.vehicle, inputs.suspension.with_load(mean_load),
+                             inputs.road, inputs.speed, weighting=inputs.weighting).indices()
+        control["passive_at_mean_load"] = {"R_e_ohm": mean_load, "indices": reference}
+        control["nominal_load_ohm"] = float(inputs.suspension.R_e)
+        predicted = reference
     record = provenance(
         command="simulate",
         input=args.input,
@@ -135,6 +259,8 @@ def run(args: argparse.Namespace) -> int:
         suspension=describe_suspension(inputs.suspension),
         profile=profile_info,
     )
+    if control is not None:
+        record["control"] = control
     if multi_corner:  # the wheelbase delay of each noise channel (not in quarter-car files)
         record["input_delays_s"] = {c: float(d) for c, d in
                                     zip(system.noise.channels, system.noise.delays)}
@@ -142,9 +268,10 @@ def run(args: argparse.Namespace) -> int:
             record["input_delay_steps"] = dict(zip(system.noise.channels,
                                                    delay_steps(system, args.fs)))
     rows = {}
+    reference_key = "h2" if control is None else "h2_passive_at_mean_load"
     for key, (value, half) in ci.items():
-        rows[key] = {"time_average": value, "ci95_half_width": half, "h2": predicted.get(key),
-                     "unit": unit_of(key)}
+        rows[key] = {"time_average": value, "ci95_half_width": half,
+                     reference_key: predicted.get(key), "unit": unit_of(key)}
     out_stream = sys.stdout
     if args.out == "-":
         sys.stdout.write(format_log(sim))  # plain CSV: the provenance goes to stderr
@@ -182,14 +309,25 @@ def run(args: argparse.Namespace) -> int:
     elif multi_corner:
         p(f"rear input = front input delayed by {wheelbase / inputs.speed:.4g} s = "
           f"{delay_steps(system, args.fs)[-1]} steps, exactly")
+    if control is not None:
+        p(f"control: {args.control} "
+          + ", ".join(f"{k} = {v:g}" for k, v in law.describe().items()
+                      if isinstance(v, float))
+          + f"; load R_e(t) in [{load_range.R_min:g}, {load_range.R_max:g}] Ohm on "
+          f"{control['load_range']['levels']} levels, mean {control['load_resistance_mean_ohm']:.4g}"
+          f" Ohm ({100 * control['fraction_at_R_max']:.1f} % of steps at R_max, "
+          f"{100 * control['fraction_at_R_min']:.1f} % at R_min); last column: the passive "
+          "load of the same mean R_e (H2)")
     p()
     width = 40 if multi_corner else 30
     head = "index" if multi_corner else "index (per corner)"
-    p(f"{head:<{width}} {'time average':>13} {'± 95% CI':>11} {'H2':>13}  unit")
+    third = "H2" if control is None else "passive, mean R_e"
+    p(f"{head:<{width}} {'time average':>13} {'± 95% CI':>11} {third:>17}  unit")
     for key, row in rows.items():
-        h2 = row["h2"]
+        h2 = row[reference_key]
         p(f"{key:<{width}} {row['time_average']:>13.6g} {row['ci95_half_width']:>11.3g} "
-          f"{h2 if h2 is not None else float('nan'):>13.6g}  {row['unit']}")
+          f"{h2 if h2 is not None else float('nan'):>{17 if control else 13}.6g}  "
+          f"{row['unit']}")
     if args.out and args.out != "-":
         p(f"\nlog written to {args.out}, provenance to {sidecar_path(args.out)}")
     return 0
