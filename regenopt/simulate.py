@@ -519,7 +519,6 @@ class Simulation:
         """
         m, n_win, mid = self._windows(window)
         Y = self._output_samples()
-        white = self.input_kind == "white"
         compiled = self._index_replay()
         if compiled is None:  # white feed-through: the symbolic path refuses it, loop instead
             rows = []
@@ -1370,7 +1369,8 @@ def simulate_controlled(system: LinearSystem, law: Any, load_range: Any, *,
     Notes
     -----
     The recursion is compiled with the [fast] extra (numba, :data:`COMPILED_RECURSION`);
-    without it the same function runs in Python, about 20 times slower.
+    without it the same function runs in Python, about 500 times slower (docs/controlled.md,
+    "Performance").
 
     Examples
     --------

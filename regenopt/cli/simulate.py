@@ -216,8 +216,8 @@ def run(args: argparse.Namespace) -> int:
     warn("simulate", None, notes)
     Progress("simulate", quiet=args.quiet).say(f"simulating {n} steps ({args.input} input) ...")
     if law is not None and not COMPILED_RECURSION and n > 100_000:
-        warn("simulate", None, ["the controlled recursion runs in Python (about 50x slower): "
-                                "install the [fast] extra (numba) to compile it"])
+        warn("simulate", None, ["the controlled recursion runs in Python (hundreds of times "
+                                "slower): install the [fast] extra (numba) to compile it"])
     if args.input == "white":
         if law is None:
             sim = simulate_white(system, duration=args.duration, fs=args.fs, seed=args.seed)
@@ -314,8 +314,8 @@ def run(args: argparse.Namespace) -> int:
           + ", ".join(f"{k} = {v:g}" for k, v in law.describe().items()
                       if isinstance(v, float))
           + f"; load R_e(t) in [{load_range.R_min:g}, {load_range.R_max:g}] Ohm on "
-          f"{control['load_range']['levels']} levels, mean {control['load_resistance_mean_ohm']:.4g}"
-          f" Ohm ({100 * control['fraction_at_R_max']:.1f} % of steps at R_max, "
+          f"{control['load_range']['levels']} levels, mean "
+          f"{control['load_resistance_mean_ohm']:.4g} Ohm ({100 * control['fraction_at_R_max']:.1f} % of steps at R_max, "
           f"{100 * control['fraction_at_R_min']:.1f} % at R_min); last column: the passive "
           "load of the same mean R_e (H2)")
     p()

@@ -21,13 +21,10 @@ Run ``python -m studies.controlled --out out/controlled`` (writes ``controlled.p
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
-
-import numpy as np
 
 from ..control_laws import Groundhook, LoadRange, Skyhook, StateFeedback
 from ..h2 import evaluate
