@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Protocol, Sequence, runtime_checkable
+from typing import Any, ClassVar, Mapping, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
@@ -142,8 +142,31 @@ def _state_row(states: Sequence[str], name: str, value: float, law: str) -> np.n
     return row
 
 
+class _InertialDamper:
+    """A damper between one mass and an inertial reference: the gain's field name
+    (``_gain``), the velocity state it damps (``_state``) and the sign of the force on the
+    body per unit of that velocity (``_sign``)."""
+
+    _gain: ClassVar[str]
+    _state: ClassVar[str]
+    _sign: ClassVar[float]
+    _what: ClassVar[str]
+    kind: str
+
+    def __post_init__(self) -> None:
+        check_number(self._gain, getattr(self, self._gain), unit="N s/m",
+                     description=self._what, positive=True)
+
+    def request_row(self, states: Sequence[str]) -> np.ndarray:
+        return _state_row(states, self._state, self._sign * float(getattr(self, self._gain)),
+                          self.kind)
+
+    def describe(self) -> dict[str, Any]:
+        return {"law": self.kind, f"{self._gain}_N_s_m": float(getattr(self, self._gain))}
+
+
 @dataclass(frozen=True, kw_only=True)
-class Skyhook:
+class Skyhook(_InertialDamper):
     """Skyhook: a damper c_sky between the body and an inertial reference.
 
     Requested force on the body f = -c_sky v_body (Karnopp, Crosby and Harwood 1974).
@@ -154,22 +177,16 @@ class Skyhook:
         Skyhook damping [N s/m], > 0.
     """
 
+    _gain = "c_sky"
+    _state = "body_velocity"
+    _sign = -1.0
+    _what = "skyhook damping"
     c_sky: float
     kind: str = "skyhook"
 
-    def __post_init__(self) -> None:
-        check_number("c_sky", self.c_sky, unit="N s/m", description="skyhook damping",
-                     positive=True)
-
-    def request_row(self, states: Sequence[str]) -> np.ndarray:
-        return _state_row(states, "body_velocity", -float(self.c_sky), self.kind)
-
-    def describe(self) -> dict[str, Any]:
-        return {"law": self.kind, "c_sky_N_s_m": float(self.c_sky)}
-
 
 @dataclass(frozen=True, kw_only=True)
-class Groundhook:
+class Groundhook(_InertialDamper):
     """Groundhook: a damper c_ground between the wheel and an inertial reference.
 
     The wheel feels -c_ground v_wheel, so the force on the body is f = +c_ground v_wheel
@@ -181,18 +198,12 @@ class Groundhook:
         Groundhook damping [N s/m], > 0.
     """
 
+    _gain = "c_ground"
+    _state = "wheel_velocity"
+    _sign = 1.0
+    _what = "groundhook damping"
     c_ground: float
     kind: str = "groundhook"
-
-    def __post_init__(self) -> None:
-        check_number("c_ground", self.c_ground, unit="N s/m", description="groundhook damping",
-                     positive=True)
-
-    def request_row(self, states: Sequence[str]) -> np.ndarray:
-        return _state_row(states, "wheel_velocity", float(self.c_ground), self.kind)
-
-    def describe(self) -> dict[str, Any]:
-        return {"law": self.kind, "c_ground_N_s_m": float(self.c_ground)}
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -44,6 +44,12 @@ The recursion runs in the complex Schur basis of Φ (unitary, so well conditione
 equation becomes triangular and each coordinate is one first-order recursion evaluated by
 :func:`scipy.signal.lfilter`, in chunks of time — no Python loop over steps.
 
+A controlled transducer (:func:`simulate_controlled`, docs/controlled.md) has its load R_e(t)
+set every step by a control law (:mod:`regenopt.control_laws`) and held over the step: each
+step is then the exact discretisation of the passive model at that load, and the recursion
+with the law in the loop is one compiled function (:mod:`regenopt._modulated`, the [fast]
+extra). Its indices come from the exact means over each step (:class:`ControlledSimulation`).
+
 Indices are computed as the engine computes them: the time averages of the products y_i y_j
 of the model's outputs (y = C x + D w through the model's own C and D rows) are handed to
 :func:`regenopt.h2.indices_from_covariance` (with the outputs as the "states"), so the
@@ -84,6 +90,7 @@ import scipy.stats
 from .errors import ModelError, ParameterError
 from .h2 import covariance, indices_from_covariance
 from ._modulated import COMPILED as COMPILED_RECURSION
+from .control_laws import ForceLaw, LoadRange
 from ._modulated import modulated_recursion
 from .lyapunov import _one_blas_thread
 from .model import LinearSystem
@@ -1138,22 +1145,30 @@ class ControlledSimulation(Simulation):
                 "fraction_at_R_min": float(np.mean(self.levels == len(self.load_levels) - 1)),
                 "fraction_at_R_max": float(np.mean(self.levels == 0))}
 
-    def _groups(self, n_steps: int, window: int) -> list[tuple[int, int, np.ndarray]]:
-        """(window, level, steps) of the first ``n_steps`` steps, by window then level."""
+    def _groups(self, n_steps: int, window: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The first ``n_steps`` steps grouped by window, then by load level.
+
+        Returns (order, window, level, bounds): ``order`` sorts the steps into the groups,
+        group g holds the steps ``order[bounds[g]:bounds[g + 1]]`` of window ``window[g]``
+        run at level ``level[g]``.
+        """
         N = len(self.load_levels)
         key = (np.arange(n_steps) // window) * N + self.levels[:n_steps]
         order = np.argsort(key, kind="stable")
         counts = np.bincount(key, minlength=(n_steps // window) * N)
-        stops = np.cumsum(counts)
-        return [(int(g) // N, int(g) % N, order[stops[g] - counts[g]:stops[g]])
-                for g in np.flatnonzero(counts)]
+        used = np.flatnonzero(counts)
+        bounds = np.concatenate([[0], np.cumsum(counts[used])])
+        return order, used // N, used % N, bounds
 
     @functools.cached_property
     def _samples(self) -> np.ndarray:
         Y = np.empty((self.n_samples, len(self.system.outputs)))
         road = None if self.input_kind == "white" else self._road_input_columns()
         noise = self.system.noise_columns
-        for _, j, rows in self._groups(self.n_samples, self.n_samples):
+        order, _, level, bounds = self._groups(self.n_samples, self.n_samples)
+        for j, start, stop in zip(level, bounds[:-1], bounds[1:]):
+            rows = order[start:stop]
             model = self.level_models[j]
             block = _thin_matmul(self.states[rows], np.asarray(model.C, dtype=float).T)
             if road is not None:
@@ -1188,10 +1203,15 @@ class ControlledSimulation(Simulation):
         m = self.n_samples if window is None else int(window)
         n_win = self.n_samples // m
         Z, maps = self._augmented
+        order, window, level, bounds = self._groups(n_win * m, m)
         out = np.zeros((n_win, len(self.system.outputs), len(self.system.outputs)))
         with _one_blas_thread():
-            for b, j, rows in self._groups(n_win * m, m):
-                out[b] += maps[j].moments(_gram(Z[rows]), len(rows))
+            Zs = Z[order]
+            grams = np.stack([_gram(Zs[a:b]) for a, b in zip(bounds[:-1], bounds[1:])])
+            count = np.diff(bounds)
+            for j in np.unique(level):  # every window of one load at once
+                sel = np.flatnonzero(level == j)          # each window once
+                out[window[sel]] += maps[j].moments(grams[sel], count[sel])
         return out / m
 
     def index_series(self, window: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -1205,7 +1225,9 @@ class ControlledSimulation(Simulation):
         Z, maps = self._augmented
         k = self.system.output_index("current")
         out = np.empty(self.n_samples)
-        for _, j, rows in self._groups(self.n_samples, self.n_samples):
+        order, _, level, bounds = self._groups(self.n_samples, self.n_samples)
+        for j, start, stop in zip(level, bounds[:-1], bounds[1:]):
+            rows = order[start:stop]
             out[rows] = self.load_levels[j] * maps[j].quadratic(Z[rows], k)
         return out
 
@@ -1283,14 +1305,13 @@ class _StepMean:
         Vi, gamma, _, V = self.modal
         return (V @ (gamma * (Vi @ S @ Vi.T)) @ V.T).real
 
-    def moments(self, S: np.ndarray, count: int) -> np.ndarray:
-        """Σ over ``count`` steps of the mean y yᵀ, from S = Σ Z₀ Z₀ᵀ."""
+    def moments(self, S: np.ndarray, count: np.ndarray) -> np.ndarray:
+        """Σ over ``count[g]`` steps of the mean y yᵀ, from S[g] = Σ Z₀ Z₀ᵀ (stacked, (G, m, m))."""
+        noise = np.asarray(count, dtype=float)[:, None, None] * (self.C @ self.P @ self.C.T)
         if self.modal is None:
-            T = self._W(S) + count * self.P
-            return self.C @ T @ self.C.T
+            return np.stack([self.C @ self._W(s) @ self.C.T for s in S]) + noise
         Vi, gamma, CV, _ = self.modal
-        M = (CV @ (gamma * (Vi @ S @ Vi.T)) @ CV.T).real
-        return M + count * (self.C @ self.P @ self.C.T)
+        return (CV @ (gamma * (Vi @ S @ Vi.T)) @ CV.T).real + noise
 
     def quadratic(self, Z: np.ndarray, k: int) -> np.ndarray:
         """The mean of y_k² over each step, for the start states Z (rows), (len(Z),)."""
@@ -1369,8 +1390,8 @@ def simulate_controlled(system: LinearSystem, law: Any, load_range: Any, *,
     Notes
     -----
     The recursion is compiled with the [fast] extra (numba, :data:`COMPILED_RECURSION`);
-    without it the same function runs in Python, about 500 times slower (docs/controlled.md,
-    "Performance").
+    without it the same function runs in Python, thousands of times slower (the factor
+    measured here is in docs/controlled.md, "Performance").
 
     Examples
     --------
@@ -1393,11 +1414,12 @@ def simulate_controlled(system: LinearSystem, law: Any, load_range: Any, *,
 def _simulate_controlled(system: LinearSystem, law: Any, load_range: Any,
                          duration: float | None, fs: float | None, seed: int | None,
                          profile: RoadProfile | None, track: int) -> ControlledSimulation:
+    if not isinstance(law, ForceLaw) or not isinstance(load_range, LoadRange):
+        raise ParameterError("law must be a control law of regenopt.control_laws (Skyhook, "
+                             "Groundhook, StateFeedback) and load_range a LoadRange; got "
+                             f"{type(law).__name__} and {type(load_range).__name__}")
     R_levels, models = _transducer_levels(system, load_range)
     states_names = tuple(system.states)
-    for model in models:
-        if tuple(model.states) != states_names:  # pragma: no cover - assemble keeps them
-            raise ModelError("the models of the load range differ in their states")
     request = np.ascontiguousarray(law.request_row(states_names), dtype=float)
     velocity = np.ascontiguousarray(
         np.asarray(system.C, dtype=float)[system.output_index("suspension_velocity")])

@@ -261,7 +261,7 @@ def test_step_means_against_van_loan_and_quadrature():
     np.testing.assert_allclose(step.P, P, rtol=0, atol=1e-6 * np.abs(P).max())
     # one step's mean of i^2 = the quadratic form of the same maps
     k = system.output_index("current")
-    one = step.moments(np.outer(z[0], z[0]), 1)[k, k]
+    one = step.moments(np.outer(z[0], z[0])[None], np.array([1]))[0, k, k]
     assert step.quadratic(z[:1], k)[0] == pytest.approx(one, rel=1e-10)
 
 
@@ -286,6 +286,8 @@ def test_bad_inputs_name_the_parameter():
     with pytest.raises(ParameterError, match="states the model does not have: nope"):
         simulate_controlled(system, StateFeedback(gain=(1.0,), states=("nope",)), RANGE,
                             duration=1.0, fs=100.0, seed=1)
+    with pytest.raises(ParameterError, match="law must be a control law .* got str and"):
+        simulate_controlled(system, "skyhook", RANGE, duration=1.0, fs=100.0, seed=1)
     with pytest.raises(ParameterError, match="give duration and fs"):
         simulate_controlled(system, Skyhook(c_sky=1.0), RANGE)
     damper = ro.build_model(CAR, ro.ViscousDamper(c=1388.0), ROAD, SPEED)

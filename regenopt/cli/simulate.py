@@ -216,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
     warn("simulate", None, notes)
     Progress("simulate", quiet=args.quiet).say(f"simulating {n} steps ({args.input} input) ...")
     if law is not None and not COMPILED_RECURSION and n > 100_000:
-        warn("simulate", None, ["the controlled recursion runs in Python (hundreds of times "
+        warn("simulate", None, ["the controlled recursion runs in Python (thousands of times "
                                 "slower): install the [fast] extra (numba) to compile it"])
     if args.input == "white":
         if law is None:
