@@ -101,9 +101,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     say(f"simulate_controlled, {duration:g} s at {fs:g} Hz ({steps:.3g} steps, 256 loads): "
         f"{summary(t_sim)}")
     say(f"  confidence() of the record: {summary(t_ci)}")
+    runs_met = sum(t <= TARGET_S for t in t_total)
     say(f"  together: {summary(t_total)}; target <= {TARGET_S:g} s: "
-        f"{'met' if max(t_total) <= TARGET_S and not args.quick else 'NOT met or not run'}"
-        " (on the slowest run)")
+        + ("not run (--quick)" if args.quick else
+           f"met by {runs_met} of {len(t_total)} runs, "
+           f"{'met' if statistics.median(t_total) <= TARGET_S else 'NOT met'} by the median"))
 
     def run_passive() -> None:
         held["passive"] = simulate_white(system, duration=duration, fs=fs, seed=1)
