@@ -151,7 +151,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             "Issue 12's target: a 600 s controlled simulation at 1 kHz in at most 5 s here. "
             "The reference case (skyhook on [0, 60] Ohm, 256 loads, white input, 13 states); "
             "the passive `simulate_white` of the same model is the baseline of the same run. "
-            "Output of the run recorded here:",
+            "The verdict counts the runs within the target and judges the median; on a "
+            "loaded machine (the load average is printed) the slowest run can exceed it while "
+            "the ratio to the baseline stays about 2. Output of the run recorded here:",
             "",
             "```",
             *lines,
