@@ -47,11 +47,16 @@ from .road import Road
 __all__ = [
     "RoadProfile",
     "synthesize_profile",
+    "synthesize_tracks",
+    "TRACK_ROWS",
     "spatial_psd",
     "slope_intensity",
     "elevation_along",
     "check_seed",
 ]
+
+#: Row of each side's track in a left/right profile (:func:`synthesize_tracks`).
+TRACK_ROWS = {"left": 0, "right": 1}
 
 #: Speed at which the (speed-proportional) road intensity is read [m/s]; q/V is the same at any.
 _REFERENCE_SPEED = 1.0
@@ -130,6 +135,11 @@ class RoadProfile:
         Speed [m/s] the cutoff was placed for (None without a cutoff).
     coherence : float or None
         Coherence between tracks when it is a constant (None if it was a function).
+    road_tracks : str or None
+        Left/right track model of a :func:`synthesize_tracks` profile
+        (:data:`regenopt.tracks.TRACK_MODELS`; rows :data:`TRACK_ROWS`), None otherwise.
+    track_width : float or None
+        Distance B between the left and the right track [m] (with ``road_tracks``).
     """
 
     elevation: np.ndarray
@@ -138,6 +148,8 @@ class RoadProfile:
     seed: int | None
     speed: float | None = None
     coherence: float | None = None
+    road_tracks: str | None = None
+    track_width: float | None = None
 
     @property
     def n_samples(self) -> int:
@@ -167,6 +179,8 @@ class RoadProfile:
             "tracks": int(self.elevation.shape[0]),
             "seed": self.seed,
             "coherence": self.coherence,
+            "road_tracks": self.road_tracks,
+            "track_width_m": self.track_width,
             "cutoff_speed_m_s": self.speed,
             "slope_intensity_m": slope_intensity(self.road),
             "method": "inverse real FFT; amplitudes sqrt(2 G(n_k)/L), uniform random phases "
@@ -291,30 +305,9 @@ def synthesize_profile(
         For a non-positive length or spacing, fewer than 16 samples, a cutoff road without
         speed, or a coherence outside [0, 1].
     """
-    length = check_number("length", length, unit="m", description="profile length", positive=True)
-    spacing = check_number("spacing", spacing, unit="m", description="sample spacing",
-                           positive=True)
-    n_samples = int(round(length / spacing))
-    if n_samples < 16:
-        raise ParameterError(
-            f"profile needs >= 16 samples; length/spacing = {length:g}/{spacing:g} gives "
-            f"{n_samples}"
-        )
     if isinstance(tracks, bool) or not isinstance(tracks, int | np.integer) or tracks < 1:
         raise ParameterError(f"tracks must be an integer >= 1; got {tracks!r}")
-    n = np.fft.rfftfreq(n_samples, d=spacing)
-    psd = np.zeros_like(n)
-    psd[1:] = spatial_psd(road, n[1:], speed=speed)
-    if n_samples % 2 == 0:
-        psd[-1] = 0.0  # the Nyquist bin cannot carry a random phase
-    if band is not None:
-        lo, hi = (check_number(name, b, unit="cycle/m", description="band edge", nonnegative=True)
-                  for name, b in zip(("band[0]", "band[1]"), band))
-        if not lo < hi:
-            raise ParameterError(f"band must be (n_min, n_max) with n_min < n_max; got {band!r}")
-        psd[(n < lo) | (n > hi)] = 0.0
-    # harmonic amplitude A_k = sqrt(2 G(n_k) Δn) with Δn = 1/L; irfft scales a bin by 2/N
-    coefficient = 0.5 * n_samples * np.sqrt(2.0 * psd / (n_samples * spacing))
+    spacing, n_samples, n, coefficient = _harmonics(road, length, spacing, speed, band)
     rng = np.random.default_rng(check_seed(seed))
     phases = rng.uniform(0.0, 2.0 * np.pi, size=(tracks, len(n)))
     independent = coefficient * np.exp(1j * phases)
@@ -331,3 +324,111 @@ def synthesize_profile(
     elevation = np.fft.irfft(spectrum, n=n_samples, axis=1)
     return RoadProfile(elevation=elevation, spacing=spacing, road=road, seed=seed,
                        speed=speed if road.cutoff > 0 else None, coherence=const)
+
+
+def synthesize_tracks(
+    road: Road,
+    *,
+    length: float,
+    spacing: float,
+    seed: int | None,
+    track_width: float,
+    road_tracks: str = "isotropic",
+    speed: float | None = None,
+    band: tuple[float, float] | None = None,
+) -> RoadProfile:
+    """Synthesise a left and a right track of ``road``'s PSD with the coherence of a model.
+
+    The construction of :mod:`regenopt.tracks` in space: a common track c and a difference
+    track d of independent random phases with the one-sided PSDs G(n)(1 + ρ)/2 and
+    G(n)(1 - ρ)/2, and
+
+        left = c + d,   right = c - d,
+
+    so each track has the PSD G(n) of :func:`spatial_psd` and their cross-spectrum is
+    ρ(n) G(n), real. ρ is :func:`regenopt.tracks.model_coherence` of ``road_tracks`` at
+    x = 2π n B, the very function the H2 model realises (for ``"isotropic"`` the rational
+    1/(1 + (x/x_c)²), not the published x K1(x) it approximates), so the profile and the H2
+    analysis of the same model agree exactly. ``"correlated"`` gives two identical tracks,
+    ``"independent"`` two independent ones.
+
+    Parameters
+    ----------
+    road : Road
+        Roughness and convention (as :func:`synthesize_profile`).
+    length, spacing : float
+        Profile length and sample spacing Δ [m].
+    seed : int or None
+        Seed of :func:`numpy.random.default_rng` (the phases of c, then of d).
+    track_width : float
+        Distance B between the tracks [m] (the model uses the front track width).
+    road_tracks : {"isotropic", "correlated", "independent"}
+        The left/right model of :data:`regenopt.tracks.TRACK_MODELS`.
+    speed : float, optional
+        Speed [m/s] for which a road cutoff ω0 is placed (required only with a cutoff).
+    band : (n_min, n_max), optional
+        Harmonics kept [cycle/m] (as :func:`synthesize_profile`).
+
+    Returns
+    -------
+    RoadProfile
+        Two rows, :data:`TRACK_ROWS` (left 0, right 1). The rear wheels of a vehicle see the
+        same two tracks a wheelbase later (:meth:`RoadProfile.delayed`,
+        :func:`regenopt.simulate.delayed_tracks`).
+
+    Examples
+    --------
+    >>> prof = synthesize_tracks(Road.iso8608_class("C"), length=500.0, spacing=0.05, seed=1,
+    ...                          track_width=1.5, road_tracks="correlated")
+    >>> prof.elevation.shape, bool(np.array_equal(prof.track(0), prof.track(1)))
+    ((2, 10000), True)
+    """
+    from .tracks import check_track_model, model_coherence
+
+    model = check_track_model(road_tracks)
+    width = check_number("track_width", track_width, unit="m", description="track distance",
+                         positive=True)
+    spacing, n_samples, n, coefficient = _harmonics(road, length, spacing, speed, band)
+    rho = model_coherence(model, 2.0 * np.pi * n * width)
+    rng = np.random.default_rng(check_seed(seed))
+    phases = np.exp(1j * rng.uniform(0.0, 2.0 * np.pi, size=(2, len(n))))
+    common = coefficient * np.sqrt(0.5 * (1.0 + rho)) * phases[0]
+    difference = coefficient * np.sqrt(0.5 * (1.0 - rho)) * phases[1]
+    elevation = np.fft.irfft(np.vstack([common + difference, common - difference]),
+                             n=n_samples, axis=1)
+    return RoadProfile(elevation=elevation, spacing=spacing, road=road, seed=seed,
+                       speed=speed if road.cutoff > 0 else None, road_tracks=model,
+                       track_width=width)
+
+
+def _harmonics(road: Road, length: float, spacing: float, speed: float | None,
+               band: tuple[float, float] | None
+               ) -> tuple[float, int, np.ndarray, np.ndarray]:
+    """The checked spacing Δ [m], samples N, the FFT bins n_k [cycle/m] and the inverse-rFFT
+    coefficient of each bin.
+
+    The coefficient is (N/2) A_k with A_k = √(2 G(n_k)/L) (irfft scales a bin by 2/N); zero
+    at n = 0, at Nyquist (no random phase there) and outside ``band``.
+    """
+    length = check_number("length", length, unit="m", description="profile length", positive=True)
+    spacing = check_number("spacing", spacing, unit="m", description="sample spacing",
+                           positive=True)
+    n_samples = int(round(length / spacing))
+    if n_samples < 16:
+        raise ParameterError(
+            f"profile needs >= 16 samples; length/spacing = {length:g}/{spacing:g} gives "
+            f"{n_samples}"
+        )
+    n = np.fft.rfftfreq(n_samples, d=spacing)
+    psd = np.zeros_like(n)
+    psd[1:] = spatial_psd(road, n[1:], speed=speed)
+    if n_samples % 2 == 0:
+        psd[-1] = 0.0  # the Nyquist bin cannot carry a random phase
+    if band is not None:
+        lo, hi = (check_number(name, b, unit="cycle/m", description="band edge", nonnegative=True)
+                  for name, b in zip(("band[0]", "band[1]"), band))
+        if not lo < hi:
+            raise ParameterError(f"band must be (n_min, n_max) with n_min < n_max; got {band!r}")
+        psd[(n < lo) | (n > hi)] = 0.0
+    # harmonic amplitude A_k = sqrt(2 G(n_k) Δn) with Δn = 1/L; irfft scales a bin by 2/N
+    return spacing, n_samples, n, 0.5 * n_samples * np.sqrt(2.0 * psd / (n_samples * spacing))
