@@ -32,6 +32,18 @@ profile input
     number of samples (2.7 m at 1 cm), the rear's held input is exactly the front's delayed by
     τ; otherwise the rear samples are the exact band-limited shift and the rear's own hold
     interpolates them.
+left and right tracks (the full car)
+    The model's noise channels are the white sources of its track model (``front.w_common``,
+    ``front.w_difference``, ... for the isotropic coherence), not road records, so a profile
+    run drives the same vehicle with the road displacement under each corner as its input
+    instead (:func:`corner_input_model`): a displacement state x0 per corner with
+    ẋ0 = -ω0 x0 + w and one channel ``<corner>.w`` each, fed w = ẋ0 + ω0 x0 from that corner's
+    record. The car's response to given displacements does not depend on the track model
+    (that only describes their statistics) nor on ω0 (the x0 state then equals the record
+    exactly), so this is the exact response to the two synthesised tracks
+    (:func:`regenopt.profile.synthesize_tracks`, whose coherence is the model's own
+    :func:`regenopt.tracks.model_coherence`), the rear wheels on the same two tracks a + b
+    behind. One code path: the per-corner profile machinery above, unchanged.
 white input
     The rear input is exactly the front's delayed, when τ is a whole number N of steps
     (:func:`delay_steps`): the per-step increments of all channels are drawn jointly
@@ -95,7 +107,7 @@ from ._modulated import modulated_recursion
 from .lyapunov import _one_blas_thread
 from .model import LinearSystem
 from .params import check_number
-from .profile import RoadProfile, check_seed
+from .profile import TRACK_ROWS, RoadProfile, check_seed
 from .vehicles import corner_name
 
 __all__ = [
@@ -106,6 +118,7 @@ __all__ = [
     "simulate_profile",
     "simulate_road",
     "delayed_tracks",
+    "corner_input_model",
     "ControlledSimulation",
     "simulate_controlled",
     "COMPILED_RECURSION",
@@ -1013,13 +1026,29 @@ def delayed_tracks(system: LinearSystem, profile: RoadProfile, *, track: int = 0
     exactly); otherwise it is the exact band-limited shift of every harmonic
     (:meth:`RoadProfile.delayed`), and the rear's own first-order hold interpolates its
     samples (an error of the order of the hold's own, vanishing with the spacing).
+
+    A vehicle with left and right tracks (the full car) needs a two-track ``profile``
+    (:func:`regenopt.profile.synthesize_tracks`; ``track`` is not used): the rows are then its
+    corners in order, the channels of :func:`corner_input_model`, each corner on its side's
+    track (:data:`regenopt.profile.TRACK_ROWS`) delayed by the corner's wheelbase delay.
     """
+    top = system.structure.topology
+    if getattr(top, "road_tracks", None) is None:
+        rows = [(track, float(d)) for d in system.noise.delays]
+    else:
+        if profile.elevation.shape[0] != len(TRACK_ROWS):
+            raise ParameterError(
+                f"a vehicle with left and right tracks (road_tracks = {top.road_tracks!r}) "
+                f"needs a profile of two tracks (regenopt.profile.synthesize_tracks); got "
+                f"{profile.elevation.shape[0]}")
+        rows = [(TRACK_ROWS[top.side(c)], float(top.delay(system.parameters, c)))
+                for c in top.corners]
     speed = float(system.metadata["speed_m_s"])
-    rows = []
-    for delay in system.noise.delays:
-        shift = speed * float(delay)
+    out = []
+    for row, delay in rows:
+        shift = speed * delay
         if shift == 0.0:
-            rows.append(profile.track(track).copy())
+            out.append(profile.track(row).copy())
             continue
         if not shift < profile.length:
             raise ParameterError(
@@ -1028,10 +1057,53 @@ def delayed_tracks(system: LinearSystem, profile: RoadProfile, *, track: int = 0
         samples = shift / profile.spacing
         whole = round(samples)
         if abs(samples - whole) <= 1e-9 * max(1.0, samples):
-            rows.append(np.roll(profile.track(track), int(whole)))
+            out.append(np.roll(profile.track(row), int(whole)))
         else:
-            rows.append(profile.delayed(shift, track))
-    return np.vstack(rows)
+            out.append(profile.delayed(shift, row))
+    return np.vstack(out)
+
+
+def corner_input_model(system: LinearSystem, *, cutoff: float) -> LinearSystem:
+    """``system`` with the road displacement under each corner as its input.
+
+    A vehicle with left and right tracks (the full car) is rebuilt with
+    ``road_tracks = "independent"`` and a road displacement state x0 per corner,
+    ẋ0 = -ω0 x0 + w, with one noise channel ``<corner>.w`` per corner (corner order, each
+    with its wheelbase delay): the same vehicle, parameters and outputs, driven by given
+    corner displacements instead of the shaping filter of the track model. ω0 is the road's
+    own cutoff if it has one, else ``cutoff``; a profile run's response does not depend on
+    it (:func:`simulate_profile` feeds w = ẋ0 + ω0 x0, so x0 follows the record exactly), it
+    only has to be > 0. A vehicle with one track (quarter and half car) is returned as it
+    is.
+
+    Parameters
+    ----------
+    system : LinearSystem
+        Numeric model of :func:`regenopt.model.build_model`.
+    cutoff : float
+        ω0 [rad/s] > 0 used when the road has none (:func:`simulate_road` takes the
+        fundamental 2π/T of the periodic record of duration T).
+
+    Returns
+    -------
+    LinearSystem
+        Its H2 indices are those of independent tracks, not the original model's: use it
+        for profile runs, compare with the original.
+    """
+    from .model import assemble
+
+    top = system.structure.topology
+    if getattr(top, "road_tracks", None) is None:
+        return system
+    if top.road_tracks == "independent" and system.structure.road_cutoff:
+        return system
+    omega0 = (float(system.parameters["omega0"]) if system.structure.road_cutoff else
+              check_number("cutoff", cutoff, unit="rad/s", description="road cutoff",
+                           positive=True))
+    structure = dataclasses.replace(system.structure, road_cutoff=True,
+                                    topology=dataclasses.replace(top, road_tracks="independent"))
+    return assemble(structure, {**system.parameters, "omega0": omega0},
+                    metadata=system.metadata)
 
 
 def simulate_road(system: LinearSystem, profile: RoadProfile, *, track: int = 0
@@ -1043,14 +1115,23 @@ def simulate_road(system: LinearSystem, profile: RoadProfile, *, track: int = 0
     vehicle with several wheels (the half car) every wheel drives the same track, a later
     wheel the same road delayed by its noise channel's delay (:func:`delayed_tracks`).
 
+    A vehicle with left and right tracks (the full car) drives the two tracks of a
+    :func:`regenopt.profile.synthesize_tracks` profile, each corner its side's track, the rear
+    corners a + b behind; the model simulated (``Simulation.system``) is then
+    :func:`corner_input_model` of ``system`` (channels ``<corner>.w``, ω0 the road's cutoff or
+    the fundamental 2π V/L of the profile), the same vehicle and outputs. Its time averages
+    are to be compared with the H2 indices of ``system`` on the profile's track model.
+
     Raises
     ------
     ParameterError
         If the model's road intensity q is not the one of ``profile.road`` at the model's
-        speed (mixing conventions), or the speed is unknown.
+        speed (mixing conventions), the speed is unknown, or a vehicle with two tracks is
+        given a profile of one.
     """
     records, fs = _road_records(system, profile, track)
-    return simulate_profile(system, records, fs=fs, periodic=True)
+    model = corner_input_model(system, cutoff=2.0 * math.pi * fs / records.shape[-1])
+    return simulate_profile(model, records, fs=fs, periodic=True)
 
 
 def _road_records(system: LinearSystem, profile: RoadProfile, track: int

@@ -16,7 +16,7 @@ from ..h2 import evaluate
 from ..indices import unit_of
 from ..io import json_ready, provenance, sidecar_path
 from ..model import build_model
-from ..profile import synthesize_profile
+from ..profile import synthesize_profile, synthesize_tracks
 from ..control_laws import DEFAULT_LEVELS, LAWS, LoadRange, StateFeedback
 from ..lmi import ActiveWeights, active_plant, h2_state_feedback
 from ..params import QuarterCar, get_transducer
@@ -36,7 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="simulate one design in time and compare the time averages with the H2 indices",
         description="Exact-discretisation time-domain simulation of the vehicle (the same "
                     "model as 'evaluate': quarter car, or half car with the rear wheel on the "
-                    "front wheel's road (a+b)/V later), driven by a synthesised road profile "
+                    "front wheel's road (a+b)/V later, or full car on a left and a right track "
+                    "of its road_tracks coherence model), driven by a synthesised road profile "
                     "(default) or by white road velocity. Prints every index as a time average "
                     "with a 95 % batch-means confidence interval beside the H2 prediction.",
     )
@@ -227,8 +228,14 @@ def run(args: argparse.Namespace) -> int:
         profile_info = None
     else:
         spacing = inputs.speed / args.fs
-        profile = synthesize_profile(inputs.road, length=n * spacing, spacing=spacing,
-                                     seed=args.seed, speed=inputs.speed)
+        tracks = getattr(system.structure.topology, "road_tracks", None)
+        if tracks is None:
+            profile = synthesize_profile(inputs.road, length=n * spacing, spacing=spacing,
+                                         seed=args.seed, speed=inputs.speed)
+        else:  # left and right tracks of the car's own track model
+            profile = synthesize_tracks(inputs.road, length=n * spacing, spacing=spacing,
+                                        seed=args.seed, speed=inputs.speed, road_tracks=tracks,
+                                        track_width=float(system.parameters["track_front"]))
         sim = (simulate_road(system, profile) if law is None
                else simulate_controlled(system, law, load_range, profile=profile))
         profile_info = profile.describe()
@@ -303,6 +310,9 @@ def run(args: argparse.Namespace) -> int:
         p(f"profile spacing {profile_info['spacing_m']:.4g} m: content up to "
           f"{0.5 * args.fs:g} Hz; one period of the profile is driven, so the averages "
           "differ from H2 by the band limit, not by chance (intervals are conservative)")
+        if profile.road_tracks is not None:
+            p(f"left and right tracks of coherence model {profile.road_tracks!r} (track "
+              f"distance {profile.track_width:g} m); the rear wheels on the same tracks")
         if multi_corner:
             p(f"the rear wheel drives the same profile {wheelbase:g} m (a + b) behind the "
               f"front, i.e. {wheelbase / inputs.speed:.4g} s later")
