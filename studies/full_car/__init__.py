@@ -40,6 +40,8 @@ from dataclasses import dataclass, replace
 from typing import Any, Sequence
 
 import numpy as np
+import scipy.integrate
+import scipy.special
 
 import regenopt as ro
 from regenopt.tracks import ISOTROPIC_FIT_ERROR, isotropic_coherence, model_coherence
@@ -123,6 +125,8 @@ class PowerRow:
     half2_cutoff: float
     correlated_cutoff: float
     independent: float
+    correlated_cutoff_no_delay: float
+    independent_no_delay: float
 
     @property
     def heave_pitch_on_difference(self) -> float:
@@ -133,6 +137,11 @@ class PowerRow:
     def roll_warp_whole_road(self) -> float:
         """What roll and warp draw from a whole road (independent tracks, ω0 = CUTOFF)."""
         return 2.0 * self.independent - self.correlated_cutoff
+
+    @property
+    def roll_warp_whole_road_no_delay(self) -> float:
+        """The same with the rear wheels seeing the road at the same time as the front."""
+        return 2.0 * self.independent_no_delay - self.correlated_cutoff_no_delay
 
 
 def power_rows(speeds_mph: Sequence[float] = SPEEDS_MPH, road: ro.Road = ROAD,
@@ -145,9 +154,12 @@ def power_rows(speeds_mph: Sequence[float] = SPEEDS_MPH, road: ro.Road = ROAD,
     for mph in speeds_mph:
         v = ro.mph(mph)
         for label, (element, key) in suspensions().items():
-            def full_power(tracks: str, rd: ro.Road) -> float:
+            def full_power(tracks: str, rd: ro.Road, delay: bool = True) -> float:
                 car = replace(full, road_tracks=tracks)
-                return ro.evaluate(car, _corners(car, element), rd, v).indices[key]
+                if delay:
+                    return ro.evaluate(car, _corners(car, element), rd, v).indices[key]
+                return _indices(_no_delay(ro.build_model(car, _corners(car, element), rd,
+                                                         v)))[key]
 
             iso = ro.build_model(full, _corners(full, element), road, v)
             common, difference = (d[key] for d in split_by_source(iso))
@@ -165,7 +177,9 @@ def power_rows(speeds_mph: Sequence[float] = SPEEDS_MPH, road: ro.Road = ROAD,
                 quarter4_cutoff=4 * getattr(ro.evaluate(quarter, element, road_cut, v), key),
                 half2_cutoff=2 * ro.evaluate(half, element, road_cut, v).indices[key],
                 correlated_cutoff=full_power("correlated", road_cut),
-                independent=full_power("independent", road_cut)))
+                independent=full_power("independent", road_cut),
+                correlated_cutoff_no_delay=full_power("correlated", road_cut, delay=False),
+                independent_no_delay=full_power("independent", road_cut, delay=False)))
     return rows
 
 
@@ -298,6 +312,26 @@ def _section_fit() -> None:
     print("2. The rational isotropic coherence (python -m studies.full_car.coherence_fit):")
     for line in coherence_fit.report(coherence_fit.fit()):
         print("   " + line)
+    car = ro.get_vehicle(PRESET)
+    print("   cross level x_left - x_right of the isotropic tracks (front axle): RMS from the "
+          "covariance 2 sqrt(E[y^2]) and the closed form sqrt(q T), T = B/(V x_c):")
+    for mph in SPEEDS_MPH:
+        v = ro.mph(mph)
+        sys = ro.build_model(car, _corners(car, ro.DAMPER_PRESETS[PRESET]), ROAD, v,
+                             weighting=None)
+        k = sys.states.index("front.track_difference")
+        rms = 2.0 * math.sqrt(float(ro.covariance(sys)[k, k]))
+        closed = math.sqrt(ROAD.intensity(v) * car.track_front / (v * ro.tracks.ISOTROPIC_XC))
+        print(f"     {mph:4.0f} mph: {1e3 * rms:.4f} mm, closed form {1e3 * closed:.4f} mm")
+    # the published coherence: E[Δ²] = 2 Gd(n0) n0² 2πB ∫_0^∞ (1 - x K1(x))/x² dx
+    f = lambda x: (1.0 - x * scipy.special.k1(x)) / x ** 2  # noqa: E731
+    integral = (scipy.integrate.quad(f, 0.0, 1.0, limit=200)[0]
+                + scipy.integrate.quad(f, 1.0, math.inf, limit=200)[0])
+    rational = math.pi / (2.0 * ro.tracks.ISOTROPIC_XC)      # the same integral for ρ
+    print(f"   with x K1(x) the integral of (1 - coherence)/x^2 is {integral:.9f} (pi/2 = "
+          f"{math.pi / 2:.9f}), with rho pi/(2 x_c) = {rational:.6f}: the model's RMS cross "
+          f"level is {math.sqrt(rational / integral):.4f} of the published coherence's "
+          f"({1e3 * closed * math.sqrt(integral / rational):.4f} mm)")
     print()
 
 
@@ -312,6 +346,13 @@ def _section_power(rows: Sequence[PowerRow]) -> None:
         print(f"     {r.suspension:27s} {r.index:19s} {r.speed_mph:6.0f}  {r.quarter4:11.3f}  "
               f"{r.half2:8.3f}  {r.correlated:10.3f}  {r.isotropic:9.3f}   | "
               f"{r.quarter4_cutoff:11.3f}  {r.correlated_cutoff:10.3f}  {r.independent:11.3f}")
+    car = ro.get_vehicle(PRESET)
+    print("   wheelbase delay tau = (a + b)/V: " + ", ".join(
+        f"{car.wheelbase / ro.mph(m):.4f} s at {m:g} mph" for m in sorted({r.speed_mph
+                                                                            for r in rows})))
+    print("   the cutoff moves 4 x quarter by: " + ", ".join(
+        f"{r.quarter4_cutoff / r.quarter4 - 1:+.4%} ({r.suspension.split()[0]}, "
+        f"{r.speed_mph:g} mph)" for r in rows))
     print("   relative to 4 x quarter car (full car / 4 x quarter - 1):")
     for r in rows:
         print(f"     {r.suspension:27s} {r.speed_mph:4.0f} mph: half {r.half2 / r.quarter4 - 1:+.4%}"
@@ -346,6 +387,9 @@ def _section_explain(rows: Sequence[PowerRow]) -> None:
               f"{r.difference - r.heave_pitch_on_difference:+12.3f}  | "
               f"{r.common_no_delay:18.3f}  {r.difference_no_delay:12.3f}  "
               f"{r.half2_no_delay:8.3f}")
+    for r in rows:
+        print(f"     {r.suspension:27s} {r.speed_mph:4.0f} mph, no delay: P_common + P_difference"
+              f" - 2 P_half = {r.common_no_delay + r.difference_no_delay - r.half2_no_delay:+.3f}")
     print(f"   independent tracks (omega0 = {CUTOFF:g}): roll/warp on a whole road "
           "P_anti = 2 P_independent - P_correlated against heave/pitch P_correlated "
           "(= 2 P_half)")
@@ -353,7 +397,9 @@ def _section_explain(rows: Sequence[PowerRow]) -> None:
         print(f"     {r.suspension:27s} {r.speed_mph:4.0f} mph: P_anti {r.roll_warp_whole_road:8.3f}"
               f", P_correlated {r.correlated_cutoff:8.3f}, 4 x quarter "
               f"{r.quarter4_cutoff:8.3f}; P_independent = (P_correlated + P_anti)/2 = "
-              f"{r.independent:.3f}")
+              f"{r.independent:.3f}; no delay: P_anti {r.roll_warp_whole_road_no_delay:.3f}, "
+              f"P_correlated {r.correlated_cutoff_no_delay:.3f}; P_anti / 4 x quarter - 1 = "
+              f"{r.roll_warp_whole_road / r.quarter4_cutoff - 1:+.2%}")
     print()
 
 
