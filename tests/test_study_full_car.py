@@ -179,3 +179,23 @@ def test_main_refuses_a_bad_speed(capsys):
         main(["--speeds-mph", "-5"])
     assert exc.value.code == 2
     assert "--speeds-mph must be > 0 [mph]; got [-5.0]" in capsys.readouterr().err
+
+
+def test_out_writes_the_table_and_the_figure(tmp_path):
+    import json
+
+    import pandas as pd
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        assert main(["--speeds-mph", "60", "--out", str(tmp_path)]) == 0
+    table = pd.read_csv(tmp_path / "power_table.csv")
+    assert list(table["speed_mph"]) == [60.0, 60.0]
+    row = table[table["index"] == "power_mechanical_W"].iloc[0]
+    car = ro.get_vehicle("zuo2013-full-car")
+    assert row["isotropic"] == ro.evaluate(car, ro.ViscousDamper(c=1388.0), ROAD,
+                                           ro.mph(60.0)).power_mechanical_W
+    side = json.loads((tmp_path / "power_table.json").read_text())
+    assert side["rows"] == 2 and side["columns"] == list(table.columns)
+    assert side["provenance"]["cutoff_rad_s"] == CUTOFF
+    assert (tmp_path / "coherence_fit.png").read_bytes()[:4] == b"\x89PNG"

@@ -1,10 +1,12 @@
-"""Full car: every full-car number of the docs (``python -m studies.full_car``).
+"""Full car: every full-car number of the docs (``python -m studies.full_car [--out DIR]``).
 
 docs/theory.md §11 quotes what this study prints: the preset, the fit of the isotropic
 coherence (:mod:`studies.full_car.coherence_fit`), the whole-vehicle mean power against four
 quarter cars and two half cars at 30, 60 and 90 mph on ISO 8608 class C for the three track
 models, its explanation, what the coherence fit error means for the results, and the seats'
-comfort. Everything comes from the library's public API (:func:`regenopt.evaluate`,
+comfort. With ``--out DIR`` it also writes the power table as ``DIR/power_table.csv`` (its
+provenance in ``power_table.json``) and the coherence figure ``DIR/coherence_fit.png``.
+Everything comes from the library's public API (:func:`regenopt.evaluate`,
 :func:`regenopt.build_model`, :func:`regenopt.covariance`,
 :func:`regenopt.indices_from_covariance`); the second methods (frequency-domain quadrature with
 the published coherence x K1(x), the split of the road into its common and difference tracks)
@@ -37,6 +39,7 @@ from __future__ import annotations
 import argparse
 import math
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -45,12 +48,11 @@ import scipy.special
 
 import regenopt as ro
 from regenopt.tracks import ISOTROPIC_FIT_ERROR, isotropic_coherence, model_coherence
-from studies.full_car import coherence_fit
 from studies.half_car import power_closed_form
 
 __all__ = ["main", "PRESET", "QUARTER", "HALF", "ROAD", "CUTOFF", "SPEEDS_MPH", "R_E",
            "suspensions", "PowerRow", "power_rows", "split_by_source", "coherence_effect",
-           "seat_comfort"]
+           "seat_comfort", "write_power_table", "CSV_COLUMNS"]
 
 PRESET = "zuo2013-full-car"
 QUARTER = "zuo2013-midsize"
@@ -309,6 +311,8 @@ def _section_preset(car: ro.FullCar) -> None:
 
 
 def _section_fit() -> None:
+    from studies.full_car import coherence_fit
+
     print("2. The rational isotropic coherence (python -m studies.full_car.coherence_fit):")
     for line in coherence_fit.report(coherence_fit.fit()):
         print("   " + line)
@@ -430,11 +434,37 @@ def _section_comfort(speed_mph: float) -> None:
     print()
 
 
+#: Columns of power_table.csv: the PowerRow fields, W except speed_mph and the labels.
+CSV_COLUMNS = ("speed_mph", "suspension", "index", "karnopp4", "quarter4", "half2",
+               "correlated", "isotropic", "common", "difference", "half2_no_delay",
+               "common_no_delay", "difference_no_delay", "quarter4_cutoff", "half2_cutoff",
+               "correlated_cutoff", "independent", "correlated_cutoff_no_delay",
+               "independent_no_delay")
+
+
+def write_power_table(rows: Sequence[PowerRow], path: Path) -> Path:
+    """The power table as a plain CSV (one row per speed and suspension) with its sidecar."""
+    from regenopt.io import provenance, write_csv
+
+    notes = [f"whole-vehicle mean power [W] of the index named in 'index'; {ROAD.label}; "
+             f"*_cutoff and independent with omega0 = {CUTOFF:g} rad/s",
+             "quarter4: 4 x zuo2013-midsize; half2: 2 x zuo2013-half-car; the rest: "
+             "zuo2013-full-car with the track model named (common/difference: the isotropic "
+             "model driven by one of its two sources; *_no_delay: rear wheels without the "
+             "wheelbase delay)", "docs/theory.md §11"]
+    return write_csv(path, CSV_COLUMNS, [[getattr(r, c) for c in CSV_COLUMNS] for r in rows],
+                     notes, provenance=provenance(command="python -m studies.full_car",
+                                                  road=ROAD.label, cutoff_rad_s=CUTOFF,
+                                                  load_resistance_ohm=R_E))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Print every full-car number the docs quote."""
+    """Print every full-car number the docs quote; with --out, write the table and figure."""
     parser = argparse.ArgumentParser(prog="python -m studies.full_car", description=main.__doc__)
     parser.add_argument("--speeds-mph", type=float, nargs="+", default=list(SPEEDS_MPH),
                         metavar="MPH", help="speeds of the power table (default 30 60 90)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="directory for power_table.csv (+ .json) and coherence_fit.png")
     args = parser.parse_args(argv)
     if any(not (s > 0) for s in args.speeds_mph):
         parser.error(f"--speeds-mph must be > 0 [mph]; got {args.speeds_mph}")
@@ -449,4 +479,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     _section_explain(rows)
     _section_coherence(60.0)
     _section_comfort(60.0)
+    if args.out is not None:
+        from regenopt.io import save_figure
+        from studies.full_car import coherence_fit
+
+        table = write_power_table(rows, args.out / "power_table.csv")
+        figure = save_figure(coherence_fit.figure(coherence_fit.fit()),
+                             args.out / "coherence_fit.png", dpi=110)
+        print(f"wrote {table} (+ {table.with_suffix('.json').name}) and {figure}")
     return 0

@@ -18,8 +18,6 @@ reaches its maximum with opposite signs at two x.
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -28,6 +26,7 @@ import numpy as np
 import scipy.optimize
 from matplotlib.figure import Figure
 
+from regenopt.io import save_figure
 from regenopt.tracks import ISOTROPIC_FIT_ERROR, ISOTROPIC_XC, isotropic_coherence
 
 __all__ = ["CoherenceFit", "fit", "fit_error", "figure", "main", "X_RANGE"]
@@ -101,19 +100,6 @@ def figure(result: CoherenceFit) -> Figure:
     return fig
 
 
-def _write_png(fig: Figure, path: Path) -> None:
-    """Write the figure whole or not at all."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png.tmp")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png", dpi=110)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def report(result: CoherenceFit) -> list[str]:
     """The printed lines of the fit and of the library's rounded constants."""
     used = _evaluate(ISOTROPIC_XC)
@@ -140,7 +126,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(line)
     if args.out is not None:
         path = args.out / "coherence_fit.png"
-        _write_png(figure(result), path)
+        save_figure(figure(result), path, dpi=110)
         print(f"wrote {path}")
     return 0
 
