@@ -22,6 +22,7 @@ import scipy.special
 
 import regenopt as ro
 from regenopt.tracks import ISOTROPIC_FIT_ERROR, ISOTROPIC_XC
+from tests.test_study_half_car import _table_numbers  # the docs-table reader
 from studies.full_car import (CUTOFF, R_E, coherence_effect, coherence_fit, main, power_rows,
                               split_by_source)
 
@@ -147,17 +148,6 @@ def output():
     with contextlib.redirect_stdout(buffer):
         assert main([]) == 0
     return buffer.getvalue()
-
-
-NUMBER = re.compile(r"^[+\-−]?\d+(\.\d+)?(e[+\-−]?\d+)?%?$")
-
-
-def _table_numbers(text):
-    cells = []
-    for line in text.splitlines():
-        if line.startswith("|") and not set(line) <= set("|- "):
-            cells += [c.strip().replace("−", "-") for c in line.strip("|").split("|")]
-    return [c for c in cells if NUMBER.match(c)]
 
 
 @pytest.mark.slow
