@@ -111,6 +111,8 @@ def report(result: CoherenceFit) -> list[str]:
         f"  printed digits: x_c = {result.x_c:.4f}, max error = {result.max_error:.3f}",
         f"regenopt.tracks: ISOTROPIC_XC = {ISOTROPIC_XC}, ISOTROPIC_FIT_ERROR = "
         f"{ISOTROPIC_FIT_ERROR}; the error with x_c = {ISOTROPIC_XC} is {used.max_error:.6f}",
+        f"x_c = 1 (the cross level's variance of x K1(x), docs/theory.md §11) would have the "
+        f"error {_evaluate(1.0).max_error:.6f}",
     ]
 
 
