@@ -313,6 +313,9 @@ class VehiclePerformance:
         ``body_accel_rms_m_s2``.
     road_convention, road_intensity_q, speed_m_s, weighting, road_label
         The condition, as for :class:`Performance`.
+    road_tracks : str or None
+        The left/right road model of a full car (:mod:`regenopt.tracks`); None for a vehicle
+        on one track (the half car).
     """
 
     indices: Mapping[str, float | None]
@@ -323,6 +326,7 @@ class VehiclePerformance:
     speed_m_s: float | None
     weighting: str | None
     road_label: str
+    road_tracks: str | None = None
 
     def __getattr__(self, name: str) -> Any:
         # vehicle indices as attributes: perf.power_mechanical_W
@@ -360,6 +364,7 @@ class VehiclePerformance:
             "speed_m_s": self.speed_m_s,
             "weighting": self.weighting,
             "road_label": self.road_label,
+            **({"road_tracks": self.road_tracks} if self.road_tracks is not None else {}),
         }
 
 
@@ -410,7 +415,8 @@ def performance_of(system: LinearSystem) -> Any:
                                     for s in specs("point")}) for pt in top.points}
     vehicle = FrozenMapping({s.name: values.get(s.name) for s in specs("vehicle")})
     return VehiclePerformance(indices=vehicle, corners=FrozenMapping(corners),
-                              points=FrozenMapping(points), **condition)
+                              points=FrozenMapping(points),
+                              road_tracks=getattr(top, "road_tracks", None), **condition)
 
 
 def evaluate(

@@ -67,7 +67,7 @@ TRACK_MODELS = ("isotropic", "correlated", "independent")
 #: x_c of the rational isotropic coherence 1/(1 + (x/x_c)²): the minimax fit to x K1(x)
 #: over x in [1e-3, 1e2] (``studies/full_car/coherence_fit.py`` recomputes it).
 ISOTROPIC_XC = 1.1825
-#: The largest |ρ(x) - x K1(x)| of that fit (at x ≈ 0.35 and x ≈ 5).
+#: The largest |ρ(x) - x K1(x)| of that fit (equioscillation at x ≈ 1.45 and x ≈ 4.74).
 ISOTROPIC_FIT_ERROR = 0.033
 
 _SQRT_HALF = 1.0 / math.sqrt(2.0)

@@ -375,3 +375,12 @@ def test_white_run_of_the_four_correlated_inputs_agrees_with_h2():
         assert 0.0 < half < 0.2 * abs(ref[key]), key
         assert abs(value - ref[key]) <= half, (key, value, half, ref[key])
     assert any(abs(ci[k][0] - 1.05 * ref[k]) > ci[k][1] for k in keys)
+
+
+def test_results_record_the_track_model():
+    for tracks in ("isotropic", "correlated"):
+        perf = h2.evaluate(dataclasses.replace(CAR, road_tracks=tracks), ViscousDamper(c=1388.0),
+                           ROAD, V)
+        assert perf.road_tracks == tracks and perf.as_dict()["road_tracks"] == tracks
+    half = h2.evaluate(CAR.half_car(), ViscousDamper(c=1388.0), ROAD, V)
+    assert half.road_tracks is None and "road_tracks" not in half.as_dict()

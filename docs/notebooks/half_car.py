@@ -129,7 +129,9 @@ ax.legend(fontsize=8)
 
 # %% [markdown]
 # ## 4. Four-corner power vs speed
-# Left and right see independent roads; a four-wheel vehicle is two half cars. Karnopp's
+# Here a four-wheel vehicle is counted as two half cars, which is exactly the full car on fully
+# correlated left/right tracks (on the isotropic and independent track models of the full car
+# it harvests a little less: docs/theory.md §11, docs/notebooks/full_vehicle.py). Karnopp's
 # k1 q/2 per wheel would give 4 k1 q/2: it is close but not exact with the delay (docs/theory.md
 # §8), and exact without it.
 
