@@ -439,6 +439,22 @@ class ActiveDesign:
     pade_order: int | None = None
     exact_delay: Mapping[str, Any] | None = None
     objective_exact_preview: float | None = None
+    method: str = "lmi"
+    riccati_objective: float | None = None
+    min_power_electrical_W: float | None = None
+    power_multiplier: float | None = None
+
+    @property
+    def power_electrical_W(self) -> float:
+        """Mean power delivered to the electrical bus [W]: on a transducer's plant
+        (:func:`harvest_plant`) P_bus = -(k_e/k_t) E[u (v2 - v1)] - R/(M k_t)² E[u²]; on an
+        ideal actuator's plant the power it absorbs, -E[u (v2 - v1)] (no coil)."""
+        return float(self.indices.get("power_electrical_W", self.actuator_power_absorbed_W))
+
+    @property
+    def power_coil_loss_W(self) -> float:
+        """Mean coil loss R E[i²] = R/(M k_t)² E[u²] [W] (0 for an ideal actuator)."""
+        return float(self.indices.get("power_coil_loss_W", 0.0))
 
     @property
     def actuator_power_absorbed_W(self) -> float:
@@ -467,11 +483,17 @@ class ActiveDesign:
             "actuator_force_rms_N": self.actuator_force_rms_N,
             "actuator_power_W": self.actuator_power_W,
             "actuator_power_absorbed_W": self.actuator_power_absorbed_W,
+            "power_electrical_W": self.power_electrical_W,
+            "power_coil_loss_W": self.power_coil_loss_W,
+            "min_power_electrical_W": self.min_power_electrical_W,
+            "power_multiplier_per_W": self.power_multiplier,
             "force_rms_max_N": self.force_rms_max,
             "stroke_rms_max_m": self.stroke_rms_max,
             "gain": dict(zip(self.states, (float(g) for g in self.gain))),
             "status": self.status,
             "solver": self.solver,
+            "method": self.method,
+            "riccati_objective": self.riccati_objective,
             "passes": self.passes,
             "accurate": self.accurate,
         }
@@ -495,12 +517,16 @@ class ActiveDesign:
             **per_corner,
             "actuator_power_W": self.actuator_power_W,
             "actuator_power_absorbed_W": self.actuator_power_absorbed_W,
+            "power_electrical_W": self.power_electrical_W,
+            "power_coil_loss_W": self.power_coil_loss_W,
             "force_rms_max_N": self.force_rms_max,
             "stroke_rms_max_m": self.stroke_rms_max,
             "gain": {u: {s: float(g) for s, g in zip(self.states, row) if g != 0.0}
                      for u, row in zip(self.actuators, gain)},
             "status": self.status,
             "solver": self.solver,
+            "method": self.method,
+            "riccati_objective": self.riccati_objective,
             "passes": self.passes,
             "accurate": self.accurate,
             "exact_delay": dict(self.exact_delay) if self.exact_delay is not None else None,
@@ -1140,11 +1166,17 @@ class _FeedbackProgram:
     force_limit: tuple[Any, ...]
     stroke_form: tuple[Any, ...]
     stroke_limit: tuple[Any, ...]
+    W: Any = None
+    U: Any = None
+    power_row: Any = None
+    power_coil: Any = None
+    power_min: Any = None
+    power_weight: Any = None
 
 
 @functools.lru_cache(maxsize=16)
-def _feedback_program(n: int, p: int, force_limit: bool, stroke_limit: int | bool, m: int = 1
-                      ) -> _FeedbackProgram:
+def _feedback_program(n: int, p: int, force_limit: bool, stroke_limit: int | bool, m: int = 1,
+                      harvest: bool = False) -> _FeedbackProgram:
     """Build (once per shape) the DPP program; a solve only sets its Parameters.
 
     ``m`` actuators; ``force_limit``: one RMS-force LMI per actuator; ``stroke_limit``: the
@@ -1165,7 +1197,22 @@ def _feedback_program(n: int, p: int, force_limit: bool, stroke_limit: int | boo
     lyap = A @ X + X @ A.T + Bu @ Y + Y.T @ Bu.T + Mw
     Z = C @ X + D @ Y
     schur = cp.bmat([[W, Z], [Z.T, X]])
-    cons = [0.5 * (lyap + lyap.T) << 0, 0.5 * (schur + schur.T) >> 0]
+    cons = [0.5 * (lyap + lyap.T) << 0 if not harvest else 0.5 * (lyap + lyap.T) == 0,
+            0.5 * (schur + schur.T) >> 0]
+    harvest_items: dict[str, Any] = {}
+    objective = cp.trace(W)
+    if harvest:  # one actuator: E[u²] ⪰ Y X⁻¹ Yᵀ by Schur, bus power t, objective tr W - w t
+        U = cp.Variable((1, 1), symmetric=True)
+        t = cp.Variable()
+        harvest_items = {"W": W, "U": U, "power_row": cp.Parameter(n),
+                         "power_coil": cp.Parameter(nonneg=True), "power_min": cp.Parameter(),
+                         "power_weight": cp.Parameter(nonneg=True)}
+        umat = cp.bmat([[U, Y[0:1, :]], [Y[0:1, :].T, X]])
+        cons += [0.5 * (umat + umat.T) >> 0,
+                 t <= -(Y[0, :] @ harvest_items["power_row"])
+                 - harvest_items["power_coil"] * U[0, 0],
+                 t >= harvest_items["power_min"]]
+        objective = objective - harvest_items["power_weight"] * t
     f_lim: list[Any] = []
     s_form: list[Any] = []
     s_lim: list[Any] = []
@@ -1178,9 +1225,9 @@ def _feedback_program(n: int, p: int, force_limit: bool, stroke_limit: int | boo
         s_form.append(cp.Parameter((n, n)))
         s_lim.append(cp.Parameter())
         cons.append(cp.trace(s_form[-1] @ X) <= s_lim[-1])
-    problem = cp.Problem(cp.Minimize(cp.trace(W)), cons)
+    problem = cp.Problem(cp.Minimize(objective), cons)
     return _FeedbackProgram(problem, X, Y, A, Bu, Mw, C, D, tuple(f_lim), tuple(s_form),
-                            tuple(s_lim))
+                            tuple(s_lim), **harvest_items)
 
 
 def _reference_gain(plant: LinearSystem) -> np.ndarray:
@@ -1231,7 +1278,16 @@ def h2_state_feedback(
     max_passes: int = 3,
     on_inaccurate: Literal["raise", "warn"] = "raise",
 ) -> ActiveDesign:
-    """H2-optimal full-state feedback of the ideal actuators, by LMIs (see module notes).
+    """H2-optimal full-state feedback of the ideal actuators, by LMIs (see module notes),
+    cross-checked and, where the LMI fails, given by the Riccati equation.
+
+    Without force and stroke limits the optimum is also the stabilising solution of the
+    Riccati equation with cross terms (``scipy.linalg.solve_continuous_are`` with
+    Q = C_zᵀC_z, R = D_zᵀD_z, S = C_zᵀD_z, :func:`riccati_gain`). The LMI point is kept
+    (``method="lmi"``) when it is accurate and its objective is within 1e-6 of the Riccati
+    one; otherwise the Riccati gain is the point (``method="riccati"``, solver
+    ``scipy.linalg.solve_continuous_are``), rechecked by the core engine like every point.
+    With a limit only the LMI applies (``method="lmi"``).
 
     Parameters
     ----------
@@ -1273,6 +1329,43 @@ def h2_state_feedback(
     SolverError
         If the SDP is infeasible (limits too tight) or no solve is accurate.
     """
+    unconstrained = force_rms_max is None and stroke_rms_max is None
+    try:
+        design = _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
+                               stroke_rms_max=stroke_rms_max, solver=solver, scaling=scaling,
+                               initial_gain=initial_gain, max_passes=max_passes,
+                               on_inaccurate=on_inaccurate)
+    except SolverError:
+        if not unconstrained:
+            raise
+        design = None
+    if not unconstrained:
+        return design
+    K, J_ric = _riccati_design_gain(plant, weights, scales)
+    if design is not None and design.accurate and \
+            design.objective <= J_ric * (1.0 + _RECHECK_TOLERANCE):
+        return dataclasses.replace(design, riccati_objective=J_ric)
+    return _design(plant, K, weights, scales, J_ric, None, None, "optimal", RICCATI_SOLVER,
+                   0, True, method="riccati", riccati_objective=J_ric)
+
+
+def _lmi_feedback(
+    plant: LinearSystem,
+    weights: Any,
+    scales: ObjectiveScales,
+    *,
+    force_rms_max: float | None,
+    stroke_rms_max: float | None,
+    solver: str,
+    scaling: str = "self",
+    initial_gain: np.ndarray | None = None,
+    max_passes: int = 3,
+    on_inaccurate: str = "raise",
+    power: "_PowerSpec | None" = None,
+) -> ActiveDesign:
+    """The LMI solve of :func:`h2_state_feedback`; with ``power`` the harvest program
+    (:func:`harvest_state_feedback`: the Lyapunov *equality*, E[u²] by a Schur LMI and a
+    bus-power constraint, or the largest bus power)."""
     if not isinstance(weights, (ActiveWeights, HalfCarWeights)) \
             or not isinstance(scales, ObjectiveScales):
         raise ParameterError("weights must be an ActiveWeights (or HalfCarWeights) and scales "
@@ -1292,6 +1385,9 @@ def h2_state_feedback(
     m = len(actuators)
     q = float(plant.q)
     Cz_full, Dz = performance_matrices(plant, weights, scales)
+    maximise = power is not None and power.maximise
+    if maximise:  # the largest bus power: the weights only report the objective
+        Cz_full, Dz = np.zeros_like(Cz_full), np.zeros_like(Dz)
     C_plant = np.asarray(plant.C, dtype=float)
     stroke_full = [C_plant[plant.output_index(corner_name(_corner_of(u), "stroke"))]
                    for u in actuators]
@@ -1308,10 +1404,18 @@ def h2_state_feedback(
     Bu = Bu_full[keep]
     Cz = Cz_full[:, keep]
     stroke_rows = [row[keep] for row in stroke_full]
+    # RMS limits on rows of the state: the stroke of every corner, then the harvest caps
+    limits = [(row, stroke_rms_max) for row in stroke_rows] if stroke_rms_max is not None \
+        else []
+    if power is not None:
+        limits += [(C_plant[plant.output_index(name)][keep], cap)
+                   for name, cap in power.output_caps]
     states = tuple(s for s, k in zip(plant.states, keep) if k)
     n = A.shape[0]
-    _check_well_posed(A, Bu, Cz, Dz, states, weights, force_rms_max is not None,
-                      stroke_rows if stroke_rms_max is not None else None, actuators)
+    if not maximise:
+        _check_well_posed(A, Bu, Cz, Dz, states, weights, force_rms_max is not None
+                          or power is not None and power.coil > 0 and power.minimum > 0,
+                          stroke_rows if stroke_rms_max is not None else None, actuators)
 
     def full_gain(K: np.ndarray) -> np.ndarray:
         out = np.zeros((m, A_full.shape[0]))
@@ -1323,6 +1427,7 @@ def h2_state_feedback(
     passes = 1 if scaling != "self" else max(1, int(max_passes))
     last: tuple[str, np.ndarray, float] | None = None
     done = 0
+    p_tol = _RECHECK_TOLERANCE * (power.reference if power is not None else 0.0)
     for k in range(passes):
         if scaling == "none":
             T, sigma, J_norm, intensity = np.eye(n), np.ones(m), 1.0, q
@@ -1335,11 +1440,11 @@ def h2_state_feedback(
             T = np.diag(np.sqrt(np.maximum(np.diag(X0), 1e-300)))
             sigma = np.array([max(math.sqrt(max(float(Kj @ X0 @ Kj), 0.0)), 1e-12)
                               for Kj in K_prev])
-            J_norm = max(_objective_of(Cz, Dz, K_prev, X0), 1e-300)
+            J_norm = 1.0 if maximise else max(_objective_of(Cz, Dz, K_prev, X0), 1e-300)
             intensity = 1.0
         Ti = np.diag(1.0 / np.diag(T))
-        prog = _feedback_program(n, Cz.shape[0], force_rms_max is not None,
-                                 len(stroke_rows) if stroke_rms_max is not None else 0, m)
+        prog = _feedback_program(n, Cz.shape[0], force_rms_max is not None, len(limits), m,
+                                 harvest=power is not None)
         prog.A.value = Ti @ A @ T
         prog.Bu.value = Ti @ Bu * sigma
         prog.Mw.value = intensity * (Ti @ Mw @ Ti)
@@ -1349,11 +1454,17 @@ def h2_state_feedback(
             for j, param in enumerate(prog.force_limit):
                 param.value = np.array([[force_rms_max ** 2 / (q / intensity)
                                          / sigma[j] ** 2]])
-        if stroke_rms_max is not None:
-            for row, form, lim in zip(stroke_rows, prog.stroke_form, prog.stroke_limit):
-                cs = row @ T
-                form.value = np.outer(cs, cs)
-                lim.value = stroke_rms_max ** 2 / (q / intensity)
+        for (row, cap), form, lim in zip(limits, prog.stroke_form, prog.stroke_limit):
+            cs = row @ T
+            form.value = np.outer(cs, cs)
+            lim.value = cap ** 2 / (q / intensity)
+        if power is not None:
+            # P/P_ref = g (-σ Ỹ T c_v - r σ² Ũ), g = (q/intensity)/P_ref: per unit of P_ref
+            g = (q / intensity) / power.reference
+            prog.power_row.value = g * sigma[0] * (T @ power.velocity[keep])
+            prog.power_coil.value = g * power.coil * sigma[0] ** 2
+            prog.power_min.value = (-1.0 if maximise else power.minimum / power.reference)
+            prog.power_weight.value = 1.0 if maximise else 0.0
         prob, Xs, Ys = prog.problem, prog.X, prog.Y
         Xs.value = Ys.value = None  # the program is reused: never read a previous solve
         status = _solve(prob, solver, SOLVER_TOLERANCE if not multi_corner
@@ -1361,13 +1472,15 @@ def h2_state_feedback(
         done = k + 1
         if status in ("infeasible", "infeasible_inaccurate"):
             raise SolverError(solver, status, "no stabilising feedback meets the limits; "
-                                              "relax force_rms_max or stroke_rms_max")
+                                              "relax force_rms_max or stroke_rms_max"
+                              + (" or the power and RMS caps" if power is not None else ""))
         if status not in ("optimal", "optimal_inaccurate") or Xs.value is None \
                 or Ys.value is None:
             last = (status, np.full((m, n), math.nan), math.nan)
             break
         K = sigma[:, None] * (Ys.value @ np.linalg.inv(Xs.value) @ Ti)
-        J_sdp = float(prob.value) * J_norm * (q / intensity)
+        J_sdp = (float(prob.value) if power is None else float(np.trace(prog.W.value))) \
+            * J_norm * (q / intensity)
         last = (status, K, J_sdp)
         X_cl = _unit_covariance(A, Mw, Bu, K)
         if X_cl is not None:
@@ -1375,13 +1488,23 @@ def h2_state_feedback(
             within = (force_rms_max is None
                       or all(q * float(Kj @ X_cl @ Kj) <= force_rms_max ** 2
                              * (1 + _RECHECK_TOLERANCE) for Kj in K))
-            within &= (stroke_rms_max is None
-                       or all(q * float(row @ X_cl @ row) <= stroke_rms_max ** 2
-                              * (1 + _RECHECK_TOLERANCE) for row in stroke_rows))
+            within &= all(q * float(row @ X_cl @ row) <= cap ** 2 * (1 + _RECHECK_TOLERANCE)
+                          for row, cap in limits)
+            if power is not None:
+                P_cl = _bus_power(power, q, K[0], X_cl, keep)
+                P_sdp = power.reference * float(-(Ys.value @ prog.power_row.value)[0]
+                                                - prog.power_coil.value * prog.U.value[0, 0])
+                within &= (abs(P_cl - P_sdp) <= p_tol if maximise
+                           else P_cl >= power.minimum - p_tol)
+                if maximise:
+                    J_sdp = J_cl = q * _objective_of(*performance_matrices(
+                        plant, weights, scales), full_gain(K), _unit_covariance(
+                        A_full, Mw_full, Bu_full, full_gain(K)))
             if (status == "optimal" and within
                     and abs(J_cl - J_sdp) <= _RECHECK_TOLERANCE * abs(J_cl)):
                 return _design(plant, full_gain(K), weights, scales, J_sdp, force_rms_max,
-                               stroke_rms_max, status, solver, done, True)
+                               stroke_rms_max, status, solver, done, True,
+                               min_power=None if power is None or maximise else power.minimum)
             K_prev = K
         elif scaling == "self":
             break
@@ -1429,7 +1552,8 @@ def _actuator_stats(cl: LinearSystem, actuators: Sequence[str], K: np.ndarray, X
 def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
             scales: ObjectiveScales, J_sdp: float, force_rms_max: float | None,
             stroke_rms_max: float | None, status: str, solver: str, passes: int,
-            accurate: bool) -> ActiveDesign:
+            accurate: bool, *, method: str = "lmi", riccati_objective: float | None = None,
+            min_power: float | None = None, multiplier: float | None = None) -> ActiveDesign:
     """Closed-loop indices by the core engine on the synthesis plant (the bound point, and
     the check of the SDP) and, for a preview plant, of the same controller with the exact
     wheelbase delay restored (``exact_delay``)."""
@@ -1444,6 +1568,8 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
     J_cl = _objective_of(Cz, Dz, K, X)
     idx = {k: float(v) for k, v in indices_from_covariance(cl, X).items()}
     forces, powers = _actuator_stats(cl, actuators, K, X)
+    if "harvest" in plant.metadata:
+        idx.update(_harvest_indices(plant, cl, forces[actuators[0]], powers[actuators[0]], X))
     exact: dict[str, Any] | None = None
     if "delay_preview" in plant.metadata:
         exact_cl = restore_delay(cl)
@@ -1485,6 +1611,10 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
             exact_preview_objective(plant, weights, scales)["objective_preview"]
             if preview is not None and force_rms_max is None and stroke_rms_max is None
             else None),
+        method=method,
+        riccati_objective=riccati_objective,
+        min_power_electrical_W=min_power,
+        power_multiplier=multiplier,
     )
 
 
@@ -1853,3 +1983,522 @@ def _vehicle_record(designs: Sequence[ActiveDesign], plant: LinearSystem) -> dic
              "<corner>.actuator_force_rms_N and <corner>.actuator_power_W",
         points=[d.as_dict() for d in designs],
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# The harvesting bound: the transducer as the actuator, with its coil loss
+
+#: Name recorded as the solver of points given by the Riccati equation.
+RICCATI_SOLVER = "scipy.linalg.solve_continuous_are"
+
+#: Relative accuracy of the bus power reached by the multiplier search of the Riccati path
+#: (the power constraint is met to this fraction of the Karnopp budget k1 q/2).
+HARVEST_POWER_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class InerterElement:
+    """The rotating parts of a transducer as an inerter: inertance ``b`` [kg] between body
+    point and wheel (force b (a_body point - a_wheel), no dissipation). The mechanical part
+    of :class:`regenopt.elements.Transducer` that stays when its electromagnetic force is
+    the controller's (:func:`harvest_plant`)."""
+
+    kind: str = "inerter"
+
+    def parameter_names(self) -> tuple[str, ...]:
+        return ("b",)
+
+    def states(self) -> tuple[str, ...]:
+        return ()
+
+    def inputs(self) -> tuple[str, ...]:
+        return ()
+
+    def contribute(self, p: Mapping[str, Any], stroke: Any, velocity: Any,
+                   name: Callable[[str], str]) -> Any:
+        from .elements import ElementContribution
+
+        return ElementContribution(force={}, inertance=p["b"])
+
+
+def harvest_plant(
+    vehicle: Vehicle,
+    transducer: Any,
+    road: Road,
+    speed: float,
+    *,
+    weighting: str | None = "iso2631",
+    neglect_inductance: bool = False,
+) -> LinearSystem:
+    """A quarter car whose transducer's electromagnetic force is the controller's actuator.
+
+    The controller commands the coil current i (through the power converter), so the force
+    u = -M k_t i [N] between body and wheel is the ``actuator_force`` input (u > 0 pushes
+    the body up). What the transducer adds besides is the plant's: its parasitic damping c_p
+    and parallel damper c_0 (one damper c = c_p + c_0) and its rotor and screw inertance
+    J M² (an inerter). The bus power of a gain u = K x is
+    P_bus = -(k_e/k_t) E[u (v2 - v1)] - R/(M k_t)² E[u²] (:func:`harvest_state_feedback`).
+
+    Parameters
+    ----------
+    vehicle : QuarterCar
+    transducer : regenopt.params.Transducer
+        k_e, k_t [N m/A], M [rad/m], R [Ohm], c_p, c_0 [N s/m], J [kg m^2] are used; R_e
+        is not (the controller replaces the load).
+    road : Road
+    speed : float
+        Vehicle speed [m/s].
+    weighting : {"iso2631", "zuo-nayfeh", None}
+    neglect_inductance : bool
+        The coil inductance L is not a plant state here. A transducer with L > 0 is refused
+        unless this is True; the bound is then the one of L = 0, which still bounds the
+        hardware with L (its current is one causal process among those an L = 0 coil can
+        carry; docs/lmi.md, "Coil inductance").
+
+    Returns
+    -------
+    LinearSystem
+        Inputs ``("w", "actuator_force")``; ``metadata["harvest"]`` holds the transducer's
+        numbers and the coil-loss coefficient R/(M k_t)² [W/N²].
+    """
+    from .elements import Actuator, Viscous
+    from .model import CornerStructure, ModelStructure
+    from .params import Transducer
+
+    if not isinstance(vehicle, QuarterCar):
+        raise ParameterError("the harvesting bound is for a quarter car (one transducer); got "
+                             f"a {type(vehicle).__name__}")
+    if not isinstance(transducer, Transducer):
+        raise ParameterError("transducer must be a regenopt.Transducer (with k_t, M, R); got "
+                             f"{type(transducer).__name__}")
+    if transducer.L > 0 and not neglect_inductance:
+        raise ParameterError(
+            f"transducer {transducer.name or ''!r}: L (coil inductance) = {transducer.L:g} H "
+            "> 0 is not modelled as a plant state in the harvesting bound; set L = 0 or "
+            "accept the L = 0 bound, which still bounds this hardware "
+            "(neglect_inductance=True, --neglect-inductance)")
+    c_par = transducer.c_p + transducer.c_0
+    name = "transducer parasitic and parallel damping c_p + c_0"
+    damper = ViscousDamper(c=c_par, name=name)
+    base = model_structure(vehicle, damper, road, weighting)
+    elements: tuple[Any, ...] = (Viscous(),)
+    if transducer.J > 0:
+        elements += (InerterElement(),)
+    structure = ModelStructure(
+        topology=base.topology, road_cutoff=base.road_cutoff, weighting=base.weighting,
+        corners=(CornerStructure("", elements + (Actuator(),),
+                                 base.corners[0].tyre_damping),))
+    values = model_parameters(vehicle, damper, road, speed)
+    if transducer.J > 0:
+        values["b"] = transducer.inertance
+    force_per_current = transducer.M * transducer.k_t
+    harvest = {"transducer": transducer.name, "k_e": transducer.k_e, "k_t": transducer.k_t,
+               "M": transducer.M, "R": transducer.R, "L": transducer.L, "J": transducer.J,
+               "c_p": transducer.c_p, "c_0": transducer.c_0,
+               "force_per_current_N_A": force_per_current,
+               "coil_loss_W_N2": transducer.R / force_per_current ** 2,
+               "inductance_neglected": transducer.L > 0}
+    metadata = {"road": road.describe(), "road_convention": road.convention,
+                "road_intensity_q": values["q"], "speed_m_s": float(speed),
+                "weighting": weighting, "vehicle": vehicle.name, "suspension": name,
+                "harvest": harvest}
+    return assemble(structure, values, metadata=metadata)
+
+
+@dataclass(frozen=True)
+class _PowerSpec:
+    """The bus power of a harvest plant as data for the solvers: P_bus/q per unit intensity
+    = -Y·velocity - coil·U (velocity: (k_e/k_t) × the suspension-velocity row)."""
+
+    velocity: np.ndarray
+    coil: float
+    reference: float
+    minimum: float = 0.0
+    maximise: bool = False
+    output_caps: tuple[tuple[str, float], ...] = ()
+
+
+def _power_spec(plant: LinearSystem, *, minimum: float = 0.0, maximise: bool = False,
+                output_caps: Mapping[str, float] | None = None) -> _PowerSpec:
+    info = plant.metadata.get("harvest")
+    if not info:
+        raise ModelError("the plant has no transducer: build it with "
+                         "regenopt.lmi.harvest_plant(vehicle, transducer, road, speed)")
+    C = np.asarray(plant.C, dtype=float)
+    velocity = (info["k_e"] / info["k_t"]) * C[plant.output_index("suspension_velocity")]
+    caps = []
+    for output, cap in (output_caps or {}).items():
+        plant.output_index(output)  # a known output
+        caps.append((output, check_number(f"output_caps[{output}]", cap, positive=True)))
+    return _PowerSpec(velocity=velocity, coil=float(info["coil_loss_W_N2"]),
+                      reference=karnopp_power(plant), minimum=float(minimum),
+                      maximise=maximise, output_caps=tuple(caps))
+
+
+def karnopp_power(plant: LinearSystem) -> float:
+    """The mean power the road puts into a quarter car without tyre damping, k1 q/2 [W]
+    (Karnopp; independent of the suspension): the budget of every harvesting controller
+    and the scale of the bus-power tolerances."""
+    return float(plant.parameters["k1"]) * float(plant.q) / 2.0
+
+
+def _bus_power(power: _PowerSpec, q: float, K: np.ndarray, X_unit: np.ndarray,
+               keep: np.ndarray | None = None) -> float:
+    """P_bus [W] of the gain K (one row) with closed-loop covariance X per unit intensity."""
+    v = power.velocity if keep is None else power.velocity[keep]
+    return q * float(-(K @ X_unit @ v) - power.coil * (K @ X_unit @ K))
+
+
+def _harvest_indices(plant: LinearSystem, cl: LinearSystem, force_rms: float,
+                     actuator_power: float, X: np.ndarray) -> dict[str, float]:
+    """The transducer's indices of a closed loop of :func:`harvest_plant` under the names the
+    registry gives a passive transducer's (recomputed from the core covariance X [SI])."""
+    info = plant.metadata["harvest"]
+    v_ms = float(indices_from_covariance(cl, X)["suspension_velocity_rms_m_s"]) ** 2
+    coil = info["coil_loss_W_N2"] * force_rms ** 2
+    bus = -(info["k_e"] / info["k_t"]) * actuator_power - coil
+    mechanical = (info["c_p"] + info["c_0"]) * v_ms - actuator_power
+    return {"power_electrical_W": bus, "power_coil_loss_W": coil,
+            "power_parasitic_W": info["c_p"] * v_ms, "power_passive_W": info["c_0"] * v_ms,
+            "power_mechanical_W": mechanical, "force_rms_N": force_rms,
+            "current_rms_A": force_rms / info["force_per_current_N_A"],
+            "efficiency": bus / mechanical if mechanical > 0 else math.nan}
+
+
+def riccati_gain(A: np.ndarray, Bu: np.ndarray, Q: np.ndarray, N: np.ndarray,
+                 R: np.ndarray) -> np.ndarray:
+    """The stabilising LQ gain K (u = K x) minimising E[xᵀQx + 2xᵀNu + uᵀRu].
+
+    ``scipy.linalg.solve_continuous_are(A, B_u, Q, R, s=N)``, K = -R⁻¹(B_uᵀP + Nᵀ); Q may be
+    indefinite (the harvest Lagrangian). Raises :class:`SolverError` (solver
+    ``scipy.linalg.solve_continuous_are``) if no stabilising solution exists or the closed
+    loop is not stable by :func:`regenopt.lyapunov.stability`.
+    """
+    R = np.atleast_2d(R)
+    try:
+        P = scipy.linalg.solve_continuous_are(A, Bu, Q, R, s=N)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SolverError(RICCATI_SOLVER, "no_stabilising_solution", str(exc)) from None
+    K = -np.linalg.solve(R, Bu.T @ P + N.T)
+    Acl = A + Bu @ K
+    if not np.all(np.isfinite(K)) or not lyapunov.stability(Acl).stable:
+        raise SolverError(RICCATI_SOLVER, "not_stabilising",
+                          "the Riccati gain does not stabilise the plant")
+    return K
+
+
+def _riccati_design_gain(plant: LinearSystem, weights: Any, scales: ObjectiveScales
+                         ) -> tuple[np.ndarray, float]:
+    """The unconstrained optimum by Riccati: full gain (m, n) and objective q·J [-] (on the
+    states the objective depends on; the others get gain 0)."""
+    A_full, Mw_full, Bu_full, _ = _plant_matrices(plant)
+    Cz_full, Dz = performance_matrices(plant, weights, scales)
+    keep = (_needed_states(A_full, Cz_full) if len(plant.structure.topology.corners) > 1
+            else np.ones(A_full.shape[0], dtype=bool))
+    A, Bu, Cz = A_full[np.ix_(keep, keep)], Bu_full[keep], Cz_full[:, keep]
+    K = riccati_gain(A, Bu, Cz.T @ Cz, Cz.T @ Dz, Dz.T @ Dz)
+    full = np.zeros((Bu.shape[1], A_full.shape[0]))
+    full[:, keep] = K
+    X = _unit_covariance(A_full, Mw_full, Bu_full, full)
+    if X is None:
+        raise SolverError(RICCATI_SOLVER, "not_stabilising", "the Riccati gain does not "
+                          "stabilise the plant")
+    return full, float(plant.q) * _objective_of(Cz_full, Dz, full, X)
+
+
+def _lagrangian_gain(plant: LinearSystem, Cz: np.ndarray, Dz: np.ndarray, power: _PowerSpec,
+                     multiplier: float) -> np.ndarray:
+    """argmin over K of J - λ P_bus (per unit intensity): the Riccati gain of
+    Q = C_zᵀC_z, S = C_zᵀD_z + λ c_v/2, R = D_zᵀD_z + λ r; λ = ∞: the largest P_bus."""
+    A, _, Bu, _ = _plant_matrices(plant)
+    c = power.velocity[:, None]
+    if math.isinf(multiplier):
+        return riccati_gain(A, Bu, np.zeros_like(A), 0.5 * c, np.array([[power.coil]]))
+    return riccati_gain(A, Bu, Cz.T @ Cz, Cz.T @ Dz + 0.5 * multiplier * c,
+                        Dz.T @ Dz + multiplier * power.coil)
+
+
+def _harvest_point(plant: LinearSystem, K: np.ndarray, power: _PowerSpec
+                   ) -> tuple[float, np.ndarray]:
+    """(P_bus [W], X per unit intensity) of the gain K (1, n) on the harvest plant."""
+    A, Mw, Bu, _ = _plant_matrices(plant)
+    X = _unit_covariance(A, Mw, Bu, K)
+    if X is None:
+        raise SolverError(RICCATI_SOLVER, "not_stabilising", "the gain does not stabilise "
+                          "the plant")
+    return _bus_power(power, float(plant.q), K[0], X), X
+
+
+def max_harvest_power(
+    plant: LinearSystem,
+    *,
+    force_rms_max: float | None = None,
+    stroke_rms_max: float | None = None,
+    output_caps: Mapping[str, float] | None = None,
+    weights: ActiveWeights = ActiveWeights(comfort=1.0, force=1e-3, stroke=1e-3),
+    scales: ObjectiveScales = ObjectiveScales(),
+    method: Literal["auto", "riccati", "lmi"] = "auto",
+    solver: str = DEFAULT_SOLVER,
+    initial_gain: np.ndarray | None = None,
+) -> ActiveDesign:
+    """The largest bus power any controller of the transducer can deliver on this plant.
+
+    Maximises P_bus = -(k_e/k_t) E[u (v2 - v1)] - R/(M k_t)² E[u²] over full-state gains
+    (and so over all causal controllers; docs/lmi.md). Without limits by Riccati (the LQ
+    problem of cost E[u (k_e/k_t)(v2 - v1)] + R/(M k_t)² E[u²]); with RMS limits on the
+    force, the stroke or outputs (``output_caps``: output name -> RMS cap in its unit) by
+    the harvest LMI. ``weights`` only give the point its objective.
+
+    Returns
+    -------
+    ActiveDesign
+        ``power_electrical_W`` is the largest attainable bus power [W].
+    """
+    power = _power_spec(plant, maximise=True, output_caps=output_caps)
+    limited = force_rms_max is not None or stroke_rms_max is not None or bool(output_caps)
+    if method not in ("auto", "riccati", "lmi"):
+        raise ParameterError(f"method must be 'auto', 'riccati' or 'lmi'; got {method!r}")
+    if limited and method == "riccati":
+        raise ParameterError("method='riccati' solves the problem without limits; use 'lmi' "
+                             "or 'auto' with force_rms_max, stroke_rms_max or output_caps")
+    if limited or method == "lmi":
+        if initial_gain is None and not limited:
+            initial_gain = _lagrangian_gain(plant, *performance_matrices(plant, weights,
+                                                                         scales),
+                                            power, math.inf)
+        return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
+                             stroke_rms_max=stroke_rms_max, solver=solver,
+                             initial_gain=initial_gain, power=power)
+    K = _lagrangian_gain(plant, *performance_matrices(plant, weights, scales), power,
+                         math.inf)
+    return _riccati_point(plant, K, weights, scales, power, None, math.inf)
+
+
+def _riccati_point(plant: LinearSystem, K: np.ndarray, weights: Any, scales: ObjectiveScales,
+                   power: _PowerSpec, minimum: float | None, multiplier: float
+                   ) -> ActiveDesign:
+    A, Mw, Bu, _ = _plant_matrices(plant)
+    X = _unit_covariance(A, Mw, Bu, K)
+    if X is None:
+        raise SolverError(RICCATI_SOLVER, "not_stabilising", "the gain does not stabilise "
+                          "the plant")
+    J = float(plant.q) * _objective_of(*performance_matrices(plant, weights, scales), K, X)
+    return _design(plant, K, weights, scales, J, None, None, "optimal", RICCATI_SOLVER, 0,
+                   True, method="riccati", min_power=minimum,
+                   multiplier=None if minimum is None else multiplier)
+
+
+def harvest_state_feedback(
+    plant: LinearSystem,
+    weights: ActiveWeights,
+    scales: ObjectiveScales = ObjectiveScales(),
+    *,
+    min_power_W: float | None = None,
+    force_rms_max: float | None = None,
+    stroke_rms_max: float | None = None,
+    output_caps: Mapping[str, float] | None = None,
+    method: Literal["auto", "riccati", "lmi"] = "auto",
+    solver: str = DEFAULT_SOLVER,
+    initial_gain: np.ndarray | None = None,
+    largest: ActiveDesign | None = None,
+    multiplier_hint: float | None = None,
+) -> ActiveDesign:
+    """The least weighted objective of any controller of the transducer that delivers at
+    least ``min_power_W`` to the bus (the harvest-aware bound; docs/lmi.md).
+
+    minimise J = E[zᵀz] over K subject to P_bus(K) ≥ W, with
+    P_bus = -(k_e/k_t) E[u (v2 - v1)] - R/(M k_t)² E[u²] and u = K x on
+    :func:`harvest_plant`. As an SDP in X, Y = K X and U ⪰ Y X⁻¹ Yᵀ (Schur) with the
+    Lyapunov *equality* A X + X Aᵀ + B_u Y + Yᵀ B_uᵀ + M_w = 0 (X is then the closed-loop
+    covariance of K = Y X⁻¹, so the power term is exact, not relaxed), the power constraint
+    q (-Y c_v - r U) ≥ W is linear. Without limits the same optimum comes from the
+    Lagrangian: for a multiplier λ ≥ 0 the LQ problem J - λ P_bus is a Riccati equation
+    with cross terms (:func:`riccati_gain`); P_bus grows with λ and λ is found by bracketing
+    and Brent's method so that P_bus = W (λ = 0 when the unconstrained bound already
+    delivers W). With limits the LMI solves it (``method="lmi"``).
+
+    Parameters
+    ----------
+    plant : LinearSystem
+        :func:`harvest_plant`.
+    weights : ActiveWeights
+    scales : ObjectiveScales
+    min_power_W : float, optional
+        W [W], >= 0 (0: the self-powered bound); None: no power constraint (the plain bound
+        on this plant, its bus power reported).
+    force_rms_max, stroke_rms_max : float, optional
+        RMS limits [N], [m] (LMI).
+    output_caps : mapping of str to float, optional
+        RMS caps on plant outputs (``comfort_weighted`` [m/s^2], ``tyre_load_ratio`` [-],
+        ``stroke`` [m]) (LMI).
+    method : {"auto", "riccati", "lmi"}
+        ``auto``: Riccati without limits, the LMI with them.
+    largest : ActiveDesign, optional
+        :func:`max_harvest_power` of the same plant and limits, if already computed.
+    multiplier_hint : float, optional
+        A multiplier λ [1/W] near the answer (e.g. the previous power level's) to start the
+        Riccati path's search from.
+
+    Returns
+    -------
+    ActiveDesign
+        ``power_electrical_W``, ``power_coil_loss_W`` (also under ``indices``), ``method``,
+        ``min_power_electrical_W`` and, by Riccati, ``power_multiplier`` λ [1/W].
+
+    Raises
+    ------
+    ParameterError
+        A negative power, or one above the largest attainable (named in the message).
+    SolverError
+        A solve that fails its status or the core engine's recheck.
+    """
+    if min_power_W is not None:
+        min_power_W = check_number("min_power_electrical_W", min_power_W, unit="W",
+                                   description="least bus power", nonnegative=True)
+    power = _power_spec(plant, minimum=0.0 if min_power_W is None else min_power_W,
+                        output_caps=output_caps)
+    if method not in ("auto", "riccati", "lmi"):
+        raise ParameterError(f"method must be 'auto', 'riccati' or 'lmi'; got {method!r}")
+    limited = force_rms_max is not None or stroke_rms_max is not None or bool(output_caps)
+    if limited and method == "riccati":
+        raise ParameterError("method='riccati' solves the problem without limits; use 'lmi' "
+                             "or 'auto' with force_rms_max, stroke_rms_max or output_caps")
+    tol = HARVEST_POWER_TOLERANCE * power.reference
+    if min_power_W is not None:
+        if largest is None:
+            largest = max_harvest_power(plant, force_rms_max=force_rms_max,
+                                        stroke_rms_max=stroke_rms_max,
+                                        output_caps=output_caps, weights=weights,
+                                        scales=scales, solver=solver,
+                                        method="lmi" if method == "lmi" else "auto")
+        top = largest.power_electrical_W
+        if min_power_W > top + 1e-6 * power.reference:
+            raise ParameterError(
+                f"min_power_electrical_W = {min_power_W:.6g} W is above the largest bus "
+                f"power any controller of this transducer attains here, {top:.6g} W")
+        if min_power_W >= top - tol:  # the top itself: the largest-power controller
+            return dataclasses.replace(
+                _design(plant, np.atleast_2d(largest.gain), weights, scales,
+                        largest.objective_closed_loop, force_rms_max, stroke_rms_max,
+                        largest.status, largest.solver, largest.passes, True,
+                        method=largest.method, min_power=min_power_W, multiplier=math.inf))
+    if limited or method == "lmi":
+        return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
+                             stroke_rms_max=stroke_rms_max, solver=solver,
+                             initial_gain=initial_gain,
+                             power=dataclasses.replace(power, minimum=min_power_W or 0.0)
+                             if min_power_W is not None else None)
+    Cz, Dz = performance_matrices(plant, weights, scales)
+    K0 = _lagrangian_gain(plant, Cz, Dz, power, 0.0)
+    P0, _ = _harvest_point(plant, K0, power)
+    if min_power_W is None or P0 >= min_power_W - tol:
+        return _riccati_point(plant, K0, weights, scales, power, min_power_W, 0.0)
+    lam, K = _power_multiplier(plant, Cz, Dz, power, min_power_W, multiplier_hint)
+    return _riccati_point(plant, K, weights, scales, power, min_power_W, lam)
+
+
+def _power_multiplier(plant: LinearSystem, Cz: np.ndarray, Dz: np.ndarray, power: _PowerSpec,
+                      target: float, hint: float | None) -> tuple[float, np.ndarray]:
+    """The least multiplier λ > 0 [1/W] whose Lagrangian gain delivers P_bus ≥ target (to
+    :data:`HARVEST_POWER_TOLERANCE` of k1 q/2), and that gain: the bracket grows by 4 from
+    ``hint`` (or 1/P_ref), then Brent's method on log λ; every Riccati solve is kept."""
+    import scipy.optimize
+
+    solved: dict[float, tuple[float, np.ndarray]] = {}
+
+    def shortfall(log_lam: float) -> float:
+        if log_lam not in solved:
+            K = _lagrangian_gain(plant, Cz, Dz, power, math.exp(log_lam))
+            solved[log_lam] = ((_harvest_point(plant, K, power)[0] - target)
+                               / power.reference, K)
+        return solved[log_lam][0]
+
+    x = math.log(hint if hint is not None and hint > 0 and math.isfinite(hint)
+                 else 1.0 / power.reference)
+    step = math.log(4.0)
+    if shortfall(x) < 0.0:
+        lo, hi = x, x + step
+        while shortfall(hi) < 0.0:
+            lo, hi = hi, hi + step
+            if hi > x + 40 * step:
+                raise SolverError(RICCATI_SOLVER, "multiplier_not_bracketed",
+                                  f"no multiplier reaches {target:.6g} W")
+    else:
+        lo, hi = x - step, x
+        while shortfall(lo) >= 0.0:
+            lo, hi = lo - step, lo
+            if lo < x - 40 * step:
+                break
+    if shortfall(lo) < 0.0 <= shortfall(hi):
+        scipy.optimize.brentq(shortfall, lo, hi, xtol=1e-10, rtol=1e-12, maxiter=200)
+    # of the solves that meet the target, the one of least λ (the constraint active)
+    ok = [v for v in solved if solved[v][0] >= -HARVEST_POWER_TOLERANCE]
+    best = min(ok)
+    return math.exp(best), solved[best][1]
+
+
+def harvest_optimal_gain(
+    plant: LinearSystem,
+    weights: ActiveWeights,
+    scales: ObjectiveScales = ObjectiveScales(),
+    *,
+    min_power_W: float | None = 0.0,
+    **kwargs: Any,
+) -> np.ndarray:
+    """The gain K [N per state unit] (u = K x, in the order of ``plant.states``) of the
+    harvest-aware bound: :func:`harvest_state_feedback` (default: the self-powered bound,
+    P_bus ≥ 0). The force u is the transducer's electromagnetic force, positive pushing
+    the body up; the coil current is i = -u/(M k_t)."""
+    return np.array(harvest_state_feedback(plant, weights, scales, min_power_W=min_power_W,
+                                           **kwargs).gain, dtype=float)
+
+
+def harvest_levels(largest_W: float, levels: int) -> tuple[float, ...]:
+    """``levels`` bus powers from 0 to ``largest_W`` [W], equally spaced (both ends)."""
+    if isinstance(levels, bool) or int(levels) != levels or int(levels) < 2:
+        raise ParameterError(f"power levels must be an integer >= 2; got {levels!r}")
+    return tuple(float(w) for w in np.linspace(0.0, max(largest_W, 0.0), int(levels)))
+
+
+def harvest_front(
+    plant: LinearSystem,
+    weights: Sequence[ActiveWeights],
+    scales: ObjectiveScales = ObjectiveScales(),
+    *,
+    levels: int = 6,
+    progress: Callable[[int, int, ActiveDesign], Any] | None = None,
+    **kwargs: Any,
+) -> tuple[ActiveDesign, ...]:
+    """The harvest bound surface: for each of ``weights``, the bound at ``levels`` bus powers
+    W from 0 to the largest attainable (:func:`max_harvest_power`, computed once: it does not
+    depend on the weights), in the order weights × levels.
+
+    ``kwargs`` go to :func:`harvest_state_feedback` (limits, method, solver). Each point's
+    ``min_power_electrical_W`` is its level, ``power_electrical_W`` what it delivers.
+    """
+    limits = {k: kwargs[k] for k in ("force_rms_max", "stroke_rms_max", "output_caps")
+              if kwargs.get(k) is not None}
+    method = kwargs.get("method", "auto")
+    largest = max_harvest_power(plant, **limits, weights=weights[0], scales=scales,
+                                method="lmi" if method == "lmi" else "auto",
+                                solver=kwargs.get("solver", DEFAULT_SOLVER))
+    targets = harvest_levels(largest.power_electrical_W, levels)
+    out: list[ActiveDesign] = []
+    total = len(weights) * len(targets)
+    for w in weights:
+        gain, hint = None, None
+        for target in targets:
+            options = dict(kwargs)
+            if gain is not None and (limits or method == "lmi"):
+                options["initial_gain"] = gain
+            elif hint is not None and not limits and method != "lmi":
+                options["multiplier_hint"] = hint
+            design = harvest_state_feedback(plant, w, scales, min_power_W=target,
+                                            largest=largest, **options)
+            gain = design.gain
+            if design.power_multiplier and math.isfinite(design.power_multiplier):
+                hint = design.power_multiplier
+            out.append(design)
+            if progress is not None:
+                progress(len(out), total, design)
+    return tuple(out)
