@@ -148,6 +148,21 @@ __all__ = [
     "bound_figure",
     "front_record",
     "bound_table",
+    "riccati_gain",
+    "InerterElement",
+    "harvest_plant",
+    "karnopp_power",
+    "max_harvest_power",
+    "harvest_state_feedback",
+    "harvest_optimal_gain",
+    "harvest_levels",
+    "harvest_front",
+    "harvest_csv",
+    "harvest_table",
+    "harvest_record",
+    "HARVEST_COLUMNS",
+    "HARVEST_POWER_TOLERANCE",
+    "RICCATI_SOLVER",
     "DEFAULT_SOLVER",
     "SOLVER_TOLERANCE",
     "VEHICLE_SOLVER_TOLERANCE",
@@ -1277,6 +1292,7 @@ def h2_state_feedback(
     initial_gain: np.ndarray | None = None,
     max_passes: int = 3,
     on_inaccurate: Literal["raise", "warn"] = "raise",
+    method: Literal["auto", "lmi"] = "auto",
 ) -> ActiveDesign:
     """H2-optimal full-state feedback of the ideal actuators, by LMIs (see module notes),
     cross-checked and, where the LMI fails, given by the Riccati equation.
@@ -1287,7 +1303,8 @@ def h2_state_feedback(
     (``method="lmi"``) when it is accurate and its objective is within 1e-6 of the Riccati
     one; otherwise the Riccati gain is the point (``method="riccati"``, solver
     ``scipy.linalg.solve_continuous_are``), rechecked by the core engine like every point.
-    With a limit only the LMI applies (``method="lmi"``).
+    With a limit only the LMI applies (``method="lmi"``). ``method="lmi"`` asks for the LMI
+    alone (no Riccati cross-check or fallback).
 
     Parameters
     ----------
@@ -1329,7 +1346,9 @@ def h2_state_feedback(
     SolverError
         If the SDP is infeasible (limits too tight) or no solve is accurate.
     """
-    unconstrained = force_rms_max is None and stroke_rms_max is None
+    if method not in ("auto", "lmi"):
+        raise ParameterError(f"method must be 'auto' or 'lmi'; got {method!r}")
+    unconstrained = force_rms_max is None and stroke_rms_max is None and method == "auto"
     try:
         design = _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
                                stroke_rms_max=stroke_rms_max, solver=solver, scaling=scaling,
@@ -2502,3 +2521,76 @@ def harvest_front(
             if progress is not None:
                 progress(len(out), total, design)
     return tuple(out)
+
+
+#: Columns of a harvest front's CSV (:func:`harvest_csv`), each an index or a key of
+#: :meth:`ActiveDesign.as_dict`.
+HARVEST_COLUMNS = ("min_power_electrical_W", "comfort_weighted_rms_m_s2", "handling_rms",
+                   "power_electrical_W", "power_coil_loss_W", "power_parasitic_W",
+                   "power_mechanical_W", "stroke_rms_m", "actuator_force_rms_N",
+                   "current_rms_A", "objective", "power_multiplier_per_W", "method", "status")
+
+
+def harvest_csv(designs: Sequence[ActiveDesign]) -> tuple[list[str], list[list[Any]]]:
+    """Header and rows of a harvest front for :func:`regenopt.io.write_csv`: the weights
+    (``weight_comfort`` ...) and :data:`HARVEST_COLUMNS`, one row per point."""
+    if not designs:
+        raise ParameterError("harvest_csv() needs at least one design")
+    names = list(designs[0].weights.as_dict())
+    header = [f"weight_{n}" for n in names] + list(HARVEST_COLUMNS)
+    rows = []
+    for d in designs:
+        point = d.as_dict()
+        rows.append([point["weights"][n] for n in names] + [point[c] for c in HARVEST_COLUMNS])
+    return header, rows
+
+
+def harvest_table(designs: Sequence[ActiveDesign]) -> list[str]:
+    """Text table of harvest-bound points: power level, comfort, handling, stroke, RMS force,
+    bus power, coil and parasitic loss, method."""
+    lines = [f"{'P_bus >= [W]':>12} {'comfort [m/s^2]':>16} {'handling [-]':>13} "
+             f"{'stroke [mm]':>12} {'force RMS [N]':>14} {'P_bus [W]':>10} "
+             f"{'coil [W]':>9} {'parasitic [W]':>14} {'method':>8}"]
+    for d in designs:
+        i = d.indices
+        level = ("-" if d.min_power_electrical_W is None
+                 else f"{d.min_power_electrical_W:.3f}")
+        lines.append(f"{level:>12} {i['comfort_weighted_rms_m_s2']:16.4f} "
+                     f"{i['handling_rms']:13.4f} {1e3 * i['stroke_rms_m']:12.2f} "
+                     f"{d.actuator_force_rms_N:14.1f} {d.power_electrical_W:10.3f} "
+                     f"{d.power_coil_loss_W:9.3f} {i['power_parasitic_W']:14.3f} "
+                     f"{d.method:>8}")
+    return lines
+
+
+def harvest_record(designs: Sequence[ActiveDesign], plant: LinearSystem,
+                   largest: ActiveDesign) -> dict[str, Any]:
+    """JSON-ready record of harvest-bound points: points, the transducer, the largest bus
+    power and the road's power input k1 q/2."""
+    from .io import provenance
+
+    return provenance(
+        kind="harvest_bound",
+        per="corner",
+        feedback="full-state u = K x; u = -M k_t i, the transducer's electromagnetic force "
+                 "(the converter imposes the coil current)",
+        solver=DEFAULT_SOLVER,
+        riccati_solver=RICCATI_SOLVER,
+        solver_tolerance=SOLVER_TOLERANCE,
+        road=plant.metadata.get("road"),
+        road_convention=plant.metadata.get("road_convention"),
+        road_intensity_q=float(plant.q),
+        speed_m_s=plant.metadata.get("speed_m_s"),
+        weighting=plant.structure.weighting,
+        parameters={k: float(v) for k, v in plant.parameters.items()},
+        transducer=dict(plant.metadata["harvest"]),
+        karnopp_power_W=karnopp_power(plant),
+        largest_power_electrical_W=largest.power_electrical_W,
+        largest_power_method=largest.method,
+        power_sign="power_electrical_W = P_bus = -(k_e/k_t) E[u (v2 - v1)] - R E[i^2] > 0: "
+                   "delivered to the bus; power_coil_loss_W = R E[i^2]; power_parasitic_W = "
+                   "c_p E[v^2]; power_passive_W = c_0 E[v^2]; k1 q/2 = their sum (c1 = 0)",
+        note="force_rms_N is the RMS electromagnetic force (= actuator_force_rms_N); "
+             "actuator_power_W = E[u (v2 - v1)]",
+        points=[d.as_dict() for d in designs],
+    )

@@ -264,7 +264,7 @@ def test_plant_without_actuator_rejected():
 def test_unscaled_formulation_is_rejected_not_returned(plant0):
     with pytest.raises(SolverError, match=r"CLARABEL failed with status '(solver_error|"
                                           r"optimal_inaccurate)'.*scaling='none'"):
-        lmi.h2_state_feedback(plant0, WEIGHTS[0], scaling="none")
+        lmi.h2_state_feedback(plant0, WEIGHTS[0], scaling="none", method="lmi")
 
 
 def test_bad_weights_named():
@@ -284,7 +284,8 @@ def test_inaccurate_solve_warned_flagged_and_never_plotted(plant0):
     w = lmi.weight_sweep(4, handling_ratio=(1e-3, 1e3), stroke=0.1, force=1e-2)[-1]
     with pytest.warns(RuntimeWarning, match=r"CLARABEL status 'optimal_inaccurate'.*"
                                             r"scaling='reference'.*use scaling='self'"):
-        design = lmi.h2_state_feedback(plant0, w, scaling="reference", on_inaccurate="warn")
+        design = lmi.h2_state_feedback(plant0, w, scaling="reference", on_inaccurate="warn",
+                                        method="lmi")
     assert design.accurate is False and design.as_dict()["accurate"] is False
     with pytest.raises(ro.ParameterError, match=r"accurate designs only; got status "
                                                 r"\['optimal_inaccurate'\]"):

@@ -9,11 +9,13 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError, SolverError
-from ..io import save_figure, write_json
+from ..io import save_figure, write_csv, write_json
 from ..lmi import (PADE_ERROR_TARGET, ObjectiveScales, active_front, active_plant,
                    add_sweep_options, bound_figure, bound_table, front_record,
-                   half_car_weight_sweep, weight_sweep)
-from ..params import HalfCar
+                   half_car_weight_sweep, harvest_csv, harvest_front, harvest_record,
+                   harvest_plant, harvest_state_feedback, harvest_table, max_harvest_power,
+                   weight_sweep)
+from ..params import HalfCar, get_transducer
 from ..units import to_mph
 from ..sanity import warnings_for
 from ._common import (Progress, add_model_options, add_quiet_option, corner_values, integer,
@@ -38,7 +40,12 @@ def register(sub: argparse._SubParsersAction) -> None:
             action.help = ("passive damper in parallel with the actuator [N s/m] (default 0: "
                            "all damping comes from the controller); half car: one value for "
                            "both axles or front=C,rear=C")
-        elif action.dest in ("transducer", "load_resistance"):
+        elif action.dest == "transducer":
+            action.help = ("transducer preset (ref-ballscrew) or TOML file: the controller "
+                           "drives its coil current (force M k_t i), the bound counts its "
+                           "coil loss R i^2 and its parasitic damping and inertance "
+                           "(quarter car; replaces --damping)")
+        elif action.dest == "load_resistance":
             action.help = argparse.SUPPRESS
     w = add_sweep_options(p, points=12)
     w.add_argument("--force-rms-max", type=number("N", "positive"), metavar="N",
@@ -59,6 +66,21 @@ def register(sub: argparse._SubParsersAction) -> None:
                    default=(sc.comfort, sc.handling, sc.stroke, sc.force),
                    metavar=("COMFORT", "HANDLING", "STROKE", "FORCE"),
                    help="RMS scales [m/s^2, -, m, N] (default 1 0.1 0.01 1000)")
+    e = p.add_argument_group("harvesting (with --transducer; docs/lmi.md)")
+    e.add_argument("--min-power-electrical", type=number("W", "nonnegative"), metavar="W",
+                   help="least mean power delivered to the electrical bus, P_bus = "
+                        "-(k_e/k_t) E[u (v2 - v1)] - R E[i^2] >= W [W]")
+    e.add_argument("--self-powered", action="store_true",
+                   help="the self-powered bound: P_bus >= 0 (no net energy from the bus)")
+    e.add_argument("--harvest-front", action="store_true",
+                   help="sweep W from 0 to the largest attainable bus power at every weight "
+                        "(--power-levels); with --out writes harvest_front.csv and its "
+                        "sidecar JSON")
+    e.add_argument("--power-levels", type=integer(2), default=6, metavar="N",
+                   help="bus-power levels of --harvest-front, 0 ... largest (default 6)")
+    e.add_argument("--neglect-inductance", action="store_true",
+                   help="accept a transducer with coil inductance L > 0 and compute the L = 0 "
+                        "bound, which still bounds it (docs/lmi.md)")
     p.add_argument("--skip-inaccurate", action="store_true",
                    help="drop (and list under 'rejected') points whose solve is not accurate "
                         "instead of stopping with an error")
@@ -70,9 +92,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    harvest_flags = [flag for flag, on in (
+        ("--min-power-electrical", args.min_power_electrical is not None),
+        ("--self-powered", args.self_powered), ("--harvest-front", args.harvest_front),
+        ("--neglect-inductance", args.neglect_inductance)) if on]
     if getattr(args, "transducer", None):
-        raise ParameterError("bound: the plant's passive element is a viscous damper "
-                             "(--damping); --transducer is not supported")
+        return _run_harvest(args)
+    if harvest_flags:
+        raise ParameterError(f"bound: {harvest_flags[0]} needs --transducer NAME|FILE (the "
+                             "harvesting bound counts the transducer's coil loss)")
     inputs = resolve_model_inputs(args, suspension=False)
     half = isinstance(inputs.vehicle, HalfCar)
     damping: Any = corner_values(args.damping if args.damping is not None else 0.0,
@@ -169,6 +197,84 @@ def run(args: argparse.Namespace) -> int:
         print(f"the same controllers with the exact delay (a preview controller that measures "
               f"the front road): objective up to {100 * worst:.2f} % above the bound's "
               "(JSON: exact_delay)")
+    return 0
+
+
+def _run_harvest(args: argparse.Namespace) -> int:
+    """``regenopt bound --transducer``: the harvesting bound (quarter car)."""
+    exclusive = [flag for flag, on in (
+        ("--min-power-electrical", args.min_power_electrical is not None),
+        ("--self-powered", args.self_powered), ("--harvest-front", args.harvest_front)) if on]
+    if len(exclusive) > 1:
+        raise ParameterError(f"bound: {exclusive[0]} and {exclusive[1]} exclude each other")
+    for flag, value in (("--damping", args.damping), ("--load-resistance",
+                                                      args.load_resistance),
+                        ("--comfort-at", args.comfort_at), ("--pade-order", args.pade_order)):
+        if value is not None:
+            raise ParameterError(f"bound: {flag} does not apply with --transducer (its c_p "
+                                 "and c_0 are the plant's damping; the controller replaces "
+                                 "the load; quarter car only)")
+    if args.skip_inaccurate:
+        raise ParameterError("bound: --skip-inaccurate does not apply with --transducer (every "
+                             "harvest point is exact or an error)")
+    inputs = resolve_model_inputs(args, suspension=False)
+    if isinstance(inputs.vehicle, HalfCar):
+        raise ParameterError(f"bound: --transducer is for a quarter car; vehicle "
+                             f"{args.vehicle!r} is a half car")
+    transducer = get_transducer(args.transducer)
+    plant = harvest_plant(inputs.vehicle, transducer, inputs.road, inputs.speed,
+                          weighting=inputs.weighting,
+                          neglect_inductance=args.neglect_inductance)
+    notes = warn("bound", None, warnings_for(road=inputs.road, speed=inputs.speed))
+    weights = weight_sweep(args.points, handling_ratio=tuple(args.handling_ratio),
+                           stroke=args.stroke_weight, force=args.force_weight)
+    scales = ObjectiveScales(comfort=args.scales[0], handling=args.scales[1],
+                             stroke=args.scales[2], force=args.scales[3])
+    limits = {"force_rms_max": args.force_rms_max, "stroke_rms_max": args.stroke_rms_max}
+    reporter = Progress("bound", quiet=args.quiet)
+    largest = max_harvest_power(plant, **limits, weights=weights[0], scales=scales)
+    minimum = 0.0 if args.self_powered else args.min_power_electrical
+    if minimum is not None and minimum > largest.power_electrical_W:
+        raise ParameterError(
+            f"bound: --min-power-electrical {minimum:g} W is above the largest bus power any "
+            f"controller of transducer {transducer.name!r} attains here, "
+            f"{largest.power_electrical_W:.6g} W")
+    if args.harvest_front:
+        designs = list(harvest_front(plant, weights, scales, levels=args.power_levels,
+                                     progress=lambda k, n, d: reporter(k, n, d.method),
+                                     **limits))
+    else:
+        designs = []
+        for k, w in enumerate(weights):
+            designs.append(harvest_state_feedback(plant, w, scales, min_power_W=minimum,
+                                                  largest=largest, **limits))
+            reporter(k + 1, len(weights), designs[-1].method)
+    record = harvest_record(designs, plant, largest)
+    record["vehicle"] = args.vehicle
+    record["speed_mph"] = to_mph(inputs.speed)
+    if notes:
+        record["warnings"] = notes
+    if args.out:
+        out = Path(args.out)
+        written = [write_json(out / "bound.json", record)]
+        if args.harvest_front:
+            header, rows = harvest_csv(designs)
+            written.append(write_csv(out / "harvest_front.csv", header, rows,
+                                     provenance={k: v for k, v in record.items()
+                                                 if k != "points"}))
+        print("wrote " + ", ".join(str(f) for f in written), file=sys.stderr)
+    if args.json:
+        print_json(record)
+        return 0
+    what = ("harvest front" if args.harvest_front else "self-powered bound"
+            if args.self_powered else f"bound with P_bus >= {minimum:g} W"
+            if minimum is not None else "bound (bus power reported)")
+    print(f"Harvesting {what}, {args.vehicle}, transducer {transducer.name!r}, "
+          f"{inputs.road.label}, {to_mph(inputs.speed):.1f} mph, q = {float(plant.q):.4e} "
+          f"m^2/s; road power k1 q/2 = {record['karnopp_power_W']:.2f} W, largest bus power "
+          f"{largest.power_electrical_W:.2f} W")
+    print("\n".join(harvest_table(designs)))
+    print("P_bus > 0: delivered to the bus; < 0: drawn from it (an active suspension)")
     return 0
 
 
