@@ -2148,7 +2148,9 @@ def _power_spec(plant: LinearSystem, *, minimum: float = 0.0, maximise: bool = F
     caps = []
     for output, cap in (output_caps or {}).items():
         plant.output_index(output)  # a known output
-        caps.append((output, check_number(f"output_caps[{output}]", cap, positive=True)))
+        unit = plant.units.get(output, "") if plant.units else ""
+        caps.append((output, check_number(f"output_caps[{output}]", cap, positive=True,
+                                          unit=unit or "output unit")))
     return _PowerSpec(velocity=velocity, coil=float(info["coil_loss_W_N2"]),
                       reference=karnopp_power(plant), minimum=float(minimum),
                       maximise=maximise, output_caps=tuple(caps))
