@@ -127,8 +127,9 @@ def test_riccati_and_lmi_agree(plant):
         assert r.power_multiplier >= 0.0
         # the objective is flat in some gain directions (a comfort-filter state): compare
         # the closed loops, not the gains
-        for key in ("comfort_weighted_rms_m_s2", "handling_rms", "power_electrical_W"):
-            assert s.indices[key] == pytest.approx(r.indices[key], rel=1e-3, abs=1e-6), key
+        for key in ("comfort_weighted_rms_m_s2", "handling_rms"):
+            assert s.indices[key] == pytest.approx(r.indices[key], rel=1e-3), key
+        assert s.power_electrical_W == pytest.approx(r.power_electrical_W, abs=1e-6 * KARNOPP)
 
 
 def test_objective_grows_with_the_power_asked(plant):
