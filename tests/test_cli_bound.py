@@ -121,3 +121,103 @@ def test_bound_half_car_options_errors_one_line(argv, message, capsys):
     import re
 
     assert re.search(message, err[-1]) and err[-1].startswith("regenopt bound: error:")
+
+
+# ---- the harvesting bound (issue 12) ----------------------------------------------------
+
+HARVEST = ["bound", "--road", "C", "--speed-mph", "60", "--transducer", "ref-ballscrew",
+           "--neglect-inductance", "--quiet"]
+
+
+def test_bound_json_points_report_bus_power_and_coil_loss(capsys):
+    assert main([*HARVEST, "--points", "2", "--self-powered", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["kind"] == "harvest_bound" and res["transducer"]["transducer"] == "ref-ballscrew"
+    karnopp = res["karnopp_power_W"]
+    assert karnopp == pytest.approx(182087.0 * res["road_intensity_q"] / 2, rel=1e-12)
+    for p in res["points"]:
+        assert p["power_electrical_W"] >= -1e-6 * karnopp  # self-powered
+        # energy balance: the road's k1 q/2 is harvested or lost in the coil or c_p
+        assert p["power_electrical_W"] + p["power_coil_loss_W"] + p["power_parasitic_W"] \
+            == pytest.approx(karnopp, rel=1e-8)
+        assert p["method"] == "riccati" and p["min_power_electrical_W"] == 0.0
+        for key in ("comfort_weighted_rms_m_s2", "handling_rms", "actuator_force_rms_N"):
+            assert key in p
+
+
+def test_plain_bound_points_report_bus_power(capsys):
+    assert main(["bound", "--road", "C", "--speed-mph", "60", "--points", "2", "--json",
+                 "--quiet"]) == 0
+    for p in json.loads(capsys.readouterr().out)["points"]:
+        # an ideal actuator without coil: its bus power is what it absorbs (k1 q/2 here)
+        assert p["power_electrical_W"] == p["actuator_power_absorbed_W"]
+        assert p["power_coil_loss_W"] == 0.0 and p["method"] in ("lmi", "riccati")
+
+
+def test_harvest_front_csv(tmp_path, capsys):
+    import pandas as pd
+
+    assert main([*HARVEST, "--points", "2", "--harvest-front", "--power-levels", "3",
+                 "--out", str(tmp_path)]) == 0
+    table = pd.read_csv(tmp_path / "harvest_front.csv")
+    assert len(table) == 6
+    top = json.loads((tmp_path / "bound.json").read_text())["largest_power_electrical_W"]
+    assert table["min_power_electrical_W"].max() == pytest.approx(top)
+    assert (table["power_electrical_W"] >= table["min_power_electrical_W"]
+            - 1e-6 * 123.4).all()
+    side = json.loads((tmp_path / "harvest_front.json").read_text())
+    assert side["provenance"]["kind"] == "harvest_bound"
+    assert "harvest front" in capsys.readouterr().out
+
+
+def test_zuo_nayfeh_points_solved_by_riccati(capsys):
+    # issue 12: CLARABEL ends this sweep 'optimal_inaccurate' at its first point
+    assert main(["bound", "--road", "C", "--speed-mph", "60", "--weighting", "zuo-nayfeh",
+                 "--stroke-weight", "0.1", "--force-weight", "0.01", "--points", "4",
+                 "--json", "--quiet"]) == 0
+    points = json.loads(capsys.readouterr().out)["points"]
+    assert len(points) == 4 and points[0]["method"] == "riccati"
+    for p in points:
+        assert p["objective"] == pytest.approx(p["riccati_objective"], rel=1e-6)
+        assert p["objective_closed_loop"] == pytest.approx(p["objective"], rel=1e-6)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--min-power-electrical", "500"],
+     r"--min-power-electrical 500 W is above the largest bus power any controller of "
+     r"transducer 'ref-ballscrew' attains here, 93\.75\d* W"),
+    (["--harvest-front", "--self-powered"], r"--self-powered and --harvest-front exclude"),
+    (["--damping", "100"], r"--damping: not allowed with argument --transducer"),
+])
+def test_harvest_errors_one_line(argv, message, capsys):
+    import re
+
+    try:
+        code = main([*HARVEST, "--points", "2", *argv])
+    except SystemExit as exc:  # argparse's own conflicts
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and re.search(message, err[0]), err
+
+
+def test_harvest_input_errors(tmp_path, capsys):
+    import re
+
+    no_kt = tmp_path / "no-kt.toml"
+    no_kt.write_text("[transducer]\nk_e = 0.1\nlead = 0.01\nR = 0.5\n")
+    cases = [
+        (["--transducer", str(no_kt)], r"missing key 'k_t'"),
+        (["--min-power-electrical", "5"], r"--min-power-electrical needs --transducer"),
+        (["--vehicle", "zuo2013-half-car", "--transducer", "ref-ballscrew",
+          "--neglect-inductance"], r"--transducer is for a quarter car"),
+    ]
+    for argv, message in cases:
+        assert main(["bound", "--road", "C", "--speed-mph", "60", "--points", "2", "--quiet",
+                     *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and re.search(message, err[0]), err
+    with pytest.raises(SystemExit) as exc:
+        main([*HARVEST, "--min-power-electrical", "-1"])
+    assert exc.value.code == 2
+    assert "--min-power-electrical: must be >= 0 [W]; got '-1'" in capsys.readouterr().err
