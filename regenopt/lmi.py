@@ -5,6 +5,11 @@ Two semidefinite programs on the models of :mod:`regenopt.model`:
 * :func:`covariance_sdp` — the stationary covariance (and so every H2 index) of a stable
   model as the smallest X with A X + X Aᵀ + q B Bᵀ ⪯ 0; a cross-check of the Lyapunov
   solution of :func:`regenopt.h2.covariance`.
+* :func:`harvest_state_feedback` — the harvest-aware bound: the transducer's coil current as
+  the controller's (:func:`harvest_plant`), the least weighted objective at a bus power
+  P_bus = -(k_e/k_t) E[u (v2 - v1)] - R/(M k_t)² E[u²] ≥ W, with the Lyapunov equality;
+  :func:`max_harvest_power`, :func:`harvest_front`, :func:`harvest_optimal_gain`
+  (docs/lmi.md, "The harvesting bound");
 * :func:`h2_state_feedback` — the full-state feedback u = K x of ideal force actuators
   between body and wheel (the ``actuator_force`` inputs of a model built with
   ``ModelStructure.with_actuator()``, one per corner) that minimises a weighted sum of mean
@@ -429,6 +434,20 @@ class ActiveDesign:
         Half car without force or stroke limits: the exact optimum with the delay, no Padé
         approximant (:func:`exact_preview_objective`) [-]; ``objective`` tends to it as the
         Padé order grows.
+    method : {"lmi", "riccati"}
+        Which solve gave the point: the SDP, or the Riccati equation (the cross-check and
+        fallback of unconstrained points; the Lagrangian path of the harvest bound).
+    riccati_objective : float or None
+        Unconstrained points of :func:`h2_state_feedback`: the Riccati optimum [-].
+    min_power_electrical_W : float or None
+        Harvest bound: the least bus power asked, W [W].
+    power_multiplier : float or None
+        Harvest bound by Riccati: the multiplier λ of the power constraint [1/W] (0:
+        inactive; inf: the largest bus power).
+
+    On a transducer's plant (:func:`harvest_plant`) ``indices`` carry the transducer's
+    ``power_electrical_W`` (P_bus), ``power_coil_loss_W``, ``power_parasitic_W``,
+    ``power_passive_W``, ``power_mechanical_W``, ``force_rms_N`` and ``current_rms_A``.
     """
 
     gain: np.ndarray
