@@ -2030,8 +2030,8 @@ def _vehicle_record(designs: Sequence[ActiveDesign], plant: LinearSystem) -> dic
 RICCATI_SOLVER = "scipy.linalg.solve_continuous_are"
 
 #: Relative accuracy of the bus power reached by the multiplier search of the Riccati path
-#: (the power constraint is met to this fraction of the Karnopp budget k1 q/2).
-HARVEST_POWER_TOLERANCE = 1e-9
+#: (the power constraint is met to this fraction of the Karnopp budget k1 q/2, above W).
+HARVEST_POWER_TOLERANCE = 1e-7
 
 
 @dataclass(frozen=True)
@@ -2376,8 +2376,9 @@ def harvest_state_feedback(
     largest : ActiveDesign, optional
         :func:`max_harvest_power` of the same plant and limits, if already computed.
     multiplier_hint : float, optional
-        A multiplier λ [1/W] near the answer (e.g. the previous power level's) to start the
-        Riccati path's search from.
+        A multiplier λ > 0 [1/W] near the answer (e.g. extrapolated from the previous power
+        levels) to start the Riccati path's search from; it also says that the constraint
+        is active (the unconstrained optimum is not tried).
 
     Returns
     -------
@@ -2429,52 +2430,72 @@ def harvest_state_feedback(
                              power=dataclasses.replace(power, minimum=min_power_W or 0.0)
                              if min_power_W is not None else None)
     Cz, Dz = performance_matrices(plant, weights, scales)
-    K0 = _lagrangian_gain(plant, Cz, Dz, power, 0.0)
-    P0, _ = _harvest_point(plant, K0, power)
-    if min_power_W is None or P0 >= min_power_W - tol:
-        return _riccati_point(plant, K0, weights, scales, power, min_power_W, 0.0)
+    if min_power_W is None or not multiplier_hint:  # a hint > 0: the constraint is active
+        K0 = _lagrangian_gain(plant, Cz, Dz, power, 0.0)
+        P0, _ = _harvest_point(plant, K0, power)
+        if min_power_W is None or P0 >= min_power_W - tol:
+            return _riccati_point(plant, K0, weights, scales, power, min_power_W, 0.0)
     lam, K = _power_multiplier(plant, Cz, Dz, power, min_power_W, multiplier_hint)
     return _riccati_point(plant, K, weights, scales, power, min_power_W, lam)
 
 
 def _power_multiplier(plant: LinearSystem, Cz: np.ndarray, Dz: np.ndarray, power: _PowerSpec,
                       target: float, hint: float | None) -> tuple[float, np.ndarray]:
-    """The least multiplier λ > 0 [1/W] whose Lagrangian gain delivers P_bus ≥ target (to
-    :data:`HARVEST_POWER_TOLERANCE` of k1 q/2), and that gain: the bracket grows by 4 from
-    ``hint`` (or 1/P_ref), then Brent's method on log λ; every Riccati solve is kept."""
-    import scipy.optimize
+    """The multiplier λ > 0 [1/W] whose Lagrangian gain delivers P_bus in
+    [target, target + :data:`HARVEST_POWER_TOLERANCE` k1 q/2] (P_bus grows with λ), and that
+    gain: a bracket grown from ``hint`` (or 1/P_ref) in steps of log λ doubling from 0.05
+    (1 without a hint), then the Illinois
+    variant of regula falsi on log λ, which stops as soon as a solve lands in the band."""
+    tol = HARVEST_POWER_TOLERANCE
 
-    solved: dict[float, tuple[float, np.ndarray]] = {}
-
-    def shortfall(log_lam: float) -> float:
-        if log_lam not in solved:
-            K = _lagrangian_gain(plant, Cz, Dz, power, math.exp(log_lam))
-            solved[log_lam] = ((_harvest_point(plant, K, power)[0] - target)
-                               / power.reference, K)
-        return solved[log_lam][0]
+    def shortfall(log_lam: float) -> tuple[float, np.ndarray]:
+        K = _lagrangian_gain(plant, Cz, Dz, power, math.exp(log_lam))
+        return (_harvest_point(plant, K, power)[0] - target) / power.reference, K
 
     x = math.log(hint if hint is not None and hint > 0 and math.isfinite(hint)
                  else 1.0 / power.reference)
-    step = math.log(4.0)
-    if shortfall(x) < 0.0:
-        lo, hi = x, x + step
-        while shortfall(hi) < 0.0:
-            lo, hi = hi, hi + step
-            if hi > x + 40 * step:
-                raise SolverError(RICCATI_SOLVER, "multiplier_not_bracketed",
-                                  f"no multiplier reaches {target:.6g} W")
-    else:
-        lo, hi = x - step, x
-        while shortfall(lo) >= 0.0:
-            lo, hi = lo - step, lo
-            if lo < x - 40 * step:
-                break
-    if shortfall(lo) < 0.0 <= shortfall(hi):
-        scipy.optimize.brentq(shortfall, lo, hi, xtol=1e-10, rtol=1e-12, maxiter=200)
-    # of the solves that meet the target, the one of least λ (the constraint active)
-    ok = [v for v in solved if solved[v][0] >= -HARVEST_POWER_TOLERANCE]
-    best = min(ok)
-    return math.exp(best), solved[best][1]
+    step = 0.05 if hint is not None else 1.0
+    f, K = shortfall(x)
+    if 0.0 <= f <= tol:
+        return math.exp(x), K
+    lo, f_lo, hi, f_hi, K_hi = (x, f, None, None, None) if f < 0 else (None, None, x, f, K)
+    for _ in range(80):  # grow the bracket
+        if hi is None:
+            x = lo + step
+        elif lo is None:
+            x = hi - step
+        else:
+            break
+        f, K = shortfall(x)
+        if 0.0 <= f <= tol:
+            return math.exp(x), K
+        if f < 0:
+            lo, f_lo = x, f
+        else:
+            hi, f_hi, K_hi = x, f, K
+        step *= 2.0
+    if lo is None or hi is None:
+        raise SolverError(RICCATI_SOLVER, "multiplier_not_bracketed",
+                          f"no multiplier reaches {target:.6g} W")
+    side = 0
+    for _ in range(200):  # Illinois: regula falsi, halving the stale end's value
+        x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        if not lo < x < hi:
+            x = 0.5 * (lo + hi)
+        f, K = shortfall(x)
+        if 0.0 <= f <= tol or hi - lo <= 1e-13 * max(1.0, abs(hi)):
+            return (math.exp(x), K) if f >= 0.0 else (math.exp(hi), K_hi)
+        if f < 0:
+            lo, f_lo = x, f
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi, f_hi, K_hi = x, f, K
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+    return math.exp(hi), K_hi
 
 
 def harvest_optimal_gain(
@@ -2526,7 +2547,7 @@ def harvest_front(
     out: list[ActiveDesign] = []
     total = len(weights) * len(targets)
     for w in weights:
-        gain, hint = None, None
+        gain, hint, previous = None, None, None
         for target in targets:
             options = dict(kwargs)
             if gain is not None and (limits or method == "lmi"):
@@ -2536,8 +2557,10 @@ def harvest_front(
             design = harvest_state_feedback(plant, w, scales, min_power_W=target,
                                             largest=largest, **options)
             gain = design.gain
-            if design.power_multiplier and math.isfinite(design.power_multiplier):
-                hint = design.power_multiplier
+            lam = design.power_multiplier
+            if lam and math.isfinite(lam):  # geometric extrapolation of the last two
+                hint = lam * min(lam / previous, 4.0) if previous else lam
+                previous = lam
             out.append(design)
             if progress is not None:
                 progress(len(out), total, design)

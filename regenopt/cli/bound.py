@@ -153,12 +153,8 @@ def run(args: argparse.Namespace) -> int:
                 for d in solved if not d.accurate]
     if not designs:
         raise SolverError(solved[0].solver, solved[0].status, "no accurate point on the bound")
-    record = front_record(designs, plant)
+    record = _described(front_record(designs, plant), args, inputs, notes)
     record["rejected"] = rejected
-    record["vehicle"] = args.vehicle
-    record["speed_mph"] = to_mph(inputs.speed)
-    if notes:
-        record["warnings"] = notes
     if args.out:
         out = Path(args.out)
         write_json(out / "bound.json", record)
@@ -198,6 +194,16 @@ def run(args: argparse.Namespace) -> int:
               f"the front road): objective up to {100 * worst:.2f} % above the bound's "
               "(JSON: exact_delay)")
     return 0
+
+
+def _described(record: dict[str, Any], args: argparse.Namespace, inputs: Any,
+               notes: list[str]) -> dict[str, Any]:
+    """The record with the vehicle, the speed in mph and the plausibility warnings."""
+    record["vehicle"] = args.vehicle
+    record["speed_mph"] = to_mph(inputs.speed)
+    if notes:
+        record["warnings"] = notes
+    return record
 
 
 def _run_harvest(args: argparse.Namespace) -> int:
@@ -249,11 +255,7 @@ def _run_harvest(args: argparse.Namespace) -> int:
             designs.append(harvest_state_feedback(plant, w, scales, min_power_W=minimum,
                                                   largest=largest, **limits))
             reporter(k + 1, len(weights), designs[-1].method)
-    record = harvest_record(designs, plant, largest)
-    record["vehicle"] = args.vehicle
-    record["speed_mph"] = to_mph(inputs.speed)
-    if notes:
-        record["warnings"] = notes
+    record = _described(harvest_record(designs, plant, largest), args, inputs, notes)
     if args.out:
         out = Path(args.out)
         written = [write_json(out / "bound.json", record)]
