@@ -2198,11 +2198,13 @@ def _harvest_indices(plant: LinearSystem, cl: LinearSystem, force_rms: float,
     coil = info["coil_loss_W_N2"] * force_rms ** 2
     bus = -(info["k_e"] / info["k_t"]) * actuator_power - coil
     mechanical = (info["c_p"] + info["c_0"]) * v_ms - actuator_power
-    return {"power_electrical_W": bus, "power_coil_loss_W": coil,
-            "power_parasitic_W": info["c_p"] * v_ms, "power_passive_W": info["c_0"] * v_ms,
-            "power_mechanical_W": mechanical, "force_rms_N": force_rms,
-            "current_rms_A": force_rms / info["force_per_current_N_A"],
-            "efficiency": bus / mechanical if mechanical > 0 else math.nan}
+    out = {"power_electrical_W": bus, "power_coil_loss_W": coil,
+           "power_parasitic_W": info["c_p"] * v_ms, "power_passive_W": info["c_0"] * v_ms,
+           "power_mechanical_W": mechanical, "force_rms_N": force_rms,
+           "current_rms_A": force_rms / info["force_per_current_N_A"]}
+    if mechanical > 0:  # (k1 q/2 without tyre damping; a ratio only when it is positive)
+        out["efficiency"] = bus / mechanical
+    return out
 
 
 def riccati_gain(A: np.ndarray, Bu: np.ndarray, Q: np.ndarray, N: np.ndarray,

@@ -40,7 +40,8 @@ PROBLEM = "zuo2013-regen"
 
 #: Columns of the gap table (CSV), in order.
 GAP_COLUMNS = ("R_e", "lead", "k2", "comfort_weighted_rms_m_s2", "handling_rms",
-               "stroke_rms_m", "power_electrical_W", "bound_power_electrical_W",
+               "stroke_rms_m", "power_electrical_W", "power_coil_loss_W",
+               "bound_power_electrical_W",
                "bound_power_coil_loss_W", "gap_W", "bound_method", "bound_status")
 
 #: The problem's constraint indices and the plant outputs whose RMS they limit.
@@ -102,6 +103,7 @@ def gap_rows(points: int = 20, *, progress: Any = None) -> tuple[list[dict[str, 
                      "handling_rms": float(point.indices["handling_rms"]),
                      "stroke_rms_m": float(point.indices["stroke_rms_m"]),
                      "power_electrical_W": passive_power,
+                     "power_coil_loss_W": float(point.indices["power_coil_loss_W"]),
                      "bound_power_electrical_W": top.power_electrical_W,
                      "bound_power_coil_loss_W": top.power_coil_loss_W,
                      "gap_W": top.power_electrical_W - passive_power,
@@ -158,15 +160,16 @@ def gap_figure(rows: Sequence[dict[str, Any]], *, title: str = "") -> Any:
 def gap_table(rows: Sequence[dict[str, Any]]) -> list[str]:
     """Markdown table of the gap (one row per front point)."""
     lines = ["| R_e [Ω] | lead [mm] | k2 [kN/m] | comfort [m/s²] | handling [-] | "
-             "stroke [mm] | P_e passive [W] | P_bus bound [W] | coil loss at bound [W] | "
-             "gap [W] | gap [%] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "stroke [mm] | P_e passive [W] | coil loss passive [W] | P_bus bound [W] | "
+             "coil loss at bound [W] | gap [W] | gap [%] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         pct = 100.0 * r["gap_W"] / r["power_electrical_W"] if r["power_electrical_W"] > 0 \
             else math.inf
         lines.append(f"| {r['R_e']:.3g} | {1e3 * r['lead']:.2f} | {1e-3 * r['k2']:.2f} | "
                      f"{r['comfort_weighted_rms_m_s2']:.4f} | {r['handling_rms']:.4f} | "
                      f"{1e3 * r['stroke_rms_m']:.2f} | {r['power_electrical_W']:.2f} | "
+                     f"{r['power_coil_loss_W']:.2f} | "
                      f"{r['bound_power_electrical_W']:.2f} | "
                      f"{r['bound_power_coil_loss_W']:.2f} | {r['gap_W']:.2f} | {pct:.0f} |")
     return lines
@@ -174,6 +177,7 @@ def gap_table(rows: Sequence[dict[str, Any]]) -> list[str]:
 
 def _section(rows: Sequence[dict[str, Any]], points: int, seconds: float) -> str:
     gaps = [r["gap_W"] for r in rows]
+    worst = max(rows, key=lambda r: r["gap_W"])
     return "\n".join([
         "## The harvesting gap",
         "",
@@ -186,7 +190,15 @@ def _section(rows: Sequence[dict[str, Any]], points: int, seconds: float) -> str
         "`regenopt.lmi.max_harvest_power(plant, output_caps=...)`, the harvest LMI. The "
         "inductance (2 mH) is neglected in the bound, which still bounds the hardware with "
         "it (see \"Coil inductance\"). The gap is what a controller could add to the bus "
-        f"over the passive load: {min(gaps):.1f}–{max(gaps):.1f} W along this front.",
+        f"over the passive load: {min(gaps):.1f}–{max(gaps):.1f} W along this front; "
+        f"{sum(g < 1.0 for g in gaps)} of {len(gaps)} points are within 1 W of the bound. "
+        f"The largest gap, {worst['gap_W']:.1f} W, is at R_e = {worst['R_e']:.3g} Ω (lead "
+        f"{1e3 * worst['lead']:.1f} mm), a load small against the coil's R = 0.5 Ω, where "
+        f"the passive load loses {worst['power_coil_loss_W']:.1f} W in the coil; the bound's "
+        f"controller meets the same comfort, handling and stroke losing "
+        f"{worst['bound_power_coil_loss_W']:.1f} W. With R_e >= 2 Ω (R_e/R >= 4) the gap is "
+        f"at most {max([r['gap_W'] for r in rows if r['R_e'] >= 2.0], default=0.0):.1f} W: "
+        "there the passive load is close to the best any controller of its hardware does.",
         "",
         "![harvest gap](figures/harvest_gap/harvest_gap.png)",
         "",
