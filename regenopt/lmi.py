@@ -2419,12 +2419,14 @@ def harvest_state_feedback(
             raise ParameterError(
                 f"min_power_electrical_W = {min_power_W:.6g} W is above the largest bus "
                 f"power any controller of this transducer attains here, {top:.6g} W")
-        if min_power_W >= top - tol:  # the top itself: the largest-power controller
-            return dataclasses.replace(
-                _design(plant, np.atleast_2d(largest.gain), weights, scales,
-                        largest.objective_closed_loop, force_rms_max, stroke_rms_max,
-                        largest.status, largest.solver, largest.passes, True,
-                        method=largest.method, min_power=min_power_W, multiplier=math.inf))
+        if min_power_W >= top - tol:  # the top itself: the largest-power controller,
+            K = np.atleast_2d(largest.gain)  # its objective under these weights
+            _, X = _harvest_point(plant, K, power)
+            J = float(plant.q) * _objective_of(*performance_matrices(plant, weights, scales),
+                                               K, X)
+            return _design(plant, K, weights, scales, J, force_rms_max, stroke_rms_max,
+                           largest.status, largest.solver, largest.passes, True,
+                           method=largest.method, min_power=min_power_W, multiplier=math.inf)
     if limited or method == "lmi":
         return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
                              stroke_rms_max=stroke_rms_max, solver=solver,

@@ -223,3 +223,15 @@ def test_riccati_fallback_for_the_inaccurate_lmi_points():
         4, handling_ratio=(3e-3, 5.0), stroke=0.1, force=0.01)[1])
     assert lmi_point.method == "lmi"
     assert lmi_point.objective == pytest.approx(lmi_point.riccati_objective, rel=1e-6)
+
+
+def test_top_level_objective_is_that_of_its_weights(plant):
+    # the largest-power controller ends every weight's front; its objective is recomputed
+    # under each weight (core engine) and equals the closed loop's
+    weights = lmi.weight_sweep(2, handling_ratio=(3e-3, 5.0), stroke=1e-3, force=1e-3)
+    front = lmi.harvest_front(plant, weights, levels=2)
+    tops = front[1], front[3]
+    assert tops[0].power_electrical_W == pytest.approx(tops[1].power_electrical_W, rel=1e-12)
+    for d in tops:
+        assert d.objective == pytest.approx(d.objective_closed_loop, rel=1e-12)
+    assert tops[0].objective != pytest.approx(tops[1].objective, rel=1e-3)
