@@ -2295,6 +2295,16 @@ def max_harvest_power(
     -------
     ActiveDesign
         ``power_electrical_W`` is the largest attainable bus power [W].
+
+    Examples
+    --------
+    >>> import regenopt as ro
+    >>> plant = harvest_plant(ro.get_vehicle("zuo2013-midsize"),
+    ...                       ro.get_transducer("ref-ballscrew"), ro.Road.iso8608_class("C"),
+    ...                       ro.mph(60), neglect_inductance=True)
+    >>> top = max_harvest_power(plant)
+    >>> round(top.power_electrical_W, 2), round(top.power_coil_loss_W, 2), top.method
+    (93.75, 12.8, 'riccati')
     """
     power = _power_spec(plant, maximise=True, output_caps=output_caps)
     limited = force_rms_max is not None or stroke_rms_max is not None or bool(output_caps)
