@@ -2271,6 +2271,19 @@ def _harvest_point(plant: LinearSystem, K: np.ndarray, power: _PowerSpec
     return _bus_power(power, float(plant.q), K[0], X), X
 
 
+def _limited(method: str, force_rms_max: float | None, stroke_rms_max: float | None,
+             output_caps: Mapping[str, float] | None) -> bool:
+    """Whether a harvest problem has limits (then only the LMI solves it); checks
+    ``method``."""
+    if method not in ("auto", "riccati", "lmi"):
+        raise ParameterError(f"method must be 'auto', 'riccati' or 'lmi'; got {method!r}")
+    limited = force_rms_max is not None or stroke_rms_max is not None or bool(output_caps)
+    if limited and method == "riccati":
+        raise ParameterError("method='riccati' solves the problem without limits; use 'lmi' "
+                             "or 'auto' with force_rms_max, stroke_rms_max or output_caps")
+    return limited
+
+
 def max_harvest_power(
     plant: LinearSystem,
     *,
@@ -2307,12 +2320,7 @@ def max_harvest_power(
     (93.75, 12.8, 'riccati')
     """
     power = _power_spec(plant, maximise=True, output_caps=output_caps)
-    limited = force_rms_max is not None or stroke_rms_max is not None or bool(output_caps)
-    if method not in ("auto", "riccati", "lmi"):
-        raise ParameterError(f"method must be 'auto', 'riccati' or 'lmi'; got {method!r}")
-    if limited and method == "riccati":
-        raise ParameterError("method='riccati' solves the problem without limits; use 'lmi' "
-                             "or 'auto' with force_rms_max, stroke_rms_max or output_caps")
+    limited = _limited(method, force_rms_max, stroke_rms_max, output_caps)
     if limited or method == "lmi":
         if initial_gain is None and not limited:
             initial_gain = _lagrangian_gain(plant, *performance_matrices(plant, weights,
@@ -2410,12 +2418,7 @@ def harvest_state_feedback(
                                    description="least bus power", nonnegative=True)
     power = _power_spec(plant, minimum=0.0 if min_power_W is None else min_power_W,
                         output_caps=output_caps)
-    if method not in ("auto", "riccati", "lmi"):
-        raise ParameterError(f"method must be 'auto', 'riccati' or 'lmi'; got {method!r}")
-    limited = force_rms_max is not None or stroke_rms_max is not None or bool(output_caps)
-    if limited and method == "riccati":
-        raise ParameterError("method='riccati' solves the problem without limits; use 'lmi' "
-                             "or 'auto' with force_rms_max, stroke_rms_max or output_caps")
+    limited = _limited(method, force_rms_max, stroke_rms_max, output_caps)
     tol = HARVEST_POWER_TOLERANCE * power.reference
     if min_power_W is not None:
         if largest is None:
