@@ -180,6 +180,10 @@ def test_table_labels_units_and_delay(capsys):
     lines = out.splitlines()
     for s in specs("vehicle"):
         row = [ln for ln in lines if ln.startswith(s.label + "  ")]
+        if res.get(s.name) is None:   # roll and the We-weighted rotations: full car only
+            assert s.name in ("roll_accel_rms_rad_s2", "pitch_weighted_rms_rad_s2",
+                              "roll_weighted_rms_rad_s2") and not row
+            continue
         assert len(row) == 1, s.name
         value, unit = row[0][len(s.label):].split()
         assert float(value) == pytest.approx(res[s.name], rel=1e-4) and unit == s.unit
@@ -279,7 +283,8 @@ def test_bad_per_axle_options_one_line_exit_2(capsys, argv, fragment):
      "unknown key 'mm' in [vehicle.front]; allowed: m1, k1, k2, c1"),
     (lambda t: t.replace("[vehicle.rear]\nm1 = 40.0\n", "[vehicle.rear]\n"),
      "missing key 'm1'"),
-    (lambda t: t.replace('"half-car"', '"full-car"'), "model must be one of"),
+    (lambda t: t.replace('"half-car"', '"space-car"'), "model must be one of"),
+    (lambda t: t.replace('"half-car"', '"full-car"'), "missing key 'I_roll'"),
 ])
 def test_bad_half_car_file_one_line_exit_2(capsys, tmp_path, edit, fragment):
     path = tmp_path / "car.toml"
