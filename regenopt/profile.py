@@ -22,6 +22,10 @@ A_k = √(2 G(n_k)/L) and independent uniform random phases (Shinozuka's spectra
 evaluated by one inverse real FFT in O(N log N). Its mean power in every FFT bin is the target
 exactly; it is periodic with period L and has no content at n = 0 or at Nyquist.
 
+A left and a right track (:func:`synthesize_tracks`) are a common and a difference track of
+independent phases, left = c + d, right = c - d, with the PSDs G(1 ± ρ)/2 and ρ(n) the
+coherence that the H2 model of :mod:`regenopt.tracks` realises, so the two agree exactly.
+
 Examples
 --------
 >>> from regenopt.road import Road
@@ -184,7 +188,10 @@ class RoadProfile:
             "cutoff_speed_m_s": self.speed,
             "slope_intensity_m": slope_intensity(self.road),
             "method": "inverse real FFT; amplitudes sqrt(2 G(n_k)/L), uniform random phases "
-                      "(numpy.random.default_rng(seed))",
+                      "(numpy.random.default_rng(seed))"
+                      + ("" if self.road_tracks is None else
+                         "; left = c + d, right = c - d, c and d of PSDs G(1 +/- rho)/2, rho = "
+                         "regenopt.tracks.model_coherence(road_tracks, 2 pi n B)"),
         }
 
     def target_psd(self, n: Any) -> np.ndarray:
