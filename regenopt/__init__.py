@@ -62,6 +62,7 @@ _LAZY_MODULES: dict[str, tuple[str, ...]] = {
             "ActiveDesign", "ActiveWeights", "ObjectiveScales"),
     "batch": ("batch_evaluate", "BatchEvaluator", "BatchResult"),
     "sanity": ("warnings_for",),
+    "_sweep": ("sweep", "load_sweep", "SweepSpec"),
 }
 _LAZY: dict[str, str] = {name: module for module, names in _LAZY_MODULES.items()
                          for name in names}

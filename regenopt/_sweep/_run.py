@@ -1,0 +1,839 @@
+"""Running a sweep: chunks of designs evaluated by the batch evaluator, in this process or on
+Dask workers, written to a store as they finish; resume; feasibility; non-dominated subset."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import shutil
+import socket
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+from urllib.parse import urlsplit
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..indices import index_spec
+from ..io import write_json, write_text
+from ._spec import (SweepSpec, _model_name, load_sweep, parameter_unit, sweep_spec, to_model)
+
+__all__ = ["sweep", "INSTALL_HINT", "STORE_SUFFIXES"]
+
+#: The one line that says how to get what is missing.
+INSTALL_HINT = "pip install 'regenopt[distributed]'"
+#: Result formats by suffix of ``out``.
+STORE_SUFFIXES = (".zarr", ".nc", ".parquet")
+#: Seconds to wait for an existing scheduler.
+CONNECT_TIMEOUT = 10.0
+
+_MARKERS = ".regenopt-sweep"
+
+
+def _require(module: str, what: str) -> Any:
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ParameterError(f"{what} needs {module}: {INSTALL_HINT}") from None
+
+
+# ---- the plan: everything a worker needs, picklable --------------------------------------
+
+@dataclass(frozen=True)
+class _Plan:
+    key: str
+    structure: Any
+    values: Mapping[str, float]
+    varying: tuple[str, ...]
+    axis_names: tuple[str, ...]
+    axis_values: tuple[np.ndarray, ...]
+    sample: Mapping[str, np.ndarray] | None
+    design_shape: tuple[int, ...]
+    chunk_shape: tuple[int, ...]
+    condition_shape: tuple[int, ...]
+    q: np.ndarray                    # (C,) nominal q of each condition
+    speed: np.ndarray                # (C,)
+    vary_speed: bool
+    uncertain: Mapping[str, np.ndarray]   # model name -> (S,) draws (nominal not included)
+    uncertain_q: np.ndarray | None  # (S, C) road scenarios' q, or None
+    n_samples: int                   # S (0: no uncertainty)
+    quantile: float
+    quantile_suffix: str
+    limits: tuple[tuple[str, float, float | None, float | None], ...]
+    multi_corner: bool
+
+    @property
+    def block_grid(self) -> tuple[int, ...]:
+        return tuple(-(-n // c) for n, c in zip(self.design_shape, self.chunk_shape))
+
+    @property
+    def n_blocks(self) -> int:
+        return int(np.prod(self.block_grid, dtype=np.int64))
+
+    def block_slices(self, k: int) -> tuple[slice, ...]:
+        idx = np.unravel_index(k, self.block_grid)
+        return tuple(slice(int(i) * c, min((int(i) + 1) * c, n))
+                     for i, c, n in zip(idx, self.chunk_shape, self.design_shape))
+
+    def block_designs(self, k: int) -> tuple[tuple[int, ...], dict[str, np.ndarray]]:
+        """Shape of block k and its designs as model values, flattened in C order."""
+        slices = self.block_slices(k)
+        parts = [v[s] for v, s in zip(self.axis_values, slices)]
+        if self.sample is not None:
+            parts.append(np.arange(slices[-1].start, slices[-1].stop))
+        mesh = np.meshgrid(*parts, indexing="ij")
+        shape = mesh[0].shape
+        out: dict[str, np.ndarray] = {}
+        for name, m in zip(self.axis_names, mesh):
+            out[_model_name(name)] = np.asarray(to_model(name, m.ravel()), dtype=float)
+        if self.sample is not None:
+            rows = mesh[-1].ravel()
+            for name, v in self.sample.items():
+                out[_model_name(name)] = np.asarray(to_model(name, v[rows]), dtype=float)
+        return shape, out
+
+
+def chunk_shape(design_shape: Sequence[int], chunk_size: int) -> tuple[int, ...]:
+    """Blocks of at most ``chunk_size`` designs: whole trailing dimensions while they fit, then
+    a part of the next one, single steps of the leading ones."""
+    shape = [1] * len(design_shape)
+    prod = 1
+    for i in range(len(design_shape) - 1, -1, -1):
+        n = design_shape[i]
+        if prod * n <= chunk_size:
+            shape[i] = n
+            prod *= n
+        else:
+            shape[i] = max(1, chunk_size // prod)
+            break
+    return tuple(shape)
+
+
+_EVALUATORS: dict[str, Any] = {}
+_LOCK = threading.Lock()
+
+
+def _evaluator(plan: _Plan) -> Any:
+    """The batch evaluator of ``plan``, built once per process (workers keep it)."""
+    with _LOCK:
+        ev = _EVALUATORS.get(plan.key)
+        if ev is None:
+            from ..batch import BatchEvaluator
+
+            ev = BatchEvaluator(plan.structure, plan.values, plan.varying)
+            _EVALUATORS.clear()
+            _EVALUATORS[plan.key] = ev
+        return ev
+
+
+def output_names(plan: _Plan, index_names: Sequence[str]) -> list[str]:
+    """Variables of the result, in order: indices, robust statistics, stable, feasible."""
+    names = list(index_names)
+    if plan.n_samples:
+        for name in index_names:
+            names += [f"{name}_mean", f"{name}_std", f"{name}_{plan.quantile_suffix}",
+                      f"{name}_worst"]
+    names.append("stable")
+    if plan.limits:
+        names.append("feasible")
+    return names
+
+
+def evaluate_block(plan: _Plan, k: int) -> tuple[int, dict[str, np.ndarray]]:
+    """Every output of block ``k``: arrays of shape block shape + condition shape."""
+    ev = _evaluator(plan)
+    shape, designs = plan.block_designs(k)
+    n = int(np.prod(shape, dtype=np.int64))
+    S1 = plan.n_samples + 1
+    C = plan.q.size
+    cols: dict[str, list[np.ndarray]] = {}
+    for c in range(C):
+        arrays = {name: np.repeat(v, S1) for name, v in designs.items()}
+        for name, draws in plan.uncertain.items():
+            arrays[name] = np.tile(np.concatenate(([plan.values[name]], draws)), n)
+        if plan.uncertain_q is not None:
+            arrays["q"] = np.tile(np.concatenate(([plan.q[c]], plan.uncertain_q[:, c])), n)
+        else:
+            arrays["q"] = np.full(n * S1, plan.q[c])
+        if plan.vary_speed:
+            arrays["speed"] = np.full(n * S1, plan.speed[c])
+        res = ev(arrays)
+        out: dict[str, np.ndarray] = {}
+        for name in ev.index_names:
+            v = np.asarray(res.indices[name]).reshape(n, S1)
+            out[name] = v[:, 0]
+            if plan.n_samples:
+                s = v[:, 1:]
+                bad = ~np.all(np.isfinite(s), axis=1)
+                sense = index_spec(name, multi_corner=plan.multi_corner).sense
+                with np.errstate(invalid="ignore"):
+                    stats = {"mean": s.mean(axis=1), "std": s.std(axis=1, ddof=1),
+                             plan.quantile_suffix: np.quantile(s, plan.quantile, axis=1),
+                             "worst": s.min(axis=1) if sense == "max" else s.max(axis=1)}
+                for stat, x in stats.items():
+                    x[bad] = np.inf
+                    out[f"{name}_{stat}"] = x
+        out["stable"] = np.asarray(res.stable).reshape(n, S1)[:, 0].copy()
+        if plan.limits:
+            ok = out["stable"].copy()
+            for name, factor, lower, upper in plan.limits:
+                x = factor * out[name]
+                if upper is not None:
+                    ok &= x <= upper
+                if lower is not None:
+                    ok &= x >= lower
+            out["feasible"] = ok
+        for name, x in out.items():
+            cols.setdefault(name, []).append(x)
+    return k, {name: np.stack(x, axis=-1).reshape(shape + plan.condition_shape)
+               for name, x in cols.items()}
+
+
+def make_plan(spec: SweepSpec) -> tuple[_Plan, list[str]]:
+    """The plan of ``spec`` and the names of its outputs (builds the evaluator here once:
+    every input error shows before any worker starts)."""
+    structure = spec.structure()
+    values = spec.base_values()
+    names = structure.parameter_names()
+    varying = [_model_name(n) for n in spec.design_names]
+    uncertain: dict[str, np.ndarray] = {}
+    uncertain_q = None
+    draws = spec.uncertain_draws()
+    for u in spec.uncertain:
+        if u.name == "road":
+            from ..road import Road
+
+            cutoff = spec.conditions[0][1].cutoff
+            roads = [Road.iso8608_class(v, cutoff=cutoff) for v in u.values]
+            speeds = [v for _, _, v in spec.conditions]
+            uncertain_q = np.array([[roads[int(j)].intensity(v) for v in speeds]
+                                    for j in draws["road"]])
+            continue
+        model = _model_name(u.name)
+        x = np.asarray(draws[u.name], dtype=float)
+        from ._spec import _check_values
+
+        _check_values(f"uncertain parameter {u.name!r} ({u.distribution}, seed "
+                      f"{spec.uncertain_seed})", u.name, x)
+        uncertain[model] = np.asarray(to_model(u.name, x), dtype=float)
+        varying.append(model)
+    varying.append("q")
+    vary_speed = "speed" in names
+    if vary_speed:
+        varying.append("speed")
+    sample = spec.sample.points() if spec.sample is not None else None
+    plan = _Plan(
+        key=spec.fingerprint(), structure=structure, values=values, varying=tuple(varying),
+        axis_names=tuple(a.name for a in spec.axes),
+        axis_values=tuple(np.array(a.values) for a in spec.axes), sample=sample,
+        design_shape=spec.design_shape, chunk_shape=chunk_shape(spec.design_shape,
+                                                                spec.chunk_size),
+        condition_shape=spec.condition_shape,
+        q=np.array([road.intensity(v) for _, road, v in spec.conditions]),
+        speed=np.array([v for _, _, v in spec.conditions]), vary_speed=vary_speed,
+        uncertain=uncertain, uncertain_q=uncertain_q,
+        n_samples=spec.uncertain_samples if spec.uncertain else 0, quantile=spec.quantile,
+        quantile_suffix=spec.quantile_suffix,
+        limits=tuple((lim.output.name, lim.factor, lim.lower, lim.upper)
+                     for lim in spec.limits),
+        multi_corner=not spec.is_quarter_car)
+    ev = _evaluator(plan)
+    return plan, output_names(plan, ev.index_names)
+
+
+# ---- the Dataset's layout ----------------------------------------------------------------
+
+def _attrs_of(name: str, plan: _Plan) -> dict[str, Any]:
+    if name == "stable":
+        return {"units": "-", "long_name": "asymptotically stable (nominal design)"}
+    if name == "feasible":
+        return {"units": "-", "long_name": "stable and within every limit: " + "; ".join(
+            f"{lo} <= " * (lo is not None) + (f"{f:g}*" if f != 1 else "") + n +
+            (f" <= {up}" if up is not None else "") for n, f, lo, up in plan.limits)}
+    if name == "pareto":
+        return {"units": "-", "long_name": "non-dominated among the feasible designs of its "
+                                           "condition"}
+    base, stat = name, None
+    for s in ("mean", "std", plan.quantile_suffix, "worst"):
+        if plan.n_samples and name.endswith("_" + s):
+            base, stat = name[: -len(s) - 1], s
+            break
+    spec = index_spec(base, multi_corner=plan.multi_corner)
+    attrs = {"units": spec.unit, "long_name": spec.label}
+    if stat is not None:
+        attrs["long_name"] = f"{spec.label}, {stat} over {plan.n_samples} uncertainty samples"
+        attrs["robust_statistic"] = stat
+        if stat == plan.quantile_suffix:
+            attrs["quantile"] = plan.quantile
+    return attrs
+
+
+def _coords(spec: SweepSpec, plan: _Plan) -> dict[str, Any]:
+    coords: dict[str, Any] = {}
+    for a in spec.axes:
+        coords[a.name] = (a.name, np.array(a.values), {"units": a.unit, "scale": a.scale})
+    if spec.sample is not None:
+        coords["design"] = ("design", np.arange(spec.sample.n))
+        for name, v in (plan.sample or {}).items():
+            coords[name] = ("design", v, {"units": parameter_unit(name)})
+    coords.update(spec.condition_coords)
+    draws = spec.uncertain_draws()
+    for u in spec.uncertain:
+        x = draws[u.name]
+        if u.name == "road":
+            x = np.array([u.values[int(j)] for j in x], dtype=object)
+        coords[f"uncertain_{u.name}"] = ("sample", x, {
+            "units": "-" if u.name == "road" else parameter_unit(u.name),
+            "distribution": json.dumps(u.describe())})
+    return coords
+
+
+def _dataset_attrs(spec: SweepSpec, complete: bool) -> dict[str, Any]:
+    from .. import __version__
+
+    desc = spec.description()
+    conventions = sorted({road.convention for _, road, _ in spec.conditions})
+    return {
+        "title": f"regenopt sweep {spec.name}",
+        "regenopt_version": __version__,
+        "sweep_fingerprint": spec.fingerprint(),
+        "sweep_status": "complete" if complete else "running",
+        "road_convention": ", ".join(conventions),
+        "road_intensity": "q = road.intensity(speed) [m^2/s] per condition (coordinate q)",
+        "weighting": spec.weighting,
+        "vehicle": desc["vehicle"],
+        "suspension": json.dumps(desc["suspension"]),
+        "conditions": json.dumps(desc["conditions"]),
+        "chunk_size": spec.chunk_size,
+        "limits": "; ".join(desc["limits"]),
+        "objectives": "; ".join(desc["objectives"]),
+        "uncertain": json.dumps(desc["uncertain"]),
+        "uncertain_samples": desc["uncertain_samples"],
+        "uncertain_seed": spec.uncertain_seed,
+        "sample": json.dumps(desc["sample"]),
+        "sweep_file": spec.source or json.dumps(desc),
+    }
+
+
+def _dims(spec: SweepSpec) -> tuple[str, ...]:
+    return spec.design_dims + spec.condition_dims
+
+
+def _non_dim_coords(spec: SweepSpec, coords: Mapping[str, Any]) -> str:
+    dims = set(_dims(spec))
+    return " ".join(k for k, v in coords.items()
+                    if k not in dims and isinstance(v, tuple) and not str(k).startswith(
+                        "uncertain_"))
+
+
+# ---- stores --------------------------------------------------------------------------------
+
+class _MemorySink:
+    """All outputs in numpy arrays (``out=None``; also the end of .nc and .parquet runs)."""
+
+    def __init__(self, spec: SweepSpec, plan: _Plan, names: Sequence[str]) -> None:
+        self.spec, self.plan, self.names = spec, plan, list(names)
+        shape = spec.design_shape + spec.condition_shape
+        self.arrays = {n: (np.zeros(shape, dtype=bool) if n in ("stable", "feasible")
+                           else np.full(shape, np.nan)) for n in self.names}
+        self.finished: set[int] = set()
+
+    def missing(self) -> list[int]:
+        return [k for k in range(self.plan.n_blocks) if k not in self.finished]
+
+    def write(self, k: int, data: Mapping[str, np.ndarray]) -> None:
+        where = self.plan.block_slices(k)
+        for name, x in data.items():
+            self.arrays[name][where] = x
+        self.finished.add(k)
+
+    def read(self, name: str) -> np.ndarray:
+        return self.arrays[name]
+
+    def add(self, name: str, x: np.ndarray) -> None:
+        self.arrays[name] = x
+        self.names.append(name)
+
+    def dataset(self) -> Any:
+        import xarray as xr
+
+        coords = _coords(self.spec, self.plan)
+        dims = _dims(self.spec)
+        return xr.Dataset({n: (dims, self.arrays[n], _attrs_of(n, self.plan))
+                           for n in self.names}, coords=coords,
+                          attrs=_dataset_attrs(self.spec, True))
+
+    def finish(self) -> Any:
+        return self.dataset()
+
+
+def _is_sweep_attrs(attrs: Mapping[str, Any]) -> bool:
+    return "sweep_fingerprint" in attrs
+
+
+class _ZarrSink:
+    """A Zarr store (format 2) written block by block; a marker file per finished block."""
+
+    def __init__(self, path: Path, spec: SweepSpec, plan: _Plan, names: Sequence[str]) -> None:
+        self.zarr = _require("zarr", "a .zarr result")
+        _require("xarray", "a sweep result")
+        self.path, self.spec, self.plan, self.names = path, spec, plan, list(names)
+        self.fingerprint = spec.fingerprint()
+        if path.exists():
+            self._check_existing()
+        else:
+            self._create()
+        self.group = self.zarr.open_group(str(path), mode="r+", zarr_format=2)
+        self.arrays = {n: self.group[n] for n in self.names}
+
+    def _check_existing(self) -> None:
+        path = self.path
+        if not path.is_dir():
+            raise ParameterError(f"--out {str(path)!r} exists and is not a directory (a .zarr "
+                                 "store is one); choose another path or remove it")
+        if not any(path.iterdir()):
+            path.rmdir()
+            self._create()
+            return
+        attrs_file = path / ".zattrs"
+        try:
+            attrs = json.loads(attrs_file.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            attrs = {}
+        if not _is_sweep_attrs(attrs) or not (path / _MARKERS).is_dir():
+            raise ParameterError(f"--out {str(path)!r} exists and is not a regenopt sweep store;"
+                                 " choose another path or remove it")
+        if attrs["sweep_fingerprint"] != self.fingerprint:
+            raise ParameterError(
+                f"--out {str(path)!r} holds another sweep (fingerprint "
+                f"{attrs['sweep_fingerprint']}, this one {self.fingerprint}: a different sweep "
+                "file or regenopt version); choose another path or remove it to start again")
+
+    def _create(self) -> None:
+        import xarray as xr
+
+        tmp = self.path.with_name(self.path.name + ".creating")
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        coords = _coords(self.spec, self.plan)
+        xr.Dataset(coords=coords, attrs=_dataset_attrs(self.spec, False)).to_zarr(
+            str(tmp), mode="w", zarr_format=2, consolidated=False)
+        group = self.zarr.open_group(str(tmp), mode="r+", zarr_format=2)
+        dims = list(_dims(self.spec))
+        chunks = self.plan.chunk_shape + self.spec.condition_shape
+        shape = self.spec.design_shape + self.spec.condition_shape
+        extra = _non_dim_coords(self.spec, coords)
+        for name in self.names:
+            self._array(group, name, shape, chunks, dims, extra)
+        (tmp / _MARKERS).mkdir()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(tmp, self.path)
+
+    def _array(self, group: Any, name: str, shape: Any, chunks: Any, dims: list[str],
+               extra: str) -> Any:
+        flag = name in ("stable", "feasible", "pareto")
+        attrs = {"_ARRAY_DIMENSIONS": dims, **_attrs_of(name, self.plan)}
+        if extra:
+            attrs["coordinates"] = extra
+        return group.create_array(name, shape=shape, chunks=chunks,
+                                  dtype="bool" if flag else "float64",
+                                  fill_value=None if flag else np.nan, attributes=attrs)
+
+    def missing(self) -> list[int]:
+        done = {p.name for p in (self.path / _MARKERS).iterdir()}
+        return [k for k in range(self.plan.n_blocks) if f"block-{k}" not in done]
+
+    def write(self, k: int, data: Mapping[str, np.ndarray]) -> None:
+        where = self.plan.block_slices(k)
+        for name, x in data.items():
+            self.arrays[name][where] = x
+        write_text(self.path / _MARKERS / f"block-{k}", "")
+
+    def read(self, name: str) -> np.ndarray:
+        return np.asarray(self.arrays[name][...])
+
+    def add(self, name: str, x: np.ndarray) -> None:
+        dims = list(_dims(self.spec))
+        if name in self.group:
+            arr = self.group[name]
+        else:
+            arr = self._array(self.group, name, x.shape,
+                              self.plan.chunk_shape + self.spec.condition_shape, dims,
+                              _non_dim_coords(self.spec, _coords(self.spec, self.plan)))
+        arr[...] = x
+
+    def finish(self) -> Any:
+        import xarray as xr
+
+        self.group.attrs.update({"sweep_status": "complete"})
+        self.zarr.consolidate_metadata(str(self.path), zarr_format=2)
+        return xr.open_zarr(str(self.path), consolidated=True)
+
+
+class _PartsSink(_MemorySink):
+    """Blocks as ``.npz`` files in ``OUT.parts/`` (resume); the file written whole at the end."""
+
+    def __init__(self, path: Path, spec: SweepSpec, plan: _Plan, names: Sequence[str]) -> None:
+        super().__init__(spec, plan, names)
+        self.path = path
+        self.parts = path.with_name(path.name + ".parts")
+        self.fingerprint = spec.fingerprint()
+        if path.suffix == ".parquet":
+            _require("pyarrow", "a .parquet result")
+        if path.is_dir():
+            raise ParameterError(f"--out {str(path)!r} is a directory; a {path.suffix} result "
+                                 "is one file")
+        self.complete = None
+        if path.exists():
+            if _stored_fingerprint(path) != self.fingerprint:
+                raise ParameterError(f"--out {str(path)!r} exists and is not the result of this"
+                                     " sweep; choose another path or remove it")
+            self.complete = path
+            return
+        head = self.parts / "sweep.json"
+        if self.parts.exists():
+            try:
+                old = json.loads(head.read_text(encoding="utf-8")).get("sweep_fingerprint")
+            except (OSError, ValueError):
+                old = None
+            if old is None:
+                raise ParameterError(f"{str(self.parts)!r} exists and is not the parts folder "
+                                     "of a regenopt sweep; remove it")
+            if old != self.fingerprint:
+                raise ParameterError(f"{str(self.parts)!r} holds the parts of another sweep "
+                                     f"(fingerprint {old}); remove it to start again")
+            for p in self.parts.glob("block-*.npz"):
+                k = int(p.stem.split("-")[1])
+                with np.load(p) as z:
+                    super().write(k, {n: z[n] for n in z.files})
+        else:
+            self.parts.mkdir(parents=True)
+            write_json(head, {"sweep_fingerprint": self.fingerprint})
+
+    def missing(self) -> list[int]:
+        return [] if self.complete else super().missing()
+
+    def add(self, name: str, x: np.ndarray) -> None:
+        if not self.complete:
+            super().add(name, x)
+
+    def write(self, k: int, data: Mapping[str, np.ndarray]) -> None:
+        super().write(k, data)
+        tmp = self.parts / f".block-{k}.tmp.npz"
+        np.savez(tmp, **data)
+        os.replace(tmp, self.parts / f"block-{k}.npz")
+
+    def read(self, name: str) -> np.ndarray:
+        if self.complete:
+            return np.asarray(_open_file(self.complete)[name].values)
+        return super().read(name)
+
+    def finish(self) -> Any:
+        if self.complete:
+            return _open_file(self.complete)
+        ds = self.dataset()
+        tmp = self.path.with_name(f".{self.path.name}.tmp")
+        if self.path.suffix == ".nc":
+            ds.to_netcdf(tmp, engine=_netcdf_engine())
+        else:
+            flat = ds.drop_vars([k for k in ds.coords if str(k).startswith("uncertain_")])
+            frame = flat.to_dataframe().reset_index()
+            frame.to_parquet(tmp, index=False)
+            write_json(self.path.with_suffix(".json"), {
+                "file": self.path.name, "columns": list(frame.columns), "rows": len(frame),
+                "dims": list(flat.dims),
+                "units": {k: str(v.attrs.get("units", "")) for k, v in flat.variables.items()},
+                "attrs": dict(ds.attrs)})
+        os.replace(tmp, self.path)
+        shutil.rmtree(self.parts)
+        return ds
+
+
+def _open_file(path: Path) -> Any:
+    """A finished .nc result (lazy) or .parquet result (as a Dataset, from its table)."""
+    import xarray as xr
+
+    if path.suffix == ".nc":
+        return xr.open_dataset(path, engine=_netcdf_engine())
+    import pandas as pd
+
+    side = json.loads(path.with_suffix(".json").read_text(encoding="utf-8"))
+    frame = pd.read_parquet(path)
+    dims = [d for d in side.get("dims", [])]
+    ds = xr.Dataset.from_dataframe(frame.set_index(dims)) if dims else frame.to_xarray()
+    ds.attrs.update(side.get("attrs", {}))
+    return ds
+
+
+def _stored_fingerprint(path: Path) -> str | None:
+    """The fingerprint of a finished .nc or .parquet result (None if it is none)."""
+    try:
+        if path.suffix == ".nc":
+            import xarray as xr
+
+            with xr.open_dataset(path, engine=_netcdf_engine()) as ds:
+                return ds.attrs.get("sweep_fingerprint")
+        side = json.loads(path.with_suffix(".json").read_text(encoding="utf-8"))
+        return side.get("attrs", {}).get("sweep_fingerprint")
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def _netcdf_engine() -> str:
+    import importlib.util
+
+    for engine, module in (("netcdf4", "netCDF4"), ("h5netcdf", "h5netcdf")):
+        if importlib.util.find_spec(module) is not None:
+            return engine
+    return "scipy"  # NetCDF 3, from scipy (a dependency)
+
+
+def _sink(out: str | Path | None, spec: SweepSpec, plan: _Plan, names: Sequence[str]) -> Any:
+    _require("xarray", "a sweep result (xarray.Dataset)")
+    if out is None:
+        return _MemorySink(spec, plan, names)
+    path = Path(out)
+    if path.suffix not in STORE_SUFFIXES:
+        raise ParameterError(f"--out {str(path)!r}: the result format comes from the suffix: "
+                             f"{', '.join(STORE_SUFFIXES)}; got {path.suffix or 'none'!r}")
+    if path.suffix == ".zarr":
+        return _ZarrSink(path, spec, plan, names)
+    return _PartsSink(path, spec, plan, names)
+
+
+# ---- the non-dominated subset --------------------------------------------------------------
+
+#: Points compared at once by the O(n^2) filter of :func:`regenopt.optimize.front.nondominated_mask`.
+_SIEVE = 2048
+
+
+def nondominated(P: np.ndarray) -> np.ndarray:
+    """Indices of the rows of ``P`` (n, m; all minimised) that no row dominates.
+
+    The same set as :func:`regenopt.optimize.front.nondominated_mask` gives on all rows (it
+    makes the final decision): before it, rows dominated by a few non-dominated pivots (the
+    minimisers of positively weighted sums and the non-dominated rows of an evenly spaced
+    subset) are dropped, which is exact by transitivity of dominance.
+    """
+    from ..optimize.front import nondominated_mask
+
+    idx = np.arange(P.shape[0])
+    m = P.shape[1]
+    weights = np.vstack([np.eye(m), np.full((1, m), 1.0 / m),
+                         np.random.default_rng(0).dirichlet(np.ones(m), 16)])
+    while idx.size > _SIEVE:
+        Q = P[idx]
+        span = np.ptp(Q, axis=0)
+        scaled = (Q - Q.min(axis=0)) / np.where(span > 0, span, 1.0)
+        pivots = {int(np.argmin(scaled @ w)) for w in weights}
+        subset = np.linspace(0, idx.size - 1, _SIEVE // 2).astype(int)
+        cand = np.unique(np.concatenate([subset, sorted(pivots)]))
+        front = cand[nondominated_mask(Q[cand])]
+        keep = np.ones(idx.size, dtype=bool)
+        for f in front:
+            keep &= ~(np.all(Q[f] <= Q, axis=1) & np.any(Q[f] < Q, axis=1))
+        if keep.all():
+            break
+        idx = idx[keep]
+    return idx[nondominated_mask(P[idx])]
+
+
+def pareto_flags(sink: Any, spec: SweepSpec) -> np.ndarray:
+    """Whether each design is non-dominated among the feasible stable designs of its
+    condition, for the objectives of the sweep."""
+    shape = spec.design_shape + spec.condition_shape
+    n, C = spec.n_designs, int(np.prod(spec.condition_shape))
+    ok = sink.read("stable").reshape(n, C).copy()
+    if spec.limits:
+        ok &= sink.read("feasible").reshape(n, C)
+    cols = []
+    for o in spec.objectives:
+        x = sink.read(o.output.name).reshape(n, C)
+        cols.append(x if o.sense == "min" else -x)
+        ok &= np.isfinite(x)
+    flags = np.zeros((n, C), dtype=bool)
+    for c in range(C):
+        rows = np.flatnonzero(ok[:, c])
+        if rows.size:
+            P = np.column_stack([x[rows, c] for x in cols])
+            flags[rows[nondominated(P)], c] = True
+    return flags.reshape(shape)
+
+
+# ---- execution -----------------------------------------------------------------------------
+
+def _probe(address: str, timeout: float) -> None:
+    """Fail fast, naming the address, when nothing listens there."""
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme not in ("tcp", "") or parts.hostname is None:
+        return
+    try:
+        port = parts.port or 8786
+    except ValueError:
+        raise ParameterError(f"scheduler address {address!r} has no valid port") from None
+    try:
+        socket.create_connection((parts.hostname, port), timeout=timeout).close()
+    except OSError as exc:
+        reason = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise ParameterError(f"cannot reach the Dask scheduler at {address!r} within "
+                             f"{timeout:g} s ({reason})") from None
+
+
+def _connect(address: str, timeout: float) -> Any:
+    distributed = _require("distributed", "a Dask scheduler")
+    _probe(address, timeout)
+    try:
+        return distributed.Client(address, timeout=f"{timeout}s")
+    except (OSError, TimeoutError) as exc:
+        raise ParameterError(f"cannot reach the Dask scheduler at {address!r} within "
+                             f"{timeout:g} s ({exc})") from None
+
+
+def _run_serial(plan: _Plan, todo: Sequence[int], done: Callable[[int, Any], None]) -> None:
+    for k in todo:
+        done(*evaluate_block(plan, k))
+
+
+def _run_dask(client: Any, plan: _Plan, todo: Sequence[int],
+              done: Callable[[int, Any], None]) -> None:
+    from distributed import as_completed
+
+    threads = sum(client.nthreads().values()) or 1
+    remote = client.scatter(plan, broadcast=True, hash=False)
+    pending = iter(todo)
+
+    def submit(k: int) -> Any:
+        return client.submit(evaluate_block, remote, k, pure=False, retries=2)
+
+    live = {submit(k) for k in itertools.islice(pending, 2 * threads + 2)}
+    queue = as_completed(list(live))
+    try:
+        for future in queue:
+            k, data = future.result()
+            live.discard(future)
+            future.release()
+            done(k, data)
+            nxt = next(pending, None)
+            if nxt is not None:
+                new = submit(nxt)
+                live.add(new)
+                queue.add(new)
+    finally:
+        if live:  # an error or Ctrl-C: the store keeps the finished chunks
+            client.cancel(list(live))
+
+
+def sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path | None = None, *,
+          workers: int | None = None, threads_per_worker: int | None = None,
+          scheduler: str | None = None, client: Any = None, processes: bool = True,
+          progress: Callable[[int, int, str], None] | None = None,
+          log: Callable[[str], None] | None = None) -> Any:
+    """Every index of the registry for every design x condition of a sweep, as a Dataset.
+
+    Parameters
+    ----------
+    spec : SweepSpec, path of a sweep file, or mapping
+        The sweep (:func:`regenopt.load_sweep`; a mapping holds the keys of ``[sweep]``).
+    out : path, optional
+        ``RESULT.zarr`` (written chunk by chunk as chunks finish), ``RESULT.nc`` (NetCDF,
+        written whole at the end) or ``RESULT.parquet`` (a flat table, with a sidecar
+        ``RESULT.json``). Rerunning with the same ``out`` computes only the missing chunks.
+        None: in memory only.
+    workers : int, optional
+        Dask workers of a new ``distributed.LocalCluster`` (default: one per core); ``0``
+        evaluates the chunks in this process, without Dask.
+    threads_per_worker : int, optional
+        Threads of each worker (default 1).
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``tcp://HOST:8786``); refused with one line
+        naming it when nothing answers within 10 s.
+    client : distributed.Client, optional
+        An existing client to run on (overrides ``workers`` and ``scheduler``).
+    processes : bool, optional
+        Worker processes (default) or threads of this process for a new LocalCluster.
+    progress : callable, optional
+        ``progress(done, total, text)`` after each chunk (``text`` has the ETA).
+    log : callable, optional
+        Receives one-line notes (how the chunks run, what is resumed).
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions: one per grid axis (coordinates in SI units), ``design`` for a sample, then
+        ``road`` and ``speed`` [m/s] (or ``condition`` for a mix file); one variable per index
+        (names of ``regenopt evaluate --json``, ``units`` in attrs), robust statistics
+        (``<index>_mean``, ``_std``, ``_q90``, ``_worst``) when parameters are uncertain,
+        ``stable``, ``feasible`` (with limits) and ``pareto`` (with objectives); provenance
+        in the attrs. Identical, bit for bit, however the chunks were run or resumed.
+
+    Raises
+    ------
+    ParameterError
+        For every error in the sweep, an ``out`` that is not a sweep store of this sweep, an
+        unreachable scheduler, or a missing optional package (naming the extra).
+    """
+    if isinstance(spec, (str, Path)):
+        spec = load_sweep(spec)
+    elif isinstance(spec, Mapping):
+        spec = sweep_spec(**spec)
+    say = log or (lambda message: None)
+    plan, names = make_plan(spec)
+    sink = _sink(out, spec, plan, names)
+    todo = sink.missing()
+    total = plan.n_blocks
+    if len(todo) < total:
+        say(f"resuming: {total - len(todo)} of {total} chunks are in {str(out)!r}")
+    t0 = time.perf_counter()
+    count = [total - len(todo)]
+
+    def done(k: int, data: Mapping[str, np.ndarray]) -> None:
+        sink.write(k, data)
+        count[0] += 1
+        if progress is not None:
+            new = count[0] - (total - len(todo))
+            rate = (time.perf_counter() - t0) / max(new, 1)
+            progress(count[0], total, f"ETA {rate * (total - count[0]):.0f} s")
+
+    if todo:
+        own = None
+        if client is None and workers != 0:
+            try:
+                import distributed
+            except ImportError:
+                distributed = None
+            if scheduler:
+                client = _connect(scheduler, CONNECT_TIMEOUT)
+                own = client
+            elif distributed is None:
+                say(f"dask.distributed is not installed: the {len(todo)} chunks run in this "
+                    f"process ({INSTALL_HINT} for parallel workers)")
+            else:
+                cluster = distributed.LocalCluster(
+                    n_workers=workers or os.cpu_count() or 1,
+                    threads_per_worker=threads_per_worker or 1, processes=processes,
+                    dashboard_address=None)
+                client = distributed.Client(cluster)
+                own = client
+        try:
+            if client is None:
+                _run_serial(plan, todo, done)
+            else:
+                say(f"{len(todo)} chunks of up to {spec.chunk_size} designs on "
+                    f"{len(client.nthreads())} Dask workers")
+                _run_dask(client, plan, todo, done)
+        finally:
+            if own is not None:
+                cluster = getattr(own, "cluster", None)
+                own.close()
+                if cluster is not None:
+                    cluster.close()
+    if spec.objectives:
+        sink.add("pareto", pareto_flags(sink, spec))
+    return sink.finish()
