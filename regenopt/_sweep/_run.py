@@ -386,6 +386,7 @@ class _ZarrSink:
         _require("xarray", "a sweep result")
         self.path, self.spec, self.plan, self.names = path, spec, plan, list(names)
         self.fingerprint = spec.fingerprint()
+        self.complete = False
         if path.exists():
             self._check_existing()
         else:
@@ -407,7 +408,8 @@ class _ZarrSink:
             attrs = json.loads(attrs_file.read_text(encoding="utf-8"))
         except (OSError, ValueError):
             attrs = {}
-        if not _is_sweep_attrs(attrs) or not (path / _MARKERS).is_dir():
+        self.complete = attrs.get("sweep_status") == "complete"
+        if not _is_sweep_attrs(attrs) or not (self.complete or (path / _MARKERS).is_dir()):
             raise ParameterError(f"--out {str(path)!r} exists and is not a regenopt sweep store;"
                                  " choose another path or remove it")
         if attrs["sweep_fingerprint"] != self.fingerprint:
@@ -447,6 +449,8 @@ class _ZarrSink:
                                   fill_value=None if flag else np.nan, attributes=attrs)
 
     def missing(self) -> list[int]:
+        if self.complete:
+            return []
         done = {p.name for p in (self.path / _MARKERS).iterdir()}
         return [k for k in range(self.plan.n_blocks) if f"block-{k}" not in done]
 
@@ -473,6 +477,8 @@ class _ZarrSink:
         import xarray as xr
 
         self.group.attrs.update({"sweep_status": "complete"})
+        shutil.rmtree(self.path / _MARKERS, ignore_errors=True)  # complete: no markers needed
+        self.complete = True
         self.zarr.consolidate_metadata(str(self.path), zarr_format=2)
         return xr.open_zarr(str(self.path), consolidated=True)
 
@@ -784,11 +790,28 @@ def sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path | No
     elif isinstance(spec, Mapping):
         spec = sweep_spec(**spec)
     say = log or (lambda message: None)
+    own = None
+    if client is None and scheduler and workers != 0:  # before any work: fail fast
+        client = own = _connect(scheduler, CONNECT_TIMEOUT)
+    try:
+        return _sweep(spec, out, client, workers, threads_per_worker, processes, progress,
+                      say)
+    finally:
+        if own is not None:
+            own.close()
+
+
+def _sweep(spec: SweepSpec, out: str | Path | None, client: Any, workers: int | None,
+           threads_per_worker: int | None, processes: bool,
+           progress: Callable[[int, int, str], None] | None, say: Callable[[str], None]
+           ) -> Any:
     plan, names = make_plan(spec)
     sink = _sink(out, spec, plan, names)
     todo = sink.missing()
     total = plan.n_blocks
-    if len(todo) < total:
+    if not todo:
+        say(f"complete: all {total} chunks are in {str(out)!r}")
+    elif len(todo) < total:
         say(f"resuming: {total - len(todo)} of {total} chunks are in {str(out)!r}")
     t0 = time.perf_counter()
     count = [total - len(todo)]
@@ -808,10 +831,7 @@ def sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path | No
                 import distributed
             except ImportError:
                 distributed = None
-            if scheduler:
-                client = _connect(scheduler, CONNECT_TIMEOUT)
-                own = client
-            elif distributed is None:
+            if distributed is None:
                 say(f"dask.distributed is not installed: the {len(todo)} chunks run in this "
                     f"process ({INSTALL_HINT} for parallel workers)")
             else:

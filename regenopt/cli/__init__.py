@@ -19,7 +19,7 @@ __all__ = ["main", "COMMANDS"]
 
 #: Subcommand modules, in the order ``regenopt --help`` lists them.
 COMMANDS: tuple[str, ...] = ("evaluate", "reproduce", "resistance", "simulate", "measure",
-                             "pareto", "bound")
+                             "pareto", "bound", "sweep")
 
 
 #: One-line argparse errors (``regenopt: error: ...``, exit 2); defined in the library.
