@@ -393,6 +393,7 @@ class _ZarrSink:
             self._create()
         self.group = self.zarr.open_group(str(path), mode="r+", zarr_format=2)
         self.arrays = {n: self.group[n] for n in self.names}
+        self._pool: Any = None
 
     def _check_existing(self) -> None:
         path = self.path
@@ -456,9 +457,13 @@ class _ZarrSink:
 
     def write(self, k: int, data: Mapping[str, np.ndarray]) -> None:
         where = self.plan.block_slices(k)
-        for name, x in data.items():
-            self.arrays[name][where] = x
-        write_text(self.path / _MARKERS / f"block-{k}", "")
+        from concurrent.futures import ThreadPoolExecutor
+
+        if self._pool is None:  # the variables' chunk files written concurrently
+            self._pool = ThreadPoolExecutor(8, thread_name_prefix="regenopt-sweep-zarr")
+        list(self._pool.map(lambda item: self.arrays[item[0]].__setitem__(where, item[1]),
+                            data.items()))
+        write_text(self.path / _MARKERS / f"block-{k}", "")  # after the data: complete
 
     def read(self, name: str) -> np.ndarray:
         return np.asarray(self.arrays[name][...])
@@ -476,6 +481,8 @@ class _ZarrSink:
     def finish(self) -> Any:
         import xarray as xr
 
+        if self._pool is not None:
+            self._pool.shutdown()
         self.group.attrs.update({"sweep_status": "complete"})
         shutil.rmtree(self.path / _MARKERS, ignore_errors=True)  # complete: no markers needed
         self.complete = True

@@ -731,6 +731,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
     if not names:
         raise ParameterError(f"{where}: a sweep needs at least one design axis "
                              "([sweep.axes.NAME]) or a [sweep.sample]")
+    _check_loads(where, vehicle, suspension, names)
     chunk = head.get("chunk_size")
     unc_table = head.get("uncertain", {})
     if not isinstance(unc_table, Mapping):
@@ -798,11 +799,18 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
         uncertain_samples=n_unc, uncertain_seed=seed, quantile=quantile,
         limits=tuple(limits), objectives=tuple(objectives), chunk_size=chunk, source=source,
         road_mix=road_mix)
-    if isinstance(suspension, Transducer) and suspension.R_e is None and not any(
-            _model_name(n).endswith("R_e") for n in names):
-        raise ParameterError(f"{where}: the transducer's load resistance R_e is not set and "
-                             "R_e is not an axis")
     return spec
+
+
+def _check_loads(where: str, vehicle: Any, suspension: Any, names: Sequence[str]) -> None:
+    """An unset load resistance R_e must be a design axis (it is set per design)."""
+    for corner in getattr(vehicle, "corner_names", ("",)):
+        element = suspension[corner] if isinstance(suspension, Mapping) else suspension
+        name = f"{corner}.R_e" if corner else "R_e"
+        if isinstance(element, Transducer) and element.R_e is None and name not in names:
+            raise ParameterError(
+                f"{where}: the load resistance {name} of transducer {element.name!r} is not "
+                f"set [Ohm]: give it in the transducer table or make {name} an axis")
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
