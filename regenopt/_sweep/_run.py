@@ -21,7 +21,8 @@ import numpy as np
 from ..errors import ParameterError
 from ..indices import index_spec
 from ..io import write_json, write_text
-from ._spec import (SweepSpec, _model_name, load_sweep, parameter_unit, sweep_spec, to_model)
+from ._spec import (DEFAULT_CHUNK, SweepSpec, _model_name, load_sweep, parameter_unit,
+                    sweep_spec, to_model)
 
 __all__ = ["sweep", "INSTALL_HINT", "STORE_SUFFIXES"]
 
@@ -154,46 +155,57 @@ def evaluate_block(plan: _Plan, k: int) -> tuple[int, dict[str, np.ndarray]]:
     S1 = plan.n_samples + 1
     C = plan.q.size
     cols: dict[str, list[np.ndarray]] = {}
+    piece = max(1, DEFAULT_CHUNK // S1)  # designs per evaluator call: bounded memory
     for c in range(C):
-        arrays = {name: np.repeat(v, S1) for name, v in designs.items()}
-        for name, draws in plan.uncertain.items():
-            arrays[name] = np.tile(np.concatenate(([plan.values[name]], draws)), n)
-        if plan.uncertain_q is not None:
-            arrays["q"] = np.tile(np.concatenate(([plan.q[c]], plan.uncertain_q[:, c])), n)
-        else:
-            arrays["q"] = np.full(n * S1, plan.q[c])
-        if plan.vary_speed:
-            arrays["speed"] = np.full(n * S1, plan.speed[c])
-        res = ev(arrays)
-        out: dict[str, np.ndarray] = {}
-        for name in ev.index_names:
-            v = np.asarray(res.indices[name]).reshape(n, S1)
-            out[name] = v[:, 0]
-            if plan.n_samples:
-                s = v[:, 1:]
-                bad = ~np.all(np.isfinite(s), axis=1)
-                sense = index_spec(name, multi_corner=plan.multi_corner).sense
-                with np.errstate(invalid="ignore"):
-                    stats = {"mean": s.mean(axis=1), "std": s.std(axis=1, ddof=1),
-                             plan.quantile_suffix: np.quantile(s, plan.quantile, axis=1),
-                             "worst": s.min(axis=1) if sense == "max" else s.max(axis=1)}
-                for stat, x in stats.items():
-                    x[bad] = np.inf
-                    out[f"{name}_{stat}"] = x
-        out["stable"] = np.asarray(res.stable).reshape(n, S1)[:, 0].copy()
-        if plan.limits:
-            ok = out["stable"].copy()
-            for name, factor, lower, upper in plan.limits:
-                x = factor * out[name]
-                if upper is not None:
-                    ok &= x <= upper
-                if lower is not None:
-                    ok &= x >= lower
-            out["feasible"] = ok
-        for name, x in out.items():
-            cols.setdefault(name, []).append(x)
+        parts = [_evaluate_piece(plan, ev, {key: v[i:i + piece] for key, v in designs.items()},
+                                 c) for i in range(0, n, piece)]
+        for name in parts[0]:
+            cols.setdefault(name, []).append(np.concatenate([p[name] for p in parts]))
     return k, {name: np.stack(x, axis=-1).reshape(shape + plan.condition_shape)
                for name, x in cols.items()}
+
+
+def _evaluate_piece(plan: _Plan, ev: Any, designs: Mapping[str, np.ndarray], c: int
+                    ) -> dict[str, np.ndarray]:
+    """The outputs of some designs at condition c (nominal and uncertainty samples)."""
+    n = next(iter(designs.values())).size
+    S1 = plan.n_samples + 1
+    arrays = {name: np.repeat(v, S1) for name, v in designs.items()}
+    for name, draws in plan.uncertain.items():
+        arrays[name] = np.tile(np.concatenate(([plan.values[name]], draws)), n)
+    if plan.uncertain_q is not None:
+        arrays["q"] = np.tile(np.concatenate(([plan.q[c]], plan.uncertain_q[:, c])), n)
+    else:
+        arrays["q"] = np.full(n * S1, plan.q[c])
+    if plan.vary_speed:
+        arrays["speed"] = np.full(n * S1, plan.speed[c])
+    res = ev(arrays)
+    out: dict[str, np.ndarray] = {}
+    for name in ev.index_names:
+        v = np.asarray(res.indices[name]).reshape(n, S1)
+        out[name] = v[:, 0]
+        if plan.n_samples:
+            s = v[:, 1:]
+            bad = ~np.all(np.isfinite(s), axis=1)
+            sense = index_spec(name, multi_corner=plan.multi_corner).sense
+            with np.errstate(invalid="ignore"):
+                stats = {"mean": s.mean(axis=1), "std": s.std(axis=1, ddof=1),
+                         plan.quantile_suffix: np.quantile(s, plan.quantile, axis=1),
+                         "worst": s.min(axis=1) if sense == "max" else s.max(axis=1)}
+            for stat, x in stats.items():
+                x[bad] = np.inf
+                out[f"{name}_{stat}"] = x
+    out["stable"] = np.asarray(res.stable).reshape(n, S1)[:, 0].copy()
+    if plan.limits:
+        ok = out["stable"].copy()
+        for name, factor, lower, upper in plan.limits:
+            x = factor * out[name]
+            if upper is not None:
+                ok &= x <= upper
+            if lower is not None:
+                ok &= x >= lower
+        out["feasible"] = ok
+    return out
 
 
 def make_plan(spec: SweepSpec) -> tuple[_Plan, list[str]]:
