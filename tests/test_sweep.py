@@ -143,7 +143,7 @@ def test_local_cluster_and_resume_give_identical_stores(serial, tmp_path):
     spec, ref = serial
     # LocalCluster with 2 workers (threads: processes take seconds to start here)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
         same_bits(ro.sweep(spec, tmp_path / "cluster.zarr", client=client).load(), ref)
 
@@ -181,7 +181,7 @@ def test_a_lost_worker_mid_sweep_leaves_a_complete_result(serial, tmp_path):
     spec, ref = serial
     lost = []
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
 
         def close_one(done, total, text):

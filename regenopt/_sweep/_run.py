@@ -635,7 +635,8 @@ def _sink(out: str | Path | None, spec: SweepSpec, plan: _Plan, names: Sequence[
 
 # ---- the non-dominated subset --------------------------------------------------------------
 
-#: Points compared at once by the O(n^2) filter of :func:`regenopt.optimize.front.nondominated_mask`.
+#: Points compared at once by the O(n^2) filter
+#: (:func:`regenopt.optimize.front.nondominated_mask`).
 _SIEVE = 2048
 
 
@@ -857,7 +858,7 @@ def _sweep(spec: SweepSpec, out: str | Path | None, client: Any, workers: int | 
                 cluster = distributed.LocalCluster(
                     n_workers=workers or os.cpu_count() or 1,
                     threads_per_worker=threads_per_worker or 1, processes=processes,
-                    dashboard_address=None)
+                    dashboard_address=":0")
                 client = distributed.Client(cluster)
                 own = client
         try:

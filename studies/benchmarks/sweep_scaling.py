@@ -138,7 +138,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
         times: dict[int, list[float]] = {}
         for n in (1, 2):
             with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                          dashboard_address=None) as cluster, \
+                                          dashboard_address=":0") as cluster, \
                     distributed.Client(cluster) as client:
                 warm(client, eff_spec)
                 times[n] = [timed_sweep(eff_spec, tmp / f"w{n}.zarr", client=client)[0]
@@ -160,7 +160,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
         big = spec_for(designs, chunk)
         t0 = time.perf_counter()
         with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                      dashboard_address=None) as cluster, \
+                                      dashboard_address=":0") as cluster, \
                 distributed.Client(cluster) as client:
             t_up = time.perf_counter() - t0
             t_sweep, ds = timed_sweep(big, tmp / "big.zarr", client=client)
@@ -260,7 +260,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3,
                         help="repeats of the efficiency sweeps (default 3)")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"),
-                        help="markdown file whose section to replace (default: docs/benchmarks.md)")
+                        help="markdown file whose section to replace (default: "
+                             "docs/benchmarks.md)")
     args = parser.parse_args(argv)
     if min(args.designs, args.efficiency_designs, args.chunk, args.workers, args.tasks,
            args.repeats) < 1:
