@@ -354,3 +354,35 @@ def test_unreachable_scheduler_and_foreign_out(tmp_path, capsys):
     assert err == (f"regenopt sweep: error: --out {str(foreign)!r} exists and is not a regenopt "
                    "sweep store; choose another path or remove it")
     assert (foreign / "keep.txt").read_text() == "not a sweep"
+
+
+def test_half_car_and_a_mix_file(tmp_path):
+    # a half car (flat names as in evaluate --json) on the conditions of a mix file
+    mix = Path(__file__).resolve().parents[1] / "docs" / "formats" / "mix-grid.toml"
+    text = f"""
+[sweep]
+vehicle = "zuo2013-half-car"
+transducer = "ref-ballscrew"
+mix = "{mix}"
+[sweep.axes."front.R_e"]
+values = [3.0, 6.0]
+[sweep.axes."rear.R_e"]
+values = [4.0]
+"""
+    ds = ro.sweep(write(tmp_path, text), workers=0)
+    assert ds["front.handling_rms"].dims == ("front.R_e", "rear.R_e", "condition")
+    from regenopt.resistance import load_mix
+
+    conditions = load_mix(mix).conditions
+    assert list(ds.condition.values) == [c.label for c in conditions]
+    car = ro.get_vehicle("zuo2013-half-car")
+    c = conditions[5]
+    ref = ro.evaluate(car, {"front": TR.with_load(6.0), "rear": TR.with_load(4.0)}, c.road,
+                      c.speed).flat()
+    cell = ds.isel({"front.R_e": 1, "rear.R_e": 0, "condition": 5})
+    assert float(cell.speed) == c.speed and float(cell.weight) == c.weight
+    assert sorted(k for k, v in ref.items() if v is None) == [
+        "front.comfort_weighted_rms_m_s2", "rear.comfort_weighted_rms_m_s2"]  # at CG, points
+    for name, value in ((k, v) for k, v in ref.items() if v is not None):
+        tol = 1e-15 if name.endswith("liftoff_probability") else 1e-300
+        assert float(cell[name]) == pytest.approx(value, rel=1e-10, abs=tol), name
