@@ -4,8 +4,6 @@ and one-line errors for bad sweep files."""
 
 from __future__ import annotations
 
-import math
-import os
 import socket
 import sys
 import time

@@ -13,7 +13,7 @@ import hashlib
 import json
 import math
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -302,13 +302,6 @@ class SweepSpec:
             mid = math.sqrt(lo * hi) if scale == "log" else 0.5 * (lo + hi)
             values[_model_name(name)] = float(to_model(name, mid))
         return values
-
-    def nominal(self, name: str) -> float:
-        """Base value of a design or uncertain parameter (lead from M)."""
-        values = model_parameters(self.vehicle, self.completed_suspension(),
-                                  self.conditions[0][1], self.conditions[0][2])
-        v = values[_model_name(name)]
-        return 2.0 * math.pi / v if name.rsplit(".", 1)[-1] == "lead" else v
 
     def uncertain_draws(self) -> dict[str, np.ndarray]:
         """The uncertainty samples (common to every design), by name; ``road``: indices."""
