@@ -120,7 +120,8 @@ def test_pareto_is_the_filter_of_regenopt_optimize(serial):
     assert total >= 6
 
 
-def test_sieve_keeps_exactly_the_nondominated_rows(monkeypatch):
+def test_prefilters_keep_exactly_the_nondominated_rows(monkeypatch):
+    # m = 2: one sort (_nondominated_2d); m = 3: the sieve of pivots
     import regenopt._sweep._run
 
     from regenopt._sweep import nondominated

@@ -643,12 +643,16 @@ def nondominated(P: np.ndarray) -> np.ndarray:
     """Indices of the rows of ``P`` (n, m; all minimised) that no row dominates.
 
     The same set as :func:`regenopt.optimize.front.nondominated_mask` gives on all rows (it
-    makes the final decision): before it, rows dominated by a few non-dominated pivots (the
-    minimisers of positively weighted sums and the non-dominated rows of an evenly spaced
-    subset) are dropped, which is exact by transitivity of dominance.
+    makes the final decision): before it, dominated rows are dropped exactly, for two
+    objectives by one sort (:func:`_nondominated_2d`), for more by rows dominated by a few
+    non-dominated pivots (the minimisers of positively weighted sums and the non-dominated rows
+    of an evenly spaced subset), which is exact by transitivity of dominance.
     """
     from ..optimize.front import nondominated_mask
 
+    if P.shape[1] == 2:
+        idx = _nondominated_2d(P)
+        return idx[nondominated_mask(P[idx])]
     idx = np.arange(P.shape[0])
     m = P.shape[1]
     weights = np.vstack([np.eye(m), np.full((1, m), 1.0 / m),
@@ -668,6 +672,24 @@ def nondominated(P: np.ndarray) -> np.ndarray:
             break
         idx = idx[keep]
     return idx[nondominated_mask(P[idx])]
+
+
+def _nondominated_2d(P: np.ndarray) -> np.ndarray:
+    """Indices of the non-dominated rows of ``P`` (n, 2), exactly, in O(n log n).
+
+    Sorted by the first objective (ties by the second), row b is dominated iff a row with a
+    smaller first objective has a second one <= b's, or a row with the same first objective
+    has a smaller second one; exact duplicates do not dominate each other.
+    """
+    order = np.lexsort((P[:, 1], P[:, 0]))
+    f1, f2 = P[order, 0], P[order, 1]
+    running = np.minimum.accumulate(f2)
+    start = np.ones(f1.size, dtype=bool)
+    start[1:] = f1[1:] != f1[:-1]
+    first = np.maximum.accumulate(np.where(start, np.arange(f1.size), 0))  # run of equal f1
+    before = np.where(first > 0, running[np.maximum(first - 1, 0)], np.inf)
+    dominated = (before <= f2) | (f2[first] < f2)
+    return np.sort(order[~dominated])
 
 
 def pareto_flags(sink: Any, spec: SweepSpec) -> np.ndarray:
