@@ -109,6 +109,11 @@ def chunk_bytes(chunk: int) -> float:
     return peak / (np.prod(plan.chunk_shape) or 1)
 
 
+def note(text: str) -> None:
+    """One measurement as soon as it is made (a stopped run keeps what it measured)."""
+    print(f"[{time.strftime('%H:%M:%S')} load {os.getloadavg()[0]:.1f}] {text}", flush=True)
+
+
 def warm(client: Any, spec: dict[str, Any]) -> None:
     """Build the sweep's evaluator on every worker (what the first chunk of a run pays)."""
     from regenopt._sweep._run import _evaluator, make_plan
@@ -133,6 +138,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
         n_eff = int(np.prod([a["num"] for a in eff_spec["axes"].values()]))
         res["eff_designs"] = n_eff
         res["serial"] = serial
+        note(f"in this process, {n_eff} designs: {serial} s")
         res["bytes_per_design"] = chunk_bytes(min(chunk, 20000))
         # 1 and 2 workers, warm clusters
         times: dict[int, list[float]] = {}
@@ -143,6 +149,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
                 warm(client, eff_spec)
                 times[n] = [timed_sweep(eff_spec, tmp / f"w{n}.zarr", client=client)[0]
                             for _ in range(repeats)]
+                note(f"{n} worker(s), {n_eff} designs: {times[n]} s")
                 if n == 1:
                     small = spec_for(small_chunks * 50, 50)
                     warm(client, small)
@@ -155,6 +162,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
                         [a["num"] for a in small["axes"].values()]) // 50))
                 if n == 2:
                     res["tasks_per_s"] = scheduler_rate(client, tasks)
+                    note(f"scheduler: {res['tasks_per_s']:.0f} empty tasks/s")
         res["times"] = times
         # end to end, the cluster's start included
         big = spec_for(designs, chunk)
@@ -166,6 +174,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
             t_sweep, ds = timed_sweep(big, tmp / "big.zarr", client=client)
             res["worker_mb"] = worker_memory(client)
         res["end_to_end"] = time.perf_counter() - t0
+        note(f"end to end: {res['end_to_end']:.1f} s (sweep {t_sweep:.1f} s)")
         res["cluster_start"] = t_up
         res["sweep_only"] = t_sweep
         res["designs"] = int(ds["stable"].size)
