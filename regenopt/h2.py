@@ -127,7 +127,7 @@ class _Reader:
         return corner_name(self.prefix, local)
 
     def has(self, output: str) -> bool:
-        return self._name(output) in self.system.outputs
+        return self.system.has_output(self._name(output))
 
     def has_param(self, name: str) -> bool:
         return self._name(name) in self.system.parameters
@@ -165,7 +165,27 @@ class _Reader:
 
     def ms(self, output: str) -> Any:
         c = self._row(output)
-        return math.inf if c is None else self._quad(c, c)
+        if c is None:
+            return math.inf
+        value = self._quad(c, c)
+        if self.backend == "numpy" and value < 0.0:
+            # an output the road does not excite (roll of a symmetric car on correlated
+            # tracks) is 0 up to round-off: |c X c'| <= |c|^2 max|X|
+            c = np.asarray(c, dtype=float)
+            if value >= -1e-12 * float(c @ c) * float(np.max(np.abs(self.X))):
+                return 0.0
+        return value
+
+    def has_vehicle(self, output: str) -> bool:
+        return self.system.has_output(output)
+
+    def ms_vehicle(self, output: str) -> Any:
+        """Mean square of an unprefixed (vehicle) output, whatever the reader's prefix."""
+        prefix, self.prefix = self.prefix, ""
+        try:
+            return self.ms(output)
+        finally:
+            self.prefix = prefix
 
     def mp(self, a: str, b: str) -> Any:
         ca_, cb_ = self._row(a), self._row(b)
@@ -293,6 +313,9 @@ class VehiclePerformance:
         ``body_accel_rms_m_s2``.
     road_convention, road_intensity_q, speed_m_s, weighting, road_label
         The condition, as for :class:`Performance`.
+    road_tracks : str or None
+        The left/right road model of a full car (:mod:`regenopt.tracks`); None for a vehicle
+        on one track (the half car).
     """
 
     indices: Mapping[str, float | None]
@@ -303,6 +326,7 @@ class VehiclePerformance:
     speed_m_s: float | None
     weighting: str | None
     road_label: str
+    road_tracks: str | None = None
 
     def __getattr__(self, name: str) -> Any:
         # vehicle indices as attributes: perf.power_mechanical_W
@@ -340,6 +364,7 @@ class VehiclePerformance:
             "speed_m_s": self.speed_m_s,
             "weighting": self.weighting,
             "road_label": self.road_label,
+            **({"road_tracks": self.road_tracks} if self.road_tracks is not None else {}),
         }
 
 
@@ -390,7 +415,8 @@ def performance_of(system: LinearSystem) -> Any:
                                     for s in specs("point")}) for pt in top.points}
     vehicle = FrozenMapping({s.name: values.get(s.name) for s in specs("vehicle")})
     return VehiclePerformance(indices=vehicle, corners=FrozenMapping(corners),
-                              points=FrozenMapping(points), **condition)
+                              points=FrozenMapping(points),
+                              road_tracks=getattr(top, "road_tracks", None), **condition)
 
 
 def evaluate(
