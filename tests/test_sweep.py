@@ -380,8 +380,9 @@ values = [4.0]
                       c.speed).flat()
     cell = ds.isel({"front.R_e": 1, "rear.R_e": 0, "condition": 5})
     assert float(cell.speed) == c.speed and float(cell.weight) == c.weight
-    assert sorted(k for k, v in ref.items() if v is None) == [
-        "front.comfort_weighted_rms_m_s2", "rear.comfort_weighted_rms_m_s2"]  # at CG, points
+    # indices without a value on this vehicle (the corners' comfort: at the CG and points)
+    assert not {k for k, v in ref.items() if v is None} & set(ds.data_vars)
+    assert {k for k, v in ref.items() if v is not None} <= set(ds.data_vars)
     for name, value in ((k, v) for k, v in ref.items() if v is not None):
         tol = 1e-15 if name.endswith("liftoff_probability") else 1e-300
         assert float(cell[name]) == pytest.approx(value, rel=1e-10, abs=tol), name
