@@ -214,8 +214,10 @@ def test_profile_run_equals_frequency_domain_oracle(road):
 def test_profile_time_averages_converge_to_h2(convention, kind):
     """A synthesised profile driven over one period has deterministic time averages
     (Parseval: no phase randomness survives); they differ from H2 only by the band limit
-    of the profile, which shrinks with the spacing (first order). A convention error would be
-    a factor pi in q (zuo2013 vs its written PSD) — far outside these bounds."""
+    of the profile, which shrinks with the spacing (first order). Profile and H2 both take q
+    from Road.intensity, so this checks the simulator against the H2 engine, not the road's
+    level: an error in Road.intensity moves both alike. The level is checked against ISO 8608
+    itself in tests/test_iso8608_reference.py."""
     road, suspension = ROADS[convention], SUSPENSIONS[kind]
     system = model(suspension, road)
     h2 = ro.evaluate(CAR, suspension, road, SPEED).indices()
