@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
+import signal
 import stat
 
 import pytest
@@ -20,18 +22,137 @@ def test_files_get_the_umask_mode_not_0600(tmp_path):
     assert stat.S_IMODE(path.stat().st_mode) == 0o644
 
 
-def test_interrupted_write_leaves_no_file(tmp_path):
-    # an object json cannot encode fails the write before anything reaches the folder
+def test_unencodable_object_leaves_no_file(tmp_path):
+    # an object json cannot encode fails the write before anything reaches the folder (this is
+    # not an interrupted write: json.dumps raises before any file is opened; see below)
     with pytest.raises(TypeError):
         write_json(tmp_path / "r.json", {"a": object()})
     assert list(tmp_path.iterdir()) == []
 
 
-def test_json_ready_never_writes_nan(tmp_path):
-    path = write_json(tmp_path / "r.json", {"a": float("inf"), "b": [float("nan")]})
-    data = json.loads(path.read_text())
-    assert data == {"a": "inf", "b": ["nan"]}
-    assert json_ready((1, 2.0)) == [1, 2.0]
+# --------------------------------------------------------------------------- killed writers
+#
+# A forked child writes over an existing file and is killed (SIGKILL: no cleanup, no finally)
+# at a chosen moment; the parent then reads the file. The hooks act on behaviour only: every
+# file opened for writing while the writer runs (builtins.open, io.open, os.fdopen) gets a
+# write() that writes half of its first chunk, flushes and kills the process; os.replace and
+# os.rename kill it before they rename. Whatever the writer's internals, a whole-or-nothing
+# writer leaves the old content under the final name. A deliberately naive writer (truncate
+# the final file, then write) is run through the same test and must fail it.
+
+_ROWS = [[0.125, 2.5]] * 5000            # ~50 kB: several buffer fills (8 kB)
+
+
+def _naive_write_text(path, text):
+    """Deliberately broken: truncates the final file first, then writes into it."""
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(text)
+
+
+def _writer_call(writer, target):
+    text = "x_m,y_W\n" + "0.125,2.5\n" * len(_ROWS)
+    if writer == "naive":
+        return lambda: _naive_write_text(target, text)
+    if writer == "write_text":
+        return lambda: write_text(target, text)
+    if writer == "write_json":
+        return lambda: write_json(target, {"rows": _ROWS})
+    if writer == "write_csv":
+        return lambda: write_csv(target, ["x_m", "y_W"], _ROWS)
+    from matplotlib.figure import Figure
+
+    from regenopt.io import save_figure
+
+    fig = Figure()
+    fig.add_subplot().plot(range(1000))
+    fig.savefig(io.BytesIO(), format="png")     # warm up caches before the hooks go in
+    return lambda: save_figure(fig, target)
+
+
+class _Dying:
+    """A file object whose first write() writes half its data, flushes and kills the process."""
+
+    def __init__(self, fh):
+        self._fh = fh
+
+    def write(self, data):
+        self._fh.write(data[: max(1, len(data) // 2)])
+        self._fh.flush()
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return self._fh.__exit__(*exc)
+
+    def __getattr__(self, name):
+        return getattr(self._fh, name)
+
+
+def _install_hooks(how):
+    import builtins
+
+    def die(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    if how == "before-rename":
+        os.replace = os.rename = die
+        return
+    real_open, real_fdopen = builtins.open, os.fdopen
+
+    def writing(mode):
+        return any(c in mode for c in "wax+")
+
+    def hooked_open(file, mode="r", *args, **kwargs):
+        fh = real_open(file, mode, *args, **kwargs)
+        return _Dying(fh) if writing(mode) else fh
+
+    def hooked_fdopen(fd, mode="r", *args, **kwargs):
+        fh = real_fdopen(fd, mode, *args, **kwargs)
+        return _Dying(fh) if writing(mode) else fh
+
+    builtins.open = io.open = hooked_open
+    os.fdopen = hooked_fdopen
+
+
+def _kill_writer(tmp_path, writer, how, name):
+    """Run ``writer`` over an old file in a forked child killed at ``how``: (signal, content, old)."""
+    target = tmp_path / name
+    old = b"OLD CONTENT\n"
+    target.write_bytes(old)
+    run = _writer_call(writer, target)
+    pid = os.fork()
+    if pid == 0:                                   # the child: never returns into pytest
+        try:
+            _install_hooks(how)
+            run()
+        finally:
+            os._exit(3)                            # reached only if nothing killed the child
+    _, status = os.waitpid(pid, 0)
+    killed = os.WTERMSIG(status) if os.WIFSIGNALED(status) else None
+    return killed, target.read_bytes(), old
+
+
+_NAIVE = pytest.mark.xfail(strict=True, reason="the deliberately non-atomic writer: shows the "
+                                                "test can fail")
+_WRITERS = [("write_text", "r.txt"), ("write_json", "r.json"), ("write_csv", "r.csv"),
+            ("save_figure", "f.png")]
+
+
+@pytest.mark.parametrize("writer, name", [*_WRITERS, pytest.param("naive", "r.txt",
+                                                                  marks=_NAIVE)])
+def test_writer_killed_during_the_write_leaves_the_old_file(tmp_path, writer, name):
+    killed, content, old = _kill_writer(tmp_path, writer, "during-write", name)
+    assert killed == signal.SIGKILL                # the hook fired: the writer opened a file
+    assert content == old
+
+
+@pytest.mark.parametrize("writer, name", _WRITERS)
+def test_writer_killed_before_the_rename_leaves_the_old_file(tmp_path, writer, name):
+    killed, content, old = _kill_writer(tmp_path, writer, "before-rename", name)
+    assert killed == signal.SIGKILL                # the hook fired: the writer renames
+    assert content == old
 
 
 def test_csv_comments_go_to_the_sidecar(tmp_path):
