@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
+from pathlib import Path
 
 import pytest
 
 from regenopt.errors import ParameterError
 from regenopt.params import (
+    DAMPER_PRESETS,
     TRANSDUCER_PRESETS,
     QuarterCar,
     Transducer,
@@ -69,14 +72,76 @@ def test_unset_load_resistance_is_a_clear_error():
         _ = TRANSDUCER_PRESETS["ref-ballscrew"].equivalent_damping
 
 
-def test_presets_match_their_sources():
-    car = get_vehicle("zuo2013-midsize")  # seed §3
-    assert (car.m1, car.m2, car.k1, car.k2) == (40.0, 362.7, 182087.0, 20053.0)
-    t = get_transducer("ref-ballscrew")  # issue #4 reference problem
-    assert (t.k_e, t.k_t, t.R, t.L, t.J, t.c_p, t.c_0) == (0.1, 0.1, 0.5, 2e-3, 3e-5, 150.0, 0.0)
-    assert t.lead == pytest.approx(0.010, rel=1e-12)
-    with pytest.raises(ParameterError, match=r"vehicle preset 'nope' is unknown; allowed: zuo2013-half-car, zuo2013-midsize"):
+SOURCES = Path(__file__).resolve().parent / "data" / "preset_sources.txt"
+SEED = Path(__file__).resolve().parents[2] / "shared" / "seed" / \
+    "zuo-zhang-2013-regenerative-suspensions.txt"
+
+
+def source_lines(tag: str) -> list[str]:
+    """The quoted sentences of one source in tests/data/preset_sources.txt."""
+    lines = SOURCES.read_text(encoding="utf-8").splitlines()
+    return [x[len(tag) + 2:] for x in lines if x.startswith(f"{tag}: ")]
+
+
+def quoted_number(text: str, pattern: str) -> float:
+    """The number matched by ``pattern``'s group 1 in ``text`` (thousands separators dropped)."""
+    match = re.search(pattern, text)
+    assert match, pattern
+    return float(match.group(1).replace(",", "").replace(" ", ""))
+
+
+def test_quoted_sources_are_verbatim_in_the_seed():
+    if not SEED.is_file():
+        pytest.skip(f"seed text not present at {SEED}")
+    seed = SEED.read_text(encoding="utf-8")
+    quotes = source_lines("seed")
+    assert len(quotes) >= 9
+    for quote in quotes:
+        assert quote in seed, quote
+
+
+def test_vehicle_and_damper_presets_are_the_seeds_section_3():
+    text = source_lines("seed")[0]                 # seed section 3, the nominal quarter car
+    seed = {name: quoted_number(text, rf"\${name} = ([\d,.]+) ")
+            for name in ("m_1", "m_2", "k_1", "k_2", "c_2")}
+    car = get_vehicle("zuo2013-midsize")
+    assert (car.m1, car.m2, car.k1, car.k2) == (seed["m_1"], seed["m_2"], seed["k_1"], seed["k_2"])
+    assert car.c1 == 0.0                           # the seed's Eq. 1 has no tyre damping
+    assert DAMPER_PRESETS["zuo2013-midsize"].c == seed["c_2"]
+    assert DAMPER_PRESETS["zuo2013-half-car"].c == seed["c_2"]
+    # the half car: the seed's corner at both axles, two corners' sprung mass, and the stated
+    # representative geometry (params.py, docs/theory.md): wheelbase in the mid-size class
+    # 2.7-2.85 m, dynamic index I/(m a b) in the passenger-car band 0.8-1.2 (Gillespie ch. 5)
+    half = get_vehicle("zuo2013-half-car")
+    for corner in (half.front, half.rear):
+        assert (corner.m1, corner.k1, corner.k2, corner.c1) == (seed["m_1"], seed["k_1"],
+                                                                seed["k_2"], 0.0)
+    assert half.m_body == pytest.approx(2 * seed["m_2"], rel=1e-15)
+    assert 2.7 <= half.a + half.b <= 2.85
+    assert 0.8 <= half.I_pitch / (half.m_body * half.a * half.b) <= 1.2
+    # the issue-4 reference problem restates the same car
+    issue = source_lines("issue4")[0]
+    assert (quoted_number(issue, r"m1 = ([\d.]+) kg"), quoted_number(issue, r"m2 = ([\d.]+) kg"),
+            quoted_number(issue, r"k1 = ([\d ]+) N/m")) == (car.m1, car.m2, car.k1)
+    with pytest.raises(ParameterError, match=r"vehicle preset 'nope' is unknown; allowed: "
+                                             r"zuo2013-half-car, zuo2013-midsize"):
         get_vehicle("nope")
+
+
+def test_transducer_preset_is_issue_4s_reference_problem():
+    text = source_lines("issue4")[0]
+    t = get_transducer("ref-ballscrew")
+    k = quoted_number(text, r"k_t = k_e = ([\d.]+) N·m/A")
+    assert (t.k_e, t.k_t) == (k, k)
+    assert t.R == quoted_number(text, r"R = ([\d.]+) Ω")
+    assert t.L == pytest.approx(1e-3 * quoted_number(text, r"L = ([\d.]+) mH"), rel=1e-15)
+    assert t.J == quoted_number(text, r"J = ([\d.e-]+) kg·m²")
+    assert t.c_p == quoted_number(text, r"c_p = ([\d.]+) N·s/m")
+    assert t.c_0 == quoted_number(text, r"c_0 = ([\d.]+)")
+    lead = 1e-3 * quoted_number(text, r"with lead ([\d.]+) mm")
+    assert t.lead == pytest.approx(lead, rel=1e-12)
+    assert t.M == pytest.approx(2 * math.pi / lead, rel=1e-12)     # ball screw: M = 2π/lead
+    assert t.R_e is None                          # the load is a design variable there
 
 
 def test_load_vehicle_and_transducer_from_toml(tmp_path):
