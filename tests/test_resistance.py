@@ -396,9 +396,23 @@ def test_cli_json_preset(capsys):
                 "binding_constraint", "feasible"):
         assert key in d
     assert d["feasible"] is True and d["binding_constraint"] is None
-    # L = 2 mH: just above the closed form
-    assert d["load_resistance_ohm"] == pytest.approx(3.66382, rel=1e-5)
-    assert d["closed_form_load_resistance_ohm"] == pytest.approx(3.6618946646, rel=1e-9)
+    # second method: Brent's scalar minimisation of -P_e over log R_e, on the electrical power
+    # of regenopt.h2.evaluate itself (no selection code), tolerance 1e-10 in log R_e; the
+    # optimum is flat (P_e is quadratic near it), so R_e agrees to ~1e-5 and P_e to ~1e-10
+    import scipy.optimize
+
+    def minus_power(u):
+        return -ro.evaluate(CAR, REF.with_load(math.exp(u)), ROAD_C, V60,
+                            weighting=None).power_electrical_W
+
+    res = scipy.optimize.minimize_scalar(minus_power, bracket=(1.0, 1.3, 1.6), tol=1e-10)
+    assert d["load_resistance_ohm"] == pytest.approx(math.exp(res.x), rel=2e-5)
+    assert d["power_electrical_W"] == pytest.approx(-res.fun, rel=1e-9)
+    # L = 2 mH: just above the L = 0 closed form R_e* = sqrt(R^2 + R M^2 k_e k_t / c_p)
+    # (DESIGN.md), written here from the preset's parameters
+    closed = math.sqrt(REF.R**2 + REF.R * REF.M**2 * REF.k_e * REF.k_t / REF.c_p)
+    assert d["closed_form_load_resistance_ohm"] == pytest.approx(closed, rel=1e-12)
+    assert 1e-4 < d["load_resistance_ohm"] / closed - 1 < 1e-2
 
 
 def test_shipped_example_files_load():
