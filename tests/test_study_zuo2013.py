@@ -25,6 +25,7 @@ import io
 import json
 import math
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -138,11 +139,46 @@ def test_validation_numbers_against_seed() -> None:
     (f0, z0), (f1, z1) = n["fig11"]["nominal_mode_Hz_zeta"], n["fig11"]["heavy_mode_Hz_zeta"]
     assert f1 < f0 and z1 < z0
     assert n["fig11"]["rms_velocity_rel_change"] < 1e-9
-    # §4.3: the road test x 2.2 lies between the mid-size theory on B and C at 25 mph
-    sc = n["super_compact"]
-    assert sc["four_wheels_W"] == pytest.approx(58.4)
-    assert sc["theory_one_absorber_W"]["good"] < sc["scaled_one_absorber_W"] \
-        < sc["theory_one_absorber_W"]["average"]
+    _check_road_test(n["super_compact"])
+
+
+def _seed_quote_number(pattern: str) -> float:
+    """A number of the seed's road test, parsed from its quoted sentence (tests/data)."""
+    lines = (ROOT / "tests" / "data" / "preset_sources.txt").read_text(encoding="utf-8")
+    match = re.search(pattern, "\n".join(x for x in lines.splitlines() if x.startswith("seed: ")))
+    assert match, pattern
+    return float(match.group(1).replace(",", ""))
+
+
+def _check_road_test(sc: dict) -> None:
+    """Section 4 against the seed's printed numbers (quoted in tests/data/preset_sources.txt,
+    verbatim in the seed: tests/test_params.py) and the mid-size theory against Eq. 13."""
+    one = _seed_quote_number(r"RMS power of one shock absorber is ([\d.]+) W")
+    total = _seed_quote_number(r"vehicle will be ([\d.]+) W at 25 mph")
+    scaling = _seed_quote_number(r"should be \$([\d.]+)~")
+    v_abs = _seed_quote_number(r"velocity profile is only ([\d.]+) m/s")
+    angle = _seed_quote_number(r"at an angle about ([\d.]+) deg")
+    v_vert = _seed_quote_number(r"= ([\d.]+)\$ m/sec")
+    # the study's table of section 4 is the seed's
+    t = z.ROAD_TEST
+    assert (t["power_one_absorber_W"], t["power_four_wheels_W"], t["scaling"]) == (one, total,
+                                                                                  scaling)
+    assert (t["rms_velocity_absorber_m_s"], t["absorber_angle_deg"],
+            t["rms_velocity_vertical_m_s"]) == (v_abs, angle, v_vert)
+    # the seed prints the four-absorber total to 1 W (58 W; Conclusion 1: "60 W"), the
+    # vertical velocity to 1 mm/s and the scaling 1.48^2 to one decimal
+    assert round(sc["four_wheels_W"]) == total
+    assert round(sc["vertical_velocity_m_s"], 3) == v_vert
+    assert round(sc["mass_ratio"], 2) == 1.48 and round(sc["mass_ratio_squared"], 1) == scaling
+    assert sc["curb_weights_from_lb_kg"] == pytest.approx((1088.0, 1610.8), abs=0.5)
+    # mid-size theory at 25 mph, one absorber: Eq. 13, P = pi Gr V k1, Gr of the seed's B and C
+    v25 = 25 * 0.44704                               # mph -> m/s (exact definition)
+    for road, gr in (("good", 16e-7), ("average", 64e-7)):
+        eq13 = math.pi * gr * v25 * 182087.0
+        assert sc["theory_one_absorber_W"][road] == pytest.approx(eq13, rel=1e-9), road
+    # §4.3 / Fig. 18: the road test x 2.2 lies between the theory on B and C
+    assert math.pi * 16e-7 * v25 * 182087.0 < one * scaling < math.pi * 64e-7 * v25 * 182087.0
+    assert sc["scaled_one_absorber_W"] == pytest.approx(one * scaling, rel=1e-12)
 
 
 def test_misprint_evidence() -> None:
