@@ -3,11 +3,37 @@
 from __future__ import annotations
 
 import json
+import math
 
+import numpy as np
 import pytest
 
 import regenopt as ro
+import regenopt.cli.bound
 from regenopt.cli import main
+
+from .figure_data import capture_figures, line_starting
+
+
+def _check_bound_figure(fig, record, c_key, h_key):
+    """The bound figure shows the points of bound.json: comfort-handling on the left, RMS
+    actuator force and the power the actuator absorbs along the bound on the right."""
+    ax, ax2, twin = fig.axes
+    pts = sorted(record["points"], key=lambda p: p[c_key])
+    comfort = [p[c_key] for p in pts]
+    x, y = line_starting(ax, "H2-optimal active bound")
+    np.testing.assert_allclose(x, comfort, rtol=1e-12)
+    np.testing.assert_allclose(y, [p[h_key] for p in pts], rtol=1e-12)
+    # a half car's force: sqrt of the sum over the corners (the axis label says so)
+    corners = [k.partition(".")[0] for k in pts[0] if k.endswith(".actuator_force_rms_N")]
+    expected = [math.sqrt(sum(p[f"{c}.actuator_force_rms_N"] ** 2 for c in corners))
+                if corners else p["actuator_force_rms_N"] for p in pts]
+    x, force = line_starting(ax2, "RMS actuator force")
+    np.testing.assert_allclose(x, comfort, rtol=1e-12)
+    np.testing.assert_allclose(force, expected, rtol=1e-12)
+    _, absorbed = line_starting(twin, "mean power absorbed")
+    np.testing.assert_allclose(absorbed, [-p["actuator_power_W"] for p in pts], rtol=1e-12)
+    return absorbed
 
 
 def test_bound_json_points(capsys):
@@ -26,14 +52,23 @@ def test_bound_json_points(capsys):
     assert comfort == sorted(comfort) and handling == sorted(handling, reverse=True)
 
 
-def test_bound_out_writes_figure_and_json(tmp_path, capsys):
+def test_bound_out_writes_figure_and_json(tmp_path, capsys, monkeypatch):
+    figures = capture_figures(monkeypatch, regenopt.cli.bound)
     assert main(["bound", "--road", "C", "--speed-mph", "60", "--points", "2", "--damping",
                  "500", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "passive damper c = 500 N s/m" in out
     data = json.loads((tmp_path / "bound.json").read_text())
     assert data["parameters"]["c"] == 500.0
-    assert (tmp_path / "bound.png").stat().st_size > 10_000
+    assert (tmp_path / "bound.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    absorbed = _check_bound_figure(figures["bound.png"], data, "comfort_weighted_rms_m_s2",
+                                   "handling_rms")
+    # Karnopp: the actuator and the 500 N s/m damper share the road's input k1 q / 2
+    car = ro.get_vehicle("zuo2013-midsize")
+    passive = np.array([p["power_passive_W"] for p in sorted(
+        data["points"], key=lambda p: p["comfort_weighted_rms_m_s2"])])
+    np.testing.assert_allclose(absorbed + passive, car.k1 * data["road_intensity_q"] / 2,
+                               rtol=1e-6)
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -86,7 +121,8 @@ def test_bound_half_car_json_flat_keys(capsys):
     assert comfort == sorted(comfort) and handling == sorted(handling, reverse=True)
 
 
-def test_bound_half_car_out_and_table(tmp_path, capsys):
+def test_bound_half_car_out_and_table(tmp_path, capsys, monkeypatch):
+    figures = capture_figures(monkeypatch, regenopt.cli.bound)
     assert main(["bound", "--vehicle", "zuo2013-half-car", "--road", "C", "--speed-mph", "60",
                  "--points", "1", "--comfort-at", "cg", "--pade-order", "4", "--out",
                  str(tmp_path)]) == 0
@@ -94,7 +130,8 @@ def test_bound_half_car_out_and_table(tmp_path, capsys):
     assert "comfort at cg" in out and "order 4" in out and "rear handl." in out
     data = json.loads((tmp_path / "bound.json").read_text())
     assert data["axes"][0] == "comfort_weighted_rms_m_s2" and data["pade_order"] == 4
-    assert (tmp_path / "bound.png").stat().st_size > 10_000
+    assert (tmp_path / "bound.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    _check_bound_figure(figures["bound.png"], data, *data["axes"])
 
 
 def test_bound_half_car_damping_per_axle(capsys):
