@@ -21,6 +21,7 @@ Reference values and where they come from:
 from __future__ import annotations
 
 import contextlib
+import csv
 import io
 import json
 import math
@@ -29,11 +30,15 @@ import re
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+import regenopt.io
 from regenopt.cli import main as cli_main
 from regenopt.errors import ParameterError
 from regenopt.studies import zuo2013 as z
+
+from .figure_data import capture_figures, line_starting
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -52,10 +57,13 @@ def _run_cli(argv: list[str]) -> tuple[int, str, str]:
 def cli_run(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """One run of `regenopt reproduce zuo2013` on a coarse grid (3 speeds, 3 ratios)."""
     out = tmp_path_factory.mktemp("zuo2013")
-    code, stdout, stderr = _run_cli(["reproduce", "zuo2013", "--out", str(out),
-                                     "--points", "3"])
+    with pytest.MonkeyPatch.context() as mp:
+        figures = capture_figures(mp, regenopt.io)      # the study saves through regenopt.io
+        code, stdout, stderr = _run_cli(["reproduce", "zuo2013", "--out", str(out),
+                                         "--points", "3"])
     summary = json.loads((out / "summary.json").read_text()) if code == 0 else {}
-    return {"out": out, "code": code, "stdout": stdout, "stderr": stderr, "summary": summary}
+    return {"out": out, "code": code, "stdout": stdout, "stderr": stderr, "summary": summary,
+            "figures": figures}
 
 
 @pytest.mark.slow
@@ -66,7 +74,6 @@ def test_cli_writes_every_figure_and_reports(cli_run: dict) -> None:
         path = out / f"{stem}.png"
         assert path.is_file(), stem
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", stem
-        assert path.stat().st_size > 10_000, stem  # an empty axes alone is ~8 kB
     for name in ("summary.json", "validation.md", "speed_sweep_zuo2013.csv",
                  "speed_sweep_iso8608.csv", "sensitivity.csv"):
         assert (out / name).stat().st_size > 0, name
@@ -75,6 +82,114 @@ def test_cli_writes_every_figure_and_reports(cli_run: dict) -> None:
     assert cli_run["stderr"].count("reproduce zuo2013: [") == len(z.FIGURES)
     assert f"wrote {len(z.FIGURES)} figures" in cli_run["stdout"]
     assert str(out) in cli_run["stdout"]
+
+
+def _columns(path: Path) -> dict[str, np.ndarray]:
+    """A numeric CSV table by column."""
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def _sensitivity_rows(path: Path) -> dict[str, dict[str, np.ndarray]]:
+    """sensitivity.csv by parameter, then by column."""
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    out: dict[str, dict[str, list[float]]] = {}
+    for r in rows:
+        table = out.setdefault(r["parameter"], {})
+        for k, v in r.items():
+            if k != "parameter":
+                table.setdefault(k, []).append(float(v))
+    return {p: {k: np.array(v) for k, v in t.items()} for p, t in out.items()}
+
+
+SEED_GR = {"good": 16e-7, "average": 64e-7}                  # seed section 3 (quoted in data)
+ISO_GD = {"good": 64e-6, "average": 256e-6}                   # ISO 8608 B and C (tests/data)
+SEED_K1, SEED_C2, SEED_M1, SEED_M2, SEED_K2 = 182087.0, 1388.0, 40.0, 362.7, 20053.0
+
+
+@pytest.mark.slow
+def test_figures_show_the_seeds_closed_forms_and_the_result_tables(cli_run: dict) -> None:
+    """Read back the data of every figure: the power and velocity curves against the seed's
+    closed forms (Eq. 12, Eq. 13; Karnopp k1 q/2 with the ISO 8608 q for the other
+    convention), Fig. 11 against Eq. 11, the power sensitivities against Eq. 13 (∝ k1,
+    independent of m1, m2, c2, k2), and the other curves against the CSV tables written
+    beside them."""
+    assert cli_run["code"] == 0, cli_run["stderr"]
+    figs, out = cli_run["figures"], cli_run["out"]
+    assert sorted(figs) == sorted(f"{stem}.png" for stem in z.FIGURES)
+    zuo = {"good": "good road (B)", "average": "average road (C)"}
+    iso = {"good": "good road, ISO 8608 class B", "average": "average road, ISO 8608 class C"}
+
+    def ax_of(stem):
+        return figs[f"{stem}.png"].axes[0]
+
+    for stem in ("fig04_suspension_velocity", "fig04_suspension_velocity_conventions"):
+        for road, gr in SEED_GR.items():
+            mph, y = line_starting(ax_of(stem), zuo[road])
+            v = 0.44704 * mph
+            np.testing.assert_allclose(y, np.sqrt(math.pi * gr * v * SEED_K1 / SEED_C2),
+                                       rtol=1e-9, err_msg=stem)          # Eq. 12
+    for stem, wheels in (("fig05_power_four_wheels", 4), ("fig05_power_four_wheels_conventions", 4),
+                         ("fig18_power_one_absorber", 1),
+                         ("fig18_power_one_absorber_conventions", 1)):
+        for road, gr in SEED_GR.items():
+            mph, y = line_starting(ax_of(stem), zuo[road])
+            np.testing.assert_allclose(y, wheels * math.pi * gr * 0.44704 * mph * SEED_K1,
+                                       rtol=1e-9, err_msg=stem)          # Eq. 13
+            if stem.endswith("_conventions"):                  # Karnopp with q of ISO 8608
+                mph, y = line_starting(ax_of(stem), iso[road])
+                q = 2 * math.pi**2 * ISO_GD[road] * 0.1**2 * 0.44704 * mph
+                np.testing.assert_allclose(y, wheels * SEED_K1 * q / 2, rtol=1e-9)
+    x, y = line_starting(ax_of("fig05_power_four_wheels"), "seed §3.1")
+    assert list(zip(x, y)) == [(60, 100), (60, 400)]           # "100-400 W ... at 60 mph"
+    x, y = line_starting(ax_of("fig18_power_one_absorber"), "seed road test")
+    assert (x[0], y[0]) == (25, 14.6)
+    x, y = line_starting(ax_of("fig18_power_one_absorber"), "road test × 2.2")
+    assert (x[0], y[0]) == (25, pytest.approx(14.6 * 2.2, rel=1e-12))
+    # Fig. 11: |(x2' - x1')/x0'| of seed Eq. 11, nominal and heavy body
+    ax = ax_of("fig11_frequency_response")
+    for prefix, m2 in (("nominal", SEED_M2), ("perturbed", z.FIG11_BODY_MASS_RATIO * SEED_M2)):
+        f, y = line_starting(ax, prefix)
+        w = 2 * np.pi * f
+        h = SEED_K1 * m2 * w**2 / (((SEED_K1 - SEED_M1 * w**2) * (SEED_K2 - m2 * w**2)
+                                     - m2 * SEED_K2 * w**2)
+                                    + 1j * w * SEED_C2 * (SEED_K1 - SEED_M1 * w**2 - m2 * w**2))
+        np.testing.assert_allclose(y, np.abs(h), rtol=1e-9, err_msg=prefix)
+    # the other speed curves: the tables written beside them
+    tables = {c: _columns(out / f"speed_sweep_{c}.csv") for c in ("zuo2013", "iso8608")}
+    for stem, column, scale in (("fig03_suspension_displacement", "stroke_rms_m", 1e3),
+                                ("fig06_ride_comfort", "comfort_weighted_rms_m_s2", 1.0),
+                                ("fig07_road_handling", "handling_rms", 1.0)):
+        for road in SEED_GR:
+            for fig_stem, convention, label in ((stem, "zuo2013", zuo[road]),
+                                                (f"{stem}_conventions", "zuo2013", zuo[road]),
+                                                (f"{stem}_conventions", "iso8608", iso[road])):
+                mph, y = line_starting(ax_of(fig_stem), label)
+                t = tables[convention]
+                np.testing.assert_allclose(mph, t["speed_mph"], rtol=1e-12)
+                np.testing.assert_allclose(y, scale * t[f"{road}_{column}"], rtol=1e-12,
+                                           err_msg=(fig_stem, label))
+    for road in SEED_GR:
+        _, y = line_starting(ax_of("fig06_ride_comfort"), f"{road} road, exact ISO 2631-1 Wk")
+        np.testing.assert_allclose(y, tables["zuo2013"][f"{road}_comfort_iso2631_rms_m_s2"],
+                                   rtol=1e-12)
+    # sensitivities: power from Eq. 13, comfort and handling from sensitivity.csv
+    sens = _sensitivity_rows(out / "sensitivity.csv")
+    for stem, parameter in (("fig08_tyre_stiffness", "k1"), ("fig09_wheel_mass", "m1"),
+                            ("fig10_body_mass", "m2"), ("fig12_damping", "c2"),
+                            ("fig13_spring_stiffness", "k2")):
+        ax = ax_of(stem)
+        ratio, power = line_starting(ax, "mean power absorbed")
+        np.testing.assert_allclose(power, ratio if parameter == "k1" else 1.0, rtol=1e-9,
+                                   err_msg=stem)
+        table = sens[parameter]
+        np.testing.assert_allclose(ratio, table["ratio"], rtol=1e-12)
+        for prefix, column in (("ride comfort", "comfort_weighted_rms_m_s2_normalised"),
+                               ("road handling", "handling_rms_normalised")):
+            _, y = line_starting(ax, prefix)
+            np.testing.assert_allclose(y, table[column], rtol=1e-12, err_msg=(stem, prefix))
 
 
 @pytest.mark.slow
