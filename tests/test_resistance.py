@@ -41,6 +41,7 @@ from regenopt.resistance import (
 )
 
 from .conftest import execute_notebook
+from .figure_data import capture_figures, line_starting
 
 CAR = ro.get_vehicle("zuo2013-midsize")
 REF = ro.TRANSDUCER_PRESETS["ref-ballscrew"]
@@ -637,7 +638,8 @@ def test_half_car_dispatch_and_bad_input():
         select_load_resistance(HALF, {"front": REF}, ROAD_C, V60)
 
 
-def test_cli_half_car_json(capsys, tmp_path):
+def test_cli_half_car_json(capsys, tmp_path, monkeypatch):
+    figures = capture_figures(monkeypatch, regenopt.io)   # the command imports it when writing
     status, d = _run_json(capsys, ["resistance", "--vehicle", "zuo2013-half-car", "--transducer",
                                    "ref-ballscrew", "--road", "C", "--speed-mph", "60",
                                    "--max-stroke-3sigma", "0.045", "--comfort-at", "cg",
@@ -651,7 +653,17 @@ def test_cli_half_car_json(capsys, tmp_path):
                         "power_electrical_W,feasible")
     grid = np.array([[float(v) for v in x.split(",")] for x in lines[1:]])
     assert grid.shape == (49, 4) and grid[:, 2].max() <= d["power_electrical_W"] * (1 + 1e-12)
-    assert (tmp_path / "resistance_grid.png").stat().st_size > 10_000
+    # the map shows the grid of resistance_grid.csv: its power range in the filled contours,
+    # a cross on every infeasible grid point, the chosen pair as the star
+    assert (tmp_path / "resistance_grid.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    ax = figures["resistance_grid.png"].axes[0]
+    levels = ax.collections[0].levels
+    assert levels[0] <= grid[:, 2].min() and grid[:, 2].max() <= levels[-1]
+    x, y = line_starting(ax, "a limit fails")
+    bad = grid[grid[:, 3] == 0]
+    assert sorted(zip(x, y)) == pytest.approx(sorted(zip(bad[:, 0], bad[:, 1])), rel=1e-12)
+    x, y = line_starting(ax, "chosen:")
+    assert (x[0], y[0]) == (d["load_resistance_ohm"]["front"], d["load_resistance_ohm"]["rear"])
     assert set(d["load_resistance_ohm"]) == {"front", "rear"}
     assert d["binding_constraint"].split(".")[0] in ("front", "rear")
     assert d["comfort_at"] == "cg" and d["per"] == "vehicle"
