@@ -260,3 +260,35 @@ def test_filters_are_read_only_and_checked(fresh_filters):
                                    D=np.zeros((1, 1)), name="x")
     with pytest.raises(ro.ParameterError, match=r"filter 'x': A has non-finite entries"):
         weighting.StateSpaceFilter(A=[[math.nan]], B=[[1.0]], C=[[1.0]], D=[[0.0]], name="x")
+
+
+def test_vehicle_performance_flat_and_dict_hold_every_nested_value():
+    """The half car's flat names and its JSON record carry the same numbers as the nested
+    corners and points (what evaluate --json and the batch CSVs print), with the condition once."""
+    import json
+
+    from regenopt.h2 import FrozenMapping
+
+    perf = ro.evaluate(HALF, TRANSDUCER, ROAD_C, 20.0)
+    flat = perf.flat()
+    for corner, p in perf.corners.items():
+        for key, value in p.indices().items():
+            assert flat[f"{corner}.{key}"] == value, (corner, key)
+    for point, values in perf.points.items():
+        for key, value in values.items():
+            assert flat[f"{point}.{key}"] == value, (point, key)
+    for key, value in perf.indices.items():
+        assert flat[key] == value and perf.as_dict()[key] == value
+    record = json.loads(json.dumps(perf.as_dict()))
+    assert record["road_convention"] == "iso8608" and record["speed_m_s"] == 20.0
+    assert record["road_intensity_q"] == perf.road_intensity_q
+    assert (record["weighting"], record["road_label"]) == ("iso2631", "ISO 8608 class C")
+    assert record["points"] == {pt: dict(v) for pt, v in perf.points.items()}
+    for corner, p in perf.corners.items():
+        assert record["corners"][corner] == {k: v for k, v in p.indices().items()}
+    # the nested mappings: read-only views equal to plain dicts, hashable, ordered as built
+    m = FrozenMapping({"a": 1.0, "b": 2.0})
+    assert m == {"a": 1.0, "b": 2.0} and m != {"a": 1.0} and m != [("a", 1.0)]
+    assert list(m) == ["a", "b"] and len(m) == 2
+    assert hash(m) == hash(FrozenMapping({"a": 1.0, "b": 2.0})) != hash(FrozenMapping({"a": 2.0}))
+    assert "VehiclePerformance(ISO 8608 class C, 20 m/s, corners front/rear" in repr(perf)
