@@ -119,12 +119,22 @@ def test_vehicle_and_damper_presets_are_the_seeds_section_3():
     assert half.m_body == pytest.approx(2 * seed["m_2"], rel=1e-15)
     assert 2.7 <= half.a + half.b <= 2.85
     assert 0.8 <= half.I_pitch / (half.m_body * half.a * half.b) <= 1.2
+    # the full car: the seed's corner at all four wheels, four corners' sprung mass, the
+    # half car's axle positions
+    full = get_vehicle("zuo2013-full-car")
+    for corner in (full.front_left, full.front_right, full.rear_left, full.rear_right):
+        assert (corner.m1, corner.k1, corner.k2, corner.c1) == (seed["m_1"], seed["k_1"],
+                                                                seed["k_2"], 0.0)
+    assert full.m_body == pytest.approx(4 * seed["m_2"], rel=1e-15)
+    assert (full.a, full.b) == (half.a, half.b)
+    assert DAMPER_PRESETS["zuo2013-full-car"].c == seed["c_2"]
     # the issue-4 reference problem restates the same car
     issue = source_lines("issue4")[0]
     assert (quoted_number(issue, r"m1 = ([\d.]+) kg"), quoted_number(issue, r"m2 = ([\d.]+) kg"),
             quoted_number(issue, r"k1 = ([\d ]+) N/m")) == (car.m1, car.m2, car.k1)
     with pytest.raises(ParameterError, match=r"vehicle preset 'nope' is unknown; allowed: "
-                                             r"zuo2013-half-car, zuo2013-midsize"):
+                                             r"zuo2013-full-car, zuo2013-half-car, "
+                                             r"zuo2013-midsize"):
         get_vehicle("nope")
 
 
