@@ -129,7 +129,18 @@ def _kill_writer(tmp_path, writer, how, name):
             run()
         finally:
             os._exit(3)                            # reached only if nothing killed the child
-    _, status = os.waitpid(pid, 0)
+    import time
+
+    deadline = time.monotonic() + 60.0             # a hung child fails the test, never hangs it
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            break
+        if time.monotonic() > deadline:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            pytest.fail(f"the writer child ({writer}, {how}) did not finish in 60 s")
+        time.sleep(0.01)
     killed = os.WTERMSIG(status) if os.WIFSIGNALED(status) else None
     return killed, target.read_bytes(), old
 
