@@ -152,7 +152,7 @@ from .params import Vehicle
 from .road import Road
 from .weighting import comfort_filter
 
-__all__ = ["BatchResult", "BatchEvaluator", "batch_evaluate", "batch_evaluate_objects"]
+__all__ = ["BACKENDS", "BatchResult", "BatchEvaluator", "batch_evaluate", "batch_evaluate_objects"]
 
 @dataclass(frozen=True)
 class BatchResult:
@@ -178,6 +178,10 @@ class BatchResult:
         Shape (N,): design j is stable but its eigenvalue spread exceeds
         :data:`regenopt.lyapunov.SPREAD_LIMIT` (refused like
         :func:`regenopt.lyapunov.check_stable` does; its indices are ``inf``).
+    metadata : dict of str to str
+        How the batch was evaluated: ``path`` (``"compiled"``, the C kernel of
+        :mod:`regenopt.compiled`, or ``"replay"``, the numpy replay) and ``detail`` (the
+        kernel's file, or why the replay ran).
 
     Notes
     -----
@@ -190,6 +194,7 @@ class BatchResult:
     structure: ModelStructure
     fixed: Mapping[str, float] = field(default_factory=dict)
     too_stiff: np.ndarray | None = None
+    metadata: Mapping[str, str] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return int(self.stable.shape[0])
@@ -228,6 +233,32 @@ class BatchResult:
         row.update({k: float(v[j]) for k, v in self.indices.items()})
         row["stable"] = bool(self.stable[j])
         return row
+
+
+#: How :class:`BatchEvaluator` evaluates its expression graph.
+BACKENDS = ("auto", "compiled", "replay")
+
+
+def _kernels(functions: Mapping[str, Any], backend: str, threads: int, *,
+             cached_only: bool = False) -> tuple[dict[str, str], dict[str, Any] | None]:
+    """The evaluators of the SX ``functions``, compiled (:mod:`regenopt.compiled`) or
+    replayed, with the metadata saying which and why; ``None`` for the evaluators if
+    ``cached_only`` and no compiled kernel exists yet."""
+    if backend != "replay":
+        from .compiled import compile_functions
+
+        compiled, detail = compile_functions(functions, threads=threads,
+                                             cached_only=cached_only)
+        if compiled is not None:
+            return {"path": "compiled", "detail": detail}, compiled
+        if backend == "compiled":
+            raise ModelError(f"backend='compiled' is not available: {detail}")
+        if cached_only:
+            return {"path": "replay", "detail": detail}, None
+    else:
+        detail = "backend='replay' requested"
+    return ({"path": "replay", "detail": detail},
+            {name: _Replay(f) for name, f in functions.items()})
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -525,21 +556,6 @@ class _Replay:
         return outs
 
 
-def _positive_definite(P: np.ndarray) -> np.ndarray:
-    """Whether each symmetric P[:, :, j] (n, n, N) is positive definite (LDLᵀ pivots > 0)."""
-    n = P.shape[0]
-    L = np.zeros_like(P)
-    d = np.zeros((n, P.shape[-1]))
-    ok = np.all(np.isfinite(P), axis=(0, 1))
-    for k in range(n):
-        d[k] = P[k, k] - np.sum(L[k, :k] ** 2 * d[:k], axis=0)
-        ok &= d[k] > 0
-        dk = np.where(d[k] > 0, d[k], 1.0)
-        for i in range(k + 1, n):
-            L[i, k] = (P[i, k] - np.sum(L[i, :k] * L[k, :k] * d[:k], axis=0)) / dk
-    return ok
-
-
 def _design_arrays(designs: Mapping[str, Any], varying: Sequence[str]) -> dict[str, np.ndarray]:
     """The design values as validated 1-D float arrays of equal length, keyed as ``varying``."""
     unknown = [k for k in designs if k not in varying]
@@ -799,14 +815,36 @@ class BatchEvaluator:
     varying : sequence of str
         Names of the parameters that vary across designs, from
         ``structure.parameter_names()`` (e.g. ``("R_e", "M", "k2")``).
+    backend : {"auto", "compiled", "replay"}
+        How the expression graph is evaluated: ``"compiled"``, C generated from it and
+        compiled with the system C compiler (:mod:`regenopt.compiled`, cached by structure);
+        ``"replay"``, one numpy operation per instruction over all designs; ``"auto"``
+        (default): a kernel compiled before for this graph if there is one; else the replay,
+        and the kernel is compiled at the first batch of :attr:`AUTO_COMPILE_DESIGNS` designs
+        or more, if a C compiler is found and the graph has at most
+        :attr:`AUTO_COMPILE_INSTRUCTIONS` instructions (no compiler or a failed compilation:
+        the replay, silently). ``"compiled"`` raises :class:`~regenopt.errors.ModelError`
+        where no kernel can be compiled. :attr:`metadata` (and every result's) says which
+        path ran and why.
+    threads : int
+        Threads the compiled kernel splits a batch over (batches of at least 4096 designs
+        per thread); 1 (default) is serial.
+
+    Attributes
+    ----------
+    metadata : dict of str to str
+        ``path`` (``"compiled"`` or ``"replay"``) and ``detail`` (the cached kernel, or why
+        the replay runs).
 
     Raises
     ------
     ParameterError
-        For an empty or unknown ``varying`` name, or a missing or non-finite value.
+        For an empty or unknown ``varying`` name, a missing or non-finite value, or a bad
+        ``backend`` or ``threads``.
     ModelError
         If the structure is not block triangular as expected, or has white-noise feed-through
-        into an index (tyre damping with an inerter).
+        into an index (tyre damping with an inerter); for ``backend="compiled"`` where no
+        kernel can be compiled.
 
     See Also
     --------
@@ -843,8 +881,13 @@ class BatchEvaluator:
     RESIDUAL_TOLERANCE = 1e-10
 
     def __init__(self, structure: ModelStructure, values: Mapping[str, float],
-                 varying: Sequence[str]) -> None:
+                 varying: Sequence[str], *, backend: str = "auto", threads: int = 1) -> None:
         import casadi as ca
+
+        if backend not in BACKENDS:
+            raise ParameterError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ParameterError(f"threads must be an integer >= 1; got {threads!r}")
 
         allowed = structure.parameter_names()
         varying = tuple(varying)
@@ -964,9 +1007,8 @@ class BatchEvaluator:
             self._mo = {"a11": 0, "b1": 1, "q": 2, "a21": 3 if n2 else None,
                         "b2": 4 if n2 else None}
         model = ca.Function("batch_model", [p], model_out)
-        self._model = _Replay(model)
         p0 = np.array([[numeric[k]] for k in varying])
-        out0 = self._model(p0)
+        out0 = _Replay(model)(p0)
         A11_0 = np.zeros((n1, n1))
         A11_0[self._a11_at] = out0[0][:, 0]
         # a constant diagonal similarity (balancing at the representative design) that makes
@@ -994,7 +1036,7 @@ class BatchEvaluator:
         expr = ca.vertcat(*idx.values())
         used = sorted(set(ca.jacobian(expr, ca.vec(Xs)).sparsity().get_col()))
         self._x_at = (np.array([c % n for c in used]), np.array([c // n for c in used]))
-        self._indices = _Replay(ca.Function("batch_indices", [p, ca.vec(Xs)[used]], [expr]))
+        indices_function = ca.Function("batch_indices", [p, ca.vec(Xs)[used]], [expr])
 
         pairs = [(i, j) for i in range(n1) for j in range(i, n1)]
         ne = len(pairs)
@@ -1218,15 +1260,124 @@ class BatchEvaluator:
                      ca.SX(0)) - rhs[e][0] for e in range(ne)]
         res_p = [sum((op[e][u] * sol[u][1] for u in range(ne) if not op[e][u].is_zero()),
                      ca.SX(0)) - rhs[e][1] for e in range(ne)]
-        if self._general:
-            fast_out += [ca.vertcat(*[r_[0] for r_ in rhs])]
-        fast_out += [ca.vertcat(*res_x), ca.vertcat(*res_p)]
         fast_idx = indices_from_covariance(system, X, backend="casadi")
-        head = [] if self._general else model_out
-        fast = ca.Function("batch_fast", fast_inputs, head + fast_out
-                           + [ca.vertcat(*fast_idx.values())])
-        self._fast = _Replay(fast)
-        self._n_model = len(head)
+        checks = self._check_expressions(model_out, fast_out, res_x, res_p, rhs, q)
+        self.n_checks = len(checks)
+        fast = ca.Function("batch_fast", fast_inputs,
+                           [ca.vertcat(*checks), ca.vertcat(*fast_idx.values())])
+        self._functions = {"model": model, "fast": fast, "indices": indices_function}
+        #: Instructions of the expression graph evaluated per design (parameters -> indices).
+        self.n_instructions = fast.n_instructions()
+        self._threads = threads
+        self.metadata: dict[str, str]
+        # "auto": a kernel compiled before, else the replay until a batch large enough to
+        # gain from compiling comes (and only for graphs that compile in seconds)
+        self._compile_pending = False
+        kernels = None
+        if backend == "auto":
+            self.metadata, kernels = _kernels(self._functions, backend, threads,
+                                              cached_only=True)
+            if kernels is None:
+                size = self.n_instructions
+                if size > self.AUTO_COMPILE_INSTRUCTIONS:
+                    self.metadata["detail"] = (
+                        f"{self.metadata['detail']}; a graph of {size} instructions (over "
+                        f"{self.AUTO_COMPILE_INSTRUCTIONS}) is compiled only with "
+                        "backend='compiled' (it takes about a minute, once per machine)")
+                else:
+                    self._compile_pending = True
+                    self.metadata["detail"] = (
+                        f"{self.metadata['detail']}; compiled at the first batch of "
+                        f"{self.AUTO_COMPILE_DESIGNS} designs or more")
+                kernels = {name: _Replay(f) for name, f in self._functions.items()}
+        if kernels is None:
+            self.metadata, kernels = _kernels(self._functions, backend, threads)
+        self._set_kernels(kernels)
+
+    #: ``backend="auto"`` compiles (once; then cached) at the first batch of at least this
+    #: many designs: smaller batches gain less than compiling costs (1-4 s).
+    AUTO_COMPILE_DESIGNS = 2000
+    #: ``backend="auto"`` compiles graphs of at most this many instructions (the quarter car:
+    #: 3 700, a few seconds; the half car: 35 000, about a minute).
+    AUTO_COMPILE_INSTRUCTIONS = 10000
+
+    def _set_kernels(self, kernels: Mapping[str, Any]) -> None:
+        self._model, self._fast, self._indices = (kernels[k] for k in ("model", "fast",
+                                                                       "indices"))
+
+    def _check_expressions(self, model_out: list[Any], fast_out: list[Any], res_x: list[Any],
+                           res_p: list[Any], rhs: list[list[Any]], q: Any) -> list[Any]:
+        """The fast path's checks as expressions (so that the replay and the compiled kernel
+        compute them alike, inside the graph).
+
+        Returns [model, worst, amplification, pivot, max|P|, ‖Ã‖, ‖P̃‖]: ``model`` is the
+        largest magnitude of the model's entries (finite if they all are); ``worst`` the largest relative residual of the
+        vehicle block, the certificate P and the cross-block solves, each measured against the
+        size of the terms of its equation, max|A| max|X| + max|right-hand side|;
+        ``amplification`` the largest ‖(A11 - λ I)⁻¹ c‖ (|A11| + |λ|)/|c| of the delayed
+        vectors' solves (0 without them); ``pivot`` the smallest LDLᵀ pivot of P; and the
+        Frobenius norms of D⁻¹ A11 D and D⁻¹ P D⁻¹. NaN propagates
+        through every maximum and minimum, so a NaN anywhere means a recomputation.
+        """
+        import casadi as ca
+
+        def peak(v: Any) -> Any:
+            v = ca.densify(ca.vec(ca.SX(v)))
+            best = ca.SX(0)
+            for k in range(v.numel()):
+                best = ca.fmax(best, ca.fabs(v[k]))
+            return best
+
+        a11 = peak(model_out[0])
+        P, X11 = fast_out[0], fast_out[1]
+        if self._general:
+            rhs_peak = peak(ca.vertcat(*[r_[0] for r_ in rhs]))
+        else:
+            rhs_peak = q * peak(model_out[1]) ** 2
+        worst = ca.fmax(peak(ca.vertcat(*res_x)) / (2 * a11 * peak(X11) + rhs_peak),
+                        peak(ca.vertcat(*res_p)) / (2 * a11 * peak(P)
+                                                    + float(np.max(self._balance ** 2))))
+        amplification = ca.SX(0)
+        rest = fast_out[2:]
+        if self._general:
+            k = 0
+            for mu, _ in self._solve_checks:
+                res, z, rhs_ = rest[k], rest[k + 1], rest[k + 2]
+                worst = ca.fmax(worst, peak(res) / ((mu + a11) * peak(z) + peak(rhs_)))
+                k += 3
+            for _ in range(self._amplification_checks // 2):
+                z, rhs_ = rest[k], rest[k + 1]
+                amplification = ca.fmax(amplification,
+                                        peak(z) * (a11 + self._lam_peak) / peak(rhs_))
+                k += 2
+        elif self.n2 and self._cross_check == "shifted":
+            res, z, h = rest[0], rest[1], rest[2]
+            worst = ca.fmax(worst, peak(res) / ((self._lam_peak + a11) * peak(z) + peak(h)))
+        elif self.n2:
+            cross, X21, R = rest[0], rest[1], rest[2]
+            scale = (float(np.max(np.abs(self._A22))) + a11) * peak(X21) + peak(R)
+            worst = ca.fmax(worst, peak(cross) / scale)
+        # LDLᵀ pivots of P: a pivot <= 0 (or NaN) decides "not positive definite" whatever
+        # comes after it, so the later divisions by it need no guard
+        n1 = self.n1
+        Pm = [[P[int(self._number[i, j])] for j in range(n1)] for i in range(n1)]
+        Lm = [[ca.SX(0) for _ in range(n1)] for _ in range(n1)]
+        d: list[Any] = []
+        for k in range(n1):
+            d.append(Pm[k][k] - sum((Lm[k][j] ** 2 * d[j] for j in range(k)), ca.SX(0)))
+            for i in range(k + 1, n1):
+                Lm[i][k] = (Pm[i][k] - sum((Lm[i][j] * Lm[k][j] * d[j] for j in range(k)),
+                                           ca.SX(0))) / d[k]
+        pivot = d[0]
+        for dk in d[1:]:
+            pivot = ca.fmin(pivot, dk)
+        # Frobenius norms from the stored entries: the structural nonzeros of A11 and the
+        # upper triangle of P (off-diagonal entries twice)
+        a11v = ca.densify(model_out[0])
+        nA = ca.sqrt(ca.sum1(a11v * a11v * ca.DM(self._a11_weight)))
+        nP = ca.sqrt(ca.sum1(P * P * ca.DM(self._p_weight)))
+        finite = peak(ca.vertcat(*[ca.vec(m) for m in model_out]))
+        return [finite, worst, amplification, pivot, peak(P), nA, nP]
 
     #: Bound on the stability certificate (module Notes) below which the fast path's verdict
     #: is final; 1e-2 of both 1/STABILITY_MARGIN and SPREAD_WARN of regenopt.lyapunov.
@@ -1235,49 +1386,9 @@ class BatchEvaluator:
     #: vector (a filter pole near a vehicle pole); above it the design is recomputed.
     AMPLIFICATION_LIMIT = 1e6
 
-    def _check(self, out: list[np.ndarray], fast: list[np.ndarray]
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Fast-path verdicts, whether they are certain, and the designs to recompute.
-
-        A residual is measured against the size of the terms of its equation,
-        max|A| max|X| + max|right-hand side| (per design).
-        """
-        def peak(a: np.ndarray) -> np.ndarray:
-            return np.max(np.abs(a), axis=0)
-
-        P, X11 = fast[0], fast[1]
-        res_x, res_p = fast[-2], fast[-1]
-        a11 = peak(out[0])
-        # the right-hand side of the vehicle block: q B1 B1ᵀ (one input), Q11 otherwise
-        rhs_peak = peak(fast[-3]) if self._general else out[2][0] * peak(out[1]) ** 2
-        worst = np.maximum(peak(res_x) / (2 * a11 * peak(X11) + rhs_peak),
-                           peak(res_p) / (2 * a11 * peak(P) + np.max(self._balance ** 2)))
-        redo = np.zeros(worst.shape, dtype=bool)
-        if self._general:
-            k = 2
-            for mu, _ in self._solve_checks:
-                res, z, rhs = fast[k], fast[k + 1], fast[k + 2]
-                worst = np.maximum(worst, peak(res) / ((mu + a11) * peak(z) + peak(rhs)))
-                k += 3
-            for _ in range(self._amplification_checks // 2):
-                z, rhs = fast[k], fast[k + 1]
-                amp = peak(z) * (a11 + self._lam_peak) / peak(rhs)
-                redo |= ~(amp <= self.AMPLIFICATION_LIMIT)
-                k += 2
-        elif self.n2 and self._cross_check == "shifted":
-            res, z, h = fast[2], fast[3], fast[4]
-            worst = np.maximum(worst, peak(res) / ((self._lam_peak + a11) * peak(z) + peak(h)))
-        elif self.n2:
-            cross, X21, R = fast[2], fast[3], fast[4]
-            scale = (np.max(np.abs(self._A22)) + a11) * peak(X21) + peak(R)
-            worst = np.maximum(worst, peak(cross) / scale)
-        redo |= ~(worst <= self.RESIDUAL_TOLERANCE)
-        stable, certain = self._certify(out[0], P)
-        return stable, certain, redo
-
-    def _certify(self, a11: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Stability from the Lyapunov certificate P (A11 P + P A11ᵀ + D² = 0), and whether
-        the verdict is certainly that of :func:`regenopt.lyapunov.stability`.
+    def _verdicts(self, checks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Fast-path stability verdicts, whether they are certain, and the designs to
+        recompute, from the checks of :meth:`_check_expressions` (7, N).
 
         With Ã = D⁻¹ A11 D and P̃ = D⁻¹ P D⁻¹ (Ã P̃ + P̃ Ãᵀ + I = 0) every eigenvalue λ of A11
         has |λ| <= ‖Ã‖ and, if P̃ > 0, -Re λ >= 1/(2 ‖P̃‖) (Frobenius norms): the damping
@@ -1288,16 +1399,14 @@ class BatchEvaluator:
         inertia theorem, A11 has an eigenvalue with Re λ > 0). Anything else is uncertain and
         goes to :func:`regenopt.lyapunov.stability` per design.
         """
-        pd = _positive_definite(P[self._number])
-        # Frobenius norms from the stored entries: the structural nonzeros of A11 and the
-        # upper triangle of P (off-diagonal entries twice)
-        nA = np.sqrt(np.einsum("eN,e->N", a11 * a11, self._a11_weight))
-        nP = np.sqrt(np.einsum("eN,e->N", P * P, self._p_weight))
+        worst, amplification, pivot, p_peak, nA, nP = checks[1:7]
+        redo = ~(worst <= self.RESIDUAL_TOLERANCE) | ~(amplification <= self.AMPLIFICATION_LIMIT)
+        pd = (pivot > 0.0) & np.isfinite(p_peak)
         kappa = 2.0 * nA * nP
         spread = np.maximum(nA, self._lam22_abs) / np.minimum(0.5 / nP, self._lam22_re)
         limit = self.CERTIFICATE_LIMIT
         certain = (kappa <= limit) & (~pd | (spread <= limit))
-        return pd & certain, certain
+        return pd & certain, certain, redo
 
     def _full_A(self, out: list[np.ndarray], j: int) -> np.ndarray:
         """The numeric state matrix of design j (from the model outputs)."""
@@ -1446,38 +1555,42 @@ class BatchEvaluator:
         arrays = _design_arrays(designs, self.varying)
         N = next(iter(arrays.values())).size
         P = np.vstack([arrays[k] for k in self.varying])
+        if self._compile_pending and N >= self.AUTO_COMPILE_DESIGNS:
+            self._compile_pending = False
+            self.metadata, kernels = _kernels(self._functions, "auto", self._threads)
+            self._set_kernels(kernels)
 
-        def nonfinite(out: list[np.ndarray]) -> None:
-            finite = np.all(np.isfinite(np.vstack(out)), axis=0)
+        def nonfinite(finite: np.ndarray) -> None:
             if not finite.all():
                 j = int(np.flatnonzero(~finite)[0])
                 desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
                 raise ParameterError(f"design {j} ({desc}) gives a non-finite model (a zero "
                                      "mass, inductance or resistance?)")
 
+        out = None
         with np.errstate(all="ignore"):
             if self._general:
                 out = self._model(P)
-                nonfinite(out)
+                nonfinite(np.all(np.isfinite(np.vstack(out)), axis=0))
                 if self._delayed:
-                    outs = self._fast(P, self._delayed_vectors(out, arrays))
+                    checks, values = self._fast(P, self._delayed_vectors(out, arrays))
                 else:
-                    outs = self._fast(P)
-                fast = outs[:-1]
+                    checks, values = self._fast(P)
             else:
-                outs = self._fast(P)
-                out = outs[:self._n_model]
-                nonfinite(out)
-                fast = outs[self._n_model:-1]
-        values = outs[-1]
+                checks, values = self._fast(P)
+                nonfinite(np.isfinite(checks[0]))
         too_stiff = np.zeros(N, dtype=bool)
         spread = np.zeros(N)
         with np.errstate(all="ignore"):
-            stable, certain, redo = self._check(out, fast)
+            stable, certain, redo = self._verdicts(checks)
             redo |= ~certain
             if redo.any():
                 idx = np.flatnonzero(redo)
-                X, stable_r, stiff_r, spread_r = self._robust(out, idx)
+                if out is None:
+                    sub, at = self._model(P[:, idx]), np.arange(idx.size)
+                else:
+                    sub, at = out, idx
+                X, stable_r, stiff_r, spread_r = self._robust(sub, at)
                 values[:, idx] = self._indices(P[:, idx], X[self._x_at])[0]
                 stable[idx] = stable_r
                 too_stiff[idx] = stiff_r
@@ -1516,6 +1629,7 @@ class BatchEvaluator:
             structure=self.structure,
             fixed=dict(self.fixed),
             too_stiff=_readonly(too_stiff),
+            metadata=dict(self.metadata),
         )
 
 

@@ -182,8 +182,8 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, 
             "evaluate": evaluate_runs,
             "batch_half": b_half, "batch_quarter": b_quarter, "loads": loads,
             "build_half": build_half, "build_quarter": build_quarter,
-            "n_instructions_half": len(half_ev._fast.program),
-            "n_instructions_quarter": len(quarter_ev._fast.program), "agreement": worst,
+            "n_instructions_half": half_ev.n_instructions,
+            "n_instructions_quarter": quarter_ev.n_instructions, "agreement": worst,
             "squarings": (int(squarings.min()), int(np.median(squarings)),
                           int(squarings.max()))}
 
