@@ -39,7 +39,6 @@ from dataclasses import asdict, dataclass, make_dataclass
 from typing import Any, Literal, Mapping
 
 import numpy as np
-import scipy.special
 
 from . import lyapunov
 from .errors import ModelError
@@ -79,6 +78,10 @@ class _NumpyOps:
 
     @staticmethod
     def erfc(x: Any) -> Any:
+        if isinstance(x, float):  # numpy floats too; scipy.special costs more to import
+            return math.erfc(x)   # than the rest of `regenopt evaluate` takes
+        import scipy.special
+
         return scipy.special.erfc(x)
 
     @staticmethod

@@ -26,8 +26,14 @@ COMMANDS: tuple[str, ...] = ("evaluate", "reproduce", "resistance", "simulate", 
 _OneLineParser = OneLineParser
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full parser with every subcommand registered."""
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser with every subcommand registered, or only the one ``argv`` names.
+
+    Each subcommand's module imports what its command needs (CasADi, cvxpy, matplotlib,
+    scipy.signal ...): registering only the named command keeps ``regenopt evaluate`` from
+    importing the others. Without a command name (``regenopt --help``, a misspelt command)
+    all are registered, so the help and the suggestions list every command.
+    """
     parser = _OneLineParser(
         prog="regenopt",
         description="Design regenerative (energy-harvesting) vehicle suspension dampers.",
@@ -37,7 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"regenopt {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_OneLineParser)
     sub.required = True
-    for name in COMMANDS:
+    first = next((a for a in argv if not a.startswith("-")), None) if argv else None
+    for name in (first,) if first in COMMANDS else COMMANDS:
         module = importlib.import_module(f".{name}", __name__)
         module.register(sub)
     return parser
@@ -45,7 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``regenopt`` with ``argv`` (default: ``sys.argv[1:]``); return the exit status."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)
