@@ -261,11 +261,12 @@ def test_benchmark_script_smoke(tmp_path, capsys):
 
     out = tmp_path / "benchmarks.md"
     assert batch_vs_control.main(["--sizes", "30", "--control-designs", "2", "--repeats", "1",
-                                  "--out", str(out)]) == 0
+                                  "--check", "40", "--out", str(out)]) == 0
     text = out.read_text()
     assert text.startswith("## Batch evaluation vs python-control")
-    assert "| `BatchEvaluator`, N = 30 |" in text and "control.norm" in text
-    agreement = float(text.split("on the timed designs: ")[1].rstrip().rstrip("."))
+    assert "| `BatchEvaluator`, compiled kernel, N = 30 |" in text and "control.norm" in text
+    assert "verdicts (stable, too stiff) differing from it: compiled 0, replay 0" in text
+    agreement = float(text.split("on the timed designs: ")[1].split(";")[0])
     assert agreement < 1e-8          # batch comfort index vs python-control's H2 norm
 
 

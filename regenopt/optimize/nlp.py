@@ -635,12 +635,15 @@ class ScalarisedNLP:
                 e[k] = 1.0
                 rows.append(e)
         A = np.array(rows)
-        _, sv, Vt = np.linalg.svd(A)
-        rank = int(np.sum(sv > 1e-10 * sv[0])) if sv.size else 0
-        Z = Vt[rank:].T
-        if Z.shape[1] == 0:
-            return np.zeros(0)
-        return np.linalg.eigvalsh(Z.T @ H @ Z)
+        # one BLAS thread: threaded OpenBLAS takes 0.1-0.7 s for this 100 x 100 SVD on a busy
+        # machine (measured under load 16; milliseconds on one thread)
+        with lyapunov._one_blas_thread():
+            _, sv, Vt = np.linalg.svd(A)
+            rank = int(np.sum(sv > 1e-10 * sv[0])) if sv.size else 0
+            Z = Vt[rank:].T
+            if Z.shape[1] == 0:
+                return np.zeros(0)
+            return np.linalg.eigvalsh(Z.T @ H @ Z)
 
     def objective_multipliers(self, sol: RawSolution) -> np.ndarray:
         """Multipliers of the objective rows (≥ 0 at an active upper bound)."""

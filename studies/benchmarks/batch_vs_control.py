@@ -7,13 +7,17 @@ at 60 mph). Designs are drawn (seeded) from the reference problem's box: R_e in 
 
 Timed, per design, on this machine and in one run:
 
-* ``regenopt.batch.BatchEvaluator`` called on N designs (all indices), N as given;
+* ``regenopt.batch.BatchEvaluator`` called on N designs (all indices), N as given, on each
+  path: the compiled kernel (serial and on 2 threads) and the numpy replay (and optionally
+  another version of ``regenopt/batch.py``);
 * ``control.norm(sys[k, 0], 2)`` per design on ``LinearSystem.to_statespace()`` (systems built
   beforehand, so only the norm is timed), for the comfort output alone and for every output
   the indices are made of;
 * ``regenopt.h2.evaluate`` per design (model build, Lyapunov solve, all indices).
 
-A check compares the batch comfort index with the control norm on the timed designs.
+A check compares the batch comfort index with the control norm on the timed designs, and
+(``--check``, default 10 000) both paths with the per-design reference ``regenopt.h2`` on random
+designs that include unstable, near-stiff and over-stiff ones (verdicts and values).
 
 Run ``python -m studies.benchmarks.batch_vs_control`` from the repository root; it prints a
 table and writes the section "Batch evaluation vs python-control" to ``docs/benchmarks.md``
@@ -89,27 +93,95 @@ def load_baseline(path: Path) -> type:
     return module.BatchEvaluator
 
 
+def check_designs(n: int, seed: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """n designs for the check against the reference: 75 % from the box (with c_0 in
+    [0, 800] N s/m and L in [1e-4, 1e-2] H), 10 % unstable (c_0 in [-4000, -1500] N s/m, a
+    third with a negative spring), 8 % near-stiff (L = 1e-11 .. 1e-9 H), 5 % very stiff
+    (L = 1e-13 .. 1e-12 H), 2 % over-stiff (L = 1e-20 .. 3e-18 H); and the kind of each."""
+    rng = np.random.default_rng(seed)
+    kind = rng.choice(5, size=n, p=[0.75, 0.1, 0.08, 0.05, 0.02])
+    d = {"R_e": 10 ** rng.uniform(-1, 2, n), "M": 2 * np.pi / rng.uniform(5e-3, 20e-3, n),
+         "k2": rng.uniform(1e4, 4e4, n), "c_0": rng.uniform(0, 800, n),
+         "L": 10 ** rng.uniform(-4, -2, n)}
+    unstable = kind == 1
+    d["c_0"][unstable] = rng.uniform(-4000, -1500, unstable.sum())
+    flip = unstable & (rng.uniform(size=n) < 0.3)
+    d["k2"][flip] = -d["k2"][flip]
+    for k, (lo, hi) in ((2, (-11, -9)), (3, (-13, -12)), (4, (-20, -17.5))):
+        d["L"][kind == k] = 10 ** rng.uniform(lo, hi, (kind == k).sum())
+    return d, kind
+
+
+def check_paths(structure, values, n: int, seed: int) -> dict[str, object]:
+    """Both fast paths against regenopt.h2 (Bartels-Stewart per design) on n designs:
+    verdict mismatches and the largest relative difference of any index by spread class."""
+    import warnings
+
+    from regenopt import h2, lyapunov
+
+    names = ("R_e", "M", "k2", "c_0", "L")
+    designs, _ = check_designs(n, seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        results = {b: BatchEvaluator(structure, values, names, backend=b)(designs)
+                   for b in ("compiled", "replay")}
+        classes = {"spread <= 1e7": 0.0, "1e7 < spread <= 1e12": 0.0,
+                   "1e12 < spread <= 1e16": 0.0}
+        mismatches = {b: 0 for b in results}
+        counts = {"stable": 0, "unstable": 0, "refused (too stiff)": 0}
+        between = 0.0
+        for j in range(n):
+            system = assemble(structure, dict(values, **{k: float(designs[k][j])
+                                                         for k in names}))
+            verdict = lyapunov.stability(system.A)
+            refused = verdict.stable and verdict.spread > lyapunov.SPREAD_LIMIT
+            counts["unstable" if not verdict.stable else
+                   "refused (too stiff)" if refused else "stable"] += 1
+            for b, res in results.items():
+                if bool(res.stable[j]) != verdict.stable or bool(res.too_stiff[j]) != refused:
+                    mismatches[b] += 1
+            if not verdict.stable or refused:
+                continue
+            ref = h2.indices_from_covariance(system, h2.covariance(system))
+            cls = ("spread <= 1e7" if verdict.spread <= 1e7 else "1e7 < spread <= 1e12"
+                   if verdict.spread <= lyapunov.SPREAD_WARN else "1e12 < spread <= 1e16")
+            for k, v in results["compiled"].indices.items():
+                if k == "liftoff_probability" or ref[k] == 0.0:
+                    continue
+                classes[cls] = max(classes[cls], abs(v[j] - ref[k]) / abs(ref[k]))
+                between = max(between, abs(v[j] - results["replay"].indices[k][j])
+                              / abs(ref[k]))
+    return {"n": n, "seed": seed, "counts": counts, "mismatches": mismatches,
+            "worst": classes, "between": between,
+            "paths": {b: r.metadata["path"] for b, r in results.items()}}
+
+
 def run(sizes: Sequence[int], control_designs: int, seed: int,
-        repeats: int, baseline: Path | None = None) -> dict[str, object]:
-    """Time the three methods (and a baseline batch.py); per-design times in seconds."""
+        repeats: int, baseline: Path | None = None, check: int = 0) -> dict[str, object]:
+    """Time the batch paths, python-control and evaluate (and a baseline batch.py);
+    per-design times in seconds, every round kept."""
     import control
 
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    loads = [os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")]
     car, tr, road, speed = reference_setup()
     structure = model_structure(car, tr, road, "iso2631")
     values = model_parameters(car, tr, road, speed)
+    varying = ("R_e", "M", "k2")
 
     t0 = time.perf_counter()
-    evaluator = BatchEvaluator(structure, values, ("R_e", "M", "k2"))
+    evaluators = {"compiled": BatchEvaluator(structure, values, varying, backend="compiled")}
     build_s = time.perf_counter() - t0
-    batches = {n: sample_designs(n, seed) for n in sizes}
-    for d in batches.values():
-        evaluator(d)  # warm-up
-    base_ev = None
+    evaluators["compiled, 2 threads"] = BatchEvaluator(structure, values, varying,
+                                                       backend="compiled", threads=2)
+    t0 = time.perf_counter()
+    evaluators["replay"] = BatchEvaluator(structure, values, varying, backend="replay")
+    build_replay_s = time.perf_counter() - t0
     if baseline is not None:
-        base_ev = load_baseline(baseline)(structure, values, ("R_e", "M", "k2"))
+        evaluators["baseline"] = load_baseline(baseline)(structure, values, varying)
+    batches = {n: sample_designs(n, seed) for n in sizes}
+    for ev in evaluators.values():
         for d in batches.values():
-            base_ev(d)
+            ev(d)  # warm-up
 
     designs = sample_designs(control_designs, seed + 1)
     systems = []
@@ -135,49 +207,67 @@ def run(sizes: Sequence[int], control_designs: int, seed: int,
 
     comfort_control = np.array(norms_one())
     # rounds interleave the methods, so that a changing machine load hits all of them alike;
-    # each method's best round counts
-    batch = {n: math.inf for n in sizes}
-    base = {n: math.inf for n in sizes}
-    one = every = evaluate_s = math.inf
+    # the evaluators take turns in being first (caches cooled by the others)
+    batch = {name: {n: [] for n in sizes} for name in evaluators}
+    one: list[float] = []
+    every: list[float] = []
+    evaluate_s: list[float] = []
+    order = list(evaluators)
     for r in range(repeats):
         for n, d in batches.items():
-            # the evaluator timed first in a round meets caches cooled by the other methods:
-            # with a baseline, the two take turns
-            pair = [(evaluator, batch)] + ([] if base_ev is None else [(base_ev, base)])
-            for ev, best in (pair if r % 2 == 0 else pair[::-1]):
-                best[n] = min(best[n], _best(lambda d=d, ev=ev: ev(d), 1) / n)
-        one = min(one, _best(norms_one, 1) / control_designs)
+            for name in order[r % len(order):] + order[:r % len(order)]:
+                ev = evaluators[name]
+                batch[name][n].append(_best(lambda d=d, ev=ev: ev(d), 1) / n)
+        one.append(_best(norms_one, 1) / control_designs)
         if r < 2:
-            every = min(every, _best(norms_all, 1) / control_designs)
-            evaluate_s = min(evaluate_s, _best(per_design_evaluate, 1) / control_designs)
-        print(f"round {r + 1}/{repeats}: batch "
-              + ", ".join(f"N = {n} {batch[n] * 1e6:.2f}" for n in sizes)
-              + f" us/design; control.norm one output {one * 1e6:.1f}, {len(rows)} outputs "
-              f"{every * 1e6:.1f}; evaluate {evaluate_s * 1e6:.1f} us/design"
-              + ("" if base_ev is None else "; baseline batch " + ", ".join(
-                  f"N = {n} {base[n] * 1e6:.2f}" for n in sizes)), file=sys.stderr)
+            every.append(_best(norms_all, 1) / control_designs)
+            evaluate_s.append(_best(per_design_evaluate, 1) / control_designs)
+        loads.append(os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"))
+        print(f"round {r + 1}/{repeats}: " + "; ".join(
+            f"{name} " + ", ".join(f"N = {n} {batch[name][n][-1] * 1e6:.2f}" for n in sizes)
+            for name in evaluators)
+              + f" us/design; control.norm one output {one[-1] * 1e6:.1f} us; load "
+              f"{loads[-1]:.1f}", file=sys.stderr)
 
-    check = evaluator(designs).indices["comfort_weighted_rms_m_s2"]
-    agreement = float(np.max(np.abs(check - comfort_control) / comfort_control))
-    baseline_agreement = None
-    if base_ev is not None:
-        mine, theirs = evaluator(batches[sizes[0]]), base_ev(batches[sizes[0]])
-        baseline_agreement = max(
+    check_ev = evaluators["compiled"](designs).indices["comfort_weighted_rms_m_s2"]
+    agreement = float(np.max(np.abs(check_ev - comfort_control) / comfort_control))
+    mine = evaluators["compiled"](batches[sizes[0]])
+    path_agreement = {}
+    for name, ev in evaluators.items():
+        theirs = ev(batches[sizes[0]])
+        path_agreement[name] = max(
             float(np.max(np.abs(mine.indices[k] - theirs.indices[k])
                          / np.maximum(np.abs(theirs.indices[k]), 1e-300)))
             for k in theirs.indices)
+    fast = evaluators["compiled"]
+    n_out = fast.n_checks + len(fast.index_names)
     return {
-        "sizes": list(sizes), "batch": batch, "build_s": build_s, "control_one": one,
+        "sizes": list(sizes), "batch": batch, "build_s": build_s,
+        "build_replay_s": build_replay_s, "control_one": one,
         "control_all": every, "control_outputs": len(rows), "evaluate": evaluate_s,
         "control_designs": control_designs, "agreement": agreement, "seed": seed,
-        "repeats": repeats, "q": values["q"], "R_e_representative": tr.R_e, "load": load,
-        "baseline": None if base_ev is None else str(baseline), "baseline_batch": base,
-        "baseline_agreement": baseline_agreement,
+        "repeats": repeats, "q": values["q"], "R_e_representative": tr.R_e, "loads": loads,
+        "baseline": None if baseline is None else str(baseline),
+        "path_agreement": path_agreement, "metadata": fast.metadata,
+        "n_instructions": fast.n_instructions,
+        "bytes_per_design": 8 * (len(varying) + n_out + len(fast.index_names) + 2),
+        "check": check_paths(structure, values, check, seed + 2) if check else None,
     }
+
+
+def _mmm(values: Sequence[float], scale: float = 1e6, fmt: str = ".2f") -> str:
+    """min / median / max."""
+    import statistics
+
+    return " / ".join(format(v * scale, fmt)
+                      for v in (min(values), statistics.median(values), max(values)))
 
 
 def report(r: dict, command: str) -> str:
     """The markdown section with the command, the machine and the numbers."""
+    import casadi
+
+    loads = r["loads"]
     lines = [
         f"## {SECTION}",
         "",
@@ -186,10 +276,11 @@ def report(r: dict, command: str) -> str:
         "J = 3e-5 kg m^2, ISO 2631-1 Wk filter, ISO 8608 class C at 60 mph, "
         f"q = {r['q']:.4g} m^2/s),",
         "designs drawn from the reference box (R_e 0.1-100 Ohm log-uniform, lead 5-20 mm,",
-        f"k2 10-40 kN/m; seed {r['seed']}). Best of {r['repeats']} interleaved rounds (2 for the",
-        f"{r['control_outputs']}-output norms and evaluate); python-control's norm",
+        f"k2 10-40 kN/m; seed {r['seed']}). {r['repeats']} interleaved rounds (2 for the",
+        f"{r['control_outputs']}-output norms and evaluate), each cell min / median / max over "
+        "the rounds; python-control's norm",
         "is timed alone on prebuilt `LinearSystem.to_statespace()` systems "
-        f"({r['control_designs']} designs).",
+        f"({r['control_designs']} designs). Ratios are medians against medians of the same run.",
         "",
         "Command:",
         "",
@@ -198,22 +289,28 @@ def report(r: dict, command: str) -> str:
         "```",
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python "
-        f"{platform.python_version()}, numpy {np.__version__}; "
-        f"{datetime.date.today().isoformat()}; load average {r['load']:.1f} when it started "
-        "(other processes share the cores; all methods timed in the same run).",
+        f"{platform.python_version()}, numpy {np.__version__}, CasADi {casadi.__version__}; "
+        f"{datetime.date.today().isoformat()}; load average (1 min) {min(loads):.1f} to "
+        f"{max(loads):.1f} during the run: the machine was shared with other jobs, so the "
+        "absolute times are slower than on an idle machine; the ratios are of the same run.",
         "",
-        "| method | time per design [us] | all indices | "
-        + " | ".join(f"batch N = {n} faster by" for n in r["sizes"]) + " |",
+        "| method | time per design [us], min / median / max | all indices | "
+        + " | ".join(f"compiled N = {n} faster by" for n in r["sizes"]) + " |",
         "|---|---:|---|" + "---:|" * len(r["sizes"]),
     ]
-    for n in r["sizes"]:
-        lines.append(f"| `BatchEvaluator`, N = {n} | {r['batch'][n] * 1e6:.2f} | yes | "
-                     + " | ".join("" for _ in r["sizes"]) + " |")
-    if r.get("baseline"):
+    import statistics
+
+    med = {name: {n: statistics.median(v) for n, v in per.items()}
+           for name, per in r["batch"].items()}
+    labels = {"compiled": "`BatchEvaluator`, compiled kernel",
+              "compiled, 2 threads": "`BatchEvaluator`, compiled kernel, 2 threads",
+              "replay": "`BatchEvaluator`, numpy replay (no compiler)",
+              "baseline": f"baseline `BatchEvaluator` ({r['baseline']})"}
+    for name, per in r["batch"].items():
         for n in r["sizes"]:
-            lines.append(f"| baseline `BatchEvaluator` ({r['baseline']}), N = {n} | "
-                         f"{r['baseline_batch'][n] * 1e6:.2f} | yes | "
-                         + " | ".join("" for _ in r["sizes"]) + " |")
+            ratio = "" if name == "compiled" else f"{med[name][n] / med['compiled'][n]:.1f}x"
+            lines.append(f"| {labels[name]}, N = {n} | {_mmm(per[n])} | yes | "
+                         + " | ".join(ratio if m == n else "" for m in r["sizes"]) + " |")
     baselines = [
         ("`control.norm(sys, 2)`, comfort output only", r["control_one"], "no"),
         (f"`control.norm(sys, 2)`, the {r['control_outputs']} outputs of the indices",
@@ -221,30 +318,50 @@ def report(r: dict, command: str) -> str:
         ("`regenopt.h2.evaluate`", r["evaluate"], "yes"),
     ]
     for label, t, full in baselines:
-        lines.append(f"| {label} | {t * 1e6:.1f} | {full} | "
-                     + " | ".join(f"{t / r['batch'][n]:.0f}x" for n in r["sizes"]) + " |")
+        lines.append(f"| {label} | {_mmm(t, fmt='.1f')} | {full} | "
+                     + " | ".join(f"{statistics.median(t) / med['compiled'][n]:.0f}x"
+                                  for n in r["sizes"]) + " |")
     lines += [
         "",
         "How: `regenopt.batch` writes the covariance of the block-triangular model (road and "
-        "vehicle block, cross block, constant comfort-filter block) as one CasADi expression "
-        "graph of the varying parameters, substitutes it into "
-        "`regenopt.h2.indices_from_covariance` and evaluates the graph for all designs with one "
-        "numpy operation per instruction; python-control solves one dense Lyapunov equation per "
-        "norm.",
+        "vehicle block, cross block, constant comfort-filter block) and the checks of every "
+        "design (residuals, stability certificate) as one CasADi expression graph of the "
+        f"varying parameters ({r['n_instructions']} instructions), substitutes it into "
+        "`regenopt.h2.indices_from_covariance`, and evaluates it for all designs: compiled "
+        "(`regenopt.compiled`: C with GCC vector extensions, 8 designs per SIMD operation, "
+        "`-O2 -march=native`, cached by graph in `~/.cache/regenopt`), or replayed with one "
+        "numpy operation per instruction where no compiler is found; python-control solves "
+        "one dense Lyapunov equation per norm.",
         "",
-        "The evaluator's representative design (it fixes the elimination order) is the preset "
-        "with R_e = regenopt.analytic.optimal_load_resistance(...) = "
-        f"{r['R_e_representative']:.3g} Ohm. Building the evaluator (once per "
-        f"model structure and set of varying parameters) took {r['build_s']:.2f} s. Largest "
-        "relative difference between the batch comfort index and `control.norm` on the timed "
-        f"designs: {r['agreement']:.1e}.",
+        f"Path that ran: {r['metadata']['path']} ({r['metadata']['detail']}). Building the "
+        f"evaluator took {r['build_s']:.2f} s with the kernel compiled or loaded from the cache "
+        f"({r['build_replay_s']:.2f} s for the replay alone); compiling a new graph takes "
+        "1-4 s once per machine. Memory per design: the inputs, the kernel's "
+        f"outputs and the result, {r['bytes_per_design']} bytes; the kernel's work array is "
+        "fixed (its work slots x 8 designs x 8 bytes), the replay's grows with the batch "
+        "up to 16 384 designs per pass. Largest relative difference between the batch comfort "
+        f"index and `control.norm` on the timed designs: {r['agreement']:.1e}; largest "
+        "relative difference of any index between the compiled kernel and each other path: "
+        + ", ".join(f"{k} {v:.1e}" for k, v in r["path_agreement"].items() if k != "compiled")
+        + ".",
         "",
     ]
-    if r.get("baseline"):
+    c = r.get("check")
+    if c:
         lines += [
-            f"Baseline: the `BatchEvaluator` of `{r['baseline']}`, timed in the same rounds on "
-            "the same designs; largest relative difference of any index between the two: "
-            f"{r['baseline_agreement']:.1e}.",
+            f"Check of both paths against `regenopt.h2` (Bartels-Stewart per design) on "
+            f"{c['n']} random designs (seed {c['seed']}; box designs with c_0 and L, unstable, "
+            "near-stiff, very stiff and over-stiff ones, `check_designs` in the script): "
+            + ", ".join(f"{v} {k}" for k, v in c["counts"].items())
+            + " by `regenopt.lyapunov.stability`; verdicts (stable, too stiff) differing from "
+            "it: " + ", ".join(f"{k} {v}" for k, v in c["mismatches"].items())
+            + ". Largest relative difference of any index (lift-off probability excluded) "
+            "from the reference, by eigenvalue spread: "
+            + "; ".join(f"{k}: {v:.1e}" for k, v in c["worst"].items())
+            + f"; between the compiled kernel and the replay: {c['between']:.1e}. Above a "
+            "spread of 1e7 the reference itself loses digits (Bartels-Stewart on the model as "
+            "built; tests/test_fast_paths.py names designs where it and Bartels-Stewart on the "
+            "balanced model differ, and which the batch matches).",
             "",
         ]
     return "\n".join(lines)
@@ -263,14 +380,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=4, help="random seed (default: 4)")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"),
                         help="markdown file whose section to replace (default: docs/benchmarks.md)")
+    parser.add_argument("--check", type=int, default=10000,
+                        help="designs checked against regenopt.h2 (0: no check; default "
+                             "10000)")
     parser.add_argument("--baseline-batch", type=Path, default=None,
                         help="another regenopt/batch.py (e.g. /work/main/regenopt/batch.py) "
                              "to time in the same rounds")
     args = parser.parse_args(argv)
-    if min(args.sizes) < 1 or args.control_designs < 1 or args.repeats < 1:
-        parser.error("--sizes, --control-designs and --repeats must be >= 1")
+    if min(args.sizes) < 1 or args.control_designs < 1 or args.repeats < 1 or args.check < 0:
+        parser.error("--sizes, --control-designs and --repeats must be >= 1, --check >= 0")
     result = run(args.sizes, args.control_designs, args.seed, args.repeats,
-                 args.baseline_batch)
+                 args.baseline_batch, args.check)
     command = "python -m studies.benchmarks.batch_vs_control " + " ".join(
         argv if argv is not None else sys.argv[1:])
     text = report(result, command.strip())
