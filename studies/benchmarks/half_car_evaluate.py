@@ -123,6 +123,13 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, 
     quarter_ev = BatchEvaluator(model_structure(quarter, tr, road, "iso2631"),
                                 model_parameters(quarter, tr, road, speed), ("R_e", "k2"))
     build_quarter = time.perf_counter() - t0
+    # the compiled kernel of the half car's graph: opt-in (backend="compiled"), compiled once
+    # per machine (cached), so its build time is the compilation or the cache load
+    t0 = time.perf_counter()
+    half_c = BatchEvaluator(model_structure(half, tr, road, "iso2631"),
+                            model_parameters(half, tr, road, speed),
+                            ("front.R_e", "rear.R_e", "front.k2", "rear.k2"), backend="compiled")
+    build_half_c = time.perf_counter() - t0
     half_b = {n: half_car_designs(n, seed) for n in sizes}
     quarter_b = {n: quarter_car_designs(n, seed) for n in sizes}
     for n in sizes:   # warm-up
@@ -143,10 +150,12 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, 
               file=sys.stderr)
     b_half: dict[int, list[float]] = {n: [] for n in sizes}
     b_quarter: dict[int, list[float]] = {n: [] for n in sizes}
+    b_half_c: dict[int, list[float]] = {n: [] for n in sizes}
     for r in range(repeats):
         for n in sizes:
             b_half[n].append(per_design(half_ev, half_b[n], n))
             b_quarter[n].append(per_design(quarter_ev, quarter_b[n], n))
+            b_half_c[n].append(per_design(half_c, half_b[n], n))
         loads.append(_load())
         print(f"round {r + 1}/{repeats}: batch "
               + ", ".join(f"N = {n}: half {b_half[n][-1] * 1e6:.1f}, quarter "
@@ -181,6 +190,10 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, 
     return {"calls": calls, "repeats": repeats, "sizes": list(sizes), "seed": seed,
             "evaluate": evaluate_runs,
             "batch_half": b_half, "batch_quarter": b_quarter, "loads": loads,
+            "batch_half_compiled": b_half_c, "build_half_compiled": build_half_c,
+            "paths": {"half": half_ev(half_b[sizes[0]]).metadata["path"],
+                      "half_compiled": half_c.metadata["detail"],
+                      "quarter": quarter_ev(quarter_b[sizes[0]]).metadata["path"]},
             "build_half": build_half, "build_quarter": build_quarter,
             "n_instructions_half": half_ev.n_instructions,
             "n_instructions_quarter": quarter_ev.n_instructions, "agreement": worst,
@@ -246,10 +259,19 @@ def report(r: dict, command: str) -> str:
                      f"{ok if n >= 10000 else ''} |")
         lines.append(f"| batch, quarter car, N = {n} [us per design] | "
                      f"{_mmm(r['batch_quarter'][n], 1e6, '.2f')} | | |")
+        c = r["batch_half_compiled"][n]
+        ok = "yes" if statistics.median(c) * 1e6 <= 1.0 else "no"
+        lines.append(f"| batch, half car, compiled kernel (`backend=\"compiled\"`), N = {n} "
+                     f"[us per design] | {_mmm(c, 1e6, '.2f')} | <= 1 us (issue 15) | "
+                     f"{ok if n >= 10000 else ''} (replay / compiled, medians: "
+                     f"{statistics.median(r['batch_half'][n]) / statistics.median(c):.1f}x) |")
     lines += [
         "",
         f"Building the evaluators took {r['build_half']:.1f} s (half car) and "
-        f"{r['build_quarter']:.2f} s (quarter car); their expression graphs have "
+        f"{r['build_quarter']:.2f} s (quarter car), the half car's compiled kernel "
+        f"{r['build_half_compiled']:.1f} s ({r['paths']['half_compiled']}); paths that ran: "
+        f"half car {r['paths']['half']} (the default `auto` compiles graphs of at most "
+        f"10 000 instructions only), quarter car {r['paths']['quarter']}; their expression graphs have "
         f"{r['n_instructions_half']} and {r['n_instructions_quarter']} instructions. Largest "
         "relative difference of the half-car batch from `regenopt.evaluate` on 5 designs "
         f"(lift-off probability excluded): {r['agreement']:.1e}.",
