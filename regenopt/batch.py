@@ -38,12 +38,16 @@ block by block:
 The linear systems of steps 1 and 2 are solved symbolically, by sparse Gaussian elimination in
 an order fixed once (threshold Markowitz pivoting at the representative design given to the
 evaluator), so the graph from parameters to indices has a few thousand scalar operations. It
-is evaluated for N designs by :class:`_Replay`: one numpy operation over the N designs per
-instruction of the CasADi function, the same operations in the same order as CasADi's own
-virtual machine, without its per-number conversions between numpy and CasADi (measured here:
-0.1 s for the 6e5 numbers of 10 000 covariances, more than the whole batch evaluation).
-Every design's vehicle block (X11 and P below) and cross block (the shifted solves) are then
-checked by their residuals; a design with a relative residual above
+is evaluated for N designs either by a compiled kernel (:mod:`regenopt.compiled`: the
+instruction list as C, 8 designs per SIMD operation, compiled once per graph and machine with
+the system C compiler and cached) or, where no compiler is found, by :class:`_Replay`: one
+numpy operation over the N designs per instruction of the CasADi function. Both perform the
+same operations in the same order as CasADi's own virtual machine, without its per-number
+conversions between numpy and CasADi (measured here: 0.1 s for the 6e5 numbers of 10 000
+covariances, more than the whole batch evaluation); :attr:`BatchResult.metadata` says which
+ran. Every design's vehicle block (X11 and P below) and cross block (the shifted solves) are
+checked by their residuals, inside the same graph (so the kernel writes a handful of numbers
+per design besides the indices); a design with a relative residual above
 :attr:`BatchEvaluator.RESIDUAL_TOLERANCE` (a poor pivot far from the representative design)
 is recomputed by the robust path: numeric blocks with Gaussian
 elimination with partial pivoting per design, vectorised over the designs (:func:`_solve`),
