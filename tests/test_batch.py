@@ -467,7 +467,7 @@ def test_half_car_benchmark_script_smoke(tmp_path):
 
     out = tmp_path / "benchmarks.md"
     assert half_car_evaluate.main(["--calls", "1", "--repeats", "1", "--sizes", "20",
-                                   "--out", str(out)]) == 0
+                                   "--no-compiled", "--out", str(out)]) == 0
     text = out.read_text()
     assert text.startswith("## Half car: evaluate and batch")
     assert "BLAS threads: 1" in text and "| batch, half car, N = 20" in text

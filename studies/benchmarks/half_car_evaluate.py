@@ -110,7 +110,8 @@ def evaluate_in_child(calls: int, repeats: int, blas_threads: str | None) -> dic
     return result
 
 
-def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, object]:
+def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: bool = True
+        ) -> dict[str, object]:
     """Time evaluate (per call, in child processes) and the batch (per design) [s]."""
     half, quarter, tr, road, speed = setup()
     loads = [_load()]
@@ -128,7 +129,8 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, 
     t0 = time.perf_counter()
     half_c = BatchEvaluator(model_structure(half, tr, road, "iso2631"),
                             model_parameters(half, tr, road, speed),
-                            ("front.R_e", "rear.R_e", "front.k2", "rear.k2"), backend="compiled")
+                            ("front.R_e", "rear.R_e", "front.k2", "rear.k2"),
+                            backend="compiled") if compiled else None
     build_half_c = time.perf_counter() - t0
     half_b = {n: half_car_designs(n, seed) for n in sizes}
     quarter_b = {n: quarter_car_designs(n, seed) for n in sizes}
@@ -155,7 +157,8 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, 
         for n in sizes:
             b_half[n].append(per_design(half_ev, half_b[n], n))
             b_quarter[n].append(per_design(quarter_ev, quarter_b[n], n))
-            b_half_c[n].append(per_design(half_c, half_b[n], n))
+            if half_c is not None:
+                b_half_c[n].append(per_design(half_c, half_b[n], n))
         loads.append(_load())
         print(f"round {r + 1}/{repeats}: batch "
               + ", ".join(f"N = {n}: half {b_half[n][-1] * 1e6:.1f}, quarter "
@@ -192,7 +195,8 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int) -> dict[str, 
             "batch_half": b_half, "batch_quarter": b_quarter, "loads": loads,
             "batch_half_compiled": b_half_c, "build_half_compiled": build_half_c,
             "paths": {"half": half_ev(half_b[sizes[0]]).metadata["path"],
-                      "half_compiled": half_c.metadata["detail"],
+                      "half_compiled": "not timed (--no-compiled)" if half_c is None
+                      else half_c.metadata["detail"],
                       "quarter": quarter_ev(quarter_b[sizes[0]]).metadata["path"]},
             "build_half": build_half, "build_quarter": build_quarter,
             "n_instructions_half": half_ev.n_instructions,
@@ -260,6 +264,8 @@ def report(r: dict, command: str) -> str:
         lines.append(f"| batch, quarter car, N = {n} [us per design] | "
                      f"{_mmm(r['batch_quarter'][n], 1e6, '.2f')} | | |")
         c = r["batch_half_compiled"][n]
+        if not c:
+            continue
         ok = "yes" if statistics.median(c) * 1e6 <= 1.0 else "no"
         lines.append(f"| batch, half car, compiled kernel (`backend=\"compiled\"`), N = {n} "
                      f"[us per design] | {_mmm(c, 1e6, '.2f')} | <= 1 us (issue 15) | "
@@ -305,6 +311,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--sizes", type=int, nargs="+", default=[10000],
                         help="batch sizes N (default: 10000)")
     parser.add_argument("--seed", type=int, default=10, help="random seed (default: 10)")
+    parser.add_argument("--no-compiled", action="store_true",
+                        help="do not time the half car's compiled kernel (compiling it takes "
+                             "about a minute, once per machine)")
     parser.add_argument("--child-evaluate", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"),
                         help="markdown file whose section to replace (default: docs/benchmarks.md)")
@@ -316,7 +325,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         print(json.dumps(time_evaluate(args.calls, args.repeats)))
         return 0
-    result = run(args.calls, args.repeats, args.sizes, args.seed)
+    result = run(args.calls, args.repeats, args.sizes, args.seed, not args.no_compiled)
     command = "python -m studies.benchmarks.half_car_evaluate " + " ".join(
         argv if argv is not None else sys.argv[1:])
     text = report(result, command.strip())
