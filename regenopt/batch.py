@@ -154,7 +154,7 @@ from .indices import unit_of
 from .model import ModelStructure, NoiseInputs, assemble, model_parameters, model_structure
 from .params import Vehicle
 from .road import Road
-from .weighting import comfort_filter
+from .weighting import ROTATIONAL_WEIGHTING, comfort_filter
 
 __all__ = ["BACKENDS", "BatchResult", "BatchEvaluator", "batch_evaluate", "batch_evaluate_objects"]
 
@@ -620,6 +620,20 @@ def _rank_one_input(system: Any, A21: Any, B2: Any, n1: int) -> tuple[Any, Any, 
 _FILTER_STATE = re.compile(r"^(?:(?P<point>.+)\.)?comfort_filter_\d+$")
 
 
+def _group_filter(system: Any, prefix: str) -> tuple[np.ndarray, str]:
+    """The input vector b_f of the weighting filter with state prefix ``prefix`` and the
+    output driving it: the Wk (or the seed's) filter of a body point (``""`` the CG,
+    ``"driver"``) driven by its vertical acceleration, or the full car's We filter of a body
+    rotation (``"pitch"``, ``"roll"``) driven by its angular acceleration."""
+    rotational = f"{prefix}_acceleration"
+    if prefix and rotational in getattr(system.structure.topology, "rotational_outputs",
+                                        lambda: ())():
+        return (np.asarray(comfort_filter(ROTATIONAL_WEIGHTING).B, dtype=float)[:, 0],
+                rotational)
+    drive = f"{prefix}.body_acceleration" if prefix else "body_acceleration"
+    return np.asarray(comfort_filter(system.structure.weighting).B, dtype=float)[:, 0], drive
+
+
 def _filter_groups(states: Sequence[str]) -> list[tuple[str, list[int]]]:
     """The comfort filters' states: (body point prefix, state indices) per filter, in order;
     ``""`` is the filter at the CG (``comfort_filter_k``), ``"driver"`` that of
@@ -707,15 +721,17 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
     """
     import casadi as ca
 
-    b_filt = np.asarray(comfort_filter(system.structure.weighting).B, dtype=float)[:, 0]
     cols = system.noise_columns
     A21 = system.A[n1:, :n1]
     bb, c_rows = [], []
     for prefix, rows in groups:
+        b_filt, drive = _group_filter(system, prefix)
+        if len(b_filt) != len(rows):
+            raise ModelError(f"batch evaluation: the weighting filter {prefix or 'at the CG'} "
+                             f"has {len(rows)} states, its filter {len(b_filt)}")
         vec = np.zeros(n2)
         vec[rows[0] - n1:rows[-1] - n1 + 1] = b_filt
         bb.append(vec)
-        drive = f"{prefix}.body_acceleration" if prefix else "body_acceleration"
         k = system.output_index(drive)
         c = system.C[k, :n1]
         where = prefix or "the CG"
@@ -1082,6 +1098,11 @@ class BatchEvaluator:
         if self._general:
             # Q = Σ_{j,l} I_jl G_jl (regenopt.lyapunov): the delayed vectors e^{A d} B_j enter
             # as inputs (their vehicle part g1, computed per design by lyapunov.expm_times_batch)
+            # channel pairs from independent sources (the full car's common and difference
+            # tracks) are uncorrelated whatever their delays
+            self._uncorrelated = {
+                (j, l) for j in range(len(noise.channels)) for l in range(len(noise.channels))
+                if noise.intensity[noise.sources[j]][noise.sources[l]] == 0.0}
             terms, self._delayed = _noise_terms(noise, delays, numeric_delays=[
                 float(v) for v in out0[self._mo["delays"]][:, 0]])
             G1 = ca.SX.sym("g1", n1 * len(self._delayed))
@@ -1514,6 +1535,8 @@ class BatchEvaluator:
         dl = out[self._mo["delays"]]
         pairs = {(j, l) for j in range(dl.shape[0]) for l in range(dl.shape[0])}
         for j, l in pairs:
+            if (j, l) in self._uncorrelated:
+                continue
             diff = dl[l] - dl[j]
             if (j, l) in self._delayed:
                 bad = ~(diff > 0.0) | ~np.isfinite(diff)

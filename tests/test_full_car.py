@@ -384,3 +384,25 @@ def test_results_record_the_track_model():
         assert perf.road_tracks == tracks and perf.as_dict()["road_tracks"] == tracks
     half = h2.evaluate(CAR.half_car(), ViscousDamper(c=1388.0), ROAD, V)
     assert half.road_tracks is None and "road_tracks" not in half.as_dict()
+
+
+def test_batch_evaluator_equals_evaluate_on_the_full_car():
+    """The batch evaluator (its general path: several weighting filters of different order,
+    Wk at the CG and seats and We on pitch and roll; two independent sources per axle) against
+    regenopt.h2.evaluate design by design."""
+    from regenopt.batch import batch_evaluate_objects
+    from regenopt.params import TRANSDUCER_PRESETS
+
+    t0 = TRANSDUCER_PRESETS["ref-ballscrew"].with_load(5.0)
+    rng = np.random.default_rng(3)
+    designs = {"front_left.R_e": 10 ** rng.uniform(-1, 2, 6),
+               "rear_right.R_e": 10 ** rng.uniform(-1, 2, 6)}
+    res = batch_evaluate_objects(CAR, t0, ROAD, V, designs)
+    for i in range(6):
+        susp = {c: t0.with_load(float(designs[f"{c}.R_e"][i])) if f"{c}.R_e" in designs
+                else t0 for c in CAR.corner_names}
+        ref = h2.evaluate(CAR, susp, ROAD, V).flat()
+        for key, value in ref.items():
+            if value is None or "liftoff" in key:
+                continue
+            assert res.indices[key][i] == pytest.approx(value, rel=1e-9, abs=1e-300), (i, key)
