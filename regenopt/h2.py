@@ -55,6 +55,8 @@ __all__ = [
     "covariance",
     "indices_from_covariance",
     "performance_of",
+    "check_consistency",
+    "POWER_BALANCE_RTOL",
     "evaluate",
 ]
 
@@ -156,22 +158,30 @@ class _Reader:
                     return None
         return self.system.C[k, :]
 
-    def _quad(self, a: Any, b: Any) -> Any:
+    def _quad(self, a: Any, b: Any, what: str = "") -> Any:
         if self.backend == "numpy":
             a = np.asarray(a, dtype=float).reshape(1, -1)
             b = np.asarray(b, dtype=float).reshape(1, -1)
-            return float((a @ self.X @ b.T)[0, 0])
+            with np.errstate(over="ignore", invalid="ignore"):
+                value = float((a @ self.X @ b.T)[0, 0])
+            if not math.isfinite(value):
+                q = self.system.parameters.get("q")
+                raise ModelError(
+                    f"the mean {what} overflows double precision: the road intensity "
+                    f"q = {float(q):.3g} m^2/s (road roughness x speed) or a model parameter "
+                    "is too large")
+            return value
         return (a @ self.X @ b.T)[0, 0]
 
     def ms(self, output: str) -> Any:
         c = self._row(output)
-        return math.inf if c is None else self._quad(c, c)
+        return math.inf if c is None else self._quad(c, c, f"square of {self._name(output)!r}")
 
     def mp(self, a: str, b: str) -> Any:
         ca_, cb_ = self._row(a), self._row(b)
         if ca_ is None or cb_ is None:
             return math.inf
-        return self._quad(ca_, cb_)
+        return self._quad(ca_, cb_, f"product of {self._name(a)!r} and {self._name(b)!r}")
 
     def index(self, name: str) -> Any:
         if name not in self._values:
@@ -368,11 +378,82 @@ class FrozenMapping(Mapping[str, Any]):
         return hash(tuple(self._data.items()))
 
 
+#: Relative tolerance of the power balances :func:`check_consistency` holds a result to.
+POWER_BALANCE_RTOL = 1e-6
+
+_SINKS = ("power_electrical_W", "power_coil_loss_W", "power_parasitic_W", "power_passive_W",
+          "power_nonconservative_W")
+
+
+def _inconsistent(system: LinearSystem, what: str) -> ModelError:
+    """The error of a result that fails :func:`check_consistency`, with the model's
+    eigenvalue ratio (what makes digits go)."""
+    spread = lyapunov.stability(system.A).spread
+    return ModelError(f"{what}: the model is not consistent in double precision (eigenvalue "
+                      f"ratio {spread:.2g}); a damping, stiffness, mass or transducer constant "
+                      "far outside the others makes it so")
+
+
+def check_consistency(system: LinearSystem, values: Mapping[str, float]) -> None:
+    """Refuse indices that are not finite or not physically consistent.
+
+    Every index must be a number (NaN is refused; ``inf`` only where a mean square is infinite
+    by a white-noise feed-through, which :func:`indices_from_covariance` warns of). Per
+    corner, the mechanical power must be >= 0 and, with a transducer, equal to the sum of the
+    five sinks (load, coil, parasitic, passive, non-conservative), none of them negative, so
+    that the load never receives more than the input; on a quarter car without tyre damping,
+    road cutoff or actuator it must equal the power the tyre takes from the road, k1 q/2
+    (Karnopp). All to :data:`POWER_BALANCE_RTOL` (relative).
+
+    Raises
+    ------
+    ModelError
+        Naming the index or the balance that fails.
+    """
+    for name, value in values.items():
+        if math.isnan(value):
+            raise _inconsistent(system, f"index {name!r} is not a number (NaN)")
+    top = system.structure.topology
+    tol = POWER_BALANCE_RTOL
+    for corner in top.corners:
+        key = lambda k: corner_name(corner, k)  # noqa: E731
+        mech = values.get(key("power_mechanical_W"))
+        if mech is None or not math.isfinite(mech):
+            continue
+        where = f" at corner {corner!r}" if corner else ""
+        sinks = [values.get(key(k)) for k in _SINKS]
+        size = abs(mech) + sum(abs(v) for v in sinks if v is not None and math.isfinite(v))
+        if mech < -tol * size:
+            raise _inconsistent(system, f"the mechanical power{where} is negative "
+                                        f"({mech:.4g} W)")
+        if all(v is not None and math.isfinite(v) for v in sinks):
+            if abs(mech - sum(sinks)) > tol * size or min(sinks) < -tol * size:
+                raise _inconsistent(
+                    system, f"power balance fails{where}: {mech:.6g} W in, "
+                    + ", ".join(f"{k} = {v:.6g}" for k, v in zip(_SINKS, sinks))
+                    + f" out (tolerance {tol:g} relative)")
+    if (len(top.corners) == 1 and not system.structure.tyre_damping
+            and not system.structure.road_cutoff and not system.structure.actuator
+            and len(system.noise_columns) == 1):
+        mech = values.get("power_mechanical_W")
+        road = system.parameters["k1"] * float(system.q) / 2.0
+        if mech is not None and math.isfinite(mech) and abs(mech - road) > tol * road:
+            raise _inconsistent(
+                system, f"power balance fails: the suspension absorbs {mech:.6g} W but the tyre "
+                f"takes k1 q/2 = {road:.6g} W from the road (tolerance {tol:g} relative)")
+
+
 def performance_of(system: LinearSystem) -> Any:
     """Evaluate every index of a numeric :class:`LinearSystem`: a :class:`Performance` for the
-    quarter car, a :class:`VehiclePerformance` for a multi-corner vehicle."""
+    quarter car, a :class:`VehiclePerformance` for a multi-corner vehicle.
+
+    The covariance is checked by :func:`regenopt.lyapunov.covariance` (accurate, positive
+    semi-definite, finite) and the indices by :func:`check_consistency` (finite, power
+    balances), so a result is either physically consistent or refused with a
+    :class:`ModelError`."""
     X = covariance(system)
     values = {k: float(v) for k, v in indices_from_covariance(system, X).items()}
+    check_consistency(system, values)
     md = system.metadata
     condition = dict(
         road_convention=md.get("road_convention", ""),
@@ -423,8 +504,13 @@ def evaluate(
     Raises
     ------
     ParameterError
-        For invalid inputs (speed <= 0, unset load resistance ...).
+        For invalid inputs (speed <= 0, unset load resistance, a string or None for a
+        number, an argument of the wrong kind ...), or a road intensity q below
+        :data:`regenopt.road.INTENSITY_MIN` (e.g. a speed of 5e-324 m/s).
     ModelError
-        If the model is not asymptotically stable.
+        If the model is not asymptotically stable, its covariance cannot be computed
+        accurately, a mean square overflows, or a power balance fails
+        (:func:`check_consistency`); and for a zero mechanical power with a transducer
+        (the efficiency P_e/P_mech is then undefined, not returned as NaN or None).
     """
     return performance_of(build_model(vehicle, suspension, road, speed, weighting=weighting))

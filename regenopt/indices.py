@@ -36,7 +36,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Literal
 
-from .errors import ParameterError
+from .errors import ModelError, ParameterError
 
 __all__ = ["IndexSpec", "REGISTRY", "register", "index_spec", "specs", "unit_of",
            "label_of", "INDEX_UNITS", "ELECTRICAL_INDICES"]
@@ -164,8 +164,16 @@ def _passive_power(r: Any) -> Any:
 
 
 def _efficiency(r: Any) -> Any:
+    """P_e / P_mech (corner or vehicle totals); a zero mechanical power (numeric) is refused:
+    the efficiency is then undefined."""
     elec = r.index("power_electrical_W")
-    return None if elec is None else elec / r.index("power_mechanical_W")
+    if elec is None:
+        return None
+    mech = r.index("power_mechanical_W")
+    if isinstance(mech, (int, float)) and mech == 0:
+        raise ModelError("the efficiency P_e/P_mech is undefined: the mechanical power is 0 W "
+                         "(no road input reaches the transducer)")
+    return elec / mech
 
 
 _C = "corner"
@@ -253,11 +261,6 @@ def _corner_max(name: str) -> Callable[[Any], Any]:
     return worst
 
 
-def _vehicle_efficiency(r: Any) -> Any:
-    elec = r.index("power_electrical_W")
-    return None if elec is None else elec / r.index("power_mechanical_W")
-
-
 _V = "vehicle"
 for _spec in (
     IndexSpec("comfort_weighted_rms_m_s2", "m/s^2",
@@ -279,7 +282,7 @@ for _spec in (
               q_exponent=1.0, electrical=True, sense="max",
               aggregate=("sum", "power_electrical_W")),
     IndexSpec("efficiency", "-", "harvesting efficiency of the vehicle", _V,
-              "power_electrical_W / power_mechanical_W (totals)", _vehicle_efficiency,
+              "power_electrical_W / power_mechanical_W (totals)", _efficiency,
               q_exponent=0.0, electrical=True, sense="max"),
 ):
     register(_spec)

@@ -252,7 +252,7 @@ class ObjectiveScales:
     def __post_init__(self) -> None:
         units = {"comfort": "m/s^2", "handling": "-", "stroke": "m", "force": "N",
                  "body_acceleration": "m/s^2"}
-        _validate(self, {name: (units[name], f"RMS scale of the {what}", "positive")
+        _validate(self, {name: (units[name], f"RMS scale of the {what}", "scale")
                          for name, what in _TERMS.items()})
 
 

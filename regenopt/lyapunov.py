@@ -12,7 +12,14 @@ checks. This module owns
 * the refusal of over-stiff models: an eigenvalue spread max|λ|/min(-Re λ) above
   :data:`SPREAD_LIMIT` (the covariance would be off by about spread x machine epsilon), a
   warning above :data:`SPREAD_WARN`;
-* the noise intensity of delayed inputs (the wheelbase delay), exactly.
+* the noise intensity of delayed inputs (the wheelbase delay), exactly;
+* the accuracy of the covariance (:func:`accurate_unit_covariance`): a solve whose residual in
+  balanced coordinates is above :data:`RESIDUAL_RESOLVE` (a badly scaled A, e.g. a tyre
+  stiffness of 1e12 N/m: entries k1/m1 ~ 1e10 beside entries ~ 1) is repeated on the balanced
+  matrix D⁻¹ A D, and a covariance that is then still not accurate (residual above
+  :data:`RESIDUAL_LIMIT`) or not positive semi-definite (balanced eigenvalues below
+  -:data:`PSD_TOL` times the largest) is refused, naming the mode and the state that make it so. SciPy's
+  warnings of the solve (perturbed eigenvalues) are caught there and count as not accurate.
 
 The delay term
 --------------
@@ -62,6 +69,10 @@ __all__ = [
     "STABILITY_MARGIN",
     "SPREAD_LIMIT",
     "SPREAD_WARN",
+    "RESIDUAL_RESOLVE",
+    "RESIDUAL_LIMIT",
+    "PSD_TOL",
+    "accurate_unit_covariance",
     "StabilityVerdict",
     "stability",
     "check_stable",
@@ -83,6 +94,15 @@ STABILITY_MARGIN = 1e-10
 SPREAD_LIMIT = 1e16
 #: Eigenvalue ratio above which a warning is given (digits may be lost).
 SPREAD_WARN = 1e12
+#: Relative residual max|Ã X̃ + X̃ Ãᵀ + Q̃| / (max|Ã| max|X̃|), in the balanced coordinates of
+#: A, above which the plain solve is repeated on the balanced matrix (the plain solve of every
+#: ordinary model is near 1e-14, so its numbers are those of the plain solve).
+RESIDUAL_RESOLVE = 1e-12
+#: Relative residual above which a covariance is refused (after the balanced solve).
+RESIDUAL_LIMIT = 1e-10
+#: Most negative ratio of the smallest to the largest eigenvalue of the balanced covariance
+#: D⁻¹ X D⁻¹ accepted (round-off of a positive semi-definite X) [-].
+PSD_TOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -155,6 +175,100 @@ def solve_unit(A: Any, Q: Any) -> np.ndarray:
     X = scipy.linalg.solve_continuous_lyapunov(np.asarray(A, dtype=float),
                                                -np.asarray(Q, dtype=float))
     return 0.5 * (X + X.T)
+
+
+def _balancing(A: np.ndarray) -> np.ndarray:
+    """The diagonal d of the balancing similarity D⁻¹ A D (LAPACK gebal, no permutation)."""
+    _, (d, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    return np.asarray(d, dtype=float)
+
+
+def _residual(A: np.ndarray, Q: np.ndarray, X: np.ndarray, d: np.ndarray) -> float:
+    """Relative residual of A X + X Aᵀ + Q = 0 in the balanced coordinates D⁻¹ (·) D⁻¹."""
+    S = d[:, None] * d[None, :]
+    Ab, Xb = A * (d[None, :] / d[:, None]), X / S
+    R = Ab @ Xb + Xb @ Ab.T + Q / S
+    scale = float(np.max(np.abs(Ab))) * float(np.max(np.abs(Xb)))
+    return float(np.max(np.abs(R))) / scale if scale > 0 else 0.0
+
+
+def _min_relative_eigenvalue(X: np.ndarray, d: np.ndarray) -> float:
+    """Smallest over largest eigenvalue of the balanced covariance D⁻¹ X D⁻¹ (units made
+    comparable by the balancing of A); -inf if X is zero or not finite."""
+    w = np.linalg.eigvalsh(X / (d[:, None] * d[None, :]))
+    return float(w[0] / w[-1]) if w[-1] > 0 else (0.0 if w[0] == 0 else -math.inf)
+
+
+def _solve_quietly(A: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """:func:`solve_unit` with SciPy's warnings caught (returned, never printed)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        X = solve_unit(A, Q)
+    return X, [str(w.message) for w in caught]
+
+
+def _dominant_state(A: np.ndarray, d: np.ndarray, eigenvalue: complex,
+                    states: Sequence[str] | None) -> str:
+    """The state with the largest balanced component of the eigenvector of ``eigenvalue``."""
+    w, V = np.linalg.eig(A * (d[None, :] / d[:, None]))
+    v = np.abs(V[:, int(np.argmin(np.abs(w - eigenvalue)))])
+    k = int(np.argmax(v))
+    return repr(states[k]) if states is not None and k < len(states) else f"state {k}"
+
+
+def accurate_unit_covariance(A: Any, Q: Any, states: Sequence[str] | None = None
+                             ) -> np.ndarray:
+    """X with A X + X Aᵀ + Q = 0, checked: accurate and positive semi-definite, or refused.
+
+    The plain Bartels-Stewart solve (:func:`solve_unit`) is kept when its relative residual in
+    the balanced coordinates of A is at most :data:`RESIDUAL_RESOLVE` and SciPy raised no
+    warning; otherwise the equation is solved again for X̃ = D⁻¹ X D⁻¹ with the balanced
+    Ã = D⁻¹ A D (D of LAPACK's gebal), which keeps the digits that a badly scaled A loses.
+    ``A`` must be stable (:func:`check_stable`).
+
+    Parameters
+    ----------
+    A, Q : numpy.ndarray
+        State matrix [1/s] and right-hand side (n, n).
+    states : sequence of str, optional
+        State names, for the message.
+
+    Raises
+    ------
+    ModelError
+        If X is not finite, its residual stays above :data:`RESIDUAL_LIMIT`, or the balanced
+        D⁻¹ X D⁻¹ has an eigenvalue below -:data:`PSD_TOL` times its largest:
+        the message names the fastest mode and the state it mostly moves.
+    """
+    A = np.asarray(A, dtype=float)
+    Q = np.asarray(Q, dtype=float)
+    X, caught = _solve_quietly(A, Q)
+    if A.size == 0:
+        return X
+    d = _balancing(A)
+    finite = bool(np.all(np.isfinite(X)))
+    residual = _residual(A, Q, X, d) if finite else math.inf
+    if caught or not residual <= RESIDUAL_RESOLVE:
+        S = d[:, None] * d[None, :]
+        Xb, caught = _solve_quietly(A * (d[None, :] / d[:, None]), Q / S)
+        X = Xb * S
+        finite = bool(np.all(np.isfinite(X)))
+        residual = _residual(A, Q, X, d) if finite else math.inf
+    low = _min_relative_eigenvalue(X, d) if finite else -math.inf
+    if not (residual <= RESIDUAL_LIMIT and low >= -PSD_TOL):
+        eig = np.linalg.eigvals(A)
+        fast = complex(eig[int(np.argmax(np.abs(eig)))])
+        slow = float(np.min(-eig.real))
+        why = (f"relative residual {residual:.2g} > {RESIDUAL_LIMIT:.0e}"
+               if not residual <= RESIDUAL_LIMIT else
+               f"not positive semi-definite: eigenvalue ratio {low:.2g} < -{PSD_TOL:.0e}")
+        raise ModelError(
+            f"the state covariance cannot be computed accurately in double precision ({why}): "
+            f"the fastest mode s = {fast:.3g} 1/s (mostly {_dominant_state(A, d, fast, states)})"
+            f" is {abs(fast) / slow:.2g} times faster than the slowest decay {slow:.3g} 1/s; "
+            "a stiffness, mass, damping or transducer constant far outside the others makes it "
+            "so")
+    return X
 
 
 def delayed_pairs(noise: Any) -> tuple[tuple[int, float], ...]:
@@ -252,13 +366,15 @@ def _one_blas_thread() -> Any:
 def covariance(system: Any) -> np.ndarray:
     """Stationary state covariance X of a numeric model [state units squared].
 
-    Solves A X + X Aᵀ + q Q = 0 at unit intensity (Q of :func:`noise_intensity`) and scales by
-    q afterwards, with BLAS on one thread for the duration (small dense matrices).
+    Solves A X + X Aᵀ + q Q = 0 at unit intensity (Q of :func:`noise_intensity`, the solve
+    checked by :func:`accurate_unit_covariance`) and scales by q afterwards, with BLAS on one
+    thread for the duration (small dense matrices).
 
     Raises
     ------
     ModelError
-        If A is not asymptotically stable, too stiff, or X overflows.
+        If A is not asymptotically stable, too stiff, X is not accurate or not positive
+        semi-definite, or X overflows.
     """
     A = np.asarray(system.A, dtype=float)
     if not np.all(np.isfinite(np.asarray(system.B, dtype=float))):
@@ -266,7 +382,8 @@ def covariance(system: Any) -> np.ndarray:
                          "small for double precision")
     with _one_blas_thread():
         check_stable(A)
-        X = float(system.q) * solve_unit(A, noise_intensity(system))
+        X = float(system.q) * accurate_unit_covariance(A, noise_intensity(system),
+                                                       getattr(system, "states", None))
     if not np.all(np.isfinite(X)):
         raise ModelError("state covariance overflows double precision: the road intensity "
                          f"q = {float(system.q):.3g} m^2/s is too large")

@@ -62,7 +62,7 @@ import numpy as np
 from .elements import RELATIVE_ACCELERATION, Actuator, SuspensionElement
 from .errors import ModelError, ParameterError
 from .forms import Form, combine, is_zero_coefficient, var
-from .params import Transducer, Vehicle, ViscousDamper
+from .params import Transducer, Vehicle, ViscousDamper, check_model_values, check_number
 from .road import Road
 from .units import STANDARD_GRAVITY
 from .vehicles import QuarterCarTopology, corner_name
@@ -599,6 +599,7 @@ def assemble(
         raise ModelError(f"assemble() needs value(s) for {', '.join(missing)}")
     if backend not in ("numpy", "casadi"):
         raise ParameterError(f"backend must be 'numpy' or 'casadi'; got {backend!r}")
+    check_model_values(values, structure.parameter_names())
     p = values
     g = STANDARD_GRAVITY
     top = structure.topology
@@ -820,7 +821,19 @@ def build_model(
     -------
     LinearSystem
         With numpy arrays; ``metadata`` records the road convention, q and speed.
+
+    Raises
+    ------
+    ParameterError
+        For an argument of the wrong kind (naming it: a vehicle that is not one, a road that
+        is not a :class:`~regenopt.road.Road`, a speed that is not a real number > 0) or an
+        invalid value.
     """
+    if not isinstance(road, Road):
+        raise ParameterError(f"road must be a regenopt.Road (e.g. Road.iso8608_class('C')); "
+                             f"got {type(road).__name__} {road!r}")
+    speed = check_number("speed", speed, unit="m/s", description="vehicle speed",
+                         positive=True)
     structure = model_structure(vehicle, suspension, road, weighting)
     values = model_parameters(vehicle, suspension, road, speed)
     elements = _element_objects(vehicle, suspension)

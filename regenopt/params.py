@@ -18,7 +18,8 @@ TOML files
 A vehicle file holds a ``[vehicle]`` table with keys ``m1, m2, k1, k2`` and optional ``c1`` and
 ``name``; a transducer file holds a ``[transducer]`` table with ``k_e, k_t, R`` and exactly one
 of ``M`` or ``lead``, optional ``R_e, L, J, c_p, c_0, name`` and ``allow_unequal_constants``
-(true to accept k_e ≠ k_t). Unknown keys are errors.
+(true to accept k_t > k_e). Numbers must be TOML numbers (``m1 = 40``, not ``"40"``).
+Unknown keys are errors.
 
 Examples
 --------
@@ -34,10 +35,13 @@ Examples
 from __future__ import annotations
 
 import math
+import numbers
 import tomllib
 from dataclasses import MISSING, dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Mapping
+
+import numpy as np
 
 from .errors import ParameterError
 from .units import STANDARD_GRAVITY
@@ -57,8 +61,27 @@ __all__ = [
     "load_vehicle",
     "load_transducer",
     "check_number",
+    "is_real_number",
+    "check_model_values",
     "KE_KT_RTOL",
 ]
+
+
+def is_real_number(value: Any) -> bool:
+    """True for a real int or float (numpy's included, a 0-d array of one too); False for a
+    bool, a string, None, a complex number or anything else.
+
+    Examples
+    --------
+    >>> [is_real_number(v) for v in (1, 2.5, True, "40", None, 1j)]
+    [True, True, False, False, False, False]
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    if isinstance(value, numbers.Real):
+        return True
+    return (isinstance(value, np.ndarray) and value.ndim == 0
+            and value.dtype.kind in "iuf")
 
 
 def check_number(
@@ -85,20 +108,25 @@ def check_number(
     positive, nonnegative : bool
         The rule to enforce.
 
+    A number is a real int or float (numpy's too): a bool, a string (even ``"40"``), None or
+    a complex number is refused, with its type in the message.
+
     Examples
     --------
     >>> check_number("k1", -1.2e5, unit="N/m", description="tyre stiffness", positive=True)
     Traceback (most recent call last):
     ...
     regenopt.errors.ParameterError: k1 (tyre stiffness) must be > 0 [N/m]; got -120000.0
+    >>> check_number("m1", "40", unit="kg", description="wheel (unsprung) mass")
+    Traceback (most recent call last):
+    ...
+    regenopt.errors.ParameterError: m1 (wheel (unsprung) mass) must be a number [kg]; got '40' (str; a number is an int or a float)
     """
     label = f"{name} ({description})" if description else name
-    if isinstance(value, bool):
-        raise ParameterError(f"{label} must be a number [{unit}]; got {value!r}")
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{label} must be a number [{unit}]; got {value!r}") from None
+    if not is_real_number(value):
+        raise ParameterError(f"{label} must be a number [{unit}]; got {value!r} "
+                             f"({type(value).__name__}; a number is an int or a float)")
+    number = float(value)
     if not math.isfinite(number):
         raise ParameterError(f"{label} must be finite [{unit}]; got {value!r}")
     if positive and not number > 0:
@@ -109,25 +137,44 @@ def check_number(
 
 
 def _validate(obj: Any, rules: Mapping[str, tuple[str, str, str]]) -> None:
-    """Check and normalise the float fields of a frozen dataclass in place.
+    """Check and normalise the float fields of a frozen dataclass in place (every parameter
+    class calls it from ``__post_init__``).
 
     ``rules`` maps a field name to ``(unit, description, rule)`` with rule one of
-    ``"positive"``, ``"nonnegative"``, ``"any"``.
+    ``"positive"``, ``"nonnegative"``, ``"any"`` or ``"scale"`` (> 0 and within
+    :data:`SCALE_RANGE`, for a value whose inverse square weights an objective). A value must be
+    a real int or float
+    (:func:`check_number`); ``None`` only where the field's default is ``None`` (not chosen
+    yet, such as a transducer's ``R_e``). A ``name`` field must be a string.
     """
+    optional = {f.name for f in fields(obj) if f.default is None}
+    label = getattr(obj, "name", "")
+    if not isinstance(label, str):
+        raise ParameterError(f"name (label of the {type(obj).__name__}) must be a string; got "
+                             f"{type(label).__name__} {label!r}")
     for name, (unit, description, rule) in rules.items():
         value = getattr(obj, name)
-        if value is None:
+        if value is None and name in optional:
             continue
         number = check_number(
             name,
             value,
             unit=unit,
             description=description,
-            positive=rule == "positive",
+            positive=rule in ("positive", "scale"),
             nonnegative=rule == "nonnegative",
         )
+        if rule == "scale" and not SCALE_RANGE[0] <= number <= SCALE_RANGE[1]:
+            raise ParameterError(
+                f"{name} ({description}) must be within {SCALE_RANGE[0]:.0e} ... "
+                f"{SCALE_RANGE[1]:.0e} [{unit}] (its inverse square must be a normal double); "
+                f"got {number!r}")
         object.__setattr__(obj, name, number)
 
+
+#: Range of a scale whose inverse square weights an objective (rule ``"scale"`` of
+#: :func:`_validate`): 1/s² stays a normal double, far from overflow, for every s in it.
+SCALE_RANGE = (1e-100, 1e100)
 
 _VEHICLE_RULES = {
     "m1": ("kg", "wheel (unsprung) mass", "positive"),
@@ -365,6 +412,9 @@ class HalfCar:
 Vehicle = QuarterCar | HalfCar
 
 
+_DAMPER_RULES = {"c": ("N s/m", "damping coefficient", "nonnegative")}
+
+
 @dataclass(frozen=True, kw_only=True)
 class ViscousDamper:
     """A passive linear viscous damper between body and wheel.
@@ -381,7 +431,7 @@ class ViscousDamper:
     name: str = ""
 
     def __post_init__(self) -> None:
-        _validate(self, {"c": ("N s/m", "damping coefficient", "nonnegative")})
+        _validate(self, _DAMPER_RULES)
 
     def element_structure(self) -> Any:
         """The element structure of :mod:`regenopt.elements` (a viscous damper)."""
@@ -440,15 +490,18 @@ class Transducer:
     name : str, optional
         Label used in reports.
     allow_unequal_constants : bool, optional
-        Accept k_e ≠ k_t (default False: refused). An ideal machine has k_e [V s/rad] = k_t
-        [N m/A] in SI units; with unequal constants the model creates or destroys the power
-        E[F_em v] - (R + R_e) E[i²], reported as ``power_nonconservative_W``.
+        Accept k_t > k_e (default False: refused). An ideal machine has k_e [V s/rad] = k_t
+        [N m/A] in SI units; with k_t > k_e the machine loses the power
+        E[F_em v] - (R + R_e) E[i²] = (k_t/k_e - 1)(R + R_e) E[i²] >= 0, reported as
+        ``power_nonconservative_W``. k_t < k_e is refused even then: that machine would
+        create power, and the load could receive more than the mechanical input.
 
     Raises
     ------
     ParameterError
-        For an invalid value, or if |k_e - k_t| > 1e-9 max(k_e, k_t) (:data:`KE_KT_RTOL`)
-        without ``allow_unequal_constants=True``.
+        For an invalid value (a number must be a real int or float: not a bool, a string or
+        None), if |k_e - k_t| > 1e-9 max(k_e, k_t) (:data:`KE_KT_RTOL`) without
+        ``allow_unequal_constants=True``, or if k_t < k_e (1 - 1e-9).
 
     Notes
     -----
@@ -480,7 +533,13 @@ class Transducer:
                 f"k_e (back-EMF constant) = {self.k_e!r} V s/rad and k_t (torque constant) = "
                 f"{self.k_t!r} N m/A must be equal (relative difference <= {KE_KT_RTOL:g}): an "
                 "ideal machine has k_e = k_t in SI units; set allow_unequal_constants = true "
-                "to accept the mismatch (the model then creates or destroys power)")
+                "to accept the mismatch (the model then loses power in the machine)")
+        if self.k_t < self.k_e * (1.0 - KE_KT_RTOL):
+            raise ParameterError(
+                f"k_t (torque constant) = {self.k_t!r} N m/A is below k_e (back-EMF constant) = "
+                f"{self.k_e!r} V s/rad: such a machine creates power (the load would receive "
+                "more than the mechanical input); allow_unequal_constants accepts only "
+                "k_t >= k_e, a machine that loses power")
 
     @classmethod
     def from_lead(cls, *, lead: float, **kwargs: Any) -> "Transducer":
@@ -527,6 +586,47 @@ class Transducer:
                 "transducer.with_load(5.0) or --load-resistance 5"
             )
         return self.R_e
+
+
+#: Rules of the flat values :func:`regenopt.model.assemble` takes, by local name (without the
+#: corner prefix): the parameter classes' own rules, the road's and the speed's.
+_MODEL_VALUE_RULES: dict[str, tuple[str, str, str]] = {
+    **_VEHICLE_RULES, **_HALF_CAR_RULES, **_DAMPER_RULES, **_TRANSDUCER_RULES,
+    "omega0": ("rad/s", "road low-frequency cutoff", "nonnegative"),
+    "speed": ("m/s", "vehicle speed", "positive"),
+}
+
+
+def check_model_values(values: Mapping[str, Any], names: Any) -> None:
+    """Check the numeric values among ``values[name]`` for ``name`` in ``names`` (the flat
+    values of :func:`regenopt.model.assemble`), with the parameter classes' rules.
+
+    A value must be a real int or float (not a bool, a string or None); ``q`` must be a road
+    intensity of :func:`regenopt.road.check_intensity` (finite, >= 1e-200 m^2/s); a known
+    local name (``k1``, ``front.k1`` ...) follows its class's rule (> 0 or >= 0) and any other
+    name must be finite. Symbolic values (CasADi) are left to the solver.
+
+    Raises
+    ------
+    ParameterError
+        Naming the value, its rule and the value or type received.
+    """
+    from .road import check_intensity
+
+    for name in names:
+        value = values[name]
+        if value is None or isinstance(value, (str, bytes, bool, np.bool_)):
+            raise ParameterError(f"value {name!r} must be a number; got {value!r} "
+                                 f"({type(value).__name__}; a number is an int or a float)")
+        if not is_real_number(value):
+            continue  # a CasADi symbol or expression
+        local = name.rpartition(".")[2]
+        if local == "q":
+            check_intensity(value)
+            continue
+        unit, description, rule = _MODEL_VALUE_RULES.get(local, ("", "", "any"))
+        check_number(name, value, unit=unit or "-", description=description,
+                     positive=rule == "positive", nonnegative=rule == "nonnegative")
 
 
 _ZUO2013_CORNER = Corner(m1=40.0, k1=182087.0, k2=20053.0)

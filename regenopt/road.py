@@ -38,7 +38,16 @@ from typing import Literal
 from .errors import ParameterError
 from .params import check_number
 
-__all__ = ["Road", "ISO8608_CLASSES", "ISO8608_N0", "CONVENTIONS"]
+__all__ = ["Road", "ISO8608_CLASSES", "ISO8608_N0", "CONVENTIONS", "INTENSITY_MIN",
+           "check_intensity"]
+
+#: Smallest road intensity q accepted [m^2/s]: far below any road (class A at 1 m/s gives
+#: 3.2e-6 m^2/s), and far enough above the smallest normal double (2.2e-308) that every mean
+#: square (q times a unit-intensity mean square of 1e-100 or more) is a normal double. A
+#: smaller q (e.g. a speed of 5e-324 m/s, which underflows q to 0) is refused: its indices
+#: would underflow to zero and the efficiency P_e/P_mech would be 0/0. There is no upper limit
+#: other than double precision itself: results that overflow are refused where they overflow.
+INTENSITY_MIN = 1e-200
 
 #: Reference spatial frequency of ISO 8608 [cycle/m].
 ISO8608_N0 = 0.1
@@ -49,6 +58,23 @@ ISO8608_CLASSES: dict[str, float] = {
 }
 
 CONVENTIONS = ("iso8608", "zuo2013")
+
+
+def check_intensity(q: object, origin: str = "") -> float:
+    """``q`` [m^2/s] as a float, or :class:`ParameterError`: q must be a finite number of at
+    least :data:`INTENSITY_MIN` (``origin`` says where it came from, for the message)."""
+    value = check_number("q", q, unit="m^2/s", description="road intensity")
+    if not value >= INTENSITY_MIN:
+        why = ("below it the mean squares underflow double precision and the efficiency is "
+               "0/0")
+        if origin:
+            raise ParameterError(
+                f"{origin} give a road intensity q = {value:.3g} m^2/s, below "
+                f"{INTENSITY_MIN:.0e} m^2/s ({why}): the road roughness or the speed is too "
+                "small")
+        raise ParameterError(f"q (road intensity) must be >= {INTENSITY_MIN:.0e} m^2/s ({why}); "
+                             f"got {value!r}")
+    return value
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -133,12 +159,20 @@ class Road:
         Raises
         ------
         ParameterError
-            If ``speed`` is not > 0.
+            If ``speed`` is not > 0, or q overflows or is below :data:`INTENSITY_MIN` (the
+            message names the speed and the roughness).
         """
         v = check_number("speed", speed, unit="m/s", description="vehicle speed", positive=True)
         if self.convention == "iso8608":
-            return 2.0 * math.pi**2 * self.coefficient * ISO8608_N0**2 * v
-        return 2.0 * math.pi * self.coefficient * v
+            q = 2.0 * math.pi**2 * self.coefficient * ISO8608_N0**2 * v
+        else:
+            q = 2.0 * math.pi * self.coefficient * v
+        name = "Gd(n0)" if self.convention == "iso8608" else "Gr"
+        origin = f"speed {v:.4g} m/s and {name} = {self.coefficient:.4g} m^3"
+        if not math.isfinite(q):
+            raise ParameterError(f"{origin} give a road intensity q that overflows double "
+                                 "precision: the road roughness or the speed is too large")
+        return check_intensity(q, origin)
 
     def describe(self) -> dict[str, object]:
         """Plain description for result files (convention, coefficient, cutoff, label)."""

@@ -4,20 +4,22 @@ The mechanical power E[F v] (the dissipative force of the corner times the strok
 straight from the covariance) must equal the sum of the sinks the indices report: load
 R_e E[i^2], coil R E[i^2], parasitic c_p E[v^2], passive c_0 E[v^2] and, for a machine with
 k_e != k_t (allowed only on request), the non-conservative power E[F_em v] - (R + R_e) E[i^2]
-the model creates or destroys. With k_e = k_t that last term is zero and the load can never
-receive more than the mechanical input.
+the machine loses. With k_e = k_t that last term is zero; k_t < k_e (a machine that creates
+power) is refused even on request, so over every allowed transducer every sink is >= 0 and the
+load never receives more than the mechanical input.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 
 import regenopt as ro
 from regenopt.errors import ParameterError
-from regenopt.h2 import indices_from_covariance
+from regenopt.h2 import POWER_BALANCE_RTOL, indices_from_covariance
 from regenopt.params import KE_KT_RTOL, Transducer, load_transducer
 
 from .conftest import random_vehicles
@@ -29,7 +31,7 @@ SINKS = ("power_electrical_W", "power_coil_loss_W", "power_parasitic_W", "power_
 def _random_transducer(rng: np.random.Generator, equal: bool) -> Transducer:
     """L, J, c_p and c_0 each zero in about a quarter of the draws (other structures)."""
     k_e = float(rng.uniform(0.04, 0.3))
-    k_t = k_e if equal else float(k_e * np.exp(rng.uniform(-0.7, 0.7)))
+    k_t = k_e if equal else float(k_e * np.exp(rng.uniform(0.0, 0.7)))   # k_t >= k_e allowed
     maybe = lambda lo, hi: 0.0 if rng.random() < 0.25 else float(rng.uniform(lo, hi))  # noqa: E731
     return Transducer(k_e=k_e, k_t=k_t, M=float(rng.uniform(200.0, 1500.0)),
                       R=float(rng.uniform(0.1, 2.0)), R_e=float(rng.uniform(0.5, 30.0)),
@@ -56,8 +58,10 @@ def _check_corner(system: ro.LinearSystem, values: dict, t: Transducer, prefix: 
     assert values[prefix + "power_nonconservative_W"] == pytest.approx(direct, abs=1e-9 * mech)
     if t.k_e == t.k_t:
         assert values[prefix + "power_nonconservative_W"] == 0.0
-        assert values[prefix + "power_electrical_W"] <= mech
-        assert values[prefix + "efficiency"] <= 1.0
+    # whatever is allowed: no sink is negative, so the load never gets more than the input
+    assert all(values[prefix + k] >= -1e-12 * mech for k in SINKS)
+    assert values[prefix + "power_electrical_W"] <= mech
+    assert values[prefix + "efficiency"] <= 1.0
 
 
 @pytest.mark.parametrize("equal", [True, False], ids=["k_e=k_t", "k_e!=k_t"])
@@ -90,18 +94,56 @@ def test_half_car_power_balance(seed, equal):
                                             rel=1e-12)
 
 
-def test_unequal_constants_show_the_phantom_power():
-    """Issue 16 item 7's reproducer: k_t << k_e makes the load receive more than the input;
-    the non-conservative index says how much the model creates, and the balance holds."""
-    car = ro.get_vehicle("zuo2013-midsize")
-    t = Transducer(k_e=1.0, k_t=0.1, M=628.3, R=0.5, R_e=5.0, allow_unequal_constants=True)
-    perf = ro.evaluate(car, t, ro.Road.iso8608_class("C"), ro.mph(60))
-    assert perf.power_electrical_W > perf.power_mechanical_W        # efficiency > 1
-    # (k_t/k_e - 1)(R + R_e) E[i^2] = -0.9 (R + R_e)/R_e P_e
-    assert perf.power_nonconservative_W == pytest.approx(
-        -0.9 * 5.5 / 5.0 * perf.power_electrical_W, rel=1e-12)
-    total = sum(getattr(perf, k) for k in SINKS)
-    assert total == pytest.approx(perf.power_mechanical_W, rel=1e-9)
+def test_a_machine_that_creates_power_is_refused():
+    """Issue 16 item 7's reproducer (k_t << k_e: 1099 W at the load out of 123 W in) is refused
+    at construction, even with allow_unequal_constants, naming both constants."""
+    kw = dict(M=628.3, R=0.5, R_e=5.0, allow_unequal_constants=True)
+    for k_e, k_t in ((1.0, 0.1), (0.9, 0.1), (0.1, 0.1 * (1 - 2e-9)), (0.3, 0.2999)):
+        with pytest.raises(ParameterError, match=r"k_t \(torque constant\) = .* is below k_e "
+                                                 r"\(back-EMF constant\) = .*creates power"):
+            Transducer(k_e=k_e, k_t=k_t, **kw)
+    # at the tolerance of a unit conversion it is the ideal machine, and k_t > k_e is allowed
+    assert Transducer(k_e=0.1, k_t=0.1 * (1 - 0.5e-9), **kw).k_t < 0.1
+    assert Transducer(k_e=0.1, k_t=1.0, **kw).k_t == 1.0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_no_allowed_transducer_reports_more_than_its_input(seed):
+    """Property: over transducers drawn log-uniformly over many decades (every field, k_t >= k_e
+    or not, inductance, inerter, parasitic and passive dampers on or off), evaluate() either
+    refuses (a RegenoptError: k_t < k_e, or a model too stiff to be accurate) or gives
+    P_e <= P_mech, no negative sink and the balance of the five sinks to
+    h2.POWER_BALANCE_RTOL; 40 draws per seed."""
+    rng = np.random.default_rng(16_700 + seed)
+    car = random_vehicles(6, seed=17)[seed]
+    road = ro.Road.iso8608_class("C")
+    logu = lambda lo, hi: float(10.0 ** rng.uniform(lo, hi))  # noqa: E731
+    maybe = lambda lo, hi: 0.0 if rng.random() < 0.3 else logu(lo, hi)  # noqa: E731
+    checked = 0
+    for _ in range(40):
+        k_e = logu(-3, 1)
+        try:
+            t = Transducer(k_e=k_e, k_t=k_e * float(10.0 ** rng.uniform(-1, 1)), M=logu(1, 4),
+                           R=logu(-2, 1), R_e=maybe(-2, 3), L=maybe(-5, -1), J=maybe(-7, -3),
+                           c_p=maybe(0, 3), c_0=maybe(0, 3.5), allow_unequal_constants=True)
+        except ParameterError as exc:
+            assert "creates power" in str(exc)
+            continue
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)   # "very stiff" is expected
+                perf = ro.evaluate(car, t, road, float(rng.uniform(5.0, 40.0)), weighting=None)
+        except ro.RegenoptError as exc:
+            assert "double precision" in str(exc)
+            continue
+        values = perf.as_dict()
+        mech, sinks = _balance(values)
+        assert values["power_electrical_W"] <= mech
+        assert values["efficiency"] <= 1.0
+        assert sinks == pytest.approx(mech, rel=POWER_BALANCE_RTOL, abs=0.0)
+        assert all(values[k] >= -POWER_BALANCE_RTOL * mech for k in SINKS)
+        checked += 1
+    assert checked >= 10      # most draws are models, not refusals
 
 
 def test_mismatch_is_refused_unless_allowed():

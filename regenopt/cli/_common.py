@@ -345,14 +345,29 @@ def resolve_model_inputs(args: argparse.Namespace, *, suspension: bool = True,
                          require_load: bool = True) -> ModelInputs:
     """Turn the shared options into library objects (validated)."""
     vehicle = get_vehicle(args.vehicle)
+    road, speed = resolve_road(args), resolve_speed(args)
+    if road is not None and speed is not None:
+        try:
+            road.intensity(speed)   # q from road x speed: refused here naming the options
+        except ParameterError as exc:
+            given = [f"{flag} {getattr(args, dest):g}" for flag, dest in _ROAD_SPEED_OPTIONS
+                     if getattr(args, dest, None) is not None and dest != "road"]
+            given += [f"--road {args.road}"] if getattr(args, "road", None) else []
+            raise ParameterError(f"{' with '.join(given)}: {exc}") from None
     return ModelInputs(
         vehicle=vehicle,
         suspension=(resolve_suspension(args, require_load=require_load, vehicle=vehicle)
                     if suspension else None),
-        road=resolve_road(args),
-        speed=resolve_speed(args),
+        road=road,
+        speed=speed,
         weighting=args.weighting,
     )
+
+
+#: The options that give the speed and the road roughness (flag, argparse dest).
+_ROAD_SPEED_OPTIONS = (("--speed", "speed"), ("--speed-kmh", "speed_kmh"),
+                       ("--speed-mph", "speed_mph"), ("--road", "road"), ("--gd", "gd"),
+                       ("--zuo2013-gr", "zuo2013_gr"))
 
 
 def describe_suspension(suspension: Any) -> dict[str, Any]:
