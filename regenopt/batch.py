@@ -149,7 +149,7 @@ from .h2 import indices_from_covariance
 from .indices import unit_of
 from .model import ModelStructure, NoiseInputs, assemble, model_parameters, model_structure
 from .params import Vehicle
-from .road import Road
+from .road import Road, check_intensity
 from .weighting import comfort_filter
 
 __all__ = ["BatchResult", "BatchEvaluator", "batch_evaluate", "batch_evaluate_objects"]
@@ -552,7 +552,11 @@ def _design_arrays(designs: Mapping[str, Any], varying: Sequence[str]) -> dict[s
         raise ParameterError(f"designs has no values for {', '.join(missing)}")
     arrays: dict[str, np.ndarray] = {}
     for name in varying:
-        a = np.asarray(designs[name], dtype=float)
+        raw = np.asarray(designs[name])
+        if raw.dtype.kind not in "iuf":   # strings, None, bools are not numbers (issue 16)
+            raise ParameterError(f"design values of {name} must be numbers (int or float); got "
+                                 f"an array of {raw.dtype} {raw.ravel()[:3].tolist()!r}")
+        a = np.asarray(raw, dtype=float)
         if a.ndim != 1 or a.size == 0:
             raise ParameterError(
                 f"design values of {name} must be a non-empty 1-D array; got shape {a.shape}")
@@ -560,6 +564,9 @@ def _design_arrays(designs: Mapping[str, Any], varying: Sequence[str]) -> dict[s
             bad = int(np.flatnonzero(~np.isfinite(a))[0])
             raise ParameterError(f"design values of {name} must be finite; got {float(a[bad])!r} "
                                  f"at design {bad}")
+        if name.rpartition(".")[2] == "q":
+            for value in a:
+                check_intensity(float(value))
         arrays[name] = a
     lengths = {k: v.size for k, v in arrays.items()}
     if len(set(lengths.values())) != 1:

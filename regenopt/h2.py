@@ -175,7 +175,20 @@ class _Reader:
 
     def ms(self, output: str) -> Any:
         c = self._row(output)
-        return math.inf if c is None else self._quad(c, c, f"square of {self._name(output)!r}")
+        if c is None:
+            return math.inf
+        value = self._quad(c, c, f"square of {self._name(output)!r}")
+        if self.backend == "numpy" and value < 0:
+            # round-off of an output that is (nearly) not excited: 0 within 1e-10 of the
+            # bound (sum |c_i| sqrt(X_ii))^2; anything more negative is refused
+            c = np.abs(np.asarray(c, dtype=float).ravel())
+            bound = float(c @ np.sqrt(np.maximum(np.diag(self.X), 0.0))) ** 2
+            if value < -1e-10 * bound:
+                raise ModelError(
+                    f"the mean square of {self._name(output)!r} is negative ({value:.3g}): the "
+                    "covariance is not consistent in double precision")
+            value = 0.0
+        return value
 
     def mp(self, a: str, b: str) -> Any:
         ca_, cb_ = self._row(a), self._row(b)
