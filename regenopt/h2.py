@@ -42,7 +42,7 @@ import numpy as np
 import scipy.special
 
 from . import lyapunov
-from .errors import ModelError
+from .errors import ModelError, ParameterError
 from .indices import ELECTRICAL_INDICES, INDEX_UNITS, specs  # noqa: F401 (re-exported)
 from .model import LinearSystem, build_model
 from .road import Road
@@ -72,7 +72,15 @@ def covariance(system: LinearSystem) -> np.ndarray:
     ModelError
         If A is not asymptotically stable (then no stationary covariance exists).
     """
+    _check_system(system)
     return lyapunov.covariance(system)
+
+
+def _check_system(system: Any) -> None:
+    """:class:`ParameterError` unless ``system`` is a :class:`LinearSystem`."""
+    if not isinstance(system, LinearSystem):
+        raise ParameterError("system must be a LinearSystem (from regenopt.build_model or "
+                             f"regenopt.assemble); got {type(system).__name__}")
 
 
 class _NumpyOps:
@@ -238,6 +246,7 @@ def indices_from_covariance(
         weighting. A mean square with white-noise feed-through is ``inf`` (numpy, with a
         warning); the CasADi path raises :class:`ModelError` instead.
     """
+    _check_system(system)
     ops = _NumpyOps() if backend == "numpy" else _CasadiOps()
     top = system.structure.topology
     out: dict[str, Any] = {}

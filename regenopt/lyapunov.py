@@ -386,7 +386,8 @@ def covariance(system: Any) -> np.ndarray:
                                                        getattr(system, "states", None))
     if not np.all(np.isfinite(X)):
         raise ModelError("state covariance overflows double precision: the road intensity "
-                         f"q = {float(system.q):.3g} m^2/s is too large")
+                         f"q = {float(system.q):.3g} m^2/s (road roughness x speed) is too "
+                         "large")
     return X
 
 

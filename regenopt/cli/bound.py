@@ -111,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
     scales = ObjectiveScales(comfort=args.scales[0], handling=args.scales[1],
                              stroke=args.scales[2], force=args.scales[3])
     reporter = Progress("bound", quiet=args.quiet)
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(record=True) as caught:   # one line each, never raw
+        warnings.simplefilter("always")
         if args.skip_inaccurate:
             warnings.simplefilter("ignore", RuntimeWarning)
         solved = active_front(
@@ -120,6 +121,8 @@ def run(args: argparse.Namespace) -> int:
             on_inaccurate="warn" if args.skip_inaccurate else "raise",
             progress=lambda k, n, d: reporter(k, n, d.status,
                                               unusual=d.status != "optimal"))
+    notes += [m for m in warn("bound", None, [str(w.message) for w in caught])
+              if m not in notes]
     designs = [d for d in solved if d.accurate]
     rejected = [{"weights": d.weights.as_dict(), "status": d.status, "solver": d.solver}
                 for d in solved if not d.accurate]

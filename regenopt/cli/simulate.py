@@ -6,11 +6,13 @@ import argparse
 import contextlib
 import dataclasses
 import json
+import math
 import sys
 import time
+import warnings
 
 from .. import __version__
-from ..errors import ParameterError
+from ..errors import ModelError, ParameterError
 from ..h2 import evaluate
 from ..indices import unit_of
 from ..io import json_ready, provenance, sidecar_path
@@ -71,12 +73,15 @@ _MAX_STEPS = 10**8
 
 def run(args: argparse.Namespace) -> int:
     inputs = resolve_model_inputs(args)
-    system = build_model(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
-                         weighting=inputs.weighting)
-    perf = evaluate(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
-                    weighting=inputs.weighting)
-    notes = warnings_for(perf, road=inputs.road, speed=inputs.speed,
-                         suspension=inputs.suspension)
+    with warnings.catch_warnings(record=True) as caught:   # one line each, never raw
+        warnings.simplefilter("always")
+        system = build_model(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
+                             weighting=inputs.weighting)
+        perf = evaluate(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
+                        weighting=inputs.weighting)
+    notes = [str(w.message) for w in caught]
+    notes += warnings_for(perf, road=inputs.road, speed=inputs.speed,
+                          suspension=inputs.suspension)
     started = time.perf_counter()
     n = int(round(args.duration * args.fs))
     # checked before any work or progress output, naming the options
@@ -108,17 +113,27 @@ def run(args: argparse.Namespace) -> int:
                              "--duration")
     warn("simulate", None, notes)
     Progress("simulate", quiet=args.quiet).say(f"simulating {n} steps ({args.input} input) ...")
-    if args.input == "white":
-        sim = simulate_white(system, duration=args.duration, fs=args.fs, seed=args.seed)
-        profile_info = None
-    else:
-        spacing = inputs.speed / args.fs
-        profile = synthesize_profile(inputs.road, length=n * spacing, spacing=spacing,
-                                     seed=args.seed, speed=inputs.speed)
-        sim = simulate_road(system, profile)
-        profile_info = profile.describe()
-    elapsed = time.perf_counter() - started
-    ci = sim.confidence(n_batches=args.batches)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if args.input == "white":
+            sim = simulate_white(system, duration=args.duration, fs=args.fs, seed=args.seed)
+            profile_info = None
+        else:
+            spacing = inputs.speed / args.fs
+            profile = synthesize_profile(inputs.road, length=n * spacing, spacing=spacing,
+                                         seed=args.seed, speed=inputs.speed)
+            sim = simulate_road(system, profile)
+            profile_info = profile.describe()
+        elapsed = time.perf_counter() - started
+        ci = sim.confidence(n_batches=args.batches)
+    bad = [k for k, (value, half) in ci.items() if not (math.isfinite(value)
+                                                         and math.isfinite(half))]
+    if bad:   # the same rule as evaluate: finite results or one line naming the cause
+        raise ModelError(
+            f"the simulated {bad[0]} (or its confidence interval) overflows double precision: "
+            f"the road intensity q = {float(system.q):.3g} m^2/s (road roughness x speed) is "
+            "too large for the time-domain recursion")
+    notes += warn("simulate", None, [str(w.message) for w in caught])
     predicted = perf.flat() if multi_corner else perf.indices()
     record = provenance(
         command="simulate",
