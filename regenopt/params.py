@@ -615,11 +615,11 @@ def check_model_values(values: Mapping[str, Any], names: Any) -> None:
 
     for name in names:
         value = values[name]
-        if value is None or isinstance(value, (str, bytes, bool, np.bool_)):
+        if type(value).__module__.split(".")[0] == "casadi":
+            continue  # a CasADi symbol or expression: the solver's business
+        if not is_real_number(value):
             raise ParameterError(f"value {name!r} must be a number; got {value!r} "
                                  f"({type(value).__name__}; a number is an int or a float)")
-        if not is_real_number(value):
-            continue  # a CasADi symbol or expression
         local = name.rpartition(".")[2]
         if local == "q":
             check_intensity(value)

@@ -57,6 +57,7 @@ def _random_transducers(seed: int, n: int, general: bool) -> list[ro.Transducer]
     for _ in range(n):
         k_e = rng.uniform(0.04, 0.3)
         k_t = rng.uniform(0.04, 0.3) if general else k_e
+        k_e, k_t = min(k_e, k_t), max(k_e, k_t)   # k_t < k_e (a machine creating power) is refused
         out.append(ro.Transducer.from_lead(
             lead=rng.uniform(0.005, 0.025), k_e=k_e, k_t=k_t, R=rng.uniform(0.2, 3.0), L=0.0,
             J=rng.uniform(0.0, 6e-5), c_p=rng.uniform(30.0, 500.0),
