@@ -588,23 +588,23 @@ class Transducer:
         return self.R_e
 
 
-#: Rules of the flat values :func:`regenopt.model.assemble` takes, by local name (without the
-#: corner prefix): the parameter classes' own rules, the road's and the speed's.
+#: Values of :func:`regenopt.model.assemble` that must be > 0 whatever the model (the mass
+#: matrix is inverted), by local name; other signs are the model's business (a negative
+#: damping or a zero spring is a legitimate low-level model, judged by the stability verdict).
 _MODEL_VALUE_RULES: dict[str, tuple[str, str, str]] = {
-    **_VEHICLE_RULES, **_HALF_CAR_RULES, **_DAMPER_RULES, **_TRANSDUCER_RULES,
-    "omega0": ("rad/s", "road low-frequency cutoff", "nonnegative"),
-    "speed": ("m/s", "vehicle speed", "positive"),
-}
+    name: rules[name] for rules, names in ((_VEHICLE_RULES, ("m1", "m2")),
+                                           (_HALF_CAR_RULES, ("m_body", "I_pitch")))
+    for name in names}
 
 
 def check_model_values(values: Mapping[str, Any], names: Any) -> None:
     """Check the numeric values among ``values[name]`` for ``name`` in ``names`` (the flat
-    values of :func:`regenopt.model.assemble`), with the parameter classes' rules.
+    values of :func:`regenopt.model.assemble`).
 
-    A value must be a real int or float (not a bool, a string or None); ``q`` must be a road
-    intensity of :func:`regenopt.road.check_intensity` (finite, >= 1e-200 m^2/s); a known
-    local name (``k1``, ``front.k1`` ...) follows its class's rule (> 0 or >= 0) and any other
-    name must be finite. Symbolic values (CasADi) are left to the solver.
+    A value must be a real, finite int or float (not a bool, a string or None); ``q`` must be
+    a road intensity of :func:`regenopt.road.check_intensity` (>= 1e-200 m^2/s); masses and
+    inertias (``m1``, ``front.m1``, ``m_body`` ...) must be > 0. Symbolic values (CasADi) are
+    left to the solver.
 
     Raises
     ------
@@ -624,9 +624,9 @@ def check_model_values(values: Mapping[str, Any], names: Any) -> None:
         if local == "q":
             check_intensity(value)
             continue
-        unit, description, rule = _MODEL_VALUE_RULES.get(local, ("", "", "any"))
-        check_number(name, value, unit=unit or "-", description=description,
-                     positive=rule == "positive", nonnegative=rule == "nonnegative")
+        unit, description, rule = _MODEL_VALUE_RULES.get(local, ("-", "", "any"))
+        check_number(name, value, unit=unit, description=description,
+                     positive=rule == "positive")
 
 
 _ZUO2013_CORNER = Corner(m1=40.0, k1=182087.0, k2=20053.0)

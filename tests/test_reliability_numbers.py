@@ -220,14 +220,16 @@ def _nonfinite(obj) -> list:
 # ------------------------------------------------------------------ 4. the low-level API
 
 _BAD_VALUES = [("q", -1.0), ("q", 0.0), ("q", math.nan), ("q", math.inf), ("q", 1e-300),
-               ("q", "0.001"), ("q", None), ("q", True), ("k1", -1.0), ("k1", 0.0),
-               ("k1", math.nan), ("m1", "40"), ("m2", None), ("c", -5.0), ("c", math.inf),
-               ("k2", False), ("omega0", -1.0), ("k1", [182087.0]), ("m1", 1j)]
+               ("q", "0.001"), ("q", None), ("q", True), ("m1", -1.0), ("m2", 0.0),
+               ("k1", math.nan), ("m1", "40"), ("m2", None), ("c", math.inf), ("c", "1"),
+               ("k2", False), ("omega0", -math.inf), ("k1", [182087.0]), ("m1", 1j)]
 
 
 @pytest.mark.parametrize("name,value", _BAD_VALUES)
 def test_assemble_validates_values(name, value):
-    """Item 4: assemble(...) with q = -1 returned NaN indices; now every value is checked."""
+    """Item 4: assemble(...) with q = -1 returned NaN indices; now every value is checked
+    (a number, finite, q a road intensity, masses > 0; a negative damping or a zero spring is
+    a legitimate low-level model, which the stability verdict judges)."""
     car = ro.get_vehicle("zuo2013-midsize")
     damper = ro.ViscousDamper(c=1388.0)
     structure = model_structure(car, damper, ro.Road.iso8608_class("C", cutoff=0.5))
