@@ -137,7 +137,7 @@ class _Reader:
         return corner_name(self.prefix, local)
 
     def has(self, output: str) -> bool:
-        return self._name(output) in self.system.outputs
+        return self.system.has_output(self._name(output))
 
     def has_param(self, name: str) -> bool:
         return self._name(name) in self.system.parameters
@@ -186,17 +186,28 @@ class _Reader:
         if c is None:
             return math.inf
         value = self._quad(c, c, f"square of {self._name(output)!r}")
-        if self.backend == "numpy" and value < 0:
-            # round-off of an output that is (nearly) not excited: 0 within 1e-10 of the
-            # bound (sum |c_i| sqrt(X_ii))^2; anything more negative is refused
-            c = np.abs(np.asarray(c, dtype=float).ravel())
-            bound = float(c @ np.sqrt(np.maximum(np.diag(self.X), 0.0))) ** 2
-            if value < -1e-10 * bound:
-                raise ModelError(
-                    f"the mean square of {self._name(output)!r} is negative ({value:.3g}): the "
-                    "covariance is not consistent in double precision")
-            value = 0.0
+        if self.backend == "numpy" and value < 0.0:
+            # an output the road does not excite (roll of a symmetric car on correlated
+            # tracks) is 0 up to round-off: |c X c'| <= |c|^2 max|X|; anything more negative
+            # is refused (never a NaN RMS)
+            c = np.asarray(c, dtype=float)
+            if value >= -1e-12 * float(c @ c) * float(np.max(np.abs(self.X))):
+                return 0.0
+            raise ModelError(
+                f"the mean square of {self._name(output)!r} is negative ({value:.3g}): the "
+                "covariance is not consistent in double precision")
         return value
+
+    def has_vehicle(self, output: str) -> bool:
+        return self.system.has_output(output)
+
+    def ms_vehicle(self, output: str) -> Any:
+        """Mean square of an unprefixed (vehicle) output, whatever the reader's prefix."""
+        prefix, self.prefix = self.prefix, ""
+        try:
+            return self.ms(output)
+        finally:
+            self.prefix = prefix
 
     def mp(self, a: str, b: str) -> Any:
         ca_, cb_ = self._row(a), self._row(b)
