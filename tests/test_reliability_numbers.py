@@ -105,10 +105,11 @@ def test_extreme_models_are_consistent_or_refused(change, spec, gd, speed):
 @pytest.mark.parametrize("change", [{"m_body": 1e-3}, {"I_pitch": 1e6}, {"a": 1e-4},
                                     {"b": 1e3}])
 @pytest.mark.parametrize("spec", ["damper", "transducer"])
-def test_extreme_half_cars_are_consistent_or_refused(change, spec):
-    """Item 1 on the half car: every index finite, power balances by the library's check
-    (Karnopp does not hold with the wheelbase delay), or one line."""
-    car = dataclasses.replace(ro.get_vehicle("zuo2013-half-car"), **change)
+@pytest.mark.parametrize("preset", ["zuo2013-half-car", "zuo2013-full-car"])
+def test_extreme_multi_corner_cars_are_consistent_or_refused(preset, change, spec):
+    """Item 1 on the half and the full car: every index finite, the total mechanical power
+    positive, or one line (Karnopp does not hold with the wheelbase delay)."""
+    car = dataclasses.replace(ro.get_vehicle(preset), **change)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         try:
