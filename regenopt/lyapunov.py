@@ -148,10 +148,18 @@ def check_stable(A: Any) -> StabilityVerdict:
     model (and a :class:`RuntimeWarning` for a very stiff one)."""
     verdict = stability(A)
     if not verdict.stable:
+        size = np.abs(np.linalg.eigvals(np.asarray(A, dtype=float)))
+        size = size[size > 0]
+        span = float(size.max() / size.min()) if size.size else 1.0
+        hint = ("check for zero damping" if span <= SPREAD_WARN else
+                f"the eigenvalues span {size.min():.3g} to {size.max():.3g} 1/s (ratio "
+                f"{span:.2g} > {SPREAD_WARN:.0e}), so round-off alone can move a lightly damped "
+                "mode across the axis: a stiffness, mass, damping, load resistance or "
+                "inductance far outside the others makes it so")
         raise ModelError(
             f"model is not asymptotically stable (eigenvalue {verdict.worst_eigenvalue:.4g} "
             f"1/s has damping ratio {verdict.damping_ratio:.2g}): mean-square responses are "
-            "unbounded; check for zero damping"
+            f"unbounded; {hint}"
         )
     if verdict.spread > SPREAD_LIMIT:
         eig = np.linalg.eigvals(np.asarray(A, dtype=float))
