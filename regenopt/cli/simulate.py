@@ -6,12 +6,14 @@ import argparse
 import contextlib
 import dataclasses
 import json
+import math
 import sys
 import time
+import warnings
 from typing import Any
 
 from .. import __version__
-from ..errors import ParameterError
+from ..errors import ModelError, ParameterError
 from ..h2 import evaluate
 from ..indices import unit_of
 from ..io import json_ready, provenance, sidecar_path
@@ -178,13 +180,16 @@ def run(args: argparse.Namespace) -> int:
     if load_range is not None and not isinstance(inputs.vehicle, QuarterCar):
         raise ParameterError(f"--control {args.control} needs a quarter car; --vehicle "
                              f"{args.vehicle!r} is a {type(inputs.vehicle).__name__}")
-    system = build_model(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
-                         weighting=inputs.weighting)
-    law = _control_law(args, inputs) if load_range is not None else None
-    perf = evaluate(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
-                    weighting=inputs.weighting)
-    notes = warnings_for(perf, road=inputs.road, speed=inputs.speed,
-                         suspension=inputs.suspension)
+    with warnings.catch_warnings(record=True) as caught:   # one line each, never raw
+        warnings.simplefilter("always")
+        system = build_model(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
+                             weighting=inputs.weighting)
+        law = _control_law(args, inputs) if load_range is not None else None
+        perf = evaluate(inputs.vehicle, inputs.suspension, inputs.road, inputs.speed,
+                        weighting=inputs.weighting)
+    notes = [str(w.message) for w in caught]
+    notes += warnings_for(perf, road=inputs.road, speed=inputs.speed,
+                          suspension=inputs.suspension)
     started = time.perf_counter()
     n = int(round(args.duration * args.fs))
     # checked before any work or progress output, naming the options
@@ -219,28 +224,40 @@ def run(args: argparse.Namespace) -> int:
     if law is not None and not COMPILED_RECURSION and n > 100_000:
         warn("simulate", None, ["the controlled recursion runs in Python (thousands of times "
                                 "slower): install the [fast] extra (numba) to compile it"])
-    if args.input == "white":
-        if law is None:
-            sim = simulate_white(system, duration=args.duration, fs=args.fs, seed=args.seed)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if args.input == "white":
+            if law is None:
+                sim = simulate_white(system, duration=args.duration, fs=args.fs,
+                                     seed=args.seed)
+            else:
+                sim = simulate_controlled(system, law, load_range, duration=args.duration,
+                                          fs=args.fs, seed=args.seed)
+            profile_info = None
         else:
-            sim = simulate_controlled(system, law, load_range, duration=args.duration,
-                                      fs=args.fs, seed=args.seed)
-        profile_info = None
-    else:
-        spacing = inputs.speed / args.fs
-        tracks = getattr(system.structure.topology, "road_tracks", None)
-        if tracks is None:
-            profile = synthesize_profile(inputs.road, length=n * spacing, spacing=spacing,
-                                         seed=args.seed, speed=inputs.speed)
-        else:  # left and right tracks of the car's own track model
-            profile = synthesize_tracks(inputs.road, length=n * spacing, spacing=spacing,
-                                        seed=args.seed, speed=inputs.speed, road_tracks=tracks,
-                                        track_width=float(system.parameters["track_front"]))
-        sim = (simulate_road(system, profile) if law is None
-               else simulate_controlled(system, law, load_range, profile=profile))
-        profile_info = profile.describe()
-    elapsed = time.perf_counter() - started
-    ci = sim.confidence(n_batches=args.batches)
+            spacing = inputs.speed / args.fs
+            tracks = getattr(system.structure.topology, "road_tracks", None)
+            if tracks is None:
+                profile = synthesize_profile(inputs.road, length=n * spacing, spacing=spacing,
+                                             seed=args.seed, speed=inputs.speed)
+            else:  # left and right tracks of the car's own track model
+                profile = synthesize_tracks(inputs.road, length=n * spacing, spacing=spacing,
+                                            seed=args.seed, speed=inputs.speed,
+                                            road_tracks=tracks,
+                                            track_width=float(system.parameters["track_front"]))
+            sim = (simulate_road(system, profile) if law is None
+                   else simulate_controlled(system, law, load_range, profile=profile))
+            profile_info = profile.describe()
+        elapsed = time.perf_counter() - started
+        ci = sim.confidence(n_batches=args.batches)
+    bad = [k for k, (value, half) in ci.items() if not (math.isfinite(value)
+                                                         and math.isfinite(half))]
+    if bad:   # the same rule as evaluate: finite results or one line naming the cause
+        raise ModelError(
+            f"the simulated {bad[0]} (or its confidence interval) overflows double precision: "
+            f"the road intensity q = {float(system.q):.3g} m^2/s (road roughness x speed) is "
+            "too large for the time-domain recursion")
+    notes += warn("simulate", None, [str(w.message) for w in caught])
     predicted = perf.flat() if multi_corner else perf.indices()
     control = None
     if law is not None:  # no H2 of the controlled design: the passive load of its mean R_e
