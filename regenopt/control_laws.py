@@ -17,6 +17,8 @@ law                        requested force on the body          gain
 :class:`StateFeedback`     f = K x over named states (the       ``gain`` [N per state unit]
                            clipped optimal force of an H2
                            state feedback, or any gain)
+:class:`StateFeedback`     f = K x, K of the harvest bound      ``harvest`` (from_harvest:
+(``harvest``)              (the clipped harvest-optimal force)  the bound's weights)
 =========================  ===================================  ============================
 
 The load realises the request as a damper: with v = v_body - v_wheel the suspension velocity
@@ -256,6 +258,40 @@ class StateFeedback:
                                  f"have one actuator; got a gain of shape {gain.shape}")
         return cls(gain=tuple(gain), states=tuple(design.states), kind=kind, source=source)
 
+    @classmethod
+    def from_harvest(cls, plant: Any, weights: Any, scales: Any = None, *,
+                     min_power_W: float = 0.0) -> "StateFeedback":
+        """The clipped harvest-optimal law: the gain of
+        :func:`regenopt.lmi.harvest_optimal_gain` on ``plant`` (a
+        :func:`regenopt.lmi.harvest_plant` of the same car and transducer).
+
+        Sign convention: the bound's force u = K x is the transducer's electromagnetic force
+        on the body, positive up (coil current i = -u/(M k_t)); the force f a law asks of the
+        load is the same force with the same sign, so f = u and K maps onto the simulated
+        model's states by name. The simulated model's coil current (L > 0) is not a state of
+        the bound's plant (``neglect_inductance=True``) and gets 0.
+
+        Parameters
+        ----------
+        plant : LinearSystem
+            :func:`regenopt.lmi.harvest_plant`.
+        weights : regenopt.lmi.ActiveWeights
+            Weights of the bound's objective.
+        scales : regenopt.lmi.ObjectiveScales, optional
+            Scales of the objective (default ``ObjectiveScales()``).
+        min_power_W : float
+            Least bus power of the bound [W], >= 0 (default 0: the self-powered bound).
+        """
+        from .lmi import ObjectiveScales, harvest_optimal_gain
+
+        scales = ObjectiveScales() if scales is None else scales
+        gain = harvest_optimal_gain(plant, weights, scales, min_power_W=min_power_W)
+        return cls(gain=tuple(gain), states=tuple(plant.states), kind="harvest", source={
+            "synthesis": "regenopt.lmi.harvest_optimal_gain", "weights": weights.as_dict(),
+            "min_power_electrical_W": float(min_power_W),
+            "transducer": plant.metadata["harvest"]["transducer"],
+            "inductance_neglected": plant.metadata["harvest"]["inductance_neglected"]})
+
     def request_row(self, states: Sequence[str]) -> np.ndarray:
         missing = [s for s in self.states if s not in states]
         if missing:
@@ -277,4 +313,5 @@ class StateFeedback:
 
 
 #: The laws by name (``--control``).
-LAWS: dict[str, type] = {"skyhook": Skyhook, "groundhook": Groundhook, "lqr": StateFeedback}
+LAWS: dict[str, type] = {"skyhook": Skyhook, "groundhook": Groundhook, "lqr": StateFeedback,
+                         "harvest": StateFeedback}

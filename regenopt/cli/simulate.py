@@ -18,7 +18,7 @@ from ..io import json_ready, provenance, sidecar_path
 from ..model import build_model
 from ..profile import synthesize_profile
 from ..control_laws import DEFAULT_LEVELS, LAWS, LoadRange, StateFeedback
-from ..lmi import ActiveWeights, active_plant, h2_state_feedback
+from ..lmi import ActiveWeights, active_plant, h2_state_feedback, harvest_plant
 from ..params import QuarterCar, get_transducer
 from ..simulate import (COMPILED_RECURSION, delay_steps, format_log, simulate_controlled,
                         simulate_road, simulate_white, write_log)
@@ -71,7 +71,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "with the passive load of the same mean R_e (H2).")
     c.add_argument("--control", choices=tuple(LAWS),
                    help="control law of the load: skyhook (f = -c_sky v_body), groundhook "
-                        "(f = +c_ground v_wheel), lqr (f = K x, the clipped H2-optimal force)")
+                        "(f = +c_ground v_wheel), lqr (f = K x, the clipped H2-optimal force), "
+                        "harvest (f = K x, the clipped gain of the self-powered harvest bound, "
+                        "regenopt.lmi.harvest_optimal_gain with --control-weights, the coil "
+                        "inductance neglected in the synthesis)")
     c.add_argument("--control-gain", metavar="N_s_per_m|GAIN.json",
                    help=f"skyhook: c_sky [N s/m] (default {_DEFAULT_GAINS['skyhook']:g}); "
                         f"groundhook: c_ground [N s/m] (default "
@@ -81,7 +84,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "--control-weights, the transducer's c_p + c_0 in parallel)")
     c.add_argument("--control-weights", type=number("-", "nonnegative"), nargs=4,
                    metavar=("COMFORT", "HANDLING", "STROKE", "FORCE"),
-                   help="lqr without a gain file: weights [-] of the H2 synthesis (scales "
+                   help="lqr without a gain file, or harvest: weights [-] of the synthesis "
+                        "(scales "
                         "1 m/s^2, 0.1, 0.01 m, 1000 N; default 1 1 1 1)")
     c.add_argument("--load-range", type=number("Ohm", "nonnegative"), nargs=2,
                    metavar=("RMIN", "RMAX"),
@@ -107,15 +111,22 @@ def _control_setup(args: argparse.Namespace) -> Any:
                                       ("--load-range", args.load_range)) if value is not None]
     if args.control is None:
         if given:
-            raise ParameterError(f"{given[0]} needs --control (skyhook, groundhook or lqr)")
+            raise ParameterError(f"{given[0]} needs --control (skyhook, groundhook, lqr or "
+                                 "harvest)")
         return None
     if not args.transducer:
         raise ParameterError(f"--control {args.control} needs --transducer (the load of a "
                              "transducer is modulated)")
     if args.load_range is None:
         raise ParameterError(f"--control {args.control} needs --load-range RMIN RMAX [Ohm]")
-    if args.control_weights is not None and (args.control != "lqr" or args.control_gain):
-        raise ParameterError("--control-weights is for --control lqr without --control-gain")
+    if args.control_weights is not None and (args.control not in ("lqr", "harvest")
+                                             or args.control_gain):
+        raise ParameterError("--control-weights is for --control lqr without --control-gain "
+                             "or --control harvest")
+    if args.control == "harvest" and args.control_gain is not None:
+        raise ParameterError("--control-gain is not for --control harvest (its gain is the "
+                             "harvest bound's; give --control-weights, or --control lqr with "
+                             "a gain file)")
     r_min, r_max = args.load_range
     if not r_max >= r_min:
         raise ParameterError(f"--load-range: RMAX must be >= RMIN [Ohm]; got {r_min:g} "
@@ -157,6 +168,10 @@ def _control_law(args: argparse.Namespace, inputs: Any) -> Any:
     w = args.control_weights or (1.0, 1.0, 1.0, 1.0)
     weights = ActiveWeights(comfort=w[0], handling=w[1], stroke=w[2], force=w[3])
     t = inputs.suspension
+    if args.control == "harvest":
+        plant = harvest_plant(inputs.vehicle, t, inputs.road, inputs.speed,
+                              weighting=inputs.weighting, neglect_inductance=True)
+        return StateFeedback.from_harvest(plant, weights)
     plant = active_plant(inputs.vehicle, inputs.road, inputs.speed, damping=t.c_p + t.c_0,
                          weighting=inputs.weighting)
     design = h2_state_feedback(plant, weights)
