@@ -97,3 +97,34 @@ def test_cli_harvest_bad_input_is_one_line_and_exit_2(capsys, extra, message):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and "Traceback" not in err[0]
+
+
+# ----------------------------------------------------------------------------------------
+# the bound is never beaten
+
+#: Shorter than docs/controlled.md's 600 s at 1 kHz (to keep the test short): 120 s at 1 kHz,
+#: seed 2; the intervals are wider, and each law is judged at its favourable end.
+DURATION, FS, SEED = 120.0, 1000.0, 2
+
+
+def test_no_simulated_law_beats_the_harvest_bound(plant, harvest_law):
+    """Every law is a causal controller of this hardware, so its bus power is at most the
+    largest any controller delivers at no worse comfort and handling: the harvest bound
+    (:func:`regenopt.lmi.max_harvest_power` with output caps; the L = 0 bound, which still
+    bounds the 2 mH coil). Fair to the law: each of its indices at the favourable end of its
+    95 % interval, P_law - half <= P_max(caps: comfort + half, handling + half)."""
+    system = ro.build_model(CAR, TRANSDUCER.with_load(5.0), ROAD, SPEED)
+    for law in (Skyhook(c_sky=3000.0), Groundhook(c_ground=2000.0), harvest_law):
+        ci = simulate_controlled(system, law, RANGE, duration=DURATION, fs=FS,
+                                 seed=SEED).confidence()
+        comfort = sum(ci["comfort_weighted_rms_m_s2"])
+        handling = sum(ci["handling_rms"])
+        power, half = ci["power_electrical_W"]
+        top = lmi.max_harvest_power(plant, output_caps={"comfort_weighted": comfort,
+                                                        "tyre_load_ratio": handling})
+        # the bound's point meets the caps (the output names are the indices' outputs)
+        assert top.indices["comfort_weighted_rms_m_s2"] <= comfort * (1 + 1e-5)
+        assert top.indices["handling_rms"] <= handling * (1 + 1e-5)
+        assert power - half <= top.power_electrical_W, law.kind
+        # and the bound is not vacuous here: below the unconstrained largest bus power
+        assert top.power_electrical_W < lmi.max_harvest_power(plant).power_electrical_W
