@@ -10,9 +10,14 @@ ISO 2631-1 Wk comfort weighting, white road velocity. The converter holds loads 
   intervals: skyhook, groundhook, and the clipped H2-optimal force (``lqr``: the gain of
   :func:`regenopt.lmi.h2_state_feedback` on the same car with an ideal actuator in parallel with
   the transducer's parasitic damping);
+* the clipped harvest-optimal force (``harvest``: the gain of the self-powered harvest bound,
+  :meth:`regenopt.control_laws.StateFeedback.from_harvest`);
 * the active bound (:func:`regenopt.lmi.active_front`, an ideal actuator in the transducer's
   place), which no controller of this hardware can beat in its weighted objective
-  (:func:`weighted_objective`; checked by :func:`check_bound`).
+  (:func:`weighted_objective`; checked by :func:`check_bound`);
+* the harvest bound (:func:`regenopt.lmi.max_harvest_power` of the same hardware): the most
+  bus power any controller delivers at a comfort cap (the curve) and at each law's own
+  comfort and handling (:func:`harvest_bound`), which no law may exceed.
 
 Run ``python -m studies.controlled --out out/controlled`` (writes ``controlled.png`` and
 ``controlled.json``) and ``--markdown`` for the table of docs/controlled.md.
@@ -26,17 +31,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+import numpy as np
+
 from ..control_laws import Groundhook, LoadRange, Skyhook, StateFeedback
 from ..h2 import evaluate
 from ..indices import label_of, unit_of
 from ..io import provenance, save_figure, write_json
-from ..lmi import ActiveWeights, ObjectiveScales, active_front, active_plant, h2_state_feedback
+from ..lmi import (ActiveWeights, ObjectiveScales, active_front, active_plant, h2_state_feedback,
+                   harvest_plant, max_harvest_power)
 from ..model import build_model
 from ..params import get_transducer, get_vehicle
 from ..road import Road
 
 __all__ = ["ReferenceCase", "LawPoint", "reference_laws", "simulate_laws", "passive_sweep",
-           "weighted_objective", "check_bound", "plane_figure", "markdown_table", "main"]
+           "weighted_objective", "check_bound", "harvest_bound", "plane_figure", "markdown_table",
+           "harvest_table", "main"]
 
 #: Indices on the plane, with the stroke and the power.
 REPORTED = ("comfort_weighted_rms_m_s2", "handling_rms", "stroke_rms_m", "power_electrical_W",
@@ -111,8 +120,16 @@ class LawPoint:
         return self.indices[name][1]
 
 
+def harvest_case_plant(case: ReferenceCase) -> Any:
+    """:func:`regenopt.lmi.harvest_plant` of the case's hardware (the coil inductance
+    neglected: the L = 0 bound still bounds the hardware with L; docs/lmi.md)."""
+    return harvest_plant(get_vehicle(case.vehicle), get_transducer(case.transducer), case.road,
+                         case.speed, neglect_inductance=True)
+
+
 def reference_laws(case: ReferenceCase) -> list[Any]:
-    """Skyhook (3000 N s/m), groundhook (2000 N s/m) and the clipped H2 state feedback."""
+    """Skyhook (3000 N s/m), groundhook (2000 N s/m), the clipped H2 state feedback and the
+    clipped gain of the self-powered harvest bound (both with the case's weights)."""
     transducer = get_transducer(case.transducer)
     plant = active_plant(get_vehicle(case.vehicle), case.road, case.speed,
                          damping=transducer.c_p + transducer.c_0)
@@ -121,7 +138,8 @@ def reference_laws(case: ReferenceCase) -> list[Any]:
             StateFeedback.from_design(design, source={
                 "synthesis": "regenopt.lmi.h2_state_feedback",
                 "weights": case.weights.as_dict(),
-                "parallel_damping_N_s_m": transducer.c_p + transducer.c_0})]
+                "parallel_damping_N_s_m": transducer.c_p + transducer.c_0}),
+            StateFeedback.from_harvest(harvest_case_plant(case), case.weights)]
 
 
 def simulate_laws(case: ReferenceCase, laws: Sequence[Any]) -> list[LawPoint]:
@@ -192,6 +210,38 @@ def check_bound(case: ReferenceCase, points: Sequence[LawPoint]) -> dict[str, An
                        if row["objective_lower"] < bound.objective * (1 - 1e-6)]}
 
 
+def harvest_bound(case: ReferenceCase, points: Sequence[LawPoint],
+                  comfort_caps: Sequence[float] = ()) -> dict[str, Any]:
+    """The harvest bound of the case's hardware against the laws.
+
+    For each law, the largest bus power [W] of any controller at no worse comfort and handling
+    than the law's favourable interval ends (caps: value + half-width), and the laws whose
+    power at the favourable end (value - half-width) exceeds it (``beaten``: none expected);
+    for each of ``comfort_caps`` [m/s^2] the largest bus power at that comfort, handling
+    free (the bound's curve on the comfort × power plane).
+    """
+    plant = harvest_case_plant(case)
+    c, h, pw = "comfort_weighted_rms_m_s2", "handling_rms", "power_electrical_W"
+    laws = {}
+    for p in points:
+        caps = {"comfort_weighted": p.value(c) + p.half_width(c),
+                "tyre_load_ratio": p.value(h) + p.half_width(h)}
+        top = max_harvest_power(plant, output_caps=caps)
+        laws[p.name] = {"comfort_cap_m_s2": caps["comfort_weighted"],
+                        "handling_cap": caps["tyre_load_ratio"],
+                        "bound_power_electrical_W": top.power_electrical_W,
+                        "bound_power_coil_loss_W": top.power_coil_loss_W,
+                        "law_power_lower_W": p.value(pw) - p.half_width(pw)}
+    curve = []
+    for cap in comfort_caps:
+        top = max_harvest_power(plant, output_caps={"comfort_weighted": float(cap)})
+        curve.append({c: float(cap), "handling_rms": top.indices[h],
+                      pw: top.power_electrical_W})
+    return {"laws": laws, "curve": curve, "inductance_neglected": True,
+            "beaten": [name for name, row in laws.items()
+                       if row["law_power_lower_W"] > row["bound_power_electrical_W"]]}
+
+
 def bound_front(case: ReferenceCase, n: int = 12) -> list[dict[str, float]]:
     """The active bound on comfort and handling (an ideal actuator in the transducer's place)."""
     from ..lmi import weight_sweep
@@ -208,8 +258,13 @@ def bound_front(case: ReferenceCase, n: int = 12) -> list[dict[str, float]]:
 
 
 def plane_figure(passive: Sequence[Mapping[str, float]], points: Sequence[LawPoint],
-                 bound: Sequence[Mapping[str, float]] = ()) -> Any:
-    """Comfort × handling and comfort × electrical power: passive loads, laws, bound."""
+                 bound: Sequence[Mapping[str, float]] = (),
+                 harvest: Mapping[str, Any] | None = None) -> Any:
+    """Comfort × handling and comfort × electrical power: passive loads, laws, bound.
+
+    ``harvest`` (:func:`harvest_bound`) adds to the power panel the harvest bound's curve
+    (handling free) and, for each law, the bound at its own comfort and handling (an open
+    marker above the law, joined to it); each law's handling is in its legend entry."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(10.0, 4.4), layout="constrained")
@@ -222,12 +277,29 @@ def plane_figure(passive: Sequence[Mapping[str, float]], points: Sequence[LawPoi
     if bound:
         ax_h.plot([b[c] for b in bound], [b[h] for b in bound], "--", color="k",
                   label="active bound (ideal actuator)")
-    markers = {"skyhook": "s", "groundhook": "^", "lqr": "D"}
+    if harvest and harvest["curve"]:
+        ax_p.plot([b[c] for b in harvest["curve"]], [b[pw] for b in harvest["curve"]], "--",
+                  color="k", label="harvest bound, handling free")
+    markers = {"skyhook": "s", "groundhook": "^", "lqr": "D", "harvest": "v"}
     for p in points:
-        kw = dict(fmt=markers.get(p.name, "o"), ms=7, capsize=3, label=f"{p.name} (95 % CI)")
+        label = f"{p.name} (95 % CI)" + (f", handling {p.value(h):.3f}" if harvest else "")
+        kw = dict(fmt=markers.get(p.name, "o"), ms=7, capsize=3, label=label)
         ax_h.errorbar(p.value(c), p.value(h), xerr=p.half_width(c), yerr=p.half_width(h), **kw)
-        ax_p.errorbar(p.value(c), p.value(pw), xerr=p.half_width(c), yerr=p.half_width(pw),
-                      **kw)
+        line = ax_p.errorbar(p.value(c), p.value(pw), xerr=p.half_width(c),
+                             yerr=p.half_width(pw), **kw)
+        if harvest:
+            row = harvest["laws"][p.name]
+            color = line[0].get_color()
+            ax_p.plot([p.value(c), row["comfort_cap_m_s2"]],
+                      [p.value(pw), row["bound_power_electrical_W"]], ":", color=color)
+            ax_p.plot(row["comfort_cap_m_s2"], row["bound_power_electrical_W"],
+                      markers.get(p.name, "o"), ms=8, mfc="none", color=color)
+    if harvest:
+        ax_p.plot([], [], "o", mfc="none", color="0.3",
+                  label="harvest bound at the law's comfort and handling")
+        handles, labels = ax_p.get_legend_handles_labels()
+        ax_p.legend([hd for hd, lb in zip(handles, labels) if "harvest bound" in lb],
+                    [lb for lb in labels if "harvest bound" in lb], fontsize=7, loc="lower right")
     ax_h.set_xlabel(f"{label_of(c)} [{unit_of(c)}]")
     ax_h.set_ylabel(f"{label_of(h)} [{unit_of(h)}]")
     ax_p.set_xlabel(f"{label_of(c)} [{unit_of(c)}]")
@@ -262,6 +334,23 @@ def markdown_table(case: ReferenceCase, points: Sequence[LawPoint],
     return lines
 
 
+def harvest_table(points: Sequence[LawPoint], harvest: Mapping[str, Any]) -> list[str]:
+    """Rows of docs/controlled.md: each law's power against the harvest bound at its comfort
+    and handling."""
+    lines = ["| law | comfort cap [m/s^2] | handling cap [-] | power_electrical_W [W] | "
+             "bound P_bus [W] | bound coil loss [W] | margin [W] |", "|" + "---|" * 7]
+    for p in points:
+        row = harvest["laws"][p.name]
+        lines.append(
+            f"| {p.name} | {row['comfort_cap_m_s2']:.4g} | {row['handling_cap']:.4g} | "
+            f"{p.value('power_electrical_W'):.4g} ± {p.half_width('power_electrical_W'):.2g} | "
+            f"{row['bound_power_electrical_W']:.2f} | {row['bound_power_coil_loss_W']:.2f} | "
+            f"{row['bound_power_electrical_W'] - row['law_power_lower_W']:.2f} |")
+    lines.append("")
+    lines.append(f"Laws beyond the harvest bound: {', '.join(harvest['beaten']) or 'none'}.")
+    return lines
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Simulate the laws of the reference case; print the table, write the figure."""
     parser = argparse.ArgumentParser(prog="python -m studies.controlled",
@@ -272,6 +361,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--bound-points", type=int, default=12,
                         help="points of the active bound front (0: none)")
+    parser.add_argument("--harvest-points", type=int, default=10,
+                        help="comfort caps of the harvest bound's curve (0: none)")
     args = parser.parse_args(argv)
     case = ReferenceCase(duration=args.duration, fs=args.fs, seed=args.seed)
     points = simulate_laws(case, reference_laws(case))
@@ -282,18 +373,28 @@ def main(argv: Sequence[str] | None = None) -> int:
                         case.speed)
         passive_at_mean[p.name] = {k: float(getattr(perf, k)) for k in REPORTED}
     bound = check_bound(case, points)
+    passive = passive_sweep(case)
+    comfort = [r["comfort_weighted_rms_m_s2"] for r in passive] + [
+        p.value("comfort_weighted_rms_m_s2") for p in points]
+    caps = ([float(x) for x in np.linspace(0.95 * min(comfort), max(comfort),
+                                           args.harvest_points)]
+            if args.harvest_points else [])
+    harvest = harvest_bound(case, points, caps)
     print(f"# controlled laws: {case.describe()}")
     print("\n".join(markdown_table(case, points, passive_at_mean, bound)))
+    print()
+    print("\n".join(harvest_table(points, harvest)))
     if args.out:
-        passive = passive_sweep(case)
         front = bound_front(case, args.bound_points) if args.bound_points else []
         out = Path(args.out)
-        save_figure(plane_figure(passive, points, front), out / "controlled.png", dpi=150)
+        save_figure(plane_figure(passive, points, front, harvest), out / "controlled.png",
+                    dpi=150)
         write_json(out / "controlled.json", provenance(
             study="controlled", case=case.describe(),
             laws=[{"name": p.name, "law": dict(p.law),
                    "indices": {k: list(v) for k, v in p.indices.items()}} for p in points],
             passive_at_mean_load=passive_at_mean, bound=bound, passive_loads=passive,
+            harvest_bound=harvest,
             active_bound_front=front))
         print(f"wrote {out / 'controlled.png'} and {out / 'controlled.json'}", file=sys.stderr)
     return 0
