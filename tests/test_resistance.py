@@ -41,6 +41,7 @@ from regenopt.resistance import (
 )
 
 from .conftest import execute_notebook
+from .figure_data import capture_figures, line_starting
 
 CAR = ro.get_vehicle("zuo2013-midsize")
 REF = ro.TRANSDUCER_PRESETS["ref-ballscrew"]
@@ -396,9 +397,23 @@ def test_cli_json_preset(capsys):
                 "binding_constraint", "feasible"):
         assert key in d
     assert d["feasible"] is True and d["binding_constraint"] is None
-    # L = 2 mH: just above the closed form
-    assert d["load_resistance_ohm"] == pytest.approx(3.66382, rel=1e-5)
-    assert d["closed_form_load_resistance_ohm"] == pytest.approx(3.6618946646, rel=1e-9)
+    # second method: Brent's scalar minimisation of -P_e over log R_e, on the electrical power
+    # of regenopt.h2.evaluate itself (no selection code), tolerance 1e-10 in log R_e; the
+    # optimum is flat (P_e is quadratic near it), so R_e agrees to ~1e-5 and P_e to ~1e-10
+    import scipy.optimize
+
+    def minus_power(u):
+        return -ro.evaluate(CAR, REF.with_load(math.exp(u)), ROAD_C, V60,
+                            weighting=None).power_electrical_W
+
+    res = scipy.optimize.minimize_scalar(minus_power, bracket=(1.0, 1.3, 1.6), tol=1e-10)
+    assert d["load_resistance_ohm"] == pytest.approx(math.exp(res.x), rel=2e-5)
+    assert d["power_electrical_W"] == pytest.approx(-res.fun, rel=1e-9)
+    # L = 2 mH: just above the L = 0 closed form R_e* = sqrt(R^2 + R M^2 k_e k_t / c_p)
+    # (DESIGN.md), written here from the preset's parameters
+    closed = math.sqrt(REF.R**2 + REF.R * REF.M**2 * REF.k_e * REF.k_t / REF.c_p)
+    assert d["closed_form_load_resistance_ohm"] == pytest.approx(closed, rel=1e-12)
+    assert 1e-4 < d["load_resistance_ohm"] / closed - 1 < 1e-2
 
 
 def test_shipped_example_files_load():
@@ -623,7 +638,8 @@ def test_half_car_dispatch_and_bad_input():
         select_load_resistance(HALF, {"front": REF}, ROAD_C, V60)
 
 
-def test_cli_half_car_json(capsys, tmp_path):
+def test_cli_half_car_json(capsys, tmp_path, monkeypatch):
+    figures = capture_figures(monkeypatch, regenopt.io)   # the command imports it when writing
     status, d = _run_json(capsys, ["resistance", "--vehicle", "zuo2013-half-car", "--transducer",
                                    "ref-ballscrew", "--road", "C", "--speed-mph", "60",
                                    "--max-stroke-3sigma", "0.045", "--comfort-at", "cg",
@@ -637,7 +653,17 @@ def test_cli_half_car_json(capsys, tmp_path):
                         "power_electrical_W,feasible")
     grid = np.array([[float(v) for v in x.split(",")] for x in lines[1:]])
     assert grid.shape == (49, 4) and grid[:, 2].max() <= d["power_electrical_W"] * (1 + 1e-12)
-    assert (tmp_path / "resistance_grid.png").stat().st_size > 10_000
+    # the map shows the grid of resistance_grid.csv: its power range in the filled contours,
+    # a cross on every infeasible grid point, the chosen pair as the star
+    assert (tmp_path / "resistance_grid.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    ax = figures["resistance_grid.png"].axes[0]
+    levels = ax.collections[0].levels
+    assert levels[0] <= grid[:, 2].min() and grid[:, 2].max() <= levels[-1]
+    x, y = line_starting(ax, "a limit fails")
+    bad = grid[grid[:, 3] == 0]
+    assert sorted(zip(x, y)) == pytest.approx(sorted(zip(bad[:, 0], bad[:, 1])), rel=1e-12)
+    x, y = line_starting(ax, "chosen:")
+    assert (x[0], y[0]) == (d["load_resistance_ohm"]["front"], d["load_resistance_ohm"]["rear"])
     assert set(d["load_resistance_ohm"]) == {"front", "rear"}
     assert d["binding_constraint"].split(".")[0] in ("front", "rear")
     assert d["comfort_at"] == "cg" and d["per"] == "vehicle"
