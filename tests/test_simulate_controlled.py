@@ -313,7 +313,10 @@ def test_study_smoke(tmp_path):
     from regenopt.studies import controlled
 
     assert controlled.main(["--duration", "20", "--fs", "200", "--bound-points", "2",
-                            "--out", str(tmp_path)]) == 0
+                            "--harvest-points", "2", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "controlled.png").stat().st_size > 10_000
     record = __import__("json").loads((tmp_path / "controlled.json").read_text())
-    assert [law["name"] for law in record["laws"]] == ["skyhook", "groundhook", "lqr"]
+    names = ["skyhook", "groundhook", "lqr", "harvest"]
+    assert [law["name"] for law in record["laws"]] == names
+    assert list(record["harvest_bound"]["laws"]) == names
+    assert len(record["harvest_bound"]["curve"]) == 2 and record["harvest_bound"]["beaten"] == []
