@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import difflib
 import math
+import re
 import sys
 from typing import Any, Callable, Sequence
 
@@ -54,21 +55,39 @@ def number(unit: str, rule: str = "any") -> Callable[[str], float]:
     return parse
 
 
-def integer(minimum: int) -> Callable[[str], int]:
-    """An argparse ``type`` for an integer >= ``minimum``."""
+def integer(minimum: int, maximum: int | None = None, why: str = "") -> Callable[[str], int]:
+    """An argparse ``type`` for an integer >= ``minimum`` (and <= ``maximum``, if given).
+
+    ``why`` (the reason for the maximum) is added to the message of a value above it.
+
+    Examples
+    --------
+    >>> integer(2, 10, "ten is plenty")("11")
+    Traceback (most recent call last):
+    argparse.ArgumentTypeError: must be an integer <= 10 (ten is plenty); got '11'
+    """
+    rule = f"an integer >= {minimum}" + (f" and <= {maximum}" if maximum is not None else "")
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"must be an integer >= {minimum}; got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"must be {rule}; got {text!r}") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}; got {text!r}")
+        if maximum is not None and value > maximum:
+            reason = f" ({why})" if why else ""
+            raise argparse.ArgumentTypeError(
+                f"must be an integer <= {maximum}{reason}; got {text!r}")
         return value
 
-    parse.__name__ = f"integer >= {minimum}"
+    parse.__name__ = rule
     return parse
+
+
+#: A negative number as text: -1, -1.5, -.5, -1e-4, -2.5E+3, -inf, -nan.
+_NEGATIVE_NUMBER = re.compile(r"^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan)$",
+                              re.IGNORECASE)
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -85,6 +104,10 @@ class OneLineParser(argparse.ArgumentParser):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
+        # a negative number in any notation is an option's value, not a flag, so that
+        # `--gd -1e-4` reaches the option's type ("must be > 0") instead of argparse's
+        # "expected one argument" (argparse's own pattern knows only -1 and -1.5)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")

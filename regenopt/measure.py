@@ -81,6 +81,7 @@ import scipy.signal
 import scipy.stats
 
 from .errors import ParameterError
+from .io import not_utf8
 from .params import check_number
 
 __all__ = [
@@ -185,13 +186,20 @@ def read_log(path: str | Path, *, fs: float | None = None, column: str | None = 
         cell, missing cell, non-uniform sampling, fs inconsistent with ``time_s``.
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterError(f"cannot read log {str(p)!r}: {exc.strerror or exc}") from None
+    text = _read_text(p)
     log = parse_log(text, fs=fs, column=column, source=str(p))
     record = _sidecar_provenance(p)
     return log if record is None else dataclasses.replace(log, provenance=record)
+
+
+def _read_text(path: Path) -> str:
+    """The text of the log ``path`` (UTF-8, a byte-order mark dropped); errors name the file."""
+    try:
+        return path.read_bytes().decode("utf-8-sig")
+    except OSError as exc:
+        raise ParameterError(f"cannot read log {str(path)!r}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise not_utf8(f"log {str(path)!r}", exc) from None
 
 
 def _sidecar_provenance(path: Path) -> dict[str, Any] | None:
@@ -286,8 +294,12 @@ def _checked_columns(lines: list[str], header_at: int, names: list[str], idx: di
 
 
 def _header(text: str, source: str) -> tuple[list[str], list[str], int, list[str]]:
-    """(lines, comments before the header, header line index, column names)."""
-    lines = text.splitlines()
+    """(lines, comments before the header, header line index, column names).
+
+    A UTF-8 byte-order mark at the start of ``text`` is dropped; a column name that appears
+    twice in the header is refused (which of the two would be the data is not known).
+    """
+    lines = text.removeprefix("\ufeff").splitlines()
     comments = []
     header_at = None
     for i, line in enumerate(lines):
@@ -301,6 +313,12 @@ def _header(text: str, source: str) -> tuple[list[str], list[str], int, list[str
     if header_at is None:
         _fail(source, "no header line (expected e.g. 'time_s,stroke_m')")
     names = [c.strip() for c in lines[header_at].split(",")]
+    seen: dict[str, int] = {}
+    for k, name in enumerate(names, start=1):
+        if name in seen:
+            _fail(source, f"column {name!r} appears twice in the header (line {header_at + 1}, "
+                          f"columns {seen[name]} and {k}): keep one")
+        seen[name] = k
     return lines, comments, header_at, names
 
 
@@ -444,10 +462,7 @@ def parse_corner_logs(text: str, *, fs: float | None = None, source: str = "<log
 def read_corner_logs(path: str | Path, *, fs: float | None = None) -> dict[str, MeasuredLog]:
     """:func:`parse_corner_logs` of a file (errors as :func:`read_log`)."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterError(f"cannot read log {str(p)!r}: {exc.strerror or exc}") from None
+    text = _read_text(p)
     logs = parse_corner_logs(text, fs=fs, source=str(p))
     record = _sidecar_provenance(p)
     if record is None:

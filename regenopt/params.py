@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from .errors import ParameterError
+from .io import not_utf8
 from .units import STANDARD_GRAVITY
 
 __all__ = [
@@ -597,6 +598,8 @@ def _read_table(path: str | Path, table: str, allowed: tuple[str, ...] | None
         raise ParameterError(f"{table} file {str(path)!r} does not exist") from None
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{table} file {str(path)!r} is not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise not_utf8(f"{table} file {str(path)!r}", exc) from None
     extra_tables = sorted(set(data) - {table})
     if table not in data or not isinstance(data[table], dict):
         raise ParameterError(f"{table} file {str(path)!r} has no [{table}] table")

@@ -45,10 +45,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``regenopt`` with ``argv`` (default: ``sys.argv[1:]``); return the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
-        return int(args.run(args) or 0)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:  # Ctrl-C while the commands are imported
+        print("regenopt: interrupted", file=sys.stderr)
+        return 130
+    from ._common import result_output
+
+    try:
+        with result_output(args):  # --out written as a unit (regenopt.io.result_set)
+            return int(args.run(args) or 0)
     except RegenoptError as exc:
         print(f"regenopt {args.command}: error: {exc}", file=sys.stderr)
         return 2
@@ -66,6 +73,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f": {exc.filename!r}" if exc.filename else ""
         print(f"regenopt {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:  # pragma: no cover - interactive
-        print("regenopt: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:  # Ctrl-C: the old --out is intact, the new files are removed
+        print(f"regenopt {args.command}: interrupted", file=sys.stderr)
         return 130

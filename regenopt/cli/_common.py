@@ -13,15 +13,17 @@ car). A command that does not ask for ``per_corner`` keeps its options exactly a
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import re
 import sys
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 from ..argtypes import integer, number
 from ..errors import ParameterError
+from ..io import result_set
 from ..params import (DAMPER_PRESETS, VEHICLE_PRESETS, HalfCar, QuarterCar, Transducer,
                       ViscousDamper, get_transducer, get_vehicle)
 from ..road import ISO8608_CLASSES, Road
@@ -44,6 +46,7 @@ __all__ = [
     "vehicle_corners",
     "name_or_path",
     "warn",
+    "result_output",
 ]
 
 
@@ -399,6 +402,44 @@ def warn(command: str, result: dict[str, Any] | None, messages: Any) -> list[str
     for line in lines:
         print(f"regenopt {command}: warning: {line}", file=sys.stderr)
     return lines
+
+
+@contextlib.contextmanager
+def result_output(args: argparse.Namespace) -> Iterator[None]:
+    """The ``--out`` of a command as one result set, for the whole run of the command.
+
+    A command declares what its ``--out`` is with ``set_defaults(out_kind=...)``:
+    ``"folder"`` (a folder of files) or ``"file-or-stdout"`` (a CSV file and its sidecar, or
+    ``-`` for standard output). Inside this context ``args.out_dir`` is where the command
+    writes: a fresh staging folder (or the file in it) of :func:`regenopt.io.result_set`,
+    which becomes ``--out`` when the command returns and is removed when it fails or is
+    interrupted; None without ``--out`` or with ``--out -``. Messages name ``args.out``.
+
+    Raises
+    ------
+    ParameterError
+        For ``--out ''``, ``--out -`` where the command writes a folder, and what
+        :func:`regenopt.io.result_set` refuses (a file for a folder, a folder of other files,
+        a second writer).
+    """
+    kind = getattr(args, "out_kind", None)
+    text = getattr(args, "out", None)
+    args.out_dir = None
+    if kind is None or text is None:
+        yield
+        return
+    command = " ".join(["regenopt", args.command] + ([args.study] if "study" in args else []))
+    if text == "-":
+        if kind != "file-or-stdout":
+            raise ParameterError(f"--out -: {command} writes a folder of files, not standard "
+                                 "output; give a folder" + (" (--json prints the result on "
+                                                            "stdout)" if "json" in args else ""))
+        yield
+        return
+    with result_set(text, command=command, single_file=kind != "folder",
+                    label="--out") as staged:
+        args.out_dir = staged
+        yield
 
 
 def add_quiet_option(parser: argparse.ArgumentParser) -> None:

@@ -66,7 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                                        "object")
     p.add_argument("--out", metavar="DIR", help="write bound.json and bound.png into DIR")
     add_quiet_option(p)
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, out_kind="folder")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -132,14 +132,15 @@ def run(args: argparse.Namespace) -> int:
     if notes:
         record["warnings"] = notes
     if args.out:
-        out = Path(args.out)
+        out = args.out_dir  # the result set, renamed to --out when the command ends
         write_json(out / "bound.json", record)
         fig = bound_figure(designs, title=f"{args.vehicle}, {inputs.road.label}, "
                                           f"{to_mph(inputs.speed):.0f} mph, c = {c_text}"
                                           + (f", Padé order {record['pade_order']}" if half
                                              else ""))
         save_figure(fig, out / "bound.png")
-        print(f"wrote {out / 'bound.json'} and {out / 'bound.png'}", file=sys.stderr)
+        shown = Path(args.out)
+        print(f"wrote {shown / 'bound.json'} and {shown / 'bound.png'}", file=sys.stderr)
     if args.json:
         print_json(record)
         return 0

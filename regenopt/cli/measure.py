@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError
-from ..io import provenance, save_figure, write_json
+from ..io import not_utf8, provenance, save_figure, write_json
 from ..measure import (
     DEFAULT_BAND,
     LOW_FS_WARNING_HZ,
@@ -69,7 +68,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write displacement.png, velocity.png, power.png (cf. seed Figs. 15-17; "
                         "per corner front.displacement.png, ...) and measure.json into DIR")
     add_quiet_option(p)
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, out_kind="folder")
 
 
 _number = number("N s/m", "nonnegative")
@@ -114,8 +113,16 @@ def _corner_dampings(damping: float | dict[str, float], corners: list[str]) -> d
     return dict(damping)
 
 
+def _stdin_text() -> str:
+    """Standard input as UTF-8 text (a byte-order mark dropped); not UTF-8 is refused."""
+    try:
+        return sys.stdin.buffer.read().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise not_utf8("<stdin>", exc) from None
+
+
 def run(args: argparse.Namespace) -> int:
-    text = sys.stdin.read() if args.log == "-" else None
+    text = _stdin_text() if args.log == "-" else None
     source = "<stdin>" if text is not None else args.log
     if args.column is None:
         if text is None:
@@ -147,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
         result["notes"] = notes
     warn("measure", result, list(m.warnings))
     if args.out:
-        out = Path(args.out)
+        out = args.out_dir  # the result set, renamed to --out when the command ends
         save_figure(plot_displacement(m), out / "displacement.png")
         save_figure(plot_velocity(m), out / "velocity.png")
         save_figure(plot_power(m), out / "power.png")
@@ -202,7 +209,7 @@ def _run_corners(args: argparse.Namespace, logs: dict[str, Any]) -> int:
         result["notes"] = notes
     warn("measure", result, list(dict.fromkeys(w for m in results.values() for w in m.warnings)))
     if args.out:
-        out = Path(args.out)
+        out = args.out_dir
         for c, m in results.items():
             save_figure(plot_displacement(m), out / f"{c}.displacement.png")
             save_figure(plot_velocity(m), out / f"{c}.velocity.png")

@@ -15,6 +15,13 @@ from ..sanity import warnings_for
 from ._common import Progress, add_quiet_option, integer, print_json, warn
 
 
+#: Most subproblems ``--points`` accepts (docs/formats.md, "Limits"): the non-dominated filter,
+#: the hypervolume and the knee compare every pair of points. Measured on 2 shared cores
+#: (zuo2013-regen, nbi): 1000 points 14 s of solves + 4 s after them, 2000 points 36 s + 18 s;
+#: 100000 points would need days.
+MAX_POINTS = 2000
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "pareto",
@@ -30,8 +37,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=METHODS, default="nbi",
                    help="scalarisation: nbi (Pascoletti-Serafini inequality form), "
                         "nbi-equality, epsilon, weighted (default: nbi)")
-    p.add_argument("--points", type=integer(2), default=50, metavar="N",
-                   help="number of front subproblems including the anchors (default 50)")
+    p.add_argument("--points", type=integer(2, MAX_POINTS, "the time grows with the square of "
+                                                        "the points: see --help"),
+                   default=50, metavar="N",
+                   help="number of front subproblems including the anchors (default 50, at "
+                        f"most {MAX_POINTS}: filtering the front and its hypervolume compare "
+                        "every pair of points, so the time grows with the square of N; 2000 "
+                        "points take about a minute on 2 cores, 100000 would take days)")
     p.add_argument("--out", default="out/pareto", metavar="DIR",
                    help="output folder (default out/pareto)")
     p.add_argument("--formulation", choices=("lyapunov", "solve"), default="lyapunov",
@@ -42,7 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     add_quiet_option(p)
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, out_kind="folder")
 
 
 def _own_sense(parameters: dict[str, Any], problem: Any) -> dict[str, Any]:
@@ -81,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     if len(problem.objectives) < 2:
         raise ParameterError(f"a Pareto front needs 2 or 3 objectives; problem "
                              f"{problem.name!r} has {len(problem.objectives)}")
-    out = Path(args.out)
+    out = args.out_dir  # the result set, renamed to --out when the command ends
     reporter = Progress("pareto", quiet=args.quiet, unit="subproblems")
 
     def progress(done: int, total: int, status: str) -> None:
@@ -139,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
         "iterations": stats["iterations"],
         "solves": stats["solves"],
         "knee": {"design": knee.design, "objectives": knee.objectives} if knee else None,
-        "files": [str(f) for f in files],
+        "files": [str(Path(args.out) / Path(f).relative_to(out)) for f in files],
     }
     if notes:
         summary["warnings"] = notes
@@ -163,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
         params = _own_sense(f.parameters, problem)
         shown = ", ".join(params["epsilon_bounds"]) if "epsilon_bounds" in params else params
         print(f"failed: {f.label} {shown} status {f.status}")
-    print(f"wrote {len(files)} files to {out}")
+    print(f"wrote {len(files)} files to {args.out}")
     return 0
 
 

@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         sp = studies.add_parser(name, help=(module.__doc__ or name).split("\n")[0],
                                 description=(module.__doc__ or name).split("\n")[0])
         module.add_arguments(sp)
-        sp.set_defaults(run=run, study_module=module)
+        sp.set_defaults(run=run, study_module=module, out_kind="folder")
 
 
 def run(args: argparse.Namespace) -> int:

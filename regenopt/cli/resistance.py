@@ -89,7 +89,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write the sweep curves, the schedule table and figures to DIR "
                         "(plain CSV files, each with its provenance in a NAME.json sidecar)")
     add_quiet_option(p)
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, out_kind="folder")
 
 
 def _inputs(args: argparse.Namespace) -> tuple[Any, Transducer, OperatingMix, Limits, Any]:
@@ -161,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
     if not single:
         result["schedule"] = schedule.as_dict()
     if args.out:
-        _write(Path(args.out), sweep, schedule, result)
+        _write(args.out_dir, args.out, sweep, schedule, result)
     if args.json:
         print_json(result)
     else:
@@ -169,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
     return 0 if choice.feasible else 1
 
 
-def _write(out: Path, sweep: Any, schedule: Any, result: dict) -> None:
+def _write(out: Path, shown: str, sweep: Any, schedule: Any, result: dict) -> None:
     from ..io import save_figure
     from ..resistance_plots import plot_schedule, plot_sweep
 
@@ -191,7 +191,7 @@ def _write(out: Path, sweep: Any, schedule: Any, result: dict) -> None:
     if len(choice.mix.conditions) > 1:
         save_figure(plot_schedule(schedule), out / "resistance_schedule.png")
     write_json(out / "resistance.json", {**result, "provenance": record})
-    print(f"wrote {out}/resistance_sweep.csv (+ .json), resistance_sweep.png, "
+    print(f"wrote {shown}/resistance_sweep.csv (+ .json), resistance_sweep.png, "
           "resistance_schedule.csv (+ .json), resistance.json", file=sys.stderr)
 
 
@@ -256,7 +256,7 @@ def _run_half_car(args: argparse.Namespace, inputs: Any, transducer: Any, mix: O
     if schedule is not None:
         result["schedule"] = schedule.as_dict()
     if args.out:
-        _write_half_car(Path(args.out), choice, result)
+        _write_half_car(args.out_dir, args.out, choice, result)
     if args.json:
         print_json(result)
     else:
@@ -266,7 +266,8 @@ def _run_half_car(args: argparse.Namespace, inputs: Any, transducer: Any, mix: O
     return 0 if choice.feasible else 1
 
 
-def _write_half_car(out: Path, choice: AxleResistanceChoice, result: dict) -> None:
+def _write_half_car(out: Path, shown: str, choice: AxleResistanceChoice, result: dict
+                    ) -> None:
     from ..io import save_figure
     from ..resistance_plots import plot_axle_map
 
@@ -288,7 +289,7 @@ def _write_half_car(out: Path, choice: AxleResistanceChoice, result: dict) -> No
                "power_electrical_W", "feasible"], rows, comments, provenance=record)
     save_figure(plot_axle_map(choice), out / "resistance_grid.png")
     write_json(out / "resistance.json", {**result, "provenance": record})
-    print(f"wrote {out}/resistance_grid.csv (+ .json), resistance_grid.png, resistance.json",
+    print(f"wrote {shown}/resistance_grid.csv (+ .json), resistance_grid.png, resistance.json",
           file=sys.stderr)
 
 

@@ -60,7 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "provenance as one 'provenance: {...}' line, to stderr (no sidecar)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     add_quiet_option(p)
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, out_kind="file-or-stdout")
 
 
 #: Fewest steps a simulation may have (the profile synthesis needs 16 samples).
@@ -150,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(format_log(sim))  # plain CSV: the provenance goes to stderr
         out_stream = sys.stderr
     elif args.out:
-        write_log(sim, args.out, provenance=record)
+        write_log(sim, args.out_dir, provenance=record)  # renamed to --out at the end
     if args.json:
         result = {**record, "indices": rows, "elapsed_s": elapsed, "log": args.out,
                   "log_provenance": (str(sidecar_path(args.out))

@@ -72,6 +72,14 @@ AGREEMENT_TOL = 1e-6
 
 Progress = Callable[[int, int, str], None]
 
+#: IPOPT statuses of a solve stopped by SIGINT (Ctrl-C). CasADi checks for Python signals
+#: while it evaluates the NLP's functions and, on SIGINT, throws inside IPOPT
+#: ("NonIpopt_Exception_Thrown"; "User_Requested_Stop" from the iteration callback) and
+#: returns normally, having consumed the KeyboardInterrupt. regenopt's NLPs have no Python
+#: callbacks, so nothing else throws there: these statuses end the front instead of counting
+#: as a failed attempt to retry.
+INTERRUPTED = ("NonIpopt_Exception_Thrown", "User_Requested_Stop")
+
 
 def simplex_grid(m: int, count: int) -> np.ndarray:
     """About ``count`` points β on the unit simplex of dimension m (β >= 0, Σβ = 1).
@@ -143,6 +151,8 @@ class _Driver:
 
     def run(self, **kwargs: Any) -> RawSolution:
         sol = self.nlp.solve(**kwargs)
+        if sol.status in INTERRUPTED:  # Ctrl-C inside IPOPT: stop, do not retry the point
+            raise KeyboardInterrupt(f"IPOPT stopped with status {sol.status}")
         self.model_evaluations += sol.model_evaluations
         self.points_evaluated += sol.points_evaluated
         self.iterations += sol.iterations

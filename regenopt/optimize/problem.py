@@ -97,6 +97,7 @@ from typing import Any, Literal, Mapping
 from ..errors import ParameterError
 from ..h2 import ELECTRICAL_INDICES, INDEX_UNITS
 from ..indices import index_spec, specs
+from ..io import not_utf8
 from ..model import model_parameters, model_structure
 from ..params import (
     Corner,
@@ -873,6 +874,8 @@ def load_problem(path: str | Path) -> DesignProblem:
         raise ParameterError(f"{where} does not exist") from None
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{where} is not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise not_utf8(where, exc) from None
     for key in data:
         if key not in ("problem", "variables", "objectives", "constraints"):
             raise ParameterError(f"{where}: unknown table {key!r}; allowed: problem, "

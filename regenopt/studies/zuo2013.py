@@ -1203,13 +1203,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the study with parsed arguments; print where it wrote."""
-    result = run_study(args.out, fmt=args.format, convention=args.convention,
+    # under `regenopt reproduce` the files go into the CLI's result set (args.out_dir), which
+    # becomes --out when the command ends
+    result = run_study(getattr(args, "out_dir", None) or args.out, fmt=args.format,
+                       convention=args.convention,
                        points=args.points,
                        progress=None if getattr(args, "quiet", False) else _progress_to_stderr)
     if args.print_validation:
         print(result.validation.read_text(encoding="utf-8"))
     print(f"wrote {len(result.figures)} figures, {result.summary.name}, "
-          f"{result.validation.name} and {len(result.data)} CSV files to {result.out}")
+          f"{result.validation.name} and {len(result.data)} CSV files to {args.out}")
     return 0
 
 
