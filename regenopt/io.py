@@ -503,7 +503,7 @@ def result_set(path: str | Path, *, command: str, single_file: bool = False,
                      for n in (target.name, side.name)}
             shown[str(staging)] = folder or "."
         else:
-            shown = {str(staging): text}
+            shown = {str(staging): text, str(target): text}
         try:
             os.chmod(staging, 0o777 & ~_umask())
             yield staging / target.name if single_file else staging
@@ -529,10 +529,15 @@ def _commit(staging: Path, target: Path) -> None:
     if _exchange(staging, target):
         return
     aside = target.parent / f".{target.name}.{os.getpid()}.{os.urandom(4).hex()}.old"
-    os.rename(target, aside)
+    try:
+        os.rename(target, aside)
+    except OSError as exc:
+        raise _user_path(exc, {str(aside): str(target)})
     try:
         os.rename(staging, target)
-    except BaseException:
+    except BaseException as exc:
         os.rename(aside, target)
+        if isinstance(exc, OSError):
+            raise _user_path(exc, {str(aside): str(target)})
         raise
     _remove(aside)

@@ -160,7 +160,8 @@ def test_unwritable_out_and_non_utf8_files_are_one_line(capsys, tmp_path):
     code = main(["resistance", "--transducer", "ref-ballscrew", "--road", "C", "--speed-mph",
                  "60", "--out", str(blocker)])
     err = capsys.readouterr().err
-    assert code == 2 and "File exists" in err and err.count("\n") == 1
+    assert code == 2 and f"--out must be a folder; {str(blocker)!r} is a file" in err
+    assert err.count("\n") == 1
     binary = tmp_path / "car.toml"
     binary.write_bytes(b"\xff\xfe[vehicle]")
     code = main(["evaluate", "--vehicle", str(binary), "--road", "C", "--speed", "20"])

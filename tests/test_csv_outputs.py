@@ -136,9 +136,10 @@ def test_resistance_mix_schedule_labels_with_commas(tmp_path, capsys):
     mix = tmp_path / "mix.toml"
     mix.write_text('[mix]\nroads = ["B", "D"]\nspeeds_mph = [40, 80]\n')
     assert main(["resistance", "--transducer", "ref-ballscrew", "--mix", str(mix),
-                 "--max-stroke-3sigma", "0.08", "--n-grid", "9", "--out", str(tmp_path)]) == 0
+                 "--max-stroke-3sigma", "0.08", "--n-grid", "9", "--out", str(tmp_path / "out")]
+                ) == 0  # not tmp_path: it holds mix.toml, and --out is replaced as a whole
     capsys.readouterr()
-    frame = _plain(tmp_path / "resistance_schedule.csv", rows=4)  # 2 roads x 2 speeds
+    frame = _plain(tmp_path / "out" / "resistance_schedule.csv", rows=4)  # 2 roads x 2 speeds
     assert frame["condition"].tolist()[-1] == "ISO 8608 class D, 80 mph"
 
 

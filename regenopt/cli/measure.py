@@ -115,8 +115,9 @@ def _corner_dampings(damping: float | dict[str, float], corners: list[str]) -> d
 
 def _stdin_text() -> str:
     """Standard input as UTF-8 text (a byte-order mark dropped); not UTF-8 is refused."""
+    raw = getattr(sys.stdin, "buffer", None)  # None: a text stream put in place of stdin
     try:
-        return sys.stdin.buffer.read().decode("utf-8-sig")
+        return raw.read().decode("utf-8-sig") if raw is not None else sys.stdin.read()
     except UnicodeDecodeError as exc:
         raise not_utf8("<stdin>", exc) from None
 
