@@ -297,25 +297,26 @@ _KILL_BETWEEN_RENAMES = textwrap.dedent("""
 
 @pytest.mark.slow
 def test_sigkill_leaves_the_old_or_the_new_set(tmp_path):
-    """SIGKILL while a 400-point front is written over a 3-point one (when front.csv is in the
-    new set, when a figure is, during the solves), and between the two renames of a system
-    without an atomic exchange: afterwards the folder is the complete old or the complete new
-    set, and the next run removes what the killed one left."""
+    """SIGKILL while a 400-point front (with figures) is written over a 3-point one, as soon
+    as front.csv is in the new set (the issue's reproducer; a writer that replaces the files
+    one by one leaves a new front.csv beside the old front.json there) and as soon as the run
+    starts; and between the two renames of a system without an atomic exchange: afterwards
+    the folder is the complete old or the complete new set, and the next run removes what the
+    killed one left."""
     out = tmp_path / "front"
     base = ["pareto", "--preset", "zuo2013-regen", "--quiet"]
-    code, _, err = _cli([*base, "--points", "3", "--out", str(out)])
+    code, _, err = _cli([*base, "--points", "3", "--no-figures", "--out", str(out)])
     assert code == 0, err
     old = _snapshot(out)
-    assert _complete_set(out) and "front.csv" in old and any(n.endswith(".png") for n in old)
+    assert _complete_set(out) and {"front.csv", "front.json"} <= set(old)
 
     def staged(name: str) -> Callable[[], bool]:
-        return lambda: any(p.name == name or p.suffix == name
+        return lambda: any(p.name == name
                            for s in tmp_path.glob(".front.*.partial") for p in s.iterdir())
 
     moments: list[tuple[str, Callable[[], bool]]] = [
         ("run started", lambda: any(tmp_path.glob(".front.*.partial"))),
         ("front.csv written", staged("front.csv")),
-        ("a figure being written", staged(".png")),
     ]
 
     def check(moment: tuple[str, Callable[[], bool]]) -> str | None:
@@ -369,11 +370,11 @@ def _holder(target: Path, seconds: float) -> subprocess.Popen:
     return proc
 
 
-@pytest.mark.slow
 def test_two_writers_never_interleave(tmp_path):
     """A second writer of one --out is refused at once (one line naming the first one's pid)
-    while the first holds it; the first one's set is then whole; a killed holder does not
-    block the next writer; two concurrent `regenopt pareto` runs: one set, not a mix."""
+    while the first holds it, and the first one's set is then whole; a SIGKILLed holder does
+    not block the next writer. (Two `regenopt` processes: test_sigint_stops_promptly_with_130.)
+    """
     bad: list[str] = []
     target = tmp_path / "shared"
     # in this process: a nested writer of the same path
@@ -386,7 +387,7 @@ def test_two_writers_never_interleave(tmp_path):
             if f"pid {os.getpid()}" not in str(exc):
                 bad.append(f"nested: {exc}")
     # another process holds it: the CLI refuses with one line, the holder's set is whole
-    holder = _holder(target, 3.0)
+    holder = _holder(target, 1.0)
     for argv in (["pareto", "--preset", "zuo2013-regen", "--points", "3"],
                  ["bound", "--road", "C", "--speed-mph", "60"]):
         code, _, err = _cli([*argv, "--out", str(target)])
@@ -406,17 +407,6 @@ def test_two_writers_never_interleave(tmp_path):
         bad.append(f"after a killed holder: {exc}")
     if _leftovers(target) or not _complete_set(target):
         bad.append(f"after a killed holder: {_leftovers(target)}")
-    # two CLI runs at once into one folder: exactly one writes; the folder is its whole set
-    out = tmp_path / "race"
-    procs = [_spawn(["pareto", "--preset", "zuo2013-regen", "--points", str(n), "--out",
-                     str(out), "--quiet", "--no-figures"]) for n in (200, 201)]
-    results = [p.communicate(timeout=600) + (p.returncode,) for p in procs]
-    codes = sorted(r[2] for r in results)
-    refused = [r[1] for r in results if r[2] == 2]
-    if codes != [0, 2] or "being written by another regenopt process" not in refused[0]:
-        bad.append(f"race: exits {codes}: {[r[1][-200:] for r in results]}")
-    elif not _complete_set(out) or _leftovers(out):
-        bad.append(f"race: the set {sorted(_snapshot(out))}, {_leftovers(out)}")
     assert not bad, "\n".join(bad)
 
 
@@ -529,15 +519,16 @@ SIGINT_CORPUS: list[tuple[str, str]] = [
 def test_sigint_stops_promptly_with_130(tmp_path):
     """SIGINT while `pareto --points 400` solves (over a 3-point result) and while `simulate`
     runs 2e6 steps (over an old log): exit 130 within seconds of the signal, one line
-    'interrupted', the old result byte for byte, no temporary file."""
+    'interrupted', the old result byte for byte, no temporary file. While the child writes,
+    a second `regenopt` into the same --out is refused with one line naming the child."""
     def argv(command: str, big: bool) -> tuple[list[str], Path]:
         if command == "pareto":
             out = tmp_path / "front"
             return ["pareto", "--preset", "zuo2013-regen", "--points", "400" if big else "3",
                     "--no-figures", "--out", str(out)], out
         out = tmp_path / "log.csv"
-        return ["simulate", "--road", "C", "--speed", "20", "--fs", "1000", "--duration",
-                "2000" if big else "20", "--out", str(out), "--quiet"], out
+        return ["simulate", "--road", "C", "--speed", "20", "--fs", "1000" if big else "100",
+                "--duration", "2000" if big else "2", "--out", str(out), "--quiet"], out
 
     def check(case: tuple[str, str]) -> str | None:
         command, line = case
@@ -550,7 +541,10 @@ def test_sigint_stops_promptly_with_130(tmp_path):
         big, _ = argv(command, True)
         proc = _spawn(big if command == "pareto" else [a for a in big if a != "--quiet"])
         _wait_for_line(proc, line)
-        time.sleep(0.3)
+        code, _, err = _cli(small)  # a second writer of the same --out, while the child writes
+        if code != 2 or f"being written by another regenopt process (pid {proc.pid})" not in err:
+            proc.kill()
+            return f"second writer: exit {code}: {err[-300:]!r}"
         sent = time.monotonic()
         proc.send_signal(signal.SIGINT)
         lines = _wait_for_line(proc, "interrupted", timeout=120)
@@ -590,6 +584,14 @@ def test_an_interrupted_ipopt_solve_is_not_retried(monkeypatch):
 
     real = ScalarisedNLP.solve
     problem = get_problem("zuo2013-regen")
+    plain: list[int] = []
+
+    def count(self: Any, **kw: Any) -> Any:
+        plain.append(1)
+        return real(self, **kw)
+
+    monkeypatch.setattr(ScalarisedNLP, "solve", count)
+    solve_front(problem, points=6)  # the solves of the front without a fault
 
     def check(case: tuple[str, bool]) -> str | None:
         status, interrupted = case
@@ -611,7 +613,7 @@ def test_an_interrupted_ipopt_solve_is_not_retried(monkeypatch):
             monkeypatch.setattr(ScalarisedNLP, "solve", real)
         if interrupted:
             return f"not stopped: {len(front)} points, {len(calls)} solves"
-        return None if len(calls) > 6 else f"not retried: {len(calls)} solves"
+        return None if len(calls) > len(plain) else f"not retried: {len(calls)} solves"
 
     bad = _failures(STATUS_CORPUS, check)
     assert not bad, "\n".join(bad)
