@@ -36,7 +36,7 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 from .errors import ParameterError
 
@@ -80,19 +80,27 @@ def write_text(path: str | Path, text: str) -> Path:
         Naming ``path`` (never the temporary file), e.g. ``IsADirectoryError`` when ``path``
         is a folder.
     """
+    return _atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8", newline=""))
+
+
+def _atomic(path: str | Path, write: Callable[[Path], Any]) -> Path:
+    """Write ``path`` atomically: ``write(tmp)`` fills the temporary file ``.NAME.XXXX.tmp``
+    beside it, which is then renamed to ``path`` (removed if anything fails); errors name
+    ``path``, never the temporary file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(name)
     try:
         os.chmod(tmp, _umask_mode())  # mkstemp makes 0600; results are ordinary files
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
+        write(tmp)
         os.replace(tmp, path)
     except BaseException as exc:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
         if isinstance(exc, OSError):
-            raise _user_path(exc, {tmp: str(path)})
+            raise _user_path(exc, {name: str(path)})
         raise
     return path
 
@@ -204,25 +212,13 @@ def save_figure(fig: Any, path: str | Path, **kwargs: Any) -> Path:
     regenopt's figures are :class:`matplotlib.figure.Figure` objects outside pyplot (nothing to
     close); a pyplot figure passed in is closed, and pyplot is never imported here.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
+    fmt = Path(path).suffix.lstrip(".") or "png"
     try:
-        os.chmod(tmp, _umask_mode())
-        fig.savefig(tmp, format=path.suffix.lstrip(".") or "png", **kwargs)
-        os.replace(tmp, path)
-    except BaseException as exc:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        if isinstance(exc, OSError):
-            raise _user_path(exc, {tmp: str(path)})
-        raise
+        return _atomic(path, lambda tmp: fig.savefig(tmp, format=fmt, **kwargs))
     finally:
         plt = sys.modules.get("matplotlib.pyplot")
         if plt is not None and getattr(fig.canvas, "manager", None) is not None:
             plt.close(fig)
-    return path
 
 
 def provenance(**items: Any) -> dict[str, Any]:
