@@ -483,7 +483,11 @@ def result_set(path: str | Path, *, command: str, single_file: bool = False,
         stale = _stale(target, single_file)
         old = [p for p in stale if p.name.endswith(".old") and p.is_dir()]
         if not single_file and not target.exists() and old:  # killed between two renames
-            os.rename(max(old, key=lambda p: p.stat().st_mtime), target)
+            newest = max(old, key=lambda p: p.stat().st_mtime)
+            try:
+                os.rename(newest, target)
+            except OSError as exc:
+                raise _user_path(exc, {str(newest): text, str(target): text})
         for p in stale:
             _remove(p)
         if not single_file and target.is_dir() and not _is_result_set(target):
