@@ -33,4 +33,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "out_dir", None) is not None:
+        # the study writes into the result set of --out (renamed to --out when the command
+        # ends); ``out_given`` is the folder to name in its messages
+        args = argparse.Namespace(**{**vars(args), "out": str(args.out_dir),
+                                     "out_given": args.out})
     return int(args.study_module.run_from_args(args))

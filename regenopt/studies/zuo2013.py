@@ -1203,16 +1203,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the study with parsed arguments; print where it wrote."""
-    # under `regenopt reproduce` the files go into the CLI's result set (args.out_dir), which
-    # becomes --out when the command ends
-    result = run_study(getattr(args, "out_dir", None) or args.out, fmt=args.format,
-                       convention=args.convention,
+    result = run_study(args.out, fmt=args.format, convention=args.convention,
                        points=args.points,
                        progress=None if getattr(args, "quiet", False) else _progress_to_stderr)
     if args.print_validation:
         print(result.validation.read_text(encoding="utf-8"))
     print(f"wrote {len(result.figures)} figures, {result.summary.name}, "
-          f"{result.validation.name} and {len(result.data)} CSV files to {args.out}")
+          f"{result.validation.name} and {len(result.data)} CSV files to "
+          f"{getattr(args, 'out_given', result.out)}")  # (regenopt reproduce: its --out)
     return 0
 
 
