@@ -419,10 +419,11 @@ def result_output(args: argparse.Namespace) -> Iterator[None]:
 
     A command declares what its ``--out`` is with ``set_defaults(out_kind=...)``:
     ``"folder"`` (a folder of files) or ``"file-or-stdout"`` (a CSV file and its sidecar, or
-    ``-`` for standard output). Inside this context ``args.out_dir`` is where the command
+    ``-`` for standard output). Inside this context ``args.out`` is where the command
     writes: a fresh staging folder (or the file in it) of :func:`regenopt.io.result_set`,
-    which becomes ``--out`` when the command returns and is removed when it fails or is
-    interrupted; None without ``--out`` or with ``--out -``. Messages name ``args.out``.
+    which becomes the ``--out`` given when the command returns and is removed when it fails
+    or is interrupted (unchanged without ``--out`` or with ``--out -``). Messages name
+    ``args.out_given``, the ``--out`` on the command line.
 
     Raises
     ------
@@ -433,7 +434,7 @@ def result_output(args: argparse.Namespace) -> Iterator[None]:
     """
     kind = getattr(args, "out_kind", None)
     text = getattr(args, "out", None)
-    args.out_dir = None
+    args.out_given = text
     if kind is None or text is None:
         yield
         return
@@ -447,8 +448,11 @@ def result_output(args: argparse.Namespace) -> Iterator[None]:
         return
     with result_set(text, command=command, single_file=kind != "folder",
                     label="--out") as staged:
-        args.out_dir = staged
-        yield
+        args.out = str(staged)
+        try:
+            yield
+        finally:
+            args.out = text
 
 
 def add_quiet_option(parser: argparse.ArgumentParser) -> None:

@@ -156,14 +156,14 @@ def run(args: argparse.Namespace) -> int:
     record = _described(front_record(designs, plant), args, inputs, notes)
     record["rejected"] = rejected
     if args.out:
-        out = args.out_dir  # the result set, renamed to --out when the command ends
+        out = Path(args.out)  # the result set, renamed to --out when the command ends
         write_json(out / "bound.json", record)
         fig = bound_figure(designs, title=f"{args.vehicle}, {inputs.road.label}, "
                                           f"{to_mph(inputs.speed):.0f} mph, c = {c_text}"
                                           + (f", Padé order {record['pade_order']}" if half
                                              else ""))
         save_figure(fig, out / "bound.png")
-        shown = Path(args.out)
+        shown = Path(args.out_given)
         print(f"wrote {shown / 'bound.json'} and {shown / 'bound.png'}", file=sys.stderr)
     if args.json:
         print_json(record)
@@ -265,7 +265,8 @@ def _run_harvest(args: argparse.Namespace) -> int:
             written.append(write_csv(out / "harvest_front.csv", header, rows,
                                      provenance={k: v for k, v in record.items()
                                                  if k != "points"}))
-        print("wrote " + ", ".join(str(f) for f in written), file=sys.stderr)
+        print("wrote " + ", ".join(str(Path(args.out_given) / Path(f).name) for f in written),
+              file=sys.stderr)
     if args.json:
         print_json(record)
         return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError
@@ -155,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
         result["notes"] = notes
     warn("measure", result, list(m.warnings))
     if args.out:
-        out = args.out_dir  # the result set, renamed to --out when the command ends
+        out = Path(args.out)  # the result set, renamed to --out when the command ends
         save_figure(plot_displacement(m), out / "displacement.png")
         save_figure(plot_velocity(m), out / "velocity.png")
         save_figure(plot_power(m), out / "power.png")
@@ -180,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
     for note in notes:
         print(f"note: {note}")
     if args.out:
-        print(f"\nfigures and measure.json written to {args.out}")
+        print(f"\nfigures and measure.json written to {args.out_given}")
     return 0
 
 
@@ -210,7 +211,7 @@ def _run_corners(args: argparse.Namespace, logs: dict[str, Any]) -> int:
         result["notes"] = notes
     warn("measure", result, list(dict.fromkeys(w for m in results.values() for w in m.warnings)))
     if args.out:
-        out = args.out_dir
+        out = Path(args.out)
         for c, m in results.items():
             save_figure(plot_displacement(m), out / f"{c}.displacement.png")
             save_figure(plot_velocity(m), out / f"{c}.velocity.png")
@@ -242,5 +243,5 @@ def _run_corners(args: argparse.Namespace, logs: dict[str, Any]) -> int:
     for note in notes:
         print(f"note: {note}")
     if args.out:
-        print(f"\nfigures and measure.json written to {args.out}")
+        print(f"\nfigures and measure.json written to {args.out_given}")
     return 0

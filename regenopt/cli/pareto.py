@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     if len(problem.objectives) < 2:
         raise ParameterError(f"a Pareto front needs 2 or 3 objectives; problem "
                              f"{problem.name!r} has {len(problem.objectives)}")
-    out = args.out_dir  # the result set, renamed to --out when the command ends
+    out = Path(args.out)  # the result set, renamed to --out when the command ends
     reporter = Progress("pareto", quiet=args.quiet, unit="subproblems")
 
     def progress(done: int, total: int, status: str) -> None:
@@ -151,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
         "iterations": stats["iterations"],
         "solves": stats["solves"],
         "knee": {"design": knee.design, "objectives": knee.objectives} if knee else None,
-        "files": [str(Path(args.out) / Path(f).relative_to(out)) for f in files],
+        "files": [str(Path(args.out_given) / Path(f).relative_to(out)) for f in files],
     }
     if notes:
         summary["warnings"] = notes
@@ -175,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
         params = _own_sense(f.parameters, problem)
         shown = ", ".join(params["epsilon_bounds"]) if "epsilon_bounds" in params else params
         print(f"failed: {f.label} {shown} status {f.status}")
-    print(f"wrote {len(files)} files to {args.out}")
+    print(f"wrote {len(files)} files to {args.out_given}")
     return 0
 
 

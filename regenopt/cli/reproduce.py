@@ -33,9 +33,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if getattr(args, "out_dir", None) is not None:
-        # the study writes into the result set of --out (renamed to --out when the command
-        # ends); ``out_given`` is the folder to name in its messages
-        args = argparse.Namespace(**{**vars(args), "out": str(args.out_dir),
-                                     "out_given": args.out})
+    # args.out is the result set of --out (renamed to it when the command ends), and
+    # args.out_given the folder to name in messages
     return int(args.study_module.run_from_args(args))

@@ -177,7 +177,7 @@ def run(args: argparse.Namespace) -> int:
     if not single:
         result["schedule"] = schedule.as_dict()
     if args.out:
-        _write(args.out_dir, args.out, sweep, schedule, result)
+        _write(Path(args.out), args.out_given, sweep, schedule, result)
     if args.json:
         print_json(result)
     else:
@@ -272,7 +272,7 @@ def _run_half_car(args: argparse.Namespace, inputs: Any, transducer: Any, mix: O
     if schedule is not None:
         result["schedule"] = schedule.as_dict()
     if args.out:
-        _write_half_car(args.out_dir, args.out, choice, result)
+        _write_half_car(Path(args.out), args.out_given, choice, result)
     if args.json:
         print_json(result)
     else:

@@ -277,10 +277,10 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(format_log(sim))  # plain CSV: the provenance goes to stderr
         out_stream = sys.stderr
     elif args.out:
-        write_log(sim, args.out_dir, provenance=record)  # renamed to --out at the end
+        write_log(sim, args.out, provenance=record)  # staged: renamed to --out at the end
     if args.json:
-        result = {**record, "indices": rows, "elapsed_s": elapsed, "log": args.out,
-                  "log_provenance": (str(sidecar_path(args.out))
+        result = {**record, "indices": rows, "elapsed_s": elapsed, "log": args.out_given,
+                  "log_provenance": (str(sidecar_path(args.out_given))
                                      if args.out and args.out != "-" else None),
                   "regenopt_version": __version__}
         if notes:
@@ -329,5 +329,5 @@ def run(args: argparse.Namespace) -> int:
           f"{h2 if h2 is not None else float('nan'):>{17 if control else 13}.6g}  "
           f"{row['unit']}")
     if args.out and args.out != "-":
-        p(f"\nlog written to {args.out}, provenance to {sidecar_path(args.out)}")
+        p(f"\nlog written to {args.out_given}, provenance to {sidecar_path(args.out_given)}")
     return 0
