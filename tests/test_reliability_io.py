@@ -311,8 +311,13 @@ def test_sigkill_leaves_the_old_or_the_new_set(tmp_path):
     assert _complete_set(out) and {"front.csv", "front.json"} <= set(old)
 
     def staged(name: str) -> Callable[[], bool]:
-        return lambda: any(p.name == name
+        def ready() -> bool:
+            try:
+                return any(p.name == name
                            for s in tmp_path.glob(".front.*.partial") for p in s.iterdir())
+            except FileNotFoundError:  # renamed into place meanwhile: the set is complete
+                return True
+        return ready
 
     moments: list[tuple[str, Callable[[], bool]]] = [
         ("run started", lambda: any(tmp_path.glob(".front.*.partial"))),
@@ -322,10 +327,12 @@ def test_sigkill_leaves_the_old_or_the_new_set(tmp_path):
     def check(moment: tuple[str, Callable[[], bool]]) -> str | None:
         _, ready = moment
         proc = _spawn([*base, "--points", "400", "--out", str(out)])
-        while proc.poll() is None and not ready():
-            time.sleep(0.002)
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.communicate()
+        try:
+            while proc.poll() is None and not ready():
+                time.sleep(0.002)
+        finally:
+            proc.kill()  # SIGKILL
+            proc.communicate()
         now = _snapshot(out) if out.is_dir() else {}
         if now != old and not _complete_set(out):
             return f"neither the old nor a new set: {sorted(now)}"
