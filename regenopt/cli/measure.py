@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError
-from ..io import provenance, save_figure, write_json
+from ..io import not_utf8, provenance, save_figure, write_json
 from ..measure import (
     DEFAULT_BAND,
     LOW_FS_WARNING_HZ,
@@ -69,7 +69,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write displacement.png, velocity.png, power.png (cf. seed Figs. 15-17; "
                         "per corner front.displacement.png, ...) and measure.json into DIR")
     add_quiet_option(p)
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, out_kind="folder")
 
 
 _number = number("N s/m", "nonnegative")
@@ -114,8 +114,17 @@ def _corner_dampings(damping: float | dict[str, float], corners: list[str]) -> d
     return dict(damping)
 
 
+def _stdin_text() -> str:
+    """Standard input as UTF-8 text (a byte-order mark dropped); not UTF-8 is refused."""
+    raw = getattr(sys.stdin, "buffer", None)  # None: a text stream put in place of stdin
+    try:
+        return raw.read().decode("utf-8-sig") if raw is not None else sys.stdin.read()
+    except UnicodeDecodeError as exc:
+        raise not_utf8("<stdin>", exc) from None
+
+
 def run(args: argparse.Namespace) -> int:
-    text = sys.stdin.read() if args.log == "-" else None
+    text = _stdin_text() if args.log == "-" else None
     source = "<stdin>" if text is not None else args.log
     if args.column is None:
         if text is None:
@@ -147,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
         result["notes"] = notes
     warn("measure", result, list(m.warnings))
     if args.out:
-        out = Path(args.out)
+        out = Path(args.out)  # the result set, renamed to --out when the command ends
         save_figure(plot_displacement(m), out / "displacement.png")
         save_figure(plot_velocity(m), out / "velocity.png")
         save_figure(plot_power(m), out / "power.png")
@@ -172,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
     for note in notes:
         print(f"note: {note}")
     if args.out:
-        print(f"\nfigures and measure.json written to {args.out}")
+        print(f"\nfigures and measure.json written to {args.out_given}")
     return 0
 
 
@@ -234,5 +243,5 @@ def _run_corners(args: argparse.Namespace, logs: dict[str, Any]) -> int:
     for note in notes:
         print(f"note: {note}")
     if args.out:
-        print(f"\nfigures and measure.json written to {args.out}")
+        print(f"\nfigures and measure.json written to {args.out_given}")
     return 0

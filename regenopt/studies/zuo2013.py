@@ -1209,7 +1209,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     if args.print_validation:
         print(result.validation.read_text(encoding="utf-8"))
     print(f"wrote {len(result.figures)} figures, {result.summary.name}, "
-          f"{result.validation.name} and {len(result.data)} CSV files to {result.out}")
+          f"{result.validation.name} and {len(result.data)} CSV files to "
+          f"{getattr(args, 'out_given', result.out)}")  # (regenopt reproduce: its --out)
     return 0
 
 
