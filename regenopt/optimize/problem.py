@@ -783,48 +783,37 @@ def _zuo2013_regen() -> DesignProblem:
     )
 
 
-def _zuo2013_half_regen() -> DesignProblem:
+def _axle_regen(name: str, vehicle: str, stroke_at: tuple[str, str]) -> DesignProblem:
+    """The per-axle reference problem on a multi-corner vehicle: front/rear R_e (log) and
+    k2, driver's comfort, worst handling and total power, 3 stroke_rms <= 0.08 m at
+    ``stroke_at``."""
     return DesignProblem(
-        name="zuo2013-half-regen",
-        vehicle=get_vehicle("zuo2013-half-car"),
+        name=name,
+        vehicle=get_vehicle(vehicle),
         suspension=get_transducer("ref-ballscrew"),
         road=Road.iso8608_class("C"),
         speed=mph(60.0),
         weighting="iso2631",
         variables=tuple(
-            Variable(name=f"{corner}.{name}", lower=lo, upper=hi, log=log)
-            for corner in ("front", "rear")
-            for name, lo, hi, log in (("R_e", 0.1, 100.0, True), ("k2", 10e3, 40e3, False))),
+            Variable(name=f"{axle}.{var}", lower=lo, upper=hi, log=log)
+            for axle in ("front", "rear")
+            for var, lo, hi, log in (("R_e", 0.1, 100.0, True), ("k2", 10e3, 40e3, False))),
         objectives=(
             Objective(index="driver.comfort_weighted_rms_m_s2", sense="min", reference=2.0),
             Objective(index="handling_rms_worst", sense="min", reference=0.5),
             Objective(index="power_electrical_W", sense="max", reference=0.0),
         ),
         constraints=tuple(Constraint(index=f"{corner}.stroke_rms_m", factor=3.0, upper=0.08)
-                          for corner in ("front", "rear")),
+                          for corner in stroke_at),
     )
+
+
+def _zuo2013_half_regen() -> DesignProblem:
+    return _axle_regen("zuo2013-half-regen", "zuo2013-half-car", ("front", "rear"))
 
 
 def _zuo2013_full_regen() -> DesignProblem:
-    return DesignProblem(
-        name="zuo2013-full-regen",
-        vehicle=get_vehicle("zuo2013-full-car"),
-        suspension=get_transducer("ref-ballscrew"),
-        road=Road.iso8608_class("C"),
-        speed=mph(60.0),
-        weighting="iso2631",
-        variables=tuple(
-            Variable(name=f"{axle}.{name}", lower=lo, upper=hi, log=log)
-            for axle in ("front", "rear")
-            for name, lo, hi, log in (("R_e", 0.1, 100.0, True), ("k2", 10e3, 40e3, False))),
-        objectives=(
-            Objective(index="driver.comfort_weighted_rms_m_s2", sense="min", reference=2.0),
-            Objective(index="handling_rms_worst", sense="min", reference=0.5),
-            Objective(index="power_electrical_W", sense="max", reference=0.0),
-        ),
-        constraints=tuple(Constraint(index=f"{corner}.stroke_rms_m", factor=3.0, upper=0.08)
-                          for corner in ("front_left", "rear_left")),
-    )
+    return _axle_regen("zuo2013-full-regen", "zuo2013-full-car", ("front_left", "rear_left"))
 
 
 #: Problem presets by name. ``zuo2013-regen``: the reference problem of issue 4 — the seed's
