@@ -662,7 +662,8 @@ def test_cli_half_car_json(capsys, tmp_path, monkeypatch):
     assert levels[0] <= grid[:, 2].min() and grid[:, 2].max() <= levels[-1]
     x, y = line_starting(ax, "a limit fails")
     bad = grid[grid[:, 3] == 0]
-    assert sorted(zip(x, y)) == pytest.approx(sorted(zip(bad[:, 0], bad[:, 1])), rel=1e-12)
+    np.testing.assert_allclose(np.array(sorted(zip(x, y))),
+                               np.array(sorted(zip(bad[:, 0], bad[:, 1]))), rtol=1e-12)
     x, y = line_starting(ax, "chosen:")
     assert (x[0], y[0]) == (d["load_resistance_ohm"]["front"], d["load_resistance_ohm"]["rear"])
     assert set(d["load_resistance_ohm"]) == {"front", "rear"}
