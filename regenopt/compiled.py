@@ -172,6 +172,11 @@ _BINARY = {"ADD": "{0} + {1}", "SUB": "{0} - {1}", "MUL": "{0} * {1}", "DIV": "{
            "IF_ELSE_ZERO": "v_if_else_zero({0}, {1})"}
 
 
+class UntranslatableOperation(Exception):
+    """A CasADi operation the C generator does not translate (the caller falls back to the
+    replay and says why)."""
+
+
 def emit_c(functions: Mapping[str, Any]) -> str:
     """C source of CasADi SX functions (dense vector inputs and outputs), keyed by the name
     of their kernel, evaluated :data:`LANES` points at a time.
@@ -182,7 +187,7 @@ def emit_c(functions: Mapping[str, Any]) -> str:
 
     Raises
     ------
-    NotImplementedError
+    UntranslatableOperation
         For an operation the generator does not translate.
     """
     import casadi as ca
@@ -218,7 +223,7 @@ def _emit_one(function: Any, name: str, unary: Mapping[int, str], binary: Mappin
             body.append(f"  w[{res[0]}] = "
                         + binary[op].format(f"w[{args[0]}]", f"w[{args[1]}]") + ";")
         else:
-            raise NotImplementedError(f"CasADi operation {op} of {function.name()!r}")
+            raise UntranslatableOperation(f"CasADi operation {op} of {function.name()!r}")
     # straight-line code in parts of PART instructions: the compile time of one huge basic
     # block grows faster than its length (the half car's 35 000 instructions: 140 s at -O2
     # in one function)
@@ -349,7 +354,7 @@ def compile_functions(functions: Mapping[str, Any], *, threads: int = 1,
     """
     try:
         source = emit_c(functions)
-    except NotImplementedError as exc:
+    except UntranslatableOperation as exc:
         return None, f"no C translation: {exc}"
     shapes = {name: ([f.nnz_in(i) for i in range(f.n_in())],
                      [f.nnz_out(i) for i in range(f.n_out())]) for name, f in functions.items()}
