@@ -378,8 +378,7 @@ class HalfCar:
     def body_share(self, name: str) -> float:
         """Body mass statically carried by corner ``name`` [kg]."""
         self.corner(name)  # validates the name
-        share = self.b if name == "front" else self.a
-        return self.m_body * share / (self.a + self.b)
+        return self.topology().body_share(self.model_values(0.0), name)  # one formula
 
     def static_tyre_load(self, name: str) -> float:
         """Static tyre load of corner ``name``, (m1 + body share)·g [N]."""
@@ -539,8 +538,7 @@ class FullCar:
     def body_share(self, name: str) -> float:
         """Body mass statically carried by corner ``name`` [kg]."""
         self.corner(name)
-        arm = self.b if name.startswith("front") else self.a
-        return 0.5 * self.m_body * arm / (self.a + self.b)
+        return self.topology().body_share(self.model_values(0.0), name)  # one formula
 
     def static_tyre_load(self, name: str) -> float:
         """Static tyre load of corner ``name``, (m1 + body share)·g [N]."""
@@ -977,20 +975,26 @@ def load_vehicle(path: str | Path) -> Vehicle:
     if model == "full-car":
         return _load_full_car(path, values, corner_keys)
     for label in ("front", "rear"):
-        table = _sub_table(path, values, label, corner_keys)
-        try:
-            values[label] = _construct(Corner, path, table)
-        except ParameterError as exc:
-            raise ParameterError(str(exc).replace(f"file {str(path)!r}: ",
-                                                  f"file {str(path)!r}: [vehicle.{label}] ")
-                                 ) from None
-    if "points" in values:
-        points = values.pop("points")
-        if not isinstance(points, dict):
-            raise ParameterError(f"vehicle file {str(path)!r}: vehicle.points must be a table "
-                                 f"[vehicle.points] of name = x [m]; got {points!r}")
-        values["points"] = points
+        values[label] = _corner_from(path, _sub_table(path, values, label, corner_keys), label)
+    _check_points_table(path, values, "x [m]")
     return _construct(HalfCar, path, values)
+
+
+def _corner_from(path: str | Path, table: dict[str, Any], where: str) -> Corner:
+    """The Corner of a table [vehicle.<where>], its errors prefixed with the table's name."""
+    try:
+        return _construct(Corner, path, table)
+    except ParameterError as exc:
+        raise ParameterError(str(exc).replace(f"file {str(path)!r}: ",
+                                              f"file {str(path)!r}: [vehicle.{where}] ")
+                             ) from None
+
+
+def _check_points_table(path: str | Path, values: dict[str, Any], form: str) -> None:
+    """[vehicle.points], if given, must be a table of name = ``form``."""
+    if "points" in values and not isinstance(values["points"], dict):
+        raise ParameterError(f"vehicle file {str(path)!r}: vehicle.points must be a table "
+                             f"[vehicle.points] of name = {form}; got {values['points']!r}")
 
 
 def _load_full_car(path: str | Path, values: dict[str, Any], corner_keys: tuple[str, ...]
@@ -1013,19 +1017,8 @@ def _load_full_car(path: str | Path, values: dict[str, Any], corner_keys: tuple[
                 f"needs [vehicle.front] and [vehicle.rear] for both sides, or "
                 f"[vehicle.front_left], [vehicle.front_right], [vehicle.rear_left], "
                 f"[vehicle.rear_right], each with m1, k1, k2 and optional c1)")
-        try:
-            values[corner] = _construct(Corner, path, table)
-        except ParameterError as exc:
-            where = corner if own is not None else axle
-            raise ParameterError(str(exc).replace(f"file {str(path)!r}: ",
-                                                  f"file {str(path)!r}: [vehicle.{where}] ")
-                                 ) from None
-    if "points" in values:
-        points = values.pop("points")
-        if not isinstance(points, dict):
-            raise ParameterError(f"vehicle file {str(path)!r}: vehicle.points must be a table "
-                                 f"[vehicle.points] of name = [x, y] [m]; got {points!r}")
-        values["points"] = points
+        values[corner] = _corner_from(path, table, corner if own is not None else axle)
+    _check_points_table(path, values, "[x, y] [m]")
     return _construct(FullCar, path, values)
 
 
