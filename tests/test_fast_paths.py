@@ -24,6 +24,8 @@ from regenopt import h2, lyapunov
 from regenopt.batch import BatchEvaluator
 from regenopt.errors import ModelError, ParameterError
 from regenopt.model import assemble, model_parameters, model_structure
+# the benchmark's mix of designs: stable, unstable, near-stiff, very stiff, over-stiff
+from studies.benchmarks.batch_vs_control import check_designs
 
 SPEED = ro.mph(60)
 VARYING = ("R_e", "M", "k2", "c_0", "L")
@@ -56,26 +58,6 @@ def replay(setup):
     return BatchEvaluator(*setup, VARYING, backend="replay")
 
 
-def random_designs(n: int, seed: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """n designs and the kind of each: 0 (75 %) the reference box with c_0 and L; 1 (10 %)
-    unstable (negative damping or spring); 2 (8 %) near-stiff, L = 1e-11 .. 1e-9 H
-    (eigenvalue spread 1e10 .. 1e12, up to SPREAD_WARN); 3 (5 %) very stiff,
-    L = 1e-13 .. 1e-12 H (spread 1e13 .. 1e15: evaluated with the warning that digits may be
-    lost); 4 (2 %) over-stiff, L = 1e-20 .. 3e-18 H (refused above SPREAD_LIMIT)."""
-    rng = np.random.default_rng(seed)
-    kind = rng.choice(5, size=n, p=[0.75, 0.1, 0.08, 0.05, 0.02])
-    d = {"R_e": 10 ** rng.uniform(-1, 2, n), "M": 2 * np.pi / rng.uniform(5e-3, 20e-3, n),
-         "k2": rng.uniform(1e4, 4e4, n), "c_0": rng.uniform(0, 800, n),
-         "L": 10 ** rng.uniform(-4, -2, n)}
-    unstable = kind == 1
-    d["c_0"][unstable] = rng.uniform(-4000, -1500, unstable.sum())
-    flip = unstable & (rng.uniform(size=n) < 0.3)
-    d["k2"][flip] = -d["k2"][flip]
-    for k, (lo, hi) in ((2, (-11, -9)), (3, (-13, -12)), (4, (-20, -17.5))):
-        d["L"][kind == k] = 10 ** rng.uniform(lo, hi, (kind == k).sum())
-    return d, kind
-
-
 def balanced_covariance(system) -> np.ndarray:
     """The covariance by Bartels-Stewart on the balanced model D⁻¹ A D (a second method)."""
     D = scipy.linalg.matrix_balance(system.A, permute=False, separate=True)[1][0]
@@ -93,7 +75,7 @@ def evaluate_quietly(evaluator, designs):
 
 def test_compiled_and_replay_equal_the_reference_on_random_designs(setup, compiled, replay):
     structure, values = setup
-    designs, kind = random_designs(10_000, 20261215)
+    designs, kind = check_designs(10_000, 20261215)
     fast = evaluate_quietly(compiled, designs)
     slow = evaluate_quietly(replay, designs)
     assert fast.metadata["path"] == "compiled" and slow.metadata["path"] == "replay"
@@ -158,13 +140,13 @@ def test_compiled_and_replay_equal_the_reference_on_random_designs(setup, compil
 
 def test_partial_blocks_and_threads_give_the_same_numbers(setup, compiled, replay,
                                                           kernel_cache):
-    designs, _ = random_designs(13, 3)       # 13 = one block of 8 designs and a partial one
+    designs, _ = check_designs(13, 3)       # 13 = one block of 8 designs and a partial one
     a, b = evaluate_quietly(compiled, designs), evaluate_quietly(replay, designs)
     for k in a.indices:
         np.testing.assert_allclose(a.indices[k], b.indices[k], rtol=1e-12, atol=1e-16)
     two = BatchEvaluator(*setup, VARYING, backend="compiled", threads=2)
     assert two.metadata["detail"].startswith("cached ")        # compiled once, by `compiled`
-    designs, _ = random_designs(2 * 4096 + 5, 4)
+    designs, _ = check_designs(2 * 4096 + 5, 4)
     one, both = evaluate_quietly(compiled, designs), evaluate_quietly(two, designs)
     for k in one.indices:
         np.testing.assert_array_equal(one.indices[k], both.indices[k])
