@@ -20,6 +20,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..indices import index_spec
 from ..io import write_json, write_text
+from ..uncertainty import worst_is_maximum
 from ._spec import (DEFAULT_CHUNK, SweepSpec, _model_name, load_sweep, parameter_unit,
                     sweep_spec, to_model)
 
@@ -186,11 +187,11 @@ def _evaluate_piece(plan: _Plan, ev: Any, designs: Mapping[str, np.ndarray], c: 
         if plan.n_samples:
             s = v[:, 1:]
             bad = ~np.all(np.isfinite(s), axis=1)
-            sense = index_spec(name, multi_corner=plan.multi_corner).sense
+            maximum = worst_is_maximum(name, multi_corner=plan.multi_corner)
             with np.errstate(invalid="ignore"):
                 stats = {"mean": s.mean(axis=1), "std": s.std(axis=1, ddof=1),
                          plan.quantile_suffix: np.quantile(s, plan.quantile, axis=1),
-                         "worst": s.min(axis=1) if sense == "max" else s.max(axis=1)}
+                         "worst": s.max(axis=1) if maximum else s.min(axis=1)}
             for stat, x in stats.items():
                 x[bad] = np.inf
                 out[f"{name}_{stat}"] = x

@@ -22,9 +22,12 @@ import numpy as np
 from ..errors import ParameterError
 from ..indices import index_spec
 from ..model import model_parameters, model_structure
-from ..params import (_HALF_CAR_RULES, _TRANSDUCER_RULES, _VEHICLE_RULES, HalfCar, QuarterCar,
-                      Transducer, check_number)
+from ..params import HalfCar, QuarterCar, Transducer, check_number
 from ..road import ISO8608_CLASSES, Road
+from ..uncertainty import (ROBUST_STATISTICS, RobustIndex, Uncertain, _check_values,
+                           _known_parameter, _model_name, _only, parameter_unit,
+                           parse_uncertain, robust_output, to_model,
+                           uncertain_parameter_names)
 from ..units import kmh, mph
 from ..weighting import WEIGHTINGS
 
@@ -34,9 +37,6 @@ __all__ = ["Axis", "SampleSpec", "Uncertain", "RobustIndex", "SweepLimit", "Swee
 #: Evaluations (designs x uncertainty samples) per chunk when the file gives no chunk_size.
 DEFAULT_CHUNK = 20000
 
-#: Robust statistics over the uncertainty samples, as name suffixes (``power_electrical_W_mean``);
-#: the quantile's suffix carries its level (``_q90`` for 0.9).
-ROBUST_STATISTICS = ("mean", "std", "quantile", "worst")
 
 _SWEEP_KEYS = ("name", "vehicle", "transducer", "damping", "front", "rear", "weighting",
                "roads", "gd", "zuo2013_gr", "road_cutoff", "speeds_mph", "speeds_m_s",
@@ -44,52 +44,6 @@ _SWEEP_KEYS = ("name", "vehicle", "transducer", "damping", "front", "rear", "wei
                "chunk_size")
 _CONDITION_DIMS = ("road", "speed")
 
-
-def _rule(local: str) -> tuple[str, str, str]:
-    """(unit, description, rule) of a model parameter, from the tables of regenopt.params."""
-    if local == "lead":
-        return ("m", "ball-screw lead (M = 2 pi/lead)", "positive")
-    if local == "c":
-        return ("N s/m", "damping coefficient", "nonnegative")
-    if local == "x":
-        return ("m", "body point ahead of the CG", "any")
-    for rules in (_VEHICLE_RULES, _HALF_CAR_RULES, _TRANSDUCER_RULES):
-        if local in rules:
-            return rules[local]
-    return ("-", local, "any")
-
-
-def parameter_unit(name: str) -> str:
-    """SI unit of a design parameter (flat name, ``front.R_e`` or ``lead``)."""
-    return _rule(name.rsplit(".", 1)[-1])[0]
-
-
-def _model_name(name: str) -> str:
-    """The model's parameter of a design name: ``lead`` -> ``M`` (M = 2 pi/lead)."""
-    return name[: -len("lead")] + "M" if name.rsplit(".", 1)[-1] == "lead" else name
-
-
-def to_model(name: str, values: Any) -> Any:
-    """Values of the model parameter :func:`_model_name` of ``name`` (2 pi/lead for a lead)."""
-    if name.rsplit(".", 1)[-1] == "lead":
-        return 2.0 * math.pi / np.asarray(values, dtype=float)
-    return values
-
-
-def _check_values(label: str, name: str, values: np.ndarray) -> None:
-    unit, description, rule = _rule(name.rsplit(".", 1)[-1])
-    bad = ~np.isfinite(values)
-    if rule == "positive":
-        bad |= ~(values > 0)
-        need = "> 0"
-    elif rule == "nonnegative":
-        bad |= ~(values >= 0)
-        need = ">= 0"
-    else:
-        need = "finite"
-    if bad.any():
-        raise ParameterError(f"{label}: {name} ({description}) must be {need} [{unit}]; got "
-                             f"{float(values[np.flatnonzero(bad)[0]])!r}")
 
 
 @dataclass(frozen=True)
@@ -140,49 +94,6 @@ class SampleSpec:
                 out[name] = lo + (hi - lo) * u[:, j]
         return out
 
-
-@dataclass(frozen=True)
-class Uncertain:
-    """An uncertain parameter: ``normal`` (mean, std), ``uniform`` (lower, upper) or
-    ``scenarios`` (values with weights). ``name`` is a model parameter, or ``road`` (scenarios
-    of ISO 8608 classes)."""
-
-    name: str
-    distribution: str
-    a: float = 0.0
-    b: float = 0.0
-    values: tuple[Any, ...] = ()
-    weights: tuple[float, ...] = ()
-
-    def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """n values (road: indices into :attr:`values`)."""
-        if self.distribution == "normal":
-            return self.a + self.b * rng.standard_normal(n)
-        if self.distribution == "uniform":
-            return rng.uniform(self.a, self.b, n)
-        k = rng.choice(len(self.values), size=n, p=np.asarray(self.weights))
-        if self.name == "road":
-            return k
-        return np.asarray(self.values, dtype=float)[k]
-
-    def describe(self) -> dict[str, Any]:
-        if self.distribution == "normal":
-            return {"name": self.name, "distribution": "normal", "mean": self.a, "std": self.b}
-        if self.distribution == "uniform":
-            return {"name": self.name, "distribution": "uniform", "lower": self.a,
-                    "upper": self.b}
-        return {"name": self.name, "distribution": "scenarios", "values": list(self.values),
-                "weights": list(self.weights)}
-
-
-@dataclass(frozen=True)
-class RobustIndex:
-    """An output of the sweep by name: an index (``stroke_rms_m``) or a robust statistic of one
-    (``stroke_rms_m_worst``, ``power_electrical_W_mean``, ``..._std``, ``..._q90``)."""
-
-    name: str
-    index: str
-    statistic: str | None = None
 
 
 @dataclass(frozen=True)
@@ -363,12 +274,6 @@ def _integer(where: str, key: str, value: Any, low: int) -> int:
     return int(value)
 
 
-def _only(where: str, table: Mapping[str, Any], allowed: Sequence[str], what: str) -> None:
-    for k in table:
-        if k not in allowed:
-            raise ParameterError(f"{where}: unknown key {k!r} in {what}; allowed: "
-                                 f"{', '.join(allowed)}")
-
 
 def _conditions(head: Mapping[str, Any], where: str, mix_road: str | None = None
                 ) -> tuple[tuple[tuple[str, Road, float], ...], tuple[str, ...],
@@ -534,96 +439,7 @@ def _sample(where: str, table: Any, allowed: Sequence[str], taken: Sequence[str]
     return SampleSpec(method, n, seed, tuple(axes))
 
 
-def _known_parameter(where: str, name: Any, allowed: Sequence[str], what: str) -> None:
-    if not isinstance(name, str) or name not in allowed:
-        raise ParameterError(f"{where}: unknown {what} {name!r}; allowed: {', '.join(allowed)}")
 
-
-def _uncertain(where: str, name: str, table: Any, nominal: Any) -> Uncertain:
-    label = f"{where}: uncertain parameter {name!r}"
-    if not isinstance(table, Mapping):
-        raise ParameterError(f"{label} must be a table with distribution = 'normal', "
-                             f"'uniform' or 'scenarios'; got {table!r}")
-    dist = table.get("distribution")
-    allowed = {"normal": ("distribution", "mean", "std", "relative_std"),
-               "uniform": ("distribution", "lower", "upper", "relative"),
-               "scenarios": ("distribution", "values", "weights")}
-    if dist not in allowed:
-        raise ParameterError(f"{label}: distribution must be 'normal', 'uniform' or "
-                             f"'scenarios'; got {dist!r}")
-    _only(where, table, allowed[dist], f"[sweep.uncertain.{name}]")
-    if name == "road" and dist != "scenarios":
-        raise ParameterError(f"{label}: the road takes distribution = 'scenarios' (values = "
-                             "ISO 8608 classes, weights)")
-    unit = "-" if name == "road" else parameter_unit(name)
-    if dist == "scenarios":
-        values = table.get("values")
-        if not isinstance(values, list) or not values:
-            raise ParameterError(f"{label}: values must be a non-empty list; got {values!r}")
-        if name == "road":
-            keys = [str(v).strip().upper() for v in values]
-            bad = [v for v, k in zip(values, keys) if k not in ISO8608_CLASSES]
-            if bad:
-                raise ParameterError(f"{label}: {bad[0]!r} is not an ISO 8608 class A-H")
-            values = keys
-        else:
-            values = [check_number(f"uncertain {name!r} value", v, unit=unit) for v in values]
-            _check_values(label, name, np.array(values))
-        weights = table.get("weights", [1.0] * len(values))
-        if not isinstance(weights, list) or len(weights) != len(values):
-            raise ParameterError(f"{label}: weights must be a list of {len(values)} numbers "
-                                 f"(one per value); got {weights!r}")
-        w = np.array([check_number(f"uncertain {name!r} weight", x, unit="-", nonnegative=True)
-                      for x in weights])
-        if not w.sum() > 0:
-            raise ParameterError(f"{label}: the weights must not all be zero")
-        return Uncertain(name, "scenarios", values=tuple(values),
-                         weights=tuple((w / w.sum()).tolist()))
-    if dist == "normal":
-        mean = check_number(f"uncertain {name!r} mean", table.get("mean", nominal), unit=unit)
-        if ("std" in table) == ("relative_std" in table):
-            raise ParameterError(f"{label}: give one of std [{unit}] or relative_std (a "
-                                 "fraction of the mean)")
-        std = (check_number(f"uncertain {name!r} std", table["std"], unit=unit,
-                            nonnegative=True) if "std" in table else
-               abs(mean) * check_number(f"uncertain {name!r} relative_std",
-                                        table["relative_std"], unit="-", nonnegative=True))
-        return Uncertain(name, "normal", a=mean, b=std)
-    if "relative" in table:
-        if "lower" in table or "upper" in table:
-            raise ParameterError(f"{label}: give lower and upper, or relative; not both")
-        rel = check_number(f"uncertain {name!r} relative", table["relative"], unit="-",
-                           nonnegative=True)
-        lo, hi = nominal * (1 - rel), nominal * (1 + rel)
-    else:
-        if "lower" not in table or "upper" not in table:
-            raise ParameterError(f"{label}: give lower and upper [{unit}], or relative (a "
-                                 "fraction: nominal x (1 +- relative))")
-        lo = check_number(f"uncertain {name!r} lower", table["lower"], unit=unit)
-        hi = check_number(f"uncertain {name!r} upper", table["upper"], unit=unit)
-    if not lo < hi:
-        raise ParameterError(f"{label}: empty range: lower {lo!r} must be < upper {hi!r} "
-                             f"[{unit}]")
-    _check_values(label, name, np.array([lo, hi]))
-    return Uncertain(name, "uniform", a=lo, b=hi)
-
-
-def _output(where: str, name: Any, indices: Sequence[str], robust: bool, suffix: str,
-            what: str) -> RobustIndex:
-    """An index or a robust statistic of one, by name."""
-    if isinstance(name, str):
-        if name in indices:
-            return RobustIndex(name, name)
-        for stat in ROBUST_STATISTICS:
-            tail = "_" + (suffix if stat == "quantile" else stat)
-            if name.endswith(tail) and name[: -len(tail)] in indices:
-                if not robust:
-                    raise ParameterError(f"{where}: {what} {name!r} is a robust index: it "
-                                         "needs [sweep.uncertain] parameters")
-                return RobustIndex(name, name[: -len(tail)], stat)
-    extra = (f" (robust: an index with _mean, _std, _{suffix}, _worst)" if robust else "")
-    raise ParameterError(f"{where}: {what} {name!r} is not an index of this sweep; allowed: "
-                         f"{', '.join(indices)}{extra}")
 
 
 def _mapping_entries(where: str, data: Any, key: str, allowed: Sequence[str]
@@ -692,7 +508,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
         if road_keys:
             raise ParameterError(f"{where}: an uncertain road replaces {road_keys[0]}; give "
                                  "the classes in [sweep.uncertain.road] only")
-        nominal_road = _uncertain(where, "road", unc_road, None)
+        nominal_road = parse_uncertain(where, "road", unc_road, None)
         mix_road = nominal_road.values[int(np.argmax(nominal_road.weights))]
     conds, cdims, cshape, ccoords = _conditions(head, where, mix_road)
     completed = SweepSpec(
@@ -702,8 +518,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
         uncertain_seed=0, quantile=0.9, limits=(), objectives=(), chunk_size=1
     ).completed_suspension()
     structure = model_structure(vehicle, completed, conds[0][1], weighting)
-    model_names = [n for n in structure.parameter_names() if n not in ("q", "speed", "omega0")]
-    allowed = model_names + [n[:-1] + "lead" for n in model_names if n.rsplit(".", 1)[-1] == "M"]
+    allowed = uncertain_parameter_names(structure)
     axes_table = head.get("axes", {})
     if not isinstance(axes_table, Mapping):
         raise ParameterError(f"{where}: [sweep.axes] must be a table of [sweep.axes.NAME] "
@@ -748,7 +563,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
         nominal = (None if name == "road" else
                    (2 * math.pi / base[_model_name(name)] if name.endswith("lead")
                     else base[name]))
-        uncertain.append(_uncertain(where, name, table, nominal))
+        uncertain.append(parse_uncertain(where, name, table, nominal))
     road_mix: dict[str, float] = {}
     robust = bool(uncertain)
     if chunk is None:
@@ -759,7 +574,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
     limits = []
     for item in _mapping_entries(where, head.get("limits"), "limits",
                                  ("index", "upper", "lower", "factor")):
-        out = _output(where, item.get("index"), indices, robust, suffix, "limit")
+        out = robust_output(where, item.get("index"), indices, robust, suffix, "limit")
         unit = index_spec(out.index, multi_corner=not isinstance(vehicle, QuarterCar)).unit
         factor = check_number(f"limit {out.name!r} factor", item.get("factor", 1.0), unit="-")
         upper, lower = item.get("upper"), item.get("lower")
@@ -773,7 +588,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
     objectives = []
     for item in _mapping_entries(where, head.get("objectives"), "objectives",
                                  ("index", "sense")):
-        out = _output(where, item.get("index"), indices, robust, suffix, "objective")
+        out = robust_output(where, item.get("index"), indices, robust, suffix, "objective")
         default = index_spec(out.index, multi_corner=not isinstance(vehicle, QuarterCar)).sense
         sense = item.get("sense", default or "min")
         if sense not in ("min", "max"):

@@ -94,6 +94,8 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal, Mapping
 
+import numpy as np
+
 from ..errors import ParameterError
 from ..h2 import ELECTRICAL_INDICES, INDEX_UNITS
 from ..indices import index_spec, specs
@@ -111,6 +113,10 @@ from ..params import (
     get_vehicle,
 )
 from ..road import Road
+from ..uncertainty import (MAX_SCENARIOS, PROBLEM_STATISTICS, Scenario, Uncertain, check_values,
+                           model_name, parse_uncertain, refuse_quantile, robust_output,
+                           robust_value, scenario_set, split_robust, to_model,
+                           uncertain_parameter_names, worst_is_maximum)
 from ..units import kmh, mph
 from ..weighting import WEIGHTINGS
 
@@ -253,13 +259,23 @@ class Objective:
             )
         if self.reference is not None:
             object.__setattr__(self, "reference", check_number(
-                f"objective {self.index!r} reference", self.reference,
-                unit=index_spec(self.index).unit))
+                f"objective {self.index!r} reference", self.reference, unit=self.unit))
+
+    @property
+    def base_index(self) -> str:
+        """The index of a robust statistic (``stroke_rms_m`` of ``stroke_rms_m_worst``), else
+        the index itself."""
+        return split_robust(self.index)[0]
+
+    @property
+    def statistic(self) -> str | None:
+        """``mean``, ``std`` or ``worst`` for a robust index, else None."""
+        return split_robust(self.index)[1]
 
     @property
     def unit(self) -> str:
-        """Unit of the index."""
-        return index_spec(self.index).unit
+        """Unit of the index (of a robust statistic: of its index)."""
+        return index_spec(self.base_index).unit
 
     @property
     def sign(self) -> float:
@@ -288,7 +304,7 @@ class Constraint:
 
     def __post_init__(self) -> None:
         _check_index(self.index, "constraint")
-        unit = index_spec(self.index).unit
+        unit = self.unit
         factor = check_number(f"constraint {self.index!r} factor", self.factor, unit="-")
         if factor == 0.0:
             raise ParameterError(f"constraint {self.index!r}: factor must be nonzero; got 0.0")
@@ -305,6 +321,21 @@ class Constraint:
                 f"constraint {self.index!r}: infeasible bounds, lower {self.lower!r} > upper "
                 f"{self.upper!r} [{unit}]"
             )
+
+    @property
+    def base_index(self) -> str:
+        """The index of a robust statistic, else the index itself."""
+        return split_robust(self.index)[0]
+
+    @property
+    def statistic(self) -> str | None:
+        """``mean``, ``std`` or ``worst`` for a robust index, else None."""
+        return split_robust(self.index)[1]
+
+    @property
+    def unit(self) -> str:
+        """Unit of the index (of a robust statistic: of its index)."""
+        return index_spec(self.base_index).unit
 
     def describe(self) -> str:
         """Human-readable form, e.g. ``3*stroke_rms_m <= 0.08``."""
@@ -327,13 +358,17 @@ def _check_index(index: str, what: str) -> None:
     try:
         if not isinstance(index, str):
             raise ParameterError("not a name")
-        index_spec(index)
+        statistic = split_robust(index)[1]
     except ParameterError:
         raise ParameterError(
             f"{what} index {index!r} is unknown; allowed: {', '.join(INDEX_UNITS)} (on a "
             "half car also the vehicle indices, e.g. handling_rms_worst, and prefixed ones, "
-            "e.g. front.stroke_rms_m, driver.comfort_weighted_rms_m_s2)"
+            "e.g. front.stroke_rms_m, driver.comfort_weighted_rms_m_s2; with "
+            "[problem.uncertain] parameters an index with " + ", ".join(
+                "_" + s for s in PROBLEM_STATISTICS) + ")"
         ) from None
+    if statistic == "quantile":
+        refuse_quantile(index, f"{what} index")
 
 
 def available_indices(vehicle: Any, suspension: Any) -> tuple[str, ...]:
@@ -411,6 +446,16 @@ class DesignProblem:
     weighting : {"iso2631", "zuo-nayfeh"}, optional
         Comfort weighting of the model (default ``"iso2631"``).
     name : str, optional
+    uncertain : tuple of regenopt.uncertainty.Uncertain, optional
+        Uncertain parameters (quarter car only): model parameters that are not design
+        variables (``k1`` [N/m], ``m2`` [kg] ...) or ``road`` (scenarios of ISO 8608 classes).
+        Objectives and constraints may then name ``INDEX_mean``, ``INDEX_std`` and
+        ``INDEX_worst`` over the scenarios (:meth:`scenarios`).
+    uncertain_samples : int, optional
+        Draws of the ``normal`` and ``uniform`` parameters (default 8); scenario lists are
+        taken exactly.
+    uncertain_seed : int, optional
+        Seed of the draws (``numpy.random.default_rng``), default 0.
 
     Raises
     ------
@@ -429,6 +474,9 @@ class DesignProblem:
     weighting: str = "iso2631"
     name: str = ""
     metadata: Mapping[str, Any] = field(default_factory=dict)
+    uncertain: tuple[Uncertain, ...] = ()
+    uncertain_samples: int = 8
+    uncertain_seed: int = 0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "variables", tuple(self.variables))
@@ -506,21 +554,22 @@ class DesignProblem:
         available = available_indices(self.vehicle, self.suspension)
         for kind, item in [("objective", o) for o in self.objectives] + [
                 ("constraint", c) for c in self.constraints]:
+            base = item.base_index
             if self.is_quarter_car:
                 if not isinstance(self.suspension, Transducer) and \
-                        item.index in ELECTRICAL_INDICES:
+                        base in ELECTRICAL_INDICES:
                     raise ParameterError(
                         f"index {item.index!r} needs a transducer; the suspension is a "
                         "passive damper")
-                if item.index not in available:
+                if base not in available:
                     raise ParameterError(
                         f"{kind} index {item.index!r} is not an index of a quarter car; "
                         f"allowed: {', '.join(available)}")
-            elif item.index not in available:
+            elif base not in available:
                 raise ParameterError(
                     f"{kind} index {item.index!r} is not an index of this half car; allowed: "
                     f"{', '.join(available)}")
-            if corner_maximum_of(item.index) is not None:
+            if corner_maximum_of(base) is not None:
                 bad = (kind == "objective" and item.sense == "max") or (
                     kind == "constraint" and item.lower is not None) or (
                     kind == "constraint" and item.factor < 0)
@@ -528,6 +577,7 @@ class DesignProblem:
                     raise ParameterError(
                         f"{kind} index {item.index!r} is a maximum over the corners: it can "
                         "only be minimised or bounded above (positive factor, 'upper')")
+        self._check_robust(available)
         given = [o.index for o in self.objectives if o.reference is not None]
         missing = [o.index for o in self.objectives if o.reference is None]
         if given and missing:
@@ -537,6 +587,113 @@ class DesignProblem:
                 "one: the reference is one point "
                 "(a value of every objective, worse than every front point, in the index's "
                 "unit); give 'reference' for every objective, or for none (no hypervolume)")
+
+    def _check_robust(self, available: tuple[str, ...]) -> None:
+        """The uncertain parameters, the scenarios and the robust objectives and limits."""
+        object.__setattr__(self, "uncertain", tuple(self.uncertain))
+        robust = bool(self.uncertain)
+        items = [("objective", o) for o in self.objectives] + [
+            ("constraint", c) for c in self.constraints]
+        for kind, item in items:
+            robust_output("problem", item.index, available, robust, "q", kind,
+                          table_name="problem", statistics=PROBLEM_STATISTICS)
+        if not robust:
+            return
+        if not self.is_quarter_car:
+            raise ParameterError(
+                "uncertain parameters need a model without an input delay (the quarter car); "
+                f"on this {self.vehicle.topology().kind.replace('-', ' ')} the rear wheels see "
+                "the front road (a + b)/V later")
+        for key, low in (("uncertain_samples", 1), ("uncertain_seed", 0)):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ParameterError(f"{key} must be an integer >= {low}; got {value!r}")
+        allowed = uncertain_parameter_names(self.structure()) + ["road"]
+        design = [model_name(v.name) for v in self.variables]
+        seen: list[str] = []
+        for u in self.uncertain:
+            if not isinstance(u, Uncertain):
+                raise ParameterError("uncertain parameters must be regenopt.uncertainty."
+                                     f"Uncertain objects; got {type(u).__name__}")
+            if u.name not in allowed:
+                raise ParameterError(f"unknown uncertain parameter {u.name!r}; allowed: "
+                                     f"{', '.join(allowed)}")
+            if model_name(u.name) in design:
+                raise ParameterError(f"{u.name!r} is a design variable and uncertain; give one")
+            if model_name(u.name) in seen:
+                raise ParameterError(f"uncertain parameter {u.name!r} is given twice")
+            seen.append(model_name(u.name))
+        scenarios = self.scenarios()
+        if len(scenarios) > MAX_SCENARIOS:
+            raise ParameterError(
+                f"the uncertain parameters give {len(scenarios)} scenarios; at most "
+                f"{MAX_SCENARIOS} (each is a copy of the model in the NLP): lower "
+                "uncertain_samples or shorten the scenario lists")
+        for u in self.uncertain:
+            if u.name != "road":
+                check_values(f"uncertain parameter {u.name!r} ({u.distribution}, seed "
+                             f"{self.uncertain_seed})", u.name,
+                             np.array([s.values[u.name] for s in scenarios], dtype=float))
+        for kind, item in items:
+            if item.statistic != "worst":
+                continue
+            maximum = worst_is_maximum(item.base_index)
+            extreme = "maximum" if maximum else "minimum"
+            if kind == "objective" and (item.sense == "min") != maximum:
+                raise ParameterError(
+                    f"objective {item.index!r}: the worst case of {item.base_index} is its "
+                    f"{extreme} over the scenarios, which can only be "
+                    f"{'minimised' if maximum else 'maximised'}; got sense {item.sense!r}")
+            if kind == "constraint":
+                side = "upper" if maximum else "lower"
+                other = "lower" if maximum else "upper"
+                if getattr(item, other) is not None or item.factor < 0:
+                    raise ParameterError(
+                        f"constraint {item.index!r}: the worst case of {item.base_index} is "
+                        f"its {extreme} over the scenarios; it can only be bounded by "
+                        f"'{side}' (with a positive factor)")
+
+    @property
+    def robust_indices(self) -> tuple[str, ...]:
+        """The indices of the robust objectives and constraints, each once (``stroke_rms_m``
+        of ``stroke_rms_m_worst``), whose per-scenario values the results report."""
+        items = list(self.objectives) + list(self.constraints)
+        return tuple(dict.fromkeys(i.base_index for i in items if i.statistic is not None))
+
+    def scenarios(self) -> tuple[Scenario, ...]:
+        """The scenarios of the uncertain parameters (empty without any), see
+        :func:`regenopt.uncertainty.scenario_set`."""
+        if not self.uncertain:
+            return ()
+        return scenario_set(self.uncertain, self.uncertain_samples, self.uncertain_seed)
+
+    def scenario_values(self, scenario: Scenario) -> dict[str, float]:
+        """The model parameters ``scenario`` changes, by model name (``M`` of a ``lead``, the
+        road intensity ``q`` of a road class at the problem's speed)."""
+        out = {}
+        for name, value in scenario.values.items():
+            if name == "road":
+                out["q"] = Road.iso8608_class(value, cutoff=self.road.cutoff).intensity(
+                    self.speed)
+            else:
+                out[model_name(name)] = float(to_model(name, value))
+        return out
+
+    def scenario_inputs(self, design: Mapping[str, float], scenario: Scenario
+                        ) -> tuple[Any, Any, Road]:
+        """The numeric vehicle, suspension and road of ``design`` in ``scenario`` (for
+        :func:`regenopt.evaluate`)."""
+        vehicle, suspension, road = self.vehicle_for(design), self.suspension_for(design), \
+            self.road
+        for name, value in scenario.values.items():
+            if name == "road":
+                road = Road.iso8608_class(value, cutoff=self.road.cutoff)
+            elif name in vehicle.__dataclass_fields__:
+                vehicle = replace(vehicle, **{name: float(value)})
+            else:
+                suspension = replace(suspension, **{model_name(name): float(to_model(name,
+                                                                                     value))})
+        return vehicle, suspension, road
 
     def targets(self, variable: Variable) -> tuple[str, ...]:
         """The corners a variable sets: its own corner, or both sides of an axle on a full
@@ -707,12 +864,42 @@ class DesignProblem:
 
         perf = evaluate(self.vehicle_for(design), self.suspension_for(design), self.road,
                         self.speed, weighting=self.weighting)
-        return perf.indices() if self.is_quarter_car else perf.flat()
+        values = perf.indices() if self.is_quarter_car else perf.flat()
+        if not self.uncertain:
+            return values
+        # a robust problem: per scenario its robust indices (scenario1.stroke_rms_m ...) and
+        # the statistics over the scenarios (stroke_rms_m_worst ...)
+        scenarios = self.scenarios()
+        per: dict[str, list[float]] = {k: [] for k in self.robust_indices}
+        for scenario in scenarios:
+            vehicle, suspension, road = self.scenario_inputs(design, scenario)
+            indices = evaluate(vehicle, suspension, road, self.speed,
+                               weighting=self.weighting).indices()
+            for k in per:
+                values[f"{scenario.label}.{k}"] = indices[k]
+                per[k].append(indices[k])
+        weights = [s.weight for s in scenarios]
+        for item in list(self.objectives) + list(self.constraints):
+            if item.statistic is not None:
+                values[item.index] = robust_value(item.statistic, per[item.base_index],
+                                                  weights,
+                                                  maximum=worst_is_maximum(item.base_index))
+        return values
 
     def index_units(self) -> dict[str, str]:
-        """Unit of every index this problem's vehicle reports, by flat name (registry)."""
-        return {k: index_spec(k).unit for k in available_indices(self.vehicle,
-                                                                 self.suspension)}
+        """Unit of every index this problem's vehicle reports, by flat name (registry); a
+        robust problem adds its robust objectives and constraints and, per scenario, their
+        indices (``scenario1.stroke_rms_m``)."""
+        units = {k: index_spec(k).unit for k in available_indices(self.vehicle,
+                                                                  self.suspension)}
+        if self.uncertain:
+            for item in list(self.objectives) + list(self.constraints):
+                if item.statistic is not None:
+                    units[item.index] = item.unit
+            for scenario in self.scenarios():
+                for k in self.robust_indices:
+                    units[f"{scenario.label}.{k}"] = index_spec(k).unit
+        return units
 
     def describe(self) -> dict[str, Any]:
         """Plain description for result files (JSON-ready)."""
@@ -756,6 +943,11 @@ class DesignProblem:
                              "text": c.describe()} for c in self.constraints],
             "hypervolume_reference": self.hypervolume_reference,
             "index_units": self.index_units(),
+            **({} if not self.uncertain else {
+                "uncertain": [u.describe() for u in self.uncertain],
+                "uncertain_samples": self.uncertain_samples,
+                "uncertain_seed": self.uncertain_seed,
+                "scenarios": [s.describe() for s in self.scenarios()]}),
         }
 
 
@@ -852,7 +1044,7 @@ def get_problem(name_or_path: str | Path) -> DesignProblem:
 _PROBLEM_KEYS = ("name", "vehicle", "transducer", "damping", "front", "rear", "front_left",
                  "front_right", "rear_left", "rear_right", "road_class",
                  "gd", "zuo2013_gr", "road_cutoff", "speed", "speed_mph", "speed_kmh",
-                 "weighting")
+                 "weighting", "uncertain", "uncertain_samples", "uncertain_seed")
 
 
 def _suspension_from(table: Mapping[str, Any], where: str) -> Any:
@@ -931,6 +1123,32 @@ def _plain_type_error(exc: TypeError) -> str:
     return f"malformed problem table ({text})"
 
 
+def _uncertain_tables(tables: Mapping[str, Any], vehicle: Any, suspension: Any, road: Road,
+                      speed: float, weighting: str, where: str) -> tuple[Uncertain, ...]:
+    """The ``[problem.uncertain.NAME]`` tables (the sweep's reader,
+    :func:`regenopt.uncertainty.parse_uncertain`), with the nominal values of the base
+    design."""
+    if not tables:
+        return ()
+
+    def done(e: Any) -> Any:
+        return e.with_load(1.0) if isinstance(e, Transducer) and e.R_e is None else e
+
+    completed = ({c: done(e) for c, e in suspension.items()} if isinstance(suspension, Mapping)
+                 else done(suspension))
+    allowed = uncertain_parameter_names(model_structure(vehicle, completed, road, weighting))
+    base = model_parameters(vehicle, completed, road, speed)
+    out = []
+    for name, table in tables.items():
+        if name != "road" and name not in allowed:
+            raise ParameterError(f"{where}: unknown uncertain parameter {name!r}; allowed: "
+                                 f"{', '.join(allowed + ['road'])}")
+        nominal = (None if name == "road" else
+                   float(to_model(name, base[model_name(name)])))
+        out.append(parse_uncertain(where, name, table, nominal, table_name="problem"))
+    return tuple(out)
+
+
 def load_problem(path: str | Path) -> DesignProblem:
     """Load a :class:`DesignProblem` from a TOML file (see the module notes for the format).
 
@@ -996,14 +1214,28 @@ def load_problem(path: str | Path) -> DesignProblem:
         else:
             suspension = _suspension_from(head, where)
         cutoff = head.get("road_cutoff", 0.0)
-        rk = _one_of(head, ("road_class", "gd", "zuo2013_gr"), "the road", where)
-        road = {"road_class": lambda v: Road.iso8608_class(v, cutoff=cutoff),
-                "gd": lambda v: Road.iso8608(v, cutoff=cutoff),
-                "zuo2013_gr": lambda v: Road.zuo2013(v, cutoff=cutoff)}[rk](head[rk])
+        unc_table = head.get("uncertain", {})
+        if not isinstance(unc_table, dict):
+            raise ParameterError(f"{where}: [problem.uncertain] must be a table of "
+                                 f"[problem.uncertain.NAME] tables; got {unc_table!r}")
+        if "road" in unc_table:  # a road class mix: the nominal road is its likeliest class
+            road_keys = [k for k in ("road_class", "gd", "zuo2013_gr") if k in head]
+            if road_keys:
+                raise ParameterError(f"{where}: an uncertain road replaces {road_keys[0]}; "
+                                     "give the classes in [problem.uncertain.road] only")
+            mix = parse_uncertain(where, "road", unc_table["road"], None, table_name="problem")
+            road = Road.iso8608_class(mix.values[int(np.argmax(mix.weights))], cutoff=cutoff)
+        else:
+            rk = _one_of(head, ("road_class", "gd", "zuo2013_gr"), "the road", where)
+            road = {"road_class": lambda v: Road.iso8608_class(v, cutoff=cutoff),
+                    "gd": lambda v: Road.iso8608(v, cutoff=cutoff),
+                    "zuo2013_gr": lambda v: Road.zuo2013(v, cutoff=cutoff)}[rk](head[rk])
         sk = _one_of(head, ("speed", "speed_mph", "speed_kmh"), "the speed", where)
         raw = check_number(sk, head[sk], unit={"speed": "m/s", "speed_mph": "mph",
                                                "speed_kmh": "km/h"}[sk], positive=True)
         speed = {"speed": raw, "speed_mph": mph(raw), "speed_kmh": kmh(raw)}[sk]
+        uncertain = _uncertain_tables(unc_table, vehicle, suspension, road, speed,
+                                      head.get("weighting", "iso2631"), where)
         variables = tuple(Variable(**v) for v in _entries(
             data, "variables", ("name", "lower", "upper", "log"), where))
         objectives = tuple(Objective(**o) for o in _entries(
@@ -1017,7 +1249,8 @@ def load_problem(path: str | Path) -> DesignProblem:
             name=str(head.get("name", Path(path).stem)), vehicle=vehicle,
             suspension=suspension, road=road, speed=speed, variables=variables,
             objectives=objectives, constraints=constraints,
-            weighting=head.get("weighting", "iso2631"),
+            weighting=head.get("weighting", "iso2631"), uncertain=uncertain,
+            **{k: head[k] for k in ("uncertain_samples", "uncertain_seed") if k in head},
         )
     except TypeError as exc:
         raise ParameterError(f"{where}: {_plain_type_error(exc)}") from None
