@@ -58,6 +58,7 @@ from ..errors import ModelError, ParameterError
 from ..h2 import indices_from_covariance
 from ..model import assemble
 from ..vehicles import corner_name
+from ..uncertainty import robust_value, worst_is_maximum
 from .problem import DesignProblem, corner_maximum_of
 
 __all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS", "DELAY_NORM_MARGIN"]
@@ -238,6 +239,12 @@ class ScalarisedNLP:
             self._pairs = []
         X = D @ S @ D
         indices = indices_from_covariance(system, X, backend="casadi")
+        # a robust problem: one covariance copy per scenario (its variables and Lyapunov rows
+        # appended), the statistics and the scenarios' indices added to ``indices``
+        scen_x, scen_rows, robust_epi, robust_smooth = self._scenario_copies(
+            structure, design, start_values, indices, SYM, eliminate_filter)
+        x = ca.vertcat(x, scen_x)
+        lyap_rows = ca.vertcat(lyap_rows, scen_rows)
         self.index_names = tuple(indices)
         self._start_indices = indices_from_covariance(start_system, X0)
 
@@ -246,8 +253,8 @@ class ScalarisedNLP:
         utopia, span, weights = p[0:m], p[m:2 * m], p[2 * m:3 * m]
         w_t, direction = p[3 * m], p[3 * m + 1:4 * m + 1]
         # smooth form: a corner maximum is its epigraph variable e >= every corner's value
-        smooth = dict(indices)
-        epi_rows = []
+        smooth = {**indices, **robust_smooth}
+        epi_rows = list(robust_epi)
         corner_names = system.structure.topology.corners
         for k, name in enumerate(self.epigraph):
             smooth[name] = eps[k]
@@ -425,6 +432,143 @@ class ScalarisedNLP:
                                      / max(np.max(np.abs(exact)), 1e-300)))
         return worst
 
+    # ---- scenario copies (robust problems) -------------------------------------------------
+    def _scenario_copies(self, structure: Any, design: Mapping[str, Any],
+                         start_values: Mapping[str, float], indices: dict[str, Any], SYM: Any,
+                         eliminate_filter: bool) -> tuple[Any, Any, list[Any], dict[str, Any]]:
+        """The model once per scenario of a robust problem (the same builder, CasADi backend,
+        each covariance scaled by its own start covariance), and the robust statistics.
+
+        Returns the scenario variables (covariance entries per scenario in the
+        ``"lyapunov"`` formulation, then one epigraph variable r per ``_worst`` index), their
+        Lyapunov rows, the epigraph rows (r - f_s >= 0 for a maximum over the scenarios,
+        f_s - r >= 0 for a minimum) and the smooth stand-ins {robust name: r}. ``indices``
+        gains ``scenarioK.INDEX`` and every robust name (mean Σ w_s f_s, std
+        sqrt(Σ w_s (f_s - mean)²), worst the exact max/min of the f_s)."""
+        import casadi as ca
+
+        problem = self.problem
+        self.scenarios = problem.scenarios()
+        self._scenario_data: list[tuple[dict[str, float], np.ndarray]] = []
+        self.robust_variables: tuple[tuple[str, bool], ...] = ()
+        if not self.scenarios:
+            return SYM(0, 1), SYM(0, 1), [], {}
+        if self.delayed or len(self._noise_cols) != 1 or eliminate_filter:
+            raise ParameterError("uncertain parameters need a model with one undelayed noise "
+                                 "input (the quarter car) and eliminate_filter=False")
+        entries, rows = [], []
+        per: dict[str, list[Any]] = {k: [] for k in problem.robust_indices}
+        for scenario in self.scenarios:
+            change = problem.scenario_values(scenario)
+            X0 = lyapunov.covariance(assemble(structure, {**start_values, **change},
+                                              backend="numpy"))
+            scale = np.sqrt(np.maximum(np.diag(X0), 1e-300))
+            self._scenario_data.append((change, scale))
+            system = assemble(structure, {**problem.design_values(design), **change},
+                              backend="casadi")
+            X, s_entries, s_rows = self._covariance_copy(system, scale, SYM, scenario.label)
+            entries.append(s_entries)
+            rows.append(s_rows)
+            values = indices_from_covariance(system, X, backend="casadi")
+            for k in per:
+                per[k].append(values[k])
+                indices[f"{scenario.label}.{k}"] = values[k]
+        weights = [s.weight for s in self.scenarios]
+        extreme = (lambda v, maximum: (ca.mmax if maximum else ca.mmin)(ca.vertcat(*v)))
+        smooth: dict[str, Any] = {}
+        epi: list[Any] = []
+        worst: list[tuple[str, bool]] = []
+        r_vars = []
+        for item in list(problem.objectives) + list(problem.constraints):
+            if item.statistic is None or item.index in indices:
+                continue
+            maximum = worst_is_maximum(item.base_index)
+            f = per[item.base_index]
+            indices[item.index] = robust_value(item.statistic, f, weights, maximum=maximum,
+                                               sqrt=ca.sqrt, worst=extreme)
+            if item.statistic == "worst":
+                r = SYM.sym(f"r_{item.index}")
+                r_vars.append(r)
+                smooth[item.index] = r
+                epi += [(r - fs) if maximum else (fs - r) for fs in f]
+                worst.append((item.index, maximum))
+        self.robust_variables = tuple(worst)
+        start = self._scenario_start(self.u_start)
+        if start is None:
+            raise ModelError("the start design is unstable in a scenario")
+        self._scenario_x0 = start
+        self._check_spread(start)
+        return ca.vertcat(*entries, *r_vars), ca.vertcat(*rows), epi, smooth
+
+    def _covariance_copy(self, system: Any, scale: np.ndarray, SYM: Any, label: str
+                         ) -> tuple[Any, Any, Any]:
+        """The covariance X = D S D of one scenario's model (one undelayed noise input):
+        S as NLP variables with the Lyapunov rows (``"lyapunov"``), or a linear solve."""
+        import casadi as ca
+
+        n = scale.size
+        D = ca.diag(ca.DM(scale))
+        Dinv = ca.diag(ca.DM(1.0 / scale))
+        A_s = Dinv @ system.A @ D
+        b = Dinv @ system.B[:, system.noise_columns[0]]
+        Q_s = b @ b.T
+        if self.formulation != "lyapunov":
+            eye = ca.DM.eye(n)
+            K = ca.kron(eye, A_s) + ca.kron(A_s, eye)
+            S = ca.reshape(ca.solve(K, -system.q * ca.vec(Q_s)), n, n)
+            return D @ (0.5 * (S + S.T)) @ D, SYM(0, 1), SYM(0, 1)
+        pairs = [(i, j) for j in range(n) for i in range(j, n)]
+        entries = SYM.sym(f"S_{label}", len(pairs))
+        S = SYM(n, n)
+        for k, (i, j) in enumerate(pairs):
+            S[i, j] = entries[k]
+            S[j, i] = entries[k]
+        residual = A_s @ S + S @ A_s.T + system.q * Q_s
+        return D @ S @ D, entries, ca.vertcat(*[residual[i, j] for i, j in pairs])
+
+    def _scenario_start(self, u: Sequence[float]) -> np.ndarray | None:
+        """The scenario variables at box position ``u`` from each scenario's exact covariance
+        (None when a scenario is unstable there); empty for a nominal problem."""
+        if not self.scenarios:
+            return np.zeros(0)
+        problem = self.problem
+        values = problem.design_values(self.design_of(u))
+        structure = problem.structure()
+        parts: list[np.ndarray] = []
+        per: dict[str, list[float]] = {k: [] for k in problem.robust_indices}
+        for change, scale in self._scenario_data:
+            system = assemble(structure, {**values, **change}, backend="numpy")
+            try:
+                X = lyapunov.covariance(system)
+            except ModelError:
+                return None
+            if self.formulation == "lyapunov":
+                corr = X / np.outer(scale, scale)
+                n = scale.size
+                parts.append(np.array([corr[i, j] for j in range(n) for i in range(j, n)]))
+            numeric = indices_from_covariance(system, X)
+            for k in per:
+                per[k].append(float(numeric[k]))
+        self._start_spread = per
+        r = [max(per[name[: name.rindex("_worst")]]) if maximum else
+             min(per[name[: name.rindex("_worst")]]) for name, maximum in self.robust_variables]
+        return np.concatenate(parts + [np.array(r, dtype=float)])
+
+    def _check_spread(self, start: np.ndarray) -> None:
+        """Refuse an ``INDEX_std`` that is 0 at the start design: the uncertain parameters do
+        not change that index, and sqrt is not differentiable at 0."""
+        weights = np.array([s.weight for s in self.scenarios])
+        for item in list(self.problem.objectives) + list(self.problem.constraints):
+            if item.statistic != "std":
+                continue
+            f = np.array(self._start_spread[item.base_index])
+            mean = float(weights @ f)
+            if not float(weights @ (f - mean) ** 2) > (1e-12 * max(abs(mean), 1e-300)) ** 2:
+                raise ParameterError(
+                    f"{item.index!r} is 0 at the start design: the uncertain parameters do "
+                    f"not change {item.base_index} (and its standard deviation is not "
+                    "differentiable there); use INDEX_mean or INDEX_worst")
+
     # ---- block structure -------------------------------------------------------------------
     @staticmethod
     def _constant_block(system: Any, n: int) -> list[int]:
@@ -480,9 +624,10 @@ class ScalarisedNLP:
         epigraph variables and the covariance of the start design."""
         uu = self.u_start if u is None else np.asarray(u, dtype=float)
         e = self._epigraph_start(self._start_indices)
+        sc = self._scenario_x0 if self.scenarios else np.zeros(0)
         if self.formulation == "lyapunov":
-            return np.concatenate([uu, [0.0], e, self._S_start, self._delay_start(uu)])
-        return np.concatenate([uu, [0.0], e, self._delay_start(uu)])
+            return np.concatenate([uu, [0.0], e, self._S_start, sc, self._delay_start(uu)])
+        return np.concatenate([uu, [0.0], e, sc, self._delay_start(uu)])
 
     def covariance_start(self, u: Sequence[float]) -> np.ndarray:
         """A primal start at box position ``u`` with that design's exact covariance (and its
@@ -496,11 +641,14 @@ class ScalarisedNLP:
             return self.start_vector(u)
         e = self._epigraph_start(indices_from_covariance(system, X)) if self.epigraph else []
         gs = self._delay_start(u)
+        sc = self._scenario_start(u)
+        if sc is None:
+            return self.start_vector(u)
         if self.formulation != "lyapunov":
-            return np.concatenate([np.asarray(u, dtype=float), [0.0], e, gs])
+            return np.concatenate([np.asarray(u, dtype=float), [0.0], e, sc, gs])
         corr = X / np.outer(self._scale, self._scale)
         s = np.array([corr[i, j] for i, j in self._pairs])
-        return np.concatenate([np.asarray(u, dtype=float), [0.0], e, s, gs])
+        return np.concatenate([np.asarray(u, dtype=float), [0.0], e, s, sc, gs])
 
     def _delay_start(self, u: Sequence[float]) -> np.ndarray:
         """The delay variables G at box position ``u`` (the NLP's own exponential)."""

@@ -416,6 +416,8 @@ def corner_maximum_of(index: str) -> str | None:
     The NLP replaces such a maximum by an epigraph variable (smooth), which is valid only when
     the index is minimised or bounded above.
     """
+    if split_robust(index)[1] is not None:  # a statistic over scenarios (INDEX_worst ...)
+        return None
     spec = index_spec(index)
     if spec.scope == "vehicle" and spec.aggregate is not None and spec.aggregate[0] == "max":
         return spec.aggregate[1]
@@ -939,7 +941,7 @@ class DesignProblem:
             "objectives": [{"index": o.index, "sense": o.sense, "unit": o.unit,
                             "reference": o.reference} for o in self.objectives],
             "constraints": [{"index": c.index, "factor": c.factor, "lower": c.lower,
-                             "upper": c.upper, "unit": index_spec(c.index).unit,
+                             "upper": c.upper, "unit": c.unit,
                              "text": c.describe()} for c in self.constraints],
             "hypervolume_reference": self.hypervolume_reference,
             "index_units": self.index_units(),
