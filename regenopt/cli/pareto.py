@@ -126,7 +126,9 @@ def run(args: argparse.Namespace) -> int:
         from ..optimize.interactive import INSTALL_HINT, plotly_available, save_front_html
         from ..optimize.plots import nominal_passive_reference, save_front_figures
 
-        passive = nominal_passive_reference(problem)
+        # a robust front's objectives are statistics over scenarios, which the nominal
+        # passive car does not have: no reference point then
+        passive = None if problem.uncertain else nominal_passive_reference(problem)
         files += save_front_figures(nd, out, reference=passive)
         if plotly_available():
             files.append(save_front_html(nd, out / "front.html", reference=passive))

@@ -384,7 +384,8 @@ class Front:
     def index_units(self) -> dict[str, str]:
         """Unit of every index column, by flat name: the quarter car's :data:`INDEX_UNITS`,
         or the problem's own (``front.stroke_rms_m``, ``handling_rms_worst`` ...)."""
-        if self.problem.get("vehicle", {}).get("model") == "half-car":
+        if self.problem.get("vehicle", {}).get("model") == "half-car" or \
+                "scenarios" in self.problem:  # a robust problem: its statistics, per scenario
             return dict(self.problem["index_units"])
         return dict(INDEX_UNITS)
 

@@ -28,6 +28,7 @@ import numpy as np
 from ..indices import label_of, unit_of
 from ..io import save_figure
 from ..plotting import label_axis, new_figure
+from ..uncertainty import split_robust
 from .front import Front, FrontPoint
 
 __all__ = [
@@ -53,8 +54,12 @@ def _label(index: str, front: Front | None = None) -> tuple[str, str]:
     vehicle's front (per-corner names like ``front.handling_rms`` among its indices) an
     unprefixed total such as ``power_electrical_W`` is the vehicle's."""
     multi = front is not None and bool(front.points) and any(
-        "." in k for k in front.points[0].indices)
-    return label_of(index, multi_corner=multi), unit_of(index)
+        "." in k for k in front.points[0].indices) and not front.problem.get("scenarios")
+    base, statistic = split_robust(index)
+    label = label_of(base, multi_corner=multi)
+    if statistic is not None:  # a robust problem's statistic over its scenarios
+        label = f"{label}, {statistic} over the scenarios"
+    return label, unit_of(base)
 
 
 def _values(front: Front, index: str) -> np.ndarray:
@@ -371,7 +376,8 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
             label=f"d({short(a)})/d({short(b)}), {front.method} front")
     if len(Y) and np.all(Y > 0):
         ax.set_yscale("log")  # rates span decades along a front
-    label_axis(ax, x=_label(along, front), y=("trade-off rate", f"{unit_of(a)} per {unit_of(b)}"))
+    label_axis(ax, x=_label(along, front),
+               y=("trade-off rate", f"{_label(a)[1]} per {_label(b)[1]}"))
     ax.legend(loc="best")
     return fig, ax
 
