@@ -275,3 +275,19 @@ def test_cli_quantile_problem_is_one_line_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1
     assert "comfort_weighted_rms_m_s2_q90" in err and "_mean, _std, _worst" in err
+
+
+def test_study_robust_front_small(tmp_path, capsys):
+    from studies import robust_front
+
+    assert robust_front.main(["--points", "3", "--out", str(tmp_path)]) == 0
+    table = pd.read_csv(tmp_path / "robust_front.csv")
+    assert list(table.columns) == list(robust_front.COLUMNS)
+    assert set(table["front"]) == {"nominal", "robust"}
+    robust = table[table["front"] == "robust"]
+    assert robust["robust_feasible"].all()
+    # the robust designs at the nominal car: feasible there (the nominal car is a scenario)
+    assert (3.0 * robust["stroke_rms_m"] <= 0.08 * (1 + 1e-6)).all()
+    side = json.loads((tmp_path / "robust_front.json").read_text())
+    assert len(side["provenance"]["problem"]["scenarios"]) == 6
+    assert (tmp_path / "robust_front.png").stat().st_size > 10_000
