@@ -233,8 +233,31 @@ class Variable:
         return self.lower + (self.upper - self.lower) * u
 
 
+class _IndexName:
+    """The index name of an objective or a constraint: a registry index, or a robust
+    statistic of one over a problem's scenarios (``stroke_rms_m_worst``)."""
+
+    index: str
+
+    @property
+    def base_index(self) -> str:
+        """The index of a robust statistic (``stroke_rms_m`` of ``stroke_rms_m_worst``), else
+        the index itself."""
+        return split_robust(self.index)[0]
+
+    @property
+    def statistic(self) -> str | None:
+        """``mean``, ``std`` or ``worst`` for a robust index, else None."""
+        return split_robust(self.index)[1]
+
+    @property
+    def unit(self) -> str:
+        """Unit of the index (of a robust statistic: of its index)."""
+        return index_spec(self.base_index).unit
+
+
 @dataclass(frozen=True, kw_only=True)
-class Objective:
+class Objective(_IndexName):
     """An objective: one index of :data:`regenopt.h2.INDEX_UNITS`, minimised or maximised.
 
     Parameters
@@ -262,29 +285,13 @@ class Objective:
                 f"objective {self.index!r} reference", self.reference, unit=self.unit))
 
     @property
-    def base_index(self) -> str:
-        """The index of a robust statistic (``stroke_rms_m`` of ``stroke_rms_m_worst``), else
-        the index itself."""
-        return split_robust(self.index)[0]
-
-    @property
-    def statistic(self) -> str | None:
-        """``mean``, ``std`` or ``worst`` for a robust index, else None."""
-        return split_robust(self.index)[1]
-
-    @property
-    def unit(self) -> str:
-        """Unit of the index (of a robust statistic: of its index)."""
-        return index_spec(self.base_index).unit
-
-    @property
     def sign(self) -> float:
         """+1 for a minimised objective, -1 for a maximised one (minimise sign·index)."""
         return 1.0 if self.sense == "min" else -1.0
 
 
 @dataclass(frozen=True, kw_only=True)
-class Constraint:
+class Constraint(_IndexName):
     """A constraint ``lower <= factor * index <= upper`` (either bound may be absent).
 
     Parameters
@@ -321,21 +328,6 @@ class Constraint:
                 f"constraint {self.index!r}: infeasible bounds, lower {self.lower!r} > upper "
                 f"{self.upper!r} [{unit}]"
             )
-
-    @property
-    def base_index(self) -> str:
-        """The index of a robust statistic, else the index itself."""
-        return split_robust(self.index)[0]
-
-    @property
-    def statistic(self) -> str | None:
-        """``mean``, ``std`` or ``worst`` for a robust index, else None."""
-        return split_robust(self.index)[1]
-
-    @property
-    def unit(self) -> str:
-        """Unit of the index (of a robust statistic: of its index)."""
-        return index_spec(self.base_index).unit
 
     def describe(self) -> str:
         """Human-readable form, e.g. ``3*stroke_rms_m <= 0.08``."""
