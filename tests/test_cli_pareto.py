@@ -69,8 +69,9 @@ def test_pareto_problem_file_and_figures(tmp_path, capsys):
     (["pareto", "--preset", "nope"], "problem preset 'nope' is unknown"),
     (["pareto", "--problem", "missing.toml"], "--problem file 'missing.toml' does not exist"),
 ])
-def test_pareto_errors_are_one_line(argv, match, capsys):
-    assert main(argv) == 2
+def test_pareto_errors_are_one_line(argv, match, capsys, tmp_path):
+    # its own --out: the default out/pareto of the current folder may hold an older result
+    assert main(argv + ["--out", str(tmp_path / "front")]) == 2
     err = capsys.readouterr().err
     assert match in err and len(err.strip().splitlines()) == 1
 
@@ -145,7 +146,7 @@ def test_pareto_half_car_problem_file_writes_flat_columns(tmp_path, capsys):
 def test_pareto_half_car_bad_name_is_one_line(tmp_path, capsys):
     problem = tmp_path / "bad.toml"
     problem.write_text(HALF_PROBLEM.replace('name = "rear.R_e"', 'name = "back.R_e"'))
-    assert main(["pareto", "--problem", str(problem)]) == 2
+    assert main(["pareto", "--problem", str(problem), "--out", str(tmp_path / "front")]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1
     assert "design variable 'back.R_e'" in err and "allowed: front.R_e, rear.R_e" in err
