@@ -267,6 +267,11 @@ def split_robust(name: str) -> tuple[str, str | None]:
     ------
     ParameterError
         For a name that is neither an index nor a statistic of one (the registry's message).
+
+    Examples
+    --------
+    >>> split_robust("stroke_rms_m_worst"), split_robust("power_electrical_W_q90")
+    (('stroke_rms_m', 'worst'), ('power_electrical_W', 'quantile'))
     """
     import re
 
@@ -329,6 +334,14 @@ def scenario_set(uncertain: Sequence[Uncertain], samples: int, seed: int
     parameters are drawn jointly, ``samples`` draws from ``numpy.random.default_rng(seed)``
     (in the order of ``uncertain``, as :meth:`Uncertain.draw`), each of weight 1/samples,
     combined with every combination of the scenario lists.
+
+    Examples
+    --------
+    >>> k1 = Uncertain("k1", "scenarios", values=(1.6e5, 2.0e5), weights=(0.5, 0.5))
+    >>> m2 = Uncertain("m2", "scenarios", values=(360.0, 460.0), weights=(0.75, 0.25))
+    >>> [(s.label, s.values["k1"], s.values["m2"], s.weight)
+    ...  for s in scenario_set((k1, m2), samples=8, seed=0)][:2]
+    [('scenario1', 160000.0, 360.0, 0.375), ('scenario2', 160000.0, 460.0, 0.125)]
     """
     import itertools
 

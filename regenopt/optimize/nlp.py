@@ -43,6 +43,18 @@ Two formulations of the covariance (measured in ``docs/benchmarks.md``):
 X is scaled by the numeric covariance of the start design, ``X = D S D`` with D the RMS of
 each state there, so that the entries of S are of order one although the states' magnitudes
 differ by six orders.
+
+A robust problem (``DesignProblem.uncertain``, quarter car) adds one copy of the model per
+scenario s (:meth:`DesignProblem.scenarios`: the same builder, CasADi backend, the design
+symbols shared, the scenario's parameters substituted; each copy's covariance scaled by its
+own start covariance and, in the ``"lyapunov"`` formulation, its entries NLP variables with
+their own Lyapunov rows). The statistics over the scenarios (weights w_s) are smooth
+expressions of the copies, so IPOPT keeps exact first and second derivatives:
+``INDEX_mean`` = Σ w_s f_s, ``INDEX_std`` = sqrt(Σ w_s (f_s − mean)²) (smooth where > 0; a
+std that is 0 at the start design is refused), ``INDEX_worst`` an epigraph variable r with
+rows r − f_s >= 0 (a maximum; f_s − r >= 0 for the minimum of a maximised index), valid since
+the problem only minimises it or bounds it above (maximises / bounds below). The nominal copy
+stays (its indices are reported and may be objectives too).
 """
 
 from __future__ import annotations

@@ -72,6 +72,27 @@ A half car (one suspension for both axles as above, or one per axle)::
     factor = 3.0
     upper = 0.08
 
+A robust problem (quarter car; docs/formats.md, ``docs/formats/problem-robust.toml``): the
+uncertain parameters in ``[problem.uncertain.NAME]`` tables (the sweep's reader,
+:func:`regenopt.uncertainty.parse_uncertain`), and objectives or constraints on their
+statistics over the scenarios, ``INDEX_mean``, ``INDEX_std``, ``INDEX_worst``::
+
+    [problem]
+    uncertain_samples = 8              # draws of normal/uniform parameters
+    uncertain_seed = 0
+    [problem.uncertain.k1]
+    distribution = "scenarios"         # taken exactly, with weights
+    values = [163878.3, 182087.0, 200295.7]
+    weights = [0.25, 0.5, 0.25]
+
+    [[objectives]]
+    index = "comfort_weighted_rms_m_s2_worst"
+
+    [[constraints]]
+    index = "stroke_rms_m_worst"
+    factor = 3.0
+    upper = 0.08
+
 Examples
 --------
 >>> from regenopt.optimize import get_problem
