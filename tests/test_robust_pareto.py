@@ -291,3 +291,15 @@ def test_study_robust_front_small(tmp_path, capsys):
     side = json.loads((tmp_path / "robust_front.json").read_text())
     assert len(side["provenance"]["problem"]["scenarios"]) == 6
     assert (tmp_path / "robust_front.png").stat().st_size > 10_000
+
+
+def test_solve_formulation_gives_the_same_robust_anchors(tmp_path):
+    """The scenario copies as linear solves in the graph (formulation "solve") against the
+    constrained covariance entries ("lyapunov"): the same anchor optima."""
+    two = "[problem.uncertain.k1]\ndistribution = 'scenarios'\nvalues = [1.7e5, 1.95e5]"
+    problem = _problem(tmp_path, "two", two, power="_mean", comfort="_worst", stroke="_worst")
+    a = solve_front(problem, points=2, formulation="solve")
+    b = solve_front(problem, points=2)
+    for j, o in enumerate(problem.objectives):
+        assert a.points[j].objectives[o.index] == pytest.approx(
+            b.points[j].objectives[o.index], rel=1e-7)
