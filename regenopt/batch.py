@@ -244,15 +244,17 @@ BACKENDS = ("auto", "compiled", "replay")
 
 
 def _kernels(functions: Mapping[str, Any], backend: str, threads: int, *,
-             cached_only: bool = False) -> tuple[dict[str, str], dict[str, Any] | None]:
+             cached_only: bool = False, compiled_only: Mapping[str, Any] | None = None
+             ) -> tuple[dict[str, str], dict[str, Any] | None]:
     """The evaluators of the SX ``functions``, compiled (:mod:`regenopt.compiled`) or
     replayed, with the metadata saying which and why; ``None`` for the evaluators if
-    ``cached_only`` and no compiled kernel exists yet."""
+    ``cached_only`` and no compiled kernel exists yet. The functions of ``compiled_only``
+    are compiled with them and left out of a replay (numpy does their work better)."""
     if backend != "replay":
         from .compiled import compile_functions
 
-        compiled, detail = compile_functions(functions, threads=threads,
-                                             cached_only=cached_only)
+        compiled, detail = compile_functions({**functions, **(compiled_only or {})},
+                                             threads=threads, cached_only=cached_only)
         if compiled is not None:
             return {"path": "compiled", "detail": detail}, compiled
         if backend == "compiled":
@@ -1102,6 +1104,7 @@ class BatchEvaluator:
             op[e][u] = op[e][u] + float(times) * A11s[k, m]
         d2 = self._balance ** 2
         fast_inputs = [p]
+        self._delay_function = None
         if self._general:
             # Q = Σ_{j,l} I_jl G_jl (regenopt.lyapunov): the delayed vectors e^{A d} B_j enter
             # as inputs (their vehicle part g1, computed per design by lyapunov.expm_times_batch)
@@ -1115,6 +1118,15 @@ class BatchEvaluator:
             G1 = ca.SX.sym("g1", n1 * len(self._delayed))
             fast_inputs.append(G1)
             b1 = [system.B[:n1, c] for c in cols]
+            if self._delayed and n1 <= self.DELAY_GRAPH_STATES:
+                # g1 = e^{A11 τ} b1 as a graph of p too, for the compiled kernel (module Notes)
+                parts_ = [lyapunov.expm_times_casadi(A[:n1, :n1], delays[l] - delays[j],
+                                                     ca.densify(b1[j]), self._balance,
+                                                     self.DELAY_SQUARINGS)
+                          for j, l in self._delayed]
+                self._delay_function = ca.Function(
+                    "batch_delay", [p], [ca.vertcat(*[g for g, _ in parts_]),
+                                         ca.vertcat(*[nu for _, nu in parts_])])
             g1 = [G1[t * n1:(t + 1) * n1] for t in range(len(self._delayed))]
 
             def part(spec: tuple[str, int]) -> Any:
@@ -1298,8 +1310,14 @@ class BatchEvaluator:
         fast = ca.Function("batch_fast", fast_inputs,
                            [ca.vertcat(*checks), ca.vertcat(*fast_idx.values())])
         self._functions = {"model": model, "fast": fast, "indices": indices_function}
+        self._compiled_only = ({} if self._delay_function is None
+                               else {"delay": self._delay_function})
         #: Instructions of the expression graph evaluated per design (parameters -> indices).
         self.n_instructions = fast.n_instructions()
+        #: Instructions of the graph of the delayed vectors' vehicle parts (compiled only; 0
+        #: without delayed inputs or for more than :attr:`DELAY_GRAPH_STATES` vehicle states).
+        self.n_delay_instructions = (0 if self._delay_function is None
+                                     else self._delay_function.n_instructions())
         self._threads = threads
         self.metadata: dict[str, str]
         # "auto": a kernel compiled before, else the replay until a batch large enough to
@@ -1308,9 +1326,10 @@ class BatchEvaluator:
         kernels = None
         if backend == "auto":
             self.metadata, kernels = _kernels(self._functions, backend, threads,
-                                              cached_only=True)
+                                              cached_only=True,
+                                              compiled_only=self._compiled_only)
             if kernels is None:
-                size = self.n_instructions
+                size = self.n_instructions + self.n_delay_instructions
                 if size > self.AUTO_COMPILE_INSTRUCTIONS:
                     self.metadata["detail"] = (
                         f"{self.metadata['detail']}; a graph of {size} instructions (over "
@@ -1323,8 +1342,17 @@ class BatchEvaluator:
                         f"{self.AUTO_COMPILE_DESIGNS} designs or more")
                 kernels = {name: _Replay(f) for name, f in self._functions.items()}
         if kernels is None:
-            self.metadata, kernels = _kernels(self._functions, backend, threads)
+            self.metadata, kernels = _kernels(self._functions, backend, threads,
+                                              compiled_only=self._compiled_only)
         self._set_kernels(kernels)
+
+    #: Largest vehicle block (n1 states) whose delayed vectors e^{A11 τ} b1 are also a graph
+    #: of the parameters, compiled with the rest (about 2 n1³ instructions per squaring;
+    #: above it numpy's batched products on the whole matrices do the work faster).
+    DELAY_GRAPH_STATES = 16
+    #: Squarings of that graph: designs with ‖D⁻¹ A11 D τ‖₁ up to 0.5 · 2^16 (e.g. an
+    #: electrical pole of 3e5 1/s at τ = 0.1 s); numpy computes the others.
+    DELAY_SQUARINGS = 16
 
     #: ``backend="auto"`` compiles (once; then cached) at the first batch of at least this
     #: many designs: smaller batches gain less than compiling costs (1-4 s).
@@ -1336,6 +1364,7 @@ class BatchEvaluator:
     def _set_kernels(self, kernels: Mapping[str, Any]) -> None:
         self._model, self._fast, self._indices = (kernels[k] for k in ("model", "fast",
                                                                        "indices"))
+        self._delay = kernels.get("delay")
 
     def _check_expressions(self, model_out: list[Any], fast_out: list[Any], res_x: list[Any],
                            res_p: list[Any], rhs: list[list[Any]], q: Any) -> list[Any]:
@@ -1534,9 +1563,12 @@ class BatchEvaluator:
         X[n1:, n1:] = 0.5 * (X22 + np.transpose(X22, (1, 0, 2)))
         return X
 
-    def _delayed_vectors(self, out: list[np.ndarray], arrays: Mapping[str, np.ndarray]
-                         ) -> np.ndarray:
-        """The vehicle parts g1 = e^{A11 τ} b1 of the delayed vectors, (n1 · count, N)."""
+    def _delayed_vectors(self, out: list[np.ndarray], arrays: Mapping[str, np.ndarray],
+                         P: np.ndarray) -> np.ndarray:
+        """The vehicle parts g1 = e^{A11 τ} b1 of the delayed vectors, (n1 · count, N): by the
+        compiled graph of :func:`regenopt.lyapunov.expm_times_casadi` where it is compiled
+        (a design it does not cover, ``nu > 0.5`` or a non-finite g1, by numpy), else by
+        :func:`regenopt.lyapunov.expm_times_batch`."""
         n1 = self.n1
         N = out[0].shape[1]
         dl = out[self._mo["delays"]]
@@ -1557,13 +1589,25 @@ class BatchEvaluator:
                 raise ParameterError(
                     f"design {k} ({desc}) gives input delays {dl[:, k].tolist()} s; the "
                     "delays must keep their order and sign (speed, a and b > 0)")
+        count = len(self._delayed)
+        if self._delay is not None:
+            G, nu = self._delay(P)
+            redo = ~(nu <= lyapunov.PADE_TARGET) | ~np.isfinite(G).reshape(
+                count, n1, N).all(axis=1)
+        else:
+            G = np.empty((n1 * count, N))
+            redo = np.ones((count, N), dtype=bool)
+        if not redo.any():
+            return G
         A11 = np.zeros((n1, n1, N))
         A11[self._a11_at] = out[0]
         A11 = np.ascontiguousarray(np.transpose(A11, (2, 0, 1)))
         b1 = out[self._mo["b1"]].reshape(self._n_channels, n1, N)
-        G = np.empty((n1 * len(self._delayed), N))
         for t, (j, l) in enumerate(self._delayed):
-            G[t * n1:(t + 1) * n1] = lyapunov.expm_times_batch(A11, dl[l] - dl[j], b1[j].T, self._balance).T
+            at = np.flatnonzero(redo[t])
+            if at.size:
+                G[t * n1:(t + 1) * n1, at] = lyapunov.expm_times_batch(
+                    A11[at], (dl[l] - dl[j])[at], b1[j][:, at].T, self._balance).T
         return G
 
     def __call__(self, designs: Mapping[str, Any]) -> BatchResult:
@@ -1591,7 +1635,8 @@ class BatchEvaluator:
         P = np.vstack([arrays[k] for k in self.varying])
         if self._compile_pending and N >= self.AUTO_COMPILE_DESIGNS:
             self._compile_pending = False
-            self.metadata, kernels = _kernels(self._functions, "auto", self._threads)
+            self.metadata, kernels = _kernels(self._functions, "auto", self._threads,
+                                              compiled_only=self._compiled_only)
             self._set_kernels(kernels)
 
         def nonfinite(finite: np.ndarray) -> None:
@@ -1607,7 +1652,7 @@ class BatchEvaluator:
                 out = self._model(P)
                 nonfinite(np.all(np.isfinite(np.vstack(out)), axis=0))
                 if self._delayed:
-                    checks, values = self._fast(P, self._delayed_vectors(out, arrays))
+                    checks, values = self._fast(P, self._delayed_vectors(out, arrays, P))
                 else:
                     checks, values = self._fast(P)
             else:

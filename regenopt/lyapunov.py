@@ -84,6 +84,7 @@ __all__ = [
     "pade_coefficients",
     "expm_casadi",
     "expm_times_batch",
+    "expm_times_casadi",
     "DelayExponential",
     "squarings_for",
 ]
@@ -444,6 +445,23 @@ def squarings_for(norm: float, target: float = 0.5) -> int:
     return int(math.ceil(math.log2(norm / target)))
 
 
+def _pade_parts(X: Any, mul: Any, eye: Any, c: Sequence[float]) -> tuple[Any, Any]:
+    """Odd and even parts U, V of the diagonal Padé approximant of degree 6 of e^X
+    (r(X) = (V - U)⁻¹ (V + U)), with ``mul`` the matrix product (numpy's ``@`` over a batch or
+    CasADi's ``mtimes``): four products, the same operations for both."""
+    X2 = mul(X, X)
+    X4 = mul(X2, X2)
+    X6 = mul(X4, X2)
+    U = mul(X, c[1] * eye + c[3] * X2 + c[5] * X4)
+    V = c[0] * eye + c[2] * X2 + c[4] * X4 + c[6] * X6
+    return U, V
+
+
+#: ‖X‖₁ at or below which the degree-6 Padé approximant of e^X is used unsquared (backward
+#: error below 1e-16 relative): :func:`expm_times_batch` and :func:`expm_times_casadi`.
+PADE_TARGET = 0.5
+
+
 def expm_times_batch(A: np.ndarray, tau: np.ndarray, b: np.ndarray, scale: np.ndarray
                 ) -> np.ndarray:
     """e^{A_j τ_j} b_j for a batch: A (N, n, n), τ (N,), b (N, n) -> (N, n).
@@ -458,24 +476,104 @@ def expm_times_batch(A: np.ndarray, tau: np.ndarray, b: np.ndarray, scale: np.nd
     M = A * (scale[None, None, :] / scale[None, :, None]) * tau[:, None, None]
     bt = b / scale[None, :]
     norm = np.max(np.sum(np.abs(M), axis=1), axis=1)
-    squarings = np.where(norm > 0.5, np.ceil(np.log2(np.maximum(norm, 0.5) / 0.5)), 0.0)
+    target = PADE_TARGET
+    squarings = np.where(norm > target, np.ceil(np.log2(np.maximum(norm, target) / target)),
+                         0.0)
     squarings = squarings.astype(int)
     c = pade_coefficients(6)
     eye = np.eye(n)
     out = np.empty((N, n))
     for s in np.unique(squarings):
         sel = squarings == s
-        X = M[sel] / (2.0 ** s)
-        X2 = X @ X
-        X4 = X2 @ X2
-        X6 = X4 @ X2
-        U = X @ (c[1] * eye + c[3] * X2 + c[5] * X4)
-        Vm = c[0] * eye + c[2] * X2 + c[4] * X4 + c[6] * X6
+        U, Vm = _pade_parts(M[sel] / (2.0 ** s), np.matmul, eye, c)
         R = np.linalg.solve(Vm - U, Vm + U)
         for _ in range(int(s)):
             R = R @ R
         out[sel] = (R @ bt[sel][:, :, None])[:, :, 0]
     return out * scale[None, :]
+
+
+def expm_times_casadi(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squarings: int
+                      ) -> tuple[Any, Any]:
+    """e^{A τ} b as a CasADi SX expression of one design, by the method of
+    :func:`expm_times_batch`, with the number of squarings chosen per design inside the
+    expression (so one graph serves a batch evaluated lane by lane).
+
+    Parameters
+    ----------
+    A : casadi.SX
+        (n, n) state matrix [1/s] (its structural zeros are kept).
+    tau : casadi.SX
+        Delay τ [s].
+    b : casadi.SX
+        (n, 1) vector.
+    scale : numpy.ndarray
+        The fixed balancing D (powers of 2), shape (n,).
+    max_squarings : int
+        Squarings the expression holds; a design that needs more gets ``nu > 0.5``.
+
+    Returns
+    -------
+    (casadi.SX, casadi.SX)
+        e^{A τ} b (n, 1), and ``nu`` = ‖D⁻¹ A D τ‖₁ / 2^s with s the squarings done: the
+        result is that of :func:`expm_times_batch` (to rounding) where ``nu <= 0.5``;
+        anything else (larger, NaN) means the design must be computed otherwise.
+
+    Notes
+    -----
+    With c_k = [ν > 0.5 · 2^k] (k = 0 … S-1; ν = ‖D⁻¹ A D τ‖₁), s = Σ c_k is the count of
+    :func:`expm_times_batch`; the scaling Π (1 - c_k/2) = 2^{-s} is exact, and squaring k
+    is R ← c_k R² + (1 - c_k) R, exact for finite R and R² (one term is an exact zero).
+    The denominator V - U of the approximant at ‖X‖₁ <= 0.5 is I + E with ‖E‖₁ < 0.3
+    (the coefficients of V - U - I sum to 0.28 at 0.5), strictly diagonally dominant by
+    columns, so Gaussian elimination needs no row interchanges (partial pivoting would make
+    none); it is done without them.
+    """
+    import casadi as ca
+
+    n = A.shape[0]
+    D = ca.DM(scale)
+    Ab = A * ca.mtimes(1.0 / D, D.T)          # D⁻¹ A D: entry (i, j) times d_j / d_i
+    M = Ab * tau
+    target = PADE_TARGET
+    colsum = [ca.sum1(ca.fabs(M[:, j])) for j in range(n)]
+    nu = colsum[0]
+    for v in colsum[1:]:
+        nu = ca.fmax(nu, v)
+    flags = [ca.fmax(ca.sign(nu - target * 2.0 ** k), 0.0) for k in range(max_squarings)]
+    factor = ca.SX(1.0)
+    for f in flags:
+        factor = factor * (1.0 - 0.5 * f)
+    c = pade_coefficients(6)
+    U, V = _pade_parts(M * factor, ca.mtimes, ca.SX.eye(n), c)
+    R = _solve_no_interchanges(V - U, V + U)
+    for f in flags:
+        R = f * ca.mtimes(R, R) + (1.0 - f) * R
+    return ca.mtimes(R, b / D) * D, nu * factor
+
+
+def _solve_no_interchanges(L: Any, R: Any) -> Any:
+    """L⁻¹ R for CasADi SX matrices by Gaussian elimination without row interchanges (for a
+    matrix diagonally dominant by columns)."""
+    import casadi as ca
+
+    n = L.shape[0]
+    L = [[L[i, j] for j in range(n)] for i in range(n)]
+    R = [[R[i, j] for j in range(R.shape[1])] for i in range(n)]
+    for k in range(n):
+        inv = 1.0 / L[k][k]
+        for i in range(k + 1, n):
+            f = L[i][k] * inv
+            for j in range(k + 1, n):
+                L[i][j] = L[i][j] - f * L[k][j]
+            R[i] = [a - f * b for a, b in zip(R[i], R[k])]
+    x: list[Any] = [None] * n
+    for k in range(n - 1, -1, -1):
+        acc = R[k]
+        for j in range(k + 1, n):
+            acc = [a - L[k][j] * b for a, b in zip(acc, x[j])]
+        x[k] = [a / L[k][k] for a in acc]
+    return ca.vertcat(*[ca.horzcat(*row) for row in x])
 
 
 class DelayExponential:
