@@ -62,11 +62,19 @@ road states, both corners, heave and pitch and the currents (n1 = 8 to 12). The 
 is that of :func:`regenopt.lyapunov.noise_intensity`,
 Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^{Aτ} B_f, exactly:
 
-* the vehicle part g1 = e^{A11 τ} b1 (A lower block triangular) is computed per design outside
-  the graph, by the diagonal Padé approximant of degree 6 with scaling and squaring (the method
-  of :func:`regenopt.lyapunov.expm_casadi`) vectorised over the designs, on the balanced matrix
-  D⁻¹ A11 D (D fixed, from the representative design) with as many squarings per design as
-  bring ‖D⁻¹ A11 D τ‖₁ below 0.5 (:func:`regenopt.lyapunov.expm_times_batch`); g1 enters the graph as an input;
+* the vehicle part g1 = e^{A11 τ} b1 (A lower block triangular), by the diagonal Padé
+  approximant of degree 6 with scaling and squaring (the method of
+  :func:`regenopt.lyapunov.expm_casadi`) on the balanced matrix D⁻¹ A11 D (D fixed, from the
+  representative design) with as many squarings per design as bring ‖D⁻¹ A11 D τ‖₁ below 0.5,
+  enters the graph as an input. Where the kernels are compiled and the vehicle block has at
+  most :attr:`BatchEvaluator.DELAY_GRAPH_STATES` states (the half car), g1 is a second compiled
+  graph of the parameters (:func:`regenopt.lyapunov.expm_times_casadi`: the squarings of each
+  design chosen inside it by exact masks, at most :attr:`BatchEvaluator.DELAY_SQUARINGS`; the
+  half car's 43 000 instructions, against 35 000 of the rest); a design that needs more
+  squarings (or gives a non-finite g1 there), the replay and larger vehicle blocks (the full
+  car's 22 states, where numpy's batched products on whole matrices are faster than
+  2 n1³ instructions per squaring) use the same approximant in numpy, vectorised over the
+  designs (:func:`regenopt.lyapunov.expm_times_batch`);
 * the filter part g2 is exact in the filter's constant eigenbasis: per filter pole λ_i,
   (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
   (= ∫₀^τ e^{λ_i (τ - s)} β_i c_f e^{A11 s} b1 ds), one more shifted solve per pole;
@@ -1334,7 +1342,7 @@ class BatchEvaluator:
                     self.metadata["detail"] = (
                         f"{self.metadata['detail']}; a graph of {size} instructions (over "
                         f"{self.AUTO_COMPILE_INSTRUCTIONS}) is compiled only with "
-                        "backend='compiled' (it takes about a minute, once per machine)")
+                        "backend='compiled' (it takes minutes, once per machine)")
                 else:
                     self._compile_pending = True
                     self.metadata["detail"] = (
@@ -1357,9 +1365,11 @@ class BatchEvaluator:
     #: ``backend="auto"`` compiles (once; then cached) at the first batch of at least this
     #: many designs: smaller batches gain less than compiling costs (1-4 s).
     AUTO_COMPILE_DESIGNS = 2000
-    #: ``backend="auto"`` compiles graphs of at most this many instructions (the quarter car:
-    #: 3 700, a few seconds; the half car: 35 000, about a minute).
-    AUTO_COMPILE_INSTRUCTIONS = 10000
+    #: ``backend="auto"`` compiles graphs of at most this many instructions, the delayed
+    #: vectors' graph included (measured with GCC at a load average of 5-7 on 2 cores: the
+    #: quarter car's 3 800, a few seconds; the half car's 35 000 + 43 000, 31 s; the full
+    #: car's 427 000 only with ``backend="compiled"``, minutes).
+    AUTO_COMPILE_INSTRUCTIONS = 100000
 
     def _set_kernels(self, kernels: Mapping[str, Any]) -> None:
         self._model, self._fast, self._indices = (kernels[k] for k in ("model", "fast",

@@ -328,6 +328,105 @@ def test_half_car_matches_evaluate_at_two_speeds(half_car_evaluator):
             assert v[j] == pytest.approx(ref[k], rel=rtol, abs=1e-15), (k, j)
 
 
+def _delay_reference(ev, d):
+    """e^{A11 τ} b1 per design by scipy.linalg.expm on the numeric model (n1 · count, N)."""
+    import scipy.linalg
+
+    P = np.vstack([np.asarray(d[k], dtype=float) for k in ev.varying])
+    out = ev._model(P)
+    n1, N = ev.n1, P.shape[1]
+    b1 = out[ev._mo["b1"]].reshape(ev._n_channels, n1, N)
+    dl = out[ev._mo["delays"]]
+    ref = np.empty((n1 * len(ev._delayed), N))
+    for k in range(N):
+        A11 = np.zeros((n1, n1))
+        A11[ev._a11_at] = out[0][:, k]
+        for t, (j, l) in enumerate(ev._delayed):
+            ref[t * n1:(t + 1) * n1, k] = scipy.linalg.expm(A11 * (dl[l, k] - dl[j, k])) @ b1[j, :, k]
+    return P, out, ref
+
+
+def test_half_car_delay_graph_equals_scipy_expm_and_hands_over_what_it_does_not_cover(
+        half_car_evaluator, monkeypatch):
+    # the graph of e^{A11 τ} b1 (compiled with the rest where a compiler is; replayed here, the
+    # same instructions) against scipy.linalg.expm per design; the last design (2 m/s,
+    # R_e = 100 Ohm: ‖D⁻¹ A11 D τ‖₁ ~ 7e4) needs more squarings than the graph holds and is
+    # handed to numpy (lyapunov.expm_times_batch)
+    from regenopt.batch import _Replay
+
+    car, tr, road, ev = half_car_evaluator
+    rng = np.random.default_rng(RNG_SEED + 11)
+    n = 12
+    d = {"front.R_e": np.append(10 ** rng.uniform(-1, 2, n), 100.0),
+         "rear.R_e": np.append(10 ** rng.uniform(-1, 2, n), 100.0),
+         "front.k2": np.append(rng.uniform(1e4, 4e4, n), 2e4),
+         "rear.k2": np.append(rng.uniform(1e4, 4e4, n), 2e4),
+         "speed": np.append(rng.uniform(5.0, 40.0, n), 2.0)}
+    d["q"] = np.array([road.intensity(v) for v in d["speed"]])
+    P, out, ref = _delay_reference(ev, d)
+    graph = _Replay(ev._delay_function)
+    G, nu = graph(P)
+    assert (nu[:, :n] <= 0.5).all() and (nu[:, n] > 0.5).all()
+    scale = np.abs(ref).max(axis=0)
+    assert np.max(np.abs(G[:, :n] - ref[:, :n]) / scale[:n]) < 1e-10
+    monkeypatch.setattr(ev, "_delay", graph)
+    with_graph = ev._delayed_vectors(out, d, P)
+    assert np.max(np.abs(with_graph - ref) / scale) < 1e-10
+    monkeypatch.setattr(ev, "_delay", None)
+    numpy_only = ev._delayed_vectors(out, d, P)
+    assert np.max(np.abs(numpy_only - ref) / scale) < 1e-10
+    np.testing.assert_array_equal(with_graph[:, n], numpy_only[:, n])   # handed over
+
+
+def test_half_car_indices_with_the_delay_graph_equal_evaluate(half_car_evaluator, monkeypatch):
+    from regenopt.batch import _Replay
+
+    car, tr, road, ev = half_car_evaluator
+    rng = np.random.default_rng(RNG_SEED + 12)
+    n = 6
+    d = {"front.R_e": 10 ** rng.uniform(-1, 2, n), "rear.R_e": 10 ** rng.uniform(-1, 2, n),
+         "front.k2": rng.uniform(1e4, 4e4, n), "rear.k2": rng.uniform(1e4, 4e4, n),
+         "speed": rng.uniform(8.0, 35.0, n)}
+    d["q"] = np.array([road.intensity(v) for v in d["speed"]])
+    monkeypatch.setattr(ev, "_delay", _Replay(ev._delay_function))
+    res = ev(d)
+    assert res.stable.all()
+    for j in range(n):
+        ref = _half_reference(car, tr, road, float(d["speed"][j]), d, j)
+        for k, v in res.indices.items():
+            rtol = 5e-9 if k.endswith("liftoff_probability") else 1e-9
+            assert v[j] == pytest.approx(ref[k], rel=rtol, abs=1e-15), (k, j)
+
+
+def test_expm_times_casadi_against_scipy_and_its_squaring_count():
+    # one symbolic design, numeric values substituted: e^{A τ} b against scipy.linalg.expm;
+    # nu = ‖A τ‖₁ / 2^s <= 0.5 with s = ceil(log2(‖A τ‖₁ / 0.5)) where the graph has enough
+    # squarings (then s is that of expm_times_batch), > 0.5 where it has not
+    import casadi as ca
+    import scipy.linalg
+
+    from regenopt import lyapunov
+
+    sys_ = ro.build_model(ro.get_vehicle("zuo2013-half-car"),
+                          ro.get_transducer("ref-ballscrew").with_load(5.0),
+                          ro.Road.iso8608_class("C"), 15.0)
+    A = np.asarray(sys_.A)[:10, :10]
+    b = np.asarray(sys_.B)[:10, 0]
+    As, ts, bs = ca.SX.sym("A", 10, 10), ca.SX.sym("t"), ca.SX.sym("b", 10)
+    g, nu = lyapunov.expm_times_casadi(As, ts, bs, np.ones(10), 8)
+    f = ca.Function("f", [ca.vec(As), ts, bs], [g, nu])
+    for tau in (1e-6, 1e-3, 0.02, 0.05):
+        norm = np.abs(A * tau).sum(axis=0).max()
+        got, got_nu = (np.asarray(x).ravel() for x in f(ca.vec(ca.DM(A)), tau, b))
+        s = lyapunov.squarings_for(norm)
+        ref = scipy.linalg.expm(A * tau) @ b
+        if s <= 8:
+            assert got_nu[0] == pytest.approx(norm / 2.0 ** s, rel=1e-14)
+            assert np.max(np.abs(got - ref)) <= 1e-11 * np.max(np.abs(ref)), tau
+        else:
+            assert got_nu[0] == pytest.approx(norm / 2.0 ** 8, rel=1e-14) and got_nu[0] > 0.5
+
+
 def test_half_car_robust_path_agrees_with_fast_path(half_car_evaluator, monkeypatch):
     # the robust path (regenopt.lyapunov per design, scipy expm) against the fast path
     # (batched Padé expm, block elimination)
