@@ -342,7 +342,8 @@ def _delay_reference(ev, d):
         A11 = np.zeros((n1, n1))
         A11[ev._a11_at] = out[0][:, k]
         for t, (j, l) in enumerate(ev._delayed):
-            ref[t * n1:(t + 1) * n1, k] = scipy.linalg.expm(A11 * (dl[l, k] - dl[j, k])) @ b1[j, :, k]
+            tau = dl[l, k] - dl[j, k]
+            ref[t * n1:(t + 1) * n1, k] = scipy.linalg.expm(A11 * tau) @ b1[j, :, k]
     return P, out, ref
 
 
@@ -569,6 +570,7 @@ def test_half_car_benchmark_script_smoke(tmp_path):
                                    "--no-compiled", "--out", str(out)]) == 0
     text = out.read_text()
     assert text.startswith("## Half car: evaluate and batch")
-    assert "BLAS threads: 1" in text and "| batch, half car, N = 20" in text
+    assert "BLAS threads: 1" in text
+    assert '| batch, half car, numpy replay (`backend="replay"`), N = 20' in text
     agreement = float(text.split("lift-off probability excluded): ")[1].split()[0].rstrip("."))
     assert agreement < 1e-9          # half-car batch vs regenopt.evaluate

@@ -118,14 +118,15 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
     t0 = time.perf_counter()
     half_ev = BatchEvaluator(model_structure(half, tr, road, "iso2631"),
                              model_parameters(half, tr, road, speed),
-                             ("front.R_e", "rear.R_e", "front.k2", "rear.k2"))
+                             ("front.R_e", "rear.R_e", "front.k2", "rear.k2"), backend="replay")
     build_half = time.perf_counter() - t0
     t0 = time.perf_counter()
     quarter_ev = BatchEvaluator(model_structure(quarter, tr, road, "iso2631"),
                                 model_parameters(quarter, tr, road, speed), ("R_e", "k2"))
     build_quarter = time.perf_counter() - t0
-    # the compiled kernel of the half car's graph: opt-in (backend="compiled"), compiled once
-    # per machine (cached), so its build time is the compilation or the cache load
+    # the compiled kernels of the half car's graphs (what backend="auto" compiles at the first
+    # batch of 2000 designs), compiled once per machine (cached), so the build time is the
+    # compilation or the cache load
     t0 = time.perf_counter()
     half_c = BatchEvaluator(model_structure(half, tr, road, "iso2631"),
                             model_parameters(half, tr, road, speed),
@@ -143,6 +144,14 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
         ev(d)
         return (time.perf_counter() - t) / n
 
+    def delay_per_design(ev: BatchEvaluator, d: dict[str, np.ndarray], n: int) -> float:
+        """The delayed vectors e^{A11 τ} b1 alone (compiled graph or numpy) [s per design]."""
+        P = np.vstack([d[k] for k in ev.varying])
+        out = ev._model(P)
+        t = time.perf_counter()
+        ev._delayed_vectors(out, d, P)
+        return (time.perf_counter() - t) / n
+
     evaluate_runs = [evaluate_in_child(calls, repeats, "1"),
                      evaluate_in_child(calls, repeats, None)]
     for e in evaluate_runs:
@@ -153,12 +162,18 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
     b_half: dict[int, list[float]] = {n: [] for n in sizes}
     b_quarter: dict[int, list[float]] = {n: [] for n in sizes}
     b_half_c: dict[int, list[float]] = {n: [] for n in sizes}
+    delay_numpy: list[float] = []
+    delay_graph: list[float] = []
+    big = max(sizes)
     for r in range(repeats):
         for n in sizes:
             b_half[n].append(per_design(half_ev, half_b[n], n))
             b_quarter[n].append(per_design(quarter_ev, quarter_b[n], n))
             if half_c is not None:
                 b_half_c[n].append(per_design(half_c, half_b[n], n))
+        delay_numpy.append(delay_per_design(half_ev, half_b[big], big))
+        if half_c is not None:
+            delay_graph.append(delay_per_design(half_c, half_b[big], big))
         loads.append(_load())
         print(f"round {r + 1}/{repeats}: batch "
               + ", ".join(f"N = {n}: half {b_half[n][-1] * 1e6:.1f}, quarter "
@@ -175,6 +190,12 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
     norm = (np.abs(A11 * (scale[None, :] / scale[:, None])[:, :, None]).sum(axis=0).max(axis=0)
             * delay)
     squarings = np.ceil(np.log2(np.maximum(norm, 0.5) / 0.5))
+
+    # designs the fast path hands to the robust path (residual, certificate, amplification)
+    P = np.vstack([d[k] for k in half_ev.varying])
+    checks, _ = half_ev._fast(P, half_ev._delayed_vectors(out, d, P))
+    _, certain, redo = half_ev._verdicts(checks)
+    recomputed = int(np.sum(redo | ~certain))
 
     # the numbers agree: batch vs evaluate on a few designs (half car, exact delay)
     check = half_car_designs(5, seed + 1)
@@ -201,6 +222,9 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
             "build_half": build_half, "build_quarter": build_quarter,
             "n_instructions_half": half_ev.n_instructions,
             "n_instructions_quarter": quarter_ev.n_instructions, "agreement": worst,
+            "n_delay_instructions_half": half_ev.n_delay_instructions,
+            "delay_numpy": delay_numpy, "delay_graph": delay_graph, "recomputed": recomputed,
+            "auto_limit": BatchEvaluator.AUTO_COMPILE_INSTRUCTIONS,
             "squarings": (int(squarings.min()), int(np.median(squarings)),
                           int(squarings.max()))}
 
@@ -212,8 +236,6 @@ def _mmm(values: Sequence[float], scale: float, fmt: str) -> str:
 
 def report(r: dict, command: str) -> str:
     """The markdown section with the command, the machine and the numbers."""
-    big = max(r["sizes"])
-    best_batch = min(r["batch_half"][big]) * 1e6
     lines = [
         f"## {SECTION}",
         "",
@@ -256,47 +278,49 @@ def report(r: dict, command: str) -> str:
             f"{best_ratio:.2f}x) |",
         ]
     for n in r["sizes"]:
-        ok = "yes" if min(r["batch_half"][n]) * 1e6 <= BATCH_TARGET_US else "no"
-        target = f"<= {BATCH_TARGET_US:g} us at N >= 1e4" if n >= 10000 else ""
-        lines.append(f"| batch, half car, N = {n} [us per design] | "
-                     f"{_mmm(r['batch_half'][n], 1e6, '.1f')} | {target} | "
-                     f"{ok if n >= 10000 else ''} |")
-        lines.append(f"| batch, quarter car, N = {n} [us per design] | "
-                     f"{_mmm(r['batch_quarter'][n], 1e6, '.2f')} | | |")
+        lines.append(f"| batch, half car, numpy replay (`backend=\"replay\"`), N = {n} "
+                     f"[us per design] | {_mmm(r['batch_half'][n], 1e6, '.1f')} | | |")
+        lines.append(f"| batch, quarter car (`auto`: {r['paths']['quarter']}), N = {n} "
+                     f"[us per design] | {_mmm(r['batch_quarter'][n], 1e6, '.2f')} | | |")
         c = r["batch_half_compiled"][n]
         if not c:
             continue
-        ok = "yes" if statistics.median(c) * 1e6 <= 1.0 else "no"
-        lines.append(f"| batch, half car, compiled kernel (`backend=\"compiled\"`), N = {n} "
-                     f"[us per design] | {_mmm(c, 1e6, '.2f')} | <= 1 us (issue 15) | "
-                     f"{ok if n >= 10000 else ''} (replay / compiled, medians: "
-                     f"{statistics.median(r['batch_half'][n]) / statistics.median(c):.1f}x) |")
+        med = statistics.median(c) * 1e6
+        met = (f"{'yes' if med <= BATCH_TARGET_US else 'no'}; {'yes' if med <= 1.0 else 'no'}"
+               if n >= 10000 else "")
+        lines.append(f"| batch, half car, compiled kernels (what `auto` runs), N = {n} "
+                     f"[us per design] | {_mmm(c, 1e6, '.2f')} | <= {BATCH_TARGET_US:g} us "
+                     f"(issue 10); <= 1 us (issue 15) | {met} (replay / compiled, medians: "
+                     f"{statistics.median(r['batch_half'][n]) / statistics.median(c):.0f}x) |")
+    big = max(r["sizes"])
+    lines.append(f"| of it: the delayed vectors e^(A11 tau) b1, numpy "
+                 f"(`expm_times_batch`), N = {big} [us per design] | "
+                 f"{_mmm(r['delay_numpy'], 1e6, '.2f')} | | |")
+    if r["delay_graph"]:
+        gain = statistics.median(r["delay_numpy"]) / statistics.median(r["delay_graph"])
+        lines.append(f"| of it: the delayed vectors, compiled graph (`expm_times_casadi`), "
+                     f"N = {big} [us per design] | {_mmm(r['delay_graph'], 1e6, '.2f')} | | "
+                     f"(numpy / graph, medians: {gain:.0f}x) |")
+    sq = r["squarings"]
     lines += [
         "",
-        f"Building the evaluators took {r['build_half']:.1f} s (half car) and "
-        f"{r['build_quarter']:.2f} s (quarter car), the half car's compiled kernel "
-        f"{r['build_half_compiled']:.1f} s ({r['paths']['half_compiled']}); paths that ran: "
-        f"half car {r['paths']['half']} (the default `auto` compiles graphs of at most "
-        f"10 000 instructions only), quarter car {r['paths']['quarter']}; their expression graphs have "
-        f"{r['n_instructions_half']} and {r['n_instructions_quarter']} instructions. Largest "
-        "relative difference of the half-car batch from `regenopt.evaluate` on 5 designs "
-        f"(lift-off probability excluded): {r['agreement']:.1e}.",
+        f"Building the evaluators took {r['build_half']:.1f} s (half car, replay) and "
+        f"{r['build_quarter']:.2f} s (quarter car), the half car's compiled kernels "
+        f"{r['build_half_compiled']:.1f} s ({r['paths']['half_compiled']}); the default "
+        f"`auto` compiles graphs of at most {r['auto_limit']} instructions at the first batch "
+        f"of 2000 designs, the half car's included; quarter car {r['paths']['quarter']}. The "
+        f"half car's graph has {r['n_instructions_half']} instructions and that of its "
+        f"delayed vectors {r['n_delay_instructions_half']} (the Padé-6 approximant and 16 "
+        f"masked squarings of the 10 x 10 vehicle block; {sq[0]} / {sq[1]} / {sq[2]} "
+        "squarings needed, min / median / max on these designs: the electrical poles, "
+        "(R + R_e)/L up to 5e4 1/s, times τ = 0.1 s); the quarter car's "
+        f"{r['n_instructions_quarter']}. {r['recomputed']} of the {big} designs are recomputed "
+        "by the robust path (per design, `regenopt.lyapunov`; the amplification check of a "
+        "filter pole near a vehicle pole, rear R_e near 0.1 Ohm). Largest relative difference "
+        "of the half-car batch from `regenopt.evaluate` on 5 designs (lift-off probability "
+        f"excluded): {r['agreement']:.1e}.",
         "",
     ]
-    if best_batch > BATCH_TARGET_US:
-        sq = r["squarings"]
-        lines += [
-            f"The half-car batch misses the 10 us target by {best_batch / BATCH_TARGET_US:.0f}x "
-            f"(best {best_batch:.0f} us per design at N = {big}). Why: the replayed graph is "
-            f"{r['n_instructions_half'] / r['n_instructions_quarter']:.0f}x the quarter car's "
-            "(55 instead of 15 unknowns in the vehicle block, two comfort filters, and per "
-            "filter pole a second shifted solve for the filter part of the delayed vector "
-            "e^{Aτ}B_f), and the vehicle part e^{A11 τ} b1 of that vector costs a batched "
-            "Padé-6 scaling and squaring of 10 x 10 matrices per design, outside the graph "
-            f"({sq[0]} / {sq[1]} / {sq[2]} squarings min / median / max on these designs: the "
-            "electrical poles, (R + R_e)/L up to 5e4 1/s, times τ = 0.1 s).",
-            "",
-        ]
     return "\n".join(lines)
 
 
@@ -312,8 +336,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="batch sizes N (default: 10000)")
     parser.add_argument("--seed", type=int, default=10, help="random seed (default: 10)")
     parser.add_argument("--no-compiled", action="store_true",
-                        help="do not time the half car's compiled kernel (compiling it takes "
-                             "about a minute, once per machine)")
+                        help="do not time the half car's compiled kernels (compiling them "
+                             "takes about half a minute, once per machine)")
     parser.add_argument("--child-evaluate", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"),
                         help="markdown file whose section to replace (default: docs/benchmarks.md)")
