@@ -7,7 +7,11 @@ every corner, ISO 2631-1 weighting, ISO 8608 class C at 60 mph. The full car has
 seats, 6 + 6 We filters of pitch and roll) and the exact wheelbase delay.
 
 Timed in one run, rounds interleaving the two vehicles: ``regenopt.evaluate`` per call
-(min / median / max over ``--repeats`` rounds of ``--calls`` calls) and, with ``--front N``,
+(min / median / max over ``--repeats`` rounds of ``--calls`` calls); with ``--batch N`` (default
+2000) ``regenopt.batch.BatchEvaluator`` per design on N designs with the four R_e varying
+(log-uniform 0.1-100 Ohm), the numpy replay and (unless ``--no-compiled``) the compiled kernel
+(``backend="compiled"``: compiled once per machine, minutes, then cached), in interleaved
+rounds, with the delayed vectors e^{A11 τ} b1 timed alone; and, with ``--front N``,
 the N-point front of the problem preset ``zuo2013-full-regen`` (``regenopt.optimize
 .solve_front``, NLP build included). The load average is recorded: the ratio is the number to
 compare, the times depend on the machine's load.
@@ -28,6 +32,8 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+import numpy as np
+
 import regenopt as ro
 from regenopt.io import replace_markdown_section
 
@@ -35,6 +41,8 @@ SECTION = "Full car: evaluate and front"
 #: Targets of issue 11.
 EVALUATE_RATIO_TARGET = 10.0
 FRONT_TARGET_S = 15.0
+BATCH_TARGET_US = 30.0
+CORNERS = ("front_left", "front_right", "rear_left", "rear_right")
 
 
 def _load() -> float:
@@ -58,6 +66,46 @@ def time_evaluate(calls: int, repeats: int) -> dict[str, list[float]]:
     return out
 
 
+def time_batch(n: int, repeats: int, compiled: bool, seed: int = 11) -> dict[str, object]:
+    """Per-design times [s] of the full-car batch (replay, compiled) and of its delayed
+    vectors alone, interleaved rounds; build times [s], graph size and paths."""
+    from regenopt.batch import BatchEvaluator
+    from regenopt.model import model_parameters, model_structure
+
+    car, tr = ro.get_vehicle("zuo2013-full-car"), ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road, speed = ro.Road.iso8608_class("C"), ro.mph(60)
+    structure = model_structure(car, tr, road, "iso2631")
+    values = model_parameters(car, tr, road, speed)
+    varying = tuple(f"{c}.R_e" for c in CORNERS)
+    rng = np.random.default_rng(seed)
+    designs = {k: 10 ** rng.uniform(-1.0, 2.0, n) for k in varying}
+    t = time.perf_counter()
+    replay = BatchEvaluator(structure, values, varying, backend="replay")
+    build = {"replay": time.perf_counter() - t}
+    evaluators = {"replay": replay}
+    if compiled:
+        t = time.perf_counter()
+        evaluators["compiled"] = BatchEvaluator(structure, values, varying, backend="compiled")
+        build["compiled"] = time.perf_counter() - t
+    times: dict[str, list[float]] = {k: [] for k in evaluators}
+    times["delay"] = []
+    P = np.vstack([designs[k] for k in varying])
+    for ev in evaluators.values():
+        ev(designs)   # warm-up
+    for _ in range(repeats):
+        for key, ev in evaluators.items():
+            t = time.perf_counter()
+            ev(designs)
+            times[key].append((time.perf_counter() - t) / n)
+        out = replay._model(P)
+        t = time.perf_counter()
+        replay._delayed_vectors(out, designs, P)
+        times["delay"].append((time.perf_counter() - t) / n)
+    return {"times": times, "build": build, "n": n,
+            "instructions": replay.n_instructions,
+            "detail": {k: ev.metadata["detail"] for k, ev in evaluators.items()}}
+
+
 def time_front(points: int) -> tuple[float, object]:
     """Wall time [s] of the full-car front and the front."""
     from regenopt.optimize import get_problem, solve_front
@@ -78,6 +126,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--front", type=int, default=0, metavar="N",
                         help="also time an N-point front of zuo2013-full-regen (0: no)")
+    parser.add_argument("--batch", type=int, default=2000, metavar="N",
+                        help="designs of the batch rows (0: no batch rows; default 2000)")
+    parser.add_argument("--no-compiled", action="store_true",
+                        help="no compiled batch row (compiling the full car's kernel takes "
+                             "minutes, once per machine)")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"))
     args = parser.parse_args(argv)
     load0 = _load()
@@ -89,7 +142,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"Measured {datetime.date.today().isoformat()} on {platform.machine()} "
         f"({os.cpu_count()} cores), Python {platform.python_version()}, load average "
         f"{load0:.1f} at the start; `python -m studies.benchmarks.full_car_evaluate"
-        + (f" --front {args.front}" if args.front else "") + "`.",
+        + (f" --front {args.front}" if args.front else "")
+        + (f" --batch {args.batch}" if args.batch != 2000 else "")
+        + (" --no-compiled" if args.no_compiled else "") + "`.",
         "",
         "| quantity | min / median / max | target |",
         "|---|---|---|",
@@ -98,12 +153,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"| ratio full / quarter (same round) | {_spread(ratios, 1.0, '')} | "
         f"<= {EVALUATE_RATIO_TARGET:g} |",
     ]
+    batch_notes: list[str] = []
+    if args.batch:
+        b = time_batch(args.batch, args.repeats, not args.no_compiled)
+        bt = b["times"]
+        lines.append(f"| batch, numpy replay, N = {b['n']} (four R_e) | "
+                     f"{_spread(bt['replay'], 1e6, 'us')} per design | |")
+        if "compiled" in bt:
+            med = statistics.median(bt["compiled"]) * 1e6
+            gain = statistics.median(bt["replay"]) / statistics.median(bt["compiled"])
+            met = "yes" if med <= BATCH_TARGET_US else "no"
+            lines.append(f"| batch, compiled kernel (`backend=\"compiled\"`), N = {b['n']} | "
+                         f"{_spread(bt['compiled'], 1e6, 'us')} per design (replay / compiled, "
+                         f"medians: {gain:.1f}x) | <= {BATCH_TARGET_US:g} us: {met} |")
+        lines.append(f"| of it: the delayed vectors e^(A11 tau) b1 (numpy, "
+                     f"`expm_times_batch`) | {_spread(bt['delay'], 1e6, 'us')} per design | |")
+        batch_notes.append(
+            f"Batch: graph of {b['instructions']} instructions; built in "
+            + ", ".join(f"{k} {v:.1f} s" for k, v in b["build"].items())
+            + " (" + "; ".join(f"{k}: {v}" for k, v in b["detail"].items()) + ").")
     if args.front:
         wall, front = time_front(args.front)
         lines.append(f"| front of zuo2013-full-regen, {args.front} points (NLP build "
                      f"included) | {wall:.3g} s ({len(front.points)} points, "
                      f"{len(front.failed)} failed) | {FRONT_TARGET_S:g} s for 100 |")
-    lines += ["", f"Load average at the end: {_load():.1f}."]
+    lines += ["", *batch_notes, "", f"Load average at the end: {_load():.1f}."]
     text = "\n".join(lines)
     print(text)
     replace_markdown_section(args.out, text)
