@@ -1497,7 +1497,16 @@ class BatchEvaluator:
     def _robust(self, out: list[np.ndarray], idx: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Covariances of designs ``idx`` by the robust path, with the verdicts of
-        :func:`regenopt.lyapunov.stability`: (X (n, n, K), stable, too stiff, spread)."""
+        :func:`regenopt.lyapunov.stability`: (X (n, n, K), stable, too stiff, spread).
+
+        BLAS runs on one thread meanwhile, as in :func:`regenopt.lyapunov.covariance` (small
+        matrices; on a busy machine threaded BLAS makes the half car's e^{Aτ} a hundred
+        times slower)."""
+        with lyapunov._one_blas_thread():
+            return self._robust_blocks(out, idx)
+
+    def _robust_blocks(self, out: list[np.ndarray], idx: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         n = self.n1 + self.n2
         sub = [o[:, idx] for o in out]
         K = len(idx)
