@@ -1622,11 +1622,25 @@ class BatchEvaluator:
         A11[self._a11_at] = out[0]
         A11 = np.ascontiguousarray(np.transpose(A11, (2, 0, 1)))
         b1 = out[self._mo["b1"]].reshape(self._n_channels, n1, N)
+        # pairs with the same delay (the full car's common and difference tracks) share one
+        # exponential
+        groups: list[tuple[np.ndarray, list[int]]] = []
         for t, (j, l) in enumerate(self._delayed):
-            at = np.flatnonzero(redo[t])
-            if at.size:
-                G[t * n1:(t + 1) * n1, at] = lyapunov.expm_times_batch(
-                    A11[at], (dl[l] - dl[j])[at], b1[j][:, at].T, self._balance).T
+            tau = dl[l] - dl[j]
+            for tau_g, members in groups:
+                if np.array_equal(tau_g, tau):
+                    members.append(t)
+                    break
+            else:
+                groups.append((tau, [t]))
+        for tau, members in groups:
+            at = np.flatnonzero(redo[members].any(axis=0))
+            if not at.size:
+                continue
+            b = np.stack([b1[self._delayed[t][0]][:, at].T for t in members], axis=2)
+            g = lyapunov.expm_times_batch(A11[at], tau[at], b, self._balance)
+            for k, t in enumerate(members):
+                G[t * n1:(t + 1) * n1, at] = g[:, :, k].T
         return G
 
     def __call__(self, designs: Mapping[str, Any]) -> BatchResult:

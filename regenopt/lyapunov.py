@@ -464,7 +464,8 @@ PADE_TARGET = 0.5
 
 def expm_times_batch(A: np.ndarray, tau: np.ndarray, b: np.ndarray, scale: np.ndarray
                 ) -> np.ndarray:
-    """e^{A_j τ_j} b_j for a batch: A (N, n, n), τ (N,), b (N, n) -> (N, n).
+    """e^{A_j τ_j} b_j for a batch: A (N, n, n), τ (N,), b (N, n) -> (N, n), or several
+    vectors of the same exponential, b (N, n, r) -> (N, n, r).
 
     The diagonal Padé approximant of degree 6 with scaling and squaring (the method of
     :func:`regenopt.lyapunov.expm_casadi`), vectorised over the designs, on the balanced
@@ -472,9 +473,12 @@ def expm_times_batch(A: np.ndarray, tau: np.ndarray, b: np.ndarray, scale: np.nd
     of the states; per design the number of squarings brings ‖D⁻¹ A D τ‖₁ below 0.5
     (backward error below 1e-16 relative for the approximant).
     """
-    N, n = b.shape
+    vector = b.ndim == 2
+    if vector:
+        b = b[:, :, None]
+    N, n, r = b.shape
     M = A * (scale[None, None, :] / scale[None, :, None]) * tau[:, None, None]
-    bt = b / scale[None, :]
+    bt = b / scale[None, :, None]
     norm = np.max(np.sum(np.abs(M), axis=1), axis=1)
     target = PADE_TARGET
     squarings = np.where(norm > target, np.ceil(np.log2(np.maximum(norm, target) / target)),
@@ -482,15 +486,16 @@ def expm_times_batch(A: np.ndarray, tau: np.ndarray, b: np.ndarray, scale: np.nd
     squarings = squarings.astype(int)
     c = pade_coefficients(6)
     eye = np.eye(n)
-    out = np.empty((N, n))
+    out = np.empty((N, n, r))
     for s in np.unique(squarings):
         sel = squarings == s
         U, Vm = _pade_parts(M[sel] / (2.0 ** s), np.matmul, eye, c)
         R = np.linalg.solve(Vm - U, Vm + U)
         for _ in range(int(s)):
             R = R @ R
-        out[sel] = (R @ bt[sel][:, :, None])[:, :, 0]
-    return out * scale[None, :]
+        out[sel] = R @ bt[sel]
+    out *= scale[None, :, None]
+    return out[:, :, 0] if vector else out
 
 
 def expm_times_casadi(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squarings: int

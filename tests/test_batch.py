@@ -574,3 +574,28 @@ def test_half_car_benchmark_script_smoke(tmp_path):
     assert '| batch, half car, numpy replay (`backend="replay"`), N = 20' in text
     agreement = float(text.split("lift-off probability excluded): ")[1].split()[0].rstrip("."))
     assert agreement < 1e-9          # half-car batch vs regenopt.evaluate
+
+
+def test_expm_times_batch_of_several_vectors_equals_one_vector_at_a_time():
+    # the full car's common and difference tracks share one exponential: e^{Aτ} [b_1 b_2]
+    # against e^{Aτ} b_1 and e^{Aτ} b_2 (the same approximant) and scipy.linalg.expm
+    import scipy.linalg
+
+    from regenopt import lyapunov
+
+    sys_ = ro.build_model(ro.get_vehicle("zuo2013-full-car"),
+                          ro.get_transducer("ref-ballscrew").with_load(5.0),
+                          ro.Road.iso8608_class("C"), 20.0)
+    n1 = 22
+    A = np.asarray(sys_.A)[:n1, :n1]
+    A = A[None] * np.array([1.0, 0.7, 0.4])[:, None, None]
+    tau = np.array([0.13, 0.13, 0.3])
+    b = np.asarray(sys_.B)[:n1, :2][None].repeat(3, axis=0)
+    scale = np.ones(n1)
+    both = lyapunov.expm_times_batch(A, tau, b, scale)
+    for k in range(2):
+        one = lyapunov.expm_times_batch(A, tau, b[:, :, k], scale)
+        assert np.max(np.abs(both[:, :, k] - one)) <= 1e-13 * np.max(np.abs(one))   # rounding
+        for j in range(3):
+            ref = scipy.linalg.expm(A[j] * tau[j]) @ b[j, :, k]
+            assert np.max(np.abs(both[j, :, k] - ref)) <= 1e-10 * np.max(np.abs(ref))
