@@ -28,6 +28,7 @@ import datetime
 import os
 import platform
 import statistics
+import sys
 import time
 from pathlib import Path
 from typing import Sequence
@@ -141,10 +142,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "",
         f"Measured {datetime.date.today().isoformat()} on {platform.machine()} "
         f"({os.cpu_count()} cores), Python {platform.python_version()}, load average "
-        f"{load0:.1f} at the start; `python -m studies.benchmarks.full_car_evaluate"
-        + (f" --front {args.front}" if args.front else "")
-        + (f" --batch {args.batch}" if args.batch != 2000 else "")
-        + (" --no-compiled" if args.no_compiled else "") + "`.",
+        f"{load0:.1f} at the start; `"
+        + " ".join(["python -m studies.benchmarks.full_car_evaluate",
+                    *(argv if argv is not None else sys.argv[1:])]) + "`.",
         "",
         "| quantity | min / median / max | target |",
         "|---|---|---|",
