@@ -115,7 +115,7 @@ import functools
 import math
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable, Literal, Mapping, Sequence
+from typing import Any, Callable, ClassVar, Literal, Mapping, Sequence
 
 import numpy as np
 import scipy.linalg
@@ -126,7 +126,7 @@ from .h2 import covariance, indices_from_covariance
 from .model import LinearSystem, assemble, model_parameters, model_structure
 from .params import QuarterCar, Vehicle, ViscousDamper, _validate, check_number
 from .road import Road
-from .vehicles import corner_name
+from .vehicles import FULL_CAR_CORNERS, corner_name
 
 __all__ = [
     "ActiveWeights",
@@ -148,6 +148,8 @@ __all__ = [
     "active_front",
     "weight_sweep",
     "half_car_weight_sweep",
+    "FullCarWeights",
+    "full_car_weight_sweep",
     "add_sweep_options",
     "bound_axes",
     "bound_figure",
@@ -198,6 +200,10 @@ VEHICLE_SOLVER_TOLERANCE = 1e-8
 #: Largest relative gap accepted between the SDP objective and the objective recomputed by
 #: the core engine on the closed loop.
 _RECHECK_TOLERANCE = 1e-6
+
+#: An RMS index below this fraction of the largest RMS index of its unit is taken as round-off
+#: of the covariance (its mean square 1e-12 of the other's) by the Padé error measures.
+_ROUND_OFF_RMS = 1e-6
 
 #: Relative size below which a mode counts as unseen by the objective (detectability test).
 _DETECT_TOLERANCE = 1e-9
@@ -333,7 +339,11 @@ class HalfCarWeights:
 
     All weights are finite and >= 0. They are stored as tuples of (name, weight) pairs;
     :meth:`as_dict` gives the flat names (``driver.comfort``, ``front.handling``).
+    :class:`FullCarWeights` is the same for the four corners of a full car.
     """
+
+    #: The corners the per-corner weights belong to.
+    corners: ClassVar[tuple[str, ...]] = ("front", "rear")
 
     comfort: Any = (("cg", 1.0),)
     handling: Any = 0.0
@@ -357,7 +367,7 @@ class HalfCarWeights:
             value = getattr(self, label)
             if isinstance(value, tuple):
                 value = dict(value)
-            object.__setattr__(self, label, _per_corner(label, value))
+            object.__setattr__(self, label, _per_corner(label, value, self.corners))
 
     @classmethod
     def from_active(cls, weights: ActiveWeights, comfort_at: Sequence[str] = ("cg",)
@@ -642,45 +652,72 @@ def pade_delay(delay: float, order: int) -> tuple[np.ndarray, np.ndarray, np.nda
 
 def preview_plant(system: LinearSystem, order: int) -> LinearSystem:
     """The model with each delayed road input replaced by a Padé approximant of its delay,
-    driven by the undelayed input of the same source (the *preview* states).
+    driven by the first undelayed input of the same source (the *preview* states).
 
     The half car's rear input rear.w(t) = front.w(t - τ) becomes C_p ξ + D_p front.w with
     ξ̇ = A_p ξ + B_p front.w (:func:`pade_delay`); ξ are appended to the states
-    (``rear.w_pade_0`` ...), and the model has one white input, ``front.w``. The delayed
-    channel stays an input column (deterministic, not driven) so that
-    :func:`restore_delay` can put the exact delay back. A model without delayed inputs is
-    returned unchanged.
+    (``rear.w_pade_0`` ...), and the model has one white input, ``front.w``. With several
+    sources (a full car's common and difference tracks, or its left and right tracks) each
+    delayed channel is driven by the first undelayed channel of its own source
+    (``rear.w_common`` by ``front.w_common``, ``rear.w_difference`` by
+    ``front.w_difference``); the undelayed channels stay white inputs with their sources and
+    the source intensity matrix unchanged (any symmetric positive semi-definite one,
+    correlated or rank-deficient: :func:`regenopt.lyapunov.noise_intensity` applies it
+    exactly to undelayed channels). The delayed channels stay input columns (deterministic,
+    not driven) so that :func:`restore_delay` can put the exact delays back. A model without
+    delayed inputs is returned unchanged.
 
     Parameters
     ----------
     system : LinearSystem
-        Numeric model whose noise channels come from one source, the first undelayed.
+        Numeric model in which every source with a delayed channel also has an undelayed
+        one.
     order : int
         Padé order N >= 0 of every delay (N states per delayed channel).
 
     Returns
     -------
     LinearSystem
-        ``metadata["delay_preview"]`` records the order, delays and preview states.
+        ``metadata["delay_preview"]`` records the order, the delays, the preview states, the
+        channel driving each delayed one and the original noise inputs.
+
+    Raises
+    ------
+    ModelError
+        If a source has delayed channels only.
     """
     noise = system.noise
     if not noise.delayed:
         return system
-    if len(set(noise.sources)) != 1 or float(noise.delays[0]) != 0.0:
-        raise ModelError("preview_plant() needs noise channels from one source with the first "
-                         f"undelayed; got sources {noise.sources}, delays {noise.delays}")
     pade_delay(1.0, order)  # validates the order
+    delays = [float(d) for d in noise.delays]
+    drivers: dict[int, str] = {}
+    for channel, source, delay in zip(noise.channels, noise.sources, delays):
+        if delay == 0.0:
+            drivers.setdefault(source, channel)
+    orphans = [ch for ch, src, d in zip(noise.channels, noise.sources, delays)
+               if d != 0.0 and src not in drivers]
+    if orphans:
+        raise ModelError("preview_plant() needs an undelayed channel of every source that has "
+                         f"a delayed one; channel {orphans[0]!r} has none (channels "
+                         f"{noise.channels}, sources {noise.sources}, delays {noise.delays})")
     A = np.array(system.A, dtype=float)
     B = np.array(system.B, dtype=float)
     C = np.array(system.C, dtype=float)
     D = np.array(system.D, dtype=float)
-    j0 = system.input_index(noise.channels[0])
     states = list(system.states)
-    info: dict[str, Any] = {"order": int(order), "source": noise.channels[0],
-                            "delays_s": {}, "states": {}}
-    for channel, delay in zip(noise.channels[1:], noise.delays[1:]):
+    info: dict[str, Any] = {
+        "order": int(order), "source": drivers[min(drivers)], "delays_s": {}, "states": {},
+        "drivers": {},
+        "noise": {"channels": list(noise.channels), "sources": list(noise.sources),
+                  "delays_s": delays, "intensity": [list(map(float, row))
+                                                    for row in noise.intensity]}}
+    for channel, source, delay in zip(noise.channels, noise.sources, delays):
+        if delay == 0.0:
+            continue
+        j0 = system.input_index(drivers[source])
         jl = system.input_index(channel)
-        Ap, Bp, Cp, Dp = pade_delay(float(delay), order)
+        Ap, Bp, Cp, Dp = pade_delay(delay, order)
         n0, k = A.shape[0], Ap.shape[0]
         names = [f"{channel}_pade_{i}" for i in range(k)]
         A = np.block([[A, np.outer(B[:, jl], Cp)], [np.zeros((k, n0)), Ap]])
@@ -690,22 +727,27 @@ def preview_plant(system: LinearSystem, order: int) -> LinearSystem:
         C = np.hstack([C, np.outer(D[:, jl], Cp)])
         D[:, j0] += Dp * D[:, jl]
         states += names
-        info["delays_s"][channel] = float(delay)
+        info["delays_s"][channel] = delay
         info["states"][channel] = names
+        info["drivers"][channel] = drivers[source]
     from .model import NoiseInputs
 
-    one = NoiseInputs(channels=(noise.channels[0],), sources=(0,), delays=(0.0,),
-                      intensity=((float(noise.intensity[noise.sources[0]][noise.sources[0]]),),))
+    undelayed = [(ch, src) for ch, src, d in zip(noise.channels, noise.sources, delays)
+                 if d == 0.0]
+    white = NoiseInputs(channels=tuple(ch for ch, _ in undelayed),
+                        sources=tuple(src for _, src in undelayed),
+                        delays=tuple(0.0 for _ in undelayed), intensity=noise.intensity)
     return dataclasses.replace(
-        system, A=A, B=B, C=C, D=D, states=tuple(states), noise=one,
+        system, A=A, B=B, C=C, D=D, states=tuple(states), noise=white,
         metadata={**system.metadata, "delay_preview": info})
 
 
 def restore_delay(system: LinearSystem) -> LinearSystem:
     """The inverse of :func:`preview_plant` for any model built on a preview plant (e.g. its
     closed loop with a feedback that uses the preview states): the delayed channels get their
-    exact delay back and the preview states become a filter of the undelayed input only (the
-    states of a preview controller that measures the front road).
+    exact delay back and the preview states become a filter of their driving undelayed input
+    only (the states of a preview controller that measures the front road: on a full car the
+    front axle's tracks).
 
     A model without ``metadata["delay_preview"]`` is returned unchanged.
     """
@@ -718,23 +760,23 @@ def restore_delay(system: LinearSystem) -> LinearSystem:
     B = np.array(system.B, dtype=float)
     C = np.array(system.C, dtype=float)
     D = np.array(system.D, dtype=float)
-    source = info["source"]
-    j0 = system.input_index(source)
-    channels, delays = [source], [0.0]
+    B_in = np.asarray(system.B, dtype=float)
     n_plant = len(system.states) - sum(len(v) for v in info["states"].values())
     for channel, delay in info["delays_s"].items():
+        j0 = system.input_index(info["drivers"][channel])
         jl = system.input_index(channel)
         Ap, Bp, Cp, Dp = pade_delay(delay, info["order"])
         cols = [system.states.index(s) for s in info["states"][channel]]
         # undo the coupling of the plant (rows < n_plant) to the preview states
-        A[:n_plant, cols] -= np.outer(np.asarray(system.B, dtype=float)[:n_plant, jl], Cp)
-        B[:n_plant, j0] -= Dp * B[:n_plant, jl]
+        A[:n_plant, cols] -= np.outer(B_in[:n_plant, jl], Cp)
+        B[:n_plant, j0] -= Dp * B_in[:n_plant, jl]
         C[:, cols] -= np.outer(D[:, jl], Cp)
         D[:, j0] -= Dp * D[:, jl]
-        channels.append(channel)
-        delays.append(float(delay))
-    noise = NoiseInputs(channels=tuple(channels), sources=tuple(0 for _ in channels),
-                        delays=tuple(delays), intensity=system.noise.intensity)
+    original = info["noise"]
+    noise = NoiseInputs(channels=tuple(original["channels"]),
+                        sources=tuple(original["sources"]),
+                        delays=tuple(original["delays_s"]),
+                        intensity=tuple(tuple(row) for row in original["intensity"]))
     metadata = {k: v for k, v in system.metadata.items() if k != "delay_preview"}
     metadata["preview_states"] = info
     return dataclasses.replace(system, A=A, B=B, C=C, D=D, noise=noise, metadata=metadata)
@@ -752,17 +794,34 @@ def pade_error(system: LinearSystem, orders: Sequence[int]) -> list[dict[str, An
         Per order: ``order``, ``max_rel_error`` [-] over the indices (``worst`` names it) and
         ``rel_error`` per index.
     """
-    exact = {k: float(v) for k, v in indices_from_covariance(system, covariance(system)).items()}
+    exact = indices_from_covariance(system, covariance(system))
     rows = []
     for order in orders:
         approx_sys = preview_plant(system, order)
         approx = indices_from_covariance(approx_sys, covariance(approx_sys))
-        rel = {k: abs(float(approx[k]) - v) / max(abs(v), 1e-300) for k, v in exact.items()
-               if v != 0.0 and math.isfinite(v)}
+        rel = _relative_errors(approx, exact, len(system.structure.topology.corners) > 1)
         worst = max(rel, key=rel.get)
         rows.append({"order": int(order), "max_rel_error": rel[worst], "worst": worst,
                      "rel_error": rel})
     return rows
+
+
+def _relative_errors(approx: Mapping[str, Any], exact: Mapping[str, Any],
+                     multi_corner: bool) -> dict[str, float]:
+    """|approx - exact|/|exact| per index, over the finite non-zero exact ones except the RMS
+    values (q exponent 1/2 in the registry) below :data:`_ROUND_OFF_RMS` of the largest RMS
+    index of the same unit: those are round-off of the covariance (e.g. the roll of a
+    symmetric full car on correlated tracks, 0 in exact arithmetic, 1e-8 rad/s^2 computed)."""
+    from .indices import index_spec
+
+    values = {k: float(v) for k, v in exact.items() if math.isfinite(float(v)) and float(v) != 0.0}
+    rms = {k: index_spec(k, multi_corner=multi_corner) for k in values}
+    rms = {k: spec.unit for k, spec in rms.items() if spec.q_exponent == 0.5}
+    largest: dict[str, float] = {}
+    for k, unit in rms.items():
+        largest[unit] = max(largest.get(unit, 0.0), abs(values[k]))
+    return {k: abs(float(approx[k]) - v) / abs(v) for k, v in values.items()
+            if k not in rms or abs(v) >= _ROUND_OFF_RMS * largest[rms[k]]}
 
 
 def reference_pade_error(plant: LinearSystem) -> dict[str, Any] | None:
@@ -776,8 +835,7 @@ def reference_pade_error(plant: LinearSystem) -> dict[str, Any] | None:
     exact_cl = restore_delay(cl)
     approx = indices_from_covariance(cl, covariance(cl))
     exact = indices_from_covariance(exact_cl, covariance(exact_cl))
-    rel = {k: abs(float(approx[k]) - float(v)) / abs(float(v)) for k, v in exact.items()
-           if float(v) != 0.0 and math.isfinite(float(v))}
+    rel = _relative_errors(approx, exact, True)
     worst = max(rel, key=rel.get)
     return {"design": "each actuator as a passive damper sqrt(k2 m_b), no preview gain",
             "max_rel_error": rel[worst], "worst": worst}
@@ -802,11 +860,17 @@ def exact_preview_objective(plant: LinearSystem, weights: Any,
     first three terms alone are ``no_preview``: the same gain K without preview, with the
     exact delay. Checked against the Padé bound for growing N in tests/test_lmi.py.
 
+    With several sources (a full car's tracks: B_f, B_r the sums of each source's undelayed
+    and delayed columns) the source intensity I is factored, I = V Λ Vᵀ (correlated or
+    rank-deficient I included), into independent unit sources B_f V Λ^½, B_r V Λ^½, whose
+    costs add (the optimal preview controller is linear in each source's known future).
+    One delay τ is required (the wheelbase).
+
     Parameters
     ----------
     plant : LinearSystem
-        A half car's preview plant (:func:`active_plant`) or its exact-delay form.
-    weights : HalfCarWeights or ActiveWeights
+        A half or full car's preview plant (:func:`active_plant`).
+    weights : HalfCarWeights, FullCarWeights or ActiveWeights
     scales : ObjectiveScales
 
     Returns
@@ -816,12 +880,14 @@ def exact_preview_objective(plant: LinearSystem, weights: Any,
     """
     preview = plant if "delay_preview" in plant.metadata else None
     if preview is None:
-        raise ModelError("exact_preview_objective() needs a half car's preview plant "
-                         "(regenopt.lmi.active_plant)")
+        raise ModelError("exact_preview_objective() needs a preview plant with a wheelbase "
+                         "delay (regenopt.lmi.active_plant of a half or full car)")
     exact = restore_delay(preview)
-    if len(exact.noise.channels) != 2:
-        raise ModelError("exact_preview_objective() handles one delayed channel (the half car); "
-                         f"got channels {exact.noise.channels}")
+    noise = exact.noise
+    taus = sorted({float(d) for d in noise.delays if float(d) != 0.0})
+    if len(taus) != 1:
+        raise ModelError("exact_preview_objective() handles one delay (the wheelbase); got "
+                         f"delays {noise.delays}")
     n_pade = sum(len(v) for v in preview.metadata["delay_preview"]["states"].values())
     Cz, Dz = performance_matrices(preview, weights, scales)
     n = len(exact.states) - n_pade
@@ -830,11 +896,21 @@ def exact_preview_objective(plant: LinearSystem, weights: Any,
     A = np.asarray(exact.A, dtype=float)[:n, :n]
     B = np.asarray(exact.B, dtype=float)[:n]
     Bu = B[:, [exact.input_index(u) for u in _actuator_inputs(exact)]]
-    Bf = B[:, exact.input_index(exact.noise.channels[0])]
-    Br = B[:, exact.input_index(exact.noise.channels[1])]
-    tau = float(exact.noise.delays[1])
+    # per source: the sum of its undelayed (front) and of its delayed (rear) columns; then
+    # independent unit sources through the factor I = V Λ Vᵀ of the source intensity
+    n_src = len(noise.intensity)
+    front, rear = np.zeros((n, n_src)), np.zeros((n, n_src))
+    for channel, source, delay in zip(noise.channels, noise.sources, noise.delays):
+        target = rear if float(delay) != 0.0 else front
+        target[:, source] += B[:, exact.input_index(channel)]
+    lam, vec = np.linalg.eigh(np.asarray(noise.intensity, dtype=float))
+    factor = vec[:, lam > 1e-12 * max(float(np.max(lam)), 1e-300)] * np.sqrt(
+        lam[lam > 1e-12 * max(float(np.max(lam)), 1e-300)])
+    front, rear = front @ factor, rear @ factor
+    tau = taus[0]
     keep = _needed_states(A, Cz[:, :n])
-    A, Bu, Bf, Br, Cz = A[np.ix_(keep, keep)], Bu[keep], Bf[keep], Br[keep], Cz[:, :n][:, keep]
+    A, Bu, front, rear, Cz = (A[np.ix_(keep, keep)], Bu[keep], front[keep], rear[keep],
+                              Cz[:, :n][:, keep])
     Q, R, N = Cz.T @ Cz, Dz.T @ Dz, Cz.T @ Dz
     P = scipy.linalg.solve_continuous_are(A, Bu, Q, R, s=N)
     K = -np.linalg.solve(R, Bu.T @ P + N.T)
@@ -843,10 +919,13 @@ def exact_preview_objective(plant: LinearSystem, weights: Any,
     E = scipy.linalg.expm(Acl * tau)
     G = Bu @ np.linalg.solve(R, Bu.T)
     W = scipy.linalg.solve_continuous_lyapunov(Acl, E @ G @ E.T - G)
-    h = P @ Br
     q = float(exact.q)
-    no_preview = q * float(Bf @ P @ Bf + Br @ P @ Br + 2.0 * Bf @ E.T @ P @ Br)
-    return {"objective_preview": no_preview - q * float(h @ W @ h),
+    no_preview = preview_gain = 0.0
+    for Bf, Br in zip(front.T, rear.T):  # independent sources: their costs add
+        h = P @ Br
+        no_preview += q * float(Bf @ P @ Bf + Br @ P @ Br + 2.0 * Bf @ E.T @ P @ Br)
+        preview_gain += q * float(h @ W @ h)
+    return {"objective_preview": no_preview - preview_gain,
             "objective_no_preview": no_preview, "delay_s": tau}
 
 
@@ -867,28 +946,35 @@ def active_plant(
 
     Parameters
     ----------
-    vehicle : QuarterCar or HalfCar
+    vehicle : QuarterCar, HalfCar or FullCar
+        A full car's left/right road model is its ``road_tracks``
+        (``dataclasses.replace(car, road_tracks="correlated")`` for another).
     road : Road
     speed : float
         Vehicle speed [m/s].
     damping : float or mapping of str to float
         Passive damper c in parallel with each actuator [N s/m], >= 0 (0: all damping comes
-        from the controller); a half car also takes ``{"front": c, "rear": c}``.
+        from the controller); a half car also takes ``{"front": c, "rear": c}``, a full car
+        a value per corner (``{"front_left": c, ...}``).
     weighting : {"iso2631", "zuo-nayfeh", None}
         Comfort weighting filter.
     pade_order : int, optional
-        Half car only: order N of the Padé approximant of the wheelbase delay
+        Half and full car: order N of the Padé approximant of the wheelbase delay
         (:func:`preview_plant`). Default: the first of :data:`PADE_ORDERS` whose error on the
         passive reference design (:func:`reference_pade_error`) is at most
-        :data:`PADE_ERROR_TARGET` (8 at 60 mph for the zuo2013-half-car, 12 at 30 mph).
-        Ignored for a quarter car (no delay).
+        :data:`PADE_ERROR_TARGET` (8 at 60 mph for the zuo2013-half-car, 12 at 30 mph; 8 at
+        60 mph for the zuo2013-full-car with either track model). Ignored for a quarter car
+        (no delay).
 
     Returns
     -------
     LinearSystem
         Quarter car: inputs ``("w", "actuator_force")``. Half car: the preview plant, inputs
         ``("front.w", "rear.w", "front.actuator_force", "rear.actuator_force")`` with one
-        white input ``front.w`` and N preview states.
+        white input ``front.w`` and N preview states. Full car: the preview plant with the
+        track model's channels (isotropic: ``front.w_common``, ``front.w_difference`` white,
+        their rear copies N preview states each; correlated: ``front.w`` white, ``rear.w``
+        N preview states) and four actuators ``<corner>.actuator_force``.
     """
     name = "passive damper in parallel with the actuator"
     damper: Any = ({c: ViscousDamper(c=v, name=name) for c, v in damping.items()}
@@ -965,11 +1051,12 @@ def _objective_terms(plant: LinearSystem, weights: Any, scales: ObjectiveScales
         rows.append(("force", _actuator_inputs(plant)[0], weights.force, scales.force,
                      "force"))
         return rows
+    kind = FullCarWeights if corners == FullCarWeights.corners else HalfCarWeights
     if isinstance(weights, ActiveWeights):
-        weights = HalfCarWeights.from_active(weights)
-    if not isinstance(weights, HalfCarWeights):
-        raise ParameterError("a half car's weights are a HalfCarWeights (or an ActiveWeights "
-                             f"for every corner); got {type(weights).__name__}")
+        weights = kind.from_active(weights)
+    if not isinstance(weights, HalfCarWeights) or weights.corners != corners:
+        raise ParameterError(f"this vehicle's weights are a {kind.__name__} (or an "
+                             f"ActiveWeights for every corner); got {type(weights).__name__}")
     rows = [("output", _comfort_output(plant, loc), w, scales.comfort, "comfort")
             for loc, w in weights.comfort]
     for label, output in (("handling", "tyre_load_ratio"), ("stroke", "stroke")):
@@ -1311,7 +1398,7 @@ def h2_state_feedback(
     initial_gain: np.ndarray | None = None,
     max_passes: int = 3,
     on_inaccurate: Literal["raise", "warn"] = "raise",
-    method: Literal["auto", "lmi"] = "auto",
+    method: Literal["auto", "lmi", "riccati"] = "auto",
 ) -> ActiveDesign:
     """H2-optimal full-state feedback of the ideal actuators, by LMIs (see module notes),
     cross-checked and, where the LMI fails, given by the Riccati equation.
@@ -1323,7 +1410,9 @@ def h2_state_feedback(
     one; otherwise the Riccati gain is the point (``method="riccati"``, solver
     ``scipy.linalg.solve_continuous_are``), rechecked by the core engine like every point.
     With a limit only the LMI applies (``method="lmi"``). ``method="lmi"`` asks for the LMI
-    alone (no Riccati cross-check or fallback).
+    alone (no Riccati cross-check or fallback); ``method="riccati"`` the Riccati gain alone
+    (no limits; the full car's unconstrained points, where the SDP over 40 to 70 states takes
+    minutes and the Riccati equation about a second).
 
     Parameters
     ----------
@@ -1365,8 +1454,15 @@ def h2_state_feedback(
     SolverError
         If the SDP is infeasible (limits too tight) or no solve is accurate.
     """
-    if method not in ("auto", "lmi"):
-        raise ParameterError(f"method must be 'auto' or 'lmi'; got {method!r}")
+    if method not in ("auto", "lmi", "riccati"):
+        raise ParameterError(f"method must be 'auto', 'lmi' or 'riccati'; got {method!r}")
+    if method == "riccati":
+        if force_rms_max is not None or stroke_rms_max is not None:
+            raise ParameterError("method='riccati' solves the unconstrained problem only; with "
+                                 "force_rms_max or stroke_rms_max use method='auto' or 'lmi'")
+        K, J_ric = _riccati_design_gain(plant, weights, scales)
+        return _design(plant, K, weights, scales, J_ric, None, None, "optimal",
+                       RICCATI_SOLVER, 0, True, method="riccati", riccati_objective=J_ric)
     unconstrained = force_rms_max is None and stroke_rms_max is None and method == "auto"
     try:
         design = _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
@@ -1688,16 +1784,49 @@ def half_car_weight_sweep(
     stroke: float = 0.1,
     force: float = 0.01,
     comfort_at: Sequence[str] = ("driver",),
+    weights_type: type["HalfCarWeights"] | None = None,
 ) -> tuple[HalfCarWeights, ...]:
     """The half car's sweep: :func:`weight_sweep` with the handling, stroke and force weights
-    at both corners and the comfort weight at each location of ``comfort_at`` (``"cg"`` or
-    a body point such as ``"driver"``)."""
+    at every corner and the comfort weight at each location of ``comfort_at`` (``"cg"`` or
+    a body point such as ``"driver"``). ``weights_type`` (default :class:`HalfCarWeights`)
+    says whose corners: :func:`full_car_weight_sweep` passes :class:`FullCarWeights`."""
     if isinstance(comfort_at, str) or not comfort_at:
         raise ParameterError("comfort_at must be a non-empty sequence of locations ('cg' or "
                              f"a body point); got {comfort_at!r}")
-    return tuple(HalfCarWeights.from_active(w, comfort_at)
+    kind = HalfCarWeights if weights_type is None else weights_type
+    return tuple(kind.from_active(w, comfort_at)
                  for w in weight_sweep(n, handling_ratio=handling_ratio, stroke=stroke,
                                        force=force))
+
+
+@dataclass(frozen=True, kw_only=True)
+class FullCarWeights(HalfCarWeights):
+    """Dimensionless weights of the full car's H2 objective E[zᵀz]: :class:`HalfCarWeights`
+    over the four corners ``front_left``, ``front_right``, ``rear_left``, ``rear_right``.
+
+    J = Σ_loc comfort_loc·(a_w,loc/s_c)² + Σ_corner [handling·(η/s_h)² + stroke·(z2/s_s)²
+    + force·(u/s_u)²]; comfort locations ``"cg"`` or the body points (``"driver"``,
+    ``"rear_passenger"``: the Wk-weighted vertical acceleration there, the comfort index
+    ``driver.comfort_weighted_rms_m_s2`` of the full-car problems). Handling, stroke and
+    force: one number for every corner or a mapping per corner (a missing corner weighs 0).
+    """
+
+    corners: ClassVar[tuple[str, ...]] = FULL_CAR_CORNERS
+
+
+def full_car_weight_sweep(
+    n: int,
+    *,
+    handling_ratio: tuple[float, float] = (1e-2, 1e2),
+    stroke: float = 0.1,
+    force: float = 0.01,
+    comfort_at: Sequence[str] = ("driver",),
+) -> tuple[FullCarWeights, ...]:
+    """The full car's sweep: :func:`half_car_weight_sweep` over the four corners
+    (:class:`FullCarWeights`)."""
+    return half_car_weight_sweep(n, handling_ratio=handling_ratio, stroke=stroke,
+                                 force=force, comfort_at=comfort_at,
+                                 weights_type=FullCarWeights)
 
 
 def add_sweep_options(parser: Any, *, points: int) -> Any:
@@ -1775,7 +1904,7 @@ def _blend(w0: Any, w1: Any, t: float) -> Any:
     for f in ("comfort", "handling", "stroke", "force"):
         a, b = dict(getattr(w0, f)), dict(getattr(w1, f))
         out[f] = {k: (1 - t) * a.get(k, 0.0) + t * b.get(k, 0.0) for k in {**a, **b}}
-    return HalfCarWeights(**out)
+    return type(w1)(**out)
 
 
 def _continued(plant: LinearSystem, w: Any, scales: ObjectiveScales, gain: Any, previous: Any,
@@ -2004,6 +2133,8 @@ def _vehicle_record(designs: Sequence[ActiveDesign], plant: LinearSystem) -> dic
                         "point recomputed with the exact delay (docs/lmi.md)",
         pade_order=preview.get("order"),
         pade_error=reference_pade_error(plant),
+        **({"road_tracks": tracks} if (tracks := getattr(plant.structure.topology,
+                                                          "road_tracks", None)) else {}),
         wheelbase_delay_s=next(iter(preview.get("delays_s", {}).values()), None),
         solver=designs[0].solver if designs else DEFAULT_SOLVER,
         solver_tolerance=VEHICLE_SOLVER_TOLERANCE,
