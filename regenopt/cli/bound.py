@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import warnings
 from pathlib import Path
@@ -10,12 +11,13 @@ from typing import Any
 
 from ..errors import ParameterError, SolverError
 from ..io import save_figure, write_csv, write_json
-from ..lmi import (PADE_ERROR_TARGET, ObjectiveScales, active_front, active_plant,
-                   add_sweep_options, bound_figure, bound_table, front_record,
-                   half_car_weight_sweep, harvest_csv, harvest_front, harvest_record,
-                   harvest_plant, harvest_state_feedback, harvest_table, max_harvest_power,
-                   weight_sweep)
-from ..params import HalfCar, get_transducer
+from ..lmi import (PADE_ERROR_TARGET, RICCATI_SOLVER, ObjectiveScales, active_front,
+                   active_plant, add_sweep_options, bound_figure, bound_table, front_record,
+                   full_car_weight_sweep, half_car_weight_sweep, harvest_csv, harvest_front,
+                   harvest_record, harvest_plant, harvest_state_feedback, harvest_table,
+                   max_harvest_power, weight_sweep)
+from ..params import FullCar, HalfCar, get_transducer
+from ..tracks import TRACK_MODELS
 from ..units import to_mph
 from ..sanity import warnings_for
 from ._common import (Progress, add_model_options, add_quiet_option, corner_values, integer,
@@ -30,9 +32,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "and wheel (LMIs, CLARABEL), swept from comfort- to handling-weighted. "
                     "Per corner for a quarter car; for a half car an actuator at each axle, "
                     "the wheelbase delay as a Padé approximant (preview states), comfort at "
-                    "--comfort-at, handling, stroke and force weights at both axles. SI "
-                    "units. Every point is rechecked by the core engine; an inaccurate solve "
-                    "is an error, never a point of the bound.",
+                    "--comfort-at, handling, stroke and force weights at both axles; for a "
+                    "full car the same at the four corners (left/right road tracks of "
+                    "--track-model; without force or stroke limits solved by the Riccati "
+                    "equation). SI units. Every point is rechecked by the core engine; an "
+                    "inaccurate solve is an error, never a point of the bound.",
     )
     add_model_options(p, per_corner=True)
     for action in p._actions:  # the plant's passive element is a damper, default none
@@ -53,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     w.add_argument("--stroke-rms-max", type=number("m", "positive"), metavar="M",
                    help="upper limit on the RMS stroke [m] (e.g. travel / 3; half car: at each "
                         "axle)")
-    h = p.add_argument_group("half car")
+    h = p.add_argument_group("half car and full car")
     h.add_argument("--comfort-at", nargs="+", metavar="LOC",
                    help="where the comfort weight applies: cg and/or body points of the "
                         "vehicle (default: driver if the vehicle has that point, else cg)")
@@ -61,6 +65,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="order of the Padé approximant of the wheelbase delay (default: the "
                         "smallest even order >= 4 whose error on a passive reference design "
                         f"is <= {PADE_ERROR_TARGET:g}; docs/lmi.md)")
+    h.add_argument("--track-model", choices=TRACK_MODELS, metavar="MODEL",
+                   help="full car: left/right road tracks, one of "
+                        f"{', '.join(TRACK_MODELS)} (default: the vehicle's road_tracks; "
+                        "independent needs --road-cutoff)")
     sc = ObjectiveScales()
     w.add_argument("--scales", type=number("SI", "positive"), nargs=4,
                    default=(sc.comfort, sc.handling, sc.stroke, sc.force),
@@ -102,7 +110,14 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"bound: {harvest_flags[0]} needs --transducer NAME|FILE (the "
                              "harvesting bound counts the transducer's coil loss)")
     inputs = resolve_model_inputs(args, suspension=False)
-    half = isinstance(inputs.vehicle, HalfCar)
+    full = isinstance(inputs.vehicle, FullCar)
+    half = full or isinstance(inputs.vehicle, HalfCar)
+    if args.track_model is not None:
+        if not full:
+            raise ParameterError(f"bound: --track-model is a full-car option (vehicle "
+                                 f"{args.vehicle!r} has one road track)")
+        inputs = dataclasses.replace(inputs, vehicle=dataclasses.replace(
+            inputs.vehicle, road_tracks=args.track_model))
     damping: Any = corner_values(args.damping if args.damping is not None else 0.0,
                                  inputs.vehicle, "--damping")
     if not half or len(set(damping.values())) == 1:
@@ -114,8 +129,8 @@ def run(args: argparse.Namespace) -> int:
     if not half:
         for flag, value in (("--comfort-at", args.comfort_at), ("--pade-order", args.pade_order)):
             if value is not None:
-                raise ParameterError(f"bound: {flag} is a half-car option (vehicle "
-                                     f"{args.vehicle!r} is a quarter car)")
+                raise ParameterError(f"bound: {flag} is a half-car and full-car option "
+                                     f"(vehicle {args.vehicle!r} is a quarter car)")
         plant = active_plant(inputs.vehicle, inputs.road, inputs.speed, damping=damping,
                              weighting=inputs.weighting)
         weights: Any = weight_sweep(args.points, handling_ratio=tuple(args.handling_ratio),
@@ -133,9 +148,14 @@ def run(args: argparse.Namespace) -> int:
         plant = active_plant(inputs.vehicle, inputs.road, inputs.speed, damping=damping,
                              weighting=inputs.weighting,
                              pade_order=args.pade_order)
-        weights = half_car_weight_sweep(args.points, handling_ratio=tuple(args.handling_ratio),
-                                        stroke=args.stroke_weight, force=args.force_weight,
-                                        comfort_at=tuple(dict.fromkeys(comfort_at)))
+        sweep = full_car_weight_sweep if full else half_car_weight_sweep
+        weights = sweep(args.points, handling_ratio=tuple(args.handling_ratio),
+                        stroke=args.stroke_weight, force=args.force_weight,
+                        comfort_at=tuple(dict.fromkeys(comfort_at)))
+    # the full car's SDP (40 to 70 states, four actuators) takes minutes a point: without
+    # limits its optimum is the Riccati solution (about a second); with limits only the SDP
+    unlimited = args.force_rms_max is None and args.stroke_rms_max is None
+    method = "riccati" if full and unlimited else "auto"
     scales = ObjectiveScales(comfort=args.scales[0], handling=args.scales[1],
                              stroke=args.scales[2], force=args.scales[3])
     reporter = Progress("bound", quiet=args.quiet)
@@ -145,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
             warnings.simplefilter("ignore", RuntimeWarning)
         solved = active_front(
             plant, weights, scales, force_rms_max=args.force_rms_max,
-            stroke_rms_max=args.stroke_rms_max,
+            stroke_rms_max=args.stroke_rms_max, method=method,
             on_inaccurate="warn" if args.skip_inaccurate else "raise",
             progress=lambda k, n, d: reporter(k, n, d.status,
                                               unusual=d.status != "optimal"))
@@ -172,7 +192,8 @@ def run(args: argparse.Namespace) -> int:
         print_json(record)
         return 0
     where = "per corner" if not half else (
-        f"half car, comfort at {', '.join(loc for loc, _ in weights[0].comfort)}, wheelbase delay "
+        f"{'full car, ' + record['road_tracks'] + ' tracks' if full else 'half car'}, "
+        f"comfort at {', '.join(loc for loc, _ in weights[0].comfort)}, wheelbase delay "
         f"{record['wheelbase_delay_s']:.4f} s as a Padé approximant of order "
         f"{record['pade_order']} (preview)")
     print(f"H2-optimal active bound, {args.vehicle}, {inputs.road.label}, "
@@ -182,6 +203,11 @@ def run(args: argparse.Namespace) -> int:
     for r in rejected:
         print(f"rejected (not accurate, status {r['status']!r}): weights {r['weights']}")
     print("E[u (v2 - v1)] < 0: the actuator absorbs power (u > 0 pushes body up, wheel down)")
+    methods = sorted({d.method for d in designs})
+    if full:
+        print("solved by " + " and ".join(
+            f"{m} ({RICCATI_SOLVER if m == 'riccati' else designs[0].solver})"
+            for m in methods) + " (JSON: method of each point)")
     if half:
         err = record["pade_error"]
         print(f"Padé error (order {record['pade_order']}) on a passive reference design "
@@ -219,7 +245,8 @@ def _run_harvest(args: argparse.Namespace) -> int:
         raise ParameterError(f"bound: {exclusive[0]} and {exclusive[1]} exclude each other")
     for flag, value in (("--damping", args.damping), ("--load-resistance",
                                                       args.load_resistance),
-                        ("--comfort-at", args.comfort_at), ("--pade-order", args.pade_order)):
+                        ("--comfort-at", args.comfort_at), ("--pade-order", args.pade_order),
+                        ("--track-model", args.track_model)):
         if value is not None:
             raise ParameterError(f"bound: {flag} does not apply with --transducer (its c_p "
                                  "and c_0 are the plant's damping; the controller replaces "
@@ -228,9 +255,10 @@ def _run_harvest(args: argparse.Namespace) -> int:
         raise ParameterError("bound: --skip-inaccurate does not apply with --transducer (every "
                              "harvest point is exact or an error)")
     inputs = resolve_model_inputs(args, suspension=False)
-    if isinstance(inputs.vehicle, HalfCar):
+    if isinstance(inputs.vehicle, (HalfCar, FullCar)):
         raise ParameterError(f"bound: --transducer is for a quarter car; vehicle "
-                             f"{args.vehicle!r} is a half car")
+                             f"{args.vehicle!r} is a "
+                             f"{'full' if isinstance(inputs.vehicle, FullCar) else 'half'} car")
     transducer = get_transducer(args.transducer)
     plant = harvest_plant(inputs.vehicle, transducer, inputs.road, inputs.speed,
                           weighting=inputs.weighting,
