@@ -129,8 +129,8 @@ def run(args: argparse.Namespace) -> int:
     if not half:
         for flag, value in (("--comfort-at", args.comfort_at), ("--pade-order", args.pade_order)):
             if value is not None:
-                raise ParameterError(f"bound: {flag} is a half-car and full-car option "
-                                     f"(vehicle {args.vehicle!r} is a quarter car)")
+                raise ParameterError(f"bound: {flag} is a half-car option (and a full-car "
+                                     f"one; vehicle {args.vehicle!r} is a quarter car)")
         plant = active_plant(inputs.vehicle, inputs.road, inputs.speed, damping=damping,
                              weighting=inputs.weighting)
         weights: Any = weight_sweep(args.points, handling_ratio=tuple(args.handling_ratio),
