@@ -35,6 +35,15 @@ handling, stroke and force per axle). Each point's indices are the core engine's
 preview closed loop; :attr:`ActiveDesign.exact_delay` gives those of the same controller
 with the exact delay (:func:`restore_delay`). See docs/lmi.md, "The half car".
 
+Full car
+--------
+The same for a :class:`~regenopt.params.FullCar`: four actuators, weights
+:class:`FullCarWeights` (:func:`full_car_weight_sweep`), the road's sources those of its
+``road_tracks`` model (the common and the difference track, or left and right), each delayed
+channel previewed from the undelayed channel of its own source (:func:`preview_plant`).
+Without limits its points are best solved by ``method="riccati"`` (the SDP over its 30 to 42
+states takes about a minute). See docs/lmi.md, "The full car".
+
 Because full-state H2 feedback minimises the weighted mean square among *all* causal policies
 that measure the state (stochastic LQR: dynamic and nonlinear ones included), it bounds the
 weighted objective of every passive, semi-active or regenerative design of the same car: a
