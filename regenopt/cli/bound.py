@@ -184,6 +184,8 @@ def run(args: argparse.Namespace) -> int:
         fig = bound_figure(designs, title=f"{args.vehicle}, {inputs.road.label}, "
                                           f"{to_mph(inputs.speed):.0f} mph, c = {c_text}"
                                           + (f", Padé order {record['pade_order']}" if half
+                                             else "")
+                                          + (f", {record['road_tracks']} tracks" if full
                                              else ""))
         save_figure(fig, out / "bound.png")
         shown = Path(args.out_given)
