@@ -25,7 +25,6 @@ import argparse
 import dataclasses
 import os
 import statistics
-import time
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -33,14 +32,7 @@ import numpy as np
 import regenopt as ro
 from regenopt import lmi
 
-
-def _timed(run: Callable[[], Any], repeats: int) -> tuple[list[float], Any]:
-    times, result = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        result = run()
-        times.append(time.perf_counter() - t0)
-    return times, result
+from .harvest_front import _timed
 
 
 def _solved_states(plant: Any, weights: Any) -> int:
