@@ -716,8 +716,7 @@ def preview_plant(system: LinearSystem, order: int) -> LinearSystem:
     D = np.array(system.D, dtype=float)
     states = list(system.states)
     info: dict[str, Any] = {
-        "order": int(order), "source": drivers[min(drivers)], "delays_s": {}, "states": {},
-        "drivers": {},
+        "order": int(order), "delays_s": {}, "states": {}, "drivers": {},
         "noise": {"channels": list(noise.channels), "sources": list(noise.sources),
                   "delays_s": delays, "intensity": [list(map(float, row))
                                                     for row in noise.intensity]}}
@@ -913,8 +912,8 @@ def exact_preview_objective(plant: LinearSystem, weights: Any,
         target = rear if float(delay) != 0.0 else front
         target[:, source] += B[:, exact.input_index(channel)]
     lam, vec = np.linalg.eigh(np.asarray(noise.intensity, dtype=float))
-    factor = vec[:, lam > 1e-12 * max(float(np.max(lam)), 1e-300)] * np.sqrt(
-        lam[lam > 1e-12 * max(float(np.max(lam)), 1e-300)])
+    positive = lam > 1e-12 * max(float(np.max(lam)), 1e-300)   # rank-deficient: drop 0s
+    factor = vec[:, positive] * np.sqrt(lam[positive])
     front, rear = front @ factor, rear @ factor
     tau = taus[0]
     keep = _needed_states(A, Cz[:, :n])
