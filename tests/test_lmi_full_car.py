@@ -192,12 +192,13 @@ def test_full_car_bound_is_never_beaten_by_the_passive_full_car():
     assert bound[0].indices[c_key] < nominal[c_key]
 
 
-def _exact_closed_loop_by_hand(vehicle, design):
+def _exact_closed_loop_by_hand(vehicle, road, design):
     """The bound's controller with the exact delay, assembled here: the builder's plant with
     its delayed channels (no Padé), the controller's own preview filter (pade_delay of each
     delayed channel, driven by the same source's front channel) and u = K [x; ξ]."""
-    structure = model_structure(vehicle, ro.ViscousDamper(c=0.0), ROAD, "iso2631").with_actuator()
-    plant = assemble(structure, model_parameters(vehicle, ro.ViscousDamper(c=0.0), ROAD, SPEED))
+    none = ro.ViscousDamper(c=0.0)
+    structure = model_structure(vehicle, none, road, "iso2631").with_actuator()
+    plant = assemble(structure, model_parameters(vehicle, none, road, SPEED))
     n = len(plant.states)
     A, B, C, D = (np.array(M, dtype=float) for M in (plant.A, plant.B, plant.C, plant.D))
     info = design.metadata["delay_preview"]
@@ -226,13 +227,17 @@ def _exact_closed_loop_by_hand(vehicle, design):
     return dataclasses.replace(plant, A=A, B=B, C=C, states=states), K
 
 
-def test_exact_delay_point_is_the_h2_of_its_closed_loop():
+@pytest.mark.parametrize("tracks, cutoff", [("isotropic", 0.0), ("independent", 0.3)])
+def test_exact_delay_point_is_the_h2_of_its_closed_loop(tracks, cutoff):
     """(c) ``exact_delay`` of a bound point against regenopt.h2 of the same controller
-    with the exact delay, assembled independently of restore_delay."""
-    plant = lmi.active_plant(CAR, ROAD, SPEED, pade_order=4)
+    with the exact delay, assembled independently of restore_delay (isotropic tracks: the
+    common and difference sources; independent ones: left and right, with a road cutoff)."""
+    car = dataclasses.replace(CAR, road_tracks=tracks)
+    road = ro.Road.iso8608_class("C", cutoff=cutoff)
+    plant = lmi.active_plant(car, road, SPEED, pade_order=4)
     w = lmi.full_car_weight_sweep(3, **SWEEP)[1]
     design = lmi.h2_state_feedback(plant, w, method="riccati")
-    cl, K = _exact_closed_loop_by_hand(CAR, design)
+    cl, K = _exact_closed_loop_by_hand(car, road, design)
     X = ro.covariance(cl)
     idx = ro.indices_from_covariance(cl, X)
     forces = {c: float(np.sqrt(K[j] @ X @ K[j])) for j, c in enumerate(FULL_CAR_CORNERS)}

@@ -43,7 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         if action.dest == "damping":
             action.help = ("passive damper in parallel with the actuator [N s/m] (default 0: "
                            "all damping comes from the controller); half car: one value for "
-                           "both axles or front=C,rear=C")
+                           "both axles or front=C,rear=C; full car: also per corner, "
+                           "front_left=C,...")
         elif action.dest == "transducer":
             action.help = ("transducer preset (ref-ballscrew) or TOML file: the controller "
                            "drives its coil current (force M k_t i), the bound counts its "
@@ -53,10 +54,11 @@ def register(sub: argparse._SubParsersAction) -> None:
             action.help = argparse.SUPPRESS
     w = add_sweep_options(p, points=12)
     w.add_argument("--force-rms-max", type=number("N", "positive"), metavar="N",
-                   help="upper limit on the RMS actuator force [N] (half car: at each axle)")
+                   help="upper limit on the RMS actuator force [N] (half car: at each axle; "
+                        "full car: at each corner, solved by the SDP, about a minute a point)")
     w.add_argument("--stroke-rms-max", type=number("m", "positive"), metavar="M",
                    help="upper limit on the RMS stroke [m] (e.g. travel / 3; half car: at each "
-                        "axle)")
+                        "axle; full car: at each corner)")
     h = p.add_argument_group("half car and full car")
     h.add_argument("--comfort-at", nargs="+", metavar="LOC",
                    help="where the comfort weight applies: cg and/or body points of the "
