@@ -312,7 +312,7 @@ def test_bound_full_car_json_and_files(tmp_path, capsys):
         assert point["exact_delay"]["objective"] >= point["objective_exact_preview"]
     # the same keys as the half car's points, per corner
     assert main(["bound", "--vehicle", "zuo2013-half-car", "--road", "C", "--speed-mph", "60",
-                 "--points", "1", "--quiet", "--json"]) == 0
+                 "--points", "1", "--pade-order", "4", "--quiet", "--json"]) == 0
     half = json.loads(capsys.readouterr().out)
     strip = {re.sub(r"^(front|rear)(_left|_right)?\.", "<corner>.", k)
              for k in res["points"][0]}
