@@ -47,6 +47,7 @@ from typing import Any, Callable, Literal
 import numpy as np
 
 from ..errors import ModelError, ParameterError
+from ._forked import AVAILABLE as _FORK_AVAILABLE, ForkedCall as _ForkedCall
 from .front import FailedPoint, Front, FrontPoint
 from .nlp import RawSolution, ScalarisedNLP
 from .problem import DesignProblem
@@ -214,6 +215,7 @@ def solve_front(
     warm_start: bool = True,
     progress: Progress | None = None,
     nlp: ScalarisedNLP | None = None,
+    workers: int = 1,
 ) -> Front:
     """Compute a Pareto front of ``problem``.
 
@@ -233,6 +235,12 @@ def solve_front(
         ``progress(done, total, status)`` after each subproblem.
     nlp : ScalarisedNLP, optional
         A prebuilt NLP of the same problem (re-solved, not rebuilt).
+    workers : {1, 2}
+        2: split the subproblems into two independent continuation paths (the two halves
+        of the path, each warm-started from the anchors and its own points) and solve the
+        second in a forked process (POSIX ``fork``; serial where there is none, said in
+        ``statistics["parallel"]``). The points agree with the serial front to the solver
+        tolerance, not bit for bit (other warm starts).
 
     Returns
     -------
@@ -245,7 +253,8 @@ def solve_front(
     Raises
     ------
     ParameterError
-        For an unknown method, too few points, or fewer than two objectives.
+        For an unknown method, too few points, fewer than two objectives, or ``workers``
+        not 1 or 2.
     SolverError
         If an anchor cannot be solved from any start.
     """
@@ -258,6 +267,8 @@ def solve_front(
         raise ParameterError(f"a Pareto front needs 2 or 3 objectives; got {m}")
     if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < m:
         raise ParameterError(f"points must be an integer >= {m} (the anchors); got {points!r}")
+    if isinstance(workers, bool) or workers not in (1, 2):
+        raise ParameterError(f"workers must be 1 or 2; got {workers!r}")
     t_start = time.perf_counter()
     nlp = nlp or ScalarisedNLP(problem, formulation=formulation)
     drv = _Driver(problem, nlp, progress)
@@ -357,7 +368,6 @@ def solve_front(
     solved_keys: list[np.ndarray] = [anchor_keys[j] for j in range(m)]
     solved_x: list[np.ndarray] = [s.x for s, _, _ in anchors]
     solved_lam: list[tuple[np.ndarray, np.ndarray] | None] = [None] * m
-    results: list[tuple[Any, ...] | FailedPoint] = []
 
     def subproblem(key: np.ndarray) -> tuple[dict[str, Any], dict[str, Any]]:
         if method in ("nbi", "nbi-equality"):
@@ -384,46 +394,89 @@ def solve_front(
         x[nlp.n_variables] = float(np.max((f - args["objective_upper"]) / direction))
         return x
 
-    order = _order_path(keys, anchor_keys[0]) if len(keys) else []
-    for idx in order:
-        key = keys[idx]
-        args, params = subproblem(key)
-        near = int(np.argmin([np.linalg.norm(key - s) for s in solved_keys]))
-        starts: list[Callable[[], np.ndarray]] = []
-        if warm_start:
-            starts.append(lambda near=near: solved_x[near])
-        starts += [lambda: x_start,
-                   lambda: nlp.covariance_start(np.full(nlp.n_variables, 0.5))]
-        if warm_start:
-            nearest_anchor = int(np.argmin([np.linalg.norm(key - anchor_keys[j])
-                                            for j in range(m)]))
-            starts.append(lambda j=nearest_anchor: anchors[j][0].x)
-        statuses: list[str] = []
-        outcome: tuple[Any, ...] | None = None
-        for attempt, make_start in enumerate(starts, start=1):
-            lam = solved_lam[near] if (attempt == 1 and warm_start and dual) else None
-            extra = {} if lam is None else {"lam_x0": lam[0], "lam_g0": lam[1]}
-            sol = drv.run(x0=with_t(make_start(), args), utopia=utopia, span=span, **args,
-                          **extra)
-            status = sol.status
-            if sol.success:
-                check = drv.numeric_check(sol)
-                if check[3] is None:
-                    outcome = (sol, method, params, attempt, check)
-                    break
-                status = check[3]
-            statuses.append(status)
-        if outcome is None:
-            results.append(FailedPoint(label=method, parameters=params, status=statuses[-1],
+    def solve_path(path: list[int], report: Progress | None, done: int
+                   ) -> list[tuple[Any, ...] | FailedPoint]:
+        """Solve the subproblems ``path`` in order, each warm-started from the solved point
+        nearest in parameter space (the anchors and this path's own points)."""
+        keys_seen = list(solved_keys)
+        x_seen = list(solved_x)
+        lam_seen = list(solved_lam)
+        out: list[tuple[Any, ...] | FailedPoint] = []
+        for idx in path:
+            key = keys[idx]
+            args, params = subproblem(key)
+            near = int(np.argmin([np.linalg.norm(key - s) for s in keys_seen]))
+            starts: list[Callable[[], np.ndarray]] = []
+            if warm_start:
+                starts.append(lambda near=near: x_seen[near])
+            starts += [lambda: x_start,
+                       lambda: nlp.covariance_start(np.full(nlp.n_variables, 0.5))]
+            if warm_start:
+                nearest_anchor = int(np.argmin([np.linalg.norm(key - anchor_keys[j])
+                                                for j in range(m)]))
+                starts.append(lambda j=nearest_anchor: anchors[j][0].x)
+            statuses: list[str] = []
+            outcome: tuple[Any, ...] | None = None
+            for attempt, make_start in enumerate(starts, start=1):
+                lam = lam_seen[near] if (attempt == 1 and warm_start and dual) else None
+                extra = {} if lam is None else {"lam_x0": lam[0], "lam_g0": lam[1]}
+                sol = drv.run(x0=with_t(make_start(), args), utopia=utopia, span=span,
+                              **args, **extra)
+                status = sol.status
+                if sol.success:
+                    check = drv.numeric_check(sol)
+                    if check[3] is None:
+                        outcome = (sol, method, params, attempt, check)
+                        break
+                    status = check[3]
+                statuses.append(status)
+            if outcome is None:
+                out.append(FailedPoint(label=method, parameters=params, status=statuses[-1],
                                        attempts=len(statuses), statuses=statuses))
-        else:
-            results.append(outcome)
-            solved_keys.append(key)
-            solved_x.append(outcome[0].x)
-            solved_lam.append((outcome[0].lam_x, outcome[0].lam_g))
-        done += 1
-        if progress:
-            progress(done, total, statuses[-1] if outcome is None else outcome[0].status)
+            else:
+                out.append(outcome)
+                keys_seen.append(key)
+                x_seen.append(outcome[0].x)
+                lam_seen.append((outcome[0].lam_x, outcome[0].lam_g))
+            done += 1
+            if report:
+                report(done, total, statuses[-1] if outcome is None else outcome[0].status)
+        return out
+
+    order = _order_path(keys, anchor_keys[0]) if len(keys) else []
+    parallel: dict[str, Any] = {"workers": 1}
+    if workers == 2 and len(order) >= 4 and _FORK_AVAILABLE:
+        # two independent continuation paths: the first half of the snake from its start
+        # here, the second half from its far end in a forked process
+        half = (len(order) + 1) // 2
+        first, second = order[:half], order[half:][::-1]
+        counters = ("model_evaluations", "points_evaluated", "iterations", "solves",
+                    "numeric_evaluations")
+
+        def child() -> tuple[list[tuple[Any, ...] | FailedPoint], dict[str, int]]:
+            before = {k: getattr(drv, k) for k in counters}
+            out = solve_path(second, None, 0)
+            return out, {k: getattr(drv, k) - before[k] for k in counters}
+
+        with _ForkedCall(child) as call:
+            results = solve_path(first, progress, done)
+            (second_results, counts), timing = call.result()
+        for k, v in counts.items():
+            setattr(drv, k, getattr(drv, k) + v)
+        done += len(first)
+        for entry in second_results[::-1]:
+            done += 1
+            if progress:
+                progress(done, total, entry.status if isinstance(entry, FailedPoint)
+                         else entry[0].status)
+        results += second_results[::-1]
+        parallel = {"workers": 2, **timing}
+    else:
+        if workers == 2:
+            parallel["serial_because"] = ("no fork() on this platform" if not _FORK_AVAILABLE
+                                          else "fewer than 4 subproblems")
+        results = solve_path(order, progress, done)
+        done += len(order)
 
     # ---- assemble the front --------------------------------------------------------------
     front_points: list[FrontPoint] = []
@@ -488,6 +541,7 @@ def solve_front(
         "utopia": [float(s * u) for s, u in zip((o.sign for o in problem.objectives), utopia)],
         "nadir": [float(s * u) for s, u in zip((o.sign for o in problem.objectives), nadir)],
         "direction_scaled": direction.tolist(),
+        "parallel": parallel,
     }
     return Front(problem=problem.describe(), points=tuple(front_points), failed=tuple(failed),
                  method=method, statistics=stats)
