@@ -36,7 +36,7 @@ def test_two_paths_give_the_serial_front(problem, serial):
                         progress=lambda done, total, status: calls.append((done, total)))
     par = front.statistics["parallel"]
     assert par["workers"] == 2
-    assert par["fork_seconds"] >= 0 and par["child_seconds"] > 0
+    assert par["fork_seconds"] >= 0 and par["child_seconds"] > 0 and par["child_cpu_seconds"] > 0
     assert par["transfer_seconds"] >= 0 and par["wait_seconds"] >= 0
     assert serial.statistics["parallel"] == {"workers": 1}
     assert len(front.points) == len(serial.points) == POINTS and not front.failed

@@ -22,14 +22,15 @@ AVAILABLE = hasattr(os, "fork")
 
 
 def _child(fn: Callable[[], Any], conn: Any) -> None:
-    """Body of the forked process: call ``fn`` and send ("ok", value, start, end) or
-    ("error", exception, start, end)."""
+    """Body of the forked process: call ``fn`` and send ("ok", value, start, end, cpu) or
+    ("error", exception, start, end, cpu)."""
     start = time.perf_counter()
+    cpu = time.process_time()
     try:
         payload: tuple[Any, ...] = ("ok", fn())
     except BaseException as exc:  # sent back and raised again in the parent
         payload = ("error", exc)
-    conn.send((*payload, start, time.perf_counter()))
+    conn.send((*payload, start, time.perf_counter(), time.process_time() - cpu))
     conn.close()
 
 
@@ -40,7 +41,8 @@ class ForkedCall:
 
     Timing of the last :meth:`result` (``time.perf_counter`` is the system's monotonic clock,
     the same in both processes): ``fork_seconds`` from the fork call to the child's start,
-    ``child_seconds`` the call itself in the child, ``transfer_seconds`` from the end of the
+    ``child_seconds`` the call itself in the child (``child_cpu_seconds`` its CPU time),
+    ``transfer_seconds`` from the end of the
     call (or from the moment the parent asked, if later) to the value being unpickled here,
     ``wait_seconds`` the time the parent waited in :meth:`result`.
     """
@@ -55,7 +57,12 @@ class ForkedCall:
 
     def __enter__(self) -> "ForkedCall":
         import multiprocessing
+        import sys
 
+        # the child would flush a copy of anything still buffered here (printed twice)
+        for stream in (sys.stdout, sys.stderr):
+            if stream is not None:
+                stream.flush()
         ctx = multiprocessing.get_context("fork")
         receive, send = ctx.Pipe(duplex=False)
         self._forked_at = time.perf_counter()
@@ -85,12 +92,13 @@ class ForkedCall:
                               "without a result; rerun with workers=1") from None
         received = time.perf_counter()
         self._process.join()
-        kind, value, start, end = message
+        kind, value, start, end, cpu = message
         if kind == "error":
             raise value
         return value, {
             "fork_seconds": start - self._forked_at,
             "child_seconds": end - start,
+            "child_cpu_seconds": cpu,
             "transfer_seconds": received - max(end, asked),
             "wait_seconds": received - asked,
         }

@@ -131,40 +131,131 @@ def run_nsga2(problem: DesignProblem, *, pop_size: int, budgets: Sequence[int], 
     return rows
 
 
+def _front_row(problem: DesignProblem, *, points: int, method: str, formulation: str,
+               warm_start: bool, eliminate_filter: bool = False, workers: int = 1
+               ) -> dict[str, Any]:
+    """One timed front (the NLP build included); CPU time of both processes with
+    ``workers=2``."""
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    nlp = ScalarisedNLP(problem, formulation=formulation, eliminate_filter=eliminate_filter)
+    front = solve_front(problem, method=method, points=points, nlp=nlp,
+                        warm_start=warm_start, workers=workers)
+    seconds = time.perf_counter() - t0
+    parallel = front.statistics["parallel"]
+    cpu_seconds = time.process_time() - c0 + parallel.get("child_cpu_seconds", 0.0)
+    nd = front.nondominated()
+    ref = np.array([o.sign * o.reference for o in problem.objectives])
+    return {
+        "hypervolume_pymoo": _pymoo_hv(nd.minimised(), ref),
+        "method": f"regenopt {method}" + ("" if warm_start else " (cold starts)")
+                  + ("" if formulation == "lyapunov" else f" [{formulation}]")
+                  + (" [filter covariance eliminated]" if eliminate_filter else "")
+                  + (f", {workers} workers" if workers > 1 else ""),
+        "budget": points, "points": len(nd), "hypervolume": nd.hypervolume(),
+        "model_evaluations": front.statistics["model_evaluations"],
+        "points_evaluated": front.statistics["points_evaluated"],
+        "seconds": seconds, "cpu_seconds": cpu_seconds, "failed": len(front.failed),
+        "iterations": front.statistics["iterations"], "parallel": parallel,
+        "feasible": _all_feasible(problem, front),
+    }
+
+
+def _all_feasible(problem: DesignProblem, front: Any) -> bool:
+    """Whether every point of ``front`` meets every constraint on the numeric path (the
+    solver's slack, 1e-6 relative)."""
+    for p in front.points:
+        for c in problem.constraints:
+            value = c.factor * p.indices[c.index]
+            slack = 1e-6 * max(1.0, abs(value))
+            if (c.upper is not None and value > c.upper + slack) or (
+                    c.lower is not None and value < c.lower - slack):
+                return False
+    return True
+
+
 def run_regenopt(problem: DesignProblem, *, points: int, method: str, formulation: str,
-                 warm_start: bool, repeats: int, eliminate_filter: bool = False
-                 ) -> dict[str, Any]:
+                 warm_start: bool, repeats: int, eliminate_filter: bool = False,
+                 workers: int = 1) -> dict[str, Any]:
     """Best-of-``repeats`` wall time of a front (the NLP build included in the time); the
     row also lists every repeat's wall time (``all_seconds``)."""
     best = None
     times: list[float] = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        c0 = time.process_time()
-        nlp = ScalarisedNLP(problem, formulation=formulation,
-                            eliminate_filter=eliminate_filter)
-        front = solve_front(problem, method=method, points=points, nlp=nlp,
-                            warm_start=warm_start)
-        seconds = time.perf_counter() - t0
-        cpu_seconds = time.process_time() - c0
-        nd = front.nondominated()
-        ref = np.array([o.sign * o.reference for o in problem.objectives])
-        row = {
-            "hypervolume_pymoo": _pymoo_hv(nd.minimised(), ref),
-            "method": f"regenopt {method}" + ("" if warm_start else " (cold starts)")
-                      + ("" if formulation == "lyapunov" else f" [{formulation}]")
-                      + (" [filter covariance eliminated]" if eliminate_filter else ""),
-            "budget": points, "points": len(nd), "hypervolume": nd.hypervolume(),
-            "model_evaluations": front.statistics["model_evaluations"],
-            "points_evaluated": front.statistics["points_evaluated"],
-            "seconds": seconds, "cpu_seconds": cpu_seconds, "failed": len(front.failed),
-            "iterations": front.statistics["iterations"],
-        }
-        times.append(seconds)
+        row = _front_row(problem, points=points, method=method, formulation=formulation,
+                         warm_start=warm_start, eliminate_filter=eliminate_filter,
+                         workers=workers)
+        times.append(row["seconds"])
         if best is None or row["seconds"] < best["seconds"]:
             best = row
     best["all_seconds"] = times  # type: ignore[index]
     return best  # type: ignore[return-value]
+
+
+def interleaved_workers(problem: DesignProblem, *, points: int, repeats: int
+                        ) -> dict[str, Any]:
+    """The ``nbi`` front serially (``workers=1``, the baseline) and with ``workers=2``,
+    alternately ``repeats`` times each, so that both see the same load; per repeat the
+    ratio of their wall times, and the load average before each pair."""
+    serial: list[dict[str, Any]] = []
+    parallel: list[dict[str, Any]] = []
+    loads: list[float] = []
+    for _ in range(repeats):
+        loads.append(os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"))
+        serial.append(_front_row(problem, points=points, method="nbi",
+                                 formulation="lyapunov", warm_start=True))
+        parallel.append(_front_row(problem, points=points, method="nbi",
+                                   formulation="lyapunov", warm_start=True, workers=2))
+    loads.append(os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"))
+    ratio = [p["seconds"] / s["seconds"] for s, p in zip(serial, parallel)]
+    return {
+        "repeats": repeats, "load_average": loads,
+        "serial_seconds": [r["seconds"] for r in serial],
+        "serial_cpu_seconds": [r["cpu_seconds"] for r in serial],
+        "workers2_seconds": [r["seconds"] for r in parallel],
+        "workers2_cpu_seconds": [r["cpu_seconds"] for r in parallel],
+        "ratio_workers2_to_serial": ratio,
+        "fork_seconds": [r["parallel"].get("fork_seconds") for r in parallel],
+        "transfer_seconds": [r["parallel"].get("transfer_seconds") for r in parallel],
+        "wait_seconds": [r["parallel"].get("wait_seconds") for r in parallel],
+        "serial_hypervolume": serial[0]["hypervolume"],
+        "workers2_hypervolume": [r["hypervolume"] for r in parallel],
+        "serial_points": serial[0]["points"],
+        "workers2_points": [r["points"] for r in parallel],
+        "all_feasible": all(r["feasible"] for r in serial + parallel),
+    }
+
+
+def workers_markdown(w: dict[str, Any]) -> str:
+    """The interleaved serial / two-worker timing as a Markdown table (min / median / max
+    over the repeats)."""
+    def mmm(values: Sequence[float], fmt: str = ".3f") -> str:
+        lo, med, hi = _spread(values)
+        return f"{lo:{fmt}} / {med:{fmt}} / {hi:{fmt}}"
+
+    hv = w["workers2_hypervolume"]
+    rel = max(abs(h / w["serial_hypervolume"] - 1.0) for h in hv)
+    loads = ", ".join(f"{v:.2f}" for v in w["load_average"])
+    return "\n".join([
+        f"`regenopt nbi`, {w['repeats']} repeats each, serial and two-worker fronts "
+        f"alternately (load average before each pair and at the end: {loads}); "
+        "min / median / max:",
+        "",
+        "| front | wall time [s] | CPU time [s] (both processes) | points | hypervolume |",
+        "|---|---:|---:|---:|---:|",
+        f"| serial (`workers=1`, as main) | {mmm(w['serial_seconds'])} | "
+        f"{mmm(w['serial_cpu_seconds'])} | {w['serial_points']} | "
+        f"{w['serial_hypervolume']:.6f} |",
+        f"| two continuation paths (`workers=2`) | {mmm(w['workers2_seconds'])} | "
+        f"{mmm(w['workers2_cpu_seconds'])} | {min(w['workers2_points'])}-"
+        f"{max(w['workers2_points'])} | {min(hv):.6f} (relative difference <= {rel:.1e}) |",
+        "",
+        f"Ratio of the wall times, two workers / serial, same pair: "
+        f"{mmm(w['ratio_workers2_to_serial'])}; fork to child start "
+        f"{mmm([1e3 * v for v in w['fork_seconds']], '.1f')} ms, result transfer "
+        f"{mmm([1e3 * v for v in w['transfer_seconds']], '.1f')} ms; every point of every "
+        f"front feasible: {'yes' if w['all_feasible'] else 'NO'}.",
+    ])
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:
@@ -243,7 +334,7 @@ _TABLES_END = "<!-- end of pareto_vs_nsga2 tables -->"
 
 
 def update_section(path: str, rows: list[dict[str, Any]], table: str, spread_table: str,
-                   args: argparse.Namespace) -> None:
+                   args: argparse.Namespace, extra: str = "") -> None:
     """Replace the generated tables (between the two markers) of the section ``SECTION`` of
     ``path``, keeping its prose; the whole section is written back through
     :func:`regenopt.io.replace_markdown_section`."""
@@ -280,7 +371,8 @@ def update_section(path: str, rows: list[dict[str, Any]], table: str, spread_tab
         "and in brackets against the slowest repeat); each cell is median (min-max) over the "
         "seeds:\n\n"
         f"{spread_table}\n"
-        f"{_TABLES_END}")
+        + (f"\n{extra}\n" if extra else "")
+        + f"{_TABLES_END}")
     replace_markdown_section(path, head + generated + tail)
 
 
@@ -298,6 +390,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         default=["nbi", "nbi-equality", "epsilon", "weighted"])
     parser.add_argument("--no-variants", action="store_true",
                         help="skip the cold-start and 'solve' formulation variants")
+    parser.add_argument("--no-workers", action="store_true",
+                        help="skip the two-worker front (solve_front(workers=2)) and its "
+                             "interleaved timing against the serial front")
     parser.add_argument("--out", default="out/benchmarks/pareto_vs_nsga2")
     parser.add_argument("--update", metavar="FILE.md",
                         help="rewrite the tables of the section 'Pareto front vs NSGA-II' of "
@@ -311,6 +406,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows.append(run_regenopt(problem, points=args.points, method=method,
                                  formulation="lyapunov", warm_start=True,
                                  repeats=args.repeats))
+    two = None
+    if "nbi" in args.methods and not args.no_workers:
+        print("regenopt nbi, 2 workers ...", file=sys.stderr)
+        two = len(rows)
+        rows.append(run_regenopt(problem, points=args.points, method="nbi",
+                                 formulation="lyapunov", warm_start=True,
+                                 repeats=args.repeats, workers=2))
     if not args.no_variants:
         print("regenopt nbi variants ...", file=sys.stderr)
         rows.append(run_regenopt(problem, points=args.points, method="nbi",
@@ -334,6 +436,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         if again["seconds"] < first["seconds"]:
             rows[args.methods.index("nbi")] = again
         rows[args.methods.index("nbi")]["all_seconds"] = times
+    workers_table = ""
+    workers = None
+    two_spread: list[dict[str, Any]] = []
+    if two is not None:
+        print("regenopt nbi, 2 workers again ...", file=sys.stderr)
+        again = run_regenopt(problem, points=args.points, method="nbi", formulation="lyapunov",
+                             warm_start=True, repeats=args.repeats, workers=2)
+        times = rows[two]["all_seconds"] + again["all_seconds"]
+        if again["seconds"] < rows[two]["seconds"]:
+            rows[two] = again
+        rows[two]["all_seconds"] = times
+        print("regenopt nbi, serial and 2 workers alternately ...", file=sys.stderr)
+        workers = interleaved_workers(problem, points=args.points, repeats=args.repeats)
+        two_spread = nsga2_spread(rows, rows[two])
+        workers_table = (workers_markdown(workers) + "\n\nNSGA-II against `regenopt nbi, 2 "
+                         "workers` (as above):\n\n"
+                         + spread_markdown(two_spread, "regenopt nbi, 2 workers"))
 
     table = markdown(rows)
     reference = rows[args.methods.index("nbi")] if "nbi" in args.methods else None
@@ -342,6 +461,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(table)
     print()
     print(spread_table)
+    if workers_table:
+        print()
+        print(workers_table)
     for r in rows:
         if abs(r["hypervolume"] - r["hypervolume_pymoo"]) > 1e-9 * max(1.0, r["hypervolume"]):
             print(f"warning: hypervolume {r['hypervolume']} differs from pymoo's "
@@ -356,12 +478,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         road_intensity_q=problem.road.intensity(problem.speed),
     )
     write_json(f"{args.out}.json", {**meta, "rows": rows, "nsga2_spread": spread,
+                                    "workers": workers, "nsga2_spread_workers2": two_spread,
+                                    "workers_table_markdown": workers_table,
                                     "table_markdown": table,
                                     "spread_table_markdown": spread_table})
     # no sidecar: NAME.json beside NAME.csv is the results file above (it holds the provenance)
     write_csv(f"{args.out}.csv", header, [[r.get(h, "") for h in header] for r in rows])
     if args.update:
-        update_section(args.update, rows, table, spread_table, args)
+        update_section(args.update, rows, table, spread_table, args, workers_table)
         print(f"updated {args.update}", file=sys.stderr)
     return 0
 
