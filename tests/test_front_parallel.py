@@ -97,3 +97,23 @@ def test_a_child_that_dies_is_a_solver_error(problem, monkeypatch):
 def test_bad_workers(problem, workers):
     with pytest.raises(ro.ParameterError, match=f"workers must be 1 or 2; got {workers!r}"):
         solve_front(problem, points=4, workers=workers)
+
+
+def test_an_error_in_the_parent_ends_the_child(problem, monkeypatch):
+    import multiprocessing
+
+    parent = os.getpid()
+    original = pareto._Driver.numeric_check
+    seen = []
+
+    def check(self, sol):
+        if os.getpid() == parent and multiprocessing.active_children():
+            seen.append(multiprocessing.active_children()[0])
+            raise ro.ModelError("raised in the parent")
+        return original(self, sol)
+
+    monkeypatch.setattr(pareto._Driver, "numeric_check", check)
+    with pytest.raises(ro.ModelError, match="raised in the parent"):
+        solve_front(problem, method="nbi", points=8, workers=2)
+    assert seen and not seen[0].is_alive() and seen[0].exitcode is not None
+    assert not multiprocessing.active_children()
