@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from typing import Any, Callable
 
 from ..errors import SolverError
@@ -67,7 +68,13 @@ class ForkedCall:
         receive, send = ctx.Pipe(duplex=False)
         self._forked_at = time.perf_counter()
         self._process = ctx.Process(target=_child, args=(self._fn, send), daemon=True)
-        self._process.start()
+        with warnings.catch_warnings():
+            # Python >= 3.12 warns on fork() in a process with other threads; here those are
+            # BLAS thread pools, idle between calls and rebuilt by OpenBLAS in the child
+            # (its pthread_atfork handlers)
+            warnings.filterwarnings("ignore", message=r".*multi-threaded.*fork",
+                                    category=DeprecationWarning)
+            self._process.start()
         send.close()
         self._conn = receive
         return self
