@@ -239,8 +239,10 @@ def solve_front(
         2: split the subproblems into two independent continuation paths (the two halves
         of the path, each warm-started from the anchors and its own points) and solve the
         second in a forked process (POSIX ``fork``; serial where there is none, said in
-        ``statistics["parallel"]``). The points agree with the serial front to the solver
-        tolerance, not bit for bit (other warm starts).
+        ``statistics["parallel"]``, with the fork and transfer times). The points agree
+        with the serial front to the solver tolerance, not bit for bit (other warm starts).
+        It gains only where a second core is free, and it forks: not from a process whose
+        other Python threads may hold locks (a threaded server, a Dask worker).
 
     Returns
     -------
