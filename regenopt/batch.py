@@ -585,8 +585,11 @@ def _design_arrays(designs: Mapping[str, Any], varying: Sequence[str]) -> dict[s
             raise ParameterError(f"design values of {name} must be finite; got {float(a[bad])!r} "
                                  f"at design {bad}")
         if name.rpartition(".")[2] == "q":
-            for value in a:
-                check_intensity(float(value))
+            # each distinct value once, in order of first appearance: the same first error
+            # as checking every design, without a Python call per design
+            first = np.sort(np.unique(a, return_index=True)[1]) if (a != a[0]).any() else [0]
+            for j in first:
+                check_intensity(float(a[j]))
         arrays[name] = a
     lengths = {k: v.size for k, v in arrays.items()}
     if len(set(lengths.values())) != 1:

@@ -188,7 +188,7 @@ def test_a_lost_worker_mid_sweep_leaves_a_complete_result(serial, tmp_path):
                 worker = next(iter(cluster.workers.values()))
                 state = cluster.scheduler.workers[worker.address]
                 held = len([t for t in [*state.processing, *state.has_what]
-                            if str(t.key).startswith("evaluate_block")])
+                            if str(t.key).startswith("run_block")])
                 cluster.sync(worker.close, executor_wait=False)
                 lost.append(held)
 

@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..indices import index_spec
 from ..io import write_json, write_text
-from ._spec import (DEFAULT_CHUNK, SweepSpec, _model_name, load_sweep, parameter_unit,
+from ._spec import (SweepSpec, _model_name, load_sweep, parameter_unit,
                     sweep_spec, to_model)
 
 __all__ = ["sweep", "INSTALL_HINT", "STORE_SUFFIXES"]
@@ -83,16 +83,20 @@ class _Plan:
                      for i, c, n in zip(idx, self.chunk_shape, self.design_shape))
 
     def block_designs(self, k: int) -> tuple[tuple[int, ...], dict[str, np.ndarray]]:
-        """Shape of block k and its designs as model values, flattened in C order."""
+        """Shape of block k and its designs as model values, flattened in C order.
+
+        The grid is expanded once, by broadcasting the axes' model values (2 pi/lead taken
+        on the axis, not per design: the same numbers), one copy per axis."""
         slices = self.block_slices(k)
-        parts = [v[s] for v, s in zip(self.axis_values, slices)]
+        parts = [np.asarray(to_model(name, v[s]), dtype=float)
+                 for name, v, s in zip(self.axis_names, self.axis_values, slices)]
         if self.sample is not None:
             parts.append(np.arange(slices[-1].start, slices[-1].stop))
-        mesh = np.meshgrid(*parts, indexing="ij")
-        shape = mesh[0].shape
+        mesh = np.meshgrid(*parts, indexing="ij", copy=False)
+        shape = tuple(len(p) for p in parts)
         out: dict[str, np.ndarray] = {}
         for name, m in zip(self.axis_names, mesh):
-            out[_model_name(name)] = np.asarray(to_model(name, m.ravel()), dtype=float)
+            out[_model_name(name)] = m.ravel()
         if self.sample is not None:
             rows = mesh[-1].ravel()
             for name, v in self.sample.items():
@@ -146,22 +150,31 @@ def output_names(plan: _Plan, index_names: Sequence[str]) -> list[str]:
     return names
 
 
+#: Evaluations (designs x (uncertain samples + 1)) per call of the batch evaluator inside a
+#: block: what bounds a worker's working memory (about 3 kB each) whatever the chunk size.
+PIECE = 20000
+
+
 def evaluate_block(plan: _Plan, k: int) -> tuple[int, dict[str, np.ndarray]]:
-    """Every output of block ``k``: arrays of shape block shape + condition shape."""
+    """Every output of block ``k``: arrays of shape block shape + condition shape.
+
+    The evaluator is called on pieces of at most :data:`PIECE` evaluations, whose outputs go
+    straight into the block's arrays (allocated once, no concatenation)."""
     ev = _evaluator(plan)
     shape, designs = plan.block_designs(k)
     n = int(np.prod(shape, dtype=np.int64))
-    S1 = plan.n_samples + 1
     C = plan.q.size
-    cols: dict[str, list[np.ndarray]] = {}
-    piece = max(1, DEFAULT_CHUNK // S1)  # designs per evaluator call: bounded memory
+    piece = max(1, PIECE // (plan.n_samples + 1))
+    cols: dict[str, np.ndarray] = {}
     for c in range(C):
-        parts = [_evaluate_piece(plan, ev, {key: v[i:i + piece] for key, v in designs.items()},
-                                 c) for i in range(0, n, piece)]
-        for name in parts[0]:
-            cols.setdefault(name, []).append(np.concatenate([p[name] for p in parts]))
-    return k, {name: np.stack(x, axis=-1).reshape(shape + plan.condition_shape)
-               for name, x in cols.items()}
+        for i in range(0, n, piece):
+            part = _evaluate_piece(plan, ev, {key: v[i:i + piece] for key, v in
+                                              designs.items()}, c)
+            for name, x in part.items():
+                if name not in cols:
+                    cols[name] = np.empty((n, C), dtype=x.dtype)
+                cols[name][i:i + piece, c] = x
+    return k, {name: x.reshape(shape + plan.condition_shape) for name, x in cols.items()}
 
 
 def _evaluate_piece(plan: _Plan, ev: Any, designs: Mapping[str, np.ndarray], c: int
@@ -169,7 +182,7 @@ def _evaluate_piece(plan: _Plan, ev: Any, designs: Mapping[str, np.ndarray], c: 
     """The outputs of some designs at condition c (nominal and uncertainty samples)."""
     n = next(iter(designs.values())).size
     S1 = plan.n_samples + 1
-    arrays = {name: np.repeat(v, S1) for name, v in designs.items()}
+    arrays = {name: np.repeat(v, S1) if S1 > 1 else v for name, v in designs.items()}
     for name, draws in plan.uncertain.items():
         arrays[name] = np.tile(np.concatenate(([plan.values[name]], draws)), n)
     if plan.uncertain_q is not None:
@@ -205,6 +218,61 @@ def _evaluate_piece(plan: _Plan, ev: Any, designs: Mapping[str, np.ndarray], c: 
                 ok &= x >= lower
         out["feasible"] = ok
     return out
+
+
+@dataclass(frozen=True)
+class _StoreTarget:
+    """A Zarr store a worker writes its blocks into itself, when it sees the run's token file
+    there (a worker on the client's filesystem: a LocalCluster, or a cluster on a shared
+    one); any other worker sends its block to the client, which writes it."""
+
+    path: str
+    token: str
+
+    @property
+    def token_file(self) -> Path:
+        return Path(self.path) / _MARKERS / f"run-{self.token}"
+
+
+_STORES: dict[_StoreTarget, dict[str, Any]] = {}
+
+
+def _store_arrays(target: _StoreTarget, names: Sequence[str]) -> dict[str, Any] | None:
+    """The store's arrays ``names``, opened once per process and run; None where this
+    process does not see the store."""
+    with _LOCK:
+        arrays = _STORES.get(target)
+        if arrays is None:
+            if not target.token_file.is_file():
+                return None
+            import zarr
+
+            group = zarr.open_group(target.path, mode="r+", zarr_format=2)
+            arrays = {n: group[n] for n in names}
+            _STORES.clear()
+            _STORES[target] = arrays
+        return arrays
+
+
+def write_block(arrays: Mapping[str, Any], path: Path, plan: _Plan, k: int,
+                data: Mapping[str, np.ndarray], map_: Callable[..., Any] = map) -> None:
+    """Block ``k``'s variables into the store's ``arrays`` (one Zarr chunk each), then its
+    marker: a block is complete in the store or counts as absent."""
+    where = plan.block_slices(k)
+    list(map_(lambda item: arrays[item[0]].__setitem__(where, item[1]), data.items()))
+    write_text(path / _MARKERS / f"block-{k}", "")
+
+
+def run_block(plan: _Plan, k: int, target: _StoreTarget | None = None
+              ) -> tuple[int, dict[str, np.ndarray] | None]:
+    """A task: block ``k`` evaluated, and written by this process when it sees ``target``
+    (then only ``(k, None)`` goes back to the client), else returned."""
+    k, data = evaluate_block(plan, k)
+    arrays = None if target is None else _store_arrays(target, list(data))
+    if arrays is None:
+        return k, data
+    write_block(arrays, Path(target.path), plan, k, data)
+    return k, None
 
 
 def make_plan(spec: SweepSpec) -> tuple[_Plan, list[str]]:
@@ -405,6 +473,9 @@ class _ZarrSink:
         self.group = self.zarr.open_group(str(path), mode="r+", zarr_format=2)
         self.arrays = {n: self.group[n] for n in self.names}
         self._pool: Any = None
+        self._target: _StoreTarget | None = None
+        for stale in (path / _MARKERS).glob("run-*"):  # tokens of interrupted runs
+            stale.unlink(missing_ok=True)
 
     def _check_existing(self) -> None:
         path = self.path
@@ -466,15 +537,24 @@ class _ZarrSink:
         done = {p.name for p in (self.path / _MARKERS).iterdir()}
         return [k for k in range(self.plan.n_blocks) if f"block-{k}" not in done]
 
-    def write(self, k: int, data: Mapping[str, np.ndarray]) -> None:
-        where = self.plan.block_slices(k)
+    def target(self) -> _StoreTarget:
+        """Where workers that see this store write their blocks themselves (a token file of
+        this run, removed with the markers when the sweep is complete)."""
+        if self._target is None:
+            import uuid
+
+            self._target = _StoreTarget(str(self.path.resolve()), uuid.uuid4().hex)
+            write_text(self._target.token_file, "")
+        return self._target
+
+    def write(self, k: int, data: Mapping[str, np.ndarray] | None) -> None:
+        if data is None:  # written, with its marker, by the worker (run_block)
+            return
         from concurrent.futures import ThreadPoolExecutor
 
         if self._pool is None:  # the variables' chunk files written concurrently
             self._pool = ThreadPoolExecutor(8, thread_name_prefix="regenopt-sweep-zarr")
-        list(self._pool.map(lambda item: self.arrays[item[0]].__setitem__(where, item[1]),
-                            data.items()))
-        write_text(self.path / _MARKERS / f"block-{k}", "")  # after the data: complete
+        write_block(self.arrays, self.path, self.plan, k, data, self._pool.map)
 
     def read(self, name: str) -> np.ndarray:
         return np.asarray(self.arrays[name][...])
@@ -749,7 +829,7 @@ def _run_serial(plan: _Plan, todo: Sequence[int], done: Callable[[int, Any], Non
 
 
 def _run_dask(client: Any, plan: _Plan, todo: Sequence[int],
-              done: Callable[[int, Any], None]) -> None:
+              done: Callable[[int, Any], None], target: _StoreTarget | None = None) -> None:
     from distributed import as_completed
 
     threads = sum(client.nthreads().values()) or 1
@@ -757,7 +837,7 @@ def _run_dask(client: Any, plan: _Plan, todo: Sequence[int],
     pending = iter(todo)
 
     def submit(k: int) -> Any:
-        return client.submit(evaluate_block, remote, k, pure=False, retries=2)
+        return client.submit(run_block, remote, k, target, pure=False, retries=2)
 
     live = {submit(k) for k in itertools.islice(pending, 2 * threads + 2)}
     queue = as_completed(list(live))
@@ -888,7 +968,8 @@ def _sweep(spec: SweepSpec, out: str | Path | None, client: Any, workers: int | 
             else:
                 say(f"{len(todo)} chunks of up to {spec.chunk_size} designs on "
                     f"{len(client.nthreads())} Dask workers")
-                _run_dask(client, plan, todo, done)
+                _run_dask(client, plan, todo, done,
+                          sink.target() if isinstance(sink, _ZarrSink) else None)
         finally:
             if own is not None:
                 cluster = getattr(own, "cluster", None)
