@@ -68,6 +68,7 @@ class _Plan:
     quantile_suffix: str
     limits: tuple[tuple[str, float, float | None, float | None], ...]
     multi_corner: bool
+    objectives: tuple[tuple[str, str], ...] = ()   # (output, "min" | "max")
 
     @property
     def block_grid(self) -> tuple[int, ...]:
@@ -264,15 +265,17 @@ def write_block(arrays: Mapping[str, Any], path: Path, plan: _Plan, k: int,
 
 
 def run_block(plan: _Plan, k: int, target: _StoreTarget | None = None
-              ) -> tuple[int, dict[str, np.ndarray] | None]:
-    """A task: block ``k`` evaluated, and written by this process when it sees ``target``
-    (then only ``(k, None)`` goes back to the client), else returned."""
+              ) -> tuple[int, dict[str, np.ndarray] | None, Any]:
+    """A task: block ``k`` evaluated, its non-dominated candidates
+    (:func:`block_candidates`), and the block written by this process when it sees
+    ``target`` (then ``(k, None, candidates)`` goes back to the client), else returned."""
     k, data = evaluate_block(plan, k)
+    candidates = block_candidates(plan, k, data)
     arrays = None if target is None else _store_arrays(target, list(data))
     if arrays is None:
-        return k, data
+        return k, data, candidates
     write_block(arrays, Path(target.path), plan, k, data)
-    return k, None
+    return k, None, candidates
 
 
 def make_plan(spec: SweepSpec) -> tuple[_Plan, list[str]]:
@@ -322,7 +325,8 @@ def make_plan(spec: SweepSpec) -> tuple[_Plan, list[str]]:
         quantile_suffix=spec.quantile_suffix,
         limits=tuple((lim.output.name, lim.factor, lim.lower, lim.upper)
                      for lim in spec.limits),
-        multi_corner=not spec.is_quarter_car)
+        multi_corner=not spec.is_quarter_car,
+        objectives=tuple((o.output.name, o.sense) for o in spec.objectives))
     ev = _evaluator(plan)
     return plan, output_names(plan, ev.index_names)
 
@@ -722,17 +726,17 @@ _SIEVE = 2048
 def nondominated(P: np.ndarray) -> np.ndarray:
     """Indices of the rows of ``P`` (n, m; all minimised) that no row dominates.
 
-    The same set as :func:`regenopt.optimize.front.nondominated_mask` gives on all rows (it
-    makes the final decision): before it, dominated rows are dropped exactly, for two
-    objectives by one sort (:func:`_nondominated_2d`), for more by rows dominated by a few
-    non-dominated pivots (the minimisers of positively weighted sums and the non-dominated rows
-    of an evenly spaced subset), which is exact by transitivity of dominance.
+    The same set as :func:`regenopt.optimize.front.nondominated_mask` gives on all rows: for
+    two objectives by one sort (:func:`_nondominated_2d`, exact, O(n log n); the mask's
+    O(k^2) pass over the k front points took 1.6 s for the 4000-point front of 2e6 designs);
+    for more, rows dominated by a few non-dominated pivots (the minimisers of positively
+    weighted sums and the non-dominated rows of an evenly spaced subset) are dropped first,
+    which is exact by transitivity of dominance, and the mask decides on the rest.
     """
     from ..optimize.front import nondominated_mask
 
     if P.shape[1] == 2:
-        idx = _nondominated_2d(P)
-        return idx[nondominated_mask(P[idx])]
+        return _nondominated_2d(P)
     idx = np.arange(P.shape[0])
     m = P.shape[1]
     weights = np.vstack([np.eye(m), np.full((1, m), 1.0 / m),
@@ -772,26 +776,78 @@ def _nondominated_2d(P: np.ndarray) -> np.ndarray:
     return np.sort(order[~dominated])
 
 
-def pareto_flags(sink: Any, spec: SweepSpec) -> np.ndarray:
-    """Whether each design is non-dominated among the feasible stable designs of its
-    condition, for the objectives of the sweep."""
-    shape = spec.design_shape + spec.condition_shape
-    n, C = spec.n_designs, int(np.prod(spec.condition_shape))
-    ok = sink.read("stable").reshape(n, C).copy()
-    if spec.limits:
-        ok &= sink.read("feasible").reshape(n, C)
+def _pareto_inputs(read: Callable[[str], np.ndarray], plan: _Plan, n: int
+                   ) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Which of n designs x C conditions take part (stable, feasible, finite objectives) and
+    the objectives as minimised columns, each (n, C)."""
+    C = int(np.prod(plan.condition_shape))
+    ok = np.array(read("stable"), dtype=bool).reshape(n, C)
+    if plan.limits:
+        ok &= np.asarray(read("feasible")).reshape(n, C)
     cols = []
-    for o in spec.objectives:
-        x = sink.read(o.output.name).reshape(n, C)
-        cols.append(x if o.sense == "min" else -x)
+    for name, sense in plan.objectives:
+        x = np.asarray(read(name)).reshape(n, C)
+        cols.append(x if sense == "min" else -x)
         ok &= np.isfinite(x)
+    return ok, cols
+
+
+def _front(ok: np.ndarray, cols: Sequence[np.ndarray], c: int
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Rows (of ok) non-dominated among the rows taking part at condition c, and their
+    objective values (k, m)."""
+    rows = np.flatnonzero(ok[:, c])
+    P = np.column_stack([x[rows, c] for x in cols]) if rows.size else np.empty((0, len(cols)))
+    keep = nondominated(P) if rows.size else np.zeros(0, dtype=np.int64)
+    return rows[keep], P[keep]
+
+
+def block_candidates(plan: _Plan, k: int, data: Mapping[str, np.ndarray]
+                     ) -> list[tuple[np.ndarray, np.ndarray]] | None:
+    """Per condition, the designs of block ``k`` non-dominated within the block (flat design
+    indices of the sweep) and their objectives: the sweep's non-dominated set is the
+    non-dominated subset of the union of these (a design non-dominated in the sweep is so in
+    its block; one dominated is dominated by a non-dominated one, by transitivity). None
+    without objectives."""
+    if not plan.objectives:
+        return None
+    slices = plan.block_slices(k)
+    shape = tuple(s.stop - s.start for s in slices)
+    ok, cols = _pareto_inputs(data.__getitem__, plan, int(np.prod(shape, dtype=np.int64)))
+    out = []
+    for c in range(ok.shape[1]):
+        rows, P = _front(ok, cols, c)
+        local = np.unravel_index(rows, shape)
+        flat = np.ravel_multi_index(tuple(i + s.start for i, s in zip(local, slices)),
+                                    plan.design_shape)
+        out.append((flat.astype(np.int64), P))
+    return out
+
+
+def merge_candidates(plan: _Plan, candidates: Sequence[Sequence[tuple[np.ndarray, np.ndarray]]]
+                     ) -> np.ndarray:
+    """The ``pareto`` flags (design shape + condition shape) from every block's
+    :func:`block_candidates`."""
+    n = int(np.prod(plan.design_shape, dtype=np.int64))
+    C = int(np.prod(plan.condition_shape))
     flags = np.zeros((n, C), dtype=bool)
     for c in range(C):
-        rows = np.flatnonzero(ok[:, c])
-        if rows.size:
-            P = np.column_stack([x[rows, c] for x in cols])
-            flags[rows[nondominated(P)], c] = True
-    return flags.reshape(shape)
+        flat = np.concatenate([b[c][0] for b in candidates])
+        P = np.concatenate([b[c][1] for b in candidates])
+        if flat.size:
+            flags[flat[nondominated(P)], c] = True
+    return flags.reshape(plan.design_shape + plan.condition_shape)
+
+
+def pareto_flags(sink: Any, plan: _Plan) -> np.ndarray:
+    """Whether each design is non-dominated among the feasible stable designs of its
+    condition, for the objectives of the sweep, from the values in ``sink``."""
+    n = int(np.prod(plan.design_shape, dtype=np.int64))
+    ok, cols = _pareto_inputs(sink.read, plan, n)
+    flags = np.zeros(ok.shape, dtype=bool)
+    for c in range(ok.shape[1]):
+        flags[_front(ok, cols, c)[0], c] = True
+    return flags.reshape(plan.design_shape + plan.condition_shape)
 
 
 # ---- execution -----------------------------------------------------------------------------
@@ -823,13 +879,13 @@ def _connect(address: str, timeout: float) -> Any:
                              f"{timeout:g} s ({exc})") from None
 
 
-def _run_serial(plan: _Plan, todo: Sequence[int], done: Callable[[int, Any], None]) -> None:
+def _run_serial(plan: _Plan, todo: Sequence[int], done: Callable[..., None]) -> None:
     for k in todo:
-        done(*evaluate_block(plan, k))
+        done(*run_block(plan, k))
 
 
 def _run_dask(client: Any, plan: _Plan, todo: Sequence[int],
-              done: Callable[[int, Any], None], target: _StoreTarget | None = None) -> None:
+              done: Callable[..., None], target: _StoreTarget | None = None) -> None:
     from distributed import as_completed
 
     threads = sum(client.nthreads().values()) or 1
@@ -843,10 +899,10 @@ def _run_dask(client: Any, plan: _Plan, todo: Sequence[int],
     queue = as_completed(list(live))
     try:
         for future in queue:
-            k, data = future.result()
+            k, data, candidates = future.result()
             live.discard(future)
             future.release()
-            done(k, data)
+            done(k, data, candidates)
             nxt = next(pending, None)
             if nxt is not None:
                 new = submit(nxt)
@@ -937,8 +993,11 @@ def _sweep(spec: SweepSpec, out: str | Path | None, client: Any, workers: int | 
     t0 = time.perf_counter()
     count = [total - len(todo)]
 
-    def done(k: int, data: Mapping[str, np.ndarray]) -> None:
+    candidates: dict[int, Any] = {}
+
+    def done(k: int, data: Mapping[str, np.ndarray] | None, front: Any) -> None:
         sink.write(k, data)
+        candidates[k] = front
         count[0] += 1
         if progress is not None:
             new = count[0] - (total - len(todo))
@@ -977,5 +1036,8 @@ def _sweep(spec: SweepSpec, out: str | Path | None, client: Any, workers: int | 
                 if cluster is not None:
                     cluster.close()
     if spec.objectives:
-        sink.add("pareto", pareto_flags(sink, spec))
+        if len(candidates) == total:  # every block's candidates from this run: merge them
+            sink.add("pareto", merge_candidates(plan, [candidates[k] for k in range(total)]))
+        else:  # blocks of an earlier run: from the stored values
+            sink.add("pareto", pareto_flags(sink, plan))
     return sink.finish()
