@@ -235,33 +235,62 @@ class _StoreTarget:
         return Path(self.path) / _MARKERS / f"run-{self.token}"
 
 
-_STORES: dict[_StoreTarget, dict[str, Any]] = {}
+class _BlockWriter:
+    """Writes a block's variables into a Zarr (format 2) store: block k is one chunk of every
+    variable, so each is one chunk file, encoded with the array's own compressor and written
+    whole (zarr's ``__setitem__`` costs 1.5 to 3 ms per variable and call here, more than
+    evaluating a chunk of 2e4 designs); arrays with filters or Fortran order go through
+    zarr. Then the block's marker: a block is complete in the store or counts as absent."""
+
+    def __init__(self, path: Path, names: Sequence[str]) -> None:
+        import zarr
+
+        self.path = path
+        group = zarr.open_group(str(path), mode="r+", zarr_format=2)
+        self.arrays = {n: group[n] for n in names}
+
+    def _chunk_file(self, name: str, array: Any, plan: _Plan, k: int,
+                    x: np.ndarray) -> bool:
+        meta = array.metadata
+        if getattr(meta, "filters", None) or getattr(meta, "order", "C") != "C":
+            return False
+        full = tuple(array.chunks)
+        if x.shape != full:  # an edge chunk: stored at the full chunk shape (format 2)
+            padded = np.zeros(full, dtype=array.dtype)
+            padded[tuple(slice(0, n) for n in x.shape)] = x
+            x = padded
+        x = np.ascontiguousarray(x, dtype=array.dtype)
+        blob = meta.compressor.encode(x) if meta.compressor is not None else x.tobytes()
+        index = tuple(int(i) for i in np.unravel_index(k, plan.block_grid)) + (0,) * (
+            len(full) - len(plan.block_grid))
+        key = (meta.dimension_separator or ".").join(map(str, index))
+        (self.path / name / key).write_bytes(blob)
+        return True
+
+    def write(self, plan: _Plan, k: int, data: Mapping[str, np.ndarray]) -> None:
+        where = plan.block_slices(k)
+        for name, x in data.items():
+            array = self.arrays[name]
+            if not self._chunk_file(name, array, plan, k, x):
+                array[where] = x
+        write_text(self.path / _MARKERS / f"block-{k}", "")
 
 
-def _store_arrays(target: _StoreTarget, names: Sequence[str]) -> dict[str, Any] | None:
-    """The store's arrays ``names``, opened once per process and run; None where this
-    process does not see the store."""
+_STORES: dict[_StoreTarget, _BlockWriter] = {}
+
+
+def _store_writer(target: _StoreTarget, names: Sequence[str]) -> _BlockWriter | None:
+    """The writer of the store, opened once per process and run; None where this process
+    does not see the store."""
     with _LOCK:
-        arrays = _STORES.get(target)
-        if arrays is None:
+        writer = _STORES.get(target)
+        if writer is None:
             if not target.token_file.is_file():
                 return None
-            import zarr
-
-            group = zarr.open_group(target.path, mode="r+", zarr_format=2)
-            arrays = {n: group[n] for n in names}
+            writer = _BlockWriter(Path(target.path), names)
             _STORES.clear()
-            _STORES[target] = arrays
-        return arrays
-
-
-def write_block(arrays: Mapping[str, Any], path: Path, plan: _Plan, k: int,
-                data: Mapping[str, np.ndarray], map_: Callable[..., Any] = map) -> None:
-    """Block ``k``'s variables into the store's ``arrays`` (one Zarr chunk each), then its
-    marker: a block is complete in the store or counts as absent."""
-    where = plan.block_slices(k)
-    list(map_(lambda item: arrays[item[0]].__setitem__(where, item[1]), data.items()))
-    write_text(path / _MARKERS / f"block-{k}", "")
+            _STORES[target] = writer
+        return writer
 
 
 def run_block(plan: _Plan, k: int, target: _StoreTarget | None = None
@@ -271,10 +300,10 @@ def run_block(plan: _Plan, k: int, target: _StoreTarget | None = None
     ``target`` (then ``(k, None, candidates)`` goes back to the client), else returned."""
     k, data = evaluate_block(plan, k)
     candidates = block_candidates(plan, k, data)
-    arrays = None if target is None else _store_arrays(target, list(data))
-    if arrays is None:
+    writer = None if target is None else _store_writer(target, list(data))
+    if writer is None:
         return k, data, candidates
-    write_block(arrays, Path(target.path), plan, k, data)
+    writer.write(plan, k, data)
     return k, None, candidates
 
 
@@ -475,8 +504,7 @@ class _ZarrSink:
         else:
             self._create()
         self.group = self.zarr.open_group(str(path), mode="r+", zarr_format=2)
-        self.arrays = {n: self.group[n] for n in self.names}
-        self._pool: Any = None
+        self.writer = _BlockWriter(path, self.names)
         self._target: _StoreTarget | None = None
         for stale in (path / _MARKERS).glob("run-*"):  # tokens of interrupted runs
             stale.unlink(missing_ok=True)
@@ -552,16 +580,11 @@ class _ZarrSink:
         return self._target
 
     def write(self, k: int, data: Mapping[str, np.ndarray] | None) -> None:
-        if data is None:  # written, with its marker, by the worker (run_block)
-            return
-        from concurrent.futures import ThreadPoolExecutor
-
-        if self._pool is None:  # the variables' chunk files written concurrently
-            self._pool = ThreadPoolExecutor(8, thread_name_prefix="regenopt-sweep-zarr")
-        write_block(self.arrays, self.path, self.plan, k, data, self._pool.map)
+        if data is not None:  # else written, with its marker, by the worker (run_block)
+            self.writer.write(self.plan, k, data)
 
     def read(self, name: str) -> np.ndarray:
-        return np.asarray(self.arrays[name][...])
+        return np.asarray(self.group[name][...])
 
     def add(self, name: str, x: np.ndarray) -> None:
         dims = list(_dims(self.spec))
@@ -576,8 +599,6 @@ class _ZarrSink:
     def finish(self) -> Any:
         import xarray as xr
 
-        if self._pool is not None:
-            self._pool.shutdown()
         self.group.attrs.update({"sweep_status": "complete"})
         shutil.rmtree(self.path / _MARKERS, ignore_errors=True)  # complete: no markers needed
         self.complete = True

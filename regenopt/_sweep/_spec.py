@@ -31,8 +31,12 @@ from ..weighting import WEIGHTINGS
 __all__ = ["Axis", "SampleSpec", "Uncertain", "RobustIndex", "SweepLimit", "SweepObjective",
            "SweepSpec", "load_sweep", "sweep_spec", "ROBUST_STATISTICS", "DEFAULT_CHUNK"]
 
-#: Evaluations (designs x uncertainty samples) per chunk when the file gives no chunk_size.
-DEFAULT_CHUNK = 20000
+#: Evaluations (designs x (uncertainty samples + 1)) per chunk when the file gives no
+#: chunk_size. Chosen by measurement (studies/benchmarks/sweep_scaling.py, docs/benchmarks.md):
+#: a chunk has a fixed cost of about 25 ms (a Zarr write per variable, the task's round trip)
+#: against about 1 us per evaluation, so 1e5 keeps it near 20 % (2e4: over half), while a
+#: worker holds about 150 bytes x 1e5 = 15 MB of one chunk's outputs.
+DEFAULT_CHUNK = 100000
 
 #: Robust statistics over the uncertainty samples, as name suffixes (``power_electrical_W_mean``);
 #: the quantile's suffix carries its level (``_q90`` for 0.9).
@@ -816,7 +820,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         transducer = "ref-ballscrew"
         roads = ["B", "C"]            # ISO 8608 classes (or gd = [...], zuo2013_gr = [...])
         speeds_mph = [30, 60]         # or speeds_m_s / speeds_kmh; or mix = "mix.toml"
-        chunk_size = 20000            # designs per task (default 20000 / (samples + 1))
+        chunk_size = 100000           # designs per task (default 100000 / (samples + 1))
         [sweep.axes.R_e]              # a grid axis per design parameter, named as in the model
         start = 0.5
         stop = 50.0

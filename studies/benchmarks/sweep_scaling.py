@@ -14,9 +14,13 @@ design, written to a Zarr store chunk by chunk. Measured, in one run, on this ma
   (evaluators built): E = T1 / (2 T2);
 * **per-chunk overhead**: the sweep of ``--efficiency-designs`` designs in this process (no
   Dask) against 1 worker, divided by the number of chunks;
-* **memory per worker**: the peak resident set of each worker process after the sweep
-  (``resource.getrusage``, which includes the ~150 MB of the imported libraries) and the
-  evaluator's bytes per design (``tracemalloc`` peak of one chunk in this process);
+* **memory per worker**: the peak resident set of each worker process after the
+  ``--efficiency-designs`` sweep and after the end-to-end one (``resource.getrusage``, which
+  includes the ~150 MB of the imported libraries: the same for 10x the designs when it is
+  bounded by the chunk) and the evaluator's bytes per design (``tracemalloc`` peak of one
+  chunk in this process);
+* **chunk size**: the time per design of the ``--efficiency-designs`` sweep in this process
+  for each of ``--chunk-sizes`` (what the default ``chunk_size`` was chosen by);
 * **scheduler throughput**: tasks per second of the scheduler on empty tasks (``--tasks``,
   default 2000), the number to size a 10^9-design sweep on a cluster:
   chunks = 1e9 / chunk; its scheduling takes chunks / (tasks per second).
@@ -45,6 +49,7 @@ from typing import Any, Sequence
 import numpy as np
 
 import regenopt as ro
+from regenopt._sweep._spec import DEFAULT_CHUNK
 from regenopt.io import replace_markdown_section
 
 SECTION = "Sweep on Dask"
@@ -114,17 +119,39 @@ def note(text: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')} load {os.getloadavg()[0]:.1f}] {text}", flush=True)
 
 
+def _warm_worker(plan: Any) -> None:
+    import zarr  # noqa: F401  (the workers write the store)
+
+    from regenopt._sweep._run import _evaluator
+
+    _evaluator(plan)
+
+
 def warm(client: Any, spec: dict[str, Any]) -> None:
-    """Build the sweep's evaluator on every worker (what the first chunk of a run pays)."""
-    from regenopt._sweep._run import _evaluator, make_plan
+    """Build the sweep's evaluator on every worker and import zarr there (what the first
+    chunk of a run pays)."""
+    from regenopt._sweep._run import make_plan
     from regenopt._sweep._spec import sweep_spec
 
     plan, _ = make_plan(sweep_spec(**spec))
-    client.run(lambda: _evaluator(plan) and None)
+    client.run(_warm_worker, plan)
+
+
+def chunk_times(designs: int, sizes: Sequence[int], tmp: Path) -> dict[int, float]:
+    """Seconds per design of a sweep of ``designs`` in this process, per chunk size."""
+    out = {}
+    for size in sizes:
+        spec = spec_for(designs, size)
+        timed_sweep(spec_for(2 * size, size), tmp / "warm.zarr", workers=0)  # evaluator built
+        t, ds = timed_sweep(spec, tmp / "chunks.zarr", workers=0)
+        out[size] = t / int(ds["stable"].size)
+        note(f"in this process, chunks of {size}: {out[size] * 1e6:.2f} us per design")
+    return out
 
 
 def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
-        repeats: int, small_chunks: int = 200) -> dict[str, Any]:
+        repeats: int, small_chunks: int = 200, chunk_sizes: Sequence[int] = ()
+        ) -> dict[str, Any]:
     import distributed
 
     load0 = os.getloadavg()
@@ -140,6 +167,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
         res["serial"] = serial
         note(f"in this process, {n_eff} designs: {serial} s")
         res["bytes_per_design"] = chunk_bytes(min(chunk, 20000))
+        res["chunk_times"] = chunk_times(eff_designs, chunk_sizes, tmp)
         # 1 and 2 workers, warm clusters
         times: dict[int, list[float]] = {}
         for n in (1, 2):
@@ -161,6 +189,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
                     res["small_chunks"] = int(-(-np.prod(
                         [a["num"] for a in small["axes"].values()]) // 50))
                 if n == 2:
+                    res["worker_mb_eff"] = worker_memory(client)
                     res["tasks_per_s"] = scheduler_rate(client, tasks)
                     note(f"scheduler: {res['tasks_per_s']:.0f} empty tasks/s")
         res["times"] = times
@@ -201,6 +230,16 @@ def report(r: dict[str, Any], command: str) -> str:
     e2e_ok = "meets" if r["end_to_end"] <= END_TO_END_TARGET_S else "misses"
     eff_ok = "meets" if eff >= EFFICIENCY_TARGET else "misses"
     chunks_1e9 = 1e9 / r["chunk"]
+    sizes = sorted(r["chunk_times"])
+    if len(sizes) >= 2:  # time per design = a + b / chunk: b is the fixed cost of a chunk
+        A = np.column_stack([np.ones(len(sizes)), 1.0 / np.array(sizes, dtype=float)])
+        a, b = np.linalg.lstsq(A, np.array([r["chunk_times"][c] for c in sizes]),
+                               rcond=None)[0]
+        fit = (f"; fitted: {a * 1e6:.2f} us per design + {b * 1e3:.0f} ms per chunk "
+               f"(the Zarr writes of its variables, the evaluator's calls)")
+    else:
+        fit = ""
+    per_chunk = " / ".join(f"{r['chunk_times'][c] * 1e6:.2f}" for c in sizes)
     lines = [
         f"## {SECTION}",
         "",
@@ -226,18 +265,26 @@ def report(r: dict[str, Any], command: str) -> str:
         f"| Dask overhead per chunk: {r['small_chunks']} chunks of 50 designs on 1 worker "
         f"minus in this process ({mmm(r['small_dask'])} s vs {mmm(r['small_serial'])} s), "
         f"per chunk | {overhead * 1e3:.1f} ms | stated |",
-        f"| peak resident set per worker after the sweep | "
+        f"| peak resident set per worker after the {r['eff_designs']:.3g}-design sweep / after "
+        f"the {r['designs']:.3g}-design sweep (same chunks) | "
+        f"{', '.join(f'{m:.0f}' for m in r['worker_mb_eff'])} MB / "
         f"{', '.join(f'{m:.0f}' for m in r['worker_mb'])} MB | bounded by the chunk |",
         f"| evaluator's peak allocation per design of a chunk | "
         f"{r['bytes_per_design'] / 1e3:.1f} kB | |",
         f"| scheduler throughput, empty tasks | {rate:.0f} tasks/s | stated |",
+        *([f"| time per design in this process by chunk size ({', '.join(map(str, sizes))}"
+           f"{fit}) | "
+           f"{per_chunk} us | |"]
+          if sizes else []),
         f"| Zarr store of the {r['designs']:.3g}-design sweep | {r['store_mb']:.0f} MB | |",
         "",
         f"Memory: a worker holds one chunk at a time: about {r['bytes_per_design'] / 1e3:.1f} kB "
         f"per design x {r['chunk']} designs = "
         f"{r['bytes_per_design'] * r['chunk'] / 2**20:.0f} MB above the libraries' "
         "~150 MB, whatever the size of the sweep (with uncertain parameters, times the "
-        "samples + 1). The non-dominated subset is computed in the client at the end.",
+        "samples + 1). Each worker writes its chunks into the Zarr store itself and sends "
+        "back only the chunk's non-dominated designs; the client merges those fronts at the "
+        "end.",
         "",
         f"Scaling to a cluster: a 10^9-design sweep in chunks of {r['chunk']} is "
         f"{chunks_1e9:.0f} tasks, {chunks_1e9 / rate:.1f} s of scheduling at the measured "
@@ -245,7 +292,7 @@ def report(r: dict[str, Any], command: str) -> str:
         "evaluation at the per-core rate measured here: the scheduler is not the limit; "
         "W workers take about that many core-hours / W. The store grows by "
         f"{r['store_mb'] * 2**20 / r['designs']:.0f} bytes per design (all indices, "
-        "compressed), written by the client: "
+        "compressed, Blosc LZ4), written by the workers: "
         f"{r['store_mb'] * 2**20 / r['designs'] * 1e9 / 2**30:.0f} GiB for 10^9 designs.",
         "",
     ]
@@ -260,8 +307,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="designs of the end-to-end sweep (default 1e7)")
     parser.add_argument("--efficiency-designs", type=float, default=1e6,
                         help="designs of the 1- and 2-worker sweeps (default 1e6)")
-    parser.add_argument("--chunk", type=int, default=100000,
-                        help="designs per chunk (default 1e5)")
+    parser.add_argument("--chunk", type=int, default=DEFAULT_CHUNK,
+                        help=f"designs per chunk (default {DEFAULT_CHUNK}, the sweep file's)")
+    parser.add_argument("--chunk-sizes", type=int, nargs="*", default=[20000, 100000, 500000],
+                        help="chunk sizes timed in this process (default 20000 100000 500000)")
     parser.add_argument("--workers", type=int, default=2,
                         help="workers of the end-to-end sweep (default 2)")
     parser.add_argument("--tasks", type=int, default=2000,
@@ -273,10 +322,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "docs/benchmarks.md)")
     args = parser.parse_args(argv)
     if min(args.designs, args.efficiency_designs, args.chunk, args.workers, args.tasks,
-           args.repeats) < 1:
+           args.repeats, *args.chunk_sizes) < 1:
         parser.error("every size must be >= 1")
     result = run(int(args.designs), int(args.efficiency_designs), args.chunk, args.workers,
-                 args.tasks, args.repeats)
+                 args.tasks, args.repeats, chunk_sizes=args.chunk_sizes)
     command = "python -m studies.benchmarks.sweep_scaling " + " ".join(
         argv if argv is not None else sys.argv[1:])
     text = report(result, command.strip())
