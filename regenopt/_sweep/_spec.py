@@ -47,6 +47,17 @@ _SWEEP_KEYS = ("name", "vehicle", "transducer", "damping", "front", "rear", "wei
                "speeds_kmh", "mix", "axes", "sample", "uncertain", "limits", "objectives",
                "chunk_size")
 _CONDITION_DIMS = ("road", "speed")
+#: The keys of each table of a sweep file (docs/formats.md lists every one; a test checks).
+_AXIS_KEYS = ("values", "start", "stop", "num", "scale")
+_SAMPLE_KEYS = ("method", "n", "seed", "axes")
+_SAMPLE_AXIS_KEYS = ("lower", "upper", "scale")
+_UNCERTAIN_OPTIONS = ("samples", "seed", "quantile")
+_DISTRIBUTION_KEYS = {"normal": ("distribution", "mean", "std", "relative_std"),
+                      "uniform": ("distribution", "lower", "upper", "relative"),
+                      "scenarios": ("distribution", "values", "weights")}
+_LIMIT_KEYS = ("index", "upper", "lower", "factor")
+_OBJECTIVE_KEYS = ("index", "sense")
+_AXLE_KEYS = ("transducer", "damping")
 
 
 def _rule(local: str) -> tuple[str, str, str]:
@@ -415,7 +426,7 @@ def _conditions(head: Mapping[str, Any], where: str, mix_road: str | None = None
                  for g in _number_list(where, "gd", head["gd"], "m^3")]
     elif road_keys == ["zuo2013_gr"]:
         roads = [(f"zuo2013_gr={g:g}", Road.zuo2013(g, cutoff=cutoff))
-                 for g in _number_list(where, "zuo2013_gr", head["zuo2013_gr"], "m^3")]
+                 for g in _number_list(where, "zuo2013_gr", head["zuo2013_gr"], "m")]
     elif road_keys == ["roads"]:
         value = head["roads"]
         if not isinstance(value, list) or not value:
@@ -453,7 +464,7 @@ def _axis(where: str, name: str, table: Any) -> Axis:
     if not isinstance(table, Mapping):
         raise ParameterError(f"{where}: [sweep.axes.{name}] must be a table with values, or "
                              f"start, stop, num (and scale); got {table!r}")
-    _only(where, table, ("values", "start", "stop", "num", "scale"), f"[sweep.axes.{name}]")
+    _only(where, table, _AXIS_KEYS, f"[sweep.axes.{name}]")
     label = f"{where}: axis {name!r}"
     if "values" in table:
         if any(k in table for k in ("start", "stop", "num", "scale")):
@@ -498,7 +509,7 @@ def _sample(where: str, table: Any, allowed: Sequence[str], taken: Sequence[str]
             ) -> SampleSpec:
     if not isinstance(table, Mapping):
         raise ParameterError(f"{where}: [sweep.sample] must be a table; got {table!r}")
-    _only(where, table, ("method", "n", "seed", "axes"), "[sweep.sample]")
+    _only(where, table, _SAMPLE_KEYS, "[sweep.sample]")
     method = table.get("method", "lhs")
     if method not in ("lhs", "sobol"):
         raise ParameterError(f"{where}: [sweep.sample] method must be 'lhs' (Latin hypercube) "
@@ -519,7 +530,7 @@ def _sample(where: str, table: Any, allowed: Sequence[str], taken: Sequence[str]
         label = f"{where}: sample axis {name!r}"
         if not isinstance(box, Mapping):
             raise ParameterError(f"{label} must be a table with lower, upper; got {box!r}")
-        _only(where, box, ("lower", "upper", "scale"), f"[sweep.sample.axes.{name}]")
+        _only(where, box, _SAMPLE_AXIS_KEYS, f"[sweep.sample.axes.{name}]")
         unit = parameter_unit(name)
         if "lower" not in box or "upper" not in box:
             raise ParameterError(f"{label}: give lower and upper [{unit}]")
@@ -549,9 +560,7 @@ def _uncertain(where: str, name: str, table: Any, nominal: Any) -> Uncertain:
         raise ParameterError(f"{label} must be a table with distribution = 'normal', "
                              f"'uniform' or 'scenarios'; got {table!r}")
     dist = table.get("distribution")
-    allowed = {"normal": ("distribution", "mean", "std", "relative_std"),
-               "uniform": ("distribution", "lower", "upper", "relative"),
-               "scenarios": ("distribution", "values", "weights")}
+    allowed = _DISTRIBUTION_KEYS
     if dist not in allowed:
         raise ParameterError(f"{label}: distribution must be 'normal', 'uniform' or "
                              f"'scenarios'; got {dist!r}")
@@ -659,7 +668,7 @@ def _suspension(head: Mapping[str, Any], vehicle: Any, where: str) -> Any:
         if not isinstance(table, Mapping):
             raise ParameterError(f"{where}: [sweep.{corner}] must be a table with transducer "
                                  f"or damping; got {table!r}")
-        _only(where, table, ("transducer", "damping"), f"[sweep.{corner}]")
+        _only(where, table, _AXLE_KEYS, f"[sweep.{corner}]")
         out[corner] = _suspension_from(table, f"{where} [sweep.{corner}]")
     return out
 
@@ -733,7 +742,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
     unc_table = head.get("uncertain", {})
     if not isinstance(unc_table, Mapping):
         raise ParameterError(f"{where}: [sweep.uncertain] must be a table; got {unc_table!r}")
-    options = ("samples", "seed", "quantile")
+    options = _UNCERTAIN_OPTIONS
     n_unc = _integer(where, "[sweep.uncertain] samples", unc_table.get("samples", 32), 2)
     seed = _integer(where, "[sweep.uncertain] seed", unc_table.get("seed", 0), 0)
     quantile = check_number("[sweep.uncertain] quantile", unc_table.get("quantile", 0.9),
@@ -762,7 +771,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
     suffix = "q" + f"{100 * quantile:g}".replace(".", "p")
     limits = []
     for item in _mapping_entries(where, head.get("limits"), "limits",
-                                 ("index", "upper", "lower", "factor")):
+                                 _LIMIT_KEYS):
         out = _output(where, item.get("index"), indices, robust, suffix, "limit")
         unit = index_spec(out.index, multi_corner=not isinstance(vehicle, QuarterCar)).unit
         factor = check_number(f"limit {out.name!r} factor", item.get("factor", 1.0), unit="-")
@@ -776,7 +785,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
         limits.append(SweepLimit(out, upper, lower, factor))
     objectives = []
     for item in _mapping_entries(where, head.get("objectives"), "objectives",
-                                 ("index", "sense")):
+                                 _OBJECTIVE_KEYS):
         out = _output(where, item.get("index"), indices, robust, suffix, "objective")
         default = index_spec(out.index, multi_corner=not isinstance(vehicle, QuarterCar)).sense
         sense = item.get("sense", default or "min")

@@ -142,7 +142,7 @@ def chunk_times(designs: int, sizes: Sequence[int], tmp: Path) -> dict[int, floa
     out = {}
     for size in sizes:
         spec = spec_for(designs, size)
-        timed_sweep(spec_for(2 * size, size), tmp / "warm.zarr", workers=0)  # evaluator built
+        timed_sweep(spec, tmp / "chunks.zarr", workers=0)  # the evaluator built
         t, ds = timed_sweep(spec, tmp / "chunks.zarr", workers=0)
         out[size] = t / int(ds["stable"].size)
         note(f"in this process, chunks of {size}: {out[size] * 1e6:.2f} us per design")
@@ -160,6 +160,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
     try:
         # in this process: the per-chunk baseline and the bytes per design
         eff_spec = spec_for(eff_designs, chunk)
+        timed_sweep(eff_spec, tmp / "serial.zarr", workers=0)  # the evaluator built
         serial = [timed_sweep(eff_spec, tmp / "serial.zarr", workers=0)[0]
                   for _ in range(repeats)]
         n_eff = int(np.prod([a["num"] for a in eff_spec["axes"].values()]))
