@@ -7,18 +7,19 @@ design, written to a Zarr store chunk by chunk. Measured, in one run, on this ma
 
 * **end to end**: ``--designs`` designs (default 1e7) with ``--workers`` worker processes
   (default 2), chunks of ``--chunk`` designs (default 1e5): the cluster's start, the sweep
-  (every chunk evaluated, sent to this process, written), the non-dominated subset of two
-  objectives, the store closed;
+  (every chunk evaluated and written into the store by its worker, the chunk's
+  non-dominated designs sent to this process), the non-dominated subset of two objectives
+  merged, the store closed;
 * **parallel efficiency 1 -> 2 workers**: the same sweep of ``--efficiency-designs`` designs
   (default 1e6) on 1 and on 2 worker processes, clusters already started and warm
   (evaluators built): E = T1 / (2 T2);
-* **per-chunk overhead**: the sweep of ``--efficiency-designs`` designs in this process (no
-  Dask) against 1 worker, divided by the number of chunks;
+* **per-chunk overhead**: about 200 chunks of 50 designs on 1 warm worker against the same
+  sweep in this process (no Dask), divided by the number of chunks;
 * **memory per worker**: the peak resident set of each worker process after the
   ``--efficiency-designs`` sweep and after the end-to-end one (``resource.getrusage``, which
   includes the ~150 MB of the imported libraries: the same for 10x the designs when it is
-  bounded by the chunk) and the evaluator's bytes per design (``tracemalloc`` peak of one
-  chunk in this process);
+  bounded by the chunk) and the peak allocation of evaluating one chunk in this process
+  (``tracemalloc``);
 * **chunk size**: the time per design of the ``--efficiency-designs`` sweep in this process
   for each of ``--chunk-sizes`` (what the default ``chunk_size`` was chosen by);
 * **scheduler throughput**: tasks per second of the scheduler on empty tasks (``--tasks``,
@@ -26,8 +27,9 @@ design, written to a Zarr store chunk by chunk. Measured, in one run, on this ma
   chunks = 1e9 / chunk; its scheduling takes chunks / (tasks per second).
 
 Run ``python -m studies.benchmarks.sweep_scaling`` from the repository root; it prints the
-numbers and writes the section "Sweep on Dask" of ``docs/benchmarks.md`` (``--out``). The
-machine is shared: the load average is recorded at the start and at the end.
+numbers and writes the section "Sweep on Dask" of ``docs/benchmarks.md`` (``--out``); the
+defaults take about 2 minutes on 2 idle cores. The machine is shared: the load average is
+recorded at the start and at the end, and every repeated time is given as min / median / max.
 """
 
 from __future__ import annotations
@@ -100,7 +102,8 @@ def scheduler_rate(client: Any, tasks: int) -> float:
 
 
 def chunk_bytes(chunk: int) -> float:
-    """Peak Python/numpy allocation of one chunk in this process, per design [bytes]."""
+    """Peak Python/numpy allocation of evaluating one chunk of ``chunk`` designs (outputs,
+    designs, the evaluator's pieces) in this process, per design [bytes]."""
     from regenopt._sweep._run import evaluate_block, make_plan
     from regenopt._sweep._spec import sweep_spec
 
@@ -167,7 +170,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
         res["eff_designs"] = n_eff
         res["serial"] = serial
         note(f"in this process, {n_eff} designs: {serial} s")
-        res["bytes_per_design"] = chunk_bytes(min(chunk, 20000))
+        res["bytes_per_design"] = chunk_bytes(chunk)
         res["chunk_times"] = chunk_times(eff_designs, chunk_sizes, tmp)
         # 1 and 2 workers, warm clusters
         times: dict[int, list[float]] = {}
@@ -270,8 +273,9 @@ def report(r: dict[str, Any], command: str) -> str:
         f"the {r['designs']:.3g}-design sweep (same chunks) | "
         f"{', '.join(f'{m:.0f}' for m in r['worker_mb_eff'])} MB / "
         f"{', '.join(f'{m:.0f}' for m in r['worker_mb'])} MB | bounded by the chunk |",
-        f"| evaluator's peak allocation per design of a chunk | "
-        f"{r['bytes_per_design'] / 1e3:.1f} kB | |",
+        f"| peak allocation of evaluating one chunk of {r['chunk']} designs (tracemalloc) | "
+        f"{r['bytes_per_design'] * r['chunk'] / 2**20:.0f} MB "
+        f"({r['bytes_per_design']:.0f} bytes per design) | |",
         f"| scheduler throughput, empty tasks | {rate:.0f} tasks/s | stated |",
         *([f"| time per design in this process by chunk size ({', '.join(map(str, sizes))}"
            f"{fit}) | "
@@ -279,11 +283,12 @@ def report(r: dict[str, Any], command: str) -> str:
           if sizes else []),
         f"| Zarr store of the {r['designs']:.3g}-design sweep | {r['store_mb']:.0f} MB | |",
         "",
-        f"Memory: a worker holds one chunk at a time: about {r['bytes_per_design'] / 1e3:.1f} kB "
-        f"per design x {r['chunk']} designs = "
-        f"{r['bytes_per_design'] * r['chunk'] / 2**20:.0f} MB above the libraries' "
-        "~150 MB, whatever the size of the sweep (with uncertain parameters, times the "
-        "samples + 1). Each worker writes its chunks into the Zarr store itself and sends "
+        f"Memory: a worker holds one chunk at a time: {r['bytes_per_design']:.0f} bytes per "
+        f"design x {r['chunk']} designs = {r['bytes_per_design'] * r['chunk'] / 2**20:.0f} MB "
+        "above the imported libraries, whatever the size of the sweep (compare the resident "
+        "sets after the two sweep sizes above); the evaluator runs on at most 20000 evaluations at "
+        "a time, so with uncertain parameters the outputs grow with the designs x 5 robust "
+        "statistics, not the samples. Each worker writes its chunks into the Zarr store itself and sends "
         "back only the chunk's non-dominated designs; the client merges those fronts at the "
         "end.",
         "",
