@@ -51,6 +51,7 @@ from typing import Any, Sequence
 import numpy as np
 
 import regenopt as ro
+from regenopt._sweep._run import PIECE
 from regenopt._sweep._spec import DEFAULT_CHUNK
 from regenopt.io import replace_markdown_section
 
@@ -286,11 +287,11 @@ def report(r: dict[str, Any], command: str) -> str:
         f"Memory: a worker holds one chunk at a time: {r['bytes_per_design']:.0f} bytes per "
         f"design x {r['chunk']} designs = {r['bytes_per_design'] * r['chunk'] / 2**20:.0f} MB "
         "above the imported libraries, whatever the size of the sweep (compare the resident "
-        "sets after the two sweep sizes above); the evaluator runs on at most 20000 evaluations at "
-        "a time, so with uncertain parameters the outputs grow with the designs x 5 robust "
-        "statistics, not the samples. Each worker writes its chunks into the Zarr store itself and sends "
-        "back only the chunk's non-dominated designs; the client merges those fronts at the "
-        "end.",
+        f"sets after the two sweep sizes above); the evaluator runs on at most {PIECE} "
+        "evaluations at a time, so with uncertain parameters a chunk's outputs grow with its "
+        "designs x 5 (the robust statistics), not with the samples. Each worker writes its "
+        "chunks into the Zarr store itself and sends back only the chunk's non-dominated "
+        "designs; the client merges those fronts at the end.",
         "",
         f"Scaling to a cluster: a 10^9-design sweep in chunks of {r['chunk']} is "
         f"{chunks_1e9:.0f} tasks, {chunks_1e9 / rate:.1f} s of scheduling at the measured "
