@@ -152,7 +152,7 @@ def output_names(plan: _Plan, index_names: Sequence[str]) -> list[str]:
 
 
 #: Evaluations (designs x (uncertain samples + 1)) per call of the batch evaluator inside a
-#: block: what bounds a worker's working memory (about 3 kB each) whatever the chunk size.
+#: block: what bounds the evaluator's working memory in a worker whatever the chunk size.
 PIECE = 20000
 
 

@@ -32,10 +32,11 @@ __all__ = ["Axis", "SampleSpec", "Uncertain", "RobustIndex", "SweepLimit", "Swee
            "SweepSpec", "load_sweep", "sweep_spec", "ROBUST_STATISTICS", "DEFAULT_CHUNK"]
 
 #: Evaluations (designs x (uncertainty samples + 1)) per chunk when the file gives no
-#: chunk_size. Chosen by measurement (studies/benchmarks/sweep_scaling.py, docs/benchmarks.md):
-#: a chunk has a fixed cost of about 25 ms (a Zarr write per variable, the task's round trip)
-#: against about 1 us per evaluation, so 1e5 keeps it near 20 % (2e4: over half), while a
-#: worker holds about 150 bytes x 1e5 = 15 MB of one chunk's outputs.
+#: chunk_size. Chosen by measurement (studies/benchmarks/sweep_scaling.py, docs/benchmarks.md,
+#: "Sweep on Dask"): a chunk has a fixed cost (its Zarr chunk files, the evaluator's calls:
+#: a few ms; a Dask task's round trip: tens of ms on a loaded machine) against about 1 us per
+#: evaluation, so 1e5 evaluations (0.1 s of work) keep it at a few per cent, while a worker
+#: holds about 150 bytes x 1e5 = 15 MB of one chunk's outputs; 1e9 designs are 1e4 tasks.
 DEFAULT_CHUNK = 100000
 
 #: Robust statistics over the uncertainty samples, as name suffixes (``power_electrical_W_mean``);
