@@ -245,11 +245,25 @@ def report(r: dict[str, Any], command: str) -> str:
     else:
         fit = ""
     per_chunk = " / ".join(f"{r['chunk_times'][c] * 1e6:.2f}" for c in sizes)
+    import dask
+    import xarray
+    import zarr
+
+    versions = (f"dask/distributed {dask.__version__}, zarr {zarr.__version__}, xarray "
+                f"{xarray.__version__}")
+    cores = os.cpu_count() or 1
+    busy = max(r["load_start"][0], r["load_end"][0]) > cores
+    caveat = ([f"The load average was above the {cores} cores: the other jobs took most of "
+               "them, so the times are longer than on idle cores and the parallel efficiency "
+               "measures what share of a core the second worker got, not how the sweep "
+               "scales (its tasks share nothing but the plan, sent once).", ""]
+              if busy else [])
     lines = [
         f"## {SECTION}",
         "",
         f"`{command}` ({datetime.date.today().isoformat()}; python "
-        f"{platform.python_version()}, numpy {np.__version__}, {os.cpu_count()} cores shared "
+        f"{platform.python_version()}, numpy {np.__version__}, {versions}, "
+        f"{os.cpu_count()} cores shared "
         f"with other jobs, load average {r['load_start'][0]:.2f} at the start and "
         f"{r['load_end'][0]:.2f} at the end). The reference transducer model (ref-ballscrew, "
         "13 states with the Wk filter) on class C at 60 mph, a grid R_e x lead x k2, every "
@@ -293,6 +307,7 @@ def report(r: dict[str, Any], command: str) -> str:
         "chunks into the Zarr store itself and sends back only the chunk's non-dominated "
         "designs; the client merges those fronts at the end.",
         "",
+        *caveat,
         f"Scaling to a cluster: a 10^9-design sweep in chunks of {r['chunk']} is "
         f"{chunks_1e9:.0f} tasks, {chunks_1e9 / rate:.1f} s of scheduling at the measured "
         f"{rate:.0f} tasks/s, against {1e9 * per_design_2 * 2 / 3600:.1f} core-hours of "
