@@ -11,6 +11,7 @@ import pytest
 
 import regenopt as ro
 from regenopt._sweep import _spec
+from regenopt.uncertainty import DISTRIBUTION_KEYS
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "docs" / "formats" / "sweep.toml"
@@ -28,7 +29,7 @@ def test_every_key_of_the_loader_is_on_the_page():
     keys = set(_spec._SWEEP_KEYS) - {"front", "rear"}
     keys |= set(_spec._AXIS_KEYS) | set(_spec._SAMPLE_KEYS) | set(_spec._SAMPLE_AXIS_KEYS)
     keys |= set(_spec._UNCERTAIN_OPTIONS) | set(_spec._LIMIT_KEYS) | set(_spec._OBJECTIVE_KEYS)
-    keys |= {k for ks in _spec._DISTRIBUTION_KEYS.values() for k in ks}
+    keys |= {k for ks in DISTRIBUTION_KEYS.values() for k in ks}
     keys |= set(_spec._AXLE_KEYS)
     missing = sorted(k for k in keys if f"`{k}`" not in section)
     assert missing == []
@@ -36,7 +37,7 @@ def test_every_key_of_the_loader_is_on_the_page():
                   "[sweep.sample.axes.NAME]", "[sweep.uncertain]", "[[sweep.limits]]",
                   "[[sweep.objectives]]", "[sweep.uncertain.road]"):
         assert f"`{table}`" in section, table
-    for distribution in _spec._DISTRIBUTION_KEYS:
+    for distribution in DISTRIBUTION_KEYS:
         assert f'`"{distribution}"`' in section, distribution
     # the default chunk size the page states is the loader's
     assert f"| {_spec.DEFAULT_CHUNK} / (`samples` + 1" in section
@@ -49,7 +50,7 @@ def test_every_key_of_the_page_is_read_by_the_loader():
     known = (set(_spec._SWEEP_KEYS) | set(_spec._AXIS_KEYS) | set(_spec._SAMPLE_KEYS)
              | set(_spec._SAMPLE_AXIS_KEYS) | set(_spec._UNCERTAIN_OPTIONS)
              | set(_spec._LIMIT_KEYS) | set(_spec._OBJECTIVE_KEYS)
-             | {k for ks in _spec._DISTRIBUTION_KEYS.values() for k in ks}
+             | {k for ks in DISTRIBUTION_KEYS.values() for k in ks}
              | {"[sweep.front]"})
     assert cells and sorted(set(cells) - known) == []
 
