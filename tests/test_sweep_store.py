@@ -110,3 +110,22 @@ def test_q_checked_once_per_distinct_value():
     q[80000] = 1e-300
     with pytest.raises(ParameterError, match=r"q \(road intensity\) must be >= .*; got 1e-250"):
         ev({"R_e": np.full(q.size, 5.0), "q": q})
+
+
+def test_a_worker_that_does_not_see_the_store_sends_its_block(tmp_path):
+    # run_block writes only where it finds the run's token file; elsewhere (a worker on
+    # another machine) the block goes back to the client, and nothing is written
+    from regenopt._sweep._run import _StoreTarget, _sink, make_plan, run_block
+    from regenopt._sweep._spec import sweep_spec
+
+    spec = sweep_spec(**EDGE)
+    plan, names = make_plan(spec)
+    sink = _sink(tmp_path / "s.zarr", spec, plan, names)
+    seen = sink.target()
+    assert seen.token_file.is_file()
+    k, data, front = run_block(plan, 1, _StoreTarget(seen.path, "another-run"))
+    assert k == 1 and data is not None and set(names) <= set(data)
+    assert not (tmp_path / "s.zarr" / ".regenopt-sweep" / "block-1").exists()
+    k, data, front = run_block(plan, 1, seen)
+    assert data is None and (tmp_path / "s.zarr" / ".regenopt-sweep" / "block-1").exists()
+    assert len(front) == 2   # the block's non-dominated designs, one entry per condition
