@@ -22,7 +22,8 @@ from .params import _HALF_CAR_RULES, _TRANSDUCER_RULES, _VEHICLE_RULES, check_nu
 from .road import ISO8608_CLASSES
 
 __all__ = ["ROBUST_STATISTICS", "PROBLEM_STATISTICS", "MAX_SCENARIOS", "Uncertain", "RobustIndex",
-           "Scenario", "parse_uncertain", "robust_output", "split_robust", "refuse_quantile",
+           "DISTRIBUTION_KEYS", "Scenario", "parse_uncertain", "robust_output", "split_robust",
+           "refuse_quantile",
            "scenario_set", "robust_value", "worst_is_maximum", "uncertain_parameter_names",
            "parameter_unit", "check_values", "to_model", "model_name"]
 
@@ -134,6 +135,12 @@ def _known_parameter(where: str, name: Any, allowed: Sequence[str], what: str) -
         raise ParameterError(f"{where}: unknown {what} {name!r}; allowed: {', '.join(allowed)}")
 
 
+#: The keys of an uncertain parameter's table, by distribution (docs/formats.md lists them).
+DISTRIBUTION_KEYS = {"normal": ("distribution", "mean", "std", "relative_std"),
+                     "uniform": ("distribution", "lower", "upper", "relative"),
+                     "scenarios": ("distribution", "values", "weights")}
+
+
 def parse_uncertain(where: str, name: str, table: Any, nominal: Any, *, table_name: str = "sweep"
                     ) -> Uncertain:
     """An :class:`Uncertain` from its ``[TABLE.uncertain.NAME]`` table (``nominal``: the
@@ -143,9 +150,7 @@ def parse_uncertain(where: str, name: str, table: Any, nominal: Any, *, table_na
         raise ParameterError(f"{label} must be a table with distribution = 'normal', "
                              f"'uniform' or 'scenarios'; got {table!r}")
     dist = table.get("distribution")
-    allowed = {"normal": ("distribution", "mean", "std", "relative_std"),
-               "uniform": ("distribution", "lower", "upper", "relative"),
-               "scenarios": ("distribution", "values", "weights")}
+    allowed = DISTRIBUTION_KEYS
     if dist not in allowed:
         raise ParameterError(f"{label}: distribution must be 'normal', 'uniform' or "
                              f"'scenarios'; got {dist!r}")
