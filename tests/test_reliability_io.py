@@ -524,14 +524,14 @@ SIGINT_CORPUS: list[tuple[str, str]] = [
 
 @pytest.mark.slow
 def test_sigint_stops_promptly_with_130(tmp_path):
-    """SIGINT while `pareto --points 400` solves (over a 3-point result) and while `simulate`
+    """SIGINT while `pareto --points 2000` solves (over a 3-point result) and while `simulate`
     runs 2e6 steps (over an old log): exit 130 within seconds of the signal, one line
     'interrupted', the old result byte for byte, no temporary file. While the child writes,
     a second `regenopt` into the same --out is refused with one line naming the child."""
     def argv(command: str, big: bool) -> tuple[list[str], Path]:
         if command == "pareto":
             out = tmp_path / "front"
-            return ["pareto", "--preset", "zuo2013-regen", "--points", "400" if big else "3",
+            return ["pareto", "--preset", "zuo2013-regen", "--points", "2000" if big else "3",
                     "--no-figures", "--out", str(out)], out
         out = tmp_path / "log.csv"
         return ["simulate", "--road", "C", "--speed", "20", "--fs", "1000" if big else "100",
