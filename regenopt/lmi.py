@@ -121,6 +121,7 @@ import numpy as np
 import scipy.linalg
 
 from . import lyapunov
+from .elements import Transducer as TransducerElement
 from .errors import ModelError, ParameterError, SolverError
 from .h2 import covariance, indices_from_covariance
 from .model import LinearSystem, assemble, model_parameters, model_structure
@@ -444,6 +445,9 @@ class ActiveDesign:
     power_multiplier : float or None
         Harvest bound by Riccati: the multiplier λ of the power constraint [1/W] (0:
         inactive; inf: the largest bus power).
+    voltage_rms_max : float or None
+        Harvest bound with the coil inductance as a state: the limit on the RMS converter
+        voltage [V] the design was solved with.
 
     On a transducer's plant (:func:`harvest_plant`) ``indices`` carry the transducer's
     ``power_electrical_W`` (P_bus), ``power_coil_loss_W``, ``power_parasitic_W``,
@@ -477,6 +481,7 @@ class ActiveDesign:
     riccati_objective: float | None = None
     min_power_electrical_W: float | None = None
     power_multiplier: float | None = None
+    voltage_rms_max: float | None = None
 
     @property
     def power_electrical_W(self) -> float:
@@ -523,6 +528,7 @@ class ActiveDesign:
             "power_multiplier_per_W": self.power_multiplier,
             "force_rms_max_N": self.force_rms_max,
             "stroke_rms_max_m": self.stroke_rms_max,
+            "voltage_rms_max_V": self.voltage_rms_max,
             "gain": dict(zip(self.states, (float(g) for g in self.gain))),
             "status": self.status,
             "solver": self.solver,
@@ -913,8 +919,10 @@ def active_plant(
 
 
 def _actuator_inputs(plant: LinearSystem) -> list[str]:
-    """The actuator inputs (``actuator_force``, ``front.actuator_force`` ...), corner order."""
-    return [u for u in plant.inputs if u.rsplit(".", 1)[-1] == "actuator_force"]
+    """The controller's inputs (``actuator_force``, ``front.actuator_force`` ...; the
+    ``converter_voltage`` of a harvest plant with L as a state), corner order."""
+    return [u for u in plant.inputs
+            if u.rsplit(".", 1)[-1] in ("actuator_force", "converter_voltage")]
 
 
 def _corner_of(actuator: str) -> str:
@@ -1009,6 +1017,11 @@ def performance_matrices(
     n, m = C.shape[1], len(actuators)
     rows_c, rows_d = [], []
     for kind, signal, w, scale, label in _objective_terms(plant, weights, scales):
+        if kind == "force" and _voltage_driven(plant):  # the force M k_t i is a state's
+            k = plant.output_index("transducer_force")
+            rows_c.append(math.sqrt(w) / scale * C[k])
+            rows_d.append(math.sqrt(w) / scale * Du[k])
+            continue
         if kind == "force":
             rows_c.append(np.zeros(n))
             row = np.zeros(m)
@@ -1277,6 +1290,12 @@ def _reference_gain(plant: LinearSystem) -> np.ndarray:
         k2, k1 = float(p[corner_name(corner, "k2")]), float(p[corner_name(corner, "k1")])
         k_add = 0.0 if k2 > 0 else 0.1 * k1
         c_ref = math.sqrt(float(top.body_share(p, corner)) * (k2 + k_add))
+        if u.rsplit(".", 1)[-1] == "converter_voltage":  # the load R_e giving damping c_ref
+            info = plant.metadata["harvest"]
+            r_e = max(info["M"] ** 2 * info["k_e"] * info["k_t"] / c_ref - info["R"],
+                      info["R"])
+            rows.append(r_e * C[plant.output_index(corner_name(corner, "current"))])
+            continue
         rows.append(-c_ref * C[plant.output_index(corner_name(corner, "suspension_velocity"))]
                     - k_add * C[plant.output_index(corner_name(corner, "stroke"))])
     return np.vstack(rows)
@@ -1400,10 +1419,13 @@ def _lmi_feedback(
     max_passes: int = 3,
     on_inaccurate: str = "raise",
     power: "_PowerSpec | None" = None,
+    voltage_rms_max: float | None = None,
 ) -> ActiveDesign:
     """The LMI solve of :func:`h2_state_feedback`; with ``power`` the harvest program
     (:func:`harvest_state_feedback`: the Lyapunov *equality*, E[u²] by a Schur LMI and a
-    bus-power constraint, or the largest bus power)."""
+    bus-power constraint, or the largest bus power). On a plant driven by its converter
+    voltage (L as a state) the Schur limit on the input is ``voltage_rms_max`` [V] and
+    ``force_rms_max`` limits the state output ``transducer_force``."""
     if not isinstance(weights, (ActiveWeights, HalfCarWeights)) \
             or not isinstance(scales, ObjectiveScales):
         raise ParameterError("weights must be an ActiveWeights (or HalfCarWeights) and scales "
@@ -1422,6 +1444,8 @@ def _lmi_feedback(
     actuators = _actuator_inputs(plant)
     m = len(actuators)
     q = float(plant.q)
+    voltage = _voltage_driven(plant)
+    input_max = voltage_rms_max if voltage else force_rms_max  # the Schur limit on Y
     Cz_full, Dz = performance_matrices(plant, weights, scales)
     maximise = power is not None and power.maximise
     if maximise:  # the largest bus power: the weights only report the objective
@@ -1448,10 +1472,12 @@ def _lmi_feedback(
     if power is not None:
         limits += [(C_plant[plant.output_index(name)][keep], cap)
                    for name, cap in power.output_caps]
+    if voltage and force_rms_max is not None:  # the force M k_t i is a state's output
+        limits.append((C_plant[plant.output_index("transducer_force")][keep], force_rms_max))
     states = tuple(s for s, k in zip(plant.states, keep) if k)
     n = A.shape[0]
     if not maximise:
-        _check_well_posed(A, Bu, Cz, Dz, states, weights, force_rms_max is not None
+        _check_well_posed(A, Bu, Cz, Dz, states, weights, input_max is not None
                           or power is not None and power.coil > 0 and power.minimum > 0,
                           stroke_rows if stroke_rms_max is not None else None, actuators)
 
@@ -1481,16 +1507,16 @@ def _lmi_feedback(
             J_norm = 1.0 if maximise else max(_objective_of(Cz, Dz, K_prev, X0), 1e-300)
             intensity = 1.0
         Ti = np.diag(1.0 / np.diag(T))
-        prog = _feedback_program(n, Cz.shape[0], force_rms_max is not None, len(limits), m,
+        prog = _feedback_program(n, Cz.shape[0], input_max is not None, len(limits), m,
                                  harvest=power is not None)
         prog.A.value = Ti @ A @ T
         prog.Bu.value = Ti @ Bu * sigma
         prog.Mw.value = intensity * (Ti @ Mw @ Ti)
         prog.C.value = Cz @ T / math.sqrt(J_norm)
         prog.D.value = Dz * sigma / math.sqrt(J_norm)
-        if force_rms_max is not None:
+        if input_max is not None:
             for j, param in enumerate(prog.force_limit):
-                param.value = np.array([[force_rms_max ** 2 / (q / intensity)
+                param.value = np.array([[input_max ** 2 / (q / intensity)
                                          / sigma[j] ** 2]])
         for (row, cap), form, lim in zip(limits, prog.stroke_form, prog.stroke_limit):
             cs = row @ T
@@ -1523,8 +1549,8 @@ def _lmi_feedback(
         X_cl = _unit_covariance(A, Mw, Bu, K)
         if X_cl is not None:
             J_cl = q * _objective_of(Cz, Dz, K, X_cl)
-            within = (force_rms_max is None
-                      or all(q * float(Kj @ X_cl @ Kj) <= force_rms_max ** 2
+            within = (input_max is None
+                      or all(q * float(Kj @ X_cl @ Kj) <= input_max ** 2
                              * (1 + _RECHECK_TOLERANCE) for Kj in K))
             within &= all(q * float(row @ X_cl @ row) <= cap ** 2 * (1 + _RECHECK_TOLERANCE)
                           for row, cap in limits)
@@ -1542,7 +1568,8 @@ def _lmi_feedback(
                     and abs(J_cl - J_sdp) <= _RECHECK_TOLERANCE * abs(J_cl)):
                 return _design(plant, full_gain(K), weights, scales, J_sdp, force_rms_max,
                                stroke_rms_max, status, solver, done, True,
-                               min_power=None if power is None or maximise else power.minimum)
+                               min_power=None if power is None or maximise else power.minimum,
+                               voltage_rms_max=voltage_rms_max)
             K_prev = K
         elif scaling == "self":
             break
@@ -1562,7 +1589,7 @@ def _lmi_feedback(
                           + hint)
     warnings.warn(f"{solver} status {status!r}: {hint}", RuntimeWarning, stacklevel=2)
     return _design(plant, full_gain(K), weights, scales, J_sdp, force_rms_max, stroke_rms_max,
-                   status, solver, done, False)
+                   status, solver, done, False, voltage_rms_max=voltage_rms_max)
 
 
 def _unit_covariance(A: np.ndarray, Mw: np.ndarray, Bu: np.ndarray,
@@ -1577,13 +1604,16 @@ def _unit_covariance(A: np.ndarray, Mw: np.ndarray, Bu: np.ndarray,
 
 def _actuator_stats(cl: LinearSystem, actuators: Sequence[str], K: np.ndarray, X: np.ndarray
                     ) -> tuple[dict[str, float], dict[str, float]]:
-    """RMS force [N] and mean power E[u (v2 - v1)] [W] of each actuator of a closed loop."""
+    """RMS force [N] and mean power E[u (v2 - v1)] [W] of each actuator of a closed loop
+    (a converter-driven coil's force u = -M k_t i, the state output ``transducer_force``)."""
     C = np.asarray(cl.C, dtype=float)
     forces, powers = {}, {}
     for j, u in enumerate(actuators):
         v_rel = C[cl.output_index(corner_name(_corner_of(u), "suspension_velocity"))]
-        forces[u] = math.sqrt(max(float(K[j] @ X @ K[j]), 0.0))
-        powers[u] = float(K[j] @ X @ v_rel)
+        row = (-C[cl.output_index(corner_name(_corner_of(u), "transducer_force"))]
+               if u.rsplit(".", 1)[-1] == "converter_voltage" else K[j])
+        forces[u] = math.sqrt(max(float(row @ X @ row), 0.0))
+        powers[u] = float(row @ X @ v_rel)
     return forces, powers
 
 
@@ -1591,7 +1621,8 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
             scales: ObjectiveScales, J_sdp: float, force_rms_max: float | None,
             stroke_rms_max: float | None, status: str, solver: str, passes: int,
             accurate: bool, *, method: str = "lmi", riccati_objective: float | None = None,
-            min_power: float | None = None, multiplier: float | None = None) -> ActiveDesign:
+            min_power: float | None = None, multiplier: float | None = None,
+            voltage_rms_max: float | None = None) -> ActiveDesign:
     """Closed-loop indices by the core engine on the synthesis plant (the bound point, and
     the check of the SDP) and, for a preview plant, of the same controller with the exact
     wheelbase delay restored (``exact_delay``)."""
@@ -1607,7 +1638,8 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
     idx = {k: float(v) for k, v in indices_from_covariance(cl, X).items()}
     forces, powers = _actuator_stats(cl, actuators, K, X)
     if "harvest" in plant.metadata:
-        idx.update(_harvest_indices(plant, cl, forces[actuators[0]], powers[actuators[0]], X))
+        idx.update(_harvest_indices(plant, cl, forces[actuators[0]], powers[actuators[0]], X,
+                                    K[0]))
     exact: dict[str, Any] | None = None
     if "delay_preview" in plant.metadata:
         exact_cl = restore_delay(cl)
@@ -1653,6 +1685,7 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
         riccati_objective=riccati_objective,
         min_power_electrical_W=min_power,
         power_multiplier=multiplier,
+        voltage_rms_max=voltage_rms_max,
     )
 
 
@@ -2059,6 +2092,46 @@ class InerterElement:
         return ElementContribution(force={}, inertance=p["b"])
 
 
+@dataclass(frozen=True)
+class ConverterCoilElement:
+    """A transducer whose coil is driven by the power converter's voltage: the passive
+    :class:`regenopt.elements.Transducer` with inductance (its equations, its states, its
+    outputs) plus the input ``converter_voltage`` v_c [V] at the coil terminals::
+
+        L di/dt = M k_e v - (R + R_e) i - v_c      (v_c = 0: the passive transducer)
+
+    so the passive load R_e is the gain v_c = R_e i of the plant with R_e = 0. The
+    converter receives v_c i [W] (:func:`harvest_plant` with L as a state)."""
+
+    coil: TransducerElement = TransducerElement(inductance=True)
+    kind: str = "converter-coil"
+
+    def __post_init__(self) -> None:
+        if not self.coil.inductance:
+            raise ModelError("a converter-driven coil needs the transducer's current as a "
+                             "state: coil=Transducer(inductance=True)")
+
+    def parameter_names(self) -> tuple[str, ...]:
+        return self.coil.parameter_names()
+
+    def states(self) -> tuple[str, ...]:
+        return self.coil.states()
+
+    def inputs(self) -> tuple[str, ...]:
+        return ("converter_voltage",)
+
+    def contribute(self, p: Mapping[str, Any], stroke: Any, velocity: Any,
+                   name: Callable[[str], str]) -> Any:
+        from .forms import combine, var
+
+        part = self.coil.contribute(p, stroke, velocity, name)
+        current = name("current")
+        derivatives = dict(part.derivatives)
+        derivatives[current] = combine((1.0, derivatives[current]),
+                                       (-1.0 / p["L"], var(name("converter_voltage"))))
+        return dataclasses.replace(part, derivatives=derivatives)
+
+
 def harvest_plant(
     vehicle: Vehicle,
     transducer: Any,
@@ -2068,36 +2141,44 @@ def harvest_plant(
     weighting: str | None = "iso2631",
     neglect_inductance: bool = False,
 ) -> LinearSystem:
-    """A quarter car whose transducer's electromagnetic force is the controller's actuator.
+    """A quarter car whose transducer is driven by the controller through its converter.
 
-    The controller commands the coil current i (through the power converter), so the force
-    u = -M k_t i [N] between body and wheel is the ``actuator_force`` input (u > 0 pushes
-    the body up). What the transducer adds besides is the plant's: its parasitic damping c_p
-    and parallel damper c_0 (one damper c = c_p + c_0) and its rotor and screw inertance
-    J M² (an inerter). The bus power of a gain u = K x is
+    L = 0 (or ``neglect_inductance``): the controller commands the coil current i, so the
+    electromagnetic force u = -M k_t i [N] between body and wheel is the ``actuator_force``
+    input (u > 0 pushes the body up). What the transducer adds besides is the plant's: its
+    parasitic damping c_p and parallel damper c_0 (one damper c = c_p + c_0) and its rotor
+    and screw inertance J M² (an inerter). The bus power of a gain u = K x is
     P_bus = -(k_e/k_t) E[u (v2 - v1)] - R/(M k_t)² E[u²] (:func:`harvest_state_feedback`).
+
+    L > 0: the coil current is a plant state and the converter's voltage v_c at the coil
+    terminals the input ``converter_voltage`` [V] (:class:`ConverterCoilElement`: the
+    passive transducer's element with L, R_e = 0, plus v_c), L di/dt = M k_e v - R i - v_c;
+    the force on the masses is still u = -M k_t i, and the bus receives P_bus = E[v_c i]
+    (docs/lmi.md, "Coil inductance as a state"). The bound on this plant needs a limit on
+    the converter voltage (``voltage_rms_max``).
 
     Parameters
     ----------
     vehicle : QuarterCar
     transducer : regenopt.params.Transducer
-        k_e, k_t [N m/A], M [rad/m], R [Ohm], c_p, c_0 [N s/m], J [kg m^2] are used; R_e
-        is not (the controller replaces the load).
+        k_e, k_t [N m/A], M [rad/m], R [Ohm], L [H], c_p, c_0 [N s/m], J [kg m^2] are
+        used; R_e is not (the controller replaces the load).
     road : Road
     speed : float
         Vehicle speed [m/s].
     weighting : {"iso2631", "zuo-nayfeh", None}
     neglect_inductance : bool
-        The coil inductance L is not a plant state here. A transducer with L > 0 is refused
-        unless this is True; the bound is then the one of L = 0, which still bounds the
+        Build the L = 0 plant for a transducer with L > 0: its bound still bounds the
         hardware with L (its current is one causal process among those an L = 0 coil can
         carry; docs/lmi.md, "Coil inductance").
 
     Returns
     -------
     LinearSystem
-        Inputs ``("w", "actuator_force")``; ``metadata["harvest"]`` holds the transducer's
-        numbers and the coil-loss coefficient R/(M k_t)² [W/N²].
+        Inputs ``("w", "actuator_force")`` (L = 0) or ``("w", "converter_voltage")`` (L as
+        a state, state ``current``); ``metadata["harvest"]`` holds the transducer's numbers,
+        the coil-loss coefficient R/(M k_t)² [W/N²], ``inductance_H`` (the L of the plant,
+        0 when neglected) and ``control`` (``"coil_current"`` or ``"converter_voltage"``).
     """
     from .elements import Actuator, Viscous
     from .model import CornerStructure, ModelStructure
@@ -2109,38 +2190,54 @@ def harvest_plant(
     if not isinstance(transducer, Transducer):
         raise ParameterError("transducer must be a regenopt.Transducer (with k_t, M, R); got "
                              f"{type(transducer).__name__}")
-    if transducer.L > 0 and not neglect_inductance:
-        raise ParameterError(
-            f"transducer {transducer.name or ''!r}: L (coil inductance) = {transducer.L:g} H "
-            "> 0 is not modelled as a plant state in the harvesting bound; set L = 0 or "
-            "accept the L = 0 bound, which still bounds this hardware "
-            "(neglect_inductance=True, --neglect-inductance)")
+    if not isinstance(neglect_inductance, bool):
+        raise ParameterError("neglect_inductance must be true or false; got "
+                             f"{neglect_inductance!r}")
+    state = transducer.L > 0 and not neglect_inductance
     c_par = transducer.c_p + transducer.c_0
-    name = "transducer parasitic and parallel damping c_p + c_0"
-    damper = ViscousDamper(c=c_par, name=name)
-    base = model_structure(vehicle, damper, road, weighting)
-    elements: tuple[Any, ...] = (Viscous(),)
-    if transducer.J > 0:
-        elements += (InerterElement(),)
-    structure = ModelStructure(
-        topology=base.topology, road_cutoff=base.road_cutoff, weighting=base.weighting,
-        corners=(CornerStructure("", elements + (Actuator(),),
-                                 base.corners[0].tyre_damping),))
-    values = model_parameters(vehicle, damper, road, speed)
-    if transducer.J > 0:
-        values["b"] = transducer.inertance
+    if state:
+        name = "transducer driven by its converter (coil inductance as a state)"
+        loaded = dataclasses.replace(transducer, R_e=0.0)
+        base = model_structure(vehicle, loaded, road, weighting)
+        coil = ConverterCoilElement(TransducerElement(inductance=True,
+                                                      inerter=transducer.J > 0))
+        structure = dataclasses.replace(
+            base, corners=(dataclasses.replace(base.corners[0], elements=(coil,)),))
+        values = model_parameters(vehicle, loaded, road, speed)
+    else:
+        name = "transducer parasitic and parallel damping c_p + c_0"
+        damper = ViscousDamper(c=c_par, name=name)
+        base = model_structure(vehicle, damper, road, weighting)
+        elements: tuple[Any, ...] = (Viscous(),)
+        if transducer.J > 0:
+            elements += (InerterElement(),)
+        structure = ModelStructure(
+            topology=base.topology, road_cutoff=base.road_cutoff, weighting=base.weighting,
+            corners=(CornerStructure("", elements + (Actuator(),),
+                                     base.corners[0].tyre_damping),))
+        values = model_parameters(vehicle, damper, road, speed)
+        if transducer.J > 0:
+            values["b"] = transducer.inertance
     force_per_current = transducer.M * transducer.k_t
     harvest = {"transducer": transducer.name, "k_e": transducer.k_e, "k_t": transducer.k_t,
                "M": transducer.M, "R": transducer.R, "L": transducer.L, "J": transducer.J,
                "c_p": transducer.c_p, "c_0": transducer.c_0,
                "force_per_current_N_A": force_per_current,
                "coil_loss_W_N2": transducer.R / force_per_current ** 2,
-               "inductance_neglected": transducer.L > 0}
+               "inductance_neglected": transducer.L > 0 and not state,
+               "inductance_H": transducer.L if state else 0.0,
+               "control": "converter_voltage" if state else "coil_current"}
     metadata = {"road": road.describe(), "road_convention": road.convention,
                 "road_intensity_q": values["q"], "speed_m_s": float(speed),
                 "weighting": weighting, "vehicle": vehicle.name, "suspension": name,
                 "harvest": harvest}
     return assemble(structure, values, metadata=metadata)
+
+
+def _voltage_driven(plant: LinearSystem) -> bool:
+    """Whether a harvest plant has the coil current as a state and the converter voltage
+    as its input (:func:`harvest_plant` with L > 0)."""
+    return (plant.metadata.get("harvest") or {}).get("control") == "converter_voltage"
 
 
 @dataclass(frozen=True)
@@ -2163,14 +2260,18 @@ def _power_spec(plant: LinearSystem, *, minimum: float = 0.0, maximise: bool = F
         raise ModelError("the plant has no transducer: build it with "
                          "regenopt.lmi.harvest_plant(vehicle, transducer, road, speed)")
     C = np.asarray(plant.C, dtype=float)
-    velocity = (info["k_e"] / info["k_t"]) * C[plant.output_index("suspension_velocity")]
+    if _voltage_driven(plant):  # P_bus = E[v_c i] = q Y c_i: linear in Y, no coil term
+        velocity, coil = -C[plant.output_index("current")], 0.0
+    else:
+        velocity = (info["k_e"] / info["k_t"]) * C[plant.output_index("suspension_velocity")]
+        coil = float(info["coil_loss_W_N2"])
     caps = []
     for output, cap in (output_caps or {}).items():
         plant.output_index(output)  # a known output
         unit = plant.units.get(output, "") if plant.units else ""
         caps.append((output, check_number(f"output_caps[{output}]", cap, positive=True,
                                           unit=unit or "output unit")))
-    return _PowerSpec(velocity=velocity, coil=float(info["coil_loss_W_N2"]),
+    return _PowerSpec(velocity=velocity, coil=coil,
                       reference=karnopp_power(plant), minimum=float(minimum),
                       maximise=maximise, output_caps=tuple(caps))
 
@@ -2190,18 +2291,30 @@ def _bus_power(power: _PowerSpec, q: float, K: np.ndarray, X_unit: np.ndarray,
 
 
 def _harvest_indices(plant: LinearSystem, cl: LinearSystem, force_rms: float,
-                     actuator_power: float, X: np.ndarray) -> dict[str, float]:
+                     actuator_power: float, X: np.ndarray, K: np.ndarray) -> dict[str, float]:
     """The transducer's indices of a closed loop of :func:`harvest_plant` under the names the
-    registry gives a passive transducer's (recomputed from the core covariance X [SI])."""
+    registry gives a passive transducer's (recomputed from the core covariance X [SI]);
+    ``voltage_rms_V`` is the RMS converter voltage at the coil terminals [V]."""
     info = plant.metadata["harvest"]
     v_ms = float(indices_from_covariance(cl, X)["suspension_velocity_rms_m_s"]) ** 2
-    coil = info["coil_loss_W_N2"] * force_rms ** 2
-    bus = -(info["k_e"] / info["k_t"]) * actuator_power - coil
+    C = np.asarray(cl.C, dtype=float)
+    if _voltage_driven(plant):  # v_c = K x, P_bus = E[v_c i], coil loss R E[i²]
+        i_row = C[cl.output_index("current")]
+        bus = float(K @ X @ i_row)
+        coil = info["R"] * float(i_row @ X @ i_row)
+        voltage_ms = float(K @ X @ K)
+    else:  # v_c = M k_e v - R i with i = -u/(M k_t), u = K x
+        coil = info["coil_loss_W_N2"] * force_rms ** 2
+        bus = -(info["k_e"] / info["k_t"]) * actuator_power - coil
+        row = (info["M"] * info["k_e"] * C[cl.output_index("suspension_velocity")]
+               + info["R"] / info["force_per_current_N_A"] * K)
+        voltage_ms = float(row @ X @ row)
     mechanical = (info["c_p"] + info["c_0"]) * v_ms - actuator_power
     out = {"power_electrical_W": bus, "power_coil_loss_W": coil,
            "power_parasitic_W": info["c_p"] * v_ms, "power_passive_W": info["c_0"] * v_ms,
            "power_mechanical_W": mechanical, "force_rms_N": force_rms,
-           "current_rms_A": force_rms / info["force_per_current_N_A"]}
+           "current_rms_A": force_rms / info["force_per_current_N_A"],
+           "voltage_rms_V": math.sqrt(max(voltage_ms, 0.0))}
     if mechanical > 0:  # (k1 q/2 without tyre damping; a ratio only when it is positive)
         out["efficiency"] = bus / mechanical
     return out
@@ -2272,15 +2385,31 @@ def _harvest_point(plant: LinearSystem, K: np.ndarray, power: _PowerSpec
 
 
 def _limited(method: str, force_rms_max: float | None, stroke_rms_max: float | None,
-             output_caps: Mapping[str, float] | None) -> bool:
+             output_caps: Mapping[str, float] | None, plant: LinearSystem | None = None,
+             voltage_rms_max: float | None = None) -> bool:
     """Whether a harvest problem has limits (then only the LMI solves it); checks
-    ``method``."""
+    ``method`` and the converter-voltage limit (needed with L as a state, refused without)."""
     if method not in ("auto", "riccati", "lmi"):
         raise ParameterError(f"method must be 'auto', 'riccati' or 'lmi'; got {method!r}")
-    limited = force_rms_max is not None or stroke_rms_max is not None or bool(output_caps)
+    if plant is not None and _voltage_driven(plant):
+        if voltage_rms_max is None:
+            raise ParameterError(
+                f"voltage_rms_max (RMS converter voltage limit [V]) is needed with the coil "
+                f"inductance L = {plant.metadata['harvest']['L']:g} H as a state: with a "
+                "free voltage the bound is the L = 0 one (neglect_inductance=True), "
+                "approached only at unbounded voltage (docs/lmi.md)")
+        check_number("voltage_rms_max", voltage_rms_max, unit="V", positive=True,
+                     description="RMS converter voltage limit")
+    elif voltage_rms_max is not None:
+        raise ParameterError(f"voltage_rms_max = {voltage_rms_max!r} V applies only with the "
+                             "coil inductance as a state (a transducer with L > 0, "
+                             "neglect_inductance=False)")
+    limited = (force_rms_max is not None or stroke_rms_max is not None or bool(output_caps)
+               or voltage_rms_max is not None)
     if limited and method == "riccati":
         raise ParameterError("method='riccati' solves the problem without limits; use 'lmi' "
-                             "or 'auto' with force_rms_max, stroke_rms_max or output_caps")
+                             "or 'auto' with force_rms_max, stroke_rms_max, output_caps or "
+                             "voltage_rms_max")
     return limited
 
 
@@ -2295,6 +2424,7 @@ def max_harvest_power(
     method: Literal["auto", "riccati", "lmi"] = "auto",
     solver: str = DEFAULT_SOLVER,
     initial_gain: np.ndarray | None = None,
+    voltage_rms_max: float | None = None,
 ) -> ActiveDesign:
     """The largest bus power any controller of the transducer can deliver on this plant.
 
@@ -2302,7 +2432,9 @@ def max_harvest_power(
     (and so over all causal controllers; docs/lmi.md). Without limits by Riccati (the LQ
     problem of cost E[u (k_e/k_t)(v2 - v1)] + R/(M k_t)² E[u²]); with RMS limits on the
     force, the stroke or outputs (``output_caps``: output name -> RMS cap in its unit) by
-    the harvest LMI. ``weights`` only give the point its objective.
+    the harvest LMI. ``weights`` only give the point its objective. With the coil
+    inductance as a state (:func:`harvest_plant`, L > 0) P_bus = E[v_c i], by the LMI with
+    the RMS converter-voltage limit ``voltage_rms_max`` [V] (required there).
 
     Returns
     -------
@@ -2320,7 +2452,8 @@ def max_harvest_power(
     (93.75, 12.8, 'riccati')
     """
     power = _power_spec(plant, maximise=True, output_caps=output_caps)
-    limited = _limited(method, force_rms_max, stroke_rms_max, output_caps)
+    limited = _limited(method, force_rms_max, stroke_rms_max, output_caps, plant,
+                       voltage_rms_max)
     if limited or method == "lmi":
         if initial_gain is None and not limited:
             initial_gain = _lagrangian_gain(plant, *performance_matrices(plant, weights,
@@ -2328,7 +2461,8 @@ def max_harvest_power(
                                             power, math.inf)
         return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
                              stroke_rms_max=stroke_rms_max, solver=solver,
-                             initial_gain=initial_gain, power=power)
+                             initial_gain=initial_gain, power=power,
+                             voltage_rms_max=voltage_rms_max)
     K = _lagrangian_gain(plant, *performance_matrices(plant, weights, scales), power,
                          math.inf)
     return _riccati_point(plant, K, weights, scales, power, None, math.inf)
@@ -2362,6 +2496,7 @@ def harvest_state_feedback(
     initial_gain: np.ndarray | None = None,
     largest: ActiveDesign | None = None,
     multiplier_hint: float | None = None,
+    voltage_rms_max: float | None = None,
 ) -> ActiveDesign:
     """The least weighted objective of any controller of the transducer that delivers at
     least ``min_power_W`` to the bus (the harvest-aware bound; docs/lmi.md).
@@ -2376,6 +2511,13 @@ def harvest_state_feedback(
     with cross terms (:func:`riccati_gain`); P_bus grows with λ and λ is found by bracketing
     and Brent's method so that P_bus = W (λ = 0 when the unconstrained bound already
     delivers W). With limits the LMI solves it (``method="lmi"``).
+
+    With the coil inductance as a state (:func:`harvest_plant`, L > 0) the input is the
+    converter voltage v_c = K x, P_bus = E[v_c i] = q Y c_i is linear in Y (no Schur LMI
+    for it), the coil loss R E[i²] linear in X, the force weight and ``force_rms_max``
+    apply to the state output M k_t i, and ``voltage_rms_max`` [V] (required) is the
+    Schur LMI on E[v_c²]: the bound of every controller whose converter voltage has at
+    most that RMS value (docs/lmi.md, "Coil inductance as a state").
 
     Parameters
     ----------
@@ -2399,6 +2541,9 @@ def harvest_state_feedback(
         A multiplier λ > 0 [1/W] near the answer (e.g. extrapolated from the previous power
         levels) to start the Riccati path's search from; it also says that the constraint
         is active (the unconstrained optimum is not tried).
+    voltage_rms_max : float, optional
+        Limit on the RMS converter voltage [V] (LMI); required, and only allowed, with the
+        coil inductance as a state.
 
     Returns
     -------
@@ -2418,7 +2563,8 @@ def harvest_state_feedback(
                                    description="least bus power", nonnegative=True)
     power = _power_spec(plant, minimum=0.0 if min_power_W is None else min_power_W,
                         output_caps=output_caps)
-    limited = _limited(method, force_rms_max, stroke_rms_max, output_caps)
+    limited = _limited(method, force_rms_max, stroke_rms_max, output_caps, plant,
+                       voltage_rms_max)
     tol = HARVEST_POWER_TOLERANCE * power.reference
     if min_power_W is not None:
         if largest is None:
@@ -2426,7 +2572,8 @@ def harvest_state_feedback(
                                         stroke_rms_max=stroke_rms_max,
                                         output_caps=output_caps, weights=weights,
                                         scales=scales, solver=solver,
-                                        method="lmi" if method == "lmi" else "auto")
+                                        method="lmi" if method == "lmi" else "auto",
+                                        voltage_rms_max=voltage_rms_max)
         top = largest.power_electrical_W
         if min_power_W > top + 1e-6 * power.reference:
             raise ParameterError(
@@ -2439,11 +2586,12 @@ def harvest_state_feedback(
                                                K, X)
             return _design(plant, K, weights, scales, J, force_rms_max, stroke_rms_max,
                            largest.status, largest.solver, largest.passes, True,
-                           method=largest.method, min_power=min_power_W, multiplier=math.inf)
+                           method=largest.method, min_power=min_power_W, multiplier=math.inf,
+                           voltage_rms_max=voltage_rms_max)
     if limited or method == "lmi":
         return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
                              stroke_rms_max=stroke_rms_max, solver=solver,
-                             initial_gain=initial_gain,
+                             initial_gain=initial_gain, voltage_rms_max=voltage_rms_max,
                              power=dataclasses.replace(power, minimum=min_power_W or 0.0)
                              if min_power_W is not None else None)
     Cz, Dz = performance_matrices(plant, weights, scales)
@@ -2554,7 +2702,8 @@ def harvest_front(
     ``kwargs`` go to :func:`harvest_state_feedback` (limits, method, solver). Each point's
     ``min_power_electrical_W`` is its level, ``power_electrical_W`` what it delivers.
     """
-    limits = {k: kwargs[k] for k in ("force_rms_max", "stroke_rms_max", "output_caps")
+    limits = {k: kwargs[k] for k in ("force_rms_max", "stroke_rms_max", "output_caps",
+                                     "voltage_rms_max")
               if kwargs.get(k) is not None}
     method = kwargs.get("method", "auto")
     largest = max_harvest_power(plant, **limits, weights=weights[0], scales=scales,
