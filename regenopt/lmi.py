@@ -1219,11 +1219,15 @@ class _FeedbackProgram:
     power_coil: Any = None
     power_min: Any = None
     power_weight: Any = None
+    volt_form: Any = None
+    volt_row: Any = None
+    volt_coef: Any = None
+    volt_lim: Any = None
 
 
 @functools.lru_cache(maxsize=16)
 def _feedback_program(n: int, p: int, force_limit: bool, stroke_limit: int | bool, m: int = 1,
-                      harvest: bool = False) -> _FeedbackProgram:
+                      harvest: bool = False, voltage: bool = False) -> _FeedbackProgram:
     """Build (once per shape) the DPP program; a solve only sets its Parameters.
 
     ``m`` actuators; ``force_limit``: one RMS-force LMI per actuator; ``stroke_limit``: the
@@ -1260,6 +1264,12 @@ def _feedback_program(n: int, p: int, force_limit: bool, stroke_limit: int | boo
                  - harvest_items["power_coil"] * U[0, 0],
                  t >= harvest_items["power_min"]]
         objective = objective - harvest_items["power_weight"] * t
+        if voltage:  # E[v_c²] = e X eᵀ + 2 a e Yᵀ + a² U <= V² (v_c = e x + a u)
+            harvest_items.update(volt_form=cp.Parameter((n, n)), volt_row=cp.Parameter(n),
+                                 volt_coef=cp.Parameter(nonneg=True), volt_lim=cp.Parameter())
+            cons.append(cp.trace(harvest_items["volt_form"] @ X)
+                        + Y[0, :] @ harvest_items["volt_row"]
+                        + harvest_items["volt_coef"] * U[0, 0] <= harvest_items["volt_lim"])
     f_lim: list[Any] = []
     s_form: list[Any] = []
     s_lim: list[Any] = []
@@ -1419,13 +1429,12 @@ def _lmi_feedback(
     max_passes: int = 3,
     on_inaccurate: str = "raise",
     power: "_PowerSpec | None" = None,
-    voltage_rms_max: float | None = None,
 ) -> ActiveDesign:
     """The LMI solve of :func:`h2_state_feedback`; with ``power`` the harvest program
     (:func:`harvest_state_feedback`: the Lyapunov *equality*, E[u²] by a Schur LMI and a
-    bus-power constraint, or the largest bus power). On a plant driven by its converter
-    voltage (L as a state) the Schur limit on the input is ``voltage_rms_max`` [V] and
-    ``force_rms_max`` limits the state output ``transducer_force``."""
+    bus-power constraint, or the largest bus power, and the RMS converter-voltage limit of
+    ``power``, linear in X, Y, U). On a plant driven by its converter voltage (L as a
+    state) ``force_rms_max`` limits the state output ``transducer_force``."""
     if not isinstance(weights, (ActiveWeights, HalfCarWeights)) \
             or not isinstance(scales, ObjectiveScales):
         raise ParameterError("weights must be an ActiveWeights (or HalfCarWeights) and scales "
@@ -1445,7 +1454,8 @@ def _lmi_feedback(
     m = len(actuators)
     q = float(plant.q)
     voltage = _voltage_driven(plant)
-    input_max = voltage_rms_max if voltage else force_rms_max  # the Schur limit on Y
+    input_max = None if voltage else force_rms_max  # the Schur limit on the input force
+    vmax = power.voltage_rms_max if power is not None else None
     Cz_full, Dz = performance_matrices(plant, weights, scales)
     maximise = power is not None and power.maximise
     if maximise:  # the largest bus power: the weights only report the objective
@@ -1478,7 +1488,7 @@ def _lmi_feedback(
     n = A.shape[0]
     if not maximise:
         _check_well_posed(A, Bu, Cz, Dz, states, weights, input_max is not None
-                          or power is not None and power.coil > 0 and power.minimum > 0,
+                          or vmax is not None or power is not None and power.coil > 0 and power.minimum > 0,
                           stroke_rows if stroke_rms_max is not None else None, actuators)
 
     def full_gain(K: np.ndarray) -> np.ndarray:
@@ -1508,7 +1518,7 @@ def _lmi_feedback(
             intensity = 1.0
         Ti = np.diag(1.0 / np.diag(T))
         prog = _feedback_program(n, Cz.shape[0], input_max is not None, len(limits), m,
-                                 harvest=power is not None)
+                                 harvest=power is not None, voltage=vmax is not None)
         prog.A.value = Ti @ A @ T
         prog.Bu.value = Ti @ Bu * sigma
         prog.Mw.value = intensity * (Ti @ Mw @ Ti)
@@ -1527,8 +1537,15 @@ def _lmi_feedback(
             g = (q / intensity) / power.reference
             prog.power_row.value = g * sigma[0] * (T @ power.velocity[keep])
             prog.power_coil.value = g * power.coil * sigma[0] ** 2
-            prog.power_min.value = (-1.0 if maximise else power.minimum / power.reference)
+            prog.power_min.value = (-1.0 if maximise else  # W = None: -inf, a loose -1000
+                                    max(power.minimum / power.reference, -1e3))
             prog.power_weight.value = 1.0 if maximise else 0.0
+            if vmax is not None:
+                es = T @ power.voltage_row[keep]
+                prog.volt_form.value = np.outer(es, es)
+                prog.volt_row.value = 2.0 * power.voltage_coef * sigma[0] * es
+                prog.volt_coef.value = power.voltage_coef ** 2 * sigma[0] ** 2
+                prog.volt_lim.value = vmax ** 2 / (q / intensity)
         prob, Xs, Ys = prog.problem, prog.X, prog.Y
         Xs.value = Ys.value = None  # the program is reused: never read a previous solve
         status = _solve(prob, solver, SOLVER_TOLERANCE if not multi_corner
@@ -1554,6 +1571,9 @@ def _lmi_feedback(
                              * (1 + _RECHECK_TOLERANCE) for Kj in K))
             within &= all(q * float(row @ X_cl @ row) <= cap ** 2 * (1 + _RECHECK_TOLERANCE)
                           for row, cap in limits)
+            if vmax is not None:
+                within &= _voltage_ms(power, q, K[0], X_cl, keep) <= vmax ** 2 * (
+                    1 + _RECHECK_TOLERANCE)
             if power is not None:
                 P_cl = _bus_power(power, q, K[0], X_cl, keep)
                 P_sdp = power.reference * float(-(Ys.value @ prog.power_row.value)[0]
@@ -1568,8 +1588,9 @@ def _lmi_feedback(
                     and abs(J_cl - J_sdp) <= _RECHECK_TOLERANCE * abs(J_cl)):
                 return _design(plant, full_gain(K), weights, scales, J_sdp, force_rms_max,
                                stroke_rms_max, status, solver, done, True,
-                               min_power=None if power is None or maximise else power.minimum,
-                               voltage_rms_max=voltage_rms_max)
+                               min_power=None if power is None or maximise
+                               or not math.isfinite(power.minimum) else power.minimum,
+                               voltage_rms_max=vmax)
             K_prev = K
         elif scaling == "self":
             break
@@ -1589,7 +1610,7 @@ def _lmi_feedback(
                           + hint)
     warnings.warn(f"{solver} status {status!r}: {hint}", RuntimeWarning, stacklevel=2)
     return _design(plant, full_gain(K), weights, scales, J_sdp, force_rms_max, stroke_rms_max,
-                   status, solver, done, False, voltage_rms_max=voltage_rms_max)
+                   status, solver, done, False, voltage_rms_max=vmax)
 
 
 def _unit_covariance(A: np.ndarray, Mw: np.ndarray, Bu: np.ndarray,
@@ -2243,7 +2264,9 @@ def _voltage_driven(plant: LinearSystem) -> bool:
 @dataclass(frozen=True)
 class _PowerSpec:
     """The bus power of a harvest plant as data for the solvers: P_bus/q per unit intensity
-    = -Y·velocity - coil·U (velocity: (k_e/k_t) × the suspension-velocity row)."""
+    = -Y·velocity - coil·U (velocity: (k_e/k_t) × the suspension-velocity row; with L as a
+    state, minus the current's row and coil 0); the converter voltage v_c = e x + a u
+    (``voltage_row`` e, ``voltage_coef`` a) and its RMS limit [V]."""
 
     velocity: np.ndarray
     coil: float
@@ -2251,10 +2274,14 @@ class _PowerSpec:
     minimum: float = 0.0
     maximise: bool = False
     output_caps: tuple[tuple[str, float], ...] = ()
+    voltage_row: np.ndarray | None = None
+    voltage_coef: float = 0.0
+    voltage_rms_max: float | None = None
 
 
 def _power_spec(plant: LinearSystem, *, minimum: float = 0.0, maximise: bool = False,
-                output_caps: Mapping[str, float] | None = None) -> _PowerSpec:
+                output_caps: Mapping[str, float] | None = None,
+                voltage_rms_max: float | None = None) -> _PowerSpec:
     info = plant.metadata.get("harvest")
     if not info:
         raise ModelError("the plant has no transducer: build it with "
@@ -2262,9 +2289,16 @@ def _power_spec(plant: LinearSystem, *, minimum: float = 0.0, maximise: bool = F
     C = np.asarray(plant.C, dtype=float)
     if _voltage_driven(plant):  # P_bus = E[v_c i] = q Y c_i: linear in Y, no coil term
         velocity, coil = -C[plant.output_index("current")], 0.0
-    else:
+        v_row, v_coef = np.zeros(C.shape[1]), 1.0  # v_c is the input
+    else:  # v_c = M k_e v - R i, i = -u/(M k_t)
         velocity = (info["k_e"] / info["k_t"]) * C[plant.output_index("suspension_velocity")]
         coil = float(info["coil_loss_W_N2"])
+        v_row = info["M"] * info["k_e"] * C[plant.output_index("suspension_velocity")]
+        v_coef = info["R"] / info["force_per_current_N_A"]
+    if voltage_rms_max is not None:
+        voltage_rms_max = check_number("voltage_rms_max", voltage_rms_max, unit="V",
+                                       positive=True,
+                                       description="RMS converter voltage limit")
     caps = []
     for output, cap in (output_caps or {}).items():
         plant.output_index(output)  # a known output
@@ -2273,7 +2307,8 @@ def _power_spec(plant: LinearSystem, *, minimum: float = 0.0, maximise: bool = F
                                           unit=unit or "output unit")))
     return _PowerSpec(velocity=velocity, coil=coil,
                       reference=karnopp_power(plant), minimum=float(minimum),
-                      maximise=maximise, output_caps=tuple(caps))
+                      maximise=maximise, output_caps=tuple(caps), voltage_row=v_row,
+                      voltage_coef=v_coef, voltage_rms_max=voltage_rms_max)
 
 
 def karnopp_power(plant: LinearSystem) -> float:
@@ -2362,15 +2397,125 @@ def _riccati_design_gain(plant: LinearSystem, weights: Any, scales: ObjectiveSca
 
 
 def _lagrangian_gain(plant: LinearSystem, Cz: np.ndarray, Dz: np.ndarray, power: _PowerSpec,
-                     multiplier: float) -> np.ndarray:
-    """argmin over K of J - λ P_bus (per unit intensity): the Riccati gain of
-    Q = C_zᵀC_z, S = C_zᵀD_z + λ c_v/2, R = D_zᵀD_z + λ r; λ = ∞: the largest P_bus."""
+                     multiplier: float, voltage_weight: float = 0.0) -> np.ndarray:
+    """argmin over K of J - λ P_bus + μ E[v_c²] (per unit intensity): the Riccati gain of
+    Q = C_zᵀC_z + μ eᵀe, S = C_zᵀD_z + λ c_v/2 + μ a eᵀ, R = D_zᵀD_z + λ r + μ a²
+    (v_c = e x + a u, the converter voltage; μ = ``voltage_weight`` [W/V²], the multiplier
+    of an RMS voltage limit); λ = ∞: the largest P_bus (-P_bus + μ E[v_c²] alone)."""
     A, _, Bu, _ = _plant_matrices(plant)
     c = power.velocity[:, None]
+    Qv = Nv = Rv = 0.0
+    if voltage_weight:
+        e, a = power.voltage_row[:, None], power.voltage_coef
+        Qv, Nv, Rv = voltage_weight * (e @ e.T), voltage_weight * a * e, voltage_weight * a * a
     if math.isinf(multiplier):
-        return riccati_gain(A, Bu, np.zeros_like(A), 0.5 * c, np.array([[power.coil]]))
-    return riccati_gain(A, Bu, Cz.T @ Cz, Cz.T @ Dz + 0.5 * multiplier * c,
-                        Dz.T @ Dz + multiplier * power.coil)
+        return riccati_gain(A, Bu, np.zeros_like(A) + Qv, 0.5 * c + Nv,
+                            np.array([[power.coil + Rv]]))
+    return riccati_gain(A, Bu, Cz.T @ Cz + Qv, Cz.T @ Dz + 0.5 * multiplier * c + Nv,
+                        Dz.T @ Dz + multiplier * power.coil + Rv)
+
+
+def _voltage_ms(power: _PowerSpec, q: float, K: np.ndarray, X_unit: np.ndarray,
+                keep: np.ndarray | None = None) -> float:
+    """E[v_c²] [V²] of the gain K (one row) with closed-loop covariance X per unit
+    intensity (v_c = e x + a u)."""
+    e = power.voltage_row if keep is None else power.voltage_row[keep]
+    a = power.voltage_coef
+    return q * float(e @ X_unit @ e + 2.0 * a * (K @ X_unit @ e) + a * a * (K @ X_unit @ K))
+
+
+def _voltage_multiplier(plant: LinearSystem, power: _PowerSpec,
+                        gain_of: Callable[[float], np.ndarray],
+                        score: Callable[[np.ndarray, np.ndarray], float]
+                        ) -> tuple[float, np.ndarray]:
+    """The multiplier μ [W/V²] of the RMS converter-voltage limit of ``power`` and the gain
+    ``gain_of(μ)`` (a Lagrangian gain with voltage weight μ) at which the RMS voltage is
+    the limit, to 1e-9 relative below it (E[v_c²] falls as μ grows): a bracket in steps of
+    100 from P_ref/V², then the Illinois variant of regula falsi on log μ. If the limit
+    holds as μ → 0 it is not active: the first μ at which ``score`` (the objective or the
+    power of the gain, with X per unit intensity) changed by at most 1e-8 relative over the
+    last step (the optimum is then the supremum of the free-voltage problem, approached by
+    a current loop of growing gain and not attained; docs/lmi.md)."""
+    A, Mw, Bu, _ = _plant_matrices(plant)
+    q, vmax = float(plant.q), float(power.voltage_rms_max)
+
+    def f(x: float) -> tuple[float, np.ndarray, np.ndarray]:
+        K = gain_of(math.exp(x))
+        X = _unit_covariance(A, Mw, Bu, K)
+        if X is None:
+            raise SolverError(RICCATI_SOLVER, "not_stabilising", "the gain does not stabilise "
+                              "the plant")
+        return 0.5 * math.log(max(_voltage_ms(power, q, K[0], X), 1e-300) / vmax ** 2), K, X
+
+    x0 = math.log(power.reference / vmax ** 2)
+    step = math.log(100.0)
+    fx, K, X = f(x0)
+    if fx <= 0.0:  # the limit holds at x0: is it active?
+        hi, f_hi, K_hi, s_hi = x0, fx, K, score(K, X)
+        while True:
+            try:
+                fx, K, X = f(hi - step)
+            except SolverError:  # μ too small for a stabilising Riccati solution
+                return math.exp(hi), K_hi
+            if fx > 0.0:
+                lo, f_lo = hi - step, fx
+                break
+            s_new = score(K, X)
+            converged = abs(s_new - s_hi) <= 1e-8 * max(abs(s_new), 1e-300)
+            hi, f_hi, K_hi, s_hi = hi - step, fx, K, s_new
+            if converged or hi < x0 - 16 * step:
+                return math.exp(hi), K_hi
+    else:
+        lo, f_lo = x0, fx
+        while True:
+            fx, K, X = f(lo + step)
+            if fx <= 0.0:
+                hi, f_hi, K_hi = lo + step, fx, K
+                break
+            lo, f_lo = lo + step, fx
+            if lo > x0 + 16 * step:
+                raise SolverError(RICCATI_SOLVER, "voltage_limit_not_reached",
+                                  f"no Lagrangian gain keeps the RMS converter voltage at or "
+                                  f"below {vmax:g} V")
+    side = 0
+    for _ in range(200):
+        if f_hi >= -1e-9:
+            break
+        x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        if not lo < x < hi:
+            x = 0.5 * (lo + hi)
+        fx, K, X = f(x)
+        if fx > 0.0:
+            lo, f_lo = x, fx
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi, f_hi, K_hi = x, fx, K
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+        if hi - lo <= 1e-13 * max(1.0, abs(hi)):
+            break
+    return math.exp(hi), K_hi
+
+
+def _voltage_limited_gain(plant: LinearSystem, power: _PowerSpec,
+                          terms: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """The Riccati gain under the RMS voltage limit of ``power``: without ``terms`` the
+    largest-power one (the Lagrangian -P_bus + μ E[v_c²]); with ``terms`` (C_z, D_z) the
+    least objective without a power constraint (J + μ E[v_c²]); μ by
+    :func:`_voltage_multiplier`."""
+    A, Mw, Bu, _ = _plant_matrices(plant)
+    q = float(plant.q)
+    if terms is None:
+        zeros = np.zeros((1, A.shape[0])), np.zeros((1, 1))
+        return _voltage_multiplier(
+            plant, power, lambda mu: _lagrangian_gain(plant, *zeros, power, math.inf, mu),
+            lambda K, X: _bus_power(power, q, K[0], X))[1]
+    return _voltage_multiplier(
+        plant, power, lambda mu: _lagrangian_gain(plant, *terms, power, 0.0, mu),
+        lambda K, X: _objective_of(*terms, K, X))[1]
 
 
 def _harvest_point(plant: LinearSystem, K: np.ndarray, power: _PowerSpec
@@ -2387,29 +2532,21 @@ def _harvest_point(plant: LinearSystem, K: np.ndarray, power: _PowerSpec
 def _limited(method: str, force_rms_max: float | None, stroke_rms_max: float | None,
              output_caps: Mapping[str, float] | None, plant: LinearSystem | None = None,
              voltage_rms_max: float | None = None) -> bool:
-    """Whether a harvest problem has limits (then only the LMI solves it); checks
-    ``method`` and the converter-voltage limit (needed with L as a state, refused without)."""
+    """Whether a harvest problem has limits other than the converter voltage's (then only
+    the LMI solves it); checks ``method`` and that a plant with the coil inductance as a
+    state has a voltage limit."""
     if method not in ("auto", "riccati", "lmi"):
         raise ParameterError(f"method must be 'auto', 'riccati' or 'lmi'; got {method!r}")
-    if plant is not None and _voltage_driven(plant):
-        if voltage_rms_max is None:
-            raise ParameterError(
-                f"voltage_rms_max (RMS converter voltage limit [V]) is needed with the coil "
-                f"inductance L = {plant.metadata['harvest']['L']:g} H as a state: with a "
-                "free voltage the bound is the L = 0 one (neglect_inductance=True), "
-                "approached only at unbounded voltage (docs/lmi.md)")
-        check_number("voltage_rms_max", voltage_rms_max, unit="V", positive=True,
-                     description="RMS converter voltage limit")
-    elif voltage_rms_max is not None:
-        raise ParameterError(f"voltage_rms_max = {voltage_rms_max!r} V applies only with the "
-                             "coil inductance as a state (a transducer with L > 0, "
-                             "neglect_inductance=False)")
-    limited = (force_rms_max is not None or stroke_rms_max is not None or bool(output_caps)
-               or voltage_rms_max is not None)
+    if plant is not None and _voltage_driven(plant) and voltage_rms_max is None:
+        raise ParameterError(
+            f"voltage_rms_max (RMS converter voltage limit [V]) is needed with the coil "
+            f"inductance L = {plant.metadata['harvest']['L']:g} H as a state: with a free "
+            "voltage the bound is the L = 0 one (neglect_inductance=True), approached only "
+            "at unbounded voltage (docs/lmi.md)")
+    limited = force_rms_max is not None or stroke_rms_max is not None or bool(output_caps)
     if limited and method == "riccati":
         raise ParameterError("method='riccati' solves the problem without limits; use 'lmi' "
-                             "or 'auto' with force_rms_max, stroke_rms_max, output_caps or "
-                             "voltage_rms_max")
+                             "or 'auto' with force_rms_max, stroke_rms_max or output_caps")
     return limited
 
 
@@ -2432,9 +2569,10 @@ def max_harvest_power(
     (and so over all causal controllers; docs/lmi.md). Without limits by Riccati (the LQ
     problem of cost E[u (k_e/k_t)(v2 - v1)] + R/(M k_t)² E[u²]); with RMS limits on the
     force, the stroke or outputs (``output_caps``: output name -> RMS cap in its unit) by
-    the harvest LMI. ``weights`` only give the point its objective. With the coil
-    inductance as a state (:func:`harvest_plant`, L > 0) P_bus = E[v_c i], by the LMI with
-    the RMS converter-voltage limit ``voltage_rms_max`` [V] (required there).
+    the harvest LMI. ``weights`` only give the point its objective. ``voltage_rms_max``
+    [V] limits the RMS converter voltage (required with the coil inductance as a state,
+    :func:`harvest_plant` with L > 0, where P_bus = E[v_c i]): without other limits by
+    Riccati, the Lagrangian -P_bus + μ E[v_c²] with μ found so that the limit holds.
 
     Returns
     -------
@@ -2451,20 +2589,22 @@ def max_harvest_power(
     >>> round(top.power_electrical_W, 2), round(top.power_coil_loss_W, 2), top.method
     (93.75, 12.8, 'riccati')
     """
-    power = _power_spec(plant, maximise=True, output_caps=output_caps)
+    power = _power_spec(plant, maximise=True, output_caps=output_caps,
+                        voltage_rms_max=voltage_rms_max)
     limited = _limited(method, force_rms_max, stroke_rms_max, output_caps, plant,
                        voltage_rms_max)
     if limited or method == "lmi":
         if initial_gain is None and not limited:
-            initial_gain = _lagrangian_gain(plant, *performance_matrices(plant, weights,
-                                                                         scales),
-                                            power, math.inf)
+            initial_gain = (_lagrangian_gain(plant, *performance_matrices(plant, weights,
+                                                                          scales),
+                                             power, math.inf) if voltage_rms_max is None
+                            else _voltage_limited_gain(plant, power))
         return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
                              stroke_rms_max=stroke_rms_max, solver=solver,
-                             initial_gain=initial_gain, power=power,
-                             voltage_rms_max=voltage_rms_max)
-    K = _lagrangian_gain(plant, *performance_matrices(plant, weights, scales), power,
-                         math.inf)
+                             initial_gain=initial_gain, power=power)
+    K = (_lagrangian_gain(plant, *performance_matrices(plant, weights, scales), power,
+                          math.inf) if voltage_rms_max is None
+         else _voltage_limited_gain(plant, power))
     return _riccati_point(plant, K, weights, scales, power, None, math.inf)
 
 
@@ -2479,7 +2619,8 @@ def _riccati_point(plant: LinearSystem, K: np.ndarray, weights: Any, scales: Obj
     J = float(plant.q) * _objective_of(*performance_matrices(plant, weights, scales), K, X)
     return _design(plant, K, weights, scales, J, None, None, "optimal", RICCATI_SOLVER, 0,
                    True, method="riccati", min_power=minimum,
-                   multiplier=None if minimum is None else multiplier)
+                   multiplier=None if minimum is None else multiplier,
+                   voltage_rms_max=power.voltage_rms_max)
 
 
 def harvest_state_feedback(
@@ -2562,7 +2703,7 @@ def harvest_state_feedback(
         min_power_W = check_number("min_power_electrical_W", min_power_W, unit="W",
                                    description="least bus power", nonnegative=True)
     power = _power_spec(plant, minimum=0.0 if min_power_W is None else min_power_W,
-                        output_caps=output_caps)
+                        output_caps=output_caps, voltage_rms_max=voltage_rms_max)
     limited = _limited(method, force_rms_max, stroke_rms_max, output_caps, plant,
                        voltage_rms_max)
     tol = HARVEST_POWER_TOLERANCE * power.reference
@@ -2588,10 +2729,19 @@ def harvest_state_feedback(
                            largest.status, largest.solver, largest.passes, True,
                            method=largest.method, min_power=min_power_W, multiplier=math.inf,
                            voltage_rms_max=voltage_rms_max)
+    if voltage_rms_max is not None and not limited and method != "lmi":
+        return _voltage_riccati_point(plant, weights, scales, power, min_power_W)
+    if voltage_rms_max is not None:  # the LMI with the voltage limit
+        return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
+                             stroke_rms_max=stroke_rms_max, solver=solver,
+                             initial_gain=initial_gain,
+                             power=dataclasses.replace(power, minimum=-math.inf
+                                                       if min_power_W is None
+                                                       else min_power_W))
     if limited or method == "lmi":
         return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
                              stroke_rms_max=stroke_rms_max, solver=solver,
-                             initial_gain=initial_gain, voltage_rms_max=voltage_rms_max,
+                             initial_gain=initial_gain,
                              power=dataclasses.replace(power, minimum=min_power_W or 0.0)
                              if min_power_W is not None else None)
     Cz, Dz = performance_matrices(plant, weights, scales)
@@ -2605,16 +2755,18 @@ def harvest_state_feedback(
 
 
 def _power_multiplier(plant: LinearSystem, Cz: np.ndarray, Dz: np.ndarray, power: _PowerSpec,
-                      target: float, hint: float | None) -> tuple[float, np.ndarray]:
+                      target: float, hint: float | None, voltage_weight: float = 0.0
+                      ) -> tuple[float, np.ndarray]:
     """The multiplier λ > 0 [1/W] whose Lagrangian gain delivers P_bus in
     [target, target + :data:`HARVEST_POWER_TOLERANCE` k1 q/2] (P_bus grows with λ), and that
     gain: a bracket grown from ``hint`` (or 1/P_ref) in steps of log λ doubling from 0.05
     (1 without a hint), then the Illinois
-    variant of regula falsi on log λ, which stops as soon as a solve lands in the band."""
+    variant of regula falsi on log λ, which stops as soon as a solve lands in the band.
+    ``voltage_weight``: μ [W/V²] of :func:`_lagrangian_gain`."""
     tol = HARVEST_POWER_TOLERANCE
 
     def shortfall(log_lam: float) -> tuple[float, np.ndarray]:
-        K = _lagrangian_gain(plant, Cz, Dz, power, math.exp(log_lam))
+        K = _lagrangian_gain(plant, Cz, Dz, power, math.exp(log_lam), voltage_weight)
         return (_harvest_point(plant, K, power)[0] - target) / power.reference, K
 
     x = math.log(hint if hint is not None and hint > 0 and math.isfinite(hint)
@@ -2661,6 +2813,37 @@ def _power_multiplier(plant: LinearSystem, Cz: np.ndarray, Dz: np.ndarray, power
                 f_lo *= 0.5
             side = 1
     return math.exp(hi), K_hi
+
+
+def _voltage_riccati_point(plant: LinearSystem, weights: Any, scales: ObjectiveScales,
+                           power: _PowerSpec, min_power_W: float | None) -> ActiveDesign:
+    """The bound point under an RMS converter-voltage limit by Riccati (no other limits):
+    min J + μ E[v_c²] - λ P_bus with μ found so that the voltage is at the limit
+    (:func:`_voltage_multiplier`) and, at each μ, λ so that P_bus = W unless the gain of
+    λ = 0 already delivers it (:func:`_power_multiplier`). By convex duality the gain is
+    the optimum of min J s.t. P_bus ≥ W, E[v_c²] ≤ V²."""
+    Cz, Dz = performance_matrices(plant, weights, scales)
+    q = float(plant.q)
+    tol = HARVEST_POWER_TOLERANCE * power.reference
+    state = {"lam": 0.0, "hint": None}
+
+    def gain_of(mu: float) -> np.ndarray:
+        K0 = _lagrangian_gain(plant, Cz, Dz, power, 0.0, mu)
+        if min_power_W is None or _harvest_point(plant, K0, power)[0] >= min_power_W - tol:
+            state["lam"] = 0.0
+            return K0
+        lam, K = _power_multiplier(plant, Cz, Dz, power, min_power_W, state["hint"], mu)
+        state["lam"] = state["hint"] = lam
+        return K
+
+    _, K = _voltage_multiplier(plant, power, gain_of, lambda K, X: _objective_of(Cz, Dz, K, X))
+    _, X = _harvest_point(plant, K, power)
+    P = _bus_power(power, q, K[0], X)
+    if min_power_W is not None and P < min_power_W - tol:
+        raise SolverError(RICCATI_SOLVER, "power_not_met",
+                          f"the voltage-limited gain delivers {P:.6g} W < {min_power_W:.6g} W")
+    lam = 0.0 if min_power_W is None or P > min_power_W + tol else state["lam"]
+    return _riccati_point(plant, K, weights, scales, power, min_power_W, lam)
 
 
 def harvest_optimal_gain(

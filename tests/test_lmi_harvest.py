@@ -71,12 +71,16 @@ def test_plant_is_the_transducer_mechanics_without_its_load(plant):
         assert design.power_coil_loss_W == pytest.approx(ref.power_coil_loss_W, rel=1e-9)
 
 
-def test_inductance_refused_unless_neglected():
-    with pytest.raises(ParameterError, match=r"L \(coil inductance\) = 0.002 H > 0 is not "
-                                             r"modelled.*neglect_inductance=True"):
-        lmi.harvest_plant(CAR, REF, ROAD, SPEED)
+def test_inductance_a_state_unless_neglected():
+    # L > 0: the coil current is a state and the converter voltage the input (the L-state
+    # bound: tests/test_harvest_inductance.py); neglect_inductance gives the L = 0 plant
+    stated = lmi.harvest_plant(CAR, REF, ROAD, SPEED)
+    assert "current" in stated.states and "converter_voltage" in stated.inputs
+    assert stated.metadata["harvest"]["inductance_H"] == REF.L
     neglected = lmi.harvest_plant(CAR, REF, ROAD, SPEED, neglect_inductance=True)
     assert neglected.metadata["harvest"]["inductance_neglected"] is True
+    assert neglected.metadata["harvest"]["inductance_H"] == 0.0
+    assert "current" not in neglected.states and "actuator_force" in neglected.inputs
     with pytest.raises(ParameterError, match="quarter car"):
         lmi.harvest_plant(ro.get_vehicle("zuo2013-half-car"), REF_L0, ROAD, SPEED)
 
