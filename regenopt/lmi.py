@@ -2432,10 +2432,11 @@ def _voltage_multiplier(plant: LinearSystem, power: _PowerSpec,
     ``gain_of(μ)`` (a Lagrangian gain with voltage weight μ) at which the RMS voltage is
     the limit, to 1e-9 relative below it (E[v_c²] falls as μ grows): a bracket in steps of
     100 from P_ref/V², then the Illinois variant of regula falsi on log μ. If the limit
-    holds as μ → 0 it is not active: the first μ at which ``score`` (the objective or the
-    power of the gain, with X per unit intensity) changed by at most 1e-8 relative over the
-    last step (the optimum is then the supremum of the free-voltage problem, approached by
-    a current loop of growing gain and not attained; docs/lmi.md)."""
+    holds as μ → 0 it is not active: the first μ at which ``score`` (to be minimised: the
+    objective, or minus the power, of the gain with X per unit intensity) improved by at
+    most 1e-8 relative over the last step, or the last μ before it got worse or improved
+    more than over the step before (round-off of the growing current-loop gain). The optimum is then the infimum of the free-voltage
+    problem, approached by a current loop of growing gain and not attained (docs/lmi.md)."""
     A, Mw, Bu, _ = _plant_matrices(plant)
     q, vmax = float(plant.q), float(power.voltage_rms_max)
 
@@ -2452,6 +2453,7 @@ def _voltage_multiplier(plant: LinearSystem, power: _PowerSpec,
     fx, K, X = f(x0)
     if fx <= 0.0:  # the limit holds at x0: is it active?
         hi, f_hi, K_hi, s_hi = x0, fx, K, score(K, X)
+        gain = math.inf  # the last step's improvement of the score
         while True:
             try:
                 fx, K, X = f(hi - step)
@@ -2461,7 +2463,10 @@ def _voltage_multiplier(plant: LinearSystem, power: _PowerSpec,
                 lo, f_lo = hi - step, fx
                 break
             s_new = score(K, X)
-            converged = abs(s_new - s_hi) <= 1e-8 * max(abs(s_new), 1e-300)
+            if not 0.0 <= s_hi - s_new <= gain:  # worse, or no longer converging: round-off
+                return math.exp(hi), K_hi        # of the high-gain current loop
+            converged = s_hi - s_new <= 1e-8 * max(abs(s_new), 1e-300)
+            gain = s_hi - s_new
             hi, f_hi, K_hi, s_hi = hi - step, fx, K, s_new
             if converged or hi < x0 - 16 * step:
                 return math.exp(hi), K_hi
@@ -2512,7 +2517,7 @@ def _voltage_limited_gain(plant: LinearSystem, power: _PowerSpec,
         zeros = np.zeros((1, A.shape[0])), np.zeros((1, 1))
         return _voltage_multiplier(
             plant, power, lambda mu: _lagrangian_gain(plant, *zeros, power, math.inf, mu),
-            lambda K, X: _bus_power(power, q, K[0], X))[1]
+            lambda K, X: -_bus_power(power, q, K[0], X))[1]
     return _voltage_multiplier(
         plant, power, lambda mu: _lagrangian_gain(plant, *terms, power, 0.0, mu),
         lambda K, X: _objective_of(*terms, K, X))[1]
@@ -2713,7 +2718,10 @@ def harvest_state_feedback(
                                         stroke_rms_max=stroke_rms_max,
                                         output_caps=output_caps, weights=weights,
                                         scales=scales, solver=solver,
-                                        method="lmi" if method == "lmi" else "auto",
+                                        # with a voltage limit the Riccati path (the LMI
+                                        # is singular when that limit is not active)
+                                        method="lmi" if method == "lmi"
+                                        and voltage_rms_max is None else "auto",
                                         voltage_rms_max=voltage_rms_max)
         top = largest.power_electrical_W
         if min_power_W > top + 1e-6 * power.reference:
@@ -2890,7 +2898,8 @@ def harvest_front(
               if kwargs.get(k) is not None}
     method = kwargs.get("method", "auto")
     largest = max_harvest_power(plant, **limits, weights=weights[0], scales=scales,
-                                method="lmi" if method == "lmi" else "auto",
+                                method="lmi" if method == "lmi"
+                                and "voltage_rms_max" not in limits else "auto",
                                 solver=kwargs.get("solver", DEFAULT_SOLVER))
     targets = harvest_levels(largest.power_electrical_W, levels)
     out: list[ActiveDesign] = []

@@ -73,8 +73,7 @@ def test_bound_out_writes_figure_and_json(tmp_path, capsys, monkeypatch):
 
 @pytest.mark.parametrize("argv, message", [
     (["--force-weight", "0"], r"singular H2 problem: weights.force = 0"),
-    (["--transducer", "ref-ballscrew"], r"L \(coil inductance\) = 0.002 H > 0 is not "
-                                         r"modelled.*--neglect-inductance"),
+    (["--voltage-rms-max", "20"], r"--voltage-rms-max needs --transducer"),
 ])
 def test_bound_errors_one_line(argv, message, capsys):
     assert main(["bound", "--road", "C", "--speed-mph", "60", *argv]) == 2

@@ -22,6 +22,12 @@ from ._common import (Progress, add_model_options, add_quiet_option, corner_valu
                       number, print_json, resolve_model_inputs, warn)
 
 
+#: RMS converter-voltage limit [V] of the harvest bound with the coil inductance as a state
+#: when --voltage-rms-max is not given: a converter on a 48 V bus imposes |v_c| <= 48 V, so
+#: its RMS voltage is at most 48 V and every controller of it lies within this bound.
+DEFAULT_VOLTAGE_RMS_MAX_V = 48.0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "bound",
@@ -79,8 +85,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--power-levels", type=integer(2), default=6, metavar="N",
                    help="bus-power levels of --harvest-front, 0 ... largest (default 6)")
     e.add_argument("--neglect-inductance", action="store_true",
-                   help="accept a transducer with coil inductance L > 0 and compute the L = 0 "
-                        "bound, which still bounds it (docs/lmi.md)")
+                   help="for a transducer with coil inductance L > 0, compute the L = 0 "
+                        "bound (the controller commands the current), which still bounds it "
+                        "(docs/lmi.md); default: L is a plant state and the converter "
+                        "voltage the input")
+    e.add_argument("--voltage-rms-max", type=number("V", "positive"), metavar="V",
+                   help="upper limit on the RMS converter voltage at the coil terminals [V]; "
+                        "with L as a state (L > 0, no --neglect-inductance) default "
+                        f"{DEFAULT_VOLTAGE_RMS_MAX_V:g} V (a converter on a "
+                        f"{DEFAULT_VOLTAGE_RMS_MAX_V:g} V bus imposes at most that voltage, "
+                        "so at most that RMS); with L = 0 no limit unless given")
     p.add_argument("--skip-inaccurate", action="store_true",
                    help="drop (and list under 'rejected') points whose solve is not accurate "
                         "instead of stopping with an error")
@@ -95,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
     harvest_flags = [flag for flag, on in (
         ("--min-power-electrical", args.min_power_electrical is not None),
         ("--self-powered", args.self_powered), ("--harvest-front", args.harvest_front),
-        ("--neglect-inductance", args.neglect_inductance)) if on]
+        ("--neglect-inductance", args.neglect_inductance),
+        ("--voltage-rms-max", args.voltage_rms_max is not None)) if on]
     if getattr(args, "transducer", None):
         return _run_harvest(args)
     if harvest_flags:
@@ -235,12 +250,17 @@ def _run_harvest(args: argparse.Namespace) -> int:
     plant = harvest_plant(inputs.vehicle, transducer, inputs.road, inputs.speed,
                           weighting=inputs.weighting,
                           neglect_inductance=args.neglect_inductance)
+    inductance = float(plant.metadata["harvest"]["inductance_H"])
+    voltage = args.voltage_rms_max
+    if voltage is None and inductance > 0:
+        voltage = DEFAULT_VOLTAGE_RMS_MAX_V
     notes = warn("bound", None, warnings_for(road=inputs.road, speed=inputs.speed))
     weights = weight_sweep(args.points, handling_ratio=tuple(args.handling_ratio),
                            stroke=args.stroke_weight, force=args.force_weight)
     scales = ObjectiveScales(comfort=args.scales[0], handling=args.scales[1],
                              stroke=args.scales[2], force=args.scales[3])
-    limits = {"force_rms_max": args.force_rms_max, "stroke_rms_max": args.stroke_rms_max}
+    limits = {"force_rms_max": args.force_rms_max, "stroke_rms_max": args.stroke_rms_max,
+              "voltage_rms_max": voltage}
     reporter = Progress("bound", quiet=args.quiet)
     largest = max_harvest_power(plant, **limits, weights=weights[0], scales=scales)
     minimum = 0.0 if args.self_powered else args.min_power_electrical
@@ -260,6 +280,8 @@ def _run_harvest(args: argparse.Namespace) -> int:
                                                   largest=largest, **limits))
             reporter(k + 1, len(weights), designs[-1].method)
     record = _described(harvest_record(designs, plant, largest), args, inputs, notes)
+    record["inductance_H"] = inductance
+    record["voltage_rms_max_V"] = voltage
     if args.out:
         out = Path(args.out)
         written = [write_json(out / "bound.json", record)]
@@ -276,11 +298,18 @@ def _run_harvest(args: argparse.Namespace) -> int:
     what = ("harvest front" if args.harvest_front else "self-powered bound"
             if args.self_powered else f"bound with P_bus >= {minimum:g} W"
             if minimum is not None else "bound (bus power reported)")
-    print(f"Harvesting {what}, {args.vehicle}, transducer {transducer.name!r}, "
+    coil = (f" (L = {1e3 * inductance:g} mH as a state)" if inductance > 0 else
+            " (L neglected)" if transducer.L > 0 else "")
+    print(f"Harvesting {what}, {args.vehicle}, transducer {transducer.name!r}{coil}, "
           f"{inputs.road.label}, {to_mph(inputs.speed):.1f} mph, q = {float(plant.q):.4e} "
           f"m^2/s; road power k1 q/2 = {record['karnopp_power_W']:.2f} W, largest bus power "
           f"{largest.power_electrical_W:.2f} W")
     print("\n".join(harvest_table(designs)))
+    if voltage is not None:
+        volts = [d.indices["voltage_rms_V"] for d in designs]
+        print(f"RMS converter voltage <= {voltage:g} V: {min(volts):.2f} ... {max(volts):.2f} V "
+              f"along these points ({largest.indices['voltage_rms_V']:.2f} V at the largest "
+              "bus power)")
     print("P_bus > 0: delivered to the bus; < 0: drawn from it (an active suspension)")
     return 0
 
