@@ -210,3 +210,44 @@ def test_cli_voltage_limit_needs_a_transducer(capsys):
                  "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--voltage-rms-max needs --transducer" in err[0], err
+
+
+# ---- regenopt simulate --control harvest --min-power-electrical -------------------------
+
+SIM = ["simulate", "--road", "C", "--speed", "20", "--transducer", "ref-ballscrew",
+       "--input", "white", "--duration", "20", "--fs", "500", "--seed", "3", "--quiet",
+       "--load-range", "0", "60", "--control-weights", "1", "1", "1", "1"]
+
+
+def test_simulate_harvest_law_at_a_power_level(capsys):
+    from regenopt.control_laws import StateFeedback
+
+    assert main([*SIM, "--control", "harvest", "--min-power-electrical", "20", "--json"]) == 0
+    source = json.loads(capsys.readouterr().out)["control"]["gain_source"]
+    assert source["min_power_electrical_W"] == 20.0
+    # the law's gain is the bound's at P_bus >= 20 W (the L = 0 synthesis plant)
+    plant = lmi.harvest_plant(CAR, REF, ROAD, 20.0, neglect_inductance=True)
+    w = lmi.ActiveWeights(comfort=1.0, handling=1.0, stroke=1.0, force=1.0)
+    design = lmi.harvest_state_feedback(plant, w, min_power_W=20.0)
+    law = StateFeedback.from_harvest(plant, w, min_power_W=20.0)
+    np.testing.assert_allclose(law.gain, design.gain, rtol=1e-12)
+    assert design.power_electrical_W >= 20.0 - 1e-6 * KARNOPP
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--control", "skyhook", "--min-power-electrical", "5"],
+     "--min-power-electrical is for --control harvest"),
+    (["--control", "harvest", "--min-power-electrical", "-5"],
+     "--min-power-electrical: must be >= 0 [W]; got '-5'"),
+    (["--control", "harvest", "--min-power-electrical", "5000"],
+     "--min-power-electrical 5000 W: min_power_electrical_W = 5000 W is above the largest"),
+])
+def test_simulate_power_level_bad_input_one_line(capsys, extra, message):
+    argv = SIM if extra[1] == "harvest" else SIM[:-5]  # skyhook: no --control-weights
+    try:
+        code = main([*argv, *extra])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err

@@ -75,7 +75,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--control", choices=tuple(LAWS),
                    help="control law of the load: skyhook (f = -c_sky v_body), groundhook "
                         "(f = +c_ground v_wheel), lqr (f = K x, the clipped H2-optimal force), "
-                        "harvest (f = K x, the clipped gain of the self-powered harvest bound, "
+                        "harvest (f = K x, the clipped gain of the harvest bound at "
+                        "--min-power-electrical, default 0: self-powered, "
                         "regenopt.lmi.harvest_optimal_gain with --control-weights, the coil "
                         "inductance neglected in the synthesis)")
     c.add_argument("--control-gain", metavar="N_s_per_m|GAIN.json",
@@ -90,6 +91,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="lqr without a gain file, or harvest: weights [-] of the synthesis "
                         "(scales "
                         "1 m/s^2, 0.1, 0.01 m, 1000 N; default 1 1 1 1)")
+    c.add_argument("--min-power-electrical", type=number("W", "nonnegative"), metavar="W",
+                   help="harvest: least mean bus power of the bound whose gain the law uses "
+                        "[W] (default 0, the self-powered bound; as in regenopt bound)")
     c.add_argument("--load-range", type=number("Ohm", "nonnegative"), nargs=2,
                    metavar=("RMIN", "RMAX"),
                    help="loads the converter can hold, R_min <= R_e(t) <= R_max [Ohm] "
@@ -111,6 +115,7 @@ def _control_setup(args: argparse.Namespace) -> Any:
     """Check the control options; set the nominal load. Returns the load range or None."""
     given = [flag for flag, value in (("--control-gain", args.control_gain),
                                       ("--control-weights", args.control_weights),
+                                      ("--min-power-electrical", args.min_power_electrical),
                                       ("--load-range", args.load_range)) if value is not None]
     if args.control is None:
         if given:
@@ -126,6 +131,9 @@ def _control_setup(args: argparse.Namespace) -> Any:
                                              or args.control_gain):
         raise ParameterError("--control-weights is for --control lqr without --control-gain "
                              "or --control harvest")
+    if args.min_power_electrical is not None and args.control != "harvest":
+        raise ParameterError(f"--min-power-electrical is for --control harvest (the power "
+                             f"level of the bound's gain); --control {args.control} has none")
     if args.control == "harvest" and args.control_gain is not None:
         raise ParameterError("--control-gain is not for --control harvest (its gain is the "
                              "harvest bound's; give --control-weights, or --control lqr with "
@@ -174,7 +182,11 @@ def _control_law(args: argparse.Namespace, inputs: Any) -> Any:
     if args.control == "harvest":
         plant = harvest_plant(inputs.vehicle, t, inputs.road, inputs.speed,
                               weighting=inputs.weighting, neglect_inductance=True)
-        return StateFeedback.from_harvest(plant, weights)
+        level = args.min_power_electrical or 0.0
+        try:
+            return StateFeedback.from_harvest(plant, weights, min_power_W=level)
+        except ParameterError as exc:  # a power above the largest: name the flag
+            raise ParameterError(f"--min-power-electrical {level:g} W: {exc}") from None
     plant = active_plant(inputs.vehicle, inputs.road, inputs.speed, damping=t.c_p + t.c_0,
                          weighting=inputs.weighting)
     design = h2_state_feedback(plant, weights)
