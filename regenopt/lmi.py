@@ -446,8 +446,11 @@ class ActiveDesign:
         Harvest bound by Riccati: the multiplier λ of the power constraint [1/W] (0:
         inactive; inf: the largest bus power).
     voltage_rms_max : float or None
-        Harvest bound with the coil inductance as a state: the limit on the RMS converter
-        voltage [V] the design was solved with.
+        Harvest bound with a converter-voltage limit (needed with the coil inductance as a
+        state): the limit on the RMS converter voltage [V] the design was solved with.
+    voltage_multiplier : float or None
+        Harvest bound with a voltage limit by Riccati: the multiplier μ of E[v_c²] in the
+        Lagrangian per unit road intensity [1/V²] (the search's start for a neighbour).
 
     On a transducer's plant (:func:`harvest_plant`) ``indices`` carry the transducer's
     ``power_electrical_W`` (P_bus), ``power_coil_loss_W``, ``power_parasitic_W``,
@@ -482,6 +485,7 @@ class ActiveDesign:
     min_power_electrical_W: float | None = None
     power_multiplier: float | None = None
     voltage_rms_max: float | None = None
+    voltage_multiplier: float | None = None
 
     @property
     def power_electrical_W(self) -> float:
@@ -2426,12 +2430,13 @@ def _voltage_ms(power: _PowerSpec, q: float, K: np.ndarray, X_unit: np.ndarray,
 
 def _voltage_multiplier(plant: LinearSystem, power: _PowerSpec,
                         gain_of: Callable[[float], np.ndarray],
-                        score: Callable[[np.ndarray, np.ndarray], float]
-                        ) -> tuple[float, np.ndarray]:
+                        score: Callable[[np.ndarray, np.ndarray], float],
+                        hint: float | None = None) -> tuple[float, np.ndarray]:
     """The multiplier μ [W/V²] of the RMS converter-voltage limit of ``power`` and the gain
     ``gain_of(μ)`` (a Lagrangian gain with voltage weight μ) at which the RMS voltage is
     the limit, to 1e-9 relative below it (E[v_c²] falls as μ grows): a bracket in steps of
-    100 from P_ref/V², then the Illinois variant of regula falsi on log μ. If the limit
+    100 from P_ref/V² (steps of 2 from ``hint``, a neighbouring point's μ), then the
+    Illinois variant of regula falsi on log μ. If the limit
     holds as μ → 0 it is not active: the first μ at which ``score`` (to be minimised: the
     objective, or minus the power, of the gain with X per unit intensity) improved by at
     most 1e-8 relative over the last step, or the last μ before it got worse or improved
@@ -2448,8 +2453,9 @@ def _voltage_multiplier(plant: LinearSystem, power: _PowerSpec,
                               "the plant")
         return 0.5 * math.log(max(_voltage_ms(power, q, K[0], X), 1e-300) / vmax ** 2), K, X
 
-    x0 = math.log(power.reference / vmax ** 2)
-    step = math.log(100.0)
+    hinted = hint is not None and hint > 0 and math.isfinite(hint)
+    x0 = math.log(hint if hinted else power.reference / vmax ** 2)
+    step = math.log(2.0 if hinted else 100.0)
     fx, K, X = f(x0)
     if fx <= 0.0:  # the limit holds at x0: is it active?
         hi, f_hi, K_hi, s_hi = x0, fx, K, score(K, X)
@@ -2468,7 +2474,8 @@ def _voltage_multiplier(plant: LinearSystem, power: _PowerSpec,
             converged = s_hi - s_new <= 1e-8 * max(abs(s_new), 1e-300)
             gain = s_hi - s_new
             hi, f_hi, K_hi, s_hi = hi - step, fx, K, s_new
-            if converged or hi < x0 - 16 * step:
+            step = min(2.0 * step, math.log(100.0))
+            if converged or hi < x0 - 16 * math.log(100.0):
                 return math.exp(hi), K_hi
     else:
         lo, f_lo = x0, fx
@@ -2478,7 +2485,8 @@ def _voltage_multiplier(plant: LinearSystem, power: _PowerSpec,
                 hi, f_hi, K_hi = lo + step, fx, K
                 break
             lo, f_lo = lo + step, fx
-            if lo > x0 + 16 * step:
+            step *= 2.0 if hinted else 1.0
+            if lo > x0 + 16 * math.log(100.0):
                 raise SolverError(RICCATI_SOLVER, "voltage_limit_not_reached",
                                   f"no Lagrangian gain keeps the RMS converter voltage at or "
                                   f"below {vmax:g} V")
@@ -2643,6 +2651,7 @@ def harvest_state_feedback(
     largest: ActiveDesign | None = None,
     multiplier_hint: float | None = None,
     voltage_rms_max: float | None = None,
+    voltage_hint: float | None = None,
 ) -> ActiveDesign:
     """The least weighted objective of any controller of the transducer that delivers at
     least ``min_power_W`` to the bus (the harvest-aware bound; docs/lmi.md).
@@ -2688,8 +2697,12 @@ def harvest_state_feedback(
         levels) to start the Riccati path's search from; it also says that the constraint
         is active (the unconstrained optimum is not tried).
     voltage_rms_max : float, optional
-        Limit on the RMS converter voltage [V] (LMI); required, and only allowed, with the
-        coil inductance as a state.
+        Limit on the RMS converter voltage [V]; required with the coil inductance as a
+        state. Without other limits by Riccati (the voltage multiplier μ found so that the
+        limit holds), with them by the LMI.
+    voltage_hint : float, optional
+        μ of a neighbouring point (:attr:`ActiveDesign.voltage_multiplier`) to start the
+        Riccati path's voltage search from.
 
     Returns
     -------
@@ -2738,7 +2751,8 @@ def harvest_state_feedback(
                            method=largest.method, min_power=min_power_W, multiplier=math.inf,
                            voltage_rms_max=voltage_rms_max)
     if voltage_rms_max is not None and not limited and method != "lmi":
-        return _voltage_riccati_point(plant, weights, scales, power, min_power_W)
+        return _voltage_riccati_point(plant, weights, scales, power, min_power_W,
+                                      (voltage_hint, multiplier_hint))
     if voltage_rms_max is not None:  # the LMI with the voltage limit
         return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
                              stroke_rms_max=stroke_rms_max, solver=solver,
@@ -2824,16 +2838,19 @@ def _power_multiplier(plant: LinearSystem, Cz: np.ndarray, Dz: np.ndarray, power
 
 
 def _voltage_riccati_point(plant: LinearSystem, weights: Any, scales: ObjectiveScales,
-                           power: _PowerSpec, min_power_W: float | None) -> ActiveDesign:
+                           power: _PowerSpec, min_power_W: float | None,
+                           hints: tuple[float | None, float | None] = (None, None)
+                           ) -> ActiveDesign:
     """The bound point under an RMS converter-voltage limit by Riccati (no other limits):
     min J + μ E[v_c²] - λ P_bus with μ found so that the voltage is at the limit
     (:func:`_voltage_multiplier`) and, at each μ, λ so that P_bus = W unless the gain of
     λ = 0 already delivers it (:func:`_power_multiplier`). By convex duality the gain is
-    the optimum of min J s.t. P_bus ≥ W, E[v_c²] ≤ V²."""
+    the optimum of min J s.t. P_bus ≥ W, E[v_c²] ≤ V². ``hints``: (μ, λ) of a neighbouring
+    point to start the searches from."""
     Cz, Dz = performance_matrices(plant, weights, scales)
     q = float(plant.q)
     tol = HARVEST_POWER_TOLERANCE * power.reference
-    state = {"lam": 0.0, "hint": None}
+    state = {"lam": 0.0, "hint": hints[1] if hints[1] and math.isfinite(hints[1]) else None}
 
     def gain_of(mu: float) -> np.ndarray:
         K0 = _lagrangian_gain(plant, Cz, Dz, power, 0.0, mu)
@@ -2844,14 +2861,16 @@ def _voltage_riccati_point(plant: LinearSystem, weights: Any, scales: ObjectiveS
         state["lam"] = state["hint"] = lam
         return K
 
-    _, K = _voltage_multiplier(plant, power, gain_of, lambda K, X: _objective_of(Cz, Dz, K, X))
+    mu, K = _voltage_multiplier(plant, power, gain_of,
+                                lambda K, X: _objective_of(Cz, Dz, K, X), hints[0])
     _, X = _harvest_point(plant, K, power)
     P = _bus_power(power, q, K[0], X)
     if min_power_W is not None and P < min_power_W - tol:
         raise SolverError(RICCATI_SOLVER, "power_not_met",
                           f"the voltage-limited gain delivers {P:.6g} W < {min_power_W:.6g} W")
     lam = 0.0 if min_power_W is None or P > min_power_W + tol else state["lam"]
-    return _riccati_point(plant, K, weights, scales, power, min_power_W, lam)
+    return dataclasses.replace(_riccati_point(plant, K, weights, scales, power, min_power_W,
+                                              lam), voltage_multiplier=mu)
 
 
 def harvest_optimal_gain(
@@ -2905,16 +2924,20 @@ def harvest_front(
     out: list[ActiveDesign] = []
     total = len(weights) * len(targets)
     for w in weights:
-        gain, hint, previous = None, None, None
+        gain, hint, previous, mu_hint = None, None, None, None
         for target in targets:
             options = dict(kwargs)
-            if gain is not None and (limits or method == "lmi"):
+            voltage_path = set(limits) == {"voltage_rms_max"} and method != "lmi"
+            if gain is not None and (limits or method == "lmi") and not voltage_path:
                 options["initial_gain"] = gain
-            elif hint is not None and not limits and method != "lmi":
+            elif hint is not None and (not limits or voltage_path) and method != "lmi":
                 options["multiplier_hint"] = hint
+            if voltage_path and mu_hint:
+                options["voltage_hint"] = mu_hint
             design = harvest_state_feedback(plant, w, scales, min_power_W=target,
                                             largest=largest, **options)
             gain = design.gain
+            mu_hint = design.voltage_multiplier or mu_hint
             lam = design.power_multiplier
             if lam and math.isfinite(lam):  # geometric extrapolation of the last two
                 hint = lam * min(lam / previous, 4.0) if previous else lam

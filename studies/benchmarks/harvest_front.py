@@ -1,6 +1,6 @@
 """Time of a 30-point harvest front of the bound (issue 12: <= 20 s here).
 
-Run ``python -m studies.benchmarks.harvest_front`` (about 2 min). On the reference hardware
+Run ``python -m studies.benchmarks.harvest_front`` (about 4 min). On the reference hardware
 (zuo2013-midsize, ``ref-ballscrew`` with L neglected, ISO 8608 class C, 60 mph, exact Wk) it
 times, each ``--repeats`` times (min / median / max, with ``os.getloadavg()``):
 
@@ -9,7 +9,9 @@ times, each ``--repeats`` times (min / median / max, with ``os.getloadavg()``):
 * ``riccati 1x30``: ``lmi.harvest_front`` at one weight, 30 power levels 0 ... largest (the
   Lagrangian path: Riccati equations and a multiplier search);
 * ``riccati 5x6``: 5 weights x 6 levels;
-* ``lmi 1x30``: the same 30 points by the harvest LMI (``method="lmi"``).
+* ``lmi 1x30``: the same 30 points by the harvest LMI (``method="lmi"``);
+* ``L state 1x30``: the 30 points with the coil inductance as a state and the RMS converter
+  voltage <= 48 V (the default of ``regenopt bound``; Riccati with the voltage multiplier).
 
 It prints the ratio of each to the baseline of the same run (the machine is shared: ratios,
 not seconds, compare between runs) and the largest disagreement of the Riccati and LMI fronts.
@@ -49,6 +51,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     speed = ro.mph(60)
     transducer = ro.get_transducer("ref-ballscrew")
     plant = lmi.harvest_plant(car, transducer, road, speed, neglect_inductance=True)
+    plant_l = lmi.harvest_plant(car, transducer, road, speed)
     active = lmi.active_plant(car, road, speed)
     sweep = lmi.weight_sweep(30, handling_ratio=(3e-3, 5.0), stroke=1e-3, force=1e-3)
     one = [lmi.weight_sweep(5, handling_ratio=(3e-3, 5.0), stroke=1e-3, force=1e-3)[2]]
@@ -58,6 +61,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "riccati 1x30": lambda: lmi.harvest_front(plant, one, levels=30),
         "riccati 5x6": lambda: lmi.harvest_front(plant, five, levels=6),
         "lmi 1x30": lambda: lmi.harvest_front(plant, one, levels=30, method="lmi"),
+        "L state 1x30": lambda: lmi.harvest_front(plant_l, one, levels=30,
+                                                  voltage_rms_max=48.0),
     }
     print(f"load average before: {os.getloadavg()}")
     results: dict[str, Any] = {}
