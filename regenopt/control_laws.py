@@ -284,6 +284,11 @@ class StateFeedback:
         """
         from .lmi import ObjectiveScales, harvest_optimal_gain
 
+        if (plant.metadata.get("harvest") or {}).get("control") == "converter_voltage":
+            raise ParameterError("the harvest law asks a force of the load; its plant must be "
+                                 "the L = 0 one (harvest_plant(..., neglect_inductance=True)), "
+                                 "not the one with the coil inductance as a state, whose gain "
+                                 "is a converter voltage")
         scales = ObjectiveScales() if scales is None else scales
         gain = harvest_optimal_gain(plant, weights, scales, min_power_W=min_power_W)
         return cls(gain=tuple(gain), states=tuple(plant.states), kind="harvest", source={

@@ -9,7 +9,9 @@ Two semidefinite programs on the models of :mod:`regenopt.model`:
   the controller's (:func:`harvest_plant`), the least weighted objective at a bus power
   P_bus = -(k_e/k_t) E[u (v2 - v1)] - R/(M k_t)² E[u²] ≥ W, with the Lyapunov equality;
   :func:`max_harvest_power`, :func:`harvest_front`, :func:`harvest_optimal_gain`
-  (docs/lmi.md, "The harvesting bound");
+  (docs/lmi.md, "The harvesting bound"); with the coil inductance as a state the converter
+  voltage v_c is the input, P_bus = E[v_c i] is linear in Y and the RMS voltage is limited
+  (``voltage_rms_max``; docs/lmi.md, "Coil inductance as a state");
 * :func:`h2_state_feedback` — the full-state feedback u = K x of ideal force actuators
   between body and wheel (the ``actuator_force`` inputs of a model built with
   ``ModelStructure.with_actuator()``, one per corner) that minimises a weighted sum of mean
@@ -156,6 +158,7 @@ __all__ = [
     "bound_table",
     "riccati_gain",
     "InerterElement",
+    "ConverterCoilElement",
     "harvest_plant",
     "karnopp_power",
     "max_harvest_power",
@@ -2884,7 +2887,8 @@ def harvest_optimal_gain(
     """The gain K [N per state unit] (u = K x, in the order of ``plant.states``) of the
     harvest-aware bound: :func:`harvest_state_feedback` (default: the self-powered bound,
     P_bus ≥ 0). The force u is the transducer's electromagnetic force, positive pushing
-    the body up; the coil current is i = -u/(M k_t)."""
+    the body up; the coil current is i = -u/(M k_t). On a plant with the coil inductance
+    as a state the gain is the converter voltage's, v_c = K x [V per state unit]."""
     return np.array(harvest_state_feedback(plant, weights, scales, min_power_W=min_power_W,
                                            **kwargs).gain, dtype=float)
 
@@ -3012,9 +3016,11 @@ def harvest_record(designs: Sequence[ActiveDesign], plant: LinearSystem,
         karnopp_power_W=karnopp_power(plant),
         largest_power_electrical_W=largest.power_electrical_W,
         largest_power_method=largest.method,
-        power_sign="power_electrical_W = P_bus = -(k_e/k_t) E[u (v2 - v1)] - R E[i^2] > 0: "
-                   "delivered to the bus; power_coil_loss_W = R E[i^2]; power_parasitic_W = "
-                   "c_p E[v^2]; power_passive_W = c_0 E[v^2]; k1 q/2 = their sum (c1 = 0)",
+        power_sign="power_electrical_W = P_bus = -(k_e/k_t) E[u (v2 - v1)] - R E[i^2] > 0 "
+                   "(with the coil inductance as a state: E[v_c i], v_c the converter "
+                   "voltage at the coil terminals): delivered to the bus; power_coil_loss_W "
+                   "= R E[i^2]; power_parasitic_W = c_p E[v^2]; power_passive_W = c_0 E[v^2]; "
+                   "k1 q/2 = their sum (c1 = 0); voltage_rms_V: RMS converter voltage",
         note="force_rms_N is the RMS electromagnetic force (= actuator_force_rms_N); "
              "actuator_power_W = E[u (v2 - v1)]",
         points=[d.as_dict() for d in designs],

@@ -251,3 +251,10 @@ def test_simulate_power_level_bad_input_one_line(capsys, extra, message):
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
+
+
+def test_harvest_law_refuses_the_voltage_driven_plant(plant):
+    from regenopt.control_laws import StateFeedback
+
+    with pytest.raises(ParameterError, match=r"asks a force of the load.*neglect_inductance"):
+        StateFeedback.from_harvest(plant, WEIGHTS)
