@@ -2493,27 +2493,42 @@ def _voltage_multiplier(plant: LinearSystem, power: _PowerSpec,
                 raise SolverError(RICCATI_SOLVER, "voltage_limit_not_reached",
                                   f"no Lagrangian gain keeps the RMS converter voltage at or "
                                   f"below {vmax:g} V")
+    if f_hi >= -1e-9:
+        return math.exp(hi), K_hi
+    x, K = _illinois(lambda x: _negated(f(x)), lo, -f_lo, hi, -f_hi, K_hi, 1e-9)
+    return math.exp(x), K
+
+
+def _negated(value: tuple[float, np.ndarray, np.ndarray]) -> tuple[float, np.ndarray]:
+    return -value[0], value[1]
+
+
+def _illinois(fun: Callable[[float], tuple[float, np.ndarray]], lo: float, f_lo: float,
+              hi: float, f_hi: float, K_hi: np.ndarray, tol: float
+              ) -> tuple[float, np.ndarray]:
+    """The root of an increasing f(x) bracketed by f(lo) < 0 <= f(hi) (x a log multiplier;
+    ``fun(x)`` gives f and the gain there): the Illinois variant of regula falsi, halving
+    the stale end's value, until f lands in [0, tol] or the bracket closes. Returns x and
+    the gain of the last point with f >= 0."""
     side = 0
     for _ in range(200):
-        if f_hi >= -1e-9:
-            break
         x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
         if not lo < x < hi:
             x = 0.5 * (lo + hi)
-        fx, K, X = f(x)
-        if fx > 0.0:
-            lo, f_lo = x, fx
+        f, K = fun(x)
+        if 0.0 <= f <= tol or hi - lo <= 1e-13 * max(1.0, abs(hi)):
+            return (x, K) if f >= 0.0 else (hi, K_hi)
+        if f < 0:
+            lo, f_lo = x, f
             if side == -1:
                 f_hi *= 0.5
             side = -1
         else:
-            hi, f_hi, K_hi = x, fx, K
+            hi, f_hi, K_hi = x, f, K
             if side == 1:
                 f_lo *= 0.5
             side = 1
-        if hi - lo <= 1e-13 * max(1.0, abs(hi)):
-            break
-    return math.exp(hi), K_hi
+    return hi, K_hi
 
 
 def _voltage_limited_gain(plant: LinearSystem, power: _PowerSpec,
@@ -2819,25 +2834,8 @@ def _power_multiplier(plant: LinearSystem, Cz: np.ndarray, Dz: np.ndarray, power
     if lo is None or hi is None:
         raise SolverError(RICCATI_SOLVER, "multiplier_not_bracketed",
                           f"no multiplier reaches {target:.6g} W")
-    side = 0
-    for _ in range(200):  # Illinois: regula falsi, halving the stale end's value
-        x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-        if not lo < x < hi:
-            x = 0.5 * (lo + hi)
-        f, K = shortfall(x)
-        if 0.0 <= f <= tol or hi - lo <= 1e-13 * max(1.0, abs(hi)):
-            return (math.exp(x), K) if f >= 0.0 else (math.exp(hi), K_hi)
-        if f < 0:
-            lo, f_lo = x, f
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
-        else:
-            hi, f_hi, K_hi = x, f, K
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
-    return math.exp(hi), K_hi
+    x, K = _illinois(shortfall, lo, f_lo, hi, f_hi, K_hi, tol)
+    return math.exp(x), K
 
 
 def _voltage_riccati_point(plant: LinearSystem, weights: Any, scales: ObjectiveScales,
