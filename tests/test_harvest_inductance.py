@@ -258,3 +258,20 @@ def test_harvest_law_refuses_the_voltage_driven_plant(plant):
 
     with pytest.raises(ParameterError, match=r"asks a force of the load.*neglect_inductance"):
         StateFeedback.from_harvest(plant, WEIGHTS)
+
+
+def test_cli_harvest_front_with_inductance_writes_csv_and_sidecar(tmp_path):
+    import pandas as pd
+
+    assert main(["bound", "--road", "C", "--speed-mph", "60", "--transducer", "ref-ballscrew",
+                 "--points", "1", "--harvest-front", "--power-levels", "2", "--quiet",
+                 "--voltage-rms-max", "12", "--out", str(tmp_path)]) == 0
+    table = pd.read_csv(tmp_path / "harvest_front.csv")
+    assert len(table) == 2 and (table["voltage_rms_V"] <= 12.0 * (1 + 1e-6)).all()
+    # the largest bus power at 12 V RMS, by the LMI (the CLI's is Riccati's)
+    plant = lmi.harvest_plant(CAR, REF, ROAD, SPEED)
+    sdp = lmi.max_harvest_power(plant, voltage_rms_max=12.0, method="lmi")
+    assert table["min_power_electrical_W"].max() == pytest.approx(sdp.power_electrical_W,
+                                                                  abs=1e-6 * KARNOPP)
+    side = json.loads((tmp_path / "harvest_front.json").read_text())["provenance"]
+    assert side["inductance_H"] == REF.L and side["voltage_rms_max_V"] == 12.0

@@ -48,7 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                            "both axles or front=C,rear=C")
         elif action.dest == "transducer":
             action.help = ("transducer preset (ref-ballscrew) or TOML file: the controller "
-                           "drives its coil current (force M k_t i), the bound counts its "
+                           "drives its coil current (force M k_t i) or, with L > 0, its "
+                           "converter voltage (the current a state), the bound counts its "
                            "coil loss R i^2 and its parasitic damping and inertance "
                            "(quarter car; replaces --damping)")
         elif action.dest == "load_resistance":
