@@ -1608,8 +1608,11 @@ def _lmi_feedback(
     objective = f"SDP objective {J_sdp:.4g}" if math.isfinite(J_sdp) else "no SDP objective"
     hint += (f"after {done} pass(es) with scaling={scaling!r} ({objective}); "
              + ("use scaling='self'" if scaling != "self" else "raise max_passes")
-             + ", give initial_gain (a neighbour's gain) or weights closer to 1; the "
-             "solution is not returned as a bound")
+             + ", give initial_gain (a neighbour's gain) or weights closer to 1"
+             + ("; with the coil inductance as a state the SDP is singular where the voltage "
+                "limit is not active (the optimum a current loop of unbounded gain): a lower "
+                "voltage_rms_max (--voltage-rms-max)" if voltage else "")
+             + "; the solution is not returned as a bound")
     if on_inaccurate == "raise" or not np.all(np.isfinite(K)):
         raise SolverError(solver, status, hint)
     if _unit_covariance(A, Mw, Bu, K) is None:
