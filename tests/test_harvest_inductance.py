@@ -130,7 +130,7 @@ def test_inductance_only_restricts(plant, plant_l0):
                       for V in (20.0, VOLTS, 200.0, 1000.0)]
         assert all(a >= b * (1 - 1e-6) for a, b in zip(objectives, objectives[1:]))
         assert min(objectives) >= ref * (1 - 1e-6)
-        assert objectives[-1] == pytest.approx(ref, rel=1e-5)  # measured 5e-7 .. 3e-6
+        assert objectives[-1] == pytest.approx(ref, rel=1e-5)  # measured 3e-7 .. 1.4e-6
     tops = [lmi.max_harvest_power(plant, voltage_rms_max=V).power_electrical_W
             for V in (5.0, 10.0, 20.0)]
     assert tops[0] < tops[1] < tops[2] <= top0 + 1e-7 * KARNOPP
