@@ -2958,8 +2958,8 @@ def harvest_front(
 HARVEST_COLUMNS = ("min_power_electrical_W", "comfort_weighted_rms_m_s2", "handling_rms",
                    "power_electrical_W", "power_coil_loss_W", "power_parasitic_W",
                    "power_mechanical_W", "stroke_rms_m", "actuator_force_rms_N",
-                   "current_rms_A", "objective", "power_multiplier_per_W", "method", "status",
-                   "voltage_rms_V")
+                   "current_rms_A", "voltage_rms_V", "objective", "power_multiplier_per_W",
+                   "method", "status")
 
 
 def harvest_csv(designs: Sequence[ActiveDesign]) -> tuple[list[str], list[list[Any]]]:
