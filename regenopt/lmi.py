@@ -9,7 +9,9 @@ Two semidefinite programs on the models of :mod:`regenopt.model`:
   the controller's (:func:`harvest_plant`), the least weighted objective at a bus power
   P_bus = -(k_e/k_t) E[u (v2 - v1)] - R/(M k_t)² E[u²] ≥ W, with the Lyapunov equality;
   :func:`max_harvest_power`, :func:`harvest_front`, :func:`harvest_optimal_gain`
-  (docs/lmi.md, "The harvesting bound");
+  (docs/lmi.md, "The harvesting bound"); with the coil inductance as a state the converter
+  voltage v_c is the input, P_bus = E[v_c i] is linear in Y and the RMS voltage is limited
+  (``voltage_rms_max``; docs/lmi.md, "Coil inductance as a state");
 * :func:`h2_state_feedback` — the full-state feedback u = K x of ideal force actuators
   between body and wheel (the ``actuator_force`` inputs of a model built with
   ``ModelStructure.with_actuator()``, one per corner) that minimises a weighted sum of mean
@@ -130,6 +132,7 @@ import numpy as np
 import scipy.linalg
 
 from . import lyapunov
+from .elements import Transducer as TransducerElement
 from .errors import ModelError, ParameterError, SolverError
 from .h2 import covariance, indices_from_covariance
 from .model import LinearSystem, assemble, model_parameters, model_structure
@@ -166,6 +169,7 @@ __all__ = [
     "bound_table",
     "riccati_gain",
     "InerterElement",
+    "ConverterCoilElement",
     "harvest_plant",
     "karnopp_power",
     "max_harvest_power",
@@ -463,6 +467,12 @@ class ActiveDesign:
     power_multiplier : float or None
         Harvest bound by Riccati: the multiplier λ of the power constraint [1/W] (0:
         inactive; inf: the largest bus power).
+    voltage_rms_max : float or None
+        Harvest bound with a converter-voltage limit (needed with the coil inductance as a
+        state): the limit on the RMS converter voltage [V] the design was solved with.
+    voltage_multiplier : float or None
+        Harvest bound with a voltage limit by Riccati: the multiplier μ of E[v_c²] in the
+        Lagrangian per unit road intensity [1/V²] (the search's start for a neighbour).
 
     On a transducer's plant (:func:`harvest_plant`) ``indices`` carry the transducer's
     ``power_electrical_W`` (P_bus), ``power_coil_loss_W``, ``power_parasitic_W``,
@@ -496,6 +506,8 @@ class ActiveDesign:
     riccati_objective: float | None = None
     min_power_electrical_W: float | None = None
     power_multiplier: float | None = None
+    voltage_rms_max: float | None = None
+    voltage_multiplier: float | None = None
 
     @property
     def power_electrical_W(self) -> float:
@@ -542,6 +554,7 @@ class ActiveDesign:
             "power_multiplier_per_W": self.power_multiplier,
             "force_rms_max_N": self.force_rms_max,
             "stroke_rms_max_m": self.stroke_rms_max,
+            "voltage_rms_max_V": self.voltage_rms_max,
             "gain": dict(zip(self.states, (float(g) for g in self.gain))),
             "status": self.status,
             "solver": self.solver,
@@ -1007,8 +1020,10 @@ def active_plant(
 
 
 def _actuator_inputs(plant: LinearSystem) -> list[str]:
-    """The actuator inputs (``actuator_force``, ``front.actuator_force`` ...), corner order."""
-    return [u for u in plant.inputs if u.rsplit(".", 1)[-1] == "actuator_force"]
+    """The controller's inputs (``actuator_force``, ``front.actuator_force`` ...; the
+    ``converter_voltage`` of a harvest plant with L as a state), corner order."""
+    return [u for u in plant.inputs
+            if u.rsplit(".", 1)[-1] in ("actuator_force", "converter_voltage")]
 
 
 def _corner_of(actuator: str) -> str:
@@ -1104,6 +1119,11 @@ def performance_matrices(
     n, m = C.shape[1], len(actuators)
     rows_c, rows_d = [], []
     for kind, signal, w, scale, label in _objective_terms(plant, weights, scales):
+        if kind == "force" and _voltage_driven(plant):  # the force M k_t i is a state's
+            k = plant.output_index("transducer_force")
+            rows_c.append(math.sqrt(w) / scale * C[k])
+            rows_d.append(math.sqrt(w) / scale * Du[k])
+            continue
         if kind == "force":
             rows_c.append(np.zeros(n))
             row = np.zeros(m)
@@ -1301,11 +1321,15 @@ class _FeedbackProgram:
     power_coil: Any = None
     power_min: Any = None
     power_weight: Any = None
+    volt_form: Any = None
+    volt_row: Any = None
+    volt_coef: Any = None
+    volt_lim: Any = None
 
 
 @functools.lru_cache(maxsize=16)
 def _feedback_program(n: int, p: int, force_limit: bool, stroke_limit: int | bool, m: int = 1,
-                      harvest: bool = False) -> _FeedbackProgram:
+                      harvest: bool = False, voltage: bool = False) -> _FeedbackProgram:
     """Build (once per shape) the DPP program; a solve only sets its Parameters.
 
     ``m`` actuators; ``force_limit``: one RMS-force LMI per actuator; ``stroke_limit``: the
@@ -1342,6 +1366,12 @@ def _feedback_program(n: int, p: int, force_limit: bool, stroke_limit: int | boo
                  - harvest_items["power_coil"] * U[0, 0],
                  t >= harvest_items["power_min"]]
         objective = objective - harvest_items["power_weight"] * t
+        if voltage:  # E[v_c²] = e X eᵀ + 2 a e Yᵀ + a² U <= V² (v_c = e x + a u)
+            harvest_items.update(volt_form=cp.Parameter((n, n)), volt_row=cp.Parameter(n),
+                                 volt_coef=cp.Parameter(nonneg=True), volt_lim=cp.Parameter())
+            cons.append(cp.trace(harvest_items["volt_form"] @ X)
+                        + Y[0, :] @ harvest_items["volt_row"]
+                        + harvest_items["volt_coef"] * U[0, 0] <= harvest_items["volt_lim"])
     f_lim: list[Any] = []
     s_form: list[Any] = []
     s_lim: list[Any] = []
@@ -1372,6 +1402,12 @@ def _reference_gain(plant: LinearSystem) -> np.ndarray:
         k2, k1 = float(p[corner_name(corner, "k2")]), float(p[corner_name(corner, "k1")])
         k_add = 0.0 if k2 > 0 else 0.1 * k1
         c_ref = math.sqrt(float(top.body_share(p, corner)) * (k2 + k_add))
+        if u.rsplit(".", 1)[-1] == "converter_voltage":  # the load R_e giving damping c_ref
+            info = plant.metadata["harvest"]
+            r_e = max(info["M"] ** 2 * info["k_e"] * info["k_t"] / c_ref - info["R"],
+                      info["R"])
+            rows.append(r_e * C[plant.output_index(corner_name(corner, "current"))])
+            continue
         rows.append(-c_ref * C[plant.output_index(corner_name(corner, "suspension_velocity"))]
                     - k_add * C[plant.output_index(corner_name(corner, "stroke"))])
     return np.vstack(rows)
@@ -1507,7 +1543,9 @@ def _lmi_feedback(
 ) -> ActiveDesign:
     """The LMI solve of :func:`h2_state_feedback`; with ``power`` the harvest program
     (:func:`harvest_state_feedback`: the Lyapunov *equality*, E[u²] by a Schur LMI and a
-    bus-power constraint, or the largest bus power)."""
+    bus-power constraint, or the largest bus power, and the RMS converter-voltage limit of
+    ``power``, linear in X, Y, U). On a plant driven by its converter voltage (L as a
+    state) ``force_rms_max`` limits the state output ``transducer_force``."""
     if not isinstance(weights, (ActiveWeights, HalfCarWeights)) \
             or not isinstance(scales, ObjectiveScales):
         raise ParameterError("weights must be an ActiveWeights (or HalfCarWeights) and scales "
@@ -1526,6 +1564,9 @@ def _lmi_feedback(
     actuators = _actuator_inputs(plant)
     m = len(actuators)
     q = float(plant.q)
+    voltage = _voltage_driven(plant)
+    input_max = None if voltage else force_rms_max  # the Schur limit on the input force
+    vmax = power.voltage_rms_max if power is not None else None
     Cz_full, Dz = performance_matrices(plant, weights, scales)
     maximise = power is not None and power.maximise
     if maximise:  # the largest bus power: the weights only report the objective
@@ -1552,11 +1593,13 @@ def _lmi_feedback(
     if power is not None:
         limits += [(C_plant[plant.output_index(name)][keep], cap)
                    for name, cap in power.output_caps]
+    if voltage and force_rms_max is not None:  # the force M k_t i is a state's output
+        limits.append((C_plant[plant.output_index("transducer_force")][keep], force_rms_max))
     states = tuple(s for s, k in zip(plant.states, keep) if k)
     n = A.shape[0]
     if not maximise:
-        _check_well_posed(A, Bu, Cz, Dz, states, weights, force_rms_max is not None
-                          or power is not None and power.coil > 0 and power.minimum > 0,
+        _check_well_posed(A, Bu, Cz, Dz, states, weights, input_max is not None
+                          or vmax is not None or power is not None and power.coil > 0 and power.minimum > 0,
                           stroke_rows if stroke_rms_max is not None else None, actuators)
 
     def full_gain(K: np.ndarray) -> np.ndarray:
@@ -1585,16 +1628,16 @@ def _lmi_feedback(
             J_norm = 1.0 if maximise else max(_objective_of(Cz, Dz, K_prev, X0), 1e-300)
             intensity = 1.0
         Ti = np.diag(1.0 / np.diag(T))
-        prog = _feedback_program(n, Cz.shape[0], force_rms_max is not None, len(limits), m,
-                                 harvest=power is not None)
+        prog = _feedback_program(n, Cz.shape[0], input_max is not None, len(limits), m,
+                                 harvest=power is not None, voltage=vmax is not None)
         prog.A.value = Ti @ A @ T
         prog.Bu.value = Ti @ Bu * sigma
         prog.Mw.value = intensity * (Ti @ Mw @ Ti)
         prog.C.value = Cz @ T / math.sqrt(J_norm)
         prog.D.value = Dz * sigma / math.sqrt(J_norm)
-        if force_rms_max is not None:
+        if input_max is not None:
             for j, param in enumerate(prog.force_limit):
-                param.value = np.array([[force_rms_max ** 2 / (q / intensity)
+                param.value = np.array([[input_max ** 2 / (q / intensity)
                                          / sigma[j] ** 2]])
         for (row, cap), form, lim in zip(limits, prog.stroke_form, prog.stroke_limit):
             cs = row @ T
@@ -1605,8 +1648,15 @@ def _lmi_feedback(
             g = (q / intensity) / power.reference
             prog.power_row.value = g * sigma[0] * (T @ power.velocity[keep])
             prog.power_coil.value = g * power.coil * sigma[0] ** 2
-            prog.power_min.value = (-1.0 if maximise else power.minimum / power.reference)
+            prog.power_min.value = (-1.0 if maximise else  # W = None: -inf, a loose -1000
+                                    max(power.minimum / power.reference, -1e3))
             prog.power_weight.value = 1.0 if maximise else 0.0
+            if vmax is not None:
+                es = T @ power.voltage_row[keep]
+                prog.volt_form.value = np.outer(es, es)
+                prog.volt_row.value = 2.0 * power.voltage_coef * sigma[0] * es
+                prog.volt_coef.value = power.voltage_coef ** 2 * sigma[0] ** 2
+                prog.volt_lim.value = vmax ** 2 / (q / intensity)
         prob, Xs, Ys = prog.problem, prog.X, prog.Y
         Xs.value = Ys.value = None  # the program is reused: never read a previous solve
         status = _solve(prob, solver, SOLVER_TOLERANCE if not multi_corner
@@ -1627,11 +1677,14 @@ def _lmi_feedback(
         X_cl = _unit_covariance(A, Mw, Bu, K)
         if X_cl is not None:
             J_cl = q * _objective_of(Cz, Dz, K, X_cl)
-            within = (force_rms_max is None
-                      or all(q * float(Kj @ X_cl @ Kj) <= force_rms_max ** 2
+            within = (input_max is None
+                      or all(q * float(Kj @ X_cl @ Kj) <= input_max ** 2
                              * (1 + _RECHECK_TOLERANCE) for Kj in K))
             within &= all(q * float(row @ X_cl @ row) <= cap ** 2 * (1 + _RECHECK_TOLERANCE)
                           for row, cap in limits)
+            if vmax is not None:
+                within &= _voltage_ms(power, q, K[0], X_cl, keep) <= vmax ** 2 * (
+                    1 + _RECHECK_TOLERANCE)
             if power is not None:
                 P_cl = _bus_power(power, q, K[0], X_cl, keep)
                 P_sdp = power.reference * float(-(Ys.value @ prog.power_row.value)[0]
@@ -1646,7 +1699,9 @@ def _lmi_feedback(
                     and abs(J_cl - J_sdp) <= _RECHECK_TOLERANCE * abs(J_cl)):
                 return _design(plant, full_gain(K), weights, scales, J_sdp, force_rms_max,
                                stroke_rms_max, status, solver, done, True,
-                               min_power=None if power is None or maximise else power.minimum)
+                               min_power=None if power is None or maximise
+                               or not math.isfinite(power.minimum) else power.minimum,
+                               voltage_rms_max=vmax)
             K_prev = K
         elif scaling == "self":
             break
@@ -1657,8 +1712,11 @@ def _lmi_feedback(
     objective = f"SDP objective {J_sdp:.4g}" if math.isfinite(J_sdp) else "no SDP objective"
     hint += (f"after {done} pass(es) with scaling={scaling!r} ({objective}); "
              + ("use scaling='self'" if scaling != "self" else "raise max_passes")
-             + ", give initial_gain (a neighbour's gain) or weights closer to 1; the "
-             "solution is not returned as a bound")
+             + ", give initial_gain (a neighbour's gain) or weights closer to 1"
+             + ("; with the coil inductance as a state the SDP is singular where the voltage "
+                "limit is not active (the optimum a current loop of unbounded gain): a lower "
+                "voltage_rms_max (--voltage-rms-max)" if voltage else "")
+             + "; the solution is not returned as a bound")
     if on_inaccurate == "raise" or not np.all(np.isfinite(K)):
         raise SolverError(solver, status, hint)
     if _unit_covariance(A, Mw, Bu, K) is None:
@@ -1666,7 +1724,7 @@ def _lmi_feedback(
                           + hint)
     warnings.warn(f"{solver} status {status!r}: {hint}", RuntimeWarning, stacklevel=2)
     return _design(plant, full_gain(K), weights, scales, J_sdp, force_rms_max, stroke_rms_max,
-                   status, solver, done, False)
+                   status, solver, done, False, voltage_rms_max=vmax)
 
 
 def _unit_covariance(A: np.ndarray, Mw: np.ndarray, Bu: np.ndarray,
@@ -1681,13 +1739,16 @@ def _unit_covariance(A: np.ndarray, Mw: np.ndarray, Bu: np.ndarray,
 
 def _actuator_stats(cl: LinearSystem, actuators: Sequence[str], K: np.ndarray, X: np.ndarray
                     ) -> tuple[dict[str, float], dict[str, float]]:
-    """RMS force [N] and mean power E[u (v2 - v1)] [W] of each actuator of a closed loop."""
+    """RMS force [N] and mean power E[u (v2 - v1)] [W] of each actuator of a closed loop
+    (a converter-driven coil's force u = -M k_t i, the state output ``transducer_force``)."""
     C = np.asarray(cl.C, dtype=float)
     forces, powers = {}, {}
     for j, u in enumerate(actuators):
         v_rel = C[cl.output_index(corner_name(_corner_of(u), "suspension_velocity"))]
-        forces[u] = math.sqrt(max(float(K[j] @ X @ K[j]), 0.0))
-        powers[u] = float(K[j] @ X @ v_rel)
+        row = (-C[cl.output_index(corner_name(_corner_of(u), "transducer_force"))]
+               if u.rsplit(".", 1)[-1] == "converter_voltage" else K[j])
+        forces[u] = math.sqrt(max(float(row @ X @ row), 0.0))
+        powers[u] = float(row @ X @ v_rel)
     return forces, powers
 
 
@@ -1695,7 +1756,8 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
             scales: ObjectiveScales, J_sdp: float, force_rms_max: float | None,
             stroke_rms_max: float | None, status: str, solver: str, passes: int,
             accurate: bool, *, method: str = "lmi", riccati_objective: float | None = None,
-            min_power: float | None = None, multiplier: float | None = None) -> ActiveDesign:
+            min_power: float | None = None, multiplier: float | None = None,
+            voltage_rms_max: float | None = None) -> ActiveDesign:
     """Closed-loop indices by the core engine on the synthesis plant (the bound point, and
     the check of the SDP) and, for a preview plant, of the same controller with the exact
     wheelbase delay restored (``exact_delay``)."""
@@ -1711,7 +1773,8 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
     idx = {k: float(v) for k, v in indices_from_covariance(cl, X).items()}
     forces, powers = _actuator_stats(cl, actuators, K, X)
     if "harvest" in plant.metadata:
-        idx.update(_harvest_indices(plant, cl, forces[actuators[0]], powers[actuators[0]], X))
+        idx.update(_harvest_indices(plant, cl, forces[actuators[0]], powers[actuators[0]], X,
+                                    K[0]))
     exact: dict[str, Any] | None = None
     if "delay_preview" in plant.metadata:
         exact_cl = restore_delay(cl)
@@ -1757,6 +1820,7 @@ def _design(plant: LinearSystem, K: np.ndarray, weights: Any,
         riccati_objective=riccati_objective,
         min_power_electrical_W=min_power,
         power_multiplier=multiplier,
+        voltage_rms_max=voltage_rms_max,
     )
 
 
@@ -2198,6 +2262,46 @@ class InerterElement:
         return ElementContribution(force={}, inertance=p["b"])
 
 
+@dataclass(frozen=True)
+class ConverterCoilElement:
+    """A transducer whose coil is driven by the power converter's voltage: the passive
+    :class:`regenopt.elements.Transducer` with inductance (its equations, its states, its
+    outputs) plus the input ``converter_voltage`` v_c [V] at the coil terminals::
+
+        L di/dt = M k_e v - (R + R_e) i - v_c      (v_c = 0: the passive transducer)
+
+    so the passive load R_e is the gain v_c = R_e i of the plant with R_e = 0. The
+    converter receives v_c i [W] (:func:`harvest_plant` with L as a state)."""
+
+    coil: TransducerElement = TransducerElement(inductance=True)
+    kind: str = "converter-coil"
+
+    def __post_init__(self) -> None:
+        if not self.coil.inductance:
+            raise ModelError("a converter-driven coil needs the transducer's current as a "
+                             "state: coil=Transducer(inductance=True)")
+
+    def parameter_names(self) -> tuple[str, ...]:
+        return self.coil.parameter_names()
+
+    def states(self) -> tuple[str, ...]:
+        return self.coil.states()
+
+    def inputs(self) -> tuple[str, ...]:
+        return ("converter_voltage",)
+
+    def contribute(self, p: Mapping[str, Any], stroke: Any, velocity: Any,
+                   name: Callable[[str], str]) -> Any:
+        from .forms import combine, var
+
+        part = self.coil.contribute(p, stroke, velocity, name)
+        current = name("current")
+        derivatives = dict(part.derivatives)
+        derivatives[current] = combine((1.0, derivatives[current]),
+                                       (-1.0 / p["L"], var(name("converter_voltage"))))
+        return dataclasses.replace(part, derivatives=derivatives)
+
+
 def harvest_plant(
     vehicle: Vehicle,
     transducer: Any,
@@ -2207,36 +2311,44 @@ def harvest_plant(
     weighting: str | None = "iso2631",
     neglect_inductance: bool = False,
 ) -> LinearSystem:
-    """A quarter car whose transducer's electromagnetic force is the controller's actuator.
+    """A quarter car whose transducer is driven by the controller through its converter.
 
-    The controller commands the coil current i (through the power converter), so the force
-    u = -M k_t i [N] between body and wheel is the ``actuator_force`` input (u > 0 pushes
-    the body up). What the transducer adds besides is the plant's: its parasitic damping c_p
-    and parallel damper c_0 (one damper c = c_p + c_0) and its rotor and screw inertance
-    J M² (an inerter). The bus power of a gain u = K x is
+    L = 0 (or ``neglect_inductance``): the controller commands the coil current i, so the
+    electromagnetic force u = -M k_t i [N] between body and wheel is the ``actuator_force``
+    input (u > 0 pushes the body up). What the transducer adds besides is the plant's: its
+    parasitic damping c_p and parallel damper c_0 (one damper c = c_p + c_0) and its rotor
+    and screw inertance J M² (an inerter). The bus power of a gain u = K x is
     P_bus = -(k_e/k_t) E[u (v2 - v1)] - R/(M k_t)² E[u²] (:func:`harvest_state_feedback`).
+
+    L > 0: the coil current is a plant state and the converter's voltage v_c at the coil
+    terminals the input ``converter_voltage`` [V] (:class:`ConverterCoilElement`: the
+    passive transducer's element with L, R_e = 0, plus v_c), L di/dt = M k_e v - R i - v_c;
+    the force on the masses is still u = -M k_t i, and the bus receives P_bus = E[v_c i]
+    (docs/lmi.md, "Coil inductance as a state"). The bound on this plant needs a limit on
+    the converter voltage (``voltage_rms_max``).
 
     Parameters
     ----------
     vehicle : QuarterCar
     transducer : regenopt.params.Transducer
-        k_e, k_t [N m/A], M [rad/m], R [Ohm], c_p, c_0 [N s/m], J [kg m^2] are used; R_e
-        is not (the controller replaces the load).
+        k_e, k_t [N m/A], M [rad/m], R [Ohm], L [H], c_p, c_0 [N s/m], J [kg m^2] are
+        used; R_e is not (the controller replaces the load).
     road : Road
     speed : float
         Vehicle speed [m/s].
     weighting : {"iso2631", "zuo-nayfeh", None}
     neglect_inductance : bool
-        The coil inductance L is not a plant state here. A transducer with L > 0 is refused
-        unless this is True; the bound is then the one of L = 0, which still bounds the
+        Build the L = 0 plant for a transducer with L > 0: its bound still bounds the
         hardware with L (its current is one causal process among those an L = 0 coil can
         carry; docs/lmi.md, "Coil inductance").
 
     Returns
     -------
     LinearSystem
-        Inputs ``("w", "actuator_force")``; ``metadata["harvest"]`` holds the transducer's
-        numbers and the coil-loss coefficient R/(M k_t)² [W/N²].
+        Inputs ``("w", "actuator_force")`` (L = 0) or ``("w", "converter_voltage")`` (L as
+        a state, state ``current``); ``metadata["harvest"]`` holds the transducer's numbers,
+        the coil-loss coefficient R/(M k_t)² [W/N²], ``inductance_H`` (the L of the plant,
+        0 when neglected) and ``control`` (``"coil_current"`` or ``"converter_voltage"``).
     """
     from .elements import Actuator, Viscous
     from .model import CornerStructure, ModelStructure
@@ -2248,33 +2360,43 @@ def harvest_plant(
     if not isinstance(transducer, Transducer):
         raise ParameterError("transducer must be a regenopt.Transducer (with k_t, M, R); got "
                              f"{type(transducer).__name__}")
-    if transducer.L > 0 and not neglect_inductance:
-        raise ParameterError(
-            f"transducer {transducer.name or ''!r}: L (coil inductance) = {transducer.L:g} H "
-            "> 0 is not modelled as a plant state in the harvesting bound; set L = 0 or "
-            "accept the L = 0 bound, which still bounds this hardware "
-            "(neglect_inductance=True, --neglect-inductance)")
+    if not isinstance(neglect_inductance, bool):
+        raise ParameterError("neglect_inductance must be true or false; got "
+                             f"{neglect_inductance!r}")
+    state = transducer.L > 0 and not neglect_inductance
     c_par = transducer.c_p + transducer.c_0
-    name = "transducer parasitic and parallel damping c_p + c_0"
-    damper = ViscousDamper(c=c_par, name=name)
-    base = model_structure(vehicle, damper, road, weighting)
-    elements: tuple[Any, ...] = (Viscous(),)
-    if transducer.J > 0:
-        elements += (InerterElement(),)
-    structure = ModelStructure(
-        topology=base.topology, road_cutoff=base.road_cutoff, weighting=base.weighting,
-        corners=(CornerStructure("", elements + (Actuator(),),
-                                 base.corners[0].tyre_damping),))
-    values = model_parameters(vehicle, damper, road, speed)
-    if transducer.J > 0:
-        values["b"] = transducer.inertance
+    if state:
+        name = "transducer driven by its converter (coil inductance as a state)"
+        loaded = dataclasses.replace(transducer, R_e=0.0)
+        base = model_structure(vehicle, loaded, road, weighting)
+        coil = ConverterCoilElement(TransducerElement(inductance=True,
+                                                      inerter=transducer.J > 0))
+        structure = dataclasses.replace(
+            base, corners=(dataclasses.replace(base.corners[0], elements=(coil,)),))
+        values = model_parameters(vehicle, loaded, road, speed)
+    else:
+        name = "transducer parasitic and parallel damping c_p + c_0"
+        damper = ViscousDamper(c=c_par, name=name)
+        base = model_structure(vehicle, damper, road, weighting)
+        elements: tuple[Any, ...] = (Viscous(),)
+        if transducer.J > 0:
+            elements += (InerterElement(),)
+        structure = ModelStructure(
+            topology=base.topology, road_cutoff=base.road_cutoff, weighting=base.weighting,
+            corners=(CornerStructure("", elements + (Actuator(),),
+                                     base.corners[0].tyre_damping),))
+        values = model_parameters(vehicle, damper, road, speed)
+        if transducer.J > 0:
+            values["b"] = transducer.inertance
     force_per_current = transducer.M * transducer.k_t
     harvest = {"transducer": transducer.name, "k_e": transducer.k_e, "k_t": transducer.k_t,
                "M": transducer.M, "R": transducer.R, "L": transducer.L, "J": transducer.J,
                "c_p": transducer.c_p, "c_0": transducer.c_0,
                "force_per_current_N_A": force_per_current,
                "coil_loss_W_N2": transducer.R / force_per_current ** 2,
-               "inductance_neglected": transducer.L > 0}
+               "inductance_neglected": transducer.L > 0 and not state,
+               "inductance_H": transducer.L if state else 0.0,
+               "control": "converter_voltage" if state else "coil_current"}
     metadata = {"road": road.describe(), "road_convention": road.convention,
                 "road_intensity_q": values["q"], "speed_m_s": float(speed),
                 "weighting": weighting, "vehicle": vehicle.name, "suspension": name,
@@ -2282,10 +2404,18 @@ def harvest_plant(
     return assemble(structure, values, metadata=metadata)
 
 
+def _voltage_driven(plant: LinearSystem) -> bool:
+    """Whether a harvest plant has the coil current as a state and the converter voltage
+    as its input (:func:`harvest_plant` with L > 0)."""
+    return (plant.metadata.get("harvest") or {}).get("control") == "converter_voltage"
+
+
 @dataclass(frozen=True)
 class _PowerSpec:
     """The bus power of a harvest plant as data for the solvers: P_bus/q per unit intensity
-    = -Y·velocity - coil·U (velocity: (k_e/k_t) × the suspension-velocity row)."""
+    = -Y·velocity - coil·U (velocity: (k_e/k_t) × the suspension-velocity row; with L as a
+    state, minus the current's row and coil 0); the converter voltage v_c = e x + a u
+    (``voltage_row`` e, ``voltage_coef`` a) and its RMS limit [V]."""
 
     velocity: np.ndarray
     coil: float
@@ -2293,25 +2423,41 @@ class _PowerSpec:
     minimum: float = 0.0
     maximise: bool = False
     output_caps: tuple[tuple[str, float], ...] = ()
+    voltage_row: np.ndarray | None = None
+    voltage_coef: float = 0.0
+    voltage_rms_max: float | None = None
 
 
 def _power_spec(plant: LinearSystem, *, minimum: float = 0.0, maximise: bool = False,
-                output_caps: Mapping[str, float] | None = None) -> _PowerSpec:
+                output_caps: Mapping[str, float] | None = None,
+                voltage_rms_max: float | None = None) -> _PowerSpec:
     info = plant.metadata.get("harvest")
     if not info:
         raise ModelError("the plant has no transducer: build it with "
                          "regenopt.lmi.harvest_plant(vehicle, transducer, road, speed)")
     C = np.asarray(plant.C, dtype=float)
-    velocity = (info["k_e"] / info["k_t"]) * C[plant.output_index("suspension_velocity")]
+    if _voltage_driven(plant):  # P_bus = E[v_c i] = q Y c_i: linear in Y, no coil term
+        velocity, coil = -C[plant.output_index("current")], 0.0
+        v_row, v_coef = np.zeros(C.shape[1]), 1.0  # v_c is the input
+    else:  # v_c = M k_e v - R i, i = -u/(M k_t)
+        velocity = (info["k_e"] / info["k_t"]) * C[plant.output_index("suspension_velocity")]
+        coil = float(info["coil_loss_W_N2"])
+        v_row = info["M"] * info["k_e"] * C[plant.output_index("suspension_velocity")]
+        v_coef = info["R"] / info["force_per_current_N_A"]
+    if voltage_rms_max is not None:
+        voltage_rms_max = check_number("voltage_rms_max", voltage_rms_max, unit="V",
+                                       positive=True,
+                                       description="RMS converter voltage limit")
     caps = []
     for output, cap in (output_caps or {}).items():
         plant.output_index(output)  # a known output
         unit = plant.units.get(output, "") if plant.units else ""
         caps.append((output, check_number(f"output_caps[{output}]", cap, positive=True,
                                           unit=unit or "output unit")))
-    return _PowerSpec(velocity=velocity, coil=float(info["coil_loss_W_N2"]),
+    return _PowerSpec(velocity=velocity, coil=coil,
                       reference=karnopp_power(plant), minimum=float(minimum),
-                      maximise=maximise, output_caps=tuple(caps))
+                      maximise=maximise, output_caps=tuple(caps), voltage_row=v_row,
+                      voltage_coef=v_coef, voltage_rms_max=voltage_rms_max)
 
 
 def karnopp_power(plant: LinearSystem) -> float:
@@ -2329,18 +2475,30 @@ def _bus_power(power: _PowerSpec, q: float, K: np.ndarray, X_unit: np.ndarray,
 
 
 def _harvest_indices(plant: LinearSystem, cl: LinearSystem, force_rms: float,
-                     actuator_power: float, X: np.ndarray) -> dict[str, float]:
+                     actuator_power: float, X: np.ndarray, K: np.ndarray) -> dict[str, float]:
     """The transducer's indices of a closed loop of :func:`harvest_plant` under the names the
-    registry gives a passive transducer's (recomputed from the core covariance X [SI])."""
+    registry gives a passive transducer's (recomputed from the core covariance X [SI]);
+    ``voltage_rms_V`` is the RMS converter voltage at the coil terminals [V]."""
     info = plant.metadata["harvest"]
     v_ms = float(indices_from_covariance(cl, X)["suspension_velocity_rms_m_s"]) ** 2
-    coil = info["coil_loss_W_N2"] * force_rms ** 2
-    bus = -(info["k_e"] / info["k_t"]) * actuator_power - coil
+    C = np.asarray(cl.C, dtype=float)
+    if _voltage_driven(plant):  # v_c = K x, P_bus = E[v_c i], coil loss R E[i²]
+        i_row = C[cl.output_index("current")]
+        bus = float(K @ X @ i_row)
+        coil = info["R"] * float(i_row @ X @ i_row)
+        voltage_ms = float(K @ X @ K)
+    else:  # v_c = M k_e v - R i with i = -u/(M k_t), u = K x
+        coil = info["coil_loss_W_N2"] * force_rms ** 2
+        bus = -(info["k_e"] / info["k_t"]) * actuator_power - coil
+        row = (info["M"] * info["k_e"] * C[cl.output_index("suspension_velocity")]
+               + info["R"] / info["force_per_current_N_A"] * K)
+        voltage_ms = float(row @ X @ row)
     mechanical = (info["c_p"] + info["c_0"]) * v_ms - actuator_power
     out = {"power_electrical_W": bus, "power_coil_loss_W": coil,
            "power_parasitic_W": info["c_p"] * v_ms, "power_passive_W": info["c_0"] * v_ms,
            "power_mechanical_W": mechanical, "force_rms_N": force_rms,
-           "current_rms_A": force_rms / info["force_per_current_N_A"]}
+           "current_rms_A": force_rms / info["force_per_current_N_A"],
+           "voltage_rms_V": math.sqrt(max(voltage_ms, 0.0))}
     if mechanical > 0:  # (k1 q/2 without tyre damping; a ratio only when it is positive)
         out["efficiency"] = bus / mechanical
     return out
@@ -2388,15 +2546,149 @@ def _riccati_design_gain(plant: LinearSystem, weights: Any, scales: ObjectiveSca
 
 
 def _lagrangian_gain(plant: LinearSystem, Cz: np.ndarray, Dz: np.ndarray, power: _PowerSpec,
-                     multiplier: float) -> np.ndarray:
-    """argmin over K of J - λ P_bus (per unit intensity): the Riccati gain of
-    Q = C_zᵀC_z, S = C_zᵀD_z + λ c_v/2, R = D_zᵀD_z + λ r; λ = ∞: the largest P_bus."""
+                     multiplier: float, voltage_weight: float = 0.0) -> np.ndarray:
+    """argmin over K of J - λ P_bus + μ E[v_c²] (per unit intensity): the Riccati gain of
+    Q = C_zᵀC_z + μ eᵀe, S = C_zᵀD_z + λ c_v/2 + μ a eᵀ, R = D_zᵀD_z + λ r + μ a²
+    (v_c = e x + a u, the converter voltage; μ = ``voltage_weight`` [W/V²], the multiplier
+    of an RMS voltage limit); λ = ∞: the largest P_bus (-P_bus + μ E[v_c²] alone)."""
     A, _, Bu, _ = _plant_matrices(plant)
     c = power.velocity[:, None]
+    Qv = Nv = Rv = 0.0
+    if voltage_weight:
+        e, a = power.voltage_row[:, None], power.voltage_coef
+        Qv, Nv, Rv = voltage_weight * (e @ e.T), voltage_weight * a * e, voltage_weight * a * a
     if math.isinf(multiplier):
-        return riccati_gain(A, Bu, np.zeros_like(A), 0.5 * c, np.array([[power.coil]]))
-    return riccati_gain(A, Bu, Cz.T @ Cz, Cz.T @ Dz + 0.5 * multiplier * c,
-                        Dz.T @ Dz + multiplier * power.coil)
+        return riccati_gain(A, Bu, np.zeros_like(A) + Qv, 0.5 * c + Nv,
+                            np.array([[power.coil + Rv]]))
+    return riccati_gain(A, Bu, Cz.T @ Cz + Qv, Cz.T @ Dz + 0.5 * multiplier * c + Nv,
+                        Dz.T @ Dz + multiplier * power.coil + Rv)
+
+
+def _voltage_ms(power: _PowerSpec, q: float, K: np.ndarray, X_unit: np.ndarray,
+                keep: np.ndarray | None = None) -> float:
+    """E[v_c²] [V²] of the gain K (one row) with closed-loop covariance X per unit
+    intensity (v_c = e x + a u)."""
+    e = power.voltage_row if keep is None else power.voltage_row[keep]
+    a = power.voltage_coef
+    return q * float(e @ X_unit @ e + 2.0 * a * (K @ X_unit @ e) + a * a * (K @ X_unit @ K))
+
+
+def _voltage_multiplier(plant: LinearSystem, power: _PowerSpec,
+                        gain_of: Callable[[float], np.ndarray],
+                        score: Callable[[np.ndarray, np.ndarray], float],
+                        hint: float | None = None) -> tuple[float, np.ndarray]:
+    """The multiplier μ [W/V²] of the RMS converter-voltage limit of ``power`` and the gain
+    ``gain_of(μ)`` (a Lagrangian gain with voltage weight μ) at which the RMS voltage is
+    the limit, to 1e-9 relative below it (E[v_c²] falls as μ grows): a bracket in steps of
+    100 from P_ref/V² (steps of 2 from ``hint``, a neighbouring point's μ), then the
+    Illinois variant of regula falsi on log μ. If the limit
+    holds as μ → 0 it is not active: the first μ at which ``score`` (to be minimised: the
+    objective, or minus the power, of the gain with X per unit intensity) improved by at
+    most 1e-8 relative over the last step, or the last μ before it got worse or improved
+    more than over the step before (round-off of the growing current-loop gain). The optimum is then the infimum of the free-voltage
+    problem, approached by a current loop of growing gain and not attained (docs/lmi.md)."""
+    A, Mw, Bu, _ = _plant_matrices(plant)
+    q, vmax = float(plant.q), float(power.voltage_rms_max)
+
+    def f(x: float) -> tuple[float, np.ndarray, np.ndarray]:
+        K = gain_of(math.exp(x))
+        X = _unit_covariance(A, Mw, Bu, K)
+        if X is None:
+            raise SolverError(RICCATI_SOLVER, "not_stabilising", "the gain does not stabilise "
+                              "the plant")
+        return 0.5 * math.log(max(_voltage_ms(power, q, K[0], X), 1e-300) / vmax ** 2), K, X
+
+    hinted = hint is not None and hint > 0 and math.isfinite(hint)
+    x0 = math.log(hint if hinted else power.reference / vmax ** 2)
+    step = math.log(2.0 if hinted else 100.0)
+    fx, K, X = f(x0)
+    if fx <= 0.0:  # the limit holds at x0: is it active?
+        hi, f_hi, K_hi, s_hi = x0, fx, K, score(K, X)
+        gain = math.inf  # the last step's improvement of the score
+        while True:
+            try:
+                fx, K, X = f(hi - step)
+            except SolverError:  # μ too small for a stabilising Riccati solution
+                return math.exp(hi), K_hi
+            if fx > 0.0:
+                lo, f_lo = hi - step, fx
+                break
+            s_new = score(K, X)
+            if not 0.0 <= s_hi - s_new <= gain:  # worse, or no longer converging: round-off
+                return math.exp(hi), K_hi        # of the high-gain current loop
+            converged = s_hi - s_new <= 1e-8 * max(abs(s_new), 1e-300)
+            gain = s_hi - s_new
+            hi, f_hi, K_hi, s_hi = hi - step, fx, K, s_new
+            step = min(2.0 * step, math.log(100.0))
+            if converged or hi < x0 - 16 * math.log(100.0):
+                return math.exp(hi), K_hi
+    else:
+        lo, f_lo = x0, fx
+        while True:
+            fx, K, X = f(lo + step)
+            if fx <= 0.0:
+                hi, f_hi, K_hi = lo + step, fx, K
+                break
+            lo, f_lo = lo + step, fx
+            step *= 2.0 if hinted else 1.0
+            if lo > x0 + 16 * math.log(100.0):
+                raise SolverError(RICCATI_SOLVER, "voltage_limit_not_reached",
+                                  f"no Lagrangian gain keeps the RMS converter voltage at or "
+                                  f"below {vmax:g} V")
+    if f_hi >= -1e-9:
+        return math.exp(hi), K_hi
+    x, K = _illinois(lambda x: _negated(f(x)), lo, -f_lo, hi, -f_hi, K_hi, 1e-9)
+    return math.exp(x), K
+
+
+def _negated(value: tuple[float, np.ndarray, np.ndarray]) -> tuple[float, np.ndarray]:
+    return -value[0], value[1]
+
+
+def _illinois(fun: Callable[[float], tuple[float, np.ndarray]], lo: float, f_lo: float,
+              hi: float, f_hi: float, K_hi: np.ndarray, tol: float
+              ) -> tuple[float, np.ndarray]:
+    """The root of an increasing f(x) bracketed by f(lo) < 0 <= f(hi) (x a log multiplier;
+    ``fun(x)`` gives f and the gain there): the Illinois variant of regula falsi, halving
+    the stale end's value, until f lands in [0, tol] or the bracket closes. Returns x and
+    the gain of the last point with f >= 0."""
+    side = 0
+    for _ in range(200):
+        x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        if not lo < x < hi:
+            x = 0.5 * (lo + hi)
+        f, K = fun(x)
+        if 0.0 <= f <= tol or hi - lo <= 1e-13 * max(1.0, abs(hi)):
+            return (x, K) if f >= 0.0 else (hi, K_hi)
+        if f < 0:
+            lo, f_lo = x, f
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi, f_hi, K_hi = x, f, K
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+    return hi, K_hi
+
+
+def _voltage_limited_gain(plant: LinearSystem, power: _PowerSpec,
+                          terms: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """The Riccati gain under the RMS voltage limit of ``power``: without ``terms`` the
+    largest-power one (the Lagrangian -P_bus + μ E[v_c²]); with ``terms`` (C_z, D_z) the
+    least objective without a power constraint (J + μ E[v_c²]); μ by
+    :func:`_voltage_multiplier`."""
+    A, Mw, Bu, _ = _plant_matrices(plant)
+    q = float(plant.q)
+    if terms is None:
+        zeros = np.zeros((1, A.shape[0])), np.zeros((1, 1))
+        return _voltage_multiplier(
+            plant, power, lambda mu: _lagrangian_gain(plant, *zeros, power, math.inf, mu),
+            lambda K, X: -_bus_power(power, q, K[0], X))[1]
+    return _voltage_multiplier(
+        plant, power, lambda mu: _lagrangian_gain(plant, *terms, power, 0.0, mu),
+        lambda K, X: _objective_of(*terms, K, X))[1]
 
 
 def _harvest_point(plant: LinearSystem, K: np.ndarray, power: _PowerSpec
@@ -2411,11 +2703,19 @@ def _harvest_point(plant: LinearSystem, K: np.ndarray, power: _PowerSpec
 
 
 def _limited(method: str, force_rms_max: float | None, stroke_rms_max: float | None,
-             output_caps: Mapping[str, float] | None) -> bool:
-    """Whether a harvest problem has limits (then only the LMI solves it); checks
-    ``method``."""
+             output_caps: Mapping[str, float] | None, plant: LinearSystem | None = None,
+             voltage_rms_max: float | None = None) -> bool:
+    """Whether a harvest problem has limits other than the converter voltage's (then only
+    the LMI solves it); checks ``method`` and that a plant with the coil inductance as a
+    state has a voltage limit."""
     if method not in ("auto", "riccati", "lmi"):
         raise ParameterError(f"method must be 'auto', 'riccati' or 'lmi'; got {method!r}")
+    if plant is not None and _voltage_driven(plant) and voltage_rms_max is None:
+        raise ParameterError(
+            f"voltage_rms_max (RMS converter voltage limit [V]) is needed with the coil "
+            f"inductance L = {plant.metadata['harvest']['L']:g} H as a state: with a free "
+            "voltage the bound is the L = 0 one (neglect_inductance=True), approached only "
+            "at unbounded voltage (docs/lmi.md)")
     limited = force_rms_max is not None or stroke_rms_max is not None or bool(output_caps)
     if limited and method == "riccati":
         raise ParameterError("method='riccati' solves the problem without limits; use 'lmi' "
@@ -2434,6 +2734,7 @@ def max_harvest_power(
     method: Literal["auto", "riccati", "lmi"] = "auto",
     solver: str = DEFAULT_SOLVER,
     initial_gain: np.ndarray | None = None,
+    voltage_rms_max: float | None = None,
 ) -> ActiveDesign:
     """The largest bus power any controller of the transducer can deliver on this plant.
 
@@ -2441,7 +2742,10 @@ def max_harvest_power(
     (and so over all causal controllers; docs/lmi.md). Without limits by Riccati (the LQ
     problem of cost E[u (k_e/k_t)(v2 - v1)] + R/(M k_t)² E[u²]); with RMS limits on the
     force, the stroke or outputs (``output_caps``: output name -> RMS cap in its unit) by
-    the harvest LMI. ``weights`` only give the point its objective.
+    the harvest LMI. ``weights`` only give the point its objective. ``voltage_rms_max``
+    [V] limits the RMS converter voltage (required with the coil inductance as a state,
+    :func:`harvest_plant` with L > 0, where P_bus = E[v_c i]): without other limits by
+    Riccati, the Lagrangian -P_bus + μ E[v_c²] with μ found so that the limit holds.
 
     Returns
     -------
@@ -2458,18 +2762,22 @@ def max_harvest_power(
     >>> round(top.power_electrical_W, 2), round(top.power_coil_loss_W, 2), top.method
     (93.75, 12.8, 'riccati')
     """
-    power = _power_spec(plant, maximise=True, output_caps=output_caps)
-    limited = _limited(method, force_rms_max, stroke_rms_max, output_caps)
+    power = _power_spec(plant, maximise=True, output_caps=output_caps,
+                        voltage_rms_max=voltage_rms_max)
+    limited = _limited(method, force_rms_max, stroke_rms_max, output_caps, plant,
+                       voltage_rms_max)
     if limited or method == "lmi":
         if initial_gain is None and not limited:
-            initial_gain = _lagrangian_gain(plant, *performance_matrices(plant, weights,
-                                                                         scales),
-                                            power, math.inf)
+            initial_gain = (_lagrangian_gain(plant, *performance_matrices(plant, weights,
+                                                                          scales),
+                                             power, math.inf) if voltage_rms_max is None
+                            else _voltage_limited_gain(plant, power))
         return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
                              stroke_rms_max=stroke_rms_max, solver=solver,
                              initial_gain=initial_gain, power=power)
-    K = _lagrangian_gain(plant, *performance_matrices(plant, weights, scales), power,
-                         math.inf)
+    K = (_lagrangian_gain(plant, *performance_matrices(plant, weights, scales), power,
+                          math.inf) if voltage_rms_max is None
+         else _voltage_limited_gain(plant, power))
     return _riccati_point(plant, K, weights, scales, power, None, math.inf)
 
 
@@ -2484,7 +2792,8 @@ def _riccati_point(plant: LinearSystem, K: np.ndarray, weights: Any, scales: Obj
     J = float(plant.q) * _objective_of(*performance_matrices(plant, weights, scales), K, X)
     return _design(plant, K, weights, scales, J, None, None, "optimal", RICCATI_SOLVER, 0,
                    True, method="riccati", min_power=minimum,
-                   multiplier=None if minimum is None else multiplier)
+                   multiplier=None if minimum is None else multiplier,
+                   voltage_rms_max=power.voltage_rms_max)
 
 
 def harvest_state_feedback(
@@ -2501,6 +2810,8 @@ def harvest_state_feedback(
     initial_gain: np.ndarray | None = None,
     largest: ActiveDesign | None = None,
     multiplier_hint: float | None = None,
+    voltage_rms_max: float | None = None,
+    voltage_hint: float | None = None,
 ) -> ActiveDesign:
     """The least weighted objective of any controller of the transducer that delivers at
     least ``min_power_W`` to the bus (the harvest-aware bound; docs/lmi.md).
@@ -2515,6 +2826,13 @@ def harvest_state_feedback(
     with cross terms (:func:`riccati_gain`); P_bus grows with λ and λ is found by bracketing
     and Brent's method so that P_bus = W (λ = 0 when the unconstrained bound already
     delivers W). With limits the LMI solves it (``method="lmi"``).
+
+    With the coil inductance as a state (:func:`harvest_plant`, L > 0) the input is the
+    converter voltage v_c = K x, P_bus = E[v_c i] = q Y c_i is linear in Y (no Schur LMI
+    for it), the coil loss R E[i²] linear in X, the force weight and ``force_rms_max``
+    apply to the state output M k_t i, and ``voltage_rms_max`` [V] (required) is the
+    Schur LMI on E[v_c²]: the bound of every controller whose converter voltage has at
+    most that RMS value (docs/lmi.md, "Coil inductance as a state").
 
     Parameters
     ----------
@@ -2538,6 +2856,13 @@ def harvest_state_feedback(
         A multiplier λ > 0 [1/W] near the answer (e.g. extrapolated from the previous power
         levels) to start the Riccati path's search from; it also says that the constraint
         is active (the unconstrained optimum is not tried).
+    voltage_rms_max : float, optional
+        Limit on the RMS converter voltage [V]; required with the coil inductance as a
+        state. Without other limits by Riccati (the voltage multiplier μ found so that the
+        limit holds), with them by the LMI.
+    voltage_hint : float, optional
+        μ of a neighbouring point (:attr:`ActiveDesign.voltage_multiplier`) to start the
+        Riccati path's voltage search from.
 
     Returns
     -------
@@ -2556,8 +2881,9 @@ def harvest_state_feedback(
         min_power_W = check_number("min_power_electrical_W", min_power_W, unit="W",
                                    description="least bus power", nonnegative=True)
     power = _power_spec(plant, minimum=0.0 if min_power_W is None else min_power_W,
-                        output_caps=output_caps)
-    limited = _limited(method, force_rms_max, stroke_rms_max, output_caps)
+                        output_caps=output_caps, voltage_rms_max=voltage_rms_max)
+    limited = _limited(method, force_rms_max, stroke_rms_max, output_caps, plant,
+                       voltage_rms_max)
     tol = HARVEST_POWER_TOLERANCE * power.reference
     if min_power_W is not None:
         if largest is None:
@@ -2565,7 +2891,11 @@ def harvest_state_feedback(
                                         stroke_rms_max=stroke_rms_max,
                                         output_caps=output_caps, weights=weights,
                                         scales=scales, solver=solver,
-                                        method="lmi" if method == "lmi" else "auto")
+                                        # with a voltage limit the Riccati path (the LMI
+                                        # is singular when that limit is not active)
+                                        method="lmi" if method == "lmi"
+                                        and voltage_rms_max is None else "auto",
+                                        voltage_rms_max=voltage_rms_max)
         top = largest.power_electrical_W
         if min_power_W > top + 1e-6 * power.reference:
             raise ParameterError(
@@ -2578,7 +2908,18 @@ def harvest_state_feedback(
                                                K, X)
             return _design(plant, K, weights, scales, J, force_rms_max, stroke_rms_max,
                            largest.status, largest.solver, largest.passes, True,
-                           method=largest.method, min_power=min_power_W, multiplier=math.inf)
+                           method=largest.method, min_power=min_power_W, multiplier=math.inf,
+                           voltage_rms_max=voltage_rms_max)
+    if voltage_rms_max is not None and not limited and method != "lmi":
+        return _voltage_riccati_point(plant, weights, scales, power, min_power_W,
+                                      (voltage_hint, multiplier_hint))
+    if voltage_rms_max is not None:  # the LMI with the voltage limit
+        return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
+                             stroke_rms_max=stroke_rms_max, solver=solver,
+                             initial_gain=initial_gain,
+                             power=dataclasses.replace(power, minimum=-math.inf
+                                                       if min_power_W is None
+                                                       else min_power_W))
     if limited or method == "lmi":
         return _lmi_feedback(plant, weights, scales, force_rms_max=force_rms_max,
                              stroke_rms_max=stroke_rms_max, solver=solver,
@@ -2596,16 +2937,18 @@ def harvest_state_feedback(
 
 
 def _power_multiplier(plant: LinearSystem, Cz: np.ndarray, Dz: np.ndarray, power: _PowerSpec,
-                      target: float, hint: float | None) -> tuple[float, np.ndarray]:
+                      target: float, hint: float | None, voltage_weight: float = 0.0
+                      ) -> tuple[float, np.ndarray]:
     """The multiplier λ > 0 [1/W] whose Lagrangian gain delivers P_bus in
     [target, target + :data:`HARVEST_POWER_TOLERANCE` k1 q/2] (P_bus grows with λ), and that
     gain: a bracket grown from ``hint`` (or 1/P_ref) in steps of log λ doubling from 0.05
     (1 without a hint), then the Illinois
-    variant of regula falsi on log λ, which stops as soon as a solve lands in the band."""
+    variant of regula falsi on log λ, which stops as soon as a solve lands in the band.
+    ``voltage_weight``: μ [W/V²] of :func:`_lagrangian_gain`."""
     tol = HARVEST_POWER_TOLERANCE
 
     def shortfall(log_lam: float) -> tuple[float, np.ndarray]:
-        K = _lagrangian_gain(plant, Cz, Dz, power, math.exp(log_lam))
+        K = _lagrangian_gain(plant, Cz, Dz, power, math.exp(log_lam), voltage_weight)
         return (_harvest_point(plant, K, power)[0] - target) / power.reference, K
 
     x = math.log(hint if hint is not None and hint > 0 and math.isfinite(hint)
@@ -2633,25 +2976,44 @@ def _power_multiplier(plant: LinearSystem, Cz: np.ndarray, Dz: np.ndarray, power
     if lo is None or hi is None:
         raise SolverError(RICCATI_SOLVER, "multiplier_not_bracketed",
                           f"no multiplier reaches {target:.6g} W")
-    side = 0
-    for _ in range(200):  # Illinois: regula falsi, halving the stale end's value
-        x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-        if not lo < x < hi:
-            x = 0.5 * (lo + hi)
-        f, K = shortfall(x)
-        if 0.0 <= f <= tol or hi - lo <= 1e-13 * max(1.0, abs(hi)):
-            return (math.exp(x), K) if f >= 0.0 else (math.exp(hi), K_hi)
-        if f < 0:
-            lo, f_lo = x, f
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
-        else:
-            hi, f_hi, K_hi = x, f, K
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
-    return math.exp(hi), K_hi
+    x, K = _illinois(shortfall, lo, f_lo, hi, f_hi, K_hi, tol)
+    return math.exp(x), K
+
+
+def _voltage_riccati_point(plant: LinearSystem, weights: Any, scales: ObjectiveScales,
+                           power: _PowerSpec, min_power_W: float | None,
+                           hints: tuple[float | None, float | None] = (None, None)
+                           ) -> ActiveDesign:
+    """The bound point under an RMS converter-voltage limit by Riccati (no other limits):
+    min J + μ E[v_c²] - λ P_bus with μ found so that the voltage is at the limit
+    (:func:`_voltage_multiplier`) and, at each μ, λ so that P_bus = W unless the gain of
+    λ = 0 already delivers it (:func:`_power_multiplier`). By convex duality the gain is
+    the optimum of min J s.t. P_bus ≥ W, E[v_c²] ≤ V². ``hints``: (μ, λ) of a neighbouring
+    point to start the searches from."""
+    Cz, Dz = performance_matrices(plant, weights, scales)
+    q = float(plant.q)
+    tol = HARVEST_POWER_TOLERANCE * power.reference
+    state = {"lam": 0.0, "hint": hints[1] if hints[1] and math.isfinite(hints[1]) else None}
+
+    def gain_of(mu: float) -> np.ndarray:
+        K0 = _lagrangian_gain(plant, Cz, Dz, power, 0.0, mu)
+        if min_power_W is None or _harvest_point(plant, K0, power)[0] >= min_power_W - tol:
+            state["lam"] = 0.0
+            return K0
+        lam, K = _power_multiplier(plant, Cz, Dz, power, min_power_W, state["hint"], mu)
+        state["lam"] = state["hint"] = lam
+        return K
+
+    mu, K = _voltage_multiplier(plant, power, gain_of,
+                                lambda K, X: _objective_of(Cz, Dz, K, X), hints[0])
+    _, X = _harvest_point(plant, K, power)
+    P = _bus_power(power, q, K[0], X)
+    if min_power_W is not None and P < min_power_W - tol:
+        raise SolverError(RICCATI_SOLVER, "power_not_met",
+                          f"the voltage-limited gain delivers {P:.6g} W < {min_power_W:.6g} W")
+    lam = 0.0 if min_power_W is None or P > min_power_W + tol else state["lam"]
+    return dataclasses.replace(_riccati_point(plant, K, weights, scales, power, min_power_W,
+                                              lam), voltage_multiplier=mu)
 
 
 def harvest_optimal_gain(
@@ -2665,7 +3027,8 @@ def harvest_optimal_gain(
     """The gain K [N per state unit] (u = K x, in the order of ``plant.states``) of the
     harvest-aware bound: :func:`harvest_state_feedback` (default: the self-powered bound,
     P_bus ≥ 0). The force u is the transducer's electromagnetic force, positive pushing
-    the body up; the coil current is i = -u/(M k_t)."""
+    the body up; the coil current is i = -u/(M k_t). On a plant with the coil inductance
+    as a state the gain is the converter voltage's, v_c = K x [V per state unit]."""
     return np.array(harvest_state_feedback(plant, weights, scales, min_power_W=min_power_W,
                                            **kwargs).gain, dtype=float)
 
@@ -2693,26 +3056,32 @@ def harvest_front(
     ``kwargs`` go to :func:`harvest_state_feedback` (limits, method, solver). Each point's
     ``min_power_electrical_W`` is its level, ``power_electrical_W`` what it delivers.
     """
-    limits = {k: kwargs[k] for k in ("force_rms_max", "stroke_rms_max", "output_caps")
+    limits = {k: kwargs[k] for k in ("force_rms_max", "stroke_rms_max", "output_caps",
+                                     "voltage_rms_max")
               if kwargs.get(k) is not None}
     method = kwargs.get("method", "auto")
     largest = max_harvest_power(plant, **limits, weights=weights[0], scales=scales,
-                                method="lmi" if method == "lmi" else "auto",
+                                method="lmi" if method == "lmi"
+                                and "voltage_rms_max" not in limits else "auto",
                                 solver=kwargs.get("solver", DEFAULT_SOLVER))
     targets = harvest_levels(largest.power_electrical_W, levels)
     out: list[ActiveDesign] = []
     total = len(weights) * len(targets)
     for w in weights:
-        gain, hint, previous = None, None, None
+        gain, hint, previous, mu_hint = None, None, None, None
         for target in targets:
             options = dict(kwargs)
-            if gain is not None and (limits or method == "lmi"):
+            voltage_path = set(limits) == {"voltage_rms_max"} and method != "lmi"
+            if gain is not None and (limits or method == "lmi") and not voltage_path:
                 options["initial_gain"] = gain
-            elif hint is not None and not limits and method != "lmi":
+            elif hint is not None and (not limits or voltage_path) and method != "lmi":
                 options["multiplier_hint"] = hint
+            if voltage_path and mu_hint:
+                options["voltage_hint"] = mu_hint
             design = harvest_state_feedback(plant, w, scales, min_power_W=target,
                                             largest=largest, **options)
             gain = design.gain
+            mu_hint = design.voltage_multiplier or mu_hint
             lam = design.power_multiplier
             if lam and math.isfinite(lam):  # geometric extrapolation of the last two
                 hint = lam * min(lam / previous, 4.0) if previous else lam
@@ -2728,7 +3097,8 @@ def harvest_front(
 HARVEST_COLUMNS = ("min_power_electrical_W", "comfort_weighted_rms_m_s2", "handling_rms",
                    "power_electrical_W", "power_coil_loss_W", "power_parasitic_W",
                    "power_mechanical_W", "stroke_rms_m", "actuator_force_rms_N",
-                   "current_rms_A", "objective", "power_multiplier_per_W", "method", "status")
+                   "current_rms_A", "voltage_rms_V", "objective", "power_multiplier_per_W",
+                   "method", "status")
 
 
 def harvest_csv(designs: Sequence[ActiveDesign]) -> tuple[list[str], list[list[Any]]]:
@@ -2787,9 +3157,11 @@ def harvest_record(designs: Sequence[ActiveDesign], plant: LinearSystem,
         karnopp_power_W=karnopp_power(plant),
         largest_power_electrical_W=largest.power_electrical_W,
         largest_power_method=largest.method,
-        power_sign="power_electrical_W = P_bus = -(k_e/k_t) E[u (v2 - v1)] - R E[i^2] > 0: "
-                   "delivered to the bus; power_coil_loss_W = R E[i^2]; power_parasitic_W = "
-                   "c_p E[v^2]; power_passive_W = c_0 E[v^2]; k1 q/2 = their sum (c1 = 0)",
+        power_sign="power_electrical_W = P_bus = -(k_e/k_t) E[u (v2 - v1)] - R E[i^2] > 0 "
+                   "(with the coil inductance as a state: E[v_c i], v_c the converter "
+                   "voltage at the coil terminals): delivered to the bus; power_coil_loss_W "
+                   "= R E[i^2]; power_parasitic_W = c_p E[v^2]; power_passive_W = c_0 E[v^2]; "
+                   "k1 q/2 = their sum (c1 = 0); voltage_rms_V: RMS converter voltage",
         note="force_rms_N is the RMS electromagnetic force (= actuator_force_rms_N); "
              "actuator_power_W = E[u (v2 - v1)]",
         points=[d.as_dict() for d in designs],
