@@ -121,7 +121,7 @@ class Series:
 
 
 def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = 5.5, height: float = 3.8,
-               **kwargs: Any) -> tuple[Any, Any]:
+               margins: dict[str, float] | None = None, **kwargs: Any) -> tuple[Any, Any]:
     """A figure and axes in the regenopt style.
 
     Parameters
@@ -129,7 +129,12 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = 5.5, height: fl
     nrows, ncols : int
         Panels.
     width, height : float
-        Size of one panel [in].
+        Size of one panel [in]; the figure is ``width * ncols`` by ``height * nrows``.
+    margins : dict of str to float, optional
+        Fixed space [in]: ``left``, ``right``, ``bottom``, ``top`` around the panels and
+        ``wspace``, ``hspace`` between them (a missing key is 0). The figure then has no
+        layout engine and is drawn once when saved. Without it (default) matplotlib's
+        constrained layout places the panels: it measures every text first, a second draw.
     **kwargs
         Passed to :meth:`matplotlib.figure.Figure.subplots` (``sharex``, ``sharey``, ...).
 
@@ -138,8 +143,24 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = 5.5, height: fl
     (matplotlib.figure.Figure, Axes or array of Axes)
         A figure not managed by pyplot (write it with :func:`regenopt.io.save_figure`).
     """
+    w, h = width * ncols, height * nrows
     with matplotlib.rc_context(STYLE):
-        fig = Figure(figsize=(width * ncols, height * nrows), layout="constrained")
+        if margins is None:
+            fig = Figure(figsize=(w, h), layout="constrained")
+        else:
+            m = {"left": 0.0, "right": 0.0, "bottom": 0.0, "top": 0.0, "wspace": 0.0,
+                 "hspace": 0.0, **margins}
+            panel_w = (w - m["left"] - m["right"] - (ncols - 1) * m["wspace"]) / ncols
+            panel_h = (h - m["bottom"] - m["top"] - (nrows - 1) * m["hspace"]) / nrows
+            if panel_w <= 0 or panel_h <= 0:
+                raise ParameterError(f"margins {margins} leave no room for the panels of a "
+                                     f"{w:g} x {h:g} in figure")
+            fig = Figure(figsize=(w, h))
+            kwargs["gridspec_kw"] = {
+                "left": m["left"] / w, "right": 1 - m["right"] / w,
+                "bottom": m["bottom"] / h, "top": 1 - m["top"] / h,
+                "wspace": m["wspace"] / panel_w, "hspace": m["hspace"] / panel_h,
+                **kwargs.get("gridspec_kw", {})}
         ax = fig.subplots(nrows, ncols, **kwargs)
     for a in (ax.flat if hasattr(ax, "flat") else [ax]):
         a.grid(True, alpha=0.3)

@@ -170,15 +170,19 @@ def test_parallel_coordinates_scale_variables_to_bounds_and_objectives_to_range(
 
     front = _front3()
     fig, ax = plot_parallel_coordinates(front, highlight=front.points[1])
-    lines = [ln for ln in ax.lines if len(ln.get_xdata()) == 4]     # not the 4 axis lines
-    assert len(lines) == 6 + 1 and len(ax.lines) == 6 + 1 + 4   # a polyline per point, knee
-    y = np.array([ln.get_ydata() for ln in lines[:6]])   # (points, 1 variable + 3 objectives)
+    (polylines,) = ax.collections                  # one polyline per point, in one artist
+    segments = polylines.get_segments()
+    assert len(segments) == 6 and all(len(s) == 4 for s in segments)
+    assert len(ax.lines) == 1 + 4                  # the knee and the 4 axis lines
+    knee = ax.lines[0]
+    y = np.array([s[:, 1] for s in segments])      # (points, 1 variable + 3 objectives)
+    assert all(list(s[:, 0]) == [0, 1, 2, 3] for s in segments)
     # R_e on its log bounds [0.1, 10]: 0.1 -> 0, 1 -> 1/2 (geometric mean), 10 -> 1
     assert y[:3, 0] == pytest.approx([0.0, 0.5, 1.0], abs=1e-12)
     # objectives over their range on the front: comfort 0.8..1.6, handling 0.21..0.30
     assert y[1, 1] == pytest.approx((1.0 - 0.8) / 0.8) and y[3, 2] == pytest.approx(0.0)
     assert y[2, 3] == pytest.approx(1.0) and y[0, 3] == pytest.approx(0.0)
-    assert list(lines[6].get_ydata()) == pytest.approx(y[1])
+    assert knee.get_label() == "knee" and list(knee.get_ydata()) == pytest.approx(y[1])
     assert [t.get_text() for t in ax.get_xticklabels()] == [
         "load resistance R_e\n[Ohm]", "ride comfort\n[m/s^2]", "road handling\n[-]",
         "mean electrical power at the load\n[W]"]
@@ -193,6 +197,33 @@ def test_save_front_figures_writes_matrix_and_parallel_coordinates(tmp_path):
             "front_comfort_weighted_rms_m_s2__handling_rms.png"} <= names
     for p in paths:
         assert p.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_front_figures_have_fixed_margins_and_plain_log_ticks(tmp_path, monkeypatch):
+    """Issue 15 item 3: every front figure is saved with no layout engine (one draw, no
+    constrained-layout pass), and log axes are labelled 0.1, 1, 10 (the decades of R_e's
+    bounds [0.1, 10]) in plain text, not mathtext."""
+    from pathlib import Path
+
+    import regenopt.optimize.plots as plots
+
+    saved = []
+    original = plots.save_figure
+
+    def record(fig, path, **kwargs):
+        saved.append((fig, Path(path).name))
+        return original(fig, path, **kwargs)
+
+    monkeypatch.setattr(plots, "save_figure", record)
+    plots.save_front_figures(_front3(), tmp_path, reference=_reference())
+    assert len(saved) == 3 + 2 + 2 and all(f.get_layout_engine() is None for f, _ in saved)
+    fig = dict((name, f) for f, name in saved)["design_along_front.png"]
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "log"
+    labels = [t.get_text() for t in ax.get_yticklabels()
+              if t.get_text() and 0.1 <= t.get_position()[1] <= 10]
+    assert labels == ["0.1", "1", "10"]
+    assert not any("$" in t.get_text() for t in ax.get_yticklabels(minor=True))
 
 
 def test_front_2d_and_3d_mark_the_reference():

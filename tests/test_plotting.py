@@ -109,6 +109,25 @@ def test_figures_are_not_pyplot_figures_and_write_png(tmp_path) -> None:
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_fixed_margins_place_the_panels_without_a_layout_engine() -> None:
+    """margins [in] -> the panels' edges at those distances from the figure's (2 x 2 panels of
+    3 x 2 in: a 6 x 4 in figure; left 1, right 0.5, gap 0.5 -> panel width (6 - 2)/2 = 2 in)."""
+    fig, axes = rp.new_figure(2, 2, width=3.0, height=2.0,
+                              margins={"left": 1.0, "right": 0.5, "bottom": 0.6, "top": 0.4,
+                                       "wspace": 0.5, "hspace": 0.4})
+    assert fig.get_layout_engine() is None and tuple(fig.get_size_inches()) == (6.0, 4.0)
+    w, h = fig.get_size_inches()
+    inches = [[(b.x0 * w, b.x1 * w, b.y0 * h, b.y1 * h) for b in (a.get_position() for a in row)]
+              for row in axes]                       # positions are fractions of the figure
+    assert inches[1][0][0] == pytest.approx(1.0) and inches[1][1][1] == pytest.approx(5.5)
+    assert inches[1][0][2] == pytest.approx(0.6) and inches[0][0][3] == pytest.approx(3.6)
+    assert inches[0][1][0] - inches[0][0][1] == pytest.approx(0.5)      # wspace
+    assert inches[0][0][2] - inches[1][0][3] == pytest.approx(0.4)      # hspace
+    assert inches[0][0][1] - inches[0][0][0] == pytest.approx(2.0)
+    with pytest.raises(ParameterError, match="leave no room for the panels of a 5.5 x 3.8 in"):
+        rp.new_figure(margins={"left": 3.0, "right": 3.0})
+
+
 def _below_axes(fig, legend, ax):
     fig.draw_without_rendering()   # runs the constrained layout
     return legend.get_window_extent().y1 <= ax.get_window_extent().y0 + 1

@@ -4,6 +4,9 @@ parallel coordinates of the designs, design variables and trade-off rates.
 Every function takes a :class:`~regenopt.optimize.front.Front` (its feasible points only —
 failed subproblems are never drawn) and returns ``(fig, ax)`` with a
 :class:`matplotlib.figure.Figure` outside pyplot; write with :func:`regenopt.io.save_figure`.
+The figures have fixed margins (no layout engine): saving one draws it once, which is what
+keeps ``regenopt pareto`` quick (the constrained layout measured every text in a draw of its
+own first).
 The front figures can mark a :class:`ReferencePoint`, e.g. the nominal passive car
 (:func:`nominal_passive_reference`: the problem's vehicle with c2 = 1388 N s/m).
 
@@ -46,6 +49,36 @@ __all__ = [
 _VARIABLE_DISPLAY = {"lead": ("ball-screw lead", "mm", 1e3), "k2": ("spring rate k2", "kN/m", 1e-3),
                      "R_e": ("load resistance R_e", "Ohm", 1.0), "M": ("amplification M",
                                                                       "rad/m", 1.0)}
+
+
+#: Fixed space around the panels [in] (:func:`regenopt.plotting.new_figure`): room for the
+#: tick labels and axis labels, a figure legend above (two rows of 8 pt) and a colour bar.
+_MARGINS = {"left": 0.8, "right": 0.2, "bottom": 0.5, "top": 0.15}
+_LEGEND_ABOVE = 0.55
+_COLOURBAR = 1.15
+
+
+def _colourbar(fig: Any, mappable: Any, ax: Any) -> Any:
+    """A colour bar beside ``ax`` in the right margin of a fixed-margin figure
+    (:data:`_COLOURBAR` of it): 0.12 in from the axes, 0.14 in wide, as tall as the axes."""
+    box = ax.get_position()
+    width, _ = fig.get_size_inches()
+    cax = fig.add_axes((box.x1 + 0.12 / width, box.y0, 0.14 / width, box.height))
+    return fig.colorbar(mappable, cax=cax)
+
+
+def _plain_log_ticks(axis: Any) -> None:
+    """Tick labels of a log ``axis`` as plain numbers (0.1, 1, 10, ...) rather than the
+    mathtext powers of ten of matplotlib's default: the same ticks, without the mathtext
+    parser (about 40 ms to build, then ~30 ms a figure)."""
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class PlainLogFormatter(LogFormatterSciNotation):
+        def __call__(self, x: float, pos: int | None = None) -> str:
+            return f"{x:g}" if super().__call__(x, pos) else ""
+
+    axis.set_major_formatter(PlainLogFormatter())
+    axis.set_minor_formatter(PlainLogFormatter(labelOnlyBase=False))
 
 
 def _label(index: str, front: Front | None = None) -> tuple[str, str]:
@@ -132,12 +165,18 @@ def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
     third index, with one point (e.g. the knee) highlighted and a reference design (e.g.
     :func:`nominal_passive_reference`) marked."""
     own = ax is None
-    fig, ax = new_figure() if own else (ax.figure, ax)
+    if own:
+        margins = {**_MARGINS, "top": _LEGEND_ABOVE}
+        if color is not None:
+            margins["right"] = _COLOURBAR
+        fig, ax = new_figure(margins=margins)
+    else:
+        fig = ax.figure
     X, Y = _values(front, x), _values(front, y)
     if color is not None:
         sc = ax.scatter(X, Y, c=_values(front, color), cmap="viridis", s=18,
                         label=f"front ({front.method}, {len(front)} points)")
-        bar = fig.colorbar(sc, ax=ax)
+        bar = _colourbar(fig, sc, ax) if own else fig.colorbar(sc, ax=ax)
         # the short label (the registry label before ':'): the full one is longer than the bar
         bar.set_label("{} [{}]".format(*_short(color, front)))
     else:
@@ -149,8 +188,8 @@ def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
     _mark(ax, highlight, x, y, "knee")
     _mark_reference(ax, reference, x, y)
     label_axis(ax, x=_label(x, front), y=_label(y, front))
-    if own:  # above the axes, never over the points
-        fig.legend(loc="outside upper center", ncols=2, fontsize=8)
+    if own:  # above the axes (in the top margin), never over the points
+        fig.legend(loc="upper center", ncols=2, fontsize=8)
     else:
         ax.legend(loc="best")
     return fig, ax
@@ -226,7 +265,9 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
         from ..errors import ParameterError
 
         raise ParameterError(f"a scatter matrix needs at least 2 objectives; this front has {n}")
-    fig, axes = new_figure(n, n, width=2.7, height=2.5, squeeze=False)
+    fig, axes = new_figure(n, n, width=2.7, height=2.5, squeeze=False,
+                           margins={"left": 0.8, "right": 0.4, "bottom": 0.5, "top": 0.45,
+                                    "wspace": 0.75, "hspace": 0.35})
     V = {k: _values(front, k) for k in names}
     anchors = [p for p in front.points if p.label.startswith("anchor")]
     for i, yk in enumerate(names):
@@ -255,7 +296,7 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
             if i == 0 and j == 1:           # the first row's y is an objective from panel 2 on
                 label_axis(ax, y=_short(yk, front))
     handles, labels = axes[0, 1].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside upper center", ncols=min(4, len(labels)))
+    fig.legend(handles, labels, loc="upper center", ncols=min(4, len(labels)))
     return fig, axes
 
 
@@ -275,6 +316,7 @@ def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = No
     """
     import matplotlib
     from matplotlib.cm import ScalarMappable
+    from matplotlib.collections import LineCollection
     from matplotlib.colors import Normalize
 
     columns: list[tuple[str, str, np.ndarray, float, float, bool]] = []
@@ -297,19 +339,22 @@ def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = No
         span = f(hi) - f(lo)
         return (f(v) - f(lo)) / span if span > 0 else np.full_like(v, 0.5, dtype=float)
 
-    fig, ax = new_figure(width=max(5.5, 1.5 * len(columns)), height=4.2)
+    fig, ax = new_figure(width=max(5.5, 1.5 * len(columns)), height=4.2,
+                         margins={**_MARGINS, "left": 0.65, "top": 0.45,
+                                  "right": _COLOURBAR})
     Y = np.array([scaled(c, c[2]) for c in columns])            # (columns, points)
     x = np.arange(len(columns))
     first = _values(front, front.objective_names[0])
     norm = Normalize(float(first.min()), float(first.max()))
     cmap = matplotlib.colormaps["viridis"]
-    for p in range(Y.shape[1]):
-        ax.plot(x, Y[:, p], color=cmap(norm(first[p])), lw=0.9, alpha=0.8)
+    # one collection of polylines (a point each), not one Line2D per point
+    ax.add_collection(LineCollection([np.column_stack([x, Y[:, p]]) for p in range(Y.shape[1])],
+                                     colors=cmap(norm(first)), linewidths=0.9, alpha=0.8))
     if highlight is not None:
         k = next((i for i, p in enumerate(front.points) if p.design == highlight.design), None)
         if k is not None:
             ax.plot(x, Y[:, k], color="tab:red", lw=2.4, label="knee")
-            fig.legend(loc="outside upper center")
+            fig.legend(loc="upper center")
     for xi, c in zip(x, columns):
         ax.axvline(xi, color="0.3", lw=0.8)
         for yv, v in ((0.0, c[3]), (1.0, c[4])):
@@ -319,7 +364,7 @@ def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = No
     ax.set_ylim(-0.08, 1.08)
     ax.set_yticks([0.0, 1.0], ["lower", "upper"])
     ax.grid(False)
-    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax)
+    bar = _colourbar(fig, ScalarMappable(norm=norm, cmap=cmap), ax)
     name, unit = _label(front.objective_names[0], front)
     bar.set_label(f"{name.split(':')[0]} [{unit}]")
     return fig, ax
@@ -329,7 +374,8 @@ def plot_design_along_front(front: Front, along: str | None = None) -> tuple[Any
     """Each design variable against one objective (default: the first) over the front."""
     along = along or front.objective_names[0]
     names = front.variable_names
-    fig, axes = new_figure(len(names), 1, height=2.4, sharex=True)
+    fig, axes = new_figure(len(names), 1, height=2.4, sharex=True,
+                           margins={**_MARGINS, "hspace": 0.15})
     axes = np.atleast_1d(axes)
     X = _values(front, along)
     order = np.argsort(X)
@@ -342,6 +388,7 @@ def plot_design_along_front(front: Front, along: str | None = None) -> tuple[Any
             ax.axhline(b * factor, color="0.6", lw=0.8, ls=":")
         if bounds["log"]:
             ax.set_yscale("log")
+            _plain_log_ticks(ax.yaxis)
         label_axis(ax, y=(label, unit))
         ax.legend(loc="best")
     label_axis(axes[-1], x=_label(along, front))
@@ -362,7 +409,8 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
     b = b.rstrip(")")
     pts = [p for p in front.points if p.tradeoff.get(rate) is not None
            and not p.label.startswith("anchor")]
-    fig, ax = new_figure()
+    # the legend (the rate's full name) is about as wide as the figure: a narrower left margin
+    fig, ax = new_figure(margins={**_MARGINS, "left": 0.7, "right": 0.1})
     X = np.array([p.indices[along] for p in pts])
     Y = np.array([p.tradeoff[rate] for p in pts])
     order = np.argsort(X)
@@ -371,6 +419,7 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
             label=f"d({short(a)})/d({short(b)}), {front.method} front")
     if len(Y) and np.all(Y > 0):
         ax.set_yscale("log")  # rates span decades along a front
+        _plain_log_ticks(ax.yaxis)
     label_axis(ax, x=_label(along, front), y=("trade-off rate", f"{unit_of(a)} per {unit_of(b)}"))
     ax.legend(loc="best")
     return fig, ax
@@ -388,23 +437,29 @@ def save_front_figures(front: Front, folder: str | Path, *, fmt: str = "png",
     folder = Path(folder)
     names = front.objective_names
     knee = front.knee() if len(front) else None
-    paths = []
+    paths: list[Path] = []
+    # zlib level 3 instead of Pillow's 6: a third less time encoding, files about 5 % larger
+    options = {"pil_kwargs": {"compress_level": 3}} if fmt == "png" else {}
+
+    def save(fig: Any, name: str) -> None:
+        paths.append(save_figure(fig, folder / f"{name}.{fmt}", **options))
+
     for i in range(len(names)):
         for j in range(i + 1, len(names)):
             third = next((k for k in names if k not in (names[i], names[j])), None)
             fig, _ = plot_front_2d(front, names[i], names[j], color=third, highlight=knee,
                                    reference=reference)
-            paths.append(save_figure(fig, folder / f"front_{names[i]}__{names[j]}.{fmt}"))
+            save(fig, f"front_{names[i]}__{names[j]}")
     if len(names) == 3:
         fig, _ = plot_front_3d(front, highlight=knee, reference=reference)
-        paths.append(save_figure(fig, folder / f"front_3d.{fmt}"))
+        save(fig, "front_3d")
         fig, _ = plot_front_matrix(front, highlight=knee, reference=reference)
-        paths.append(save_figure(fig, folder / f"front_matrix.{fmt}"))
+        save(fig, "front_matrix")
     fig, _ = plot_parallel_coordinates(front, highlight=knee)
-    paths.append(save_figure(fig, folder / f"parallel_coordinates.{fmt}"))
+    save(fig, "parallel_coordinates")
     fig, _ = plot_design_along_front(front)
-    paths.append(save_figure(fig, folder / f"design_along_front.{fmt}"))
+    save(fig, "design_along_front")
     if any(any(v is not None for v in p.tradeoff.values()) for p in front.points):
         fig, _ = plot_tradeoff_rates(front)
-        paths.append(save_figure(fig, folder / f"tradeoff_rates.{fmt}"))
+        save(fig, "tradeoff_rates")
     return paths
