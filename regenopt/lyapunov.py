@@ -61,9 +61,11 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
-import scipy.linalg
 
 from .errors import ModelError
+
+# scipy.linalg (about 0.18 s to import) is imported in the functions that call it:
+# ``import regenopt`` does not need it, the first covariance does
 
 __all__ = [
     "STABILITY_MARGIN",
@@ -180,6 +182,8 @@ def check_stable(A: Any) -> StabilityVerdict:
 
 def solve_unit(A: Any, Q: Any) -> np.ndarray:
     """X with A X + X Aᵀ + Q = 0 (Bartels-Stewart), symmetrised; A must be stable."""
+    import scipy.linalg
+
     X = scipy.linalg.solve_continuous_lyapunov(np.asarray(A, dtype=float),
                                                -np.asarray(Q, dtype=float))
     return 0.5 * (X + X.T)
@@ -187,6 +191,8 @@ def solve_unit(A: Any, Q: Any) -> np.ndarray:
 
 def _balancing(A: np.ndarray) -> np.ndarray:
     """The diagonal d of the balancing similarity D⁻¹ A D (LAPACK gebal, no permutation)."""
+    import scipy.linalg
+
     _, (d, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
     return np.asarray(d, dtype=float)
 
@@ -345,6 +351,8 @@ def noise_intensity(system: Any) -> np.ndarray:
     See the module notes: Q = Σ_{j,l} I_{s_j s_l} G_jl over the noise channels of
     ``system.noise``, the delayed columns by :func:`scipy.linalg.expm` (exact).
     """
+    import scipy.linalg
+
     A = np.asarray(system.A, dtype=float)
     B = np.asarray(system.B, dtype=float)
     cols = system.noise_columns
@@ -542,6 +550,8 @@ class DelayExponential:
     def _exponential(self, A: np.ndarray, dA: np.ndarray, d2A: Any, d: float, order: int,
                      squaring: bool = True) -> tuple[np.ndarray, Any, Any]:
         """R = r(A d / 2^s)^(2^s) and its derivatives (None above ``order``)."""
+        import scipy.linalg
+
         if order == 1 and squaring:
             # the Jacobian's chain, kept for the Hessian contraction at the same point
             f = self._pade_forward(A, dA, d)
@@ -609,6 +619,8 @@ class DelayExponential:
     @staticmethod
     def _solve_stack(lu: Any, rhs: np.ndarray) -> np.ndarray:
         """den⁻¹ r for a stack of n x n right-hand sides (one LU solve of all columns)."""
+        import scipy.linalg
+
         n = rhs.shape[-1]
         flat = np.moveaxis(rhs.reshape(-1, n, n), 0, 1).reshape(n, -1)
         out = scipy.linalg.lu_solve(lu, flat, check_finite=False)
@@ -616,6 +628,8 @@ class DelayExponential:
 
     def _pade_forward(self, A: np.ndarray, dA: np.ndarray, d: float) -> dict[str, Any]:
         """The Padé stage with first derivatives, keeping what its reverse pass needs."""
+        import scipy.linalg
+
         n = self.n
         scale = d / 2.0 ** self.squarings
         X, dX = A * scale, dA * scale
@@ -640,6 +654,8 @@ class DelayExponential:
     @staticmethod
     def _solve_stack_t(lu: Any, rhs: np.ndarray) -> np.ndarray:
         """den⁻ᵀ r for a stack of n x n right-hand sides."""
+        import scipy.linalg
+
         n = rhs.shape[-1]
         flat = np.moveaxis(rhs.reshape(-1, n, n), 0, 1).reshape(n, -1)
         out = scipy.linalg.lu_solve(lu, flat, trans=1, check_finite=False)
@@ -655,6 +671,8 @@ class DelayExponential:
         X = A_s d/2^s and its derivatives; H_kl = ⟨dX̄_l, dX_k⟩ + ⟨X̄, d²X_kl⟩. Equal to the
         forward-over-forward second derivatives of :meth:`evaluate` to rounding (tested).
         """
+        import scipy.linalg
+
         u = np.asarray(u, dtype=float).ravel()
         mu = np.asarray(mu, dtype=float).ravel().reshape(len(self.pairs), self.n)
         A, dA, d2A = self._matrices(u, 2)

@@ -39,7 +39,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from .errors import ParameterError
 
@@ -130,6 +129,8 @@ def _section(num: list[float], den: list[float]) -> tuple[np.ndarray, ...]:
     C = rem.reshape(1, order)
     D = np.array([[d]])
     # diagonal similarity scaling: each state scaled to the section's natural frequency
+    import scipy.linalg  # here, not at the top: ``import regenopt`` does not need scipy
+
     _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
     T = np.diag(scale)
     Ti = np.diag(1.0 / scale)

@@ -153,6 +153,24 @@ def test_subprocess_no_traceback():
     assert "--speed: must be > 0 [m/s]; got '-1'" in proc.stderr
 
 
+def test_evaluate_loads_only_what_it_needs():
+    """Issue 15 item 3: ``regenopt evaluate`` imports no figure, signal or optimisation library
+    (matplotlib, scipy.signal, CasADi, cvxpy, plotly); scipy.linalg only for the covariance
+    (``import regenopt`` alone loads no scipy: tests/test_namespace_reprs.py)."""
+    heavy = ("matplotlib", "scipy.signal", "scipy.optimize", "scipy.special", "casadi",
+             "cvxpy", "plotly", "regenopt.optimize")
+    code = ("import sys\nfrom regenopt.cli import main\n"
+            "status = main(['evaluate', '--zuo2013-gr', '64e-7', '--speed-mph', '60', "
+            "'--damping', '1388'])\n"
+            f"print(status, [m for m in {heavy!r} if m in sys.modules], "
+            "'scipy.linalg' in sys.modules)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "98.199" in proc.stdout                      # pi Gr V k1, as test_seed_point_60_mph
+    assert proc.stdout.strip().splitlines()[-1] == "0 [] True"
+
+
 def test_unwritable_out_and_non_utf8_files_are_one_line(capsys, tmp_path):
     # file-system errors (an --out that is a file, a binary TOML) are one line, exit 2
     blocker = tmp_path / "file"

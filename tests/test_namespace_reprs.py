@@ -26,10 +26,11 @@ ENTRY_POINTS = {
 
 
 def test_import_stays_light():
-    """``import regenopt`` loads none of the lazy modules (nor CasADi or cvxpy)."""
+    """``import regenopt`` loads none of the lazy modules (nor CasADi, cvxpy or scipy: about
+    0.18 s of scipy.linalg waits until the first covariance)."""
     code = ("import sys, regenopt; print(' '.join(m for m in ('regenopt.optimize', "
-            "'regenopt.resistance', 'regenopt.lmi', 'regenopt.batch', 'casadi', 'cvxpy') "
-            "if m in sys.modules))")
+            "'regenopt.resistance', 'regenopt.lmi', 'regenopt.batch', 'casadi', 'cvxpy', "
+            "'scipy', 'matplotlib') if m in sys.modules))")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=env, timeout=60)

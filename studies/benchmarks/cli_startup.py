@@ -10,16 +10,30 @@ Timed, each as a fresh process, interleaved with the same commands of a baseline
 
 Both the wall time and the CPU time of the child process (user + system, from
 ``resource.getrusage(RUSAGE_CHILDREN)``) are recorded: on a machine shared with other jobs the
-wall time includes waiting for a core, the CPU time does not. Run ``python -m
-studies.benchmarks.cli_startup --baseline /work/main`` from the repository root; it prints a
-table and writes the section "Command-line start-up and end to end" to ``docs/benchmarks.md``
-(``--out``).
+wall time includes waiting for a core, the CPU time does not.
+
+Byte code: an installed package runs from compiled ``.pyc`` files (pip compiles them), but with
+``PYTHONDONTWRITEBYTECODE=1`` and no ``__pycache__`` (this machine's setting) every run
+compiles each regenopt module from source again, 50-100 ms a command. The children therefore
+run with a byte-code cache of their own (``PYTHONPYCACHEPREFIX`` in a temporary folder, shared
+by both checkouts, nothing written into them) after one untimed run of every command;
+``--no-bytecode-cache`` times them as the environment has it.
+
+``--phases N`` also runs the pareto command N times in one process per checkout with a timer
+around each of its stages (the library's ``solve_front``, ``save_front_figures`` and
+``save_front_html`` as the command calls them): CPU time of the imports, the solve, the
+figures, the HTML and the rest.
+
+Run ``python -m studies.benchmarks.cli_startup --baseline /work/main`` from the repository
+root; it prints a table and writes the section "Command-line start-up and end to end" to
+``docs/benchmarks.md`` (``--out``).
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import os
 import platform
 import resource
@@ -45,34 +59,85 @@ COMMANDS = {
 }
 TARGETS = {"regenopt evaluate": 0.4, "regenopt pareto --points 100 --out DIR": 1.5}
 
+#: The pareto command in one process, a CPU timer around each stage it calls (by wrapping the
+#: library functions where the command looks them up); prints the stage times as JSON.
+PHASES_DRIVER = r"""
+import functools, importlib, json, sys, time
+clock = time.process_time
+t0 = clock()
+import regenopt.cli.pareto
+import regenopt.optimize.interactive
+import regenopt.optimize.plots
+imported = clock() - t0
+spent = {}
+def timed(module, name, stage):
+    module = importlib.import_module(module)
+    inner = getattr(module, name)
+    @functools.wraps(inner)
+    def wrapper(*args, **kwargs):
+        t = clock()
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            spent[stage] = spent.get(stage, 0.0) + clock() - t
+    setattr(module, name, wrapper)
+timed("regenopt.cli.pareto", "solve_front", "solve_front")
+timed("regenopt.optimize.plots", "save_front_figures", "save_front_figures (8 PNG)")
+timed("regenopt.optimize.interactive", "save_front_html", "save_front_html (plotly)")
+t = clock()
+status = regenopt.cli.main(sys.argv[1:])
+total = clock() - t
+spent["rest of the command"] = total - sum(spent.values())
+print(json.dumps({"imports (numpy, scipy, CasADi, matplotlib)": imported, **spent}))
+sys.exit(status)
+"""
 
-def _time(root: Path, args: list[str], out: Path) -> tuple[float, float]:
-    """Wall and CPU time [s] of one run of ``python args`` with ``root`` first on the path."""
+
+def _env(root: Path, cache: Path | None) -> dict[str, str]:
     env = dict(os.environ, PYTHONPATH=str(root), MPLBACKEND="Agg")
+    if cache is not None:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = str(cache)
+    return env
+
+
+def _time(root: Path, args: list[str], out: Path, cache: Path | None
+          ) -> tuple[float, float, str]:
+    """Wall and CPU time [s] and stdout of one run of ``python args`` with ``root`` first on
+    the path."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    run = subprocess.run([sys.executable, *[a.format(out=out) for a in args]], env=env,
-                         cwd=root, capture_output=True, text=True)
+    run = subprocess.run([sys.executable, *[a.format(out=out) for a in args]],
+                         env=_env(root, cache), cwd=root, capture_output=True, text=True)
     wall = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if run.returncode != 0:
         raise SystemExit(f"{' '.join(args)} failed in {root}: {run.stderr.strip()[-400:]}")
-    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), \
+        run.stdout
 
 
-def run(repeats: int, baseline: Path | None) -> dict[str, object]:
-    """Every command ``repeats`` times, interleaved with the baseline's."""
+def run(repeats: int, baseline: Path | None, *, bytecode_cache: bool = True,
+        phases: int = 0) -> dict[str, object]:
+    """Every command ``repeats`` times, interleaved with the baseline's (after one untimed
+    run of each with the byte-code cache); the pareto stages ``phases`` times."""
     roots = {"this checkout": Path.cwd()}
     if baseline is not None:
         roots["baseline"] = baseline.resolve()
     times = {r: {c: {"wall": [], "cpu": []} for c in COMMANDS} for r in roots}
+    stages: dict[str, list[dict[str, float]]] = {r: [] for r in roots}
     loads = [os.getloadavg()[0]]
     with tempfile.TemporaryDirectory() as tmp:
+        cache = Path(tmp) / "pycache" if bytecode_cache else None
+        if cache is not None:
+            for command, args in COMMANDS.items():
+                for name, root in roots.items():
+                    _time(root, args, Path(tmp) / f"{name}-warm-up", cache)
         for k in range(repeats):
             for command, args in COMMANDS.items():
                 order = list(roots) if k % 2 == 0 else list(roots)[::-1]
                 for name in order:
-                    wall, cpu = _time(roots[name], args, Path(tmp) / f"{name}-{k}")
+                    wall, cpu, _ = _time(roots[name], args, Path(tmp) / f"{name}-{k}", cache)
                     times[name][command]["wall"].append(wall)
                     times[name][command]["cpu"].append(cpu)
             loads.append(os.getloadavg()[0])
@@ -80,7 +145,16 @@ def run(repeats: int, baseline: Path | None) -> dict[str, object]:
                 f"{c}: " + ", ".join(f"{n} {times[n][c]['wall'][-1]:.2f} s"
                                      for n in roots) for c in COMMANDS)
                   + f"; load {loads[-1]:.1f}", file=sys.stderr)
-    return {"times": times, "loads": loads, "repeats": repeats,
+        pareto = COMMANDS["regenopt pareto --points 100 --out DIR"]
+        for k in range(phases):
+            for name in (list(roots) if k % 2 == 0 else list(roots)[::-1]):
+                _, _, out = _time(roots[name], ["-c", PHASES_DRIVER, *pareto[2:]],
+                                  Path(tmp) / f"{name}-phases-{k}", cache)
+                stages[name].append(json.loads(out.strip().splitlines()[-1]))
+            loads.append(os.getloadavg()[0])
+            print(f"stages {k + 1}/{phases}; load {loads[-1]:.1f}", file=sys.stderr)
+    return {"times": times, "stages": stages, "loads": loads, "repeats": repeats,
+            "phases": phases, "bytecode_cache": bytecode_cache,
             "baseline": None if baseline is None else str(baseline)}
 
 
@@ -88,16 +162,26 @@ def _mmm(v: Sequence[float]) -> str:
     return f"{min(v):.2f} / {statistics.median(v):.2f} / {max(v):.2f}"
 
 
+def _ratio(times: dict, command: str, kind: str) -> str:
+    ratio = (statistics.median(times["baseline"][command][kind])
+             / statistics.median(times["this checkout"][command][kind]))
+    return f"{ratio:.2f}x"
+
+
 def report(r: dict, command: str) -> str:
     """The markdown section with the command, the machine and the numbers."""
     times = r["times"]
     names = list(times)
+    compare = "baseline" in names
+    code = ("with a byte-code cache of their own, after one untimed run of each command"
+            if r["bytecode_cache"] else
+            "without a byte-code cache (every regenopt module compiled from source each run)")
     lines = [
         f"## {SECTION}",
         "",
         "Each command as a fresh process (`MPLBACKEND=Agg`), "
-        f"{r['repeats']} interleaved rounds; cells are min / median / max [s], wall time and "
-        "the child's CPU time (user + system). Command:",
+        f"{r['repeats']} interleaved rounds, {code}; cells are min / median / max [s], wall "
+        "time and the child's CPU time (user + system). Command:",
         "",
         "```",
         command,
@@ -105,25 +189,39 @@ def report(r: dict, command: str) -> str:
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}; {datetime.date.today().isoformat()}; load average "
-        f"(1 min) {min(r['loads']):.1f} to {max(r['loads']):.1f} during the run: the machine "
-        "was shared with other jobs, so wall times are longer than on an idle machine; the "
-        "CPU times are what the command itself costs.",
+        f"(1 min) {min(r['loads']):.1f} to {max(r['loads']):.1f} during the run "
+        f"(at the start and after each round: {', '.join(f'{x:.1f}' for x in r['loads'])}); "
+        "on a shared machine the wall time includes waiting for a core, the CPU time is what "
+        "the command itself costs.",
         "",
         "| command | " + " | ".join(f"{n}: wall | {n}: CPU" for n in names)
-        + (" | CPU ratio baseline / this" if "baseline" in names else "") + " | target |",
-        "|---|" + "---:|---:|" * len(names) + ("---:|" if "baseline" in names else "")
-        + "---|",
+        + (" | ratio baseline / this: wall, CPU" if compare else "") + " | target |",
+        "|---|" + "---:|---:|" * len(names) + ("---:|" if compare else "") + "---|",
     ]
     for c in COMMANDS:
         cells = []
         for n in names:
             cells += [_mmm(times[n][c]["wall"]), _mmm(times[n][c]["cpu"])]
-        if "baseline" in names:
-            cells.append(f"{statistics.median(times['baseline'][c]['cpu']) / statistics.median(times['this checkout'][c]['cpu']):.2f}x")
+        if compare:
+            cells.append(f"{_ratio(times, c, 'wall')}, {_ratio(times, c, 'cpu')}")
         target = TARGETS.get(c)
         cells.append(f"<= {target} s (idle machine)" if target else "")
         lines.append(f"| `{c}` | " + " | ".join(cells) + " |")
     lines.append("")
+    if r["phases"]:
+        stages = r["stages"]
+        keys = list(next(iter(stages.values()))[0])
+        lines += [
+            f"Stages of `regenopt pareto --points 100 --out DIR` in one process ({r['phases']} "
+            "runs per checkout, `PHASES_DRIVER` of the script): CPU time [s], min / median / max.",
+            "",
+            "| stage | " + " | ".join(names) + " |",
+            "|---|" + "---:|" * len(names),
+        ]
+        for key in keys:
+            lines.append(f"| {key} | " + " | ".join(
+                _mmm([s[key] for s in stages[n]]) for n in names) + " |")
+        lines.append("")
     return "\n".join(lines)
 
 
@@ -134,12 +232,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="rounds (default: 5)")
     parser.add_argument("--baseline", type=Path, default=None,
                         help="another checkout of regenopt (e.g. /work/main) timed alike")
+    parser.add_argument("--phases", type=int, default=0, metavar="N",
+                        help="also time the stages of the pareto command N times (default 0)")
+    parser.add_argument("--no-bytecode-cache", action="store_true",
+                        help="run the children as the environment has it (with "
+                             "PYTHONDONTWRITEBYTECODE=1: every module compiled each run)")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"),
                         help="markdown file whose section to replace (default: docs/benchmarks.md)")
     args = parser.parse_args(argv)
     if args.repeats < 1:
-        parser.error("--repeats must be >= 1")
-    result = run(args.repeats, args.baseline)
+        parser.error(f"--repeats must be >= 1; got {args.repeats}")
+    if args.phases < 0:
+        parser.error(f"--phases must be >= 0; got {args.phases}")
+    result = run(args.repeats, args.baseline, bytecode_cache=not args.no_bytecode_cache,
+                 phases=args.phases)
     command = "python -m studies.benchmarks.cli_startup " + " ".join(
         argv if argv is not None else sys.argv[1:])
     text = report(result, command.strip())
