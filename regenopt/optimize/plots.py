@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
+from matplotlib.ticker import LogFormatterSciNotation
 
 from ..indices import label_of, unit_of
 from ..io import save_figure
@@ -67,18 +68,19 @@ def _colourbar(fig: Any, mappable: Any, ax: Any) -> Any:
     return fig.colorbar(mappable, cax=cax)
 
 
+class _PlainLogFormatter(LogFormatterSciNotation):
+    """matplotlib's log-axis labels (the same ticks labelled) as plain numbers: 0.1, 1, 10."""
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        return f"{x:g}" if super().__call__(x, pos) else ""
+
+
 def _plain_log_ticks(axis: Any) -> None:
     """Tick labels of a log ``axis`` as plain numbers (0.1, 1, 10, ...) rather than the
     mathtext powers of ten of matplotlib's default: the same ticks, without the mathtext
     parser (about 40 ms to build, then ~30 ms a figure)."""
-    from matplotlib.ticker import LogFormatterSciNotation
-
-    class PlainLogFormatter(LogFormatterSciNotation):
-        def __call__(self, x: float, pos: int | None = None) -> str:
-            return f"{x:g}" if super().__call__(x, pos) else ""
-
-    axis.set_major_formatter(PlainLogFormatter())
-    axis.set_minor_formatter(PlainLogFormatter(labelOnlyBase=False))
+    axis.set_major_formatter(_PlainLogFormatter())
+    axis.set_minor_formatter(_PlainLogFormatter(labelOnlyBase=False))
 
 
 def _label(index: str, front: Front | None = None) -> tuple[str, str]:
