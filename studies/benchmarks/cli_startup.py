@@ -107,7 +107,7 @@ def _time(root: Path, args: list[str], out: Path, cache: Path | None
     the path."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    run = subprocess.run([sys.executable, *[a.format(out=out) for a in args]],
+    run = subprocess.run([sys.executable, *[a.replace("{out}", str(out)) for a in args]],
                          env=_env(root, cache), cwd=root, capture_output=True, text=True)
     wall = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
