@@ -21,7 +21,7 @@ from ..errors import ParameterError
 from ..indices import index_spec
 from ..io import write_json, write_text
 from ..uncertainty import worst_is_maximum
-from ._spec import (DEFAULT_CHUNK, SweepSpec, _model_name, load_sweep, parameter_unit,
+from ._spec import (SweepSpec, _model_name, load_sweep, parameter_unit,
                     sweep_spec, to_model)
 
 __all__ = ["sweep", "INSTALL_HINT", "STORE_SUFFIXES"]
@@ -69,6 +69,7 @@ class _Plan:
     quantile_suffix: str
     limits: tuple[tuple[str, float, float | None, float | None], ...]
     multi_corner: bool
+    objectives: tuple[tuple[str, str], ...] = ()   # (output, "min" | "max")
 
     @property
     def block_grid(self) -> tuple[int, ...]:
@@ -84,16 +85,20 @@ class _Plan:
                      for i, c, n in zip(idx, self.chunk_shape, self.design_shape))
 
     def block_designs(self, k: int) -> tuple[tuple[int, ...], dict[str, np.ndarray]]:
-        """Shape of block k and its designs as model values, flattened in C order."""
+        """Shape of block k and its designs as model values, flattened in C order.
+
+        The grid is expanded once, by broadcasting the axes' model values (2 pi/lead taken
+        on the axis, not per design: the same numbers), one copy per axis."""
         slices = self.block_slices(k)
-        parts = [v[s] for v, s in zip(self.axis_values, slices)]
+        parts = [np.asarray(to_model(name, v[s]), dtype=float)
+                 for name, v, s in zip(self.axis_names, self.axis_values, slices)]
         if self.sample is not None:
             parts.append(np.arange(slices[-1].start, slices[-1].stop))
-        mesh = np.meshgrid(*parts, indexing="ij")
-        shape = mesh[0].shape
+        mesh = np.meshgrid(*parts, indexing="ij", copy=False)
+        shape = tuple(len(p) for p in parts)
         out: dict[str, np.ndarray] = {}
         for name, m in zip(self.axis_names, mesh):
-            out[_model_name(name)] = np.asarray(to_model(name, m.ravel()), dtype=float)
+            out[_model_name(name)] = m.ravel()
         if self.sample is not None:
             rows = mesh[-1].ravel()
             for name, v in self.sample.items():
@@ -147,22 +152,31 @@ def output_names(plan: _Plan, index_names: Sequence[str]) -> list[str]:
     return names
 
 
+#: Evaluations (designs x (uncertain samples + 1)) per call of the batch evaluator inside a
+#: block: what bounds the evaluator's working memory in a worker whatever the chunk size.
+PIECE = 20000
+
+
 def evaluate_block(plan: _Plan, k: int) -> tuple[int, dict[str, np.ndarray]]:
-    """Every output of block ``k``: arrays of shape block shape + condition shape."""
+    """Every output of block ``k``: arrays of shape block shape + condition shape.
+
+    The evaluator is called on pieces of at most :data:`PIECE` evaluations, whose outputs go
+    straight into the block's arrays (allocated once, no concatenation)."""
     ev = _evaluator(plan)
     shape, designs = plan.block_designs(k)
     n = int(np.prod(shape, dtype=np.int64))
-    S1 = plan.n_samples + 1
     C = plan.q.size
-    cols: dict[str, list[np.ndarray]] = {}
-    piece = max(1, DEFAULT_CHUNK // S1)  # designs per evaluator call: bounded memory
+    piece = max(1, PIECE // (plan.n_samples + 1))
+    cols: dict[str, np.ndarray] = {}
     for c in range(C):
-        parts = [_evaluate_piece(plan, ev, {key: v[i:i + piece] for key, v in designs.items()},
-                                 c) for i in range(0, n, piece)]
-        for name in parts[0]:
-            cols.setdefault(name, []).append(np.concatenate([p[name] for p in parts]))
-    return k, {name: np.stack(x, axis=-1).reshape(shape + plan.condition_shape)
-               for name, x in cols.items()}
+        for i in range(0, n, piece):
+            part = _evaluate_piece(plan, ev, {key: v[i:i + piece] for key, v in
+                                              designs.items()}, c)
+            for name, x in part.items():
+                if name not in cols:
+                    cols[name] = np.empty((n, C), dtype=x.dtype)
+                cols[name][i:i + piece, c] = x
+    return k, {name: x.reshape(shape + plan.condition_shape) for name, x in cols.items()}
 
 
 def _evaluate_piece(plan: _Plan, ev: Any, designs: Mapping[str, np.ndarray], c: int
@@ -170,7 +184,7 @@ def _evaluate_piece(plan: _Plan, ev: Any, designs: Mapping[str, np.ndarray], c: 
     """The outputs of some designs at condition c (nominal and uncertainty samples)."""
     n = next(iter(designs.values())).size
     S1 = plan.n_samples + 1
-    arrays = {name: np.repeat(v, S1) for name, v in designs.items()}
+    arrays = {name: np.repeat(v, S1) if S1 > 1 else v for name, v in designs.items()}
     for name, draws in plan.uncertain.items():
         arrays[name] = np.tile(np.concatenate(([plan.values[name]], draws)), n)
     if plan.uncertain_q is not None:
@@ -206,6 +220,92 @@ def _evaluate_piece(plan: _Plan, ev: Any, designs: Mapping[str, np.ndarray], c: 
                 ok &= x >= lower
         out["feasible"] = ok
     return out
+
+
+@dataclass(frozen=True)
+class _StoreTarget:
+    """A Zarr store a worker writes its blocks into itself, when it sees the run's token file
+    there (a worker on the client's filesystem: a LocalCluster, or a cluster on a shared
+    one); any other worker sends its block to the client, which writes it."""
+
+    path: str
+    token: str
+
+    @property
+    def token_file(self) -> Path:
+        return Path(self.path) / _MARKERS / f"run-{self.token}"
+
+
+class _BlockWriter:
+    """Writes a block's variables into a Zarr (format 2) store: block k is one chunk of every
+    variable, so each is one chunk file, encoded with the array's own compressor and written
+    whole (zarr's ``__setitem__`` costs 1.5 to 3 ms per variable and call here, more than
+    evaluating a chunk of 2e4 designs); arrays with filters or Fortran order go through
+    zarr. Then the block's marker: a block is complete in the store or counts as absent."""
+
+    def __init__(self, path: Path, names: Sequence[str]) -> None:
+        import zarr
+
+        self.path = path
+        group = zarr.open_group(str(path), mode="r+", zarr_format=2)
+        self.arrays = {n: group[n] for n in names}
+
+    def _chunk_file(self, name: str, array: Any, plan: _Plan, k: int,
+                    x: np.ndarray) -> bool:
+        meta = array.metadata
+        if getattr(meta, "filters", None) or getattr(meta, "order", "C") != "C":
+            return False
+        full = tuple(array.chunks)
+        if x.shape != full:  # an edge chunk: stored at the full chunk shape (format 2)
+            padded = np.zeros(full, dtype=array.dtype)
+            padded[tuple(slice(0, n) for n in x.shape)] = x
+            x = padded
+        x = np.ascontiguousarray(x, dtype=array.dtype)
+        blob = meta.compressor.encode(x) if meta.compressor is not None else x.tobytes()
+        index = tuple(int(i) for i in np.unravel_index(k, plan.block_grid)) + (0,) * (
+            len(full) - len(plan.block_grid))
+        key = (meta.dimension_separator or ".").join(map(str, index))
+        (self.path / name / key).write_bytes(blob)
+        return True
+
+    def write(self, plan: _Plan, k: int, data: Mapping[str, np.ndarray]) -> None:
+        where = plan.block_slices(k)
+        for name, x in data.items():
+            array = self.arrays[name]
+            if not self._chunk_file(name, array, plan, k, x):
+                array[where] = x
+        write_text(self.path / _MARKERS / f"block-{k}", "")
+
+
+_STORES: dict[_StoreTarget, _BlockWriter] = {}
+
+
+def _store_writer(target: _StoreTarget, names: Sequence[str]) -> _BlockWriter | None:
+    """The writer of the store, opened once per process and run; None where this process
+    does not see the store."""
+    with _LOCK:
+        writer = _STORES.get(target)
+        if writer is None:
+            if not target.token_file.is_file():
+                return None
+            writer = _BlockWriter(Path(target.path), names)
+            _STORES.clear()
+            _STORES[target] = writer
+        return writer
+
+
+def run_block(plan: _Plan, k: int, target: _StoreTarget | None = None
+              ) -> tuple[int, dict[str, np.ndarray] | None, Any]:
+    """A task: block ``k`` evaluated, its non-dominated candidates
+    (:func:`block_candidates`), and the block written by this process when it sees
+    ``target`` (then ``(k, None, candidates)`` goes back to the client), else returned."""
+    k, data = evaluate_block(plan, k)
+    candidates = block_candidates(plan, k, data)
+    writer = None if target is None else _store_writer(target, list(data))
+    if writer is None:
+        return k, data, candidates
+    writer.write(plan, k, data)
+    return k, None, candidates
 
 
 def make_plan(spec: SweepSpec) -> tuple[_Plan, list[str]]:
@@ -255,7 +355,8 @@ def make_plan(spec: SweepSpec) -> tuple[_Plan, list[str]]:
         quantile_suffix=spec.quantile_suffix,
         limits=tuple((lim.output.name, lim.factor, lim.lower, lim.upper)
                      for lim in spec.limits),
-        multi_corner=not spec.is_quarter_car)
+        multi_corner=not spec.is_quarter_car,
+        objectives=tuple((o.output.name, o.sense) for o in spec.objectives))
     ev = _evaluator(plan)
     return plan, output_names(plan, ev.index_names)
 
@@ -404,8 +505,10 @@ class _ZarrSink:
         else:
             self._create()
         self.group = self.zarr.open_group(str(path), mode="r+", zarr_format=2)
-        self.arrays = {n: self.group[n] for n in self.names}
-        self._pool: Any = None
+        self.writer = _BlockWriter(path, self.names)
+        self._target: _StoreTarget | None = None
+        for stale in (path / _MARKERS).glob("run-*"):  # tokens of interrupted runs
+            stale.unlink(missing_ok=True)
 
     def _check_existing(self) -> None:
         path = self.path
@@ -467,18 +570,22 @@ class _ZarrSink:
         done = {p.name for p in (self.path / _MARKERS).iterdir()}
         return [k for k in range(self.plan.n_blocks) if f"block-{k}" not in done]
 
-    def write(self, k: int, data: Mapping[str, np.ndarray]) -> None:
-        where = self.plan.block_slices(k)
-        from concurrent.futures import ThreadPoolExecutor
+    def target(self) -> _StoreTarget:
+        """Where workers that see this store write their blocks themselves (a token file of
+        this run, removed with the markers when the sweep is complete)."""
+        if self._target is None:
+            import uuid
 
-        if self._pool is None:  # the variables' chunk files written concurrently
-            self._pool = ThreadPoolExecutor(8, thread_name_prefix="regenopt-sweep-zarr")
-        list(self._pool.map(lambda item: self.arrays[item[0]].__setitem__(where, item[1]),
-                            data.items()))
-        write_text(self.path / _MARKERS / f"block-{k}", "")  # after the data: complete
+            self._target = _StoreTarget(str(self.path.resolve()), uuid.uuid4().hex)
+            write_text(self._target.token_file, "")
+        return self._target
+
+    def write(self, k: int, data: Mapping[str, np.ndarray] | None) -> None:
+        if data is not None:  # else written, with its marker, by the worker (run_block)
+            self.writer.write(self.plan, k, data)
 
     def read(self, name: str) -> np.ndarray:
-        return np.asarray(self.arrays[name][...])
+        return np.asarray(self.group[name][...])
 
     def add(self, name: str, x: np.ndarray) -> None:
         dims = list(_dims(self.spec))
@@ -493,8 +600,6 @@ class _ZarrSink:
     def finish(self) -> Any:
         import xarray as xr
 
-        if self._pool is not None:
-            self._pool.shutdown()
         self.group.attrs.update({"sweep_status": "complete"})
         shutil.rmtree(self.path / _MARKERS, ignore_errors=True)  # complete: no markers needed
         self.complete = True
@@ -643,17 +748,17 @@ _SIEVE = 2048
 def nondominated(P: np.ndarray) -> np.ndarray:
     """Indices of the rows of ``P`` (n, m; all minimised) that no row dominates.
 
-    The same set as :func:`regenopt.optimize.front.nondominated_mask` gives on all rows (it
-    makes the final decision): before it, dominated rows are dropped exactly, for two
-    objectives by one sort (:func:`_nondominated_2d`), for more by rows dominated by a few
-    non-dominated pivots (the minimisers of positively weighted sums and the non-dominated rows
-    of an evenly spaced subset), which is exact by transitivity of dominance.
+    The same set as :func:`regenopt.optimize.front.nondominated_mask` gives on all rows: for
+    two objectives by one sort (:func:`_nondominated_2d`, exact, O(n log n); the mask's
+    O(k^2) pass over the k front points took 1.6 s for the 4000-point front of 2e6 designs);
+    for more, rows dominated by a few non-dominated pivots (the minimisers of positively
+    weighted sums and the non-dominated rows of an evenly spaced subset) are dropped first,
+    which is exact by transitivity of dominance, and the mask decides on the rest.
     """
     from ..optimize.front import nondominated_mask
 
     if P.shape[1] == 2:
-        idx = _nondominated_2d(P)
-        return idx[nondominated_mask(P[idx])]
+        return _nondominated_2d(P)
     idx = np.arange(P.shape[0])
     m = P.shape[1]
     weights = np.vstack([np.eye(m), np.full((1, m), 1.0 / m),
@@ -693,26 +798,78 @@ def _nondominated_2d(P: np.ndarray) -> np.ndarray:
     return np.sort(order[~dominated])
 
 
-def pareto_flags(sink: Any, spec: SweepSpec) -> np.ndarray:
-    """Whether each design is non-dominated among the feasible stable designs of its
-    condition, for the objectives of the sweep."""
-    shape = spec.design_shape + spec.condition_shape
-    n, C = spec.n_designs, int(np.prod(spec.condition_shape))
-    ok = sink.read("stable").reshape(n, C).copy()
-    if spec.limits:
-        ok &= sink.read("feasible").reshape(n, C)
+def _pareto_inputs(read: Callable[[str], np.ndarray], plan: _Plan, n: int
+                   ) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Which of n designs x C conditions take part (stable, feasible, finite objectives) and
+    the objectives as minimised columns, each (n, C)."""
+    C = int(np.prod(plan.condition_shape))
+    ok = np.array(read("stable"), dtype=bool).reshape(n, C)
+    if plan.limits:
+        ok &= np.asarray(read("feasible")).reshape(n, C)
     cols = []
-    for o in spec.objectives:
-        x = sink.read(o.output.name).reshape(n, C)
-        cols.append(x if o.sense == "min" else -x)
+    for name, sense in plan.objectives:
+        x = np.asarray(read(name)).reshape(n, C)
+        cols.append(x if sense == "min" else -x)
         ok &= np.isfinite(x)
+    return ok, cols
+
+
+def _front(ok: np.ndarray, cols: Sequence[np.ndarray], c: int
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Rows (of ok) non-dominated among the rows taking part at condition c, and their
+    objective values (k, m)."""
+    rows = np.flatnonzero(ok[:, c])
+    P = np.column_stack([x[rows, c] for x in cols]) if rows.size else np.empty((0, len(cols)))
+    keep = nondominated(P) if rows.size else np.zeros(0, dtype=np.int64)
+    return rows[keep], P[keep]
+
+
+def block_candidates(plan: _Plan, k: int, data: Mapping[str, np.ndarray]
+                     ) -> list[tuple[np.ndarray, np.ndarray]] | None:
+    """Per condition, the designs of block ``k`` non-dominated within the block (flat design
+    indices of the sweep) and their objectives: the sweep's non-dominated set is the
+    non-dominated subset of the union of these (a design non-dominated in the sweep is so in
+    its block; one dominated is dominated by a non-dominated one, by transitivity). None
+    without objectives."""
+    if not plan.objectives:
+        return None
+    slices = plan.block_slices(k)
+    shape = tuple(s.stop - s.start for s in slices)
+    ok, cols = _pareto_inputs(data.__getitem__, plan, int(np.prod(shape, dtype=np.int64)))
+    out = []
+    for c in range(ok.shape[1]):
+        rows, P = _front(ok, cols, c)
+        local = np.unravel_index(rows, shape)
+        flat = np.ravel_multi_index(tuple(i + s.start for i, s in zip(local, slices)),
+                                    plan.design_shape)
+        out.append((flat.astype(np.int64), P))
+    return out
+
+
+def merge_candidates(plan: _Plan, candidates: Sequence[Sequence[tuple[np.ndarray, np.ndarray]]]
+                     ) -> np.ndarray:
+    """The ``pareto`` flags (design shape + condition shape) from every block's
+    :func:`block_candidates`."""
+    n = int(np.prod(plan.design_shape, dtype=np.int64))
+    C = int(np.prod(plan.condition_shape))
     flags = np.zeros((n, C), dtype=bool)
     for c in range(C):
-        rows = np.flatnonzero(ok[:, c])
-        if rows.size:
-            P = np.column_stack([x[rows, c] for x in cols])
-            flags[rows[nondominated(P)], c] = True
-    return flags.reshape(shape)
+        flat = np.concatenate([b[c][0] for b in candidates])
+        P = np.concatenate([b[c][1] for b in candidates])
+        if flat.size:
+            flags[flat[nondominated(P)], c] = True
+    return flags.reshape(plan.design_shape + plan.condition_shape)
+
+
+def pareto_flags(sink: Any, plan: _Plan) -> np.ndarray:
+    """Whether each design is non-dominated among the feasible stable designs of its
+    condition, for the objectives of the sweep, from the values in ``sink``."""
+    n = int(np.prod(plan.design_shape, dtype=np.int64))
+    ok, cols = _pareto_inputs(sink.read, plan, n)
+    flags = np.zeros(ok.shape, dtype=bool)
+    for c in range(ok.shape[1]):
+        flags[_front(ok, cols, c)[0], c] = True
+    return flags.reshape(plan.design_shape + plan.condition_shape)
 
 
 # ---- execution -----------------------------------------------------------------------------
@@ -744,13 +901,13 @@ def _connect(address: str, timeout: float) -> Any:
                              f"{timeout:g} s ({exc})") from None
 
 
-def _run_serial(plan: _Plan, todo: Sequence[int], done: Callable[[int, Any], None]) -> None:
+def _run_serial(plan: _Plan, todo: Sequence[int], done: Callable[..., None]) -> None:
     for k in todo:
-        done(*evaluate_block(plan, k))
+        done(*run_block(plan, k))
 
 
 def _run_dask(client: Any, plan: _Plan, todo: Sequence[int],
-              done: Callable[[int, Any], None]) -> None:
+              done: Callable[..., None], target: _StoreTarget | None = None) -> None:
     from distributed import as_completed
 
     threads = sum(client.nthreads().values()) or 1
@@ -758,16 +915,16 @@ def _run_dask(client: Any, plan: _Plan, todo: Sequence[int],
     pending = iter(todo)
 
     def submit(k: int) -> Any:
-        return client.submit(evaluate_block, remote, k, pure=False, retries=2)
+        return client.submit(run_block, remote, k, target, pure=False, retries=2)
 
     live = {submit(k) for k in itertools.islice(pending, 2 * threads + 2)}
     queue = as_completed(list(live))
     try:
         for future in queue:
-            k, data = future.result()
+            k, data, candidates = future.result()
             live.discard(future)
             future.release()
-            done(k, data)
+            done(k, data, candidates)
             nxt = next(pending, None)
             if nxt is not None:
                 new = submit(nxt)
@@ -858,8 +1015,11 @@ def _sweep(spec: SweepSpec, out: str | Path | None, client: Any, workers: int | 
     t0 = time.perf_counter()
     count = [total - len(todo)]
 
-    def done(k: int, data: Mapping[str, np.ndarray]) -> None:
+    candidates: dict[int, Any] = {}
+
+    def done(k: int, data: Mapping[str, np.ndarray] | None, front: Any) -> None:
         sink.write(k, data)
+        candidates[k] = front
         count[0] += 1
         if progress is not None:
             new = count[0] - (total - len(todo))
@@ -889,7 +1049,8 @@ def _sweep(spec: SweepSpec, out: str | Path | None, client: Any, workers: int | 
             else:
                 say(f"{len(todo)} chunks of up to {spec.chunk_size} designs on "
                     f"{len(client.nthreads())} Dask workers")
-                _run_dask(client, plan, todo, done)
+                _run_dask(client, plan, todo, done,
+                          sink.target() if isinstance(sink, _ZarrSink) else None)
         finally:
             if own is not None:
                 cluster = getattr(own, "cluster", None)
@@ -897,5 +1058,8 @@ def _sweep(spec: SweepSpec, out: str | Path | None, client: Any, workers: int | 
                 if cluster is not None:
                     cluster.close()
     if spec.objectives:
-        sink.add("pareto", pareto_flags(sink, spec))
+        if len(candidates) == total:  # every block's candidates from this run: merge them
+            sink.add("pareto", merge_candidates(plan, [candidates[k] for k in range(total)]))
+        else:  # blocks of an earlier run: from the stored values
+            sink.add("pareto", pareto_flags(sink, plan))
     return sink.finish()

@@ -34,8 +34,13 @@ from ..weighting import WEIGHTINGS
 __all__ = ["Axis", "SampleSpec", "Uncertain", "RobustIndex", "SweepLimit", "SweepObjective",
            "SweepSpec", "load_sweep", "sweep_spec", "ROBUST_STATISTICS", "DEFAULT_CHUNK"]
 
-#: Evaluations (designs x uncertainty samples) per chunk when the file gives no chunk_size.
-DEFAULT_CHUNK = 20000
+#: Evaluations (designs x (uncertainty samples + 1)) per chunk when the file gives no
+#: chunk_size. Chosen by measurement (studies/benchmarks/sweep_scaling.py, docs/benchmarks.md,
+#: "Sweep on Dask"): a chunk has a fixed cost (its Zarr chunk files, the evaluator's calls:
+#: a few ms; a Dask task's round trip: tens of ms on a loaded machine) against about 1 us per
+#: evaluation, so 1e5 evaluations (0.1 s of work) keep it at a few per cent, while a worker
+#: holds about 150 bytes x 1e5 = 15 MB of one chunk's outputs; 1e9 designs are 1e4 tasks.
+DEFAULT_CHUNK = 100000
 
 
 _SWEEP_KEYS = ("name", "vehicle", "transducer", "damping", "front", "rear", "weighting",
@@ -43,6 +48,14 @@ _SWEEP_KEYS = ("name", "vehicle", "transducer", "damping", "front", "rear", "wei
                "speeds_kmh", "mix", "axes", "sample", "uncertain", "limits", "objectives",
                "chunk_size")
 _CONDITION_DIMS = ("road", "speed")
+#: The keys of each table of a sweep file (docs/formats.md lists every one; a test checks).
+_AXIS_KEYS = ("values", "start", "stop", "num", "scale")
+_SAMPLE_KEYS = ("method", "n", "seed", "axes")
+_SAMPLE_AXIS_KEYS = ("lower", "upper", "scale")
+_UNCERTAIN_OPTIONS = ("samples", "seed", "quantile")
+_LIMIT_KEYS = ("index", "upper", "lower", "factor")
+_OBJECTIVE_KEYS = ("index", "sense")
+_AXLE_KEYS = ("transducer", "damping")
 
 
 
@@ -316,7 +329,7 @@ def _conditions(head: Mapping[str, Any], where: str, mix_road: str | None = None
                  for g in _number_list(where, "gd", head["gd"], "m^3")]
     elif road_keys == ["zuo2013_gr"]:
         roads = [(f"zuo2013_gr={g:g}", Road.zuo2013(g, cutoff=cutoff))
-                 for g in _number_list(where, "zuo2013_gr", head["zuo2013_gr"], "m^3")]
+                 for g in _number_list(where, "zuo2013_gr", head["zuo2013_gr"], "m")]
     elif road_keys == ["roads"]:
         value = head["roads"]
         if not isinstance(value, list) or not value:
@@ -354,7 +367,7 @@ def _axis(where: str, name: str, table: Any) -> Axis:
     if not isinstance(table, Mapping):
         raise ParameterError(f"{where}: [sweep.axes.{name}] must be a table with values, or "
                              f"start, stop, num (and scale); got {table!r}")
-    _only(where, table, ("values", "start", "stop", "num", "scale"), f"[sweep.axes.{name}]")
+    _only(where, table, _AXIS_KEYS, f"[sweep.axes.{name}]")
     label = f"{where}: axis {name!r}"
     if "values" in table:
         if any(k in table for k in ("start", "stop", "num", "scale")):
@@ -399,7 +412,7 @@ def _sample(where: str, table: Any, allowed: Sequence[str], taken: Sequence[str]
             ) -> SampleSpec:
     if not isinstance(table, Mapping):
         raise ParameterError(f"{where}: [sweep.sample] must be a table; got {table!r}")
-    _only(where, table, ("method", "n", "seed", "axes"), "[sweep.sample]")
+    _only(where, table, _SAMPLE_KEYS, "[sweep.sample]")
     method = table.get("method", "lhs")
     if method not in ("lhs", "sobol"):
         raise ParameterError(f"{where}: [sweep.sample] method must be 'lhs' (Latin hypercube) "
@@ -420,7 +433,7 @@ def _sample(where: str, table: Any, allowed: Sequence[str], taken: Sequence[str]
         label = f"{where}: sample axis {name!r}"
         if not isinstance(box, Mapping):
             raise ParameterError(f"{label} must be a table with lower, upper; got {box!r}")
-        _only(where, box, ("lower", "upper", "scale"), f"[sweep.sample.axes.{name}]")
+        _only(where, box, _SAMPLE_AXIS_KEYS, f"[sweep.sample.axes.{name}]")
         unit = parameter_unit(name)
         if "lower" not in box or "upper" not in box:
             raise ParameterError(f"{label}: give lower and upper [{unit}]")
@@ -471,7 +484,7 @@ def _suspension(head: Mapping[str, Any], vehicle: Any, where: str) -> Any:
         if not isinstance(table, Mapping):
             raise ParameterError(f"{where}: [sweep.{corner}] must be a table with transducer "
                                  f"or damping; got {table!r}")
-        _only(where, table, ("transducer", "damping"), f"[sweep.{corner}]")
+        _only(where, table, _AXLE_KEYS, f"[sweep.{corner}]")
         out[corner] = _suspension_from(table, f"{where} [sweep.{corner}]")
     return out
 
@@ -544,7 +557,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
     unc_table = head.get("uncertain", {})
     if not isinstance(unc_table, Mapping):
         raise ParameterError(f"{where}: [sweep.uncertain] must be a table; got {unc_table!r}")
-    options = ("samples", "seed", "quantile")
+    options = _UNCERTAIN_OPTIONS
     n_unc = _integer(where, "[sweep.uncertain] samples", unc_table.get("samples", 32), 2)
     seed = _integer(where, "[sweep.uncertain] seed", unc_table.get("seed", 0), 0)
     quantile = check_number("[sweep.uncertain] quantile", unc_table.get("quantile", 0.9),
@@ -573,7 +586,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
     suffix = "q" + f"{100 * quantile:g}".replace(".", "p")
     limits = []
     for item in _mapping_entries(where, head.get("limits"), "limits",
-                                 ("index", "upper", "lower", "factor")):
+                                 _LIMIT_KEYS):
         out = robust_output(where, item.get("index"), indices, robust, suffix, "limit")
         unit = index_spec(out.index, multi_corner=not isinstance(vehicle, QuarterCar)).unit
         factor = check_number(f"limit {out.name!r} factor", item.get("factor", 1.0), unit="-")
@@ -587,7 +600,7 @@ def sweep_spec(*, source: str = "", where: str = "sweep", **keys: Any) -> SweepS
         limits.append(SweepLimit(out, upper, lower, factor))
     objectives = []
     for item in _mapping_entries(where, head.get("objectives"), "objectives",
-                                 ("index", "sense")):
+                                 _OBJECTIVE_KEYS):
         out = robust_output(where, item.get("index"), indices, robust, suffix, "objective")
         default = index_spec(out.index, multi_corner=not isinstance(vehicle, QuarterCar)).sense
         sense = item.get("sense", default or "min")
@@ -631,7 +644,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         transducer = "ref-ballscrew"
         roads = ["B", "C"]            # ISO 8608 classes (or gd = [...], zuo2013_gr = [...])
         speeds_mph = [30, 60]         # or speeds_m_s / speeds_kmh; or mix = "mix.toml"
-        chunk_size = 20000            # designs per task (default 20000 / (samples + 1))
+        chunk_size = 100000           # designs per task (default 100000 / (samples + 1))
         [sweep.axes.R_e]              # a grid axis per design parameter, named as in the model
         start = 0.5
         stop = 50.0
