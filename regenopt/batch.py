@@ -62,11 +62,19 @@ road states, both corners, heave and pitch and the currents (n1 = 8 to 12). The 
 is that of :func:`regenopt.lyapunov.noise_intensity`,
 Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^{Aτ} B_f, exactly:
 
-* the vehicle part g1 = e^{A11 τ} b1 (A lower block triangular) is computed per design outside
-  the graph, by the diagonal Padé approximant of degree 6 with scaling and squaring (the method
-  of :func:`regenopt.lyapunov.expm_casadi`) vectorised over the designs, on the balanced matrix
-  D⁻¹ A11 D (D fixed, from the representative design) with as many squarings per design as
-  bring ‖D⁻¹ A11 D τ‖₁ below 0.5 (:func:`regenopt.lyapunov.expm_times_batch`); g1 enters the graph as an input;
+* the vehicle part g1 = e^{A11 τ} b1 (A lower block triangular), by the diagonal Padé
+  approximant of degree 6 with scaling and squaring (the method of
+  :func:`regenopt.lyapunov.expm_casadi`) on the balanced matrix D⁻¹ A11 D (D fixed, from the
+  representative design) with as many squarings per design as bring ‖D⁻¹ A11 D τ‖₁ below 0.5,
+  enters the graph as an input. Where the kernels are compiled and the vehicle block has at
+  most :attr:`BatchEvaluator.DELAY_GRAPH_STATES` states (the half car), g1 is a second compiled
+  graph of the parameters (:func:`regenopt.lyapunov.expm_times_casadi`: the squarings of each
+  design chosen inside it by exact masks, at most :attr:`BatchEvaluator.DELAY_SQUARINGS`; the
+  half car's 43 000 instructions, against 35 000 of the rest); a design that needs more
+  squarings (or gives a non-finite g1 there), the replay and larger vehicle blocks (the full
+  car's 22 states, where numpy's batched products on whole matrices are faster than
+  2 n1³ instructions per squaring) use the same approximant in numpy, vectorised over the
+  designs (:func:`regenopt.lyapunov.expm_times_batch`);
 * the filter part g2 is exact in the filter's constant eigenbasis: per filter pole λ_i,
   (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
   (= ∫₀^τ e^{λ_i (τ - s)} β_i c_f e^{A11 s} b1 ds), one more shifted solve per pole;
@@ -244,15 +252,17 @@ BACKENDS = ("auto", "compiled", "replay")
 
 
 def _kernels(functions: Mapping[str, Any], backend: str, threads: int, *,
-             cached_only: bool = False) -> tuple[dict[str, str], dict[str, Any] | None]:
+             cached_only: bool = False, compiled_only: Mapping[str, Any] | None = None
+             ) -> tuple[dict[str, str], dict[str, Any] | None]:
     """The evaluators of the SX ``functions``, compiled (:mod:`regenopt.compiled`) or
     replayed, with the metadata saying which and why; ``None`` for the evaluators if
-    ``cached_only`` and no compiled kernel exists yet."""
+    ``cached_only`` and no compiled kernel exists yet. The functions of ``compiled_only``
+    are compiled with them and left out of a replay (numpy does their work better)."""
     if backend != "replay":
         from .compiled import compile_functions
 
-        compiled, detail = compile_functions(functions, threads=threads,
-                                             cached_only=cached_only)
+        compiled, detail = compile_functions({**functions, **(compiled_only or {})},
+                                             threads=threads, cached_only=cached_only)
         if compiled is not None:
             return {"path": "compiled", "detail": detail}, compiled
         if backend == "compiled":
@@ -1105,6 +1115,7 @@ class BatchEvaluator:
             op[e][u] = op[e][u] + float(times) * A11s[k, m]
         d2 = self._balance ** 2
         fast_inputs = [p]
+        self._delay_function = None
         if self._general:
             # Q = Σ_{j,l} I_jl G_jl (regenopt.lyapunov): the delayed vectors e^{A d} B_j enter
             # as inputs (their vehicle part g1, computed per design by lyapunov.expm_times_batch)
@@ -1118,6 +1129,15 @@ class BatchEvaluator:
             G1 = ca.SX.sym("g1", n1 * len(self._delayed))
             fast_inputs.append(G1)
             b1 = [system.B[:n1, c] for c in cols]
+            if self._delayed and n1 <= self.DELAY_GRAPH_STATES:
+                # g1 = e^{A11 τ} b1 as a graph of p too, for the compiled kernel (module Notes)
+                parts_ = [lyapunov.expm_times_casadi(A[:n1, :n1], delays[l] - delays[j],
+                                                     ca.densify(b1[j]), self._balance,
+                                                     self.DELAY_SQUARINGS)
+                          for j, l in self._delayed]
+                self._delay_function = ca.Function(
+                    "batch_delay", [p], [ca.vertcat(*[g for g, _ in parts_]),
+                                         ca.vertcat(*[nu for _, nu in parts_])])
             g1 = [G1[t * n1:(t + 1) * n1] for t in range(len(self._delayed))]
 
             def part(spec: tuple[str, int]) -> Any:
@@ -1301,8 +1321,14 @@ class BatchEvaluator:
         fast = ca.Function("batch_fast", fast_inputs,
                            [ca.vertcat(*checks), ca.vertcat(*fast_idx.values())])
         self._functions = {"model": model, "fast": fast, "indices": indices_function}
+        self._compiled_only = ({} if self._delay_function is None
+                               else {"delay": self._delay_function})
         #: Instructions of the expression graph evaluated per design (parameters -> indices).
         self.n_instructions = fast.n_instructions()
+        #: Instructions of the graph of the delayed vectors' vehicle parts (compiled only; 0
+        #: without delayed inputs or for more than :attr:`DELAY_GRAPH_STATES` vehicle states).
+        self.n_delay_instructions = (0 if self._delay_function is None
+                                     else self._delay_function.n_instructions())
         self._threads = threads
         self.metadata: dict[str, str]
         # "auto": a kernel compiled before, else the replay until a batch large enough to
@@ -1311,14 +1337,15 @@ class BatchEvaluator:
         kernels = None
         if backend == "auto":
             self.metadata, kernels = _kernels(self._functions, backend, threads,
-                                              cached_only=True)
+                                              cached_only=True,
+                                              compiled_only=self._compiled_only)
             if kernels is None:
-                size = self.n_instructions
+                size = self.n_instructions + self.n_delay_instructions
                 if size > self.AUTO_COMPILE_INSTRUCTIONS:
                     self.metadata["detail"] = (
                         f"{self.metadata['detail']}; a graph of {size} instructions (over "
                         f"{self.AUTO_COMPILE_INSTRUCTIONS}) is compiled only with "
-                        "backend='compiled' (it takes about a minute, once per machine)")
+                        "backend='compiled' (it takes minutes, once per machine)")
                 else:
                     self._compile_pending = True
                     self.metadata["detail"] = (
@@ -1326,19 +1353,31 @@ class BatchEvaluator:
                         f"{self.AUTO_COMPILE_DESIGNS} designs or more")
                 kernels = {name: _Replay(f) for name, f in self._functions.items()}
         if kernels is None:
-            self.metadata, kernels = _kernels(self._functions, backend, threads)
+            self.metadata, kernels = _kernels(self._functions, backend, threads,
+                                              compiled_only=self._compiled_only)
         self._set_kernels(kernels)
+
+    #: Largest vehicle block (n1 states) whose delayed vectors e^{A11 τ} b1 are also a graph
+    #: of the parameters, compiled with the rest (about 2 n1³ instructions per squaring;
+    #: above it numpy's batched products on the whole matrices do the work faster).
+    DELAY_GRAPH_STATES = 16
+    #: Squarings of that graph: designs with ‖D⁻¹ A11 D τ‖₁ up to 0.5 · 2^16 (e.g. an
+    #: electrical pole of 3e5 1/s at τ = 0.1 s); numpy computes the others.
+    DELAY_SQUARINGS = 16
 
     #: ``backend="auto"`` compiles (once; then cached) at the first batch of at least this
     #: many designs: smaller batches gain less than compiling costs (1-4 s).
     AUTO_COMPILE_DESIGNS = 2000
-    #: ``backend="auto"`` compiles graphs of at most this many instructions (the quarter car:
-    #: 3 700, a few seconds; the half car: 35 000, about a minute).
-    AUTO_COMPILE_INSTRUCTIONS = 10000
+    #: ``backend="auto"`` compiles graphs of at most this many instructions, the delayed
+    #: vectors' graph included (measured with GCC at a load average of 5-7 on 2 cores: the
+    #: quarter car's 3 800, a few seconds; the half car's 35 000 + 43 000, 31 s; the full
+    #: car's 427 000 only with ``backend="compiled"``, minutes).
+    AUTO_COMPILE_INSTRUCTIONS = 100000
 
     def _set_kernels(self, kernels: Mapping[str, Any]) -> None:
         self._model, self._fast, self._indices = (kernels[k] for k in ("model", "fast",
                                                                        "indices"))
+        self._delay = kernels.get("delay")
 
     def _check_expressions(self, model_out: list[Any], fast_out: list[Any], res_x: list[Any],
                            res_p: list[Any], rhs: list[list[Any]], q: Any) -> list[Any]:
@@ -1461,7 +1500,16 @@ class BatchEvaluator:
     def _robust(self, out: list[np.ndarray], idx: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Covariances of designs ``idx`` by the robust path, with the verdicts of
-        :func:`regenopt.lyapunov.stability`: (X (n, n, K), stable, too stiff, spread)."""
+        :func:`regenopt.lyapunov.stability`: (X (n, n, K), stable, too stiff, spread).
+
+        BLAS runs on one thread meanwhile, as in :func:`regenopt.lyapunov.covariance` (small
+        matrices; on a busy machine threaded BLAS makes the half car's e^{Aτ} a hundred
+        times slower)."""
+        with lyapunov._one_blas_thread():
+            return self._robust_blocks(out, idx)
+
+    def _robust_blocks(self, out: list[np.ndarray], idx: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         n = self.n1 + self.n2
         sub = [o[:, idx] for o in out]
         K = len(idx)
@@ -1537,9 +1585,12 @@ class BatchEvaluator:
         X[n1:, n1:] = 0.5 * (X22 + np.transpose(X22, (1, 0, 2)))
         return X
 
-    def _delayed_vectors(self, out: list[np.ndarray], arrays: Mapping[str, np.ndarray]
-                         ) -> np.ndarray:
-        """The vehicle parts g1 = e^{A11 τ} b1 of the delayed vectors, (n1 · count, N)."""
+    def _delayed_vectors(self, out: list[np.ndarray], arrays: Mapping[str, np.ndarray],
+                         P: np.ndarray) -> np.ndarray:
+        """The vehicle parts g1 = e^{A11 τ} b1 of the delayed vectors, (n1 · count, N): by the
+        compiled graph of :func:`regenopt.lyapunov.expm_times_casadi` where it is compiled
+        (a design it does not cover, ``nu > 0.5`` or a non-finite g1, by numpy), else by
+        :func:`regenopt.lyapunov.expm_times_batch`."""
         n1 = self.n1
         N = out[0].shape[1]
         dl = out[self._mo["delays"]]
@@ -1560,13 +1611,39 @@ class BatchEvaluator:
                 raise ParameterError(
                     f"design {k} ({desc}) gives input delays {dl[:, k].tolist()} s; the "
                     "delays must keep their order and sign (speed, a and b > 0)")
+        count = len(self._delayed)
+        if self._delay is not None:
+            G, nu = self._delay(P)
+            redo = ~(nu <= lyapunov.PADE_TARGET) | ~np.isfinite(G).reshape(
+                count, n1, N).all(axis=1)
+        else:
+            G = np.empty((n1 * count, N))
+            redo = np.ones((count, N), dtype=bool)
+        if not redo.any():
+            return G
         A11 = np.zeros((n1, n1, N))
         A11[self._a11_at] = out[0]
         A11 = np.ascontiguousarray(np.transpose(A11, (2, 0, 1)))
         b1 = out[self._mo["b1"]].reshape(self._n_channels, n1, N)
-        G = np.empty((n1 * len(self._delayed), N))
+        # pairs with the same delay (the full car's common and difference tracks) share one
+        # exponential
+        groups: list[tuple[np.ndarray, list[int]]] = []
         for t, (j, l) in enumerate(self._delayed):
-            G[t * n1:(t + 1) * n1] = lyapunov.expm_times_batch(A11, dl[l] - dl[j], b1[j].T, self._balance).T
+            tau = dl[l] - dl[j]
+            for tau_g, members in groups:
+                if np.array_equal(tau_g, tau):
+                    members.append(t)
+                    break
+            else:
+                groups.append((tau, [t]))
+        for tau, members in groups:
+            at = np.flatnonzero(redo[members].any(axis=0))
+            if not at.size:
+                continue
+            b = np.stack([b1[self._delayed[t][0]][:, at].T for t in members], axis=2)
+            g = lyapunov.expm_times_batch(A11[at], tau[at], b, self._balance)
+            for k, t in enumerate(members):
+                G[t * n1:(t + 1) * n1, at] = g[:, :, k].T
         return G
 
     def __call__(self, designs: Mapping[str, Any]) -> BatchResult:
@@ -1594,7 +1671,8 @@ class BatchEvaluator:
         P = np.vstack([arrays[k] for k in self.varying])
         if self._compile_pending and N >= self.AUTO_COMPILE_DESIGNS:
             self._compile_pending = False
-            self.metadata, kernels = _kernels(self._functions, "auto", self._threads)
+            self.metadata, kernels = _kernels(self._functions, "auto", self._threads,
+                                              compiled_only=self._compiled_only)
             self._set_kernels(kernels)
 
         def nonfinite(finite: np.ndarray) -> None:
@@ -1610,7 +1688,7 @@ class BatchEvaluator:
                 out = self._model(P)
                 nonfinite(np.all(np.isfinite(np.vstack(out)), axis=0))
                 if self._delayed:
-                    checks, values = self._fast(P, self._delayed_vectors(out, arrays))
+                    checks, values = self._fast(P, self._delayed_vectors(out, arrays, P))
                 else:
                     checks, values = self._fast(P)
             else:
