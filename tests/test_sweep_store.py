@@ -129,3 +129,22 @@ def test_a_worker_that_does_not_see_the_store_sends_its_block(tmp_path):
     k, data, front = run_block(plan, 1, seen)
     assert data is None and (tmp_path / "s.zarr" / ".regenopt-sweep" / "block-1").exists()
     assert len(front) == 2   # the block's non-dominated designs, one entry per condition
+
+
+def test_local_cluster_workers_get_the_malloc_settings():
+    """The worker processes of the sweep's own LocalCluster see WORKER_MALLOC_ENV (read by
+    glibc at their start), not Dask's MALLOC_TRIM_THRESHOLD_=65536; Dask's configuration is
+    left as it was."""
+    import os
+
+    dask = pytest.importorskip("dask")
+    distributed = pytest.importorskip("distributed")
+    from regenopt._sweep._run import WORKER_MALLOC_ENV, local_cluster
+
+    before = dask.config.get("distributed.nanny.pre-spawn-environ")
+    with local_cluster(1) as cluster, distributed.Client(cluster) as client:
+        seen = list(client.run(lambda: {k: os.environ.get(k) for k in
+                                        ("MALLOC_MMAP_THRESHOLD_",
+                                         "MALLOC_TRIM_THRESHOLD_")}).values())
+    assert seen == [{k: str(v) for k, v in WORKER_MALLOC_ENV.items()}]
+    assert dask.config.get("distributed.nanny.pre-spawn-environ") == before

@@ -901,6 +901,33 @@ def _connect(address: str, timeout: float) -> Any:
                              f"{timeout:g} s ({exc})") from None
 
 
+#: glibc malloc settings of the worker processes of a LocalCluster the sweep starts: Dask's
+#: default ``MALLOC_TRIM_THRESHOLD_=65536`` (``distributed.nanny.pre-spawn-environ``) turns
+#: off glibc's adaptive mmap threshold, so every array above 128 KiB of a chunk is a fresh
+#: mmap, page-faulted and unmapped again: a worker took 1.7x the time of the same chunks in
+#: this process, a third of it system time (measured, 4e6 designs, one worker: 5.6-6.3 s vs
+#: 3.1-3.7 s with these values, 2.7-2.8 s in process). Arrays below 64 MiB come from the heap
+#: and up to 128 MiB of freed heap stays with the worker; its peak memory is still bounded by
+#: the chunk (docs/benchmarks.md).
+WORKER_MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": 1 << 26, "MALLOC_TRIM_THRESHOLD_": 1 << 27}
+
+
+def local_cluster(n_workers: int, threads_per_worker: int = 1, *, processes: bool = True
+                  ) -> Any:
+    """A ``distributed.LocalCluster`` for a sweep: worker processes with
+    :data:`WORKER_MALLOC_ENV` on top of Dask's own pre-spawn environment (Dask reads it when a
+    nanny is created, so the setting is scoped to the construction of this cluster)."""
+    import dask
+    import distributed
+
+    environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", default={}),
+               **WORKER_MALLOC_ENV}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        return distributed.LocalCluster(n_workers=n_workers,
+                                        threads_per_worker=threads_per_worker,
+                                        processes=processes, dashboard_address=":0")
+
+
 def _run_serial(plan: _Plan, todo: Sequence[int], done: Callable[..., None]) -> None:
     for k in todo:
         done(*run_block(plan, k))
@@ -1037,10 +1064,8 @@ def _sweep(spec: SweepSpec, out: str | Path | None, client: Any, workers: int | 
                 say(f"dask.distributed is not installed: the {len(todo)} chunks run in this "
                     f"process ({INSTALL_HINT} for parallel workers)")
             else:
-                cluster = distributed.LocalCluster(
-                    n_workers=workers or os.cpu_count() or 1,
-                    threads_per_worker=threads_per_worker or 1, processes=processes,
-                    dashboard_address=":0")
+                cluster = local_cluster(workers or os.cpu_count() or 1,
+                                        threads_per_worker or 1, processes=processes)
                 client = distributed.Client(cluster)
                 own = client
         try:

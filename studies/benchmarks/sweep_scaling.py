@@ -51,7 +51,7 @@ from typing import Any, Sequence
 import numpy as np
 
 import regenopt as ro
-from regenopt._sweep._run import PIECE
+from regenopt._sweep._run import PIECE, WORKER_MALLOC_ENV, local_cluster
 from regenopt._sweep._spec import DEFAULT_CHUNK
 from regenopt.io import replace_markdown_section
 
@@ -176,8 +176,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
         # 1 and 2 workers, warm clusters
         times: dict[int, list[float]] = {}
         for n in (1, 2):
-            with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                          dashboard_address=":0") as cluster, \
+            with local_cluster(n) as cluster, \
                     distributed.Client(cluster) as client:
                 warm(client, eff_spec)
                 times[n] = [timed_sweep(eff_spec, tmp / f"w{n}.zarr", client=client)[0]
@@ -201,8 +200,7 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
         # end to end, the cluster's start included
         big = spec_for(designs, chunk)
         t0 = time.perf_counter()
-        with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                      dashboard_address=":0") as cluster, \
+        with local_cluster(workers) as cluster, \
                 distributed.Client(cluster) as client:
             t_up = time.perf_counter() - t0
             t_sweep, ds = timed_sweep(big, tmp / "big.zarr", client=client)
@@ -268,7 +266,10 @@ def report(r: dict[str, Any], command: str) -> str:
         f"{r['load_end'][0]:.2f} at the end). The reference transducer model (ref-ballscrew, "
         "13 states with the Wk filter) on class C at 60 mph, a grid R_e x lead x k2, every "
         f"index of the registry per design, Zarr store, chunks of {r['chunk']} designs, "
-        "LocalCluster worker processes with one thread each.",
+        "LocalCluster worker processes with one thread each, started as `regenopt sweep` starts "
+        "them (`regenopt._sweep._run.local_cluster`: glibc "
+        + ", ".join(f"`{k}={v}`" for k, v in WORKER_MALLOC_ENV.items())
+        + " in the workers, instead of Dask's `MALLOC_TRIM_THRESHOLD_=65536`).",
         "",
         "| quantity | value | target (issue 13) |",
         "|---|---|---|",
