@@ -11,8 +11,8 @@ design, written to a Zarr store chunk by chunk. Measured, in one run, on this ma
   non-dominated designs sent to this process), the non-dominated subset of two objectives
   merged, the store closed;
 * **parallel efficiency 1 -> 2 workers**: the same sweep of ``--efficiency-designs`` designs
-  (default 1e6) on 1 and on 2 worker processes, clusters already started and warm
-  (evaluators built): E = T1 / (2 T2);
+  (default 1e7) on 1 and on 2 worker processes, clusters already started and warm
+  (evaluators built, one untimed sweep run): E = T1 / (2 T2);
 * **per-chunk overhead**: about 200 chunks of 50 designs on 1 warm worker against the same
   sweep in this process (no Dask), divided by the number of chunks;
 * **memory per worker**: the peak resident set of each worker process after the
@@ -179,6 +179,9 @@ def run(designs: int, eff_designs: int, chunk: int, workers: int, tasks: int,
             with local_cluster(n) as cluster, \
                     distributed.Client(cluster) as client:
                 warm(client, eff_spec)
+                # one untimed sweep on the new cluster: the first run of its workers pays
+                # what warm() does not (opening the store, the first writes)
+                timed_sweep(eff_spec, tmp / f"w{n}.zarr", client=client)
                 times[n] = [timed_sweep(eff_spec, tmp / f"w{n}.zarr", client=client)[0]
                             for _ in range(repeats)]
                 note(f"{n} worker(s), {n_eff} designs: {times[n]} s")
@@ -328,8 +331,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--designs", type=float, default=1e7,
                         help="designs of the end-to-end sweep (default 1e7)")
-    parser.add_argument("--efficiency-designs", type=float, default=1e6,
-                        help="designs of the 1- and 2-worker sweeps (default 1e6)")
+    parser.add_argument("--efficiency-designs", type=float, default=1e7,
+                        help="designs of the 1- and 2-worker sweeps (default 1e7, the size "
+                             "of the issue's end-to-end target; 1e6 shows the fixed costs "
+                             "of a sweep of 10 chunks)")
     parser.add_argument("--chunk", type=int, default=DEFAULT_CHUNK,
                         help=f"designs per chunk (default {DEFAULT_CHUNK}, the sweep file's)")
     parser.add_argument("--chunk-sizes", type=int, nargs="*", default=[20000, 100000, 500000],
