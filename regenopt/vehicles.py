@@ -84,19 +84,6 @@ class QuarterCarTopology:
         """Body outputs as coefficients of the body accelerations: name -> row."""
         return {"body_acceleration": [1.0]}
 
-    def rotational_outputs(self) -> tuple[str, ...]:
-        """Body rotations weighted for comfort (ISO 2631-1 We): none in heave only."""
-        return ()
-
-    # single track, no couplings, every stroke a state
-    road_tracks = None
-    dependent_stroke = None
-
-    def couplings(self, p: Mapping[str, Any]) -> list[tuple[str, str, Any]]:
-        return []
-
-    def axle(self, corner: str) -> str:
-        return corner
 
 
 @dataclass(frozen=True)
@@ -135,20 +122,6 @@ class HalfCarTopology:
     def body_outputs(self) -> dict[str, list[float]]:
         return {"body_acceleration": [1.0, 0.0], "pitch_acceleration": [0.0, 1.0]}
 
-    def rotational_outputs(self) -> tuple[str, ...]:
-        """Body rotations weighted for comfort: none (the half car's comfort indices are the
-        Wk-weighted vertical accelerations; its numbers are kept as they were)."""
-        return ()
-
-    # single track, no couplings, every stroke a state
-    road_tracks = None
-    dependent_stroke = None
-
-    def couplings(self, p: Mapping[str, Any]) -> list[tuple[str, str, Any]]:
-        return []
-
-    def axle(self, corner: str) -> str:
-        return corner
 
 
 
