@@ -66,15 +66,19 @@ Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^
   approximant of degree 6 with scaling and squaring (the method of
   :func:`regenopt.lyapunov.expm_casadi`) on the balanced matrix D⁻¹ A11 D (D fixed, from the
   representative design) with as many squarings per design as bring ‖D⁻¹ A11 D τ‖₁ below 0.5,
-  enters the graph as an input. Where the kernels are compiled and the vehicle block has at
-  most :attr:`BatchEvaluator.DELAY_GRAPH_STATES` states (the half car), g1 is a second compiled
-  graph of the parameters (:func:`regenopt.lyapunov.expm_times_casadi`: the squarings of each
-  design chosen inside it by exact masks, at most :attr:`BatchEvaluator.DELAY_SQUARINGS`; the
-  half car's 43 000 instructions, against 35 000 of the rest); a design that needs more
-  squarings (or gives a non-finite g1 there), the replay and larger vehicle blocks (the full
-  car's 22 states, where numpy's batched products on whole matrices are faster than
-  2 n1³ instructions per squaring) use the same approximant in numpy, vectorised over the
-  designs (:func:`regenopt.lyapunov.expm_times_batch`);
+  enters the graph as an input. Where the kernels are compiled, the vehicle block has at
+  most :attr:`BatchEvaluator.DELAY_GRAPH_STATES` states and one noise channel is delayed (the
+  half car), g1 is a second compiled kernel of the parameters
+  (:func:`regenopt.lyapunov.expm_times_iteration`, a :class:`regenopt.compiled.Iteration`):
+  the approximant as a graph (the half car's 9 500 instructions), then the squarings in a loop
+  of the kernel (2 100 instructions each), as many per SIMD vector of 8 designs as the one
+  that needs most of them, at most :attr:`BatchEvaluator.DELAY_SQUARINGS`, the designs ordered
+  by their counts in windows of 64 so that a vector's designs need about as many (the last
+  squaring on the vector: R (R b1) instead of R² b1); a design that needs more squarings (or
+  gives a non-finite g1 there), the replay and larger vehicle blocks (the full car's 22
+  states, where numpy's batched products on whole matrices are faster than 2 n1³
+  instructions per squaring) use the same approximant in numpy, vectorised over the designs
+  (:func:`regenopt.lyapunov.expm_times_batch`);
 * the filter part g2 is exact in the filter's constant eigenbasis: per filter pole λ_i,
   (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
   (= ∫₀^τ e^{λ_i (τ - s)} β_i c_f e^{A11 s} b1 ds), one more shifted solve per pole;
@@ -1129,15 +1133,13 @@ class BatchEvaluator:
             G1 = ca.SX.sym("g1", n1 * len(self._delayed))
             fast_inputs.append(G1)
             b1 = [system.B[:n1, c] for c in cols]
-            if self._delayed and n1 <= self.DELAY_GRAPH_STATES:
-                # g1 = e^{A11 τ} b1 as a graph of p too, for the compiled kernel (module Notes)
-                parts_ = [lyapunov.expm_times_casadi(A[:n1, :n1], delays[l] - delays[j],
-                                                     ca.densify(b1[j]), self._balance,
-                                                     self.DELAY_SQUARINGS)
-                          for j, l in self._delayed]
-                self._delay_function = ca.Function(
-                    "batch_delay", [p], [ca.vertcat(*[g for g, _ in parts_]),
-                                         ca.vertcat(*[nu for _, nu in parts_])])
+            if len(self._delayed) == 1 and n1 <= self.DELAY_GRAPH_STATES:
+                # g1 = e^{A11 τ} b1 as a compiled kernel of p too (module Notes): the Padé
+                # approximant as a graph, the squarings in a loop of the kernel
+                ((j, l),) = self._delayed
+                self._delay_function = lyapunov.expm_times_iteration(
+                    A[:n1, :n1], delays[l] - delays[j], ca.densify(b1[j]), self._balance,
+                    self.DELAY_SQUARINGS, [p])
             g1 = [G1[t * n1:(t + 1) * n1] for t in range(len(self._delayed))]
 
             def part(spec: tuple[str, int]) -> Any:
@@ -1325,10 +1327,13 @@ class BatchEvaluator:
                                else {"delay": self._delay_function})
         #: Instructions of the expression graph evaluated per design (parameters -> indices).
         self.n_instructions = fast.n_instructions()
-        #: Instructions of the graph of the delayed vectors' vehicle parts (compiled only; 0
-        #: without delayed inputs or for more than :attr:`DELAY_GRAPH_STATES` vehicle states).
+        #: Instructions of the kernel of the delayed vector's vehicle part (compiled only; 0
+        #: without a delayed input or for more than :attr:`DELAY_GRAPH_STATES` vehicle
+        #: states): the Padé approximant, one squaring (run in a loop) and the product with
+        #: b1. Per design it runs about as many squarings as the design needs (at most
+        #: :attr:`DELAY_SQUARINGS`; :meth:`regenopt.compiled.Iteration.n_instructions`).
         self.n_delay_instructions = (0 if self._delay_function is None
-                                     else self._delay_function.n_instructions())
+                                     else int(self._delay_function.n_instructions(1)))
         self._threads = threads
         self.metadata: dict[str, str]
         # "auto": a kernel compiled before, else the replay until a batch large enough to

@@ -42,16 +42,21 @@ import shutil
 import subprocess
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["LANES", "CompiledFunction", "cache_dir", "compile_functions", "emit_c",
-           "find_compiler"]
+__all__ = ["LANES", "CompiledFunction", "Iteration", "cache_dir", "compile_functions",
+           "emit_c", "find_compiler"]
 
 #: Designs per SIMD vector of the generated code.
 LANES = 8
+#: Blocks of :data:`LANES` points an :class:`Iteration` orders by their counts at a time
+#: (measured on the half car's squarings, 7-14 per design: 13.3 steps per block unordered,
+#: 11.2 in windows of 8 blocks, 10.8 the mean count).
+_WINDOW = 8
 #: Instructions per C function of the generated code.
 PART = 2000
 #: Compiler flags: the host's instruction set, no fused multiply-add contraction, no errno
@@ -121,8 +126,13 @@ LANEWISE1(v_tanh, tanh(a))
 LANEWISE1(v_expm1, expm1(a))
 LANEWISE1(v_log1p, log1p(a))
 LANEWISE2(v_pow, pow(a, c))
-LANEWISE2(v_fmin, a != a ? a : (c != c ? c : (a < c ? a : c)))
-LANEWISE2(v_fmax, a != a ? a : (c != c ? c : (a > c ? a : c)))
+typedef long vl __attribute__((vector_size(8 * L)));
+/* a != a ? a : (c != c ? c : (a > c ? a : c)) as masks (numpy's NaN-propagating maximum),
+   a compare, a NaN test and a blend instead of a loop over the lanes */
+static inline vd v_fmax(vd a, vd c) {{ vl m = (a > c) | (a != a);
+  return (vd)(((vl)a & m) | ((vl)c & ~m)); }}
+static inline vd v_fmin(vd a, vd c) {{ vl m = (a < c) | (a != a);
+  return (vd)(((vl)a & m) | ((vl)c & ~m)); }}
 LANEWISE2(v_atan2, atan2(a, c))
 LANEWISE2(v_hypot, hypot(a, c))
 LANEWISE2(v_copysign, copysign(a, c))
@@ -172,6 +182,145 @@ _BINARY = {"ADD": "{0} + {1}", "SUB": "{0} - {1}", "MUL": "{0} * {1}", "DIV": "{
            "IF_ELSE_ZERO": "v_if_else_zero({0}, {1})"}
 
 
+_ITERATION_DRIVER = """
+int {name}_range(long n, long begin, long end, const double* const* in, double* const* out) {{
+  /* windows of W blocks: the window's points are initialised, ordered by their counts and
+     regrouped into blocks of similar counts, so that a block runs about as many steps as
+     each of its points needs */
+  enum {{ W = {window}, M = {m}, C = {c} > 0 ? {c} : 1 }};
+  vd tin[{nin} > 0 ? {nin} : 1], count[1], tout[{nout} > 0 ? {nout} : 1], next[M];
+  vd state_w[W][M], carry_w[W][C], count_w[W], state[W][M], carry[W][C];
+  double key[W * L];
+  int order[W * L];
+  const double* pin[{n_in} > 0 ? {n_in} : 1];
+  double* pout[{n_out} > 0 ? {n_out} : 1];
+  static const long in_nnz[] = {{{in_nnz}}}, out_nnz[] = {{{out_nnz}}};
+  for (long j0 = begin; j0 < end; j0 += W * L) {{
+    long points = end - j0 < W * L ? end - j0 : W * L;
+    int blocks = (int)((points + L - 1) / L);
+    for (int q = 0; q < blocks; q++) {{
+      /* block q's points (beyond the end: the last point repeated) */
+      long off = 0;
+      for (int a = 0; a < {n_in}; a++) {{
+        pin[a] = (const double*)tin + off;
+        for (long i = 0; i < in_nnz[a]; i++)
+          for (int b = 0; b < L; b++) {{
+            long p = q * L + b < points ? q * L + b : points - 1;
+            ((double*)tin)[off + i * L + b] = in[a][i * n + j0 + p];
+          }}
+        off += in_nnz[a] * L;
+      }}
+      double* pinit[3] = {{(double*)state_w[q], (double*)&count_w[q], (double*)carry_w[q]}};
+      {name}_init_block(pin, pinit, L, 0);
+    }}
+    /* the points by count (insertion sort; a NaN count sorts first, it takes no step) */
+    int total = blocks * L;
+    for (int t = 0; t < total; t++) {{
+      double v = count_w[t / L][t % L];
+      int u = t;
+      while (u > 0 && !(key[u - 1] <= v)) {{ key[u] = key[u - 1]; order[u] = order[u - 1]; u--; }}
+      key[u] = v;
+      order[u] = t;
+    }}
+    for (int t = 0; t < total; t++) {{
+      int q = t / L, b = t % L, sq = order[t] / L, sb = order[t] % L;
+      for (int i = 0; i < M; i++) state[q][i][b] = state_w[sq][i][sb];
+      for (int i = 0; i < C; i++) carry[q][i][b] = carry_w[sq][i][sb];
+      count[0][b] = key[t];
+      if (b == L - 1 || t == total - 1) {{
+        double most = 0.0;
+        for (int c = 0; c <= b; c++) if (count[0][c] > most) most = count[0][c];
+        if (most > {max_steps}) most = {max_steps};
+        const double* pstep[1] = {{(const double*)state[q]}};
+        double* pnext[1] = {{(double*)next}};
+        for (long s = 0; s < most; s++) {{
+          {name}_step_block(pstep, pnext, L, 0);
+          vl keep = (count[0] > (double)s);  /* the points that take this step */
+          for (int i = 0; i < M; i++)
+            state[q][i] = (vd)(((vl)next[i] & keep) | ((vl)state[q][i] & ~keep));
+        }}
+        long off = 0;
+        for (int a = 0; a < {n_out}; a++) {{
+          pout[a] = (double*)tout + off;
+          off += out_nnz[a] * L;
+        }}
+        const double* pfinish[2] = {{(const double*)state[q], (const double*)carry[q]}};
+        {name}_finish_block(pfinish, pout, L, 0);
+        for (int c = 0; c <= b; c++) {{
+          int p = order[q * L + c];
+          if (p >= points) continue;      /* a repeated point */
+          for (int a = 0; a < {n_out}; a++)
+            for (long i = 0; i < out_nnz[a]; i++) out[a][i * n + j0 + p] = pout[a][i * L + c];
+        }}
+      }}
+    }}
+  }}
+  return 0;
+}}
+"""
+
+
+@dataclass(frozen=True)
+class Iteration:
+    """A kernel with a loop: ``step`` applied to a state a per-point number of times.
+
+    For each point, ``init(inputs) -> (state, count, carry)``; then ``state = step(state)``
+    ``count`` times (the integer-valued count of that point, at most ``max_steps``; a NaN
+    count means none); then ``finish(state, carry) -> outputs``. Compiled, the points of a
+    SIMD vector run as many steps as the largest count among them, each point keeping its
+    state once its own count is reached (an exact select), so points with similar counts
+    should be neighbours. Used for the squarings of a matrix exponential
+    (:mod:`regenopt.batch`), where a straight-line graph would hold every possible squaring.
+
+    Attributes
+    ----------
+    init : casadi.Function
+        SX function of the kernel's inputs with three dense column outputs: the state (m), the
+        count (1) and what ``finish`` needs besides the state (c entries, may be 0).
+    step : casadi.Function
+        SX function of the state (m) to the next state (m).
+    finish : casadi.Function
+        SX function of (state, carry) to the kernel's outputs.
+    max_steps : int
+        The most steps any point takes.
+    """
+
+    init: Any
+    step: Any
+    finish: Any
+    max_steps: int
+
+    def replay(self, make: Any) -> Any:
+        """The same computation in numpy: ``make(f)`` turns an SX function into a callable on
+        (nnz, N) arrays (:class:`regenopt.batch._Replay`). Returns a callable like a
+        :class:`CompiledFunction`'s."""
+        init, step, finish = make(self.init), make(self.step), make(self.finish)
+
+        def run(*inputs: np.ndarray) -> list[np.ndarray]:
+            state, count, carry = init(*inputs)
+            state = np.array(state)
+            with np.errstate(invalid="ignore"):
+                most = int(min(np.max(np.where(count > 0.0, count, 0.0), initial=0.0),
+                               self.max_steps))
+                for s in range(most):
+                    state = np.where(count > s, step(state)[0], state)
+            return finish(state, carry)
+
+        return run
+
+    def n_instructions(self, steps: float | None = None) -> float:
+        """Instructions per point with ``steps`` steps (default: ``max_steps``); the compiled
+        code holds ``init``, ``step`` and ``finish`` once."""
+        steps = self.max_steps if steps is None else steps
+        return (self.init.n_instructions() + self.finish.n_instructions()
+                + steps * self.step.n_instructions())
+
+    def shapes(self) -> tuple[list[int], list[int]]:
+        """Entries of each input and output of the kernel."""
+        return ([self.init.nnz_in(i) for i in range(self.init.n_in())],
+                [self.finish.nnz_out(i) for i in range(self.finish.n_out())])
+
+
 class UntranslatableOperation(Exception):
     """A CasADi operation the C generator does not translate (the caller falls back to the
     replay and says why)."""
@@ -196,12 +345,34 @@ def emit_c(functions: Mapping[str, Any]) -> str:
     binary = {getattr(ca, "OP_" + k): v for k, v in _BINARY.items()}
     lines = [_PRELUDE.format(lanes=LANES)]
     for name, function in functions.items():
-        lines += _emit_one(function, name, unary, binary)
+        if isinstance(function, Iteration):
+            lines += _emit_iteration(function, name, unary, binary)
+        else:
+            lines += _emit_one(function, name, unary, binary)
     return "\n".join(lines)
 
 
-def _emit_one(function: Any, name: str, unary: Mapping[int, str], binary: Mapping[int, str]
-              ) -> list[str]:
+def _emit_iteration(it: Iteration, name: str, unary: Mapping[int, str],
+                    binary: Mapping[int, str]) -> list[str]:
+    init, step, finish = it.init, it.step, it.finish
+    m = init.nnz_out(0)
+    if (init.n_out() != 3 or init.nnz_out(1) != 1 or step.n_in() != 1 or step.n_out() != 1
+            or step.nnz_in(0) != m or step.nnz_out(0) != m or finish.n_in() != 2
+            or finish.nnz_in(0) != m or finish.nnz_in(1) != init.nnz_out(2)):
+        raise ValueError(f"iteration {name!r}: init, step and finish do not fit together")
+    lines: list[str] = []
+    for part, function in (("init", init), ("step", step), ("finish", finish)):
+        lines += _emit_one(function, f"{name}_{part}", unary, binary, driver=False)
+    in_nnz, out_nnz = it.shapes()
+    lines.append(_ITERATION_DRIVER.format(
+        name=name, n_in=len(in_nnz), n_out=len(out_nnz), nin=sum(in_nnz), nout=sum(out_nnz),
+        m=m, c=init.nnz_out(2), max_steps=int(it.max_steps), window=_WINDOW,
+        in_nnz=", ".join(map(str, in_nnz)) or "0", out_nnz=", ".join(map(str, out_nnz)) or "0"))
+    return lines
+
+
+def _emit_one(function: Any, name: str, unary: Mapping[int, str], binary: Mapping[int, str],
+              driver: bool = True) -> list[str]:
     import casadi as ca
 
     size_w = max(function.sz_w(), 1)
@@ -238,6 +409,8 @@ def _emit_one(function: Any, name: str, unary: Mapping[int, str], binary: Mappin
               f"  vd w[{size_w}];",
               *[f"  {name}_part{t}(w, in, out, n, j);" for t in range(len(parts))]]
     lines.append("}")
+    if not driver:
+        return lines
     n_in, n_out = function.n_in(), function.n_out()
     in_nnz = [function.nnz_in(i) for i in range(n_in)]
     out_nnz = [function.nnz_out(i) for i in range(n_out)]
@@ -337,9 +510,9 @@ def compile_functions(functions: Mapping[str, Any], *, threads: int = 1,
 
     Parameters
     ----------
-    functions : mapping of str to casadi.Function
-        SX functions with dense column-vector inputs and outputs, by kernel name (a C
-        identifier).
+    functions : mapping of str to casadi.Function or Iteration
+        SX functions with dense column-vector inputs and outputs (or iterations of them), by
+        kernel name (a C identifier).
     threads : int
         Threads a call splits its points over (see :class:`CompiledFunction`).
     cached_only : bool
@@ -356,8 +529,10 @@ def compile_functions(functions: Mapping[str, Any], *, threads: int = 1,
         source = emit_c(functions)
     except UntranslatableOperation as exc:
         return None, f"no C translation: {exc}"
-    shapes = {name: ([f.nnz_in(i) for i in range(f.n_in())],
-                     [f.nnz_out(i) for i in range(f.n_out())]) for name, f in functions.items()}
+    shapes = {name: (f.shapes() if isinstance(f, Iteration) else
+                     ([f.nnz_in(i) for i in range(f.n_in())],
+                      [f.nnz_out(i) for i in range(f.n_out())]))
+              for name, f in functions.items()}
 
     def load(target: Path) -> dict[str, CompiledFunction]:
         return {name: CompiledFunction(target, name, n_in, n_out, threads)

@@ -87,6 +87,7 @@ __all__ = [
     "expm_casadi",
     "expm_times_batch",
     "expm_times_casadi",
+    "expm_times_iteration",
     "DelayExponential",
     "squarings_for",
 ]
@@ -544,6 +545,19 @@ def expm_times_casadi(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squarings
     """
     import casadi as ca
 
+    R, flags, nu = _scaled_pade_casadi(A, tau, scale, max_squarings)
+    for f in flags:
+        R = f * ca.mtimes(R, R) + (1.0 - f) * R
+    D = ca.DM(scale)
+    return ca.mtimes(R, b / D) * D, nu
+
+
+def _scaled_pade_casadi(A: Any, tau: Any, scale: np.ndarray, max_squarings: int
+                        ) -> tuple[Any, list[Any], Any]:
+    """The first part of :func:`expm_times_casadi`: r(D⁻¹ A D τ / 2^s) (n, n), the flags c_k
+    of the squarings (their sum is s) and ``nu`` = ‖D⁻¹ A D τ‖₁ / 2^s."""
+    import casadi as ca
+
     n = A.shape[0]
     D = ca.DM(scale)
     Ab = A * ca.mtimes(1.0 / D, D.T)          # D⁻¹ A D: entry (i, j) times d_j / d_i
@@ -559,10 +573,51 @@ def expm_times_casadi(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squarings
         factor = factor * (1.0 - 0.5 * f)
     c = pade_coefficients(6)
     U, V = _pade_parts(M * factor, ca.mtimes, ca.SX.eye(n), c)
-    R = _solve_no_interchanges(V - U, V + U)
+    return _solve_no_interchanges(V - U, V + U), flags, nu * factor
+
+
+def expm_times_iteration(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squarings: int,
+                         inputs: Sequence[Any]) -> Any:
+    """e^{A τ} b and ``nu`` of :func:`expm_times_casadi` as a
+    :class:`regenopt.compiled.Iteration`: the squarings of each design run in a loop of the
+    compiled kernel, as many as that design needs, instead of all ``max_squarings`` masked.
+
+    Parameters
+    ----------
+    A, tau, b, scale, max_squarings
+        As :func:`expm_times_casadi` (SX expressions of ``inputs``).
+    inputs : sequence of casadi.SX
+        The symbols A, τ and b are expressions of (the kernel's inputs).
+
+    Returns
+    -------
+    regenopt.compiled.Iteration
+        ``init``: R = r(D⁻¹ A D τ / 2^s), the count s - 1 (the last squaring is done on the
+        vector: R (R D⁻¹ b) instead of R² D⁻¹ b), and D⁻¹ b, s and ``nu``; ``step``: R -> R²;
+        ``finish``: (e^{A τ} b (n, 1), ``nu``), equal to :func:`expm_times_casadi`'s to
+        rounding.
+    """
+    import casadi as ca
+
+    from .compiled import Iteration
+
+    n = A.shape[0]
+    R, flags, nu = _scaled_pade_casadi(A, tau, scale, max_squarings)
+    D = ca.DM(scale)
+    s = ca.SX(0.0)
     for f in flags:
-        R = f * ca.mtimes(R, R) + (1.0 - f) * R
-    return ca.mtimes(R, b / D) * D, nu * factor
+        s = s + f
+    init = ca.Function("expm_init", list(inputs),
+                       [ca.vec(R), ca.fmax(s - 1.0, 0.0), ca.vertcat(ca.densify(b / D), s, nu)])
+    Rs = ca.SX.sym("R", n * n)
+    Rm = ca.reshape(Rs, n, n)
+    step = ca.Function("expm_step", [Rs], [ca.vec(ca.mtimes(Rm, Rm))])
+    carry = ca.SX.sym("carry", n + 2)
+    y = ca.mtimes(Rm, carry[:n])
+    last = ca.fmax(ca.sign(carry[n] - 0.5), 0.0)   # s >= 1: one more squaring, on the vector
+    g = (last * ca.mtimes(Rm, y) + (1.0 - last) * y) * D
+    finish = ca.Function("expm_finish", [Rs, carry], [g, carry[n + 1]])
+    return Iteration(init, step, finish, max(max_squarings - 1, 0))
 
 
 def _solve_no_interchanges(L: Any, R: Any) -> Any:

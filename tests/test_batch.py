@@ -349,8 +349,9 @@ def _delay_reference(ev, d):
 
 def test_half_car_delay_graph_equals_scipy_expm_and_hands_over_what_it_does_not_cover(
         half_car_evaluator, monkeypatch):
-    # the graph of e^{A11 τ} b1 (compiled with the rest where a compiler is; replayed here, the
-    # same instructions) against scipy.linalg.expm per design; the last design (2 m/s,
+    # the kernel of e^{A11 τ} b1 (compiled with the rest where a compiler is; replayed here:
+    # the same graphs, the squarings in a numpy loop) against scipy.linalg.expm per design;
+    # the last design (2 m/s,
     # R_e = 100 Ohm: ‖D⁻¹ A11 D τ‖₁ ~ 7e4) needs more squarings than the graph holds and is
     # handed to numpy (lyapunov.expm_times_batch)
     from regenopt.batch import _Replay
@@ -365,7 +366,7 @@ def test_half_car_delay_graph_equals_scipy_expm_and_hands_over_what_it_does_not_
          "speed": np.append(rng.uniform(5.0, 40.0, n), 2.0)}
     d["q"] = np.array([road.intensity(v) for v in d["speed"]])
     P, out, ref = _delay_reference(ev, d)
-    graph = _Replay(ev._delay_function)
+    graph = ev._delay_function.replay(_Replay)
     G, nu = graph(P)
     assert (nu[:, :n] <= 0.5).all() and (nu[:, n] > 0.5).all()
     scale = np.abs(ref).max(axis=0)
@@ -389,7 +390,7 @@ def test_half_car_indices_with_the_delay_graph_equal_evaluate(half_car_evaluator
          "front.k2": rng.uniform(1e4, 4e4, n), "rear.k2": rng.uniform(1e4, 4e4, n),
          "speed": rng.uniform(8.0, 35.0, n)}
     d["q"] = np.array([road.intensity(v) for v in d["speed"]])
-    monkeypatch.setattr(ev, "_delay", _Replay(ev._delay_function))
+    monkeypatch.setattr(ev, "_delay", ev._delay_function.replay(_Replay))
     res = ev(d)
     assert res.stable.all()
     for j in range(n):
