@@ -13,7 +13,9 @@ Timed, on this machine and in one run (rounds interleave the methods):
   min / median / max of the per-call time over ``--repeats`` rounds), in two fresh
   interpreters: one BLAS thread (``OPENBLAS_NUM_THREADS=1``) and the threads as inherited;
 * ``regenopt.batch.BatchEvaluator`` per design, half car (front and rear R_e and k2 varying,
-  the issue's design variables) and quarter car (R_e and k2), N designs per call.
+  the issue's design variables) and quarter car (R_e and k2), N designs per call; the half
+  car replayed, compiled, and compiled with ``threads=2``, and its two compiled kernels
+  (the delayed vector, the main graph) each alone.
 
 Run ``python -m studies.benchmarks.half_car_evaluate`` from the repository root; it prints the
 numbers and writes the section "Half car: evaluate and batch" of ``docs/benchmarks.md``
@@ -133,6 +135,11 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
                             ("front.R_e", "rear.R_e", "front.k2", "rear.k2"),
                             backend="compiled") if compiled else None
     build_half_c = time.perf_counter() - t0
+    # the same kernels (cached by now) splitting a batch over two threads
+    half_c2 = BatchEvaluator(model_structure(half, tr, road, "iso2631"),
+                             model_parameters(half, tr, road, speed),
+                             ("front.R_e", "rear.R_e", "front.k2", "rear.k2"),
+                             backend="compiled", threads=2) if compiled else None
     half_b = {n: half_car_designs(n, seed) for n in sizes}
     quarter_b = {n: quarter_car_designs(n, seed) for n in sizes}
     for n in sizes:   # warm-up
@@ -152,6 +159,14 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
         ev._delayed_vectors(out, d, P)
         return (time.perf_counter() - t) / n
 
+    def main_per_design(ev: BatchEvaluator, d: dict[str, np.ndarray], n: int) -> float:
+        """The main kernel alone (parameters and g1 -> checks and indices) [s per design]."""
+        P = np.vstack([d[k] for k in ev.varying])
+        G = ev._delayed_vectors(ev._model(P), d, P)
+        t = time.perf_counter()
+        ev._fast(P, G)
+        return (time.perf_counter() - t) / n
+
     evaluate_runs = [evaluate_in_child(calls, repeats, "1"),
                      evaluate_in_child(calls, repeats, None)]
     for e in evaluate_runs:
@@ -162,8 +177,10 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
     b_half: dict[int, list[float]] = {n: [] for n in sizes}
     b_quarter: dict[int, list[float]] = {n: [] for n in sizes}
     b_half_c: dict[int, list[float]] = {n: [] for n in sizes}
+    b_half_c2: dict[int, list[float]] = {n: [] for n in sizes}
     delay_numpy: list[float] = []
     delay_graph: list[float] = []
+    main_kernel: list[float] = []
     big = max(sizes)
     for r in range(repeats):
         for n in sizes:
@@ -171,9 +188,11 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
             b_quarter[n].append(per_design(quarter_ev, quarter_b[n], n))
             if half_c is not None:
                 b_half_c[n].append(per_design(half_c, half_b[n], n))
+                b_half_c2[n].append(per_design(half_c2, half_b[n], n))
         delay_numpy.append(delay_per_design(half_ev, half_b[big], big))
         if half_c is not None:
             delay_graph.append(delay_per_design(half_c, half_b[big], big))
+            main_kernel.append(main_per_design(half_c, half_b[big], big))
         loads.append(_load())
         print(f"round {r + 1}/{repeats}: batch "
               + ", ".join(f"N = {n}: half {b_half[n][-1] * 1e6:.1f}, quarter "
@@ -190,6 +209,18 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
     norm = (np.abs(A11 * (scale[None, :] / scale[:, None])[:, :, None]).sum(axis=0).max(axis=0)
             * delay)
     squarings = np.ceil(np.log2(np.maximum(norm, 0.5) / 0.5))
+    # squarings run per SIMD vector of the compiled kernel: the most among its designs, the
+    # designs ordered by their counts in windows (regenopt.compiled.Iteration), the last one
+    # on the vector
+    from regenopt import compiled as _compiled
+
+    lanes, window = _compiled.LANES, _compiled._WINDOW * _compiled.LANES
+    steps = np.maximum(squarings - 1, 0)
+    whole = steps.size // window * window
+    per_block = np.sort(steps[:whole].reshape(-1, window), axis=1).reshape(-1, lanes)
+    steps_per_design = float(per_block.max(axis=1).mean())
+    it = half_ev._delay_function
+    delay_per_design_instr = it.n_instructions(steps_per_design)
 
     # designs the fast path hands to the robust path (residual, certificate, amplification)
     P = np.vstack([d[k] for k in half_ev.varying])
@@ -215,6 +246,11 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
             "evaluate": evaluate_runs,
             "batch_half": b_half, "batch_quarter": b_quarter, "loads": loads,
             "batch_half_compiled": b_half_c, "build_half_compiled": build_half_c,
+            "batch_half_compiled_2": b_half_c2, "main_kernel": main_kernel,
+            "delay_parts": (it.init.n_instructions(), it.step.n_instructions(),
+                            it.finish.n_instructions()),
+            "steps_per_design": steps_per_design,
+            "delay_per_design_instructions": delay_per_design_instr,
             "paths": {"half": half_ev(half_b[sizes[0]]).metadata["path"],
                       "half_compiled": "not timed (--no-compiled)" if half_c is None
                       else half_c.metadata["detail"],
@@ -292,16 +328,26 @@ def report(r: dict, command: str) -> str:
                      f"[us per design] | {_mmm(c, 1e6, '.2f')} | <= {BATCH_TARGET_US:g} us "
                      f"(issue 10); <= 1 us (issue 15) | {met} (replay / compiled, medians: "
                      f"{statistics.median(r['batch_half'][n]) / statistics.median(c):.0f}x) |")
+        c2 = r["batch_half_compiled_2"][n]
+        med2 = statistics.median(c2) * 1e6
+        lines.append(f"| batch, half car, compiled kernels, `threads=2`, N = {n} "
+                     f"[us per design] | {_mmm(c2, 1e6, '.2f')} | <= 1 us (issue 15) | "
+                     f"{'yes' if med2 <= 1.0 and n >= 10000 else 'no'} (1 thread / 2 threads, "
+                     f"medians: {statistics.median(c) / statistics.median(c2):.2f}x) |")
     big = max(r["sizes"])
     lines.append(f"| of it: the delayed vectors e^(A11 tau) b1, numpy "
                  f"(`expm_times_batch`), N = {big} [us per design] | "
                  f"{_mmm(r['delay_numpy'], 1e6, '.2f')} | | |")
     if r["delay_graph"]:
         gain = statistics.median(r["delay_numpy"]) / statistics.median(r["delay_graph"])
-        lines.append(f"| of it: the delayed vectors, compiled graph (`expm_times_casadi`), "
+        lines.append(f"| of it: the delayed vectors, compiled kernel (`expm_times_iteration`), "
                      f"N = {big} [us per design] | {_mmm(r['delay_graph'], 1e6, '.2f')} | | "
-                     f"(numpy / graph, medians: {gain:.0f}x) |")
+                     f"(numpy / kernel, medians: {gain:.0f}x) |")
+        lines.append(f"| of it: the main kernel (checks and indices from the parameters and "
+                     f"g1), N = {big} [us per design] | {_mmm(r['main_kernel'], 1e6, '.2f')} "
+                     "| | |")
     sq = r["squarings"]
+    init, step, finish = r["delay_parts"]
     lines += [
         "",
         f"Building the evaluators took {r['build_half']:.1f} s (half car, replay) and "
@@ -309,11 +355,17 @@ def report(r: dict, command: str) -> str:
         f"{r['build_half_compiled']:.1f} s ({r['paths']['half_compiled']}); the default "
         f"`auto` compiles graphs of at most {r['auto_limit']} instructions at the first batch "
         f"of 2000 designs, the half car's included; quarter car {r['paths']['quarter']}. The "
-        f"half car's graph has {r['n_instructions_half']} instructions and that of its "
-        f"delayed vectors {r['n_delay_instructions_half']} (the Padé-6 approximant and 16 "
-        f"masked squarings of the 10 x 10 vehicle block; {sq[0]} / {sq[1]} / {sq[2]} "
-        "squarings needed, min / median / max on these designs: the electrical poles, "
-        "(R + R_e)/L up to 5e4 1/s, times τ = 0.1 s); the quarter car's "
+        f"half car's graph has {r['n_instructions_half']} instructions; the kernel of its "
+        f"delayed vectors has {init} (the Padé-6 approximant of the 10 x 10 vehicle block), "
+        f"then {step} per squaring, run in a loop, and {finish} for the product with b1; "
+        f"{sq[0]} / {sq[1]} / {sq[2]} squarings needed, min / median / max on these designs "
+        "(the electrical poles, (R + R_e)/L up to 5e4 1/s, times τ = 0.1 s); the kernel's "
+        f"loop runs {r['steps_per_design']:.2f} squarings per design on average (the most "
+        "among the 8 designs of a SIMD vector, the designs ordered by their counts in windows "
+        "of 64; the last squaring is done on the vector): "
+        f"{r['delay_per_design_instructions']:.0f} "
+        "instructions per design (16 masked squarings for every design before: 42 596); the "
+        "quarter car's "
         f"{r['n_instructions_quarter']}. {r['recomputed']} of the {big} designs are recomputed "
         "by the robust path (per design, `regenopt.lyapunov`; the amplification check of a "
         "filter pole near a vehicle pole, rear R_e near 0.1 Ohm). Largest relative difference "
