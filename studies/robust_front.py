@@ -48,8 +48,10 @@ def nominal_problem(robust):
                           for c in robust.constraints))
 
 
-def compute(points: int) -> tuple[list[list], dict]:
-    """Both fronts, every design evaluated nominally and over the scenarios."""
+def compute(points: int) -> tuple[list[list], dict, dict]:
+    """Both fronts, every design evaluated nominally and over the scenarios; the rows, the
+    provenance (no timings: the result files change only when the results do) and the solve
+    times [s] of each front."""
     robust = load_problem(PROBLEM)
     nominal = nominal_problem(robust)
     rows = []
@@ -66,8 +68,8 @@ def compute(points: int) -> tuple[list[list], dict]:
                          *(values[ROBUST[k]] for k in (POWER, COMFORT, STROKE)),
                          bool(feasible)])
     info = provenance(kind="robust_front", problem=robust.describe(),
-                      nominal_problem=nominal.describe(), points=points, seconds=timing)
-    return rows, info
+                      nominal_problem=nominal.describe(), points=points)
+    return rows, info, timing
 
 
 def figure(rows: list[list]):
@@ -109,13 +111,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.points < 2:
         parser.error(f"--points must be >= 2; got {args.points}")
-    rows, info = compute(args.points)
+    rows, info, seconds = compute(args.points)
     write_csv(args.out / "robust_front.csv", COLUMNS, rows, provenance=info)
     save_figure(figure(rows), args.out / "robust_front.png", dpi=130)
     for name in ("nominal", "robust"):
         best = min(r[6 if name == "nominal" else 9] for r in rows if r[0] == name)
         print(f"{name} front: {sum(r[0] == name for r in rows)} points, "
-              f"{info['seconds'][name]:.1f} s, best comfort "
+              f"{seconds[name]:.1f} s, best comfort "
               f"{'(nominal)' if name == 'nominal' else '(worst case)'} {best:.4f} m/s^2")
     print(f"wrote {args.out / 'robust_front.png'} and robust_front.csv/.json")
     return 0
