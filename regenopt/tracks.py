@@ -60,7 +60,7 @@ from .vehicles import corner_name
 
 __all__ = ["TRACK_MODELS", "ISOTROPIC_XC", "ISOTROPIC_FIT_ERROR", "isotropic_coherence",
            "model_coherence", "TrackInputs", "track_inputs", "check_track_model",
-           "needs_cutoff_message"]
+           "needs_cutoff_message", "MIRROR_ODD_STATES"]
 
 TRACK_MODELS = ("isotropic", "correlated", "independent")
 
@@ -71,6 +71,10 @@ ISOTROPIC_XC = 1.1825
 ISOTROPIC_FIT_ERROR = 0.033
 
 _SQRT_HALF = 1.0 / math.sqrt(2.0)
+
+#: Local names of the track states that change sign under the mirror y -> -y (the half cross
+#: level of the isotropic model); every other track state is even (:mod:`regenopt.symmetry`).
+MIRROR_ODD_STATES = ("track_difference",)
 
 
 def check_track_model(model: str) -> str:

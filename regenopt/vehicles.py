@@ -216,3 +216,14 @@ class FullCarTopology:
     def rotational_outputs(self) -> tuple[str, ...]:
         """Body rotations weighted for comfort (ISO 2631-1 We): pitch and roll."""
         return ("pitch_acceleration", "roll_acceleration")
+
+    def mirror(self, corner: str) -> str:
+        """The corner the mirror y -> -y maps ``corner`` to (``front_left`` <->
+        ``front_right``, ``rear_left`` <-> ``rear_right``): :mod:`regenopt.symmetry`."""
+        other = {"left": "right", "right": "left"}[self.side(corner)]
+        return f"{self.axle(corner)}_{other}"
+
+    def mirror_odd_states(self) -> tuple[str, ...]:
+        """Body velocities that change sign under the mirror y -> -y: the roll rate (heave
+        and pitch are even)."""
+        return ("roll_rate",)
