@@ -574,6 +574,17 @@ class _Replay:
         return outs
 
 
+def _peak(v: Any) -> Any:
+    """max |v_k| of a CasADi vector or matrix (0 if empty); NaN if any entry is NaN."""
+    import casadi as ca
+
+    v = ca.densify(ca.vec(ca.SX(v)))
+    best = ca.SX(0)
+    for k in range(v.numel()):
+        best = ca.fmax(best, ca.fabs(v[k]))
+    return best
+
+
 def _design_arrays(designs: Mapping[str, Any], varying: Sequence[str]) -> dict[str, np.ndarray]:
     """The design values as validated 1-D float arrays of equal length, keyed as ``varying``."""
     unknown = [k for k in designs if k not in varying]
@@ -1050,7 +1061,10 @@ class BatchEvaluator:
         else:
             self._mo = {"a11": 0, "b1": 1, "q": 2, "a21": 3 if n2 else None,
                         "b2": 4 if n2 else None}
-        model = ca.Function("batch_model", [p], model_out)
+        # the general path checks the model before computing the delayed vectors: the largest
+        # magnitude of its entries as one more output (finite if they all are)
+        model = ca.Function("batch_model", [p], model_out + (
+            [_peak(ca.vertcat(*[ca.vec(m) for m in model_out]))] if self._general else []))
         p0 = np.array([[numeric[k]] for k in varying])
         out0 = _Replay(model)(p0)
         A11_0 = np.zeros((n1, n1))
@@ -1400,13 +1414,7 @@ class BatchEvaluator:
         """
         import casadi as ca
 
-        def peak(v: Any) -> Any:
-            v = ca.densify(ca.vec(ca.SX(v)))
-            best = ca.SX(0)
-            for k in range(v.numel()):
-                best = ca.fmax(best, ca.fabs(v[k]))
-            return best
-
+        peak = _peak
         a11 = peak(model_out[0])
         P, X11 = fast_out[0], fast_out[1]
         if self._general:
@@ -1691,7 +1699,7 @@ class BatchEvaluator:
         with np.errstate(all="ignore"):
             if self._general:
                 out = self._model(P)
-                nonfinite(np.all(np.isfinite(np.vstack(out)), axis=0))
+                nonfinite(np.isfinite(out[-1][0]))
                 if self._delayed:
                     checks, values = self._fast(P, self._delayed_vectors(out, arrays, P))
                 else:
@@ -1742,9 +1750,10 @@ class BatchEvaluator:
                 f"{int(very.sum())} of {N} designs are very stiff (eigenvalue ratio above "
                 f"{lyapunov.SPREAD_WARN:.0e}; first: {first(very)}): their indices may lose "
                 "digits", RuntimeWarning, stacklevel=2)
+        values.setflags(write=False)    # a fresh array: its rows are the result, not copies
         return BatchResult(
             designs={k: _readonly(v) for k, v in arrays.items()},
-            indices={k: _readonly(values[i]) for i, k in enumerate(self.index_names)},
+            indices={k: values[i] for i, k in enumerate(self.index_names)},
             stable=_readonly(stable),
             structure=self.structure,
             fixed=dict(self.fixed),

@@ -12,8 +12,22 @@ instruction list into C and compiles it once with the system C compiler:
   8 designs at a time, so nothing is transposed or converted;
 * the operations are the replay's, in the same order, without contraction into fused
   multiply-adds (``-ffp-contract=off``) or other reassociation; ``fmin``/``fmax`` propagate
-  NaN like numpy's ``minimum``/``maximum``. Results agree with the replay to the last bit for
-  ``+ - * /`` and ``sqrt`` and to a few ulp for the libm functions (``erf``, ``exp``, ``log``).
+  NaN like numpy's ``minimum``/``maximum`` (a compare, a NaN test and a blend). Results agree
+  with the replay to the last bit for ``+ - * /`` and ``sqrt`` and to a few ulp for the libm
+  functions (``erf``, ``exp``, ``log``);
+* an :class:`Iteration` is a kernel with a loop: a graph, then a second graph applied a
+  per-point number of times (the squarings of a matrix exponential), then a third; the C
+  loop runs per SIMD vector as many steps as its points need, the points ordered by their
+  counts in windows of 64, instead of a straight-line graph holding every possible step.
+
+Measured on the half car's graphs (``python -m studies.benchmarks.half_car_evaluate``, 2
+cores under load; ratios of the same run): the kernels run about one 512-bit operation per
+cycle, so their time follows the instruction count. 4 designs per vector (256 bit) take
+1.5x as long as 8, 16 designs per vector (GCC's 1024-bit vectors) 8x; two blocks of 8
+interleaved per instruction, C locals instead of the work array, and ``-O3`` gain nothing;
+one reciprocal per shared divisor instead of the divisions gained about 5 % (not done: it
+changes the rounding against the replay); the loop-free ``fmax`` about 10 % of the main
+graph.
 
 The shared library is cached in :func:`cache_dir` under the SHA-256 of its C source and the
 compiler command, so a structure is compiled once per machine (about 1-4 s) and loaded in
