@@ -1061,10 +1061,14 @@ class BatchEvaluator:
         else:
             self._mo = {"a11": 0, "b1": 1, "q": 2, "a21": 3 if n2 else None,
                         "b2": 4 if n2 else None}
-        # the general path checks the model before computing the delayed vectors: the largest
-        # magnitude of its entries as one more output (finite if they all are)
-        model = ca.Function("batch_model", [p], model_out + (
-            [_peak(ca.vertcat(*[ca.vec(m) for m in model_out]))] if self._general else []))
+        model = ca.Function("batch_model", [p], model_out)
+        # the general path checks the model before computing the delayed vectors, with the
+        # largest magnitude of its entries (finite if they all are) and the delays alone; the
+        # whole model only for the designs that need it (numpy's delayed vectors, the robust
+        # path)
+        head = (ca.Function("batch_head", [p], [
+            _peak(ca.vertcat(*[ca.vec(m) for m in model_out])), model_out[self._mo["delays"]]])
+            if self._general else None)
         p0 = np.array([[numeric[k]] for k in varying])
         out0 = _Replay(model)(p0)
         A11_0 = np.zeros((n1, n1))
@@ -1336,7 +1340,8 @@ class BatchEvaluator:
         self.n_checks = len(checks)
         fast = ca.Function("batch_fast", fast_inputs,
                            [ca.vertcat(*checks), ca.vertcat(*fast_idx.values())])
-        self._functions = {"model": model, "fast": fast, "indices": indices_function}
+        self._functions = {"model": model, "fast": fast, "indices": indices_function,
+                           **({"head": head} if head is not None else {})}
         self._compiled_only = ({} if self._delay_function is None
                                else {"delay": self._delay_function})
         #: Instructions of the expression graph evaluated per design (parameters -> indices).
@@ -1397,6 +1402,7 @@ class BatchEvaluator:
         self._model, self._fast, self._indices = (kernels[k] for k in ("model", "fast",
                                                                        "indices"))
         self._delay = kernels.get("delay")
+        self._head = kernels.get("head")
 
     def _check_expressions(self, model_out: list[Any], fast_out: list[Any], res_x: list[Any],
                            res_p: list[Any], rhs: list[list[Any]], q: Any) -> list[Any]:
@@ -1598,15 +1604,17 @@ class BatchEvaluator:
         X[n1:, n1:] = 0.5 * (X22 + np.transpose(X22, (1, 0, 2)))
         return X
 
-    def _delayed_vectors(self, out: list[np.ndarray], arrays: Mapping[str, np.ndarray],
-                         P: np.ndarray) -> np.ndarray:
+    def _delayed_vectors(self, out: list[np.ndarray] | None, arrays: Mapping[str, np.ndarray],
+                         P: np.ndarray, delays: np.ndarray | None = None) -> np.ndarray:
         """The vehicle parts g1 = e^{A11 τ} b1 of the delayed vectors, (n1 · count, N): by the
-        compiled graph of :func:`regenopt.lyapunov.expm_times_casadi` where it is compiled
-        (a design it does not cover, ``nu > 0.5`` or a non-finite g1, by numpy), else by
-        :func:`regenopt.lyapunov.expm_times_batch`."""
+        compiled kernel of :func:`regenopt.lyapunov.expm_times_iteration` where it is
+        compiled (a design it does not cover, ``nu > 0.5`` or a non-finite g1, by numpy),
+        else by :func:`regenopt.lyapunov.expm_times_batch`. ``out`` are the model's outputs
+        for the designs ``P``, or None with their ``delays`` given: the model is then
+        evaluated for the designs numpy computes only."""
         n1 = self.n1
-        N = out[0].shape[1]
-        dl = out[self._mo["delays"]]
+        N = P.shape[1]
+        dl = out[self._mo["delays"]] if out is not None else delays
         pairs = {(j, l) for j in range(dl.shape[0]) for l in range(dl.shape[0])}
         for j, l in pairs:
             if (j, l) in self._uncorrelated:
@@ -1634,10 +1642,14 @@ class BatchEvaluator:
             redo = np.ones((count, N), dtype=bool)
         if not redo.any():
             return G
-        A11 = np.zeros((n1, n1, N))
-        A11[self._a11_at] = out[0]
+        need = np.flatnonzero(redo.any(axis=0))
+        sub = (self._model(P[:, need]) if out is None
+               else out if need.size == N else [o[:, need] for o in out])
+        A11 = np.zeros((n1, n1, need.size))
+        A11[self._a11_at] = sub[0]
         A11 = np.ascontiguousarray(np.transpose(A11, (2, 0, 1)))
-        b1 = out[self._mo["b1"]].reshape(self._n_channels, n1, N)
+        b1 = sub[self._mo["b1"]].reshape(self._n_channels, n1, need.size)
+        redo, dl = redo[:, need], dl[:, need]
         # pairs with the same delay (the full car's common and difference tracks) share one
         # exponential
         groups: list[tuple[np.ndarray, list[int]]] = []
@@ -1656,7 +1668,7 @@ class BatchEvaluator:
             b = np.stack([b1[self._delayed[t][0]][:, at].T for t in members], axis=2)
             g = lyapunov.expm_times_batch(A11[at], tau[at], b, self._balance)
             for k, t in enumerate(members):
-                G[t * n1:(t + 1) * n1, at] = g[:, :, k].T
+                G[t * n1:(t + 1) * n1, need[at]] = g[:, :, k].T
         return G
 
     def __call__(self, designs: Mapping[str, Any]) -> BatchResult:
@@ -1698,10 +1710,11 @@ class BatchEvaluator:
         out = None
         with np.errstate(all="ignore"):
             if self._general:
-                out = self._model(P)
-                nonfinite(np.isfinite(out[-1][0]))
+                finite, delays = self._head(P)
+                nonfinite(np.isfinite(finite[0]))
                 if self._delayed:
-                    checks, values = self._fast(P, self._delayed_vectors(out, arrays, P))
+                    checks, values = self._fast(P, self._delayed_vectors(None, arrays, P,
+                                                                         delays))
                 else:
                     checks, values = self._fast(P)
             else:
