@@ -167,6 +167,18 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
         ev._fast(P, G)
         return (time.perf_counter() - t) / n
 
+    def robust_per_design(ev: BatchEvaluator, d: dict[str, np.ndarray], n: int) -> float:
+        """The robust path's recomputation of the designs the fast path hands over, per design
+        of the whole batch [s]."""
+        P = np.vstack([d[k] for k in ev.varying])
+        G = ev._delayed_vectors(ev._model(P), d, P)
+        _, certain, redo = ev._verdicts(ev._fast(P, G)[0])
+        idx = np.flatnonzero(redo | ~certain)
+        t = time.perf_counter()
+        if idx.size:
+            ev._robust(ev._model(P[:, idx]), np.arange(idx.size))
+        return (time.perf_counter() - t) / n
+
     evaluate_runs = [evaluate_in_child(calls, repeats, "1"),
                      evaluate_in_child(calls, repeats, None)]
     for e in evaluate_runs:
@@ -181,6 +193,7 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
     delay_numpy: list[float] = []
     delay_graph: list[float] = []
     main_kernel: list[float] = []
+    robust: list[float] = []
     big = max(sizes)
     for r in range(repeats):
         for n in sizes:
@@ -193,6 +206,7 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
         if half_c is not None:
             delay_graph.append(delay_per_design(half_c, half_b[big], big))
             main_kernel.append(main_per_design(half_c, half_b[big], big))
+            robust.append(robust_per_design(half_c, half_b[big], big))
         loads.append(_load())
         print(f"round {r + 1}/{repeats}: batch "
               + ", ".join(f"N = {n}: half {b_half[n][-1] * 1e6:.1f}, quarter "
@@ -246,7 +260,7 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
             "evaluate": evaluate_runs,
             "batch_half": b_half, "batch_quarter": b_quarter, "loads": loads,
             "batch_half_compiled": b_half_c, "build_half_compiled": build_half_c,
-            "batch_half_compiled_2": b_half_c2, "main_kernel": main_kernel,
+            "batch_half_compiled_2": b_half_c2, "main_kernel": main_kernel, "robust": robust,
             "delay_parts": (it.init.n_instructions(), it.step.n_instructions(),
                             it.finish.n_instructions()),
             "steps_per_design": steps_per_design,
@@ -346,6 +360,9 @@ def report(r: dict, command: str) -> str:
         lines.append(f"| of it: the main kernel (checks and indices from the parameters and "
                      f"g1), N = {big} [us per design] | {_mmm(r['main_kernel'], 1e6, '.2f')} "
                      "| | |")
+        lines.append(f"| of it: the robust path's recomputation of the {r['recomputed']} "
+                     f"designs handed over (per design, `regenopt.lyapunov`), N = {big} [us "
+                     f"per design of the batch] | {_mmm(r['robust'], 1e6, '.2f')} | | |")
     sq = r["squarings"]
     init, step, finish = r["delay_parts"]
     lines += [
