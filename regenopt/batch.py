@@ -1516,25 +1516,34 @@ class BatchEvaluator:
             A[n1:, n1:] = self._A22
         return A
 
-    def _robust(self, out: list[np.ndarray], idx: np.ndarray
+    def _robust(self, out: list[np.ndarray], idx: np.ndarray,
+                certified: np.ndarray | None = None
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Covariances of designs ``idx`` by the robust path, with the verdicts of
         :func:`regenopt.lyapunov.stability`: (X (n, n, K), stable, too stiff, spread).
+
+        ``certified`` (K,) marks designs the stability certificate has already found stable
+        and not stiff, with residuals that pass (:meth:`_verdicts`; recomputed for the
+        amplification check): their verdict stands (the rule's, by the certificate), spread
+        NaN (not computed, below :attr:`CERTIFICATE_LIMIT`).
 
         BLAS runs on one thread meanwhile, as in :func:`regenopt.lyapunov.covariance` (small
         matrices; on a busy machine threaded BLAS makes the half car's e^{Aτ} a hundred
         times slower)."""
         with lyapunov._one_blas_thread():
-            return self._robust_blocks(out, idx)
+            return self._robust_blocks(out, idx, certified)
 
-    def _robust_blocks(self, out: list[np.ndarray], idx: np.ndarray
+    def _robust_blocks(self, out: list[np.ndarray], idx: np.ndarray,
+                       certified: np.ndarray | None = None
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         n = self.n1 + self.n2
         sub = [o[:, idx] for o in out]
         K = len(idx)
-        verdicts = [lyapunov.stability(self._full_A(sub, k)) for k in range(K)]
-        stable = np.array([v.stable for v in verdicts], dtype=bool)
-        spread = np.array([v.spread for v in verdicts], dtype=float)
+        certified = np.zeros(K, dtype=bool) if certified is None else certified
+        stable, spread = np.ones(K, dtype=bool), np.full(K, np.nan)
+        for k in np.flatnonzero(~certified):
+            verdict = lyapunov.stability(self._full_A(sub, k))
+            stable[k], spread[k] = verdict.stable, verdict.spread
         stiff = stable & (spread > lyapunov.SPREAD_LIMIT)
         ok = stable & ~stiff
         X = np.repeat(np.eye(n)[:, :, None], K, axis=2)
@@ -1731,7 +1740,10 @@ class BatchEvaluator:
                     sub, at = self._model(P[:, idx]), np.arange(idx.size)
                 else:
                     sub, at = out, idx
-                X, stable_r, stiff_r, spread_r = self._robust(sub, at)
+                # the certificate's verdict stands where its P is accurate (the residuals
+                # pass: recomputed for the amplification check only)
+                certified = (certain & stable & (checks[1] <= self.RESIDUAL_TOLERANCE))[idx]
+                X, stable_r, stiff_r, spread_r = self._robust(sub, at, certified)
                 values[:, idx] = self._indices(P[:, idx], X[self._x_at])[0]
                 stable[idx] = stable_r
                 too_stiff[idx] = stiff_r

@@ -207,3 +207,31 @@ def test_half_car_with_the_delay_kernel_equals_h2_with_the_same_verdicts(half_ca
             if tight and ref[k] != 0.0 and not k.endswith("liftoff_probability"):
                 worst = max(worst, abs(v[j] - ref[k]) / abs(ref[k]))
     print(f"largest relative difference from regenopt.h2, spread <= 1e7: {worst:.1e}")
+
+
+def test_designs_recomputed_for_the_amplification_check_keep_the_certified_verdict(half_car):
+    # rear R_e near 0.1 Ohm puts a vehicle pole near a comfort-filter pole: the fast path
+    # hands such designs to the robust path for the amplification check alone; their
+    # certificate (residuals passed) stands as the verdict, the covariance is the robust
+    # path's: against lyapunov.stability and regenopt.h2 on the numeric model
+    structure, values, road, ev, delay = half_car
+    rng = np.random.default_rng(5)
+    n = 400
+    d = {"front.R_e": 10 ** rng.uniform(-1, 2, n), "rear.R_e": rng.uniform(0.1, 0.12, n),
+         "front.k2": rng.uniform(1e4, 4e4, n), "rear.k2": rng.uniform(1e4, 4e4, n),
+         "front.L": np.full(n, 2e-3), "speed": np.full(n, 26.8)}
+    d["q"] = np.array([road.intensity(v) for v in d["speed"]])
+    P = np.vstack([d[k] for k in ev.varying])
+    checks, _ = ev._fast(P, ev._delayed_vectors(None, d, P, ev._head(P)[1]))
+    stable, certain, redo = ev._verdicts(checks)
+    amplified = np.flatnonzero(certain & stable & (checks[1] <= ev.RESIDUAL_TOLERANCE)
+                               & ~(checks[2] <= ev.AMPLIFICATION_LIMIT))
+    assert amplified.size >= 5
+    res = ev(d)
+    for j in amplified[:5]:
+        system = assemble(structure, dict(values, **{k: float(d[k][j]) for k in VARYING}))
+        assert lyapunov.stability(system.A).stable and res.stable[j] and not res.too_stiff[j]
+        ref = h2.indices_from_covariance(system, h2.covariance(system))
+        for k, v in res.indices.items():
+            rtol = 5e-9 if k.endswith("liftoff_probability") else 1e-9
+            assert v[j] == pytest.approx(ref[k], rel=rtol, abs=1e-15), (k, j)

@@ -172,11 +172,13 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
         of the whole batch [s]."""
         P = np.vstack([d[k] for k in ev.varying])
         G = ev._delayed_vectors(ev._model(P), d, P)
-        _, certain, redo = ev._verdicts(ev._fast(P, G)[0])
+        checks = ev._fast(P, G)[0]
+        stable, certain, redo = ev._verdicts(checks)
         idx = np.flatnonzero(redo | ~certain)
+        certified = (certain & stable & (checks[1] <= ev.RESIDUAL_TOLERANCE))[idx]
         t = time.perf_counter()
-        if idx.size:
-            ev._robust(ev._model(P[:, idx]), np.arange(idx.size))
+        if idx.size:      # as BatchEvaluator.__call__ does
+            ev._robust(ev._model(P[:, idx]), np.arange(idx.size), certified)
         return (time.perf_counter() - t) / n
 
     evaluate_runs = [evaluate_in_child(calls, repeats, "1"),
