@@ -113,7 +113,9 @@ eigenvalue spread of A at most a bound of the same kind. Where both are below
 is indefinite with κ below it, unstable (inertia theorem: A11 has an eigenvalue with Re λ > 0).
 Every other design, i.e. every design near the margin or very stiff, is decided by
 :func:`regenopt.lyapunov.stability` on its numeric A and recomputed by the robust path, so the
-two never disagree. Unstable designs get ``stable = False`` and ``inf`` indices, with a
+two never disagree. A design recomputed only for the amplification check of its delayed vector
+(its residuals pass, so its P is accurate) keeps the certificate's verdict; the robust path
+then computes its covariance alone (the eigenvalues of its 26-state A cost as much again). Unstable designs get ``stable = False`` and ``inf`` indices, with a
 :class:`RuntimeWarning`. Designs over :data:`regenopt.lyapunov.SPREAD_LIMIT` (which
 :func:`regenopt.lyapunov.check_stable` refuses) are refused per design: ``too_stiff = True``,
 ``inf`` indices and a :class:`RuntimeWarning`; above :data:`~regenopt.lyapunov.SPREAD_WARN` a
