@@ -155,7 +155,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 
-from . import lyapunov
+from . import lyapunov, symmetry
 from .errors import ModelError, ParameterError
 from .h2 import indices_from_covariance
 from .indices import unit_of
@@ -726,8 +726,8 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
                            reps: np.ndarray, pole_group: np.ndarray, lam: np.ndarray,
                            X11: Any, q: Any, terms: list[Any], delayed: list[tuple[int, int]],
                            b1: list[Any], g1: list[Any], delays: Sequence[Any],
-                           shifted_solve: Any, residual: Any, need_x21: bool
-                           ) -> tuple[Any, Any, list[Any], list[Any]]:
+                           shifted_solve: Any, residual: Any, need_x21: bool,
+                           original: Any = None) -> tuple[Any, Any, list[Any], list[Any]]:
     """Cross and filter blocks of X with several comfort filters and delayed noise inputs.
 
     Every filter f is driven by its body-point acceleration a_f = c_f x1 (no feed-through),
@@ -736,13 +736,18 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
     filter pole λ_i (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
     (g1 = e^{A11 τ} b1 its vehicle part). See the module Notes.
 
+    ``original``: the model before the mirror split's change of coordinates (``system`` is
+    then the transformed one), on which A21 = Σ_f b_f c_f is checked entry by entry (A21 T =
+    Σ_f b_f (c_f T) follows; the products with T hide it from a structural comparison).
+
     Returns X21, X22 (CasADi SX), the residual triplets of the shifted solves and the
     (solution, right-hand side) pairs of the solves with A11 - λ_i I (amplification check).
     """
     import casadi as ca
 
     cols = system.noise_columns
-    A21 = system.A[n1:, :n1]
+    checked = system if original is None else original
+    A21 = checked.A[n1:, :n1]
     bb, c_rows = [], []
     for prefix, rows in groups:
         b_filt, drive = _group_filter(system, prefix)
@@ -753,7 +758,7 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
         vec[rows[0] - n1:rows[-1] - n1 + 1] = b_filt
         bb.append(vec)
         k = system.output_index(drive)
-        c = system.C[k, :n1]
+        c = checked.C[k, :n1]
         where = prefix or "the CG"
         if any(not system.D[k, col].is_zero() for col in cols):
             raise ModelError(f"batch evaluation: the comfort filter at {where} has a white-noise "
@@ -768,7 +773,7 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
                 if not ok:
                     raise ModelError(f"batch evaluation expects the comfort filter at {where} "
                                      f"to be driven by {drive} alone")
-        c_rows.append(c)
+        c_rows.append(system.C[k, :n1])
     beta = Vinv @ np.sum(bb, axis=0)
     # terms of Q21 = Σ w g2_t v1ᵀ (those whose u is a delayed vector)
     cross = [(w, u[1], v[1]) for w, u, v in terms if u[0] == "G" and v[0] == "B"]
@@ -834,6 +839,40 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
                      for k in range(n2) if G[a, b, k] != 0.0]
             X22[a, b] = X22[b, a] = ca.sum1(ca.vertcat(*parts)) if parts else 0.0
     return X21, X22, checks, amps
+
+
+def _mirror_plan(structure: ModelStructure, numeric: Mapping[str, float],
+                 varying: Sequence[str], mirror: bool
+                 ) -> tuple[dict[str, str], Any, str]:
+    """Whether the batch of a structure uses the left/right split, and how.
+
+    Returns (tie, split, reason): ``tie`` maps each varying parameter whose mirror image also
+    varies and comes first in ``varying`` to that image (they share one symbol of the split
+    kernel: ``front_right.R_e`` -> ``front_left.R_e``); ``split`` is the
+    :class:`regenopt.symmetry.MirrorSplit` of the model at the representative values with
+    tied parameters equal (None where the split does not apply); ``reason`` says why not
+    (empty when it applies).
+    """
+    topology = structure.topology
+    if not mirror:
+        return {}, None, "mirror=False"
+    if not hasattr(topology, "mirror"):
+        return {}, None, f"the {topology.kind} topology has no left/right mirror"
+    tie: dict[str, str] = {}
+    for name in varying:
+        other = symmetry.mirror_parameter(topology, name)
+        if other == name or name in tie:
+            continue
+        if other not in varying:
+            return {}, None, (f"{name} varies but its mirror image {other} does not (vary both, "
+                              "e.g. one value per axle, for the split)")
+        tie[other] = name
+    rep = dict(numeric)
+    rep.update({t: numeric[c] for t, c in tie.items()})
+    check = symmetry.check_mirror(assemble(structure, rep))
+    if check.split is None:
+        return {}, None, check.reason
+    return tie, check.split, ""
 
 
 class BatchEvaluator:
@@ -921,7 +960,8 @@ class BatchEvaluator:
     RESIDUAL_TOLERANCE = 1e-10
 
     def __init__(self, structure: ModelStructure, values: Mapping[str, float],
-                 varying: Sequence[str], *, backend: str = "auto", threads: int = 1) -> None:
+                 varying: Sequence[str], *, backend: str = "auto", threads: int = 1,
+                 mirror: bool = True) -> None:
         import casadi as ca
 
         if backend not in BACKENDS:
@@ -952,11 +992,22 @@ class BatchEvaluator:
         self.structure = structure
         self.varying = varying
         self.fixed = {k: v for k, v in numeric.items() if k not in varying}
-
-        p = ca.SX.sym("p", len(varying))
+        self._values, self._backend = numeric, backend
+        self._full_evaluator: BatchEvaluator | None = None
+        # the left/right split (module Notes, Mirror): one symbol for a parameter and its
+        # mirror image, the model in the coordinates of the two halves
+        self._tie, self._split, self.mirror_reason = _mirror_plan(structure, numeric, varying,
+                                                                  mirror)
+        kernel_varying = tuple(k for k in varying if k not in self._tie)
+        self._kernel_rows = [varying.index(k) for k in kernel_varying]
+        p = ca.SX.sym("p", len(kernel_varying))
         sym_values: dict[str, Any] = dict(self.fixed)
-        sym_values.update({name: p[i] for i, name in enumerate(varying)})
+        sym_values.update({name: p[i] for i, name in enumerate(kernel_varying)})
+        sym_values.update({name: sym_values[c] for name, c in self._tie.items()})
         system = assemble(structure, sym_values, backend="casadi")
+        original = system
+        if self._split is not None:
+            system = symmetry.transform(system, self._split)
         states = system.states
         n = len(states)
         groups = _filter_groups(states)
@@ -970,6 +1021,12 @@ class BatchEvaluator:
         noise = system.noise
         delays = list(noise.delays)
         self.n1, self.n2 = n1, n2
+        # the vehicle block's diagonal blocks: the two halves of the mirror split, else one
+        split = self._split
+        self._blocks = ([(0, split.n_even), (split.n_even, n1)] if split is not None
+                        else [(0, n1)])
+        self._block_channels = ([set(ch) for _, ch in split.halves()] if split is not None
+                                else [set(range(len(cols)))])
         # the general path: several noise channels (the half car's front and rear road), a
         # wheelbase delay, or comfort filters at several body points
         self._general = len(cols) > 1 or len(groups) > 1 or any(
@@ -1047,7 +1104,7 @@ class BatchEvaluator:
             self._mo = {"a11": 0, "b1": 1, "q": 2, "a21": 3 if n2 else None,
                         "b2": 4 if n2 else None}
         model = ca.Function("batch_model", [p], model_out)
-        p0 = np.array([[numeric[k]] for k in varying])
+        p0 = np.array([[numeric[k]] for k in kernel_varying])
         out0 = _Replay(model)(p0)
         A11_0 = np.zeros((n1, n1))
         A11_0[self._a11_at] = out0[0][:, 0]
@@ -1078,9 +1135,10 @@ class BatchEvaluator:
         self._x_at = (np.array([c % n for c in used]), np.array([c // n for c in used]))
         indices_function = ca.Function("batch_indices", [p, ca.vec(Xs)[used]], [expr])
 
-        pairs = [(i, j) for i in range(n1) for j in range(i, n1)]
+        # the unknowns X[i, j], i <= j, of each diagonal block (the split's X_eo is zero)
+        pairs = [(i, j) for lo, hi in self._blocks for i in range(lo, hi) for j in range(i, hi)]
         ne = len(pairs)
-        number = np.empty((n1, n1), dtype=int)
+        number = np.full((n1, n1), -1, dtype=int)
         for e, (i, j) in enumerate(pairs):
             number[i, j] = number[j, i] = e
         column = {at: c for c, at in enumerate(a11_at)}
@@ -1093,6 +1151,8 @@ class BatchEvaluator:
                 if (l, m) in column:  # X[k, m] A[l, m]
                     rows.append(e * ne + number[k, m])
                     cols_.append(column[l, m])
+        if (number[tuple(np.array(a11_at).T)] < 0).any():
+            raise ModelError("batch evaluation: the vehicle block couples its diagonal blocks")
         self._lyap = scipy.sparse.csr_matrix(
             (np.ones(len(rows)), (rows, cols_)), shape=(ne * ne, len(a11_at)))
         self._pairs = np.array(pairs)
@@ -1129,15 +1189,27 @@ class BatchEvaluator:
             G1 = ca.SX.sym("g1", n1 * len(self._delayed))
             fast_inputs.append(G1)
             b1 = [system.B[:n1, c] for c in cols]
-            if self._delayed and n1 <= self.DELAY_GRAPH_STATES:
-                # g1 = e^{A11 τ} b1 as a graph of p too, for the compiled kernel (module Notes)
-                parts_ = [lyapunov.expm_times_casadi(A[:n1, :n1], delays[l] - delays[j],
-                                                     ca.densify(b1[j]), self._balance,
-                                                     self.DELAY_SQUARINGS)
-                          for j, l in self._delayed]
+            if self._delayed and max(hi - lo for lo, hi in self._blocks) <= \
+                    self.DELAY_GRAPH_STATES:
+                # g1 = e^{A11 τ} b1 as a graph of p too, for the compiled kernel (module
+                # Notes), one exponential per diagonal block (A11 is block diagonal where it
+                # is split; a channel with no part in a block has a zero part there)
+                g_all, nu_all = [], []
+                for j, l in self._delayed:
+                    g_parts, nu_j = [], ca.SX(0)
+                    for (lo, hi), channels in zip(self._blocks, self._block_channels):
+                        if j not in channels:
+                            g_parts.append(ca.SX.zeros(hi - lo, 1))
+                            continue
+                        g_h, nu_h = lyapunov.expm_times_casadi(
+                            A[lo:hi, lo:hi], delays[l] - delays[j], ca.densify(b1[j][lo:hi]),
+                            self._balance[lo:hi], self.DELAY_SQUARINGS)
+                        g_parts.append(g_h)
+                        nu_j = ca.fmax(nu_j, nu_h)
+                    g_all.append(ca.vertcat(*g_parts))
+                    nu_all.append(nu_j)
                 self._delay_function = ca.Function(
-                    "batch_delay", [p], [ca.vertcat(*[g for g, _ in parts_]),
-                                         ca.vertcat(*[nu for _, nu in parts_])])
+                    "batch_delay", [p], [ca.vertcat(*g_all), ca.vertcat(*nu_all)])
             g1 = [G1[t * n1:(t + 1) * n1] for t in range(len(self._delayed))]
 
             def part(spec: tuple[str, int]) -> Any:
@@ -1166,8 +1238,9 @@ class BatchEvaluator:
         P11 = ca.SX(n1, n1)
         for i in range(n1):
             for j in range(n1):
-                X11[i, j] = sol[number[i, j]][0]
-                P11[i, j] = sol[number[i, j]][1]
+                if number[i, j] >= 0:
+                    X11[i, j] = sol[number[i, j]][0]
+                    P11[i, j] = sol[number[i, j]][1]
         X = ca.SX(n, n)
         X[:n1, :n1] = X11
         fast_out = [ca.vertcat(*[P11[i, j] for i, j in pairs]),
@@ -1234,7 +1307,7 @@ class BatchEvaluator:
                 X21, X22, checks, amps = _general_filter_blocks(
                     system, groups, n1, n2, K, self._Vinv, self._rep_V, self._reps,
                     self._pole_group, lam, X11, q, terms, self._delayed, b1, g1, delays,
-                    shifted_solve, residual, need_x21)
+                    shifted_solve, residual, need_x21, original)
                 fast_out += checks
                 self._amplification_checks = len(amps)
                 fast_out += amps
@@ -1433,15 +1506,18 @@ class BatchEvaluator:
             worst = ca.fmax(worst, peak(cross) / scale)
         # LDLᵀ pivots of P: a pivot <= 0 (or NaN) decides "not positive definite" whatever
         # comes after it, so the later divisions by it need no guard
-        n1 = self.n1
-        Pm = [[P[int(self._number[i, j])] for j in range(n1)] for i in range(n1)]
-        Lm = [[ca.SX(0) for _ in range(n1)] for _ in range(n1)]
         d: list[Any] = []
-        for k in range(n1):
-            d.append(Pm[k][k] - sum((Lm[k][j] ** 2 * d[j] for j in range(k)), ca.SX(0)))
-            for i in range(k + 1, n1):
-                Lm[i][k] = (Pm[i][k] - sum((Lm[i][j] * Lm[k][j] * d[j] for j in range(k)),
-                                           ca.SX(0))) / d[k]
+        for lo, hi in self._blocks:   # P is block diagonal where the model is split
+            m = hi - lo
+            Pm = [[P[int(self._number[lo + i, lo + j])] for j in range(m)] for i in range(m)]
+            Lm = [[ca.SX(0) for _ in range(m)] for _ in range(m)]
+            db: list[Any] = []
+            for k in range(m):
+                db.append(Pm[k][k] - sum((Lm[k][j] ** 2 * db[j] for j in range(k)), ca.SX(0)))
+                for i in range(k + 1, m):
+                    Lm[i][k] = (Pm[i][k] - sum((Lm[i][j] * Lm[k][j] * db[j] for j in range(k)),
+                                               ca.SX(0))) / db[k]
+            d += db
         pivot = d[0]
         for dk in d[1:]:
             pivot = ca.fmin(pivot, dk)
@@ -1586,7 +1662,7 @@ class BatchEvaluator:
         return X
 
     def _delayed_vectors(self, out: list[np.ndarray], arrays: Mapping[str, np.ndarray],
-                         P: np.ndarray) -> np.ndarray:
+                         P: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """The vehicle parts g1 = e^{A11 τ} b1 of the delayed vectors, (n1 · count, N): by the
         compiled graph of :func:`regenopt.lyapunov.expm_times_casadi` where it is compiled
         (a design it does not cover, ``nu > 0.5`` or a non-finite g1, by numpy), else by
@@ -1606,10 +1682,11 @@ class BatchEvaluator:
             else:
                 bad = diff != 0.0
             if bad.any():
-                k = int(np.flatnonzero(bad)[0])
+                i = int(np.flatnonzero(bad)[0])
+                k = i if rows is None else int(rows[i])
                 desc = ", ".join(f"{name}={arrays[name][k]:g}" for name in self.varying)
                 raise ParameterError(
-                    f"design {k} ({desc}) gives input delays {dl[:, k].tolist()} s; the "
+                    f"design {k} ({desc}) gives input delays {dl[:, i].tolist()} s; the "
                     "delays must keep their order and sign (speed, a and b > 0)")
         count = len(self._delayed)
         if self._delay is not None:
@@ -1640,10 +1717,21 @@ class BatchEvaluator:
             at = np.flatnonzero(redo[members].any(axis=0))
             if not at.size:
                 continue
-            b = np.stack([b1[self._delayed[t][0]][:, at].T for t in members], axis=2)
-            g = lyapunov.expm_times_batch(A11[at], tau[at], b, self._balance)
-            for k, t in enumerate(members):
-                G[t * n1:(t + 1) * n1, at] = g[:, :, k].T
+            # per diagonal block of A11 (the halves of the mirror split), only the channels
+            # with a part in it
+            for (lo, hi), channels in zip(self._blocks, self._block_channels):
+                here = [t for t in members if self._delayed[t][0] in channels]
+                for t in members:
+                    if t not in here:
+                        G[t * n1 + lo:t * n1 + hi, at] = 0.0
+                if not here:
+                    continue
+                b = np.stack([b1[self._delayed[t][0]][lo:hi, at].T for t in here], axis=2)
+                g = lyapunov.expm_times_batch(
+                    np.ascontiguousarray(A11[at][:, lo:hi, lo:hi]), tau[at], b,
+                    self._balance[lo:hi])
+                for k, t in enumerate(here):
+                    G[t * n1 + lo:t * n1 + hi, at] = g[:, :, k].T
         return G
 
     def __call__(self, designs: Mapping[str, Any]) -> BatchResult:
@@ -1669,48 +1757,32 @@ class BatchEvaluator:
         arrays = _design_arrays(designs, self.varying)
         N = next(iter(arrays.values())).size
         P = np.vstack([arrays[k] for k in self.varying])
-        if self._compile_pending and N >= self.AUTO_COMPILE_DESIGNS:
-            self._compile_pending = False
-            self.metadata, kernels = _kernels(self._functions, "auto", self._threads,
-                                              compiled_only=self._compiled_only)
-            self._set_kernels(kernels)
-
-        def nonfinite(finite: np.ndarray) -> None:
-            if not finite.all():
-                j = int(np.flatnonzero(~finite)[0])
-                desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
-                raise ParameterError(f"design {j} ({desc}) gives a non-finite model (a zero "
-                                     "mass, inductance or resistance?)")
-
-        out = None
-        with np.errstate(all="ignore"):
-            if self._general:
-                out = self._model(P)
-                nonfinite(np.all(np.isfinite(np.vstack(out)), axis=0))
-                if self._delayed:
-                    checks, values = self._fast(P, self._delayed_vectors(out, arrays, P))
-                else:
-                    checks, values = self._fast(P)
-            else:
-                checks, values = self._fast(P)
-                nonfinite(np.isfinite(checks[0]))
-        too_stiff = np.zeros(N, dtype=bool)
-        spread = np.zeros(N)
-        with np.errstate(all="ignore"):
-            stable, certain, redo = self._verdicts(checks)
-            redo |= ~certain
-            if redo.any():
-                idx = np.flatnonzero(redo)
-                if out is None:
-                    sub, at = self._model(P[:, idx]), np.arange(idx.size)
-                else:
-                    sub, at = out, idx
-                X, stable_r, stiff_r, spread_r = self._robust(sub, at)
-                values[:, idx] = self._indices(P[:, idx], X[self._x_at])[0]
-                stable[idx] = stable_r
-                too_stiff[idx] = stiff_r
-                spread[idx] = spread_r
-        values[:, ~stable | too_stiff] = np.inf
+        metadata = dict(self.metadata)
+        if self._split is None:
+            values, stable, too_stiff, spread = self._evaluate(P, arrays, np.arange(N))
+        else:
+            # rows whose varying parameters equal their mirror images' go through the split
+            # kernel (one symbol for both sides), the others through the full one
+            symmetric = np.ones(N, dtype=bool)
+            for name, image in self._tie.items():
+                symmetric &= arrays[name] == arrays[image]
+            values = np.empty((len(self.index_names), N))
+            stable, too_stiff = np.empty(N, dtype=bool), np.empty(N, dtype=bool)
+            spread = np.empty(N)
+            parts = [(self, symmetric, self._kernel_rows)]
+            if not symmetric.all():
+                parts.append((self._full(), ~symmetric, list(range(len(self.varying)))))
+            for kernel, rows, inputs in parts:
+                at = np.flatnonzero(rows)
+                if at.size:
+                    values[:, at], stable[at], too_stiff[at], spread[at] = kernel._evaluate(
+                        P[inputs][:, at], arrays, at)
+            metadata["mirror_rows"] = (f"{int(symmetric.sum())} split, "
+                                       f"{int((~symmetric).sum())} full")
+            if not symmetric.all():
+                metadata["full_path"] = self._full_evaluator.metadata["path"]
+                metadata["full_detail"] = self._full_evaluator.metadata["detail"]
+            metadata["path"] = self.metadata["path"]
         if np.isnan(values).any():
             j = int(np.flatnonzero(np.isnan(values).any(axis=0))[0])
             bad = [k for k, v in zip(self.index_names, values[:, j]) if np.isnan(v)]
@@ -1744,8 +1816,69 @@ class BatchEvaluator:
             structure=self.structure,
             fixed=dict(self.fixed),
             too_stiff=_readonly(too_stiff),
-            metadata=dict(self.metadata),
+            metadata=metadata,
         )
+
+    def _full(self) -> "BatchEvaluator":
+        """The evaluator without the split, for the rows that are not left/right symmetric
+        (built at the first such row)."""
+        if self._full_evaluator is None:
+            self._full_evaluator = BatchEvaluator(self.structure, self._values, self.varying,
+                                                  backend=self._backend,
+                                                  threads=self._threads, mirror=False)
+            if self._full_evaluator.index_names != self.index_names:
+                raise ModelError("batch evaluation: the split and the full kernel give "
+                                 "different indices")
+        return self._full_evaluator
+
+    def _evaluate(self, P: np.ndarray, arrays: Mapping[str, np.ndarray], rows: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(indices, stable, too stiff, spread) of the designs ``rows`` (their kernel inputs
+        ``P``, one column each); unstable and too stiff designs get ``inf`` indices."""
+        N = P.shape[1]
+        if self._compile_pending and N >= self.AUTO_COMPILE_DESIGNS:
+            self._compile_pending = False
+            self.metadata, kernels = _kernels(self._functions, "auto", self._threads,
+                                              compiled_only=self._compiled_only)
+            self._set_kernels(kernels)
+
+        def nonfinite(finite: np.ndarray) -> None:
+            if not finite.all():
+                j = int(rows[np.flatnonzero(~finite)[0]])
+                desc = ", ".join(f"{k}={arrays[k][j]:g}" for k in self.varying)
+                raise ParameterError(f"design {j} ({desc}) gives a non-finite model (a zero "
+                                     "mass, inductance or resistance?)")
+
+        out = None
+        with np.errstate(all="ignore"):
+            if self._general:
+                out = self._model(P)
+                nonfinite(np.all(np.isfinite(np.vstack(out)), axis=0))
+                if self._delayed:
+                    checks, values = self._fast(P, self._delayed_vectors(out, arrays, P, rows))
+                else:
+                    checks, values = self._fast(P)
+            else:
+                checks, values = self._fast(P)
+                nonfinite(np.isfinite(checks[0]))
+        too_stiff = np.zeros(N, dtype=bool)
+        spread = np.zeros(N)
+        with np.errstate(all="ignore"):
+            stable, certain, redo = self._verdicts(checks)
+            redo |= ~certain
+            if redo.any():
+                idx = np.flatnonzero(redo)
+                if out is None:
+                    sub, at = self._model(P[:, idx]), np.arange(idx.size)
+                else:
+                    sub, at = out, idx
+                X, stable_r, stiff_r, spread_r = self._robust(sub, at)
+                values[:, idx] = self._indices(P[:, idx], X[self._x_at])[0]
+                stable[idx] = stable_r
+                too_stiff[idx] = stiff_r
+                spread[idx] = spread_r
+        values[:, ~stable | too_stiff] = np.inf
+        return values, stable, too_stiff, spread
 
 
 def batch_evaluate(structure: ModelStructure, values: Mapping[str, float],

@@ -5,11 +5,13 @@ Lyapunov solve of regenopt.lyapunov.covariance), and asymmetric cars are refused
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
 
 from regenopt import lyapunov
+from regenopt.errors import ModelError
 from regenopt.h2 import indices_from_covariance
 from regenopt.model import build_model
 from regenopt.params import TRANSDUCER_PRESETS, VEHICLE_PRESETS, ViscousDamper
@@ -159,3 +161,130 @@ def test_transform_casadi_matches_numpy_and_has_structural_zeros():
     for got, ref in zip(f(7.0), (numeric.A, numeric.B, numeric.C)):
         ref = np.asarray(ref)
         assert np.abs(got.full() - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+# --- the batch evaluator's split kernel ------------------------------------------------------
+
+AXLE_VARYING = tuple(f"{c}.{k}" for c in ("front_left", "front_right", "rear_left",
+                                          "rear_right") for k in ("R_e", "k2"))
+
+
+@functools.lru_cache(maxsize=None)
+def _batch(tracks):
+    """(car, road, evaluator) with the four R_e and k2 varying, built once per module."""
+    from regenopt.batch import BatchEvaluator
+    from regenopt.model import model_parameters, model_structure
+
+    car = dataclasses.replace(CAR, road_tracks=tracks, k_arb_front=1.5e4)
+    road = Road.iso8608_class("C", cutoff=0.5) if tracks == "independent" else ROAD
+    structure = model_structure(car, TRANSDUCER, road, "iso2631")
+    values = model_parameters(car, TRANSDUCER, road, 26.8224)
+    return car, road, BatchEvaluator(structure, values, AXLE_VARYING, backend="replay")
+
+
+def _axle_designs(n, seed):
+    rng = np.random.default_rng(seed)
+    d = {}
+    for axle in ("front", "rear"):
+        r_e, k2 = 10 ** rng.uniform(-1, 2, n), rng.uniform(1.5e4, 3e4, n)
+        for side in ("left", "right"):
+            d[f"{axle}_{side}.R_e"], d[f"{axle}_{side}.k2"] = r_e.copy(), k2.copy()
+    return d
+
+
+def _reference(car, road, d, j):
+    """regenopt.h2.evaluate of design j (its own 58-state Lyapunov solve)."""
+    from regenopt.h2 import evaluate
+
+    corners = {c: dataclasses.replace(getattr(car, c), k2=float(d[f"{c}.k2"][j]))
+               for c in car.corner_names}
+    susp = {c: TRANSDUCER.with_load(float(d[f"{c}.R_e"][j])) for c in car.corner_names}
+    return evaluate(dataclasses.replace(car, **corners), susp, road, 26.8224).flat()
+
+
+def _assert_rows_equal_evaluate(res, car, road, d, rows):
+    for j in rows:
+        ref = _reference(car, road, d, j)
+        assert set(res.indices) == {k for k, v in ref.items() if v is not None}
+        for key, value in ref.items():
+            if value is None or (car.road_tracks == "correlated" and key.startswith("roll_")):
+                continue   # no roll input: both are round-off (test_full_car)
+            rtol = 5e-9 if key.endswith("liftoff_probability") else 1e-9
+            assert res.indices[key][j] == pytest.approx(value, rel=rtol, abs=1e-15), (j, key)
+
+
+@pytest.mark.parametrize("tracks, n", [("isotropic", 200), ("correlated", 200),
+                                       ("independent", 40)])
+def test_split_batch_equals_evaluate(tracks, n):
+    car, road, ev = _batch(tracks)
+    assert ev.mirror_reason == ""
+    d = _axle_designs(n, seed=17)
+    res = ev(d)
+    assert res.metadata["mirror_rows"] == f"{n} split, 0 full"
+    assert "full_path" not in res.metadata      # no asymmetric row: the full kernel not run
+    assert res.stable.all()
+    _assert_rows_equal_evaluate(res, car, road, d, range(n))
+
+
+def test_split_kernel_is_far_smaller_than_the_full_one():
+    # the full kernel of the same varying parameters: 426 671 instructions for four R_e
+    # (docs/benchmarks.md); the split kernel's vehicle block has 78 + 55 unknowns, not 253
+    _, _, ev = _batch("isotropic")
+    assert ev.n_instructions < 150_000
+    assert 0 < ev.n_delay_instructions      # two exponentials of 12 and 10 states as a graph
+
+
+def test_mixed_batch_sends_asymmetric_rows_to_the_full_kernel():
+    car, road, ev = _batch("isotropic")
+    d = _axle_designs(8, seed=5)
+    asym = [1, 4, 6]
+    d["front_right.R_e"][asym[:2]] *= 1.7
+    d["rear_left.k2"][asym[2]] *= 0.8
+    res = ev(d)
+    assert res.metadata["mirror_rows"] == "5 split, 3 full"
+    assert res.metadata["full_path"] == "replay"
+    full = ev._full_evaluator(
+        {k: v[asym] for k, v in d.items()})     # the full kernel alone, on the same rows
+    for key, values in res.indices.items():
+        np.testing.assert_array_equal(values[asym], full.indices[key])
+    _assert_rows_equal_evaluate(res, car, road, d, range(8))
+
+
+def test_unstable_symmetric_design_gets_the_verdict_of_evaluate():
+    from regenopt.model import assemble
+
+    car, road, ev = _batch("isotropic")
+    d = _axle_designs(3, seed=9)
+    for side in ("left", "right"):
+        d[f"front_{side}.k2"][1] = -2.0e5     # a negative spring on the front axle
+    with pytest.warns(RuntimeWarning, match="1 of 3 designs are not asymptotically stable"):
+        res = ev(d)
+    assert res.metadata["mirror_rows"] == "3 split, 0 full"
+    assert res.stable.tolist() == [False if j == 1 else True for j in range(3)]
+    assert np.isinf(res.indices["power_electrical_W"][1])
+    values = dict(ev._values)
+    values.update({k: float(v[1]) for k, v in d.items()})
+    with pytest.raises(ModelError, match="not asymptotically stable"):
+        lyapunov.check_stable(np.asarray(assemble(ev.structure, values).A))
+
+
+def test_split_needs_both_sides_to_vary():
+    from regenopt.batch import _mirror_plan
+    from regenopt.model import model_parameters, model_structure
+
+    structure = model_structure(CAR, TRANSDUCER, ROAD, "iso2631")
+    values = model_parameters(CAR, TRANSDUCER, ROAD, 26.8224)
+    tie, split, reason = _mirror_plan(structure, values, ("front_left.R_e", "rear_left.R_e",
+                                                          "rear_right.R_e"), True)
+    assert split is None and not tie
+    assert "front_left.R_e varies but its mirror image front_right.R_e does not" in reason
+    tie, split, reason = _mirror_plan(structure, values, ("front_left.R_e", "front_right.R_e",
+                                                          "speed"), True)
+    assert tie == {"front_right.R_e": "front_left.R_e"} and split is not None and reason == ""
+    assert _mirror_plan(structure, values, ("front_left.R_e", "front_right.R_e"),
+                        False)[2] == "mirror=False"
+    # fixed values that are not symmetric: no split, the reason names them
+    asym = dict(values, **{"rear_right.k2": 1.1 * values["rear_right.k2"]})
+    tie, split, reason = _mirror_plan(structure, asym, ("front_left.R_e", "front_right.R_e"),
+                                      True)
+    assert split is None and "rear_left.k2" in reason
