@@ -11,7 +11,12 @@ Timed in one run, rounds interleaving the two vehicles: ``regenopt.evaluate`` pe
 2000) ``regenopt.batch.BatchEvaluator`` per design on N designs with the four R_e varying
 (log-uniform 0.1-100 Ohm), the numpy replay and (unless ``--no-compiled``) the compiled kernel
 (``backend="compiled"``: compiled once per machine, minutes, then cached), in interleaved
-rounds, with the delayed vectors e^{A11 τ} b1 timed alone; and, with ``--front N``,
+rounds, with the delayed vectors e^{A11 τ} b1 timed alone (these rows with ``mirror=False``:
+the full kernel, as before the split); with ``--symmetric N1,N2`` (default 2000,10000) the
+left/right symmetric batch, front/rear R_e (log-uniform 0.1-100 Ohm) and k2 (15-30 kN/m) per
+axle, the same value on both sides, which goes through the split kernel of the mirror
+(:mod:`regenopt.symmetry`), replay and compiled, with its build and compile time; and, with
+``--front N``,
 the N-point front of the problem preset ``zuo2013-full-regen`` (``regenopt.optimize
 .solve_front``, NLP build included). The load average is recorded: the ratio is the number to
 compare, the times depend on the machine's load.
@@ -81,12 +86,13 @@ def time_batch(n: int, repeats: int, compiled: bool, seed: int = 11) -> dict[str
     rng = np.random.default_rng(seed)
     designs = {k: 10 ** rng.uniform(-1.0, 2.0, n) for k in varying}
     t = time.perf_counter()
-    replay = BatchEvaluator(structure, values, varying, backend="replay")
+    replay = BatchEvaluator(structure, values, varying, backend="replay", mirror=False)
     build = {"replay": time.perf_counter() - t}
     evaluators = {"replay": replay}
     if compiled:
         t = time.perf_counter()
-        evaluators["compiled"] = BatchEvaluator(structure, values, varying, backend="compiled")
+        evaluators["compiled"] = BatchEvaluator(structure, values, varying, backend="compiled",
+                                                mirror=False)
         build["compiled"] = time.perf_counter() - t
     times: dict[str, list[float]] = {k: [] for k in evaluators}
     times["delay"] = []
@@ -105,6 +111,56 @@ def time_batch(n: int, repeats: int, compiled: bool, seed: int = 11) -> dict[str
     return {"times": times, "build": build, "n": n,
             "instructions": replay.n_instructions,
             "detail": {k: ev.metadata["detail"] for k, ev in evaluators.items()}}
+
+
+def symmetric_designs(n: int, seed: int = 11) -> dict[str, np.ndarray]:
+    """n left/right symmetric designs: per axle R_e log-uniform 0.1-100 Ohm and k2 uniform
+    15-30 kN/m, the same on both sides."""
+    rng = np.random.default_rng(seed)
+    designs: dict[str, np.ndarray] = {}
+    for axle in ("front", "rear"):
+        r_e, k2 = 10 ** rng.uniform(-1.0, 2.0, n), rng.uniform(1.5e4, 3e4, n)
+        for side in ("left", "right"):
+            designs[f"{axle}_{side}.R_e"], designs[f"{axle}_{side}.k2"] = r_e, k2
+    return designs
+
+
+def time_symmetric_batch(sizes: Sequence[int], repeats: int, compiled: bool
+                         ) -> dict[str, object]:
+    """Per-design times [s] of the split kernel on symmetric designs (replay, compiled) for
+    each N of ``sizes``, interleaved rounds; build times [s] (the compiled one includes the
+    compilation unless the kernel was cached), graph sizes and paths."""
+    from regenopt.batch import BatchEvaluator
+    from regenopt.model import model_parameters, model_structure
+
+    car, tr = ro.get_vehicle("zuo2013-full-car"), ro.get_transducer("ref-ballscrew").with_load(5.0)
+    road, speed = ro.Road.iso8608_class("C"), ro.mph(60)
+    structure = model_structure(car, tr, road, "iso2631")
+    values = model_parameters(car, tr, road, speed)
+    varying = tuple(f"{c}.{k}" for c in CORNERS for k in ("R_e", "k2"))
+    t = time.perf_counter()
+    evaluators = {"replay": BatchEvaluator(structure, values, varying, backend="replay")}
+    build = {"replay": time.perf_counter() - t}
+    if compiled:
+        t = time.perf_counter()
+        evaluators["compiled"] = BatchEvaluator(structure, values, varying, backend="compiled")
+        build["compiled"] = time.perf_counter() - t
+    designs = {n: symmetric_designs(n) for n in sizes}
+    times = {(key, n): [] for key in evaluators for n in sizes}
+    rows = {}
+    for n in sizes:
+        for ev in evaluators.values():
+            rows[n] = ev(designs[n]).metadata["mirror_rows"]   # warm-up
+    for _ in range(repeats):
+        for n in sizes:
+            for key, ev in evaluators.items():
+                t = time.perf_counter()
+                ev(designs[n])
+                times[key, n].append((time.perf_counter() - t) / n)
+    ev = evaluators["replay"]
+    return {"times": times, "build": build, "sizes": tuple(sizes), "rows": rows,
+            "instructions": ev.n_instructions, "delay_instructions": ev.n_delay_instructions,
+            "detail": {k: e.metadata["detail"] for k, e in evaluators.items()}}
 
 
 def time_front(points: int) -> tuple[float, object]:
@@ -132,6 +188,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--no-compiled", action="store_true",
                         help="no compiled batch row (compiling the full car's kernel takes "
                              "minutes, once per machine)")
+    parser.add_argument("--symmetric", default="2000,10000", metavar="N1,N2",
+                        help="designs of the symmetric (split kernel) batch rows, comma "
+                             "separated (0: none; default 2000,10000)")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"))
     args = parser.parse_args(argv)
     load0 = _load()
@@ -172,6 +231,27 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"Batch: graph of {b['instructions']} instructions; built in "
             + ", ".join(f"{k} {v:.1f} s" for k, v in b["build"].items())
             + " (" + "; ".join(f"{k}: {v}" for k, v in b["detail"].items()) + ").")
+    try:
+        sizes = [int(v) for v in args.symmetric.split(",") if int(v) > 0]
+    except ValueError:
+        parser.error(f"--symmetric must be comma-separated integers; got {args.symmetric!r}")
+    if sizes:
+        sb = time_symmetric_batch(sizes, args.repeats, not args.no_compiled)
+        for n in sb["sizes"]:
+            for key in sb["build"]:
+                values = sb["times"][key, n]
+                med = statistics.median(values) * 1e6
+                target = (f"<= {BATCH_TARGET_US:g} us: {'yes' if med <= BATCH_TARGET_US else 'no'}"
+                          if key == "compiled" else "")
+                lines.append(f"| symmetric batch, split kernel, {key}, N = {n} (front/rear "
+                             f"R_e and k2; {sb['rows'][n]}) | {_spread(values, 1e6, 'us')} per "
+                             f"design | {target} |")
+        batch_notes.append(
+            f"Symmetric batch (the mirror split, regenopt.symmetry): graph of "
+            f"{sb['instructions']} instructions and {sb['delay_instructions']} of the delayed "
+            "vectors (compiled only); built in "
+            + ", ".join(f"{k} {v:.1f} s" for k, v in sb["build"].items())
+            + " (" + "; ".join(f"{k}: {v}" for k, v in sb["detail"].items()) + ").")
     if args.front:
         wall, front = time_front(args.front)
         lines.append(f"| front of zuo2013-full-regen, {args.front} points (NLP build "
