@@ -95,6 +95,25 @@ model has errors up to 2e-10 relative in X11 (measured against Bartels-Stewart o
 model, which this path matches to 7e-13). The robust path of these structures is
 :func:`regenopt.lyapunov.noise_intensity` and :func:`regenopt.lyapunov.solve_unit` per design.
 
+Left/right symmetric full cars (the mirror split)
+-------------------------------------------------
+A full car with equal left and right corners is invariant under the mirror y -> -y
+(:mod:`regenopt.symmetry`, docs/theory.md §12): in z = T⁻¹ x1 (T from the eigenspaces of the
+mirror S, S² = I) the vehicle block is block diagonal, an even half of 12 states driven by the
+common track (heave, pitch) and an odd half of 10 driven by the difference track (roll, warp),
+so X11 = T_e X_e T_eᵀ + T_o X_o T_oᵀ with X_eo = 0: two Lyapunov equations of 78 and 55
+unknowns instead of one of 253, and the delayed vectors two exponentials of 12 and 10 states,
+each small enough (:attr:`BatchEvaluator.DELAY_GRAPH_STATES`) to be a compiled graph. The
+evaluator builds such a *split kernel* where the structure has a mirror, every varying
+parameter's mirror image varies too (one symbol for both: ``front_left.R_e`` and
+``front_right.R_e``) and the model at the representative design (tied values equal) passes
+:func:`regenopt.symmetry.check_mirror`: the model is assembled with the shared symbols and
+transformed by :func:`regenopt.symmetry.transform` (off blocks structural zeros), and
+everything below (elimination, residuals, certificate, robust path) runs on the transformed
+model. Per batch, rows whose varying values equal their mirror images' go through it, the
+others through the full kernel (built at the first such row, ``mirror=False``);
+:attr:`BatchResult.metadata` says how many rows went each way (``mirror_rows``).
+
 Stability
 ---------
 The verdict is that of :func:`regenopt.lyapunov.stability` (every mode's damping ratio
@@ -145,7 +164,6 @@ True
 from __future__ import annotations
 
 import math
-import re
 import types
 import warnings
 from dataclasses import dataclass, field
@@ -193,7 +211,9 @@ class BatchResult:
     metadata : dict of str to str
         How the batch was evaluated: ``path`` (``"compiled"``, the C kernel of
         :mod:`regenopt.compiled`, or ``"replay"``, the numpy replay) and ``detail`` (the
-        kernel's file, or why the replay ran).
+        kernel's file, or why the replay ran); for a full car with the mirror split (module
+        Notes) also ``mirror_rows`` (``"1800 split, 200 full"``) and, where rows went to the
+        full kernel, its ``full_path`` and ``full_detail``.
 
     Notes
     -----
@@ -637,7 +657,7 @@ def _rank_one_input(system: Any, A21: Any, B2: Any, n1: int) -> tuple[Any, Any, 
     return b_f, c_a, d_a
 
 
-_FILTER_STATE = re.compile(r"^(?:(?P<point>.+)\.)?comfort_filter_\d+$")
+_FILTER_STATE = symmetry.FILTER_STATE   # one pattern for the comfort filters' states
 
 
 def _group_filter(system: Any, prefix: str) -> tuple[np.ndarray, str]:
@@ -908,12 +928,19 @@ class BatchEvaluator:
     threads : int
         Threads the compiled kernel splits a batch over (batches of at least 4096 designs
         per thread); 1 (default) is serial.
+    mirror : bool
+        Use the left/right split of a symmetric full car (module Notes) where it applies
+        (default); False: one kernel for every row, as for other vehicles.
 
     Attributes
     ----------
     metadata : dict of str to str
         ``path`` (``"compiled"`` or ``"replay"``) and ``detail`` (the cached kernel, or why
-        the replay runs).
+        the replay runs); with the split, of the split kernel.
+    mirror_reason : str
+        Empty where the split kernel is used; else why not (``"mirror=False"``, no mirror
+        in the topology, a varying parameter whose mirror image does not vary, or the reason
+        of :func:`regenopt.symmetry.check_mirror`).
 
     Raises
     ------
