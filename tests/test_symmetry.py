@@ -288,3 +288,35 @@ def test_split_needs_both_sides_to_vary():
     tie, split, reason = _mirror_plan(structure, asym, ("front_left.R_e", "front_right.R_e"),
                                       True)
     assert split is None and "rear_left.k2" in reason
+
+
+def test_split_kernel_delay_graph_and_robust_path_equal_evaluate(monkeypatch):
+    """The delayed vectors as the graph of the two halves' exponentials (what the compiled
+    kernel runs; replayed here, the same instructions) against scipy's expm of the
+    transformed model, and the indices with it, and with every design sent to the robust
+    path, against evaluate."""
+    import scipy.linalg
+
+    from regenopt.batch import BatchEvaluator, _Replay
+
+    car, road, ev = _batch("isotropic")
+    d = _axle_designs(6, seed=23)
+    P = np.vstack([d[k] for k in ev.varying])[ev._kernel_rows]
+    out = ev._model(P)
+    G, nu = _Replay(ev._delay_function)(P)
+    assert (nu <= 0.5).all()
+    n1 = ev.n1
+    b1 = out[ev._mo["b1"]].reshape(ev._n_channels, n1, -1)
+    dl = out[ev._mo["delays"]]
+    for k in range(P.shape[1]):
+        A11 = np.zeros((n1, n1))
+        A11[ev._a11_at] = out[0][:, k]
+        for t, (j, l) in enumerate(ev._delayed):
+            ref = scipy.linalg.expm(A11 * (dl[l, k] - dl[j, k])) @ b1[j, :, k]
+            got = G[t * n1:(t + 1) * n1, k]
+            assert np.abs(got - ref).max() <= 1e-10 * np.abs(ref).max()
+    monkeypatch.setattr(ev, "_delay", _Replay(ev._delay_function))
+    _assert_rows_equal_evaluate(ev(d), car, road, d, range(6))
+    monkeypatch.setattr(ev, "_delay", None)
+    monkeypatch.setattr(BatchEvaluator, "RESIDUAL_TOLERANCE", -1.0)   # every design redone
+    _assert_rows_equal_evaluate(ev(d), car, road, d, range(6))
