@@ -138,7 +138,8 @@ def test_half_car_has_no_mirror():
     assert check.split is None and "no left/right mirror" in check.reason
 
 
-def test_transform_casadi_matches_numpy_and_has_structural_zeros():
+@pytest.mark.parametrize("kind", ["SX", "MX"])
+def test_transform_casadi_matches_numpy_and_has_structural_zeros(kind):
     import casadi as ca
 
     from regenopt.model import assemble, model_parameters, model_structure
@@ -146,16 +147,15 @@ def test_transform_casadi_matches_numpy_and_has_structural_zeros():
     structure = model_structure(CAR, TRANSDUCER, ROAD, "iso2631")
     values = model_parameters(CAR, TRANSDUCER, ROAD, 20.0)
     split = mirror_split(assemble(structure, values))
-    r = ca.SX.sym("r")
+    r = getattr(ca, kind).sym("r")
     sym = dict(values)
     for c in CAR.corner_names:
         sym[f"{c}.R_e"] = r          # one symbol for all four: symmetric for every value
-    model_sx = transform(assemble(structure, sym, backend="casadi"), split)
+    model_ca = transform(assemble(structure, sym, backend="casadi"), split)
     ne, n1 = split.n_even, split.n1
-    A = model_sx.A
-    assert all(A[i, j].is_zero() for i in range(ne) for j in range(ne, n1))
-    assert all(A[i, j].is_zero() for i in range(ne, n1) for j in range(ne))
-    f = ca.Function("f", [r], [ca.densify(A), ca.densify(model_sx.B), ca.densify(model_sx.C)])
+    off = model_ca.A[:ne, ne:n1], model_ca.A[ne:n1, :ne]
+    assert all(block.nnz() == 0 for block in off)        # structural zeros
+    f = ca.Function("f", [r], [ca.densify(model_ca.A), ca.densify(model_ca.B), ca.densify(model_ca.C)])
     numeric = transform(assemble(structure, {**values, **{f"{c}.R_e": 7.0
                                                           for c in CAR.corner_names}}), split)
     for got, ref in zip(f(7.0), (numeric.A, numeric.B, numeric.C)):
