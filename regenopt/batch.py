@@ -892,6 +892,20 @@ def _mirror_plan(structure: ModelStructure, numeric: Mapping[str, float],
     check = symmetry.check_mirror(assemble(structure, rep))
     if check.split is None:
         return {}, None, check.reason
+    # the split kernel sets the off blocks to zero for every value of its symbols: the mirror
+    # (S depends on the track widths) and the symmetry must not change with them, checked at
+    # a second design with every varying value moved by up to 10 %
+    rng = np.random.default_rng(0)
+    moved = dict(rep)
+    for name in varying:
+        if name not in tie:
+            moved[name] = rep[name] * (1.0 + 0.1 * rng.uniform(-1.0, 1.0))
+    moved.update({t: moved[c] for t, c in tie.items()})
+    again = symmetry.check_mirror(assemble(structure, moved))
+    if again.split is None or not np.allclose(again.split.S, check.split.S, rtol=0.0,
+                                              atol=1e-12):
+        return {}, None, ("the mirror split changes with the varying parameters ("
+                          + (again.reason or "the mirror map depends on them") + ")")
     return tie, check.split, ""
 
 

@@ -283,6 +283,10 @@ def test_split_needs_both_sides_to_vary():
     assert tie == {"front_right.R_e": "front_left.R_e"} and split is not None and reason == ""
     assert _mirror_plan(structure, values, ("front_left.R_e", "front_right.R_e"),
                         False)[2] == "mirror=False"
+    # the track widths enter the mirror itself (the rear-right stroke): no split
+    tie, split, reason = _mirror_plan(structure, values, ("front_left.R_e", "front_right.R_e",
+                                                          "track_rear"), True)
+    assert split is None and "the mirror map depends on them" in reason
     # fixed values that are not symmetric: no split, the reason names them
     asym = dict(values, **{"rear_right.k2": 1.1 * values["rear_right.k2"]})
     tie, split, reason = _mirror_plan(structure, asym, ("front_left.R_e", "front_right.R_e"),
