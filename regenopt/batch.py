@@ -1798,7 +1798,7 @@ class BatchEvaluator:
         arrays = _design_arrays(designs, self.varying)
         N = next(iter(arrays.values())).size
         P = np.vstack([arrays[k] for k in self.varying])
-        metadata = dict(self.metadata)
+        extra: dict[str, str] = {}
         if self._split is None:
             values, stable, too_stiff, spread = self._evaluate(P, arrays, np.arange(N))
         else:
@@ -1818,12 +1818,13 @@ class BatchEvaluator:
                 if at.size:
                     values[:, at], stable[at], too_stiff[at], spread[at] = kernel._evaluate(
                         P[inputs][:, at], arrays, at)
-            metadata["mirror_rows"] = (f"{int(symmetric.sum())} split, "
-                                       f"{int((~symmetric).sum())} full")
+            extra["mirror_rows"] = (f"{int(symmetric.sum())} split, "
+                                    f"{int((~symmetric).sum())} full")
             if not symmetric.all():
-                metadata["full_path"] = self._full_evaluator.metadata["path"]
-                metadata["full_detail"] = self._full_evaluator.metadata["detail"]
-            metadata["path"] = self.metadata["path"]
+                extra["full_path"] = self._full_evaluator.metadata["path"]
+                extra["full_detail"] = self._full_evaluator.metadata["detail"]
+        # after the evaluation: a kernel compiled at this batch ("auto") is what ran
+        metadata = {**self.metadata, **extra}
         if np.isnan(values).any():
             j = int(np.flatnonzero(np.isnan(values).any(axis=0))[0])
             bad = [k for k, v in zip(self.index_names, values[:, j]) if np.isnan(v)]
