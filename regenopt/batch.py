@@ -1035,8 +1035,8 @@ class BatchEvaluator:
         self.fixed = {k: v for k, v in numeric.items() if k not in varying}
         self._values, self._backend = numeric, backend
         self._full_evaluator: BatchEvaluator | None = None
-        # the left/right split (module Notes, Mirror): one symbol for a parameter and its
-        # mirror image, the model in the coordinates of the two halves
+        # the left/right split (module Notes, the mirror split): one symbol for a parameter
+        # and its mirror image, the model in the coordinates of the two halves
         self._tie, self._split, self.mirror_reason = _mirror_plan(structure, numeric, varying,
                                                                   mirror)
         kernel_varying = tuple(k for k in varying if k not in self._tie)
