@@ -357,8 +357,11 @@ def noise_intensity(system: Any) -> np.ndarray:
     A = np.asarray(system.A, dtype=float)
     B = np.asarray(system.B, dtype=float)
     cols = system.noise_columns
-    delayed = {(j, d): scipy.linalg.expm(A * d) @ B[:, cols[j]]
-               for j, d in delayed_pairs(system.noise)}
+    pairs = delayed_pairs(system.noise)
+    # one exponential per distinct delay (the full car's common and difference tracks share
+    # theirs): the same e^{A d} for every channel delayed by d
+    exponentials = {d: scipy.linalg.expm(A * d) for d in dict.fromkeys(d for _, d in pairs)}
+    delayed = {(j, d): exponentials[d] @ B[:, cols[j]] for j, d in pairs}
     return noise_rhs(B, system.noise, cols, delayed)
 
 
