@@ -222,7 +222,7 @@ def test_designs_recomputed_for_the_amplification_check_keep_the_certified_verdi
          "front.L": np.full(n, 2e-3), "speed": np.full(n, 26.8)}
     d["q"] = np.array([road.intensity(v) for v in d["speed"]])
     P = np.vstack([d[k] for k in ev.varying])
-    checks, _ = ev._fast(P, ev._delayed_vectors(None, d, P, ev._head(P)[1]))
+    checks, _ = ev._fast(P, ev._delayed_vectors(None, d, P, delays=ev._head(P)[1]))
     stable, certain, redo = ev._verdicts(checks)
     amplified = np.flatnonzero(certain & stable & (checks[1] <= ev.RESIDUAL_TOLERANCE)
                                & ~(checks[2] <= ev.AMPLIFICATION_LIMIT))
