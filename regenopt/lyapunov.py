@@ -590,7 +590,7 @@ def expm_times_iteration(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squari
     A, tau, b, scale, max_squarings
         As :func:`expm_times_casadi` (SX expressions of ``inputs``).
     inputs : sequence of casadi.SX
-        The symbols A, τ and b are expressions of (the kernel's inputs).
+        The kernel's inputs: the symbols A, τ and b are expressions of.
 
     Returns
     -------
@@ -617,7 +617,8 @@ def expm_times_iteration(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squari
     step = ca.Function("expm_step", [Rs], [ca.vec(ca.mtimes(Rm, Rm))])
     carry = ca.SX.sym("carry", n + 2)
     y = ca.mtimes(Rm, carry[:n])
-    last = ca.fmax(ca.sign(carry[n] - 0.5), 0.0)   # s >= 1: one more squaring, on the vector
+    # s >= 1: the last squaring, on the vector (a 0/1 blend, exact for finite values)
+    last = ca.fmax(ca.sign(carry[n] - 0.5), 0.0)
     g = (last * ca.mtimes(Rm, y) + (1.0 - last) * y) * D
     finish = ca.Function("expm_finish", [Rs, carry], [g, carry[n + 1]])
     return Iteration(init, step, finish, max(max_squarings - 1, 0))
