@@ -1526,8 +1526,10 @@ class BatchEvaluator:
     AUTO_COMPILE_DESIGNS = 2000
     #: ``backend="auto"`` compiles graphs of at most this many instructions, the delayed
     #: vectors' graph included (measured with GCC at a load average of 5-7 on 2 cores: the
-    #: quarter car's 3 800, a few seconds; the half car's 35 000 + 43 000, 31 s; the full
-    #: car's 427 000 only with ``backend="compiled"``, minutes).
+    #: quarter car's 3 800, a few seconds; the half car's 35 000 + 43 000, 31 s, and with
+    #: the delayed vectors' loop kernel 35 000 + 12 000, 17-19 s at a load of 2-3 (24 s
+    #: before in the same conditions); the full car's 427 000 only with
+    #: ``backend="compiled"``, minutes).
     AUTO_COMPILE_INSTRUCTIONS = 100000
 
     def _set_kernels(self, kernels: Mapping[str, Any]) -> None:
