@@ -232,9 +232,10 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
 
     lanes, window = _compiled.LANES, _compiled._WINDOW * _compiled.LANES
     steps = np.maximum(squarings - 1, 0)
-    whole = steps.size // window * window
-    per_block = np.sort(steps[:whole].reshape(-1, window), axis=1).reshape(-1, lanes)
-    steps_per_design = float(per_block.max(axis=1).mean())
+    block_steps = [float(np.max(np.sort(steps[w:w + window])[b:b + lanes]))
+                   for w in range(0, steps.size, window)
+                   for b in range(0, min(window, steps.size - w), lanes)]
+    steps_per_design = float(np.mean(block_steps))
     it = half_ev._delay_function
     delay_per_design_instr = it.n_instructions(steps_per_design)
 
