@@ -134,8 +134,10 @@ Every other design, i.e. every design near the margin or very stiff, is decided 
 :func:`regenopt.lyapunov.stability` on its numeric A and recomputed by the robust path, so the
 two never disagree. A design recomputed only for the amplification check of its delayed vector
 (its residuals pass, so its P is accurate) keeps the certificate's verdict; the robust path
-then computes its covariance alone (the eigenvalues of its 26-state A cost as much again). Unstable designs get ``stable = False`` and ``inf`` indices, with a
-:class:`RuntimeWarning`. Designs over :data:`regenopt.lyapunov.SPREAD_LIMIT` (which
+then computes its covariance alone, without the eigenvalues (measured on the 7 such designs
+of the half-car benchmark's 10⁴: 0.33 against 1.24 us per design of the batch, load 4.5).
+Unstable designs get ``stable = False`` and ``inf`` indices, with a :class:`RuntimeWarning`.
+Designs over :data:`regenopt.lyapunov.SPREAD_LIMIT` (which
 :func:`regenopt.lyapunov.check_stable` refuses) are refused per design: ``too_stiff = True``,
 ``inf`` indices and a :class:`RuntimeWarning`; above :data:`~regenopt.lyapunov.SPREAD_WARN` a
 warning that digits may be lost.

@@ -1,7 +1,8 @@
 """Tests of the compiled loop kernels (regenopt.compiled.Iteration) and of the half car's
 delayed-vector kernel built on them (regenopt.lyapunov.expm_times_iteration).
 
-References: for the small iteration, R0^(2^count) of a scaled rotation in closed form; for the half car, e^{A11 τ} b1 by scipy.linalg.expm per design, the verdict of
+References: for the small iteration, R0^(2^count) of a scaled rotation in closed form; for
+the half car, e^{A11 τ} b1 by scipy.linalg.expm per design, the verdict of
 regenopt.lyapunov.stability on the numeric A, and the indices of regenopt.h2 on the numeric
 model (h2.covariance: Bartels-Stewart with the exact delay term, what regenopt.h2.evaluate
 runs). The kernels are compiled into a cache directory of this module's own.
