@@ -70,11 +70,12 @@ Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^
   most :attr:`BatchEvaluator.DELAY_GRAPH_STATES` states and one noise channel is delayed (the
   half car), g1 is a second compiled kernel of the parameters
   (:func:`regenopt.lyapunov.expm_times_iteration`, a :class:`regenopt.compiled.Iteration`):
-  the approximant as a graph (the half car's 9 500 instructions), then the squarings in a loop
-  of the kernel (2 100 instructions each), as many per SIMD vector of 8 designs as the one
-  that needs most of them, at most :attr:`BatchEvaluator.DELAY_SQUARINGS`, the designs ordered
-  by their counts in windows of 64 so that a vector's designs need about as many (the last
-  squaring on the vector: R (R b1) instead of R² b1); a design that needs more squarings (or
+  the approximant as a graph (degree 7 below ‖·‖₁ = 0.95, the same four products as degree 6
+  below 0.5 and one squaring fewer; the half car's 9 500 instructions), then the squarings in
+  a loop of the kernel (2 100 instructions each), as many per SIMD vector of 8 designs as the
+  one that needs most of them, at most :attr:`BatchEvaluator.DELAY_SQUARINGS`, the designs
+  ordered by their counts in windows of 64 so that a vector's designs need about as many (the
+  last squaring on the vector: R (R b1) instead of R² b1); a design that needs more squarings (or
   gives a non-finite g1 there), the replay and larger vehicle blocks (the full car's 22
   states, where numpy's batched products on whole matrices are faster than 2 n1³
   instructions per squaring) use the same approximant in numpy, vectorised over the designs
@@ -1243,6 +1244,8 @@ class BatchEvaluator:
         d2 = self._balance ** 2
         fast_inputs = [p]
         self._delay_function = None
+        #: ``nu`` at or below which the delay kernel's g1 is accurate
+        self._delay_target = lyapunov.PADE_TARGET
         if self._general:
             # Q = Σ_{j,l} I_jl G_jl (regenopt.lyapunov): the delayed vectors e^{A d} B_j enter
             # as inputs (their vehicle part g1, computed per design by lyapunov.expm_times_batch)
@@ -1264,6 +1267,7 @@ class BatchEvaluator:
                 self._delay_function = lyapunov.expm_times_iteration(
                     A[:n1, :n1], delays[l] - delays[j], ca.densify(b1[j]), self._balance,
                     self.DELAY_SQUARINGS, [p])
+                self._delay_target = lyapunov.PADE7_TARGET
             elif self._delayed and max(hi - lo for lo, hi in self._blocks) <= \
                     self.DELAY_GRAPH_STATES:
                 # g1 = e^{A11 τ} b1 as a graph of p too, for the compiled kernel (module
@@ -1787,7 +1791,7 @@ class BatchEvaluator:
         count = len(self._delayed)
         if self._delay is not None:
             G, nu = self._delay(P)
-            redo = ~(nu <= lyapunov.PADE_TARGET) | ~np.isfinite(G).reshape(
+            redo = ~(nu <= self._delay_target) | ~np.isfinite(G).reshape(
                 count, n1, N).all(axis=1)
         else:
             G = np.empty((n1 * count, N))

@@ -458,13 +458,17 @@ def squarings_for(norm: float, target: float = 0.5) -> int:
 
 
 def _pade_parts(X: Any, mul: Any, eye: Any, c: Sequence[float]) -> tuple[Any, Any]:
-    """Odd and even parts U, V of the diagonal Padé approximant of degree 6 of e^X
-    (r(X) = (V - U)⁻¹ (V + U)), with ``mul`` the matrix product (numpy's ``@`` over a batch or
-    CasADi's ``mtimes``): four products, the same operations for both."""
+    """Odd and even parts U, V of the diagonal Padé approximant of degree 6 (or 7: ``c`` of
+    length 8) of e^X (r(X) = (V - U)⁻¹ (V + U)), with ``mul`` the matrix product (numpy's
+    ``@`` over a batch or CasADi's ``mtimes``): four products for either degree, the same
+    operations for both."""
     X2 = mul(X, X)
     X4 = mul(X2, X2)
     X6 = mul(X4, X2)
-    U = mul(X, c[1] * eye + c[3] * X2 + c[5] * X4)
+    odd = c[1] * eye + c[3] * X2 + c[5] * X4
+    if len(c) > 7:
+        odd = odd + c[7] * X6
+    U = mul(X, odd)
     V = c[0] * eye + c[2] * X2 + c[4] * X4 + c[6] * X6
     return U, V
 
@@ -472,6 +476,11 @@ def _pade_parts(X: Any, mul: Any, eye: Any, c: Sequence[float]) -> tuple[Any, An
 #: ‖X‖₁ at or below which the degree-6 Padé approximant of e^X is used unsquared (backward
 #: error below 1e-16 relative): :func:`expm_times_batch` and :func:`expm_times_casadi`.
 PADE_TARGET = 0.5
+#: The same for the degree-7 approximant, which costs the same four products
+#: (:func:`expm_times_iteration`): θ_7 = 0.950 of Higham (2005), "The scaling and squaring
+#: method for the matrix exponential revisited", SIAM J. Matrix Anal. Appl. 26, table 2.3
+#: (backward error at most 2^-53 for ‖X‖₁ <= θ_7).
+PADE7_TARGET = 0.95
 
 
 def expm_times_batch(A: np.ndarray, tau: np.ndarray, b: np.ndarray, scale: np.ndarray
@@ -555,17 +564,21 @@ def expm_times_casadi(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squarings
     return ca.mtimes(R, b / D) * D, nu
 
 
-def _scaled_pade_casadi(A: Any, tau: Any, scale: np.ndarray, max_squarings: int
+def _scaled_pade_casadi(A: Any, tau: Any, scale: np.ndarray, max_squarings: int,
+                        degree: int = 6, target: float = PADE_TARGET
                         ) -> tuple[Any, list[Any], Any]:
-    """The first part of :func:`expm_times_casadi`: r(D⁻¹ A D τ / 2^s) (n, n), the flags c_k
-    of the squarings (their sum is s) and ``nu`` = ‖D⁻¹ A D τ‖₁ / 2^s."""
+    """The first part of :func:`expm_times_casadi`: r(D⁻¹ A D τ / 2^s) (n, n) of ``degree``
+    with s the squarings that bring ‖D⁻¹ A D τ‖₁ below ``target`` (at most
+    ``max_squarings``), the flags c_k of the squarings (their sum is s) and
+    ``nu`` = ‖D⁻¹ A D τ‖₁ / 2^s. The denominator V - U is I + E with
+    ‖E‖₁ <= p(target) - 1 (p the numerator's polynomial, coefficients > 0): 0.28 for degree
+    6 at 0.5, 0.59 for degree 7 at 0.95, so Gaussian elimination needs no interchanges."""
     import casadi as ca
 
     n = A.shape[0]
     D = ca.DM(scale)
     Ab = A * ca.mtimes(1.0 / D, D.T)          # D⁻¹ A D: entry (i, j) times d_j / d_i
     M = Ab * tau
-    target = PADE_TARGET
     colsum = [ca.sum1(ca.fabs(M[:, j])) for j in range(n)]
     nu = colsum[0]
     for v in colsum[1:]:
@@ -574,16 +587,18 @@ def _scaled_pade_casadi(A: Any, tau: Any, scale: np.ndarray, max_squarings: int
     factor = ca.SX(1.0)
     for f in flags:
         factor = factor * (1.0 - 0.5 * f)
-    c = pade_coefficients(6)
+    c = pade_coefficients(degree)
     U, V = _pade_parts(M * factor, ca.mtimes, ca.SX.eye(n), c)
     return _solve_no_interchanges(V - U, V + U), flags, nu * factor
 
 
 def expm_times_iteration(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squarings: int,
                          inputs: Sequence[Any]) -> Any:
-    """e^{A τ} b and ``nu`` of :func:`expm_times_casadi` as a
-    :class:`regenopt.compiled.Iteration`: the squarings of each design run in a loop of the
-    compiled kernel, as many as that design needs, instead of all ``max_squarings`` masked.
+    """e^{A τ} b as a :class:`regenopt.compiled.Iteration`: the squarings of each design run
+    in a loop of the compiled kernel, as many as that design needs, instead of all
+    ``max_squarings`` masked (:func:`expm_times_casadi`); the approximant is the diagonal
+    Padé of degree 7 with ‖D⁻¹ A D τ‖₁ / 2^s <= :data:`PADE7_TARGET` (the same four products
+    as degree 6 at 0.5, and about one squaring fewer).
 
     Parameters
     ----------
@@ -597,15 +612,16 @@ def expm_times_iteration(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squari
     regenopt.compiled.Iteration
         ``init``: R = r(D⁻¹ A D τ / 2^s), the count s - 1 (the last squaring is done on the
         vector: R (R D⁻¹ b) instead of R² D⁻¹ b), and D⁻¹ b, s and ``nu``; ``step``: R -> R²;
-        ``finish``: (e^{A τ} b (n, 1), ``nu``), equal to :func:`expm_times_casadi`'s to
-        rounding.
+        ``finish``: (e^{A τ} b (n, 1), ``nu`` = ‖D⁻¹ A D τ‖₁ / 2^s): the result is accurate
+        where ``nu <= PADE7_TARGET``; anything else (larger, NaN) means the design must be
+        computed otherwise.
     """
     import casadi as ca
 
     from .compiled import Iteration
 
     n = A.shape[0]
-    R, flags, nu = _scaled_pade_casadi(A, tau, scale, max_squarings)
+    R, flags, nu = _scaled_pade_casadi(A, tau, scale, max_squarings, 7, PADE7_TARGET)
     D = ca.DM(scale)
     s = ca.SX(0.0)
     for f in flags:

@@ -354,6 +354,7 @@ def test_half_car_delay_graph_equals_scipy_expm_and_hands_over_what_it_does_not_
     # the last design (2 m/s,
     # R_e = 100 Ohm: ‖D⁻¹ A11 D τ‖₁ ~ 7e4) needs more squarings than the graph holds and is
     # handed to numpy (lyapunov.expm_times_batch)
+    from regenopt import lyapunov
     from regenopt.batch import _Replay
 
     car, tr, road, ev = half_car_evaluator
@@ -368,7 +369,8 @@ def test_half_car_delay_graph_equals_scipy_expm_and_hands_over_what_it_does_not_
     P, out, ref = _delay_reference(ev, d)
     graph = ev._delay_function.replay(_Replay)
     G, nu = graph(P)
-    assert (nu[:, :n] <= 0.5).all() and (nu[:, n] > 0.5).all()
+    target = lyapunov.PADE7_TARGET            # the kernel's degree-7 approximant
+    assert (nu[:, :n] <= target).all() and (nu[:, n] > target).all()
     scale = np.abs(ref).max(axis=0)
     assert np.max(np.abs(G[:, :n] - ref[:, :n]) / scale[:n]) < 1e-10
     monkeypatch.setattr(ev, "_delay", graph)

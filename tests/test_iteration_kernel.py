@@ -130,26 +130,28 @@ def test_half_car_delay_kernel_equals_scipy_expm_and_hands_over_the_rest(half_ca
     G_r, nu_r = ev._delay_function.replay(_Replay)(P)
     np.testing.assert_array_equal(G, G_r)
     np.testing.assert_array_equal(nu, nu_r)
-    covered = nu[0] <= lyapunov.PADE_TARGET
+    covered = nu[0] <= lyapunov.PADE7_TARGET
     n1 = ev.n1
     dl = out[ev._mo["delays"]]
     b1 = out[ev._mo["b1"]].reshape(ev._n_channels, n1, -1)
-    # covered: the designs whose ‖D⁻¹ A11 D τ‖₁ needs at most DELAY_SQUARINGS squarings
-    # (all stiff ones need more, and are handed over to numpy)
+    # covered: the designs whose ‖D⁻¹ A11 D τ‖₁ needs at most DELAY_SQUARINGS squarings of
+    # the degree-7 approximant (the others, most stiff ones among them, are handed over to
+    # numpy)
     D = ev._balance
     needed = []
     for j in range(P.shape[1]):
         A11 = np.zeros((n1, n1))
         A11[ev._a11_at] = out[0][:, j]
         norm = np.abs(A11 / D[:, None] * D[None, :]).sum(axis=0).max() * (dl[1, j] - dl[0, j])
-        needed.append(lyapunov.squarings_for(norm))
+        needed.append(lyapunov.squarings_for(norm, lyapunov.PADE7_TARGET))
     np.testing.assert_array_equal(covered, np.array(needed) <= ev.DELAY_SQUARINGS)
-    assert not covered[kind == 2].any() and covered.sum() > 700
-    # rounding in up to 16 squarings: 1.2e-10 of max |g1| at worst on these designs (design
-    # 401, 14 squarings; the 16 masked squarings of lyapunov.expm_times_casadi give 1.4e-10
-    # there, lyapunov.expm_times_batch 6e-11), 3e-13 typically
+    assert covered.sum() > 700 and (~covered[kind == 2]).sum() > 50
+    # rounding in up to 16 squarings, on the stable designs: 1.8e-10 of max |g1| at worst
+    # (design 901, R_e 135 / 0.025 Ohm; lyapunov.expm_times_batch 5e-11 there; the 16 masked
+    # squarings of lyapunov.expm_times_casadi up to 1.4e-10 on these designs), 2.5e-13
+    # typically (the unstable ones' exponentials lose more: 5e-10, numpy's 4e-10)
     errors = []
-    for j in np.flatnonzero(covered):
+    for j in np.flatnonzero(covered & (kind != 1)):
         A11 = np.zeros((n1, n1))
         A11[ev._a11_at] = out[0][:, j]
         ref = scipy.linalg.expm(A11 * (dl[1, j] - dl[0, j])) @ b1[0, :, j]
@@ -174,7 +176,7 @@ def test_half_car_with_the_delay_kernel_equals_h2_with_the_same_verdicts(half_ca
         res = ev(d)
     np.testing.assert_array_equal(res.stable, numpy_delay.stable)
     P = np.vstack([d[k] for k in ev.varying])
-    covered = delay(P)[1][0] <= lyapunov.PADE_TARGET      # g1 from the kernel
+    covered = delay(P)[1][0] <= lyapunov.PADE7_TARGET      # g1 from the kernel
     for k in res.indices:
         np.testing.assert_allclose(res.indices[k], numpy_delay.indices[k], rtol=1e-10,
                                    atol=1e-16, err_msg=k)

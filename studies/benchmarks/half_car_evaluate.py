@@ -231,7 +231,10 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
     from regenopt import compiled as _compiled
 
     lanes, window = _compiled.LANES, _compiled._WINDOW * _compiled.LANES
-    steps = np.maximum(squarings - 1, 0)
+    # (the kernel's degree-7 approximant: its own target)
+    from regenopt.lyapunov import PADE7_TARGET
+
+    steps = np.maximum(np.ceil(np.log2(np.maximum(norm, PADE7_TARGET) / PADE7_TARGET)) - 1, 0)
     block_steps = [float(np.max(np.sort(steps[w:w + window])[b:b + lanes]))
                    for w in range(0, steps.size, window)
                    for b in range(0, min(window, steps.size - w), lanes)]
@@ -376,10 +379,11 @@ def report(r: dict, command: str) -> str:
         f"`auto` compiles graphs of at most {r['auto_limit']} instructions at the first batch "
         f"of 2000 designs, the half car's included; quarter car {r['paths']['quarter']}. The "
         f"half car's graph has {r['n_instructions_half']} instructions; the kernel of its "
-        f"delayed vectors has {init} (the Padé-6 approximant of the 10 x 10 vehicle block), "
+        f"delayed vectors has {init} (the Padé approximant of the 10 x 10 vehicle block), "
         f"then {step} per squaring, run in a loop, and {finish} for the product with b1; "
-        f"{sq[0]} / {sq[1]} / {sq[2]} squarings needed, min / median / max on these designs "
-        "(the electrical poles, (R + R_e)/L up to 5e4 1/s, times τ = 0.1 s); the kernel's "
+        f"{sq[0]} / {sq[1]} / {sq[2]} squarings needed by numpy's degree-6 approximant, min / "
+        "median / max on these designs (the electrical poles, (R + R_e)/L up to 5e4 1/s, "
+        "times τ = 0.1 s), about one fewer by the kernel's degree 7 (the same four products); its "
         f"loop runs {r['steps_per_design']:.2f} squarings per design on average (the most "
         "among the 8 designs of a SIMD vector, the designs ordered by their counts in windows "
         "of 64; the last squaring is done on the vector): "
