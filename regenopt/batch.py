@@ -71,7 +71,7 @@ Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^
   half car), g1 is a second compiled kernel of the parameters
   (:func:`regenopt.lyapunov.expm_times_iteration`, a :class:`regenopt.compiled.Iteration`):
   the approximant as a graph (degree 7 below ‖·‖₁ = 0.95, the same four products as degree 6
-  below 0.5 and one squaring fewer; the half car's 9 500 instructions), then the squarings in
+  below 0.5 and one squaring fewer; the half car's 9 700 instructions), then the squarings in
   a loop of the kernel (2 100 instructions each), as many per SIMD vector of 8 designs as the
   one that needs most of them, at most :attr:`BatchEvaluator.DELAY_SQUARINGS`, the designs
   ordered by their counts in windows of 64 so that a vector's designs need about as many (the
