@@ -25,9 +25,8 @@ cores under load; ratios of the same run): the kernels run about one 512-bit ope
 cycle, so their time follows the instruction count. 4 designs per vector (256 bit) take
 1.5x as long as 8, 16 designs per vector (GCC's 1024-bit vectors) 8x; two blocks of 8
 interleaved per instruction, C locals instead of the work array, and ``-O3`` gain nothing;
-one reciprocal per shared divisor instead of the divisions gained about 5 % (not done: it
-changes the rounding against the replay); the loop-free ``fmax`` about 10 % of the main
-graph.
+one reciprocal per shared divisor instead of the divisions gained 5-7 % (not done: it
+changes the rounding against the replay); the loop-free ``fmax`` 7-11 % of the main graph.
 
 The shared library is cached in :func:`cache_dir` under the SHA-256 of its C source and the
 compiler command, so a structure is compiled once per machine (about 1-4 s) and loaded in
