@@ -144,6 +144,7 @@ True
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import types
@@ -164,7 +165,8 @@ from .params import Vehicle
 from .road import Road, check_intensity
 from .weighting import ROTATIONAL_WEIGHTING, comfort_filter
 
-__all__ = ["BACKENDS", "BatchResult", "BatchEvaluator", "batch_evaluate", "batch_evaluate_objects"]
+__all__ = ["BACKENDS", "BatchResult", "BatchEvaluator", "batch_evaluate", "batch_evaluate_objects",
+           "cached_evaluator"]
 
 @dataclass(frozen=True)
 class BatchResult:
@@ -1814,3 +1816,126 @@ def batch_evaluate_objects(vehicle: Vehicle, suspension: Any, road: Road,
     structure = model_structure(vehicle, suspension, road, weighting)
     values = model_parameters(vehicle, suspension, road, speed)
     return batch_evaluate(structure, values, designs)
+
+
+#: Attributes of a :class:`BatchEvaluator` that hold its kernels (rebuilt, never stored).
+_KERNEL_ATTRIBUTES = ("_model", "_fast", "_indices", "_delay")
+
+
+#: Evaluators :func:`cached_evaluator` built or loaded in this process, by key (the last few).
+_EVALUATORS: dict[str, BatchEvaluator] = {}
+_EVALUATORS_KEPT = 8
+
+
+@functools.lru_cache(maxsize=1)
+def _code_digest() -> bytes:
+    """What a built graph depends on besides its inputs: the source of the package's core
+    modules as imported by this process, and the versions of Python, numpy and CasADi."""
+    import hashlib
+    import platform
+    from pathlib import Path
+
+    import casadi as ca
+
+    digest = hashlib.sha256()
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    digest.update("\0".join([platform.python_version(), np.__version__,
+                             ca.__version__]).encode())
+    return digest.digest()
+
+
+def _graph_key(structure: ModelStructure, values: Mapping[str, float],
+               varying: Sequence[str], backend: str) -> str:
+    """Key of a built evaluator: its inputs and :func:`_code_digest`."""
+    import hashlib
+    import pickle
+
+    digest = hashlib.sha256(_code_digest() + backend.encode())
+    digest.update(pickle.dumps((structure, sorted((k, float(v)) for k, v in values.items()),
+                                tuple(varying)), protocol=4))
+    return digest.hexdigest()[:32]
+
+
+def cached_evaluator(structure: ModelStructure, values: Mapping[str, float],
+                     varying: Sequence[str], *, backend: str = "replay") -> BatchEvaluator:
+    """A :class:`BatchEvaluator`, its built graph cached by its inputs (in this process and
+    on disk).
+
+    Building the expression graph (the symbolic elimination) takes 0.1-0.3 s for the quarter
+    car, more than evaluating a hundred designs. The built evaluator (its CasADi functions,
+    pickled, and its arrays) is stored in :func:`regenopt.compiled.cache_dir`
+    (``$REGENOPT_CACHE_DIR``) under a key of ``structure``, ``values``, ``varying``,
+    ``backend``, the source of regenopt's core modules and the versions of Python, numpy
+    and CasADi, and loaded from there in milliseconds, its kernels made anew (``backend``);
+    the last few evaluators are also kept in this process and shared by later calls with
+    the same key (an evaluator with these backends keeps no state between its calls). The
+    same inputs give the same evaluator as ``BatchEvaluator(structure, values, varying,
+    backend=backend)``; a cache entry that cannot be read or written is passed over (the
+    evaluator is then built). :attr:`~BatchEvaluator.metadata` says under ``graph`` where
+    the graph came from. The cache directory is trusted as that of the compiled kernels is:
+    its entries are loaded code.
+
+    Parameters
+    ----------
+    structure, values, varying
+        As for :class:`BatchEvaluator`.
+    backend : {"replay", "compiled"}
+        How the kernels are made (``"auto"`` decides at the first call and is not cached).
+
+    Returns
+    -------
+    BatchEvaluator
+
+    Raises
+    ------
+    ParameterError, ModelError
+        As :class:`BatchEvaluator`; for ``backend`` not ``"replay"`` or ``"compiled"``.
+    """
+    import os
+    import pickle
+    import tempfile
+
+    from .compiled import cache_dir
+
+    if backend not in ("replay", "compiled"):
+        raise ParameterError(f"backend must be 'replay' or 'compiled' for a cached evaluator; "
+                             f"got {backend!r}")
+    key = _graph_key(structure, values, varying, backend)
+    if key in _EVALUATORS:
+        return _EVALUATORS[key]
+    target = cache_dir() / f"graph-{key}.pickle"
+    evaluator = None
+    try:
+        state = pickle.loads(target.read_bytes())
+        loaded = BatchEvaluator.__new__(BatchEvaluator)
+        loaded.__dict__.update(state)
+        metadata, kernels = _kernels(loaded._functions, backend, loaded._threads,
+                                     compiled_only=loaded._compiled_only)
+        loaded.metadata = {**metadata, "graph": f"cached {target}"}
+        loaded._set_kernels(kernels)  # type: ignore[arg-type]
+        evaluator = loaded
+    except (OSError, EOFError, pickle.UnpicklingError, AttributeError, KeyError, TypeError,
+            ValueError):
+        pass  # no or an unreadable cache entry: build
+    if evaluator is None:
+        evaluator = BatchEvaluator(structure, values, varying, backend=backend)
+        state = {k: v for k, v in vars(evaluator).items()
+                 if k not in _KERNEL_ATTRIBUTES and k != "metadata"}
+        tmp = None
+        try:
+            blob = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.NamedTemporaryFile(dir=target.parent, delete=False,
+                                             suffix=".tmp") as tmp:
+                tmp.write(blob)
+            os.replace(tmp.name, target)  # whole or not at all
+            evaluator.metadata["graph"] = f"built, cached in {target}"
+        except (OSError, pickle.PicklingError, TypeError, AttributeError) as exc:
+            if tmp is not None and os.path.exists(tmp.name):
+                os.unlink(tmp.name)
+            evaluator.metadata["graph"] = f"built (not cached: {exc})"
+    while len(_EVALUATORS) >= _EVALUATORS_KEPT:
+        _EVALUATORS.pop(next(iter(_EVALUATORS)))
+    _EVALUATORS[key] = evaluator
+    return evaluator

@@ -67,28 +67,28 @@ def test_without_fork_the_front_is_solved_serially(problem, serial, monkeypatch)
 
 def test_an_error_in_the_child_is_raised_in_the_parent(problem, monkeypatch):
     parent = os.getpid()
-    original = pareto._Driver.numeric_check
+    original = pareto._Driver.numeric_checks
 
-    def check(self, sol):
+    def check(self, sols):
         if os.getpid() != parent:
             raise ro.ModelError("raised in the worker")
-        return original(self, sol)
+        return original(self, sols)
 
-    monkeypatch.setattr(pareto._Driver, "numeric_check", check)
+    monkeypatch.setattr(pareto._Driver, "numeric_checks", check)
     with pytest.raises(ro.ModelError, match="raised in the worker"):
         solve_front(problem, method="nbi", points=8, workers=2)
 
 
 def test_a_child_that_dies_is_a_solver_error(problem, monkeypatch):
     parent = os.getpid()
-    original = pareto._Driver.numeric_check
+    original = pareto._Driver.numeric_checks
 
-    def check(self, sol):
+    def check(self, sols):
         if os.getpid() != parent:
             os._exit(3)
-        return original(self, sol)
+        return original(self, sols)
 
-    monkeypatch.setattr(pareto._Driver, "numeric_check", check)
+    monkeypatch.setattr(pareto._Driver, "numeric_checks", check)
     with pytest.raises(ro.SolverError, match="worker exit code 3"):
         solve_front(problem, method="nbi", points=8, workers=2)
 
@@ -103,16 +103,16 @@ def test_an_error_in_the_parent_ends_the_child(problem, monkeypatch):
     import multiprocessing
 
     parent = os.getpid()
-    original = pareto._Driver.numeric_check
+    original = pareto._Driver.run
     seen = []
 
-    def check(self, sol):
+    def run(self, **kwargs):
         if os.getpid() == parent and multiprocessing.active_children():
             seen.append(multiprocessing.active_children()[0])
             raise ro.ModelError("raised in the parent")
-        return original(self, sol)
+        return original(self, **kwargs)
 
-    monkeypatch.setattr(pareto._Driver, "numeric_check", check)
+    monkeypatch.setattr(pareto._Driver, "run", run)
     with pytest.raises(ro.ModelError, match="raised in the parent"):
         solve_front(problem, method="nbi", points=8, workers=2)
     assert seen and not seen[0].is_alive() and seen[0].exitcode is not None

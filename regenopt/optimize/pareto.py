@@ -149,6 +149,8 @@ class _Driver:
         self.iterations = 0
         self.solves = 0
         self.numeric_evaluations = 0
+        #: the problem's batch evaluator (fetched at the first batch of checks; False: none)
+        self.batch: Any = None
 
     def run(self, **kwargs: Any) -> RawSolution:
         sol = self.nlp.solve(**kwargs)
@@ -160,33 +162,62 @@ class _Driver:
         self.solves += 1
         return sol
 
-    def numeric_check(self, sol: RawSolution) -> tuple[dict[str, Any], dict[str, float], float,
-                                                         str | None]:
-        """Indices of the design through the numeric path; agreement; violation status."""
-        design = self.nlp.design_of(sol.x[: self.nlp.n_variables])
+    def numeric_checks(self, sols: list[RawSolution]) -> list[tuple[dict[str, Any],
+                                                                   dict[str, float], float,
+                                                                   str | None]]:
+        """Per solution: its design, its indices through the numeric path, the largest
+        relative difference from the NLP's indices, and a violation status (None if it
+        passes). All designs are evaluated at once (:meth:`DesignProblem.evaluate_designs`:
+        one batch for the quarter car, the reference path for any design the batch does not
+        settle), independently of the NLP."""
         problem = self.problem
-        self.numeric_evaluations += 1
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                numeric = problem.evaluate_design(design)
-        except ModelError as exc:
-            return design, {}, math.inf, f"model_error: {exc}"
-        symbolic = self.nlp.indices(sol.x)
+        designs = [self.nlp.design_of(sol.x[: self.nlp.n_variables]) for sol in sols]
+        if not designs:
+            return []
+        if self.batch is None and len(designs) >= problem.BATCH_MIN_DESIGNS:
+            self.batch = problem.batch_evaluator() or False
+        self.numeric_evaluations += len(designs)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            evaluated = problem.evaluate_designs(designs, batch=self.batch or None)
         names = [o.index for o in problem.objectives] + [c.index for c in problem.constraints]
-        worst = 0.0
-        for k in names:
-            a, b = numeric[k], symbolic[k]
-            worst = max(worst, abs(a - b) / max(abs(a), 1e-12))
+        out = []
+        for sol, design, numeric in zip(sols, designs, evaluated):
+            if isinstance(numeric, Exception):
+                out.append((design, {}, math.inf, f"model_error: {numeric}"))
+                continue
+            symbolic = self.nlp.indices(sol.x)
+            worst = 0.0
+            for k in names:
+                a, b = numeric[k], symbolic[k]
+                worst = max(worst, abs(a - b) / max(abs(a), 1e-12))
+            out.append((design, numeric, worst, self._violation(numeric, worst)))
+        return out
+
+    def numeric_check(self, sol: RawSolution) -> tuple[dict[str, Any], dict[str, float], float,
+                                                        str | None]:
+        """:meth:`numeric_checks` of one solution."""
+        return self.numeric_checks([sol])[0]
+
+    def _violation(self, numeric: dict[str, Any], worst: float) -> str | None:
+        """The check's verdict: disagreement of the two paths, or a violated constraint."""
         if not worst <= AGREEMENT_TOL:
-            return design, numeric, worst, "model_disagreement"
-        for c in problem.constraints:
+            return "model_disagreement"
+        for c in self.problem.constraints:
             value = c.factor * numeric[c.index]
             slack = 1e-6 * max(1.0, abs(value))
             if (c.upper is not None and value > c.upper + slack) or (
                     c.lower is not None and value < c.lower - slack):
-                return design, numeric, worst, "constraint_violated"
-        return design, numeric, worst, None
+                return "constraint_violated"
+        return None
+
+
+def _nearest(points: np.ndarray, key: np.ndarray) -> int:
+    """Row of ``points`` nearest ``key`` (Euclidean; the first of equally near rows), with
+    each distance computed as ``np.linalg.norm`` computes it (sqrt of the dot product), so
+    that ties on a lattice break as they always did."""
+    d = points - key
+    return int(np.argmin(np.sqrt((d[:, None, :] @ d[:, :, None]).ravel())))
 
 
 def _tradeoff(problem: DesignProblem, normal_scaled: np.ndarray, span: np.ndarray
@@ -399,15 +430,33 @@ def solve_front(
     def solve_path(path: list[int], report: Progress | None, done: int
                    ) -> list[tuple[Any, ...] | FailedPoint]:
         """Solve the subproblems ``path`` in order, each warm-started from the solved point
-        nearest in parameter space (the anchors and this path's own points)."""
+        nearest in parameter space (the anchors and this path's own points), then check all
+        of them at once on the numeric path; a point that fails its check goes on with its
+        next starts, each checked on its own (as a failed solve does)."""
         keys_seen = list(solved_keys)
         x_seen = list(solved_x)
         lam_seen = list(solved_lam)
-        out: list[tuple[Any, ...] | FailedPoint] = []
+
+        def solve_from(starts: list[Callable[[], np.ndarray]], tried: int, near: int,
+                       args: dict[str, Any], statuses: list[str]
+                       ) -> tuple[RawSolution | None, int]:
+            """The first successful solve from ``starts[tried:]``, and its attempt number;
+            the statuses of the failed ones are appended to ``statuses``."""
+            for attempt in range(tried + 1, len(starts) + 1):
+                lam = lam_seen[near] if (attempt == 1 and warm_start and dual) else None
+                extra = {} if lam is None else {"lam_x0": lam[0], "lam_g0": lam[1]}
+                sol = drv.run(x0=with_t(starts[attempt - 1](), args), utopia=utopia,
+                              span=span, **args, **extra)
+                if sol.success:
+                    return sol, attempt
+                statuses.append(sol.status)
+            return None, len(starts)
+
+        pending = []
         for idx in path:
             key = keys[idx]
             args, params = subproblem(key)
-            near = int(np.argmin([np.linalg.norm(key - s) for s in keys_seen]))
+            near = _nearest(np.asarray(keys_seen), key)
             starts: list[Callable[[], np.ndarray]] = []
             if warm_start:
                 starts.append(lambda near=near: x_seen[near])
@@ -418,31 +467,28 @@ def solve_front(
                                                 for j in range(m)]))
                 starts.append(lambda j=nearest_anchor: anchors[j][0].x)
             statuses: list[str] = []
-            outcome: tuple[Any, ...] | None = None
-            for attempt, make_start in enumerate(starts, start=1):
-                lam = lam_seen[near] if (attempt == 1 and warm_start and dual) else None
-                extra = {} if lam is None else {"lam_x0": lam[0], "lam_g0": lam[1]}
-                sol = drv.run(x0=with_t(make_start(), args), utopia=utopia, span=span,
-                              **args, **extra)
-                status = sol.status
-                if sol.success:
-                    check = drv.numeric_check(sol)
-                    if check[3] is None:
-                        outcome = (sol, method, params, attempt, check)
-                        break
-                    status = check[3]
-                statuses.append(status)
-            if outcome is None:
+            sol, attempt = solve_from(starts, 0, near, args, statuses)
+            pending.append((args, params, starts, near, statuses, sol, attempt))
+            if sol is not None:
+                keys_seen.append(key)
+                x_seen.append(sol.x)
+                lam_seen.append((sol.lam_x, sol.lam_g))
+            done += 1
+            if report:
+                report(done, total, statuses[-1] if sol is None else sol.status)
+        checks = iter(drv.numeric_checks([e[5] for e in pending if e[5] is not None]))
+        out: list[tuple[Any, ...] | FailedPoint] = []
+        for args, params, starts, near, statuses, sol, attempt in pending:
+            check = next(checks) if sol is not None else None
+            while sol is not None and check is not None and check[3] is not None:
+                statuses.append(check[3])
+                sol, attempt = solve_from(starts, attempt, near, args, statuses)
+                check = drv.numeric_check(sol) if sol is not None else None
+            if sol is None:
                 out.append(FailedPoint(label=method, parameters=params, status=statuses[-1],
                                        attempts=len(statuses), statuses=statuses))
             else:
-                out.append(outcome)
-                keys_seen.append(key)
-                x_seen.append(outcome[0].x)
-                lam_seen.append((outcome[0].lam_x, outcome[0].lam_g))
-            done += 1
-            if report:
-                report(done, total, statuses[-1] if outcome is None else outcome[0].status)
+                out.append((sol, method, params, attempt, check))
         return out
 
     order = _order_path(keys, anchor_keys[0]) if len(keys) else []
@@ -483,9 +529,10 @@ def solve_front(
     # ---- assemble the front --------------------------------------------------------------
     front_points: list[FrontPoint] = []
     failed: list[FailedPoint] = []
+    anchor_checks = drv.numeric_checks([s for s, _, _ in anchors])
     entries: list[tuple[Any, ...] | FailedPoint] = [
         (s, f"anchor:{problem.objectives[j].index}", {"anchor": j, "lexicographic": lex}, a,
-         drv.numeric_check(s)) for j, (s, a, lex) in enumerate(anchors)] + results
+         check) for j, ((s, a, lex), check) in enumerate(zip(anchors, anchor_checks))] + results
     for entry in entries:
         if isinstance(entry, FailedPoint):
             failed.append(entry)

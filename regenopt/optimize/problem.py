@@ -113,7 +113,7 @@ import math
 import tomllib
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal, Mapping
+from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 
@@ -832,7 +832,12 @@ class DesignProblem:
 
     def design_values(self, design: Mapping[str, Any]) -> dict[str, Any]:
         """The model's parameter dictionary with ``design`` substituted (floats or symbols)."""
-        values: dict[str, Any] = dict(self.base_values())
+        return self._substituted(self.base_values(), design)
+
+    def _substituted(self, base: Mapping[str, Any], design: Mapping[str, Any]
+                     ) -> dict[str, Any]:
+        """``base`` (model parameter values) with ``design`` substituted."""
+        values: dict[str, Any] = dict(base)
         for name, value in design.items():
             var = self._variable(name)
             for target in self._model_names(var):
@@ -900,6 +905,88 @@ class DesignProblem:
                                                   weights,
                                                   maximum=worst_is_maximum(item.base_index))
         return values
+
+    #: Fewest designs :meth:`evaluate_designs` evaluates as one batch (measured: a replayed
+    #: batch of the quarter car costs about 2 ms whatever its size up to thousands of
+    #: designs, :meth:`evaluate_design` about 1.2 ms per design).
+    BATCH_MIN_DESIGNS = 4
+
+    def batch_evaluator(self) -> Any | None:
+        """The batch evaluator of this problem's designs (the quarter car without uncertain
+        parameters; :func:`regenopt.batch.cached_evaluator`, replayed, its graph cached on
+        disk), or None where :meth:`evaluate_designs` goes design by design (other vehicles,
+        robust problems, or a structure the batch does not take)."""
+        from ..batch import cached_evaluator
+        from ..errors import ModelError
+
+        if not self.is_quarter_car or self.uncertain:
+            return None
+        varying = [name for v in self.variables for name in self._model_names(v)]
+        try:
+            batch = cached_evaluator(self.structure(), self.base_values(), varying)
+        except (ModelError, ParameterError):
+            return None
+        # the quarter car's indices are those of Performance.indices() (INDEX_UNITS)
+        return batch if set(batch.index_names) <= set(INDEX_UNITS) else None
+
+    def evaluate_designs(self, designs: Sequence[Mapping[str, float]], *,
+                         batch: Any | None = None
+                         ) -> list[dict[str, float | None] | Exception]:
+        """:meth:`evaluate_design` of many designs: every index of each design, or the
+        :class:`~regenopt.errors.ModelError` that path raises for it.
+
+        Parameters
+        ----------
+        designs : sequence of mapping
+            Designs {variable: value [SI]}.
+        batch : BatchEvaluator, optional
+            From :meth:`batch_evaluator` (fetched here when not given).
+
+        Returns
+        -------
+        list of dict or ModelError
+            One entry per design, in order.
+
+        Notes
+        -----
+        With a batch evaluator and at least :attr:`BATCH_MIN_DESIGNS` designs, all designs
+        are evaluated at once (:class:`regenopt.batch.BatchEvaluator`: the exact stationary
+        covariance by block elimination from the same model builder, the same index
+        formulas; equal to :func:`regenopt.h2.evaluate` to about 1e-10 relative, tested). A
+        design the batch finds unstable, too stiff or with a non-finite index, and every
+        design when the batch refuses the whole call, is evaluated by :meth:`evaluate_design`
+        itself, so its values or its error are those of the reference path.
+        """
+        from ..errors import ModelError
+
+        def one(design: Mapping[str, float]) -> dict[str, float | None] | Exception:
+            try:
+                return self.evaluate_design(design)
+            except ModelError as exc:
+                return exc
+
+        designs = list(designs)
+        if len(designs) >= self.BATCH_MIN_DESIGNS and batch is None:
+            batch = self.batch_evaluator()
+        if batch is None or len(designs) < self.BATCH_MIN_DESIGNS:
+            return [one(d) for d in designs]
+        base = self.base_values()
+        values = [self._substituted(base, d) for d in designs]
+        try:
+            result = batch({k: np.array([v[k] for v in values]) for k in batch.varying})
+        except (ModelError, ParameterError):
+            return [one(d) for d in designs]
+        table = np.vstack([result.indices[k] for k in batch.index_names])
+        good = result.stable & ~result.too_stiff & np.all(np.isfinite(table), axis=0)
+        out: list[dict[str, float | None] | Exception] = []
+        for j, design in enumerate(designs):
+            if good[j]:
+                got = dict(zip(batch.index_names, table[:, j].tolist()))
+                # the keys of evaluate_design (Performance.indices), None where not applicable
+                out.append({k: got.get(k) for k in INDEX_UNITS})
+            else:
+                out.append(one(design))
+        return out
 
     def index_units(self) -> dict[str, str]:
         """Unit of every index this problem's vehicle reports, by flat name (registry); a
