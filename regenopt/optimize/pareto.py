@@ -149,11 +149,15 @@ class _Driver:
         self.iterations = 0
         self.solves = 0
         self.numeric_evaluations = 0
+        self.solver_seconds = 0.0  # wall time in the NLP solves
+        self.check_seconds = 0.0  # wall time in the numeric cross-checks
         #: the problem's batch evaluator (fetched at the first batch of checks; False: none)
         self.batch: Any = None
 
     def run(self, **kwargs: Any) -> RawSolution:
+        t0 = time.perf_counter()
         sol = self.nlp.solve(**kwargs)
+        self.solver_seconds += time.perf_counter() - t0
         if sol.status in INTERRUPTED:  # Ctrl-C inside IPOPT: stop, do not retry the point
             raise KeyboardInterrupt(f"IPOPT stopped with status {sol.status}")
         self.model_evaluations += sol.model_evaluations
@@ -174,8 +178,9 @@ class _Driver:
         designs = [self.nlp.design_of(sol.x[: self.nlp.n_variables]) for sol in sols]
         if not designs:
             return []
-        if self.batch is None and len(designs) >= problem.BATCH_MIN_DESIGNS:
-            self.batch = problem.batch_evaluator() or False
+        t0 = time.perf_counter()
+        if len(designs) >= problem.BATCH_MIN_DESIGNS:
+            self.fetch_batch()
         self.numeric_evaluations += len(designs)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -192,7 +197,13 @@ class _Driver:
                 a, b = numeric[k], symbolic[k]
                 worst = max(worst, abs(a - b) / max(abs(a), 1e-12))
             out.append((design, numeric, worst, self._violation(numeric, worst)))
+        self.check_seconds += time.perf_counter() - t0
         return out
+
+    def fetch_batch(self) -> None:
+        """Get the problem's batch evaluator for the checks, once (False: there is none)."""
+        if self.batch is None:
+            self.batch = self.problem.batch_evaluator() or False
 
     def numeric_check(self, sol: RawSolution) -> tuple[dict[str, Any], dict[str, float], float,
                                                         str | None]:
@@ -281,7 +292,9 @@ def solve_front(
         All solved points (dominated ones included; see :meth:`Front.nondominated`) and the
         failed subproblems with their statuses. ``statistics`` holds ``seconds``,
         ``model_evaluations`` (NLP callbacks containing the model, plus one per numeric
-        check), ``points_evaluated`` (trial designs), ``iterations``, ``solves``.
+        check), ``points_evaluated`` (trial designs), ``iterations``, ``solves``,
+        ``solver_seconds`` and ``check_seconds`` (wall time in the NLP solves and in the
+        numeric cross-checks, summed over both processes with ``workers=2``).
 
     Raises
     ------
@@ -499,9 +512,10 @@ def solve_front(
         half = (len(order) + 1) // 2
         first, second = order[:half], order[half:][::-1]
         counters = ("model_evaluations", "points_evaluated", "iterations", "solves",
-                    "numeric_evaluations")
+                    "numeric_evaluations", "solver_seconds", "check_seconds")
+        drv.fetch_batch()  # before the fork: both processes check with the same evaluator
 
-        def child() -> tuple[list[tuple[Any, ...] | FailedPoint], dict[str, int]]:
+        def child() -> tuple[list[tuple[Any, ...] | FailedPoint], dict[str, float]]:
             before = {k: getattr(drv, k) for k in counters}
             out = solve_path(second, None, 0)
             return out, {k: getattr(drv, k) - before[k] for k in counters}
@@ -584,6 +598,8 @@ def solve_front(
         "points_evaluated": drv.points_evaluated,
         "iterations": drv.iterations,
         "solves": drv.solves,
+        "solver_seconds": drv.solver_seconds,
+        "check_seconds": drv.check_seconds,
         "subproblems": int(points),
         "formulation": nlp.formulation,
         "warm_start": warm_start,
