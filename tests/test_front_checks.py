@@ -211,3 +211,24 @@ def test_a_corrupted_point_is_caught_by_the_batched_check(monkeypatch):
         ref = problem.evaluate_design(p.design)
         for k, v in p.objectives.items():
             assert v == pytest.approx(ref[k], rel=1e-10)
+
+
+def test_front_time_benchmark_runs_and_writes_its_results(tmp_path):
+    import json
+    from pathlib import Path
+
+    import pandas as pd
+
+    from studies.benchmarks import front_time
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "front_time"
+    assert front_time.main(["--trees", str(root), "--points", "5", "--workers", "1",
+                            "--rounds", "1", "--repeats", "1", "--out", str(out)]) == 0
+    table = pd.read_csv(f"{out}.csv")
+    assert table["points"].tolist() == [5] and table["ratio_median"].tolist() == [1.0]
+    data = json.loads(Path(f"{out}.json").read_text())
+    (row,) = data["rows"]
+    # the split is measured inside the front: build + solves + checks within its wall time
+    assert row["build"][0] + row["solver"][0] + row["checks"][0] <= row["wall"][0]
+    assert row["hypervolume"] > 0
