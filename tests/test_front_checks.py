@@ -99,6 +99,9 @@ def test_few_designs_are_evaluated_one_by_one(monkeypatch):
 
     monkeypatch.setattr(DesignProblem, "batch_evaluator", no_batch)
     assert problem.evaluate_designs(designs) == [problem.evaluate_design(d) for d in designs]
+    more = _random_designs(problem, 2 * problem.BATCH_MIN_DESIGNS, seed=5)  # batch=False
+    assert problem.evaluate_designs(more, batch=False) == [problem.evaluate_design(d)
+                                                           for d in more]
 
 
 def test_cached_evaluator_loads_what_was_built(tmp_path, monkeypatch):

@@ -46,7 +46,7 @@ from typing import Any, Callable, Literal
 
 import numpy as np
 
-from ..errors import ModelError, ParameterError
+from ..errors import ParameterError
 from ._forked import AVAILABLE as _FORK_AVAILABLE, ForkedCall as _ForkedCall
 from .front import FailedPoint, Front, FrontPoint
 from .nlp import RawSolution, ScalarisedNLP
@@ -184,7 +184,7 @@ class _Driver:
         self.numeric_evaluations += len(designs)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            evaluated = problem.evaluate_designs(designs, batch=self.batch or None)
+            evaluated = problem.evaluate_designs(designs, batch=self.batch)
         names = [o.index for o in problem.objectives] + [c.index for c in problem.constraints]
         out = []
         for sol, design, numeric in zip(sols, designs, evaluated):

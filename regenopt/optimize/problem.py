@@ -930,7 +930,7 @@ class DesignProblem:
         return batch if set(batch.index_names) <= set(INDEX_UNITS) else None
 
     def evaluate_designs(self, designs: Sequence[Mapping[str, float]], *,
-                         batch: Any | None = None
+                         batch: Any = None
                          ) -> list[dict[str, float | None] | Exception]:
         """:meth:`evaluate_design` of many designs: every index of each design, or the
         :class:`~regenopt.errors.ModelError` that path raises for it.
@@ -939,8 +939,9 @@ class DesignProblem:
         ----------
         designs : sequence of mapping
             Designs {variable: value [SI]}.
-        batch : BatchEvaluator, optional
-            From :meth:`batch_evaluator` (fetched here when not given).
+        batch : BatchEvaluator or False, optional
+            From :meth:`batch_evaluator` (fetched here when not given; False: design by
+            design).
 
         Returns
         -------
@@ -968,7 +969,7 @@ class DesignProblem:
         designs = list(designs)
         if len(designs) >= self.BATCH_MIN_DESIGNS and batch is None:
             batch = self.batch_evaluator()
-        if batch is None or len(designs) < self.BATCH_MIN_DESIGNS:
+        if not batch or len(designs) < self.BATCH_MIN_DESIGNS:
             return [one(d) for d in designs]
         base = self.base_values()
         values = [self._substituted(base, d) for d in designs]

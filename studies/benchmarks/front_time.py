@@ -60,6 +60,85 @@ def _child(points: int, workers: int, repeats: int, problem_name: str) -> list[d
     return out
 
 
+#: Solver variants replayed by ``--solver-variants``: CasADi ``nlpsol`` options (plain keys)
+#: and IPOPT options (``ipopt.`` prefix), each on top of the NLP's own options.
+SOLVER_VARIANTS: dict[str, dict[str, Any]] = {
+    "calc_lam_p false": {"calc_lam_p": False},
+    "calc_lam_p, record_time false": {"calc_lam_p": False, "record_time": False},
+    "bound_consistency false": {"bound_consistency": False},
+    "fast_step_computation yes": {"ipopt.fast_step_computation": "yes"},
+    "mumps_pivot_order 0 (AMD)": {"ipopt.mumps_pivot_order": 0},
+    "mumps_pivot_order 2 (AMF)": {"ipopt.mumps_pivot_order": 2},
+    "no MUMPS scaling": {"ipopt.mumps_scaling": 0, "ipopt.mumps_permuting_scaling": 0},
+    "max_soc 0": {"ipopt.max_soc": 0},
+    "nlp_scaling_method none": {"ipopt.nlp_scaling_method": "none"},
+    "mu_init 1e-6": {"ipopt.mu_init": 1e-6},
+    "mu_oracle loqo": {"ipopt.mu_oracle": "loqo"},
+    "quality_function_max_section_steps 2": {"ipopt.quality_function_max_section_steps": 2},
+    "linear_solver spral": {"ipopt.linear_solver": "spral"},
+}
+
+
+def replay_solver_variants(problem_name: str, points: int, repeats: int,
+                           variants: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """The IPOPT calls of one front (inputs recorded: starts, multipliers, parameters,
+    bounds) replayed with each solver variant, alternately ``repeats`` times: CPU time of
+    all calls (min / median / max, and relative to the NLP's own options in the same
+    round), IPOPT iterations, and the largest change of any solution entry."""
+    import casadi as ca
+
+    from regenopt.optimize import ScalarisedNLP, get_problem, solve_front
+
+    problem = get_problem(problem_name)
+    captured: dict[str, Any] = {}
+    nlpsol = ca.nlpsol
+
+    def capture(name: str, plugin: str, nlp: Any, opts: dict[str, Any]) -> Any:
+        captured.update(nlp=nlp, opts=dict(opts))
+        return nlpsol(name, plugin, nlp, opts)
+
+    ca.nlpsol = capture
+    try:
+        nlp = ScalarisedNLP(problem)
+    finally:
+        ca.nlpsol = nlpsol
+    calls: list[dict[str, np.ndarray]] = []
+    solver = nlp._solver
+
+    class Recorder:
+        def __call__(self, **args: Any) -> Any:
+            calls.append({k: np.array(v, dtype=float) for k, v in args.items()})
+            return solver(**args)
+
+        def __getattr__(self, name: str) -> Any:
+            return getattr(solver, name)
+
+    nlp._solver = Recorder()
+    solve_front(problem, method="nbi", points=points, nlp=nlp)
+    named = {"NLP's own options": {}, **variants}
+    solvers = {}
+    for k, (name, extra) in enumerate(named.items()):
+        solvers[name] = nlpsol(f"variant{k}", "ipopt", captured["nlp"],
+                               {**captured["opts"], **extra})
+    cpu: dict[str, list[float]] = {name: [] for name in named}
+    iterations: dict[str, int] = {}
+    x: dict[str, np.ndarray] = {}
+    for _ in range(repeats):
+        for name, variant in solvers.items():
+            c0, n, xs = time.process_time(), 0, []
+            for args in calls:
+                sol = variant(**args)
+                n += int(variant.stats().get("iter_count", 0))
+                xs.append(np.array(sol["x"]).ravel())
+            cpu[name].append(time.process_time() - c0)
+            iterations[name], x[name] = n, np.array(xs)
+    base = np.array(cpu["NLP's own options"])
+    return [{"variant": name, "options": named[name], "cpu": cpu[name],
+             "ratio": (np.array(cpu[name]) / base).tolist(), "iterations": iterations[name],
+             "max_change": float(np.max(np.abs(x[name] - x["NLP's own options"]))),
+             "calls": len(calls)} for name in named]
+
+
 def _spread(values: Sequence[float]) -> str:
     v = np.asarray([x for x in values if x is not None], dtype=float)
     if v.size == 0:
@@ -134,6 +213,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="fronts per process after its first")
     parser.add_argument("--problem", default="zuo2013-regen")
     parser.add_argument("--out", default="out/benchmarks/front_time")
+    parser.add_argument("--solver-variants", action="store_true",
+                        help="instead: replay the IPOPT calls of one front of this checkout "
+                             "with each of SOLVER_VARIANTS (--repeats rounds)")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
@@ -141,6 +223,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(json.dumps(_child(args.points, w, args.repeats, args.problem)))
         return 0
     from regenopt.io import provenance, write_csv, write_json
+
+    if args.solver_variants:
+        load = [os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")]
+        rows = replay_solver_variants(args.problem, args.points, args.repeats,
+                                      SOLVER_VARIANTS)
+        load.append(os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"))
+        lines = [f"{rows[0]['calls']} IPOPT calls of one front, {args.repeats} alternating "
+                 f"rounds, load average {load[0]:.2f} before, {load[1]:.2f} after:", "",
+                 "| variant | CPU [s] | CPU / NLP's own options | iterations "
+                 "| largest change of a solution entry |", "|---|---:|---:|---:|---:|"]
+        for r in rows:
+            lines.append(f"| {r['variant']} | {_spread(r['cpu'])} | {_spread(r['ratio'])} | "
+                         f"{r['iterations']} | {r['max_change']:.1e} |")
+        table = "\n".join(lines)
+        print(table)
+        meta = provenance(benchmark="front_time --solver-variants", problem=args.problem)
+        write_json(f"{args.out}-solver.json", {**meta, "rows": rows, "load": load,
+                                               "table_markdown": table})
+        return 0
 
     result = run(args.trees, points=args.points, workers=args.workers, rounds=args.rounds,
                  repeats=args.repeats, problem=args.problem)
