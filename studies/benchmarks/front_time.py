@@ -84,7 +84,9 @@ def replay_solver_variants(problem_name: str, points: int, repeats: int,
     """The IPOPT calls of one front (inputs recorded: starts, multipliers, parameters,
     bounds) replayed with each solver variant, alternately ``repeats`` times: CPU time of
     all calls (min / median / max, and relative to the NLP's own options in the same
-    round), IPOPT iterations, and the largest change of any solution entry."""
+    round), IPOPT iterations, and the largest change of any solution entry. The variants run
+    in a new random order every round; the NLP's own options run twice, the second copy
+    (``control``) measuring the noise of the comparison."""
     import casadi as ca
 
     from regenopt.optimize import ScalarisedNLP, get_problem, solve_front
@@ -115,7 +117,8 @@ def replay_solver_variants(problem_name: str, points: int, repeats: int,
 
     nlp._solver = Recorder()
     solve_front(problem, method="nbi", points=points, nlp=nlp)
-    named = {"NLP's own options": {}, **variants}
+    # the NLP's own options twice: the second copy shows the noise of the comparison
+    named = {"NLP's own options": {}, **variants, "NLP's own options (control)": {}}
     solvers = {}
     for k, (name, extra) in enumerate(named.items()):
         solvers[name] = nlpsol(f"variant{k}", "ipopt", captured["nlp"],
@@ -123,8 +126,11 @@ def replay_solver_variants(problem_name: str, points: int, repeats: int,
     cpu: dict[str, list[float]] = {name: [] for name in named}
     iterations: dict[str, int] = {}
     x: dict[str, np.ndarray] = {}
+    rng = np.random.default_rng(0)
     for _ in range(repeats):
-        for name, variant in solvers.items():
+        for k in rng.permutation(len(solvers)):  # a new order every round
+            name = list(solvers)[k]
+            variant = solvers[name]
             c0, n, xs = time.process_time(), 0, []
             for args in calls:
                 sol = variant(**args)
