@@ -203,7 +203,8 @@ class _Driver:
     def fetch_batch(self) -> None:
         """Get the problem's batch evaluator for the checks, once (False: there is none)."""
         if self.batch is None:
-            self.batch = self.problem.batch_evaluator() or False
+            batch = self.problem.batch_evaluator()
+            self.batch = False if batch is None else batch
 
     def numeric_check(self, sol: RawSolution) -> tuple[dict[str, Any], dict[str, float], float,
                                                         str | None]:

@@ -969,7 +969,7 @@ class DesignProblem:
         designs = list(designs)
         if len(designs) >= self.BATCH_MIN_DESIGNS and batch is None:
             batch = self.batch_evaluator()
-        if not batch or len(designs) < self.BATCH_MIN_DESIGNS:
+        if batch is None or batch is False or len(designs) < self.BATCH_MIN_DESIGNS:
             return [one(d) for d in designs]
         base = self.base_values()
         values = [self._substituted(base, d) for d in designs]
