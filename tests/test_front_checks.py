@@ -8,6 +8,8 @@ its loaded copy must evaluate exactly as a freshly built :class:`BatchEvaluator`
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -235,3 +237,29 @@ def test_front_time_benchmark_runs_and_writes_its_results(tmp_path):
     # the split is measured inside the front: build + solves + checks within its wall time
     assert row["build"][0] + row["solver"][0] + row["checks"][0] <= row["wall"][0]
     assert row["hypervolume"] > 0
+
+
+def test_cached_evaluator_keys_on_values_and_code(tmp_path, monkeypatch):
+    monkeypatch.setenv("REGENOPT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(batch_module, "_EVALUATORS", {})
+    problem = get_problem("zuo2013-regen")
+    structure, values = problem.structure(), problem.base_values()
+    heavier = {**values, "m2": values["m2"] * 1.5}  # another body mass: another graph
+    a = cached_evaluator(structure, values, ("R_e", "M", "k2"))
+    b = cached_evaluator(structure, heavier, ("R_e", "M", "k2"))
+    assert len(list(tmp_path.glob("graph-*.pickle"))) == 2
+    one = {"R_e": np.array([5.0]), "M": np.array([600.0]), "k2": np.array([2e4])}
+    design = {"R_e": 5.0, "lead": 2.0 * np.pi / 600.0, "k2": 2e4}
+    ref = ro.evaluate(dataclasses.replace(problem.vehicle_for(design), m2=CAR.m2 * 1.5),
+                      problem.suspension_for(design), ROAD, problem.speed,
+                      weighting=problem.weighting)
+    assert b(one).indices["comfort_weighted_rms_m_s2"][0] == pytest.approx(
+        ref.comfort_weighted_rms_m_s2, rel=1e-10)
+    assert a(one).indices["comfort_weighted_rms_m_s2"][0] != pytest.approx(
+        ref.comfort_weighted_rms_m_s2, rel=1e-3)
+    # other code (a changed core module): not the stored graph
+    monkeypatch.setattr(batch_module, "_EVALUATORS", {})
+    monkeypatch.setattr(batch_module, "_code_digest", lambda: b"other code")
+    c = cached_evaluator(structure, values, ("R_e", "M", "k2"))
+    assert c.metadata["graph"].startswith("built, cached in")
+    assert len(list(tmp_path.glob("graph-*.pickle"))) == 3
