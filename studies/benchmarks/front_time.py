@@ -3,7 +3,9 @@
 The 100-point ``nbi`` front of ``zuo2013-regen`` (NLP build included), serially and with
 ``solve_front(workers=2)``, each timed in fresh processes: one process per checkout (``--trees``,
 e.g. ``/work/main .`` to compare a branch with main), per number of workers and per round,
-alternately, so that every variant sees the same load. Each process solves ``--repeats + 1``
+alternately, so that every variant sees the same load; each checkout with a byte-code cache
+of its own in a temporary folder (as an installed package has), filled by one untimed
+process first. Each process solves ``--repeats + 1``
 fronts: the first one of a process (which loads the batch graph of the numeric checks from
 the disk cache, :func:`regenopt.batch.cached_evaluator`) is reported apart from the later
 ones. Reported: min / median / max of the wall and CPU times (CPU of both processes with two
@@ -155,19 +157,32 @@ def _spread(values: Sequence[float]) -> str:
 def run(trees: Sequence[str], *, points: int, workers: Sequence[int], rounds: int,
         repeats: int, problem: str) -> dict[str, Any]:
     """Every (tree, workers) variant in a fresh process, alternately, ``rounds`` times."""
+    import tempfile
+
     script = str(Path(__file__).resolve())
     runs: dict[str, list[list[dict[str, Any]]]] = {}
-    for _ in range(rounds):
-        for w in workers:
-            for tree in trees:
-                env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()))
-                done = subprocess.run(
-                    [sys.executable, script, "--child", "--points", str(points), "--workers",
-                     str(w), "--repeats", str(repeats), "--problem", problem],
-                    env=env, capture_output=True, text=True, cwd=Path(tree).resolve())
-                if done.returncode != 0:
-                    raise SystemExit(f"front in {tree} failed:\n{done.stderr}")
-                runs.setdefault(f"{tree}|{w}", []).append(json.loads(done.stdout))
+    with tempfile.TemporaryDirectory() as tmp:
+
+        def front(tree: str, w: int, count: int) -> list[dict[str, Any]]:
+            # a byte-code cache of each checkout's own, as an installed package has (this
+            # machine sets PYTHONDONTWRITEBYTECODE=1: every module compiled in every run)
+            env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()),
+                       PYTHONPYCACHEPREFIX=str(Path(tmp) / str(trees.index(tree))))
+            env.pop("PYTHONDONTWRITEBYTECODE", None)
+            done = subprocess.run(
+                [sys.executable, script, "--child", "--points", str(points), "--workers",
+                 str(w), "--repeats", str(count), "--problem", problem],
+                env=env, capture_output=True, text=True, cwd=Path(tree).resolve())
+            if done.returncode != 0:
+                raise SystemExit(f"front in {tree} failed:\n{done.stderr}")
+            return json.loads(done.stdout)
+
+        for tree in trees:  # untimed: fills the byte-code and batch-graph caches
+            front(tree, 1, 0)
+        for _ in range(rounds):
+            for w in workers:
+                for tree in trees:
+                    runs.setdefault(f"{tree}|{w}", []).append(front(tree, w, repeats))
     rows = []
     for key, per_round in runs.items():
         tree, w = key.split("|")
