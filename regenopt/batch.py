@@ -165,6 +165,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 import types
 import warnings
 from dataclasses import dataclass, field
@@ -2000,6 +2001,7 @@ _KERNEL_ATTRIBUTES = ("_model", "_fast", "_indices", "_delay")
 #: Evaluators :func:`cached_evaluator` built or loaded in this process, by key (the last few).
 _EVALUATORS: dict[str, BatchEvaluator] = {}
 _EVALUATORS_KEPT = 8
+_EVALUATORS_LOCK = threading.Lock()
 
 
 @functools.lru_cache(maxsize=1)
@@ -2077,8 +2079,9 @@ def cached_evaluator(structure: ModelStructure, values: Mapping[str, float],
         raise ParameterError(f"backend must be 'replay' or 'compiled' for a cached evaluator; "
                              f"got {backend!r}")
     key = _graph_key(structure, values, varying, backend)
-    if key in _EVALUATORS:
-        return _EVALUATORS[key]
+    with _EVALUATORS_LOCK:
+        if key in _EVALUATORS:
+            return _EVALUATORS[key]
     target = cache_dir() / f"graph-{key}.pickle"
     evaluator = None
     try:
@@ -2110,7 +2113,8 @@ def cached_evaluator(structure: ModelStructure, values: Mapping[str, float],
             if tmp is not None and os.path.exists(tmp.name):
                 os.unlink(tmp.name)
             evaluator.metadata["graph"] = f"built (not cached: {exc})"
-    while len(_EVALUATORS) >= _EVALUATORS_KEPT:
-        _EVALUATORS.pop(next(iter(_EVALUATORS)))
-    _EVALUATORS[key] = evaluator
+    with _EVALUATORS_LOCK:
+        while len(_EVALUATORS) >= _EVALUATORS_KEPT:
+            _EVALUATORS.pop(next(iter(_EVALUATORS)))
+        _EVALUATORS[key] = evaluator
     return evaluator
