@@ -2063,7 +2063,7 @@ def batch_evaluate_objects(vehicle: Vehicle, suspension: Any, road: Road,
 
 
 #: Attributes of a :class:`BatchEvaluator` that hold its kernels (rebuilt, never stored).
-_KERNEL_ATTRIBUTES = ("_model", "_fast", "_indices", "_delay")
+_KERNEL_ATTRIBUTES = ("_model", "_fast", "_indices", "_delay", "_head")
 
 
 #: Evaluators :func:`cached_evaluator` built or loaded in this process, by key (the last few).

@@ -238,3 +238,23 @@ def test_designs_recomputed_for_the_amplification_check_keep_the_certified_verdi
         for k, v in res.indices.items():
             rtol = 5e-9 if k.endswith("liftoff_probability") else 1e-9
             assert v[j] == pytest.approx(ref[k], rel=rtol, abs=1e-15), (k, j)
+
+
+def test_half_car_evaluator_comes_back_from_the_graph_cache(half_car):
+    # the built half-car evaluator (its Iteration and head graph) pickled into the graph cache
+    # and loaded again, kernels made anew: the same numbers as the evaluator built here
+    from regenopt import batch
+
+    structure, values, road, ev, _ = half_car
+    d, _ = _half_car_designs(40, 11, road)
+    first = batch.cached_evaluator(structure, values, VARYING)
+    batch._EVALUATORS.clear()
+    again = batch.cached_evaluator(structure, values, VARYING)
+    assert first.metadata["graph"].startswith("built, cached")
+    assert again.metadata["graph"].startswith("cached ")
+    assert isinstance(again._delay_function, Iteration)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        a, b = ev(d), again(d)
+    for k in a.indices:
+        np.testing.assert_array_equal(a.indices[k], b.indices[k])
