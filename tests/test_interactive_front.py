@@ -33,10 +33,14 @@ def front_and_problem():
 def test_figure_views_marks_and_hover(front_and_problem):
     from regenopt.optimize.interactive import front_figure
 
+    import plotly.graph_objects as go
+
     front, problem = front_and_problem
     knee = front.knee()
     passive = nominal_passive_reference(problem)
-    fig = front_figure(front, highlight=knee, reference=passive)
+    # the figure is a plain dict; plotly's graph objects validate every property of it and
+    # give the attribute access below
+    fig = go.Figure(front_figure(front, highlight=knee, reference=passive))
     kinds = [t.type for t in fig.data]
     # one 3-D view and three pairwise projections, each with front, anchors, knee, passive car
     assert kinds.count("scatter3d") == 4 and kinds.count("scatter") == 12
@@ -83,15 +87,71 @@ def test_two_objectives_single_view():
     two = type(front)(problem={**front.problem,
                                "objectives": front.problem["objectives"][:2]},
                       points=front.points, method=front.method)
-    fig = front_figure(two)
+    import plotly.graph_objects as go
+
+    fig = go.Figure(front_figure(two))
     assert [t.type for t in fig.data] == ["scatter", "scatter"]  # front and anchors
     assert fig.data[0].marker.showscale is True
+
+
+@needs_plotly
+def test_figure_dict_is_what_make_subplots_builds(front_and_problem):
+    """The layout written by hand (cells, axes, subplot titles) equals what plotly's
+    make_subplots builds for the same grid (the second method), and the traces refer to
+    those axes."""
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    from regenopt.optimize.interactive import _grid, front_figure
+
+    front, problem = front_and_problem
+    fig = front_figure(front, highlight=front.knee())
+    titles = [a["text"] for a in fig["layout"]["annotations"]]
+    ref = make_subplots(rows=2, cols=2, specs=[[{"type": "scene"}, {"type": "xy"}],
+                                               [{"type": "xy"}, {"type": "xy"}]],
+                        horizontal_spacing=0.12, vertical_spacing=0.12, subplot_titles=titles)
+    built = go.Figure(fig).to_dict()["layout"]
+    expected = ref.to_dict()["layout"]
+    for key in ("xaxis", "yaxis", "xaxis2", "yaxis2", "xaxis3", "yaxis3"):
+        assert {k: built[key][k] for k in ("anchor", "domain")} == expected[key], key
+    assert built["scene"]["domain"] == expected["scene"]["domain"]
+    assert built["annotations"] == expected["annotations"]
+    import plotly.io as pio
+
+    assert built["template"] == pio.templates["plotly_white"].to_plotly_json()
+    assert [(t.get("xaxis"), t.get("yaxis")) for t in fig["data"] if t["type"] == "scatter"] \
+        == [("x", "y")] * 3 + [("x2", "y2")] * 3 + [("x3", "y3")] * 3
+    # the grids of more objectives: 2 x 3 cells (4 objectives), the default vertical spacing
+    layout, _ = _grid(2, 3, 0.12, 0.3 / 2, scene=False)
+    ref = make_subplots(rows=2, cols=3, horizontal_spacing=0.12).to_dict()["layout"]
+    assert layout == {k: v for k, v in ref.items() if k != "template"}
+
+
+@needs_plotly
+def test_front_html_without_plotly_graph_objects(front_and_problem, tmp_path):
+    """front.html is written by plotly.io from the dict: the graph-object classes (about
+    0.1 s to load) are never imported (a fresh interpreter, the front pickled into it)."""
+    import pickle
+
+    front, problem = front_and_problem
+    (tmp_path / "front.pkl").write_bytes(pickle.dumps(front))
+    code = (f"import pickle, sys; from regenopt.optimize.interactive import save_front_html; "
+            f"front = pickle.load(open({str(tmp_path / 'front.pkl')!r}, 'rb')); "
+            f"save_front_html(front, {str(tmp_path / 'front.html')!r}); "
+            f"print(sorted(m for m in sys.modules if m.startswith('plotly.graph_objs.')))")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip() == "[]"
+    text = (tmp_path / "front.html").read_text(encoding="utf-8")
+    assert 'id="regenopt-front"' in text and f"front (nbi, {len(front)} points)" in text
 
 
 def test_missing_plotly_is_a_clear_import_error(monkeypatch, front_and_problem):
     from regenopt.optimize import interactive
 
     monkeypatch.setitem(sys.modules, "plotly", None)
+    monkeypatch.setitem(sys.modules, "plotly.io", None)
     monkeypatch.setitem(sys.modules, "plotly.graph_objects", None)
     assert not interactive.plotly_available()
     with pytest.raises(ImportError, match=re.escape('pip install "regenopt[interactive]"')):
@@ -100,6 +160,7 @@ def test_missing_plotly_is_a_clear_import_error(monkeypatch, front_and_problem):
 
 def test_pareto_without_plotly_writes_the_rest_and_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "plotly", None)
+    monkeypatch.setitem(sys.modules, "plotly.io", None)
     monkeypatch.setitem(sys.modules, "plotly.graph_objects", None)
     out = tmp_path / "o"
     assert main(["pareto", "--preset", "zuo2013-regen", "--points", "6", "--out", str(out),
