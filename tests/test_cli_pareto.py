@@ -174,3 +174,128 @@ def test_epsilon_levels_in_the_objectives_own_sense(tmp_path, capsys):
         assert bound in text
     assert "epsilon constraints of the points: power_electrical_W >= " in text
     assert ">= -" not in text
+
+
+# ---- issue 15 item 3: --workers, the figures drawn by forked processes -------------------
+
+def _objectives(path):
+    import numpy as np
+
+    rows = _csv_rows(path)
+    keys = ("comfort_weighted_rms_m_s2", "handling_rms", "power_electrical_W")
+    return np.array([[float(r[k]) for k in keys] for r in rows])
+
+
+def test_pareto_workers_2_gives_the_same_front(tmp_path, capsys):
+    """--workers 2 (a forked process solves half of the continuation path): the same points
+    as the default serial path, to IPOPT's tolerance (the second half starts from the far
+    end, so the warm starts differ; not bit for bit)."""
+    import numpy as np
+
+    fronts = []
+    for workers in ("1", "2"):
+        out = tmp_path / f"w{workers}"
+        assert main(["pareto", "--preset", "zuo2013-regen", "--points", "8", "--workers",
+                     workers, "--out", str(out), "--quiet", "--no-figures"]) == 0
+        fronts.append(_objectives(out / "front.csv"))
+    capsys.readouterr()
+    serial, parallel = fronts
+    assert serial.shape == parallel.shape and len(serial) >= 6
+    order = lambda a: a[np.lexsort(a.T[::-1])]  # noqa: E731
+    np.testing.assert_allclose(order(parallel), order(serial), rtol=1e-5, atol=1e-8)
+
+
+@pytest.mark.parametrize("value", ["3", "0", "two"])
+def test_pareto_bad_workers_is_one_line(value, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["pareto", "--preset", "zuo2013-regen", "--workers", value])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--workers" in err[0] and repr(value) in err[0]
+
+
+def test_forked_figures_are_the_files_drawn_in_one_process(tmp_path, capsys, monkeypatch):
+    """The figures drawn by two forked processes while the front is solved are byte for byte
+    the files the command draws itself after the solve ($REGENOPT_FIGURE_WORKERS=0), and
+    the summary lists them in the same order."""
+    listed = {}
+    for workers in ("0", "1", "2"):
+        monkeypatch.setenv("REGENOPT_FIGURE_WORKERS", workers)
+        out = tmp_path / f"f{workers}"
+        assert main(["pareto", "--preset", "zuo2013-regen", "--points", "6", "--out",
+                     str(out), "--quiet", "--json"]) == 0
+        listed[workers] = [Path(f).name for f in json.loads(capsys.readouterr().out)["files"]]
+    assert listed["0"] == listed["1"] == listed["2"]
+    pngs = [n for n in listed["0"] if n.endswith(".png")]
+    assert len(pngs) == 8 and listed["0"][:2] == ["front.csv", "front.json"]
+    for name in pngs:
+        reference = (tmp_path / "f0" / name).read_bytes()
+        assert (tmp_path / "f1" / name).read_bytes() == reference, name
+        assert (tmp_path / "f2" / name).read_bytes() == reference, name
+
+
+def test_figure_workers_variable_is_checked(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("REGENOPT_FIGURE_WORKERS", "4")
+    assert main(["pareto", "--preset", "zuo2013-regen", "--points", "3", "--out",
+                 str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "$REGENOPT_FIGURE_WORKERS must be 0" in err[0] and "'4'" in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_failing_figure_process_is_one_line_and_no_result(tmp_path, capsys, monkeypatch):
+    """A figure that fails in a forked process: one line naming the error, exit 2, and no
+    --out folder (the result set is written whole or not at all)."""
+    import regenopt.optimize.plots as plots
+
+    def broken(*args, **kwargs):
+        raise ValueError("no room\nfor the colour bar")
+
+    monkeypatch.setattr(plots, "save_front_figures", broken)   # the forked copies have it
+    monkeypatch.setenv("REGENOPT_FIGURE_WORKERS", "2")
+    out = tmp_path / "o"
+    assert main(["pareto", "--preset", "zuo2013-regen", "--points", "4", "--out", str(out),
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["regenopt pareto: error: drawing the figures failed: ValueError: no room "
+                   "for the colour bar"]
+    assert not out.exists()
+
+
+def test_ctrl_c_while_the_figures_are_drawn(tmp_path, capsys, monkeypatch):
+    """Ctrl-C in the command while its figure processes draw: exit 130, the processes ended,
+    no --out folder."""
+    import multiprocessing
+
+    import regenopt.optimize.interactive as interactive
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(interactive, "save_front_html", interrupted)
+    monkeypatch.setenv("REGENOPT_FIGURE_WORKERS", "2")
+    out = tmp_path / "o"
+    assert main(["pareto", "--preset", "zuo2013-regen", "--points", "4", "--out", str(out),
+                 "--quiet"]) == 130
+    assert capsys.readouterr().err.strip().splitlines() == ["regenopt pareto: interrupted"]
+    assert not out.exists() and multiprocessing.active_children() == []
+
+
+def test_pareto_process_does_not_import_matplotlib(tmp_path):
+    """With the figures drawn by forked processes, the command's own process never imports
+    matplotlib (the processes import it while it solves); plotly's graph objects are never
+    imported (front.html is written from a dict)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from regenopt.cli import main; "
+            f"code = main(['pareto', '--preset', 'zuo2013-regen', '--points', '4', '--out', "
+            f"{str(tmp_path / 'o')!r}, '--quiet']); "
+            "print([m for m in ('matplotlib', 'plotly.graph_objs._scatter') if m in sys.modules]); "
+            "sys.exit(code)")
+    env = {**__import__("os").environ, "REGENOPT_FIGURE_WORKERS": "2"}
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip().splitlines()[-1] == "[]"
+    assert len(list((tmp_path / "o").glob("*.png"))) == 8

@@ -13,6 +13,7 @@ from ..io import write_json
 from ..optimize import METHODS, PROBLEM_PRESETS, get_problem, solve_front
 from ..sanity import warnings_for
 from ._common import Progress, add_quiet_option, integer, print_json, warn
+from ._figures import ENV as FIGURE_ENV, FigureWorkers, figure_workers
 
 
 #: Most subproblems ``--points`` accepts (docs/formats.md, "Limits"): the non-dominated filter,
@@ -51,7 +52,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "linear solve in the graph")
     p.add_argument("--no-warm-start", action="store_true",
                    help="start every point from the start design instead of a neighbour")
-    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--workers", type=integer(1, 2, "the front has two continuation paths"),
+                   default=1, metavar="N",
+                   help="processes solving the front: 1 (default) or 2 (a forked process "
+                        "solves half of the continuation path; the same points to the "
+                        "solver's tolerance)")
+    p.add_argument("--no-figures", action="store_true",
+                   help="skip the figures (PNG and front.html); they are drawn by forked "
+                        f"processes while the front is solved, ${FIGURE_ENV}=0 draws them "
+                        "after the solve in this process")
     add_quiet_option(p)
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(run=run, out_kind="folder")
@@ -100,40 +109,54 @@ def run(args: argparse.Namespace) -> int:
         reporter(done, total, status, unusual=not status.startswith("Solve"))
 
     t0 = time.perf_counter()
-    reporter.say(f"problem {problem.name!r}, method {args.method}, {args.points} points")
-    front = solve_front(problem, method=args.method, points=args.points,
-                        formulation=args.formulation, warm_start=not args.no_warm_start,
-                        progress=progress)
-    nd = front.nondominated()
-    notes = warn("pareto", None, _sanity(problem, nd))
-    reference = problem.hypervolume_reference
-    hv = nd.hypervolume() if reference is not None else None
-    files = [nd.to_csv(out / "front.csv")]
-    data = nd.as_dict()
-    for key in ("points", "failed_points"):
-        for item in data.get(key) or []:
-            if isinstance(item.get("parameters"), dict):
-                item["parameters"] = _own_sense(item["parameters"], problem)
-    data["dominated_or_duplicate_points"] = len(front) - len(nd)
-    if notes:
-        data["warnings"] = notes
-    data["hypervolume"] = hv
-    data["hypervolume_reference"] = reference
-    knee = nd.knee() if len(nd) else None
-    data["knee"] = knee.as_dict() if knee else None
-    files.append(write_json(out / "front.json", data))
-    if not args.no_figures and len(nd):
-        from ..optimize.interactive import INSTALL_HINT, plotly_available, save_front_html
-        from ..optimize.plots import nominal_passive_reference, save_front_figures
+    figures = not args.no_figures
+    with FigureWorkers(figure_workers() if figures else 0) as drawers:
+        reporter.say(f"problem {problem.name!r}, method {args.method}, {args.points} points")
+        front = solve_front(problem, method=args.method, points=args.points,
+                            formulation=args.formulation, warm_start=not args.no_warm_start,
+                            workers=args.workers, progress=progress)
+        nd = front.nondominated()
+        figures = figures and bool(len(nd))
+        if figures:
+            from ..optimize._display import nominal_passive_reference
 
-        # a robust front's objectives are statistics over scenarios, which the nominal
-        # passive car does not have: no reference point then
-        passive = None if problem.uncertain else nominal_passive_reference(problem)
-        files += save_front_figures(nd, out, reference=passive)
-        if plotly_available():
-            files.append(save_front_html(nd, out / "front.html", reference=passive))
-        else:
-            print(f"regenopt pareto: {INSTALL_HINT}", file=sys.stderr)
+            # a robust front's objectives are statistics over scenarios, which the nominal
+            # passive car does not have: no reference point then
+            passive = None if problem.uncertain else nominal_passive_reference(problem)
+            if drawers.n:
+                drawers.start(nd, out, passive)   # drawn while this process writes the rest
+        notes = warn("pareto", None, _sanity(problem, nd))
+        reference = problem.hypervolume_reference
+        hv = nd.hypervolume() if reference is not None else None
+        files = [nd.to_csv(out / "front.csv")]
+        data = nd.as_dict()
+        for key in ("points", "failed_points"):
+            for item in data.get(key) or []:
+                if isinstance(item.get("parameters"), dict):
+                    item["parameters"] = _own_sense(item["parameters"], problem)
+        data["dominated_or_duplicate_points"] = len(front) - len(nd)
+        if notes:
+            data["warnings"] = notes
+        data["hypervolume"] = hv
+        data["hypervolume_reference"] = reference
+        knee = nd.knee() if len(nd) else None
+        data["knee"] = knee.as_dict() if knee else None
+        files.append(write_json(out / "front.json", data))
+        if figures:
+            from ..optimize.interactive import INSTALL_HINT, plotly_available, save_front_html
+
+            if not drawers.n:
+                from ..optimize.plots import save_front_figures
+
+                files += save_front_figures(nd, out, reference=passive)
+            html = (save_front_html(nd, out / "front.html", reference=passive)
+                    if plotly_available() else None)
+            if drawers.n:
+                files += drawers.finish()
+            if html is not None:
+                files.append(html)
+            else:
+                print(f"regenopt pareto: {INSTALL_HINT}", file=sys.stderr)
     stats = front.statistics
     summary = {
         "problem": problem.name,

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..io import write_text
 from .front import Front, FrontPoint
-from .plots import _VARIABLE_DISPLAY, ReferencePoint, _label, _short
+from ._display import _VARIABLE_DISPLAY, ReferencePoint, _label, _short
 
 __all__ = ["INSTALL_HINT", "plotly_available", "front_figure", "save_front_html"]
 

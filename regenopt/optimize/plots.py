@@ -22,17 +22,16 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 from matplotlib.ticker import LogFormatterSciNotation
 
-from ..indices import label_of, unit_of
 from ..io import save_figure
 from ..plotting import label_axis, new_figure
-from ..uncertainty import split_robust
+from ._display import (NOMINAL_PASSIVE_DAMPING, ReferencePoint, _VARIABLE_DISPLAY, _label,
+                       _short, front_figure_names, nominal_passive_reference, split_figures)
 from .front import Front, FrontPoint
 
 __all__ = [
@@ -46,11 +45,9 @@ __all__ = [
     "plot_design_along_front",
     "plot_tradeoff_rates",
     "save_front_figures",
+    "front_figure_names",
+    "split_figures",
 ]
-
-_VARIABLE_DISPLAY = {"lead": ("ball-screw lead", "mm", 1e3), "k2": ("spring rate k2", "kN/m", 1e-3),
-                     "R_e": ("load resistance R_e", "Ohm", 1.0), "M": ("amplification M",
-                                                                      "rad/m", 1.0)}
 
 
 #: Fixed space around the panels [in] (:func:`regenopt.plotting.new_figure`): room for the
@@ -84,19 +81,6 @@ def _plain_log_ticks(axis: Any) -> None:
     axis.set_minor_formatter(_PlainLogFormatter(labelOnlyBase=False))
 
 
-def _label(index: str, front: Front | None = None) -> tuple[str, str]:
-    """Axis label and unit of a flat index name, from the index registry; on a multi-corner
-    vehicle's front (per-corner names like ``front.handling_rms`` among its indices) an
-    unprefixed total such as ``power_electrical_W`` is the vehicle's."""
-    multi = front is not None and bool(front.points) and any(
-        "." in k for k in front.points[0].indices) and not front.problem.get("scenarios")
-    base, statistic = split_robust(index)
-    label = label_of(base, multi_corner=multi)
-    if statistic is not None:  # a robust problem's statistic over its scenarios
-        label = f"{label}, {statistic} over the scenarios"
-    return label, unit_of(base)
-
-
 def _values(front: Front, index: str) -> np.ndarray:
     return np.array([p.indices[index] for p in front.points], dtype=float)
 
@@ -105,58 +89,6 @@ def _mark(ax: Any, point: FrontPoint | None, x: str, y: str, label: str) -> None
     if point is not None:
         ax.plot([point.indices[x]], [point.indices[y]], marker="*", ms=13, ls="none",
                 color="tab:red", label=label)
-
-
-#: Damping of the seed's nominal passive car [N s/m] (Zuo & Zhang 2013, section 3).
-NOMINAL_PASSIVE_DAMPING = 1388.0
-
-
-@dataclass(frozen=True)
-class ReferencePoint:
-    """A design drawn for comparison on the front figures (not a front point).
-
-    Parameters
-    ----------
-    label : str
-        Legend entry.
-    indices : mapping of str to float
-        Index values by flat name (at least the front's objectives), in the units of the index
-        registry.
-    """
-
-    label: str
-    indices: Mapping[str, float]
-
-
-def nominal_passive_reference(problem: Any, damping: float = NOMINAL_PASSIVE_DAMPING
-                              ) -> ReferencePoint:
-    """The nominal passive car: the problem's vehicle (its base design, e.g. k2 = 20053 N/m for
-    ``zuo2013-regen``) with a viscous damper of ``damping`` at every corner, on the problem's
-    road and speed, evaluated by :func:`regenopt.h2.evaluate`.
-
-    Parameters
-    ----------
-    problem : DesignProblem
-    damping : float
-        Passive damping c2 [N s/m] (default: the seed's 1388 N s/m).
-
-    Returns
-    -------
-    ReferencePoint
-        Every index of the passive car by flat name; the electrical indices a viscous damper
-        does not have (no machine: electrical power, current, voltage, efficiency) are 0.
-    """
-    from ..params import ViscousDamper
-    from ..errors import ParameterError
-    from ..h2 import evaluate
-
-    if not (damping > 0 and np.isfinite(damping)):
-        raise ParameterError(f"damping must be a positive finite number [N s/m]; got {damping!r}")
-    perf = evaluate(problem.vehicle, ViscousDamper(c=float(damping)), problem.road,
-                    problem.speed, weighting=problem.weighting)
-    values = perf.indices() if problem.is_quarter_car else perf.flat()
-    return ReferencePoint(label=f"nominal passive car (c2 = {damping:g} N s/m)",
-                          indices={k: 0.0 if v is None else float(v) for k, v in values.items()})
 
 
 def _mark_reference(ax: Any, reference: ReferencePoint | None, x: str, y: str) -> None:
@@ -244,12 +176,6 @@ def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
     bar.set_label("{} [{}]".format(*_short(names[2], front)))
     fig.legend(loc="upper center", ncols=2, fontsize=8)
     return fig, ax
-
-
-def _short(index: str, front: Front) -> tuple[str, str]:
-    """A short axis label (the part before ':') and the unit of an index."""
-    name, unit = _label(index, front)
-    return name.split(":")[0], unit
 
 
 def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
@@ -434,16 +360,29 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
 
 
 def save_front_figures(front: Front, folder: str | Path, *, fmt: str = "png",
-                       reference: ReferencePoint | None = None) -> list[Path]:
+                       reference: ReferencePoint | None = None,
+                       only: list[str] | None = None) -> list[Path]:
     """Write every front figure to ``folder``; return the paths.
 
     ``front_<x>__<y>`` for each pair of objectives, ``front_3d`` and ``front_matrix`` (scatter
     matrix) for three objectives, ``parallel_coordinates``, ``design_along_front`` and, when
-    the points carry trade-off rates, ``tradeoff_rates``. ``reference`` (e.g.
-    :func:`nominal_passive_reference`) is marked on every figure of the objectives.
+    the points carry trade-off rates, ``tradeoff_rates`` (:func:`front_figure_names`).
+    ``reference`` (e.g. :func:`nominal_passive_reference`) is marked on every figure of the
+    objectives. ``only``: the names of the figures to write (default all), e.g. one group of
+    :func:`split_figures` for one process of several; each figure is the same whichever
+    figures are drawn with it.
     """
     folder = Path(folder)
     names = front.objective_names
+    wanted = front_figure_names(front)
+    if only is not None:
+        unknown = [n for n in only if n not in wanted]
+        if unknown:
+            from ..errors import ParameterError
+
+            raise ParameterError(f"only: no figure {unknown[0]!r} for this front; figures: "
+                                 f"{', '.join(wanted)}")
+        wanted = [n for n in wanted if n in only]
     knee = front.knee() if len(front) else None
     paths: list[Path] = []
     # zlib level 3 instead of Pillow's 6: a third less time encoding, files about 5 % larger
@@ -454,20 +393,20 @@ def save_front_figures(front: Front, folder: str | Path, *, fmt: str = "png",
 
     for i in range(len(names)):
         for j in range(i + 1, len(names)):
-            third = next((k for k in names if k not in (names[i], names[j])), None)
-            fig, _ = plot_front_2d(front, names[i], names[j], color=third, highlight=knee,
-                                   reference=reference)
-            save(fig, f"front_{names[i]}__{names[j]}")
-    if len(names) == 3:
-        fig, _ = plot_front_3d(front, highlight=knee, reference=reference)
-        save(fig, "front_3d")
-        fig, _ = plot_front_matrix(front, highlight=knee, reference=reference)
-        save(fig, "front_matrix")
-    fig, _ = plot_parallel_coordinates(front, highlight=knee)
-    save(fig, "parallel_coordinates")
-    fig, _ = plot_design_along_front(front)
-    save(fig, "design_along_front")
-    if any(any(v is not None for v in p.tradeoff.values()) for p in front.points):
-        fig, _ = plot_tradeoff_rates(front)
-        save(fig, "tradeoff_rates")
+            name = f"front_{names[i]}__{names[j]}"
+            if name in wanted:
+                third = next((k for k in names if k not in (names[i], names[j])), None)
+                fig, _ = plot_front_2d(front, names[i], names[j], color=third,
+                                       highlight=knee, reference=reference)
+                save(fig, name)
+    draw = {
+        "front_3d": lambda: plot_front_3d(front, highlight=knee, reference=reference),
+        "front_matrix": lambda: plot_front_matrix(front, highlight=knee, reference=reference),
+        "parallel_coordinates": lambda: plot_parallel_coordinates(front, highlight=knee),
+        "design_along_front": lambda: plot_design_along_front(front),
+        "tradeoff_rates": lambda: plot_tradeoff_rates(front),
+    }
+    for name, plot in draw.items():
+        if name in wanted:
+            save(plot()[0], name)
     return paths
