@@ -6,7 +6,13 @@ Timed, each as a fresh process, interleaved with the same commands of a baseline
 * ``python -c pass`` (interpreter start-up, reported separately);
 * ``python -c "import regenopt"``;
 * ``regenopt evaluate --zuo2013-gr 64e-7 --speed-mph 60 --damping 1388``;
-* ``regenopt pareto --preset zuo2013-regen --points 100 --out DIR`` (figures included).
+* ``regenopt pareto --preset zuo2013-regen --points 100 --out DIR`` (figures included), and
+  the same with ``--workers 2`` (two processes solving the front; a baseline without the
+  option shows "-").
+
+The pareto command draws its PNG figures in forked processes that import matplotlib while it
+solves (``$REGENOPT_FIGURE_WORKERS``, default 2); ``--figure-workers 0`` runs every command
+with the figures drawn in the command's own process after the solve instead.
 
 Both the wall time and the CPU time of the child process (user + system, from
 ``resource.getrusage(RUSAGE_CHILDREN)``) are recorded: on a machine shared with other jobs the
@@ -21,8 +27,9 @@ by both checkouts, nothing written into them) after one untimed run of every com
 
 ``--phases N`` also runs the pareto command N times in one process per checkout with a timer
 around each of its stages (the library's ``solve_front``, ``save_front_figures`` and
-``save_front_html`` as the command calls them): CPU time of the imports, the solve, the
-figures, the HTML and the rest.
+``save_front_html`` as the command calls them; the forking of the figure processes and the
+wait for them): wall and CPU time of the command's own process for the imports, the solve,
+the figures, the HTML and the rest (the CPU time of the figure processes is not in it).
 
 Run ``python -m studies.benchmarks.cli_startup --baseline /work/main`` from the repository
 root; it prints a table and writes the section "Command-line start-up and end to end" to
@@ -56,39 +63,52 @@ COMMANDS = {
     "regenopt pareto --points 100 --out DIR": ["-m", "regenopt", "pareto", "--preset",
                                                "zuo2013-regen", "--points", "100", "--quiet",
                                                "--out", "{out}"],
+    "regenopt pareto --points 100 --workers 2 --out DIR": [
+        "-m", "regenopt", "pareto", "--preset", "zuo2013-regen", "--points", "100", "--quiet",
+        "--workers", "2", "--out", "{out}"],
 }
-TARGETS = {"regenopt evaluate": 0.4, "regenopt pareto --points 100 --out DIR": 1.5}
+TARGETS = {"regenopt evaluate": 0.4, "regenopt pareto --points 100 --out DIR": 1.5,
+           "regenopt pareto --points 100 --workers 2 --out DIR": 1.5}
 
 #: The pareto command in one process, a CPU timer around each stage it calls (by wrapping the
 #: library functions where the command looks them up); prints the stage times as JSON.
 PHASES_DRIVER = r"""
-import functools, importlib, json, sys, time
-clock = time.process_time
-t0 = clock()
+import functools, importlib, importlib.util, json, os, sys, time
+wall, clock = time.perf_counter, time.process_time
+w0, t0 = wall(), clock()
 import regenopt.cli.pareto
 import regenopt.optimize.interactive
-import regenopt.optimize.plots
-imported = clock() - t0
-spent = {}
+forked = importlib.util.find_spec("regenopt.cli._figures") is not None
+if not forked or os.environ.get("REGENOPT_FIGURE_WORKERS") == "0":
+    import regenopt.optimize.plots    # drawn in this process: wrap it (matplotlib loads here)
+spent = {"imports": [wall() - w0, clock() - t0]}
 def timed(module, name, stage):
     module = importlib.import_module(module)
-    inner = getattr(module, name)
+    owner, attr = (module, name) if "." not in name else (getattr(module, name.split(".")[0]),
+                                                          name.split(".")[1])
+    inner = getattr(owner, attr)
     @functools.wraps(inner)
     def wrapper(*args, **kwargs):
-        t = clock()
+        w, t = wall(), clock()
         try:
             return inner(*args, **kwargs)
         finally:
-            spent[stage] = spent.get(stage, 0.0) + clock() - t
-    setattr(module, name, wrapper)
+            old = spent.get(stage, [0.0, 0.0])
+            spent[stage] = [old[0] + wall() - w, old[1] + clock() - t]
+    setattr(owner, attr, wrapper)
 timed("regenopt.cli.pareto", "solve_front", "solve_front")
-timed("regenopt.optimize.plots", "save_front_figures", "save_front_figures (8 PNG)")
+if "regenopt.optimize.plots" in sys.modules:
+    timed("regenopt.optimize.plots", "save_front_figures", "save_front_figures (8 PNG, here)")
+if forked:
+    timed("regenopt.cli._figures", "FigureWorkers.__enter__", "fork the figure processes")
+    timed("regenopt.cli._figures", "FigureWorkers.finish", "wait for the figure processes")
 timed("regenopt.optimize.interactive", "save_front_html", "save_front_html (plotly)")
-t = clock()
+w, t = wall(), clock()
 status = regenopt.cli.main(sys.argv[1:])
-total = clock() - t
-spent["rest of the command"] = total - sum(spent.values())
-print(json.dumps({"imports (numpy, scipy, CasADi, matplotlib)": imported, **spent}))
+total = [wall() - w, clock() - t]
+spent["rest of the command"] = [total[0] - sum(v[0] for k, v in spent.items() if k != "imports"),
+                                total[1] - sum(v[1] for k, v in spent.items() if k != "imports")]
+print(json.dumps(spent))
 sys.exit(status)
 """
 
@@ -101,14 +121,17 @@ def _env(root: Path, cache: Path | None) -> dict[str, str]:
     return env
 
 
-def _time(root: Path, args: list[str], out: Path, cache: Path | None
-          ) -> tuple[float, float, str]:
+def _time(root: Path, args: list[str], out: Path, cache: Path | None, *,
+          figure_workers: str | None = None) -> tuple[float, float, str]:
     """Wall and CPU time [s] and stdout of one run of ``python args`` with ``root`` first on
     the path."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
+    env = _env(root, cache)
+    if figure_workers is not None:
+        env["REGENOPT_FIGURE_WORKERS"] = figure_workers
     run = subprocess.run([sys.executable, *[a.replace("{out}", str(out)) for a in args]],
-                         env=_env(root, cache), cwd=root, capture_output=True, text=True)
+                         env=env, cwd=root, capture_output=True, text=True)
     wall = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if run.returncode != 0:
@@ -117,14 +140,26 @@ def _time(root: Path, args: list[str], out: Path, cache: Path | None
         run.stdout
 
 
+def _supported(root: Path, args: list[str]) -> bool:
+    """Whether the checkout at ``root`` knows every option of ``args`` (``--help`` lists it)."""
+    options = [a for a in args if a.startswith("--") and a != "--out"]
+    if "pareto" not in args:
+        return True
+    run = subprocess.run([sys.executable, "-m", "regenopt", "pareto", "--help"],
+                         env=_env(root, None), cwd=root, capture_output=True, text=True)
+    return all(o in run.stdout for o in options)
+
+
 def run(repeats: int, baseline: Path | None, *, bytecode_cache: bool = True,
-        phases: int = 0) -> dict[str, object]:
+        phases: int = 0, figure_workers: str | None = None) -> dict[str, object]:
     """Every command ``repeats`` times, interleaved with the baseline's (after one untimed
-    run of each with the byte-code cache); the pareto stages ``phases`` times."""
+    run of each with the byte-code cache); the pareto stages ``phases`` times.
+    ``figure_workers``: ``$REGENOPT_FIGURE_WORKERS`` of the children (None: as set)."""
     roots = {"this checkout": Path.cwd()}
     if baseline is not None:
         roots["baseline"] = baseline.resolve()
     times = {r: {c: {"wall": [], "cpu": []} for c in COMMANDS} for r in roots}
+    skip = {(r, c) for r in roots for c, a in COMMANDS.items() if not _supported(roots[r], a)}
     stages: dict[str, list[dict[str, float]]] = {r: [] for r in roots}
     loads = [os.getloadavg()[0]]
     with tempfile.TemporaryDirectory() as tmp:
@@ -132,37 +167,48 @@ def run(repeats: int, baseline: Path | None, *, bytecode_cache: bool = True,
         if cache is not None:
             for command, args in COMMANDS.items():
                 for name, root in roots.items():
-                    _time(root, args, Path(tmp) / f"{name}-warm-up", cache)
+                    if (name, command) not in skip:
+                        _time(root, args, Path(tmp) / f"{name}-warm-up", cache,
+                              figure_workers=figure_workers)
         for k in range(repeats):
             for command, args in COMMANDS.items():
                 order = list(roots) if k % 2 == 0 else list(roots)[::-1]
                 for name in order:
-                    wall, cpu, _ = _time(roots[name], args, Path(tmp) / f"{name}-{k}", cache)
+                    if (name, command) in skip:
+                        continue
+                    wall, cpu, _ = _time(roots[name], args, Path(tmp) / f"{name}-{k}", cache,
+                                         figure_workers=figure_workers)
                     times[name][command]["wall"].append(wall)
                     times[name][command]["cpu"].append(cpu)
             loads.append(os.getloadavg()[0])
             print(f"round {k + 1}/{repeats}: " + "; ".join(
                 f"{c}: " + ", ".join(f"{n} {times[n][c]['wall'][-1]:.2f} s"
-                                     for n in roots) for c in COMMANDS)
+                                     for n in roots if times[n][c]['wall']) for c in COMMANDS)
                   + f"; load {loads[-1]:.1f}", file=sys.stderr)
         pareto = COMMANDS["regenopt pareto --points 100 --out DIR"]
         for k in range(phases):
             for name in (list(roots) if k % 2 == 0 else list(roots)[::-1]):
                 _, _, out = _time(roots[name], ["-c", PHASES_DRIVER, *pareto[2:]],
-                                  Path(tmp) / f"{name}-phases-{k}", cache)
+                                  Path(tmp) / f"{name}-phases-{k}", cache,
+                                  figure_workers=figure_workers)
                 stages[name].append(json.loads(out.strip().splitlines()[-1]))
             loads.append(os.getloadavg()[0])
             print(f"stages {k + 1}/{phases}; load {loads[-1]:.1f}", file=sys.stderr)
     return {"times": times, "stages": stages, "loads": loads, "repeats": repeats,
             "phases": phases, "bytecode_cache": bytecode_cache,
+            "figure_workers": figure_workers,
             "baseline": None if baseline is None else str(baseline)}
 
 
 def _mmm(v: Sequence[float]) -> str:
+    if not v:
+        return "-"
     return f"{min(v):.2f} / {statistics.median(v):.2f} / {max(v):.2f}"
 
 
 def _ratio(times: dict, command: str, kind: str) -> str:
+    if not (times["baseline"][command][kind] and times["this checkout"][command][kind]):
+        return "-"
     ratio = (statistics.median(times["baseline"][command][kind])
              / statistics.median(times["this checkout"][command][kind]))
     return f"{ratio:.2f}x"
@@ -179,7 +225,9 @@ def report(r: dict, command: str) -> str:
     lines = [
         f"## {SECTION}",
         "",
-        "Each command as a fresh process (`MPLBACKEND=Agg`), "
+        "Each command as a fresh process (`MPLBACKEND=Agg`"
+        + ("" if r.get("figure_workers") is None
+           else f", `REGENOPT_FIGURE_WORKERS={r['figure_workers']}`") + "), "
         f"{r['repeats']} interleaved rounds, {code}; cells are min / median / max [s], wall "
         "time and the child's CPU time (user + system). Command:",
         "",
@@ -210,17 +258,22 @@ def report(r: dict, command: str) -> str:
     lines.append("")
     if r["phases"]:
         stages = r["stages"]
-        keys = list(next(iter(stages.values()))[0])
+        keys = list(dict.fromkeys(k for n in names for s in stages[n] for k in s))
         lines += [
             f"Stages of `regenopt pareto --points 100 --out DIR` in one process ({r['phases']} "
-            "runs per checkout, `PHASES_DRIVER` of the script): CPU time [s], min / median / max.",
+            "runs per checkout, `PHASES_DRIVER` of the script): wall and CPU time [s] of the "
+            "command's own process, min / median / max (the figure processes' CPU time is not "
+            "in it).",
             "",
-            "| stage | " + " | ".join(names) + " |",
-            "|---|" + "---:|" * len(names),
+            "| stage | " + " | ".join(f"{n}: wall | {n}: CPU" for n in names) + " |",
+            "|---|" + "---:|---:|" * len(names),
         ]
         for key in keys:
-            lines.append(f"| {key} | " + " | ".join(
-                _mmm([s[key] for s in stages[n]]) for n in names) + " |")
+            cells = []
+            for n in names:
+                got = [s[key] for s in stages[n] if key in s]
+                cells += [_mmm([g[0] for g in got]), _mmm([g[1] for g in got])]
+            lines.append(f"| {key} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
 
@@ -234,6 +287,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="another checkout of regenopt (e.g. /work/main) timed alike")
     parser.add_argument("--phases", type=int, default=0, metavar="N",
                         help="also time the stages of the pareto command N times (default 0)")
+    parser.add_argument("--figure-workers", choices=("0", "1", "2"), default=None,
+                        help="$REGENOPT_FIGURE_WORKERS of the commands (default: as set; "
+                             "the command's default is 2)")
     parser.add_argument("--no-bytecode-cache", action="store_true",
                         help="run the children as the environment has it (with "
                              "PYTHONDONTWRITEBYTECODE=1: every module compiled each run)")
@@ -245,7 +301,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.phases < 0:
         parser.error(f"--phases must be >= 0; got {args.phases}")
     result = run(args.repeats, args.baseline, bytecode_cache=not args.no_bytecode_cache,
-                 phases=args.phases)
+                 phases=args.phases, figure_workers=args.figure_workers)
     command = "python -m studies.benchmarks.cli_startup " + " ".join(
         argv if argv is not None else sys.argv[1:])
     text = report(result, command.strip())
