@@ -50,6 +50,7 @@ __all__ = [
     "Series",
     "new_figure",
     "label_axis",
+    "sparse_ticks",
     "add_mph_axis",
     "add_speed_axis",
     "speed_in",
@@ -176,6 +177,43 @@ def label_axis(ax: Any, *, x: tuple[str, str] | None = None,
         ax.set_xlabel(f"{x[0]} [{x[1]}]" if x[1] else x[0])
     if y is not None:
         ax.set_ylabel(f"{y[0]} [{y[1]}]" if y[1] else y[0])
+
+
+#: The steps of matplotlib's default tick locator (``AutoLocator``): ticks at multiples of
+#: 1, 2, 2.5 or 5 times a power of ten.
+_TICK_STEPS = (1.0, 2.0, 2.5, 5.0, 10.0)
+
+
+def sparse_ticks(ax: Any, nbins: int = 5, *, minor_subs: tuple[float, ...] = (2.0, 5.0)
+                 ) -> None:
+    """At most about ``nbins`` intervals between the major ticks of each linear axis of
+    ``ax`` (matplotlib's default locator puts up to 9-11 on a 5 in axis), and minor ticks at
+    ``minor_subs`` times each power of ten on a log axis (default: 2 and 5, instead of all of
+    2-9).
+
+    Every tick is a few artists (two marks, a grid line, two labels: about 1.5 ms each to
+    make and draw with Agg), so this is what a figure's drawing time mostly depends on. The
+    ticks are the same kind of round numbers (steps 1, 2, 2.5, 5 x 10^k) as the default's;
+    only fewer. Axes of a 3-D plot (``zaxis``) are included.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Call it after the scales are set (``set_yscale("log")``).
+    nbins : int
+        Most intervals between major ticks on a linear axis.
+    minor_subs : tuple of float
+        Minor tick positions within a decade of a log axis.
+    """
+    from matplotlib.ticker import LogLocator, MaxNLocator
+
+    for axis in (ax.xaxis, ax.yaxis, getattr(ax, "zaxis", None)):
+        if axis is None:
+            continue
+        if axis.get_scale() == "linear":
+            axis.set_major_locator(MaxNLocator(nbins, steps=list(_TICK_STEPS)))
+        elif axis.get_scale() == "log":
+            axis.set_minor_locator(LogLocator(subs=minor_subs))
 
 
 def _speed_unit(unit: str) -> float:

@@ -157,3 +157,85 @@ def test_outside_legends_sit_below_the_axes():
     for ax in fig.axes:
         if ax.get_legend() is not None:
             assert _below_axes(fig, ax.get_legend(), ax)
+
+
+def test_sparse_ticks_round_numbers_fewer() -> None:
+    """sparse_ticks: at most nbins intervals of a 1-2-2.5-5 step on a linear axis (0-7 with
+    5 bins: 7/5 = 1.4 rounds up to steps of 2, where matplotlib's default puts steps of 1 on
+    this 5.5 in axis), minor ticks at 2 and 5 of each decade of a log axis."""
+    fig, ax = rp.new_figure(margins={"left": 0.8, "right": 0.2, "bottom": 0.5, "top": 0.2})
+    ax.plot([0.0, 7.0], [1.0, 100.0])
+    ax.set_xlim(0.0, 7.0)
+    ax.set_yscale("log")
+    ax.set_ylim(1.0, 100.0)
+    shown = lambda axis: [x for x in axis.get_majorticklocs() if 0.0 <= x <= 7.0]  # noqa: E731
+    default = shown(ax.xaxis)
+    rp.sparse_ticks(ax, 5)
+    assert shown(ax.xaxis) == pytest.approx([0.0, 2.0, 4.0, 6.0])
+    assert default == pytest.approx([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0])
+    minor = [y for y in ax.yaxis.get_minorticklocs() if 1.0 < y < 100.0]
+    assert minor == pytest.approx([2.0, 5.0, 20.0, 50.0])
+    assert ax.yaxis.get_majorticklocs()[1:4] == pytest.approx([1.0, 10.0, 100.0])
+
+
+@pytest.fixture(scope="module")
+def small_front():
+    from regenopt.optimize import get_problem, solve_front
+    from regenopt.optimize.plots import nominal_passive_reference
+
+    problem = get_problem("zuo2013-regen")
+    return solve_front(problem, points=6).nondominated(), nominal_passive_reference(problem)
+
+
+def test_front_figures_reuse_gives_the_files_of_new_figures(small_front, tmp_path) -> None:
+    """The 2-D fronts drawn into one reused figure (save_front_figures draws them one after
+    the other into the first one's axes) are byte for byte the files of a new figure each;
+    and no linear axis of the front figures has more than 8 major ticks (sparse_ticks; the
+    default locator made up to 11, about 1.5 ms each)."""
+    from regenopt.optimize import plots
+
+    front, reference = small_front
+    names = plots.front_figure_names(front)
+    pairs = [n for n in names if n.startswith("front_") and n.count("__") == 1]
+    assert len(pairs) == 3
+    plots.save_front_figures(front, tmp_path / "together", reference=reference, only=pairs)
+    for name in pairs:
+        plots.save_front_figures(front, tmp_path / name, reference=reference, only=[name])
+        assert (tmp_path / "together" / f"{name}.png").read_bytes() \
+            == (tmp_path / name / f"{name}.png").read_bytes(), name
+    figures = []
+    original = plots.save_figure
+
+    def keep(fig, path, **kwargs):
+        figures.append(fig)
+        return original(fig, path, **kwargs)
+
+    plots.save_figure, saved = keep, plots.save_figure
+    try:
+        plots.save_front_figures(front, tmp_path / "all", reference=reference,
+                                 only=[n for n in names if n not in pairs])
+    finally:
+        plots.save_figure = saved
+    for fig in figures:
+        for ax in fig.axes:
+            for axis in (ax.xaxis, ax.yaxis, getattr(ax, "zaxis", ax.yaxis)):
+                if axis.get_scale() == "linear":
+                    assert len(axis.get_majorticklocs()) <= 8
+
+
+def test_split_figures_balances_and_keeps_order(small_front) -> None:
+    from regenopt.errors import ParameterError
+    from regenopt.optimize import plots
+
+    front, reference = small_front
+    names = plots.front_figure_names(front)
+    groups = plots.split_figures(names, 2)
+    assert sorted(sum(groups, [])) == sorted(names)
+    assert all(g == sorted(g, key=names.index) for g in groups)
+    from regenopt.optimize._display import _FIGURE_COST
+
+    cost = [sum(_FIGURE_COST.get(n, 1.0) for n in g) for g in groups]
+    assert max(cost) - min(cost) <= 1.0        # within one 2-D front of each other
+    assert plots.split_figures(names, 1) == [names]
+    with pytest.raises(ParameterError, match="only: no figure 'front_4d' for this front"):
+        plots.save_front_figures(front, "unused", only=["front_4d"])

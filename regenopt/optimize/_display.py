@@ -114,9 +114,10 @@ def front_figure_names(front: Front) -> list[str]:
 
 
 #: Relative drawing cost of each kind of front figure (CPU time of the 100-point
-#: ``zuo2013-regen`` front, 2-D front = 1): what :func:`split_figures` balances.
-_FIGURE_COST = {"front_3d": 1.4, "front_matrix": 2.8, "parallel_coordinates": 1.2,
-                "design_along_front": 1.4, "tradeoff_rates": 0.7}
+#: ``zuo2013-regen`` front, a 2-D front = 1; measured with the sparse ticks): what
+#: :func:`split_figures` balances.
+_FIGURE_COST = {"front_3d": 1.3, "front_matrix": 2.9, "parallel_coordinates": 1.2,
+                "design_along_front": 1.4, "tradeoff_rates": 0.6}
 
 
 def split_figures(names: list[str], parts: int) -> list[list[str]]:

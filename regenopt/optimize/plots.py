@@ -29,7 +29,7 @@ import numpy as np
 from matplotlib.ticker import LogFormatterSciNotation
 
 from ..io import save_figure
-from ..plotting import label_axis, new_figure
+from ..plotting import label_axis, new_figure, sparse_ticks
 from ._display import (NOMINAL_PASSIVE_DAMPING, ReferencePoint, _VARIABLE_DISPLAY, _label,
                        _short, front_figure_names, nominal_passive_reference, split_figures)
 from .front import Front, FrontPoint
@@ -63,7 +63,17 @@ def _colourbar(fig: Any, mappable: Any, ax: Any) -> Any:
     box = ax.get_position()
     width, _ = fig.get_size_inches()
     cax = fig.add_axes((box.x1 + 0.12 / width, box.y0, 0.14 / width, box.height))
-    return fig.colorbar(mappable, cax=cax)
+    return _sparse_bar(fig.colorbar(mappable, cax=cax))
+
+
+def _sparse_bar(bar: Any) -> Any:
+    """``bar`` (a colour bar) with the ticks of :func:`regenopt.plotting.sparse_ticks`."""
+    from matplotlib.ticker import MaxNLocator
+
+    from ..plotting import _TICK_STEPS
+
+    bar.locator = MaxNLocator(5, steps=list(_TICK_STEPS))
+    return bar
 
 
 class _PlainLogFormatter(LogFormatterSciNotation):
@@ -111,6 +121,15 @@ def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
         fig, ax = new_figure(margins=margins)
     else:
         fig = ax.figure
+    _draw_front_2d(fig, ax, own, front, x, y, color, highlight, reference)
+    return fig, ax
+
+
+def _draw_front_2d(fig: Any, ax: Any, own: bool, front: Front, x: str, y: str,
+                   color: str | None, highlight: FrontPoint | None,
+                   reference: ReferencePoint | None) -> None:
+    """The artists of :func:`plot_front_2d` (``own``: the figure is its own, with the colour
+    bar in the right margin and the legend above)."""
     X, Y = _values(front, x), _values(front, y)
     if color is not None:
         sc = ax.scatter(X, Y, c=_values(front, color), cmap="viridis", s=18,
@@ -128,10 +147,28 @@ def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
     _mark_reference(ax, reference, x, y)
     label_axis(ax, x=_label(x, front), y=_label(y, front))
     if own:  # above the axes (in the top margin), never over the points
+        sparse_ticks(ax)
         fig.legend(loc="upper center", ncols=2, fontsize=8)
     else:
         ax.legend(loc="best")
-    return fig, ax
+
+
+def _redraw_front_2d(fig: Any, ax: Any, front: Front, x: str, y: str, color: str | None,
+                     highlight: FrontPoint | None, reference: ReferencePoint | None) -> None:
+    """Another pair of objectives into a figure of :func:`plot_front_2d` (its own figure):
+    the points, marks, colour bar and legend replaced, the figure and its axes kept, with
+    their tick objects (about half of what drawing a new figure costs). The file saved is
+    the one a new figure gives."""
+    for other in fig.axes:
+        if other is not ax:      # the colour bar (while its points are still there)
+            other.remove()
+    for artist in [*ax.collections, *ax.lines]:
+        artist.remove()
+    for legend in list(fig.legends):
+        legend.remove()
+    ax.relim()                   # no data limits left: the new points set them
+    ax.set_prop_cycle(None)
+    _draw_front_2d(fig, ax, True, front, x, y, color, highlight, reference)
 
 
 def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
@@ -172,7 +209,8 @@ def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
                    depthshade=False, zorder=3, label=reference.label)
     for setter, k in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), names):
         setter("{} [{}]".format(*_short(k, front)))
-    bar = fig.colorbar(sc, ax=ax, shrink=0.6, pad=0.12)
+    sparse_ticks(ax)
+    bar = _sparse_bar(fig.colorbar(sc, ax=ax, shrink=0.6, pad=0.12))
     bar.set_label("{} [{}]".format(*_short(names[2], front)))
     fig.legend(loc="upper center", ncols=2, fontsize=8)
     return fig, ax
@@ -228,6 +266,7 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
                 label_axis(ax, y=_short(yk, front) if i else ("points", ""))
             if i == 0 and j == 1:           # the first row's y is an objective from panel 2 on
                 label_axis(ax, y=_short(yk, front))
+            sparse_ticks(ax, 4)
     handles, labels = axes[0, 1].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", ncols=min(4, len(labels)))
     return fig, axes
@@ -323,6 +362,7 @@ def plot_design_along_front(front: Front, along: str | None = None) -> tuple[Any
             ax.set_yscale("log")
             _plain_log_ticks(ax.yaxis)
         label_axis(ax, y=(label, unit))
+        sparse_ticks(ax, 4)
         ax.legend(loc="best")
     label_axis(axes[-1], x=_label(along, front))
     return fig, axes
@@ -355,6 +395,7 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
         _plain_log_ticks(ax.yaxis)
     label_axis(ax, x=_label(along, front),
                y=("trade-off rate", f"{_label(a)[1]} per {_label(b)[1]}"))
+    sparse_ticks(ax)
     ax.legend(loc="best")
     return fig, ax
 
@@ -391,14 +432,19 @@ def save_front_figures(front: Front, folder: str | Path, *, fmt: str = "png",
     def save(fig: Any, name: str) -> None:
         paths.append(save_figure(fig, folder / f"{name}.{fmt}", **options))
 
+    first: tuple[Any, Any] | None = None   # the 2-D fronts share one figure (same layout)
     for i in range(len(names)):
         for j in range(i + 1, len(names)):
             name = f"front_{names[i]}__{names[j]}"
             if name in wanted:
                 third = next((k for k in names if k not in (names[i], names[j])), None)
-                fig, _ = plot_front_2d(front, names[i], names[j], color=third,
-                                       highlight=knee, reference=reference)
-                save(fig, name)
+                if first is None or third is None:
+                    first = plot_front_2d(front, names[i], names[j], color=third,
+                                          highlight=knee, reference=reference)
+                else:
+                    _redraw_front_2d(*first, front, names[i], names[j], third, knee,
+                                     reference)
+                save(first[0], name)
     draw = {
         "front_3d": lambda: plot_front_3d(front, highlight=knee, reference=reference),
         "front_matrix": lambda: plot_front_matrix(front, highlight=knee, reference=reference),
