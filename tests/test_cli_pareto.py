@@ -299,3 +299,16 @@ def test_pareto_process_does_not_import_matplotlib(tmp_path):
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.strip().splitlines()[-1] == "[]"
     assert len(list((tmp_path / "o").glob("*.png"))) == 8
+
+
+def test_no_fork_draws_the_figures_in_the_command(monkeypatch):
+    """Where the platform cannot fork, the figures are drawn in the command's own process
+    whatever $REGENOPT_FIGURE_WORKERS says; with fork, the variable decides (default 2)."""
+    from regenopt.cli import _figures
+
+    monkeypatch.delenv("REGENOPT_FIGURE_WORKERS", raising=False)
+    assert _figures.figure_workers() == (2 if _figures.AVAILABLE else 0)
+    monkeypatch.setenv("REGENOPT_FIGURE_WORKERS", "1")
+    assert _figures.figure_workers() == (1 if _figures.AVAILABLE else 0)
+    monkeypatch.setattr(_figures, "AVAILABLE", False)
+    assert _figures.figure_workers() == 0
