@@ -55,6 +55,8 @@ def figure_workers() -> int:
 def _serve(jobs: Any) -> list[str]:
     """Body of a figure process: import matplotlib, wait for (front, folder, reference,
     names) and draw those figures; nothing when the command sends no front."""
+    import matplotlib.backends.backend_agg  # noqa: F401  (the PNG canvas, needed anyway)
+
     from ..optimize.plots import save_front_figures   # while the command solves
 
     try:

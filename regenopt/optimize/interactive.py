@@ -3,9 +3,10 @@
 :func:`front_figure` builds the plotly figure (a plain dictionary) of a front: for three
 objectives a rotatable 3-D view and the three pairwise projections, for two objectives the
 front itself; the points are coloured by the last objective, the anchors, the knee and a
-reference design (e.g. the nominal passive car, :func:`regenopt.optimize.plots.nominal_passive_reference`)
-are marked on every view, and hovering a point shows its design and every index (labels and
-units from the index registry). :func:`save_front_html` writes it as one HTML file with
+reference design (e.g. the nominal passive car,
+:func:`regenopt.optimize.plots.nominal_passive_reference`) are marked on every view, and
+hovering a point shows its design and every index (labels and units from the index
+registry). :func:`save_front_html` writes it as one HTML file with
 plotly.js embedded (no network needed to open it), through :func:`plotly.io.to_html` alone: the
 figure is never turned into plotly's graph objects, whose classes cost about 0.1 s to load.
 
