@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -259,7 +260,8 @@ def test_a_failing_figure_process_is_one_line_and_no_result(tmp_path, capsys, mo
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["regenopt pareto: error: drawing the figures failed: ValueError: no room "
                    "for the colour bar"]
-    assert not out.exists()
+    time.sleep(1.0)   # no figure process left to write (nor to make a staging folder again)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_ctrl_c_while_the_figures_are_drawn(tmp_path, capsys, monkeypatch):
@@ -278,7 +280,9 @@ def test_ctrl_c_while_the_figures_are_drawn(tmp_path, capsys, monkeypatch):
     assert main(["pareto", "--preset", "zuo2013-regen", "--points", "4", "--out", str(out),
                  "--quiet"]) == 130
     assert capsys.readouterr().err.strip().splitlines() == ["regenopt pareto: interrupted"]
-    assert not out.exists() and multiprocessing.active_children() == []
+    assert multiprocessing.active_children() == []
+    time.sleep(1.0)   # the copy drawing the second group was killed with its process
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_pareto_process_does_not_import_matplotlib(tmp_path):

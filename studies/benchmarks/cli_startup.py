@@ -11,8 +11,10 @@ Timed, each as a fresh process, interleaved with the same commands of a baseline
   option shows "-").
 
 The pareto command draws its PNG figures in forked processes that import matplotlib while it
-solves (``$REGENOPT_FIGURE_WORKERS``, default 2); ``--figure-workers 0`` runs every command
-with the figures drawn in the command's own process after the solve instead.
+solves (``$REGENOPT_FIGURE_WORKERS``, default 2); the rows "... with
+REGENOPT_FIGURE_WORKERS=1" and "=0" run the same command with one figure process and with the
+figures drawn in the command's own process after the solve, in the same rounds (this checkout
+only). ``--figure-workers N`` sets the variable for the other commands.
 
 Both the wall time and the CPU time of the child process (user + system, from
 ``resource.getrusage(RUSAGE_CHILDREN)``) are recorded: on a machine shared with other jobs the
@@ -67,6 +69,14 @@ COMMANDS = {
         "-m", "regenopt", "pareto", "--preset", "zuo2013-regen", "--points", "100", "--quiet",
         "--workers", "2", "--out", "{out}"],
 }
+COMMANDS["... with REGENOPT_FIGURE_WORKERS=1"] = COMMANDS[
+    "regenopt pareto --points 100 --out DIR"]
+COMMANDS["... with REGENOPT_FIGURE_WORKERS=0"] = COMMANDS[
+    "regenopt pareto --points 100 --out DIR"]
+#: Commands run with a variable of their own (only in this checkout: the figure processes are
+#: new), against the pareto command's default of 2 figure processes in the same rounds.
+COMMAND_ENV = {"... with REGENOPT_FIGURE_WORKERS=1": {"REGENOPT_FIGURE_WORKERS": "1"},
+               "... with REGENOPT_FIGURE_WORKERS=0": {"REGENOPT_FIGURE_WORKERS": "0"}}
 TARGETS = {"regenopt evaluate": 0.4, "regenopt pareto --points 100 --out DIR": 1.5,
            "regenopt pareto --points 100 --workers 2 --out DIR": 1.5}
 
@@ -122,13 +132,14 @@ def _env(root: Path, cache: Path | None) -> dict[str, str]:
 
 
 def _time(root: Path, args: list[str], out: Path, cache: Path | None, *,
-          figure_workers: str | None = None) -> tuple[float, float, str]:
+          figure_workers: str | None = None, env: dict[str, str] | None = None
+          ) -> tuple[float, float, str]:
     """Wall and CPU time [s] and stdout of one run of ``python args`` with ``root`` first on
     the path."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    env = _env(root, cache)
-    if figure_workers is not None:
+    env = {**_env(root, cache), **(env or {})}
+    if figure_workers is not None and "REGENOPT_FIGURE_WORKERS" not in env:
         env["REGENOPT_FIGURE_WORKERS"] = figure_workers
     run = subprocess.run([sys.executable, *[a.replace("{out}", str(out)) for a in args]],
                          env=env, cwd=root, capture_output=True, text=True)
@@ -159,7 +170,8 @@ def run(repeats: int, baseline: Path | None, *, bytecode_cache: bool = True,
     if baseline is not None:
         roots["baseline"] = baseline.resolve()
     times = {r: {c: {"wall": [], "cpu": []} for c in COMMANDS} for r in roots}
-    skip = {(r, c) for r in roots for c, a in COMMANDS.items() if not _supported(roots[r], a)}
+    skip = {(r, c) for r in roots for c, a in COMMANDS.items()
+            if not _supported(roots[r], a) or (r == "baseline" and c in COMMAND_ENV)}
     stages: dict[str, list[dict[str, float]]] = {r: [] for r in roots}
     loads = [os.getloadavg()[0]]
     with tempfile.TemporaryDirectory() as tmp:
@@ -169,7 +181,7 @@ def run(repeats: int, baseline: Path | None, *, bytecode_cache: bool = True,
                 for name, root in roots.items():
                     if (name, command) not in skip:
                         _time(root, args, Path(tmp) / f"{name}-warm-up", cache,
-                              figure_workers=figure_workers)
+                              figure_workers=figure_workers, env=COMMAND_ENV.get(command))
         for k in range(repeats):
             for command, args in COMMANDS.items():
                 order = list(roots) if k % 2 == 0 else list(roots)[::-1]
@@ -177,7 +189,8 @@ def run(repeats: int, baseline: Path | None, *, bytecode_cache: bool = True,
                     if (name, command) in skip:
                         continue
                     wall, cpu, _ = _time(roots[name], args, Path(tmp) / f"{name}-{k}", cache,
-                                         figure_workers=figure_workers)
+                                         figure_workers=figure_workers,
+                                         env=COMMAND_ENV.get(command))
                     times[name][command]["wall"].append(wall)
                     times[name][command]["cpu"].append(cpu)
             loads.append(os.getloadavg()[0])
@@ -289,7 +302,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="also time the stages of the pareto command N times (default 0)")
     parser.add_argument("--figure-workers", choices=("0", "1", "2"), default=None,
                         help="$REGENOPT_FIGURE_WORKERS of the commands (default: as set; "
-                             "the command's default is 2)")
+                             "the command's default is 2); the rows '... with "
+                             "REGENOPT_FIGURE_WORKERS=0/1' keep theirs")
     parser.add_argument("--no-bytecode-cache", action="store_true",
                         help="run the children as the environment has it (with "
                              "PYTHONDONTWRITEBYTECODE=1: every module compiled each run)")
