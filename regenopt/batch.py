@@ -66,15 +66,20 @@ Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^
   approximant of degree 6 with scaling and squaring (the method of
   :func:`regenopt.lyapunov.expm_casadi`) on the balanced matrix D⁻¹ A11 D (D fixed, from the
   representative design) with as many squarings per design as bring ‖D⁻¹ A11 D τ‖₁ below 0.5,
-  enters the graph as an input. Where the kernels are compiled and the vehicle block has at
-  most :attr:`BatchEvaluator.DELAY_GRAPH_STATES` states (the half car), g1 is a second compiled
-  graph of the parameters (:func:`regenopt.lyapunov.expm_times_casadi`: the squarings of each
-  design chosen inside it by exact masks, at most :attr:`BatchEvaluator.DELAY_SQUARINGS`; the
-  half car's 43 000 instructions, against 35 000 of the rest); a design that needs more
-  squarings (or gives a non-finite g1 there), the replay and larger vehicle blocks (the full
-  car's 22 states, where numpy's batched products on whole matrices are faster than
-  2 n1³ instructions per squaring) use the same approximant in numpy, vectorised over the
-  designs (:func:`regenopt.lyapunov.expm_times_batch`);
+  enters the graph as an input. Where the kernels are compiled, the vehicle block has at
+  most :attr:`BatchEvaluator.DELAY_GRAPH_STATES` states and one noise channel is delayed (the
+  half car), g1 is a second compiled kernel of the parameters
+  (:func:`regenopt.lyapunov.expm_times_iteration`, a :class:`regenopt.compiled.Iteration`):
+  the approximant as a graph (degree 7 below ‖·‖₁ = 0.95, the same four products as degree 6
+  below 0.5 and one squaring fewer; the half car's 9 700 instructions), then the squarings in
+  a loop of the kernel (2 100 instructions each), as many per SIMD vector of 8 designs as the
+  one that needs most of them, at most :attr:`BatchEvaluator.DELAY_SQUARINGS`, the designs
+  ordered by their counts in windows of 64 so that a vector's designs need about as many (the
+  last squaring on the vector: R (R b1) instead of R² b1); a design that needs more squarings (or
+  gives a non-finite g1 there), the replay and larger vehicle blocks (the full car's 22
+  states, where numpy's batched products on whole matrices are faster than 2 n1³
+  instructions per squaring) use the same approximant in numpy, vectorised over the designs
+  (:func:`regenopt.lyapunov.expm_times_batch`);
 * the filter part g2 is exact in the filter's constant eigenbasis: per filter pole λ_i,
   (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
   (= ∫₀^τ e^{λ_i (τ - s)} β_i c_f e^{A11 s} b1 ds), one more shifted solve per pole;
@@ -128,8 +133,12 @@ eigenvalue spread of A at most a bound of the same kind. Where both are below
 is indefinite with κ below it, unstable (inertia theorem: A11 has an eigenvalue with Re λ > 0).
 Every other design, i.e. every design near the margin or very stiff, is decided by
 :func:`regenopt.lyapunov.stability` on its numeric A and recomputed by the robust path, so the
-two never disagree. Unstable designs get ``stable = False`` and ``inf`` indices, with a
-:class:`RuntimeWarning`. Designs over :data:`regenopt.lyapunov.SPREAD_LIMIT` (which
+two never disagree. A design recomputed only for the amplification check of its delayed vector
+(its residuals pass, so its P is accurate) keeps the certificate's verdict; the robust path
+then computes its covariance alone, without the eigenvalues (measured on the 7 such designs
+of the half-car benchmark's 10⁴: 0.33 against 1.24 us per design of the batch, load 4.5).
+Unstable designs get ``stable = False`` and ``inf`` indices, with a :class:`RuntimeWarning`.
+Designs over :data:`regenopt.lyapunov.SPREAD_LIMIT` (which
 :func:`regenopt.lyapunov.check_stable` refuses) are refused per design: ``too_stiff = True``,
 ``inf`` indices and a :class:`RuntimeWarning`; above :data:`~regenopt.lyapunov.SPREAD_WARN` a
 warning that digits may be lost.
@@ -591,6 +600,17 @@ class _Replay:
                 else:
                     outs[b][c, start:stop] = work[a]
         return outs
+
+
+def _peak(v: Any) -> Any:
+    """max |v_k| of a CasADi vector or matrix (0 if empty); NaN if any entry is NaN."""
+    import casadi as ca
+
+    v = ca.densify(ca.vec(ca.SX(v)))
+    best = ca.SX(0)
+    for k in range(v.numel()):
+        best = ca.fmax(best, ca.fabs(v[k]))
+    return best
 
 
 def _design_arrays(designs: Mapping[str, Any], varying: Sequence[str]) -> dict[str, np.ndarray]:
@@ -1148,6 +1168,13 @@ class BatchEvaluator:
             self._mo = {"a11": 0, "b1": 1, "q": 2, "a21": 3 if n2 else None,
                         "b2": 4 if n2 else None}
         model = ca.Function("batch_model", [p], model_out)
+        # the general path checks the model before computing the delayed vectors, with the
+        # largest magnitude of its entries (finite if they all are) and the delays alone; the
+        # whole model only for the designs that need it (numpy's delayed vectors, the robust
+        # path)
+        head = (ca.Function("batch_head", [p], [
+            _peak(ca.vertcat(*[ca.vec(m) for m in model_out])), model_out[self._mo["delays"]]])
+            if self._general else None)
         p0 = np.array([[numeric[k]] for k in kernel_varying])
         out0 = _Replay(model)(p0)
         A11_0 = np.zeros((n1, n1))
@@ -1220,6 +1247,8 @@ class BatchEvaluator:
         d2 = self._balance ** 2
         fast_inputs = [p]
         self._delay_function = None
+        #: ``nu`` at or below which the delay kernel's g1 is accurate
+        self._delay_target = lyapunov.PADE_TARGET
         if self._general:
             # Q = Σ_{j,l} I_jl G_jl (regenopt.lyapunov): the delayed vectors e^{A d} B_j enter
             # as inputs (their vehicle part g1, computed per design by lyapunov.expm_times_batch)
@@ -1233,7 +1262,16 @@ class BatchEvaluator:
             G1 = ca.SX.sym("g1", n1 * len(self._delayed))
             fast_inputs.append(G1)
             b1 = [system.B[:n1, c] for c in cols]
-            if self._delayed and max(hi - lo for lo, hi in self._blocks) <= \
+            if (len(self._delayed) == 1 and len(self._blocks) == 1
+                    and n1 <= self.DELAY_GRAPH_STATES):
+                # g1 = e^{A11 τ} b1 as a compiled kernel of p too (module Notes): the Padé
+                # approximant as a graph, the squarings in a loop of the kernel
+                ((j, l),) = self._delayed
+                self._delay_function = lyapunov.expm_times_iteration(
+                    A[:n1, :n1], delays[l] - delays[j], ca.densify(b1[j]), self._balance,
+                    self.DELAY_SQUARINGS, [p])
+                self._delay_target = lyapunov.PADE7_TARGET
+            elif self._delayed and max(hi - lo for lo, hi in self._blocks) <= \
                     self.DELAY_GRAPH_STATES:
                 # g1 = e^{A11 τ} b1 as a graph of p too, for the compiled kernel (module
                 # Notes), one exponential per diagonal block (A11 is block diagonal where it
@@ -1437,15 +1475,25 @@ class BatchEvaluator:
         self.n_checks = len(checks)
         fast = ca.Function("batch_fast", fast_inputs,
                            [ca.vertcat(*checks), ca.vertcat(*fast_idx.values())])
-        self._functions = {"model": model, "fast": fast, "indices": indices_function}
+        self._functions = {"model": model, "fast": fast, "indices": indices_function,
+                           **({"head": head} if head is not None else {})}
         self._compiled_only = ({} if self._delay_function is None
                                else {"delay": self._delay_function})
         #: Instructions of the expression graph evaluated per design (parameters -> indices).
         self.n_instructions = fast.n_instructions()
-        #: Instructions of the graph of the delayed vectors' vehicle parts (compiled only; 0
-        #: without delayed inputs or for more than :attr:`DELAY_GRAPH_STATES` vehicle states).
-        self.n_delay_instructions = (0 if self._delay_function is None
-                                     else self._delay_function.n_instructions())
+        #: Instructions of the kernel of the delayed vectors' vehicle parts (compiled only; 0
+        #: without a delayed input or for blocks of more than :attr:`DELAY_GRAPH_STATES`
+        #: states). One delayed channel and one block (the half car): the Padé approximant,
+        #: one squaring (run in a loop, per design about as many times as it needs, at most
+        #: :attr:`DELAY_SQUARINGS`; :meth:`regenopt.compiled.Iteration.n_instructions`) and
+        #: the product with b1; else the graph with every squaring, masked.
+        from .compiled import Iteration
+
+        self.n_delay_instructions = (
+            0 if self._delay_function is None
+            else int(self._delay_function.n_instructions(1))
+            if isinstance(self._delay_function, Iteration)
+            else self._delay_function.n_instructions())
         self._threads = threads
         self.metadata: dict[str, str]
         # "auto": a kernel compiled before, else the replay until a batch large enough to
@@ -1487,14 +1535,17 @@ class BatchEvaluator:
     AUTO_COMPILE_DESIGNS = 2000
     #: ``backend="auto"`` compiles graphs of at most this many instructions, the delayed
     #: vectors' graph included (measured with GCC at a load average of 5-7 on 2 cores: the
-    #: quarter car's 3 800, a few seconds; the half car's 35 000 + 43 000, 31 s; the full
-    #: car's 427 000 only with ``backend="compiled"``, minutes).
+    #: quarter car's 3 800, a few seconds; the half car's 35 000 + 43 000, 31 s, and with
+    #: the delayed vectors' loop kernel 35 000 + 12 000, 17-19 s at a load of 2-3 (24 s
+    #: before in the same conditions); the full car's 427 000 only with
+    #: ``backend="compiled"``, minutes).
     AUTO_COMPILE_INSTRUCTIONS = 100000
 
     def _set_kernels(self, kernels: Mapping[str, Any]) -> None:
         self._model, self._fast, self._indices = (kernels[k] for k in ("model", "fast",
                                                                        "indices"))
         self._delay = kernels.get("delay")
+        self._head = kernels.get("head")
 
     def _check_expressions(self, model_out: list[Any], fast_out: list[Any], res_x: list[Any],
                            res_p: list[Any], rhs: list[list[Any]], q: Any) -> list[Any]:
@@ -1512,13 +1563,7 @@ class BatchEvaluator:
         """
         import casadi as ca
 
-        def peak(v: Any) -> Any:
-            v = ca.densify(ca.vec(ca.SX(v)))
-            best = ca.SX(0)
-            for k in range(v.numel()):
-                best = ca.fmax(best, ca.fabs(v[k]))
-            return best
-
+        peak = _peak
         a11 = peak(model_out[0])
         P, X11 = fast_out[0], fast_out[1]
         if self._general:
@@ -1617,25 +1662,34 @@ class BatchEvaluator:
             A[n1:, n1:] = self._A22
         return A
 
-    def _robust(self, out: list[np.ndarray], idx: np.ndarray
+    def _robust(self, out: list[np.ndarray], idx: np.ndarray,
+                certified: np.ndarray | None = None
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Covariances of designs ``idx`` by the robust path, with the verdicts of
         :func:`regenopt.lyapunov.stability`: (X (n, n, K), stable, too stiff, spread).
+
+        ``certified`` (K,) marks designs the stability certificate has already found stable
+        and not stiff, with residuals that pass (:meth:`_verdicts`; recomputed for the
+        amplification check): their verdict stands (the rule's, by the certificate), spread
+        NaN (not computed, below :attr:`CERTIFICATE_LIMIT`).
 
         BLAS runs on one thread meanwhile, as in :func:`regenopt.lyapunov.covariance` (small
         matrices; on a busy machine threaded BLAS makes the half car's e^{Aτ} a hundred
         times slower)."""
         with lyapunov._one_blas_thread():
-            return self._robust_blocks(out, idx)
+            return self._robust_blocks(out, idx, certified)
 
-    def _robust_blocks(self, out: list[np.ndarray], idx: np.ndarray
+    def _robust_blocks(self, out: list[np.ndarray], idx: np.ndarray,
+                       certified: np.ndarray | None = None
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         n = self.n1 + self.n2
         sub = [o[:, idx] for o in out]
         K = len(idx)
-        verdicts = [lyapunov.stability(self._full_A(sub, k)) for k in range(K)]
-        stable = np.array([v.stable for v in verdicts], dtype=bool)
-        spread = np.array([v.spread for v in verdicts], dtype=float)
+        certified = np.zeros(K, dtype=bool) if certified is None else certified
+        stable, spread = np.ones(K, dtype=bool), np.full(K, np.nan)
+        for k in np.flatnonzero(~certified):
+            verdict = lyapunov.stability(self._full_A(sub, k))
+            stable[k], spread[k] = verdict.stable, verdict.spread
         stiff = stable & (spread > lyapunov.SPREAD_LIMIT)
         ok = stable & ~stiff
         X = np.repeat(np.eye(n)[:, :, None], K, axis=2)
@@ -1705,15 +1759,20 @@ class BatchEvaluator:
         X[n1:, n1:] = 0.5 * (X22 + np.transpose(X22, (1, 0, 2)))
         return X
 
-    def _delayed_vectors(self, out: list[np.ndarray], arrays: Mapping[str, np.ndarray],
-                         P: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    def _delayed_vectors(self, out: list[np.ndarray] | None, arrays: Mapping[str, np.ndarray],
+                         P: np.ndarray, rows: np.ndarray | None = None,
+                         delays: np.ndarray | None = None) -> np.ndarray:
         """The vehicle parts g1 = e^{A11 τ} b1 of the delayed vectors, (n1 · count, N): by the
-        compiled graph of :func:`regenopt.lyapunov.expm_times_casadi` where it is compiled
-        (a design it does not cover, ``nu > 0.5`` or a non-finite g1, by numpy), else by
-        :func:`regenopt.lyapunov.expm_times_batch`."""
+        compiled kernel of :func:`regenopt.lyapunov.expm_times_iteration` (one delayed
+        channel, one block) or the graph of :func:`regenopt.lyapunov.expm_times_casadi` (the
+        blocks of the mirror split) where it is compiled (a design it does not cover,
+        ``nu > 0.5`` or a non-finite g1, by numpy), else by
+        :func:`regenopt.lyapunov.expm_times_batch`. ``out`` are the model's outputs for the
+        kernel inputs ``P``, or None with their ``delays`` given: the model is then evaluated
+        for the designs numpy computes only; ``rows`` the designs' numbers (messages)."""
         n1 = self.n1
-        N = out[0].shape[1]
-        dl = out[self._mo["delays"]]
+        N = P.shape[1]
+        dl = out[self._mo["delays"]] if out is not None else delays
         pairs = {(j, l) for j in range(dl.shape[0]) for l in range(dl.shape[0])}
         for j, l in pairs:
             if (j, l) in self._uncorrelated:
@@ -1735,17 +1794,21 @@ class BatchEvaluator:
         count = len(self._delayed)
         if self._delay is not None:
             G, nu = self._delay(P)
-            redo = ~(nu <= lyapunov.PADE_TARGET) | ~np.isfinite(G).reshape(
+            redo = ~(nu <= self._delay_target) | ~np.isfinite(G).reshape(
                 count, n1, N).all(axis=1)
         else:
             G = np.empty((n1 * count, N))
             redo = np.ones((count, N), dtype=bool)
         if not redo.any():
             return G
-        A11 = np.zeros((n1, n1, N))
-        A11[self._a11_at] = out[0]
+        need = np.flatnonzero(redo.any(axis=0))
+        sub = (self._model(P[:, need]) if out is None
+               else out if need.size == N else [o[:, need] for o in out])
+        A11 = np.zeros((n1, n1, need.size))
+        A11[self._a11_at] = sub[0]
         A11 = np.ascontiguousarray(np.transpose(A11, (2, 0, 1)))
-        b1 = out[self._mo["b1"]].reshape(self._n_channels, n1, N)
+        b1 = sub[self._mo["b1"]].reshape(self._n_channels, n1, need.size)
+        redo, dl = redo[:, need], dl[:, need]
         # pairs with the same delay (the full car's common and difference tracks) share one
         # exponential
         groups: list[tuple[np.ndarray, list[int]]] = []
@@ -1767,7 +1830,7 @@ class BatchEvaluator:
                 here = [t for t in members if self._delayed[t][0] in channels]
                 for t in members:
                     if t not in here:
-                        G[t * n1 + lo:t * n1 + hi, at] = 0.0
+                        G[t * n1 + lo:t * n1 + hi, need[at]] = 0.0
                 if not here:
                     continue
                 b = np.stack([b1[self._delayed[t][0]][lo:hi, at].T for t in here], axis=2)
@@ -1775,7 +1838,7 @@ class BatchEvaluator:
                     np.ascontiguousarray(A11[at][:, lo:hi, lo:hi]), tau[at], b,
                     self._balance[lo:hi])
                 for k, t in enumerate(here):
-                    G[t * n1 + lo:t * n1 + hi, at] = g[:, :, k].T
+                    G[t * n1 + lo:t * n1 + hi, need[at]] = g[:, :, k].T
         return G
 
     def __call__(self, designs: Mapping[str, Any]) -> BatchResult:
@@ -1854,9 +1917,10 @@ class BatchEvaluator:
                 f"{int(very.sum())} of {N} designs are very stiff (eigenvalue ratio above "
                 f"{lyapunov.SPREAD_WARN:.0e}; first: {first(very)}): their indices may lose "
                 "digits", RuntimeWarning, stacklevel=2)
+        values.setflags(write=False)    # a fresh array: its rows are the result, not copies
         return BatchResult(
             designs={k: _readonly(v) for k, v in arrays.items()},
-            indices={k: _readonly(values[i]) for i, k in enumerate(self.index_names)},
+            indices={k: values[i] for i, k in enumerate(self.index_names)},
             stable=_readonly(stable),
             structure=self.structure,
             fixed=dict(self.fixed),
@@ -1897,10 +1961,11 @@ class BatchEvaluator:
         out = None
         with np.errstate(all="ignore"):
             if self._general:
-                out = self._model(P)
-                nonfinite(np.all(np.isfinite(np.vstack(out)), axis=0))
+                finite, delays = self._head(P)
+                nonfinite(np.isfinite(finite[0]))
                 if self._delayed:
-                    checks, values = self._fast(P, self._delayed_vectors(out, arrays, P, rows))
+                    checks, values = self._fast(P, self._delayed_vectors(None, arrays, P, rows,
+                                                                         delays))
                 else:
                     checks, values = self._fast(P)
             else:
@@ -1917,7 +1982,10 @@ class BatchEvaluator:
                     sub, at = self._model(P[:, idx]), np.arange(idx.size)
                 else:
                     sub, at = out, idx
-                X, stable_r, stiff_r, spread_r = self._robust(sub, at)
+                # the certificate's verdict stands where its P is accurate (the residuals
+                # pass: recomputed for the amplification check only)
+                certified = (certain & stable & (checks[1] <= self.RESIDUAL_TOLERANCE))[idx]
+                X, stable_r, stiff_r, spread_r = self._robust(sub, at, certified)
                 values[:, idx] = self._indices(P[:, idx], X[self._x_at])[0]
                 stable[idx] = stable_r
                 too_stiff[idx] = stiff_r
@@ -1995,7 +2063,7 @@ def batch_evaluate_objects(vehicle: Vehicle, suspension: Any, road: Road,
 
 
 #: Attributes of a :class:`BatchEvaluator` that hold its kernels (rebuilt, never stored).
-_KERNEL_ATTRIBUTES = ("_model", "_fast", "_indices", "_delay")
+_KERNEL_ATTRIBUTES = ("_model", "_fast", "_indices", "_delay", "_head")
 
 
 #: Evaluators :func:`cached_evaluator` built or loaded in this process, by key (the last few).
