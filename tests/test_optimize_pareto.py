@@ -178,7 +178,8 @@ def test_bad_arguments():
         solve_front(_small(), method="genetic")
     with pytest.raises(ro.ParameterError, match="points must be an integer >= 2 .*got 1"):
         solve_front(_small(), points=1)
-    with pytest.raises(ro.ParameterError, match="formulation must be 'lyapunov' or 'solve'"):
+    with pytest.raises(ro.ParameterError, match="formulation must be one of auto, lyapunov, solve, "
+                                                "reduced; got 'dense'"):
         ScalarisedNLP(_small(), formulation="dense")
 
 

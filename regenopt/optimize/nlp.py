@@ -71,9 +71,19 @@ from ..h2 import indices_from_covariance
 from ..model import assemble
 from ..vehicles import corner_name
 from ..uncertainty import robust_value, worst_is_maximum
+from ._reduced import ReducedIndices, filter_split
 from .problem import DesignProblem, corner_maximum_of
 
-__all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS", "DELAY_NORM_MARGIN"]
+__all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS", "DELAY_NORM_MARGIN",
+           "FORMULATIONS", "REDUCED_STATES"]
+
+#: The covariance formulations of :class:`ScalarisedNLP`.
+FORMULATIONS = ("auto", "lyapunov", "solve", "reduced")
+
+#: ``formulation="auto"`` takes ``"reduced"`` for models with more states than this (the
+#: full car, 58), ``"lyapunov"`` otherwise (the quarter car, 13, and the half car, 26, keep
+#: the NLP they had; docs/benchmarks.md).
+REDUCED_STATES = 40
 
 #: Safety factor on the largest ‖A_s τ‖₁ seen over the design box when choosing the squarings
 #: of the delay exponential (each factor 2 costs one more squaring).
@@ -155,18 +165,17 @@ class ScalarisedNLP:
     """
 
     def __init__(self, problem: DesignProblem, *,
-                 formulation: Literal["lyapunov", "solve"] = "lyapunov",
+                 formulation: Literal["auto", "lyapunov", "solve", "reduced"] = "auto",
                  ipopt_options: Mapping[str, Any] | None = None,
                  eliminate_filter: bool = False,
                  delay_margin: float = DELAY_NORM_MARGIN,
                  delay_hessian: bool = True) -> None:
         import casadi as ca
 
-        if formulation not in ("lyapunov", "solve"):
-            raise ParameterError(
-                f"formulation must be 'lyapunov' or 'solve'; got {formulation!r}")
+        if formulation not in FORMULATIONS:
+            raise ParameterError(f"formulation must be one of {', '.join(FORMULATIONS)}; "
+                                 f"got {formulation!r}")
         self.problem = problem
-        self.formulation = formulation
         nv = len(problem.variables)
         m = len(problem.objectives)
         self.n_objectives = m
@@ -192,6 +201,14 @@ class ScalarisedNLP:
         if eliminate_filter and (len(self._noise_cols) != 1 or self.delayed):
             raise ParameterError("eliminate_filter needs a model with one undelayed noise "
                                  "input (the quarter car)")
+        if formulation == "auto":
+            formulation = ("reduced" if n > REDUCED_STATES and not problem.uncertain
+                           and not eliminate_filter else "lyapunov")
+        if formulation == "reduced" and (problem.uncertain or eliminate_filter):
+            raise ParameterError("formulation 'reduced' does not take uncertain parameters "
+                                 "or eliminate_filter; use 'lyapunov'")
+        self.formulation = formulation
+        reduced = formulation == "reduced"
 
         # ---- epigraph variables of corner maxima (handling_rms_worst) ----------------------
         used = [o.index for o in problem.objectives] + [c.index for c in problem.constraints]
@@ -200,7 +217,7 @@ class ScalarisedNLP:
         self.n_epigraph = ne
 
         # ---- variables -------------------------------------------------------------------
-        SYM = ca.SX if formulation == "lyapunov" else ca.MX
+        SYM = ca.MX if formulation == "solve" else ca.SX
         u = SYM.sym("u", nv)
         t = SYM.sym("t")
         eps = SYM.sym("e", ne)
@@ -224,7 +241,7 @@ class ScalarisedNLP:
         filt = (self._constant_block(system, n)
                 if formulation == "lyapunov" and eliminate_filter else [])
         self.eliminated_states = tuple(self.states[k] for k in filt)
-        if formulation == "lyapunov":
+        if formulation in ("lyapunov", "reduced"):
             free = [(i, j) for i, j in pairs if not (i in filt and j in filt)]
             S_entries = SYM.sym("S", len(free))
             S = SYM(n, n)
@@ -251,13 +268,35 @@ class ScalarisedNLP:
             self._pairs = []
         X = D @ S @ D
         indices = indices_from_covariance(system, X, backend="casadi")
+        if reduced:
+            # the NLP sees only the indices it uses, as variables y (see below); the
+            # covariance entries and the Lyapunov rows go to the numeric evaluator
+            lyap_full = lyap_rows
+            lyap_rows = SYM(0, 1)
+            x = ca.vertcat(u, t, eps)
+            self._S_start = np.zeros(0)
+            self._pairs = []
+            full_indices = indices
+            needed = tuple(dict.fromkeys(
+                name for item in used
+                for name in ([corner_name(c, corner_maximum_of(item))
+                              for c in system.structure.topology.corners]
+                             if corner_maximum_of(item) else [item])))
+            y = SYM.sym("y", len(needed))
+            indices = {k: y[i] for i, k in enumerate(needed)}
+            for name in self.epigraph:
+                indices[name] = ca.mmax(ca.vertcat(*[
+                    indices[corner_name(c, corner_maximum_of(name))]
+                    for c in system.structure.topology.corners]))
+            x = ca.vertcat(x, y)
+            self.reduced_indices = needed
         # a robust problem: one covariance copy per scenario (its variables and Lyapunov rows
         # appended), the statistics and the scenarios' indices added to ``indices``
         scen_x, scen_rows, robust_epi, robust_smooth = self._scenario_copies(
             structure, design, start_values, indices, SYM, eliminate_filter)
         x = ca.vertcat(x, scen_x)
         lyap_rows = ca.vertcat(lyap_rows, scen_rows)
-        self.index_names = tuple(indices)
+        self.index_names = tuple(full_indices if reduced else indices)
         self._start_indices = indices_from_covariance(start_system, X0)
 
         # ---- parameters: utopia, range, weights, w_t, direction --------------------------
@@ -286,68 +325,64 @@ class ScalarisedNLP:
         index_vec = ca.vertcat(*indices.values())
 
         self.delay_squarings = 0
-        self._n_delay = 0
+        self.delay_split = None
+        self._n_tied = 0   # rows V - F(u) = 0 of callback variables (G or y)
         hess_lag = jac_g = None
         if self.delayed:
-            # The delayed impulse responses G = e^{A_s d} b_j are NLP variables (appended to
-            # x) with the equality rows G - E(u) = 0, E the Padé-6 scaling-and-squaring
+            # The delayed impulse responses G = e^{A_s d} b_j: the Padé-6 scaling-and-squaring
             # approximant of lyapunov.expm_casadi, evaluated with its exact first and second
             # derivatives in u by DelayExponential (numpy forward mode; CasADi's MX
-            # derivatives of the same chain were measured ~5x slower). The model, the
-            # Lyapunov rows and the indices stay one SX graph; the Jacobian and the Hessian of
-            # the Lagrangian are that graph's plus E's (a dense n·k x nv and nv x nv block).
-            self.delay_squarings = self._choose_squarings(structure, delay_margin)
-            nk = n * len(self._delay_pairs)
-            self._n_delay = nk
-            x_sx = ca.vertcat(x, ca.vec(G))
-            core = ca.Function("regenopt_core", [x_sx, p], [f, g])
-            aux = ca.Function("regenopt_indices", [x_sx], [raw_obj, index_vec, lyap_rows])
-            n_core = g.shape[0]
-            sigma = SYM.sym("sigma")
-            lam_core = SYM.sym("lam_core", n_core)
-            H_core = ca.hessian(sigma * f + ca.dot(lam_core, g), x_sx)[0]
-            hess_core = ca.Function("regenopt_core_hess", [x_sx, p, sigma, lam_core], [H_core])
-            # E, its Jacobian and the Hessian contraction by forward mode in numpy
-            dA = ca.jacobian(ca.vec(A_s), u)
-            A_fun = ca.Function("regenopt_state_matrix", [u],
-                                [A_s, dA, ca.jacobian(ca.vec(dA), u)])
+            # derivatives of the same chain were measured ~5x slower).
             noise_B = ca.horzcat(*[B_full[:, c] for c in self._noise_cols])
             if ca.jacobian(ca.vec(noise_B), u).nnz() > 0:
                 raise ParameterError("a design variable changes the noise input matrix B "
                                      "(e.g. tyre damping); not supported with an input delay")
             B_num = np.array(ca.evalf(ca.substitute(B_full, u, ca.DM(self.u_start))))
-            self._delay = lyapunov.DelayExponential(A_fun, B_num[:, self._noise_cols],
+            # "reduced": only the vehicle block is exponentiated, the filters' part of the
+            # delayed columns follows exactly (_reduced.filter_split)
+            self.delay_split = filter_split(
+                A_s, B_num[:, [self._noise_cols[j] for j, _ in self._delay_pairs]],
+                [d for _, d in self._delay_pairs]) if reduced else None
+            block = (list(self.delay_split.vehicle) if self.delay_split is not None
+                     else list(range(n)))
+            A_d = A_s[block, block] if self.delay_split is not None else A_s
+            self.delay_squarings = self._choose_squarings(structure, delay_margin, block)
+            dA = ca.jacobian(ca.vec(A_d), u)
+            A_fun = ca.Function("regenopt_state_matrix", [u],
+                                [A_d, dA, ca.jacobian(ca.vec(dA), u)])
+            self._delay = lyapunov.DelayExponential(A_fun, B_num[block][:, self._noise_cols],
                                            [(self._noise_cols.index(self._noise_cols[j]), d)
                                             for j, d in self._delay_pairs],
                                            self.delay_squarings)
             E_cb, JE_cb, HE_cb = _delay_callbacks(self._delay)
             self._callbacks = (E_cb, JE_cb, HE_cb)
-            E_fun = E_cb
-
-            xm = ca.MX.sym("x", x_sx.shape[0])
-            pm = ca.MX.sym("p", p.shape[0])
-            f_m, g_m = core(xm, pm)
-            n_plain = x.shape[0]
-            E_m = E_cb(xm[:nv])
-            g_m = ca.vertcat(g_m, xm[n_plain:] - E_m)
-            raw_obj, index_vec, lyap_rows = aux(xm)
-            lf = ca.MX.sym("lam_f")
-            lg = ca.MX.sym("lam_g", n_core + nk)
-            sel = ca.vertcat(ca.DM.eye(nv), ca.DM(xm.shape[0] - nv, nv))
-            H = hess_core(xm, pm, lf, lg[:n_core])
-            if delay_hessian:
-                H = H - ca.mtimes([sel, HE_cb(xm[:nv], lg[n_core:]), sel.T])
-            hess_lag = ca.Function("nlp_hess_l", [xm, pm, lf, lg], [ca.triu(H)],
-                                   ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-            J_core = ca.Function("regenopt_core_jac", [x_sx, p], [ca.jacobian(g, x_sx)])
-            J_delay = ca.horzcat(-JE_cb(xm[:nv], E_m), ca.DM(nk, n_plain - nv),
-                                 ca.DM.eye(nk))
-            jac_g = ca.Function("nlp_jac_g", [xm, pm],
-                                [g_m, ca.vertcat(J_core(xm, pm), J_delay)],
-                                ["x", "p"], ["g", "jac_g_x"])
-            self._G = ca.Function("delay_columns_at", [xm], [E_fun(xm[:nv])])
-            self._G_of_u = E_fun
-            x, p, f, g = xm, pm, f_m, g_m
+            self._G_of_u = E_cb
+        if reduced:
+            # the indices y the NLP uses are variables with the rows y - Y(u) = 0, Y the
+            # numeric covariance and its sensitivities (regenopt.optimize._reduced)
+            self._reduced = ReducedIndices(u, S_entries, ca.vec(G), lyap_full, A_s,
+                                           ca.vertcat(*[full_indices[k] for k in needed]),
+                                           ca.vertcat(*full_indices.values()),
+                                           self._delay if self.delayed else None,
+                                           self.delay_split if self.delayed else None)
+            Y_cb, JY_cb, HY_cb = _delay_callbacks(self._reduced, "reduced_indices")
+            self._reduced_callbacks = (Y_cb, JY_cb, HY_cb)
+            self._n_tied = len(needed)
+            x, p, f, g, (raw_obj, index_vec, lyap_rows), hess_lag, jac_g = _callback_rows(
+                x, p, f, g, [raw_obj, index_vec, lyap_rows], nv, x.shape[0] - len(needed),
+                (Y_cb, JY_cb, HY_cb), second_order=True)
+        elif self.delayed:
+            # G are NLP variables (appended to x) with the equality rows G - E(u) = 0. The
+            # model, the Lyapunov rows and the indices stay one SX graph; the Jacobian and the
+            # Hessian of the Lagrangian are that graph's plus E's (a dense n·k x nv and
+            # nv x nv block).
+            nk = n * len(self._delay_pairs)
+            self._n_tied = nk
+            x, p, f, g, (raw_obj, index_vec, lyap_rows), hess_lag, jac_g = _callback_rows(
+                ca.vertcat(x, ca.vec(G)), p, f, g, [raw_obj, index_vec, lyap_rows], nv,
+                x.shape[0], self._callbacks, second_order=delay_hessian)
+        if self.delayed and not reduced:
+            self._G = ca.Function("delay_columns_at", [x], [self._G_of_u(x[:nv])])
 
         opts = {
             "print_time": False,
@@ -393,9 +428,11 @@ class ScalarisedNLP:
         return (Dinv[:, None] * np.asarray(system.A) * self._scale[None, :],
                 Dinv[:, None] * np.asarray(system.B))
 
-    def _choose_squarings(self, structure: Any, margin: float) -> int:
+    def _choose_squarings(self, structure: Any, margin: float,
+                          block: Sequence[int] | None = None) -> int:
         """Squarings of the Padé-6 exponential: from the largest ‖A_s d‖₁ over the start
-        design and the corners of the design box (at most 64 of them), times ``margin``."""
+        design and the corners of the design box (at most 64 of them), times ``margin``
+        (A_s restricted to the states ``block`` where given)."""
         import itertools
 
         nv = self.n_variables
@@ -411,6 +448,8 @@ class ScalarisedNLP:
                 A_s, _ = self._scaled_numeric(structure, uu)
             except ModelError:
                 continue
+            if block is not None:
+                A_s = A_s[np.ix_(block, block)]
             norm = max(norm, float(np.linalg.norm(A_s * d_max, 1)))
         self.delay_norm = norm
         return lyapunov.squarings_for(margin * norm)
@@ -435,8 +474,10 @@ class ScalarisedNLP:
         if not self.delayed:
             return 0.0
         A_s, B_s = self._scaled_numeric(self.problem.structure(), x[: self.n_variables])
-        G = np.array(self._G(x)).reshape(-1, order="F").reshape(
-            (self.n_states, len(self._delay_pairs)), order="F")
+        G = (self._reduced.delayed_columns(x[: self.n_variables])
+             if self.formulation == "reduced" else np.array(self._G(x)))
+        G = G.reshape(-1, order="F").reshape((self.n_states, len(self._delay_pairs)),
+                                              order="F")
         worst = 0.0
         for k, (j, d) in enumerate(self._delay_pairs):
             exact = scipy.linalg.expm(A_s * d) @ B_s[:, self._noise_cols[j]]
@@ -637,6 +678,11 @@ class ScalarisedNLP:
         uu = self.u_start if u is None else np.asarray(u, dtype=float)
         e = self._epigraph_start(self._start_indices)
         sc = self._scenario_x0 if self.scenarios else np.zeros(0)
+        if self.formulation == "reduced":
+            y = self._reduced.evaluate(uu)[0]
+            if not np.all(np.isfinite(y)):
+                y = np.array([self._start_indices[k] for k in self.reduced_indices])
+            return np.concatenate([uu, [0.0], e, y])
         if self.formulation == "lyapunov":
             return np.concatenate([uu, [0.0], e, self._S_start, sc, self._delay_start(uu)])
         return np.concatenate([uu, [0.0], e, sc, self._delay_start(uu)])
@@ -652,6 +698,11 @@ class ScalarisedNLP:
         except ModelError:
             return self.start_vector(u)
         e = self._epigraph_start(indices_from_covariance(system, X)) if self.epigraph else []
+        if self.formulation == "reduced":
+            y = self._reduced.evaluate(np.asarray(u, dtype=float))[0]
+            if not np.all(np.isfinite(y)):
+                return self.start_vector(u)
+            return np.concatenate([np.asarray(u, dtype=float), [0.0], e, y])
         gs = self._delay_start(u)
         sc = self._scenario_start(u)
         if sc is None:
@@ -685,7 +736,14 @@ class ScalarisedNLP:
 
     def indices(self, x: np.ndarray) -> dict[str, float]:
         """Every index at primal vector ``x`` through the CasADi path (for cross-checks)."""
-        values = np.array(self._indices(x)).ravel()
+        if self.formulation == "reduced":
+            # the numeric covariance of the design (the NLP's y are these, solved)
+            values = self._reduced.all_indices(np.asarray(x, dtype=float)[: self.n_variables])
+            if values is None:
+                raise ModelError("the design is not asymptotically stable (its covariance "
+                                 "does not exist)")
+        else:
+            values = np.array(self._indices(x)).ravel()
         return dict(zip(self.index_names, (float(v) for v in values)))
 
     # ---- solve -----------------------------------------------------------------------------
@@ -739,9 +797,9 @@ class ScalarisedNLP:
         hi = np.full(m, np.inf) if objective_upper is None else np.asarray(objective_upper,
                                                                            float)
         lbg = np.concatenate([lo, self._cons_lb, np.zeros(self._n_epi_rows),
-                              np.zeros(self._n_lyap + self._n_delay)])
+                              np.zeros(self._n_lyap + self._n_tied)])
         ubg = np.concatenate([hi, self._cons_ub, np.full(self._n_epi_rows, np.inf),
-                              np.zeros(self._n_lyap + self._n_delay)])
+                              np.zeros(self._n_lyap + self._n_tied)])
         nv = self.n_variables
         lbx = np.full(self.n_x, -np.inf)
         ubx = np.full(self.n_x, np.inf)
@@ -815,16 +873,67 @@ class ScalarisedNLP:
         return sol.lam_g[m: m + self.n_constraints].copy()
 
 
-def _delay_callbacks(delay: lyapunov.DelayExponential) -> tuple[Any, Any, Any]:
-    """CasADi functions u -> G, u -> dG/du and (u, mu) -> Σ mu_i ∇²G_i of ``delay``."""
+def _callback_rows(x_sx: Any, p: Any, f: Any, g: Any, extra: Sequence[Any], nv: int,
+                   n_plain: int, callbacks: tuple[Any, Any, Any], *, second_order: bool
+                   ) -> tuple[Any, Any, Any, Any, list[Any], Any, Any]:
+    """The NLP with the variables V = x_sx[n_plain:] tied to a numeric function F of the
+    design u = x_sx[:nv] by the rows V - F(u) = 0 (F, dF/du and Σ mu_i ∇²F_i the three
+    ``callbacks``), the rest of the problem one SX graph in x_sx.
+
+    Returns the MX primal and parameter symbols, f, g (the SX rows, then V - F(u)), the
+    ``extra`` SX expressions of x_sx as MX, and the functions of the Hessian of the
+    Lagrangian (upper triangle) and of the Jacobian of g for IPOPT. ``second_order`` False
+    leaves F's second derivatives out of that Hessian.
+    """
     import casadi as ca
 
-    nv, nk = delay.nv, delay.n * len(delay.pairs)
+    F_cb, JF_cb, HF_cb = callbacks
+    nk = x_sx.shape[0] - n_plain
+    core = ca.Function("regenopt_core", [x_sx, p], [f, g])
+    aux = ca.Function("regenopt_indices", [x_sx], list(extra))
+    n_core = g.shape[0]
+    sigma = ca.SX.sym("sigma")
+    lam_core = ca.SX.sym("lam_core", n_core)
+    H_core = ca.hessian(sigma * f + ca.dot(lam_core, g), x_sx)[0]
+    hess_core = ca.Function("regenopt_core_hess", [x_sx, p, sigma, lam_core], [H_core])
+    xm = ca.MX.sym("x", x_sx.shape[0])
+    pm = ca.MX.sym("p", p.shape[0])
+    f_m, g_m = core(xm, pm)
+    F_m = F_cb(xm[:nv])
+    g_m = ca.vertcat(g_m, xm[n_plain:] - F_m)
+    extra_m = aux(xm)
+    extra_m = list(extra_m) if isinstance(extra_m, (list, tuple)) else [extra_m]
+    lf = ca.MX.sym("lam_f")
+    lg = ca.MX.sym("lam_g", n_core + nk)
+    sel = ca.vertcat(ca.DM.eye(nv), ca.DM(xm.shape[0] - nv, nv))
+    H = hess_core(xm, pm, lf, lg[:n_core])
+    if second_order:
+        H = H - ca.mtimes([sel, HF_cb(xm[:nv], lg[n_core:]), sel.T])
+    hess_lag = ca.Function("nlp_hess_l", [xm, pm, lf, lg], [ca.triu(H)],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+    J_core = ca.Function("regenopt_core_jac", [x_sx, p], [ca.jacobian(g, x_sx)])
+    J_rows = ca.horzcat(-JF_cb(xm[:nv], F_m), ca.DM(nk, n_plain - nv), ca.DM.eye(nk))
+    jac_g = ca.Function("nlp_jac_g", [xm, pm], [g_m, ca.vertcat(J_core(xm, pm), J_rows)],
+                        ["x", "p"], ["g", "jac_g_x"])
+    return xm, pm, f_m, g_m, extra_m, hess_lag, jac_g
+
+
+def _delay_callbacks(delay: Any, name: str | None = None) -> tuple[Any, Any, Any]:
+    """CasADi functions u -> G, u -> dG/du and (u, mu) -> Σ mu_i ∇²G_i of ``delay`` (a
+    :class:`~regenopt.lyapunov.DelayExponential`, or with ``name`` any object with ``nv``,
+    ``ny``, ``evaluate(u, order)`` and ``hessian_contraction(u, mu)``: the
+    :class:`~regenopt.optimize._reduced.ReducedIndices`)."""
+    import casadi as ca
+
+    nv = delay.nv
+    nk = delay.n * len(delay.pairs) if name is None else delay.ny
+    names = (("delay_jacobian", "delay_columns", "delay_hessian") if name is None else
+             (f"{name}_jacobian", name, f"{name}_hessian"))
 
     class _Jacobian(ca.Callback):
         def __init__(self) -> None:
             ca.Callback.__init__(self)
-            self.construct("delay_jacobian", {"enable_fd": False})
+            self.construct(names[0], {"enable_fd": False})
 
         def get_n_in(self) -> int:
             return 2
@@ -844,7 +953,7 @@ def _delay_callbacks(delay: lyapunov.DelayExponential) -> tuple[Any, Any, Any]:
     class _Value(ca.Callback):
         def __init__(self) -> None:
             ca.Callback.__init__(self)
-            self.construct("delay_columns", {"enable_fd": False})
+            self.construct(names[1], {"enable_fd": False})
 
         def get_n_in(self) -> int:
             return 1
@@ -873,7 +982,7 @@ def _delay_callbacks(delay: lyapunov.DelayExponential) -> tuple[Any, Any, Any]:
     class _Hessian(ca.Callback):
         def __init__(self) -> None:
             ca.Callback.__init__(self)
-            self.construct("delay_hessian", {"enable_fd": False})
+            self.construct(names[2], {"enable_fd": False})
 
         def get_n_in(self) -> int:
             return 2
