@@ -304,13 +304,25 @@ class ReducedIndices:
         self._cache = (key, order, st)
         return st
 
-    def _block_solve(self, lus: list[Any], rhs: np.ndarray, trans: int = 0) -> np.ndarray:
-        """M⁻¹ rhs (or M⁻ᵀ) for the block-diagonal M of the auxiliary rows."""
-        import scipy.linalg
+    def _block_inverses(self, blocks: Sequence[np.ndarray]) -> list[tuple[np.ndarray, Any]]:
+        """The inverses of the diagonal blocks of M, stacked by block size: (the z indices of
+        each block (count, size), the inverses (count, size, size))."""
+        out = []
+        for size in sorted({len(b) for b in self._blocks}):
+            which = [k for k, b in enumerate(self._blocks) if len(b) == size]
+            idx = np.array([self._blocks[k] for k in which])
+            out.append((idx, np.linalg.inv(np.array([blocks[k] for k in which]))))
+        return out
 
+    def _block_solve(self, inverses: list[tuple[np.ndarray, Any]], rhs: np.ndarray,
+                     trans: bool = False) -> np.ndarray:
+        """M⁻¹ rhs (or M⁻ᵀ rhs) for the block-diagonal M of the auxiliary rows."""
         out = np.empty_like(rhs)
-        for b, lu in zip(self._blocks, lus):
-            out[b] = scipy.linalg.lu_solve(lu, rhs[b], trans=trans, check_finite=False)
+        vector = rhs.ndim == 1
+        for idx, inv in inverses:
+            part = rhs[idx] if not vector else rhs[idx][..., None]
+            res = (inv.transpose(0, 2, 1) if trans else inv) @ part
+            out[idx] = res[..., 0] if vector else res
         return out
 
     def _primal(self, u: np.ndarray) -> dict[str, Any]:
@@ -326,9 +338,9 @@ class ReducedIndices:
         z = np.zeros(nz)
         if nz:
             out = self._aux(u, g1, z)
-            lus = [scipy.linalg.lu_factor(M, check_finite=False) for M in out[1:]]
-            z = self._block_solve(lus, -out[0].ravel())
-            st.update(M_lu=lus)
+            inverses = self._block_inverses(out[1:])
+            z = self._block_solve(inverses, -out[0].ravel())
+            st.update(M_inv=inverses)
         st["z"] = z
         schur = _Schur(A)
         if not (schur.stable and np.all(np.isfinite(z))):
@@ -349,7 +361,7 @@ class ReducedIndices:
         M_g = None
         if nz:
             M_u, M_g = self._aux_jac(u, g1, z)
-            z_u = -self._block_solve(st["M_lu"], M_u + M_g @ J1)
+            z_u = -self._block_solve(st["M_inv"], M_u + M_g @ J1)
         G_u = np.zeros((self.nG, nv))
         if self.nG:
             Gm_u, Gm_g, Gm_z = self._gamma_jac(u, g1, z)
@@ -392,7 +404,7 @@ class ReducedIndices:
         pi_G = pi @ self._L_G if self.nG else np.zeros(0)
         rho = np.zeros(self.nz)
         if self.nz:
-            rho = -self._block_solve(st["M_lu"], pi_G @ st["Gm_z"], trans=1)
+            rho = -self._block_solve(st["M_inv"], pi_G @ st["Gm_z"], trans=True)
         Z = np.vstack([np.eye(self.nv), st["s_u"], st["J1"], st["z_u"]])
         H = self._hess(u, st["s"], st["g1"], st["z"], mu, pi, rho, Z)[0]
         if self.nk:
