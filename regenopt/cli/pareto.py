@@ -46,9 +46,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "points take about a minute on 2 cores, 100000 would take days)")
     p.add_argument("--out", default="out/pareto", metavar="DIR",
                    help="output folder (default out/pareto)")
-    p.add_argument("--formulation", choices=("lyapunov", "solve"), default="lyapunov",
-                   help="covariance in the NLP: constrained variables (default) or a "
-                        "linear solve in the graph")
+    p.add_argument("--formulation", choices=("auto", "lyapunov", "solve", "reduced"),
+                   default="auto",
+                   help="covariance in the NLP: constrained variables ('lyapunov'), a "
+                        "linear solve in the graph ('solve'), or solved numerically per "
+                        "design with IPOPT seeing only the indices ('reduced'); default "
+                        "'auto': 'reduced' for models over 40 states (the full car), "
+                        "'lyapunov' otherwise")
     p.add_argument("--no-warm-start", action="store_true",
                    help="start every point from the start design instead of a neighbour")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")

@@ -30,15 +30,29 @@ numeric path (:func:`scipy.linalg.expm`) is :meth:`ScalarisedNLP.delay_error` an
 in ``docs/benchmarks.md``. A corner maximum (``handling_rms_worst``) is an epigraph variable
 t_c ≥ every corner's value (smooth), valid since it is only minimised or bounded above.
 
-Two formulations of the covariance (measured in ``docs/benchmarks.md``):
+Three formulations of the covariance (measured in ``docs/benchmarks.md``); ``"auto"`` (the
+default) takes ``"reduced"`` for models with more than :data:`REDUCED_STATES` states (the
+full car) and ``"lyapunov"`` otherwise (the quarter and half car):
 
-``"lyapunov"`` (default)
+``"lyapunov"``
     the n(n+1)/2 entries of the symmetric covariance are NLP variables and the Lyapunov
     equation is a block of equality constraints (IPOPT's sparse factorisation sees the
     block-triangular vehicle → filter structure);
 ``"solve"``
     X is a linear solve of the vectorised Lyapunov equation inside an MX graph; the NLP has
-    only the design variables (fewer iterations, but each is far more expensive).
+    only the design variables (fewer iterations, but each is far more expensive);
+``"reduced"``
+    the indices the problem uses are NLP variables y with the rows y − Y(u) = 0, Y computed
+    per design by :class:`regenopt.optimize._reduced.ReducedIndices`: the same Lyapunov rows
+    and index formulas, solved numerically (Bartels–Stewart on the scaled A_s, one Schur
+    form per design), with exact first derivatives (one more Lyapunov solve per design
+    variable) and the exact Hessian contraction (one adjoint Lyapunov solve and a
+    forward-over-reverse product of the SX graph). For the full car the delayed columns
+    are exponentiated only on the 22 vehicle states; their part in the 36 weighting-filter
+    states follows exactly in the filters' constant eigenbasis
+    (:func:`regenopt.optimize._reduced.filter_split`). IPOPT then factorises a KKT system of
+    a few dozen rows instead of thousands (58 states: 1711 covariance entries). Not with
+    uncertain parameters.
 
 X is scaled by the numeric covariance of the start design, ``X = D S D`` with D the RMS of
 each state there, so that the entries of S are of order one although the states' magnitudes
@@ -138,8 +152,10 @@ class ScalarisedNLP:
     Parameters
     ----------
     problem : DesignProblem
-    formulation : {"lyapunov", "solve"}
-        Covariance as constrained NLP variables, or as a linear solve in the graph.
+    formulation : {"auto", "lyapunov", "solve", "reduced"}
+        Covariance as constrained NLP variables, as a linear solve in the graph, or solved
+        numerically per design (module notes); ``"auto"`` takes ``"reduced"`` above
+        :data:`REDUCED_STATES` states, ``"lyapunov"`` otherwise.
     ipopt_options : mapping, optional
         Extra IPOPT options (``{"tol": 1e-10}``), without the ``ipopt.`` prefix.
     delay_margin : float, optional
@@ -155,6 +171,10 @@ class ScalarisedNLP:
         keeping its entries as NLP variables. Default False: with the ISO 2631-1 filter the
         elimination takes the covariance variables from 91 to 55 but densifies the Hessian,
         and was measured slower (docs/benchmarks.md).
+    split_filters : bool, optional
+        ``"reduced"`` with an input delay: exponentiate only the vehicle block and take the
+        weighting filters' part of the delayed columns from their eigenbasis (default True;
+        False: the Padé exponential of the whole state, as the other formulations).
 
     Examples
     --------
@@ -169,7 +189,8 @@ class ScalarisedNLP:
                  ipopt_options: Mapping[str, Any] | None = None,
                  eliminate_filter: bool = False,
                  delay_margin: float = DELAY_NORM_MARGIN,
-                 delay_hessian: bool = True) -> None:
+                 delay_hessian: bool = True,
+                 split_filters: bool = True) -> None:
         import casadi as ca
 
         if formulation not in FORMULATIONS:
@@ -342,7 +363,7 @@ class ScalarisedNLP:
             # delayed columns follows exactly (_reduced.filter_split)
             self.delay_split = filter_split(
                 A_s, B_num[:, [self._noise_cols[j] for j, _ in self._delay_pairs]],
-                [d for _, d in self._delay_pairs]) if reduced else None
+                [d for _, d in self._delay_pairs]) if reduced and split_filters else None
             block = (list(self.delay_split.vehicle) if self.delay_split is not None
                      else list(range(n)))
             A_d = A_s[block, block] if self.delay_split is not None else A_s

@@ -211,7 +211,7 @@ def solve_front(
     *,
     method: Literal["nbi", "nbi-equality", "epsilon", "weighted"] = "nbi",
     points: int = 50,
-    formulation: Literal["lyapunov", "solve"] = "lyapunov",
+    formulation: Literal["auto", "lyapunov", "solve", "reduced"] = "auto",
     warm_start: bool = True,
     progress: Progress | None = None,
     nlp: ScalarisedNLP | None = None,
@@ -227,8 +227,9 @@ def solve_front(
         Scalarisation (see the module notes); ``"nbi"`` is the Pascoletti–Serafini form.
     points : int
         Number of subproblems including the anchors (>= number of objectives).
-    formulation : {"lyapunov", "solve"}
-        Covariance formulation of the NLP (ignored when ``nlp`` is given).
+    formulation : {"auto", "lyapunov", "solve", "reduced"}
+        Covariance formulation of the NLP (ignored when ``nlp`` is given; see
+        :class:`~regenopt.optimize.nlp.ScalarisedNLP`).
     warm_start : bool
         Start each subproblem from its solved neighbour (else from the start design).
     progress : callable, optional
