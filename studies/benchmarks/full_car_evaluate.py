@@ -13,10 +13,15 @@ Timed in one run, rounds interleaving the two vehicles: ``regenopt.evaluate`` pe
 (``backend="compiled"``: compiled once per machine, minutes, then cached), in interleaved
 rounds, with the delayed vectors e^{A11 τ} b1 timed alone; and, with ``--front N``,
 the N-point front of the problem preset ``zuo2013-full-regen`` (``regenopt.optimize
-.solve_front``, NLP build included). The load average is recorded: the ratio is the number to
-compare, the times depend on the machine's load.
+.solve_front`` with its default formulation, NLP build included), ``--front-repeats`` times
+(wall and CPU time, iterations, hypervolume, the NLP's delay error against scipy expm and its
+disagreement with ``regenopt.evaluate``), and with ``--front-levers M`` the same M-point front
+by the NLP before (``formulation="lyapunov"``), by ``"reduced"`` with the whole state's
+exponential and by ``"reduced"`` with the filter split, in one run. The load average is
+recorded: the ratio is the number to compare, the times depend on the machine's load.
 
-Run ``python -m studies.benchmarks.full_car_evaluate [--front 10]`` from the repository root;
+Run ``python -m studies.benchmarks.full_car_evaluate [--front 100 --front-levers 10]`` from the
+repository root;
 it prints the numbers and writes the section "Full car: evaluate and front" of
 ``docs/benchmarks.md`` (``--out``).
 """
@@ -107,13 +112,77 @@ def time_batch(n: int, repeats: int, compiled: bool, seed: int = 11) -> dict[str
             "detail": {k: ev.metadata["detail"] for k, ev in evaluators.items()}}
 
 
-def time_front(points: int) -> tuple[float, object]:
-    """Wall time [s] of the full-car front and the front."""
-    from regenopt.optimize import get_problem, solve_front
+def time_front(points: int, formulation: str = "auto", **options: object) -> dict[str, object]:
+    """One N-point front of ``zuo2013-full-regen`` (NLP build included): wall and CPU time
+    [s], build time [s], the front, its size, its largest delay error (the NLP's delayed
+    columns against scipy expm of the whole state) and model disagreement, and the load
+    before and after."""
+    from regenopt.optimize import ScalarisedNLP, get_problem, solve_front
 
-    t = time.perf_counter()
-    front = solve_front(get_problem("zuo2013-full-regen"), points=points)
-    return time.perf_counter() - t, front
+    problem = get_problem("zuo2013-full-regen")
+    load0 = _load()
+    t, c = time.perf_counter(), time.process_time()
+    nlp = ScalarisedNLP(problem, formulation=formulation, **options)
+    build = time.perf_counter() - t
+    front = solve_front(problem, points=points, nlp=nlp)
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    delay = max(nlp.delay_error(nlp.covariance_start(
+        [v.to_unit(p.design[v.name]) for v in problem.variables])) for p in front.points)
+    return {"wall": wall, "cpu": cpu, "build": build, "front": front, "nlp": nlp,
+            "delay_error": delay, "load": (load0, _load()),
+            "agreement": max(p.model_agreement for p in front.points)}
+
+
+def front_rows(points: int, repeats: int, baseline: int) -> tuple[list[str], list[str]]:
+    """Table rows and notes of the front: ``repeats`` N-point fronts with the default
+    formulation, and with ``baseline`` > 0 the same ``baseline``-point front by each lever
+    in one run (``lyapunov``: the NLP before, the covariance entries and the whole state's
+    exponential as IPOPT variables; ``reduced`` without the filter split; ``reduced``)."""
+    runs = [time_front(points) for _ in range(repeats)]
+    first = runs[0]
+    front, nlp = first["front"], first["nlp"]
+    st = front.statistics
+    walls = [r["wall"] for r in runs]
+    met = (("yes" if statistics.median(walls) <= FRONT_TARGET_S else "no") if points >= 100
+           else "not this size")
+    rows = [
+        f"| front of zuo2013-full-regen, {points} points, formulation `{nlp.formulation}` "
+        f"(`auto`; NLP build included), {repeats} repeats | wall "
+        f"{_spread(walls, 1.0, 's')}, CPU {_spread([r['cpu'] for r in runs], 1.0, 's')} "
+        f"(NLP build {statistics.median([r['build'] for r in runs]):.2f} s) | "
+        f"<= {FRONT_TARGET_S:g} s for 100: {met} |",
+        f"| of it: points solved / failed, IPOPT iterations / solves | {len(front.points)} / "
+        f"{len(front.failed)}, {st['iterations']} / {st['solves']} | |",
+        f"| hypervolume (ref. 2 m/s^2, 0.5, 0 W), non-dominated points | "
+        f"{front.hypervolume():.6f}, {len(front.nondominated().points)} | |",
+    ]
+    notes = [
+        f"Front: NLP of {nlp.n_x} variables and {nlp.n_g} rows; delayed columns from the "
+        f"{len(nlp.delay_split.vehicle) if nlp.delay_split else nlp.n_states}-state block, Pade 6 "
+        f"with {nlp.delay_squarings} squarings; largest delay error against scipy expm over "
+        f"the points {first['delay_error']:.2g}, largest disagreement of objectives and limits "
+        f"with `regenopt.evaluate` {first['agreement']:.2g}; load "
+        + ", ".join(f"{a:.1f} -> {b:.1f}" for a, b in (r["load"] for r in runs)) + "."]
+    if baseline:
+        levers = [("lyapunov", "`lyapunov` (the NLP before: 1711 covariance entries and the "
+                   "58-state exponential as IPOPT variables)", {}),
+                  ("reduced", "`reduced`, 58-state exponential (`split_filters=False`)",
+                   {"split_filters": False}),
+                  ("reduced", "`reduced`, 22-state exponential and the filter split", {})]
+        results = [time_front(baseline, form, **opts) for form, _, opts in levers]
+        ref = results[0]
+        for (_, label, _), r in zip(levers, results):
+            f = r["front"]
+            hv = f.hypervolume()
+            rows.append(
+                f"| {baseline} points, {label} | wall {r['wall']:.3g} s, CPU {r['cpu']:.3g} s "
+                f"(build {r['build']:.2f} s; {ref['wall'] / r['wall']:.1f}x the first), "
+                f"{f.statistics['iterations']} iterations, hypervolume {hv:.6f} "
+                f"({(hv - ref['front'].hypervolume()) / ref['front'].hypervolume():+.2e}), "
+                f"{len(f.points)} / {len(f.failed)} points solved / failed | |")
+        notes.append("Levers, same run, load " + ", ".join(
+            f"{a:.1f} -> {b:.1f}" for a, b in (r["load"] for r in results)) + ".")
+    return rows, notes
 
 
 def _spread(values: Sequence[float], scale: float, unit: str) -> str:
@@ -127,6 +196,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--front", type=int, default=0, metavar="N",
                         help="also time an N-point front of zuo2013-full-regen (0: no)")
+    parser.add_argument("--front-repeats", type=int, default=3, metavar="R",
+                        help="repeats of the front (default 3)")
+    parser.add_argument("--front-levers", type=int, default=0, metavar="M",
+                        help="also an M-point front by each formulation (the NLP before, "
+                             "reduced without and with the filter split), same run (0: no)")
     parser.add_argument("--batch", type=int, default=2000, metavar="N",
                         help="designs of the batch rows (0: no batch rows; default 2000)")
     parser.add_argument("--no-compiled", action="store_true",
@@ -173,10 +247,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             + ", ".join(f"{k} {v:.1f} s" for k, v in b["build"].items())
             + " (" + "; ".join(f"{k}: {v}" for k, v in b["detail"].items()) + ").")
     if args.front:
-        wall, front = time_front(args.front)
-        lines.append(f"| front of zuo2013-full-regen, {args.front} points (NLP build "
-                     f"included) | {wall:.3g} s ({len(front.points)} points, "
-                     f"{len(front.failed)} failed) | {FRONT_TARGET_S:g} s for 100 |")
+        rows, notes = front_rows(args.front, args.front_repeats, args.front_levers)
+        lines += rows
+        batch_notes += notes
     lines += ["", *batch_notes, "", f"Load average at the end: {_load():.1f}."]
     text = "\n".join(lines)
     print(text)
