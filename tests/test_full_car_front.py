@@ -139,3 +139,42 @@ def test_nbi_point_solves_its_subproblem_in_the_full_space_nlp(nlp, front):
     assert sol.success
     assert sol.x[full.n_variables] == pytest.approx(t0, abs=1e-7)
     assert sol.x[:4] == pytest.approx(u_star, abs=1e-5)
+
+
+def test_schur_solves_agree_with_the_library_lyapunov_solve(nlp):
+    """One Schur form for many right-hand sides (the reduced NLP's solver) against
+    regenopt.lyapunov.solve_unit (scipy's Bartels-Stewart), A X + X Aᵀ + Q = 0 and its
+    transpose, and by residual."""
+    from regenopt.lyapunov import solve_unit
+    from regenopt.optimize._reduced import _Schur
+
+    A = nlp._reduced._state(np.asarray(DESIGNS[0]), 0)["A"]
+    rng = np.random.default_rng(3)
+    Q = rng.normal(size=A.shape)
+    Q = Q + Q.T
+    schur = _Schur(A)
+    assert schur.stable
+    for M, transpose in ((A, False), (A.T, True)):
+        X = schur.solve(Q, transpose=transpose)
+        ref = solve_unit(M, Q)
+        assert np.max(np.abs(X - ref)) < 1e-10 * np.max(np.abs(ref))
+        assert np.max(np.abs(M @ X + X @ M.T + Q)) < 1e-10 * np.max(np.abs(M)) * np.max(
+            np.abs(X))
+    assert not _Schur(-A).stable
+
+
+def test_reduced_form_of_the_half_car_agrees_with_its_lyapunov_form():
+    """The reduced NLP is general: on the half car (one delayed pair, Wk filters at the CG and
+    the driver's seat split off) its indices equal regenopt.evaluate and the delayed columns
+    scipy expm; "auto" keeps the half car's own NLP."""
+    problem = get_problem("zuo2013-half-regen")
+    half = ScalarisedNLP(problem, formulation="reduced")
+    assert half.delay_split is not None and len(half.delay_split.vehicle) == 10
+    for u in DESIGNS[:2]:
+        x = half.covariance_start(u)
+        assert half.delay_error(x) < 1e-9
+        numeric = problem.evaluate_design(half.design_of(u))
+        got = half.indices(x)
+        for key in ("driver.comfort_weighted_rms_m_s2", "handling_rms_worst",
+                    "power_electrical_W", "rear.stroke_rms_m"):
+            assert got[key] == pytest.approx(numeric[key], rel=1e-8), key
