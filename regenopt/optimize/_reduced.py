@@ -7,18 +7,22 @@ system is most of the time of a front. Here the same equations are solved numeri
 design instead, and IPOPT sees only the indices y(u) it needs, with exact first and second
 derivatives:
 
-* value: G(u) (the delayed columns, :class:`regenopt.lyapunov.DelayExponential`), the
-  right-hand side R = -L(u, 0, G) and S from A_s S + S A_sᵀ + R = 0
-  (:func:`regenopt.lyapunov.solve_unit`, Bartels-Stewart on the scaled matrix A_s = D⁻¹ A D);
-  y = Φ(u, s), Φ the registry's formulas (:func:`regenopt.h2.indices_from_covariance` on the
-  symbolic X = D S D);
+* value: G(u) (the delayed columns: :class:`regenopt.lyapunov.DelayExponential` of the
+  vehicle block and the filters' part from :func:`filter_split`), the right-hand side
+  R = -L(u, 0, G) and S from A_s S + S A_sᵀ + R = 0 (Bartels-Stewart on the scaled matrix
+  A_s = D⁻¹ A D with one real Schur form per design for every solve below, the convention of
+  :func:`regenopt.lyapunov.solve_unit`); y = Φ(u, s), Φ the registry's formulas
+  (:func:`regenopt.h2.indices_from_covariance` on the symbolic X = D S D). A trial design
+  that is not stable by the rule of :func:`regenopt.lyapunov.stability` gives NaN to IPOPT,
+  which then shortens its step;
 * Jacobian: per design variable k one more Lyapunov solve of the same A_s,
   A_s S_k + S_k A_sᵀ + (∂L/∂u_k + ∂L/∂G G_k) = 0, then dy/du = Φ_u + Φ_s s_u;
 * Hessian of μ·y: the adjoint P of A_sᵀ P + P A_s + W = 0 (W the symmetric matrix of μ·Φ_s)
   makes ℒ = μ·Φ + π·L stationary in s, so
   ∇²(μ·y) = Zᵀ ∇²ℒ Z + Σ_j (π·∂L/∂G_j) ∇²G_j with Z = [I; s_u; G_u]; the first term is one
   forward-over-reverse product of the SX graph of ℒ, the second the delay exponential's own
-  Hessian contraction.
+  Hessian contraction (with the filter split, the auxiliary unknowns z of its linear rows
+  M z = r get their own sensitivities and adjoint ρ, Mᵀ ρ = -(∂ℒ/∂z), in the same way).
 
 The symbols, the Lyapunov rows and the index formulas are those of the ``"lyapunov"`` NLP (one
 builder, one registry), so both formulations solve the same problem; only where the linear
@@ -327,8 +331,6 @@ class ReducedIndices:
 
     def _primal(self, u: np.ndarray) -> dict[str, Any]:
         """g1, z, G and S at ``u`` (``ok`` False where A_s is unstable or not finite)."""
-        import scipy.linalg
-
         nk, nz = self.nk, self.nz
         A = self._A(u)[0]
         g1 = self.delay.evaluate(u, order=0)[0] if nk else np.zeros(0)
