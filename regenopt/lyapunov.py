@@ -77,8 +77,10 @@ __all__ = [
     "accurate_unit_covariance",
     "StabilityVerdict",
     "stability",
+    "verdict_of_eigenvalues",
     "check_stable",
     "solve_unit",
+    "SchurLyapunov",
     "noise_intensity",
     "covariance",
     "delayed_pairs",
@@ -139,7 +141,17 @@ def stability(A: Any) -> StabilityVerdict:
                          "small for double precision")
     if A.size == 0:
         return StabilityVerdict(True, complex(-math.inf), 1.0, 1.0)
-    eig = np.linalg.eigvals(A)
+    return verdict_of_eigenvalues(np.linalg.eigvals(A))
+
+
+def verdict_of_eigenvalues(eig: Any) -> StabilityVerdict:
+    """The verdict of :func:`stability` from the eigenvalues of the state matrix (the same
+    rule, for a caller that has them already, e.g. from a Schur form)."""
+    eig = np.asarray(eig, dtype=complex)
+    if eig.size == 0:
+        return StabilityVerdict(True, complex(-math.inf), 1.0, 1.0)
+    if not np.all(np.isfinite(eig)):
+        return StabilityVerdict(False, complex(math.nan, math.nan), -math.inf, math.inf)
     ratio = -eig.real / np.maximum(np.abs(eig), np.finfo(float).tiny)
     k = int(np.argmin(ratio))
     stable = bool(ratio[k] > STABILITY_MARGIN)
@@ -189,6 +201,65 @@ def solve_unit(A: Any, Q: Any) -> np.ndarray:
     X = scipy.linalg.solve_continuous_lyapunov(np.asarray(A, dtype=float),
                                                -np.asarray(Q, dtype=float))
     return 0.5 * (X + X.T)
+
+
+class SchurLyapunov:
+    """A X + X Aᵀ + Q = 0 (or Aᵀ X + X A + Q = 0 with ``transpose=True``) for many Q with one
+    real Schur form of A: Bartels-Stewart (LAPACK trsyl on the quasi-triangular factor), the
+    sign convention of :func:`solve_unit`; for a caller that solves several equations with
+    the same A (sensitivities and adjoints of the reduced NLP,
+    :mod:`regenopt.optimize._reduced`). ``verdict`` is that of :func:`stability`, from the
+    Schur form's eigenvalues.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix (n, n).
+    """
+
+    def __init__(self, A: np.ndarray) -> None:
+        import scipy.linalg
+
+        self.T, self.U = scipy.linalg.schur(np.asarray(A, dtype=float), output="real")
+        self.verdict = verdict_of_eigenvalues(_quasi_eigenvalues(self.T))
+
+    @property
+    def stable(self) -> bool:
+        """Every mode's damping ratio above :data:`STABILITY_MARGIN`."""
+        return self.verdict.stable
+
+    def solve(self, Q: np.ndarray, transpose: bool = False) -> np.ndarray:
+        """X, symmetrised [units of Q times s]."""
+        from scipy.linalg import lapack
+
+        U, T = self.U, self.T
+        F = U.T @ Q @ U
+        # trsyl solves op(T) Y + Y op(T)ᵀ = scale F with op = T (N, T) or Tᵀ (T, N)
+        trana, tranb = ("T", "N") if transpose else ("N", "T")
+        Y, scale, info = lapack.dtrsyl(T, T, -F, trana=trana, tranb=tranb)
+        if info < 0:
+            raise ValueError(f"dtrsyl: illegal argument {-info}")
+        X = U @ (Y / scale) @ U.T
+        return 0.5 * (X + X.T)
+
+
+def _quasi_eigenvalues(T: np.ndarray) -> np.ndarray:
+    """The eigenvalues of a real quasi-triangular Schur factor (1x1 and 2x2 blocks)."""
+    n = T.shape[0]
+    out = []
+    k = 0
+    while k < n:
+        if k + 1 < n and T[k + 1, k] != 0.0:
+            a, b, c, d = T[k, k], T[k, k + 1], T[k + 1, k], T[k + 1, k + 1]
+            mean, det = 0.5 * (a + d), a * d - b * c
+            disc = mean * mean - det
+            root = np.sqrt(complex(disc))
+            out += [mean + root, mean - root]
+            k += 2
+        else:
+            out.append(complex(T[k, k]))
+            k += 1
+    return np.array(out)
 
 
 def _balancing(A: np.ndarray) -> np.ndarray:

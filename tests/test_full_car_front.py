@@ -145,14 +145,13 @@ def test_schur_solves_agree_with_the_library_lyapunov_solve(nlp):
     """One Schur form for many right-hand sides (the reduced NLP's solver) against
     regenopt.lyapunov.solve_unit (scipy's Bartels-Stewart), A X + X Aᵀ + Q = 0 and its
     transpose, and by residual."""
-    from regenopt.lyapunov import solve_unit
-    from regenopt.optimize._reduced import _Schur
+    from regenopt.lyapunov import SchurLyapunov, solve_unit, stability
 
     A = nlp._reduced._state(np.asarray(DESIGNS[0]), 0)["A"]
     rng = np.random.default_rng(3)
     Q = rng.normal(size=A.shape)
     Q = Q + Q.T
-    schur = _Schur(A)
+    schur = SchurLyapunov(A)
     assert schur.stable
     for M, transpose in ((A, False), (A.T, True)):
         X = schur.solve(Q, transpose=transpose)
@@ -160,7 +159,11 @@ def test_schur_solves_agree_with_the_library_lyapunov_solve(nlp):
         assert np.max(np.abs(X - ref)) < 1e-10 * np.max(np.abs(ref))
         assert np.max(np.abs(M @ X + X @ M.T + Q)) < 1e-10 * np.max(np.abs(M)) * np.max(
             np.abs(X))
-    assert not _Schur(-A).stable
+    assert not SchurLyapunov(-A).stable
+    for M in (A, -A):   # the library's rule, from the Schur form's eigenvalues
+        verdict, ref = SchurLyapunov(M).verdict, stability(M)
+        assert verdict.stable == ref.stable
+        assert verdict.damping_ratio == pytest.approx(ref.damping_ratio, rel=1e-9, abs=1e-12)
 
 
 def test_reduced_form_of_the_half_car_agrees_with_its_lyapunov_form():

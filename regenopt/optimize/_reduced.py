@@ -344,7 +344,7 @@ class ReducedIndices:
             z = self._block_solve(inverses, -out[0].ravel())
             st.update(M_inv=inverses)
         st["z"] = z
-        schur = _Schur(A)
+        schur = lyapunov.SchurLyapunov(A)
         if not (schur.stable and np.all(np.isfinite(z))):
             return st
         G = self._gamma(u, g1, z)[0].ravel()
@@ -460,50 +460,3 @@ class _Fast:
             dense[r, c] = values
             out.append(dense)
         return out
-
-
-class _Schur:
-    """A X + X Aᵀ + Q = 0 (or Aᵀ X + X A + Q = 0) for many Q with one real Schur form of A
-    (Bartels-Stewart: LAPACK trsyl on the quasi-triangular factor), the convention of
-    :func:`regenopt.lyapunov.solve_unit`; ``stable`` is the verdict of
-    :func:`regenopt.lyapunov.stability` from the Schur form's eigenvalues."""
-
-    def __init__(self, A: np.ndarray) -> None:
-        import scipy.linalg
-
-        self.T, self.U = scipy.linalg.schur(A, output="real")
-        eig = _quasi_eigenvalues(self.T)
-        ratio = -eig.real / np.maximum(np.abs(eig), np.finfo(float).tiny)
-        self.stable = bool(np.all(np.isfinite(eig)) and ratio.min() > lyapunov.STABILITY_MARGIN)
-
-    def solve(self, Q: np.ndarray, transpose: bool = False) -> np.ndarray:
-        from scipy.linalg import lapack
-
-        U, T = self.U, self.T
-        F = U.T @ Q @ U
-        # trsyl solves op(T) Y + Y op(T)ᵀ = scale F with op = T (N, T) or Tᵀ (T, N)
-        trana, tranb = ("T", "N") if transpose else ("N", "T")
-        Y, scale, info = lapack.dtrsyl(T, T, -F, trana=trana, tranb=tranb)
-        if info < 0:
-            raise ValueError(f"dtrsyl: illegal argument {-info}")
-        X = U @ (Y / scale) @ U.T
-        return 0.5 * (X + X.T)
-
-
-def _quasi_eigenvalues(T: np.ndarray) -> np.ndarray:
-    """The eigenvalues of a real quasi-triangular Schur factor (1x1 and 2x2 blocks)."""
-    n = T.shape[0]
-    out = []
-    k = 0
-    while k < n:
-        if k + 1 < n and T[k + 1, k] != 0.0:
-            a, b, c, d = T[k, k], T[k, k + 1], T[k + 1, k], T[k + 1, k + 1]
-            mean, det = 0.5 * (a + d), a * d - b * c
-            disc = mean * mean - det
-            root = np.sqrt(complex(disc))
-            out += [mean + root, mean - root]
-            k += 2
-        else:
-            out.append(complex(T[k, k]))
-            k += 1
-    return np.array(out)
