@@ -48,6 +48,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .errors import ModelError
+from .model import _frozen_array
 from .tracks import MIRROR_ODD_STATES
 
 __all__ = ["MirrorSplit", "MirrorCheck", "vehicle_state_count", "mirror_matrix",
@@ -66,12 +67,6 @@ def vehicle_state_count(states: Sequence[str]) -> int:
             break
         n1 += 1
     return n1
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -317,7 +312,8 @@ def check_mirror(system: Any, rtol: float = 1e-10) -> MirrorCheck:
         halves.append(tuple(part))
     names = tuple(f"even:{system.states[i]}" for i in even) + tuple(
         f"odd:{system.states[i]}" for i in odd)
-    split = MirrorSplit(S=_readonly(S), T=_readonly(T), T_inv=_readonly(Tinv), n_even=ne,
+    split = MirrorSplit(S=_frozen_array("S", S), T=_frozen_array("T", T),
+                        T_inv=_frozen_array("T_inv", Tinv), n_even=ne,
                         n_odd=n1 - ne, even_channels=halves[0], odd_channels=halves[1],
                         states=names, rtol=float(rtol))
     return MirrorCheck(split, "")

@@ -1,4 +1,5 @@
-"""Shared fixtures: the seed's nominal car, a few random valid designs, the notebook runner."""
+"""Shared fixtures: the seed's nominal car, a few random valid designs, a private kernel cache,
+the notebook runner."""
 
 from __future__ import annotations
 
@@ -20,6 +21,15 @@ SEED_DAMPING = 1388.0
 @pytest.fixture
 def seed_car() -> QuarterCar:
     return QuarterCar(**SEED_CAR)
+
+
+@pytest.fixture(scope="module")
+def kernel_cache(tmp_path_factory):
+    """A cache directory of a test module's own (module scope) (the user's cache stays untouched)."""
+    path = tmp_path_factory.mktemp("regenopt-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("REGENOPT_CACHE_DIR", str(path))
+        yield path
 
 
 def random_vehicles(n: int, seed: int) -> list[QuarterCar]:

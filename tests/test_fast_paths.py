@@ -40,15 +40,6 @@ def setup():
 
 
 @pytest.fixture(scope="module")
-def kernel_cache(tmp_path_factory):
-    """A cache directory of this module's own (the user's cache stays untouched)."""
-    path = tmp_path_factory.mktemp("regenopt-cache")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("REGENOPT_CACHE_DIR", str(path))
-        yield path
-
-
-@pytest.fixture(scope="module")
 def compiled(setup, kernel_cache):
     return BatchEvaluator(*setup, VARYING, backend="compiled")
 

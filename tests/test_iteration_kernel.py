@@ -26,14 +26,6 @@ from regenopt.model import assemble, model_parameters, model_structure
 pytestmark = pytest.mark.skipif(find_compiler()[0] is None, reason="no C compiler")
 
 
-@pytest.fixture(scope="module")
-def kernel_cache(tmp_path_factory):
-    path = tmp_path_factory.mktemp("regenopt-cache")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("REGENOPT_CACHE_DIR", str(path))
-        yield path
-
-
 def _squaring_iteration(max_steps: int) -> Iteration:
     """inputs (a, b, c, d, count) -> R0 = [[a, b], [c, d]] squared count times, and a + d."""
     x = ca.SX.sym("x", 5)
