@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 import pytest
-import scipy.special
 
 from regenopt import h2
 from regenopt.errors import ModelError, ParameterError

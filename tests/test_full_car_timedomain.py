@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 
-import pytest
 
 from regenopt import h2
 from regenopt.cli import main

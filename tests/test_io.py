@@ -10,7 +10,7 @@ import stat
 
 import pytest
 
-from regenopt.io import json_ready, write_csv, write_json, write_text
+from regenopt.io import write_csv, write_json, write_text
 
 
 def test_files_get_the_umask_mode_not_0600(tmp_path):

@@ -11,7 +11,7 @@ import scipy.linalg
 from regenopt.errors import ModelError, ParameterError
 from regenopt.h2 import covariance, evaluate
 from regenopt.model import ModelStructure, assemble, build_model, model_parameters, model_structure
-from regenopt.params import QuarterCar, Transducer, ViscousDamper
+from regenopt.params import Transducer, ViscousDamper
 from regenopt.road import Road
 
 from .conftest import SEED_CAR, SEED_DAMPING

@@ -3,7 +3,6 @@ trade-off rates, lexicographic anchors, failure handling."""
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest

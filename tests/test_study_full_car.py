@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import math
-import re
 from dataclasses import replace
 from pathlib import Path
 

@@ -45,7 +45,6 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from regenopt import __version__
 from regenopt.h2 import evaluate
 from regenopt.io import provenance, replace_markdown_section, write_csv, write_json
 from regenopt.optimize import ScalarisedNLP, get_problem, hypervolume, nondominated_mask, solve_front
