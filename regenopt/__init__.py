@@ -24,32 +24,24 @@ True
 from importlib import import_module as _import_module
 
 from .errors import ModelError, ParameterError, RegenoptError, SolverError
-from .h2 import (INDEX_UNITS, Performance, VehiclePerformance, covariance, evaluate,
-                 indices_from_covariance)
 from .indices import REGISTRY, IndexSpec, index_spec
-from .model import LinearSystem, ModelStructure, assemble, build_model, model_parameters, model_structure
-from .params import (
-    DAMPER_PRESETS,
-    TRANSDUCER_PRESETS,
-    VEHICLE_PRESETS,
-    Corner,
-    HalfCar,
-    QuarterCar,
-    Transducer,
-    ViscousDamper,
-    get_transducer,
-    get_vehicle,
-    load_transducer,
-    load_vehicle,
-)
-from .road import ISO8608_CLASSES, Road
 from .units import kmh, mph, to_kmh, to_mph
 
 __version__ = "0.1.0"
 
-#: Names imported on first access (module ``__getattr__``), by module: these modules pull in
-#: CasADi, cvxpy and scipy.optimize, which ``import regenopt`` does not need.
+#: Names imported on first access (module ``__getattr__``), by module. The first four
+#: (the model and its evaluation) load numpy; the others CasADi, cvxpy and scipy.optimize.
+#: ``import regenopt`` itself loads neither, so the command line is in its own code (which
+#: turns a Ctrl-C into exit status 130) before any of them loads.
 _LAZY_MODULES: dict[str, tuple[str, ...]] = {
+    "h2": ("INDEX_UNITS", "Performance", "VehiclePerformance", "covariance", "evaluate",
+           "indices_from_covariance"),
+    "model": ("LinearSystem", "ModelStructure", "assemble", "build_model", "model_parameters",
+              "model_structure"),
+    "params": ("DAMPER_PRESETS", "TRANSDUCER_PRESETS", "VEHICLE_PRESETS", "Corner", "HalfCar",
+               "QuarterCar", "Transducer", "ViscousDamper", "get_transducer", "get_vehicle",
+               "load_transducer", "load_vehicle"),
+    "road": ("ISO8608_CLASSES", "Road"),
     "optimize": ("solve_front", "get_problem", "load_problem", "DesignProblem", "Variable",
                  "Objective", "Constraint", "Front", "FrontPoint", "PROBLEM_PRESETS",
                  "METHODS", "hypervolume", "nondominated_mask"),
@@ -69,9 +61,16 @@ _LAZY: dict[str, str] = {name: module for module, names in _LAZY_MODULES.items()
 
 
 def __getattr__(name: str):
-    """Import a lazy entry point (:data:`_LAZY_MODULES`) on first access."""
+    """Import a lazy entry point (:data:`_LAZY_MODULES`) or a submodule (``regenopt.tracks``
+    after ``import regenopt``) on first access."""
     module = _LAZY.get(name)
     if module is None:
+        if not name.startswith("_"):
+            try:
+                return _import_module(f".{name}", __name__)
+            except ModuleNotFoundError as exc:
+                if exc.name != f"{__name__}.{name}":
+                    raise
         raise AttributeError(f"module 'regenopt' has no attribute {name!r}")
     value = getattr(_import_module(f".{module}", __name__), name)
     globals()[name] = value
@@ -83,12 +82,6 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "RegenoptError", "ParameterError", "ModelError", "SolverError",
-    "QuarterCar", "HalfCar", "Corner", "ViscousDamper", "Transducer", "Road", "ISO8608_CLASSES",
-    "VEHICLE_PRESETS", "DAMPER_PRESETS", "TRANSDUCER_PRESETS",
-    "get_vehicle", "get_transducer", "load_vehicle", "load_transducer",
-    "ModelStructure", "LinearSystem", "assemble", "build_model", "model_parameters",
-    "model_structure", "covariance", "evaluate", "indices_from_covariance", "Performance",
-    "VehiclePerformance", "REGISTRY", "IndexSpec", "index_spec",
-    "INDEX_UNITS", "mph", "kmh", "to_mph", "to_kmh", "__version__",
+    "REGISTRY", "IndexSpec", "index_spec", "mph", "kmh", "to_mph", "to_kmh", "__version__",
     *_LAZY,
 ]

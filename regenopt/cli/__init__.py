@@ -8,9 +8,12 @@ Errors in the input print one line on stderr and exit with status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import signal
 import sys
-from typing import Sequence
+import threading
+from typing import Any, Iterator, Sequence
 
 from ..argtypes import OneLineParser
 from ..errors import RegenoptError
@@ -50,20 +53,69 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+#: Whether a Ctrl-C (SIGINT) reached this process during :func:`main`.
+_sigint_seen = False
+
+
+def _on_sigint(signum: int, frame: Any) -> None:
+    global _sigint_seen
+    _sigint_seen = True
+    raise KeyboardInterrupt
+
+
+def raise_if_interrupted() -> None:
+    """Raise KeyboardInterrupt if a Ctrl-C reached this process while :func:`main` runs,
+    also one that compiled code swallowed: CasADi turns a KeyboardInterrupt raised in its
+    calls into a failed evaluation, which IPOPT survives (it shortens the step and goes on).
+    :class:`regenopt.cli._common.Progress` calls it at every step of a long command."""
+    if _sigint_seen:
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _sigint_recorded() -> Iterator[None]:
+    """:func:`_on_sigint` as the SIGINT handler while the block runs, where Python's own
+    handler is installed (not where SIGINT is ignored, e.g. a background job) and only in the
+    main thread; the previous handler afterwards (``main`` is also called in-process)."""
+    global _sigint_seen
+    _sigint_seen = False
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield
+        return
+    signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``regenopt`` with ``argv`` (default: ``sys.argv[1:]``); return the exit status."""
+    with _sigint_recorded():
+        return _main(argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         parser = build_parser(argv)   # only the named command's module is imported
         args = parser.parse_args(argv)
+        from ._common import result_output
     except KeyboardInterrupt:  # Ctrl-C while the commands are imported
         print("regenopt: interrupted", file=sys.stderr)
         return 130
-    from ._common import result_output
+    except (ImportError, SystemError, RuntimeError) as exc:  # Ctrl-C in compiled code
+        if not _interrupted(exc):
+            raise
+        print("regenopt: interrupted", file=sys.stderr)
+        return 130
 
     try:
         with result_output(args):  # --out written as a unit (regenopt.io.result_set)
-            return int(args.run(args) or 0)
+            status = int(args.run(args) or 0)
+            raise_if_interrupted()    # a Ctrl-C that compiled code swallowed: no --out
+            return status
     except RegenoptError as exc:
         print(f"regenopt {args.command}: error: {exc}", file=sys.stderr)
         return 2
@@ -84,3 +136,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # Ctrl-C: the old --out is intact, the new files are removed
         print(f"regenopt {args.command}: interrupted", file=sys.stderr)
         return 130
+    except (ImportError, SystemError, RuntimeError) as exc:  # Ctrl-C in compiled code
+        if not _interrupted(exc):
+            raise
+        print(f"regenopt {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` stems from a Ctrl-C caught by compiled code: numpy's import turns it
+    into an ImportError caused by the KeyboardInterrupt, an extension that returns with the
+    interrupt pending into a SystemError caused by it, CasADi into a RuntimeError whose
+    message ends in "KeyboardInterrupt"."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt) or (
+                isinstance(cause, RuntimeError)
+                and str(cause).rstrip().endswith("KeyboardInterrupt")):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False

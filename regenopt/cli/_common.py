@@ -506,6 +506,9 @@ class Progress:
             print(line, file=self.stream, flush=True)
 
     def __call__(self, done: int, total: int, text: str = "", *, unusual: bool = False) -> None:
+        from . import raise_if_interrupted
+
+        raise_if_interrupted()
         if self.quiet:
             return
         if self._use_bar:

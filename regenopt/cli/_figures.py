@@ -144,7 +144,12 @@ class _Copy:
 def _serve(jobs: Any) -> list[str]:
     """Body of the figure process: import matplotlib, wait for (front, folder, reference,
     groups of figure names), draw the first group (a forked copy the second, if any); nothing
-    when the command sends no front."""
+    when the command sends no front. A Ctrl-C is the command's to handle (this process gets
+    it too, as one of the terminal's foreground group): ignored here, the command terminates
+    this process when it stops."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     import matplotlib.backends.backend_agg  # noqa: F401  (the PNG canvas, needed anyway)
 
     from ..optimize import plots  # noqa: F401  (while the command solves)
@@ -193,7 +198,13 @@ class FigureWorkers:
     def start(self, front: Any, folder: str | Path, reference: Any) -> None:
         """Send the front: its figures are drawn into ``folder``."""
         self._names = front_figure_names(front)
-        self._send.send((front, str(folder), reference, split_figures(self._names, self.n)))
+        try:
+            self._send.send((front, str(folder), reference, split_figures(self._names,
+                                                                          self.n)))
+        except OSError as exc:        # BrokenPipeError: the process is gone
+            raise RegenoptError(f"the figure process ended before the front was sent "
+                                f"({type(exc).__name__}); ${ENV}=0 draws them in this "
+                                f"process") from None
 
     def finish(self) -> list[Path]:
         """Wait for the drawing; the paths of the figures in the order of

@@ -830,7 +830,12 @@ class ScalarisedNLP:
         args: dict[str, Any] = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         if lam_x0 is not None and lam_g0 is not None:
             args.update(lam_x0=lam_x0, lam_g0=lam_g0)
-        sol = self._solver(**args)
+        try:
+            sol = self._solver(**args)
+        except RuntimeError as exc:   # Ctrl-C in CasADi's call outside IPOPT's iterations
+            if str(exc).rstrip().endswith("KeyboardInterrupt"):
+                raise KeyboardInterrupt("CasADi's nlpsol call was interrupted") from None
+            raise
         stats = self._solver.stats()
         status = str(stats.get("return_status", "unknown"))
         calls = (stats.get("n_call_nlp_g", 0) + stats.get("n_call_nlp_jac_g", 0)
