@@ -14,9 +14,15 @@ a front into the NLP build, the IPOPT solves and the numeric checks (``solver_se
 ``check_seconds`` of ``Front.statistics``, where the checkout has them), the hypervolume,
 points and IPOPT iterations, and the load average around each process.
 
+Two replays of the IPOPT calls of one front of this checkout instead (in this process):
+``--solver-variants`` (each call with other ``nlpsol``/IPOPT options) and ``--stacked K ...``
+(the subproblems K per IPOPT call in one block-diagonal NLP, :func:`replay_stacked`; issue 15
+item 2, measured and not taken, docs/benchmarks.md).
+
 Run::
 
     python -m studies.benchmarks.front_time --trees /work/main . --rounds 5 --repeats 3
+    python -m studies.benchmarks.front_time --stacked 2 4 8 16 --repeats 7
 
 Results print as a Markdown table and are written to ``--out`` (JSON and CSV, through
 :mod:`regenopt.io`).
@@ -81,14 +87,11 @@ SOLVER_VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
-def replay_solver_variants(problem_name: str, points: int, repeats: int,
-                           variants: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
-    """The IPOPT calls of one front (inputs recorded: starts, multipliers, parameters,
-    bounds) replayed with each solver variant, alternately ``repeats`` times: CPU time of
-    all calls (min / median / max, and relative to the NLP's own options in the same
-    round), IPOPT iterations, and the largest change of any solution entry. The variants run
-    in a new random order every round; the NLP's own options run twice, the second copy
-    (``control``) measuring the noise of the comparison."""
+def record_front(problem_name: str, points: int) -> tuple[dict[str, Any], dict[str, Any],
+                                                         list[dict[str, np.ndarray]], Any]:
+    """The IPOPT calls of one ``nbi`` front of this checkout, recorded: the NLP given to
+    ``nlpsol`` (``{x, p, f, g}``) and its options, the inputs of every call in order (starts,
+    multipliers, parameters, bounds) and the front."""
     import casadi as ca
 
     from regenopt.optimize import ScalarisedNLP, get_problem, solve_front
@@ -118,13 +121,26 @@ def replay_solver_variants(problem_name: str, points: int, repeats: int,
             return getattr(solver, name)
 
     nlp._solver = Recorder()
-    solve_front(problem, method="nbi", points=points, nlp=nlp)
+    front = solve_front(problem, method="nbi", points=points, nlp=nlp)
+    return captured["nlp"], captured["opts"], calls, front
+
+
+def replay_solver_variants(problem_name: str, points: int, repeats: int,
+                           variants: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """The IPOPT calls of one front (inputs recorded: starts, multipliers, parameters,
+    bounds) replayed with each solver variant, alternately ``repeats`` times: CPU time of
+    all calls (min / median / max, and relative to the NLP's own options in the same
+    round), IPOPT iterations, and the largest change of any solution entry. The variants run
+    in a new random order every round; the NLP's own options run twice, the second copy
+    (``control``) measuring the noise of the comparison."""
+    import casadi as ca
+
+    nlp_dict, opts, calls, _ = record_front(problem_name, points)
     # the NLP's own options twice: the second copy shows the noise of the comparison
     named = {"NLP's own options": {}, **variants, "NLP's own options (control)": {}}
     solvers = {}
     for k, (name, extra) in enumerate(named.items()):
-        solvers[name] = nlpsol(f"variant{k}", "ipopt", captured["nlp"],
-                               {**captured["opts"], **extra})
+        solvers[name] = ca.nlpsol(f"variant{k}", "ipopt", nlp_dict, {**opts, **extra})
     cpu: dict[str, list[float]] = {name: [] for name in named}
     iterations: dict[str, int] = {}
     x: dict[str, np.ndarray] = {}
@@ -145,6 +161,152 @@ def replay_solver_variants(problem_name: str, points: int, repeats: int,
              "ratio": (np.array(cpu[name]) / base).tolist(), "iterations": iterations[name],
              "max_change": float(np.max(np.abs(x[name] - x["NLP's own options"]))),
              "calls": len(calls)} for name in named]
+
+
+def stacked_solver(nlp_dict: dict[str, Any], opts: dict[str, Any], k: int, name: str, *,
+                   mapped: bool = False) -> Any:
+    """``k`` subproblems in one IPOPT call: the NLP's own ``{x, p, f, g}`` as one CasADi
+    function, called on ``k`` symbolic copies of its variables and parameters (SX, inlined:
+    a block-diagonal NLP), the objective the sum of the ``k`` objectives, the rows those of
+    each copy; built with the NLP's own ``nlpsol`` options. ``mapped``: the function's
+    ``map`` over ``k`` columns of MX symbols instead (not inlined; CasADi's MX derivatives)."""
+    import casadi as ca
+
+    x, p = nlp_dict["x"], nlp_dict["p"]
+    if not isinstance(x, ca.SX) or "hess_lag" in opts:
+        raise SystemExit("--stacked needs an NLP that is one SX graph (no callback "
+                         "derivatives: the quarter car without an input delay)")
+    one = ca.Function("one_subproblem", [x, p], [nlp_dict["f"], nlp_dict["g"]])
+    nx, npar = x.shape[0], p.shape[0]
+    if mapped:
+        Xm, Pm = ca.MX.sym("X", nx, k), ca.MX.sym("P", npar, k)
+        f, g = one.map(k)(Xm, Pm)
+        return ca.nlpsol(name, "ipopt", {"x": ca.vec(Xm), "p": ca.vec(Pm), "f": ca.sum2(f),
+                                         "g": ca.vec(g)}, opts)
+    X, P = ca.SX.sym("X", nx * k), ca.SX.sym("P", npar * k)
+    fs, gs = zip(*(one(X[j * nx:(j + 1) * nx], P[j * npar:(j + 1) * npar]) for j in range(k)))
+    return ca.nlpsol(name, "ipopt", {"x": X, "p": P, "f": ca.sum1(ca.vertcat(*fs)),
+                                     "g": ca.vertcat(*gs)}, opts)
+
+
+#: CasADi's timers of the NLP callbacks (``solver.stats()``).
+CALLBACK_TIMERS = ("t_wall_nlp_f", "t_wall_nlp_g", "t_wall_nlp_grad_f", "t_wall_nlp_jac_g",
+                   "t_wall_nlp_hess_l")
+
+
+def replay_stacked(problem_name: str, points: int, repeats: int, sizes: Sequence[int], *,
+                   mapped: bool = False) -> dict[str, Any]:
+    """The subproblems of one front (after the anchors; inputs recorded: the warm starts and
+    multipliers of the nearest solved neighbour, parameters, bounds) replayed one per IPOPT
+    call and ``k`` per call (:func:`stacked_solver`, consecutive subproblems of the path in
+    waves of ``k``, a short last wave in a stack of its own size) for every ``k`` of
+    ``sizes``, in a new random order every round, ``repeats`` rounds. Per variant and round:
+    the stacks' build time, wall and CPU time per point with and without the build, their
+    ratio to the one-per-call replay of the same round, iterations per call, the NLP
+    callbacks' share, and the largest difference of each block's solution (every entry;
+    the objective, relative) from the one-per-call solve of the same subproblem. A stacked
+    call that fails has its blocks re-solved one per call (timed with it). ``mapped``: the
+    stacks of :func:`stacked_solver` with ``mapped=True``."""
+    import casadi as ca
+
+    from regenopt.optimize import get_problem
+    from regenopt.optimize.nlp import IPOPT_SUCCESS
+
+    nlp_dict, opts, calls, front = record_front(problem_name, points)
+    m = len(get_problem(problem_name).objectives)
+    n_sub = points - m
+    if front.failed or any(p.attempts != 1 for p in front.points) or \
+            front.statistics["solves"] != len(calls):
+        raise SystemExit("--stacked needs a front whose every point was solved at the first "
+                         "attempt (the recorded calls are then the anchors and the subproblems)")
+    subs = calls[len(calls) - n_sub:]
+    nx, ng = nlp_dict["x"].shape[0], nlp_dict["g"].shape[0]
+    for c in subs:  # no multipliers (an anchor's neighbour) = zeros, as CasADi passes them
+        c.setdefault("lam_x0", np.zeros(nx))
+        c.setdefault("lam_g0", np.zeros(ng))
+    one = ca.Function("one_subproblem", [nlp_dict["x"], nlp_dict["p"]], [nlp_dict["f"]])
+    solo = ca.nlpsol("solo", "ipopt", nlp_dict, opts)
+    variants = [1, *sizes]  # 1: the front's own one call per subproblem
+    rows: dict[int, dict[str, list[Any]]] = {
+        k: {key: [] for key in ("build", "wall", "cpu", "wall_per_block_iteration",
+                                "wall_total", "cpu_total", "callbacks", "iterations", "calls",
+                                "failed", "x_diff", "f_diff")}
+        for k in variants}
+    # the one-per-call solutions (untimed), against which every block is compared
+    reference = [np.array(solo(**c)["x"]).ravel() for c in subs]
+    rng = np.random.default_rng(0)
+    loads = [os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")]
+    for r in range(repeats):
+        for k in [variants[i] for i in rng.permutation(len(variants))]:
+            stat = rows[k]
+            t0, c0 = time.perf_counter(), time.process_time()
+            if k == 1:
+                stacks = {1: solo}
+            else:
+                sizes_here = {k, n_sub % k} - {0}
+                stacks = {s: stacked_solver(nlp_dict, opts, s, f"stack{s}_{r}", mapped=mapped)
+                          for s in sizes_here}
+            build = time.perf_counter() - t0
+            t1, c1 = time.perf_counter(), time.process_time()
+            xs, its, callbacks, failed, block_its = [], [], 0.0, 0, 0
+            for start in range(0, n_sub, k):
+                wave = subs[start:start + k]
+                solver = stacks[len(wave)]
+                sol = solver(**{key: np.concatenate([c[key].ravel() for c in wave])
+                                for key in wave[0]})
+                st = solver.stats()
+                its.append(int(st["iter_count"]))
+                block_its += its[-1] * len(wave)
+                callbacks += sum(float(st.get(t, 0.0)) for t in CALLBACK_TIMERS)
+                x = np.array(sol["x"]).ravel().reshape(len(wave), nx)
+                if st["return_status"] not in IPOPT_SUCCESS and k > 1:
+                    failed += 1
+                    x = np.array([np.array(solo(**c)["x"]).ravel() for c in wave])
+                xs.extend(x)
+            wall, cpu = time.perf_counter() - t1, time.process_time() - c1
+            x_diff = max(float(np.max(np.abs(a - b))) for a, b in zip(xs, reference))
+            f_diff = max(abs(float(one(a, c["p"])) - float(one(b, c["p"])))
+                         / max(abs(float(one(b, c["p"]))), 1e-12)
+                         for a, b, c in zip(xs, reference, subs))
+            for key, value in (("build", build), ("wall", wall / n_sub), ("cpu", cpu / n_sub),
+                               ("wall_per_block_iteration", wall / block_its),
+                               ("wall_total", (build + wall) / n_sub),
+                               ("cpu_total", (time.process_time() - c0) / n_sub),
+                               ("callbacks", callbacks / n_sub), ("iterations", its),
+                               ("calls", len(its)), ("failed", failed), ("x_diff", x_diff),
+                               ("f_diff", f_diff)):
+                stat[key].append(value)
+        loads.append(os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"))
+    for k in variants:
+        for key, base in (("wall_total", "wall"), ("cpu_total", "cpu")):
+            rows[k][f"ratio_{key}"] = (np.array(rows[k][key]) / np.array(rows[1][base])).tolist()
+    return {"subproblems": n_sub, "repeats": repeats, "load": loads,
+            "graph": "MX map" if mapped else "SX inlined",
+            "rows": [{"k": k, **rows[k]} for k in variants]}
+
+
+def stacked_markdown(result: dict[str, Any]) -> str:
+    """The stacked replay as a Markdown table (min / median / max over the rounds)."""
+    loads = result["load"]
+    lines = [f"{result['subproblems']} subproblems of one front, stacks {result['graph']}, "
+             f"{result['repeats']} rounds, load average {min(loads):.2f}-{max(loads):.2f}:", "",
+             "| subproblems per IPOPT call | stack build [s] | wall per point, build included "
+             "[ms] | wall / one per call | CPU per point, build included [ms] "
+             "| CPU / one per call | wall per point, solves only [ms] | wall per iteration and "
+             "subproblem [ms] | NLP callbacks per point [ms] | IPOPT calls | iterations per "
+             "call | largest change of a solution entry (objective, relative) | failed calls |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in result["rows"]:
+        ms = (lambda v: _spread(1e3 * np.asarray(v)))
+        its = np.asarray(r["iterations"][0])
+        lines.append(
+            f"| {r['k']} | {_spread(r['build']) if r['k'] > 1 else '-'} | "
+            f"{ms(r['wall_total'])} | {_spread(r['ratio_wall_total'])} | {ms(r['cpu_total'])} | "
+            f"{_spread(r['ratio_cpu_total'])} | {ms(r['wall'])} | "
+            f"{ms(r['wall_per_block_iteration'])} | {ms(r['callbacks'])} | "
+            f"{r['calls'][0]} | {its.min()} / {np.median(its):g} / {its.max()} | "
+            f"{max(r['x_diff']):.1e} ({max(r['f_diff']):.1e}) | {max(r['failed'])} |")
+    return "\n".join(lines)
 
 
 def _spread(values: Sequence[float]) -> str:
@@ -237,8 +399,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--solver-variants", action="store_true",
                         help="instead: replay the IPOPT calls of one front of this checkout "
                              "with each of SOLVER_VARIANTS (--repeats rounds)")
+    parser.add_argument("--stacked", type=int, nargs="+", metavar="K",
+                        help="instead: replay the subproblems of one front of this checkout "
+                             "K per IPOPT call (a block-diagonal NLP) against one per call "
+                             "(--repeats rounds)")
+    parser.add_argument("--stacked-map", action="store_true",
+                        help="with --stacked: the stacks as CasADi map over MX symbols "
+                             "instead of K inlined SX copies")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.stacked is not None and any(k < 2 for k in args.stacked):
+        parser.error(f"--stacked: every K must be an integer >= 2; got {args.stacked}")
     if args.child:
         (w,) = args.workers
         print(json.dumps(_child(args.points, w, args.repeats, args.problem)))
@@ -262,6 +433,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         meta = provenance(benchmark="front_time --solver-variants", problem=args.problem)
         write_json(f"{args.out}-solver.json", {**meta, "rows": rows, "load": load,
                                                "table_markdown": table})
+        return 0
+
+    if args.stacked:
+        result = replay_stacked(args.problem, args.points, args.repeats, args.stacked,
+                                mapped=args.stacked_map)
+        table = stacked_markdown(result)
+        print(table)
+        meta = provenance(benchmark="front_time --stacked", problem=args.problem)
+        write_json(f"{args.out}-stacked.json", {**meta, **result, "table_markdown": table})
         return 0
 
     result = run(args.trees, points=args.points, workers=args.workers, rounds=args.rounds,
