@@ -264,6 +264,8 @@ def replay_stacked(problem_name: str, points: int, repeats: int, sizes: Sequence
                     x = np.array([np.array(solo(**c)["x"]).ravel() for c in wave])
                 xs.extend(x)
             wall, cpu = time.perf_counter() - t1, time.process_time() - c1
+            cpu_total = time.process_time() - c0
+            del stacks, solver  # freed untimed (a solver's destruction takes milliseconds)
             x_diff = max(float(np.max(np.abs(a - b))) for a, b in zip(xs, reference))
             f_diff = max(abs(float(one(a, c["p"])) - float(one(b, c["p"])))
                          / max(abs(float(one(b, c["p"]))), 1e-12)
@@ -271,7 +273,7 @@ def replay_stacked(problem_name: str, points: int, repeats: int, sizes: Sequence
             for key, value in (("build", build), ("wall", wall / n_sub), ("cpu", cpu / n_sub),
                                ("wall_per_block_iteration", wall / block_its),
                                ("wall_total", (build + wall) / n_sub),
-                               ("cpu_total", (time.process_time() - c0) / n_sub),
+                               ("cpu_total", cpu_total / n_sub),
                                ("callbacks", callbacks / n_sub), ("iterations", its),
                                ("calls", len(its)), ("failed", failed), ("x_diff", x_diff),
                                ("f_diff", f_diff)):
@@ -292,10 +294,12 @@ def stacked_markdown(result: dict[str, Any]) -> str:
              f"{result['repeats']} rounds, load average {min(loads):.2f}-{max(loads):.2f}:", "",
              "| subproblems per IPOPT call | stack build [s] | wall per point, build included "
              "[ms] | wall / one per call | CPU per point, build included [ms] "
-             "| CPU / one per call | wall per point, solves only [ms] | wall per iteration and "
+             "| CPU / one per call | wall per point, solves only [ms] | CPU / one per call, solves "
+             "only | wall per iteration and "
              "subproblem [ms] | NLP callbacks per point [ms] | IPOPT calls | iterations per "
              "call | largest change of a solution entry (objective, relative) | failed calls |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    base = np.asarray(next(r for r in result["rows"] if r["k"] == 1)["cpu"])
     for r in result["rows"]:
         ms = (lambda v: _spread(1e3 * np.asarray(v)))
         its = np.asarray(r["iterations"][0])
@@ -303,7 +307,7 @@ def stacked_markdown(result: dict[str, Any]) -> str:
             f"| {r['k']} | {_spread(r['build']) if r['k'] > 1 else '-'} | "
             f"{ms(r['wall_total'])} | {_spread(r['ratio_wall_total'])} | {ms(r['cpu_total'])} | "
             f"{_spread(r['ratio_cpu_total'])} | {ms(r['wall'])} | "
-            f"{ms(r['wall_per_block_iteration'])} | {ms(r['callbacks'])} | "
+            f"{_spread(np.asarray(r['cpu']) / base)} | {ms(r['wall_per_block_iteration'])} | {ms(r['callbacks'])} | "
             f"{r['calls'][0]} | {its.min()} / {np.median(its):g} / {its.max()} | "
             f"{max(r['x_diff']):.1e} ({max(r['f_diff']):.1e}) | {max(r['failed'])} |")
     return "\n".join(lines)
