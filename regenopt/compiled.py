@@ -482,15 +482,17 @@ class CompiledFunction:
         return outs
 
 
-def _compile(compiler: str, source: str, target: Path) -> str | None:
-    """Compile ``source`` into ``target`` (atomically); the error text or None."""
+def _compile(compiler: str, source: str, target: Path,
+             flags: Sequence[str] = FLAGS) -> str | None:
+    """Compile ``source`` into ``target`` (atomically) with ``flags``; the error text or
+    None."""
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
         c_file = Path(tmp) / "kernel.c"
         c_file.write_text(source)
         so_file = Path(tmp) / target.name
         try:
-            run = subprocess.run([compiler, *FLAGS, str(c_file), "-o", str(so_file), "-lm"],
+            run = subprocess.run([compiler, *flags, str(c_file), "-o", str(so_file), "-lm"],
                                  capture_output=True, text=True, timeout=600)
         except (OSError, subprocess.TimeoutExpired) as exc:
             return f"{compiler} could not run: {exc}"

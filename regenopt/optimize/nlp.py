@@ -85,6 +85,7 @@ from ..h2 import indices_from_covariance
 from ..model import assemble
 from ..vehicles import corner_name
 from ..uncertainty import robust_value, worst_is_maximum
+from ._eliminated import compiled_derivatives, eliminated_graph, eliminated_indices
 from ._reduced import ReducedIndices, filter_split
 from .problem import DesignProblem, corner_maximum_of
 
@@ -92,7 +93,7 @@ __all__ = ["ScalarisedNLP", "RawSolution", "IPOPT_SUCCESS", "DELAY_NORM_MARGIN",
            "FORMULATIONS", "REDUCED_STATES"]
 
 #: The covariance formulations of :class:`ScalarisedNLP`.
-FORMULATIONS = ("auto", "lyapunov", "solve", "reduced")
+FORMULATIONS = ("auto", "lyapunov", "solve", "reduced", "eliminated")
 
 #: ``formulation="auto"`` takes ``"reduced"`` for models with more states than this (the
 #: full car, 58), ``"lyapunov"`` otherwise (the quarter car, 13, and the half car, 26, keep
@@ -230,6 +231,8 @@ class ScalarisedNLP:
                                  "or eliminate_filter; use 'lyapunov'")
         self.formulation = formulation
         reduced = formulation == "reduced"
+        eliminated = formulation == "eliminated"
+        self.batch = eliminated_graph(problem, eliminate_filter) if eliminated else None
 
         # ---- epigraph variables of corner maxima (handling_rms_worst) ----------------------
         used = [o.index for o in problem.objectives] + [c.index for c in problem.constraints]
@@ -262,7 +265,14 @@ class ScalarisedNLP:
         filt = (self._constant_block(system, n)
                 if formulation == "lyapunov" and eliminate_filter else [])
         self.eliminated_states = tuple(self.states[k] for k in filt)
-        if formulation in ("lyapunov", "reduced"):
+        if eliminated:
+            # the indices as the batch evaluator's eliminated covariance graph of the design
+            # (one SX graph, inlined: exact derivatives by CasADi's AD, no S variables)
+            lyap_rows = SYM(0, 1)
+            x = ca.vertcat(u, t, eps)
+            self._S_start = np.zeros(0)
+            self._pairs = []
+        elif formulation in ("lyapunov", "reduced"):
             free = [(i, j) for i, j in pairs if not (i in filt and j in filt)]
             S_entries = SYM.sym("S", len(free))
             S = SYM(n, n)
@@ -287,8 +297,10 @@ class ScalarisedNLP:
             x = ca.vertcat(u, t, eps)
             self._S_start = np.zeros(0)
             self._pairs = []
-        X = D @ S @ D
-        indices = indices_from_covariance(system, X, backend="casadi")
+        if eliminated:
+            indices = eliminated_indices(self.batch, problem.design_values(design))
+        else:
+            indices = indices_from_covariance(system, D @ S @ D, backend="casadi")
         if reduced:
             # the NLP sees only the indices it uses, as variables y (see below); the
             # covariance entries and the Lyapunov rows go to the numeric evaluator
@@ -427,6 +439,17 @@ class ScalarisedNLP:
         if hess_lag is not None:
             opts["hess_lag"] = hess_lag
             opts["jac_g"] = jac_g
+        #: How IPOPT's functions are evaluated: CasADi's virtual machine, or for
+        #: ``"eliminated"`` compiled C where a compiler is found (and from where)
+        self.derivatives = "CasADi"
+        if eliminated:
+            functions, detail = compiled_derivatives(x, p, f, g)
+            if functions is not None:
+                opts.update(grad_f=functions["nlp_grad_f"], jac_g=functions["nlp_jac_g"],
+                            hess_lag=functions["nlp_hess_l"])
+                self.derivatives = detail
+            else:
+                self.derivatives = f"CasADi (not compiled: {detail})"
         self._solver = ca.nlpsol("regenopt_front", "ipopt", {"x": x, "p": p, "f": f, "g": g},
                                  opts)
         self._raw_objectives = ca.Function("raw_objectives", [x], [raw_obj])

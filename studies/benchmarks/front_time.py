@@ -42,7 +42,19 @@ from typing import Any, Sequence
 import numpy as np
 
 
-def _child(points: int, workers: int, repeats: int, problem_name: str) -> list[dict[str, Any]]:
+#: The NLPs ``--formulations`` times: keyword arguments of ``ScalarisedNLP`` (none: the
+#: checkout's default NLP) and environment variables of their processes.
+FORMULATIONS: dict[str, tuple[dict[str, Any], dict[str, str]]] = {
+    "default": ({}, {}),
+    "lyapunov": ({"formulation": "lyapunov"}, {}),
+    "eliminated": ({"formulation": "eliminated"}, {}),
+    # without a compiler: the NLP's functions in CasADi's virtual machine
+    "eliminated-uncompiled": ({"formulation": "eliminated"}, {"REGENOPT_CC": "none"}),
+}
+
+
+def _child(points: int, workers: int, repeats: int, problem_name: str,
+           formulation: str = "default") -> list[dict[str, Any]]:
     """Fronts timed in this process (the first one included)."""
     from regenopt.optimize import ScalarisedNLP, get_problem, solve_front
 
@@ -52,7 +64,7 @@ def _child(points: int, workers: int, repeats: int, problem_name: str) -> list[d
         load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         t0, c0 = time.perf_counter(), time.process_time()
         t_build = time.perf_counter()
-        nlp = ScalarisedNLP(problem)
+        nlp = ScalarisedNLP(problem, **FORMULATIONS[formulation][0])
         build = time.perf_counter() - t_build
         front = solve_front(problem, method="nbi", points=points, nlp=nlp, workers=workers)
         wall = time.perf_counter() - t0
@@ -64,6 +76,8 @@ def _child(points: int, workers: int, repeats: int, problem_name: str) -> list[d
             "build": build, "solver": stats.get("solver_seconds"),
             "checks": stats.get("check_seconds"), "hypervolume": nd.hypervolume(),
             "points": len(nd), "iterations": stats["iterations"], "load": load,
+            "solves": stats["solves"], "failed": len(front.failed),
+            "derivatives": getattr(nlp, "derivatives", "CasADi"),
         })
     return out
 
@@ -321,58 +335,81 @@ def _spread(values: Sequence[float]) -> str:
 
 
 def run(trees: Sequence[str], *, points: int, workers: Sequence[int], rounds: int,
-        repeats: int, problem: str) -> dict[str, Any]:
-    """Every (tree, workers) variant in a fresh process, alternately, ``rounds`` times."""
+        repeats: int, problem: str, formulations: Sequence[str] = ("default",),
+        cold_cache: bool = False) -> dict[str, Any]:
+    """Every (tree, workers, formulation) variant in a fresh process, alternately,
+    ``rounds`` times. ``cold_cache``: the processes use a new, empty
+    ``$REGENOPT_CACHE_DIR``, and the untimed first process of each variant reports its NLP
+    build (with the batch graph built, and compiled functions compiled) as the cold one."""
     import tempfile
 
     script = str(Path(__file__).resolve())
     runs: dict[str, list[list[dict[str, Any]]]] = {}
+    cold: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
 
-        def front(tree: str, w: int, count: int) -> list[dict[str, Any]]:
+        def front(tree: str, w: int, count: int, form: str) -> list[dict[str, Any]]:
             # a byte-code cache of each checkout's own, as an installed package has (this
             # machine sets PYTHONDONTWRITEBYTECODE=1: every module compiled in every run)
             env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()),
-                       PYTHONPYCACHEPREFIX=str(Path(tmp) / str(trees.index(tree))))
+                       PYTHONPYCACHEPREFIX=str(Path(tmp) / str(trees.index(tree))),
+                       **FORMULATIONS[form][1])
+            if cold_cache:
+                env["REGENOPT_CACHE_DIR"] = str(Path(tmp) / f"cache{trees.index(tree)}")
             env.pop("PYTHONDONTWRITEBYTECODE", None)
             done = subprocess.run(
                 [sys.executable, script, "--child", "--points", str(points), "--workers",
-                 str(w), "--repeats", str(count), "--problem", problem],
+                 str(w), "--repeats", str(count), "--problem", problem,
+                 *(["--formulations", form] if form != "default" else [])],
                 env=env, capture_output=True, text=True, cwd=Path(tree).resolve())
             if done.returncode != 0:
                 raise SystemExit(f"front in {tree} failed:\n{done.stderr}")
             return json.loads(done.stdout)
 
-        for tree in trees:  # untimed: fills the byte-code and batch-graph caches
-            front(tree, 1, 0)
+        for tree in trees:  # untimed: fills the byte-code, batch-graph and kernel caches
+            for form in formulations:
+                cold[f"{tree}|{form}"] = front(tree, 1, 0, form)[0]["build"]
         for _ in range(rounds):
             for w in workers:
                 for tree in trees:
-                    runs.setdefault(f"{tree}|{w}", []).append(front(tree, w, repeats))
+                    for form in formulations:
+                        runs.setdefault(f"{tree}|{w}|{form}", []).append(
+                            front(tree, w, repeats, form))
     rows = []
     for key, per_round in runs.items():
-        tree, w = key.split("|")
-        base = runs[f"{trees[0]}|{w}"]
+        tree, w, form = key.split("|")
+        base = runs[f"{trees[0]}|{w}|{formulations[0]}"]
         later = [f for r in per_round for f in r[1:]]
         ratio = [f["wall"] / b["wall"] for r, br in zip(per_round, base)
                  for f, b in zip(r[1:], br[1:])]
+        first_ratio = [r[0]["wall"] / br[0]["wall"] for r, br in zip(per_round, base)]
         rows.append({
-            "tree": tree, "workers": int(w),
+            "tree": tree, "workers": int(w), "formulation": form,
+            "cold_build": cold[f"{tree}|{form}"],
+            "first_build": [r[0]["build"] for r in per_round],
             "first_wall": [r[0]["wall"] for r in per_round],
+            "first_ratio_to_first_tree": first_ratio,
             "wall": [f["wall"] for f in later], "cpu": [f["cpu"] for f in later],
             "ratio_to_first_tree": ratio,
             "build": [f["build"] for f in later], "solver": [f["solver"] for f in later],
             "checks": [f["checks"] for f in later],
             "hypervolume": per_round[0][0]["hypervolume"],
             "points": per_round[0][0]["points"], "iterations": per_round[0][0]["iterations"],
+            "solves": sorted({f.get("solves") for r in per_round for f in r}, key=str),
+            "failed": sorted({f.get("failed") for r in per_round for f in r}, key=str),
+            "derivatives": per_round[0][0].get("derivatives", "CasADi"),
             "load": [f["load"] for r in per_round for f in r],
         })
     return {"rows": rows, "rounds": rounds, "repeats": repeats, "points": points,
-            "trees": list(trees), "workers": list(workers)}
+            "trees": list(trees), "workers": list(workers),
+            "formulations": list(formulations), "cold_cache": cold_cache}
 
 
 def markdown(result: dict[str, Any]) -> str:
     """The runs as a Markdown table (min / median / max)."""
+    forms = result.get("formulations", ["default"])
+    if forms != ["default"]:
+        return _formulations_markdown(result)
     lines = ["| checkout | workers | first front of a process, wall [s] | later fronts, wall [s] "
              f"| CPU [s] | wall / `{result['trees'][0]}` | NLP build [s] | IPOPT solves [s] "
              "| numeric checks [s] | hypervolume (points, iterations) | load |",
@@ -384,6 +421,30 @@ def markdown(result: dict[str, Any]) -> str:
             f"{_spread(r['wall'])} | {_spread(r['cpu'])} | {_spread(r['ratio_to_first_tree'])} "
             f"| {_spread(r['build'])} | {_spread(r['solver'])} | {_spread(r['checks'])} | "
             f"{r['hypervolume']:.10f} ({r['points']}, {r['iterations']}) | "
+            f"{min(loads):.2f}-{max(loads):.2f} |")
+    return "\n".join(lines)
+
+
+def _formulations_markdown(result: dict[str, Any]) -> str:
+    """``--formulations``: one row per (checkout, workers, formulation), the ratios against
+    the first formulation of the first checkout in the same round."""
+    first = f"{result['formulations'][0]}"
+    lines = ["| checkout | workers | NLP | NLP build, cold [s] | NLP build, first of a process "
+             "[s] | first front of a process, wall [s] | first front / " + first + " | later "
+             "fronts, wall [s] | later / " + first + " | CPU [s] | NLP build [s] | IPOPT "
+             "solves [s] | numeric checks [s] | hypervolume (points, iterations) | solves "
+             "(failed) | load |",
+             "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in result["rows"]:
+        loads = r["load"]
+        lines.append(
+            f"| `{r['tree']}` | {r['workers']} | {r['formulation']} | {r['cold_build']:.3f} | "
+            f"{_spread(r['first_build'])} | {_spread(r['first_wall'])} | "
+            f"{_spread(r['first_ratio_to_first_tree'])} | {_spread(r['wall'])} | "
+            f"{_spread(r['ratio_to_first_tree'])} | {_spread(r['cpu'])} | "
+            f"{_spread(r['build'])} | {_spread(r['solver'])} | {_spread(r['checks'])} | "
+            f"{r['hypervolume']:.10f} ({r['points']}, {r['iterations']}) | "
+            f"{'/'.join(map(str, r['solves']))} ({'/'.join(map(str, r['failed']))}) | "
             f"{min(loads):.2f}-{max(loads):.2f} |")
     return "\n".join(lines)
 
@@ -410,13 +471,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--stacked-map", action="store_true",
                         help="with --stacked: the stacks as CasADi map over MX symbols "
                              "instead of K inlined SX copies")
+    parser.add_argument("--formulations", nargs="+", choices=tuple(FORMULATIONS),
+                        default=["default"],
+                        help="NLPs to time against each other (ratios against the first), "
+                             "each in its own processes, alternately")
+    parser.add_argument("--cold-cache", action="store_true",
+                        help="processes use a new, empty REGENOPT_CACHE_DIR (the untimed "
+                             "first process of each variant gives the cold NLP build)")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.stacked is not None and any(k < 2 for k in args.stacked):
         parser.error(f"--stacked: every K must be an integer >= 2; got {args.stacked}")
     if args.child:
         (w,) = args.workers
-        print(json.dumps(_child(args.points, w, args.repeats, args.problem)))
+        (form,) = args.formulations
+        print(json.dumps(_child(args.points, w, args.repeats, args.problem, form)))
         return 0
     from regenopt.io import provenance, write_csv, write_json
 
@@ -449,17 +518,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
 
     result = run(args.trees, points=args.points, workers=args.workers, rounds=args.rounds,
-                 repeats=args.repeats, problem=args.problem)
+                 repeats=args.repeats, problem=args.problem,
+                 formulations=args.formulations, cold_cache=args.cold_cache)
     table = markdown(result)
     print(table)
     meta = provenance(benchmark="front_time", problem=args.problem, cpu_count=os.cpu_count())
     write_json(f"{args.out}.json", {**meta, **result, "table_markdown": table})
-    header = ["tree", "workers", "wall_median", "cpu_median", "ratio_median", "first_wall_median",
-              "hypervolume", "points", "iterations"]
+    header = ["tree", "workers", "formulation", "wall_median", "cpu_median", "ratio_median",
+              "first_wall_median", "hypervolume", "points", "iterations"]
     write_csv(f"{args.out}.csv", header, [
-        [r["tree"], r["workers"], float(np.median(r["wall"])), float(np.median(r["cpu"])),
-         float(np.median(r["ratio_to_first_tree"])), float(np.median(r["first_wall"])),
-         r["hypervolume"], r["points"], r["iterations"]] for r in result["rows"]])
+        [r["tree"], r["workers"], r["formulation"], float(np.median(r["wall"])),
+         float(np.median(r["cpu"])), float(np.median(r["ratio_to_first_tree"])),
+         float(np.median(r["first_wall"])), r["hypervolume"], r["points"], r["iterations"]]
+        for r in result["rows"]])
     return 0
 
 
