@@ -169,3 +169,17 @@ def test_refused_where_it_does_not_apply(make, match):
         ScalarisedNLP(problem, formulation="eliminated", **extra)
     if "eliminate_filter" not in extra:
         assert "quarter cars without uncertain parameters" in str(info.value)
+
+
+def test_cli_refuses_it_for_a_half_car_in_one_line(tmp_path, capsys):
+    from regenopt.cli import main
+
+    code = main(["pareto", "--preset", "zuo2013-half-regen", "--formulation", "eliminated",
+                 "--points", "5", "--out", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert err[-1] == ("regenopt pareto: error: formulation 'eliminated' does not take a "
+                       "HalfCar problem; it supports quarter cars without uncertain "
+                       "parameters; use 'auto'")
+    assert "Traceback" not in "\n".join(err)
+    assert not (tmp_path / "out").exists()

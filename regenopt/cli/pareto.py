@@ -47,13 +47,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "points take about a minute on 2 cores, 100000 would take days)")
     p.add_argument("--out", default="out/pareto", metavar="DIR",
                    help="output folder (default out/pareto)")
-    p.add_argument("--formulation", choices=("auto", "lyapunov", "solve", "reduced"),
+    p.add_argument("--formulation",
+                   choices=("auto", "lyapunov", "solve", "reduced", "eliminated"),
                    default="auto",
                    help="covariance in the NLP: constrained variables ('lyapunov'), a "
-                        "linear solve in the graph ('solve'), or solved numerically per "
-                        "design with IPOPT seeing only the indices ('reduced'); default "
-                        "'auto': 'reduced' for models over 40 states (the full car), "
-                        "'lyapunov' otherwise")
+                        "linear solve in the graph ('solve'), solved numerically per "
+                        "design with IPOPT seeing only the indices ('reduced'), or the "
+                        "batch evaluator's eliminated graph of the design, its derivatives "
+                        "compiled with the C compiler once per problem and machine, 15-35 s, "
+                        "then cached ('eliminated': quarter cars without uncertain "
+                        "parameters); default 'auto': 'reduced' for models over 40 states "
+                        "(the full car), 'lyapunov' otherwise")
     p.add_argument("--no-warm-start", action="store_true",
                    help="start every point from the start design instead of a neighbour")
     p.add_argument("--workers", type=integer(1, 2, "the front has two continuation paths"),

@@ -35,7 +35,7 @@ def eliminated_graph(problem: DesignProblem, eliminate_filter: bool = False) -> 
         Where the ``"eliminated"`` formulation does not apply: not a quarter car, uncertain
         parameters, ``eliminate_filter``, or a structure the batch evaluator does not take.
     """
-    supports = "it supports quarter cars without uncertain parameters; use 'lyapunov'"
+    supports = "it supports quarter cars without uncertain parameters; use 'auto'"
     if not problem.is_quarter_car:
         raise ParameterError(f"formulation 'eliminated' does not take a "
                              f"{type(problem.vehicle).__name__} problem; {supports}")

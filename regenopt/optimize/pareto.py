@@ -254,7 +254,7 @@ def solve_front(
     *,
     method: Literal["nbi", "nbi-equality", "epsilon", "weighted"] = "nbi",
     points: int = 50,
-    formulation: Literal["auto", "lyapunov", "solve", "reduced"] = "auto",
+    formulation: Literal["auto", "lyapunov", "solve", "reduced", "eliminated"] = "auto",
     warm_start: bool = True,
     progress: Progress | None = None,
     nlp: ScalarisedNLP | None = None,
@@ -270,7 +270,7 @@ def solve_front(
         Scalarisation (see the module notes); ``"nbi"`` is the Pascoletti–Serafini form.
     points : int
         Number of subproblems including the anchors (>= number of objectives).
-    formulation : {"auto", "lyapunov", "solve", "reduced"}
+    formulation : {"auto", "lyapunov", "solve", "reduced", "eliminated"}
         Covariance formulation of the NLP (ignored when ``nlp`` is given; see
         :class:`~regenopt.optimize.nlp.ScalarisedNLP`).
     warm_start : bool
@@ -296,7 +296,9 @@ def solve_front(
         ``model_evaluations`` (NLP callbacks containing the model, plus one per numeric
         check), ``points_evaluated`` (trial designs), ``iterations``, ``solves``,
         ``solver_seconds`` and ``check_seconds`` (wall time in the NLP solves and in the
-        numeric cross-checks, summed over both processes with ``workers=2``).
+        numeric cross-checks, summed over both processes with ``workers=2``),
+        ``formulation`` and ``derivatives`` (how the NLP's functions ran:
+        :attr:`ScalarisedNLP.derivatives`).
 
     Raises
     ------
@@ -604,6 +606,7 @@ def solve_front(
         "check_seconds": drv.check_seconds,
         "subproblems": int(points),
         "formulation": nlp.formulation,
+        "derivatives": nlp.derivatives,
         "warm_start": warm_start,
         "utopia": [float(s * u) for s, u in zip((o.sign for o in problem.objectives), utopia)],
         "nadir": [float(s * u) for s, u in zip((o.sign for o in problem.objectives), nadir)],
