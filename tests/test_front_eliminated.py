@@ -183,3 +183,33 @@ def test_cli_refuses_it_for_a_half_car_in_one_line(tmp_path, capsys):
                        "parameters; use 'auto'")
     assert "Traceback" not in "\n".join(err)
     assert not (tmp_path / "out").exists()
+
+
+def test_split_functions_keeps_the_results(tmp_path):
+    """The generated C cut into parts computes what CasADi computes (compiled both ways)."""
+    import casadi as ca
+
+    from regenopt.compiled import _compile, find_compiler
+    from regenopt.optimize._eliminated import NLP_FLAGS, split_functions
+
+    compiler = find_compiler()[0]
+    if compiler is None:
+        pytest.skip("no C compiler")
+    x = ca.SX.sym("x", 3)
+    y = x
+    for k in range(40):                       # a straight-line graph of a few hundred steps
+        y = ca.vertcat(ca.sin(y[1]) * y[2] + 0.1 * k, y[0] * ca.exp(-y[2] ** 2), y[0] + y[1])
+    f = ca.Function("chain", [x], [ca.dot(y, y), ca.hessian(ca.dot(y, y), x)[0]])
+    gen = ca.CodeGenerator("chain.c", {"with_header": False, "avoid_stack": True})
+    gen.add(f)
+    source = gen.dump()
+    split = split_functions(source, part=50)
+    assert "casadi_f0_part3(arg, res, w);" in split and split != source
+    for name, code in (("whole", source), ("split", split)):
+        assert _compile(compiler, code, tmp_path / f"{name}.so", NLP_FLAGS) is None
+    whole = ca.external("chain", str(tmp_path / "whole.so"))
+    parts = ca.external("chain", str(tmp_path / "split.so"))
+    for xv in np.random.default_rng(1).normal(size=(5, 3)):
+        for a, b, c in zip(f(xv), whole(xv), parts(xv)):
+            assert np.array_equal(np.array(b), np.array(c))       # same statements, same order
+            np.testing.assert_allclose(np.array(c), np.array(a), rtol=1e-12, atol=1e-300)

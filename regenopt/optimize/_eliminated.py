@@ -19,9 +19,11 @@ its residual checks) stay independent of it.
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
 from typing import Any, Mapping
 
-from ..compiled import FLAGS
+from ..compiled import FLAGS, PART
 from ..errors import ParameterError
 from .problem import DesignProblem
 
@@ -87,12 +89,51 @@ def derivative_functions(x: Any, p: Any, f: Any, g: Any) -> dict[str, Any]:
     }
 
 
-#: Compiler flags of the NLP functions: :data:`regenopt.compiled.FLAGS` at ``-O1`` (CasADi
-#: emits each function as one C function; GCC's register allocation on it is most of the
-#: compile time: the reference problem's functions, 47 000 instructions, compiled in 16 s
-#: with ``-O1`` and 22 s with ``-O2`` under load, and ran equally fast; 1.3 s with ``-O0``,
-#: but then only 1.7x faster than CasADi's virtual machine).
-NLP_FLAGS = ("-O1",) + tuple(f for f in FLAGS if not f.startswith("-O"))
+#: Compiler flags of the NLP functions: :data:`regenopt.compiled.FLAGS` at ``-O1`` without
+#: the passes that walk the work array's aliases (measured on the reference problem's
+#: functions, 47 000 instructions, under load: CasADi's code as generated, 17-33 s with
+#: ``-O1`` and 22 s with ``-O2``; its work array in memory and cut into parts of
+#: :data:`regenopt.compiled.PART` statements (:func:`split_functions`), 6 s with these
+#: flags, and the Hessian as fast as before; 1.3 s with ``-O0``, but then only 1.7x
+#: faster than CasADi's virtual machine).
+NLP_FLAGS = ("-O1", "-fno-tree-dse", "-fno-tree-fre", "-fno-tree-dominator-opts",
+             "-fno-ipa-pure-const", "-fno-ipa-reference") + tuple(
+    f for f in FLAGS if not f.startswith("-O"))
+
+_BODY = re.compile(r"^static int (casadi_f\d+)\(const casadi_real\*\* arg, casadi_real\*\* res, "
+                   r"casadi_int\* iw, casadi_real\* w, int mem\) \{\n", re.M)
+_END = "\n  return 0;\n}\n"
+
+
+def split_functions(source: str, part: int = PART) -> str:
+    """CasADi's generated C (``avoid_stack``: the work variables in ``w``) with the body of
+    every straight-line function cut into parts of ``part`` statements, each its own C
+    function called in order (the same statements in the same order: the same results).
+    A body that is not a sequence of simple statements is left as it is."""
+    out, pos = [], 0
+    for m in _BODY.finditer(source):
+        end = source.find(_END, m.end())
+        if end < 0:
+            continue
+        body = source[m.end():end].split("\n")
+        if len(body) <= part or not all(
+                line.startswith("  ") and line.endswith(";")
+                and not line.lstrip().startswith(("for", "while", "casadi_", "{", "}"))
+                for line in body):
+            continue
+        name = m.group(1)
+        out.append(source[pos:m.start()])
+        calls = []
+        for k in range(0, len(body), part):
+            piece = f"{name}_part{k // part}"
+            out.append(f"static __attribute__((noinline)) void {piece}(const casadi_real** arg, "
+                       f"casadi_real** res, casadi_real* w) {{\n"
+                       + "\n".join(body[k:k + part]) + "\n}\n\n")
+            calls.append(f"  {piece}(arg, res, w);")
+        out.append(m.group(0) + "\n".join(calls) + _END)
+        pos = end + len(_END)
+    out.append(source[pos:])
+    return "".join(out)
 
 
 def compiled_derivatives(x: Any, p: Any, f: Any, g: Any) -> tuple[dict[str, Any] | None, str]:
@@ -101,7 +142,8 @@ def compiled_derivatives(x: Any, p: Any, f: Any, g: Any) -> tuple[dict[str, Any]
 
     The shared library is stored in :func:`regenopt.compiled.cache_dir` under the SHA-256
     of the serialised function (x, p) -> (f, g), the CasADi version, the compiler, its
-    flags and the machine; found there, it is loaded without forming the derivatives.
+    flags, the machine and the source of this module; found there, it is loaded without
+    forming the derivatives.
 
     Returns
     -------
@@ -120,15 +162,16 @@ def compiled_derivatives(x: Any, p: Any, f: Any, g: Any) -> tuple[dict[str, Any]
     if compiler is None:
         return None, how
     oracle = ca.Function("regenopt_nlp", [x, p], [f, g])
-    key = hashlib.sha256("\0".join([oracle.serialize(), ca.__version__, compiler,
-                                     *NLP_FLAGS, _machine()]).encode())
+    key = hashlib.sha256(Path(__file__).read_bytes())   # how the C is made
+    key.update("\0".join([oracle.serialize(), ca.__version__, compiler, *NLP_FLAGS,
+                          _machine()]).encode())
     target = cache_dir() / f"nlp-{key.hexdigest()[:32]}.so"
     detail = f"compiled, cached {target}"
     if not target.exists():
-        gen = ca.CodeGenerator("regenopt_nlp.c", {"with_header": False})
+        gen = ca.CodeGenerator("regenopt_nlp.c", {"with_header": False, "avoid_stack": True})
         for function in derivative_functions(x, p, f, g).values():
             gen.add(function)
-        error = _compile(compiler, gen.dump(), target, NLP_FLAGS)
+        error = _compile(compiler, split_functions(gen.dump()), target, NLP_FLAGS)
         if error is not None:
             return None, f"compilation failed: {error}"
         detail = f"compiled with {how} into {target}"
