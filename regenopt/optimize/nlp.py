@@ -30,7 +30,7 @@ numeric path (:func:`scipy.linalg.expm`) is :meth:`ScalarisedNLP.delay_error` an
 in ``docs/benchmarks.md``. A corner maximum (``handling_rms_worst``) is an epigraph variable
 t_c ≥ every corner's value (smooth), valid since it is only minimised or bounded above.
 
-Three formulations of the covariance (measured in ``docs/benchmarks.md``); ``"auto"`` (the
+Four formulations of the covariance (measured in ``docs/benchmarks.md``); ``"auto"`` (the
 default) takes ``"reduced"`` for models with more than :data:`REDUCED_STATES` states (the
 full car) and ``"lyapunov"`` otherwise (the quarter and half car):
 
@@ -52,7 +52,20 @@ full car) and ``"lyapunov"`` otherwise (the quarter and half car):
     states follows exactly in the filters' constant eigenbasis
     (:func:`regenopt.optimize._reduced.filter_split`). IPOPT then factorises a KKT system of
     a few dozen rows instead of thousands (58 states: 1711 covariance entries). Not with
-    uncertain parameters.
+    uncertain parameters;
+``"eliminated"``
+    the indices as the batch evaluator's eliminated covariance graph of the design
+    (:mod:`regenopt.optimize._eliminated`: the symbolic block elimination of the Lyapunov
+    equation from the same builder, the registry's formulas; the graph of
+    :func:`regenopt.batch.cached_evaluator`, cached on disk), inlined into the NLP, which
+    then has only the design variables, t and the epigraph variables (4 variables and 4 rows
+    for the reference problem, against 95). Its gradient, constraint Jacobian and Hessian of
+    the Lagrangian (CasADi's exact AD of that graph) are compiled to C with the system
+    compiler once per problem and machine (6-35 s, then cached on disk like the batch's
+    kernels; :attr:`ScalarisedNLP.derivatives` says which ran): in CasADi's virtual machine
+    they cost as much as the 91 Lyapunov rows save. Without a compiler
+    (``$REGENOPT_CC=none``) CasADi evaluates them. Quarter cars without uncertain
+    parameters only.
 
 X is scaled by the numeric covariance of the start design, ``X = D S D`` with D the RMS of
 each state there, so that the entries of S are of order one although the states' magnitudes
@@ -153,9 +166,10 @@ class ScalarisedNLP:
     Parameters
     ----------
     problem : DesignProblem
-    formulation : {"auto", "lyapunov", "solve", "reduced"}
-        Covariance as constrained NLP variables, as a linear solve in the graph, or solved
-        numerically per design (module notes); ``"auto"`` takes ``"reduced"`` above
+    formulation : {"auto", "lyapunov", "solve", "reduced", "eliminated"}
+        Covariance as constrained NLP variables, as a linear solve in the graph, solved
+        numerically per design, or the batch evaluator's eliminated graph of the design with
+        compiled derivatives (module notes); ``"auto"`` takes ``"reduced"`` above
         :data:`REDUCED_STATES` states, ``"lyapunov"`` otherwise.
     ipopt_options : mapping, optional
         Extra IPOPT options (``{"tol": 1e-10}``), without the ``ipopt.`` prefix.
@@ -177,6 +191,20 @@ class ScalarisedNLP:
         weighting filters' part of the delayed columns from their eigenbasis (default True;
         False: the Padé exponential of the whole state, as the other formulations).
 
+    Attributes
+    ----------
+    derivatives : str
+        How IPOPT's functions are evaluated: ``"CasADi"`` (its virtual machine); for
+        ``"eliminated"`` the compiled library and whether it was compiled now or found in
+        the cache, or why it was not compiled.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown ``formulation``, or one that does not apply to the problem
+        (``"reduced"`` or ``"eliminated"`` with uncertain parameters, ``"eliminated"``
+        elsewhere than on a quarter car).
+
     Examples
     --------
     >>> from regenopt.optimize import get_problem, ScalarisedNLP
@@ -186,7 +214,8 @@ class ScalarisedNLP:
     """
 
     def __init__(self, problem: DesignProblem, *,
-                 formulation: Literal["auto", "lyapunov", "solve", "reduced"] = "auto",
+                 formulation: Literal["auto", "lyapunov", "solve", "reduced",
+                                      "eliminated"] = "auto",
                  ipopt_options: Mapping[str, Any] | None = None,
                  eliminate_filter: bool = False,
                  delay_margin: float = DELAY_NORM_MARGIN,
@@ -439,8 +468,6 @@ class ScalarisedNLP:
         if hess_lag is not None:
             opts["hess_lag"] = hess_lag
             opts["jac_g"] = jac_g
-        #: How IPOPT's functions are evaluated: CasADi's virtual machine, or for
-        #: ``"eliminated"`` compiled C where a compiler is found (and from where)
         self.derivatives = "CasADi"
         if eliminated:
             functions, detail = compiled_derivatives(x, p, f, g)

@@ -406,46 +406,39 @@ def run(trees: Sequence[str], *, points: int, workers: Sequence[int], rounds: in
 
 
 def markdown(result: dict[str, Any]) -> str:
-    """The runs as a Markdown table (min / median / max)."""
+    """The runs as a Markdown table (min / median / max); with ``--formulations`` one row
+    per (checkout, workers, NLP), the ratios against the first NLP of the first checkout in
+    the same round, and the NLP builds of the first front of a process and the cold one."""
     forms = result.get("formulations", ["default"])
+    base = f"`{result['trees'][0]}`" if forms == ["default"] else forms[0]
+    columns: list[tuple[str, Any]] = [
+        ("checkout", lambda r: f"`{r['tree']}`"), ("workers", lambda r: str(r["workers"]))]
     if forms != ["default"]:
-        return _formulations_markdown(result)
-    lines = ["| checkout | workers | first front of a process, wall [s] | later fronts, wall [s] "
-             f"| CPU [s] | wall / `{result['trees'][0]}` | NLP build [s] | IPOPT solves [s] "
-             "| numeric checks [s] | hypervolume (points, iterations) | load |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        columns += [("NLP", lambda r: r["formulation"]),
+                    ("NLP build, cold [s]", lambda r: f"{r['cold_build']:.3f}"),
+                    ("NLP build, first of a process [s]", lambda r: _spread(r["first_build"]))]
+    columns.append(("first front of a process, wall [s]", lambda r: _spread(r["first_wall"])))
+    if forms != ["default"]:
+        columns.append((f"first front / {base}",
+                        lambda r: _spread(r["first_ratio_to_first_tree"])))
+    columns += [
+        ("later fronts, wall [s]", lambda r: _spread(r["wall"])),
+        ("CPU [s]", lambda r: _spread(r["cpu"])),
+        (f"wall / {base}", lambda r: _spread(r["ratio_to_first_tree"])),
+        ("NLP build [s]", lambda r: _spread(r["build"])),
+        ("IPOPT solves [s]", lambda r: _spread(r["solver"])),
+        ("numeric checks [s]", lambda r: _spread(r["checks"])),
+        ("hypervolume (points, iterations)",
+         lambda r: f"{r['hypervolume']:.10f} ({r['points']}, {r['iterations']})")]
+    if forms != ["default"]:
+        columns.append(("solves (failed)", lambda r: "/".join(map(str, r["solves"]))
+                        + f" ({'/'.join(map(str, r['failed']))})"))
+    columns.append(("load", lambda r: f"{min(r['load']):.2f}-{max(r['load']):.2f}"))
+    lines = ["| " + " | ".join(name for name, _ in columns) + " |",
+             "|" + "|".join("---" if name in ("checkout", "NLP") else "---:"
+                            for name, _ in columns) + "|"]
     for r in result["rows"]:
-        loads = r["load"]
-        lines.append(
-            f"| `{r['tree']}` | {r['workers']} | {_spread(r['first_wall'])} | "
-            f"{_spread(r['wall'])} | {_spread(r['cpu'])} | {_spread(r['ratio_to_first_tree'])} "
-            f"| {_spread(r['build'])} | {_spread(r['solver'])} | {_spread(r['checks'])} | "
-            f"{r['hypervolume']:.10f} ({r['points']}, {r['iterations']}) | "
-            f"{min(loads):.2f}-{max(loads):.2f} |")
-    return "\n".join(lines)
-
-
-def _formulations_markdown(result: dict[str, Any]) -> str:
-    """``--formulations``: one row per (checkout, workers, formulation), the ratios against
-    the first formulation of the first checkout in the same round."""
-    first = f"{result['formulations'][0]}"
-    lines = ["| checkout | workers | NLP | NLP build, cold [s] | NLP build, first of a process "
-             "[s] | first front of a process, wall [s] | first front / " + first + " | later "
-             "fronts, wall [s] | later / " + first + " | CPU [s] | NLP build [s] | IPOPT "
-             "solves [s] | numeric checks [s] | hypervolume (points, iterations) | solves "
-             "(failed) | load |",
-             "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for r in result["rows"]:
-        loads = r["load"]
-        lines.append(
-            f"| `{r['tree']}` | {r['workers']} | {r['formulation']} | {r['cold_build']:.3f} | "
-            f"{_spread(r['first_build'])} | {_spread(r['first_wall'])} | "
-            f"{_spread(r['first_ratio_to_first_tree'])} | {_spread(r['wall'])} | "
-            f"{_spread(r['ratio_to_first_tree'])} | {_spread(r['cpu'])} | "
-            f"{_spread(r['build'])} | {_spread(r['solver'])} | {_spread(r['checks'])} | "
-            f"{r['hypervolume']:.10f} ({r['points']}, {r['iterations']}) | "
-            f"{'/'.join(map(str, r['solves']))} ({'/'.join(map(str, r['failed']))}) | "
-            f"{min(loads):.2f}-{max(loads):.2f} |")
+        lines.append("| " + " | ".join(cell(r) for _, cell in columns) + " |")
     return "\n".join(lines)
 
 
