@@ -6,7 +6,7 @@ Bartels-Stewart on the full model: a second method against the block elimination
 differences of the NLP's own constraint function, and the front of the default
 (``"lyapunov"``) NLP, whose covariance entries are NLP variables with the Lyapunov rows.
 The reference problem's NLP is built with ``REGENOPT_CC=none`` (CasADi's virtual machine;
-compiling its functions takes 15-35 s); the compiled path is checked on a one-variable
+compiling its functions takes 6-12 s); the compiled path is checked on a one-variable
 problem, against the same functions uncompiled.
 """
 

@@ -54,10 +54,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "linear solve in the graph ('solve'), solved numerically per "
                         "design with IPOPT seeing only the indices ('reduced'), or the "
                         "batch evaluator's eliminated graph of the design, its derivatives "
-                        "compiled with the C compiler once per problem and machine, 15-35 s, "
-                        "then cached ('eliminated': quarter cars without uncertain "
-                        "parameters); default 'auto': 'reduced' for models over 40 states "
-                        "(the full car), 'lyapunov' otherwise")
+                        "compiled with the C compiler once per problem and machine (6-12 s "
+                        "on 2 busy cores), then cached ('eliminated': quarter cars without "
+                        "uncertain parameters); default 'auto': 'reduced' for models over 40 "
+                        "states (the full car), 'lyapunov' otherwise")
     p.add_argument("--no-warm-start", action="store_true",
                    help="start every point from the start design instead of a neighbour")
     p.add_argument("--workers", type=integer(1, 2, "the front has two continuation paths"),

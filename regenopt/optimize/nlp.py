@@ -61,8 +61,9 @@ full car) and ``"lyapunov"`` otherwise (the quarter and half car):
     then has only the design variables, t and the epigraph variables (4 variables and 4 rows
     for the reference problem, against 95). Its gradient, constraint Jacobian and Hessian of
     the Lagrangian (CasADi's exact AD of that graph) are compiled to C with the system
-    compiler once per problem and machine (6-35 s, then cached on disk like the batch's
-    kernels; :attr:`ScalarisedNLP.derivatives` says which ran): in CasADi's virtual machine
+    compiler once per problem and machine (6-12 s on 2 busy cores, then cached on disk like
+    the batch's kernels; :attr:`ScalarisedNLP.derivatives` says which ran): in CasADi's
+    virtual machine
     they cost as much as the 91 Lyapunov rows save. Without a compiler
     (``$REGENOPT_CC=none``) CasADi evaluates them. Quarter cars without uncertain
     parameters only.

@@ -14,6 +14,13 @@ a front into the NLP build, the IPOPT solves and the numeric checks (``solver_se
 ``check_seconds`` of ``Front.statistics``, where the checkout has them), the hypervolume,
 points and IPOPT iterations, and the load average around each process.
 
+``--formulations NLP ...`` times NLPs of this checkout against each other in the same way
+(:data:`FORMULATIONS`: ``lyapunov``, ``eliminated`` with its compiled functions,
+``eliminated-uncompiled`` with ``REGENOPT_CC=none``; ratios against the first NLP), with the
+NLP build of the first front of a process; ``--cold-cache`` gives the processes a new, empty
+``$REGENOPT_CACHE_DIR``, so that the untimed first process of each NLP reports the cold build
+(batch graph built, functions compiled). Issue 15 item 2, docs/benchmarks.md.
+
 Two replays of the IPOPT calls of one front of this checkout instead (in this process):
 ``--solver-variants`` (each call with other ``nlpsol``/IPOPT options) and ``--stacked K ...``
 (the subproblems K per IPOPT call in one block-diagonal NLP, :func:`replay_stacked`; issue 15
@@ -23,6 +30,8 @@ Run::
 
     python -m studies.benchmarks.front_time --trees /work/main . --rounds 5 --repeats 3
     python -m studies.benchmarks.front_time --stacked 2 4 8 16 --repeats 7
+    python -m studies.benchmarks.front_time --formulations lyapunov eliminated \
+        eliminated-uncompiled --workers 1 2 --rounds 4 --repeats 3 --cold-cache
 
 Results print as a Markdown table and are written to ``--out`` (JSON and CSV, through
 :mod:`regenopt.io`).
