@@ -89,7 +89,15 @@ Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^
 * the cross block gets the extra term q g2 b_r1ᵀ in R (one more real right-hand side per
   pole, the same elimination), the filter block none (the noise does not enter the filters);
   the filters at the CG and at the seats are the same filter, so one elimination per distinct
-  pole serves all of them.
+  pole serves all of them;
+* where no index reads X21 itself (the half car), the filter block needs only the scalars
+  c_f' Y_i of every filter f' (γ_f' = X21 c_f'ᵀ), bilinear forms
+  c_f' (A11 + λ_i I)⁻¹ v = u_f'ᵀ v with u_f' = (A11ᵀ + λ_i I)⁻¹ c_f'ᵀ: the elimination is then
+  of A11ᵀ + λ_i I with one column per filter (the half car: c_CG and c_driver, 2 columns
+  instead of h_CG, h_driver and b_r1), the same columns as the solve with A11ᵀ - λ_i I of g2
+  (measured on the half car: 31 910 instructions instead of 34 754; a shared Hessenberg
+  reduction of A11 with O(n1²) solves per shift instead would take 1 781 + 8 x 1 150
+  instructions for the 8 shifted solves against 8 x 1 052 for the sparse elimination).
 
 Measured (``python -m studies.benchmarks.half_car_evaluate``, docs/benchmarks.md): g1 agrees
 with :func:`scipy.linalg.expm` to about 1e-11 relative (max norm); the indices agree with
@@ -764,6 +772,26 @@ def _complex_solve(shifted_solve: Any, i: int, rhs_re: Any, rhs_im: Any) -> tupl
     return a_re - b_im, a_im + b_re
 
 
+def _bilinear_gamma(gamma: list[Any], c_rows: list[Any], u: list[tuple[Any, Any]], h: Any,
+                    cross: list[tuple[float, int, int]], b1: list[Any], q: Any, br: float,
+                    bi: float, omega: Mapping[int, tuple[Any, Any]], wV: np.ndarray) -> None:
+    """Adds one filter pole's part of γ_f' = X21 c_f'ᵀ for every filter f' (in place), from
+    u_f' = (A11ᵀ + λ I)⁻¹ c_f'ᵀ (``u``, (re, im) per filter): c_f' Y = -β u_f'ᵀ h
+    - Σ_t q w ω_t u_f'ᵀ b1_l, Y the row of V⁻¹ X21 of the pole (transposed), β = β_i,
+    ω_t = (V⁻¹ g2_t)_i and ``wV`` the pole's column of V (weighted)."""
+    import casadi as ca
+
+    for fp, (u_re, u_im) in enumerate(u):
+        d_re, d_im = ca.dot(u_re, h), ca.dot(u_im, h)
+        s_re, s_im = -(br * d_re - bi * d_im), -(br * d_im + bi * d_re)
+        for w, t, l in cross:
+            o_re, o_im = omega[t]
+            y_re, y_im = ca.dot(u_re, b1[l]), ca.dot(u_im, b1[l])
+            s_re = s_re - (q * w) * (o_re * y_re - o_im * y_im)
+            s_im = s_im - (q * w) * (o_re * y_im + o_im * y_re)
+        gamma[fp] = gamma[fp] + ca.DM(wV.real) * s_re - ca.DM(wV.imag) * s_im
+
+
 def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1: int, n2: int,
                            K: np.ndarray, Vinv: np.ndarray, rep_V: np.ndarray,
                            reps: np.ndarray, pole_group: np.ndarray, lam: np.ndarray,
@@ -834,10 +862,19 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
         i0 = int(reps[positions[0]])
         fs = [int(pole_group[int(reps[pos])]) for pos in positions]
         columns = [h[f] for f in fs] + [b1[l] for _, _, l in cross]
-        sols = shifted_solve(i0, columns)
-        # the residual of the first right-hand side checks the elimination (its pivots
-        # serve all columns)
-        checks += residual(i0, sols[0][0], sols[0][1], columns[0])
+        # without X21 itself the filter block needs only the bilinear forms c_f' Y_k, i.e.
+        # c_f' (A11 + λ I)⁻¹ v = u_f'ᵀ v with u_f' = (A11ᵀ + λ I)⁻¹ c_f'ᵀ: one column per
+        # filter instead of one per right-hand side v (the half car: 2 instead of 3)
+        bilinear = not need_x21 and len(c_rows) < len(columns)
+        if bilinear:
+            u_cols = [c.T for c in c_rows]
+            sols = shifted_solve(i0, u_cols, transpose=True)
+            checks += residual(i0, sols[0][0], sols[0][1], u_cols[0], transpose=True)
+        else:
+            sols = shifted_solve(i0, columns)
+            # the residual of the first right-hand side checks the elimination (its pivots
+            # serve all columns)
+            checks += residual(i0, sols[0][0], sols[0][1], columns[0])
         if cross:
             t_cols = [c_rows[f].T for f in fs]
             r_sols = shifted_solve(i0, t_cols, transpose=True, sign=-1.0)
@@ -845,24 +882,36 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
                                sign=-1.0)
             for (r_re, r_im), rhs in zip(r_sols, t_cols):
                 amps += [ca.vertcat(r_re, r_im), rhs]
+
+        def omegas(k: int, i: int) -> dict[int, tuple[Any, Any]]:
+            """(V⁻¹ g2_t)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1_t - e^{λ_i τ} b1) per delayed vector
+            t, from r = (A11ᵀ - λ_i I)⁻¹ c_fᵀ of position k's filter (pole i)."""
+            r_re, r_im = r_sols[k]
+            br, bi = float(beta[i].real), float(beta[i].imag)
+            omega = {}
+            for t, (j, l) in enumerate(delayed):
+                e_re, e_im = _exp_cos_sin(lam[i].real, lam[i].imag, delays[l] - delays[j])
+                s1_re, s1_im = ca.dot(r_re, g1[t]), ca.dot(r_im, g1[t])
+                s2_re, s2_im = ca.dot(r_re, b1[j]), ca.dot(r_im, b1[j])
+                v_re = s1_re - (e_re * s2_re - e_im * s2_im)
+                v_im = s1_im - (e_re * s2_im + e_im * s2_re)
+                omega[t] = (br * v_re - bi * v_im, br * v_im + bi * v_re)
+            return omega
+
         for k, pos in enumerate(positions):
             i = int(reps[pos])
             wV = rep_V[:, pos]
-            z_re, z_im = sols[k]
             br, bi = float(beta[i].real), float(beta[i].imag)
+            if bilinear:
+                _bilinear_gamma(gamma, c_rows, sols, h[fs[k]], cross, b1, q, br, bi,
+                                omegas(k, i) if cross else {}, wV)
+                continue
+            z_re, z_im = sols[k]
             # Y_i = -β_i z_i - q Σ w ω_{t,i} y_i  (row i of V⁻¹ X21, transposed)
             Y_re = -(br * z_re - bi * z_im)
             Y_im = -(br * z_im + bi * z_re)
             if cross:
-                r_re, r_im = r_sols[k]
-                omega = {}
-                for t, (j, l) in enumerate(delayed):
-                    e_re, e_im = _exp_cos_sin(lam[i].real, lam[i].imag, delays[l] - delays[j])
-                    s1_re, s1_im = ca.dot(r_re, g1[t]), ca.dot(r_im, g1[t])
-                    s2_re, s2_im = ca.dot(r_re, b1[j]), ca.dot(r_im, b1[j])
-                    v_re = s1_re - (e_re * s2_re - e_im * s2_im)
-                    v_im = s1_im - (e_re * s2_im + e_im * s2_re)
-                    omega[t] = (br * v_re - bi * v_im, br * v_im + bi * v_re)
+                omega = omegas(k, i)
                 for (w, t, _), (y_re, y_im) in zip(cross, sols[len(fs):]):
                     o_re, o_im = omega[t]
                     Y_re = Y_re - (q * w) * (o_re * y_re - o_im * y_im)
