@@ -1522,8 +1522,15 @@ class BatchEvaluator:
         fast_idx = indices_from_covariance(system, X, backend="casadi")
         checks = self._check_expressions(model_out, fast_out, res_x, res_p, rhs, q)
         self.n_checks = len(checks)
-        fast = ca.Function("batch_fast", fast_inputs,
-                           [ca.vertcat(*checks), ca.vertcat(*fast_idx.values())])
+        graph_out = [ca.vertcat(*checks), ca.vertcat(*fast_idx.values())]
+        fast = ca.Function("batch_fast", fast_inputs, graph_out)
+        if fast.n_instructions() <= self.AUTO_COMPILE_INSTRUCTIONS:
+            # common subexpressions once (CasADi's cse: the same operations on the same
+            # operands, so the same numbers): the peaks and products the checks and the index
+            # formulas build more than once (half car: 29 753 instructions instead of
+            # 31 910, quarter car 3 539 instead of 3 780; 0.2 s for the half car). Not for
+            # larger graphs: the full car's 409 620 took 12 s more to build for 4 % fewer.
+            fast = ca.Function("batch_fast", fast_inputs, ca.cse(graph_out))
         self._functions = {"model": model, "fast": fast, "indices": indices_function,
                            **({"head": head} if head is not None else {})}
         self._compiled_only = ({} if self._delay_function is None
