@@ -370,15 +370,19 @@ def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]],
     rows, cols = list(range(m)), list(range(m))
     nonzero = np.array([[not L[i][j].is_zero() for j in range(m)] for i in range(m)])
     order = []
+    # one reciprocal per pivot, the multipliers and the back substitution by products (as
+    # LAPACK's dgetf2 scales its column): a division costs several products in the kernels
+    inv_piv: dict[int, Any] = {}
     for _ in range(m):
         pi, pj = _markowitz_pivot(nonzero, L0, rows, cols, threshold)
         rows.remove(pi)
         cols.remove(pj)
         order.append((pi, pj))
+        inv_piv[pi] = lyapunov.reciprocal_casadi(L[pi][pj])
         for i in rows:
             if not nonzero[i, pj]:
                 continue
-            f = L[i][pj] / L[pi][pj]
+            f = L[i][pj] * inv_piv[pi]
             f0 = L0[i, pj] / L0[pi, pj] if L0[pi, pj] != 0 else 0.0
             for c in cols:
                 if nonzero[pi, c]:
@@ -393,7 +397,7 @@ def _sparse_solve(L: list[list[Any]], L0: np.ndarray, rhs: list[list[Any]],
         for c in range(m):
             if c != pj and x[c] is not None and nonzero[pi, c]:
                 acc = [a - L[pi][c] * b for a, b in zip(acc, x[c])]
-        x[pj] = [a / L[pi][pj] for a in acc]
+        x[pj] = [a * inv_piv[pi] for a in acc]
     return x
 
 
@@ -418,9 +422,9 @@ def _sparse_solve_complex(L: list[list[tuple[Any, Any]]], L0: np.ndarray,
 
     def inverse(a: tuple[Any, Any]) -> tuple[Any, Any]:
         if a[1].is_zero():
-            return (1.0 / a[0], zero)
-        d = a[0] * a[0] + a[1] * a[1]
-        return (a[0] / d, -a[1] / d)
+            return (lyapunov.reciprocal_casadi(a[0]), zero)
+        d = lyapunov.reciprocal_casadi(a[0] * a[0] + a[1] * a[1])
+        return (a[0] * d, -a[1] * d)
 
     m = len(L)
     L = [row[:] for row in L]
@@ -1357,11 +1361,18 @@ class BatchEvaluator:
             # divided by d_k d_l; d powers of 2, so exact): the pivots are chosen on a
             # well-scaled matrix
             dd = np.array([d2[k] ** 0.5 * d2[l] ** 0.5 for k, l in pairs])
-            op_b = [[op[e][u] * float(dd[u] / dd[e]) if not op[e][u].is_zero() else op[e][u]
-                     for u in range(ne)] for e in range(ne)]
+            # the balanced operator is that of D⁻¹ A11 D (entry (e, u) = op[e][u] d_u / d_e,
+            # every term of an entry with the same power of 2): one product per entry of A11
+            # instead of one per entry of the operator
+            bal = self._balance
+            A11b = {(k, m): A11s[k, m] * float(bal[m] / bal[k]) for k, m in a11_at}
+            op_b = [[ca.SX(0) for _ in range(ne)] for _ in range(ne)]
+            for r, c, times in zip(coo.row, coo.col, coo.data):
+                e, u = divmod(int(r), ne)
+                op_b[e][u] = op_b[e][u] + float(times) * A11b[a11_at[int(c)]]
             sol_b = _sparse_solve(op_b, op0 * (dd[None, :] / dd[:, None]),
-                                  [[r_ / float(dd[e]) for r_ in rhs[e]] for e in range(ne)],
-                                  self.PIVOT_THRESHOLD)
+                                  [[r_ * float(1.0 / dd[e]) for r_ in rhs[e]]
+                                   for e in range(ne)], self.PIVOT_THRESHOLD)
             sol = [[x_ * float(dd[e]) for x_ in sol_b[e]] for e in range(ne)]
         else:
             sol = _sparse_solve(op, op0, rhs)

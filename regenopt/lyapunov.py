@@ -711,6 +711,14 @@ def expm_times_iteration(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squari
     return Iteration(init, step, finish, max(max_squarings - 1, 0))
 
 
+def reciprocal_casadi(y: Any) -> Any:
+    """1/y as a CasADi SX expression that stays a factor of the products it enters: CasADi
+    rewrites x * (1/y) into x / y, not x * (0.5 (2/y)), the same number (scaling by a power
+    of 2 is exact). One division per pivot instead of one per multiplier: a division costs
+    several products in the compiled kernels (:mod:`regenopt.compiled`)."""
+    return 0.5 * (2.0 / y)
+
+
 def _solve_no_interchanges(L: Any, R: Any) -> Any:
     """L⁻¹ R for CasADi SX matrices by Gaussian elimination without row interchanges (for a
     matrix diagonally dominant by columns)."""
@@ -719,8 +727,10 @@ def _solve_no_interchanges(L: Any, R: Any) -> Any:
     n = L.shape[0]
     L = [[L[i, j] for j in range(n)] for i in range(n)]
     R = [[R[i, j] for j in range(R.shape[1])] for i in range(n)]
+    inverse = []
     for k in range(n):
-        inv = 1.0 / L[k][k]
+        inv = reciprocal_casadi(L[k][k])
+        inverse.append(inv)
         for i in range(k + 1, n):
             f = L[i][k] * inv
             for j in range(k + 1, n):
@@ -731,7 +741,7 @@ def _solve_no_interchanges(L: Any, R: Any) -> Any:
         acc = R[k]
         for j in range(k + 1, n):
             acc = [a - L[k][j] * b for a, b in zip(acc, x[j])]
-        x[k] = [a / L[k][k] for a in acc]
+        x[k] = [a * inverse[k] for a in acc]
     return ca.vertcat(*[ca.horzcat(*row) for row in x])
 
 
