@@ -15,7 +15,12 @@ Timed, on this machine and in one run (rounds interleave the methods):
 * ``regenopt.batch.BatchEvaluator`` per design, half car (front and rear R_e and k2 varying,
   the issue's design variables) and quarter car (R_e and k2), N designs per call; the half
   car replayed, compiled, and compiled with ``threads=2``, and its two compiled kernels
-  (the delayed vector, the main graph) each alone.
+  (the delayed vector, the main graph) each alone, with one thread and with two (and the
+  CPU time over the wall time of each, which says whether both threads ran);
+* with ``--baseline-batch PATH`` (another version of ``regenopt/batch.py``, e.g. the main
+  branch's, imported as a module of this package: the same ``regenopt.lyapunov`` and
+  ``regenopt.compiled``), its half-car compiled kernels in the same rounds, whole batch and
+  main kernel.
 
 Run ``python -m studies.benchmarks.half_car_evaluate`` from the repository root; it prints the
 numbers and writes the section "Half car: evaluate and batch" of ``docs/benchmarks.md``
@@ -112,8 +117,23 @@ def evaluate_in_child(calls: int, repeats: int, blas_threads: str | None) -> dic
     return result
 
 
-def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: bool = True
-        ) -> dict[str, object]:
+def load_baseline(path: Path) -> type:
+    """``BatchEvaluator`` of another version of ``regenopt/batch.py``, imported as a module of
+    this package (the same core, :mod:`regenopt.lyapunov` and :mod:`regenopt.compiled`
+    included)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("regenopt._baseline_batch", path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"--baseline-batch: cannot import {path}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module.BatchEvaluator
+
+
+def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: bool = True,
+        baseline: Path | None = None) -> dict[str, object]:
     """Time evaluate (per call, in child processes) and the batch (per design) [s]."""
     half, quarter, tr, road, speed = setup()
     loads = [_load()]
@@ -140,6 +160,11 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
                              model_parameters(half, tr, road, speed),
                              ("front.R_e", "rear.R_e", "front.k2", "rear.k2"),
                              backend="compiled", threads=2) if compiled else None
+    half_base = (load_baseline(baseline)(model_structure(half, tr, road, "iso2631"),
+                                         model_parameters(half, tr, road, speed),
+                                         ("front.R_e", "rear.R_e", "front.k2", "rear.k2"),
+                                         backend="compiled")
+                 if compiled and baseline is not None else None)
     half_b = {n: half_car_designs(n, seed) for n in sizes}
     quarter_b = {n: quarter_car_designs(n, seed) for n in sizes}
     for n in sizes:   # warm-up
@@ -151,21 +176,30 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
         ev(d)
         return (time.perf_counter() - t) / n
 
-    def delay_per_design(ev: BatchEvaluator, d: dict[str, np.ndarray], n: int) -> float:
+    cpu: dict[str, list[float]] = {}
+
+    def timed(key: str, fn: object, n: int) -> float:
+        """Wall time of ``fn()`` per design [s]; its CPU time over its wall time goes to
+        ``cpu[key]`` (about 2 where two threads ran side by side)."""
+        c, t = time.process_time(), time.perf_counter()
+        fn()
+        wall = time.perf_counter() - t
+        cpu.setdefault(key, []).append((time.process_time() - c) / wall)
+        return wall / n
+
+    def delay_per_design(ev: BatchEvaluator, d: dict[str, np.ndarray], n: int,
+                         key: str = "delay") -> float:
         """The delayed vectors e^{A11 τ} b1 alone (compiled graph or numpy) [s per design]."""
         P = np.vstack([d[k] for k in ev.varying])
         out = ev._model(P)
-        t = time.perf_counter()
-        ev._delayed_vectors(out, d, P)
-        return (time.perf_counter() - t) / n
+        return timed(key, lambda: ev._delayed_vectors(out, d, P), n)
 
-    def main_per_design(ev: BatchEvaluator, d: dict[str, np.ndarray], n: int) -> float:
+    def main_per_design(ev: BatchEvaluator, d: dict[str, np.ndarray], n: int,
+                        key: str = "main") -> float:
         """The main kernel alone (parameters and g1 -> checks and indices) [s per design]."""
         P = np.vstack([d[k] for k in ev.varying])
         G = ev._delayed_vectors(ev._model(P), d, P)
-        t = time.perf_counter()
-        ev._fast(P, G)
-        return (time.perf_counter() - t) / n
+        return timed(key, lambda: ev._fast(P, G), n)
 
     def robust_per_design(ev: BatchEvaluator, d: dict[str, np.ndarray], n: int) -> float:
         """The robust path's recomputation of the designs the fast path hands over, per design
@@ -195,7 +229,11 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
     delay_numpy: list[float] = []
     delay_graph: list[float] = []
     main_kernel: list[float] = []
+    delay_graph_2: list[float] = []
+    main_kernel_2: list[float] = []
     robust: list[float] = []
+    b_base: dict[int, list[float]] = {n: [] for n in sizes}
+    main_base: list[float] = []
     big = max(sizes)
     for r in range(repeats):
         for n in sizes:
@@ -204,11 +242,17 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
             if half_c is not None:
                 b_half_c[n].append(per_design(half_c, half_b[n], n))
                 b_half_c2[n].append(per_design(half_c2, half_b[n], n))
-        delay_numpy.append(delay_per_design(half_ev, half_b[big], big))
+            if half_base is not None:
+                b_base[n].append(per_design(half_base, half_b[n], n))
+        delay_numpy.append(delay_per_design(half_ev, half_b[big], big, "delay numpy"))
         if half_c is not None:
             delay_graph.append(delay_per_design(half_c, half_b[big], big))
             main_kernel.append(main_per_design(half_c, half_b[big], big))
+            delay_graph_2.append(delay_per_design(half_c2, half_b[big], big, "delay 2"))
+            main_kernel_2.append(main_per_design(half_c2, half_b[big], big, "main 2"))
             robust.append(robust_per_design(half_c, half_b[big], big))
+        if half_base is not None:
+            main_base.append(main_per_design(half_base, half_b[big], big, "main baseline"))
         loads.append(_load())
         print(f"round {r + 1}/{repeats}: batch "
               + ", ".join(f"N = {n}: half {b_half[n][-1] * 1e6:.1f}, quarter "
@@ -267,6 +311,11 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
             "batch_half": b_half, "batch_quarter": b_quarter, "loads": loads,
             "batch_half_compiled": b_half_c, "build_half_compiled": build_half_c,
             "batch_half_compiled_2": b_half_c2, "main_kernel": main_kernel, "robust": robust,
+            "delay_graph_2": delay_graph_2, "main_kernel_2": main_kernel_2,
+            "cpu_per_wall": {k: statistics.median(v) for k, v in cpu.items()},
+            "baseline": None if half_base is None else str(baseline),
+            "batch_half_baseline": b_base, "main_baseline": main_base,
+            "n_instructions_baseline": None if half_base is None else half_base.n_instructions,
             "delay_parts": (it.init.n_instructions(), it.step.n_instructions(),
                             it.finish.n_instructions()),
             "steps_per_design": steps_per_design,
@@ -354,18 +403,40 @@ def report(r: dict, command: str) -> str:
                      f"[us per design] | {_mmm(c2, 1e6, '.2f')} | <= 1 us (issue 15) | "
                      f"{'yes' if med2 <= 1.0 and n >= 10000 else 'no'} (1 thread / 2 threads, "
                      f"medians: {statistics.median(c) / statistics.median(c2):.2f}x) |")
+        cb = r["batch_half_baseline"][n]
+        if cb:
+            lines.append(f"| batch, half car, compiled kernels of the baseline `batch.py` "
+                         f"({r['baseline']}), N = {n} [us per design] | {_mmm(cb, 1e6, '.2f')} "
+                         f"| | (baseline / this, medians: "
+                         f"{statistics.median(cb) / statistics.median(c):.2f}x) |")
     big = max(r["sizes"])
     lines.append(f"| of it: the delayed vectors e^(A11 tau) b1, numpy "
                  f"(`expm_times_batch`), N = {big} [us per design] | "
                  f"{_mmm(r['delay_numpy'], 1e6, '.2f')} | | |")
+    cpu = r["cpu_per_wall"]
     if r["delay_graph"]:
         gain = statistics.median(r["delay_numpy"]) / statistics.median(r["delay_graph"])
+        med = statistics.median
         lines.append(f"| of it: the delayed vectors, compiled kernel (`expm_times_iteration`), "
                      f"N = {big} [us per design] | {_mmm(r['delay_graph'], 1e6, '.2f')} | | "
-                     f"(numpy / kernel, medians: {gain:.0f}x) |")
+                     f"(numpy / kernel, medians: {gain:.0f}x; CPU / wall {cpu['delay']:.2f}) |")
+        lines.append(f"| of it: the delayed vectors, compiled kernel, `threads=2`, N = {big} "
+                     f"[us per design] | {_mmm(r['delay_graph_2'], 1e6, '.2f')} | | (1 thread / "
+                     f"2 threads, medians: {med(r['delay_graph']) / med(r['delay_graph_2']):.2f}"
+                     f"x; CPU / wall {cpu['delay 2']:.2f}) |")
         lines.append(f"| of it: the main kernel (checks and indices from the parameters and "
-                     f"g1), N = {big} [us per design] | {_mmm(r['main_kernel'], 1e6, '.2f')} "
-                     "| | |")
+                     f"g1; {r['n_instructions_half']} instructions), N = {big} [us per design] | "
+                     f"{_mmm(r['main_kernel'], 1e6, '.2f')} | | (CPU / wall {cpu['main']:.2f}) |")
+        lines.append(f"| of it: the main kernel, `threads=2`, N = {big} [us per design] | "
+                     f"{_mmm(r['main_kernel_2'], 1e6, '.2f')} | | (1 thread / 2 threads, "
+                     f"medians: {med(r['main_kernel']) / med(r['main_kernel_2']):.2f}x; CPU / "
+                     f"wall {cpu['main 2']:.2f}) |")
+        if r["main_baseline"]:
+            lines.append(f"| of it: the main kernel of the baseline `batch.py` "
+                         f"({r['n_instructions_baseline']} instructions), N = {big} [us per "
+                         f"design] | {_mmm(r['main_baseline'], 1e6, '.2f')} | | (baseline / "
+                         f"this, medians: {med(r['main_baseline']) / med(r['main_kernel']):.2f}"
+                         "x) |")
         lines.append(f"| of it: the robust path's recomputation of the {r['recomputed']} "
                      f"designs handed over (per design, `regenopt.lyapunov`), N = {big} [us "
                      f"per design of the batch] | {_mmm(r['robust'], 1e6, '.2f')} | | |")
@@ -414,6 +485,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--no-compiled", action="store_true",
                         help="do not time the half car's compiled kernels (compiling them "
                              "takes about half a minute, once per machine)")
+    parser.add_argument("--baseline-batch", type=Path, default=None,
+                        help="another regenopt/batch.py (e.g. the main branch's) whose half-car "
+                             "compiled kernels are timed in the same rounds")
     parser.add_argument("--child-evaluate", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"),
                         help="markdown file whose section to replace (default: docs/benchmarks.md)")
@@ -425,7 +499,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         print(json.dumps(time_evaluate(args.calls, args.repeats)))
         return 0
-    result = run(args.calls, args.repeats, args.sizes, args.seed, not args.no_compiled)
+    result = run(args.calls, args.repeats, args.sizes, args.seed, not args.no_compiled,
+                 args.baseline_batch)
     command = "python -m studies.benchmarks.half_car_evaluate " + " ".join(
         argv if argv is not None else sys.argv[1:])
     text = report(result, command.strip())
