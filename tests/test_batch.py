@@ -328,6 +328,32 @@ def test_half_car_matches_evaluate_at_two_speeds(half_car_evaluator):
             assert v[j] == pytest.approx(ref[k], rel=rtol, abs=1e-15), (k, j)
 
 
+def test_half_car_comfort_filters_with_the_seat_moving_equal_evaluate():
+    """The filter block from the bilinear forms c_f (A11 + λ I)⁻¹ v (module Notes: the
+    elimination of A11ᵀ + λ I on the rows c_f of the CG's and the seat's accelerations, which
+    change with the seat's position) against regenopt.h2.evaluate with the seat moved: the
+    comfort indices at the CG and at the seat and every other index, to 1e-9."""
+    car, tr, road, structure, values = _half_setup()
+    ev = BatchEvaluator(structure, values, ("driver.x", "rear.R_e", "front.k2"))
+    rng = np.random.default_rng(RNG_SEED + 15)
+    n = 8
+    d = {"driver.x": rng.uniform(-1.5, 1.2, n), "rear.R_e": 10 ** rng.uniform(-1, 2, n),
+         "front.k2": rng.uniform(1e4, 4e4, n)}
+    res = ev(d)
+    assert res.stable.all()
+    seat = res.indices["driver.comfort_weighted_rms_m_s2"]
+    assert np.ptp(seat) > 0.05 * np.mean(seat)     # the seat's comfort does change
+    for j in range(n):
+        moved = dataclasses.replace(car, points=(("driver", float(d["driver.x"][j])),),
+                                    front=dataclasses.replace(car.front,
+                                                              k2=float(d["front.k2"][j])))
+        susp = {"front": tr, "rear": dataclasses.replace(tr, R_e=float(d["rear.R_e"][j]))}
+        ref = ro.evaluate(moved, susp, road, HALF_SPEEDS[1]).flat()
+        for k, v in res.indices.items():
+            rtol = 5e-9 if k.endswith("liftoff_probability") else 1e-9
+            assert v[j] == pytest.approx(ref[k], rel=rtol, abs=1e-15), (k, j)
+
+
 def _delay_reference(ev, d):
     """e^{A11 τ} b1 per design by scipy.linalg.expm on the numeric model (n1 · count, N)."""
     import scipy.linalg
@@ -602,3 +628,20 @@ def test_expm_times_batch_of_several_vectors_equals_one_vector_at_a_time():
         for j in range(3):
             ref = scipy.linalg.expm(A[j] * tau[j]) @ b[j, :, k]
             assert np.max(np.abs(both[j, :, k] - ref)) <= 1e-10 * np.max(np.abs(ref))
+
+
+def test_reciprocal_of_the_eliminations_stays_a_factor_and_is_one_over_y():
+    # CasADi rewrites x * (1/y) into x / y; the eliminations' reciprocal must stay one
+    # division per pivot, and be 1/y to the last bit (numpy's division the reference)
+    import casadi as ca
+
+    from regenopt import lyapunov
+
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    inv = lyapunov.reciprocal_casadi(y)
+    f = ca.Function("f", [x, y], [x * inv, 3.0 * inv])
+    ops = [f.instruction_id(k) for k in range(f.n_instructions())]
+    assert ops.count(ca.OP_DIV) == 1 and ops.count(ca.OP_MUL) == 3
+    ys = np.concatenate([10 ** np.random.default_rng(5).uniform(-300, 300, 1000), [-3.0, 7.0]])
+    got = np.array(ca.Function("r", [y], [lyapunov.reciprocal_casadi(y)]).map(ys.size)(ys))
+    np.testing.assert_array_equal(got.ravel(), 1.0 / ys)
