@@ -450,6 +450,8 @@ class CompiledFunction:
 
     #: Points per thread below which one thread does all the work.
     MIN_POINTS_PER_THREAD = 4096
+    #: Chunks a call's points are split into per thread.
+    CHUNKS_PER_THREAD = 4
 
     def __init__(self, library: Path, name: str, n_in: Sequence[int], n_out: Sequence[int],
                  threads: int = 1) -> None:
@@ -475,9 +477,13 @@ class CompiledFunction:
         if parts == 1:
             self._fn(N, 0, N, pin, pout)
         else:
-            step = -(-N // parts // LANES) * LANES
+            # chunks of whole windows (an Iteration's, 64 points), several per thread, taken
+            # by the threads as they get free: on a busy machine a thread that gets less
+            # of a core does fewer of them instead of holding the others up
+            unit = LANES * _WINDOW
+            step = max(unit, -(-N // (parts * self.CHUNKS_PER_THREAD) // unit) * unit)
             bounds = [(b, min(b + step, N)) for b in range(0, N, step)]
-            with ThreadPoolExecutor(len(bounds)) as pool:
+            with ThreadPoolExecutor(parts) as pool:
                 list(pool.map(lambda be: self._fn(N, be[0], be[1], pin, pout), bounds))
         return outs
 
