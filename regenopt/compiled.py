@@ -25,8 +25,12 @@ cores under load; ratios of the same run): the kernels run about one 512-bit ope
 cycle, so their time follows the instruction count. 4 designs per vector (256 bit) take
 1.5x as long as 8, 16 designs per vector (GCC's 1024-bit vectors) 8x; two blocks of 8
 interleaved per instruction, C locals instead of the work array, and ``-O3`` gain nothing;
-one reciprocal per shared divisor instead of the divisions gained 5-7 % (not done: it
-changes the rounding against the replay); the loop-free ``fmax`` 7-11 % of the main graph.
+one reciprocal per shared divisor in the C code gained 5-7 % (not done there: it changes
+the rounding against the replay; the graphs' eliminations now have one reciprocal per pivot
+themselves, :func:`regenopt.lyapunov.reciprocal_casadi`, replay and kernel alike, the half
+car's main kernel 6 % faster, the quarter car's 28 %); the loop-free ``fmax`` 7-11 % of the
+main graph; the graph's constants as operands of the C code instead of work-array entries
+nothing (1.466 against 1.476 us per design of the half car's main kernel).
 
 The shared library is cached in :func:`cache_dir` under the SHA-256 of its C source and the
 compiler command, so a structure is compiled once per machine (about 1-4 s) and loaded in
@@ -445,7 +449,9 @@ class CompiledFunction:
     n_in, n_out : sequence of int
         Number of entries of each input and output.
     threads : int
-        Threads the points are split over (``ctypes`` releases the GIL during the call).
+        Threads the points are split over (``ctypes`` releases the GIL during the call), in
+        chunks of whole 64-point windows, :attr:`CHUNKS_PER_THREAD` per thread, that the
+        threads take as they get free.
     """
 
     #: Points per thread below which one thread does all the work.
