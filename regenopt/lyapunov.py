@@ -714,8 +714,9 @@ def expm_times_iteration(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squari
 def reciprocal_casadi(y: Any) -> Any:
     """1/y as a CasADi SX expression that stays a factor of the products it enters: CasADi
     rewrites x * (1/y) into x / y, not x * (0.5 (2/y)), the same number (scaling by a power
-    of 2 is exact). One division per pivot instead of one per multiplier: a division costs
-    several products in the compiled kernels (:mod:`regenopt.compiled`)."""
+    of 2 is exact; for |y| below 2/DBL_MAX, a subnormal pivot, inf instead, which the callers'
+    residual checks catch). One division per pivot instead of one per multiplier: a division
+    costs several products in the compiled kernels (:mod:`regenopt.compiled`)."""
     return 0.5 * (2.0 / y)
 
 
