@@ -25,8 +25,12 @@ cores under load; ratios of the same run): the kernels run about one 512-bit ope
 cycle, so their time follows the instruction count. 4 designs per vector (256 bit) take
 1.5x as long as 8, 16 designs per vector (GCC's 1024-bit vectors) 8x; two blocks of 8
 interleaved per instruction, C locals instead of the work array, and ``-O3`` gain nothing;
-one reciprocal per shared divisor instead of the divisions gained 5-7 % (not done: it
-changes the rounding against the replay); the loop-free ``fmax`` 7-11 % of the main graph.
+one reciprocal per shared divisor in the C code gained 5-7 % (not done there: it changes
+the rounding against the replay; the graphs' eliminations now have one reciprocal per pivot
+themselves, :func:`regenopt.lyapunov.reciprocal_casadi`, replay and kernel alike, the half
+car's main kernel 6 % faster, the quarter car's 28 %); the loop-free ``fmax`` 7-11 % of the
+main graph; the graph's constants as operands of the C code instead of work-array entries
+nothing (1.466 against 1.476 us per design of the half car's main kernel).
 
 The shared library is cached in :func:`cache_dir` under the SHA-256 of its C source and the
 compiler command, so a structure is compiled once per machine (about 1-4 s) and loaded in
@@ -445,11 +449,15 @@ class CompiledFunction:
     n_in, n_out : sequence of int
         Number of entries of each input and output.
     threads : int
-        Threads the points are split over (``ctypes`` releases the GIL during the call).
+        Threads the points are split over (``ctypes`` releases the GIL during the call), in
+        chunks of whole 64-point windows, :attr:`CHUNKS_PER_THREAD` per thread, that the
+        threads take as they get free.
     """
 
     #: Points per thread below which one thread does all the work.
     MIN_POINTS_PER_THREAD = 4096
+    #: Chunks a call's points are split into per thread.
+    CHUNKS_PER_THREAD = 4
 
     def __init__(self, library: Path, name: str, n_in: Sequence[int], n_out: Sequence[int],
                  threads: int = 1) -> None:
@@ -475,9 +483,13 @@ class CompiledFunction:
         if parts == 1:
             self._fn(N, 0, N, pin, pout)
         else:
-            step = -(-N // parts // LANES) * LANES
+            # chunks of whole windows (an Iteration's, 64 points), several per thread, taken
+            # by the threads as they get free: on a busy machine a thread that gets less
+            # of a core does fewer of them instead of holding the others up
+            unit = LANES * _WINDOW
+            step = max(unit, -(-N // (parts * self.CHUNKS_PER_THREAD) // unit) * unit)
             bounds = [(b, min(b + step, N)) for b in range(0, N, step)]
-            with ThreadPoolExecutor(len(bounds)) as pool:
+            with ThreadPoolExecutor(parts) as pool:
                 list(pool.map(lambda be: self._fn(N, be[0], be[1], pin, pout), bounds))
         return outs
 
