@@ -47,6 +47,8 @@ from regenopt.batch import BatchEvaluator
 from regenopt.io import replace_markdown_section
 from regenopt.model import model_parameters, model_structure
 
+from .batch_vs_control import load_baseline  # another batch.py, same core
+
 SECTION = "Half car: evaluate and batch"
 #: Targets of issue 10.
 EVALUATE_RATIO_TARGET = 3.0
@@ -115,21 +117,6 @@ def evaluate_in_child(calls: int, repeats: int, blas_threads: str | None) -> dic
     result = json.loads(done.stdout)
     result["blas_threads"] = env.get("OPENBLAS_NUM_THREADS", "default")
     return result
-
-
-def load_baseline(path: Path) -> type:
-    """``BatchEvaluator`` of another version of ``regenopt/batch.py``, imported as a module of
-    this package (the same core, :mod:`regenopt.lyapunov` and :mod:`regenopt.compiled`
-    included)."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("regenopt._baseline_batch", path)
-    if spec is None or spec.loader is None:
-        raise SystemExit(f"--baseline-batch: cannot import {path}")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module.BatchEvaluator
 
 
 def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: bool = True,
