@@ -4,7 +4,7 @@
 :class:`regenopt.batch.BatchEvaluator` writes the stationary covariance of a quarter car as
 one CasADi SX graph of the varying model parameters: the symbolic block elimination of the
 Lyapunov equation built from the one model builder, the indices of
-:func:`regenopt.h2.indices_from_covariance` on that X (its ``"fast"`` function; 3 921
+:func:`regenopt.h2.indices_from_covariance` on that X (its ``"fast"`` function; 3 723
 instructions for the reference transducer problem). Called on the SX symbols of the design,
 the graph is inlined into the NLP, so the NLP has only the design variables (and t and the
 epigraph variables) and IPOPT gets CasADi's exact first and second derivatives of it, with
