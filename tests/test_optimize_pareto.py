@@ -178,7 +178,7 @@ def test_bad_arguments():
     with pytest.raises(ro.ParameterError, match="points must be an integer >= 2 .*got 1"):
         solve_front(_small(), points=1)
     with pytest.raises(ro.ParameterError, match="formulation must be one of auto, lyapunov, solve, "
-                                                "reduced; got 'dense'"):
+                                                "reduced, eliminated; got 'dense'"):
         ScalarisedNLP(_small(), formulation="dense")
 
 

@@ -63,8 +63,7 @@ full car) and ``"lyapunov"`` otherwise (the quarter and half car):
     the Lagrangian (CasADi's exact AD of that graph) are compiled to C with the system
     compiler once per problem and machine (6-12 s on 2 busy cores, then cached on disk like
     the batch's kernels; :attr:`ScalarisedNLP.derivatives` says which ran): in CasADi's
-    virtual machine
-    they cost as much as the 91 Lyapunov rows save. Without a compiler
+    virtual machine they cost as much as the 91 Lyapunov rows save. Without a compiler
     (``$REGENOPT_CC=none``) CasADi evaluates them. Quarter cars without uncertain
     parameters only.
 
@@ -262,7 +261,7 @@ class ScalarisedNLP:
         self.formulation = formulation
         reduced = formulation == "reduced"
         eliminated = formulation == "eliminated"
-        self.batch = eliminated_graph(problem, eliminate_filter) if eliminated else None
+        self._batch = eliminated_graph(problem, eliminate_filter) if eliminated else None
 
         # ---- epigraph variables of corner maxima (handling_rms_worst) ----------------------
         used = [o.index for o in problem.objectives] + [c.index for c in problem.constraints]
@@ -328,7 +327,7 @@ class ScalarisedNLP:
             self._S_start = np.zeros(0)
             self._pairs = []
         if eliminated:
-            indices = eliminated_indices(self.batch, problem.design_values(design))
+            indices = eliminated_indices(self._batch, problem.design_values(design))
         else:
             indices = indices_from_covariance(system, D @ S @ D, backend="casadi")
         if reduced:
