@@ -216,9 +216,9 @@ def test_pareto_bad_workers_is_one_line(value, capsys):
 
 
 def test_forked_figures_are_the_files_drawn_in_one_process(tmp_path, capsys, monkeypatch):
-    """The figures drawn by two forked processes while the front is solved are byte for byte
-    the files the command draws itself after the solve ($REGENOPT_FIGURE_WORKERS=0), and
-    the summary lists them in the same order."""
+    """The figures and front.html drawn by two forked processes are byte for byte the files
+    the command draws itself after the solve ($REGENOPT_FIGURE_WORKERS=0), and the summary
+    lists them in the same order."""
     listed = {}
     for workers in ("0", "1", "2"):
         monkeypatch.setenv("REGENOPT_FIGURE_WORKERS", workers)
@@ -229,7 +229,11 @@ def test_forked_figures_are_the_files_drawn_in_one_process(tmp_path, capsys, mon
     assert listed["0"] == listed["1"] == listed["2"]
     pngs = [n for n in listed["0"] if n.endswith(".png")]
     assert len(pngs) == 8 and listed["0"][:2] == ["front.csv", "front.json"]
-    for name in pngs:
+    from regenopt.optimize.interactive import plotly_available
+
+    html = ["front.html"] if plotly_available() else []
+    assert listed["0"][2 + len(pngs):] == html
+    for name in [*pngs, *html]:
         reference = (tmp_path / "f0" / name).read_bytes()
         assert (tmp_path / "f1" / name).read_bytes() == reference, name
         assert (tmp_path / "f2" / name).read_bytes() == reference, name
@@ -265,16 +269,16 @@ def test_a_failing_figure_process_is_one_line_and_no_result(tmp_path, capsys, mo
 
 
 def test_ctrl_c_while_the_figures_are_drawn(tmp_path, capsys, monkeypatch):
-    """Ctrl-C in the command while its figure processes draw: exit 130, the processes ended,
-    no --out folder."""
+    """Ctrl-C in the command while its figure processes draw (here: while it writes
+    front.json): exit 130, the processes ended, no --out folder."""
     import multiprocessing
 
-    import regenopt.optimize.interactive as interactive
+    import regenopt.cli.pareto as command
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(interactive, "save_front_html", interrupted)
+    monkeypatch.setattr(command, "write_json", interrupted)
     monkeypatch.setenv("REGENOPT_FIGURE_WORKERS", "2")
     out = tmp_path / "o"
     assert main(["pareto", "--preset", "zuo2013-regen", "--points", "4", "--out", str(out),

@@ -1,14 +1,18 @@
-"""The PNG figures of ``regenopt pareto`` drawn by forked processes.
+"""The PNG figures and front.html of ``regenopt pareto`` drawn by forked processes.
 
-One process is forked before the solve: it imports matplotlib (about 0.3 s) on the second
-core while the command solves, then waits for the front. :meth:`FigureWorkers.start` sends it
-(with the folder, the reference design and the figures split into groups of equal drawing
-cost, :func:`regenopt.optimize.plots.split_figures`); with two groups the process forks a
-copy of itself (matplotlib already loaded, the front in memory) that draws the second group
-while it draws the first, and the command writes the rest (front.csv, front.json, front.html)
-meanwhile. :meth:`FigureWorkers.finish` waits and gives the paths in the order of
-:func:`regenopt.optimize.plots.save_front_figures`. Each figure is drawn by the same function
-as in one process (``save_front_figures(..., only=group)``), so the files are the same.
+One process is forked before the solve. On the second core, while the command solves, it
+imports matplotlib (about 0.3 s), evaluates the reference design the figures mark
+(:func:`regenopt.optimize._display.nominal_passive_reference` of the problem) and loads
+plotly's HTML writer (a first ``plotly.io.to_html``: its modules and plotly.js), then waits
+for the front. :meth:`FigureWorkers.start` sends it (with the folder and the figures and
+``front.html`` split into groups of equal cost, :func:`regenopt.optimize._display.split_figures`);
+with two groups the process forks a copy of itself (all that already loaded, the front in
+memory) that draws the second group while it draws the first, and the command writes
+front.csv and front.json meanwhile. :meth:`FigureWorkers.finish` waits and gives the paths
+of the PNG figures in the order of :func:`regenopt.optimize.plots.save_front_figures` and
+that of front.html (None without plotly). Each file is written by the same function as in
+one process (``save_front_figures(..., only=group)``, ``save_front_html``), so the files are
+the same.
 
 The folder is the command's staging folder (:func:`regenopt.io.result_set`): it becomes
 ``--out`` only after :meth:`FigureWorkers.finish` returned; leaving the ``with`` block before
@@ -32,10 +36,12 @@ from ..errors import ParameterError, RegenoptError, SolverError
 from ..optimize._display import front_figure_names, split_figures
 from ..optimize._forked import AVAILABLE, ForkedCall
 
-__all__ = ["ENV", "figure_workers", "FigureWorkers"]
+__all__ = ["ENV", "HTML", "figure_workers", "FigureWorkers"]
 
 #: The environment variable of the number of figure processes.
 ENV = "REGENOPT_FIGURE_WORKERS"
+#: The interactive front's file, drawn with the PNG figures (a name of their groups).
+HTML = "front.html"
 
 
 def figure_workers() -> int:
@@ -54,10 +60,20 @@ def figure_workers() -> int:
     return (int(text) if text else 2) if AVAILABLE else 0
 
 
-def _draw(front: Any, folder: str, reference: Any, names: list[str]) -> list[str]:
+def _draw(front: Any, folder: str, reference: Any, names: list[str]) -> list[str | None]:
+    """The files of ``names`` (figure names and :data:`HTML`), in that order; None for
+    front.html when plotly is not installed."""
     from ..optimize.plots import save_front_figures
 
-    return [str(p) for p in save_front_figures(front, folder, reference=reference, only=names)]
+    pngs = [n for n in names if n != HTML]
+    paths: list[str | None] = [str(p) for p in save_front_figures(
+        front, folder, reference=reference, only=pngs)] if pngs else []
+    if HTML in names:
+        from ..optimize.interactive import plotly_available, save_front_html
+
+        paths.append(str(save_front_html(front, Path(folder) / HTML, reference=reference))
+                     if plotly_available() else None)
+    return paths
 
 
 class _Copy:
@@ -141,18 +157,47 @@ class _Copy:
                 pass
 
 
-def _serve(jobs: Any) -> list[str]:
-    """Body of the figure process: import matplotlib, wait for (front, folder, reference,
-    groups of figure names), draw the first group (a forked copy the second, if any); nothing
-    when the command sends no front."""
+def _prepare(problem: Any) -> Any:
+    """What the figure process does while the command solves: load matplotlib and the
+    figure module, plotly's HTML writer (its first call loads its modules and plotly.js:
+    about 0.1 s), and evaluate :func:`_reference` of ``problem``."""
     import matplotlib.backends.backend_agg  # noqa: F401  (the PNG canvas, needed anyway)
 
-    from ..optimize import plots  # noqa: F401  (while the command solves)
+    from ..optimize import plots  # noqa: F401
+    from ..optimize.interactive import plotly_available
 
+    if plotly_available():
+        import plotly.io
+
+        plotly.io.to_html({"data": [], "layout": {}}, validate=False, include_plotlyjs=True,
+                          full_html=True)
+    return _reference(problem)
+
+
+def _reference(problem: Any) -> Any:
+    """The design the figures mark: the nominal passive car of ``problem``; None for a
+    robust problem (its objectives are statistics over scenarios, which the nominal car
+    does not have)."""
+    from ..optimize._display import nominal_passive_reference
+
+    return None if problem.uncertain else nominal_passive_reference(problem)
+
+
+def _serve(jobs: Any, problem: Any) -> list[str | None]:
+    """Body of the figure process: :func:`_prepare`, wait for (front, folder, groups of
+    figure names), draw the first group (a forked copy the second, if any); nothing when the
+    command sends no front. An error of :func:`_prepare` is raised once the front came (the
+    command is then sending, not solving)."""
     try:
-        front, folder, reference, groups = jobs.recv()
+        reference, failed = _prepare(problem), None
+    except Exception as exc:
+        reference, failed = None, exc
+    try:
+        front, folder, groups = jobs.recv()
     except EOFError:
         return []
+    if failed is not None:
+        raise failed
     copies = [_Copy(front, folder, reference, group) for group in groups[1:]]
     try:
         paths = _draw(front, folder, reference, groups[0])
@@ -166,15 +211,18 @@ def _serve(jobs: Any) -> list[str]:
 
 class FigureWorkers:
     """Context manager: with ``n`` >= 1, the forked figure process from ``__enter__`` on,
-    drawing in ``n`` processes (see the module notes); leaving the block terminates it if
-    still running. ``n`` = 0: nothing (the command draws the figures itself)."""
+    preparing for ``problem`` and then drawing in ``n`` processes (see the module notes);
+    leaving the block terminates it if still running. ``n`` = 0: no process, the files are
+    written in this process by :meth:`finish`."""
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, problem: Any = None) -> None:
         self.n = n
+        self._problem = problem
         self._stack = ExitStack()
         self._send: Any = None
         self._call: ForkedCall | None = None
         self._names: list[str] = []
+        self._front: tuple[Any, str] | None = None
 
     def __enter__(self) -> "FigureWorkers":
         if self.n:
@@ -183,21 +231,26 @@ class FigureWorkers:
             receive, send = multiprocessing.get_context("fork").Pipe(duplex=False)
             with ExitStack() as stack:
                 stack.callback(send.close)
-                self._call = stack.enter_context(ForkedCall(functools.partial(_serve,
-                                                                              receive)))
+                self._call = stack.enter_context(ForkedCall(functools.partial(
+                    _serve, receive, self._problem)))
                 receive.close()        # the child has its copy
                 self._send = send
                 self._stack = stack.pop_all()
         return self
 
-    def start(self, front: Any, folder: str | Path, reference: Any) -> None:
-        """Send the front: its figures are drawn into ``folder``."""
+    def start(self, front: Any, folder: str | Path) -> None:
+        """Send the front: its figures and front.html are drawn into ``folder`` (with
+        ``n`` = 0: kept for :meth:`finish`)."""
         self._names = front_figure_names(front)
-        self._send.send((front, str(folder), reference, split_figures(self._names, self.n)))
+        if self.n:
+            self._send.send((front, str(folder), split_figures([*self._names, HTML], self.n)))
+        else:
+            self._front = (front, str(folder))
 
-    def finish(self) -> list[Path]:
-        """Wait for the drawing; the paths of the figures in the order of
-        :func:`regenopt.optimize.plots.save_front_figures`.
+    def finish(self) -> tuple[list[Path], Path | None]:
+        """Wait for the drawing (``n`` = 0: draw here); the paths of the PNG figures in the
+        order of :func:`regenopt.optimize.plots.save_front_figures`, and that of front.html
+        (None: plotly is not installed).
 
         Raises
         ------
@@ -206,7 +259,20 @@ class FigureWorkers:
             without its figures.
         """
         if self._call is None:
-            return []
+            if self._front is None:
+                return [], None
+            front, folder = self._front
+            drawn = _draw(front, folder, _reference(self._problem), [*self._names, HTML])
+        else:
+            drawn = self._result()
+        html = next((Path(p) for p in drawn if p is not None and Path(p).name == HTML), None)
+        order = {name: k for k, name in enumerate(self._names)}
+        return sorted((Path(p) for p in drawn if p is not None and Path(p).name != HTML),
+                      key=lambda p: order[p.stem]), html
+
+    def _result(self) -> list[str | None]:
+        """What the figure process returned (:meth:`finish`)."""
+        assert self._call is not None
         try:
             drawn, _ = self._call.result()
         except SolverError as exc:   # what ForkedCall raises for a child gone silently
@@ -216,8 +282,7 @@ class FigureWorkers:
         except Exception as exc:
             raise RegenoptError(f"drawing the figures failed: {type(exc).__name__}: "
                                 f"{' '.join(str(exc).split())}") from None
-        order = {name: k for k, name in enumerate(self._names)}
-        return sorted((Path(p) for p in drawn), key=lambda p: order[p.stem])
+        return drawn
 
     def __exit__(self, *exc: Any) -> None:
         self._stack.close()

@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     figures = not args.no_figures
-    with FigureWorkers(figure_workers() if figures else 0) as drawers:
+    with FigureWorkers(figure_workers() if figures else 0, problem) as drawers:
         reporter.say(f"problem {problem.name!r}, method {args.method}, {args.points} points")
         front = solve_front(problem, method=args.method, points=args.points,
                             formulation=args.formulation, warm_start=not args.no_warm_start,
@@ -122,13 +122,7 @@ def run(args: argparse.Namespace) -> int:
         nd = front.nondominated()
         figures = figures and bool(len(nd))
         if figures:
-            from ..optimize._display import nominal_passive_reference
-
-            # a robust front's objectives are statistics over scenarios, which the nominal
-            # passive car does not have: no reference point then
-            passive = None if problem.uncertain else nominal_passive_reference(problem)
-            if drawers.n:
-                drawers.start(nd, out, passive)   # drawn while this process writes the rest
+            drawers.start(nd, out)   # drawn while this process writes the rest
         notes = warn("pareto", None, _sanity(problem, nd))
         reference = problem.hypervolume_reference
         hv = nd.hypervolume() if reference is not None else None
@@ -147,19 +141,13 @@ def run(args: argparse.Namespace) -> int:
         data["knee"] = knee.as_dict() if knee else None
         files.append(write_json(out / "front.json", data))
         if figures:
-            from ..optimize.interactive import INSTALL_HINT, plotly_available, save_front_html
-
-            if not drawers.n:
-                from ..optimize.plots import save_front_figures
-
-                files += save_front_figures(nd, out, reference=passive)
-            html = (save_front_html(nd, out / "front.html", reference=passive)
-                    if plotly_available() else None)
-            if drawers.n:
-                files += drawers.finish()
+            pngs, html = drawers.finish()
+            files += pngs
             if html is not None:
                 files.append(html)
             else:
+                from ..optimize.interactive import INSTALL_HINT
+
                 print(f"regenopt pareto: {INSTALL_HINT}", file=sys.stderr)
     stats = front.statistics
     summary = {

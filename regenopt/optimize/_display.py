@@ -114,16 +114,16 @@ def front_figure_names(front: Front) -> list[str]:
 
 
 #: Relative drawing cost of each kind of front figure (CPU time of the 100-point
-#: ``zuo2013-regen`` front, a 2-D front = 1; measured with the sparse ticks): what
-#: :func:`split_figures` balances.
+#: ``zuo2013-regen`` front, a 2-D front = 1; measured with the sparse ticks), and of writing
+#: ``front.html`` with plotly's writer already loaded: what :func:`split_figures` balances.
 _FIGURE_COST = {"front_3d": 1.3, "front_matrix": 2.9, "parallel_coordinates": 1.2,
-                "design_along_front": 1.4, "tradeoff_rates": 0.6}
+                "design_along_front": 1.4, "tradeoff_rates": 0.6, "front.html": 1.0}
 
 
 def split_figures(names: list[str], parts: int) -> list[list[str]]:
-    """``names`` (of :func:`front_figure_names`) in ``parts`` groups of about equal drawing
-    cost (:data:`_FIGURE_COST`; the most costly first, each to the lightest group so far),
-    each group in the order of ``names``."""
+    """``names`` (of :func:`front_figure_names`, and ``"front.html"``) in ``parts`` groups of
+    about equal drawing cost (:data:`_FIGURE_COST`; the most costly first, each to the
+    lightest group so far), each group in the order of ``names``."""
     groups: list[list[str]] = [[] for _ in range(parts)]
     load = [0.0] * parts
     for name in sorted(names, key=lambda n: -_FIGURE_COST.get(n, 1.0)):
