@@ -302,9 +302,13 @@ def _kernels(functions: Mapping[str, Any], backend: str, threads: int, *,
         if cached_only:
             return {"path": "replay", "detail": detail}, None
     else:
-        detail = "backend='replay' requested"
+        detail = _REPLAY_METADATA["detail"]
     return ({"path": "replay", "detail": detail},
             {name: _Replay(f) for name, f in functions.items()})
+
+
+#: :attr:`BatchEvaluator.metadata` of ``backend="replay"``.
+_REPLAY_METADATA = {"path": "replay", "detail": "backend='replay' requested"}
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -485,6 +489,7 @@ def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x
 
 
+@functools.lru_cache(maxsize=1)
 def _op_tables() -> tuple[dict[int, Any], dict[int, Any]]:
     """numpy ufuncs (output array as last positional argument) for the CasADi SX operations."""
     import casadi as ca
@@ -533,6 +538,12 @@ class _Replay:
     between numpy and CasADi; replaying the instruction list on arrays of N values evaluates
     exactly the same expression graph (same operations, same order) at numpy speed.
 
+    A replay pickles as plain data (:meth:`__getstate__`: the CasADi operation codes, work
+    slots and constants), its numpy operations looked up again when loaded: what
+    :func:`cached_evaluator` stores, so that a loaded evaluator does not read the
+    instructions from CasADi one call at a time again (about 10-20 ms for the quarter car's
+    4 400).
+
     Parameters
     ----------
     function : casadi.Function
@@ -547,28 +558,61 @@ class _Replay:
     def __init__(self, function: Any) -> None:
         import casadi as ca
 
-        unary, binary = _op_tables()
-        self.n_out = [function.nnz_out(i) for i in range(function.n_out())]
-        self.size_w = function.sz_w()
-        program = []
+        codes, slots, constants = [], [], []
         for k in range(function.n_instructions()):
             op = function.instruction_id(k)
             args = function.instruction_input(k)
             res = function.instruction_output(k)
             if op == ca.OP_INPUT:
-                program.append(("in", res[0], args[0], args[1]))
+                slot = (res[0], args[0], args[1])
             elif op == ca.OP_OUTPUT:
-                program.append(("out", args[0], res[0], res[1]))
+                slot = (args[0], res[0], res[1])
             elif op == ca.OP_CONST:
-                program.append(("const", res[0], float(function.instruction_constant(k)), None))
+                slot = (res[0], len(constants), 0)
+                constants.append(float(function.instruction_constant(k)))
+            else:
+                slot = (res[0], *args, *[0] * (2 - len(args)))[:3]
+            codes.append(op)
+            slots.append(slot)
+        self._setup({"name": function.name(),
+                     "n_out": [function.nnz_out(i) for i in range(function.n_out())],
+                     "size_w": function.sz_w(), "codes": codes, "slots": slots,
+                     "constants": constants})
+
+    def _setup(self, state: dict[str, Any]) -> None:
+        """The program of ``state`` (:meth:`__getstate__`): each instruction with its numpy
+        operation."""
+        import casadi as ca
+
+        unary, binary = _op_tables()
+        self._state = state
+        self.n_out, self.size_w = list(state["n_out"]), int(state["size_w"])
+        constants = state["constants"]
+        program: list[tuple[str, int, Any, Any]] = []
+        for op, (a, b, c) in zip(state["codes"], state["slots"]):
+            if op == ca.OP_INPUT:
+                program.append(("in", a, b, c))
+            elif op == ca.OP_OUTPUT:
+                program.append(("out", a, b, c))
+            elif op == ca.OP_CONST:
+                program.append(("const", a, constants[b], None))
             elif op in unary:
-                program.append(("un", res[0], unary[op], args[0]))
+                program.append(("un", a, unary[op], b))
             elif op in binary:
-                program.append(("bin", res[0], binary[op], tuple(args)))
+                program.append(("bin", a, binary[op], (b, c)))
             else:
                 raise ModelError(f"batch evaluation cannot replay CasADi operation {op} of "
-                                 f"{function.name()!r}")
+                                 f"{state['name']!r}")
         self.program = program
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Plain data: the function's name, output sizes, work size, and per instruction its
+        CasADi operation code and three work-slot numbers (result and arguments; an input's
+        or output's index and element, a constant's place in ``constants``)."""
+        return self._state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self._setup(state)
 
     #: Points evaluated per pass (bounds the memory of the work arrays).
     CHUNK = 16384
@@ -2102,6 +2146,13 @@ def _graph_key(structure: ModelStructure, values: Mapping[str, float],
     return digest.hexdigest()[:32]
 
 
+def _replays_of(evaluator: BatchEvaluator) -> dict[str, _Replay] | None:
+    """The kernels of ``evaluator`` by the names of its functions, if each is a
+    :class:`_Replay` of one (what :func:`_kernels` makes for ``backend="replay"``)."""
+    kernels = {name: getattr(evaluator, f"_{name}", None) for name in evaluator._functions}
+    return (kernels if all(isinstance(k, _Replay) for k in kernels.values()) else None)
+
+
 def cached_evaluator(structure: ModelStructure, values: Mapping[str, float],
                      varying: Sequence[str], *, backend: str = "replay") -> BatchEvaluator:
     """A :class:`BatchEvaluator`, its built graph cached by its inputs (in this process and
@@ -2154,10 +2205,14 @@ def cached_evaluator(structure: ModelStructure, values: Mapping[str, float],
     evaluator = None
     try:
         state = pickle.loads(target.read_bytes())
+        replays = state.pop("_replays", None)
         loaded = BatchEvaluator.__new__(BatchEvaluator)
         loaded.__dict__.update(state)
-        metadata, kernels = _kernels(loaded._functions, backend, loaded._threads,
-                                     compiled_only=loaded._compiled_only)
+        if backend == "replay" and replays is not None:
+            metadata, kernels = _REPLAY_METADATA, replays
+        else:
+            metadata, kernels = _kernels(loaded._functions, backend, loaded._threads,
+                                         compiled_only=loaded._compiled_only)
         loaded.metadata = {**metadata, "graph": f"cached {target}"}
         loaded._set_kernels(kernels)  # type: ignore[arg-type]
         evaluator = loaded
@@ -2168,6 +2223,9 @@ def cached_evaluator(structure: ModelStructure, values: Mapping[str, float],
         evaluator = BatchEvaluator(structure, values, varying, backend=backend)
         state = {k: v for k, v in vars(evaluator).items()
                  if k not in _KERNEL_ATTRIBUTES and k != "metadata"}
+        replays = _replays_of(evaluator) if backend == "replay" else None
+        if replays is not None:    # the replay programs as plain data (_Replay.__getstate__)
+            state["_replays"] = replays
         tmp = None
         try:
             blob = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)

@@ -115,9 +115,18 @@ def test_cached_evaluator_loads_what_was_built(tmp_path, monkeypatch):
     assert built.metadata["graph"].startswith("built, cached in")
     assert cached_evaluator(*args) is built  # kept in this process
     monkeypatch.setattr(batch_module, "_EVALUATORS", {})
-    loaded = cached_evaluator(*args)
-    assert loaded is not built and loaded.metadata["graph"].startswith("cached ")
     fresh = BatchEvaluator(*args, backend="replay")
+
+    def from_casadi(self, function):
+        raise AssertionError("a cached replay read its instructions from CasADi again")
+
+    with monkeypatch.context() as m:   # the replay programs come from the cache entry
+        m.setattr(batch_module._Replay, "__init__", from_casadi)
+        loaded = cached_evaluator(*args)
+    assert loaded is not built and loaded.metadata["graph"].startswith("cached ")
+    assert loaded.metadata["path"] == fresh.metadata["path"] == "replay"
+    for name in ("_model", "_fast", "_indices"):
+        assert getattr(loaded, name).program == getattr(fresh, name).program, name
     rng = np.random.default_rng(7)
     arrays = {"R_e": 10 ** rng.uniform(-1, 2, 300), "M": rng.uniform(300, 1300, 300),
               "k2": rng.uniform(10e3, 40e3, 300)}
