@@ -239,3 +239,32 @@ def test_split_figures_balances_and_keeps_order(small_front) -> None:
     assert plots.split_figures(names, 1) == [names]
     with pytest.raises(ParameterError, match="only: no figure 'front_4d' for this front"):
         plots.save_front_figures(front, "unused", only=["front_4d"])
+
+
+def test_figures_drawn_into_blanks_made_in_advance_are_the_same_files(small_front,
+                                                                       tmp_path) -> None:
+    """save_front_figures(..., blanks=prepare_front_figures(...)) with the blanks made before
+    the front (as regenopt pareto's figure process does while the command solves) writes
+    byte for byte the files of figures made while drawing, and takes every blank; blanks of
+    other objectives are passed over."""
+    from regenopt.optimize import plots
+
+    front, reference = small_front
+    plain = plots.save_front_figures(front, tmp_path / "plain", reference=reference)
+    blanks = plots.prepare_front_figures(list(front.objective_names),
+                                         list(front.variable_names))
+    made = sum(len(v) for v in blanks._made.values())
+    assert made == 6        # the 2-D fronts (one figure), 3-D, matrix, parallel, design, rates
+    drawn = plots.save_front_figures(front, tmp_path / "blanks", reference=reference,
+                                     blanks=blanks)
+    assert [p.name for p in drawn] == [p.name for p in plain] and len(drawn) == 8
+    for p, q in zip(plain, drawn):
+        assert p.read_bytes() == q.read_bytes(), p.name
+    assert sum(len(v) for v in blanks._made.values()) == 0
+    other = plots.prepare_front_figures(list(front.objective_names[:2]), ["R_e"])
+    again = plots.save_front_figures(front, tmp_path / "other", reference=reference,
+                                     blanks=other)
+    for p, q in zip(plain, again):
+        assert p.read_bytes() == q.read_bytes(), p.name
+    # only the figures that match a blank took it (the tradeoff rates: one layout)
+    assert sum(len(v) for v in other._made.values()) == 3

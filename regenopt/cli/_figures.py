@@ -60,14 +60,16 @@ def figure_workers() -> int:
     return (int(text) if text else 2) if AVAILABLE else 0
 
 
-def _draw(front: Any, folder: str, reference: Any, names: list[str]) -> list[str | None]:
+def _draw(front: Any, folder: str, reference: Any, names: list[str], blanks: Any = None
+          ) -> list[str | None]:
     """The files of ``names`` (figure names and :data:`HTML`), in that order; None for
-    front.html when plotly is not installed."""
+    front.html when plotly is not installed. ``blanks``: figures made in advance
+    (:func:`regenopt.optimize.plots.prepare_front_figures`)."""
     from ..optimize.plots import save_front_figures
 
     pngs = [n for n in names if n != HTML]
     paths: list[str | None] = [str(p) for p in save_front_figures(
-        front, folder, reference=reference, only=pngs)] if pngs else []
+        front, folder, reference=reference, only=pngs, blanks=blanks)] if pngs else []
     if HTML in names:
         from ..optimize.interactive import plotly_available, save_front_html
 
@@ -82,7 +84,8 @@ class _Copy:
     the copy first (the command terminates this process when it stops early), so nothing
     draws into the staging folder once this process is gone."""
 
-    def __init__(self, front: Any, folder: str, reference: Any, names: list[str]) -> None:
+    def __init__(self, front: Any, folder: str, reference: Any, names: list[str],
+                 blanks: Any) -> None:
         import signal
 
         read, write = os.pipe()
@@ -96,7 +99,7 @@ class _Copy:
                 try:
                     signal.pthread_sigmask(signal.SIG_SETMASK, mask)
                     os.close(read)
-                    self._child(write, front, folder, reference, names)
+                    self._child(write, front, folder, reference, names, blanks)
                 finally:
                     os._exit(1)
             os.close(write)
@@ -111,13 +114,15 @@ class _Copy:
             signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
     @staticmethod
-    def _child(write: int, front: Any, folder: str, reference: Any, names: list[str]) -> None:
+    def _child(write: int, front: Any, folder: str, reference: Any, names: list[str],
+               blanks: Any) -> None:
         import pickle
 
         status = 1
         try:
             try:
-                outcome: tuple[str, Any] = ("ok", _draw(front, folder, reference, names))
+                outcome: tuple[str, Any] = ("ok", _draw(front, folder, reference, names,
+                                                        blanks))
             except Exception as exc:
                 outcome = ("error", exc)
             try:
@@ -157,21 +162,25 @@ class _Copy:
                 pass
 
 
-def _prepare(problem: Any) -> Any:
+def _prepare(problem: Any) -> tuple[Any, Any]:
     """What the figure process does while the command solves: load matplotlib and the
-    figure module, plotly's HTML writer (its first call loads its modules and plotly.js:
-    about 0.1 s), and evaluate :func:`_reference` of ``problem``."""
+    figure module, make the blank figures of the problem's front
+    (:func:`regenopt.optimize.plots.prepare_front_figures`, about 0.17 s), load plotly's
+    HTML writer (its first call loads its modules and plotly.js: about 0.1 s), and evaluate
+    :func:`_reference` of ``problem``. Returns (reference, blanks)."""
     import matplotlib.backends.backend_agg  # noqa: F401  (the PNG canvas, needed anyway)
 
-    from ..optimize import plots  # noqa: F401
+    from ..optimize import plots
     from ..optimize.interactive import plotly_available
 
+    blanks = plots.prepare_front_figures(list(problem.objective_indices),
+                                         list(problem.variable_names))
     if plotly_available():
         import plotly.io
 
         plotly.io.to_html({"data": [], "layout": {}}, validate=False, include_plotlyjs=True,
                           full_html=True)
-    return _reference(problem)
+    return _reference(problem), blanks
 
 
 def _reference(problem: Any) -> Any:
@@ -189,18 +198,18 @@ def _serve(jobs: Any, problem: Any) -> list[str | None]:
     command sends no front. An error of :func:`_prepare` is raised once the front came (the
     command is then sending, not solving)."""
     try:
-        reference, failed = _prepare(problem), None
+        (reference, blanks), failed = _prepare(problem), None
     except Exception as exc:
-        reference, failed = None, exc
+        reference, blanks, failed = None, None, exc
     try:
         front, folder, groups = jobs.recv()
     except EOFError:
         return []
     if failed is not None:
         raise failed
-    copies = [_Copy(front, folder, reference, group) for group in groups[1:]]
+    copies = [_Copy(front, folder, reference, group, blanks) for group in groups[1:]]
     try:
-        paths = _draw(front, folder, reference, groups[0])
+        paths = _draw(front, folder, reference, groups[0], blanks)
         for copy in copies:
             paths += copy.wait()
     finally:

@@ -22,6 +22,7 @@ Examples
 
 from __future__ import annotations
 
+from contextvars import ContextVar
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +46,8 @@ __all__ = [
     "plot_design_along_front",
     "plot_tradeoff_rates",
     "save_front_figures",
+    "FigureBlanks",
+    "prepare_front_figures",
     "front_figure_names",
     "split_figures",
 ]
@@ -91,6 +94,69 @@ def _plain_log_ticks(axis: Any) -> None:
     axis.set_minor_formatter(_PlainLogFormatter(labelOnlyBase=False))
 
 
+class FigureBlanks:
+    """Blank front figures made in advance (:func:`prepare_front_figures`), which
+    :func:`save_front_figures` (``blanks=``) takes instead of making them.
+
+    Each is the figure its plot function makes before it draws (the same function makes
+    it), with the first major ticks of each axis already made (about 1.3 ms each; the draw
+    makes and uses as many as its locator gives, and makes them the same way), so the files
+    are the same. A figure the front needs and no blank matches (other objectives or
+    variables) is made as usual; a blank is used once.
+    """
+
+    def __init__(self) -> None:
+        self._made: dict[tuple[Any, ...], list[tuple[Any, Any]]] = {}
+
+    def add(self, maker: Any, *args: Any, ticks: int = 7) -> None:
+        """Make ``maker(*args)`` (a blank figure of this module) with ``ticks`` major ticks
+        on each axis."""
+        fig, axes = maker(*args)
+        for ax in fig.axes:
+            for axis in (ax.xaxis, ax.yaxis, getattr(ax, "zaxis", None)):
+                if axis is not None:
+                    axis.get_major_ticks(ticks)
+        self._made.setdefault((maker.__name__, *args), []).append((fig, axes))
+
+    def take(self, maker: Any, *args: Any) -> tuple[Any, Any] | None:
+        """A blank of ``maker(*args)``, or None."""
+        made = self._made.get((maker.__name__, *args))
+        return made.pop() if made else None
+
+
+#: The blanks :func:`save_front_figures` draws into (its ``blanks``, while it runs).
+_BLANKS: ContextVar[FigureBlanks | None] = ContextVar("regenopt_figure_blanks", default=None)
+
+
+def _made(maker: Any, *args: Any) -> tuple[Any, Any]:
+    """``maker(*args)``: a blank figure, made now or taken from :data:`_BLANKS`."""
+    blanks = _BLANKS.get()
+    made = blanks.take(maker, *args) if blanks is not None else None
+    return made if made is not None else maker(*args)
+
+
+def prepare_front_figures(objectives: list[str], variables: list[str]) -> FigureBlanks:
+    """The blank figures :func:`save_front_figures` draws a front of these ``objectives``
+    and design ``variables`` (their names) into, made before the front exists: e.g. by
+    ``regenopt pareto``'s figure process while the command solves.
+
+    Returns
+    -------
+    FigureBlanks
+        One blank of each figure (the 2-D fronts share one).
+    """
+    blanks = FigureBlanks()
+    n = len(objectives)
+    blanks.add(_front_2d_figure, n == 3)
+    if n == 3:
+        blanks.add(_front_3d_figure)
+        blanks.add(_front_matrix_figure, n, ticks=6)
+    blanks.add(_parallel_figure, len(variables) + n)
+    blanks.add(_design_figure, len(variables))
+    blanks.add(_tradeoff_figure)
+    return blanks
+
+
 def _values(front: Front, index: str) -> np.ndarray:
     return np.array([p.indices[index] for p in front.points], dtype=float)
 
@@ -115,14 +181,20 @@ def plot_front_2d(front: Front, x: str, y: str, *, color: str | None = None,
     :func:`nominal_passive_reference`) marked."""
     own = ax is None
     if own:
-        margins = {**_MARGINS, "top": _LEGEND_ABOVE}
-        if color is not None:
-            margins["right"] = _COLOURBAR
-        fig, ax = new_figure(margins=margins)
+        fig, ax = _made(_front_2d_figure, color is not None)
     else:
         fig = ax.figure
     _draw_front_2d(fig, ax, own, front, x, y, color, highlight, reference)
     return fig, ax
+
+
+def _front_2d_figure(colour_bar: bool) -> tuple[Any, Any]:
+    """The blank figure of :func:`plot_front_2d` (its own; the legend above, a colour bar
+    on the right if ``colour_bar``)."""
+    margins = {**_MARGINS, "top": _LEGEND_ABOVE}
+    if colour_bar:
+        margins["right"] = _COLOURBAR
+    return new_figure(margins=margins)
 
 
 def _draw_front_2d(fig: Any, ax: Any, own: bool, front: Front, x: str, y: str,
@@ -175,20 +247,12 @@ def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
                   reference: ReferencePoint | None = None) -> tuple[Any, Any]:
     """The three-objective front in 3-D, coloured by the third objective, with the knee
     (``highlight``) and a reference design marked."""
-    import matplotlib
-    from matplotlib.figure import Figure
-
-    from ..plotting import STYLE
-
     names = front.objective_names
     if len(names) != 3:
         from ..errors import ParameterError
 
         raise ParameterError(f"a 3-D front needs 3 objectives; this front has {len(names)}")
-    with matplotlib.rc_context(STYLE):
-        fig = Figure(figsize=(6.5, 5.4))
-        ax = fig.add_subplot(projection="3d")
-        fig.subplots_adjust(left=0.0, right=0.92, top=0.98, bottom=0.02)  # the legend above
+    fig, ax = _made(_front_3d_figure)
     V = [_values(front, k) for k in names]
     # draw in the order added (the marks last, on top), not by depth: the knee and the
     # reference must never hide behind front points
@@ -216,6 +280,20 @@ def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
     return fig, ax
 
 
+def _front_3d_figure() -> tuple[Any, Any]:
+    """The blank figure of :func:`plot_front_3d`."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    from ..plotting import STYLE
+
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(6.5, 5.4))
+        ax = fig.add_subplot(projection="3d")
+        fig.subplots_adjust(left=0.0, right=0.92, top=0.98, bottom=0.02)  # the legend above
+    return fig, ax
+
+
 def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
                       reference: ReferencePoint | None = None) -> tuple[Any, Any]:
     """Scatter matrix of the objectives: every pair as a 2-D projection of the front.
@@ -236,9 +314,7 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
         from ..errors import ParameterError
 
         raise ParameterError(f"a scatter matrix needs at least 2 objectives; this front has {n}")
-    fig, axes = new_figure(n, n, width=2.7, height=2.5, squeeze=False,
-                           margins={"left": 0.8, "right": 0.4, "bottom": 0.5, "top": 0.45,
-                                    "wspace": 0.75, "hspace": 0.35})
+    fig, axes = _made(_front_matrix_figure, n)
     V = {k: _values(front, k) for k in names}
     anchors = [p for p in front.points if p.label.startswith("anchor")]
     for i, yk in enumerate(names):
@@ -270,6 +346,13 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
     handles, labels = axes[0, 1].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", ncols=min(4, len(labels)))
     return fig, axes
+
+
+def _front_matrix_figure(n: int) -> tuple[Any, Any]:
+    """The blank figure of :func:`plot_front_matrix` for ``n`` objectives."""
+    return new_figure(n, n, width=2.7, height=2.5, squeeze=False,
+                      margins={"left": 0.8, "right": 0.4, "bottom": 0.5, "top": 0.45,
+                               "wspace": 0.75, "hspace": 0.35})
 
 
 def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = None
@@ -311,9 +394,7 @@ def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = No
         span = f(hi) - f(lo)
         return (f(v) - f(lo)) / span if span > 0 else np.full_like(v, 0.5, dtype=float)
 
-    fig, ax = new_figure(width=max(5.5, 1.5 * len(columns)), height=4.2,
-                         margins={**_MARGINS, "left": 0.65, "top": 0.45,
-                                  "right": _COLOURBAR})
+    fig, ax = _made(_parallel_figure, len(columns))
     Y = np.array([scaled(c, c[2]) for c in columns])            # (columns, points)
     x = np.arange(len(columns))
     first = _values(front, front.objective_names[0])
@@ -342,13 +423,17 @@ def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = No
     return fig, ax
 
 
+def _parallel_figure(columns: int) -> tuple[Any, Any]:
+    """The blank figure of :func:`plot_parallel_coordinates` with ``columns`` axes."""
+    return new_figure(width=max(5.5, 1.5 * columns), height=4.2,
+                      margins={**_MARGINS, "left": 0.65, "top": 0.45, "right": _COLOURBAR})
+
+
 def plot_design_along_front(front: Front, along: str | None = None) -> tuple[Any, Any]:
     """Each design variable against one objective (default: the first) over the front."""
     along = along or front.objective_names[0]
     names = front.variable_names
-    fig, axes = new_figure(len(names), 1, height=2.4, sharex=True,
-                           margins={**_MARGINS, "hspace": 0.15})
-    axes = np.atleast_1d(axes)
+    fig, axes = _made(_design_figure, len(names))
     X = _values(front, along)
     order = np.argsort(X)
     for ax, name in zip(axes, names):
@@ -368,6 +453,13 @@ def plot_design_along_front(front: Front, along: str | None = None) -> tuple[Any
     return fig, axes
 
 
+def _design_figure(variables: int) -> tuple[Any, Any]:
+    """The blank figure of :func:`plot_design_along_front` for ``variables`` variables."""
+    fig, axes = new_figure(variables, 1, height=2.4, sharex=True,
+                           margins={**_MARGINS, "hspace": 0.15})
+    return fig, np.atleast_1d(axes)
+
+
 def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None = None
                         ) -> tuple[Any, Any]:
     """A trade-off rate d(a)/d(b) (from the Lagrange multipliers) along the front.
@@ -382,8 +474,7 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
     b = b.rstrip(")")
     pts = [p for p in front.points if p.tradeoff.get(rate) is not None
            and not p.label.startswith("anchor")]
-    # the legend (the rate's full name) is about as wide as the figure: a narrower left margin
-    fig, ax = new_figure(margins={**_MARGINS, "left": 0.7, "right": 0.1})
+    fig, ax = _made(_tradeoff_figure)
     X = np.array([p.indices[along] for p in pts])
     Y = np.array([p.tradeoff[rate] for p in pts])
     order = np.argsort(X)
@@ -400,9 +491,16 @@ def plot_tradeoff_rates(front: Front, rate: str | None = None, along: str | None
     return fig, ax
 
 
+def _tradeoff_figure() -> tuple[Any, Any]:
+    """The blank figure of :func:`plot_tradeoff_rates`."""
+    # the legend (the rate's full name) is about as wide as the figure: a narrower left margin
+    return new_figure(margins={**_MARGINS, "left": 0.7, "right": 0.1})
+
+
 def save_front_figures(front: Front, folder: str | Path, *, fmt: str = "png",
                        reference: ReferencePoint | None = None,
-                       only: list[str] | None = None) -> list[Path]:
+                       only: list[str] | None = None,
+                       blanks: FigureBlanks | None = None) -> list[Path]:
     """Write every front figure to ``folder``; return the paths.
 
     ``front_<x>__<y>`` for each pair of objectives, ``front_3d`` and ``front_matrix`` (scatter
@@ -411,9 +509,20 @@ def save_front_figures(front: Front, folder: str | Path, *, fmt: str = "png",
     ``reference`` (e.g. :func:`nominal_passive_reference`) is marked on every figure of the
     objectives. ``only``: the names of the figures to write (default all), e.g. one group of
     :func:`split_figures` for one process of several; each figure is the same whichever
-    figures are drawn with it.
+    figures are drawn with it. ``blanks``: figures made in advance for this front
+    (:func:`prepare_front_figures`), drawn into where they match; the files are the same.
     """
-    folder = Path(folder)
+    token = _BLANKS.set(blanks)
+    try:
+        return _save_front_figures(front, Path(folder), fmt, reference, only)
+    finally:
+        _BLANKS.reset(token)
+
+
+def _save_front_figures(front: Front, folder: Path, fmt: str,
+                        reference: ReferencePoint | None, only: list[str] | None
+                        ) -> list[Path]:
+    """The body of :func:`save_front_figures`."""
     names = front.objective_names
     wanted = front_figure_names(front)
     if only is not None:
