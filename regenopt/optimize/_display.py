@@ -114,10 +114,12 @@ def front_figure_names(front: Front) -> list[str]:
 
 
 #: Relative drawing cost of each kind of front figure (CPU time of the 100-point
-#: ``zuo2013-regen`` front, a 2-D front = 1; measured with the sparse ticks), and of writing
-#: ``front.html`` with plotly's writer already loaded: what :func:`split_figures` balances.
-_FIGURE_COST = {"front_3d": 1.3, "front_matrix": 2.9, "parallel_coordinates": 1.2,
-                "design_along_front": 1.4, "tradeoff_rates": 0.6, "front.html": 1.0}
+#: ``zuo2013-regen`` front, a 2-D front = 1, each drawn into its blank figure made in
+#: advance, :func:`regenopt.optimize.plots.prepare_front_figures`; smallest of 6 repeats),
+#: and of writing ``front.html`` with plotly's writer already loaded: what
+#: :func:`split_figures` balances.
+_FIGURE_COST = {"front_3d": 1.25, "front_matrix": 2.3, "parallel_coordinates": 1.35,
+                "design_along_front": 1.15, "tradeoff_rates": 0.55, "front.html": 0.5}
 
 
 def split_figures(names: list[str], parts: int) -> list[list[str]]:
