@@ -29,9 +29,10 @@ by both checkouts, nothing written into them) after one untimed run of every com
 
 ``--phases N`` also runs the pareto command N times in one process per checkout with a timer
 around each of its stages (the library's ``solve_front``, ``save_front_figures`` and
-``save_front_html`` as the command calls them; the forking of the figure processes and the
-wait for them): wall and CPU time of the command's own process for the imports, the solve,
-the figures, the HTML and the rest (the CPU time of the figure processes is not in it).
+``save_front_html`` where the command's own process calls them; the forking of the figure
+processes and the wait for them): wall and CPU time of the command's own process for the
+imports, the solve, the figures, the HTML and the rest (the CPU time of the figure processes
+is not in it; they also write front.html since issue 15's last round).
 
 Run ``python -m studies.benchmarks.cli_startup --baseline /work/main`` from the repository
 root; it prints a table and writes the section "Command-line start-up and end to end" to
@@ -87,10 +88,15 @@ import functools, importlib, importlib.util, json, os, sys, time
 wall, clock = time.perf_counter, time.process_time
 w0, t0 = wall(), clock()
 import regenopt.cli.pareto
-import regenopt.optimize.interactive
 forked = importlib.util.find_spec("regenopt.cli._figures") is not None
-if not forked or os.environ.get("REGENOPT_FIGURE_WORKERS") == "0":
+here = not forked or os.environ.get("REGENOPT_FIGURE_WORKERS") == "0"
+if here:
     import regenopt.optimize.plots    # drawn in this process: wrap it (matplotlib loads here)
+# front.html: written by this process where the figures are (or, before the figure process
+# wrote it, by this process always)
+html_here = here or not hasattr(importlib.import_module("regenopt.cli._figures"), "HTML")
+if html_here:
+    import regenopt.optimize.interactive
 spent = {"imports": [wall() - w0, clock() - t0]}
 def timed(module, name, stage):
     module = importlib.import_module(module)
@@ -109,10 +115,11 @@ def timed(module, name, stage):
 timed("regenopt.cli.pareto", "solve_front", "solve_front")
 if "regenopt.optimize.plots" in sys.modules:
     timed("regenopt.optimize.plots", "save_front_figures", "save_front_figures (8 PNG, here)")
-if forked:
+if forked and not here:    # (with no figure process, finish draws: the stages above)
     timed("regenopt.cli._figures", "FigureWorkers.__enter__", "fork the figure processes")
     timed("regenopt.cli._figures", "FigureWorkers.finish", "wait for the figure processes")
-timed("regenopt.optimize.interactive", "save_front_html", "save_front_html (plotly)")
+if html_here:
+    timed("regenopt.optimize.interactive", "save_front_html", "save_front_html (plotly)")
 w, t = wall(), clock()
 status = regenopt.cli.main(sys.argv[1:])
 total = [wall() - w, clock() - t]
