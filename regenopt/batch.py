@@ -281,6 +281,8 @@ class BatchResult:
 
 #: How :class:`BatchEvaluator` evaluates its expression graph.
 BACKENDS = ("auto", "compiled", "replay")
+#: :attr:`BatchEvaluator.metadata` of ``backend="replay"``.
+_REPLAY_METADATA = {"path": "replay", "detail": "backend='replay' requested"}
 
 
 def _kernels(functions: Mapping[str, Any], backend: str, threads: int, *,
@@ -306,9 +308,6 @@ def _kernels(functions: Mapping[str, Any], backend: str, threads: int, *,
     return ({"path": "replay", "detail": detail},
             {name: _Replay(f) for name, f in functions.items()})
 
-
-#: :attr:`BatchEvaluator.metadata` of ``backend="replay"``.
-_REPLAY_METADATA = {"path": "replay", "detail": "backend='replay' requested"}
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
