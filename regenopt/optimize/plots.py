@@ -9,6 +9,10 @@ keeps ``regenopt pareto`` quick (the constrained layout measured every text in a
 own first).
 The front figures can mark a :class:`ReferencePoint`, e.g. the nominal passive car
 (:func:`nominal_passive_reference`: the problem's vehicle with c2 = 1388 N s/m).
+Making the blank figures (axes, tick objects) is about a fifth of the drawing:
+:func:`prepare_front_figures` makes them before the front exists (``regenopt pareto``'s
+figure process, while the command solves) and :func:`save_front_figures` (``blanks=``) draws
+into them; the files are the same.
 
 Examples
 --------
@@ -24,7 +28,7 @@ from __future__ import annotations
 
 from contextvars import ContextVar
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 from matplotlib.ticker import LogFormatterSciNotation
@@ -135,7 +139,8 @@ def _made(maker: Any, *args: Any) -> tuple[Any, Any]:
     return made if made is not None else maker(*args)
 
 
-def prepare_front_figures(objectives: list[str], variables: list[str]) -> FigureBlanks:
+def prepare_front_figures(objectives: Sequence[str], variables: Sequence[str]
+                          ) -> FigureBlanks:
     """The blank figures :func:`save_front_figures` draws a front of these ``objectives``
     and design ``variables`` (their names) into, made before the front exists: e.g. by
     ``regenopt pareto``'s figure process while the command solves.
