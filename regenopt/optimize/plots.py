@@ -327,7 +327,6 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
             ax = axes[i, j]
             if i == j:
                 ax.hist(V[xk], bins=max(5, min(20, len(front) // 3)), color="C0", alpha=0.7,
-                        histtype="stepfilled",
                         label=f"front ({front.method}, {len(front)} points)")
                 if highlight is not None:
                     ax.axvline(highlight.indices[xk], color="tab:red", lw=1.4, label="knee")
