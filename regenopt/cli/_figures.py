@@ -167,14 +167,15 @@ def _prepare(problem: Any) -> tuple[Any, Any]:
     figure module, make the blank figures of the problem's front
     (:func:`regenopt.optimize.plots.prepare_front_figures`, about 0.17 s), load plotly's
     HTML writer (its first call loads its modules and plotly.js: about 0.1 s), and evaluate
-    :func:`_reference` of ``problem``. Returns (reference, blanks)."""
+    :func:`_reference` of ``problem``. Returns (reference, blanks); (None, None) for no
+    problem."""
     import matplotlib.backends.backend_agg  # noqa: F401  (the PNG canvas, needed anyway)
 
     from ..optimize import plots
     from ..optimize.interactive import plotly_available
 
-    blanks = plots.prepare_front_figures(list(problem.objective_indices),
-                                         list(problem.variable_names))
+    blanks = None if problem is None else plots.prepare_front_figures(
+        list(problem.objective_indices), list(problem.variable_names))
     if plotly_available():
         import plotly.io
 
@@ -189,14 +190,19 @@ def _reference(problem: Any) -> Any:
     does not have)."""
     from ..optimize._display import nominal_passive_reference
 
-    return None if problem.uncertain else nominal_passive_reference(problem)
+    return None if problem is None or problem.uncertain else nominal_passive_reference(problem)
 
 
 def _serve(jobs: Any, problem: Any) -> list[str | None]:
     """Body of the figure process: :func:`_prepare`, wait for (front, folder, groups of
     figure names), draw the first group (a forked copy the second, if any); nothing when the
     command sends no front. An error of :func:`_prepare` is raised once the front came (the
-    command is then sending, not solving)."""
+    command is then sending, not solving). A Ctrl-C is the command's to handle (this process
+    gets it too, as one of the terminal's foreground group): ignored here, the command
+    terminates this process when it stops."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         (reference, blanks), failed = _prepare(problem), None
     except Exception as exc:
@@ -220,7 +226,8 @@ def _serve(jobs: Any, problem: Any) -> list[str | None]:
 
 class FigureWorkers:
     """Context manager: with ``n`` >= 1, the forked figure process from ``__enter__`` on,
-    preparing for ``problem`` and then drawing in ``n`` processes (see the module notes);
+    preparing for ``problem`` (None: no blank figures, no reference design marked) and then
+    drawing in ``n`` processes (see the module notes);
     leaving the block terminates it if still running. ``n`` = 0: no process, the files are
     written in this process by :meth:`finish`."""
 
@@ -251,10 +258,15 @@ class FigureWorkers:
         """Send the front: its figures and front.html are drawn into ``folder`` (with
         ``n`` = 0: kept for :meth:`finish`)."""
         self._names = front_figure_names(front)
-        if self.n:
-            self._send.send((front, str(folder), split_figures([*self._names, HTML], self.n)))
-        else:
+        if not self.n:
             self._front = (front, str(folder))
+            return
+        try:
+            self._send.send((front, str(folder), split_figures([*self._names, HTML], self.n)))
+        except OSError as exc:        # BrokenPipeError: the process is gone
+            raise RegenoptError(f"the figure process ended before the front was sent "
+                                f"({type(exc).__name__}); ${ENV}=0 draws them in this "
+                                f"process") from None
 
     def finish(self) -> tuple[list[Path], Path | None]:
         """Wait for the drawing (``n`` = 0: draw here); the paths of the PNG figures in the
