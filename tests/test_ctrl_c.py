@@ -115,7 +115,7 @@ def test_the_figure_process_leaves_ctrl_c_to_the_command(tmp_path):
         workers._call._process.kill()
         workers._call._process.join()
         with pytest.raises(RegenoptError, match="figure process ended before the front"):
-            workers.start(front.nondominated(), tmp_path, None)
+            workers.start(front.nondominated(), tmp_path)
 
 
 def test_ctrl_c_to_the_process_group_while_solving(tmp_path):

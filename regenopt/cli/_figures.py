@@ -1,14 +1,18 @@
-"""The PNG figures of ``regenopt pareto`` drawn by forked processes.
+"""The PNG figures and front.html of ``regenopt pareto`` drawn by forked processes.
 
-One process is forked before the solve: it imports matplotlib (about 0.3 s) on the second
-core while the command solves, then waits for the front. :meth:`FigureWorkers.start` sends it
-(with the folder, the reference design and the figures split into groups of equal drawing
-cost, :func:`regenopt.optimize.plots.split_figures`); with two groups the process forks a
-copy of itself (matplotlib already loaded, the front in memory) that draws the second group
-while it draws the first, and the command writes the rest (front.csv, front.json, front.html)
-meanwhile. :meth:`FigureWorkers.finish` waits and gives the paths in the order of
-:func:`regenopt.optimize.plots.save_front_figures`. Each figure is drawn by the same function
-as in one process (``save_front_figures(..., only=group)``), so the files are the same.
+One process is forked before the solve. On the second core, while the command solves, it
+imports matplotlib (about 0.3 s), evaluates the reference design the figures mark
+(:func:`regenopt.optimize._display.nominal_passive_reference` of the problem) and loads
+plotly's HTML writer (a first ``plotly.io.to_html``: its modules and plotly.js), then waits
+for the front. :meth:`FigureWorkers.start` sends it (with the folder and the figures and
+``front.html`` split into groups of equal cost, :func:`regenopt.optimize._display.split_figures`);
+with two groups the process forks a copy of itself (all that already loaded, the front in
+memory) that draws the second group while it draws the first, and the command writes
+front.csv and front.json meanwhile. :meth:`FigureWorkers.finish` waits and gives the paths
+of the PNG figures in the order of :func:`regenopt.optimize.plots.save_front_figures` and
+that of front.html (None without plotly). Each file is written by the same function as in
+one process (``save_front_figures(..., only=group)``, ``save_front_html``), so the files are
+the same.
 
 The folder is the command's staging folder (:func:`regenopt.io.result_set`): it becomes
 ``--out`` only after :meth:`FigureWorkers.finish` returned; leaving the ``with`` block before
@@ -32,10 +36,12 @@ from ..errors import ParameterError, RegenoptError, SolverError
 from ..optimize._display import front_figure_names, split_figures
 from ..optimize._forked import AVAILABLE, ForkedCall
 
-__all__ = ["ENV", "figure_workers", "FigureWorkers"]
+__all__ = ["ENV", "HTML", "figure_workers", "FigureWorkers"]
 
 #: The environment variable of the number of figure processes.
 ENV = "REGENOPT_FIGURE_WORKERS"
+#: The interactive front's file, drawn with the PNG figures (a name of their groups).
+HTML = "front.html"
 
 
 def figure_workers() -> int:
@@ -54,10 +60,22 @@ def figure_workers() -> int:
     return (int(text) if text else 2) if AVAILABLE else 0
 
 
-def _draw(front: Any, folder: str, reference: Any, names: list[str]) -> list[str]:
+def _draw(front: Any, folder: str, reference: Any, names: list[str], blanks: Any = None
+          ) -> list[str | None]:
+    """The files of ``names`` (figure names and :data:`HTML`), in that order; None for
+    front.html when plotly is not installed. ``blanks``: figures made in advance
+    (:func:`regenopt.optimize.plots.prepare_front_figures`)."""
     from ..optimize.plots import save_front_figures
 
-    return [str(p) for p in save_front_figures(front, folder, reference=reference, only=names)]
+    pngs = [n for n in names if n != HTML]
+    paths: list[str | None] = [str(p) for p in save_front_figures(
+        front, folder, reference=reference, only=pngs, blanks=blanks)] if pngs else []
+    if HTML in names:
+        from ..optimize.interactive import plotly_available, save_front_html
+
+        paths.append(str(save_front_html(front, Path(folder) / HTML, reference=reference))
+                     if plotly_available() else None)
+    return paths
 
 
 class _Copy:
@@ -66,7 +84,8 @@ class _Copy:
     the copy first (the command terminates this process when it stops early), so nothing
     draws into the staging folder once this process is gone."""
 
-    def __init__(self, front: Any, folder: str, reference: Any, names: list[str]) -> None:
+    def __init__(self, front: Any, folder: str, reference: Any, names: list[str],
+                 blanks: Any) -> None:
         import signal
 
         read, write = os.pipe()
@@ -80,7 +99,7 @@ class _Copy:
                 try:
                     signal.pthread_sigmask(signal.SIG_SETMASK, mask)
                     os.close(read)
-                    self._child(write, front, folder, reference, names)
+                    self._child(write, front, folder, reference, names, blanks)
                 finally:
                     os._exit(1)
             os.close(write)
@@ -95,13 +114,15 @@ class _Copy:
             signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
     @staticmethod
-    def _child(write: int, front: Any, folder: str, reference: Any, names: list[str]) -> None:
+    def _child(write: int, front: Any, folder: str, reference: Any, names: list[str],
+               blanks: Any) -> None:
         import pickle
 
         status = 1
         try:
             try:
-                outcome: tuple[str, Any] = ("ok", _draw(front, folder, reference, names))
+                outcome: tuple[str, Any] = ("ok", _draw(front, folder, reference, names,
+                                                        blanks))
             except Exception as exc:
                 outcome = ("error", exc)
             try:
@@ -141,26 +162,60 @@ class _Copy:
                 pass
 
 
-def _serve(jobs: Any) -> list[str]:
-    """Body of the figure process: import matplotlib, wait for (front, folder, reference,
-    groups of figure names), draw the first group (a forked copy the second, if any); nothing
-    when the command sends no front. A Ctrl-C is the command's to handle (this process gets
-    it too, as one of the terminal's foreground group): ignored here, the command terminates
-    this process when it stops."""
+def _prepare(problem: Any) -> tuple[Any, Any]:
+    """What the figure process does while the command solves: load matplotlib and the
+    figure module, make the blank figures of the problem's front
+    (:func:`regenopt.optimize.plots.prepare_front_figures`, about 0.17 s), load plotly's
+    HTML writer (its first call loads its modules and plotly.js: about 0.1 s), and evaluate
+    :func:`_reference` of ``problem``. Returns (reference, blanks); (None, None) for no
+    problem."""
+    import matplotlib.backends.backend_agg  # noqa: F401  (the PNG canvas, needed anyway)
+
+    from ..optimize import plots
+    from ..optimize.interactive import plotly_available
+
+    blanks = None if problem is None else plots.prepare_front_figures(
+        list(problem.objective_indices), list(problem.variable_names))
+    if plotly_available():
+        import plotly.io
+
+        plotly.io.to_html({"data": [], "layout": {}}, validate=False, include_plotlyjs=True,
+                          full_html=True)
+    return _reference(problem), blanks
+
+
+def _reference(problem: Any) -> Any:
+    """The design the figures mark: the nominal passive car of ``problem``; None for a
+    robust problem (its objectives are statistics over scenarios, which the nominal car
+    does not have)."""
+    from ..optimize._display import nominal_passive_reference
+
+    return None if problem is None or problem.uncertain else nominal_passive_reference(problem)
+
+
+def _serve(jobs: Any, problem: Any) -> list[str | None]:
+    """Body of the figure process: :func:`_prepare`, wait for (front, folder, groups of
+    figure names), draw the first group (a forked copy the second, if any); nothing when the
+    command sends no front. An error of :func:`_prepare` is raised once the front came (the
+    command is then sending, not solving). A Ctrl-C is the command's to handle (this process
+    gets it too, as one of the terminal's foreground group): ignored here, the command
+    terminates this process when it stops."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    import matplotlib.backends.backend_agg  # noqa: F401  (the PNG canvas, needed anyway)
-
-    from ..optimize import plots  # noqa: F401  (while the command solves)
-
     try:
-        front, folder, reference, groups = jobs.recv()
+        (reference, blanks), failed = _prepare(problem), None
+    except Exception as exc:
+        reference, blanks, failed = None, None, exc
+    try:
+        front, folder, groups = jobs.recv()
     except EOFError:
         return []
-    copies = [_Copy(front, folder, reference, group) for group in groups[1:]]
+    if failed is not None:
+        raise failed
+    copies = [_Copy(front, folder, reference, group, blanks) for group in groups[1:]]
     try:
-        paths = _draw(front, folder, reference, groups[0])
+        paths = _draw(front, folder, reference, groups[0], blanks)
         for copy in copies:
             paths += copy.wait()
     finally:
@@ -171,15 +226,19 @@ def _serve(jobs: Any) -> list[str]:
 
 class FigureWorkers:
     """Context manager: with ``n`` >= 1, the forked figure process from ``__enter__`` on,
-    drawing in ``n`` processes (see the module notes); leaving the block terminates it if
-    still running. ``n`` = 0: nothing (the command draws the figures itself)."""
+    preparing for ``problem`` (None: no blank figures, no reference design marked) and then
+    drawing in ``n`` processes (see the module notes);
+    leaving the block terminates it if still running. ``n`` = 0: no process, the files are
+    written in this process by :meth:`finish`."""
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, problem: Any = None) -> None:
         self.n = n
+        self._problem = problem
         self._stack = ExitStack()
         self._send: Any = None
         self._call: ForkedCall | None = None
         self._names: list[str] = []
+        self._front: tuple[Any, str] | None = None
 
     def __enter__(self) -> "FigureWorkers":
         if self.n:
@@ -188,27 +247,31 @@ class FigureWorkers:
             receive, send = multiprocessing.get_context("fork").Pipe(duplex=False)
             with ExitStack() as stack:
                 stack.callback(send.close)
-                self._call = stack.enter_context(ForkedCall(functools.partial(_serve,
-                                                                              receive)))
+                self._call = stack.enter_context(ForkedCall(functools.partial(
+                    _serve, receive, self._problem)))
                 receive.close()        # the child has its copy
                 self._send = send
                 self._stack = stack.pop_all()
         return self
 
-    def start(self, front: Any, folder: str | Path, reference: Any) -> None:
-        """Send the front: its figures are drawn into ``folder``."""
+    def start(self, front: Any, folder: str | Path) -> None:
+        """Send the front: its figures and front.html are drawn into ``folder`` (with
+        ``n`` = 0: kept for :meth:`finish`)."""
         self._names = front_figure_names(front)
+        if not self.n:
+            self._front = (front, str(folder))
+            return
         try:
-            self._send.send((front, str(folder), reference, split_figures(self._names,
-                                                                          self.n)))
+            self._send.send((front, str(folder), split_figures([*self._names, HTML], self.n)))
         except OSError as exc:        # BrokenPipeError: the process is gone
             raise RegenoptError(f"the figure process ended before the front was sent "
                                 f"({type(exc).__name__}); ${ENV}=0 draws them in this "
                                 f"process") from None
 
-    def finish(self) -> list[Path]:
-        """Wait for the drawing; the paths of the figures in the order of
-        :func:`regenopt.optimize.plots.save_front_figures`.
+    def finish(self) -> tuple[list[Path], Path | None]:
+        """Wait for the drawing (``n`` = 0: draw here); the paths of the PNG figures in the
+        order of :func:`regenopt.optimize.plots.save_front_figures`, and that of front.html
+        (None: plotly is not installed).
 
         Raises
         ------
@@ -217,7 +280,20 @@ class FigureWorkers:
             without its figures.
         """
         if self._call is None:
-            return []
+            if self._front is None:
+                return [], None
+            front, folder = self._front
+            drawn = _draw(front, folder, _reference(self._problem), [*self._names, HTML])
+        else:
+            drawn = self._result()
+        html = next((Path(p) for p in drawn if p is not None and Path(p).name == HTML), None)
+        order = {name: k for k, name in enumerate(self._names)}
+        return sorted((Path(p) for p in drawn if p is not None and Path(p).name != HTML),
+                      key=lambda p: order[p.stem]), html
+
+    def _result(self) -> list[str | None]:
+        """What the figure process returned (:meth:`finish`)."""
+        assert self._call is not None
         try:
             drawn, _ = self._call.result()
         except SolverError as exc:   # what ForkedCall raises for a child gone silently
@@ -227,8 +303,7 @@ class FigureWorkers:
         except Exception as exc:
             raise RegenoptError(f"drawing the figures failed: {type(exc).__name__}: "
                                 f"{' '.join(str(exc).split())}") from None
-        order = {name: k for k, name in enumerate(self._names)}
-        return sorted((Path(p) for p in drawn), key=lambda p: order[p.stem])
+        return drawn
 
     def __exit__(self, *exc: Any) -> None:
         self._stack.close()
