@@ -69,6 +69,13 @@ COMMANDS = {
     "regenopt pareto --points 100 --workers 2 --out DIR": [
         "-m", "regenopt", "pareto", "--preset", "zuo2013-regen", "--points", "100", "--quiet",
         "--workers", "2", "--out", "{out}"],
+    # the design-only NLP (its compiled derivatives cached by the untimed first run)
+    "regenopt pareto --points 100 --formulation eliminated --out DIR": [
+        "-m", "regenopt", "pareto", "--preset", "zuo2013-regen", "--points", "100", "--quiet",
+        "--formulation", "eliminated", "--out", "{out}"],
+    "regenopt pareto --points 100 --formulation eliminated --workers 2 --out DIR": [
+        "-m", "regenopt", "pareto", "--preset", "zuo2013-regen", "--points", "100", "--quiet",
+        "--formulation", "eliminated", "--workers", "2", "--out", "{out}"],
 }
 COMMANDS["... with REGENOPT_FIGURE_WORKERS=1"] = COMMANDS[
     "regenopt pareto --points 100 --out DIR"]
@@ -79,7 +86,9 @@ COMMANDS["... with REGENOPT_FIGURE_WORKERS=0"] = COMMANDS[
 COMMAND_ENV = {"... with REGENOPT_FIGURE_WORKERS=1": {"REGENOPT_FIGURE_WORKERS": "1"},
                "... with REGENOPT_FIGURE_WORKERS=0": {"REGENOPT_FIGURE_WORKERS": "0"}}
 TARGETS = {"regenopt evaluate": 0.4, "regenopt pareto --points 100 --out DIR": 1.5,
-           "regenopt pareto --points 100 --workers 2 --out DIR": 1.5}
+           "regenopt pareto --points 100 --workers 2 --out DIR": 1.5,
+           "regenopt pareto --points 100 --formulation eliminated --out DIR": 1.5,
+           "regenopt pareto --points 100 --formulation eliminated --workers 2 --out DIR": 1.5}
 
 #: The pareto command in one process, a CPU timer around each stage it calls (by wrapping the
 #: library functions where the command looks them up); prints the stage times as JSON.
@@ -159,13 +168,15 @@ def _time(root: Path, args: list[str], out: Path, cache: Path | None, *,
 
 
 def _supported(root: Path, args: list[str]) -> bool:
-    """Whether the checkout at ``root`` knows every option of ``args`` (``--help`` lists it)."""
+    """Whether the checkout at ``root`` knows every option of ``args`` and the
+    ``--formulation`` asked for (``--help`` lists them)."""
     options = [a for a in args if a.startswith("--") and a != "--out"]
     if "pareto" not in args:
         return True
     run = subprocess.run([sys.executable, "-m", "regenopt", "pareto", "--help"],
                          env=_env(root, None), cwd=root, capture_output=True, text=True)
-    return all(o in run.stdout for o in options)
+    choices = [args[i + 1] for i, a in enumerate(args[:-1]) if a == "--formulation"]
+    return all(o in run.stdout for o in options + choices)
 
 
 def run(repeats: int, baseline: Path | None, *, bytecode_cache: bool = True,

@@ -392,6 +392,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--no-workers", action="store_true",
                         help="skip the two-worker front (solve_front(workers=2)) and its "
                              "interleaved timing against the serial front")
+    parser.add_argument("--eliminated", action="store_true",
+                        help="also the nbi front with formulation='eliminated' (its compiled "
+                             "derivatives cached: compiled once, untimed) serially and with "
+                             "two workers, and NSGA-II against the two-worker one")
     parser.add_argument("--out", default="out/benchmarks/pareto_vs_nsga2")
     parser.add_argument("--update", metavar="FILE.md",
                         help="rewrite the tables of the section 'Pareto front vs NSGA-II' of "
@@ -411,6 +415,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         two = len(rows)
         rows.append(run_regenopt(problem, points=args.points, method="nbi",
                                  formulation="lyapunov", warm_start=True,
+                                 repeats=args.repeats, workers=2))
+    fast = None
+    if args.eliminated:
+        print("regenopt nbi [eliminated] (compiling its derivatives once) ...", file=sys.stderr)
+        ScalarisedNLP(problem, formulation="eliminated")     # the compile, not timed
+        rows.append(run_regenopt(problem, points=args.points, method="nbi",
+                                 formulation="eliminated", warm_start=True,
+                                 repeats=args.repeats))
+        fast = len(rows)
+        rows.append(run_regenopt(problem, points=args.points, method="nbi",
+                                 formulation="eliminated", warm_start=True,
                                  repeats=args.repeats, workers=2))
     if not args.no_variants:
         print("regenopt nbi variants ...", file=sys.stderr)
@@ -453,6 +468,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                          "workers` (as above):\n\n"
                          + spread_markdown(two_spread, "regenopt nbi, 2 workers"))
 
+    if fast is not None:
+        name = "regenopt nbi [eliminated], 2 workers"
+        workers_table += (("\n\n" if workers_table else "") + f"NSGA-II against `{name}` "
+                          "(as above):\n\n" + spread_markdown(nsga2_spread(rows, rows[fast]),
+                                                              name))
     table = markdown(rows)
     reference = rows[args.methods.index("nbi")] if "nbi" in args.methods else None
     spread = nsga2_spread(rows, reference)
