@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import os
 import signal
 import sys
 import threading
@@ -90,8 +91,26 @@ def _sigint_recorded() -> Iterator[None]:
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+#: BLAS threads of a command's process where the environment does not set them. The models
+#: are small (at most 58 states): a second OpenBLAS thread (numpy's, and CasADi's own under
+#: MUMPS) gains nothing there and spins against the figure processes and the second
+#: continuation path. Measured on `regenopt pareto --preset zuo2013-regen --points 100 --out`
+#: (6 alternating runs, 2 cores, load 0.8-1.2): 1.58 s median wall, 2.62 s CPU against 1.98 s
+#: and 3.32 s, front.csv byte for byte the same (docs/benchmarks.md).
+BLAS_THREADS = "1"
+
+
+def _one_blas_thread() -> None:
+    """``OPENBLAS_NUM_THREADS`` := :data:`BLAS_THREADS` unless set, when this process is the
+    command (no numpy or CasADi loaded yet, so it takes effect); ``main`` called inside a
+    program that has loaded them (a test, a notebook) leaves the environment alone."""
+    if not any(m in sys.modules for m in ("numpy", "casadi", "scipy")):
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", BLAS_THREADS)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``regenopt`` with ``argv`` (default: ``sys.argv[1:]``); return the exit status."""
+    _one_blas_thread()
     with _sigint_recorded():
         return _main(argv)
 

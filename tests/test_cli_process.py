@@ -1,11 +1,12 @@
-"""Ctrl-C on the command line: exit status 130 and no --out, wherever the interrupt lands.
+"""The command's own process: Ctrl-C gives exit status 130 and no --out, wherever it lands.
 
 A terminal sends SIGINT to the whole foreground process group (the command and its figure
 processes). Compiled code may catch the KeyboardInterrupt: CasADi turns one raised inside
 its callbacks into a failed evaluation, which IPOPT survives; numpy's import turns one into
 an ImportError; an extension returning with it pending gives a SystemError. The command
 records the signal itself (``regenopt.cli.raise_if_interrupted``) and classifies those
-errors (``regenopt.cli._interrupted``).
+errors (``regenopt.cli._interrupted``). And the process runs one BLAS thread unless told
+otherwise (``regenopt.cli.BLAS_THREADS``).
 """
 
 from __future__ import annotations
@@ -149,3 +150,23 @@ def test_ctrl_c_to_the_process_group_while_solving(tmp_path):
         time.sleep(0.1)
     else:
         raise AssertionError("a figure process outlived the command")
+
+
+@pytest.mark.parametrize("given, expected", [(None, "1"), ("3", "3")])
+def test_a_command_runs_one_blas_thread_unless_told(given, expected):
+    """The command's process sets OPENBLAS_NUM_THREADS=1 before numpy and CasADi load (a
+    second thread only spins on these small models), unless the environment sets it; called
+    in a program that has loaded numpy, main leaves the environment alone."""
+    code = ("import os, sys\nfrom regenopt.cli import main\n"
+            "main(['evaluate', '--zuo2013-gr', '64e-7', '--speed-mph', '60', '--damping', "
+            "'1388'])\nprint(os.environ.get('OPENBLAS_NUM_THREADS'))\n")
+    env = {k: v for k, v in _env().items() if k != "OPENBLAS_NUM_THREADS"}
+    if given is not None:
+        env["OPENBLAS_NUM_THREADS"] = given
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == expected
+    loaded = subprocess.run([sys.executable, "-c", "import numpy\n" + code],
+                            capture_output=True, text=True, env=env, timeout=120)
+    assert loaded.stdout.strip().splitlines()[-1] == str(given)
