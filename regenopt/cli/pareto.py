@@ -120,6 +120,9 @@ def run(args: argparse.Namespace) -> int:
     figures = not args.no_figures
     with FigureWorkers(figure_workers() if figures else 0, problem) as drawers:
         reporter.say(f"problem {problem.name!r}, method {args.method}, {args.points} points")
+        if args.formulation == "eliminated":
+            reporter.say("formulation eliminated: its derivatives are compiled to C once per "
+                         "problem and machine (6-12 s), then loaded from the cache")
         front = solve_front(problem, method=args.method, points=args.points,
                             formulation=args.formulation, warm_start=not args.no_warm_start,
                             workers=args.workers, progress=progress)
