@@ -6,7 +6,8 @@ Every error the library raises on purpose derives from :class:`RegenoptError`, s
 
 from __future__ import annotations
 
-__all__ = ["RegenoptError", "ParameterError", "ModelError", "SolverError"]
+__all__ = ["RegenoptError", "ParameterError", "ModelError", "SolverError",
+           "caused_by_interrupt"]
 
 
 class RegenoptError(Exception):
@@ -45,3 +46,20 @@ class SolverError(RegenoptError, RuntimeError):
         if hint:
             msg += f"; {hint}"
         super().__init__(msg)
+
+
+def caused_by_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` is a Ctrl-C, also one that compiled code caught and turned into
+    another error: numpy's import into an ImportError caused by the KeyboardInterrupt, an
+    extension that returns with the interrupt pending into a SystemError caused by it,
+    CasADi into a RuntimeError whose message ends in "KeyboardInterrupt"."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt) or (
+                isinstance(cause, RuntimeError)
+                and str(cause).rstrip().endswith("KeyboardInterrupt")):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False

@@ -5,7 +5,7 @@ processes). Compiled code may catch the KeyboardInterrupt: CasADi turns one rais
 its callbacks into a failed evaluation, which IPOPT survives; numpy's import turns one into
 an ImportError; an extension returning with it pending gives a SystemError. The command
 records the signal itself (``regenopt.cli.raise_if_interrupted``) and classifies those
-errors (``regenopt.cli._interrupted``). And the process runs one BLAS thread unless told
+errors (``regenopt.errors.caused_by_interrupt``). And the process runs one BLAS thread unless told
 otherwise (``regenopt.cli.BLAS_THREADS``).
 """
 
@@ -20,9 +20,8 @@ from pathlib import Path
 
 import pytest
 
-import regenopt.cli as cli
 from regenopt.cli import main
-from regenopt.errors import RegenoptError
+from regenopt.errors import RegenoptError, caused_by_interrupt
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -62,7 +61,7 @@ def _raised(kind: type[BaseException], message: str = "", cause: BaseException |
 def test_errors_of_compiled_code_are_recognised_as_interrupts(exc, interrupted):
     # the texts are those CasADi 3.7 and numpy 2 print (seen on this machine with SIGINT
     # sent at random times during `regenopt pareto`)
-    assert cli._interrupted(exc) is interrupted
+    assert caused_by_interrupt(exc) is interrupted
 
 
 def test_an_interrupt_that_compiled_code_swallowed_still_ends_with_130(tmp_path, capsys,

@@ -17,7 +17,7 @@ import threading
 from typing import Any, Iterator, Sequence
 
 from ..argtypes import OneLineParser
-from ..errors import RegenoptError
+from ..errors import RegenoptError, caused_by_interrupt
 
 __all__ = ["main", "COMMANDS"]
 
@@ -100,17 +100,19 @@ def _sigint_recorded() -> Iterator[None]:
 BLAS_THREADS = "1"
 
 
-def _one_blas_thread() -> None:
+def _process_blas_threads() -> None:
     """``OPENBLAS_NUM_THREADS`` := :data:`BLAS_THREADS` unless set, when this process is the
     command (no numpy or CasADi loaded yet, so it takes effect); ``main`` called inside a
-    program that has loaded them (a test, a notebook) leaves the environment alone."""
+    program that has loaded them (a test, a notebook) leaves the environment alone. (The
+    library's own ``regenopt.lyapunov._one_blas_thread`` limits numpy's BLAS around some
+    calls through threadpoolctl, which does not see CasADi's bundled OpenBLAS.)"""
     if not any(m in sys.modules for m in ("numpy", "casadi", "scipy")):
         os.environ.setdefault("OPENBLAS_NUM_THREADS", BLAS_THREADS)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``regenopt`` with ``argv`` (default: ``sys.argv[1:]``); return the exit status."""
-    _one_blas_thread()
+    _process_blas_threads()
     with _sigint_recorded():
         return _main(argv)
 
@@ -121,11 +123,8 @@ def _main(argv: Sequence[str] | None) -> int:
         parser = build_parser(argv)   # only the named command's module is imported
         args = parser.parse_args(argv)
         from ._common import result_output
-    except KeyboardInterrupt:  # Ctrl-C while the commands are imported
-        print("regenopt: interrupted", file=sys.stderr)
-        return 130
-    except (ImportError, SystemError, RuntimeError) as exc:  # Ctrl-C in compiled code
-        if not _interrupted(exc):
+    except (KeyboardInterrupt, ImportError, SystemError, RuntimeError) as exc:
+        if not caused_by_interrupt(exc):   # Ctrl-C while the commands are imported
             raise
         print("regenopt: interrupted", file=sys.stderr)
         return 130
@@ -139,8 +138,6 @@ def _main(argv: Sequence[str] | None) -> int:
         print(f"regenopt {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`, which closed early
-        import os
-
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
@@ -152,28 +149,11 @@ def _main(argv: Sequence[str] | None) -> int:
         where = f": {exc.filename!r}" if exc.filename else ""
         print(f"regenopt {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:  # Ctrl-C: the old --out is intact, the new files are removed
-        print(f"regenopt {args.command}: interrupted", file=sys.stderr)
-        return 130
-    except (ImportError, SystemError, RuntimeError) as exc:  # Ctrl-C in compiled code
-        if not _interrupted(exc):
+    except (KeyboardInterrupt, ImportError, SystemError, RuntimeError) as exc:
+        # Ctrl-C, also one that compiled code turned into another error: the old --out is
+        # intact, the new files are removed
+        if not caused_by_interrupt(exc):
             raise
         print(f"regenopt {args.command}: interrupted", file=sys.stderr)
         return 130
 
-
-def _interrupted(exc: BaseException) -> bool:
-    """Whether ``exc`` stems from a Ctrl-C caught by compiled code: numpy's import turns it
-    into an ImportError caused by the KeyboardInterrupt, an extension that returns with the
-    interrupt pending into a SystemError caused by it, CasADi into a RuntimeError whose
-    message ends in "KeyboardInterrupt"."""
-    seen: set[int] = set()
-    cause: BaseException | None = exc
-    while cause is not None and id(cause) not in seen:
-        if isinstance(cause, KeyboardInterrupt) or (
-                isinstance(cause, RuntimeError)
-                and str(cause).rstrip().endswith("KeyboardInterrupt")):
-            return True
-        seen.add(id(cause))
-        cause = cause.__cause__ or cause.__context__
-    return False

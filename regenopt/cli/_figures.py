@@ -285,17 +285,17 @@ class FigureWorkers:
             front, folder = self._front
             drawn = _draw(front, folder, _reference(self._problem), [*self._names, HTML])
         else:
-            drawn = self._result()
+            drawn = self._result(self._call)
         html = next((Path(p) for p in drawn if p is not None and Path(p).name == HTML), None)
         order = {name: k for k, name in enumerate(self._names)}
         return sorted((Path(p) for p in drawn if p is not None and Path(p).name != HTML),
                       key=lambda p: order[p.stem]), html
 
-    def _result(self) -> list[str | None]:
-        """What the figure process returned (:meth:`finish`)."""
-        assert self._call is not None
+    @staticmethod
+    def _result(call: ForkedCall) -> list[str | None]:
+        """What the figure process ``call`` returned (:meth:`finish`)."""
         try:
-            drawn, _ = self._call.result()
+            drawn, _ = call.result()
         except SolverError as exc:   # what ForkedCall raises for a child gone silently
             raise RegenoptError(f"the figure process ended without its figures "
                                 f"({exc.status}); ${ENV}=0 draws them in this "

@@ -93,7 +93,7 @@ import numpy as np
 import scipy.linalg
 
 from .. import lyapunov
-from ..errors import ModelError, ParameterError
+from ..errors import ModelError, ParameterError, caused_by_interrupt
 from ..h2 import indices_from_covariance
 from ..model import assemble
 from ..vehicles import corner_name
@@ -883,7 +883,7 @@ class ScalarisedNLP:
         try:
             sol = self._solver(**args)
         except RuntimeError as exc:   # Ctrl-C in CasADi's call outside IPOPT's iterations
-            if str(exc).rstrip().endswith("KeyboardInterrupt"):
+            if caused_by_interrupt(exc):
                 raise KeyboardInterrupt("CasADi's nlpsol call was interrupted") from None
             raise
         stats = self._solver.stats()
