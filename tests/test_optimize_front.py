@@ -148,8 +148,12 @@ def test_front_matrix_draws_every_pair_and_marks_knee_and_passive_car():
     for i in range(3):
         for j in range(3):
             ax = axes[i, j]
-            if i == j:      # histogram of objective i: bar heights add up to the 6 points
-                assert sum(p.get_height() for p in ax.patches) == 6
+            if i == j:      # histogram of objective i: one step outline over 5 bins
+                (steps,) = ax.patches
+                counts, edges, baseline = steps.get_data()
+                values = sorted(p.indices[names[i]] for p in front.points)
+                assert list(edges) == pytest.approx(np.linspace(values[0], values[-1], 6))
+                assert baseline == 0 and counts.sum() == 6
                 continue
             pts, anchors, star, cross = ax.lines
             assert list(pts.get_xdata()) == [p.indices[names[j]] for p in front.points]
@@ -160,9 +164,34 @@ def test_front_matrix_draws_every_pair_and_marks_knee_and_passive_car():
             assert (cross.get_xdata()[0], cross.get_ydata()[0]) == (ref.indices[names[j]],
                                                                    ref.indices[names[i]])
             assert cross.get_label() == "nominal passive car (c2 = 1388 N s/m)"
+    # comfort 0.8, 0.9 | 1.0, 1.1 | 1.2 | - | 1.6 over 5 bins of 0.16 from 0.8 (by hand)
+    assert list(axes[0, 0].patches[0].get_data()[0]) == [2, 2, 1, 0, 1]
     assert axes[2, 0].get_xlabel() == "ride comfort [m/s^2]"
     assert axes[2, 0].get_ylabel() == "mean electrical power at the load [W]"  # the registry label
     assert axes[0, 1].get_ylabel() == "ride comfort [m/s^2]"
+
+
+def test_front_matrix_shares_axes_and_labels_the_outer_ticks_only():
+    """The panels of a column share x and draw its tick labels on the bottom row only; the
+    projections of a row share y and draw its tick labels on the first of them only; a
+    histogram keeps its own count axis, labelled."""
+    from regenopt.optimize.plots import plot_front_matrix
+
+    fig, axes = plot_front_matrix(_front3(), highlight=_front3().points[1], reference=_reference())
+    fig.draw_without_rendering()
+
+    def labelled(axis):
+        return [t.get_text() for t in axis.get_ticklabels() if t.get_visible() and t.get_text()]
+
+    for j in range(3):
+        assert all(axes[i, j].get_xlim() == axes[2, j].get_xlim() for i in range(3))
+        assert labelled(axes[2, j].xaxis) and not any(labelled(axes[i, j].xaxis) for i in (0, 1))
+    for i, first, other in ((0, 1, 2), (1, 0, 2), (2, 0, 1)):
+        assert axes[i, other].get_ylim() == axes[i, first].get_ylim()
+        assert labelled(axes[i, first].yaxis) and not labelled(axes[i, other].yaxis)
+        assert labelled(axes[i, i].yaxis)                     # the counts
+        assert axes[i, i].get_ylim() != axes[i, first].get_ylim()
+        assert axes[i, i].get_ylim()[0] == 0.0
 
 
 def test_parallel_coordinates_scale_variables_to_bounds_and_objectives_to_range():

@@ -325,9 +325,10 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
     for i, yk in enumerate(names):
         for j, xk in enumerate(names):
             ax = axes[i, j]
-            if i == j:
-                ax.hist(V[xk], bins=max(5, min(20, len(front) // 3)), color="C0", alpha=0.7,
-                        label=f"front ({front.method}, {len(front)} points)")
+            if i == j:      # one filled step outline, not a bar patch per bin
+                counts, edges = np.histogram(V[xk], bins=max(5, min(20, len(front) // 3)))
+                ax.stairs(counts, edges, baseline=0.0, fill=True, color="C0", alpha=0.7,
+                          label=f"front ({front.method}, {len(front)} points)")
                 if highlight is not None:
                     ax.axvline(highlight.indices[xk], color="tab:red", lw=1.4, label="knee")
                 if reference is not None:
@@ -354,10 +355,18 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
 
 
 def _front_matrix_figure(n: int) -> tuple[Any, Any]:
-    """The blank figure of :func:`plot_front_matrix` for ``n`` objectives."""
-    return new_figure(n, n, width=2.7, height=2.5, squeeze=False,
-                      margins={"left": 0.8, "right": 0.4, "bottom": 0.5, "top": 0.45,
-                               "wspace": 0.75, "hspace": 0.35})
+    """The blank figure of :func:`plot_front_matrix` for ``n`` objectives: the panels of a
+    column share x (tick labels on the bottom row only), the projections of a row share y
+    (tick labels on the first of them only; each histogram keeps its own count axis)."""
+    fig, axes = new_figure(n, n, width=2.7, height=2.5, squeeze=False, sharex="col",
+                           margins={"left": 0.8, "right": 0.4, "bottom": 0.5, "top": 0.45,
+                                    "wspace": 0.75, "hspace": 0.35})
+    for i in range(n):
+        first, *others = [axes[i, j] for j in range(n) if j != i]
+        for ax in others:
+            ax.sharey(first)
+            ax.yaxis.set_tick_params(which="both", labelleft=False)
+    return fig, axes
 
 
 def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = None
