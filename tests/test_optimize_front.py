@@ -237,13 +237,13 @@ def test_front_figures_have_fixed_margins_and_plain_log_ticks(tmp_path, monkeypa
     import regenopt.optimize.plots as plots
 
     saved = []
-    original = plots.save_figure
+    original = plots._save_png           # what writes each PNG figure
 
     def record(fig, path, **kwargs):
         saved.append((fig, Path(path).name))
         return original(fig, path, **kwargs)
 
-    monkeypatch.setattr(plots, "save_figure", record)
+    monkeypatch.setattr(plots, "_save_png", record)
     plots.save_front_figures(_front3(), tmp_path, reference=_reference())
     assert len(saved) == 3 + 2 + 2 and all(f.get_layout_engine() is None for f, _ in saved)
     fig = dict((name, f) for f, name in saved)["design_along_front.png"]
@@ -359,3 +359,54 @@ def test_nominal_passive_reference_matches_the_closed_form():
     assert ref.label == "nominal passive car (c2 = 1388 N s/m)"
     with pytest.raises(ro.ParameterError, match="damping must be a positive finite number"):
         nominal_passive_reference(problem, damping=-1.0)
+
+
+def test_png_writer_round_trips_through_pillow():
+    """The PNG of ``_png_bytes`` decodes (by Pillow, an independent reader) to the very
+    pixels given, with the resolution given and matplotlib's Software text."""
+    import io
+
+    from PIL import Image
+
+    from regenopt.optimize.plots import _png_bytes
+
+    rng = np.random.default_rng(7)
+    rgba = rng.integers(0, 256, size=(13, 21, 4), dtype=np.uint8)
+    rgba[5:9] = 255                                   # a white band: the rows repeat
+    im = Image.open(io.BytesIO(_png_bytes(rgba, 110.0)))
+    assert im.mode == "RGBA" and im.size == (21, 13)
+    assert np.array_equal(np.asarray(im), rgba)
+    assert im.info["dpi"] == pytest.approx((110.0, 110.0), abs=0.01)
+    assert im.info["Software"].startswith("Matplotlib version")
+
+
+def test_saved_front_figures_have_the_pixels_of_savefig(tmp_path):
+    """Each PNG of save_front_figures decodes to the pixels ``Figure.savefig`` writes for the
+    same figure, at its dpi; with ``savefig.dpi`` set, at that dpi (matplotlib's settings
+    apply)."""
+    import io
+
+    import matplotlib
+    from PIL import Image
+
+    from regenopt.optimize import plots
+
+    front, ref = _front3(), _reference()
+    names = ("comfort_weighted_rms_m_s2", "handling_rms")
+
+    def savefig_pixels(**kwargs):
+        fig, _ = plots.plot_front_2d(front, *names, color="power_electrical_W",
+                                     highlight=front.points[1], reference=ref)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", **kwargs)
+        return np.asarray(Image.open(buf))
+
+    for dpi, folder in ((None, tmp_path / "a"), (55, tmp_path / "b")):
+        with matplotlib.rc_context({} if dpi is None else {"savefig.dpi": dpi}):
+            (path,) = plots.save_front_figures(front, folder, reference=ref,
+                                               only=["front_{}__{}".format(*names)])
+            expected = savefig_pixels()
+        got = Image.open(path)
+        assert got.info["dpi"] == pytest.approx((dpi or 110,) * 2, abs=0.01)
+        assert np.array_equal(np.asarray(got), expected)
+    assert expected.shape[:2] == (209, 302)           # 5.5 x 3.8 in at 55 dpi

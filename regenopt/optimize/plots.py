@@ -64,12 +64,76 @@ _LEGEND_ABOVE = 0.55
 _COLOURBAR = 1.15
 
 
-def _colourbar(fig: Any, mappable: Any, ax: Any) -> Any:
-    """A colour bar beside ``ax`` in the right margin of a fixed-margin figure
+def _png_bytes(rgba: np.ndarray, dpi: float) -> bytes:
+    """An 8-bit RGBA PNG of the ``(height, width, 4)`` image ``rgba``, with the resolution
+    ``dpi`` [1/in] (a ``pHYs`` chunk, as Pillow writes it) and matplotlib's ``Software`` text.
+
+    Every row is filtered by PNG's "up" filter (each byte minus the byte above) and the whole
+    compressed by zlib at level 3; Pillow, which ``Figure.savefig`` uses, tries all five
+    filters on every row, which takes most of its time on these figures (large areas of one
+    colour). The pixels are the same; the file about as large.
+    """
+    import struct
+    import zlib
+
+    import matplotlib
+
+    height, width, _ = rgba.shape
+    rows = rgba.reshape(height, 4 * width)
+    filtered = np.empty((height, 4 * width + 1), dtype=np.uint8)
+    filtered[:, 0] = 2                                    # filter type "up" on every row
+    filtered[0, 1:] = rows[0]                             # (above the first row: zeros)
+    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])  # modulo 256
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data)))
+
+    per_metre = int(dpi / 0.0254 + 0.5)
+    software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+    return b"".join((b"\x89PNG\r\n\x1a\n",
+                     chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)),
+                     chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
+                     chunk(b"tEXt", b"Software\0" + software.encode("latin-1")),
+                     chunk(b"IDAT", zlib.compress(filtered.tobytes(), 3)),
+                     chunk(b"IEND", b"")))
+
+
+def _save_png(fig: Any, path: Path) -> Path:
+    """``fig`` to the PNG file ``path``, the pixels ``fig.savefig(path)`` writes (drawn by
+    it: matplotlib's ``savefig.*`` settings apply) encoded by :func:`_png_bytes`; written
+    whole or not at all. With a tight bounding box (``savefig.bbox``) it is ``savefig``."""
+    import io
+
+    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from ..io import _atomic
+
+    if matplotlib.rcParams["savefig.bbox"] is not None:
+        return save_figure(fig, path)
+    dpi = matplotlib.rcParams["savefig.dpi"]
+    dpi = fig.dpi if dpi == "figure" else float(dpi)
+    canvas = FigureCanvasAgg(fig)                 # the canvas of savefig(format="png")
+    raw = io.BytesIO()
+    fig.savefig(raw, format="rgba", dpi=dpi)
+    size = (int(canvas.renderer.height), int(canvas.renderer.width), 4)   # of that drawing
+    data = _png_bytes(np.frombuffer(raw.getbuffer(), dtype=np.uint8).reshape(size), dpi)
+    return _atomic(path, lambda tmp: tmp.write_bytes(data))
+
+
+def _colourbar_axes(fig: Any, ax: Any) -> Any:
+    """The axes of a colour bar beside ``ax`` in the right margin of a fixed-margin figure
     (:data:`_COLOURBAR` of it): 0.12 in from the axes, 0.14 in wide, as tall as the axes."""
     box = ax.get_position()
     width, _ = fig.get_size_inches()
-    cax = fig.add_axes((box.x1 + 0.12 / width, box.y0, 0.14 / width, box.height))
+    return fig.add_axes((box.x1 + 0.12 / width, box.y0, 0.14 / width, box.height))
+
+
+def _colourbar(fig: Any, mappable: Any, ax: Any) -> Any:
+    """A colour bar beside ``ax`` (:func:`_colourbar_axes`): in the axes the blank figure
+    made for it (the figure's second axes, with its tick objects), else in new axes."""
+    cax = fig.axes[1] if len(fig.axes) > 1 else _colourbar_axes(fig, ax)
     return _sparse_bar(fig.colorbar(mappable, cax=cax))
 
 
@@ -199,7 +263,10 @@ def _front_2d_figure(colour_bar: bool) -> tuple[Any, Any]:
     margins = {**_MARGINS, "top": _LEGEND_ABOVE}
     if colour_bar:
         margins["right"] = _COLOURBAR
-    return new_figure(margins=margins)
+    fig, ax = new_figure(margins=margins)
+    if colour_bar:
+        _colourbar_axes(fig, ax)
+    return fig, ax
 
 
 def _draw_front_2d(fig: Any, ax: Any, own: bool, front: Front, x: str, y: str,
@@ -279,7 +346,9 @@ def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
     for setter, k in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), names):
         setter("{} [{}]".format(*_short(k, front)))
     sparse_ticks(ax)
-    bar = _sparse_bar(fig.colorbar(sc, ax=ax, shrink=0.6, pad=0.12))
+    # into the colour bar's axes made with the figure (what ``colorbar(ax=ax)`` makes)
+    bar = _sparse_bar(fig.colorbar(sc, cax=fig.axes[1], orientation="vertical",
+                                   ticklocation="right"))
     bar.set_label("{} [{}]".format(*_short(names[2], front)))
     fig.legend(loc="upper center", ncols=2, fontsize=8)
     return fig, ax
@@ -288,6 +357,7 @@ def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
 def _front_3d_figure() -> tuple[Any, Any]:
     """The blank figure of :func:`plot_front_3d`."""
     import matplotlib
+    from matplotlib.colorbar import make_axes_gridspec
     from matplotlib.figure import Figure
 
     from ..plotting import STYLE
@@ -296,6 +366,11 @@ def _front_3d_figure() -> tuple[Any, Any]:
         fig = Figure(figsize=(6.5, 5.4))
         ax = fig.add_subplot(projection="3d")
         fig.subplots_adjust(left=0.0, right=0.92, top=0.98, bottom=0.02)  # the legend above
+    # the colour bar's axes, as ``fig.colorbar(..., ax=ax, shrink=0.6, pad=0.12)`` makes them
+    # (room taken from the 3-D axes' grid cell; no grid)
+    cax, _ = make_axes_gridspec(ax, shrink=0.6, pad=0.12)
+    cax.grid(visible=False, which="both", axis="both")
+    fig.sca(ax)
     return fig, ax
 
 
@@ -438,9 +513,12 @@ def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = No
 
 
 def _parallel_figure(columns: int) -> tuple[Any, Any]:
-    """The blank figure of :func:`plot_parallel_coordinates` with ``columns`` axes."""
-    return new_figure(width=max(5.5, 1.5 * columns), height=4.2,
-                      margins={**_MARGINS, "left": 0.65, "top": 0.45, "right": _COLOURBAR})
+    """The blank figure of :func:`plot_parallel_coordinates` with ``columns`` axes (and its
+    colour bar's)."""
+    fig, ax = new_figure(width=max(5.5, 1.5 * columns), height=4.2,
+                         margins={**_MARGINS, "left": 0.65, "top": 0.45, "right": _COLOURBAR})
+    _colourbar_axes(fig, ax)
+    return fig, ax
 
 
 def plot_design_along_front(front: Front, along: str | None = None) -> tuple[Any, Any]:
@@ -549,11 +627,10 @@ def _save_front_figures(front: Front, folder: Path, fmt: str,
         wanted = [n for n in wanted if n in only]
     knee = front.knee() if len(front) else None
     paths: list[Path] = []
-    # zlib level 3 instead of Pillow's 6: a third less time encoding, files about 5 % larger
-    options = {"pil_kwargs": {"compress_level": 3}} if fmt == "png" else {}
 
     def save(fig: Any, name: str) -> None:
-        paths.append(save_figure(fig, folder / f"{name}.{fmt}", **options))
+        path = folder / f"{name}.{fmt}"
+        paths.append(_save_png(fig, path) if fmt == "png" else save_figure(fig, path))
 
     first: tuple[Any, Any] | None = None   # the 2-D fronts share one figure (same layout)
     for i in range(len(names)):
