@@ -204,18 +204,19 @@ def test_front_figures_reuse_gives_the_files_of_new_figures(small_front, tmp_pat
         assert (tmp_path / "together" / f"{name}.png").read_bytes() \
             == (tmp_path / name / f"{name}.png").read_bytes(), name
     figures = []
-    original = plots.save_figure
+    original = plots._save_png           # what writes each PNG figure
 
     def keep(fig, path, **kwargs):
         figures.append(fig)
         return original(fig, path, **kwargs)
 
-    plots.save_figure, saved = keep, plots.save_figure
+    plots._save_png, saved = keep, plots._save_png
     try:
         plots.save_front_figures(front, tmp_path / "all", reference=reference,
                                  only=[n for n in names if n not in pairs])
     finally:
-        plots.save_figure = saved
+        plots._save_png = saved
+    assert len(figures) == len(names) - len(pairs) == 5
     for fig in figures:
         for ax in fig.axes:
             for axis in (ax.xaxis, ax.yaxis, getattr(ax, "zaxis", ax.yaxis)):
@@ -239,6 +240,20 @@ def test_split_figures_balances_and_keeps_order(small_front) -> None:
     assert plots.split_figures(names, 1) == [names]
     with pytest.raises(ParameterError, match="only: no figure 'front_4d' for this front"):
         plots.save_front_figures(front, "unused", only=["front_4d"])
+
+
+def test_split_figures_two_groups_is_the_best_split(monkeypatch) -> None:
+    """Two groups: the split whose costlier group costs least, where taking the costliest
+    first to the lighter group does not find it: costs 3, 3, 2, 2, 2 split 3 + 3 | 2 + 2 + 2
+    (6 each; greedily 3 + 2 + 2 | 3 + 2 = 7 | 5). More groups: greedily."""
+    from regenopt.optimize import _display
+
+    monkeypatch.setattr(_display, "_FIGURE_COST", {"a": 3.0, "b": 3.0, "c": 2.0, "d": 2.0,
+                                                    "e": 2.0})
+    names = ["c", "a", "d", "b", "e"]
+    assert _display.split_figures(names, 2) == [["c", "d", "e"], ["a", "b"]]
+    assert _display.split_figures(names, 3) == [["a", "e"], ["b"], ["c", "d"]]   # 5 | 3 | 4
+    assert _display.split_figures(["a"], 2) == [["a"], []]
 
 
 def test_figures_drawn_into_blanks_made_in_advance_are_the_same_files(small_front,

@@ -11,6 +11,7 @@ library is loaded. The public names are re-exported by :mod:`regenopt.optimize.p
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -115,21 +116,39 @@ def front_figure_names(front: Front) -> list[str]:
 
 #: Relative drawing cost of each kind of front figure (CPU time of the 100-point
 #: ``zuo2013-regen`` front, a 2-D front = 1, each drawn into its blank figure made in
-#: advance, :func:`regenopt.optimize.plots.prepare_front_figures`; smallest of 6 repeats),
-#: and of writing ``front.html`` with plotly's writer already loaded: what
-#: :func:`split_figures` balances.
-_FIGURE_COST = {"front_3d": 1.25, "front_matrix": 2.3, "parallel_coordinates": 1.35,
-                "design_along_front": 1.15, "tradeoff_rates": 0.55, "front.html": 0.5}
+#: advance, :func:`regenopt.optimize.plots.prepare_front_figures`; medians of
+#: ``python -m studies.benchmarks.front_figures``, docs/benchmarks.md), and of writing
+#: ``front.html`` with plotly's writer already loaded: what :func:`split_figures` balances.
+_FIGURE_COST = {"front_3d": 1.35, "front_matrix": 1.95, "parallel_coordinates": 1.4,
+                "design_along_front": 1.25, "tradeoff_rates": 0.7, "front.html": 0.8}
+
+#: Up to how many names :func:`split_figures` tries every split into two groups.
+_EXACT_SPLIT = 12
 
 
 def split_figures(names: list[str], parts: int) -> list[list[str]]:
     """``names`` (of :func:`front_figure_names`, and ``"front.html"``) in ``parts`` groups of
-    about equal drawing cost (:data:`_FIGURE_COST`; the most costly first, each to the
-    lightest group so far), each group in the order of ``names``."""
+    about equal drawing cost (:data:`_FIGURE_COST`), each group in the order of ``names``.
+
+    Two groups of at most :data:`_EXACT_SPLIT` names: of every split, one whose costlier
+    group costs least (the two figure processes of ``regenopt pareto`` then finish as close
+    together as the costs allow). Otherwise the most costly first, each to the lightest group
+    so far.
+    """
+    cost = [_FIGURE_COST.get(n, 1.0) for n in names]
+    if parts == 2 and 1 < len(names) <= _EXACT_SPLIT:
+        total = sum(cost)
+
+        def heavier(sides: tuple[int, ...]) -> float:   # the first name in group 0
+            one = sum(c for c, side in zip(cost[1:], sides) if side)
+            return max(one, total - one)
+
+        sides = (0, *min(itertools.product((0, 1), repeat=len(names) - 1), key=heavier))
+        return [[n for n, side in zip(names, sides) if side == k] for k in (0, 1)]
     groups: list[list[str]] = [[] for _ in range(parts)]
     load = [0.0] * parts
-    for name in sorted(names, key=lambda n: -_FIGURE_COST.get(n, 1.0)):
-        k = load.index(min(load))
-        groups[k].append(name)
-        load[k] += _FIGURE_COST.get(name, 1.0)
+    for k in sorted(range(len(names)), key=lambda k: -cost[k]):
+        lightest = load.index(min(load))
+        groups[lightest].append(names[k])
+        load[lightest] += cost[k]
     return [sorted(g, key=names.index) for g in groups]
