@@ -64,6 +64,10 @@ _LEGEND_ABOVE = 0.55
 _COLOURBAR = 1.15
 
 
+#: The label of a colour bar's axes (what ``Figure.colorbar(..., ax=...)`` gives them).
+_COLOURBAR_LABEL = "<colorbar>"
+
+
 def _png_bytes(rgba: np.ndarray, dpi: float) -> bytes:
     """An 8-bit RGBA PNG of the ``(height, width, 4)`` image ``rgba``, with the resolution
     ``dpi`` [1/in] (a ``pHYs`` chunk, as Pillow writes it) and matplotlib's ``Software`` text.
@@ -127,7 +131,8 @@ def _colourbar_axes(fig: Any, ax: Any) -> Any:
     (:data:`_COLOURBAR` of it): 0.12 in from the axes, 0.14 in wide, as tall as the axes."""
     box = ax.get_position()
     width, _ = fig.get_size_inches()
-    return fig.add_axes((box.x1 + 0.12 / width, box.y0, 0.14 / width, box.height))
+    return fig.add_axes((box.x1 + 0.12 / width, box.y0, 0.14 / width, box.height),
+                        label=_COLOURBAR_LABEL)
 
 
 def _colourbar(fig: Any, mappable: Any, ax: Any) -> Any:
@@ -181,7 +186,9 @@ class FigureBlanks:
         on each axis."""
         fig, axes = maker(*args)
         for ax in fig.axes:
-            for axis in (ax.xaxis, ax.yaxis, getattr(ax, "zaxis", None)):
+            # a colour bar's ticks are on its long axis only (the short one has none)
+            bar = ax.get_label() == _COLOURBAR_LABEL
+            for axis in (ax.yaxis,) if bar else (ax.xaxis, ax.yaxis, getattr(ax, "zaxis", None)):
                 if axis is not None:
                     axis.get_major_ticks(ticks)
         self._made.setdefault((maker.__name__, *args), []).append((fig, axes))
