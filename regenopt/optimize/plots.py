@@ -9,10 +9,14 @@ keeps ``regenopt pareto`` quick (the constrained layout measured every text in a
 own first).
 The front figures can mark a :class:`ReferencePoint`, e.g. the nominal passive car
 (:func:`nominal_passive_reference`: the problem's vehicle with c2 = 1388 N s/m).
-Making the blank figures (axes, tick objects) is about a fifth of the drawing:
-:func:`prepare_front_figures` makes them before the front exists (``regenopt pareto``'s
-figure process, while the command solves) and :func:`save_front_figures` (``blanks=``) draws
-into them; the files are the same.
+Making the blank figures (axes, colour bars' axes, tick objects) is about a fifth of the
+drawing: :func:`prepare_front_figures` makes them before the front exists (``regenopt
+pareto``'s figure process, while the command solves) and :func:`save_front_figures`
+(``blanks=``) draws into them; the files are the same. Most of the rest is text (about 1 ms
+a tick label with matplotlib 3.11's text layout), hence few texts: sparse ticks, and the
+scatter matrix's tick labels on its outer panels only. :func:`save_front_figures` writes the
+PNGs itself from the canvas ``savefig`` draws (:func:`_png_bytes`: one PNG filter for all rows
+instead of Pillow's trial of five per row, half its encoding time; the same pixels).
 
 Examples
 --------
@@ -172,7 +176,8 @@ class FigureBlanks:
     :func:`save_front_figures` (``blanks=``) takes instead of making them.
 
     Each is the figure its plot function makes before it draws (the same function makes
-    it), with the first major ticks of each axis already made (about 1.3 ms each; the draw
+    it, with the axes of its colour bar if it has one), with the first major ticks of each
+    axis already made (on a colour bar's long axis only; about 1.3 ms each; the draw
     makes and uses as many as its locator gives, and makes them the same way), so the files
     are the same. A figure the front needs and no blank matches (other objectives or
     variables) is made as usual; a blank is used once.
@@ -610,6 +615,8 @@ def save_front_figures(front: Front, folder: str | Path, *, fmt: str = "png",
     :func:`split_figures` for one process of several; each figure is the same whichever
     figures are drawn with it. ``blanks``: figures made in advance for this front
     (:func:`prepare_front_figures`), drawn into where they match; the files are the same.
+    A PNG has the pixels ``Figure.savefig`` gives (matplotlib's ``savefig.*`` settings
+    apply), encoded by :func:`_png_bytes`.
     """
     token = _BLANKS.set(blanks)
     try:
