@@ -845,7 +845,8 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
                            X11: Any, q: Any, terms: list[Any], delayed: list[tuple[int, int]],
                            b1: list[Any], g1: list[Any], delays: Sequence[Any],
                            shifted_solve: Any, residual: Any, need_x21: bool,
-                           original: Any = None) -> tuple[Any, Any, list[Any], list[Any]]:
+                           original: Any = None, record: dict[str, list[Any]] | None = None
+                           ) -> tuple[Any, Any, list[Any], list[Any]]:
     """Cross and filter blocks of X with several comfort filters and delayed noise inputs.
 
     Every filter f is driven by its body-point acceleration a_f = c_f x1 (no feed-through),
@@ -857,6 +858,8 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
     ``original``: the model before the mirror split's change of coordinates (``system`` is
     then the transformed one), on which A21 = Σ_f b_f c_f is checked entry by entry (A21 T =
     Σ_f b_f (c_f T) follows; the products with T hide it from a structural comparison).
+    ``record``: where the parts of the graph go (:meth:`BatchEvaluator.instruction_breakdown`:
+    ``"g2"``, the ω of the delayed vectors' filter parts).
 
     Returns X21, X22 (CasADi SX), the residual triplets of the shifted solves and the
     (solution, right-hand side) pairs of the solves with A11 - λ_i I (amplification check).
@@ -943,6 +946,8 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
                 v_re = s1_re - (e_re * s2_re - e_im * s2_im)
                 v_im = s1_im - (e_re * s2_im + e_im * s2_re)
                 omega[t] = (br * v_re - bi * v_im, br * v_im + bi * v_re)
+            if record is not None:
+                record.setdefault("g2", []).extend(v for pair in omega.values() for v in pair)
             return omega
 
         for k, pos in enumerate(positions):
@@ -1419,6 +1424,10 @@ class BatchEvaluator:
             sol = [[x_ * float(dd[e]) for x_ in sol_b[e]] for e in range(ne)]
         else:
             sol = _sparse_solve(op, op0, rhs)
+        # the parts of the graph, for instruction_breakdown (not kept by cached_evaluator)
+        parts: dict[str, list[Any]] = {"model": list(model_out),
+                                       "X11": [row[0] for row in sol],
+                                       "P": [row[1] for row in sol]}
         X11 = ca.SX(n1, n1)
         P11 = ca.SX(n1, n1)
         for i in range(n1):
@@ -1443,6 +1452,13 @@ class BatchEvaluator:
                               sign: float = 1.0) -> list[tuple[Any, Any]]:
                 """(M + μ I)⁻¹ c for real columns c, M = A11 (or A11ᵀ), μ = sign·λ_i; real
                 form when μ is complex. Returns (real part, imaginary part) per column."""
+                solved = _shifted_solve(i, columns, transpose=transpose, sign=sign)
+                parts.setdefault("shifted solves", []).extend(
+                    v for pair in solved for v in pair)
+                return solved
+
+            def _shifted_solve(i: int, columns: list[Any], *, transpose: bool,
+                               sign: float) -> list[tuple[Any, Any]]:
                 mu = sign * lam[i]
                 a, b = mu.real, mu.imag
                 Mt = A11s.T if transpose else A11s
@@ -1485,6 +1501,7 @@ class BatchEvaluator:
                 res = ca.vertcat(ca.mtimes(Mt, z_re) + a * z_re - b * z_im - rhs_re,
                                  ca.mtimes(Mt, z_im) + a * z_im + b * z_re)
                 self._solve_checks.append((float(abs(mu)), 0.0))
+                parts.setdefault("shifted residuals", []).append(res)
                 return [res, ca.vertcat(z_re, z_im), rhs_re]
 
             if self._general:
@@ -1492,7 +1509,7 @@ class BatchEvaluator:
                 X21, X22, checks, amps = _general_filter_blocks(
                     system, groups, n1, n2, K, self._Vinv, self._rep_V, self._reps,
                     self._pole_group, lam, X11, q, terms, self._delayed, b1, g1, delays,
-                    shifted_solve, residual, need_x21, original)
+                    shifted_solve, residual, need_x21, original, parts)
                 fast_out += checks
                 self._amplification_checks = len(amps)
                 fast_out += amps
@@ -1575,6 +1592,13 @@ class BatchEvaluator:
                      ca.SX(0)) - rhs[e][1] for e in range(ne)]
         fast_idx = indices_from_covariance(system, X, backend="casadi")
         checks = self._check_expressions(model_out, fast_out, res_x, res_p, rhs, q)
+        parts["vehicle residuals"] = res_x + res_p
+        if n2:      # the entries of X22 the indices read
+            parts["filter block"] = [X[int(r), int(c)] for r, c in zip(*self._x_at)
+                                     if r >= n1 and c >= n1]
+        parts["indices"] = list(fast_idx.values())
+        parts["checks"] = checks
+        self._graph_parts = (fast_inputs, parts)
         self.n_checks = len(checks)
         graph_out = [ca.vertcat(*checks), ca.vertcat(*fast_idx.values())]
         fast = ca.Function("batch_fast", fast_inputs, graph_out)
@@ -1656,6 +1680,58 @@ class BatchEvaluator:
                                                                        "indices"))
         self._delay = kernels.get("delay")
         self._head = kernels.get("head")
+
+    #: The parts of the main graph in the order :meth:`instruction_breakdown` adds them.
+    GRAPH_PARTS = ("model", "X11", "P", "vehicle residuals", "shifted solves",
+                   "shifted residuals", "g2", "filter block", "indices", "checks")
+
+    def instruction_breakdown(self) -> dict[str, int]:
+        """Instructions of the main graph by part, as built here (not for an evaluator
+        loaded by :func:`cached_evaluator`).
+
+        The parts, added in the order of :attr:`GRAPH_PARTS` (those a structure has):
+        ``model``, the entries of A11, B1, q, A21 and the delays from the parameters (inputs
+        included); ``X11``, the sparse elimination of the vehicle block's Lyapunov system
+        with its first right-hand side; ``P``, its second one (the stability certificate);
+        ``vehicle residuals``, the residuals of both; ``shifted solves``, the solves with
+        A11 ± λ_i I (or their transposes) per filter pole; ``shifted residuals``, their
+        residuals; ``g2``, the filter parts of the delayed vectors in the filter's
+        eigenbasis (ω); ``filter block``, the γ_f = X21 c_fᵀ of every filter and the
+        entries of X22 the indices read; ``indices``, the registry's formulas on X; ``checks``, the peaks, relative
+        residuals, amplification, LDLᵀ pivots of P and the norms of the certificate.
+
+        Returns
+        -------
+        dict of str to int
+            Per part the instructions it adds to the graph of the parts before it (CasADi's
+            common subexpression elimination applied to the whole, as for the graph that
+            runs, the output instructions not counted), and ``total``: the graph that runs
+            (:attr:`n_instructions`, its outputs included).
+
+        Raises
+        ------
+        ModelError
+            For an evaluator loaded from the graph cache (its parts are not stored).
+        """
+        import casadi as ca
+
+        if not hasattr(self, "_graph_parts"):
+            raise ModelError("instruction_breakdown needs an evaluator built in this process "
+                             "(BatchEvaluator(...)); the graph cache does not store the parts")
+        inputs, parts = self._graph_parts
+        counts: dict[str, int] = {}
+        exprs: list[Any] = []
+        before = 0
+        for name in self.GRAPH_PARTS:
+            if name not in parts:
+                continue
+            exprs += [ca.vec(ca.densify(ca.SX(e))) for e in parts[name]]
+            f = ca.Function("part", inputs, ca.cse([ca.vertcat(*exprs)]))
+            size = f.n_instructions() - f.nnz_out(0)
+            counts[name] = size - before
+            before = size
+        counts["total"] = int(self.n_instructions)
+        return counts
 
     def _check_expressions(self, model_out: list[Any], fast_out: list[Any], res_x: list[Any],
                            res_p: list[Any], rhs: list[list[Any]], q: Any) -> list[Any]:
@@ -2288,7 +2364,7 @@ def cached_evaluator(structure: ModelStructure, values: Mapping[str, float],
     if evaluator is None:
         evaluator = BatchEvaluator(structure, values, varying, backend=backend)
         state = {k: v for k, v in vars(evaluator).items()
-                 if k not in _KERNEL_ATTRIBUTES and k != "metadata"}
+                 if k not in _KERNEL_ATTRIBUTES and k not in ("metadata", "_graph_parts")}
         replays = _replays_of(evaluator) if backend == "replay" else None
         if replays is not None:    # the replay programs as plain data (_Replay.__getstate__)
             state["_replays"] = replays
