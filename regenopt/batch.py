@@ -84,8 +84,16 @@ Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^
   (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
   (= ∫₀^τ e^{λ_i (τ - s)} β_i c_f e^{A11 s} b1 ds), one more shifted solve per pole;
   a filter pole close to a vehicle pole makes it ill-conditioned: a design whose
-  ‖(A11 - λ_i I)⁻¹ c_f‖ (|A11| + |λ_i|)/|c_f| exceeds :attr:`BatchEvaluator.AMPLIFICATION_LIMIT`
-  is recomputed by the robust path;
+  amplification ‖D r‖ (|Ã| + |λ_i|)/‖D c_fᵀ‖ (r = (A11ᵀ - λ_i I)⁻¹ c_fᵀ, max norms, |Ã| the
+  largest entry of the balanced Ã = D⁻¹ A11 D) exceeds
+  :attr:`BatchEvaluator.AMPLIFICATION_LIMIT` is recomputed by the robust path. The measure
+  is taken in the balanced coordinates because that is where the errors arise: g1 is
+  computed from D⁻¹ A11 D, and the elimination's rounding does not change under a scaling
+  by powers of 2; in the model's units the largest entry of A11 inflates it by the spread
+  of the scales (measured on the half-car benchmark's 10⁴ designs: the 7 designs over 1e6
+  in the model's units have 3.9e3-1.1e5 balanced, and indices within 5e-11 of
+  :func:`regenopt.h2.evaluate` and of Bartels-Stewart on the balanced model, which differ
+  from each other by as much);
 * the cross block gets the extra term q g2 b_r1ᵀ in R (one more real right-hand side per
   pole, the same elimination), the filter block none (the noise does not enter the filters);
   the filters at the CG and at the seats are the same filter, so one elimination per distinct
@@ -1742,8 +1750,9 @@ class BatchEvaluator:
         largest magnitude of the model's entries (finite if they all are); ``worst`` the largest relative residual of the
         vehicle block, the certificate P and the cross-block solves, each measured against the
         size of the terms of its equation, max|A| max|X| + max|right-hand side|;
-        ``amplification`` the largest ‖(A11 - λ I)⁻¹ c‖ (|A11| + |λ|)/|c| of the delayed
-        vectors' solves (0 without them); ``pivot`` the smallest LDLᵀ pivot of P; and the
+        ``amplification`` the largest ‖D (A11ᵀ - λ I)⁻¹ c‖ (|Ã| + |λ|)/‖D c‖ of the
+        delayed vectors' solves (max norms, |Ã| the largest entry of Ã = D⁻¹ A11 D; 0
+        without them); ``pivot`` the smallest LDLᵀ pivot of P; and the
         Frobenius norms of D⁻¹ A11 D and D⁻¹ P D⁻¹. NaN propagates
         through every maximum and minimum, so a NaN anywhere means a recomputation.
         """
@@ -1767,10 +1776,15 @@ class BatchEvaluator:
                 res, z, rhs_ = rest[k], rest[k + 1], rest[k + 2]
                 worst = ca.fmax(worst, peak(res) / ((mu + a11) * peak(z) + peak(rhs_)))
                 k += 3
+            # in the balanced coordinates, where g1 is computed and the elimination rounds
+            # (scaling by powers of 2 changes neither): (Ãᵀ - λ I)(D z) = D c, Ã = D⁻¹ A11 D
+            bal = self._balance
+            rows, cols = self._a11_at
+            a11_b = peak(ca.densify(model_out[0]) * ca.DM(bal[cols] / bal[rows]))
             for _ in range(self._amplification_checks // 2):
                 z, rhs_ = rest[k], rest[k + 1]
-                amplification = ca.fmax(amplification,
-                                        peak(z) * (a11 + self._lam_peak) / peak(rhs_))
+                amplification = ca.fmax(amplification, peak(z * ca.DM(np.r_[bal, bal]))
+                                        * (a11_b + self._lam_peak) / peak(rhs_ * ca.DM(bal)))
                 k += 2
         elif self.n2 and self._cross_check == "shifted":
             res, z, h = rest[0], rest[1], rest[2]
@@ -1807,8 +1821,10 @@ class BatchEvaluator:
     #: Bound on the stability certificate (module Notes) below which the fast path's verdict
     #: is final; 1e-2 of both 1/STABILITY_MARGIN and SPREAD_WARN of regenopt.lyapunov.
     CERTIFICATE_LIMIT = 1e-2 * min(1.0 / lyapunov.STABILITY_MARGIN, lyapunov.SPREAD_WARN)
-    #: Largest ‖(A11 - λ I)⁻¹ c‖ (|A11| + |λ|)/|c| accepted for the filter part of a delayed
-    #: vector (a filter pole near a vehicle pole); above it the design is recomputed.
+    #: Largest amplification ‖D (A11ᵀ - λ I)⁻¹ c‖ (|Ã| + |λ|)/‖D c‖ (Ã = D⁻¹ A11 D, the
+    #: balanced coordinates; a lower bound of the condition number of Ãᵀ - λ I) accepted for
+    #: the filter part of a delayed vector (a filter pole near a vehicle pole); above it the
+    #: design is recomputed.
     AMPLIFICATION_LIMIT = 1e6
 
     def _verdicts(self, checks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 import pytest
 import scipy.linalg
+import scipy.optimize
 
 import regenopt as ro
 from regenopt import h2, lyapunov
@@ -204,32 +205,105 @@ def test_half_car_with_the_delay_kernel_equals_h2_with_the_same_verdicts(half_ca
     print(f"largest relative difference from regenopt.h2, spread <= 1e7: {worst:.1e}")
 
 
-def test_designs_recomputed_for_the_amplification_check_keep_the_certified_verdict(half_car):
-    # rear R_e near 0.1 Ohm puts a vehicle pole near a comfort-filter pole: the fast path
-    # hands such designs to the robust path for the amplification check alone; their
-    # certificate (residuals passed) stands as the verdict, the covariance is the robust
-    # path's: against lyapunov.stability and regenopt.h2 on the numeric model
-    structure, values, road, ev, delay = half_car
-    rng = np.random.default_rng(5)
-    n = 400
-    d = {"front.R_e": 10 ** rng.uniform(-1, 2, n), "rear.R_e": rng.uniform(0.1, 0.12, n),
-         "front.k2": rng.uniform(1e4, 4e4, n), "rear.k2": rng.uniform(1e4, 4e4, n),
-         "front.L": np.full(n, 2e-3), "speed": np.full(n, 26.8)}
-    d["q"] = np.array([road.intensity(v) for v in d["speed"]])
+def _on_a_filter_pole(structure, values, ev):
+    """(rear R_e, rear k2) that put a vehicle pole on the comfort filter's pole
+    -11.57 + 17.59j (fsolve on the eigenvalues of the numeric A11)."""
+    target = ev._lam[np.argmin(np.abs(ev._lam - (-11.565 + 17.587j)))]
+
+    def miss(x):
+        system = assemble(structure, dict(values, **{"rear.R_e": x[0], "rear.k2": x[1]}))
+        e = np.linalg.eigvals(system.A[:ev.n1, :ev.n1])
+        m = e[np.argmin(np.abs(e - target))] - target
+        return [m.real, m.imag]
+
+    x = scipy.optimize.fsolve(miss, [0.108, 29300.0], xtol=1e-14)
+    assert max(map(abs, miss(x))) <= 1e-10
+    return x
+
+
+def _fast_checks(ev, d):
+    """The fast path's checks, indices and (verdict, certain, recompute) per design."""
     P = np.vstack([d[k] for k in ev.varying])
-    checks, _ = ev._fast(P, ev._delayed_vectors(None, d, P, delays=ev._head(P)[1]))
-    stable, certain, redo = ev._verdicts(checks)
-    amplified = np.flatnonzero(certain & stable & (checks[1] <= ev.RESIDUAL_TOLERANCE)
-                               & ~(checks[2] <= ev.AMPLIFICATION_LIMIT))
-    assert amplified.size >= 5
+    with np.errstate(invalid="ignore"):     # the wrong X22 on the pole: a negative variance
+        checks, values = ev._fast(P, ev._delayed_vectors(None, d, P, delays=ev._head(P)[1]))
+    return checks, values, ev._verdicts(checks)
+
+
+def _h2_reference(structure, values, d, j):
+    system = assemble(structure, dict(values, **{k: float(d[k][j]) for k in VARYING}))
+    return system, h2.indices_from_covariance(system, h2.covariance(system))
+
+
+def test_a_filter_pole_on_a_vehicle_pole_is_handed_over_and_keeps_the_certified_verdict(
+        half_car):
+    # rear R_e and k2 placed so that a vehicle pole sits on a comfort-filter pole (and 1e-6
+    # away, relative, in R_e): the filter part of the delayed vector is ill-conditioned,
+    # the balanced amplification far over the limit (the fast path's own indices lose about
+    # 4e-17 times it: measured at 60 mph 1e-1 on the pole, 1.6e-8 at 1e-6 from it), the
+    # designs recomputed: against lyapunov.stability and regenopt.h2 on the numeric model.
+    # The certificate (residuals passed) stands as the verdict.
+    structure, values, road, ev, delay = half_car
+    r_e, k2 = _on_a_filter_pole(structure, values, ev)
+    n = 2
+    d = {"front.R_e": np.full(n, values["front.R_e"]), "rear.R_e": r_e * np.array([1.0, 1 + 1e-6]),
+         "front.k2": np.full(n, values["front.k2"]), "rear.k2": np.full(n, k2),
+         "front.L": np.full(n, values["front.L"]), "speed": np.full(n, values["speed"]),
+         "q": np.full(n, values["q"])}
+    checks, _, (stable, certain, redo) = _fast_checks(ev, d)
+    assert np.all(checks[2] > 1e2 * ev.AMPLIFICATION_LIMIT), checks[2]
+    assert np.all(checks[1] <= ev.RESIDUAL_TOLERANCE) and certain.all() and stable.all()
+    assert redo.all()
     res = ev(d)
-    for j in amplified[:5]:
-        system = assemble(structure, dict(values, **{k: float(d[k][j]) for k in VARYING}))
+    for j in range(n):
+        system, ref = _h2_reference(structure, values, d, j)
         assert lyapunov.stability(system.A).stable and res.stable[j] and not res.too_stiff[j]
-        ref = h2.indices_from_covariance(system, h2.covariance(system))
         for k, v in res.indices.items():
             rtol = 5e-9 if k.endswith("liftoff_probability") else 1e-9
             assert v[j] == pytest.approx(ref[k], rel=rtol, abs=1e-15), (k, j)
+
+
+def test_designs_near_a_filter_pole_stay_on_the_fast_path_and_equal_h2(half_car):
+    # the designs near (not on) the filter pole: 1e-3 and 1e-2 relative in rear R_e from it,
+    # and the 7 designs of the half-car benchmark (seed 10, N = 1e4) the amplification in
+    # the model's units (largest |A11| entry, before) handed over at 1.1e6-2.5e6, here with
+    # front L, speed and q at the fixture's values: the balanced amplification is below the
+    # limit, nothing is recomputed, and the fast path's indices equal regenopt.h2's (within
+    # 2.5e-11 measured), the benchmark's also those of Bartels-Stewart on the balanced model
+    # (the two references differ by up to 4.5e-11 there; 1e-3 from the pole the balanced one
+    # is off by 7e-9 itself: the pole coincidence makes its vehicle-filter coupling
+    # ill-conditioned too)
+    structure, values, road, ev, delay = half_car
+    r_e, k2 = _on_a_filter_pole(structure, values, ev)
+    bench = {"front.R_e": [2.8714, 13.4398, 71.6861, 11.5605, 17.9225, 26.5452, 0.5086],
+             "rear.R_e": [0.1079, 0.1074, 0.1082, 0.1074, 0.1105, 0.1141, 0.1122],
+             "front.k2": [37150.6, 21732.1, 15390.5, 14406.2, 14457.6, 13052.3, 27526.2],
+             "rear.k2": [29347.1, 29100.7, 29440.0, 29261.4, 28259.6, 28198.2, 28224.7]}
+    n = 9
+    d = {"front.R_e": np.r_[values["front.R_e"], values["front.R_e"], bench["front.R_e"]],
+         "rear.R_e": np.r_[r_e * 1.001, r_e * 1.01, bench["rear.R_e"]],
+         "front.k2": np.r_[values["front.k2"], values["front.k2"], bench["front.k2"]],
+         "rear.k2": np.r_[k2, k2, bench["rear.k2"]],
+         "front.L": np.full(n, values["front.L"]), "speed": np.full(n, ro.mph(60)),
+         "q": np.full(n, road.intensity(ro.mph(60)))}
+    checks, fast, (stable, certain, redo) = _fast_checks(ev, d)
+    assert not redo.any() and certain.all() and stable.all(), checks[2]
+    assert np.all(checks[2] <= ev.AMPLIFICATION_LIMIT)
+    assert checks[2][0] > 1e-2 * ev.AMPLIFICATION_LIMIT      # near: within a factor 100
+    for j in range(n):
+        system, ref = _h2_reference(structure, values, d, j)
+        for q, k in enumerate(ev.index_names):
+            rtol = 5e-9 if k.endswith("liftoff_probability") else 1e-9
+            assert fast[q, j] == pytest.approx(ref[k], rel=rtol, abs=1e-15), (k, j)
+        if j < 2:
+            continue
+        D = scipy.linalg.matrix_balance(system.A, permute=False, separate=True)[1][0]
+        Q = lyapunov.noise_intensity(system) / D[:, None] / D[None, :]
+        Xb = scipy.linalg.solve_continuous_lyapunov(system.A / D[:, None] * D[None, :],
+                                                    -system.q * Q) * D[:, None] * D[None, :]
+        balanced = h2.indices_from_covariance(system, Xb)
+        for q, k in enumerate(ev.index_names):
+            rtol = 5e-9 if k.endswith("liftoff_probability") else 1e-9
+            assert fast[q, j] == pytest.approx(balanced[k], rel=rtol, abs=1e-15), (k, j)
 
 
 def test_half_car_evaluator_comes_back_from_the_graph_cache(half_car):
