@@ -636,12 +636,12 @@ def expm_times_casadi(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squarings
 
 
 def _scaled_pade_casadi(A: Any, tau: Any, scale: np.ndarray, max_squarings: int,
-                        degree: int = 6, target: float = PADE_TARGET
+                        degree: int = 6, target: float = PADE_TARGET, min_squarings: int = 0
                         ) -> tuple[Any, list[Any], Any]:
     """The first part of :func:`expm_times_casadi`: r(D⁻¹ A D τ / 2^s) (n, n) of ``degree``
     with s the squarings that bring ‖D⁻¹ A D τ‖₁ below ``target`` (at most
-    ``max_squarings``), the flags c_k of the squarings (their sum is s) and
-    ``nu`` = ‖D⁻¹ A D τ‖₁ / 2^s. The denominator V - U is I + E with
+    ``max_squarings``; at least ``min_squarings``), the flags c_k of the squarings (their
+    sum is s) and ``nu`` = ‖D⁻¹ A D τ‖₁ / 2^s. The denominator V - U is I + E with
     ‖E‖₁ <= p(target) - 1 (p the numerator's polynomial, coefficients > 0): 0.28 for degree
     6 at 0.5, 0.59 for degree 7 at 0.95, so Gaussian elimination needs no interchanges."""
     import casadi as ca
@@ -654,7 +654,8 @@ def _scaled_pade_casadi(A: Any, tau: Any, scale: np.ndarray, max_squarings: int,
     nu = colsum[0]
     for v in colsum[1:]:
         nu = ca.fmax(nu, v)
-    flags = [ca.fmax(ca.sign(nu - target * 2.0 ** k), 0.0) for k in range(max_squarings)]
+    flags = [ca.SX(1.0) if k < min_squarings else ca.fmax(ca.sign(nu - target * 2.0 ** k), 0.0)
+             for k in range(max_squarings)]
     factor = ca.SX(1.0)
     for f in flags:
         factor = factor * (1.0 - 0.5 * f)
@@ -663,13 +664,24 @@ def _scaled_pade_casadi(A: Any, tau: Any, scale: np.ndarray, max_squarings: int,
     return _solve_no_interchanges(V - U, V + U), flags, nu * factor
 
 
+#: Squarings :func:`expm_times_iteration` does on the vector instead of the matrix: with s
+#: squarings in all, R^(2^s) b = (R^(2^(s-k)))^(2^k) b, 2^k products of an n x n matrix with
+#: a vector (2 n² operations each) instead of k squarings (2 n³) and one product. k = 4 is
+#: the cheapest for the half car's 10 x 10 block (per design: 16 x 190 instructions against
+#: 3 x 2 100 + 2 x 190 for the last squaring on the vector alone; k = 3 and 5 save
+#: 3 100 and 2 700); designs that need fewer than k squarings are scaled by 2^k all the
+#: same (the approximant is then taken at a smaller norm).
+VECTOR_SQUARINGS = 4
+
+
 def expm_times_iteration(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squarings: int,
                          inputs: Sequence[Any]) -> Any:
     """e^{A τ} b as a :class:`regenopt.compiled.Iteration`: the squarings of each design run
     in a loop of the compiled kernel, as many as that design needs, instead of all
     ``max_squarings`` masked (:func:`expm_times_casadi`); the approximant is the diagonal
     Padé of degree 7 with ‖D⁻¹ A D τ‖₁ / 2^s <= :data:`PADE7_TARGET` (the same four products
-    as degree 6 at 0.5, and about one squaring fewer).
+    as degree 6 at 0.5, and about one squaring fewer); the last :data:`VECTOR_SQUARINGS`
+    squarings are done on the vector.
 
     Parameters
     ----------
@@ -681,34 +693,42 @@ def expm_times_iteration(A: Any, tau: Any, b: Any, scale: np.ndarray, max_squari
     Returns
     -------
     regenopt.compiled.Iteration
-        ``init``: R = r(D⁻¹ A D τ / 2^s), the count s - 1 (the last squaring is done on the
-        vector: R (R D⁻¹ b) instead of R² D⁻¹ b), and D⁻¹ b, s and ``nu``; ``step``: R -> R²;
-        ``finish``: (e^{A τ} b (n, 1), ``nu`` = ‖D⁻¹ A D τ‖₁ / 2^s): the result is accurate
-        where ``nu <= PADE7_TARGET``; anything else (larger, NaN) means the design must be
-        computed otherwise.
+        ``init``: R = r(D⁻¹ A D τ / 2^s) with s >= k = :data:`VECTOR_SQUARINGS`, the count
+        s - k, and D⁻¹ b and ``nu``; ``step``: R -> R²; ``finish``: (e^{A τ} b (n, 1) =
+        D R^(2^k) D⁻¹ b by 2^k products with the vector, ``nu`` = ‖D⁻¹ A D τ‖₁ / 2^s): the
+        result is accurate where ``nu <= PADE7_TARGET``; anything else (larger, NaN) means
+        the design must be computed otherwise.
+
+    Notes
+    -----
+    The higher degrees of Higham (2005) would save squarings (degree 13 at θ_13 = 5.37: about
+    2.5, for two more products) but their denominator V - U is no longer diagonally dominant
+    at θ (‖V - U - I‖₁ <= p(θ) - 1, above 1 from degree 9 at θ_9 = 2.10), so its solve would
+    need row interchanges, which a straight-line graph of SIMD lanes does not have.
     """
     import casadi as ca
 
     from .compiled import Iteration
 
     n = A.shape[0]
-    R, flags, nu = _scaled_pade_casadi(A, tau, scale, max_squarings, 7, PADE7_TARGET)
+    k = min(VECTOR_SQUARINGS, max_squarings)
+    R, flags, nu = _scaled_pade_casadi(A, tau, scale, max_squarings, 7, PADE7_TARGET,
+                                       min_squarings=k)
     D = ca.DM(scale)
     s = ca.SX(0.0)
     for f in flags:
         s = s + f
     init = ca.Function("expm_init", list(inputs),
-                       [ca.vec(R), ca.fmax(s - 1.0, 0.0), ca.vertcat(ca.densify(b / D), s, nu)])
+                       [ca.vec(R), s - float(k), ca.vertcat(ca.densify(b / D), nu)])
     Rs = ca.SX.sym("R", n * n)
     Rm = ca.reshape(Rs, n, n)
     step = ca.Function("expm_step", [Rs], [ca.vec(ca.mtimes(Rm, Rm))])
-    carry = ca.SX.sym("carry", n + 2)
-    y = ca.mtimes(Rm, carry[:n])
-    # s >= 1: the last squaring, on the vector (a 0/1 blend, exact for finite values)
-    last = ca.fmax(ca.sign(carry[n] - 0.5), 0.0)
-    g = (last * ca.mtimes(Rm, y) + (1.0 - last) * y) * D
-    finish = ca.Function("expm_finish", [Rs, carry], [g, carry[n + 1]])
-    return Iteration(init, step, finish, max(max_squarings - 1, 0))
+    carry = ca.SX.sym("carry", n + 1)
+    y = carry[:n]
+    for _ in range(2 ** k):
+        y = ca.mtimes(Rm, y)
+    finish = ca.Function("expm_finish", [Rs, carry], [y * D, carry[n]])
+    return Iteration(init, step, finish, max_squarings - k)
 
 
 def reciprocal_casadi(y: Any) -> Any:

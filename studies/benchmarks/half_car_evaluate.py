@@ -47,6 +47,8 @@ from regenopt.batch import BatchEvaluator
 from regenopt.io import replace_markdown_section
 from regenopt.model import model_parameters, model_structure
 
+from regenopt.lyapunov import VECTOR_SQUARINGS
+
 from .batch_vs_control import load_baseline  # another batch.py, same core
 
 SECTION = "Half car: evaluate and batch"
@@ -257,15 +259,16 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
             * delay)
     squarings = np.ceil(np.log2(np.maximum(norm, 0.5) / 0.5))
     # squarings run per SIMD vector of the compiled kernel: the most among its designs, the
-    # designs ordered by their counts in windows (regenopt.compiled.Iteration), the last one
-    # on the vector
+    # designs ordered by their counts in windows (regenopt.compiled.Iteration), the last
+    # VECTOR_SQUARINGS on the vector (every design scaled by at least 2^VECTOR_SQUARINGS)
     from regenopt import compiled as _compiled
 
     lanes, window = _compiled.LANES, _compiled._WINDOW * _compiled.LANES
     # (the kernel's degree-7 approximant: its own target)
-    from regenopt.lyapunov import PADE7_TARGET
+    from regenopt.lyapunov import PADE7_TARGET, VECTOR_SQUARINGS
 
-    steps = np.maximum(np.ceil(np.log2(np.maximum(norm, PADE7_TARGET) / PADE7_TARGET)) - 1, 0)
+    steps = np.maximum(np.ceil(np.log2(np.maximum(norm, PADE7_TARGET) / PADE7_TARGET)),
+                       VECTOR_SQUARINGS) - VECTOR_SQUARINGS
     block_steps = [float(np.max(np.sort(steps[w:w + window])[b:b + lanes]))
                    for w in range(0, steps.size, window)
                    for b in range(0, min(window, steps.size - w), lanes)]
@@ -438,13 +441,15 @@ def report(r: dict, command: str) -> str:
         f"of 2000 designs, the half car's included; quarter car {r['paths']['quarter']}. The "
         f"half car's graph has {r['n_instructions_half']} instructions; the kernel of its "
         f"delayed vectors has {init} (the Padé approximant of the 10 x 10 vehicle block), "
-        f"then {step} per squaring, run in a loop, and {finish} for the product with b1; "
+        f"then {step} per squaring, run in a loop, and {finish} for the last "
+        f"{VECTOR_SQUARINGS} squarings done on the vector ({2 ** VECTOR_SQUARINGS} products "
+        "with it); "
         f"{sq[0]} / {sq[1]} / {sq[2]} squarings needed by numpy's degree-6 approximant, min / "
         "median / max on these designs (the electrical poles, (R + R_e)/L up to 5e4 1/s, "
         "times τ = 0.1 s), about one fewer by the kernel's degree 7 (the same four products); its "
         f"loop runs {r['steps_per_design']:.2f} squarings per design on average (the most "
         "among the 8 designs of a SIMD vector, the designs ordered by their counts in windows "
-        "of 64; the last squaring is done on the vector): "
+        "of 64): "
         f"{r['delay_per_design_instructions']:.0f} "
         "instructions per design (16 masked squarings for every design before: 42 596); the "
         "quarter car's "
