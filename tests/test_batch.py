@@ -473,6 +473,37 @@ def test_half_car_robust_path_agrees_with_fast_path(half_car_evaluator, monkeypa
                                    err_msg=k)
 
 
+def test_instruction_breakdown_adds_up_to_the_graph_that_runs(half_car_evaluator,
+                                                              load_evaluator, tmp_path,
+                                                              monkeypatch):
+    # the parts, counted cumulatively, against the instruction count of the graph that runs
+    # (a second count: CasADi's own n_instructions of the function compiled or replayed, its
+    # outputs included): within 1 % (the half car: 30 292 against 30 190 + 50 outputs with
+    # the delay's filter part; the parts' own cse finds a few sums less)
+    from regenopt import batch
+    from regenopt.errors import ModelError
+
+    for ev in (half_car_evaluator[3], load_evaluator):
+        parts = ev.instruction_breakdown()
+        total = parts.pop("total")
+        assert total == ev.n_instructions
+        assert set(parts) <= set(BatchEvaluator.GRAPH_PARTS)
+        assert all(v > 0 for v in parts.values()), parts
+        assert sum(parts.values()) == pytest.approx(total, rel=1e-2)
+    assert set(half_car_evaluator[3].instruction_breakdown()) == {*BatchEvaluator.GRAPH_PARTS,
+                                                                  "total"}
+    assert "g2" not in load_evaluator.instruction_breakdown()      # no delayed input
+    # an evaluator from the graph cache has no parts: one clear error
+    monkeypatch.setenv("REGENOPT_CACHE_DIR", str(tmp_path))
+    structure, values = load_evaluator.structure, {**load_evaluator.fixed, "R_e": 5.0}
+    batch.cached_evaluator(structure, values, ("R_e",))
+    batch._EVALUATORS.clear()
+    loaded = batch.cached_evaluator(structure, values, ("R_e",))
+    assert loaded.metadata["graph"].startswith("cached ")
+    with pytest.raises(ModelError, match="instruction_breakdown needs an evaluator built"):
+        loaded.instruction_breakdown()
+
+
 def test_half_car_at_dynamic_index_one_equals_two_quarter_car_batches():
     # I_pitch = m_body a b: the corners decouple into quarter cars with body masses
     # m_body b/(a+b) (front) and m_body a/(a+b) (rear), whatever the delay
@@ -603,6 +634,14 @@ def test_half_car_benchmark_script_smoke(tmp_path):
     assert '| batch, half car, numpy replay (`backend="replay"`), N = 20' in text
     agreement = float(text.split("lift-off probability excluded): ")[1].split()[0].rstrip("."))
     assert agreement < 1e-9          # half-car batch vs regenopt.evaluate
+    # the instructions by part: the main graph's parts add up to the whole design with the
+    # delay kernel's
+    rows = [line.split(" | ") for line in text.splitlines() if line.startswith(("| main: ",
+                                                                                 "| delay: "))]
+    whole = next(line for line in text.splitlines() if line.startswith("| whole design |"))
+    assert len(rows) == 13
+    parts = sum(float(r[1]) for r in rows)
+    assert parts == pytest.approx(float(whole.split(" | ")[1]), rel=1e-2)
 
 
 def test_expm_times_batch_of_several_vectors_equals_one_vector_at_a_time():

@@ -318,6 +318,7 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
             "n_instructions_half": half_ev.n_instructions,
             "n_instructions_quarter": quarter_ev.n_instructions, "agreement": worst,
             "n_delay_instructions_half": half_ev.n_delay_instructions,
+            "breakdown": half_ev.instruction_breakdown(),
             "delay_numpy": delay_numpy, "delay_graph": delay_graph, "recomputed": recomputed,
             "auto_limit": BatchEvaluator.AUTO_COMPILE_INSTRUCTIONS,
             "squarings": (int(squarings.min()), int(np.median(squarings)),
@@ -460,7 +461,57 @@ def report(r: dict, command: str) -> str:
         f"excluded): {r['agreement']:.1e}.",
         "",
     ]
+    lines += breakdown_table(r)
     return "\n".join(lines)
+
+
+#: What each part of the main graph is (``BatchEvaluator.instruction_breakdown``).
+PART_LABELS = {
+    "model": "model entries (A11, B1, q, A21, delays) from the parameters",
+    "X11": "X11: sparse elimination of the 55-unknown Lyapunov system (balanced)",
+    "P": "P (stability certificate): its second right-hand side",
+    "vehicle residuals": "residuals of X11 and P",
+    "shifted solves": "8 shifted solves with A11ᵀ ± λ_i I (4 filter poles, complex)",
+    "shifted residuals": "their residuals (first column each)",
+    "g2": "g2: the delayed vector's filter part (ω per pole)",
+    "filter block": "γ_f = X21 c_fᵀ and the X22 entries read",
+    "indices": "the registry's index formulas on X",
+    "checks": "checks: peaks, relative residuals, amplification, LDLᵀ of P, norms",
+}
+
+
+def breakdown_table(r: dict) -> list[str]:
+    """The instructions per design by part: the main graph's and the delay kernel's."""
+    parts = dict(r["breakdown"])
+    total = parts.pop("total")
+    init, step, finish = r["delay_parts"]
+    steps = r["steps_per_design"]
+    delay = r["delay_per_design_instructions"]
+    whole = total + delay
+    lines = ["Instructions per design by part (`BatchEvaluator.instruction_breakdown`: each part "
+             "counted as what it adds to the graph of the parts before it, with CasADi's "
+             "common subexpressions as in the graph that runs; the delay kernel's by its "
+             "three functions)."]
+    timed = r["batch_half_compiled"].get(max(r["sizes"])) or []
+    if timed:
+        rate = whole / (statistics.median(timed) * 1e6)
+        lines[-1] += (f" At the rate of the whole batch measured above ({rate:.0f} instructions "
+                      f"per design per us, the robust recomputations included), 1 us allows "
+                      f"about {rate:.0f} instructions per design against the {whole:.0f} here: "
+                      f"{whole / rate:.1f}x too many.")
+    lines += ["", "| part | instructions | share of the design |", "|---|---:|---:|"]
+    for name, count in parts.items():
+        lines.append(f"| main: {PART_LABELS.get(name, name)} | {count} | "
+                     f"{count / whole:.1%} |")
+    lines.append(f"| main kernel, as run (its outputs included) | {total} | {total / whole:.1%} |")
+    lines += [f"| delay: Padé approximant of degree 7 (scaling, 4 products, the solve) | {init} | "
+              f"{init / whole:.1%} |",
+              f"| delay: {steps:.2f} squarings in the loop, {step} each | {steps * step:.0f} | "
+              f"{steps * step / whole:.1%} |",
+              f"| delay: the last {VECTOR_SQUARINGS} squarings on the vector "
+              f"({2 ** VECTOR_SQUARINGS} products) | {finish} | {finish / whole:.1%} |",
+              f"| whole design | {whole:.0f} | 100% |", ""]
+    return lines
 
 
 def main(argv: Sequence[str] | None = None) -> int:
