@@ -75,7 +75,9 @@ Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^
   a loop of the kernel (2 100 instructions each), as many per SIMD vector of 8 designs as the
   one that needs most of them, at most :attr:`BatchEvaluator.DELAY_SQUARINGS`, the designs
   ordered by their counts in windows of 64 so that a vector's designs need about as many (the
-  last squaring on the vector: R (R b1) instead of R² b1); a design that needs more squarings (or
+  last :data:`regenopt.lyapunov.VECTOR_SQUARINGS` = 4 squarings on the vector: 16 products
+  R (R (... R b1)) instead of 3 squarings and 2 products, 3 175 instructions against
+  3 x 2 100 + 553); a design that needs more squarings (or
   gives a non-finite g1 there), the replay and larger vehicle blocks (the full car's 22
   states, where numpy's batched products on whole matrices are faster than 2 n1³
   instructions per squaring) use the same approximant in numpy, vectorised over the designs
@@ -152,7 +154,9 @@ Every other design, i.e. every design near the margin or very stiff, is decided 
 two never disagree. A design recomputed only for the amplification check of its delayed vector
 (its residuals pass, so its P is accurate) keeps the certificate's verdict; the robust path
 then computes its covariance alone, without the eigenvalues (measured on the 7 such designs
-of the half-car benchmark's 10⁴: 0.33 against 1.24 us per design of the batch, load 4.5).
+of the half-car benchmark's 10⁴ with the amplification in the model's units, before it was
+taken in the balanced coordinates: 0.33 against 1.24 us per design of the batch, load 4.5;
+none of them is handed over now).
 Unstable designs get ``stable = False`` and ``inf`` indices, with a :class:`RuntimeWarning`.
 Designs over :data:`regenopt.lyapunov.SPREAD_LIMIT` (which
 :func:`regenopt.lyapunov.check_stable` refuses) are refused per design: ``too_stiff = True``,

@@ -455,8 +455,10 @@ def report(r: dict, command: str) -> str:
         "instructions per design (16 masked squarings for every design before: 42 596); the "
         "quarter car's "
         f"{r['n_instructions_quarter']}. {r['recomputed']} of the {big} designs are recomputed "
-        "by the robust path (per design, `regenopt.lyapunov`; the amplification check of a "
-        "filter pole near a vehicle pole, rear R_e near 0.1 Ohm). Largest relative difference "
+        "by the robust path (per design, `regenopt.lyapunov`; with the amplification check of "
+        "the delayed vector's filter part in the model's units instead of the balanced "
+        "coordinates, 7: a filter pole near a vehicle pole, rear R_e near 0.1 Ohm, their batch "
+        "results within 5e-11 of `regenopt.h2`). Largest relative difference "
         "of the half-car batch from `regenopt.evaluate` on 5 designs (lift-off probability "
         f"excluded): {r['agreement']:.1e}.",
         "",
