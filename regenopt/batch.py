@@ -1709,8 +1709,9 @@ class BatchEvaluator:
         A11 ± λ_i I (or their transposes) per filter pole; ``shifted residuals``, their
         residuals; ``g2``, the filter parts of the delayed vectors in the filter's
         eigenbasis (ω); ``filter block``, the γ_f = X21 c_fᵀ of every filter and the
-        entries of X22 the indices read; ``indices``, the registry's formulas on X; ``checks``, the peaks, relative
-        residuals, amplification, LDLᵀ pivots of P and the norms of the certificate.
+        entries of X22 the indices read; ``indices``, the registry's formulas on X;
+        ``checks``, the peaks, relative residuals, amplification, LDLᵀ pivots of P and the
+        norms of the certificate.
 
         Returns
         -------

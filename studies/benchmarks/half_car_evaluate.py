@@ -265,7 +265,7 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
 
     lanes, window = _compiled.LANES, _compiled._WINDOW * _compiled.LANES
     # (the kernel's degree-7 approximant: its own target)
-    from regenopt.lyapunov import PADE7_TARGET, VECTOR_SQUARINGS
+    from regenopt.lyapunov import PADE7_TARGET
 
     steps = np.maximum(np.ceil(np.log2(np.maximum(norm, PADE7_TARGET) / PADE7_TARGET)),
                        VECTOR_SQUARINGS) - VECTOR_SQUARINGS
