@@ -47,6 +47,8 @@ from regenopt.batch import BatchEvaluator
 from regenopt.io import replace_markdown_section
 from regenopt.model import model_parameters, model_structure
 
+from regenopt.lyapunov import VECTOR_SQUARINGS
+
 from .batch_vs_control import load_baseline  # another batch.py, same core
 
 SECTION = "Half car: evaluate and batch"
@@ -257,15 +259,16 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
             * delay)
     squarings = np.ceil(np.log2(np.maximum(norm, 0.5) / 0.5))
     # squarings run per SIMD vector of the compiled kernel: the most among its designs, the
-    # designs ordered by their counts in windows (regenopt.compiled.Iteration), the last one
-    # on the vector
+    # designs ordered by their counts in windows (regenopt.compiled.Iteration), the last
+    # VECTOR_SQUARINGS on the vector (every design scaled by at least 2^VECTOR_SQUARINGS)
     from regenopt import compiled as _compiled
 
     lanes, window = _compiled.LANES, _compiled._WINDOW * _compiled.LANES
     # (the kernel's degree-7 approximant: its own target)
     from regenopt.lyapunov import PADE7_TARGET
 
-    steps = np.maximum(np.ceil(np.log2(np.maximum(norm, PADE7_TARGET) / PADE7_TARGET)) - 1, 0)
+    steps = np.maximum(np.ceil(np.log2(np.maximum(norm, PADE7_TARGET) / PADE7_TARGET)),
+                       VECTOR_SQUARINGS) - VECTOR_SQUARINGS
     block_steps = [float(np.max(np.sort(steps[w:w + window])[b:b + lanes]))
                    for w in range(0, steps.size, window)
                    for b in range(0, min(window, steps.size - w), lanes)]
@@ -315,6 +318,7 @@ def run(calls: int, repeats: int, sizes: Sequence[int], seed: int, compiled: boo
             "n_instructions_half": half_ev.n_instructions,
             "n_instructions_quarter": quarter_ev.n_instructions, "agreement": worst,
             "n_delay_instructions_half": half_ev.n_delay_instructions,
+            "breakdown": half_ev.instruction_breakdown(),
             "delay_numpy": delay_numpy, "delay_graph": delay_graph, "recomputed": recomputed,
             "auto_limit": BatchEvaluator.AUTO_COMPILE_INSTRUCTIONS,
             "squarings": (int(squarings.min()), int(np.median(squarings)),
@@ -438,24 +442,78 @@ def report(r: dict, command: str) -> str:
         f"of 2000 designs, the half car's included; quarter car {r['paths']['quarter']}. The "
         f"half car's graph has {r['n_instructions_half']} instructions; the kernel of its "
         f"delayed vectors has {init} (the Padé approximant of the 10 x 10 vehicle block), "
-        f"then {step} per squaring, run in a loop, and {finish} for the product with b1; "
+        f"then {step} per squaring, run in a loop, and {finish} for the last "
+        f"{VECTOR_SQUARINGS} squarings done on the vector ({2 ** VECTOR_SQUARINGS} products "
+        "with it); "
         f"{sq[0]} / {sq[1]} / {sq[2]} squarings needed by numpy's degree-6 approximant, min / "
         "median / max on these designs (the electrical poles, (R + R_e)/L up to 5e4 1/s, "
         "times τ = 0.1 s), about one fewer by the kernel's degree 7 (the same four products); its "
         f"loop runs {r['steps_per_design']:.2f} squarings per design on average (the most "
         "among the 8 designs of a SIMD vector, the designs ordered by their counts in windows "
-        "of 64; the last squaring is done on the vector): "
+        "of 64): "
         f"{r['delay_per_design_instructions']:.0f} "
         "instructions per design (16 masked squarings for every design before: 42 596); the "
         "quarter car's "
         f"{r['n_instructions_quarter']}. {r['recomputed']} of the {big} designs are recomputed "
-        "by the robust path (per design, `regenopt.lyapunov`; the amplification check of a "
-        "filter pole near a vehicle pole, rear R_e near 0.1 Ohm). Largest relative difference "
+        "by the robust path (per design, `regenopt.lyapunov`; with the amplification check of "
+        "the delayed vector's filter part in the model's units instead of the balanced "
+        "coordinates, 7: a filter pole near a vehicle pole, rear R_e near 0.1 Ohm, their batch "
+        "results within 5e-11 of `regenopt.h2`). Largest relative difference "
         "of the half-car batch from `regenopt.evaluate` on 5 designs (lift-off probability "
         f"excluded): {r['agreement']:.1e}.",
         "",
     ]
+    lines += breakdown_table(r)
     return "\n".join(lines)
+
+
+#: What each part of the main graph is (``BatchEvaluator.instruction_breakdown``).
+PART_LABELS = {
+    "model": "model entries (A11, B1, q, A21, delays) from the parameters",
+    "X11": "X11: sparse elimination of the 55-unknown Lyapunov system (balanced)",
+    "P": "P (stability certificate): its second right-hand side",
+    "vehicle residuals": "residuals of X11 and P",
+    "shifted solves": "8 shifted solves with A11ᵀ ± λ_i I (4 filter poles, complex)",
+    "shifted residuals": "their residuals (first column each)",
+    "g2": "g2: the delayed vector's filter part (ω per pole)",
+    "filter block": "γ_f = X21 c_fᵀ and the X22 entries read",
+    "indices": "the registry's index formulas on X",
+    "checks": "checks: peaks, relative residuals, amplification, LDLᵀ of P, norms",
+}
+
+
+def breakdown_table(r: dict) -> list[str]:
+    """The instructions per design by part: the main graph's and the delay kernel's."""
+    parts = dict(r["breakdown"])
+    total = parts.pop("total")
+    init, step, finish = r["delay_parts"]
+    steps = r["steps_per_design"]
+    delay = r["delay_per_design_instructions"]
+    whole = total + delay
+    lines = ["Instructions per design by part (`BatchEvaluator.instruction_breakdown`: each part "
+             "counted as what it adds to the graph of the parts before it, with CasADi's "
+             "common subexpressions as in the graph that runs; the delay kernel's by its "
+             "three functions)."]
+    timed = r["batch_half_compiled"].get(max(r["sizes"])) or []
+    if timed:
+        rate = whole / (statistics.median(timed) * 1e6)
+        lines[-1] += (f" At the rate of the whole batch measured above ({rate:.0f} instructions "
+                      f"per design per us, the robust recomputations included), 1 us allows "
+                      f"about {rate:.0f} instructions per design against the {whole:.0f} here: "
+                      f"{whole / rate:.1f}x too many.")
+    lines += ["", "| part | instructions | share of the design |", "|---|---:|---:|"]
+    for name, count in parts.items():
+        lines.append(f"| main: {PART_LABELS.get(name, name)} | {count} | "
+                     f"{count / whole:.1%} |")
+    lines.append(f"| main kernel, as run (its outputs included) | {total} | {total / whole:.1%} |")
+    lines += [f"| delay: Padé approximant of degree 7 (scaling, 4 products, the solve) | {init} | "
+              f"{init / whole:.1%} |",
+              f"| delay: {steps:.2f} squarings in the loop, {step} each | {steps * step:.0f} | "
+              f"{steps * step / whole:.1%} |",
+              f"| delay: the last {VECTOR_SQUARINGS} squarings on the vector "
+              f"({2 ** VECTOR_SQUARINGS} products) | {finish} | {finish / whole:.1%} |",
+              f"| whole design | {whole:.0f} | 100% |", ""]
+    return lines
 
 
 def main(argv: Sequence[str] | None = None) -> int:
