@@ -75,7 +75,9 @@ Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^
   a loop of the kernel (2 100 instructions each), as many per SIMD vector of 8 designs as the
   one that needs most of them, at most :attr:`BatchEvaluator.DELAY_SQUARINGS`, the designs
   ordered by their counts in windows of 64 so that a vector's designs need about as many (the
-  last squaring on the vector: R (R b1) instead of R² b1); a design that needs more squarings (or
+  last :data:`regenopt.lyapunov.VECTOR_SQUARINGS` = 4 squarings on the vector: 16 products
+  R (R (... R b1)) instead of 3 squarings and 2 products, 3 175 instructions against
+  3 x 2 100 + 553); a design that needs more squarings (or
   gives a non-finite g1 there), the replay and larger vehicle blocks (the full car's 22
   states, where numpy's batched products on whole matrices are faster than 2 n1³
   instructions per squaring) use the same approximant in numpy, vectorised over the designs
@@ -84,8 +86,16 @@ Q = B_f B_fᵀ + B_r B_rᵀ + g B_rᵀ + B_r gᵀ with the delayed vector g = e^
   (V⁻¹ g2)_i = β_i c_f (A11 - λ_i I)⁻¹ (g1 - e^{λ_i τ} b1)
   (= ∫₀^τ e^{λ_i (τ - s)} β_i c_f e^{A11 s} b1 ds), one more shifted solve per pole;
   a filter pole close to a vehicle pole makes it ill-conditioned: a design whose
-  ‖(A11 - λ_i I)⁻¹ c_f‖ (|A11| + |λ_i|)/|c_f| exceeds :attr:`BatchEvaluator.AMPLIFICATION_LIMIT`
-  is recomputed by the robust path;
+  amplification ‖D r‖ (|Ã| + |λ_i|)/‖D c_fᵀ‖ (r = (A11ᵀ - λ_i I)⁻¹ c_fᵀ, max norms, |Ã| the
+  largest entry of the balanced Ã = D⁻¹ A11 D) exceeds
+  :attr:`BatchEvaluator.AMPLIFICATION_LIMIT` is recomputed by the robust path. The measure
+  is taken in the balanced coordinates because that is where the errors arise: g1 is
+  computed from D⁻¹ A11 D, and the elimination's rounding does not change under a scaling
+  by powers of 2; in the model's units the largest entry of A11 inflates it by the spread
+  of the scales (measured on the half-car benchmark's 10⁴ designs: the 7 designs over 1e6
+  in the model's units have 3.9e3-1.1e5 balanced, and indices within 5e-11 of
+  :func:`regenopt.h2.evaluate` and of Bartels-Stewart on the balanced model, which differ
+  from each other by as much);
 * the cross block gets the extra term q g2 b_r1ᵀ in R (one more real right-hand side per
   pole, the same elimination), the filter block none (the noise does not enter the filters);
   the filters at the CG and at the seats are the same filter, so one elimination per distinct
@@ -144,7 +154,9 @@ Every other design, i.e. every design near the margin or very stiff, is decided 
 two never disagree. A design recomputed only for the amplification check of its delayed vector
 (its residuals pass, so its P is accurate) keeps the certificate's verdict; the robust path
 then computes its covariance alone, without the eigenvalues (measured on the 7 such designs
-of the half-car benchmark's 10⁴: 0.33 against 1.24 us per design of the batch, load 4.5).
+of the half-car benchmark's 10⁴ with the amplification in the model's units, before it was
+taken in the balanced coordinates: 0.33 against 1.24 us per design of the batch, load 4.5;
+none of them is handed over now).
 Unstable designs get ``stable = False`` and ``inf`` indices, with a :class:`RuntimeWarning`.
 Designs over :data:`regenopt.lyapunov.SPREAD_LIMIT` (which
 :func:`regenopt.lyapunov.check_stable` refuses) are refused per design: ``too_stiff = True``,
@@ -845,7 +857,8 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
                            X11: Any, q: Any, terms: list[Any], delayed: list[tuple[int, int]],
                            b1: list[Any], g1: list[Any], delays: Sequence[Any],
                            shifted_solve: Any, residual: Any, need_x21: bool,
-                           original: Any = None) -> tuple[Any, Any, list[Any], list[Any]]:
+                           original: Any = None, record: dict[str, list[Any]] | None = None
+                           ) -> tuple[Any, Any, list[Any], list[Any]]:
     """Cross and filter blocks of X with several comfort filters and delayed noise inputs.
 
     Every filter f is driven by its body-point acceleration a_f = c_f x1 (no feed-through),
@@ -857,6 +870,8 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
     ``original``: the model before the mirror split's change of coordinates (``system`` is
     then the transformed one), on which A21 = Σ_f b_f c_f is checked entry by entry (A21 T =
     Σ_f b_f (c_f T) follows; the products with T hide it from a structural comparison).
+    ``record``: where the parts of the graph go (:meth:`BatchEvaluator.instruction_breakdown`:
+    ``"g2"``, the ω of the delayed vectors' filter parts).
 
     Returns X21, X22 (CasADi SX), the residual triplets of the shifted solves and the
     (solution, right-hand side) pairs of the solves with A11 - λ_i I (amplification check).
@@ -943,6 +958,8 @@ def _general_filter_blocks(system: Any, groups: list[tuple[str, list[int]]], n1:
                 v_re = s1_re - (e_re * s2_re - e_im * s2_im)
                 v_im = s1_im - (e_re * s2_im + e_im * s2_re)
                 omega[t] = (br * v_re - bi * v_im, br * v_im + bi * v_re)
+            if record is not None:
+                record.setdefault("g2", []).extend(v for pair in omega.values() for v in pair)
             return omega
 
         for k, pos in enumerate(positions):
@@ -1419,6 +1436,10 @@ class BatchEvaluator:
             sol = [[x_ * float(dd[e]) for x_ in sol_b[e]] for e in range(ne)]
         else:
             sol = _sparse_solve(op, op0, rhs)
+        # the parts of the graph, for instruction_breakdown (not kept by cached_evaluator)
+        parts: dict[str, list[Any]] = {"model": list(model_out),
+                                       "X11": [row[0] for row in sol],
+                                       "P": [row[1] for row in sol]}
         X11 = ca.SX(n1, n1)
         P11 = ca.SX(n1, n1)
         for i in range(n1):
@@ -1443,6 +1464,13 @@ class BatchEvaluator:
                               sign: float = 1.0) -> list[tuple[Any, Any]]:
                 """(M + μ I)⁻¹ c for real columns c, M = A11 (or A11ᵀ), μ = sign·λ_i; real
                 form when μ is complex. Returns (real part, imaginary part) per column."""
+                solved = _shifted_solve(i, columns, transpose=transpose, sign=sign)
+                parts.setdefault("shifted solves", []).extend(
+                    v for pair in solved for v in pair)
+                return solved
+
+            def _shifted_solve(i: int, columns: list[Any], *, transpose: bool,
+                               sign: float) -> list[tuple[Any, Any]]:
                 mu = sign * lam[i]
                 a, b = mu.real, mu.imag
                 Mt = A11s.T if transpose else A11s
@@ -1485,6 +1513,7 @@ class BatchEvaluator:
                 res = ca.vertcat(ca.mtimes(Mt, z_re) + a * z_re - b * z_im - rhs_re,
                                  ca.mtimes(Mt, z_im) + a * z_im + b * z_re)
                 self._solve_checks.append((float(abs(mu)), 0.0))
+                parts.setdefault("shifted residuals", []).append(res)
                 return [res, ca.vertcat(z_re, z_im), rhs_re]
 
             if self._general:
@@ -1492,7 +1521,7 @@ class BatchEvaluator:
                 X21, X22, checks, amps = _general_filter_blocks(
                     system, groups, n1, n2, K, self._Vinv, self._rep_V, self._reps,
                     self._pole_group, lam, X11, q, terms, self._delayed, b1, g1, delays,
-                    shifted_solve, residual, need_x21, original)
+                    shifted_solve, residual, need_x21, original, parts)
                 fast_out += checks
                 self._amplification_checks = len(amps)
                 fast_out += amps
@@ -1575,6 +1604,13 @@ class BatchEvaluator:
                      ca.SX(0)) - rhs[e][1] for e in range(ne)]
         fast_idx = indices_from_covariance(system, X, backend="casadi")
         checks = self._check_expressions(model_out, fast_out, res_x, res_p, rhs, q)
+        parts["vehicle residuals"] = res_x + res_p
+        if n2:      # the entries of X22 the indices read
+            parts["filter block"] = [X[int(r), int(c)] for r, c in zip(*self._x_at)
+                                     if r >= n1 and c >= n1]
+        parts["indices"] = list(fast_idx.values())
+        parts["checks"] = checks
+        self._graph_parts = (fast_inputs, parts)
         self.n_checks = len(checks)
         graph_out = [ca.vertcat(*checks), ca.vertcat(*fast_idx.values())]
         fast = ca.Function("batch_fast", fast_inputs, graph_out)
@@ -1657,6 +1693,59 @@ class BatchEvaluator:
         self._delay = kernels.get("delay")
         self._head = kernels.get("head")
 
+    #: The parts of the main graph in the order :meth:`instruction_breakdown` adds them.
+    GRAPH_PARTS = ("model", "X11", "P", "vehicle residuals", "shifted solves",
+                   "shifted residuals", "g2", "filter block", "indices", "checks")
+
+    def instruction_breakdown(self) -> dict[str, int]:
+        """Instructions of the main graph by part, as built here (not for an evaluator
+        loaded by :func:`cached_evaluator`).
+
+        The parts, added in the order of :attr:`GRAPH_PARTS` (those a structure has):
+        ``model``, the entries of A11, B1, q, A21 and the delays from the parameters (inputs
+        included); ``X11``, the sparse elimination of the vehicle block's Lyapunov system
+        with its first right-hand side; ``P``, its second one (the stability certificate);
+        ``vehicle residuals``, the residuals of both; ``shifted solves``, the solves with
+        A11 ± λ_i I (or their transposes) per filter pole; ``shifted residuals``, their
+        residuals; ``g2``, the filter parts of the delayed vectors in the filter's
+        eigenbasis (ω); ``filter block``, the γ_f = X21 c_fᵀ of every filter and the
+        entries of X22 the indices read; ``indices``, the registry's formulas on X;
+        ``checks``, the peaks, relative residuals, amplification, LDLᵀ pivots of P and the
+        norms of the certificate.
+
+        Returns
+        -------
+        dict of str to int
+            Per part the instructions it adds to the graph of the parts before it (CasADi's
+            common subexpression elimination applied to the whole, as for the graph that
+            runs, the output instructions not counted), and ``total``: the graph that runs
+            (:attr:`n_instructions`, its outputs included).
+
+        Raises
+        ------
+        ModelError
+            For an evaluator loaded from the graph cache (its parts are not stored).
+        """
+        import casadi as ca
+
+        if not hasattr(self, "_graph_parts"):
+            raise ModelError("instruction_breakdown needs an evaluator built in this process "
+                             "(BatchEvaluator(...)); the graph cache does not store the parts")
+        inputs, parts = self._graph_parts
+        counts: dict[str, int] = {}
+        exprs: list[Any] = []
+        before = 0
+        for name in self.GRAPH_PARTS:
+            if name not in parts:
+                continue
+            exprs += [ca.vec(ca.densify(ca.SX(e))) for e in parts[name]]
+            f = ca.Function("part", inputs, ca.cse([ca.vertcat(*exprs)]))
+            size = f.n_instructions() - f.nnz_out(0)
+            counts[name] = size - before
+            before = size
+        counts["total"] = int(self.n_instructions)
+        return counts
+
     def _check_expressions(self, model_out: list[Any], fast_out: list[Any], res_x: list[Any],
                            res_p: list[Any], rhs: list[list[Any]], q: Any) -> list[Any]:
         """The fast path's checks as expressions (so that the replay and the compiled kernel
@@ -1666,8 +1755,9 @@ class BatchEvaluator:
         largest magnitude of the model's entries (finite if they all are); ``worst`` the largest relative residual of the
         vehicle block, the certificate P and the cross-block solves, each measured against the
         size of the terms of its equation, max|A| max|X| + max|right-hand side|;
-        ``amplification`` the largest ‖(A11 - λ I)⁻¹ c‖ (|A11| + |λ|)/|c| of the delayed
-        vectors' solves (0 without them); ``pivot`` the smallest LDLᵀ pivot of P; and the
+        ``amplification`` the largest ‖D (A11ᵀ - λ I)⁻¹ c‖ (|Ã| + |λ|)/‖D c‖ of the
+        delayed vectors' solves (max norms, |Ã| the largest entry of Ã = D⁻¹ A11 D; 0
+        without them); ``pivot`` the smallest LDLᵀ pivot of P; and the
         Frobenius norms of D⁻¹ A11 D and D⁻¹ P D⁻¹. NaN propagates
         through every maximum and minimum, so a NaN anywhere means a recomputation.
         """
@@ -1691,10 +1781,15 @@ class BatchEvaluator:
                 res, z, rhs_ = rest[k], rest[k + 1], rest[k + 2]
                 worst = ca.fmax(worst, peak(res) / ((mu + a11) * peak(z) + peak(rhs_)))
                 k += 3
+            # in the balanced coordinates, where g1 is computed and the elimination rounds
+            # (scaling by powers of 2 changes neither): (Ãᵀ - λ I)(D z) = D c, Ã = D⁻¹ A11 D
+            bal = self._balance
+            rows, cols = self._a11_at
+            a11_b = peak(ca.densify(model_out[0]) * ca.DM(bal[cols] / bal[rows]))
             for _ in range(self._amplification_checks // 2):
                 z, rhs_ = rest[k], rest[k + 1]
-                amplification = ca.fmax(amplification,
-                                        peak(z) * (a11 + self._lam_peak) / peak(rhs_))
+                amplification = ca.fmax(amplification, peak(z * ca.DM(np.r_[bal, bal]))
+                                        * (a11_b + self._lam_peak) / peak(rhs_ * ca.DM(bal)))
                 k += 2
         elif self.n2 and self._cross_check == "shifted":
             res, z, h = rest[0], rest[1], rest[2]
@@ -1731,8 +1826,10 @@ class BatchEvaluator:
     #: Bound on the stability certificate (module Notes) below which the fast path's verdict
     #: is final; 1e-2 of both 1/STABILITY_MARGIN and SPREAD_WARN of regenopt.lyapunov.
     CERTIFICATE_LIMIT = 1e-2 * min(1.0 / lyapunov.STABILITY_MARGIN, lyapunov.SPREAD_WARN)
-    #: Largest ‖(A11 - λ I)⁻¹ c‖ (|A11| + |λ|)/|c| accepted for the filter part of a delayed
-    #: vector (a filter pole near a vehicle pole); above it the design is recomputed.
+    #: Largest amplification ‖D (A11ᵀ - λ I)⁻¹ c‖ (|Ã| + |λ|)/‖D c‖ (Ã = D⁻¹ A11 D, the
+    #: balanced coordinates; a lower bound of the condition number of Ãᵀ - λ I) accepted for
+    #: the filter part of a delayed vector (a filter pole near a vehicle pole); above it the
+    #: design is recomputed.
     AMPLIFICATION_LIMIT = 1e6
 
     def _verdicts(self, checks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -2288,7 +2385,7 @@ def cached_evaluator(structure: ModelStructure, values: Mapping[str, float],
     if evaluator is None:
         evaluator = BatchEvaluator(structure, values, varying, backend=backend)
         state = {k: v for k, v in vars(evaluator).items()
-                 if k not in _KERNEL_ATTRIBUTES and k != "metadata"}
+                 if k not in _KERNEL_ATTRIBUTES and k not in ("metadata", "_graph_parts")}
         replays = _replays_of(evaluator) if backend == "replay" else None
         if replays is not None:    # the replay programs as plain data (_Replay.__getstate__)
             state["_replays"] = replays
