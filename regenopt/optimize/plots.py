@@ -417,10 +417,10 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
                 ax.stairs(counts, edges, baseline=0.0, fill=True, color="C0", alpha=0.7,
                           label=f"front ({front.method}, {len(front)} points)")
                 if highlight is not None:
-                    ax.axvline(highlight.indices[xk], color="tab:red", lw=1.4, label="knee")
+                    _vline(ax, highlight.indices[xk], color="tab:red", lw=1.4, label="knee")
                 if reference is not None:
-                    ax.axvline(reference.indices[xk], color="0.15", ls="--", lw=1.2,
-                               label=reference.label)
+                    _vline(ax, reference.indices[xk], color="0.15", ls="--", lw=1.2,
+                           label=reference.label)
             else:
                 ax.plot(V[xk], V[yk], "o", ms=3, color="C0",
                         label=f"front ({front.method}, {len(front)} points)")
@@ -439,6 +439,13 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
     handles, labels = axes[0, 1].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", ncols=min(4, len(labels)))
     return fig, axes
+
+
+def _vline(ax: Any, x: float, **style: Any) -> None:
+    """A vertical line at ``x`` over the height of ``ax``: the line ``ax.axvline`` draws,
+    without its look at the axes' x limits (which, with shared axes, autoscales the whole
+    column for each line)."""
+    ax.plot([x, x], [0.0, 1.0], transform=ax.get_xaxis_transform(which="grid"), **style)
 
 
 def _front_matrix_figure(n: int) -> tuple[Any, Any]:
