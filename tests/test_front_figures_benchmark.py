@@ -26,9 +26,9 @@ def test_report_pools_the_repeats_of_every_process_and_gives_the_ratio():
     assert text.startswith(f"## {front_figures.SECTION}\n")
     rows = {line.split(" | ")[0]: line for line in text.splitlines() if line.startswith("| ")}
     # 3-D: this 0.08, 0.09, 0.10, 0.12 (median 0.095), baseline 0.10, 0.11, 0.2, 0.3 (0.155)
-    assert rows["| `front_3d`"] == ("| `front_3d` | 0.080 / 0.095 | 0.100 / 0.155 | 1.63x "
-                                    "| 110 / 110 |")
-    assert "| all 8 PNG figures, one call | 0.600 / 0.675 | 0.800 / 0.950 | 1.41x |" in text
+    assert rows["| `front_3d`"] == ("| `front_3d` | 0.080 / 0.095 | 0.100 / 0.155 | 1.25x, "
+                                    "1.63x | 110 / 110 |")
+    assert "| all 8 PNG figures, one call | 0.600 / 0.675 | 0.800 / 0.950 | 1.33x, 1.41x |" in text
     assert "| this checkout | 1.40 / 1.50 / 1.70 | 2.00 / 2.10 / 2.20 |" in text
     assert "baseline / this checkout: 1.20x (wall)" in text          # 1.8 / 1.5
     assert "load average (1 min) 0.5 to 0.9" in text

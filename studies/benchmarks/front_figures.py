@@ -192,10 +192,12 @@ def report(result: dict[str, Any], argv: Sequence[str]) -> str:
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}; {datetime.date.today().isoformat()}; load average "
         f"(1 min) {min(loads):.1f} to {max(loads):.1f} (at the start and after each "
-        f"process: {', '.join(f'{x:.1f}' for x in loads)}).",
+        f"process: {', '.join(f'{x:.1f}' for x in loads)}). On a shared machine a process "
+        "slowed by other jobs takes more CPU time too (caches, a shared core): the medians "
+        "include such rounds, the minimum is the steadier comparison.",
         "",
         "| figure | " + " | ".join(f"{n}: min / median" for n in names)
-        + (" | baseline / this (medians)" if compare else "")
+        + (" | baseline / this: mins, medians" if compare else "")
         + " | PNG " + " / ".join(names) + " [kB] |",
         "|---|" + "---:|" * len(names) + ("---:|" if compare else "") + "---:|",
     ]
@@ -203,7 +205,8 @@ def report(result: dict[str, Any], argv: Sequence[str]) -> str:
         cells = [_mm(_pooled(result, n, task)) for n in names]
         if compare:
             this, base = _pooled(result, "this checkout", task), _pooled(result, "baseline", task)
-            cells.append(f"{statistics.median(base) / statistics.median(this):.2f}x"
+            cells.append(f"{min(base) / min(this):.2f}x, "
+                         f"{statistics.median(base) / statistics.median(this):.2f}x"
                          if this and base else "-")
         sizes = [result["draws"][n][0]["sizes"].get(task) for n in names]
         cells.append(" / ".join("" if s is None else f"{s / 1000:.0f}" for s in sizes)
