@@ -9,10 +9,14 @@ keeps ``regenopt pareto`` quick (the constrained layout measured every text in a
 own first).
 The front figures can mark a :class:`ReferencePoint`, e.g. the nominal passive car
 (:func:`nominal_passive_reference`: the problem's vehicle with c2 = 1388 N s/m).
-Making the blank figures (axes, tick objects) is about a fifth of the drawing:
-:func:`prepare_front_figures` makes them before the front exists (``regenopt pareto``'s
-figure process, while the command solves) and :func:`save_front_figures` (``blanks=``) draws
-into them; the files are the same.
+Making the blank figures (axes, colour bars' axes, tick objects) is about a fifth of the
+drawing: :func:`prepare_front_figures` makes them before the front exists (``regenopt
+pareto``'s figure process, while the command solves) and :func:`save_front_figures`
+(``blanks=``) draws into them; the files are the same. Most of the rest is text (about 1 ms
+a tick label with matplotlib 3.11's text layout), hence few texts: sparse ticks, and the
+scatter matrix's tick labels on its outer panels only. :func:`save_front_figures` writes the
+PNGs itself from the canvas ``savefig`` draws (:func:`_png_bytes`: one PNG filter for all rows
+instead of Pillow's trial of five per row, half its encoding time; the same pixels).
 
 Examples
 --------
@@ -64,12 +68,81 @@ _LEGEND_ABOVE = 0.55
 _COLOURBAR = 1.15
 
 
-def _colourbar(fig: Any, mappable: Any, ax: Any) -> Any:
-    """A colour bar beside ``ax`` in the right margin of a fixed-margin figure
+#: The label of a colour bar's axes (what ``Figure.colorbar(..., ax=...)`` gives them).
+_COLOURBAR_LABEL = "<colorbar>"
+
+
+def _png_bytes(rgba: np.ndarray, dpi: float) -> bytes:
+    """An 8-bit RGBA PNG of the ``(height, width, 4)`` image ``rgba``, with the resolution
+    ``dpi`` [1/in] (a ``pHYs`` chunk, as Pillow writes it) and matplotlib's ``Software`` text.
+
+    Every row is filtered by PNG's "up" filter (each byte minus the byte above) and the whole
+    compressed by zlib at level 3; Pillow, which ``Figure.savefig`` uses, tries all five
+    filters on every row, which takes most of its time on these figures (large areas of one
+    colour). The pixels are the same; the file about as large.
+    """
+    import struct
+    import zlib
+
+    import matplotlib
+
+    height, width, _ = rgba.shape
+    rows = rgba.reshape(height, 4 * width)
+    filtered = np.empty((height, 4 * width + 1), dtype=np.uint8)
+    filtered[:, 0] = 2                                    # filter type "up" on every row
+    filtered[0, 1:] = rows[0]                             # (above the first row: zeros)
+    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])  # modulo 256
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data)))
+
+    per_metre = int(dpi / 0.0254 + 0.5)
+    software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+    return b"".join((b"\x89PNG\r\n\x1a\n",
+                     chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)),
+                     chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
+                     chunk(b"tEXt", b"Software\0" + software.encode("latin-1")),
+                     chunk(b"IDAT", zlib.compress(filtered.tobytes(), 3)),
+                     chunk(b"IEND", b"")))
+
+
+def _save_png(fig: Any, path: Path) -> Path:
+    """``fig`` to the PNG file ``path``, the pixels ``fig.savefig(path)`` writes (drawn by
+    it: matplotlib's ``savefig.*`` settings apply) encoded by :func:`_png_bytes`; written
+    whole or not at all. With a tight bounding box (``savefig.bbox``) it is ``savefig``."""
+    import io
+
+    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from ..io import _atomic
+
+    if matplotlib.rcParams["savefig.bbox"] is not None:
+        return save_figure(fig, path)
+    dpi = matplotlib.rcParams["savefig.dpi"]
+    dpi = fig.dpi if dpi == "figure" else float(dpi)
+    canvas = FigureCanvasAgg(fig)                 # the canvas of savefig(format="png")
+    raw = io.BytesIO()
+    fig.savefig(raw, format="rgba", dpi=dpi)
+    size = (int(canvas.renderer.height), int(canvas.renderer.width), 4)   # of that drawing
+    data = _png_bytes(np.frombuffer(raw.getbuffer(), dtype=np.uint8).reshape(size), dpi)
+    return _atomic(path, lambda tmp: tmp.write_bytes(data))
+
+
+def _colourbar_axes(fig: Any, ax: Any) -> Any:
+    """The axes of a colour bar beside ``ax`` in the right margin of a fixed-margin figure
     (:data:`_COLOURBAR` of it): 0.12 in from the axes, 0.14 in wide, as tall as the axes."""
     box = ax.get_position()
     width, _ = fig.get_size_inches()
-    cax = fig.add_axes((box.x1 + 0.12 / width, box.y0, 0.14 / width, box.height))
+    return fig.add_axes((box.x1 + 0.12 / width, box.y0, 0.14 / width, box.height),
+                        label=_COLOURBAR_LABEL)
+
+
+def _colourbar(fig: Any, mappable: Any, ax: Any) -> Any:
+    """A colour bar beside ``ax`` (:func:`_colourbar_axes`): in the axes the blank figure
+    made for it (the figure's second axes, with its tick objects), else in new axes."""
+    cax = fig.axes[1] if len(fig.axes) > 1 else _colourbar_axes(fig, ax)
     return _sparse_bar(fig.colorbar(mappable, cax=cax))
 
 
@@ -103,7 +176,8 @@ class FigureBlanks:
     :func:`save_front_figures` (``blanks=``) takes instead of making them.
 
     Each is the figure its plot function makes before it draws (the same function makes
-    it), with the first major ticks of each axis already made (about 1.3 ms each; the draw
+    it, with the axes of its colour bar if it has one), with the first major ticks of each
+    axis already made (on a colour bar's long axis only; about 1.3 ms each; the draw
     makes and uses as many as its locator gives, and makes them the same way), so the files
     are the same. A figure the front needs and no blank matches (other objectives or
     variables) is made as usual; a blank is used once.
@@ -117,7 +191,9 @@ class FigureBlanks:
         on each axis."""
         fig, axes = maker(*args)
         for ax in fig.axes:
-            for axis in (ax.xaxis, ax.yaxis, getattr(ax, "zaxis", None)):
+            # a colour bar's ticks are on its long axis only (the short one has none)
+            bar = ax.get_label() == _COLOURBAR_LABEL
+            for axis in (ax.yaxis,) if bar else (ax.xaxis, ax.yaxis, getattr(ax, "zaxis", None)):
                 if axis is not None:
                     axis.get_major_ticks(ticks)
         self._made.setdefault((maker.__name__, *args), []).append((fig, axes))
@@ -199,7 +275,10 @@ def _front_2d_figure(colour_bar: bool) -> tuple[Any, Any]:
     margins = {**_MARGINS, "top": _LEGEND_ABOVE}
     if colour_bar:
         margins["right"] = _COLOURBAR
-    return new_figure(margins=margins)
+    fig, ax = new_figure(margins=margins)
+    if colour_bar:
+        _colourbar_axes(fig, ax)
+    return fig, ax
 
 
 def _draw_front_2d(fig: Any, ax: Any, own: bool, front: Front, x: str, y: str,
@@ -279,7 +358,9 @@ def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
     for setter, k in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), names):
         setter("{} [{}]".format(*_short(k, front)))
     sparse_ticks(ax)
-    bar = _sparse_bar(fig.colorbar(sc, ax=ax, shrink=0.6, pad=0.12))
+    # into the colour bar's axes made with the figure (what ``colorbar(ax=ax)`` makes)
+    bar = _sparse_bar(fig.colorbar(sc, cax=fig.axes[1], orientation="vertical",
+                                   ticklocation="right"))
     bar.set_label("{} [{}]".format(*_short(names[2], front)))
     fig.legend(loc="upper center", ncols=2, fontsize=8)
     return fig, ax
@@ -288,6 +369,7 @@ def plot_front_3d(front: Front, *, highlight: FrontPoint | None = None,
 def _front_3d_figure() -> tuple[Any, Any]:
     """The blank figure of :func:`plot_front_3d`."""
     import matplotlib
+    from matplotlib.colorbar import make_axes_gridspec
     from matplotlib.figure import Figure
 
     from ..plotting import STYLE
@@ -296,6 +378,11 @@ def _front_3d_figure() -> tuple[Any, Any]:
         fig = Figure(figsize=(6.5, 5.4))
         ax = fig.add_subplot(projection="3d")
         fig.subplots_adjust(left=0.0, right=0.92, top=0.98, bottom=0.02)  # the legend above
+    # the colour bar's axes, as ``fig.colorbar(..., ax=ax, shrink=0.6, pad=0.12)`` makes them
+    # (room taken from the 3-D axes' grid cell; no grid)
+    cax, _ = make_axes_gridspec(ax, shrink=0.6, pad=0.12)
+    cax.grid(visible=False, which="both", axis="both")
+    fig.sca(ax)
     return fig, ax
 
 
@@ -325,14 +412,15 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
     for i, yk in enumerate(names):
         for j, xk in enumerate(names):
             ax = axes[i, j]
-            if i == j:
-                ax.hist(V[xk], bins=max(5, min(20, len(front) // 3)), color="C0", alpha=0.7,
-                        label=f"front ({front.method}, {len(front)} points)")
+            if i == j:      # one filled step outline, not a bar patch per bin
+                counts, edges = np.histogram(V[xk], bins=max(5, min(20, len(front) // 3)))
+                ax.stairs(counts, edges, baseline=0.0, fill=True, color="C0", alpha=0.7,
+                          label=f"front ({front.method}, {len(front)} points)")
                 if highlight is not None:
-                    ax.axvline(highlight.indices[xk], color="tab:red", lw=1.4, label="knee")
+                    _vline(ax, highlight.indices[xk], color="tab:red", lw=1.4, label="knee")
                 if reference is not None:
-                    ax.axvline(reference.indices[xk], color="0.15", ls="--", lw=1.2,
-                               label=reference.label)
+                    _vline(ax, reference.indices[xk], color="0.15", ls="--", lw=1.2,
+                           label=reference.label)
             else:
                 ax.plot(V[xk], V[yk], "o", ms=3, color="C0",
                         label=f"front ({front.method}, {len(front)} points)")
@@ -353,11 +441,26 @@ def plot_front_matrix(front: Front, *, highlight: FrontPoint | None = None,
     return fig, axes
 
 
+def _vline(ax: Any, x: float, **style: Any) -> None:
+    """A vertical line at ``x`` over the height of ``ax``: the line ``ax.axvline`` draws,
+    without its look at the axes' x limits (which, with shared axes, autoscales the whole
+    column for each line)."""
+    ax.plot([x, x], [0.0, 1.0], transform=ax.get_xaxis_transform(which="grid"), **style)
+
+
 def _front_matrix_figure(n: int) -> tuple[Any, Any]:
-    """The blank figure of :func:`plot_front_matrix` for ``n`` objectives."""
-    return new_figure(n, n, width=2.7, height=2.5, squeeze=False,
-                      margins={"left": 0.8, "right": 0.4, "bottom": 0.5, "top": 0.45,
-                               "wspace": 0.75, "hspace": 0.35})
+    """The blank figure of :func:`plot_front_matrix` for ``n`` objectives: the panels of a
+    column share x (tick labels on the bottom row only), the projections of a row share y
+    (tick labels on the first of them only; each histogram keeps its own count axis)."""
+    fig, axes = new_figure(n, n, width=2.7, height=2.5, squeeze=False, sharex="col",
+                           margins={"left": 0.8, "right": 0.4, "bottom": 0.5, "top": 0.45,
+                                    "wspace": 0.75, "hspace": 0.35})
+    for i in range(n):
+        first, *others = [axes[i, j] for j in range(n) if j != i]
+        for ax in others:
+            ax.sharey(first)
+            ax.yaxis.set_tick_params(which="both", labelleft=False)
+    return fig, axes
 
 
 def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = None
@@ -429,9 +532,12 @@ def plot_parallel_coordinates(front: Front, *, highlight: FrontPoint | None = No
 
 
 def _parallel_figure(columns: int) -> tuple[Any, Any]:
-    """The blank figure of :func:`plot_parallel_coordinates` with ``columns`` axes."""
-    return new_figure(width=max(5.5, 1.5 * columns), height=4.2,
-                      margins={**_MARGINS, "left": 0.65, "top": 0.45, "right": _COLOURBAR})
+    """The blank figure of :func:`plot_parallel_coordinates` with ``columns`` axes (and its
+    colour bar's)."""
+    fig, ax = new_figure(width=max(5.5, 1.5 * columns), height=4.2,
+                         margins={**_MARGINS, "left": 0.65, "top": 0.45, "right": _COLOURBAR})
+    _colourbar_axes(fig, ax)
+    return fig, ax
 
 
 def plot_design_along_front(front: Front, along: str | None = None) -> tuple[Any, Any]:
@@ -516,6 +622,8 @@ def save_front_figures(front: Front, folder: str | Path, *, fmt: str = "png",
     :func:`split_figures` for one process of several; each figure is the same whichever
     figures are drawn with it. ``blanks``: figures made in advance for this front
     (:func:`prepare_front_figures`), drawn into where they match; the files are the same.
+    A PNG has the pixels ``Figure.savefig`` gives (matplotlib's ``savefig.*`` settings
+    apply), encoded by :func:`_png_bytes`.
     """
     token = _BLANKS.set(blanks)
     try:
@@ -540,11 +648,10 @@ def _save_front_figures(front: Front, folder: Path, fmt: str,
         wanted = [n for n in wanted if n in only]
     knee = front.knee() if len(front) else None
     paths: list[Path] = []
-    # zlib level 3 instead of Pillow's 6: a third less time encoding, files about 5 % larger
-    options = {"pil_kwargs": {"compress_level": 3}} if fmt == "png" else {}
 
     def save(fig: Any, name: str) -> None:
-        paths.append(save_figure(fig, folder / f"{name}.{fmt}", **options))
+        path = folder / f"{name}.{fmt}"
+        paths.append(_save_png(fig, path) if fmt == "png" else save_figure(fig, path))
 
     first: tuple[Any, Any] | None = None   # the 2-D fronts share one figure (same layout)
     for i in range(len(names)):
