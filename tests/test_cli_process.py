@@ -118,6 +118,31 @@ def test_the_figure_process_leaves_ctrl_c_to_the_command(tmp_path):
             workers.start(front.nondominated(), tmp_path)
 
 
+def test_casadis_own_line_on_the_interrupt_is_left_out_of_stderr():
+    """After a Ctrl-C, CasADi's report of the KeyboardInterrupt it caught (written through
+    sys.stderr in these pieces, as CasADi 3.8 writes it, captured on this machine) is left
+    out; other text, other CasADi lines and an unfinished line pass unchanged."""
+    import io
+
+    from regenopt.cli import _WithoutCasadiInterruptLine
+
+    pieces = ["CasADi - ", "2026", "-", "12", "-", "15", " ", "13", ":", "23", ":", "23",
+              ' WARNING("', "KeyboardInterruptException", '") [',
+              ".../casadi/interfaces/ipopt/ipopt_nlp.cpp:132", "]\n"]
+    out = io.StringIO()
+    err = _WithoutCasadiInterruptLine(out)
+    err.write("regenopt pareto: 3/100 subproblems\n")
+    for piece in pieces:
+        err.write(piece)
+    err.write("CasADi - 2026-12-15 13:23:24 WARNING(\"other\") [x.cpp:1]\nnext\n")
+    err.write("regenopt pareto: interrupted\n")
+    err.write("CasADi - unfinished")
+    err.close_line()
+    assert out.getvalue() == ("regenopt pareto: 3/100 subproblems\n"
+                              "CasADi - 2026-12-15 13:23:24 WARNING(\"other\") [x.cpp:1]\n"
+                              "next\nregenopt pareto: interrupted\nCasADi - unfinished")
+
+
 def test_ctrl_c_to_the_process_group_while_solving(tmp_path):
     """As a terminal does it: SIGINT to the command and its figure processes once the front
     is being solved: exit 130, one line 'interrupted' at the end, no --out, no process left."""
@@ -134,11 +159,14 @@ def test_ctrl_c_to_the_process_group_while_solving(tmp_path):
         lines.append(line)
         if "subproblems" in line:
             break
+    time.sleep(0.3)                   # into the front, most of whose time IPOPT runs
     os.killpg(proc.pid, signal.SIGINT)
     rest, err = proc.communicate(timeout=120)
     lines += err.splitlines(keepends=True)
     assert proc.returncode == 130, "".join(lines)[-2000:]
     assert lines[-1].strip() == "regenopt pareto: interrupted"
+    # CasADi's own line on the interrupt it caught inside IPOPT is not shown
+    assert not [line for line in lines if "KeyboardInterruptException" in line], lines[-5:]
     assert not out.exists() and list(tmp_path.iterdir()) == []
     deadline = time.monotonic() + 10
     while time.monotonic() < deadline:

@@ -58,9 +58,50 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 _sigint_seen = False
 
 
+class _WithoutCasadiInterruptLine:
+    """``sys.stderr`` once a Ctrl-C came: CasADi's own line on the KeyboardInterrupt it
+    caught inside IPOPT's callbacks (``CasADi - <time> WARNING("KeyboardInterruptException")
+    [.../ipopt_nlp.cpp:132]``, written through Python's ``sys.stderr`` in pieces) is left
+    out, so that the command's last line, ``regenopt <command>: interrupted``, is the only
+    one about it; everything else is written through unchanged (a line that starts with
+    ``CasADi`` when it is complete)."""
+
+    MARK = 'WARNING("KeyboardInterruptException")'
+
+    def __init__(self, stream: Any) -> None:
+        self.stream = stream
+        self._line: str | None = None     # a CasADi line being written, until its newline
+
+    def write(self, text: str) -> int:
+        if self._line is None and not text.startswith("CasADi"):
+            return self.stream.write(text)
+        line, newline, rest = ((self._line or "") + text).partition("\n")
+        self._line = None if newline else line
+        if newline:
+            if self.MARK not in line:
+                self.stream.write(line + newline)
+            if rest:
+                self.write(rest)
+        return len(text)
+
+    def close_line(self) -> None:
+        """Write an unfinished line (the block ends)."""
+        if self._line:
+            self.stream.write(self._line)
+        self._line = None
+
+    def flush(self) -> None:
+        self.stream.flush()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.stream, name)
+
+
 def _on_sigint(signum: int, frame: Any) -> None:
     global _sigint_seen
     _sigint_seen = True
+    if not isinstance(sys.stderr, _WithoutCasadiInterruptLine):
+        sys.stderr = _WithoutCasadiInterruptLine(sys.stderr)
     raise KeyboardInterrupt
 
 
@@ -77,7 +118,8 @@ def raise_if_interrupted() -> None:
 def _sigint_recorded() -> Iterator[None]:
     """:func:`_on_sigint` as the SIGINT handler while the block runs, where Python's own
     handler is installed (not where SIGINT is ignored, e.g. a background job) and only in the
-    main thread; the previous handler afterwards (``main`` is also called in-process)."""
+    main thread; the previous handler afterwards (``main`` is also called in-process), and
+    ``sys.stderr`` as it was (the handler filters it, :class:`_WithoutCasadiInterruptLine`)."""
     global _sigint_seen
     _sigint_seen = False
     if (threading.current_thread() is not threading.main_thread()
@@ -89,6 +131,9 @@ def _sigint_recorded() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+        if isinstance(sys.stderr, _WithoutCasadiInterruptLine):   # as it was before
+            sys.stderr.close_line()
+            sys.stderr = sys.stderr.stream
 
 
 #: BLAS threads of a command's process where the environment does not set them. The models
