@@ -11,6 +11,7 @@ from typing import Any
 from ..errors import ParameterError
 from ..io import write_json
 from ..optimize import METHODS, PROBLEM_PRESETS, get_problem, solve_front
+from ..optimize.nlp import FORMULATIONS
 from ..sanity import warnings_for
 from ._common import Progress, add_quiet_option, integer, print_json, warn
 from ._figures import ENV as FIGURE_ENV, FigureWorkers, figure_workers
@@ -47,9 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "points take about a minute on 2 cores, 100000 would take days)")
     p.add_argument("--out", default="out/pareto", metavar="DIR",
                    help="output folder (default out/pareto)")
-    p.add_argument("--formulation",
-                   choices=("auto", "lyapunov", "solve", "reduced", "eliminated"),
-                   default="auto",
+    p.add_argument("--formulation", choices=FORMULATIONS, default="auto",
                    help="covariance in the NLP: constrained variables ('lyapunov'), a "
                         "linear solve in the graph ('solve'), solved numerically per "
                         "design with IPOPT seeing only the indices ('reduced'), or the "
